@@ -5,6 +5,11 @@ simulated through the verified prefix of edges that led to q (so they are true r
 states), then under xi for up to the horizon cap. A trajectory breaks the sub-task when the DFA,
 reading its labels from q, moves to a state other than q and q' (enters_forbidden), or never
 reaches q' within the cap (goal_not_reached).
+
+When no trajectory breaks it, the steps at which the trajectories reach q' still say something:
+the edge rule of DESIGN.md §1 has ONE switching time H, so if the sampled (true) trajectories
+reach q' at different steps, not even the exact reachable sets can verify the edge with this
+controller. The failure is then a limit of the one-switching-time rule, not loose reach sets.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ def find_counterexample(system: LinearSystem, controllers: Mapping[str, NNContro
     x0, x, states = x0[at_src], x[at_src], [q for q in states if q == failed.src]
     traj = system.simulate(controllers[failed.controller], x, cap, failed.t0)
     reached = np.zeros(len(x), dtype=bool)
+    reached_at = np.zeros(len(x), dtype=int)
     broke_at = np.zeros(len(x), dtype=int)  # 0: not broken
     broke_state: list[str | None] = [None] * len(x)
     for k in range(1, cap + 1):
@@ -58,7 +64,7 @@ def find_counterexample(system: LinearSystem, controllers: Mapping[str, NNContro
             if reached[i] or broke_at[i]:
                 continue
             if q == failed.dst:
-                reached[i] = True
+                reached[i], reached_at[i] = True, k
             elif q != failed.src:
                 broke_at[i], broke_state[i] = k, q
     forbidden = np.flatnonzero(broke_at)
@@ -73,4 +79,7 @@ def find_counterexample(system: LinearSystem, controllers: Mapping[str, NNContro
     elif len(never):
         i = int(never[0])
         out.update(kind="goal_not_reached", x0=x0[i].tolist(), step=cap, state=traj[cap, i].tolist())
+    elif len(x):
+        first, last = int(reached_at.min()), int(reached_at.max())
+        out.update(goal_steps={"first": first, "last": last}, one_switching_time_possible=first == last)
     return out

@@ -36,6 +36,16 @@ def write_result(run_dir: Path, summary: dict[str, Any]) -> Path:
     return path
 
 
+def no_counterexample_reason(attempt: dict[str, Any]) -> str:
+    """Why a failed attempt without a counterexample failed: a limit of the rule, the solver or loose sets."""
+    cex = attempt["counterexample"]
+    if cex.get("one_switching_time_possible") is False:
+        steps = cex["goal_steps"]
+        return (f"all satisfy the sub-task, but they reach the goal at steps {steps['first']}..{steps['last']}: no single switching "
+                "time H fits them, so not even the exact reach sets can verify this edge (DESIGN.md §1: one switching time per edge)")
+    return "the backend could not decide" if attempt["outcome"] == "solver_failed" else "the reach sets may be too loose"
+
+
 def format_summary(summary: dict[str, Any]) -> str:
     """A few readable lines: verdict, strategy, failed attempts, validation, time."""
     lines = [f"verdict: {summary['verdict'].upper()}  ({summary.get('formula', '')})"]
@@ -52,8 +62,7 @@ def format_summary(summary: dict[str, Any]) -> str:
                 lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
                              f"trajectories break it, e.g. from x0 = {[round(v, 3) for v in cex['x0']]} ({cex['kind']} at step {cex['step']})")
             elif cex:
-                why = "the backend could not decide" if a["outcome"] == "solver_failed" else "the reach sets may be too loose"
-                lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {why}")
+                lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")
     v = summary.get("validation")
     if v:
         lines.append(f"validation: {v['samples']} samples, {v['rejected_words']} rejected words, "

@@ -62,6 +62,8 @@ def test_true_trajectories_enter_the_goal_at_different_steps(results, name, cont
     edge = [a for a in results[name]["attempts"] if a["controller"] == controller][0]
     assert results[name]["verdict"] == "not_verified" and edge["outcome"] == "enters_forbidden"
     assert "only partly inside the goal" in edge["detail"]
+    cex = edge["counterexample"]  # the run itself says so: no violation, but no common switching step
+    assert not cex["found"] and not cex["one_switching_time_possible"] and cex["goal_steps"]["last"] - cex["goal_steps"]["first"] >= 3
 
 
 class GivesUpReach:

@@ -32,7 +32,7 @@ def rollout(system: LinearSystem, policy: Policy, x0: np.ndarray, steps: int) ->
     return traj
 
 
-def _first_true(mask: np.ndarray) -> np.ndarray:
+def first_true_step(mask: np.ndarray) -> np.ndarray:
     """Per column, the first row index where mask is True (-1 if never)."""
     hit = mask.any(axis=0)
     return np.where(hit, mask.argmax(axis=0), -1)
@@ -43,7 +43,7 @@ def summarise(traj: np.ndarray, goal: Region, others: Mapping[str, Region]) -> d
     1..H before each trajectory's entry, clearance (inf-norm; < 0: inside), spread of the final states."""
     T, k, _ = traj.shape
     inside = np.stack([goal.contains_points(x) for x in traj])  # (T, k)
-    entry = _first_true(inside)
+    entry = first_true_step(inside)
     all_inside = np.flatnonzero(inside.all(axis=1))
     h_all = int(all_inside[0]) if all_inside.size else None
     stays = bool(h_all is not None and inside[h_all:].all())
