@@ -2,9 +2,10 @@
 
 For a failed attempt on edge q -> q' with controller xi, initial states are drawn from X0 and
 simulated through the verified prefix of edges that led to q (so they are true reachable
-states), then under xi for up to the horizon cap. A trajectory breaks the sub-task when the DFA,
-reading its labels from q, moves to a state other than q and q' (enters_forbidden), or never
-reaches q' within the cap (goal_not_reached).
+states), then under xi for up to the horizon cap. A trajectory breaks the sub-task when, before
+the DFA reading its labels from q reaches q', the DFA moves to a state other than q and q' or the
+state leaves the workspace (enters_forbidden: the stay set is intersected with the workspace), or
+when it never reaches q' within the cap (goal_not_reached).
 
 When no trajectory breaks it, the steps at which the trajectories reach q' still say something:
 the edge rule of DESIGN.md §1 has ONE switching time H, so if the sampled (true) trajectories
@@ -60,22 +61,26 @@ def find_counterexample(system: LinearSystem, controllers: Mapping[str, NNContro
     broke_state: list[str | None] = [None] * len(x)
     for k in range(1, cap + 1):
         states = runner.step(states, labeller.label_matrix(traj[k]))
+        in_workspace = labeller.in_workspace(traj[k])
         for i, q in enumerate(states):
             if reached[i] or broke_at[i]:
                 continue
             if q == failed.dst:
                 reached[i], reached_at[i] = True, k
-            elif q != failed.src:
+            elif q != failed.src or not in_workspace[i]:  # the stay set is intersected with the workspace
                 broke_at[i], broke_state[i] = k, q
     forbidden = np.flatnonzero(broke_at)
     never = np.flatnonzero(~reached & (broke_at == 0))
+    left = [i for i in forbidden if broke_state[i] == failed.src]
     out: dict = {"found": bool(len(forbidden) or len(never)), "samples": int(len(x)),
-                 "enters_forbidden": int(len(forbidden)), "goal_not_reached": int(len(never)), "cap": cap}
+                 "enters_forbidden": int(len(forbidden)), "left_workspace": len(left),
+                 "goal_not_reached": int(len(never)), "cap": cap}
     if len(forbidden):
         i = int(forbidden[np.argmin(broke_at[forbidden])])
         k = int(broke_at[i])
         out.update(kind="enters_forbidden", x0=x0[i].tolist(), step=k, state=traj[k, i].tolist(),
-                   symbol=sorted(labeller.labels(traj[k, i])[0]), dfa_state=broke_state[i])
+                   symbol=sorted(labeller.labels(traj[k, i])[0]), dfa_state=broke_state[i],
+                   outside_workspace=broke_state[i] == failed.src)
     elif len(never):
         i = int(never[0])
         out.update(kind="goal_not_reached", x0=x0[i].tolist(), step=cap, state=traj[cap, i].tolist())

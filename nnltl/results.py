@@ -60,7 +60,8 @@ def format_summary(summary: dict[str, Any]) -> str:
             cex = a.get("counterexample")
             if cex and cex["found"]:
                 lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
-                             f"trajectories break it, e.g. from x0 = {[round(v, 3) for v in cex['x0']]} ({cex['kind']} at step {cex['step']})")
+                             f"trajectories break it, e.g. from x0 = {[round(v, 3) for v in cex['x0']]} ({cex['kind']} at step {cex['step']}"
+                             + (", outside the workspace)" if cex.get("outside_workspace") else ")"))
             elif cex:
                 lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")
     v = summary.get("validation")

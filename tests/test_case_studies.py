@@ -37,7 +37,8 @@ def test_case_ii_tries_the_poor_xi1_first_and_it_really_fails(results):
     s = results["case2"]
     first = s["attempts"][0]
     assert first["controller"] == "xi1" and first["outcome"] != "verified"
-    assert first["counterexample"]["found"] and first["counterexample"]["goal_not_reached"] > 0
+    cex = first["counterexample"]  # it flies down through the workspace's floor (z = -1) without reaching l1
+    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["outside_workspace"] and cex["left_workspace"] == cex["samples"]
     assert [a["controller"] for a in s["attempts"]] == ["xi1", "xi2"]
 
 

@@ -58,3 +58,10 @@ def test_a_trajectory_that_breaks_the_sub_task_is_a_counterexample():
     cex = search(Box([2.2, -1], [2.8, 1]), vx=3.0)
     assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l2"]
     assert "goal_steps" not in cex
+
+
+def test_leaving_the_workspace_breaks_the_sub_task():
+    # moving -3 per step from [0, 1]: away from both strips, out of the workspace (x >= -20) at step 7
+    cex = search(Box([0.0, -1], [1.0, 1]), vx=-3.0)
+    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["outside_workspace"]
+    assert cex["left_workspace"] == cex["enters_forbidden"] == cex["samples"] and cex["step"] == 7
