@@ -150,20 +150,20 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     layers: dict[int, list[str]] = {}
     for q in dfa.states:
         layers.setdefault(depth[q], []).append(q)
-    pos = {q: (d * 2.2, -(k - (len(qs) - 1) / 2) * 1.6) for d, qs in layers.items() for k, q in enumerate(qs)}
-    fig, ax = plt.subplots(figsize=(2.4 * (len(layers) + 1), 1.5 * (max(len(v) for v in layers.values()) + 1.5)))
+    pos = {q: (d * 2.8, -(k - (len(qs) - 1) / 2) * 2.2) for d, qs in layers.items() for k, q in enumerate(qs)}
+    fig, ax = plt.subplots(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)))
 
     def label(symbols) -> str:
         text = " | ".join(sorted("{" + ",".join(sorted(s)) + "}" for s in symbols))
         return text if len(text) < 28 else text[:25] + "..."
 
-    drawn = set()
+    every_edge = set(pruned.edges) | set(pruned.pruned_edges)
+    looped = {s for s, d in every_edge if s == d}
     for (s, d), edge in pruned.edges.items():
         style = {"color": "tab:green", "lw": 2.4} if (s, d) in strategy_edges else {"color": "black", "lw": 1.0}
-        _arrow(ax, pos[s], pos[d], s == d, label(edge.symbols), style, (d, s) in pruned.edges)
-        drawn.add((s, d))
+        _arrow(ax, pos[s], pos[d], s == d, label(edge.symbols), style, _bend(pos, looped, s, d, (d, s) in every_edge))
     for s, d in pruned.pruned_edges:
-        _arrow(ax, pos[s], pos[d], s == d, "pruned", {"color": "tab:red", "lw": 1.0, "linestyle": "--"}, True)
+        _arrow(ax, pos[s], pos[d], s == d, "pruned", {"color": "tab:red", "lw": 1.0, "linestyle": "--"}, _bend(pos, looped, s, d, (d, s) in every_edge))
     for q, (x, y) in pos.items():
         sink = pruned.is_rejecting_sink(q)
         ax.add_patch(plt.Circle((x, y), 0.34, facecolor="#f4d6d6" if sink else "white", edgecolor="black", lw=1.2, zorder=3))
@@ -203,15 +203,46 @@ def longest_path_layers(pruned: PrunedDFA, root: str) -> dict[str, int]:
     return depth
 
 
-def _arrow(ax, a, b, loop: bool, text: str, style: dict, bidirectional: bool) -> None:
+NODE_RADIUS = 0.34  # DFA state circles, in data units
+LABEL_AT = 0.4  # an edge's label sits this far along it from its source, so crossing edges' labels do not meet
+
+
+def _bend(pos: Mapping[str, tuple[float, float]], looped: set[str], s: str, d: str, separate: bool) -> float:
+    """arc3 rad of edge s -> d: curved when it must be told from its reverse (`separate`) or would run
+    through another state's circle; the side is the one whose arc keeps farthest from the other states
+    and from the self-loops (with their labels) drawn above the states in `looped`."""
+    if s == d:
+        return 0.0
+    a, b = np.asarray(pos[s], dtype=float), np.asarray(pos[d], dtype=float)
+    obstacles = [np.asarray(p, dtype=float) for q, p in pos.items() if q not in (s, d)]
+    obstacles += [np.asarray(pos[q], dtype=float) + off for q in looped for off in ((0, 0.6), (-0.4, 0.85), (0, 0.85), (0.4, 0.85))]
+    seg = b - a
+
+    def clearance(rad: float) -> float:
+        control = (a + b) / 2 + rad * np.array([seg[1], -seg[0]])
+        curve = [(1 - t) ** 2 * a + 2 * (1 - t) * t * control + t ** 2 * b for t in np.linspace(0.15, 0.85, 15)]
+        return min((np.linalg.norm(p - o) for p in curve for o in obstacles), default=np.inf)
+
+    if not separate and clearance(0.0) > NODE_RADIUS:
+        return 0.0
+    return max((0.25, 0.45) if separate else (0.25, -0.25, 0.45, -0.45), key=clearance)
+
+
+def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> None:
+    box = {"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.85}
     if loop:
         x, y = a
         ax.add_patch(FancyArrowPatch((x - 0.15, y + 0.32), (x + 0.15, y + 0.32), connectionstyle="arc3,rad=-2.2",
                                      arrowstyle="->", mutation_scale=10, **style))
-        ax.text(x, y + 0.85, text, ha="center", fontsize=7, color=style["color"])
+        ax.text(x, y + 0.85, text, ha="center", fontsize=7, color=style["color"], bbox=box)
         return
-    rad = 0.25 if bidirectional else 0.0
-    arrow = FancyArrowPatch(a, b, connectionstyle=f"arc3,rad={rad}", arrowstyle="->", mutation_scale=12, shrinkA=14, shrinkB=14, **style)
-    ax.add_patch(arrow)
-    mid = (np.asarray(a) + np.asarray(b)) / 2 + (np.array([0, 0.22]) if rad else 0)
-    ax.text(*mid, text, ha="center", va="bottom", fontsize=7, color=style["color"], rotation=0)
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    u = (b - a) / np.linalg.norm(b - a)
+    start, end = a + NODE_RADIUS * u, b - (NODE_RADIUS + 0.02) * u  # from circle to circle, so the head shows
+    ax.add_patch(FancyArrowPatch(tuple(start), tuple(end), connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>",
+                                 mutation_scale=12, shrinkA=0, shrinkB=0, zorder=2, **style))
+    d = end - start  # matplotlib's arc3 control point, then the quadratic Bezier at LABEL_AT
+    control = (start + end) / 2 + rad * np.array([d[1], -d[0]])
+    t = LABEL_AT
+    at = (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
+    ax.text(*at, text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5)
