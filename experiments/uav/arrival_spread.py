@@ -14,6 +14,7 @@ step). Cases, regions and the system come from conf/train_eval.yaml, the expert 
 from __future__ import annotations
 
 import argparse
+import sys
 import json
 from pathlib import Path
 
@@ -23,8 +24,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException
+from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.app import CONF_DIR
+from nnltl.errors import NNLTLError
 from nnltl.controllers import NNController
 from nnltl.stages import resolve_path
 from nnltl.systems import quadrotor
@@ -108,4 +112,8 @@ def plot(results: list[dict], out: Path) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except (NNLTLError, HydraException, OmegaConfBaseException) as exc:  # bad input: one line, exit 2
+        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
+        sys.exit(2)
