@@ -22,6 +22,7 @@ from nnltl.verdict import Attempt  # noqa: E402
 
 COLOURS = {"outside": "tab:orange", "goal": "tab:green", "forbidden": "tab:red"}
 DECIDING = "darkred"  # outline of the reach set that made a failed attempt fail
+WORKSPACE_STYLE = {"facecolor": "none", "edgecolor": "dimgrey", "linestyle": "--", "lw": 1.2}
 AXIS_NAMES = {0: "p_x", 1: "p_y", 2: "p_z", 3: "v_x", 4: "v_y", 5: "v_z"}
 
 
@@ -102,6 +103,13 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
         ax.autoscale_view()
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
+        ws = labeller.workspace
+        if ws is not None and i in ws.dims and j in ws.dims:  # drawn where it meets the view, which it does not widen
+            limits = ax.get_xlim(), ax.get_ylim()
+            lo, hi = ws.lo[[ws.dims.index(i), ws.dims.index(j)]], ws.hi[[ws.dims.index(i), ws.dims.index(j)]]
+            ax.add_patch(Rectangle(lo, *(hi - lo), **WORKSPACE_STYLE))
+            ax.set_xlim(*limits[0])
+            ax.set_ylim(*limits[1])
     if three_d:
         ax = fig.add_subplot(1, n_panels, n_panels, projection="3d")
         a, b, c = dims[:3]
@@ -129,6 +137,7 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
         Patch(facecolor="tab:blue", alpha=0.25, label="region to reach"),
         Patch(facecolor="black", alpha=0.35, label="region to avoid"),
         Patch(facecolor="none", edgecolor="tab:purple", label="initial set"),
+        *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else []),
         Patch(facecolor=COLOURS["outside"], alpha=0.35, label="reach set, outside the goal"),
         Patch(facecolor=COLOURS["goal"], alpha=0.35, label="reach set, inside the goal"),
         Patch(facecolor=COLOURS["forbidden"], alpha=0.35, label="reach set, inside a region to avoid"),
