@@ -99,14 +99,16 @@ def what_if(name: str, samples: int, overrides: list[str]) -> None:
     seconds = time.perf_counter() - start
     print(f"{name}: " + "; ".join(parts) + f" ({seconds:.1f} s)", flush=True)
     holds = len(steps) == len(EXPECTED[name]) and q in dfa.accepting
-    check = "-"
+    check, check_seconds = "-", 0.0
     if holds:
+        tick = time.perf_counter()
         report = validate(problem.system, problem.controllers, problem.labeller, dfa, problem.initial_set, steps, samples,
                           np.random.default_rng(int(cfg.seed)))
         check = (f"{report.samples} samples: {report.rejected_words} rejected words, {report.off_path} off the DFA path, "
                  f"{report.outside_reach_sets} states outside reach sets, {report.left_workspace} outside the workspace")
+        check_seconds = time.perf_counter() - tick
     strategy = ", ".join(f"{s.controller} x{s.horizon}" for s in steps) if holds else "-"
-    print(f"| {name} {' '.join(overrides)} | {'holds' if holds else 'fails'} | {strategy} | {'; '.join(parts)} | {check} | {seconds:.2f} |", flush=True)
+    print(f"| {name} {' '.join(overrides)} | {'holds' if holds else 'fails'} | {strategy} | {'; '.join(parts)} | {check} | {seconds:.2f} | {check_seconds:.1f} |", flush=True)
 
 
 def main() -> None:
@@ -114,7 +116,7 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=2000, help="Monte-Carlo samples per strategy found")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides for every case, e.g. reach.budget=64")
     args = parser.parse_args()
-    print("| case | relaxed rule | strategy | edges | Monte-Carlo check | reach s |\n|---|---|---|---|---|---|")
+    print("| case | relaxed rule | strategy | edges | Monte-Carlo check | reach s | check s |\n|---|---|---|---|---|---|---|")
     for name in EXPECTED:
         what_if(name, args.samples, args.overrides)
 

@@ -111,22 +111,8 @@ class Zonotope(ConvexSet):
             for chunk in np.array_split(todo, max(1, todo.size * half // 2_000_000)):
                 inside[chunk] = np.all(np.abs((p[chunk] - self._center) @ a.T) <= limit, axis=1)
             return inside
-        inside[todo] = [self._lp_contains(x) for x in p[todo]]
+        inside[todo] = _lp_contains(self, p[todo])
         return inside
-
-    def _lp_contains(self, x: np.ndarray) -> bool:
-        """min t s.t. G xi = x - c, |xi| <= t; inside iff t <= 1 (HiGHS through scipy)."""
-        from scipy.optimize import linprog
-
-        G = self.generators
-        n, q = G.shape
-        # variables [xi (q), t]; |xi_j| <= t as two inequalities
-        A_ub = np.block([[np.eye(q), -np.ones((q, 1))], [-np.eye(q), -np.ones((q, 1))]])
-        res = linprog(
-            np.r_[np.zeros(q), 1.0], A_ub=A_ub, b_ub=np.zeros(2 * q), A_eq=np.c_[G, np.zeros(n)], b_eq=x - self._center,
-            bounds=[(None, None)] * q + [(0, None)], method="highs",
-        )
-        return bool(res.status == 0 and res.x[-1] <= 1.0 + 1e-9)
 
     def is_disjoint_from_box(self, lo, hi, dims: Dims = None) -> bool:
         idx = _dims(dims, self.dim)
@@ -197,6 +183,62 @@ def _cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarra
     support = np.abs(d @ G).sum(axis=1)
     proved_out = along > support + _REL_TOL * (along + support + 1.0)
     return proved_in, proved_out & ~proved_in
+
+
+def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
+    """Exact membership by LP, min t s.t. G xi = x - c, |xi| <= t; inside iff t <= 1.
+
+    One HiGHS model is built per call and re-solved for each point with only the equality bounds
+    changed (warm-started dual simplex), several times faster than a fresh LP per point.
+    """
+    import highspy
+    import scipy.sparse as sp
+
+    G = z.generators
+    n, q = G.shape
+    inf = highspy.kHighsInf
+    rows = sp.vstack([sp.hstack([sp.csr_matrix(G), sp.csr_matrix((n, 1))]),  # G xi = x - c
+                      sp.hstack([sp.eye(q), -np.ones((q, 1))]),               # xi_j - t <= 0
+                      sp.hstack([-sp.eye(q), -np.ones((q, 1))])], format="csc")  # -xi_j - t <= 0
+    lp = highspy.HighsLp()
+    lp.num_col_, lp.num_row_ = q + 1, n + 2 * q
+    lp.col_cost_ = np.r_[np.zeros(q), 1.0]
+    lp.col_lower_, lp.col_upper_ = np.r_[np.full(q, -inf), 0.0], np.full(q + 1, inf)
+    lp.row_lower_, lp.row_upper_ = np.r_[np.zeros(n), np.full(2 * q, -inf)], np.zeros(n + 2 * q)
+    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = q + 1, n + 2 * q
+    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = rows.indptr, rows.indices, rows.data
+    solver = _quiet_highs()
+    solver.passModel(lp)
+    eq_rows = np.arange(n, dtype=np.int32)
+    out = np.zeros(len(points), dtype=bool)
+    for k, d in enumerate(np.asarray(points, dtype=float) - z.center):
+        solver.changeRowsBounds(n, eq_rows, d, d)
+        solver.run()
+        out[k] = (solver.getModelStatus() == highspy.HighsModelStatus.kOptimal
+                  and solver.getInfo().objective_function_value <= 1.0 + 1e-9)
+    return out
+
+
+def _quiet_highs():
+    """A HiGHS instance with logging off. Its constructor prints a banner to the C-level stdout (once
+    per process, whatever the options), so that is pointed at /dev/null while it runs."""
+    import os
+    import sys
+
+    import highspy
+
+    sys.stdout.flush()
+    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        solver = highspy.Highs()
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)
+    solver.setOptionValue("output_flag", False)
+    return solver
 
 
 def _facets(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -84,6 +84,22 @@ def test_lp_membership_path_agrees_with_facets(monkeypatch):
     np.testing.assert_array_equal(z2.contains_points(pts), by_facets)
 
 
+def test_warm_started_lp_membership_agrees_with_a_fresh_lp_per_point():
+    rng = np.random.default_rng(12)
+    z = random_zonotope(rng, 6, 40)  # far beyond FACET_LIMIT: contains_points solves LPs
+    assert z.facets() is None
+    d = rng.normal(size=(150, 6))
+    extreme = z.center + np.where(d @ z.generators >= 0, 1.0, -1.0) @ z.generators.T
+    unit = d / np.linalg.norm(d, axis=1, keepdims=True)
+    lo, hi = z.bounds()
+    pts = np.vstack([extreme - 1e-6 * unit, extreme + 1e-6 * unit, rng.uniform(lo, hi, size=(150, 6))])
+    truth = np.array([lp_member(z, x) for x in pts])
+    assert 100 < truth.sum() < len(pts) - 100  # both answers, many of them a hair from the boundary
+    np.testing.assert_array_equal(zmod._lp_contains(z, pts), truth)
+    flat = Zonotope(np.zeros(3), np.r_[rng.normal(size=(2, 5)), np.zeros((1, 5))])  # no xi reaches x_2 != 0
+    np.testing.assert_array_equal(zmod._lp_contains(flat, np.array([[0.0, 0.0, 1e-3], [0.0, 0.0, 0.0]])), [False, True])
+
+
 def test_cheap_membership_certificates_agree_with_brute_force():
     rng = np.random.default_rng(11)
     z = random_zonotope(rng, 6, 40)
