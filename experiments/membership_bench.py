@@ -1,10 +1,11 @@
-"""Point membership in high-order zonotopes: one warm-started HiGHS model vs a fresh LP per point.
+"""Point membership in the lp backend's reach sets: the LP path and the order of the union's tests.
 
 The Monte-Carlo validation of a verified strategy asks, for every simulated state, whether it
-lies in its reach set. For the lp backend's 6-D zonotopes of order 30-50 there are too many facets,
-so the points that the cheap certificates leave undecided get an LP each. This measures both LP
-paths side by side on the same points, the states of case I's X0 under xi2 against the lp reach
-sets, and checks that they give the same answers.
+lies in its reach set, a union of 6-D zonotopes of order 15-50. Such pieces have too many facets,
+so a point that the cheap certificates leave undecided costs an LP. Measured side by side on the
+same points (the states of case I's X0 under xi2 against the lp reach sets), with equal answers
+checked: (1) a fresh LP per point against one warm-started HiGHS model per piece; (2) the union
+asking its pieces one after another against cheap certificates of every piece first.
 
 Run: python experiments/membership_bench.py [--samples K] [--steps T]
 """
@@ -34,6 +35,17 @@ def fresh_lp(z: zmod.Zonotope, x: np.ndarray) -> bool:
     return bool(res.status == 0 and res.x[-1] <= 1.0 + 1e-9)
 
 
+def pieces_one_after_another(s, points: np.ndarray) -> np.ndarray:
+    """The previous union order: each piece's exact test on the points no earlier piece contains."""
+    inside = np.zeros(len(points), dtype=bool)
+    for piece in getattr(s, "pieces", [s]):
+        lo, hi = piece.bounds()
+        todo = np.flatnonzero(~inside & np.all((points >= lo) & (points <= hi), axis=1))
+        if todo.size:
+            inside[todo] = piece.contains_points(points[todo])
+    return inside
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=500)
@@ -52,7 +64,7 @@ def main() -> None:
             lo, hi = piece.bounds()
             pts = traj[t][np.all((traj[t] >= lo) & (traj[t] <= hi), axis=1)]
             if len(pts):
-                proved_in, proved_out = zmod._cheap_membership(piece, pts)
+                proved_in, proved_out = zmod.cheap_membership(piece, pts)
                 pairs.append((piece, pts[~(proved_in | proved_out)]))
     count = sum(len(p) for _, p in pairs)
     tick = time.perf_counter()
@@ -67,6 +79,16 @@ def main() -> None:
           f"{sum(int(a.sum()) for a in new)} inside")
     print(f"fresh LP per point: {fresh:.2f} s ({1e3 * fresh / count:.2f} ms each); warm-started model: {warm:.2f} s "
           f"({1e3 * warm / count:.2f} ms each); ratio {fresh / warm:.1f}; same answers: {same}")
+    tick = time.perf_counter()
+    by_union = [s.contains_points(traj[t]) for t, s in enumerate(sets, start=1)]
+    union = time.perf_counter() - tick
+    tick = time.perf_counter()
+    by_piece = [pieces_one_after_another(s, traj[t]) for t, s in enumerate(sets, start=1)]
+    one_by_one = time.perf_counter() - tick
+    same = all(np.array_equal(a, b) for a, b in zip(by_union, by_piece))
+    print(f"union membership of {args.samples} x {args.steps} states (warm-started LPs in both): pieces one after another "
+          f"{one_by_one:.2f} s; cheap certificates of every piece first {union:.2f} s; ratio {one_by_one / union:.1f}; "
+          f"same answers: {same}; all inside: {all(a.all() for a in by_union)}")
 
 
 if __name__ == "__main__":

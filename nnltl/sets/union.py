@@ -6,7 +6,7 @@ import numpy as np
 
 from nnltl.errors import SpecError
 from nnltl.sets.base import ConvexSet, Dims, _dims
-from nnltl.sets.zonotope import Zonotope
+from nnltl.sets.zonotope import Zonotope, cheap_membership
 
 
 class ZonotopeUnion(ConvexSet):
@@ -59,13 +59,23 @@ class ZonotopeUnion(ConvexSet):
         return lo.min(axis=0), hi.max(axis=0)
 
     def contains_points(self, points: np.ndarray) -> np.ndarray:
-        """In some piece (exact per piece; pieces are only asked about points in their bounding box)."""
+        """In some piece (exact per piece; pieces are only asked about points in their bounding box).
+
+        The cheap certificates of every piece come first, so a point that one piece certifies costs
+        no exact test (an LP, for high-order pieces) in the others."""
         p = np.atleast_2d(np.asarray(points, dtype=float))
         inside = np.zeros(len(p), dtype=bool)
         lo, hi = self.piece_bounds()
         slack = 1e-12 * (np.abs(lo) + np.abs(hi) + 1.0)
+        candidates = [np.flatnonzero(np.all((p >= lo[k] - slack[k]) & (p <= hi[k] + slack[k]), axis=1)) for k in range(len(self))]
         for k, piece in enumerate(self.pieces):
-            todo = np.flatnonzero(~inside & np.all((p >= lo[k] - slack[k]) & (p <= hi[k] + slack[k]), axis=1))
+            todo = candidates[k][~inside[candidates[k]]]
+            if todo.size:
+                proved_in, proved_out = cheap_membership(piece, p[todo])
+                inside[todo[proved_in]] = True
+                candidates[k] = todo[~(proved_in | proved_out)]
+        for k, piece in enumerate(self.pieces):
+            todo = candidates[k][~inside[candidates[k]]]
             if todo.size:
                 inside[todo] = piece.contains_points(p[todo])
         return inside

@@ -97,7 +97,7 @@ class Zonotope(ConvexSet):
             return inside  # in one dimension the interval test is exact
         if self.order <= 1:
             return inside & _on_segment(self, p)
-        certain_in, certain_out = _cheap_membership(self, p[todo])
+        certain_in, certain_out = cheap_membership(self, p[todo])
         inside[todo[certain_out]] = False
         todo = todo[~(certain_in | certain_out)]
         if todo.size == 0:
@@ -168,7 +168,7 @@ def _on_segment(z: Zonotope, p: np.ndarray) -> np.ndarray:
     return (np.abs(t) <= 1.0 + _REL_TOL) & np.all(np.abs(residual) <= _REL_TOL * 10 * scale, axis=1)
 
 
-def _cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Masks of points proved inside, and proved outside, without facets or LPs (the rest is undecided).
 
     Inside: the least-norm coordinates xi = G^+ (x - c) reproduce x and satisfy |xi|_inf <= 1.

@@ -105,7 +105,7 @@ def test_cheap_membership_certificates_agree_with_brute_force():
     z = random_zonotope(rng, 6, 40)
     lo, hi = z.bounds()
     pts = np.vstack([z.sample(300, rng), rng.uniform(lo, hi, size=(300, 6))])
-    proved_in, proved_out = zmod._cheap_membership(z, pts)
+    proved_in, proved_out = zmod.cheap_membership(z, pts)
     assert proved_in.sum() > 50 and proved_out.sum() > 50  # both certificates are exercised
     truth = np.array([lp_member(z, x) for x in pts])
     assert truth[proved_in].all() and not truth[proved_out].any()
@@ -183,6 +183,19 @@ def test_union_answers_for_the_union():
     assert not u.is_disjoint_from_box([0.9, 0.0], [1.8, 1.0])
     assert u.is_inside_box([0, 0], [3, 1]) and not u.is_inside_box([0, 0], [2.9, 1])
     assert u.contains_points(u.sample(500, np.random.default_rng(0))).all()
+
+
+def test_union_of_overlapping_high_order_pieces_matches_brute_force():
+    rng = np.random.default_rng(21)
+    base = random_zonotope(rng, 6, 30)  # LP path: far beyond FACET_LIMIT
+    centers = base.center + 0.3 * rng.normal(size=(4, 6)) * np.abs(base.generators).sum(axis=1)
+    gens = np.stack([base.generators * rng.uniform(0.6, 1.0, size=30) for _ in range(4)])
+    u = ZonotopeUnion(centers, gens)
+    lo, hi = u.bounds()
+    pts = np.vstack([u.sample(150, rng), rng.uniform(lo, hi, size=(150, 6))])
+    truth = np.array([any(lp_member(z, x) for z in u.pieces) for x in pts])
+    assert 50 < truth.sum() < len(pts) - 50
+    np.testing.assert_array_equal(u.contains_points(pts), truth)
 
 
 def test_factory_and_bad_input():
