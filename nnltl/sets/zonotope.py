@@ -189,7 +189,9 @@ def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
     """Exact membership by LP, min t s.t. G xi = x - c, |xi| <= t; inside iff t <= 1.
 
     One HiGHS model is built per call and re-solved for each point with only the equality bounds
-    changed (warm-started dual simplex), several times faster than a fresh LP per point.
+    changed (warm-started dual simplex), several times faster than a fresh LP per point. An LP
+    that ends neither optimal nor infeasible is re-solved from scratch once. If it still does,
+    the point counts as outside, so a validation reports it rather than hiding it.
     """
     import highspy
     import scipy.sparse as sp
@@ -212,9 +214,13 @@ def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
     solver.passModel(lp)
     eq_rows = np.arange(n, dtype=np.int32)
     out = np.zeros(len(points), dtype=bool)
+    decided = (highspy.HighsModelStatus.kOptimal, highspy.HighsModelStatus.kInfeasible)
     for k, d in enumerate(np.asarray(points, dtype=float) - z.center):
         solver.changeRowsBounds(n, eq_rows, d, d)
         solver.run()
+        if solver.getModelStatus() not in decided:  # once more from scratch, without the warm start
+            solver.clearSolver()
+            solver.run()
         out[k] = (solver.getModelStatus() == highspy.HighsModelStatus.kOptimal
                   and solver.getInfo().objective_function_value <= 1.0 + 1e-9)
     return out
