@@ -51,6 +51,8 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=500)
     parser.add_argument("--steps", type=int, default=18)
     args = parser.parse_args()
+    if args.samples < 1 or args.steps < 1:
+        parser.error("--samples and --steps must be >= 1")
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+experiment=case1", "tracking=none"])
     problem = build_problem(cfg)
@@ -67,6 +69,8 @@ def main() -> None:
                 proved_in, proved_out = zmod.cheap_membership(piece, pts)
                 pairs.append((piece, pts[~(proved_in | proved_out)]))
     count = sum(len(p) for _, p in pairs)
+    if count == 0:
+        parser.error("the cheap certificates decided every point: nothing for the LPs to measure (try more --samples)")
     tick = time.perf_counter()
     new = [zmod._lp_contains(z, p) for z, p in pairs]
     warm = time.perf_counter() - tick
