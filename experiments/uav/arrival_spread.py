@@ -14,7 +14,6 @@ step). Cases, regions and the system come from conf/train_eval.yaml, the expert 
 from __future__ import annotations
 
 import argparse
-import sys
 import json
 from pathlib import Path
 
@@ -24,11 +23,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from hydra import compose, initialize_config_dir
-from hydra.errors import HydraException
-from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.app import CONF_DIR
-from nnltl.errors import NNLTLError
+from nnltl.errors import run_command
 from nnltl.controllers import NNController
 from nnltl.stages import resolve_path
 from nnltl.systems import quadrotor
@@ -112,8 +109,4 @@ def plot(results: list[dict], out: Path) -> None:
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except (NNLTLError, HydraException, OmegaConfBaseException) as exc:  # bad input: one line, exit 2
-        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
-        sys.exit(2)
+    run_command(main)

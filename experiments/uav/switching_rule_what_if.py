@@ -21,17 +21,14 @@ Run: python experiments/uav/switching_rule_what_if.py [--samples K] [HYDRA_OVERR
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from dataclasses import dataclass
 
 import numpy as np
 from hydra import compose, initialize_config_dir
-from hydra.errors import HydraException
-from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.app import CONF_DIR
-from nnltl.errors import NNLTLError
+from nnltl.errors import run_command
 from nnltl.automaton import DFA, PrunedDFA, build_dfa
 from nnltl.orchestrator import Problem, build_problem
 from nnltl.sets import ConvexSet
@@ -122,8 +119,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except (NNLTLError, HydraException, OmegaConfBaseException) as exc:  # bad input: one line, exit 2
-        print(f"error: {str(exc).splitlines()[0]}", file=sys.stderr)
-        sys.exit(2)
+    run_command(main)

@@ -1,0 +1,23 @@
+"""Scripts answer bad input with one line and exit 2; bugs are not swallowed."""
+
+import pytest
+
+from nnltl.errors import ConfigError, run_command
+
+
+def test_bad_input_is_one_line_and_exit_2(capsys):
+    def main():
+        raise ConfigError("reach.budget must be >= 1\n(more detail)")
+
+    with pytest.raises(SystemExit) as exit_info:
+        run_command(main)
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err == "error: reach.budget must be >= 1\n"
+
+
+def test_a_bug_is_not_reported_as_bad_input():
+    def main():
+        raise ZeroDivisionError("a bug")
+
+    with pytest.raises(ZeroDivisionError):
+        run_command(main)
