@@ -113,7 +113,7 @@ def main() -> None:
     parser.add_argument("--samples", type=int, default=2000, help="Monte-Carlo samples per strategy found")
     parser.add_argument("overrides", nargs="*", help="Hydra overrides for every case, e.g. reach.budget=64")
     args = parser.parse_args()
-    print("| case | relaxed rule | strategy | edges | Monte-Carlo check | reach s | check s |\n|---|---|---|---|---|---|---|")
+    print("| case | relaxed rule | strategy | edges | Monte-Carlo check | edge checks s (reach included) | Monte-Carlo s |\n|---|---|---|---|---|---|---|")
     for name in EXPECTED:
         what_if(name, args.samples, args.overrides)
 
