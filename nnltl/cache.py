@@ -59,16 +59,22 @@ def code_fingerprint(module_name: str) -> str:
 class CachedReach(ReachBackend):
     """Wraps a backend; yields cached sets first and computes only the steps not cached yet."""
 
-    def __init__(self, inner: ReachBackend, directory: str | Path | None = None):
+    def __init__(self, inner: ReachBackend, directory: str | Path | None = None,
+                 shared: tuple[dict[str, list[ConvexSet]], dict[str, int]] | None = None):
         self.inner = inner
         self.name = inner.name
         self.input_types = inner.input_types
         self.directory = Path(directory) if directory else None
-        self.memory: dict[str, list[ConvexSet]] = {}
-        self.stats = {"hits": 0, "misses": 0, "disk_hits": 0, "corrupt": 0}
+        self.memory: dict[str, list[ConvexSet]] = shared[0] if shared else {}
+        self.stats = shared[1] if shared else {"hits": 0, "misses": 0, "disk_hits": 0, "corrupt": 0}
 
     def settings(self) -> dict:
         return self.inner.settings()
+
+    def refined(self) -> CachedReach | None:
+        """The inner backend's tighter copy, cached in the same memory, directory and counters."""
+        tighter = self.inner.refined()
+        return None if tighter is None else CachedReach(tighter, self.directory, (self.memory, self.stats))
 
     def check_input(self, initial_set: ConvexSet) -> None:
         self.inner.check_input(initial_set)

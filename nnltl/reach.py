@@ -31,6 +31,12 @@ class ReachBackend(ABC):
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
         """Yield R_1, R_2, ... for the closed loop started at absolute time t0."""
 
+    def refined(self) -> ReachBackend | None:
+        """A tighter configured copy of this backend (e.g. more pieces of the initial set), or None when
+        it has nothing tighter. The verifier retries an attempt with it when simulation shows the failure
+        is the sets' looseness."""
+        return None
+
     def settings(self) -> dict[str, Any]:
         """The settings that determine the sets (recorded in results and cache keys)."""
         return {}
