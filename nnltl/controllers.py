@@ -45,6 +45,10 @@ class NNController:
                 layers[-1] = (W, b, True)
         return layers
 
+    def nonfinite(self) -> str:
+        """'' when every weight and bias is finite, else which Linear layers hold NaN/Inf and how many."""
+        return nonfinite_summary(self.affine_layers())
+
     def fingerprint(self) -> str:
         """Content hash of the weights (for caches and records)."""
         import hashlib
@@ -67,16 +71,25 @@ class NNController:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"controller {name}: file not found: {path}")
+        controller = cls(name, cls._read_module(name, path))
+        bad = controller.nonfinite()
+        if bad:
+            raise ConfigError(f"controller {name}: {path} has non-finite weights or biases (NaN or Inf): {bad}")
+        return controller
+
+    @staticmethod
+    def _read_module(name: str, path: Path) -> nn.Sequential:
+        """The nn.Sequential stored in an .onnx, .pt or .pth file."""
         if path.suffix == ".onnx":
-            return cls(name, _sequential_from_onnx(path, name))
+            return _sequential_from_onnx(path, name)
         if path.suffix in (".pt", ".pth"):
             obj = torch.load(path, map_location="cpu", weights_only=False)
             if isinstance(obj, nn.Sequential):
-                return cls(name, obj)
+                return obj
             if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
                 module = relu_mlp(obj["sizes"])
                 module.load_state_dict(obj["state_dict"])
-                return cls(name, module)
+                return module
             raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
         raise ConfigError(f"controller {name}: unknown file type {path.suffix!r} (use .onnx, .pt or .pth)")
 
@@ -111,6 +124,16 @@ class NNController:
         model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)], producer_name="nnltl")
         onnx.checker.check_model(model)
         onnx.save(model, str(path))
+
+
+def nonfinite_summary(layers: list[tuple[np.ndarray, np.ndarray, bool]]) -> str:
+    """'' when every entry of every (W, b) is finite, else e.g. 'layer 1 (Linear 2 -> 8): 3 non-finite entries; ...'."""
+    parts = []
+    for k, (W, b, _) in enumerate(layers, start=1):
+        count = int(np.size(W) - np.isfinite(W).sum() + np.size(b) - np.isfinite(b).sum())
+        if count:
+            parts.append(f"layer {k} (Linear {W.shape[1]} -> {W.shape[0]}): {count} non-finite entr{'y' if count == 1 else 'ies'}")
+    return "; ".join(parts)
 
 
 def relu_mlp(sizes: list[int]) -> nn.Sequential:
