@@ -14,6 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnltl.controllers import NNController, nonfinite_summary
+from nnltl.reach import ReachFailure
+
 Layer = tuple[np.ndarray, np.ndarray, bool]
 # Outward slack of intermediate bounds (relative and absolute), so that a relaxation built from
 # bounds carrying float round-off still encloses the true pre-activations.
@@ -39,6 +42,21 @@ class AffineBounds:
         return lo, hi
 
 
+def require_finite(what: str, *arrays: np.ndarray) -> None:
+    """ReachFailure unless every entry is finite: a NaN passes no comparison (it would be taken for an
+    inactive ReLU, a closed-form extreme or a missing limit), so it must be refused before any."""
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise ReachFailure(f"{what} are not finite (NaN or Inf)")
+
+
+def require_finite_controller(controller: NNController) -> None:
+    """ReachFailure if a weight or bias of the controller is NaN or Inf (the loader refuses such files;
+    this covers controllers built in memory)."""
+    bad = nonfinite_summary(controller.affine_layers())
+    if bad:
+        raise ReachFailure(f"controller {controller.name} has non-finite weights or biases: {bad}")
+
+
 def clipped_layers(layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray) -> list[Layer]:
     """The network followed by clip(u, lo, hi) = hi - relu(hi - lo - relu(u - lo)) as two ReLU layers."""
     m = len(u_lo)
@@ -60,6 +78,7 @@ def finite_clip(u_lo: np.ndarray, u_hi: np.ndarray, raw_lo: np.ndarray, raw_hi: 
 
 def _relaxation(lo: np.ndarray, hi: np.ndarray, relu: bool, lower_slope: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(upper slope, upper intercept, lower slope) of relu on [lo, hi]; the lower intercept is 0."""
+    require_finite("CROWN pre-activation bounds", lo, hi)
     if not relu:
         one = np.ones_like(lo)
         return one, np.zeros_like(lo), one
@@ -129,6 +148,8 @@ def controller_bounds(
     layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray, inputs: tuple[np.ndarray, ...], lower_slope: str
 ) -> AffineBounds:
     """Affine bounds, in (xi, z), of clip(net(c + G xi + M z), u_lo, u_hi); inputs = (c, G, M, V)."""
+    if np.any(np.isnan(u_lo)) or np.any(np.isnan(u_hi)):  # an infinite limit is no limit; NaN is not one of those
+        raise ReachFailure("the input limits u_lo, u_hi contain NaN")
     if np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi)):
         return Crown(clipped_layers(layers, u_lo, u_hi), *inputs).output(lower_slope)
     raw = Crown(layers, *inputs)

@@ -7,9 +7,10 @@ from collections.abc import Iterator
 import numpy as np
 
 from nnltl.controllers import NNController
-from nnltl.reach import ReachBackend, ReachFailure
+from nnltl.reach import ReachBackend
 from nnltl.sets import Box, ConvexSet, Ellipsoid
 from nnltl.systems import LinearSystem
+from nnltl_plugins.reach.crown import require_finite, require_finite_controller
 
 
 def interval_network(layers: list[tuple[np.ndarray, np.ndarray, bool]], lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -42,6 +43,7 @@ class IntervalReach(ReachBackend):
 
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[Box]:
         self.check_input(initial_set)
+        require_finite_controller(controller)
         layers = controller.affine_layers()
         box = initial_set.bounding_box()
         t = t0
@@ -51,8 +53,7 @@ class IntervalReach(ReachBackend):
             A, B, c = system.matrices(t)
             mid = A @ box.center + B @ ((u_lo + u_hi) / 2) + c
             rad = np.abs(A) @ box.radius + np.abs(B) @ ((u_hi - u_lo) / 2)
-            if not (np.all(np.isfinite(mid)) and np.all(np.isfinite(rad))):
-                raise ReachFailure(f"interval bounds overflowed at step {t - t0 + 1}")
+            require_finite(f"interval bounds at step {t - t0 + 1}", mid, rad)
             box = Box(mid - rad, mid + rad).inflate(self.round_off_abs, self.round_off_rel)
             t += 1
             yield box

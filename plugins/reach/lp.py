@@ -23,7 +23,7 @@ from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUn
 from nnltl.sets.polytope import _enumerate_vertices, template_directions
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach import partition as part
-from nnltl_plugins.reach.crown import Layer
+from nnltl_plugins.reach.crown import Layer, require_finite_controller
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 
 PARTITIONS = ("none", "uniform", "adaptive")
@@ -87,6 +87,7 @@ class LPReach(ReachBackend):
     # ---- the lazy sequence of sets ------------------------------------------------------------
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
+        require_finite_controller(controller)
         n = system.n_states
         if self.max_generators < n:
             raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.max_generators}")

@@ -22,6 +22,7 @@ from nnltl.reach import ReachBackend, ReachFailure
 from nnltl.sets import Box, ConvexSet, Ellipsoid
 from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.systems import LinearSystem
+from nnltl_plugins.reach.crown import require_finite, require_finite_controller
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 
@@ -99,6 +100,7 @@ class SDPReach(ReachBackend):
     # ---- the step loop ----------------------------------------------------------------------
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
+        require_finite_controller(controller)
         key = (controller.fingerprint(), system.u_lo.tobytes(), system.u_hi.tobytes())
         if key not in self._networks:
             self._networks[key] = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
@@ -113,6 +115,7 @@ class SDPReach(ReachBackend):
             T = B @ reduced.control  # x+ = T z
             T[:, : net.n] += A
             T[:, -1] += c
+            require_finite(f"system matrices A, B, c at time {t}", T)
             T_sdp = T
             if self.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
                 y_hi = p_hi[reduced.free]

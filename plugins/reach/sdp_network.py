@@ -15,7 +15,8 @@ import numpy as np
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
-from nnltl_plugins.reach.crown import Crown
+from nnltl.reach import ReachFailure
+from nnltl_plugins.reach.crown import Crown, require_finite
 
 Layer = tuple[np.ndarray, np.ndarray, bool]
 # Outward slack of the interval pre-activation bounds (relative to |bound|, and absolute), so that
@@ -59,6 +60,8 @@ class LiftedNetwork:
 
     @classmethod
     def build(cls, controller: NNController, u_lo: np.ndarray, u_hi: np.ndarray) -> "LiftedNetwork":
+        if np.any(np.isnan(u_lo)) or np.any(np.isnan(u_hi)):  # an infinite limit needs no ReLU; NaN is no such limit
+            raise ReachFailure("the input limits u_lo, u_hi contain NaN")
         layers = merge_affine(controller.affine_layers())
         n = controller.in_dim
         relu_layers = layers if layers[-1][2] else layers[:-1]
@@ -116,6 +119,7 @@ class LiftedNetwork:
         so they leave z (Reach-SDP's I- and I+ sets). This also keeps the SDP well posed: a
         coordinate that is identically 0 has no strictly feasible moment matrix.
         """
+        require_finite("pre-activation bounds", p_lo, p_hi)  # a NaN bound is neither active nor unstable
         free = (p_lo < 0) & (p_hi > 0)
         N, n, D = self.n_neurons, self.n, self.dim
         D_red = n + int(free.sum()) + 1
@@ -156,7 +160,9 @@ class LiftedNetwork:
         p_lo = np.concatenate([p[0] for p in pieces] + [u_lo[self.clip_input] - self.clip_offset])
         p_hi = np.concatenate([p[1] for p in pieces] + [u_hi[self.clip_input] - self.clip_offset])
         slack = _BOUND_SLACK * (np.abs(p_lo) + np.abs(p_hi) + 1.0)
-        return p_lo - slack, p_hi + slack
+        p_lo, p_hi = p_lo - slack, p_hi + slack
+        require_finite(f"{method} pre-activation bounds", p_lo, p_hi)
+        return p_lo, p_hi
 
 
 def scaling_matrix(x_lo: np.ndarray, x_hi: np.ndarray, y_hi: np.ndarray) -> np.ndarray:
@@ -193,6 +199,7 @@ def _interval_layers(layers: list[Layer], lo: np.ndarray, hi: np.ndarray) -> lis
 
 def chord(p_lo: np.ndarray, p_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(sigma, tau) with relu(p) <= sigma p + tau on [p_lo, p_hi]: 0 if inactive, p if active, else the chord."""
+    require_finite("pre-activation bounds", p_lo, p_hi)
     unstable = (p_lo < 0) & (p_hi > 0)
     width = np.where(unstable, p_hi - p_lo, 1.0)
     sigma = np.where(unstable, p_hi / width, (p_lo >= 0).astype(float))

@@ -20,6 +20,7 @@ import cvxpy as cp
 import numpy as np
 
 from nnltl.reach import ReachFailure
+from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs
 
@@ -146,6 +147,7 @@ class StepSDP:
         self.T.value = T
         self._solve()
         A, b = self.A_E.value, self.b_E.value
+        require_finite("SDP ellipsoid parameters", A, b)
         G = A @ T
         G[:, -1] += b
         M = self._sym(self.F.value) - self.E + G.T @ G
@@ -181,8 +183,8 @@ class StepSDP:
     @staticmethod
     def _excess(M: np.ndarray) -> float:
         """A sound upper bound on max(0, lambda_max(M))."""
+        require_finite("SDP certificate matrix entries", M)  # eigvalsh sorts a NaN eigenvalue anywhere
         lam = float(np.linalg.eigvalsh(M)[-1])
         bound = lam + _EIG_MARGIN * max(1.0, float(np.linalg.norm(M)))
-        if not np.isfinite(bound):
-            raise ReachFailure("SDP certificate matrix is not finite")
+        require_finite("SDP certificate bound", np.array(bound))
         return max(bound, 0.0)

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.systems import LinearSystem
-from nnltl_plugins.reach.crown import Layer, controller_bounds
+from nnltl_plugins.reach.crown import Layer, controller_bounds, require_finite
 
 
 @dataclass
@@ -59,6 +59,7 @@ def step(
 ) -> ZonotopeBatch:
     """The batch one step later (sound: every successor of every point of Z_p lies in the new Z_p)."""
     A, B, c_sys = system.matrices(t)
+    require_finite(f"system matrices A, B, c at time {t}", A, B, c_sys)
     n, q = z.c.shape[1], z.G.shape[2]
     G_in = z.full_generators()
     bnd = controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope)
@@ -78,6 +79,7 @@ def step(
         + ((np.abs(A) @ np.abs(z.M) + np.abs(B) @ np.abs(L)) @ v_abs)[..., 0]
     )
     pad = np.abs(G_img[:, :, q:]).sum(-1) + r_abs + r_rel * magnitude  # old pad's image, boxed, plus round-off
+    require_finite(f"zonotope bounds at time {t + 1}", c_new, G_img, err, pad, M_new)
     return ZonotopeBatch(c_new, np.concatenate([G_img[:, :, :q], err], axis=2), pad, M_new, z.V)
 
 

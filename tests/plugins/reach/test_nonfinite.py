@@ -1,0 +1,100 @@
+"""Every backend refuses NaN/Inf (weights, system data, bounds) with ReachFailure, never a set."""
+
+import numpy as np
+import pytest
+import torch
+
+from nnltl.controllers import NNController
+from nnltl.reach import ReachFailure
+from nnltl.sets import Box, Ellipsoid
+from nnltl.systems import LinearSystem
+from nnltl_plugins.reach.crown import Crown, controller_bounds
+from nnltl_plugins.reach.interval import IntervalReach
+from nnltl_plugins.reach.lp import LPReach
+from nnltl_plugins.reach.sdp import SDPReach
+from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord
+from nnltl_plugins.reach.symbolic import ZonotopeBatch, step
+from tests.conftest import random_controller
+
+BACKENDS = {
+    "interval": IntervalReach,
+    "lp": LPReach,
+    "lp-adaptive-box": lambda: LPReach(partition="adaptive", output="box"),
+    "sdp": SDPReach,
+    "sdp-interval-unscaled": lambda: SDPReach(bounds="interval", scaling="none"),
+    "sdp-ellipsoid": lambda: SDPReach(output="ellipsoid"),
+}
+X0 = Box([0.5, 0.5], [1.0, 1.0])
+
+
+def planar() -> LinearSystem:
+    return LinearSystem.create(np.eye(2), 0.25 * np.eye(2), [-1, -1], [1, 1])
+
+
+def poisoned(rng, value: float, layer: int = 2) -> NNController:
+    """A 2-8-8-2 controller with one weight of Linear layer `layer` (1-based) set to value, built in memory."""
+    c = random_controller(rng, 2, 2, hidden=(8, 8))
+    linears = [m for m in c.module if isinstance(m, torch.nn.Linear)]
+    with torch.no_grad():
+        linears[layer - 1].weight[0, 0] = value
+    return c
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+@pytest.mark.parametrize("value, layer", [(np.nan, 2), (np.inf, 1), (-np.inf, 3)])
+def test_a_non_finite_controller_gives_reach_failure(rng, name, value, layer):
+    sets = BACKENDS[name]().reach(planar(), poisoned(rng, value, layer), X0)
+    with pytest.raises(ReachFailure, match=rf"controller xi1 has non-finite weights or biases: layer {layer} "):
+        next(sets)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_nan_in_the_dynamics_gives_reach_failure(rng, name):
+    system = LinearSystem.create(np.eye(2), 0.25 * np.eye(2), [-1, -1], [1, 1], c=[0.0, np.nan])
+    with pytest.raises(ReachFailure, match="not finite"):
+        next(BACKENDS[name]().reach(system, random_controller(rng, 2, 2), X0))
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_a_nan_input_limit_is_not_taken_for_no_limit(rng, name):
+    system = LinearSystem.create(np.eye(2), 0.25 * np.eye(2), [-1, np.nan], [1, 1])
+    with pytest.raises(ReachFailure, match="NaN|not finite"):
+        next(BACKENDS[name]().reach(system, random_controller(rng, 2, 2), X0))
+
+
+def test_sdp_neuron_classification_refuses_nan_bounds(rng):
+    """NaN bounds pass neither the active nor the unstable test: they must not be read as an inactive ReLU."""
+    net = LiftedNetwork.build(random_controller(rng, 2, 2, hidden=(4,)), -np.ones(2), np.ones(2))
+    p_lo, p_hi = -np.ones(net.n_neurons), np.ones(net.n_neurons)
+    p_lo[1] = np.nan
+    with pytest.raises(ReachFailure, match="pre-activation bounds are not finite"):
+        net.reduce(p_lo, p_hi)
+    with pytest.raises(ReachFailure, match="pre-activation bounds are not finite"):
+        chord(p_lo, p_hi)
+
+
+@pytest.mark.parametrize("method", ["interval", "lp"])
+def test_sdp_pre_activation_bounds_of_a_nan_network_are_refused(rng, method):
+    net = LiftedNetwork.build(poisoned(rng, np.nan), -np.ones(2), np.ones(2))
+    with pytest.raises(ReachFailure, match="not finite"):
+        net.neuron_bounds(X0.lo, X0.hi, method)
+
+
+def test_crown_and_the_zonotope_step_refuse_a_nan_network(rng):
+    layers = poisoned(rng, np.nan, layer=1).affine_layers()
+    inputs = (X0.center[None], np.diag(X0.radius)[None], np.zeros((1, 2, 0)), np.zeros((1, 1, 0)))
+    with pytest.raises(ReachFailure, match="CROWN pre-activation bounds are not finite"):
+        Crown(layers, *inputs).add_layer_bounds()
+    with pytest.raises(ReachFailure, match="CROWN pre-activation bounds are not finite"):
+        controller_bounds(layers, -np.ones(2), np.ones(2), inputs, "parallel")
+    with pytest.raises(ReachFailure, match="not finite"):
+        step(ZonotopeBatch.zonotopes(*inputs[:2]), layers, planar(), 0, "parallel", (0.0, 0.0))
+
+
+def test_an_ellipsoid_input_with_a_nan_controller_gives_reach_failure(rng):
+    x0 = Ellipsoid([0.75, 0.75], 0.05 * np.eye(2))
+    for make in BACKENDS.values():
+        backend = make()
+        if isinstance(x0, backend.input_types):
+            with pytest.raises(ReachFailure, match="non-finite"):
+                next(backend.reach(planar(), poisoned(rng, np.nan), x0))
