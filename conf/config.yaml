@@ -14,13 +14,15 @@ seed: 0              # seeds the search's random choices and the validation samp
 horizon_cap: 50      # largest horizon H tried on one DFA edge before goal_not_reached
 progress_s: 10       # a reach computation still running logs its step this often (seconds); every attempt logs its outcome
 debug: false         # true: show full tracebacks instead of one-line errors
+verify:
+  rule: settle       # edge rule: settle (early entry into the goal allowed if it stays there; default) | strict (the paper's: R_t in the stay set until R_H is inside the goal)
 validation:
   samples: 10000     # initial states simulated after every verified verdict (boundary points included)
 cache:
   enabled: true      # identical reach computations (controller, initial set, backend settings) are done once per run
   dir: null          # a directory (e.g. outputs/reach_cache): also keep reach sets on disk across runs and sweep jobs
 counterexample:
-  samples: 2000      # initial states simulated per failed edge to find a real violation (0: off)
+  samples: 2000      # initial states simulated per failed edge: a real violation, no common switching time, or loose sets (then the backend is refined and the edge retried); 0: off
 plots:
   enabled: true      # reach sets per attempted edge and the DFA, under <run dir>/plots
   max_edges: 30      # plot at most this many attempts

@@ -12,13 +12,14 @@ from omegaconf import DictConfig, OmegaConf
 
 from nnltl.automaton import DFA, DFABuilder, PrunedDFA, build_dfa
 from nnltl.cache import CachedReach
-from nnltl.controllers import NNController
-from nnltl.counterexample import find_counterexample, verified_prefix
+from nnltl.counterexample import SubtaskSimulator
+from nnltl.edge_rule import EdgeRule
 from nnltl.errors import ConfigError, SpecError
+from nnltl.problem import Problem
 from nnltl.reach import ReachBackend
-from nnltl.regions import Labeller, make_labeller
+from nnltl.regions import make_labeller
 from nnltl.search import SearchStrategy
-from nnltl.sets import ConvexSet, make_set
+from nnltl.sets import make_set
 from nnltl.stages import instantiate_stage, load_controllers, resolve_path
 from nnltl.systems import LinearSystem, check_compatible
 from nnltl.validation import ValidationReport, validate
@@ -26,18 +27,6 @@ from nnltl.verdict import SearchOutcome
 from nnltl.verify import EdgeVerifier
 
 log = logging.getLogger(__name__)
-
-
-@dataclass
-class Problem:
-    """Everything the search needs, built from the config."""
-
-    system: LinearSystem
-    controllers: dict[str, NNController]
-    labeller: Labeller
-    initial_set: ConvexSet
-    formula: str
-    controller_of: dict[str, str]
 
 
 @dataclass
@@ -84,7 +73,7 @@ def build_problem(cfg: DictConfig) -> Problem:
 
 
 # Run-level numeric settings: key -> (type, smallest allowed value).
-_NUMBERS = {"seed": (int, None), "horizon_cap": (int, 1), "progress_s": (float, 0.0),
+_NUMBERS = {"seed": (int, 0), "horizon_cap": (int, 1), "progress_s": (float, 0.0),
             "validation.samples": (int, 0), "counterexample.samples": (int, 0)}
 
 
@@ -125,47 +114,34 @@ def run(cfg: DictConfig) -> RunResult:
     log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, search starts in state %s",
              len(dfa.states), len(pruned.edges), len(pruned.pruned_edges), sorted(first_symbol) or "{}", root)
 
-    verifier = EdgeVerifier(problem.system, problem.controllers, problem.labeller, pruned, backend,
-                            int(cfg.horizon_cap), problem.controller_of, float(cfg.progress_s))
+    rule = edge_rule(cfg)
+    counterexample_rng, validation_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg.seed)).spawn(2))
+    samples = int(cfg.counterexample.samples)
+    simulator = SubtaskSimulator(problem, dfa, samples, counterexample_rng, rule) if samples > 0 else None
+    verifier = EdgeVerifier(problem, pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s))
     tick = time.perf_counter()
     outcome = search.search(root, problem.initial_set, pruned, verifier)
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = verifier.reach_seconds
 
-    tick = time.perf_counter()
-    search_counterexamples(cfg, problem, dfa, pruned, verifier)
-    timings["counterexamples"] = time.perf_counter() - tick
-
     report = None
     if outcome.verified:
         tick = time.perf_counter()
-        rng = np.random.default_rng(int(cfg.seed))
         report = validate(problem.system, problem.controllers, problem.labeller, dfa, problem.initial_set,
-                          outcome.strategy, int(cfg.validation.samples), rng)
+                          outcome.strategy, int(cfg.validation.samples), validation_rng)
         timings["validation"] = time.perf_counter() - tick
         if not report.clean:
             log.error("VALIDATION FAILED: %s contradicts the verified verdict; this is a soundness bug", report.to_dict())
     return RunResult(problem, dfa, pruned, root, verifier, outcome, report, timings)
 
 
-def search_counterexamples(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, verifier: EdgeVerifier) -> None:
-    """Attach to every failed attempt a simulated trajectory that breaks its sub-task, if one is found.
-
-    Solver failures are searched too: the simulation does not need the sets, and it tells whether the
-    sub-task really fails where the backend could not decide."""
-    samples = int(cfg.counterexample.samples)
-    if samples <= 0:
-        return
-    rng = np.random.default_rng(int(cfg.seed) + 1)
-    for attempt in verifier.attempts:
-        if attempt.verified:
-            continue
-        prefix = verified_prefix(attempt, verifier.attempts, problem.initial_set)
-        if prefix is None:
-            continue
-        cap = verifier.horizon_cap if pruned.has_self_loop(attempt.src) else 1
-        attempt.counterexample = find_counterexample(problem.system, problem.controllers, problem.labeller, dfa,
-                                                     problem.initial_set, prefix, attempt, cap, samples, rng)
+def edge_rule(cfg: DictConfig) -> EdgeRule:
+    """verify.rule as an EdgeRule, else a one-line ConfigError."""
+    value = OmegaConf.select(cfg, "verify.rule", default=EdgeRule.SETTLE.value)
+    try:
+        return EdgeRule(value)
+    except ValueError:
+        raise ConfigError(f"verify.rule must be one of {', '.join(r.value for r in EdgeRule)}, got {value!r}") from None
 
 
 def run_summary(result: RunResult, extra: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -173,12 +149,14 @@ def run_summary(result: RunResult, extra: dict[str, Any] | None = None) -> dict[
     from nnltl.results import versions
 
     strategy = [
-        {"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0}
+        {"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0,
+         **({"refinement": a.refinement} if a.refinement else {})}
         for a in result.outcome.strategy
     ]
     out: dict[str, Any] = {
         "verdict": result.verdict,
         "formula": result.problem.formula,
+        "edge_rule": result.verifier.rule.value,
         "strategy": strategy,
         "total_horizon": sum(s["horizon"] for s in strategy),
         "dfa_path": [result.root] + [s["to"] for s in strategy],

@@ -37,30 +37,43 @@ def write_result(run_dir: Path, summary: dict[str, Any]) -> Path:
 
 
 def no_counterexample_reason(attempt: dict[str, Any]) -> str:
-    """Why a failed attempt without a counterexample failed: a limit of the rule, the solver or loose sets."""
+    """Why a failed attempt without a real counterexample failed: no common switching time, the solver or loose sets."""
     cex = attempt["counterexample"]
-    if cex.get("one_switching_time_possible") is False:
-        steps = cex["goal_steps"]
-        return (f"all satisfy the sub-task, but they reach the goal at steps {steps['first']}..{steps['last']}: no single switching "
-                "time H fits them, so not even the exact reach sets can verify this edge (DESIGN.md §1: one switching time per edge)")
-    return "the backend could not decide" if attempt["outcome"] == "solver_failed" else "the reach sets may be too loose"
+    if cex.get("explanation") == "no_common_switching_time":
+        late, early = cex["latest_arrival"], cex["earliest_departure"]
+        return (f"every one satisfies the sub-task at some step, but no single switching time H suits them all (rule "
+                f"{cex['rule']}): x0 = {_rounded(late['x0'])} arrives only at step {late['arrives']}, while x0 = "
+                f"{_rounded(early['x0'])} arrives at step {early['arrives']} and stays only until step {early['stays_until']}; "
+                "not even the exact reach sets can verify this edge")
+    if attempt["outcome"] == "solver_failed":
+        return "the backend could not decide"
+    steps = cex.get("switching_steps")
+    where = f" (every one satisfies it with H in {steps['first']}..{steps['last']})" if steps else ""
+    return f"the reach sets are too loose{where}" + (f"; {cex['refinement']}" if cex.get("refinement") else "")
+
+
+def _rounded(x: list[float]) -> list[float]:
+    return [round(v, 3) for v in x]
 
 
 def format_summary(summary: dict[str, Any]) -> str:
     """A few readable lines: verdict, strategy, failed attempts, validation, time."""
-    lines = [f"verdict: {summary['verdict'].upper()}  ({summary.get('formula', '')})"]
+    rule = f", edge rule {summary['edge_rule']}" if summary.get("edge_rule") else ""
+    lines = [f"verdict: {summary['verdict'].upper()}  ({summary.get('formula', '')}{rule})"]
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
     if summary.get("strategy"):
-        steps = ", ".join(f"{s['controller']} x{s['horizon']} ({s['from']}->{s['to']})" for s in summary["strategy"])
+        steps = ", ".join(f"{s['controller']} x{s['horizon']} ({s['from']}->{s['to']})" + (f" with {s['refinement']['settings']}" if s.get("refinement") else "")
+                          for s in summary["strategy"])
         lines.append(f"strategy: {steps}; total horizon {summary['total_horizon']}")
     for a in summary.get("attempts", []):
         if a["outcome"] != "verified":
-            lines.append(f"  {a['from']}->{a['to']} with {a['controller']}: {a['outcome']} at step {a['step']}: {a['detail']}")
+            retry = f" (refined: {a['refinement']['settings']})" if a.get("refinement") else ""
+            lines.append(f"  {a['from']}->{a['to']} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}: {a['detail']}")
             cex = a.get("counterexample")
             if cex and cex["found"]:
                 lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
-                             f"trajectories break it, e.g. from x0 = {[round(v, 3) for v in cex['x0']]} ({cex['kind']} at step {cex['step']}"
+                             f"trajectories break it, e.g. from x0 = {_rounded(cex['x0'])} ({cex['kind']} at step {cex['step']}"
                              + (", outside the workspace)" if cex.get("outside_workspace") else ")"))
             elif cex:
                 lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")

@@ -35,6 +35,7 @@ class Attempt:
     t0: int
     sets: list[ConvexSet] = field(default_factory=list)
     counterexample: dict[str, Any] | None = None
+    refinement: dict[str, Any] | None = None  # a retry with a tighter backend: {"level": k, "settings": the changed ones}
 
     @property
     def verified(self) -> bool:
@@ -60,6 +61,8 @@ class Attempt:
             "reach_seconds": round(self.reach_seconds, 6),
             "t0": self.t0,
         }
+        if self.refinement is not None:
+            out["refinement"] = self.refinement
         if self.counterexample is not None:
             out["counterexample"] = self.counterexample
         return out

@@ -1,9 +1,13 @@
-"""The edge verifier shared by every search strategy (DESIGN.md section 1).
+"""The edge verifier shared by every search strategy.
 
-For a DFA edge q -> q' (q' != q): stay set S = X_{q->q} within the workspace, goal G = X_{q->q'}.
-The edge is verified from X^0_q with controller xi and horizon H >= 1 when R_t is inside S for
-1 <= t < H and R_H is inside G (H = 1 when q has no self-loop). R_0 = X^0_q is not checked: its
-symbol was already consumed.
+For a DFA edge q -> q' (q' != q) the verifier pulls R_1, R_2, ... of one controller from the
+reach backend and applies the configured edge rule (nnltl.edge_rule: `settle` by default, the
+paper's `strict`) until the edge is verified with a horizon H or a step breaks the rule. R_0 = X^0_q
+is not checked: its symbol was already consumed. A failed attempt is simulated (when a
+SubtaskSimulator is given): a real failure gets its counterexample; when every sampled trajectory
+satisfies the rule with a common switching step, the failure is the reach sets' looseness and the
+attempt is retried with the backend's tighter setting (ReachBackend.refined()), each retry an
+attempt on record.
 """
 
 from __future__ import annotations
@@ -14,11 +18,12 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 
 from nnltl.automaton import PrunedDFA
-from nnltl.controllers import NNController
+from nnltl.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
+from nnltl.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision
+from nnltl.problem import Problem
 from nnltl.reach import ReachBackend, ReachFailure
-from nnltl.regions import Labeller, Relation, Symbol
+from nnltl.regions import Relation, Symbol
 from nnltl.sets import ConvexSet
-from nnltl.systems import LinearSystem
 from nnltl.verdict import Attempt, Outcome
 
 log = logging.getLogger(__name__)
@@ -31,26 +36,27 @@ def default_controller_name(region: str) -> str:
 
 
 class EdgeVerifier:
-    """Checks DFA edges with reach sets; records every attempt in `attempts`."""
+    """Checks DFA edges with reach sets; records every attempt (retries included) in `attempts`."""
 
     def __init__(
         self,
-        system: LinearSystem,
-        controllers: Mapping[str, NNController],
-        labeller: Labeller,
+        problem: Problem,
         pruned: PrunedDFA,
         backend: ReachBackend,
         horizon_cap: int,
-        controller_of: Mapping[str, str] | None = None,
+        rule: EdgeRule = EdgeRule.SETTLE,
+        simulator: SubtaskSimulator | None = None,
         progress_s: float = 10.0,
     ):
-        self.system = system
-        self.controllers = dict(controllers)
-        self.labeller = labeller
+        self.problem = problem
+        self.controllers = problem.controllers
+        self.labeller = problem.labeller
         self.pruned = pruned
         self.backend = backend
         self.horizon_cap = int(horizon_cap)
-        self.controller_of = {r: (controller_of or {}).get(r, default_controller_name(r)) for r in labeller.names}
+        self.rule = EdgeRule(rule)
+        self.simulator = simulator
+        self.controller_of = {r: problem.controller_of.get(r, default_controller_name(r)) for r in self.labeller.names}
         self.progress_s = float(progress_s)  # an attempt still running logs its step this often
         self.attempts: list[Attempt] = []
         self.reach_calls = 0
@@ -64,6 +70,10 @@ class EdgeVerifier:
         wanted = {self.controller_of[r] for r in regions}
         return [name for name in self.controllers if name in wanted]
 
+    def cap(self, src: str) -> int:
+        """The largest horizon tried on an edge out of src: 1 without a self-loop (R_1 must be in the goal)."""
+        return self.horizon_cap if self.pruned.has_self_loop(src) else 1
+
     # ---- one edge ---------------------------------------------------------------------------
     def verify_edge(self, src: str, dst: str, initial_set: ConvexSet, t0: int = 0) -> Attempt | None:
         """Try the candidate controllers in order; the first verified attempt, or None."""
@@ -74,38 +84,68 @@ class EdgeVerifier:
         return None
 
     def attempt(self, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int = 0) -> Attempt:
-        """Reach sets of `controller` from `initial_set`, checked against the edge's stay and goal sets."""
+        """The edge with `controller` from `initial_set`, refined while simulation shows the sets are only loose.
+
+        Returns the last attempt (verified, or the failure that stands)."""
+        backend, level, base = self.backend, 0, {}
+        while True:
+            attempt = self._check(backend, src, dst, controller, initial_set, t0)
+            if level:
+                attempt.refinement = {"level": level, "settings": _changed(base, backend.settings())}
+            if attempt.verified or self.simulator is None:
+                return attempt
+            prefix = verified_prefix(attempt, self.attempts, self.problem.initial_set)
+            if prefix is None:
+                return attempt
+            attempt.counterexample = self.simulator.check(attempt, prefix, self.cap(src))
+            if attempt.counterexample.get("explanation") != LOOSE_SETS:
+                return attempt
+            tighter = backend.refined()
+            if tighter is None:
+                attempt.counterexample["refinement"] = f"backend {backend.name} has nothing tighter"
+                return attempt
+            base = base or backend.settings()
+            backend, level = tighter, level + 1
+            log.info("edge %s -> %s with %s: every simulated trajectory satisfies it, so the sets are loose: retrying with %s",
+                     src, dst, controller, _changed(base, backend.settings()))
+
+    def _check(self, backend: ReachBackend, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int) -> Attempt:
+        """One reach computation checked by the edge rule."""
         start = time.perf_counter()
-        goal = self.pruned.guard(src, dst)
-        stay = self.pruned.guard(src, src)
-        cap = self.horizon_cap if stay else 1
+        sets_ = EdgeSets(self.pruned.guard(src, src), self.pruned.guard(src, dst), self.pruned.guard(dst, dst))
+        rule = EdgeRuleCheck(self.rule, sets_)
+        cap = self.cap(src)
         sets: list[ConvexSet] = []
         clock = [0.0]
-        outcome, step = Outcome.GOAL_NOT_REACHED, cap
-        detail = ""
+        outcome, step, detail = Outcome.GOAL_NOT_REACHED, cap, ""
         try:
-            for t, R in self._stream(controller, initial_set, t0, cap, clock, f"edge {src} -> {dst} with {controller}"):
+            for t, R in self._stream(backend, controller, initial_set, t0, cap, clock, f"edge {src} -> {dst} with {controller}"):
                 sets.append(R)
                 relations = self.labeller.relations(R)
                 symbols = self.labeller.possible_symbols(R, relations)
                 in_ws = self.labeller.inside_workspace(R)
-                if in_ws and symbols and symbols <= goal:
-                    outcome, step, detail = Outcome.VERIFIED, t, f"R_{t} inside the goal {describe(goal)}"
+                decision = rule.step(t, symbols, in_ws)
+                if decision.verified:
+                    entered = rule.first_goal_step
+                    outcome, step = Outcome.VERIFIED, t
+                    detail = f"R_{t} inside the goal {describe(sets_.goal)}" + (
+                        f" (R_{entered} first may enter it; settled by step {t})" if entered is not None else "")
                     break
-                if in_ws and symbols and symbols <= stay:
+                if not decision.forbidden:
                     continue
-                touches = self._touches(relations, in_ws, symbols, stay, goal)
-                if not stay:
-                    outcome, step = Outcome.GOAL_NOT_REACHED, t
-                    detail = f"no self-loop at {src}: R_1 must lie inside the goal {describe(goal)}; " + touches
+                step = t
+                why = self._forbidden(t, decision, relations, in_ws, symbols, src, dst)
+                if not sets_.stay:
+                    outcome = Outcome.GOAL_NOT_REACHED
+                    detail = f"no self-loop at {src}: R_1 must lie inside the goal {describe(sets_.goal)}; " + why
                 else:
-                    outcome, step = Outcome.ENTERS_FORBIDDEN, t
-                    detail = f"R_{t} is neither inside the stay set {describe(stay)} nor inside the goal {describe(goal)}: " + touches
+                    outcome = Outcome.ENTERS_FORBIDDEN
+                    detail = why
                 break
             else:
-                detail = f"no R_t (t <= {cap}) inside the goal {describe(goal)}; R_{cap} = {sets[-1]!r}"
+                detail = f"no R_t (t <= {cap}) inside the goal {describe(sets_.goal)}; R_{cap} = {sets[-1]!r}"
         except ReachFailure as exc:
-            outcome, step, detail = Outcome.SOLVER_FAILED, len(sets) + 1, f"backend {self.backend.name} failed at step {len(sets) + 1}: {exc}"
+            outcome, step, detail = Outcome.SOLVER_FAILED, len(sets) + 1, f"backend {backend.name} failed at step {len(sets) + 1}: {exc}"
         return self._record(src, dst, controller, outcome, step, detail, start, clock[0], initial_set, t0, sets)
 
     def dwell(self, state: str, controller: str, initial_set: ConvexSet, t0: int, max_steps: int) -> Attempt:
@@ -119,7 +159,7 @@ class EdgeVerifier:
         clock = [0.0]
         outcome, detail = Outcome.VERIFIED, ""
         try:
-            for t, R in self._stream(controller, initial_set, t0, max_steps if stay else 0, clock,
+            for t, R in self._stream(self.backend, controller, initial_set, t0, max_steps if stay else 0, clock,
                                      f"dwell in {state} with {controller}"):
                 relations = self.labeller.relations(R)
                 symbols = self.labeller.possible_symbols(R, relations)
@@ -127,7 +167,7 @@ class EdgeVerifier:
                 if in_ws and symbols and symbols <= stay:
                     sets.append(R)
                     continue
-                detail = f"leaves the stay set at step {t}: " + self._touches(relations, in_ws, symbols, stay, frozenset())
+                detail = f"leaves the stay set at step {t}: " + self._touches(relations, in_ws, symbols - stay)
                 break
         except ReachFailure as exc:
             outcome, detail = Outcome.SOLVER_FAILED, f"backend {self.backend.name} failed at step {len(sets) + 1}: {exc}"
@@ -136,11 +176,11 @@ class EdgeVerifier:
         detail = f"R_1..R_{len(sets)} inside the stay set {describe(stay)}" + (f"; {detail}" if detail else "")
         return self._record(state, state, controller, outcome, len(sets) if sets else 1, detail, start, clock[0], initial_set, t0, sets)
 
-    def _stream(self, controller: str, initial_set: ConvexSet, t0: int, cap: int, clock: list[float],
+    def _stream(self, backend: ReachBackend, controller: str, initial_set: ConvexSet, t0: int, cap: int, clock: list[float],
                 what: str) -> Iterator[tuple[int, ConvexSet]]:
         """(t, R_t) for t = 1..cap from the backend; reach time accumulates in clock[0]; slow runs log progress."""
         self.reach_calls += 1
-        iterator = self.backend.reach(self.system, self.controllers[controller], initial_set, t0)
+        iterator = backend.reach(self.problem.system, self.controllers[controller], initial_set, t0)
         start = last_report = time.perf_counter()
         try:
             for t in range(1, cap + 1):
@@ -153,7 +193,7 @@ class EdgeVerifier:
                     clock[0] += time.perf_counter() - tick
                 now = time.perf_counter()
                 if now - last_report >= self.progress_s:
-                    log.info("%s: R_%d of at most %d after %.0f s (%s)", what, t, cap, now - start, self.backend.name)
+                    log.info("%s: R_%d of at most %d after %.0f s (%s)", what, t, cap, now - start, backend.name)
                     last_report = now
                 yield t, R
         finally:
@@ -170,21 +210,41 @@ class EdgeVerifier:
                  outcome.value, step, attempt.seconds)
         return attempt
 
-    def _touches(self, relations: Mapping[str, Relation], in_ws: bool, symbols: set[Symbol],
-                 stay: frozenset[Symbol], goal: frozenset[Symbol]) -> str:
-        bad = {s for s in symbols if s not in stay and s not in goal}
+    def _forbidden(self, t: int, decision: StepDecision, relations: Mapping[str, Relation], in_ws: bool,
+                   symbols: set[Symbol], src: str, dst: str) -> str:
+        """Why R_t breaks the rule: the symbols it may read, the step and the DFA state each would leave."""
+        parts = []
+        if decision.leaves_source:
+            parts.append(f"R_{t} may read {describe(decision.leaves_source)}, which moves the DFA out of {src}: "
+                         + self._touches(relations, True, decision.leaves_source))
+        if decision.leaves_target:
+            parts.append(f"R_{t} may read {describe(decision.leaves_target)} after an early entry into {dst}, "
+                         f"which moves the DFA out of {dst}")
+        if decision.partly_in_goal and self.rule is EdgeRule.STRICT:
+            parts.append(f"R_{t} is only partly inside the goal")
+        if not in_ws:
+            parts.append(f"R_{t} leaves the workspace")
+        if not symbols:
+            parts.append(f"R_{t} has no feasible symbol")
+        return "; ".join(parts)
+
+    @staticmethod
+    def _touches(relations: Mapping[str, Relation], in_ws: bool, bad: set[Symbol] | frozenset[Symbol]) -> str:
+        """The regions of the bad symbols ('(inside)' when the set surely is), or what else is wrong."""
         touched = sorted({a for s in bad for a in s})
         parts = []
         if touched:
-            inside = [a for a in touched if relations[a] is Relation.INSIDE]
-            parts.append("touches " + ", ".join(f"{a} (inside)" if a in inside else a for a in touched))
-        if any(s in goal for s in symbols) and not symbols <= goal:
-            parts.append("is only partly inside the goal")
-        if not in_ws:
-            parts.append("leaves the workspace")
+            parts.append("touches " + ", ".join(f"{a} (inside)" if relations[a] is Relation.INSIDE else a for a in touched))
         if frozenset() in bad:
             parts.append("may be outside every region, which this edge forbids")
+        if not in_ws:
+            parts.append("leaves the workspace")
         return "; ".join(parts) or "no feasible symbol"
+
+
+def _changed(base: Mapping[str, object], now: Mapping[str, object]) -> dict[str, object]:
+    """The settings of `now` that differ from `base`."""
+    return {k: v for k, v in now.items() if base.get(k) != v}
 
 
 def describe(symbols: Sequence[Symbol] | frozenset[Symbol]) -> str:

@@ -1,11 +1,9 @@
-"""UAV case studies I-III (issue 4) in-process with the shipped controllers and the default backend."""
+"""UAV case studies I-III in-process with the shipped controllers and the default backend and edge rule."""
 
-import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
 from nnltl.app import CONF_DIR, execute
-from nnltl.orchestrator import build_problem
 
 
 def case(name: str, *overrides: str):
@@ -24,22 +22,16 @@ def results(tmp_path_factory):
     return out
 
 
-def test_case_iii_enters_l2_before_l1_with_a_real_counterexample(results):
-    s = results["case3"]
-    assert s["verdict"] == "not_verified"
-    first = s["attempts"][0]
-    assert first["controller"] == "xi1" and first["outcome"] == "enters_forbidden" and "l2" in first["detail"]
-    cex = first["counterexample"]
-    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l2"]
+def clean(validation: dict) -> bool:
+    return validation["samples"] == 10_000 and validation["rejected_words"] == validation["outside_reach_sets"] == validation["left_workspace"] == 0
 
 
-def test_case_ii_tries_the_poor_xi1_first_and_it_really_fails(results):
-    s = results["case2"]
-    first = s["attempts"][0]
-    assert first["controller"] == "xi1" and first["outcome"] != "verified"
-    cex = first["counterexample"]  # it flies down through the workspace's floor (z = -1) without reaching l1
-    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["outside_workspace"] and cex["left_workspace"] == cex["samples"]
-    assert [a["controller"] for a in s["attempts"]] == ["xi1", "xi2"]
+def test_case_i_is_verified_with_xi2_then_xi1_and_validated(results):
+    s = results["case1"]
+    assert s["verdict"] == "verified" and s["edge_rule"] == "settle"
+    assert [step["controller"] for step in s["strategy"]] == ["xi2", "xi1"]
+    assert all(step["horizon"] >= 1 for step in s["strategy"]) and s["total_horizon"] == sum(step["horizon"] for step in s["strategy"])
+    assert clean(s["validation"])
 
 
 def test_case_i_visiting_l1_first_really_crosses_l2(results):
@@ -48,23 +40,41 @@ def test_case_i_visiting_l1_first_really_crosses_l2(results):
     assert via_l1 and via_l1[0]["outcome"] == "enters_forbidden" and via_l1[0]["counterexample"]["found"]
 
 
-@pytest.mark.parametrize("name, controller, goal", [("case1", "xi2", "l2"), ("case2", "xi2", "l2")])
-def test_true_trajectories_enter_the_goal_at_different_steps(results, name, controller, goal):
-    """Why cases I and II are not verified: with one common switching time (DESIGN.md section 1) the
-    edge needs every R_t, t < H, outside the goal and R_H inside it; simulated trajectories enter
-    the goal over several steps, so no sound backend can verify the edge for this X0."""
-    problem = build_problem(case(name))
-    x0 = problem.initial_set.sample(2000, np.random.default_rng(0))
-    traj = problem.system.simulate(problem.controllers[controller], x0, 60)
-    region = problem.labeller.region(goal)
-    inside = np.array([region.contains_points(traj[t]).mean() for t in range(61)])
-    partial = np.flatnonzero((inside > 0) & (inside < 1))
-    assert len(partial) >= 3  # several steps with some, but not all, trajectories inside the goal
-    edge = [a for a in results[name]["attempts"] if a["controller"] == controller][0]
-    assert results[name]["verdict"] == "not_verified" and edge["outcome"] == "enters_forbidden"
-    assert "only partly inside the goal" in edge["detail"]
-    cex = edge["counterexample"]  # the run itself says so: no violation, but no common switching step
-    assert not cex["found"] and not cex["one_switching_time_possible"] and cex["goal_steps"]["last"] - cex["goal_steps"]["first"] >= 3
+def test_case_ii_tries_the_poor_xi1_first_then_verifies_with_xi2(results):
+    s = results["case2"]
+    first = s["attempts"][0]
+    assert first["controller"] == "xi1" and first["outcome"] != "verified"
+    cex = first["counterexample"]  # it flies down through the workspace's floor (z = -1) without reaching l1
+    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["outside_workspace"] and cex["left_workspace"] == cex["samples"]
+    assert s["verdict"] == "verified" and [step["controller"] for step in s["strategy"]] == ["xi2"]
+    assert clean(s["validation"])
+
+
+def test_case_ii_retries_xi2_with_more_pieces_after_simulation_shows_the_sets_are_loose(results):
+    xi2 = [a for a in results["case2"]["attempts"] if a["controller"] == "xi2"]
+    assert xi2[0]["outcome"] != "verified" and xi2[0]["counterexample"]["explanation"] == "loose_sets"
+    assert xi2[-1]["outcome"] == "verified" and xi2[-1]["refinement"]["settings"]["budget"] > 16
+    assert all(a["refinement"]["level"] == k for k, a in enumerate(xi2[1:], start=1))
+
+
+def test_case_iii_enters_l2_before_l1_with_a_real_counterexample(results):
+    s = results["case3"]
+    assert s["verdict"] == "not_verified"
+    first = s["attempts"][0]
+    assert first["controller"] == "xi1" and first["outcome"] == "enters_forbidden" and "l2" in first["detail"]
+    cex = first["counterexample"]
+    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l2"] and cex["explanation"] == "real_failure"
+
+
+def test_case_i_under_the_strict_rule_has_no_common_switching_time(tmp_path):
+    """The paper's rule needs every trajectory to enter l2 at one step; from case I's X0 they enter over several."""
+    code, s = execute(case("case1", "verify.rule=strict"), tmp_path)
+    assert code == 0 and s["verdict"] == "not_verified" and s["edge_rule"] == "strict"
+    edge = [a for a in s["attempts"] if a["controller"] == "xi2"][0]
+    assert edge["outcome"] == "enters_forbidden" and "only partly inside the goal" in edge["detail"]
+    cex = edge["counterexample"]
+    assert not cex["found"] and cex["explanation"] == "no_common_switching_time"
+    assert cex["goal_steps"]["last"] - cex["goal_steps"]["first"] >= 3
 
 
 class GivesUpReach:
@@ -79,6 +89,9 @@ class GivesUpReach:
 
     def settings(self) -> dict:
         return {}
+
+    def refined(self):
+        return None
 
     def check_input(self, initial_set) -> None:
         self.inner.check_input(initial_set)

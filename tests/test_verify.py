@@ -1,4 +1,4 @@
-"""The edge verifier's semantics (DESIGN.md section 1), with a scripted backend."""
+"""The edge verifier's rules (settle, strict), with a scripted backend."""
 
 from collections.abc import Iterator
 
@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 
 from nnltl.automaton import PrunedDFA
+from nnltl.edge_rule import EdgeRule
+from nnltl.problem import Problem
 from nnltl.reach import ReachBackend, ReachFailure
 from nnltl.regions import make_labeller
 from nnltl.sets import Box
@@ -48,11 +50,15 @@ def setup():
     return lab, pruned, q0, q1
 
 
-def verifier(setup, boxes, cap=10, **kw):
-    lab, pruned, *_ = setup
+def problem(lab, controllers=None) -> Problem:
     rng = np.random.default_rng(0)
-    controllers = {"xi1": random_controller(rng, 2, 2, name="xi1"), "xi2": random_controller(rng, 2, 2, name="xi2")}
-    return EdgeVerifier(single_integrator(2, 1.0, 1.0), controllers, lab, pruned, Scripted(boxes, **kw), cap)
+    controllers = controllers or {"xi1": random_controller(rng, 2, 2, name="xi1"), "xi2": random_controller(rng, 2, 2, name="xi2")}
+    return Problem(single_integrator(2, 1.0, 1.0), controllers, lab, box(0, 0), "unused", {})
+
+
+def verifier(setup, boxes, cap=10, rule=EdgeRule.SETTLE, **kw):
+    lab, pruned, *_ = setup
+    return EdgeVerifier(problem(lab), pruned, Scripted(boxes, **kw), cap, rule)
 
 
 def test_candidates_are_the_controllers_of_the_goal_regions(setup):
@@ -76,10 +82,56 @@ def test_enters_forbidden_names_the_region(setup):
     assert "l2 (inside)" in a.detail
 
 
-def test_straddling_the_goal_is_not_verified(setup):
+def test_straddling_the_goal_is_forbidden_under_strict(setup):
     _, _, q0, q1 = setup
-    a = verifier(setup, [box(4, 4, 0.5)]).attempt(q0, q1, "xi1", box(0, 0))
-    assert a.outcome is Outcome.ENTERS_FORBIDDEN and "only partly inside the goal" in a.detail
+    a = verifier(setup, [box(4, 4, 0.5)], rule=EdgeRule.STRICT).attempt(q0, q1, "xi1", box(0, 0))
+    assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1 and "only partly inside the goal" in a.detail
+
+
+def test_early_entry_that_settles_is_verified_under_settle_only(setup):
+    _, _, q0, q1 = setup
+    sets = [box(2, 2), box(4, 4, 0.5), box(4.3, 4.3, 0.4), box(4.5, 4.5)]  # straddles l1 at steps 2 and 3, inside at 4
+    a = verifier(setup, sets).attempt(q0, q1, "xi1", box(0, 0))
+    assert a.verified and a.horizon == 4 and "R_2 first may enter it" in a.detail
+    strict = verifier(setup, sets, rule=EdgeRule.STRICT).attempt(q0, q1, "xi1", box(0, 0))
+    assert strict.outcome is Outcome.ENTERS_FORBIDDEN and strict.step == 2
+
+
+def test_strict_and_settle_agree_when_the_set_crosses_at_one_step(setup):
+    _, _, q0, q1 = setup
+    sets = [box(2, 2), box(3, 3), box(4.5, 4.5)]
+    for rule in EdgeRule:
+        a = verifier(setup, sets, rule=rule).attempt(q0, q1, "xi1", box(0, 0))
+        assert a.verified and a.horizon == 3
+
+
+def test_settle_still_forbids_a_symbol_that_leaves_the_source(setup):
+    _, _, q0, q1 = setup
+    sets = [box(4, 4, 0.5), box(0.5, 4.5)]  # enters l1 partly, then may touch l2 (neither stay, goal nor keep of q0)
+    a = verifier(setup, sets).attempt(q0, q1, "xi1", box(0, 0))
+    assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 2
+    assert f"may read {{l2}}, which moves the DFA out of {q0}" in a.detail and "l2 (inside)" in a.detail
+
+
+def test_overshooting_the_goal_after_entry_never_settles(setup):
+    _, _, q0, q1 = setup
+    sets = [box(4, 4, 0.5), box(5.5, 5.5, 0.3)]  # partly into l1, then out of it beyond (symbol {} keeps q1)
+    a = verifier(setup, sets, cap=6).attempt(q0, q1, "xi1", box(0, 0))
+    assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step == 6
+
+
+def test_after_an_early_entry_a_symbol_outside_the_keep_set_is_forbidden():
+    """(!l1 & !l2) U (l1 & (l1 U l2)): once in l1 the run must stay in l1 until l2, so K = {l1}."""
+    lab = make_labeller(REGIONS, {"lo": [-1, -1], "hi": [6, 6]}, [0, 1], 2)
+    dfa = MonaDFABuilder().build("(!l1 & !l2) U (l1 & (l1 U l2))", lab.names)
+    pruned = PrunedDFA(dfa, lab.feasible)
+    q0 = dfa.initial
+    q1 = dfa.step(q0, frozenset({"l1"}))
+    assert pruned.guard(q1, q1) == {frozenset({"l1"})}
+    v = EdgeVerifier(problem(lab), pruned, Scripted([box(4, 4, 0.5), box(4.2, 4.2, 0.4), box(4.5, 4.5)]), 10)
+    a = v.attempt(q0, q1, "xi1", box(0, 0))
+    assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 2
+    assert f"may read {{}} after an early entry into {q1}, which moves the DFA out of {q1}" in a.detail
 
 
 def test_leaving_the_workspace_is_forbidden(setup):
@@ -109,10 +161,10 @@ def test_without_a_self_loop_the_horizon_is_one():
     rng = np.random.default_rng(0)
     ctrl = {"xi1": random_controller(rng, 2, 2)}
     qF = next(d for d in pruned.target_states(q) if pruned.is_accepting(d))
-    late = EdgeVerifier(single_integrator(2, 1.0, 1.0), ctrl, lab, pruned, Scripted([box(2, 2), box(4.5, 4.5)]), 10)
+    late = EdgeVerifier(problem(lab, ctrl), pruned, Scripted([box(2, 2), box(4.5, 4.5)]), 10)
     a = late.attempt(q, qF, "xi1", box(0, 0))
     assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step == 1 and "no self-loop" in a.detail
-    now = EdgeVerifier(single_integrator(2, 1.0, 1.0), ctrl, lab, pruned, Scripted([box(4.5, 4.5)]), 10)
+    now = EdgeVerifier(problem(lab, ctrl), pruned, Scripted([box(4.5, 4.5)]), 10)
     assert now.attempt(q, qF, "xi1", box(0, 0)).verified
 
 

@@ -12,5 +12,7 @@ max_generators: 50        # zonotope order budget per piece (including the n rou
 output: zonotope          # zonotope (a union of zonotopes with several pieces; for a polytope X0 the template polytope) | box (their bounding box) | polytope (template)
 polytope_template: octagon  # output=polytope: facet directions box (+-e_i) or octagon (also +-e_i +- e_j)
 ellipsoid_generators: null  # most generators of an ellipsoidal X0's enclosing zonotope (null: 2n)
+refine_factor: 4          # a failed edge that simulation shows is only loose is retried with this many times the budget ...
+refine_max_budget: 256    # ... up to this many pieces (then the failure stands)
 round_off_abs: 1.0e-9     # outward padding per step, covering float round-off
 round_off_rel: 1.0e-9

@@ -12,6 +12,7 @@ the union of the pieces (a Zonotope for one piece), or its bounding box, or a te
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Iterator
 
 import numpy as np
@@ -59,6 +60,8 @@ class LPReach(ReachBackend):
         ellipsoid_generators: int | None = None,
         round_off_abs: float = 1e-9,
         round_off_rel: float = 1e-9,
+        refine_factor: int = 4,
+        refine_max_budget: int = 256,
     ):
         self.partition = _choice("partition", partition, PARTITIONS)
         self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
@@ -74,6 +77,17 @@ class LPReach(ReachBackend):
         self.tolerance, self.seed = float(tolerance), int(seed)
         self.ellipsoid_generators = None if ellipsoid_generators is None else int(ellipsoid_generators)
         self.round_off = (float(round_off_abs), float(round_off_rel))
+        if int(refine_factor) < 2 or int(refine_max_budget) < 1:
+            raise ConfigError("reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer")
+        self.refine_factor, self.refine_max_budget = int(refine_factor), int(refine_max_budget)
+
+    def refined(self) -> LPReach | None:
+        """The same backend with refine_factor times as many pieces of X0, up to refine_max_budget (None past it)."""
+        if self.partition == "none" or self.budget >= self.refine_max_budget:
+            return None
+        tighter = copy.copy(self)
+        tighter.budget = min(self.budget * self.refine_factor, self.refine_max_budget)
+        return tighter
 
     def settings(self) -> dict:
         return {

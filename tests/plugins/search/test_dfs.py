@@ -1,6 +1,7 @@
 import numpy as np
 
 from nnltl.automaton import PrunedDFA
+from nnltl.problem import Problem
 from nnltl.regions import make_labeller
 from nnltl.sets import Box
 from nnltl.systems import single_integrator
@@ -35,7 +36,8 @@ def make(formula, bad=(), seed=0):
     pruned = PrunedDFA(dfa, lab.feasible)
     rng = np.random.default_rng(0)
     ctrls = {f"xi{k}": random_controller(rng, 2, 2, name=f"xi{k}") for k in (1, 2, 3)}
-    v = EdgeVerifier(single_integrator(2, 1.0, 1.0), ctrls, lab, pruned, PerController(bad), 5)
+    x0 = Box([0, 0], [0.1, 0.1])
+    v = EdgeVerifier(Problem(single_integrator(2, 1.0, 1.0), ctrls, lab, x0, formula, {}), pruned, PerController(bad), 5)
     root = dfa.step(dfa.initial, frozenset())
     return ReachDFS(seed=seed), root, pruned, v
 

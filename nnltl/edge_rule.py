@@ -1,0 +1,148 @@
+"""The edge rules: when the reach sets R_1, R_2, ... of one controller verify a DFA edge q -> q'.
+
+For the edge, S = X_{q->q} (symbols that keep q), G = X_{q->q'} (symbols that move q to q') and
+K = X_{q'->q'} (symbols that keep q'); S and G are read within the workspace.
+
+- `settle` (the default): t_G is the first step at which R_t may produce a symbol of G. For
+  1 <= t <= t_G every symbol of R_t is in S or G; for t > t_G every symbol is in (S or G) and in
+  K. The edge holds with H = the first step at which every symbol of R_H is in G (and in K when
+  t_G < H). Sound: a trajectory reads S-symbols (DFA stays in q) until its first G-symbol (DFA
+  moves to q'); from then on every symbol it reads is in K (DFA stays in q'); at step H every
+  trajectory has read a G-symbol, so every trajectory is in q' after H steps.
+- `strict` (the paper's rule): R_t inside S for 1 <= t < H and R_H inside G. It is settle's special
+  case t_G = H: whatever strict verifies, settle verifies with the same H.
+
+`EdgeRuleCheck` decides the rule on the reach sets one step at a time; `trajectory_windows` applies
+the same rule to simulated trajectories (each one's admissible switching steps), which is how a
+failed attempt is told apart as a real failure, a missing common switching time, or loose sets.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from nnltl.regions import Symbol
+
+
+class EdgeRule(str, Enum):
+    SETTLE = "settle"
+    STRICT = "strict"
+
+
+@dataclass(frozen=True)
+class EdgeSets:
+    """The symbol sets of one edge q -> q': stay S, goal G and keep K."""
+
+    stay: frozenset[Symbol]
+    goal: frozenset[Symbol]
+    keep: frozenset[Symbol]
+
+
+@dataclass(frozen=True)
+class StepDecision:
+    """What one R_t says: the edge holds at this step, the check goes on, or a forbidden symbol.
+
+    On a forbidden step, `leaves_source` are the symbols that would move a trajectory still in q
+    out of {q, q'}, and `leaves_target` those that would move one already in q' out of q'."""
+
+    verified: bool = False
+    forbidden: bool = False
+    leaves_source: frozenset[Symbol] = frozenset()
+    leaves_target: frozenset[Symbol] = frozenset()
+    partly_in_goal: bool = False
+
+
+CONTINUE = StepDecision()
+
+
+class EdgeRuleCheck:
+    """Applies one rule to R_1, R_2, ... of one attempt, in order (`step` once per t)."""
+
+    def __init__(self, rule: EdgeRule, sets: EdgeSets):
+        self.rule, self.sets = rule, sets
+        self.first_goal_step: int | None = None  # t_G
+
+    def step(self, t: int, symbols: set[Symbol], inside_workspace: bool) -> StepDecision:
+        stay, goal, keep = self.sets.stay, self.sets.goal, self.sets.keep
+        if not inside_workspace or not symbols:
+            return StepDecision(forbidden=True, partly_in_goal=bool(symbols & goal))
+        entered = self.first_goal_step is not None  # some trajectory may already be in q'
+        if self.rule is EdgeRule.STRICT:
+            if symbols <= goal:
+                return StepDecision(verified=True)
+            if symbols <= stay:
+                return CONTINUE
+            return StepDecision(forbidden=True, leaves_source=frozenset(symbols - stay - goal),
+                                partly_in_goal=bool(symbols & goal))
+        allowed = stay | goal
+        leaves_source = frozenset(symbols - allowed)
+        leaves_target = frozenset(symbols - keep) if entered else frozenset()
+        if leaves_source or leaves_target:
+            return StepDecision(forbidden=True, leaves_source=leaves_source, leaves_target=leaves_target,
+                                partly_in_goal=bool(symbols & goal))
+        if symbols <= goal:
+            return StepDecision(verified=True)
+        if symbols & goal and not entered:
+            self.first_goal_step = t
+        return CONTINUE
+
+
+@dataclass(frozen=True)
+class Windows:
+    """Per simulated trajectory, the switching steps H at which it satisfies the rule: [first, last].
+
+    `broken[i]` marks a trajectory that satisfies it at no H within the cap (a real failure of the
+    sub-task: it leaves {q, q'} or the workspace before arriving, or never arrives); `broken_at[i]`
+    is then the step it broke (the cap when it never arrived), `broken_state[i]` the DFA state it
+    moved to (None when it never arrived) and `outside[i]` whether it broke by leaving the workspace."""
+
+    first: np.ndarray
+    last: np.ndarray
+    broken: np.ndarray
+    broken_at: np.ndarray
+    broken_state: list[str | None]
+    outside: np.ndarray
+
+    def common(self) -> tuple[int, int] | None:
+        """The switching steps every trajectory admits, [lo, hi], or None (some broken, or no overlap)."""
+        if self.broken.any() or not len(self.first):
+            return None
+        lo, hi = int(self.first.max()), int(self.last.min())
+        return (lo, hi) if lo <= hi else None
+
+
+def trajectory_windows(rule: EdgeRule, src: str, dst: str, states: list[list[str]], in_workspace: np.ndarray) -> Windows:
+    """The rule on simulated trajectories: `states[k][i]` is trajectory i's DFA state after reading
+    its step-(k+1) symbol, starting from src; `in_workspace[k, i]` whether that state is in the workspace.
+
+    settle: trajectory i arrives at e_i (first step in dst) and admits every H in [e_i, l_i], l_i the
+    last step up to which it stays in dst and the workspace. strict: H = e_i only."""
+    steps, count = in_workspace.shape
+    first = np.zeros(count, dtype=int)
+    last = np.zeros(count, dtype=int)
+    broken = np.zeros(count, dtype=bool)
+    broken_at = np.zeros(count, dtype=int)
+    broken_state: list[str | None] = [None] * count
+    outside = np.zeros(count, dtype=bool)
+    open_ = np.ones(count, dtype=bool)  # window still growing (or trajectory not arrived yet)
+    for k in range(steps):
+        t = k + 1
+        for i in np.flatnonzero(open_):
+            q, inside = states[k][i], bool(in_workspace[k, i])
+            if first[i] == 0:
+                if q == dst and inside:
+                    first[i] = last[i] = t
+                    if rule is EdgeRule.STRICT:
+                        open_[i] = False
+                elif q != src or not inside:
+                    broken[i], broken_at[i], broken_state[i], outside[i], open_[i] = True, t, q, not inside, False
+            elif q == dst and inside:
+                last[i] = t
+            else:
+                open_[i] = False
+    never = (first == 0) & ~broken
+    broken[never], broken_at[never] = True, steps
+    return Windows(first, last, broken, broken_at, broken_state, outside)
