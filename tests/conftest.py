@@ -30,3 +30,24 @@ def random_system(rng: np.random.Generator, n: int, m: int) -> LinearSystem:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(1234)
+
+
+def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: float = 0.0,
+                      rng: np.random.Generator | None = None, hidden: int = 0) -> NNController:
+    """u = K (c - x) as an exact ReLU network (relu(z) - relu(-z)), plus `hidden` random ReLU neurons
+    whose outputs are added with weight `noise` (a goal-directed but nonlinear controller)."""
+    K, c = np.atleast_2d(np.asarray(K, float)), np.asarray(c, float)
+    m, n = K.shape
+    extra_in = rng.standard_normal((hidden, n)) if hidden else np.zeros((0, n))
+    extra_b = rng.standard_normal(hidden) if hidden else np.zeros(0)
+    extra_out = noise * rng.standard_normal((m, hidden)) if hidden else np.zeros((m, 0))
+    W1 = np.vstack([-K, K, extra_in])
+    b1 = np.concatenate([K @ c, -(K @ c), extra_b])
+    W2 = np.hstack([np.eye(m), -np.eye(m), extra_out])
+    module = torch.nn.Sequential(torch.nn.Linear(n, len(b1)), torch.nn.ReLU(), torch.nn.Linear(len(b1), m))
+    with torch.no_grad():
+        module[0].weight.copy_(torch.tensor(W1))
+        module[0].bias.copy_(torch.tensor(b1))
+        module[2].weight.copy_(torch.tensor(W2))
+        module[2].bias.zero_()
+    return NNController(name, module)
