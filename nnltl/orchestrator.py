@@ -39,6 +39,7 @@ class RunResult:
     outcome: SearchOutcome
     validation: ValidationReport | None
     timings: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def verdict(self) -> str:
@@ -69,30 +70,70 @@ def build_problem(cfg: DictConfig) -> Problem:
     unknown = [r for r in controller_of if r not in labeller.names]
     if unknown:
         raise SpecError(f"spec.controller_of names unknown region(s) {unknown}")
+    missing = {r: c for r, c in controller_of.items() if c not in controllers}
+    if missing:
+        raise SpecError("spec.controller_of maps " + ", ".join(f"{r} to {c}" for r, c in missing.items())
+                        + f", but no such controller is configured (controllers: {', '.join(controllers)})")
     return Problem(system, controllers, labeller, initial_set, str(spec.formula), dict(controller_of))
 
 
 # Run-level numeric settings: key -> (type, smallest allowed value).
-_NUMBERS = {"seed": (int, 0), "horizon_cap": (int, 1), "progress_s": (float, 0.0),
-            "validation.samples": (int, 0), "counterexample.samples": (int, 0)}
+# Largest horizon_cap: every R_t of an undecided attempt is kept until it decides (a verified edge needs them all
+# for validation), so the cap bounds an attempt's memory and time.
+HORIZON_CAP_LIMIT = 10_000
+
+# Run-level numeric settings: key -> (type, smallest allowed value, largest allowed value).
+_NUMBERS = {"seed": (int, 0, None), "horizon_cap": (int, 1, HORIZON_CAP_LIMIT), "progress_s": (float, 0.0, None),
+            "validation.samples": (int, 0, None), "counterexample.samples": (int, 0, None)}
 
 
 def check_numbers(cfg: DictConfig) -> None:
     """Every run-level numeric setting has its type and range, else a one-line ConfigError."""
-    for key, (kind, least) in _NUMBERS.items():
+    for key, (kind, least, most) in _NUMBERS.items():
         value = OmegaConf.select(cfg, key)
         try:
             number = kind(value)
-            ok = not isinstance(value, bool) and number == float(value) and (least is None or number >= least)
-        except (TypeError, ValueError):
+            ok = (not isinstance(value, bool) and number == float(value) and (least is None or number >= least)
+                  and (most is None or number <= most))
+        except (TypeError, ValueError, OverflowError):
             ok = False
         if not ok:
             what = "an integer" if kind is int else "a number"
-            raise ConfigError(f"{key} must be {what}" + (f" >= {least:g}" if least is not None else "") + f", got {value!r}")
+            bounds = (f" >= {least:g}" if least is not None else "") + (f" and <= {most:g}" if most is not None else "")
+            raise ConfigError(f"{key} must be {what}{bounds}, got {value!r}")
+
+
+class WarningRecorder(logging.Handler):
+    """Keeps the warnings that nnltl and its plugins log while it is attached (a run's result records them)."""
+
+    LOGGERS = ("nnltl", "nnltl_plugins")
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.messages.append(record.getMessage())
+
+    def __enter__(self) -> WarningRecorder:
+        for name in self.LOGGERS:
+            logging.getLogger(name).addHandler(self)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for name in self.LOGGERS:
+            logging.getLogger(name).removeHandler(self)
 
 
 def run(cfg: DictConfig) -> RunResult:
-    """Carry out one verification run (no files written here)."""
+    """Carry out one verification run (no files written here); its warnings are kept in the result."""
+    with WarningRecorder() as recorder:
+        result = _run(cfg)
+    result.warnings = recorder.messages
+    return result
+
+
+def _run(cfg: DictConfig) -> RunResult:
     check_numbers(cfg)
     timings: dict[str, float] = {}
     tick = time.perf_counter()
@@ -119,6 +160,9 @@ def run(cfg: DictConfig) -> RunResult:
     samples = int(cfg.counterexample.samples)
     simulator = SubtaskSimulator(problem, dfa, samples, counterexample_rng, rule) if samples > 0 else None
     verifier = EdgeVerifier(problem, pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s))
+    for region, controller in uncontrolled_goals(verifier).items():
+        log.warning("goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
+                    "edges whose goal needs %s have no candidate", region, controller, region)
     tick = time.perf_counter()
     outcome = search.search(root, problem.initial_set, pruned, verifier)
     timings["search"] = time.perf_counter() - tick
@@ -133,6 +177,14 @@ def run(cfg: DictConfig) -> RunResult:
         if not report.clean:
             log.error("VALIDATION FAILED: %s contradicts the verified verdict; this is a soundness bug", report.to_dict())
     return RunResult(problem, dfa, pruned, root, verifier, outcome, report, timings)
+
+
+def uncontrolled_goals(verifier: EdgeVerifier) -> dict[str, str]:
+    """Regions in the goal of some edge worth verifying whose controller is not configured: region -> name."""
+    pruned = verifier.pruned
+    regions = {atom for (src, dst), edge in pruned.edges.items() if src != dst and not pruned.is_rejecting_sink(dst)
+               for symbol in edge.symbols for atom in symbol}
+    return {r: verifier.controller_of[r] for r in sorted(regions) if verifier.controller_of[r] not in verifier.controllers}
 
 
 def edge_rule(cfg: DictConfig) -> EdgeRule:
@@ -174,6 +226,7 @@ def run_summary(result: RunResult, extra: dict[str, Any] | None = None) -> dict[
         },
         "search": {"reach_calls": result.verifier.reach_calls, **result.outcome.notes,
                    **({"cache": result.verifier.backend.stats} if isinstance(result.verifier.backend, CachedReach) else {})},
+        "warnings": result.warnings,
         "timings": {k: round(v, 6) for k, v in result.timings.items()},
         "versions": versions(),
     }

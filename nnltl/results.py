@@ -62,6 +62,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     lines = [f"verdict: {summary['verdict'].upper()}  ({summary.get('formula', '')}{rule})"]
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
+    lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     if summary.get("strategy"):
         steps = ", ".join(f"{s['controller']} x{s['horizon']} ({s['from']}->{s['to']})" + (f" with {s['refinement']['settings']}" if s.get("refinement") else "")
                           for s in summary["strategy"])

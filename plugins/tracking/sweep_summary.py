@@ -15,7 +15,26 @@ from typing import Any
 from omegaconf import OmegaConf
 
 VERDICT_COLOURS = {"verified": "tab:green", "not_verified": "tab:red", "error": "tab:gray", "missing": "black"}
-TIMES = ("total", "setup", "dfa", "search", "reach", "counterexamples", "validation", "tracking")
+# Why a job ended as it did (its verdict, or for not_verified what the simulations of its failed edges said).
+OUTCOME_COLOURS = {"verified": "tab:green", "real failure": "tab:red", "no common H": "tab:orange",
+                   "conservatism": "tab:purple", "undecided": "tab:olive", "error": "tab:gray", "missing": "black"}
+TIMES = ("total", "setup", "dfa", "search", "reach", "validation", "plots", "tracking")
+
+
+def outcome(result: dict[str, Any]) -> str:
+    """verified; for not_verified the weakest reason among the failed edges: conservatism (some edge
+    failed only by the reach sets' looseness, even after refinement), no common H (every simulated
+    trajectory satisfied an edge, but at no common switching step), real failure (every failed edge has a
+    violating trajectory), undecided (no simulation answered); else the verdict (error, missing)."""
+    if result["verdict"] != "not_verified":
+        return result["verdict"]
+    explanations = {(a.get("counterexample") or {}).get("explanation") for a in result.get("attempts", [])
+                    if a["outcome"] != "verified" and a["from"] != a["to"]}
+    for explanation, name in (("loose_sets", "conservatism"), ("no_common_switching_time", "no common H"),
+                              ("real_failure", "real failure")):
+        if explanation in explanations:
+            return name
+    return "undecided"
 
 
 @dataclass
@@ -77,7 +96,7 @@ def swept_keys(jobs: list[Job]) -> list[str]:
 def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
     """The summary table: header and one row per job."""
     keys = swept_keys(jobs)
-    header = ["job", *keys, "verdict", "strategy", "attempts", "reach_calls", *(f"{t}_s" for t in TIMES), "error"]
+    header = ["job", *keys, "verdict", "why", "strategy", "attempts", "reach_calls", *(f"{t}_s" for t in TIMES), "error"]
     body = []
     for job in jobs:
         r = job.result
@@ -85,7 +104,7 @@ def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
         times = r.get("timings", {})
         attempts = "; ".join(f"{a['controller']} {a['from']}->{a['to']}: {a['outcome']} at {a['step']}"
                              for a in r.get("attempts", []))
-        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], strategy, attempts,
+        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), strategy, attempts,
                      str(r.get("search", {}).get("reach_calls", "")),
                      *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), str(r.get("error", ""))])
     return header, body
@@ -125,8 +144,8 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
         fig = _plot_times(plt, jobs)
     else:
         fig = _plot_centres(plt, centred, dims)
-    present = [v for v in VERDICT_COLOURS if any(j.result["verdict"] == v for j in jobs)]
-    fig.legend(handles=[Patch(color=VERDICT_COLOURS[v], label=v) for v in present], loc="lower center",
+    present = [v for v in OUTCOME_COLOURS if any(outcome(j.result) == v for j in jobs)]
+    fig.legend(handles=[Patch(color=OUTCOME_COLOURS[v], label=v) for v in present], loc="lower center",
                ncol=len(present), frameon=False)
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -146,7 +165,7 @@ def _plot_centres(plt, jobs: list[Job], dims: list[int]):
     for ax, (label, group) in zip(axes.flat, groups.items()):
         xs = [j.center[dims[0]] for j in group]
         ys = [j.center[dims[1]] if len(dims) > 1 else 0.0 for j in group]
-        ax.scatter(xs, ys, c=[VERDICT_COLOURS[j.result["verdict"]] for j in group], s=260, marker="s", edgecolors="k")
+        ax.scatter(xs, ys, c=[OUTCOME_COLOURS[outcome(j.result)] for j in group], s=260, marker="s", edgecolors="k")
         for x, y, j in zip(xs, ys, group):
             total = j.result.get("timings", {}).get("total")
             ax.annotate(f"{total:.1f}s" if total is not None else "", (x, y), textcoords="offset points",
@@ -164,12 +183,12 @@ def _plot_centres(plt, jobs: list[Job], dims: list[int]):
 
 
 def _plot_times(plt, jobs: list[Job]):
-    """Bars: each job's total seconds, coloured by verdict, labelled by its swept values."""
+    """Bars: each job's total seconds, coloured by outcome, labelled by its swept values."""
     keys = swept_keys(jobs)
     labels = [", ".join(j.overrides.get(k, "") for k in keys) or j.dir for j in jobs]
     fig, ax = plt.subplots(figsize=(9, 0.45 * len(jobs) + 2.0))
     ax.barh(range(len(jobs)), [j.result.get("timings", {}).get("total", 0.0) for j in jobs],
-            color=[VERDICT_COLOURS[j.result["verdict"]] for j in jobs])
+            color=[OUTCOME_COLOURS[outcome(j.result)] for j in jobs])
     ax.set_yticks(range(len(jobs)), labels, fontsize=7)
     ax.invert_yaxis()
     ax.set_xlabel("total seconds")

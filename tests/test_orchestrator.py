@@ -1,0 +1,30 @@
+"""Run set-up checks of the orchestrator: controller mappings and the warnings a run records."""
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+from nnltl.app import CONF_DIR
+from nnltl.errors import SpecError
+from nnltl.orchestrator import build_problem, run, run_summary
+
+
+def config(*overrides: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
+                                                        "validation.samples=200", "counterexample.samples=100", *overrides])
+
+
+def test_a_controller_mapping_to_an_unknown_controller_is_an_error():
+    with pytest.raises(SpecError, match="maps l1 to xi9, but no such controller is configured"):
+        build_problem(config("+spec.controller_of.l1=xi9"))
+
+
+def test_a_goal_region_without_a_controller_is_a_warning_in_the_result():
+    summary = run_summary(run(config("~controllers.xi2")))
+    assert summary["verdict"] == "not_verified"
+    assert any("goal region l2 has no controller (xi2 is not configured" in w for w in summary["warnings"])
+
+
+def test_a_run_without_trouble_records_no_warnings():
+    summary = run_summary(run(config()))
+    assert summary["verdict"] == "verified" and summary["warnings"] == []
