@@ -1,10 +1,11 @@
-# The two commands of the README: `make run` (the main job) and `make test` (the test suite).
+# The two commands of the README: `make run` (the main job) and `make test` (the whole test suite, as CI runs it).
+# `make test-fast` is the developer's tier after every change (slow-marked tests left out).
 # Each sets the machine up first when needed (MONA, .venv with torch 2.13.0 CPU, nnltl editable).
 VENV ?= .venv
 PY := $(VENV)/bin/python
 EXPERIMENT ?= paper_example
 
-.PHONY: setup run test test-all
+.PHONY: setup run test test-fast
 setup: $(VENV)/.setup-stamp
 
 $(VENV)/.setup-stamp: pyproject.toml scripts/setup.sh
@@ -15,7 +16,7 @@ run: setup
 
 # pytest exits 5 when it collects no tests; any non-zero code fails the target.
 test: setup
-	$(PY) -m pytest
-
-test-all: setup
 	$(PY) -m pytest -m "slow or not slow"
+
+test-fast: setup
+	$(PY) -m pytest

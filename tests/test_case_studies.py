@@ -5,6 +5,8 @@ from hydra import compose, initialize_config_dir
 
 from nnltl.app import CONF_DIR, execute
 
+pytestmark = pytest.mark.slow  # each case runs the whole engine on the 6-D quadrotor (with 10,000-sample validation)
+
 
 def case(name: str, *overrides: str):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

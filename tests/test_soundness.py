@@ -1,6 +1,7 @@
 """Soundness property: on random planar tasks, every verified strategy passes 10,000-sample validation."""
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -36,6 +37,7 @@ def tasks(draw):
                 rule=draw(st.sampled_from(list(EdgeRule))))
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
 @given(tasks())
 def test_every_verified_strategy_passes_monte_carlo_validation(task):

@@ -47,6 +47,7 @@ def check_summary(sweep_dir: Path) -> None:
     assert (sweep_dir / "verdict_map.png").read_bytes()[:4] == b"\x89PNG"
 
 
+@pytest.mark.slow
 def test_a_joblib_sweep_has_one_parent_run_with_nested_children_and_a_summary(tmp_path):
     from mlflow import MlflowClient
 
@@ -102,6 +103,7 @@ class CrashingReach(IntervalReach):
         yield  # a generator, like every backend
 
 
+@pytest.mark.slow
 def test_failing_jobs_are_failed_runs_and_the_sweep_goes_on(tmp_path):
     """4 jobs: a good one, bad input (unknown atom), a crashing backend, and both; all in the summary."""
     from mlflow import MlflowClient
@@ -135,6 +137,7 @@ def test_failing_jobs_are_failed_runs_and_the_sweep_goes_on(tmp_path):
     assert any("internal error: ZeroDivisionError" in row["error"] for row in table)
 
 
+@pytest.mark.slow
 def test_a_submitit_sweep_runs_its_jobs_with_the_local_executor(tmp_path):
     """The SLURM launcher's local executor: jobs in their own processes, nested under the parent."""
     from mlflow import MlflowClient
@@ -156,6 +159,7 @@ def test_a_submitit_sweep_runs_its_jobs_with_the_local_executor(tmp_path):
     assert len(children) == 2 and all(r.info.status == "FINISHED" for r in runs)
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_closes_its_parent_run_as_killed(tmp_path):
     """A sweep process that stops before the end (here Ctrl-C after the parent run opened) leaves no RUNNING parent."""
     from mlflow import MlflowClient

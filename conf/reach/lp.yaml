@@ -6,7 +6,7 @@ split_dims: null          # state dims along which X0 may be cut (null: any; onl
 tolerance: 0.05           # adaptive: stop when no piece sticks out beyond the simulated states by more than this fraction of their width
 refine_dims: null         # adaptive: dims on which that excess is measured (null: all)
 guide_samples: 500        # adaptive: simulated initial states
-seed: 0                   # adaptive: seed of those samples
+seed: ${seed}             # adaptive: seed of those samples (the run's seed)
 lower_slope: parallel     # ReLU lower relaxation: parallel (same slope as the upper chord: no gap growth) | adaptive (CROWN's 0/1)
 max_generators: 50        # zonotope order budget per piece (including the n round-off columns); the rest is boxed (Girard)
 output: zonotope          # zonotope (a union of zonotopes with several pieces; for a polytope X0 the template polytope) | box (their bounding box) | polytope (template)

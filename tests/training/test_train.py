@@ -52,6 +52,7 @@ def test_unknown_region_is_a_config_error(tmp_path):
         train(tiny_cfg(tmp_path, "controller.region=l9"))
 
 
+@pytest.mark.slow
 def test_command_line_entry(tmp_path):
     cmd = [sys.executable, "-m", "nnltl.train", "train_controller=xi1_poor", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}", *TINY]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)

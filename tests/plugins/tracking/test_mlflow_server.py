@@ -50,6 +50,7 @@ def mlflow_server(tmp_path: Path):
         log.close()
 
 
+@pytest.mark.slow
 def test_a_tracking_server_receives_the_run(mlflow_server, tmp_path):
     from mlflow import MlflowClient
 
