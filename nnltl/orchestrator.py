@@ -17,6 +17,7 @@ from nnltl.edge_rule import EdgeRule
 from nnltl.errors import ConfigError, SpecError
 from nnltl.problem import Problem
 from nnltl.reach import ReachBackend
+from nnltl.record import DFAInfo, RunRecord, TimeStrategy, Verdict
 from nnltl.regions import make_labeller
 from nnltl.search import SearchStrategy
 from nnltl.sets import make_set
@@ -42,10 +43,10 @@ class RunResult:
     warnings: list[str] = field(default_factory=list)
 
     @property
-    def verdict(self) -> str:
+    def verdict(self) -> Verdict:
         if self.outcome.verified and self.validation is not None and not self.validation.clean:
-            return "error"
-        return "verified" if self.outcome.verified else "not_verified"
+            return Verdict.ERROR
+        return Verdict.VERIFIED if self.outcome.verified else Verdict.NOT_VERIFIED
 
 
 def build_problem(cfg: DictConfig) -> Problem:
@@ -196,41 +197,30 @@ def edge_rule(cfg: DictConfig) -> EdgeRule:
         raise ConfigError(f"verify.rule must be one of {', '.join(r.value for r in EdgeRule)}, got {value!r}") from None
 
 
-def run_summary(result: RunResult, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """The dictionary written to result.json."""
+def run_record(result: RunResult, name: str | None = None, seed: int | None = None, plots: list[str] | None = None) -> RunRecord:
+    """The typed record of a finished run (result.json is its to_dict())."""
     from nnltl.results import versions
 
-    strategy = [
-        {"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0,
-         **({"refinement": a.refinement} if a.refinement else {})}
-        for a in result.outcome.strategy
-    ]
-    out: dict[str, Any] = {
-        "verdict": result.verdict,
-        "formula": result.problem.formula,
-        "edge_rule": result.verifier.rule.value,
-        "strategy": strategy,
-        "total_horizon": sum(s["horizon"] for s in strategy),
-        "dfa_path": [result.root] + [s["to"] for s in strategy],
-        "attempts": [a.to_dict() for a in result.verifier.attempts],
-        "validation": result.validation.to_dict() if result.validation else None,
-        "dfa": {
-            "states": list(result.dfa.states),
-            "initial": result.dfa.initial,
-            "search_root": result.root,
-            "accepting": sorted(result.dfa.accepting),
-            "rejecting_sinks": [q for q in result.dfa.states if result.pruned.is_rejecting_sink(q)],
-            "edges": [[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(result.pruned.edges.items())],
-            "pruned_edges": [list(e) for e in result.pruned.pruned_edges],
-            "feasible_alphabet": sorted(sorted(s) for s in result.problem.labeller.feasible),
-        },
-        "search": {"reach_calls": result.verifier.reach_calls, **result.outcome.notes,
-                   **({"cache": result.verifier.backend.stats} if isinstance(result.verifier.backend, CachedReach) else {})},
-        "warnings": result.warnings,
-        "timings": {k: round(v, 6) for k, v in result.timings.items()},
-        "versions": versions(),
-    }
-    if result.verdict == "error":
-        out["error"] = "Monte-Carlo validation contradicts the verified verdict (soundness bug)"
-    out.update(extra or {})
-    return out
+    pruned, dfa = result.pruned, result.dfa
+    info = DFAInfo(
+        states=list(dfa.states), initial=dfa.initial, search_root=result.root, accepting=sorted(dfa.accepting),
+        rejecting_sinks=[q for q in dfa.states if pruned.is_rejecting_sink(q)],
+        edges=[[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(pruned.edges.items())],
+        pruned_edges=[list(e) for e in pruned.pruned_edges],
+        feasible_alphabet=sorted(sorted(s) for s in result.problem.labeller.feasible))
+    backend = result.verifier.backend
+    search = {"reach_calls": result.verifier.reach_calls, **result.outcome.notes,
+              **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
+    verdict = result.verdict
+    return RunRecord(
+        verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.verifier.rule.value,
+        strategy=TimeStrategy(list(result.outcome.strategy)), root=result.root, attempts=list(result.verifier.attempts),
+        validation=result.validation, dfa=info, search=search, warnings=list(result.warnings), timings=dict(result.timings),
+        versions=versions(), plots=list(plots or []),
+        error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)
+
+
+def run_summary(result: RunResult, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    """result.json of a finished run: its record's to_dict() (`extra` may give name, seed and plots)."""
+    extra = extra or {}
+    return run_record(result, extra.get("name"), extra.get("seed"), extra.get("plots")).to_dict()

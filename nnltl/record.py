@@ -1,0 +1,138 @@
+"""The run record: what one run found, as one typed object.
+
+`RunRecord.to_dict()` is result.json (its keys are documented in docs/results.md and stay stable
+for users' scripts); `RunRecord.metrics()` is what a tracker logs. Every reader of a run's outcome
+(the printed summary, the tracker, the sweep summary) goes through this module.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, Protocol
+
+from nnltl.validation import ValidationReport
+from nnltl.verdict import Attempt
+
+# The stage timings a run records (seconds), in the order they are shown.
+TIMING_KEYS = ("setup", "dfa", "search", "reach", "validation", "plots", "tracking", "total")
+
+
+class Verdict(str, Enum):
+    VERIFIED = "verified"
+    NOT_VERIFIED = "not_verified"
+    ERROR = "error"
+
+
+class Strategy(Protocol):
+    """A verified strategy of some composition kind: `kind` names it, `to_dict()` is result.json's `strategy`."""
+
+    kind: str
+
+    def to_dict(self) -> Any: ...
+
+
+@dataclass
+class TimeStrategy:
+    """Time-triggered: controller k runs H_k steps, switched at fixed times (one verified edge per step)."""
+
+    steps: list[Attempt]
+    kind: str = "time"
+
+    def to_dict(self) -> list[dict[str, Any]]:
+        return [{"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0,
+                 **({"refinement": a.refinement} if a.refinement else {})} for a in self.steps]
+
+    @property
+    def total_horizon(self) -> int:
+        return sum(a.horizon for a in self.steps)
+
+
+@dataclass
+class DFAInfo:
+    """The automaton as result.json shows it (feasible edges with their symbols, pruned edges, sinks)."""
+
+    states: list[str]
+    initial: str
+    search_root: str
+    accepting: list[str]
+    rejecting_sinks: list[str]
+    edges: list[list[Any]]
+    pruned_edges: list[list[str]]
+    feasible_alphabet: list[list[str]]
+
+    def to_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class RunRecord:
+    """One run's outcome. A run that ended in an error before a verdict has only `error` (and `traceback`)."""
+
+    verdict: Verdict
+    name: str | None = None
+    seed: int | None = None
+    formula: str | None = None
+    edge_rule: str | None = None
+    strategy: Strategy | None = None
+    root: str | None = None
+    attempts: list[Attempt] = field(default_factory=list)
+    validation: ValidationReport | None = None
+    dfa: DFAInfo | None = None
+    search: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+    versions: dict[str, str] = field(default_factory=dict)
+    plots: list[str] = field(default_factory=list)
+    error: str | None = None
+    traceback: str | None = None
+
+    @classmethod
+    def failed(cls, name: str | None, error: str, traceback: str | None = None) -> RunRecord:
+        """The record of a run stopped by bad input or an internal error."""
+        return cls(Verdict.ERROR, name=name, error=error, traceback=traceback)
+
+    @property
+    def decided(self) -> bool:
+        """True when the run got as far as a verdict of the search (the record has a DFA and attempts)."""
+        return self.dfa is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        """result.json."""
+        if not self.decided:
+            out: dict[str, Any] = {"verdict": self.verdict.value, "error": self.error, "name": self.name}
+            if self.traceback:
+                out["traceback"] = self.traceback
+            return out
+        strategy = self.strategy.to_dict() if self.strategy is not None else []
+        steps = self.strategy.steps if isinstance(self.strategy, TimeStrategy) else []
+        out = {
+            "verdict": self.verdict.value,
+            "formula": self.formula,
+            "edge_rule": self.edge_rule,
+            "composition": self.strategy.kind if self.strategy is not None else "time",
+            "strategy": strategy,
+            "total_horizon": sum(a.horizon for a in steps),
+            "dfa_path": [self.root] + [a.dst for a in steps],
+            "attempts": [a.to_dict() for a in self.attempts],
+            "validation": self.validation.to_dict() if self.validation else None,
+            "dfa": self.dfa.to_dict(),
+            "search": self.search,
+            "warnings": self.warnings,
+            "timings": {k: round(v, 6) for k, v in self.timings.items()},
+            "versions": self.versions,
+        }
+        if self.error:
+            out["error"] = self.error
+        out.update(name=self.name, seed=self.seed, plots=self.plots)
+        return out
+
+    def metrics(self) -> dict[str, float]:
+        """What a tracker logs: the verdict (1 verified, 0 otherwise), seconds per stage, search and DFA sizes."""
+        out = {"verdict": 1.0 if self.verdict is Verdict.VERIFIED else 0.0}
+        out.update({f"seconds_{k}": float(v) for k, v in self.timings.items()})
+        if self.decided:
+            out["reach_calls"] = float(self.search.get("reach_calls", 0))
+            out.update(dfa_states=float(len(self.dfa.states)), dfa_edges=float(len(self.dfa.edges)),
+                       dfa_pruned_edges=float(len(self.dfa.pruned_edges)))
+        return out
