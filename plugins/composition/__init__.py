@@ -1,0 +1,1 @@
+"""Composition stages: how controllers are switched (event-triggered mode maps)."""

@@ -1,0 +1,86 @@
+"""Depth-first search over mode maps DFA state -> controller, verified by the tube (nnltl.tube).
+
+States get a controller as the tube reaches them (in DFA state order when several appear at one
+step). Candidates for q: every configured controller, those of the regions that q's outgoing edges
+worth verifying need first (region lN -> xiN unless spec.controller_of says otherwise), each group
+in config order. On failure the search backtracks chronologically to the latest choice. Resuming
+from the tube's snapshot at the choice and memoising one-step reach per (controller, set object,
+step) shares every computation the alternatives have in common. `max_reach_calls` caps the
+backend calls; an attempt cut short by it is recorded as undecided.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from nnltl.automaton import PrunedDFA
+from nnltl.composition import EventComposition, EventSearchOutcome, ModeAttempt
+from nnltl.errors import ConfigError
+from nnltl.problem import Problem
+from nnltl.reach import ReachBackend
+from nnltl.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
+from nnltl.verdict import Outcome
+from nnltl.verify import default_controller_name
+
+
+class EventTriggered(EventComposition):
+    """Event-triggered composition: depth-first search over mode maps, backtracking on tube failures."""
+
+    def __init__(self, horizon_cap: int, max_pieces: int = 8, max_union_pieces: int = 256, max_reach_calls: int = 2000):
+        values = {"horizon_cap": horizon_cap, "max_pieces": max_pieces, "max_union_pieces": max_union_pieces,
+                  "max_reach_calls": max_reach_calls}
+        for key, value in values.items():
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ConfigError(f"composition.{key} must be a positive integer, got {value!r}")
+        self.horizon_cap, self.max_pieces = horizon_cap, max_pieces
+        self.max_union_pieces, self.max_reach_calls = max_union_pieces, max_reach_calls
+
+    def settings(self) -> dict[str, Any]:
+        return {"horizon_cap": self.horizon_cap, "max_pieces": self.max_pieces,
+                "max_union_pieces": self.max_union_pieces, "max_reach_calls": self.max_reach_calls}
+
+    def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
+        start = time.perf_counter()
+        verifier = TubeVerifier(problem, pruned, backend, self.horizon_cap, self.max_pieces, self.max_union_pieces,
+                                self.max_reach_calls)
+        attempts: list[ModeAttempt] = []
+        result = self._explore(problem, pruned, verifier, {}, None, attempts)
+        notes = {"reach_calls": verifier.reach_calls, "memo_hits": verifier.memo_hits,
+                 "reach_seconds": round(verifier.reach_seconds, 6),
+                 "caps_hit": ["max_reach_calls"] if verifier.cap_hit else [], **self.settings()}
+        if isinstance(result, TubeFailure):
+            notes["failure"] = result.to_dict()
+        strategy = result if isinstance(result, EventStrategy) else None
+        return EventSearchOutcome(strategy is not None, strategy, attempts, notes, time.perf_counter() - start)
+
+    def _explore(self, problem: Problem, pruned: PrunedDFA, verifier: TubeVerifier, mode: dict[str, str], snapshot,
+                 attempts: list[ModeAttempt]) -> EventStrategy | TubeFailure:
+        result = verifier.run(mode, snapshot)
+        if not isinstance(result, NeedsMode):
+            return result
+        q, snap = result.state, result.snapshot
+        last = TubeFailure(Outcome.GOAL_NOT_REACHED, snap.step, q, None, None,
+                           f"step {snap.step}: pieces reach DFA state {q} and no controller is configured")
+        for controller in candidates(problem, pruned, q):
+            tick = time.perf_counter()
+            below = self._explore(problem, pruned, verifier, {**mode, q: controller}, snap, attempts)
+            if isinstance(below, EventStrategy):
+                attempts.append(ModeAttempt(q, controller, snap.step, Outcome.VERIFIED, below.horizon,
+                                            f"every piece reaches a good prefix by step {below.horizon}",
+                                            time.perf_counter() - tick))
+                return below
+            attempts.append(ModeAttempt(q, controller, snap.step, below.outcome, below.step, below.detail,
+                                        time.perf_counter() - tick, below.undecided))
+            last = below
+            if below.undecided:
+                break
+        return last
+
+
+def candidates(problem: Problem, pruned: PrunedDFA, state: str) -> list[str]:
+    """Every configured controller; first those of the regions in the guards of state's edges worth verifying."""
+    controller_of = {r: problem.controller_of.get(r, default_controller_name(r)) for r in problem.labeller.names}
+    wanted = {controller_of[atom] for dst in pruned.target_states(state) for sym in pruned.guard(state, dst) for atom in sym}
+    names = list(problem.controllers)
+    return [n for n in names if n in wanted] + [n for n in names if n not in wanted]
