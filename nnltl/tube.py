@@ -228,6 +228,7 @@ class EventStrategy:
     horizon: int  # every trajectory reaches a good prefix by this step
     horizon_cap: int
     tube: Tube = field(repr=False)
+    kind: str = "event"
 
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "event", "mode": dict(self.mode),
