@@ -38,8 +38,9 @@ class ReachBackend(ABC):
         return None
 
     def settings(self) -> dict[str, Any]:
-        """The settings that determine the sets (recorded in results and cache keys)."""
-        return {}
+        """The settings that determine the sets (recorded in results and cache keys): by default every
+        public attribute, so a backend that adds a setting cannot share cache entries across its values."""
+        return {k: v for k, v in vars(self).items() if not k.startswith("_")}
 
     def check_input(self, initial_set: ConvexSet) -> None:
         if not isinstance(initial_set, self.input_types):
