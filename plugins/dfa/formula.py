@@ -1,9 +1,9 @@
 """The LTLf front end shared by every DFA builder: ltlf2dfa's parser and the checks on a parsed formula.
 
-Every builder reads the same language the same way: ltlf2dfa's grammar, atoms that must name
-regions, a warning for formulas that are not syntactically co-safe, and ltlf2dfa's readings of
-chained operators (`a -> b -> c` is `(a -> b) -> c`; `a <-> b <-> c` means all three are equal;
-`U` and `R` chain to the right).
+Every builder reads the same language the same way: ltlf2dfa's grammar, at most MAX_NESTING levels
+of nesting, atoms that must name regions, a warning for formulas that are not syntactically
+co-safe, and ltlf2dfa's readings of chained operators (`a -> b -> c` is `(a -> b) -> c`;
+`a <-> b <-> c` means all three are equal; `U` and `R` chain to the right).
 """
 
 from __future__ import annotations
@@ -18,23 +18,61 @@ log = logging.getLogger(__name__)
 _local = threading.local()
 
 
-def _parser():
-    """ltlf2dfa's parser, built once per thread (building its grammar takes ~0.2 s)."""
-    if not hasattr(_local, "parser"):
-        from ltlf2dfa.parser.ltlf import LTLfParser
+# Nesting levels a formula may have: ltlf2dfa's tree transformer, its MONA encoding and the progression
+# builder recurse about twice per level, so about 400 levels exhaust Python's default recursion limit.
+MAX_NESTING = 200
+_CHAINS = frozenset({"ltlf_until", "ltlf_release", "ltlf_implication", "ltlf_equivalence"})  # nested pairwise
+_LEVELS = frozenset({"ltlf_always", "ltlf_eventually", "ltlf_next", "ltlf_weak_next", "ltlf_not", "ltlf_wrapped",
+                     "ltlf_and", "ltlf_or"})  # one level each (&, | chains stay flat)
 
-        _local.parser = LTLfParser()
+
+def _parser():
+    """ltlf2dfa's LALR parser and its tree transformer, built once per thread (building the grammar takes ~0.2 s).
+
+    They are ltlf2dfa's LTLfParser taken apart: its parse is iterative, its transformer recursive.
+    """
+    if not hasattr(_local, "parser"):
+        from lark import Lark
+        from ltlf2dfa.parser import LTLF_GRAMMAR_FILE, PARSERS_DIRECTORY
+        from ltlf2dfa.parser.ltlf import LTLfTransformer
+
+        _local.parser = (Lark(LTLF_GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY]),
+                         LTLfTransformer())
     return _local.parser
 
 
+def nesting_depth(tree) -> int:
+    """Nesting levels of a lark parse tree, without recursion: one per unary operator, parenthesis and
+    &/| chain, and k - 1 for a chain of k operands of U, R, -> or <-> (the builders nest those pairwise)."""
+    from lark import Tree
+
+    deepest, stack = 0, [(tree, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if node.data in _CHAINS:
+            depth += len(node.children) // 2
+        elif node.data in _LEVELS:
+            depth += 1
+        deepest = max(deepest, depth)
+        stack.extend((child, depth) for child in node.children if isinstance(child, Tree))
+    return deepest
+
+
 def parse_formula(formula: str):
-    """Parse with ltlf2dfa's grammar; syntax errors become one-line SpecErrors with the position."""
+    """Parse with ltlf2dfa's grammar; syntax errors and formulas nested deeper than MAX_NESTING become
+    one-line SpecErrors."""
     from lark.exceptions import LarkError, UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
     if not formula or not formula.strip():
         raise SpecError("spec.formula is empty")
+    parser, transformer = _parser()
     try:
-        return _parser()(formula)
+        tree = parser.parse(formula)  # iterative: the depth is checked before the recursive transformer runs
+        depth = nesting_depth(tree)
+        if depth > MAX_NESTING:
+            raise SpecError(f"formula too deeply nested ({depth} levels, limit {MAX_NESTING}): each unary operator, "
+                            "parenthesis and &/| chain is a level, and so is each operator of a U, R, -> or <-> chain")
+        return transformer.transform(tree)
     except UnexpectedInput as exc:
         column = getattr(exc, "column", None)
         token = getattr(exc, "token", None)
@@ -86,5 +124,5 @@ def checked_formula(formula: str, atoms: Iterable[str]):
         raise SpecError(f"formula atom(s) {', '.join(unknown)} name no region (regions: {', '.join(known)})")
     bad = non_cosafe_operators(parsed)
     if bad:
-        log.warning("formula %r is not syntactically co-safe (%s): read as LTLf over the finite word", formula, ", ".join(bad))
+        log.warning("formula %r is not syntactically co-safe (%s): read as LTLf over the finite word", formula, ", ".join(dict.fromkeys(bad)))
     return parsed, used

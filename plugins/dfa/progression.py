@@ -45,10 +45,10 @@ def _not(f: Formula) -> Formula:
 
 
 def _fold(op: str, parts: list[Formula]) -> Formula:
-    out = parts[0]
-    for p in parts[1:]:
-        out = (op, out, p)
-    return out
+    """parts joined by the associative op as a balanced tree: a long & or | chain nests log2(len) deep, not len."""
+    while len(parts) > 1:
+        parts = [(op, *parts[k:k + 2]) if k + 1 < len(parts) else parts[k] for k in range(0, len(parts), 2)]
+    return parts[0]
 
 
 def desugar(node, nnf: bool = False) -> Formula:
