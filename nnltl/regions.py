@@ -15,7 +15,8 @@ from nnltl.errors import SpecError
 from nnltl.sets import ConvexSet
 
 Symbol = frozenset  # a symbol of 2^AP: the set of atom names that hold
-NAME = re.compile(r"^[a-z][a-z0-9_]*$")
+NAME = re.compile(r"^[a-z][a-z0-9_]*$")  # an atom of ltlf2dfa's grammar (SYMBOL_NAME)
+KEYWORDS = ("true", "false", "last")  # the grammar reads these as constants, also at the start of a longer name
 
 
 @dataclass(frozen=True)
@@ -47,9 +48,21 @@ class Relation(Enum):
     UNKNOWN = "unknown"
 
 
-def make_region(name: str, spec: Mapping[str, Any], default_dims: Sequence[int], n_states: int) -> Region:
+def _check_name(name: Any) -> None:
+    """A region name is its atom's name: a SpecError unless the formula can use it as an atom."""
+    if not isinstance(name, str):
+        raise SpecError(f"region name {name!r} is a {type(name).__name__}, not a name: YAML reads an unquoted true, false, "
+                        "yes, no, on, off or number as a value; name regions like l1, l2")
     if not NAME.match(name):
         raise SpecError(f"region name {name!r} must be lowercase letters, digits and _ starting with a letter (it is also the atom's name)")
+    keyword = next((k for k in KEYWORDS if name.startswith(k)), None)
+    if keyword is not None:
+        raise SpecError(f"region name {name!r} cannot be an atom: the formula grammar reads {keyword!r} in it as the keyword "
+                        "(no name may start with true, false or last); rename the region")
+
+
+def make_region(name: str, spec: Mapping[str, Any], default_dims: Sequence[int], n_states: int) -> Region:
+    _check_name(name)
     try:
         lo = np.asarray(list(spec["lo"]), dtype=float)
         hi = np.asarray(list(spec["hi"]), dtype=float)

@@ -89,3 +89,30 @@ def test_label_alphabet_also_has_the_symbols_of_points_outside_the_workspace():
     assert lab.feasible == {frozenset(), frozenset({"l1"})}
     assert lab.label_alphabet == {frozenset(), frozenset({"l1"}), frozenset({"l2"}), both}
     assert labeller().label_alphabet == labeller().feasible  # no workspace: the same
+
+
+NAMES = ["l1", "goal_2", "truth", "x", "u", "not", "l1_last", "true", "false", "last", "lastx", "last_goal", "truex",
+         "falsey", "Last", "L1", "l-1", "1a", "_a", "a b", ""]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_a_region_name_is_accepted_exactly_when_the_formula_can_use_it_as_an_atom(name):
+    from nnltl_plugins.dfa.formula import parse_formula
+
+    try:
+        usable = parse_formula(f"F {name}").find_labels() == [name]
+    except SpecError:  # not even a formula
+        usable = False
+    regions = {name: {"lo": [0, 0], "hi": [1, 1]}}
+    if usable:
+        assert labeller(regions).names == (name,)
+    else:
+        with pytest.raises(SpecError, match="region name") as info:
+            labeller(regions)
+        assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("key", [True, False, 1])
+def test_a_yaml_value_as_region_key_is_rejected_with_the_reason(key):
+    with pytest.raises(SpecError, match=f"region name {key!r} is a {type(key).__name__}, not a name: YAML reads"):
+        labeller({key: {"lo": [0, 0], "hi": [1, 1]}})
