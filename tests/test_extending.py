@@ -1,0 +1,36 @@
+"""docs/extending.md's worked example: a reach backend written outside the project, sound and usable by the engine."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+from hydra import compose, initialize_config_dir
+from omegaconf import open_dict
+
+from nnltl.app import CONF_DIR, execute
+from nnltl.stages import PROJECT_ROOT
+from tests.conftest import random_controller, random_system
+
+sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))
+from input_box_reach import InputBoxReach  # noqa: E402
+
+
+def test_the_example_backend_contains_every_simulated_state(rng):
+    from nnltl.sets import Box
+
+    system, controller = random_system(rng, 3, 2), random_controller(rng, 3, 2, scale=3.0)
+    x0 = Box([-0.5, -0.5, -0.5], [0.5, 0.5, 0.5])
+    traj = system.simulate(controller, x0.sample(2000, rng), 8)
+    for k, R in zip(range(1, 9), InputBoxReach().reach(system, controller, x0)):
+        assert R.contains_points(traj[k]).all()
+
+
+def test_the_engine_runs_with_the_example_backend(tmp_path):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
+                                                       "counterexample.samples=100", "horizon_cap=10"])
+    with open_dict(cfg):
+        cfg.reach = {"_target_": "input_box_reach.InputBoxReach", "round_off": 1e-9}
+    code, summary = execute(cfg, tmp_path)
+    assert code == 0 and summary["verdict"] in ("verified", "not_verified") and summary["attempts"]
+    assert all(np.isfinite(a["reach_seconds"]) for a in summary["attempts"])
