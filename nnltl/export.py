@@ -1,0 +1,199 @@
+"""Export a verified event-triggered strategy as a deployable bundle: `python -m nnltl.export RUN_DIR OUT`.
+
+The bundle is a directory:
+
+    OUT/supervisor.json
+    OUT/controllers/<name>.onnx      one per controller the mode map uses
+
+supervisor.json (format "nnltl-event-supervisor", version 1):
+
+    formula       the task (for the record)
+    mode          {DFA state: controller name}
+    steps         {DFA state: {"first": t, "last": t}}: the steps at which the mode runs (from the tube)
+    horizon_cap   the run fails when it has not reached a good prefix after reading x_cap
+    dfa           {"atoms": [region names, in labelling order], "states", "initial", "accepting",
+                   "edges": [[src, dst, [symbol, ...]], ...]}; a symbol is the list of atoms that hold;
+                   the edges cover every feasible symbol (result.json's dfa.edges)
+    regions       {name: {"lo", "hi", "dims"}}: closed boxes over state dimensions dims
+    workspace     {"lo", "hi", "dims"} or null
+    system        {"A", "B", "c": per-step stacks, "u_lo", "u_hi"}: the dynamics and the input box
+    controllers   {name: {"file": "controllers/<name>.onnx", "fingerprint": weight hash}}
+
+Controllers configured as .onnx are copied byte for byte; others (.pt, .pth) are written as ONNX with
+float64 weights, so the deployed network is the verified one. Loading checks every fingerprint.
+A run directory is read from result.json (strategy of kind "event", the dfa section) and
+.hydra/config.yaml (spec regions, workspace, region_dims, controllers, system, horizon_cap).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from nnltl.automaton import DFA, Guard
+from nnltl.controllers import NNController
+from nnltl.errors import ConfigError, run_command
+from nnltl.regions import Labeller, Region, make_labeller
+from nnltl.runtime import Supervisor
+from nnltl.systems import LinearSystem
+
+FORMAT, VERSION = "nnltl-event-supervisor", 1
+BUNDLE_FILE = "supervisor.json"
+
+
+def dfa_from_dict(d: dict[str, Any], atoms: tuple[str, ...]) -> DFA:
+    """The DFA of result.json's dfa section (or a bundle's): one exact guard per listed symbol."""
+    transitions: dict[str, list[tuple[Guard, str]]] = {}
+    for src, dst, symbols in d["edges"]:
+        for sym in symbols:
+            unknown = set(sym) - set(atoms)
+            if unknown:
+                raise ConfigError(f"the DFA's symbol {sorted(sym)} names atoms {sorted(unknown)} that are not regions")
+            transitions.setdefault(str(src), []).append((Guard("".join("1" if a in sym else "0" for a in atoms)), str(dst)))
+    return DFA(tuple(atoms), tuple(str(q) for q in d["states"]), str(d["initial"]), frozenset(str(q) for q in d["accepting"]),
+               transitions)
+
+
+def load_supervisor(path: Path) -> Supervisor:
+    """A bundle directory (supervisor.json) or a run directory (result.json + .hydra/config.yaml)."""
+    if (path / BUNDLE_FILE).is_file():
+        return _from_bundle(path)
+    if (path / "result.json").is_file():
+        return _from_run_dir(path)[0]
+    raise ConfigError(f"{path} is neither an export bundle ({BUNDLE_FILE}) nor a run directory (result.json)")
+
+
+def _from_bundle(path: Path) -> Supervisor:
+    doc = _json(path / BUNDLE_FILE)
+    if doc.get("format") != FORMAT or doc.get("version") != VERSION:
+        raise ConfigError(f"{path / BUNDLE_FILE} is not a {FORMAT} bundle of version {VERSION}")
+    system = doc["system"]
+    n = len(system["A"][0])
+    regions = [Region(name, np.asarray(r["lo"], float), np.asarray(r["hi"], float), tuple(r["dims"])) for name, r in doc["regions"].items()]
+    ws = doc["workspace"]
+    labeller = Labeller(regions, Region("workspace", np.asarray(ws["lo"], float), np.asarray(ws["hi"], float), tuple(ws["dims"])) if ws else None)
+    if tuple(doc["dfa"]["atoms"]) != labeller.names:
+        raise ConfigError(f"the bundle's DFA atoms {doc['dfa']['atoms']} differ from its regions {list(labeller.names)}")
+    controllers = {}
+    for name, entry in doc["controllers"].items():
+        controllers[name] = NNController.load(name, path / entry["file"])
+        if controllers[name].fingerprint() != entry["fingerprint"]:
+            raise ConfigError(f"controller {name}: {entry['file']} is not the verified network (fingerprint differs)")
+    if controllers and next(iter(controllers.values())).in_dim != n:
+        raise ConfigError(f"the bundle's controllers take {next(iter(controllers.values())).in_dim} states, its system has {n}")
+    sys_ = LinearSystem.create(system["A"], system["B"], system["u_lo"], system["u_hi"], system["c"])
+    return Supervisor(dfa_from_dict(doc["dfa"], labeller.names), labeller, controllers, doc["mode"], sys_, int(doc["horizon_cap"]))
+
+
+def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str]]:
+    """The supervisor of a run, its result.json and its controller files (name -> path)."""
+    from omegaconf import OmegaConf
+
+    from nnltl.stages import instantiate_stage, resolve_path
+
+    result = _json(path / "result.json")
+    strategy = result.get("strategy")
+    if not isinstance(strategy, dict) or strategy.get("kind") != "event":
+        raise ConfigError(f"{path / 'result.json'} holds no event-triggered strategy (verdict {result.get('verdict')!r})")
+    config = path / ".hydra" / "config.yaml"
+    if not config.is_file():
+        raise ConfigError(f"{config} is missing: the run's regions, controllers and system are read from it")
+    cfg = OmegaConf.load(config)
+    system = instantiate_stage(cfg.system, "system")
+    spec = cfg.spec
+    regions = OmegaConf.to_container(spec.regions, resolve=True)
+    workspace = OmegaConf.to_container(spec.workspace, resolve=True) if spec.get("workspace") else None
+    dims = list(spec.get("region_dims", list(range(system.n_states))))
+    labeller = make_labeller(regions, workspace, dims, system.n_states)
+    files = {str(k): str(v) for k, v in OmegaConf.to_container(cfg.controllers, resolve=True).items()}
+    mode = {str(q): str(c) for q, c in strategy["mode"].items()}
+    missing = sorted(set(mode.values()) - set(files))
+    if missing:
+        raise ConfigError(f"the mode map uses controller(s) {', '.join(missing)}, which the run's config does not list")
+    used = {name: str(resolve_path(files[name])) for name in dict.fromkeys(mode.values())}
+    controllers = {name: NNController.load(name, p) for name, p in used.items()}
+    cap = strategy.get("horizon_cap", OmegaConf.select(cfg, "composition.horizon_cap", default=cfg.get("horizon_cap")))
+    supervisor = Supervisor(dfa_from_dict(result["dfa"], labeller.names), labeller, controllers, mode, system, int(cap))
+    return supervisor, result, used
+
+
+def export(run_dir: Path, out: Path) -> Path:
+    """Write the bundle of the run in run_dir to out (a new or empty directory); returns supervisor.json's path."""
+    supervisor, result, files = _from_run_dir(run_dir)
+    if out.exists() and any(out.iterdir()):
+        raise ConfigError(f"{out} exists and is not empty")
+    (out / "controllers").mkdir(parents=True, exist_ok=True)
+    entries = {}
+    for name, src in files.items():
+        target = out / "controllers" / f"{name}.onnx"
+        if Path(src).suffix == ".onnx":
+            shutil.copyfile(src, target)
+        else:
+            save_onnx_float64(supervisor.controllers[name], target)
+        entries[name] = {"file": f"controllers/{name}.onnx", "fingerprint": supervisor.controllers[name].fingerprint()}
+    lab, s = supervisor.labeller, supervisor.system
+    doc = {
+        "format": FORMAT, "version": VERSION, "formula": result.get("formula"), "source": str(run_dir),
+        "mode": supervisor.mode, "steps": result["strategy"].get("steps", {}), "horizon_cap": supervisor.horizon_cap,
+        "dfa": {"atoms": list(lab.names), **{k: result["dfa"][k] for k in ("states", "initial", "accepting", "edges")}},
+        "regions": {r.name: _region(r) for r in lab.regions},
+        "workspace": _region(lab.workspace) if lab.workspace else None,
+        "system": {"A": s.A.tolist(), "B": s.B.tolist(), "c": s.c.tolist(), "u_lo": s.u_lo.tolist(), "u_hi": s.u_hi.tolist()},
+        "controllers": entries,
+    }
+    path = out / BUNDLE_FILE
+    path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+    load_supervisor(out)  # the bundle reads back (fingerprints checked)
+    return path
+
+
+def save_onnx_float64(controller: NNController, path: Path) -> None:
+    """A Gemm/Relu ONNX graph with float64 weights, input `x` [batch, n], output `u` [batch, m]."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    nodes, inits, current = [], [], "x"
+    layers = controller.affine_layers()
+    for k, (W, b, relu) in enumerate(layers):
+        inits += [numpy_helper.from_array(W, f"W{k}"), numpy_helper.from_array(b, f"b{k}")]
+        last = k == len(layers) - 1
+        out = "u" if last and not relu else f"h{k}"
+        nodes.append(helper.make_node("Gemm", [current, f"W{k}", f"b{k}"], [out], transB=1))
+        current = out
+        if relu:
+            current = "u" if last else f"r{k}"
+            nodes.append(helper.make_node("Relu", [out], [current]))
+    graph = helper.make_graph(nodes, controller.name,
+                              [helper.make_tensor_value_info("x", TensorProto.DOUBLE, ["batch", controller.in_dim])],
+                              [helper.make_tensor_value_info("u", TensorProto.DOUBLE, ["batch", controller.out_dim])], inits)
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)], producer_name="nnltl")
+    onnx.checker.check_model(model)
+    onnx.save(model, str(path))
+
+
+def _region(r: Region) -> dict[str, Any]:
+    return {"lo": r.lo.tolist(), "hi": r.hi.tolist(), "dims": list(r.dims)}
+
+
+def _json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ConfigError(f"cannot read {path}: {exc}") from None
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(prog="python -m nnltl.export", description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path, help="a run directory with result.json and .hydra/config.yaml")
+    parser.add_argument("out", type=Path, help="the bundle directory to write (new or empty)")
+    args = parser.parse_args(argv)
+    print(export(args.run_dir, args.out))
+
+
+if __name__ == "__main__":
+    run_command(main)

@@ -1,0 +1,122 @@
+"""Event-triggered search: the gate example (not verifiable time-triggered), backtracking, caps, soundness property."""
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+from nnltl.automaton import PrunedDFA, build_dfa
+from nnltl.event_validation import validate_strategy
+from nnltl.problem import Problem
+from nnltl.regions import make_labeller
+from nnltl.sets import Box
+from nnltl.systems import single_integrator
+from nnltl.verdict import Outcome
+from nnltl.verify import EdgeVerifier
+from nnltl_plugins.composition.event import EventTriggered, candidates
+from nnltl_plugins.dfa.progression import ProgressionDFABuilder
+from nnltl_plugins.reach.lp import LPReach
+from nnltl_plugins.search.exhaustive import Exhaustive
+from tests.conftest import affine_controller
+
+GATE_REGIONS = {"gate": {"lo": [3.0, -1.0], "hi": [3.55, 5.0]},  # a wall-wide strip, thinner than X0 is wide
+                "l1": {"lo": [0.0, 3.5], "hi": [1.0, 4.5]},
+                "l2": {"lo": [5.0, 3.0], "hi": [6.0, 4.0]}}
+GATE_FORMULA = "F(gate & F l2)"
+
+
+def gate_problem(controller_of=None):
+    """Planar point, steps of at most 0.2 per axis; xi1 only climbs to l1's height (it keeps the set's width), xi2
+    flies to l2 straight through the gate. The gate is thinner than the set is wide, so no set is ever inside it."""
+    lab = make_labeller(GATE_REGIONS, {"lo": [-1, -1], "hi": [7, 5]}, [0, 1], 2)
+    system = single_integrator(2, 0.5, 0.4)
+    ctrls = {"xi1": affine_controller(np.diag([0.0, 1.0]), [0.5, 4.0], name="xi1"),
+             "xi2": affine_controller(np.eye(2), [5.5, 3.5], name="xi2")}
+    problem = Problem(system, ctrls, lab, Box([0.0, 1.5], [0.6, 2.5]), GATE_FORMULA, dict(controller_of or {}))
+    dfa = build_dfa(ProgressionDFABuilder(), GATE_FORMULA, lab.names, lab.label_alphabet)
+    return problem, dfa, PrunedDFA(dfa, lab.feasible)
+
+
+def test_gate_is_verified_event_triggered_after_backtracking_and_validates():
+    problem, dfa, pruned = gate_problem()
+    out = EventTriggered(horizon_cap=40, max_reach_calls=500).search(problem, pruned, LPReach(budget=8))
+    assert out.verified and out.strategy.mode == {"1": "xi2", "2": "xi2"}
+    first = out.attempts[0]  # xi1 is tried first in state 1 (no controller targets the gate): it never gets there
+    assert (first.state, first.controller, first.outcome) == ("1", "xi1", Outcome.GOAL_NOT_REACHED)
+    assert "step 40" in first.detail and "DFA state(s) 1" in first.detail
+    steps = out.strategy.to_dict()["steps"]
+    assert steps["1"]["first"] == 0 and steps["2"]["first"] <= steps["1"]["last"]  # both modes run at once, per trajectory
+    assert out.notes["caps_hit"] == []
+    report = validate_strategy(problem, dfa, out.strategy, 10_000, np.random.default_rng(0))
+    assert report.clean, report
+
+
+def test_gate_is_not_verifiable_time_triggered():
+    problem, dfa, pruned = gate_problem(controller_of={"gate": "xi2"})  # give the gate edge a candidate at all
+    verifier = EdgeVerifier(problem, pruned, LPReach(budget=8), 40)
+    root = dfa.step(dfa.initial, problem.labeller.symbol_of_set(problem.initial_set))
+    outcome = Exhaustive(max_dwell=40, max_reach_calls=200).search(root, problem.initial_set, pruned, verifier)
+    assert not outcome.verified
+    gate_edges = [a for a in verifier.attempts if (a.src, a.dst) == (root, "2")]
+    assert gate_edges and not any(a.verified for a in gate_edges)
+
+
+def test_candidates_put_the_controllers_of_needed_regions_first():
+    problem, _, pruned = gate_problem()
+    assert candidates(problem, pruned, "1") == ["xi1", "xi2"]  # xi_gate is not configured: config order
+    assert candidates(problem, pruned, "2") == ["xi2", "xi1"]  # l2's controller first
+    problem, _, pruned = gate_problem(controller_of={"gate": "xi2"})
+    assert candidates(problem, pruned, "1") == ["xi2", "xi1"]
+
+
+def test_the_reach_call_cap_stops_the_search_undecided():
+    problem, _, pruned = gate_problem()
+    out = EventTriggered(horizon_cap=40, max_reach_calls=10).search(problem, pruned, LPReach(budget=8))
+    assert not out.verified and out.notes["caps_hit"] == ["max_reach_calls"] and out.notes["reach_calls"] == 10
+    assert out.attempts[-1].undecided and "undecided" in out.attempts[-1].detail
+
+
+@pytest.mark.parametrize("bad", [{"horizon_cap": 0}, {"max_pieces": 0}, {"max_reach_calls": 1.5}])
+def test_settings_are_checked(bad):
+    from nnltl.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="positive integer"):
+        EventTriggered(**{"horizon_cap": 10, **bad})
+
+
+FORMULAS = ["F l1", "F l1 & (!l3 U l1)", "F (l1 & F l2)", "F l1 & F l2 & (!l3 U l1) & (!l3 U l2)",
+            "F l2 & (!l2 U l1)", "F (l1 | l2) & (!l3 U (l1 | l2))"]
+CELLS = [(x, y) for x in (0, 3, 6) for y in (0, 3, 6)]
+
+
+@st.composite
+def tasks(draw):
+    slots = draw(st.permutations(range(len(CELLS))))
+    sizes = draw(st.lists(st.floats(0.6, 1.5), min_size=4, max_size=4))
+    regions = {f"l{k + 1}": {"lo": list(CELLS[slots[k]]), "hi": [CELLS[slots[k]][0] + sizes[k], CELLS[slots[k]][1] + sizes[k]]}
+               for k in range(3)}
+    return dict(regions=regions, start=np.array(CELLS[slots[3]]) + sizes[3] / 2, radius=draw(st.floats(0.02, 0.6)),
+                formula=draw(st.sampled_from(FORMULAS)), gain=draw(st.floats(0.2, 0.9)), noise=draw(st.floats(0.0, 0.3)),
+                seed=draw(st.integers(0, 2**16)), max_pieces=draw(st.sampled_from([1, 4, 8])),
+                output=draw(st.sampled_from(["zonotope", "zonotope", "box"])))
+
+
+@pytest.mark.slow
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.filter_too_much, HealthCheck.too_slow])
+@given(tasks())
+def test_every_event_verified_strategy_passes_monte_carlo_validation(task):
+    """X0 may straddle region boundaries here: the tube splits it from the initial state."""
+    rng = np.random.default_rng(task["seed"])
+    lab = make_labeller(task["regions"], {"lo": [-2, -2], "hi": [10, 10]}, [0, 1], 2)
+    x0 = Box(task["start"] - task["radius"], task["start"] + task["radius"])
+    controllers = {f"xi{name[1:]}": affine_controller(task["gain"] * np.eye(2) / 0.5, np.add(r["lo"], r["hi"]) / 2,
+                                                      name=f"xi{name[1:]}", noise=task["noise"], rng=rng, hidden=6)
+                   for name, r in task["regions"].items()}
+    problem = Problem(single_integrator(2, 0.5, 1.5), controllers, lab, x0, task["formula"], {})
+    dfa = build_dfa(ProgressionDFABuilder(), task["formula"], lab.names, lab.label_alphabet)
+    pruned = PrunedDFA(dfa, lab.feasible)
+    search = EventTriggered(horizon_cap=30, max_pieces=task["max_pieces"], max_union_pieces=16, max_reach_calls=300)
+    out = search.search(problem, pruned, LPReach(budget=4, output=task["output"]))
+    assume(out.verified)
+    report = validate_strategy(problem, dfa, out.strategy, 10_000, rng)
+    assert report.clean, (task, report)
