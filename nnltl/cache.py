@@ -4,12 +4,15 @@ Key: the backend's class and settings, the source of the reachability code, the 
 weights, the initial set, the system and (for a time-varying system) the start time. Within a run
 the sets live in memory; with a directory they are also stored on disk, content-addressed
 (<dir>/<key[:2]>/<key>.pkl), written atomically (temporary file + rename, so parallel jobs never
-see half a file), and checked on load (key and digest): a corrupt entry is recomputed.
+see half a file), and checked on load (key and digest): a corrupt entry is recomputed. A directory
+that cannot be written, or an entry that cannot be read or written, costs a one-line warning and a
+recomputation, never the run.
 The files are pickles: point `cache.dir` only at a directory you trust.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
@@ -56,6 +59,18 @@ def code_fingerprint(module_name: str) -> str:
     return h.hexdigest()
 
 
+def _usable_directory(directory: Path) -> Path | None:
+    """directory, created if needed, when a file can be written in it; else None (memory only) and a warning."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=directory):
+            pass
+    except OSError as exc:
+        log.warning("cache.dir %s cannot be used (%s): reach sets are cached in memory only", directory, exc)
+        return None
+    return directory
+
+
 class CachedReach(ReachBackend):
     """Wraps a backend; yields cached sets first and computes only the steps not cached yet."""
 
@@ -64,7 +79,7 @@ class CachedReach(ReachBackend):
         self.inner = inner
         self.name = inner.name
         self.input_types = inner.input_types
-        self.directory = Path(directory) if directory else None
+        self.directory = _usable_directory(Path(directory)) if directory else None
         self.memory: dict[str, list[ConvexSet]] = shared[0] if shared else {}
         self.stats = shared[1] if shared else {"hits": 0, "misses": 0, "disk_hits": 0, "corrupt": 0}
 
@@ -125,8 +140,6 @@ class CachedReach(ReachBackend):
         if self.directory is None:
             return None
         path = self._path(key)
-        if not path.exists():
-            return None
         try:
             entry = pickle.loads(path.read_bytes())
             payload = entry["sets"]
@@ -136,27 +149,34 @@ class CachedReach(ReachBackend):
             if not isinstance(sets, list) or not all(isinstance(s, ConvexSet) for s in sets):
                 raise ValueError("not a list of sets")
             return sets
+        except FileNotFoundError:
+            return None
         except Exception as exc:  # any unreadable entry is recomputed, never trusted
             self.stats["corrupt"] += 1
             log.warning("reach cache entry %s is corrupt (%s): recomputing", path.name, exc)
-            path.unlink(missing_ok=True)
+            with contextlib.suppress(OSError):  # a directory in its place, or a read-only cache: left as it is
+                path.unlink(missing_ok=True)
             return None
 
     def _store(self, key: str, sets: list[ConvexSet]) -> None:
         if self.directory is None:
             return
         path = self._path(key)
-        existing = self._load(key) if path.exists() else None
+        if path.is_dir():
+            return  # a directory in the entry's place (reported when loading): left alone
+        existing = self._load(key)
         if existing is not None and len(existing) >= len(sets):
             return
-        path.parent.mkdir(parents=True, exist_ok=True)
         payload = pickle.dumps(sets)
         entry = pickle.dumps({"key": key, "digest": hashlib.sha256(payload).hexdigest(), "sets": payload})
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".pkl")
+        tmp = None
         try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".pkl")
             with os.fdopen(fd, "wb") as fh:
                 fh.write(entry)
             os.replace(tmp, path)
         except OSError as exc:
             log.warning("could not write reach cache entry %s: %s", path, exc)
-            Path(tmp).unlink(missing_ok=True)
+            if tmp is not None:
+                Path(tmp).unlink(missing_ok=True)

@@ -86,3 +86,32 @@ def test_parallel_writers_leave_a_valid_entry(tmp_path):
     assert reader.stats["disk_hits"] == 1 and reader.stats["corrupt"] == 0
     assert not list(tmp_path.rglob(".tmp-*"))
     assert same(got, take(IntervalReach().reach(system, ctrl, x0), 3))
+
+
+def warnings_of(caplog):
+    return [r.getMessage() for r in caplog.records if r.name == "nnltl.cache" and r.levelname == "WARNING"]
+
+
+def test_an_entry_replaced_by_a_directory_is_recomputed_with_one_warning(tmp_path, caplog):
+    system, ctrl, x0 = problem()
+    take(CachedReach(IntervalReach(), tmp_path).reach(system, ctrl, x0), 3)
+    (path,) = list(tmp_path.rglob("*.pkl"))
+    path.unlink()
+    (path / "inside").mkdir(parents=True)
+    reader = CachedReach(IntervalReach(), tmp_path)
+    got = take(reader.reach(system, ctrl, x0), 4)
+    assert same(got, take(IntervalReach().reach(system, ctrl, x0), 4))
+    assert reader.stats["corrupt"] == 1 and path.is_dir()
+    (message,) = warnings_of(caplog)
+    assert "is corrupt" in message and "recomputing" in message and "\n" not in message
+
+
+def test_a_cache_dir_under_a_file_warns_once_and_caches_in_memory(tmp_path, caplog):
+    system, ctrl, x0 = problem()
+    (tmp_path / "a_file").write_text("")
+    cache = CachedReach(IntervalReach(), tmp_path / "a_file" / "cache")
+    first = take(cache.reach(system, ctrl, x0), 3)  # closing the generator stores: no exception may escape it
+    again = take(cache.reach(system, ctrl, x0), 3)
+    assert same(first, again) and cache.stats["hits"] == 1 and cache.directory is None
+    (message,) = warnings_of(caplog)
+    assert message.startswith("cache.dir ") and "cached in memory only" in message and "\n" not in message
