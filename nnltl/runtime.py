@@ -96,7 +96,7 @@ class Supervisor:
         """Runs from every row of x0 under the supervisor until each is over (needs the system and a horizon cap)."""
         if self.system is None or self.horizon_cap is None:
             raise ConfigError("simulating the supervisor needs its system and horizon cap")
-        x = np.atleast_2d(np.asarray(x0, dtype=float))
+        x = np.atleast_2d(np.array(x0, dtype=float))  # a copy: the caller's x0 stays as it was
         k = len(x)
         states_out = np.full((self.horizon_cap + 1, *x.shape), np.nan)
         dfa_out = np.full((self.horizon_cap + 1, k), None, dtype=object)
