@@ -1,7 +1,6 @@
 """The tube: splitting over symbols (sound per set type), merging, failures on record, shared one-step reach."""
 
 import numpy as np
-import pytest
 
 from nnltl.automaton import PrunedDFA, build_dfa
 from nnltl.problem import Problem
