@@ -52,6 +52,22 @@ def no_counterexample_reason(attempt: dict[str, Any]) -> str:
     return f"the reach sets are too loose{where}" + (f"; {cex['refinement']}" if cex.get("refinement") else "")
 
 
+def _distinct_failures(attempts: list[dict[str, Any]]) -> list[tuple[dict[str, Any], list[int]]]:
+    """Failed attempts, each distinct failure once (same edge, controller, outcome, step and detail),
+    with the start steps t0 of its repetitions (an exhaustive search retries an edge after each dwell)."""
+    groups: dict[tuple, tuple[dict[str, Any], list[int]]] = {}
+    for a in attempts:
+        if a["outcome"] != "verified":
+            key = (a["from"], a["to"], a["controller"], a["outcome"], a["step"], a["detail"], bool(a.get("refinement")))
+            groups.setdefault(key, (a, []))[1].append(a.get("t0", 0))
+    return list(groups.values())
+
+
+def _steps(starts: list[int]) -> str:
+    shown = sorted(set(starts))
+    return ", ".join(map(str, shown[:8])) + (", ..." if len(shown) > 8 else "")
+
+
 def _rounded(x: list[float]) -> list[float]:
     return [round(v, 3) for v in x]
 
@@ -67,17 +83,17 @@ def format_summary(summary: dict[str, Any]) -> str:
         steps = ", ".join(f"{s['controller']} x{s['horizon']} ({s['from']}->{s['to']})" + (f" with {s['refinement']['settings']}" if s.get("refinement") else "")
                           for s in summary["strategy"])
         lines.append(f"strategy: {steps}; total horizon {summary['total_horizon']}")
-    for a in summary.get("attempts", []):
-        if a["outcome"] != "verified":
-            retry = f" (refined: {a['refinement']['settings']})" if a.get("refinement") else ""
-            lines.append(f"  {a['from']}->{a['to']} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}: {a['detail']}")
-            cex = a.get("counterexample")
-            if cex and cex["found"]:
-                lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
-                             f"trajectories break it, e.g. from x0 = {_rounded(cex['x0'])} ({cex['kind']} at step {cex['step']}"
-                             + (", outside the workspace)" if cex.get("outside_workspace") else ")"))
-            elif cex:
-                lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")
+    for a, starts in _distinct_failures(summary.get("attempts", [])):
+        retry = f" (refined: {a['refinement']['settings']})" if a.get("refinement") else ""
+        times = f" [{len(starts)} times, from steps {_steps(starts)}]" if len(starts) > 1 else ""
+        lines.append(f"  {a['from']}->{a['to']} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}{times}: {a['detail']}")
+        cex = a.get("counterexample")
+        if cex and cex["found"]:
+            lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
+                         f"trajectories break it, e.g. from x0 = {_rounded(cex['x0'])} ({cex['kind']} at step {cex['step']}"
+                         + (", outside the workspace)" if cex.get("outside_workspace") else ")"))
+        elif cex:
+            lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")
     v = summary.get("validation")
     if v:
         lines.append(f"validation: {v['samples']} samples, {v['rejected_words']} rejected words, "

@@ -173,7 +173,8 @@ class EdgeVerifier:
             outcome, detail = Outcome.SOLVER_FAILED, f"backend {self.backend.name} failed at step {len(sets) + 1}: {exc}"
         if outcome is Outcome.VERIFIED and not sets:
             outcome = Outcome.ENTERS_FORBIDDEN
-        detail = f"R_1..R_{len(sets)} inside the stay set {describe(stay)}" + (f"; {detail}" if detail else "")
+        kept = f"R_1..R_{len(sets)} inside the stay set {describe(stay)}" if sets else f"no R_t inside the stay set {describe(stay)}"
+        detail = kept + (f"; {detail}" if detail else "")
         return self._record(state, state, controller, outcome, len(sets) if sets else 1, detail, start, clock[0], initial_set, t0, sets)
 
     def _stream(self, backend: ReachBackend, controller: str, initial_set: ConvexSet, t0: int, cap: int, clock: list[float],
