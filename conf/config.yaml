@@ -6,6 +6,7 @@ defaults:
   - dfa: mona
   - reach: lp
   - search: dfs
+  - composition: time
   - tracking: mlflow
   - _self_
 

@@ -21,6 +21,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from nnltl.errors import NNLTLError
 from nnltl.orchestrator import run, run_summary
+from nnltl.record import TimeStrategy
+from nnltl.verdict import Attempt
 from nnltl.results import format_summary, write_result
 from nnltl.stages import PROJECT_ROOT, instantiate_stage
 from nnltl.tracking import Tracker
@@ -92,12 +94,14 @@ def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
     problem = result.problem
     rng = np.random.default_rng(int(cfg.seed) + 2)
     names = []
-    for k, attempt in enumerate(result.verifier.attempts[: int(cfg.plots.max_edges)]):
+    edge_attempts = [a for a in result.attempts if isinstance(a, Attempt)]  # time-triggered edges (an event run has none)
+    for k, attempt in enumerate(edge_attempts[: int(cfg.plots.max_edges)]):
         name = f"edge{k:02d}_{attempt.src}-{attempt.dst}_{attempt.controller}_{attempt.outcome.value}.png"
         plot_attempt(out_dir / name, attempt, problem.labeller, result.pruned, problem.system, problem.controllers,
                      rng, int(cfg.plots.trajectories))
         names.append(f"plots/{name}")
-    plot_dfa(out_dir / "dfa.png", result.pruned, result.root, {(a.src, a.dst) for a in result.outcome.strategy})
+    steps = result.strategy.steps if isinstance(result.strategy, TimeStrategy) else []
+    plot_dfa(out_dir / "dfa.png", result.pruned, result.root, {(a.src, a.dst) for a in steps})
     names.append("plots/dfa.png")
     return names
 

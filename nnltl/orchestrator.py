@@ -12,6 +12,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from nnltl.automaton import DFA, DFABuilder, PrunedDFA, build_dfa
 from nnltl.cache import CachedReach
+from nnltl.composition import Composition, EventComposition, ModeAttempt, TimeTriggered
 from nnltl.counterexample import SubtaskSimulator
 from nnltl.edge_rule import EdgeRule
 from nnltl.errors import ConfigError, SpecError
@@ -23,8 +24,10 @@ from nnltl.search import SearchStrategy
 from nnltl.sets import make_set
 from nnltl.stages import instantiate_stage, load_controllers, resolve_path
 from nnltl.systems import LinearSystem, check_compatible
+from nnltl.event_validation import EventValidationReport, validate_strategy
+from nnltl.tube import EventStrategy
 from nnltl.validation import ValidationReport, validate
-from nnltl.verdict import SearchOutcome
+from nnltl.verdict import Attempt
 from nnltl.verify import EdgeVerifier
 
 log = logging.getLogger(__name__)
@@ -32,21 +35,26 @@ log = logging.getLogger(__name__)
 
 @dataclass
 class RunResult:
+    """A finished run's live objects (sets included), for the record and the figures."""
+
     problem: Problem
     dfa: DFA
     pruned: PrunedDFA
     root: str
-    verifier: EdgeVerifier
-    outcome: SearchOutcome
-    validation: ValidationReport | None
+    verified: bool
+    strategy: TimeStrategy | EventStrategy | None
+    attempts: list[Attempt] | list[ModeAttempt]
+    search: dict[str, Any]
+    edge_rule: str | None
+    validation: ValidationReport | EventValidationReport | None
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
     @property
     def verdict(self) -> Verdict:
-        if self.outcome.verified and self.validation is not None and not self.validation.clean:
+        if self.verified and self.validation is not None and not self.validation.clean:
             return Verdict.ERROR
-        return Verdict.VERIFIED if self.outcome.verified else Verdict.NOT_VERIFIED
+        return Verdict.VERIFIED if self.verified else Verdict.NOT_VERIFIED
 
 
 def build_problem(cfg: DictConfig) -> Problem:
@@ -142,6 +150,7 @@ def _run(cfg: DictConfig) -> RunResult:
     builder: DFABuilder = instantiate_stage(cfg.dfa, "dfa")
     backend: ReachBackend = instantiate_stage(cfg.reach, "reach")
     search: SearchStrategy = instantiate_stage(cfg.search, "search")
+    composition: Composition = instantiate_stage(cfg.composition, "composition") if "composition" in cfg else TimeTriggered()
     backend.check_input(problem.initial_set)
     if cfg.cache.enabled:
         backend = CachedReach(backend, resolve_path(str(cfg.cache.dir)) if cfg.cache.dir else None)
@@ -150,14 +159,33 @@ def _run(cfg: DictConfig) -> RunResult:
     tick = time.perf_counter()
     dfa = build_dfa(builder, problem.formula, problem.labeller.names, problem.labeller.label_alphabet)
     pruned = PrunedDFA(dfa, problem.labeller.feasible)
-    first_symbol = problem.labeller.symbol_of_set(problem.initial_set)
-    root = dfa.step(dfa.initial, first_symbol)
+    event = composition.kind == "event"
+    first_symbol = None if event and straddles(problem) else problem.labeller.symbol_of_set(problem.initial_set)
+    root = dfa.initial if first_symbol is None else dfa.step(dfa.initial, first_symbol)
     timings["dfa"] = time.perf_counter() - tick
-    log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, search starts in state %s",
-             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges), sorted(first_symbol) or "{}", root)
-
-    rule = edge_rule(cfg)
+    log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
+             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges),
+             "several symbols" if first_symbol is None else sorted(first_symbol) or "{}", composition.kind, root)
     counterexample_rng, validation_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg.seed)).spawn(2))
+    if event:
+        return _run_event(cfg, problem, dfa, pruned, root, backend, composition, validation_rng, timings)
+    return _run_time(cfg, problem, dfa, pruned, root, backend, search, (counterexample_rng, validation_rng), timings)
+
+
+def straddles(problem: Problem) -> bool:
+    """True when X0 is not inside one label cell (an event-triggered tube may start from several symbols)."""
+    try:
+        problem.labeller.symbol_of_set(problem.initial_set)
+    except SpecError:
+        return True
+    return False
+
+
+def _run_time(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, root: str, backend: ReachBackend,
+              search: SearchStrategy, rngs: tuple[np.random.Generator, np.random.Generator], timings: dict[str, float]) -> RunResult:
+    """Time-triggered: the search stage over DFA edges, each edge checked by the verifier's rule."""
+    rule = edge_rule(cfg)
+    counterexample_rng, validation_rng = rngs
     samples = int(cfg.counterexample.samples)
     simulator = SubtaskSimulator(problem, dfa, samples, counterexample_rng, rule) if samples > 0 else None
     verifier = EdgeVerifier(problem, pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s))
@@ -175,9 +203,34 @@ def _run(cfg: DictConfig) -> RunResult:
         report = validate(problem.system, problem.controllers, problem.labeller, dfa, problem.initial_set,
                           outcome.strategy, int(cfg.validation.samples), validation_rng)
         timings["validation"] = time.perf_counter() - tick
-        if not report.clean:
-            log.error("VALIDATION FAILED: %s contradicts the verified verdict; this is a soundness bug", report.to_dict())
-    return RunResult(problem, dfa, pruned, root, verifier, outcome, report, timings)
+        _report_validation(report)
+    notes = {"reach_calls": verifier.reach_calls, **outcome.notes,
+             **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
+    return RunResult(problem, dfa, pruned, root, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
+                     list(verifier.attempts), notes, rule.value, report, timings)
+
+
+def _run_event(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, root: str, backend: ReachBackend,
+               composition: EventComposition, validation_rng: np.random.Generator, timings: dict[str, float]) -> RunResult:
+    """Event-triggered: a mode map DFA state -> controller, verified by the tube, validated by the supervisor."""
+    tick = time.perf_counter()
+    outcome = composition.search(problem, pruned, backend)
+    timings["search"] = time.perf_counter() - tick
+    timings["reach"] = float(outcome.notes.get("reach_seconds", 0.0))
+    report = None
+    if outcome.verified:
+        tick = time.perf_counter()
+        report = validate_strategy(problem, dfa, outcome.strategy, int(cfg.validation.samples), validation_rng)
+        timings["validation"] = time.perf_counter() - tick
+        _report_validation(report)
+    notes = {**outcome.notes, **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
+    return RunResult(problem, dfa, pruned, root, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None,
+                     report, timings)
+
+
+def _report_validation(report: ValidationReport | EventValidationReport) -> None:
+    if not report.clean:
+        log.error("VALIDATION FAILED: %s contradicts the verified verdict; this is a soundness bug", report.to_dict())
 
 
 def uncontrolled_goals(verifier: EdgeVerifier) -> dict[str, str]:
@@ -208,15 +261,11 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
         edges=[[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(pruned.edges.items())],
         pruned_edges=[list(e) for e in pruned.pruned_edges],
         feasible_alphabet=sorted(sorted(s) for s in result.problem.labeller.feasible))
-    backend = result.verifier.backend
-    search = {"reach_calls": result.verifier.reach_calls, **result.outcome.notes,
-              **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
     verdict = result.verdict
     return RunRecord(
-        verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.verifier.rule.value,
-        strategy=TimeStrategy(list(result.outcome.strategy)), root=result.root, attempts=list(result.verifier.attempts),
-        validation=result.validation, dfa=info, search=search, warnings=list(result.warnings), timings=dict(result.timings),
-        versions=versions(), plots=list(plots or []),
+        verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.edge_rule, strategy=result.strategy,
+        root=result.root, attempts=list(result.attempts), validation=result.validation, dfa=info, search=dict(result.search),
+        warnings=list(result.warnings), timings=dict(result.timings), versions=versions(), plots=list(plots or []),
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)
 
 

@@ -29,6 +29,9 @@ class Strategy(Protocol):
 
     kind: str
 
+    @property
+    def total_horizon(self) -> int: ...
+
     def to_dict(self) -> Any: ...
 
 
@@ -76,7 +79,7 @@ class RunRecord:
     edge_rule: str | None = None
     strategy: Strategy | None = None
     root: str | None = None
-    attempts: list[Attempt] = field(default_factory=list)
+    attempts: list[Any] = field(default_factory=list)  # Attempt (time) or ModeAttempt (event): each has to_dict()
     validation: ValidationReport | None = None
     dfa: DFAInfo | None = None
     search: dict[str, Any] = field(default_factory=dict)
@@ -112,7 +115,7 @@ class RunRecord:
             "edge_rule": self.edge_rule,
             "composition": self.strategy.kind if self.strategy is not None else "time",
             "strategy": strategy,
-            "total_horizon": sum(a.horizon for a in steps),
+            "total_horizon": self.strategy.total_horizon if self.strategy is not None else 0,
             "dfa_path": [self.root] + [a.dst for a in steps],
             "attempts": [a.to_dict() for a in self.attempts],
             "validation": self.validation.to_dict() if self.validation else None,

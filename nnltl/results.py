@@ -58,9 +58,14 @@ def _distinct_failures(attempts: list[dict[str, Any]]) -> list[tuple[dict[str, A
     groups: dict[tuple, tuple[dict[str, Any], list[int]]] = {}
     for a in attempts:
         if a["outcome"] != "verified":
-            key = (a["from"], a["to"], a["controller"], a["outcome"], a["step"], a["detail"], bool(a.get("refinement")))
-            groups.setdefault(key, (a, []))[1].append(a.get("t0", 0))
+            key = (_where(a), a["controller"], a["outcome"], a["step"], a["detail"], bool(a.get("refinement")))
+            groups.setdefault(key, (a, []))[1].append(a.get("t0", a.get("from_step", 0)))
     return list(groups.values())
+
+
+def _where(attempt: dict[str, Any]) -> str:
+    """The DFA edge of a time-triggered attempt ("1->2"), or the DFA state of an event-triggered one."""
+    return f"{attempt['from']}->{attempt['to']}" if "from" in attempt else f"in state {attempt['state']}"
 
 
 def _steps(starts: list[int]) -> str:
@@ -79,14 +84,17 @@ def format_summary(summary: dict[str, Any]) -> str:
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
     lines += [f"warning: {w}" for w in summary.get("warnings", [])]
-    if summary.get("strategy"):
+    if isinstance(summary.get("strategy"), dict):  # event-triggered: a controller per DFA state
+        mode = ", ".join(f"{q}: {c}" for q, c in summary["strategy"]["mode"].items())
+        lines.append(f"strategy (event-triggered mode map): {mode}; every run done by step {summary['total_horizon']}")
+    elif summary.get("strategy"):
         steps = ", ".join(f"{s['controller']} x{s['horizon']} ({s['from']}->{s['to']})" + (f" with {s['refinement']['settings']}" if s.get("refinement") else "")
                           for s in summary["strategy"])
         lines.append(f"strategy: {steps}; total horizon {summary['total_horizon']}")
     for a, starts in _distinct_failures(summary.get("attempts", [])):
         retry = f" (refined: {a['refinement']['settings']})" if a.get("refinement") else ""
         times = f" [{len(starts)} times, from steps {_steps(starts)}]" if len(starts) > 1 else ""
-        lines.append(f"  {a['from']}->{a['to']} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}{times}: {a['detail']}")
+        lines.append(f"  {_where(a)} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}{times}: {a['detail']}")
         cex = a.get("counterexample")
         if cex and cex["found"]:
             lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
@@ -95,9 +103,12 @@ def format_summary(summary: dict[str, Any]) -> str:
         elif cex:
             lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")
     v = summary.get("validation")
-    if v:
+    if v and "rejected_words" in v:
         lines.append(f"validation: {v['samples']} samples, {v['rejected_words']} rejected words, "
                      f"{v['outside_reach_sets']} states outside reach sets, {v['left_workspace']} outside the workspace")
+    elif v:
+        lines.append(f"validation (supervisor): {v['samples']} samples, {v['done']} reach a good prefix, {v['rejected']} rejected, "
+                     f"{v['left_workspace']} outside the workspace, {v['horizon_cap']} at the cap, {v['outside_tube']} outside the tube")
     t = summary.get("timings", {})
     if t:
         lines.append("time: " + ", ".join(f"{k} {v:.3f}s" for k, v in t.items()))

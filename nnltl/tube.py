@@ -235,6 +235,10 @@ class EventStrategy:
                 "steps": {q: {"first": a, "last": b} for q, (a, b) in self.steps.items()},
                 "horizon": self.horizon, "horizon_cap": self.horizon_cap}
 
+    @property
+    def total_horizon(self) -> int:
+        return self.horizon
+
 
 @dataclass(frozen=True)
 class Snapshot:

@@ -28,3 +28,12 @@ def test_a_goal_region_without_a_controller_is_a_warning_in_the_result():
 def test_a_run_without_trouble_records_no_warnings():
     summary = run_summary(run(config()))
     assert summary["verdict"] == "verified" and summary["warnings"] == []
+
+
+def test_the_event_triggered_composition_runs_through_the_engine():
+    summary = run_summary(run(config("composition=event", "validation.samples=2000")))
+    assert summary["verdict"] == "verified" and summary["composition"] == "event" and summary["edge_rule"] is None
+    assert summary["strategy"]["kind"] == "event" and set(summary["strategy"]["mode"].values()) <= {"xi1", "xi2"}
+    v = summary["validation"]
+    assert v["samples"] == v["done"] == 2000 and v["outside_tube"] == 0
+    assert summary["total_horizon"] == summary["strategy"]["horizon"] and summary["attempts"]
