@@ -7,6 +7,7 @@ defaults:
 runs: 5           # timed repetitions of the reach computation (the median is reported)
 samples: 10000    # simulated initial states (boundary points included) for soundness and sampled widths
 seed: 0           # seed of those samples
+memory: true      # also measure the peak traced memory of one more (untimed) reach pass (peak_mib)
 
 hydra:
   run:

@@ -1,9 +1,14 @@
 """Reachability benchmarks: python -m nnltl.bench benchmark=NAME reach=NAME [reach.SETTING=VALUE ...].
 
 Times a backend's reach computation on a benchmark (median over `runs`, in total and up to
-each step), checks every set against simulated trajectories and compares the sets' bounding
-boxes with the true boxes (a published reference, or the sampled ones). Writes bench.json into the Hydra run dir and
-prints one markdown table row.
+each step), measures the peak memory of one more pass, checks every set against simulated
+trajectories and compares the sets' bounding boxes with the true boxes (a reference file, or the
+sampled ones). Writes bench.json into the Hydra run dir, prints where it went and one markdown
+table row.
+
+Reference file (`benchmark.reference`): JSON `{"steps": [{"lo": [...], "hi": [...]}, ...]}`, entry
+k the box of the true states at t = k + 1 over all state dims (other keys are ignored), at least
+`benchmark.steps` entries; a bench.json is one too (its `steps[k].sampled` boxes are read).
 """
 
 from __future__ import annotations
@@ -12,6 +17,7 @@ import json
 import statistics
 import sys
 import time
+import tracemalloc
 from itertools import islice
 from pathlib import Path
 from typing import Any
@@ -36,22 +42,44 @@ def _path(value: str) -> Path:
     return p if p.is_absolute() else ROOT / p
 
 
-def _reference_boxes(bench: DictConfig, sampled: list[tuple[np.ndarray, np.ndarray]]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The true boxes per step on the benchmark's dims: from its reference file, else the sampled boxes."""
+def _reference_boxes(bench: DictConfig, n: int) -> list[tuple[np.ndarray, np.ndarray]] | None:
+    """The true boxes per step over all n dims from the benchmark's reference file (None without one)."""
     if bench.get("reference") is None:
-        return sampled
+        return None
     path = _path(bench.reference)
     if not path.is_file():
         raise ConfigError(f"benchmark.reference: file not found: {path}")
-    steps = json.loads(path.read_text())["steps"]
-    if len(steps) < bench.steps:
-        raise ConfigError(f"benchmark.reference {path} has {len(steps)} steps, the benchmark asks for {bench.steps}")
-    dims = list(bench.dims)
-    return [(np.asarray(s["lo"], float)[dims], np.asarray(s["hi"], float)[dims]) for s in steps[: bench.steps]]
+    steps = json.loads(path.read_text()).get("steps")
+    if not isinstance(steps, list) or len(steps) < bench.steps:
+        raise ConfigError(f"benchmark.reference {path} has {len(steps or [])} steps, the benchmark asks for {bench.steps}")
+    boxes = []
+    for k, entry in enumerate(steps[: bench.steps]):
+        box = entry.get("sampled", entry) if isinstance(entry, dict) else {}
+        lo, hi = (np.asarray(box.get(key, []), float) for key in ("lo", "hi"))
+        if lo.shape != (n,) or hi.shape != (n,) or not np.all(np.isfinite(lo) & np.isfinite(hi) & (lo <= hi)):
+            raise ConfigError(f"benchmark.reference {path}: step {k + 1} needs finite lo <= hi of length {n}")
+        boxes.append((lo, hi))
+    return boxes
+
+
+def _peak_mib(backend: Any, system: Any, controller: NNController, x0: Any, steps: int) -> float:
+    """Peak traced memory (MiB) of one reach pass that keeps only each set's bounding box."""
+    tracemalloc.start()
+    try:
+        for s in islice(backend.reach(system, controller, x0), steps):
+            s.bounds()
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+
+
+def _box(lo: np.ndarray, hi: np.ndarray) -> dict[str, list[float]]:
+    return {"lo": lo.tolist(), "hi": hi.tolist()}
 
 
 def run(cfg: DictConfig) -> dict[str, Any]:
-    """The benchmark's record: backend, settings, seconds, error, sound, width_ratio (lists per step)."""
+    """The benchmark's record: backend, settings, seconds, peak memory, sound, and per step the error, width
+    ratios and the reach, sampled (and reference) boxes."""
     bench = cfg.benchmark
     if int(cfg.runs) < 1 or int(bench.steps) < 1:
         raise ConfigError("runs and benchmark.steps must be positive integers")
@@ -61,6 +89,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     x0 = make_set(OmegaConf.to_container(bench.initial_set, resolve=True))
     backend = instantiate(cfg.reach)
     steps, dims = int(bench.steps), list(bench.dims)
+    reference = _reference_boxes(bench, system.n_states)
 
     seconds, marks, sets = [], [], []
     for _ in range(int(cfg.runs)):
@@ -70,25 +99,39 @@ def run(cfg: DictConfig) -> dict[str, Any]:
             mark.append(time.perf_counter() - start)  # seconds until R_t was produced
         seconds.append(mark[-1])
         marks.append(mark)
+    peak = _peak_mib(backend, system, controller, x0, steps) if cfg.memory else None
 
     traj = system.simulate(controller, x0.sample(int(cfg.samples), np.random.default_rng(int(cfg.seed))), steps)
     sound = all(bool(s.contains_points(traj[k + 1]).all()) for k, s in enumerate(sets))
-    sampled = [(traj[k + 1][:, dims].min(axis=0), traj[k + 1][:, dims].max(axis=0)) for k in range(steps)]
-    reference = _reference_boxes(bench, sampled)
-    error, width_ratio = [], []
-    for s, (s_lo, s_hi), (r_lo, r_hi) in zip(sets, sampled, reference):
-        lo, hi = s.bounds(dims)
-        error.append(float((np.prod(hi - lo) - np.prod(r_hi - r_lo)) / np.prod(r_hi - r_lo)))
-        width_ratio.append(float(np.max((hi - lo) / (s_hi - s_lo))))
+    error, width_ratio, sampled_ratio, boxes, excess = [], [], [], [], -np.inf
+    for k, s in enumerate(sets):
+        lo, hi = s.bounds()
+        s_lo, s_hi = traj[k + 1].min(axis=0), traj[k + 1].max(axis=0)
+        r_lo, r_hi = (s_lo, s_hi) if reference is None else reference[k]
+        w, s_w, r_w = (hi - lo)[dims], (s_hi - s_lo)[dims], (r_hi - r_lo)[dims]
+        error.append(float((np.prod(w) - np.prod(r_w)) / np.prod(r_w)))
+        width_ratio.append(float(np.max(w / r_w)))
+        sampled_ratio.append(float(np.max(w / s_w)))
+        excess = max(excess, float(np.max(np.r_[lo - r_lo, r_hi - hi])))
+        step = {"t": k + 1, "reach": _box(lo, hi), "sampled": _box(s_lo, s_hi)}
+        boxes.append(step if reference is None else {**step, "reference": _box(r_lo, r_hi)})
     return {
         "benchmark": bench.name,
         "backend": backend.name,
         "settings": backend.settings(),
+        "controller": {"file": str(bench.controller), "hidden": [W.shape[0] for W, _, _ in controller.affine_layers()[:-1]]},
+        "reference": None if reference is None else str(bench.reference),
         "seconds": statistics.median(seconds),
         "step_seconds": [statistics.median(m[k] for m in marks) for k in range(steps)],  # cumulative, per step
-        "error": error,
-        "sound": sound,
-        "width_ratio": width_ratio,
+        "peak_mib": peak,
+        "error": error,  # box volume on dims against the reference boxes (the sampled ones without a reference)
+        "sound": sound,  # every simulated state in its set
+        # how far a reference box sticks out of the set's box, worst dim and step (<= 0: inside; a sound set
+        # contains the true states, so more than the reference's own rounding would be a soundness bug)
+        "reference_excess": excess if reference is not None else None,
+        "width_ratio": width_ratio,  # largest set / reference width on dims, per step
+        "sampled_width_ratio": sampled_ratio,  # the same against the sampled boxes
+        "steps": boxes,
     }
 
 
@@ -108,6 +151,7 @@ def main(cfg: DictConfig) -> None:
         sys.exit(2)
     out = Path(HydraConfig.get().runtime.output_dir) / "bench.json"
     out.write_text(json.dumps(record, indent=1))
+    print(f"wrote {out}")
     print(HEADER)
     print(markdown_row(record))
 

@@ -11,7 +11,9 @@ from hydra import compose, initialize_config_dir
 from nnltl.bench import ROOT, markdown_row, run
 from nnltl.errors import ConfigError
 
-BENCHMARKS = sorted(p.stem for p in (ROOT / "conf" / "benchmark").glob("*.yaml"))
+ALL_BENCHMARKS = sorted(p.stem for p in (ROOT / "conf" / "benchmark").glob("*.yaml"))
+SCALING = [b for b in ALL_BENCHMARKS if b.startswith(("size_", "horizon_"))]  # issue 17: slow, tested below
+BENCHMARKS = [b for b in ALL_BENCHMARKS if b not in SCALING]
 BACKENDS = ["interval", "lp"]  # the fast backends; slower ones are run by the bench command itself
 
 
@@ -28,7 +30,7 @@ def test_every_benchmark_runs_with_every_backend(benchmark, backend):
     assert record["backend"] == backend and record["sound"] is True
     assert len(record["error"]) == steps and len(record["width_ratio"]) == steps
     assert len(record["step_seconds"]) == steps and record["step_seconds"] == sorted(record["step_seconds"])
-    assert min(record["width_ratio"]) >= 1.0  # a sound set is at least as wide as the sampled states
+    assert min(record["sampled_width_ratio"]) >= 1.0  # a sound set is at least as wide as the sampled states
     assert record["benchmark"] in markdown_row(record)
 
 
@@ -58,5 +60,48 @@ def test_command_writes_bench_json(tmp_path: Path):
         capture_output=True, text=True, check=True, cwd=tmp_path,
     )
     record = json.loads((tmp_path / "bench.json").read_text())
-    assert set(record) >= {"backend", "settings", "seconds", "error", "sound", "width_ratio"}
+    assert set(record) >= {"backend", "settings", "seconds", "error", "sound", "width_ratio", "steps", "peak_mib"}
     assert "| double_integrator | lp |" in out.stdout
+    assert f"wrote {tmp_path / 'bench.json'}" in out.stdout
+
+
+def test_bench_json_carries_the_per_step_boxes():
+    record = run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=4"))
+    assert [s["t"] for s in record["steps"]] == [1, 2, 3, 4]
+    for step, ratio in zip(record["steps"], record["sampled_width_ratio"]):
+        reach, sampled = step["reach"], step["sampled"]
+        assert len(reach["lo"]) == len(sampled["hi"]) == 6  # every state dim
+        assert all(rl <= sl <= sh <= rh for rl, sl, sh, rh in zip(reach["lo"], sampled["lo"], sampled["hi"], reach["hi"]))
+        w = [(reach["hi"][d] - reach["lo"][d]) / (sampled["hi"][d] - sampled["lo"][d]) for d in (0, 1, 2)]
+        assert max(w) == pytest.approx(ratio)
+    assert record["reference"] is None and record["reference_excess"] is None
+
+
+def test_reference_file_sets_the_width_ratio(tmp_path: Path):
+    """A bench.json is a reference file (its sampled boxes are read); a reference sets width_ratio and error."""
+    first = run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=3"))
+    ref = tmp_path / "ref.json"
+    ref.write_text(json.dumps(first))
+    again = run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=3", f"benchmark.reference={ref}"))
+    assert again["width_ratio"] == pytest.approx(first["sampled_width_ratio"])  # same samples, same seed
+    assert again["reference_excess"] <= 0  # sampled states lie inside the sound sets
+    assert "reference" in again["steps"][0]
+    wide = {"steps": [{"lo": [x - 1 for x in s["sampled"]["lo"]], "hi": [x + 1 for x in s["sampled"]["hi"]]} for s in first["steps"]]}
+    ref.write_text(json.dumps(wide))
+    loose = run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=3", f"benchmark.reference={ref}"))
+    assert max(loose["width_ratio"]) < 1 and loose["reference_excess"] > 0  # the reference is no inner estimate
+
+
+@pytest.mark.parametrize("bad", [{"steps": [{"lo": [0.0], "hi": [1.0]}] * 3}, {"steps": []}, {"nope": 1}])
+def test_malformed_reference_is_a_config_error(tmp_path: Path, bad):
+    ref = tmp_path / "ref.json"
+    ref.write_text(json.dumps(bad))
+    with pytest.raises(ConfigError, match="benchmark.reference"):
+        run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=3", f"benchmark.reference={ref}"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("benchmark", SCALING)
+def test_scaling_benchmarks_are_sound(benchmark):
+    record = run(bench_cfg(f"benchmark={benchmark}", "reach=lp", "benchmark.steps=30", "memory=false"))
+    assert record["sound"] is True and len(record["steps"]) == 30

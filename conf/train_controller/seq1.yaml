@@ -1,0 +1,10 @@
+# @package _global_
+# Issue 17 mission-length scaling: controller of region l1 of conf/spec/scaling_geometry.yaml
+# (the UAV recipe of conf/train.yaml with 8,000 instead of 16,000 training points).
+controller:
+  name: seq1
+  region: l1
+regions_file: conf/spec/scaling_geometry.yaml
+out_dir: experiments/scaling/controllers
+dataset:
+  n_points: 8000
