@@ -4,11 +4,17 @@ Exit codes: 0 for a verdict (verified or not_verified), 2 for bad input (one-lin
 traceback unless `debug=true`), 3 when Monte-Carlo validation contradicts a verified verdict,
 4 for an internal error (a bug: traceback in the log and in result.json). In a multirun no job
 exits: a failed job is a FAILED run with verdict `error`, and the sweep goes on.
+
+Bad input includes what Hydra rejects before a run exists (an unknown experiment, option or key,
+an override its grammar cannot parse: no run directory, so no result.json), a run directory that
+cannot be written (checked before the work), and a result.json that cannot be written at the end
+(the verdict is printed, then the error). docs/bad_input.md lists the answers.
 """
 
 from __future__ import annotations
 
 import logging
+import os
 import sys
 import time
 import traceback
@@ -18,8 +24,9 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
-from nnltl.errors import NNLTLError
+from nnltl.errors import NNLTLError, config_error_line, run_command, unwritable
 from nnltl.orchestrator import run, run_summary
 from nnltl.record import TimeStrategy
 from nnltl.verdict import Attempt
@@ -52,10 +59,11 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         result.timings["total"] = time.perf_counter() - start
         summary = run_summary(result, {"name": cfg.get("name"), "seed": int(cfg.seed), "plots": summary_plots})
         code = 3 if summary["verdict"] == "error" else 0
-    except NNLTLError as exc:
+    except (NNLTLError, OmegaConfBaseException) as exc:  # an OmegaConf error here: e.g. a broken ${...} interpolation
         if cfg.get("debug", False):
             raise
-        summary = {"verdict": "error", "error": str(exc), "name": cfg.get("name")}
+        summary = {"verdict": "error", "error": str(exc) if isinstance(exc, NNLTLError) else config_error_line(exc),
+                   "name": cfg.get("name")}
         code = 2
     except Exception as exc:  # noqa: BLE001 - a bug: recorded as a failed run (a sweep goes on), then reported
         if cfg.get("debug", False):
@@ -64,7 +72,12 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         summary = {"verdict": "error", "error": f"internal error: {type(exc).__name__}: {exc}", "name": cfg.get("name"),
                    "traceback": traceback.format_exc()}
         code = 4
-    path = write_result(run_dir, summary)
+    path: Path | None = run_dir / "result.json"
+    try:
+        write_result(run_dir, summary)
+    except OSError as exc:  # main checked the run dir before the work: it went away or filled up since
+        summary["write_error"] = f"cannot write {path}: {exc.strerror or exc}"
+        code, path = code or 2, None
     if tracker is not None:
         metrics = {"verdict": 1.0 if summary["verdict"] == "verified" else 0.0}
         metrics.update({f"seconds_{k}": v for k, v in summary.get("timings", {}).items()})
@@ -74,7 +87,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
             metrics.update(dfa_states=len(summary["dfa"]["states"]), dfa_edges=len(summary["dfa"]["edges"]),
                            dfa_pruned_edges=len(summary["dfa"]["pruned_edges"]))
         tracker.log_metrics(metrics)
-        tracker.log_artifact(path)
+        if path is not None:
+            tracker.log_artifact(path)
         if "dfa" in summary:
             tracker.log_dict(summary["dfa"], "dfa.json")
         for plot in summary.get("plots", []):
@@ -125,15 +139,53 @@ def _flat(tree, prefix: str = "") -> dict:
     return out
 
 
-@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
-def main(cfg: DictConfig) -> None:
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    code, summary = execute(cfg, run_dir)
-    if code in (2, 4):
+def report(code: int, summary: dict, run_dir: Path) -> None:
+    """Print a run's outcome: its error line, or its summary; then where result.json is, or why it is not."""
+    failed = code in (2, 4) and summary["verdict"] == "error"
+    if failed:
         print(f"error: {summary['error']}", file=sys.stderr)
     else:
         print(format_summary(summary))
+    if "write_error" in summary:
+        sys.stdout.flush()
+        print(f"error: {summary['write_error']}", file=sys.stderr)
+    elif not failed:
         print(f"result: {run_dir / 'result.json'}")
-    if code and HydraConfig.get().mode != RunMode.MULTIRUN:
+
+
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="config")
+def main(cfg: DictConfig) -> None:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    multirun = HydraConfig.get().mode == RunMode.MULTIRUN
+    reason = unwritable(run_dir)
+    if reason is not None:  # before the work: no result.json can be written
+        error = f"cannot write the run directory {run_dir} ({reason}): set hydra.run.dir to a writable directory"
+        code, summary = 2, {"verdict": "error", "error": error, "name": cfg.get("name")}
+    else:
+        try:
+            code, summary = execute(cfg, run_dir)
+        except Exception as exc:  # debug=true (it asks for the traceback), or a tracker failing after result.json
+            if multirun:
+                raise
+            traceback.print_exc()
+            sys.exit(2 if isinstance(exc, (NNLTLError, OmegaConfBaseException)) else 4)
+    report(code, summary, run_dir)
+    if code and not multirun:
         sys.stdout.flush()
         sys.exit(code)
+
+
+def cli() -> None:
+    """`python -m nnltl`: main through run_command, so that what Hydra rejects (an unknown option or
+    key, an override it cannot parse) is one line and exit 2 too. For that Hydra must raise its errors
+    instead of printing them (HYDRA_FULL_ERROR=1); a user who set HYDRA_FULL_ERROR=1 gets Hydra's own report."""
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        main()
+        return
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        run_command(main)
+    except OSError as exc:  # Hydra could not make or write the run directory (the run answers its own errors)
+        print(f"error: cannot write {exc.filename} ({exc.strerror}): set hydra.run.dir (with -m: hydra.sweep.dir) "
+              "to a writable directory", file=sys.stderr)
+        sys.exit(2)

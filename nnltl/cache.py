@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from nnltl.controllers import NNController
+from nnltl.errors import unwritable
 from nnltl.reach import ReachBackend
 from nnltl.sets import ConvexSet
 from nnltl.systems import LinearSystem
@@ -61,12 +62,9 @@ def code_fingerprint(module_name: str) -> str:
 
 def _usable_directory(directory: Path) -> Path | None:
     """directory, created if needed, when a file can be written in it; else None (memory only) and a warning."""
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=directory):
-            pass
-    except OSError as exc:
-        log.warning("cache.dir %s cannot be used (%s): reach sets are cached in memory only", directory, exc)
+    reason = unwritable(directory)
+    if reason is not None:
+        log.warning("cache.dir %s cannot be used (%s): reach sets are cached in memory only", directory, reason)
         return None
     return directory
 

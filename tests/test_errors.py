@@ -21,3 +21,18 @@ def test_a_bug_is_not_reported_as_bad_input():
 
     with pytest.raises(ZeroDivisionError):
         run_command(main)
+
+
+def test_a_config_error_from_composing_is_one_line_saying_what_to_type(capsys):
+    from hydra import compose, initialize_config_dir
+
+    from nnltl.app import CONF_DIR
+
+    def main():
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            compose(config_name="config", overrides=["reach=nonexistent"])
+
+    with pytest.raises(SystemExit) as exit_info:
+        run_command(main)
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err == "error: no reach named 'nonexistent'; choose one of: interval, lp, sdp\n"
