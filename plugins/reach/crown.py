@@ -87,17 +87,23 @@ def _relaxation(lo: np.ndarray, hi: np.ndarray, relu: bool, lower_slope: str) ->
     intercept = np.where(unstable, -chord * lo, 0.0)
     if lower_slope == "parallel":
         lower = chord
-    else:  # adaptive (CROWN): the better of the slopes 0 and 1 for this neuron
+    elif lower_slope == "adaptive":  # CROWN: the better of the slopes 0 and 1 for this neuron
         lower = np.where(unstable, (hi >= -lo).astype(float), active.astype(float))
+    else:  # "zero" or "one": that lower slope for every unstable neuron
+        lower = np.where(unstable, float(lower_slope == "one"), active.astype(float))
     return chord, intercept, lower
+
+
+# Lower-slope choices whose intermediate bounds are intersected with CROWN's (intermediate="best")
+_EXTRA_SLOPES = ("parallel", "zero", "one")
 
 
 class Crown:
     """Bounds of every layer of `layers` over the input sets (c, G, M, V) of a batch of partitions."""
 
-    def __init__(self, layers: list[Layer], c: np.ndarray, G: np.ndarray, M: np.ndarray, V: np.ndarray):
+    def __init__(self, layers: list[Layer], c: np.ndarray, G: np.ndarray, M: np.ndarray, V: np.ndarray, intermediate: str = "adaptive"):
         W0, b0, _ = layers[0]
-        self.layers, self.V = layers, V
+        self.layers, self.V, self.intermediate = layers, V, intermediate
         self.first_A = np.einsum("hn,pnq->phq", W0, G)  # z_0 = first_A xi + first_Z z + first_b
         self.first_Z = np.einsum("hn,pnq->phq", W0, M)
         self.first_b = c @ W0.T + b0
@@ -105,10 +111,18 @@ class Crown:
         self.bounds: list[tuple[np.ndarray, np.ndarray]] = []
 
     def add_layer_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bound the next layer's pre-activation and store its (adaptive) relaxation."""
+        """Bound the next layer's pre-activation and store its (adaptive) relaxation. intermediate="best":
+        the bounds are the intersection of CROWN's with those of the earlier layers relaxed with every lower
+        slope of _EXTRA_SLOPES (each a valid bound, so their intersection is one)."""
         k = len(self.bounds)
         P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
-        lo, hi = self.backward(k, np.broadcast_to(np.eye(h), (P, h, h)), self.relax).concrete()
+        C = np.broadcast_to(np.eye(h), (P, h, h))
+        lo, hi = self.backward(k, C, self.relax).concrete()
+        if self.intermediate == "best" and k > 0:
+            for slope in _EXTRA_SLOPES:
+                relax = [_relaxation(l, u, layer[2], slope) for (l, u), layer in zip(self.bounds, self.layers)]
+                other_lo, other_hi = self.backward(k, C, relax).concrete()
+                lo, hi = np.maximum(lo, other_lo), np.minimum(hi, other_hi)
         slack = _BOUND_SLACK * (np.abs(lo) + np.abs(hi) + 1.0)
         lo, hi = lo - slack, hi + slack
         self.bounds.append((lo, hi))
@@ -145,15 +159,17 @@ class Crown:
 
 
 def controller_bounds(
-    layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray, inputs: tuple[np.ndarray, ...], lower_slope: str
+    layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray, inputs: tuple[np.ndarray, ...], lower_slope: str,
+    intermediate: str = "adaptive",
 ) -> AffineBounds:
-    """Affine bounds, in (xi, z), of clip(net(c + G xi + M z), u_lo, u_hi); inputs = (c, G, M, V)."""
+    """Affine bounds, in (xi, z), of clip(net(c + G xi + M z), u_lo, u_hi); inputs = (c, G, M, V); intermediate:
+    "adaptive" (CROWN's pre-activation bounds) or "best" (intersected over several lower slopes, see Crown)."""
     if np.any(np.isnan(u_lo)) or np.any(np.isnan(u_hi)):  # an infinite limit is no limit; NaN is not one of those
         raise ReachFailure("the input limits u_lo, u_hi contain NaN")
     if np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi)):
-        return Crown(clipped_layers(layers, u_lo, u_hi), *inputs).output(lower_slope)
-    raw = Crown(layers, *inputs)
+        return Crown(clipped_layers(layers, u_lo, u_hi), *inputs, intermediate).output(lower_slope)
+    raw = Crown(layers, *inputs, intermediate)
     while len(raw.bounds) < len(layers):
         raw_lo, raw_hi = raw.add_layer_bounds()
     lo, hi = finite_clip(u_lo, u_hi, raw_lo.min(axis=0), raw_hi.max(axis=0))
-    return Crown(clipped_layers(layers, lo, hi), *inputs).output(lower_slope)
+    return Crown(clipped_layers(layers, lo, hi), *inputs, intermediate).output(lower_slope)

@@ -29,6 +29,7 @@ from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 
 PARTITIONS = ("none", "uniform", "adaptive")
 SLOPES = ("parallel", "adaptive")
+INTERMEDIATE = ("adaptive", "best")
 OUTPUTS = ("zonotope", "box", "polytope")
 
 
@@ -54,6 +55,7 @@ class LPReach(ReachBackend):
         guide_samples: int = 500,
         seed: int = 0,
         lower_slope: str = "parallel",
+        intermediate: str = "adaptive",
         max_generators: int = 50,
         output: str = "zonotope",
         polytope_template: str = "octagon",
@@ -65,6 +67,7 @@ class LPReach(ReachBackend):
     ):
         self.partition = _choice("partition", partition, PARTITIONS)
         self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
+        self.intermediate = _choice("intermediate", intermediate, INTERMEDIATE)
         self.output = _choice("output", output, OUTPUTS)
         self.polytope_template = _choice("polytope_template", polytope_template, ("box", "octagon"))
         if int(budget) < 1 or int(max_generators) < 1 or int(guide_samples) < 1:
@@ -93,7 +96,7 @@ class LPReach(ReachBackend):
         return {
             "partition": self.partition, "budget": self.budget, "split_dims": self.split_dims,
             "tolerance": self.tolerance, "refine_dims": self.refine_dims, "guide_samples": self.guide_samples,
-            "seed": self.seed, "lower_slope": self.lower_slope, "max_generators": self.max_generators,
+            "seed": self.seed, "lower_slope": self.lower_slope, "intermediate": self.intermediate, "max_generators": self.max_generators,
             "output": self.output, "polytope_template": self.polytope_template, "ellipsoid_generators": self.ellipsoid_generators,
             "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
         }
@@ -137,7 +140,7 @@ class LPReach(ReachBackend):
         return z0.center[None], z0.generators[None]
 
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int) -> ZonotopeBatch:
-        z = reduce_order(step(z, layers, system, t, self.lower_slope, self.round_off), self.max_generators)
+        z = reduce_order(step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate), self.max_generators)
         if not all(np.all(np.isfinite(a)) for a in (z.c, z.G, z.pad, z.M)):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")
         return z

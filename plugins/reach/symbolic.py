@@ -55,14 +55,16 @@ class ZonotopeBatch:
 
 
 def step(
-    z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, lower_slope: str, round_off: tuple[float, float]
+    z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, lower_slope: str, round_off: tuple[float, float],
+    intermediate: str = "adaptive",
 ) -> ZonotopeBatch:
-    """The batch one step later (sound: every successor of every point of Z_p lies in the new Z_p)."""
+    """The batch one step later (sound: every successor of every point of Z_p lies in the new Z_p); intermediate:
+    how CROWN bounds the hidden pre-activations (crown.controller_bounds)."""
     A, B, c_sys = system.matrices(t)
     require_finite(f"system matrices A, B, c at time {t}", A, B, c_sys)
     n, q = z.c.shape[1], z.G.shape[2]
     G_in = z.full_generators()
-    bnd = controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope)
+    bnd = controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope, intermediate)
     K, L = (bnd.lower_A + bnd.upper_A) / 2, (bnd.lower_Z + bnd.upper_Z) / 2
     k = (bnd.lower_b + bnd.upper_b) / 2
     gap_z = np.einsum("pon,pvn->pov", bnd.upper_Z - bnd.lower_Z, z.V).max(-1)

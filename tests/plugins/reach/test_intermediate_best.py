@@ -1,0 +1,57 @@
+"""lp's intermediate="best": CROWN's pre-activation bounds intersected over several lower slopes stay sound.
+Up to the second layer they are never looser than CROWN's; deeper, CROWN's 0/1 slope choice follows the
+(different) earlier bounds, so only soundness is guaranteed there."""
+
+import numpy as np
+import pytest
+import torch
+
+from nnltl.controllers import NNController, relu_mlp
+from nnltl.errors import ConfigError
+from nnltl.sets import Box
+from nnltl.systems import make_system
+from nnltl_plugins.reach.crown import Crown
+from nnltl_plugins.reach.lp import LPReach
+
+
+def _net(rng: np.random.Generator, widths: list[int]) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+    return [(rng.normal(size=(o, i)), rng.normal(size=o), k < len(widths) - 2) for k, (i, o) in enumerate(zip(widths, widths[1:]))]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_best_intermediate_bounds_are_sound(seed):
+    rng = np.random.default_rng(seed)
+    layers = _net(rng, [3, 16, 16, 16, 2])
+    c, G = rng.normal(size=(2, 3)), rng.normal(size=(2, 3, 3))
+    inputs = (c, G, np.zeros((2, 3, 0)), np.zeros((2, 1, 0)))
+    plain, best = Crown(layers, *inputs), Crown(layers, *inputs, intermediate="best")
+    xi = rng.uniform(-1, 1, size=(4000, 3))
+    for k in range(len(layers)):
+        lo, hi = plain.add_layer_bounds()
+        b_lo, b_hi = best.add_layer_bounds()
+        if k <= 1:  # same earlier bounds: the intersection includes CROWN's own
+            assert np.all(b_lo >= lo - 1e-9) and np.all(b_hi <= hi + 1e-9)  # each bound carries its own 1e-12 slack
+        for p in range(2):
+            a = c[p] + xi @ G[p].T
+            for W, b, relu in layers[:k]:
+                a = a @ W.T + b
+                a = np.maximum(a, 0.0) if relu else a
+            pre = a @ layers[k][0].T + layers[k][1]
+            assert np.all(pre >= b_lo[p] - 1e-9) and np.all(pre <= b_hi[p] + 1e-9)
+
+
+def test_lp_with_best_intermediate_is_sound_on_a_closed_loop():
+    torch.manual_seed(0)
+    controller = NNController("deep", relu_mlp([2, 12, 12, 12, 1]).double())
+    system = make_system(A=[[1.0, 0.1], [0.0, 1.0]], B=[[0.005], [0.1]], u_lo=[-1.0], u_hi=[1.0])
+    x0 = Box([0.9, -0.1], [1.1, 0.1])
+    backend = LPReach(intermediate="best", budget=4)
+    assert backend.settings()["intermediate"] == "best"
+    traj = system.simulate(controller, x0.sample(2000, np.random.default_rng(1)), 20)
+    for k, s in zip(range(20), backend.reach(system, controller, x0)):
+        assert s.contains_points(traj[k + 1]).all()
+
+
+def test_unknown_intermediate_is_a_config_error():
+    with pytest.raises(ConfigError, match="reach.intermediate"):
+        LPReach(intermediate="alpha")
