@@ -118,7 +118,7 @@ class SDPReach(ReachBackend):
             require_finite(f"system matrices A, B, c at time {t}", T)
             T_sdp = T
             if self.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
-                y_hi = p_hi[reduced.free]
+                y_hi = reduced.coordinate_bounds(p_lo, p_hi)
                 S = scaling_matrix(data.lo, data.hi, y_hi)
                 facets, data = data.scaled(facets, S, y_hi)
                 reduced, T_sdp = reduced.transform(S), T @ S
@@ -155,7 +155,7 @@ class SDPReach(ReachBackend):
 
     def _problem(self, key: tuple, net: LiftedNetwork, facets: np.ndarray | None, active: np.ndarray) -> StepSDP:
         """The compiled problem for this network, activation pattern and input kind (built on first use)."""
-        pattern = (net.free.tobytes(), active.tobytes())
+        pattern = (net.free.tobytes(), net.band.tobytes(), active.tobytes())
         pkey = key + pattern + (None if facets is None else (facets.shape, facets.tobytes()),)
         if pkey not in self._problems:
             self._problems[pkey] = StepSDP(net, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries)

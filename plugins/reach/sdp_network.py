@@ -22,6 +22,13 @@ Layer = tuple[np.ndarray, np.ndarray, bool]
 # Outward slack of the interval pre-activation bounds (relative to |bound|, and absolute), so that
 # bounds carrying float round-off still enclose the true pre-activations (as CROWN's own slack).
 _BOUND_SLACK = 1e-12
+# An unstable ReLU with -lo < LOPSIDED * hi is almost always active; LiftedNetwork.reduce writes it as y = p + e,
+# e = relu(-p) in [0, -lo]. As a coordinate of its own, y would be p up to -lo / hi, nearly dependent: measured on
+# the paper example's clip ReLU with bounds [-d, 0.2] (xi2 from [3.8, 4] x [1.8, 2 + d], defaults, no retries),
+# Clarabel ended OPTIMAL_INACCURATE at 6 of the 9 ratios -lo / hi tried from 5e-10 to 1e-2 and OPTIMAL at all 6
+# from 1.5e-2 to 0.5; with bands below 5e-2 all 15 end OPTIMAL with the exact bounds. The band keeps the ReLU's
+# QCs (the same relaxation), so the threshold costs no tightness, only denser rows (y = p + e is dense in z).
+LOPSIDED = 5e-2
 
 
 def merge_affine(layers: list[Layer]) -> list[Layer]:
@@ -37,7 +44,8 @@ def merge_affine(layers: list[Layer]) -> list[Layer]:
 
 @dataclass(frozen=True)
 class LiftedNetwork:
-    """Rows over z of every pre-activation (`pre`), ReLU output (`post`) and clipped control (`control`)."""
+    """Rows over z of every pre-activation (`pre`), ReLU output (`post`), clipped control (`control`) and
+    coordinate of z that stands for a ReLU (`coord`: y_j of a `free` neuron, e_j of a `band` neuron)."""
 
     layers: list[Layer]  # merged affine layers of the raw network (no clipping)
     n: int  # states
@@ -48,6 +56,8 @@ class LiftedNetwork:
     clip_input: np.ndarray  # (k,) the control component of each clip ReLU
     clip_offset: np.ndarray  # (k,) its limit: pre-activation = u_i - offset
     free: np.ndarray  # (N,) bool: y_j is a coordinate of z (else an affine function of earlier ones)
+    band: np.ndarray  # (N,) bool: y_j = p_j + e_j with e_j = relu(-p_j) a coordinate of z (almost always active)
+    coord: np.ndarray  # (K, D): the coordinates of free and band neurons, in neuron order (unit rows before scaling)
 
     @property
     def dim(self) -> int:
@@ -57,6 +67,15 @@ class LiftedNetwork:
     @property
     def n_neurons(self) -> int:
         return self.pre.shape[0]
+
+    @property
+    def coordinates(self) -> np.ndarray:
+        """The neurons that have a coordinate in z (free and band), in the order of the rows of `coord`."""
+        return np.flatnonzero(self.free | self.band)
+
+    def coordinate_bounds(self, p_lo: np.ndarray, p_hi: np.ndarray) -> np.ndarray:
+        """Upper bounds of those coordinates (all are >= 0): y_j <= max(p_hi, 0), e_j <= -p_lo."""
+        return np.where(self.band, -p_lo, np.maximum(p_hi, 0.0))[self.coordinates]
 
     @classmethod
     def build(cls, controller: NNController, u_lo: np.ndarray, u_hi: np.ndarray) -> "LiftedNetwork":
@@ -110,38 +129,44 @@ class LiftedNetwork:
             row += 1
         layer_of[n_hidden:] = len(relu_layers)
         clip = (np.array(clip_input, dtype=int), np.array(clip_offset))
-        return cls(layers, n, pre, post, control, layer_of, *clip, np.ones(N, dtype=bool))
+        return cls(layers, n, pre, post, control, layer_of, *clip, np.ones(N, dtype=bool), np.zeros(N, dtype=bool), post.copy())
 
     def reduce(self, p_lo: np.ndarray, p_hi: np.ndarray) -> "LiftedNetwork":
-        """The same network in z' = [x; y of the unstable ReLUs; 1], given pre-activation bounds.
+        """The same network in z' = [x; a coordinate per unstable ReLU; 1], given pre-activation bounds.
 
         An inactive ReLU (p_hi <= 0) outputs 0 and an active one (p_lo >= 0) outputs p: exactly,
         so they leave z (Reach-SDP's I- and I+ sets). This also keeps the SDP well posed: a
-        coordinate that is identically 0 has no strictly feasible moment matrix.
+        coordinate that is identically 0 has no strictly feasible moment matrix. For the same reason an
+        unstable ReLU that is almost always active (-p_lo < LOPSIDED * p_hi: `band`) is written as
+        y = p + e with the coordinate e = relu(-p) in [0, -p_lo] (its QCs: add_network_qcs). Every other
+        unstable ReLU keeps its output y as the coordinate (`free`).
         """
         require_finite("pre-activation bounds", p_lo, p_hi)  # a NaN bound is neither active nor unstable
-        free = (p_lo < 0) & (p_hi > 0)
+        unstable = (p_lo < 0) & (p_hi > 0)
+        band = unstable & (-p_lo < LOPSIDED * p_hi)
+        free = unstable & ~band
         N, n, D = self.n_neurons, self.n, self.dim
-        D_red = n + int(free.sum()) + 1
+        D_red = n + int(unstable.sum()) + 1
         phi = np.zeros((D, D_red))  # z = phi z'
         phi[:n, :n] = np.eye(n)
         phi[-1, -1] = 1.0
         col = n
         for j in range(N):  # neurons are in layer order: pre_j only reads rows of phi set before
             row = n + j
-            if free[j]:
-                phi[row, col] = 1.0
-                col += 1
-            elif p_lo[j] >= 0:
+            if p_lo[j] >= 0 or band[j]:
                 phi[row] = self.pre[j] @ phi
+            if unstable[j]:
+                phi[row, col] = 1.0  # y = e (free) or y = p + e (band); column col of phi is still 0 here
+                col += 1
+        coord = np.eye(D_red)[n:-1]
         return LiftedNetwork(
             self.layers, n, self.pre @ phi, self.post @ phi, self.control @ phi, self.layer_of,
-            self.clip_input, self.clip_offset, free,
+            self.clip_input, self.clip_offset, free, band, coord,
         )
 
     def transform(self, S: np.ndarray) -> "LiftedNetwork":
         """The same network in coordinates z' with z = S z' (every row r.z becomes (r S).z')."""
-        return replace(self, pre=self.pre @ S, post=self.post @ S, control=self.control @ S)
+        return replace(self, pre=self.pre @ S, post=self.post @ S, control=self.control @ S, coord=self.coord @ S)
 
     def neuron_bounds(self, lo: np.ndarray, hi: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray]:
         """Sound bounds of every pre-activation p_j for x in the box [lo, hi] (interval or CROWN/LP)."""
@@ -166,8 +191,9 @@ class LiftedNetwork:
 
 
 def scaling_matrix(x_lo: np.ndarray, x_hi: np.ndarray, y_hi: np.ndarray) -> np.ndarray:
-    """S with z = S z' for z = [x; y; 1]: x = c + diag(r) x' (c, r: centre and half-widths of the box
-    [x_lo, x_hi]) and y = diag(y_hi) y', so that x' lies in [-1, 1]^n and y' in [0, 1] on the box.
+    """S with z = S z' for z = [x; y; 1] (y: the ReLU coordinates, y_hi their upper bounds from
+    coordinate_bounds): x = c + diag(r) x' (c, r: centre and half-widths of the box [x_lo, x_hi]) and
+    y = diag(y_hi) y', so that x' lies in [-1, 1]^n and y' in [0, 1] on the box.
 
     A congruence of the LMI, so the SDP is the same problem with O(1) entries (better conditioned).
     A side of zero width keeps its unit scale (r = 1): any invertible S is exact.

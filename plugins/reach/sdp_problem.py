@@ -22,7 +22,7 @@ import numpy as np
 from nnltl.reach import ReachFailure
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
-from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs
+from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
 
 # Relative float error allowed for evaluating the certificate matrix and its eigenvalues
 # (D * eps * number of summed terms is far below this for the sizes handled here).
@@ -38,11 +38,11 @@ class InputData:
     offsets: np.ndarray | None = None
     ell_A: np.ndarray | None = None
     ell_b: np.ndarray | None = None
-    y_hi: np.ndarray | None = None  # upper bounds of the free ReLU coordinates of z (None: max(p_hi, 0))
+    y_hi: np.ndarray | None = None  # upper bounds of the ReLU coordinates of z (None: LiftedNetwork.coordinate_bounds)
 
     def scaled(self, facets: np.ndarray | None, S: np.ndarray, y_hi: np.ndarray) -> tuple[np.ndarray | None, "InputData"]:
         """The same input set in coordinates z' with z = S z' (S from scaling_matrix: x = c + diag(r) x',
-        y = diag(s) y'); y_hi bounds the free ReLU outputs y, so y' <= y_hi / s.
+        y = diag(s) y'); y_hi bounds the ReLU coordinates y, so y' <= y_hi / s.
 
         Facets H x <= h become (H diag r) x' <= h - H c, each row normalised (a box stays [I; -I]
         with offsets 1); an ellipsoid |A x + b| <= 1 becomes |(A diag r) x' + (A c + b)| <= 1.
@@ -75,8 +75,9 @@ class StepSDP:
             add_polytope_input_qcs(qc, facets)
         self.qc = qc.build()
         self.v = cp.Variable(self.qc.size)
-        self.w = {name: cp.Parameter(self.qc.size, name=name) for name in self.qc.K}
-        vec = self.qc.K0 @ self.v
+        self.scale = cp.Parameter(self.qc.size, nonneg=True, name="scale")  # per multiplier (AffineQC.scales)
+        self.w = {name: cp.Parameter(self.qc.size, name=name) for name in self.qc.K}  # channel values times scale
+        vec = self.qc.K0 @ cp.multiply(self.scale, self.v)
         for name, K in self.qc.K.items():
             vec = vec + K @ cp.multiply(self.w[name], self.v)
         F = cp.reshape(vec, (D, D), order="C")
@@ -105,7 +106,7 @@ class StepSDP:
     # ---- data -------------------------------------------------------------------------------
     def set_step(self, data: InputData, p_lo: np.ndarray, p_hi: np.ndarray, sigma: np.ndarray, tau: np.ndarray) -> None:
         """Load this step's input set and pre-activation bounds into the parameters."""
-        sources = {"sigma": sigma, "tau": tau, "lo": p_lo, "hi": p_hi}
+        sources = network_sources(self.net, p_lo, p_hi, sigma, tau)
         if self.facets is not None:
             sources["h"] = data.offsets
             sources["hh"] = np.outer(data.offsets, data.offsets).ravel()
@@ -117,10 +118,13 @@ class StepSDP:
             P[:n, -1] = P[-1, :n] = -A.T @ b
             P[-1, -1] = 1.0 - b @ b
             self.P_in.value = P
-        for name, value in self.qc.channel_values(sources).items():
-            self.w[name].value = value
+        channels = self.qc.channel_values(sources)
+        scale = self.qc.scales(channels)
+        self.scale.value = scale
+        for name, value in channels.items():
+            self.w[name].value = value * scale
         x_rad = np.maximum(np.abs(data.lo), np.abs(data.hi))
-        y_hi = np.maximum(p_hi[self.net.free], 0.0) if data.y_hi is None else data.y_hi  # the other coordinates of z
+        y_hi = self.net.coordinate_bounds(p_lo, p_hi) if data.y_hi is None else data.y_hi  # the other coordinates of z
         self.radius2 = float(x_rad @ x_rad + y_hi @ y_hi + 1.0)
 
     # ---- solves -----------------------------------------------------------------------------

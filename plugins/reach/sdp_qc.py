@@ -32,11 +32,19 @@ class AffineQC:
     K0: sp.csr_matrix
     K: dict[str, sp.csr_matrix]
     nonneg: np.ndarray  # (nv,) bool: multiplier sign constraint
+    unit: np.ndarray  # (nv,) bool: the form is scaled to unit norm at every step (see QCBuilder.slot)
     bindings: dict[str, tuple[str, np.ndarray, np.ndarray]]  # channel -> (source, slots, source index)
 
     @property
     def size(self) -> int:
         return self.nonneg.size
+
+    def scales(self, channels: dict[str, np.ndarray]) -> np.ndarray:
+        """Per multiplier: 1 / |G_i| (Frobenius norm of the symmetric part) for unit slots, else 1."""
+        G = self.K0 + sum((K @ sp.diags(channels[name]) for name, K in self.K.items()), sp.csr_matrix(self.K0.shape))
+        perm = np.arange(self.dim * self.dim).reshape(self.dim, self.dim).T.ravel()  # row-major index of the transpose
+        norm = np.sqrt(np.asarray(((G + G[perm]) / 2).power(2).sum(axis=0))).ravel()
+        return np.where(self.unit & (norm > 0), 1.0 / np.where(norm > 0, norm, 1.0), 1.0)
 
     def channel_values(self, sources: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """The value of every channel's parameter vector from this step's data."""
@@ -54,11 +62,16 @@ class QCBuilder:
     def __init__(self, dim: int):
         self.dim = dim
         self._nonneg: list[bool] = []
+        self._unit: list[bool] = []
         self._entries: dict[str | None, tuple[list, list, list]] = defaultdict(lambda: ([], [], []))
         self._bind: dict[str, tuple[str, list[int], list[int]]] = {}
 
-    def slot(self, nonneg: bool = True) -> int:
+    def slot(self, nonneg: bool = True, unit: bool = False) -> int:
+        """A new multiplier (>= 0, or free). unit: its form is rescaled to unit norm (a positive rescaling of the
+        multiplier: the same certificates), only for forms whose every term is computed without cancellation,
+        so that their round-off stays relative to their norm and is not magnified."""
         self._nonneg.append(nonneg)
+        self._unit.append(unit)
         return len(self._nonneg) - 1
 
     def add(self, slot: int, a: np.ndarray, b: np.ndarray, channel: str | None = None) -> None:
@@ -91,14 +104,15 @@ class QCBuilder:
         if missing:
             raise ValueError(f"channels without both forms and bindings: {sorted(missing)}")
         bindings = {c: (s, np.array(sl, dtype=int), np.array(ix, dtype=int)) for c, (s, sl, ix) in self._bind.items()}
-        return AffineQC(self.dim, matrix(None), {c: matrix(c) for c in channels}, np.array(self._nonneg), bindings)
+        flags = np.array(self._nonneg, dtype=bool), np.array(self._unit, dtype=bool)
+        return AffineQC(self.dim, matrix(None), {c: matrix(c) for c in channels}, *flags, bindings)
 
 
 def add_network_qcs(qc: QCBuilder, net: LiftedNetwork, coupling: str) -> None:
-    """ReLU QCs y = relu(p) of every free (unstable) neuron, tightened by its bounds [lo, hi].
+    """ReLU QCs y = relu(p) of every unstable (free or band) neuron, tightened by its bounds [lo, hi].
 
     Per free neuron: y (y - p) = 0 and the products of the chord sigma p + tau - y >= 0 with y
-    and with y - p. Between free neurons (coupling): ((p_j - y_j) - (p_k - y_k)) (y_j - y_k) >= 0,
+    and with y - p. Between unstable neurons (coupling): ((p_j - y_j) - (p_k - y_k)) (y_j - y_k) >= 0,
     the repeated-ReLU QC (both factors are monotone in p), over all pairs or pairs within one
     layer. Fixed neurons (inactive: y = 0, active: y = p) are exact in z (see LiftedNetwork.reduce).
     Left out: the product (p - lo)(hi - p) >= 0 (did not tighten the double-integrator benchmark;
@@ -108,6 +122,11 @@ def add_network_qcs(qc: QCBuilder, net: LiftedNetwork, coupling: str) -> None:
     linearly dependent multipliers, a degenerate problem on which Clarabel stalled at
     OPTIMAL_INACCURATE (dual residual 1e-6..1e-8) on the quadrotor. Without them the
     double-integrator error (83.49 at t = 5) and the quadrotor's step-2 bounds are unchanged.
+    A band neuron (almost always active: y = p + e, e = relu(-p) a coordinate; see LiftedNetwork.reduce)
+    has the same QCs written in e, each term of order -lo and computed without cancellation:
+    y e = 0, the products of (sigma - 1) p + tau - e >= 0 (the chord minus y; sigma - 1 = lo / (hi - lo))
+    with y and with e, and e (-lo - e) >= 0; these are of norm about -lo or lo^2 and are rescaled to unit
+    norm every step (else the solver needs multipliers of order 1 / lo^2). In the coupling its p - y is -e.
     """
     if coupling not in ("all", "layer", "none"):
         raise ConfigError(f"reach.coupling must be all, layer or none, not {coupling!r}")
@@ -118,14 +137,30 @@ def add_network_qcs(qc: QCBuilder, net: LiftedNetwork, coupling: str) -> None:
         _form(qc, qc.slot(nonneg=False), j, [(S, S - R)])  # y (y - p) = 0
         for a in (S, S - R):  # (a . z) (sigma p + tau - y) >= 0
             _form(qc, qc.slot(), j, [(a, -S)], sigma=[(a, R)], tau=[(a, e)])
+    for k, j in enumerate(net.coordinates):
+        if not net.band[j]:
+            continue
+        E, R, Y = net.coord[k], net.pre[j], net.post[j]
+        _form(qc, qc.slot(nonneg=False, unit=True), j, [(Y, E)])  # y e = 0
+        for a in (Y, E):  # (a . z) ((sigma - 1) p + tau - e) >= 0
+            _form(qc, qc.slot(unit=True), j, [(a, -E)], sigma1=[(a, R)], tau=[(a, e)])
+        _form(qc, qc.slot(unit=True), j, [(E, -E)], lo=[(E, -e)])  # e (-lo - e) >= 0
     if coupling == "none":
         return
-    free = np.flatnonzero(net.free)
-    for j, k in combinations(free, 2):
+    minus_e = {j: -net.coord[k] for k, j in enumerate(net.coordinates) if net.band[j]}  # p - y of band neurons
+    for j, k in combinations(net.coordinates, 2):
         if coupling == "layer" and net.layer_of[j] != net.layer_of[k]:
             continue
-        gap = (net.pre[j] - net.post[j]) - (net.pre[k] - net.post[k])
+        gap = minus_e.get(j, net.pre[j] - net.post[j]) - minus_e.get(k, net.pre[k] - net.post[k])
         qc.add(qc.slot(), gap, net.post[j] - net.post[k])
+
+
+def network_sources(
+    net: LiftedNetwork, p_lo: np.ndarray, p_hi: np.ndarray, sigma: np.ndarray, tau: np.ndarray
+) -> dict[str, np.ndarray]:
+    """The per-neuron data the network QCs read: bounds, chord (sigma, tau) and, for band neurons, sigma - 1."""
+    sigma1 = np.divide(p_lo, p_hi - p_lo, out=np.zeros_like(p_lo), where=net.band)  # not 1 - sigma: no cancellation
+    return {"sigma": sigma, "tau": tau, "lo": p_lo, "hi": p_hi, "sigma1": sigma1}
 
 
 def _form(qc: QCBuilder, slot: int, neuron: int, base: list, **channels: list) -> None:

@@ -16,7 +16,7 @@ from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
-from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs
+from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
 from tests.conftest import random_controller, random_system
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -36,6 +36,14 @@ def true_z(net: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.nd
     return np.hstack(cols)
 
 
+def reduced_z(red: LiftedNetwork, full: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.ndarray:
+    """z' = [x; y of free neurons, relu(-p) of band neurons; 1] of the reduced network at true points."""
+    z = true_z(full, controller, x)
+    y, p = z[:, full.n:-1], z @ full.pre.T
+    coords = np.where(red.band, y - p, y)[:, red.coordinates]
+    return np.hstack([x, coords, np.ones((len(x), 1))])
+
+
 def random_input_set(rng, n, kind):
     center = rng.normal(size=n)
     if kind == "box":
@@ -46,6 +54,10 @@ def random_input_set(rng, n, kind):
     H = rng.normal(size=(n + 2, n))
     box = np.vstack([np.eye(n), -np.eye(n)])
     return Polytope(np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.3, size=n + 2), center + 0.4, 0.4 - center])
+
+
+def paper_example_controller(name: str) -> NNController:
+    return NNController.load(name, ROOT / f"experiments/paper_example/{name}.onnx")
 
 
 # ---- lifted coordinates and QCs ------------------------------------------------------------------
@@ -73,7 +85,7 @@ def test_reduced_network_is_exact_on_the_box(rng):
     assert 0 < red.free.sum() < net.n_neurons  # some neurons are fixed on this small box
     x = box.sample(500, rng)
     z = true_z(net, controller, x)
-    z_red = np.hstack([x, z[:, net.n:-1][:, red.free], np.ones((len(x), 1))])
+    z_red = reduced_z(red, net, controller, x)
     assert np.allclose(z_red @ red.pre.T, z @ net.pre.T)
     assert np.allclose(z_red @ red.control.T, z @ net.control.T)
 
@@ -88,13 +100,20 @@ def test_pre_activation_bounds_contain_sampled_pre_activations(rng, bounds):
     assert np.all(p >= p_lo) and np.all(p <= p_hi)
 
 
-def test_every_quadratic_constraint_holds_at_true_points(rng):
-    """Each multiplier's form z^T G_i z is >= 0 (== 0 for free multipliers) at every true z."""
-    controller = random_controller(rng, 2, 1, hidden=(6, 6))
-    net = LiftedNetwork.build(controller, np.array([-0.4]), np.array([0.4]))
-    box = Box([-0.5, -0.5], [0.5, 0.5])
-    p_lo, p_hi = net.neuron_bounds(box.lo, box.hi, "interval")
-    net = net.reduce(p_lo, p_hi)
+@pytest.mark.parametrize("network", ["random", "band"])
+def test_every_quadratic_constraint_holds_at_true_points(rng, network):
+    """Each multiplier's form z^T G_i z is >= 0 (== 0 for free multipliers) at every true z; "band": the paper
+    example's xi2 on a box where one clip ReLU is almost always active (bounds [-1e-8, 0.2])."""
+    if network == "random":
+        controller, u_lo, u_hi = random_controller(rng, 2, 1, hidden=(6, 6)), np.array([-0.4]), np.array([0.4])
+        box = Box([-0.5, -0.5], [0.5, 0.5])
+    else:
+        controller, u_lo, u_hi = paper_example_controller("xi2"), -np.ones(2), np.ones(2)
+        box = Box([3.8, 1.8], [4.0, 2.0 + 1e-8])
+    full = LiftedNetwork.build(controller, u_lo, u_hi)
+    p_lo, p_hi = full.neuron_bounds(box.lo, box.hi, "interval")
+    net = full.reduce(p_lo, p_hi)
+    assert net.band.any() == (network == "band")
     H = np.vstack([np.eye(2), -np.eye(2)])
     qcb = QCBuilder(net.dim)
     add_network_qcs(qcb, net, "all")
@@ -102,10 +121,9 @@ def test_every_quadratic_constraint_holds_at_true_points(rng):
     qc = qcb.build()
     sigma, tau = chord(p_lo, p_hi)
     h = np.r_[box.hi, -box.lo]
-    w = qc.channel_values({"sigma": sigma, "tau": tau, "lo": p_lo, "hi": p_hi, "h": h, "hh": np.outer(h, h).ravel()})
-    x = box.sample(300, rng)
-    z_full = true_z(LiftedNetwork.build(controller, np.array([-0.4]), np.array([0.4])), controller, x)
-    z = np.hstack([x, z_full[:, 2:-1][:, net.free], np.ones((len(x), 1))])
+    w = qc.channel_values({**network_sources(net, p_lo, p_hi, sigma, tau), "h": h, "hh": np.outer(h, h).ravel()})
+    x = np.vstack([box.sample(300, rng), box.lo, box.hi])
+    z = reduced_z(net, full, controller, x)
     D = net.dim
     for i in range(qc.size):
         G = qc.K0[:, i].toarray().reshape(D, D)
@@ -151,22 +169,22 @@ def test_scaled_coordinates_give_the_same_rows_and_input_set(rng):
     box = Box.from_center(rng.normal(size=6) * 3, rng.uniform(0.1, 0.6, size=6))
     p_lo, p_hi = net.neuron_bounds(box.lo, box.hi, "interval")
     red = net.reduce(p_lo, p_hi)
-    S = scaling_matrix(box.lo, box.hi, p_hi[red.free])
+    y_hi = red.coordinate_bounds(p_lo, p_hi)
+    S = scaling_matrix(box.lo, box.hi, y_hi)
     scaled = red.transform(S)
     x = box.sample(300, rng)
-    z_full = true_z(net, controller, x)
-    z = np.hstack([x, z_full[:, 6:-1][:, red.free], np.ones((len(x), 1))])
+    z = reduced_z(red, net, controller, x)
     z_s = np.linalg.solve(S, z.T).T
     for rows in ("pre", "post", "control"):
         assert np.allclose(z_s @ getattr(scaled, rows).T, z @ getattr(red, rows).T)
     assert np.all(np.abs(z_s[:, :6]) <= 1 + 1e-12) and np.all((z_s[:, 6:-1] >= -1e-12) & (z_s[:, 6:-1] <= 1 + 1e-12))
     H = rng.normal(size=(8, 6))
-    facets, data = InputData(box.lo, box.hi, offsets=H @ box.center + 0.1).scaled(H, S, p_hi[red.free])
+    facets, data = InputData(box.lo, box.hi, offsets=H @ box.center + 0.1).scaled(H, S, y_hi)
     inside, inside_s = x @ H.T <= H @ box.center + 0.1, z_s[:, :6] @ facets.T <= data.offsets + 1e-12
     assert np.array_equal(inside, inside_s)
     ell = Ellipsoid(box.center, np.diag((box.hi - box.lo) ** 2 / 4))
     A = np.diag(2 / (box.hi - box.lo))
-    _, data = InputData(box.lo, box.hi, ell_A=A, ell_b=-A @ ell.center).scaled(None, S, p_hi[red.free])
+    _, data = InputData(box.lo, box.hi, ell_A=A, ell_b=-A @ ell.center).scaled(None, S, y_hi)
     assert np.allclose(np.linalg.norm(x @ A.T - A @ ell.center, axis=1), np.linalg.norm(z_s[:, :6] @ data.ell_A.T + data.ell_b, axis=1))
 
 
@@ -300,3 +318,44 @@ def test_yaml_instantiates_the_backend():
     assert "static_regularization_constant" in backend.solver_options  # options keyed by solver
     scs = instantiate(OmegaConf.load(ROOT / "conf/reach/sdp.yaml"), solver="SCS")
     assert scs.solver_options == {}
+
+
+# ---- conditioning ----------------------------------------------------------------------------------
+
+
+def test_an_almost_always_active_relu_is_a_band():
+    """The paper example: xi1 for 3 steps from X0, then xi2 from that R_3 (about [2.8, 3]^2). At xi2's step 2 one
+    clip ReLU has bounds [-1.2e-8, 0.2]. As a coordinate of its own, Clarabel ended OPTIMAL_INACCURATE with every
+    retry; as y = p + e, e in [0, 1.2e-8], the step solves and R_2 is the exact successor box (inside l2)."""
+    from hydra.utils import instantiate
+    from omegaconf import OmegaConf
+
+    from nnltl.systems import single_integrator
+
+    system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
+    backend = instantiate(OmegaConf.load(ROOT / "conf/reach/sdp.yaml"))
+    x0set = list(islice(backend.reach(system, paper_example_controller("xi1"), Ellipsoid([0, 0], 0.04 * np.eye(2))), 3))[-1]
+    sets = list(islice(backend.reach(system, controller, x0set, t0=3), 2))
+    traj = system.simulate(controller, x0set.sample(2000, np.random.default_rng(0)), 2, t0=3)
+    for k, s in enumerate(sets):
+        assert s.contains_points(traj[k + 1]).all()
+    assert np.allclose(sets[1].lo, [4.8, 1.0], atol=1e-6) and np.allclose(sets[1].hi, [5.0, 1.0], atol=1e-6)
+    net = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
+    p_lo, p_hi = net.neuron_bounds(sets[0].lo, sets[0].hi, "lp")
+    red = net.reduce(p_lo, p_hi)
+    assert not red.free.any() and np.flatnonzero(red.band).size == 1
+    (j,) = np.flatnonzero(red.band)
+    assert -1e-6 < p_lo[j] < 0 and p_hi[j] > 0.1
+
+
+def test_the_paper_example_is_verified_with_sdp(tmp_path):
+    from hydra import compose, initialize_config_dir
+
+    from nnltl.app import CONF_DIR, execute
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "reach=sdp", "tracking=none", "plots.enabled=false"])
+    code, summary = execute(cfg, tmp_path)
+    assert code == 0 and summary["verdict"] == "verified", summary
+    assert [(s["controller"], s["horizon"]) for s in summary["strategy"]] == [("xi1", 3), ("xi2", 2)]
+    assert summary["validation"]["outside_reach_sets"] == 0
