@@ -39,6 +39,7 @@ from nnltl.problem import Problem
 from nnltl.reach import ReachBackend, ReachFailure
 from nnltl.regions import Labeller, Relation, Symbol
 from nnltl.sets import Box, ConvexSet, Zonotope, ZonotopeUnion
+from nnltl.sets.cut import cut_zonotope
 from nnltl.verdict import Outcome
 
 # Outward pad of a merged or box-reduced set (relative and absolute): covers the round-off of the
@@ -90,19 +91,63 @@ def split(labeller: Labeller, pruned: PrunedDFA, state: str, R: ConvexSet) -> di
 
 def _split_zonotopes(labeller: Labeller, pruned: PrunedDFA, state: str, R: ZonotopeUnion | Zonotope) -> dict[str, Branch]:
     union = R if isinstance(R, ZonotopeUnion) else ZonotopeUnion(R.center[None], R.generators[None])
-    members: dict[str, list[int]] = {}
+    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     symbols: dict[str, set[Symbol]] = {}
+    whole: dict[str, list[int]] = {}  # per successor, the pieces it gets uncut
+    lo_all, hi_all = union.piece_bounds()
     for k, relations in enumerate(piece_relations(labeller, union)):
+        c, G = union.centers[k], union.generator_batch[k]
+        straddles = any(r is Relation.UNKNOWN for r in relations.values())
         for sym in labeller.possible_symbols(union.pieces[k], relations):
+            cut = _cut_to_cell(labeller, relations, sym, c, G, lo_all[k], hi_all[k]) if straddles else (c, G)
+            if cut is None:
+                continue  # no point of the piece carries this symbol
             q = pruned.dfa.step(state, sym)
-            if not members.get(q) or members[q][-1] != k:
-                members.setdefault(q, []).append(k)
             symbols.setdefault(q, set()).add(sym)
+            if cut[0] is c:
+                if whole.get(q) and whole[q][-1] == k:
+                    continue  # this piece already goes there whole
+                whole.setdefault(q, []).append(k)
+            parts.setdefault(q, []).append(cut)
     out = {}
-    for q, ks in members.items():
-        part = R if len(ks) == len(union) else ZonotopeUnion(union.centers[ks], union.generator_batch[ks])
-        out[q] = Branch(part, frozenset(symbols[q]))
+    for q, pieces in parts.items():
+        if whole.get(q) == list(range(len(union))) and len(pieces) == len(union):
+            out[q] = Branch(R, frozenset(symbols[q]))  # the whole set, uncut: keep its identity (reach memo)
+            continue
+        width = max(G.shape[1] for _, G in pieces)
+        gens = np.stack([np.pad(G, ((0, 0), (0, width - G.shape[1]))) for _, G in pieces])
+        out[q] = Branch(ZonotopeUnion(np.stack([c for c, _ in pieces]), gens), frozenset(symbols[q]))
     return out
+
+
+def _cut_to_cell(labeller: Labeller, relations: Mapping[str, Relation], sym: Symbol, c: np.ndarray, G: np.ndarray,
+                 lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A zonotope piece cut to the points that may carry `sym` (nnltl.sets.cut): inside each region of sym
+    it may leave (that region's facets), and outside each region it straddles but sym excludes, where only
+    one facet of that region crosses the piece (the complement of a box is convex only there)."""
+    n = len(c)
+    normals, offsets = [], []
+    for region in labeller.regions:
+        if relations[region.name] is not Relation.UNKNOWN:
+            continue
+        facets = []  # (normal, offset) of the halfspaces whose intersection is the region
+        for i, d in enumerate(region.dims):
+            e = np.zeros(n)
+            e[d] = 1.0
+            facets.append((e, float(region.hi[i]), bool(hi[d] > region.hi[i])))    # is the piece partly beyond it?
+            facets.append((-e, -float(region.lo[i]), bool(lo[d] < region.lo[i])))
+        if region.name in sym:
+            normals += [a for a, _, _ in facets]
+            offsets += [b for _, b, _ in facets]
+        else:
+            crossed = [(a, b) for a, b, cuts in facets if cuts]
+            if len(crossed) == 1:  # outside the region = beyond its one crossed facet
+                a, b = crossed[0]
+                normals.append(-a)
+                offsets.append(-b)
+    if not normals:
+        return c, G
+    return cut_zonotope(c, G, np.array(normals), np.array(offsets))
 
 
 def piece_relations(labeller: Labeller, union: ZonotopeUnion) -> list[dict[str, Relation]]:

@@ -41,8 +41,10 @@ def test_a_zonotope_union_straddling_a_boundary_splits_per_piece(rng):
     branches = split(lab, pruned, q, R)
     into_l1 = pruned.dfa.step(q, frozenset({"l1"}))
     assert set(branches) == {q, into_l1}
-    assert np.allclose(branches[into_l1].set.centers, [[2.5, 0.5], [2.0, 0.5]])  # the inside piece exactly, the straddler whole
-    assert np.allclose(branches[q].set.centers, [[1.0, 0.5], [2.0, 0.5]])
+    # the inside piece exactly; the straddler (x in [1.8, 2.2]) cut at l1's edge x = 2 into its two halves
+    assert np.allclose(branches[into_l1].set.centers, [[2.5, 0.5], [2.1, 0.5]])
+    assert np.allclose(branches[q].set.centers, [[1.0, 0.5], [1.9, 0.5]])
+    assert np.allclose(branches[q].set.piece_bounds([0])[1][1], 2.0) and np.allclose(branches[into_l1].set.piece_bounds([0])[0][1], 2.0)
     assert branches[into_l1].symbols == {frozenset({"l1"})} and branches[q].symbols == {frozenset()}
     check_sound(lab, pruned, q, R, branches, rng)
 
