@@ -15,9 +15,13 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
+import threading
 import time
 import traceback
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import hydra
@@ -27,8 +31,8 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.errors import NNLTLError, config_error_line, run_command, unwritable
-from nnltl.orchestrator import run, run_summary
-from nnltl.record import TimeStrategy
+from nnltl.orchestrator import RunInterrupted, run, run_record
+from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
 from nnltl.results import format_summary, write_result
 from nnltl.stages import PROJECT_ROOT, instantiate_stage
@@ -36,6 +40,7 @@ from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl")
 CONF_DIR = PROJECT_ROOT / "conf"
+INTERRUPTED = 130  # the exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it)
 
 
 def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
@@ -57,21 +62,27 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         else:
             summary_plots = []
         result.timings["total"] = time.perf_counter() - start
-        summary = run_summary(result, {"name": cfg.get("name"), "seed": int(cfg.seed), "plots": summary_plots})
-        code = 3 if summary["verdict"] == "error" else 0
+        record = run_record(result, cfg.get("name"), int(cfg.seed), summary_plots)
+        code = 3 if record.verdict is Verdict.ERROR else 0
+    except (RunInterrupted, KeyboardInterrupt) as exc:  # Ctrl-C or SIGTERM: keep what was done, say so
+        record = RunRecord.failed(cfg.get("name"), "interrupted")
+        record.reason = "interrupted"
+        if isinstance(exc, RunInterrupted):
+            record.attempts, record.timings, record.warnings = exc.attempts, exc.timings, exc.warnings
+        record.timings["total"] = time.perf_counter() - start
+        code = INTERRUPTED
     except (NNLTLError, OmegaConfBaseException) as exc:  # an OmegaConf error here: e.g. a broken ${...} interpolation
         if cfg.get("debug", False):
             raise
-        summary = {"verdict": "error", "error": str(exc) if isinstance(exc, NNLTLError) else config_error_line(exc),
-                   "name": cfg.get("name")}
+        record = RunRecord.failed(cfg.get("name"), str(exc) if isinstance(exc, NNLTLError) else config_error_line(exc))
         code = 2
     except Exception as exc:  # noqa: BLE001 - a bug: recorded as a failed run (a sweep goes on), then reported
         if cfg.get("debug", False):
             raise
         log.exception("internal error")
-        summary = {"verdict": "error", "error": f"internal error: {type(exc).__name__}: {exc}", "name": cfg.get("name"),
-                   "traceback": traceback.format_exc()}
+        record = RunRecord.failed(cfg.get("name"), f"internal error: {type(exc).__name__}: {exc}", traceback.format_exc())
         code = 4
+    summary = record.to_dict()
     path: Path | None = run_dir / "result.json"
     try:
         write_result(run_dir, summary)
@@ -79,21 +90,14 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         summary["write_error"] = f"cannot write {path}: {exc.strerror or exc}"
         code, path = code or 2, None
     if tracker is not None:
-        metrics = {"verdict": 1.0 if summary["verdict"] == "verified" else 0.0}
-        metrics.update({f"seconds_{k}": v for k, v in summary.get("timings", {}).items()})
-        if "search" in summary:
-            metrics["reach_calls"] = summary["search"]["reach_calls"]
-        if "dfa" in summary:
-            metrics.update(dfa_states=len(summary["dfa"]["states"]), dfa_edges=len(summary["dfa"]["edges"]),
-                           dfa_pruned_edges=len(summary["dfa"]["pruned_edges"]))
-        tracker.log_metrics(metrics)
+        tracker.log_metrics(record.metrics())
         if path is not None:
             tracker.log_artifact(path)
-        if "dfa" in summary:
-            tracker.log_dict(summary["dfa"], "dfa.json")
-        for plot in summary.get("plots", []):
+        if record.dfa is not None:
+            tracker.log_dict(record.dfa.to_dict(), "dfa.json")
+        for plot in record.plots:
             tracker.log_artifact(run_dir / plot, str(Path(plot).parent))
-        tracker.finish("FINISHED" if code == 0 else "FAILED")
+        tracker.finish("FINISHED" if code == 0 else "KILLED" if code == INTERRUPTED else "FAILED")
     return code, summary
 
 
@@ -141,7 +145,9 @@ def _flat(tree, prefix: str = "") -> dict:
 
 def report(code: int, summary: dict, run_dir: Path) -> None:
     """Print a run's outcome: its error line, or its summary; then where result.json is, or why it is not."""
-    failed = code in (2, 4) and summary["verdict"] == "error"
+    failed = code in (2, 4, INTERRUPTED) and summary["verdict"] == "error"
+    for warning in summary.get("warnings", []):
+        print(f"warning: {warning}", file=sys.stderr)
     if failed:
         print(f"error: {summary['error']}", file=sys.stderr)
     else:
@@ -163,7 +169,8 @@ def main(cfg: DictConfig) -> None:
         code, summary = 2, {"verdict": "error", "error": error, "name": cfg.get("name")}
     else:
         try:
-            code, summary = execute(cfg, run_dir)
+            with stop_on_sigterm():
+                code, summary = execute(cfg, run_dir)
         except Exception as exc:  # debug=true (it asks for the traceback), or a tracker failing after result.json
             if multirun:
                 raise
@@ -173,6 +180,23 @@ def main(cfg: DictConfig) -> None:
     if code and not multirun:
         sys.stdout.flush()
         sys.exit(code)
+
+
+@contextmanager
+def stop_on_sigterm() -> Iterator[None]:
+    """SIGTERM (a cluster scheduler's stop) ends the run as Ctrl-C does: as an interrupted run, not a kill."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def cli() -> None:

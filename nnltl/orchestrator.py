@@ -112,6 +112,14 @@ def check_numbers(cfg: DictConfig) -> None:
             raise ConfigError(f"{key} must be {what}{bounds}, got {value!r}")
 
 
+class RunInterrupted(Exception):
+    """Ctrl-C or SIGTERM during a run: carries what was done so far (attempts, timings, warnings)."""
+
+    def __init__(self, attempts: list, timings: dict[str, float], warnings: list[str] | None = None):
+        super().__init__("interrupted")
+        self.attempts, self.timings, self.warnings = attempts, timings, warnings or []
+
+
 class WarningRecorder(logging.Handler):
     """Keeps the warnings that nnltl and its plugins log while it is attached (a run's result records them)."""
 
@@ -137,7 +145,11 @@ class WarningRecorder(logging.Handler):
 def run(cfg: DictConfig) -> RunResult:
     """Carry out one verification run (no files written here); its warnings are kept in the result."""
     with WarningRecorder() as recorder:
-        result = _run(cfg)
+        try:
+            result = _run(cfg)
+        except RunInterrupted as exc:
+            exc.warnings = recorder.messages
+            raise
     result.warnings = recorder.messages
     return result
 
@@ -193,17 +205,21 @@ def _run_time(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, ro
         log.warning("goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
                     "edges whose goal needs %s have no candidate", region, controller, region)
     tick = time.perf_counter()
-    outcome = search.search(root, problem.initial_set, pruned, verifier)
-    timings["search"] = time.perf_counter() - tick
-    timings["reach"] = verifier.reach_seconds
-
-    report = None
-    if outcome.verified:
-        tick = time.perf_counter()
-        report = validate(problem.system, problem.controllers, problem.labeller, dfa, problem.initial_set,
-                          outcome.strategy, int(cfg.validation.samples), validation_rng)
-        timings["validation"] = time.perf_counter() - tick
-        _report_validation(report)
+    try:
+        outcome = search.search(root, problem.initial_set, pruned, verifier)
+        timings["search"] = time.perf_counter() - tick
+        timings["reach"] = verifier.reach_seconds
+        report = None
+        if outcome.verified:
+            tick = time.perf_counter()
+            report = validate(problem.system, problem.controllers, problem.labeller, dfa, problem.initial_set,
+                              outcome.strategy, int(cfg.validation.samples), validation_rng)
+            timings["validation"] = time.perf_counter() - tick
+            _report_validation(report)
+    except KeyboardInterrupt:
+        timings.setdefault("search", time.perf_counter() - tick)
+        timings["reach"] = verifier.reach_seconds
+        raise RunInterrupted(list(verifier.attempts), timings) from None
     notes = {"reach_calls": verifier.reach_calls, **outcome.notes,
              **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
     return RunResult(problem, dfa, pruned, root, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
@@ -214,7 +230,11 @@ def _run_event(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, r
                composition: EventComposition, validation_rng: np.random.Generator, timings: dict[str, float]) -> RunResult:
     """Event-triggered: a mode map DFA state -> controller, verified by the tube, validated by the supervisor."""
     tick = time.perf_counter()
-    outcome = composition.search(problem, pruned, backend)
+    try:
+        outcome = composition.search(problem, pruned, backend)
+    except KeyboardInterrupt:
+        timings["search"] = time.perf_counter() - tick
+        raise RunInterrupted([], timings) from None
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = float(outcome.notes.get("reach_seconds", 0.0))
     report = None
@@ -267,9 +287,3 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
         root=result.root, attempts=list(result.attempts), validation=result.validation, dfa=info, search=dict(result.search),
         warnings=list(result.warnings), timings=dict(result.timings), versions=versions(), plots=list(plots or []),
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)
-
-
-def run_summary(result: RunResult, extra: dict[str, Any] | None = None) -> dict[str, Any]:
-    """result.json of a finished run: its record's to_dict() (`extra` may give name, seed and plots)."""
-    extra = extra or {}
-    return run_record(result, extra.get("name"), extra.get("seed"), extra.get("plots")).to_dict()

@@ -89,6 +89,7 @@ class RunRecord:
     plots: list[str] = field(default_factory=list)
     error: str | None = None
     traceback: str | None = None
+    reason: str | None = None  # why a run ended without a verdict: "interrupted" (Ctrl-C, SIGTERM)
 
     @classmethod
     def failed(cls, name: str | None, error: str, traceback: str | None = None) -> RunRecord:
@@ -106,6 +107,9 @@ class RunRecord:
             out: dict[str, Any] = {"verdict": self.verdict.value, "error": self.error, "name": self.name}
             if self.traceback:
                 out["traceback"] = self.traceback
+            if self.reason:  # an interrupted run keeps what it had done
+                out.update(reason=self.reason, attempts=[a.to_dict() for a in self.attempts], warnings=self.warnings,
+                           timings={k: round(v, 6) for k, v in self.timings.items()})
             return out
         strategy = self.strategy.to_dict() if self.strategy is not None else []
         steps = self.strategy.steps if isinstance(self.strategy, TimeStrategy) else []
@@ -133,7 +137,7 @@ class RunRecord:
     def metrics(self) -> dict[str, float]:
         """What a tracker logs: the verdict (1 verified, 0 otherwise), seconds per stage, search and DFA sizes."""
         out = {"verdict": 1.0 if self.verdict is Verdict.VERIFIED else 0.0}
-        out.update({f"seconds_{k}": float(v) for k, v in self.timings.items()})
+        out.update({f"seconds_{k}": round(float(v), 6) for k, v in self.timings.items()})  # as in result.json
         if self.decided:
             out["reach_calls"] = float(self.search.get("reach_calls", 0))
             out.update(dfa_states=float(len(self.dfa.states)), dfa_edges=float(len(self.dfa.edges)),

@@ -83,7 +83,6 @@ def format_summary(summary: dict[str, Any]) -> str:
     lines = [f"verdict: {summary['verdict'].upper()}  ({summary.get('formula', '')}{rule})"]
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
-    lines += [f"warning: {w}" for w in summary.get("warnings", [])]
     if isinstance(summary.get("strategy"), dict):  # event-triggered: a controller per DFA state
         mode = ", ".join(f"{q}: {c}" for q, c in summary["strategy"]["mode"].items())
         lines.append(f"strategy (event-triggered mode map): {mode}; every run done by step {summary['total_horizon']}")

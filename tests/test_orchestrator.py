@@ -5,7 +5,7 @@ from hydra import compose, initialize_config_dir
 
 from nnltl.app import CONF_DIR
 from nnltl.errors import SpecError
-from nnltl.orchestrator import build_problem, run, run_summary
+from nnltl.orchestrator import build_problem, run, run_record
 
 
 def config(*overrides: str):
@@ -20,20 +20,26 @@ def test_a_controller_mapping_to_an_unknown_controller_is_an_error():
 
 
 def test_a_goal_region_without_a_controller_is_a_warning_in_the_result():
-    summary = run_summary(run(config("~controllers.xi2")))
+    summary = run_record(run(config("~controllers.xi2"))).to_dict()
     assert summary["verdict"] == "not_verified"
     assert any("goal region l2 has no controller (xi2 is not configured" in w for w in summary["warnings"])
 
 
 def test_a_run_without_trouble_records_no_warnings():
-    summary = run_summary(run(config()))
+    summary = run_record(run(config())).to_dict()
     assert summary["verdict"] == "verified" and summary["warnings"] == []
 
 
 def test_the_event_triggered_composition_runs_through_the_engine():
-    summary = run_summary(run(config("composition=event", "validation.samples=2000")))
+    summary = run_record(run(config("composition=event", "validation.samples=2000"))).to_dict()
     assert summary["verdict"] == "verified" and summary["composition"] == "event" and summary["edge_rule"] is None
     assert summary["strategy"]["kind"] == "event" and set(summary["strategy"]["mode"].values()) <= {"xi1", "xi2"}
     v = summary["validation"]
     assert v["samples"] == v["done"] == 2000 and v["outside_tube"] == 0
     assert summary["total_horizon"] == summary["strategy"]["horizon"] and summary["attempts"]
+
+
+def test_a_formula_that_is_not_co_safe_is_a_warning_that_says_how_it_is_read():
+    summary = run_record(run(config("spec.formula='G !l2'"))).to_dict()
+    (warning,) = [w for w in summary["warnings"] if "co-safe" in w]
+    assert "finite word" in warning and "G !l2 holds on the empty strategy" in warning

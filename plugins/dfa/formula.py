@@ -124,5 +124,7 @@ def checked_formula(formula: str, atoms: Iterable[str]):
         raise SpecError(f"formula atom(s) {', '.join(unknown)} name no region (regions: {', '.join(known)})")
     bad = non_cosafe_operators(parsed)
     if bad:
-        log.warning("formula %r is not syntactically co-safe (%s): read as LTLf over the finite word", formula, ", ".join(dict.fromkeys(bad)))
+        log.warning("formula %r is not syntactically co-safe (%s): it is read as LTLf over the finite word of the run, "
+                    "so it holds as soon as the strategy's word satisfies it (e.g. G !l2 holds on the empty strategy, "
+                    "with no controller run at all)", formula, ", ".join(dict.fromkeys(bad)))
     return parsed, used

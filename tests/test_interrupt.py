@@ -1,0 +1,45 @@
+"""Ctrl-C and SIGTERM: the run stops soon, exits 130, keeps its attempts in result.json, and its MLflow run is KILLED."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from nnltl.stages import PROJECT_ROOT
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
+    run_dir, db = tmp_path / "run", tmp_path / "mlflow.db"
+    # exhaustive search on the planar example with a huge dwell budget: runs far longer than the wait below
+    cmd = [sys.executable, "-m", "nnltl", "+experiment=paper_example", "search=exhaustive", "search.max_dwell=10000",
+           "search.max_reach_calls=100000", "search.max_total_horizon=100000", "horizon_cap=10000", "plots.enabled=false",
+           "cache.enabled=false", f"tracking.uri=sqlite:///{db}", f"hydra.run.dir={run_dir}"]
+    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and "edge " not in _log(run_dir):  # wait until the search has made attempts
+        time.sleep(0.5)
+    proc.send_signal(sig)
+    sent = time.time()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert time.time() - sent < 15  # stops within a few seconds (this machine is shared and slow)
+    assert "Traceback" not in err and "error: interrupted" in err
+    result = json.loads((run_dir / "result.json").read_text())
+    assert result["verdict"] == "error" and result["reason"] == "interrupted" and result["attempts"]
+
+    from mlflow import MlflowClient
+
+    client = MlflowClient(tracking_uri=f"sqlite:///{db}")
+    (run,) = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
+    assert run.info.status == "KILLED"
+
+
+def _log(run_dir: Path) -> str:
+    logs = list(run_dir.glob("*.log"))
+    return logs[0].read_text() if logs else ""
