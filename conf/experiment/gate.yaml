@@ -1,0 +1,13 @@
+# @package _global_
+# Fly through a gate no controller targets, then reach l2 (conf/spec/gate.yaml), on the 6-D quadrotor.
+# Time-triggered: the gate edge has no candidate controller (a warning); with spec.controller_of={gate: xi2}
+# it has one, but no common step has every trajectory inside the thin gate. Event-triggered
+# (composition=event): xi2 flies through the gate, the DFA moves on, xi2 keeps flying to l2.
+defaults:
+  - override /system: quadrotor
+  - override /controllers: uav
+  - override /spec: gate
+  - override /reach: lp
+
+name: gate
+horizon_cap: 60
