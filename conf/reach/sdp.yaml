@@ -18,11 +18,11 @@ output: box               # box (+-axes facets, Reach-SDP's default) | polytope 
 directions: octagon       # polytope output: box | octagon (+-e_i, +-(e_i +- e_j)/sqrt 2) | a list of facet normals
 bounds: lp                # pre-activation bounds that tighten the ReLU QCs: interval | lp (CROWN; fewer unstable ReLUs, so smaller LMIs)
 coupling: all             # repeated-ReLU QCs between neurons: all pairs | layer (pairs within a layer) | none
-# Conditioning of almost always active ReLUs (no setting; LOPSIDED in plugins/reach/sdp_network.py): a ReLU
-# with bounds -lo < 0.05 hi is written y = p + e, e = relu(-p) in [0, -lo] a coordinate (same QCs, in e). As its
-# own coordinate y was p up to -lo / hi: `python -m nnltl +experiment=paper_example reach=sdp` was solver_failed
-# (OPTIMAL_INACCURATE at xi2's step 2, a clip ReLU with bounds [-1.2e-8, 0.2], with every retry above, and with
-# scaling: none); with the band every SDP of that run ends OPTIMAL at the first try and the example is verified.
+# Conditioning (no setting; plugins/reach/sdp_network.py, LiftedNetwork.reduce): a mostly active ReLU (bounds
+# -lo < hi) has the coordinate e = relu(-p) in [0, -lo], y = p + e (the same QCs, written in e). With y as its
+# coordinate, `python -m nnltl +experiment=paper_example reach=sdp` was solver_failed: OPTIMAL_INACCURATE at xi2's
+# step 2, where a clip ReLU has bounds [-1.2e-8, 0.2] (y = p up to 6e-8), with every retry above and with
+# scaling: none. Now every SDP of that run ends OPTIMAL at the first try and the example is verified.
 scaling: bounds           # lifted coordinates scaled by their bounds (x to [-1, 1] by the input box, ReLU outputs to [0, 1]): a congruence of the LMI, better conditioned; rebuilt per step | none (problems reused across steps)
 round_off_abs: 1.0e-9     # outward padding of every facet bound / ellipsoid, covering float round-off
 round_off_rel: 1.0e-9

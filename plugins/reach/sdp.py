@@ -155,7 +155,7 @@ class SDPReach(ReachBackend):
 
     def _problem(self, key: tuple, net: LiftedNetwork, facets: np.ndarray | None, active: np.ndarray) -> StepSDP:
         """The compiled problem for this network, activation pattern and input kind (built on first use)."""
-        pattern = (net.free.tobytes(), net.band.tobytes(), active.tobytes())
+        pattern = (net.free.tobytes(), net.flipped.tobytes(), active.tobytes())
         pkey = key + pattern + (None if facets is None else (facets.shape, facets.tobytes()),)
         if pkey not in self._problems:
             self._problems[pkey] = StepSDP(net, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries)

@@ -22,13 +22,6 @@ Layer = tuple[np.ndarray, np.ndarray, bool]
 # Outward slack of the interval pre-activation bounds (relative to |bound|, and absolute), so that
 # bounds carrying float round-off still enclose the true pre-activations (as CROWN's own slack).
 _BOUND_SLACK = 1e-12
-# An unstable ReLU with -lo < LOPSIDED * hi is almost always active; LiftedNetwork.reduce writes it as y = p + e,
-# e = relu(-p) in [0, -lo]. As a coordinate of its own, y would be p up to -lo / hi, nearly dependent: measured on
-# the paper example's clip ReLU with bounds [-d, 0.2] (xi2 from [3.8, 4] x [1.8, 2 + d], defaults, no retries),
-# Clarabel ended OPTIMAL_INACCURATE at 6 of the 9 ratios -lo / hi tried from 5e-10 to 1e-2 and OPTIMAL at all 6
-# from 1.5e-2 to 0.5; with bands below 5e-2 all 15 end OPTIMAL with the exact bounds. The band keeps the ReLU's
-# QCs (the same relaxation), so the threshold costs no tightness, only denser rows (y = p + e is dense in z).
-LOPSIDED = 5e-2
 
 
 def merge_affine(layers: list[Layer]) -> list[Layer]:
@@ -45,7 +38,7 @@ def merge_affine(layers: list[Layer]) -> list[Layer]:
 @dataclass(frozen=True)
 class LiftedNetwork:
     """Rows over z of every pre-activation (`pre`), ReLU output (`post`), clipped control (`control`) and
-    coordinate of z that stands for a ReLU (`coord`: y_j of a `free` neuron, e_j of a `band` neuron)."""
+    coordinate of z that stands for a ReLU (`coord`: y_j of a `free` neuron, e_j of a `flipped` one)."""
 
     layers: list[Layer]  # merged affine layers of the raw network (no clipping)
     n: int  # states
@@ -56,8 +49,8 @@ class LiftedNetwork:
     clip_input: np.ndarray  # (k,) the control component of each clip ReLU
     clip_offset: np.ndarray  # (k,) its limit: pre-activation = u_i - offset
     free: np.ndarray  # (N,) bool: y_j is a coordinate of z (else an affine function of earlier ones)
-    band: np.ndarray  # (N,) bool: y_j = p_j + e_j with e_j = relu(-p_j) a coordinate of z (almost always active)
-    coord: np.ndarray  # (K, D): the coordinates of free and band neurons, in neuron order (unit rows before scaling)
+    flipped: np.ndarray  # (N,) bool: y_j = p_j + e_j with e_j = relu(-p_j) a coordinate of z (mostly active)
+    coord: np.ndarray  # (K, D): the coordinates of free and flipped neurons, in neuron order (unit rows before scaling)
 
     @property
     def dim(self) -> int:
@@ -70,12 +63,12 @@ class LiftedNetwork:
 
     @property
     def coordinates(self) -> np.ndarray:
-        """The neurons that have a coordinate in z (free and band), in the order of the rows of `coord`."""
-        return np.flatnonzero(self.free | self.band)
+        """The neurons that have a coordinate in z (free and flipped), in the order of the rows of `coord`."""
+        return np.flatnonzero(self.free | self.flipped)
 
     def coordinate_bounds(self, p_lo: np.ndarray, p_hi: np.ndarray) -> np.ndarray:
         """Upper bounds of those coordinates (all are >= 0): y_j <= max(p_hi, 0), e_j <= -p_lo."""
-        return np.where(self.band, -p_lo, np.maximum(p_hi, 0.0))[self.coordinates]
+        return np.where(self.flipped, -p_lo, np.maximum(p_hi, 0.0))[self.coordinates]
 
     @classmethod
     def build(cls, controller: NNController, u_lo: np.ndarray, u_hi: np.ndarray) -> "LiftedNetwork":
@@ -137,14 +130,16 @@ class LiftedNetwork:
         An inactive ReLU (p_hi <= 0) outputs 0 and an active one (p_lo >= 0) outputs p: exactly,
         so they leave z (Reach-SDP's I- and I+ sets). This also keeps the SDP well posed: a
         coordinate that is identically 0 has no strictly feasible moment matrix. For the same reason an
-        unstable ReLU that is almost always active (-p_lo < LOPSIDED * p_hi: `band`) is written as
-        y = p + e with the coordinate e = relu(-p) in [0, -p_lo] (its QCs: add_network_qcs). Every other
-        unstable ReLU keeps its output y as the coordinate (`free`).
+        unstable ReLU gets the coordinate of the smaller range: its output y in [0, p_hi] (`free`), or, if it
+        is mostly active (-p_lo < p_hi: `flipped`), e = relu(-p) in [0, -p_lo] with y = p + e (QCs: see
+        add_network_qcs). A ReLU that is almost always active is nearly linear, and y / p_hi is then p / p_hi
+        up to -p_lo / p_hi: a nearly dependent coordinate, on which Clarabel ended OPTIMAL_INACCURATE (the paper
+        example at xi2's step 2: bounds [-1.2e-8, 0.2]); e is not. Flipping is exact (the same relaxation).
         """
         require_finite("pre-activation bounds", p_lo, p_hi)  # a NaN bound is neither active nor unstable
         unstable = (p_lo < 0) & (p_hi > 0)
-        band = unstable & (-p_lo < LOPSIDED * p_hi)
-        free = unstable & ~band
+        flipped = unstable & (-p_lo < p_hi)
+        free = unstable & ~flipped
         N, n, D = self.n_neurons, self.n, self.dim
         D_red = n + int(unstable.sum()) + 1
         phi = np.zeros((D, D_red))  # z = phi z'
@@ -153,15 +148,15 @@ class LiftedNetwork:
         col = n
         for j in range(N):  # neurons are in layer order: pre_j only reads rows of phi set before
             row = n + j
-            if p_lo[j] >= 0 or band[j]:
+            if p_lo[j] >= 0 or flipped[j]:
                 phi[row] = self.pre[j] @ phi
             if unstable[j]:
-                phi[row, col] = 1.0  # y = e (free) or y = p + e (band); column col of phi is still 0 here
+                phi[row, col] = 1.0  # y = e (free) or y = p + e (flipped); column col of phi is still 0 here
                 col += 1
         coord = np.eye(D_red)[n:-1]
         return LiftedNetwork(
             self.layers, n, self.pre @ phi, self.post @ phi, self.control @ phi, self.layer_of,
-            self.clip_input, self.clip_offset, free, band, coord,
+            self.clip_input, self.clip_offset, free, flipped, coord,
         )
 
     def transform(self, S: np.ndarray) -> "LiftedNetwork":

@@ -109,7 +109,7 @@ class QCBuilder:
 
 
 def add_network_qcs(qc: QCBuilder, net: LiftedNetwork, coupling: str) -> None:
-    """ReLU QCs y = relu(p) of every unstable (free or band) neuron, tightened by its bounds [lo, hi].
+    """ReLU QCs y = relu(p) of every unstable (free or flipped) neuron, tightened by its bounds [lo, hi].
 
     Per free neuron: y (y - p) = 0 and the products of the chord sigma p + tau - y >= 0 with y
     and with y - p. Between unstable neurons (coupling): ((p_j - y_j) - (p_k - y_k)) (y_j - y_k) >= 0,
@@ -122,11 +122,13 @@ def add_network_qcs(qc: QCBuilder, net: LiftedNetwork, coupling: str) -> None:
     linearly dependent multipliers, a degenerate problem on which Clarabel stalled at
     OPTIMAL_INACCURATE (dual residual 1e-6..1e-8) on the quadrotor. Without them the
     double-integrator error (83.49 at t = 5) and the quadrotor's step-2 bounds are unchanged.
-    A band neuron (almost always active: y = p + e, e = relu(-p) a coordinate; see LiftedNetwork.reduce)
-    has the same QCs written in e, each term of order -lo and computed without cancellation:
-    y e = 0, the products of (sigma - 1) p + tau - e >= 0 (the chord minus y; sigma - 1 = lo / (hi - lo))
-    with y and with e, and e (-lo - e) >= 0; these are of norm about -lo or lo^2 and are rescaled to unit
-    norm every step (else the solver needs multipliers of order 1 / lo^2). In the coupling its p - y is -e.
+    A flipped neuron (mostly active: y = p + e, e = relu(-p) a coordinate; see LiftedNetwork.reduce)
+    has the same QCs written in e, every factor computed without cancellation (no difference of terms
+    larger than itself): y e = 0 and the products of (sigma - 1) p + tau - e >= 0 (the chord minus y;
+    sigma - 1 = lo / (hi - lo)) with y and with e. Their norms scale with -lo and lo^2 (tiny for an almost
+    always active ReLU), so they are rescaled to unit norm every step (else the solver needs multipliers of
+    order 1 / lo^2); without cancellation their round-off stays relative to that norm. In the coupling its
+    p - y is -e.
     """
     if coupling not in ("all", "layer", "none"):
         raise ConfigError(f"reach.coupling must be all, layer or none, not {coupling!r}")
@@ -138,16 +140,15 @@ def add_network_qcs(qc: QCBuilder, net: LiftedNetwork, coupling: str) -> None:
         for a in (S, S - R):  # (a . z) (sigma p + tau - y) >= 0
             _form(qc, qc.slot(), j, [(a, -S)], sigma=[(a, R)], tau=[(a, e)])
     for k, j in enumerate(net.coordinates):
-        if not net.band[j]:
+        if not net.flipped[j]:
             continue
         E, R, Y = net.coord[k], net.pre[j], net.post[j]
         _form(qc, qc.slot(nonneg=False, unit=True), j, [(Y, E)])  # y e = 0
         for a in (Y, E):  # (a . z) ((sigma - 1) p + tau - e) >= 0
             _form(qc, qc.slot(unit=True), j, [(a, -E)], sigma1=[(a, R)], tau=[(a, e)])
-        _form(qc, qc.slot(unit=True), j, [(E, -E)], lo=[(E, -e)])  # e (-lo - e) >= 0
     if coupling == "none":
         return
-    minus_e = {j: -net.coord[k] for k, j in enumerate(net.coordinates) if net.band[j]}  # p - y of band neurons
+    minus_e = {j: -net.coord[k] for k, j in enumerate(net.coordinates) if net.flipped[j]}  # p - y of flipped neurons
     for j, k in combinations(net.coordinates, 2):
         if coupling == "layer" and net.layer_of[j] != net.layer_of[k]:
             continue
@@ -158,8 +159,8 @@ def add_network_qcs(qc: QCBuilder, net: LiftedNetwork, coupling: str) -> None:
 def network_sources(
     net: LiftedNetwork, p_lo: np.ndarray, p_hi: np.ndarray, sigma: np.ndarray, tau: np.ndarray
 ) -> dict[str, np.ndarray]:
-    """The per-neuron data the network QCs read: bounds, chord (sigma, tau) and, for band neurons, sigma - 1."""
-    sigma1 = np.divide(p_lo, p_hi - p_lo, out=np.zeros_like(p_lo), where=net.band)  # not 1 - sigma: no cancellation
+    """The per-neuron data the network QCs read: bounds, chord (sigma, tau) and, for flipped neurons, sigma - 1."""
+    sigma1 = np.divide(p_lo, p_hi - p_lo, out=np.zeros_like(p_lo), where=net.flipped)  # not 1 - sigma: no cancellation
     return {"sigma": sigma, "tau": tau, "lo": p_lo, "hi": p_hi, "sigma1": sigma1}
 
 

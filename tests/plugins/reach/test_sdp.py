@@ -37,10 +37,10 @@ def true_z(net: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.nd
 
 
 def reduced_z(red: LiftedNetwork, full: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.ndarray:
-    """z' = [x; y of free neurons, relu(-p) of band neurons; 1] of the reduced network at true points."""
+    """z' = [x; y of free neurons, relu(-p) of flipped neurons; 1] of the reduced network at true points."""
     z = true_z(full, controller, x)
     y, p = z[:, full.n:-1], z @ full.pre.T
-    coords = np.where(red.band, y - p, y)[:, red.coordinates]
+    coords = np.where(red.flipped, y - p, y)[:, red.coordinates]
     return np.hstack([x, coords, np.ones((len(x), 1))])
 
 
@@ -100,12 +100,12 @@ def test_pre_activation_bounds_contain_sampled_pre_activations(rng, bounds):
     assert np.all(p >= p_lo) and np.all(p <= p_hi)
 
 
-@pytest.mark.parametrize("network", ["random", "band"])
+@pytest.mark.parametrize("network", ["random", "lopsided"])
 def test_every_quadratic_constraint_holds_at_true_points(rng, network):
-    """Each multiplier's form z^T G_i z is >= 0 (== 0 for free multipliers) at every true z; "band": the paper
-    example's xi2 on a box where one clip ReLU is almost always active (bounds [-1e-8, 0.2])."""
+    """Each multiplier's form z^T G_i z is >= 0 (== 0 for free multipliers) at every true z, for free and flipped
+    neurons; "lopsided": the paper example's xi2 on a box where one clip ReLU has bounds [-1e-8, 0.2]."""
     if network == "random":
-        controller, u_lo, u_hi = random_controller(rng, 2, 1, hidden=(6, 6)), np.array([-0.4]), np.array([0.4])
+        controller, u_lo, u_hi = random_controller(rng, 2, 1, hidden=(8, 8)), np.array([-0.4]), np.array([0.4])
         box = Box([-0.5, -0.5], [0.5, 0.5])
     else:
         controller, u_lo, u_hi = paper_example_controller("xi2"), -np.ones(2), np.ones(2)
@@ -113,7 +113,7 @@ def test_every_quadratic_constraint_holds_at_true_points(rng, network):
     full = LiftedNetwork.build(controller, u_lo, u_hi)
     p_lo, p_hi = full.neuron_bounds(box.lo, box.hi, "interval")
     net = full.reduce(p_lo, p_hi)
-    assert net.band.any() == (network == "band")
+    assert net.flipped.any() and (net.free.any() or network == "lopsided")
     H = np.vstack([np.eye(2), -np.eye(2)])
     qcb = QCBuilder(net.dim)
     add_network_qcs(qcb, net, "all")
@@ -323,10 +323,10 @@ def test_yaml_instantiates_the_backend():
 # ---- conditioning ----------------------------------------------------------------------------------
 
 
-def test_an_almost_always_active_relu_is_a_band():
+def test_an_almost_always_active_relu_is_flipped():
     """The paper example: xi1 for 3 steps from X0, then xi2 from that R_3 (about [2.8, 3]^2). At xi2's step 2 one
     clip ReLU has bounds [-1.2e-8, 0.2]. As a coordinate of its own, Clarabel ended OPTIMAL_INACCURATE with every
-    retry; as y = p + e, e in [0, 1.2e-8], the step solves and R_2 is the exact successor box (inside l2)."""
+    retry; as y = p + e with the coordinate e in [0, 1.2e-8], the step solves and R_2 is the exact successor box."""
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
@@ -343,9 +343,24 @@ def test_an_almost_always_active_relu_is_a_band():
     net = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
     p_lo, p_hi = net.neuron_bounds(sets[0].lo, sets[0].hi, "lp")
     red = net.reduce(p_lo, p_hi)
-    assert not red.free.any() and np.flatnonzero(red.band).size == 1
-    (j,) = np.flatnonzero(red.band)
+    assert not red.free.any() and np.flatnonzero(red.flipped).size == 1
+    (j,) = np.flatnonzero(red.flipped)
     assert -1e-6 < p_lo[j] < 0 and p_hi[j] > 0.1
+
+
+@pytest.mark.parametrize("output, scaling", [("box", "none"), ("polytope", "bounds"), ("ellipsoid", "bounds")])
+def test_flipped_neurons_give_sound_sets_with_every_output(output, scaling):
+    """A clip ReLU with bounds [-1e-8, 0.2] (flipped) under every output kind and both scalings: the SDPs end
+    OPTIMAL and the set contains every simulated successor."""
+    from nnltl.systems import single_integrator
+
+    system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
+    x0set = Box([3.8, 1.8], [4.0, 2.0 + 1e-8])
+    net = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
+    assert net.reduce(*net.neuron_bounds(x0set.lo, x0set.hi, "lp")).flipped.any()
+    R1 = next(SDPReach(output=output, scaling=scaling, solver_options={"static_regularization_constant": 1e-7}).reach(system, controller, x0set))
+    x = np.vstack([x0set.sample(2000, np.random.default_rng(1)), x0set.lo, x0set.hi, [4.0, 2.0 + 1e-8]])
+    assert R1.contains_points(system.simulate(controller, x, 1)[1]).all()
 
 
 def test_the_paper_example_is_verified_with_sdp(tmp_path):
