@@ -105,3 +105,18 @@ def test_verified_prefix_follows_stays_cut_short():
     assert prefix.horizon == 1 and prefix.sets == [a] and prefix.controller == "xi1"
     assert verified_prefix(Attempt("q", "r", "xi2", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, Box([5, 5], [6, 6]), 0),
                            [stay], x0) is None
+
+
+def test_trajectories_that_blow_up_are_counted_never_reported():
+    from nnltl.systems import LinearSystem
+
+    lab = make_labeller(REGIONS, {"lo": [-20, -20], "hi": [20, 20]}, [0, 1], 2)
+    dfa = MonaDFABuilder().build(REACH_L1_AVOIDING_L2, lab.names)
+    q0 = dfa.initial
+    x0 = Box([0.1, -1], [0.4, 1])
+    exploding = LinearSystem.create(1e200 * np.eye(2), np.eye(2), [-1, -1], [1, 1])  # x overflows to inf in two steps
+    problem = Problem(exploding, {"xi1": constant_velocity(1.0)}, lab, x0, REACH_L1_AVOIDING_L2, {})
+    failed = Attempt(q0, dfa.step(q0, frozenset({"l1"})), "xi1", Outcome.ENTERS_FORBIDDEN, 3, "scripted", 0.0, 0.0, x0, 0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        cex = SubtaskSimulator(problem, dfa, 200, np.random.default_rng(0), EdgeRule.SETTLE).check(failed, [], 5)
+    assert cex["non_finite"] == 200 and cex["samples"] == 0 and not cex["found"] and "x0" not in cex
