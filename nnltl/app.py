@@ -203,6 +203,14 @@ def cli() -> None:
     """`python -m nnltl`: main through run_command, so that what Hydra rejects (an unknown option or
     key, an override it cannot parse) is one line and exit 2 too. For that Hydra must raise its errors
     instead of printing them (HYDRA_FULL_ERROR=1); a user who set HYDRA_FULL_ERROR=1 gets Hydra's own report."""
+    if any(arg in ("--help", "-h") for arg in sys.argv[1:]):
+        from nnltl.help import help_text
+
+        print(help_text(CONF_DIR))
+        return
+    if not any(arg.startswith(("+experiment=", "experiment=")) or arg.startswith("--") for arg in sys.argv[1:]):
+        print("nnltl: no +experiment=NAME given, running the paper example (python -m nnltl --help lists the experiments)",
+              file=sys.stderr)
     if os.environ.get("HYDRA_FULL_ERROR") == "1":
         main()
         return
