@@ -1,7 +1,7 @@
-"""When do the trajectories from a UAV X0 enter the goal? The evidence behind issue 4's cases I and II.
+"""When do the trajectories from a UAV X0 enter the goal? Why the paper's edge rule cannot verify cases I and II.
 
-DESIGN.md §1 verifies an edge with ONE switching time H: every R_t with t < H inside the stay set
-and R_H inside the goal. Even the EXACT reachable set can meet that only if every trajectory from
+The paper's edge rule (verify.rule=strict, docs/semantics.md) verifies an edge with ONE switching time
+H: every R_t with t < H inside the stay set and R_H inside the goal. Even the EXACT reachable set can meet that only if every trajectory from
 X0 enters the goal at the same step. This script measures each trajectory's first step inside
 the goal, for the shipped networks and for the MPC expert they imitate (with its trained velocity
 bound and with looser ones), and prints the spread of those entry steps.
