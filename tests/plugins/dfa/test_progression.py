@@ -237,7 +237,8 @@ def test_planar_experiments_same_with_either_builder(tmp_path, experiment, searc
 @pytest.mark.parametrize("experiment", ["case1", "case2", "case3"])
 @pytest.mark.parametrize("search", ["dfs", "exhaustive"])
 def test_uav_case_studies_same_with_either_builder(tmp_path, experiment, search):
-    assert assert_same_run(tmp_path, experiment, f"search={search}")["verdict"] == "not_verified"
+    expected = {"case1": "verified", "case2": "verified", "case3": "not_verified"}  # the paper's verdicts
+    assert assert_same_run(tmp_path, experiment, f"search={search}")["verdict"] == expected[experiment]
 
 
 def test_without_mona_on_path_progression_runs_and_mona_says_what_to_use(tmp_path, monkeypatch):
