@@ -119,14 +119,15 @@ def plot() -> None:
     size_rows = json.loads((HERE / "size.json").read_text())["rows"]
     for r in size_rows:
         style = {label: ls for (label, _), ls in zip(SETTINGS, ("-", ":", "--"))}[r["setting"]]
-        ax[0].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, label=f"{r['controller']}, {r['setting']}")
-    ax[0].axhline(1.5, color="k", lw=0.8)
+        ax[0].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{SIZES.index(r['controller'])}",
+                       label=f"{r['controller']}, {r['setting']}")
+    ax[0].axhline(1.5, color="k", lw=0.8, label="target 1.5")
     ax[0].set(xlabel="step", ylabel="reach / sampled width (max over positions)", title="controller size: width ratio")
     ax[0].legend(fontsize=6)
     for label, _ in SETTINGS:
         rows = [r for r in size_rows if r["setting"] == label]
         ax[1].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-", label=label)
-    ax[1].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size: time")
+    ax[1].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size: time", yscale="log")
     ax[1].legend(fontsize=7)
     mission_rows = json.loads((HERE / "mission.json").read_text())["rows"]
     ks = [r["k"] for r in mission_rows]
