@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 formula: "F (l1 & F (l2 & F (l3 & F (l4 & F (l5 & F (l6 & F (l7 & F (l8))))))))"
-initial_set:              # case I's ellipsoid shape, above the centre of the ring of regions
+initial_set:              # case I's ellipsoid shape, 1.4 m above l1's centre
   type: ellipsoid
-  center: [2.0, 2.0, 2.9, 0.0, 0.0, 0.0]
+  center: [0.5, 0.5, 2.9, 0.0, 0.0, 0.0]
   shape: [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]
