@@ -7,6 +7,7 @@ tolerance: 0.05           # adaptive: stop when no piece sticks out beyond the s
 refine_dims: null         # adaptive: dims on which that excess is measured (null: all)
 guide_samples: 500        # adaptive: simulated initial states
 seed: ${seed}             # adaptive: seed of those samples (the run's seed)
+intermediate: adaptive    # hidden-layer pre-activation bounds: adaptive (CROWN) | best (also intersected with the parallel/0/1-slope relaxations of the earlier layers: tighter, ~3x slower)
 lower_slope: parallel     # ReLU lower relaxation: parallel (same slope as the upper chord: no gap growth) | adaptive (CROWN's 0/1)
 max_generators: 50        # zonotope order budget per piece (including the n round-off columns); the rest is boxed (Girard)
 output: zonotope          # zonotope (a union of zonotopes with several pieces; for a polytope X0 the template polytope) | box (their bounding box) | polytope (template)
