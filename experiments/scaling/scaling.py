@@ -30,8 +30,8 @@ SIZES = ["2x30", "3x64", "4x128"]  # 4x256: conf/train_controller/xi2_4x256.yaml
 # (label, lp overrides): the default and the tighter relaxations tried on every size
 SETTINGS = [
     ("default", []),
-    ("best intermediate", ["+reach.intermediate=best"]),
-    ("adaptive slopes, best intermediate", ["reach.lower_slope=adaptive", "+reach.intermediate=best"]),
+    ("best intermediate", ["reach.intermediate=best"]),
+    ("adaptive slopes, best intermediate", ["reach.lower_slope=adaptive", "reach.intermediate=best"]),
 ]
 HORIZONS = [10, 30, 100, 200, 300]
 MISSIONS = range(1, 9)
