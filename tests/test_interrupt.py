@@ -16,9 +16,9 @@ from nnltl.stages import PROJECT_ROOT
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     run_dir, db = tmp_path / "run", tmp_path / "mlflow.db"
-    # exhaustive search on the planar example with a huge dwell budget: runs far longer than the wait below
-    cmd = [sys.executable, "-m", "nnltl", "+experiment=paper_example", "search=exhaustive", "search.max_dwell=10000",
-           "search.max_reach_calls=100000", "search.max_total_horizon=100000", "horizon_cap=10000", "plots.enabled=false",
+    # the planar example with a validation of 3 million samples: the signal arrives after the first attempts,
+    # during the search or the (long) validation, on a fast machine as on a slow one
+    cmd = [sys.executable, "-m", "nnltl", "+experiment=paper_example", "validation.samples=3000000", "plots.enabled=false",
            "cache.enabled=false", f"tracking.uri=sqlite:///{db}", f"hydra.run.dir={run_dir}"]
     proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
