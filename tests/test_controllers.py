@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from nnltl.controllers import NNController, relu_mlp
+from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
 from tests.conftest import random_controller
 

@@ -1,7 +1,6 @@
 """docs/extending.md's worked example: a reach backend written outside the project, sound and usable by the engine."""
 
 import sys
-from pathlib import Path
 
 import numpy as np
 from hydra import compose, initialize_config_dir
