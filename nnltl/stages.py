@@ -9,8 +9,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError, NNLTLError
-
-PROJECT_ROOT = Path(__file__).resolve().parents[1]
+from nnltl.paths import PROJECT_ROOT
 
 
 def instantiate_stage(node: Any, what: str, **kwargs: Any) -> Any:
