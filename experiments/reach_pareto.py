@@ -13,7 +13,8 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.bench import ROOT, run
+from nnltl.bench import run
+from nnltl.paths import CONF_DIR, PROJECT_ROOT
 
 BENCHMARKS = {"double_integrator": 2, "quadrotor_30": 6, "quadrotor_30_xi2": 6}  # name: state dimension
 BUDGETS = (1, 4, 16, 64)
@@ -30,7 +31,7 @@ def settings(n_states: int) -> list[tuple[str, list[str]]]:
 
 
 def measure(benchmark: str, backend: str, overrides: list[str], runs: int, samples: int) -> dict:
-    with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
         cfg = compose(config_name="bench", overrides=[f"benchmark={benchmark}", f"reach={backend}", f"runs={runs}",
                                                       f"samples={samples}", *overrides])
     return run(cfg)
@@ -76,7 +77,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--samples", type=int, default=5000)
-    parser.add_argument("--plot", type=Path, default=ROOT / "experiments" / "reach_pareto.png")
+    parser.add_argument("--plot", type=Path, default=PROJECT_ROOT / "experiments" / "reach_pareto.png")
     args = parser.parse_args()
     rows = []
     print("| benchmark | setting | seconds | error at T | max width ratio | sound |")

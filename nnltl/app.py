@@ -35,11 +35,11 @@ from nnltl.orchestrator import RunInterrupted, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
 from nnltl.results import format_summary, write_result
-from nnltl.stages import PROJECT_ROOT, instantiate_stage
+from nnltl.paths import CONF_DIR
+from nnltl.stages import instantiate_stage
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl")
-CONF_DIR = PROJECT_ROOT / "conf"
 INTERRUPTED = 130  # the exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it)
 
 

@@ -30,16 +30,16 @@ from omegaconf import DictConfig, OmegaConf
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError, NNLTLError
+from nnltl.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.sets import make_set
 from nnltl.systems import check_compatible
 
-ROOT = Path(__file__).resolve().parents[1]
 HEADER = "| benchmark | backend | seconds | error at T | max width ratio | sound |\n|---|---|---|---|---|---|"
 
 
 def _path(value: str) -> Path:
     p = Path(value)
-    return p if p.is_absolute() else ROOT / p
+    return p if p.is_absolute() else PROJECT_ROOT / p
 
 
 def _reference_boxes(bench: DictConfig, n: int) -> list[tuple[np.ndarray, np.ndarray]] | None:
@@ -142,7 +142,7 @@ def markdown_row(record: dict[str, Any]) -> str:
     )
 
 
-@hydra.main(version_base="1.3", config_path=str(ROOT / "conf"), config_name="bench")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="bench")
 def main(cfg: DictConfig) -> None:
     try:
         record = run(cfg)

@@ -8,17 +8,18 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.bench import ROOT, markdown_row, run
+from nnltl.bench import markdown_row, run
+from nnltl.paths import CONF_DIR
 from nnltl.errors import ConfigError
 
-ALL_BENCHMARKS = sorted(p.stem for p in (ROOT / "conf" / "benchmark").glob("*.yaml"))
+ALL_BENCHMARKS = sorted(p.stem for p in (CONF_DIR / "benchmark").glob("*.yaml"))
 SCALING = [b for b in ALL_BENCHMARKS if b.startswith(("size_", "horizon_"))]  # issue 17: slow, tested below
 BENCHMARKS = [b for b in ALL_BENCHMARKS if b not in SCALING]
 BACKENDS = ["interval", "lp"]  # the fast backends; slower ones are run by the bench command itself
 
 
 def bench_cfg(*overrides: str):
-    with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
         return compose(config_name="bench", overrides=["runs=1", "samples=400", *overrides])
 
 

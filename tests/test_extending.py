@@ -7,7 +7,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
 from nnltl.app import CONF_DIR, execute
-from nnltl.stages import PROJECT_ROOT
+from nnltl.paths import PROJECT_ROOT
 from tests.conftest import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))

@@ -5,7 +5,7 @@ import sys
 
 from nnltl.app import CONF_DIR
 from nnltl.help import help_text
-from nnltl.stages import PROJECT_ROOT
+from nnltl.paths import PROJECT_ROOT
 
 
 def test_help_lists_every_experiment_and_stage_choice():

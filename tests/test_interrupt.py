@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.stages import PROJECT_ROOT
+from nnltl.paths import PROJECT_ROOT
 
 
 @pytest.mark.slow

@@ -8,13 +8,13 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.bench import ROOT
+from nnltl.paths import CONF_DIR, PROJECT_ROOT
 
 KS = range(1, 9)
 
 
 def _cfg(k: int):
-    with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
         return compose(config_name="config", overrides=[f"+experiment=scaling_seq{k}"])
 
 
@@ -25,7 +25,7 @@ def test_sequence_task_k_visits_l1_to_lk_in_order(k):
     assert [f"l{i}" in formula for i in range(1, 9)] == [i <= k for i in range(1, 9)]
     assert formula.index("l1") < formula.index(f"l{k}") or k == 1
     assert set(cfg.controllers) == {f"xi{i}" for i in KS}
-    assert all((ROOT / path).is_file() for path in cfg.controllers.values())
+    assert all((PROJECT_ROOT / path).is_file() for path in cfg.controllers.values())
 
 
 def test_regions_are_disjoint_and_clear_of_x0():
@@ -42,7 +42,7 @@ def test_regions_are_disjoint_and_clear_of_x0():
 @pytest.mark.slow
 def test_sequence_task_2_is_verified(tmp_path: Path):
     subprocess.run([sys.executable, "-m", "nnltl", "+experiment=scaling_seq2", "tracking=none", "validation.samples=2000",
-                    f"hydra.run.dir={tmp_path}"], cwd=ROOT, capture_output=True, text=True, check=True)
+                    f"hydra.run.dir={tmp_path}"], cwd=PROJECT_ROOT, capture_output=True, text=True, check=True)
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["verdict"] == "verified"
     assert [s["controller"] for s in result["strategy"]] == ["xi1", "xi2"]

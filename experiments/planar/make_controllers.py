@@ -8,15 +8,15 @@ clips the output to U = [-1, 1]^2. Run: python experiments/planar/make_controlle
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import torch
 from torch import nn
 
 from nnltl.controllers import NNController
+from nnltl.paths import PROJECT_ROOT
 
-EXPERIMENTS = Path(__file__).resolve().parents[1]
+EXPERIMENTS = PROJECT_ROOT / "experiments"
 # Controller -> centre of its region, per experiment (conf/spec/<experiment>.yaml).
 SUITES = {
     "paper_example": {"xi1": [3.0, 3.0], "xi2": [5.1, 1.0]},

@@ -23,7 +23,8 @@ from typing import Any
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.bench import ROOT, run
+from nnltl.bench import run
+from nnltl.paths import CONF_DIR, PROJECT_ROOT
 
 HERE = Path(__file__).resolve().parent
 SIZES = ["2x30", "3x64", "4x128"]  # 4x256: conf/train_controller/xi2_4x256.yaml, not trained here (README)
@@ -42,7 +43,7 @@ def _load() -> list[float]:
 
 
 def _bench(*overrides: str) -> dict[str, Any]:
-    with initialize_config_dir(version_base="1.3", config_dir=str(ROOT / "conf")):
+    with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
         return run(compose(config_name="bench", overrides=list(overrides)))
 
 
@@ -94,7 +95,7 @@ def mission() -> None:
     for k in MISSIONS:
         with tempfile.TemporaryDirectory() as tmp:
             cmd = [sys.executable, "-m", "nnltl", f"+experiment=scaling_seq{k}", "tracking=none", f"hydra.run.dir={tmp}"]
-            subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+            subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True)
             result = json.loads((Path(tmp) / "result.json").read_text())
         t, val = result["timings"], result.get("validation") or {}
         strategy = [(s["controller"], s["horizon"]) for s in result.get("strategy") or []]

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 import hydra
 import numpy as np
@@ -12,12 +11,11 @@ from omegaconf import DictConfig
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError, NNLTLError
+from nnltl.paths import CONF_DIR
 from nnltl.systems import quadrotor
 from nnltl.training.closed_loop import rollout, sample_ellipsoid, summarise
 from nnltl.training.geometry import load_regions
 from nnltl.stages import resolve_path
-
-CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 
 
 def evaluate(cfg: DictConfig) -> list[dict]:
@@ -66,7 +64,7 @@ def table(results: list[dict]) -> str:
     return "\n".join(rows)
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train_eval")
+@hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train_eval")
 def main(cfg: DictConfig) -> None:
     """Hydra entry: writes cfg.out_file and prints the table."""
     try:

@@ -17,7 +17,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from nnltl.stages import PROJECT_ROOT
+from nnltl.paths import PROJECT_ROOT
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl.tracking")

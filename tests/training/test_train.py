@@ -13,7 +13,7 @@ from hydra import compose, initialize_config_dir
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
-from nnltl.stages import PROJECT_ROOT
+from nnltl.paths import PROJECT_ROOT
 from nnltl.training.run import train
 
 TINY = ["dataset.n_points=60", "dataset.rollout_steps=20", "dataset.n_val_points=20", "fit.epochs=3", "progress=false"]
