@@ -6,19 +6,18 @@ import itertools
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, FancyArrowPatch, Patch, Polygon, Rectangle
+from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import FancyArrowPatch, Patch, Polygon, Rectangle  # noqa: E402
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # noqa: E402
-
-from nnltl.automaton import PrunedDFA  # noqa: E402
-from nnltl.regions import Labeller, Relation  # noqa: E402
-from nnltl.sets import ConvexSet  # noqa: E402
-from nnltl.systems import LinearSystem  # noqa: E402
-from nnltl.verdict import Attempt  # noqa: E402
+from nnltl.automaton import PrunedDFA
+from nnltl.regions import Labeller, Relation
+from nnltl.sets import ConvexSet
+from nnltl.systems import LinearSystem
+from nnltl.verdict import Attempt
 
 COLOURS = {"outside": "tab:orange", "goal": "tab:green", "forbidden": "tab:red"}
 DECIDING = "darkred"  # outline of the reach set that made a failed attempt fail
@@ -67,7 +66,7 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
     pairs = list(itertools.combinations(dims, 2)) if len(dims) >= 2 else [(0, 1)]
     three_d = len(dims) >= 3
     n_panels = len(pairs) + (1 if three_d else 0)
-    fig = plt.figure(figsize=(4.6 * n_panels, 4.6))
+    fig = FigureCanvasAgg(Figure(figsize=(4.6 * n_panels, 4.6))).figure  # no pyplot: no global backend or figure registry
     x0 = attempt.initial_set.sample(trajectories, rng)
     traj = system.simulate(controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
     kinds = [classify(labeller, s, goal, forbidden) for s in attempt.sets]
@@ -149,7 +148,6 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
     fig.suptitle(f"edge {attempt.src} -> {attempt.dst} with {attempt.controller}: {attempt.outcome.value} at step {attempt.step}", fontsize=11)
     fig.tight_layout(rect=(0, 0.12, 1, 0.94))
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple[str, str]]) -> None:
@@ -160,7 +158,8 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     for q in dfa.states:
         layers.setdefault(depth[q], []).append(q)
     pos = {q: (d * 2.8, -(k - (len(qs) - 1) / 2) * 2.2) for d, qs in layers.items() for k, q in enumerate(qs)}
-    fig, ax = plt.subplots(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)))
+    fig = FigureCanvasAgg(Figure(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)))).figure
+    ax = fig.subplots()
 
     def label(symbols) -> str:
         text = " | ".join(sorted("{" + ",".join(sorted(s)) + "}" for s in symbols))
@@ -175,14 +174,14 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
         _arrow(ax, pos[s], pos[d], s == d, "pruned", {"color": "tab:red", "lw": 1.0, "linestyle": "--"}, _bend(pos, looped, s, d, (d, s) in every_edge))
     for q, (x, y) in pos.items():
         sink = pruned.is_rejecting_sink(q)
-        ax.add_patch(plt.Circle((x, y), 0.34, facecolor="#f4d6d6" if sink else "white", edgecolor="black", lw=1.2, zorder=3))
+        ax.add_patch(Circle((x, y), 0.34, facecolor="#f4d6d6" if sink else "white", edgecolor="black", lw=1.2, zorder=3))
         if q in dfa.accepting:
-            ax.add_patch(plt.Circle((x, y), 0.27, facecolor="none", edgecolor="black", lw=1.0, zorder=4))
+            ax.add_patch(Circle((x, y), 0.27, facecolor="none", edgecolor="black", lw=1.0, zorder=4))
         ax.text(x, y, q, ha="center", va="center", zorder=5, fontsize=10)
     ax.annotate("", xy=(pos[root][0] - 0.36, pos[root][1]), xytext=(pos[root][0] - 1.1, pos[root][1]), arrowprops={"arrowstyle": "->"})
     ax.text(pos[root][0] - 1.1, pos[root][1] + 0.12, "X0", fontsize=8)
-    handles = [plt.Line2D([], [], color="black", label="feasible edge"), plt.Line2D([], [], color="tab:green", lw=2.4, label="strategy"),
-               plt.Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)"),
+    handles = [Line2D([], [], color="black", label="feasible edge"), Line2D([], [], color="tab:green", lw=2.4, label="strategy"),
+               Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)"),
                Patch(facecolor="#f4d6d6", edgecolor="black", label="rejecting sink"),
                Patch(facecolor="white", edgecolor="black", label="double ring: accepting")]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=3, fontsize=8, frameon=False)
@@ -195,7 +194,6 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     ax.set_title("DFA (MONA states; search starts at the arrow)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def longest_path_layers(pruned: PrunedDFA, root: str) -> dict[str, int]:
