@@ -10,9 +10,12 @@ import csv
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from omegaconf import OmegaConf
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 VERDICT_COLOURS = {"verified": "tab:green", "not_verified": "tab:red", "error": "tab:gray", "missing": "black"}
 # Why a job ended as it did (its verdict, or for not_verified what the simulations of its failed edges said).
@@ -131,28 +134,31 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
     x, y: the first two centre coordinates that differ between jobs; with none differing, the
     picture is each job's total time instead, coloured by verdict.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
     centred = [j for j in jobs if j.center is not None]
     dims = [d for d in range(min((len(j.center) for j in centred), default=0))
             if len({j.center[d] for j in centred}) > 1][:2]
     if not dims:
-        fig = _plot_times(plt, jobs)
+        fig = _plot_times(jobs)
     else:
-        fig = _plot_centres(plt, centred, dims)
+        fig = _plot_centres(centred, dims)
     present = [v for v in OUTCOME_COLOURS if any(outcome(j.result) == v for j in jobs)]
     fig.legend(handles=[Patch(color=OUTCOME_COLOURS[v], label=v) for v in present], loc="lower center",
                ncol=len(present), frameon=False)
     fig.savefig(path, dpi=110)
-    plt.close(fig)
     return path
 
 
-def _plot_centres(plt, jobs: list[Job], dims: list[int]):
+def _figure(figsize: tuple[float, float]) -> Figure:
+    """A matplotlib Figure on its own Agg canvas: no pyplot, so the process's backend and figure registry are left alone."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    return FigureCanvasAgg(Figure(figsize=figsize)).figure
+
+
+def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
     """Scatter of the centres, one panel per combination of the swept keys that are not the centre."""
     others = [k for k in swept_keys(jobs) if _varies_at_fixed_center(jobs, k)]
     groups: dict[str, list[Job]] = {}
@@ -160,8 +166,8 @@ def _plot_centres(plt, jobs: list[Job], dims: list[int]):
         groups.setdefault(", ".join(f"{k}={job.overrides.get(k, '')}" for k in others), []).append(job)
     n = len(groups)
     cols = min(n, 3)
-    fig, axes = plt.subplots((n + cols - 1) // cols, cols, figsize=(max(6.0, 4.6 * cols), 4.2 * ((n + cols - 1) // cols) + 1.0),
-                             squeeze=False)
+    fig = _figure((max(6.0, 4.6 * cols), 4.2 * ((n + cols - 1) // cols) + 1.0))
+    axes = fig.subplots((n + cols - 1) // cols, cols, squeeze=False)
     for ax, (label, group) in zip(axes.flat, groups.items()):
         xs = [j.center[dims[0]] for j in group]
         ys = [j.center[dims[1]] if len(dims) > 1 else 0.0 for j in group]
@@ -182,11 +188,12 @@ def _plot_centres(plt, jobs: list[Job], dims: list[int]):
     return fig
 
 
-def _plot_times(plt, jobs: list[Job]):
+def _plot_times(jobs: list[Job]) -> Figure:
     """Bars: each job's total seconds, coloured by outcome, labelled by its swept values."""
     keys = swept_keys(jobs)
     labels = [", ".join(j.overrides.get(k, "") for k in keys) or j.dir for j in jobs]
-    fig, ax = plt.subplots(figsize=(9, 0.45 * len(jobs) + 2.0))
+    fig = _figure((9, 0.45 * len(jobs) + 2.0))
+    ax = fig.subplots()
     ax.barh(range(len(jobs)), [j.result.get("timings", {}).get("total", 0.0) for j in jobs],
             color=[OUTCOME_COLOURS[outcome(j.result)] for j in jobs])
     ax.set_yticks(range(len(jobs)), labels, fontsize=7)
