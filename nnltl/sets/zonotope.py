@@ -227,24 +227,20 @@ def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
 
 
 def _quiet_highs():
-    """A HiGHS instance with logging off. Its constructor prints a banner to the C-level stdout (once
-    per process, whatever the options), so that is pointed at /dev/null while it runs."""
-    import os
-    import sys
+    """A HiGHS instance with its output off from the start, through highspy's own option.
 
+    `Highs.__init__` registers its callbacks (`enableCallbacks`), and that is where HiGHS prints
+    its banner unless output is already off; the override turns it off first. No file
+    descriptor or global state of the process is touched.
+    """
     import highspy
 
-    sys.stdout.flush()
-    saved, devnull = os.dup(1), os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        solver = highspy.Highs()
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-    solver.setOptionValue("output_flag", False)
-    return solver
+    class QuietHighs(highspy.Highs):
+        def enableCallbacks(self) -> None:
+            self.silent()
+            super().enableCallbacks()
+
+    return QuietHighs()
 
 
 def _facets(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -205,3 +205,15 @@ def test_factory_and_bad_input():
         Zonotope([0, 0], [[1, 2, 3]])
     with pytest.raises(SpecError):
         Zonotope([0, np.nan], [[1], [1]])
+
+
+def test_lp_membership_prints_nothing_and_leaves_stdout_alone():
+    """HiGHS's banner is switched off through its own option, not by redirecting the process's fd 1."""
+    import subprocess
+    import sys
+
+    code = ("import numpy as np; from nnltl.sets.zonotope import Zonotope, _lp_contains; "
+            "z = Zonotope(np.zeros(2), np.array([[1.0, 0.5], [0.0, 1.0]])); "
+            "print(_lp_contains(z, np.array([[0.1, 0.1], [3.0, 3.0]])).tolist())")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert proc.stdout == "[True, False]\n"
