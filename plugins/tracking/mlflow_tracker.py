@@ -13,9 +13,10 @@ import logging
 import os
 import subprocess
 import time
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Iterator, Mapping
 
 from nnltl.paths import PROJECT_ROOT
 from nnltl.tracking import Tracker
@@ -31,7 +32,7 @@ class MLflowTracker(Tracker):
     name = "mlflow"
 
     def __init__(self, uri: str | None = None, experiment: str = "nnltl", artifact_location: str | None = None,
-                 parent_run_id: str | None = None, http_timeout: float = 10.0, http_retries: int = 0) -> None:
+                 parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0) -> None:
         self.uri = uri or f"sqlite:///{DEFAULT_DB}"
         self.experiment = experiment
         self.artifact_location = artifact_location or _default_artifacts(self.uri)
@@ -42,21 +43,20 @@ class MLflowTracker(Tracker):
         self._client = None
 
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
-        os.environ["MLFLOW_HTTP_REQUEST_TIMEOUT"] = str(self.http_timeout)
-        os.environ["MLFLOW_HTTP_REQUEST_MAX_RETRIES"] = str(self.http_retries)
         try:
             from mlflow import MlflowClient
 
             if self.uri.startswith("sqlite:///"):
                 Path(self.uri.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
             client = MlflowClient(tracking_uri=self.uri)
-            found = client.get_experiment_by_name(self.experiment)
-            experiment_id = found.experiment_id if found else client.create_experiment(
-                self.experiment, artifact_location=self.artifact_location)
             all_tags = {**tags, **_git_tags()}
             if self.parent_run_id:
                 all_tags["mlflow.parentRunId"] = self.parent_run_id
-            self.run_id = client.create_run(experiment_id, tags=all_tags, run_name=run_name).info.run_id
+            with self._http_settings():
+                found = client.get_experiment_by_name(self.experiment)
+                experiment_id = found.experiment_id if found else client.create_experiment(
+                    self.experiment, artifact_location=self.artifact_location)
+                self.run_id = client.create_run(experiment_id, tags=all_tags, run_name=run_name).info.run_id
             self._client = client
         except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone
             self._off("open a run", exc)
@@ -92,9 +92,30 @@ class MLflowTracker(Tracker):
         if self._client is None:
             return
         try:
-            send(self._client)
+            with self._http_settings():
+                send(self._client)
         except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone
             self._off(action, exc)
+
+    @contextmanager
+    def _http_settings(self) -> Iterator[None]:
+        """This tracker's HTTP timeout and retries, for one call to the tracking store.
+
+        MLflow reads them from the environment at every request and has no per-client setting, so
+        they are set for the duration of the call and the previous values are put back after it.
+        """
+        values = {"MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.http_timeout),
+                  "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.http_retries)}
+        saved = {name: os.environ.get(name) for name in values}
+        os.environ.update(values)
+        try:
+            yield
+        finally:
+            for name, value in saved.items():
+                if value is None:
+                    os.environ.pop(name, None)
+                else:
+                    os.environ[name] = value
 
     def _off(self, action: str, exc: Exception) -> None:
         """Report a tracking failure in one line and stop tracking this run."""

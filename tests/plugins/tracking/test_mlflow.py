@@ -69,8 +69,10 @@ def test_a_run_with_a_parent_id_is_nested_and_a_failure_is_logged_failed(tmp_pat
 
 def test_an_unreachable_tracking_server_is_one_warning_and_the_run_goes_on(tmp_path, caplog):
     cfg = cfg_for("tracking=mlflow", "tracking.uri=http://127.0.0.1:9", "tracking.http_timeout=2", "plots.enabled=false")
+    environment = dict(os.environ)
     with caplog.at_level(logging.WARNING, logger="nnltl.tracking"):
         code, summary = execute(cfg, tmp_path)
+    assert dict(os.environ) == environment  # the HTTP settings were scoped to the tracker's calls
     assert code == 0 and summary["verdict"] == "verified"
     assert json.loads((tmp_path / "result.json").read_text())["verdict"] == "verified"
     warnings = [r.getMessage() for r in caplog.records if r.name == "nnltl.tracking"]
@@ -93,3 +95,17 @@ def test_a_run_without_tracking_never_imports_mlflow(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "CLEAN"
     assert json.loads((tmp_path / "result.json").read_text())["verdict"] == "verified"
+
+
+def test_the_http_settings_hold_during_a_tracking_call_and_are_put_back_after(monkeypatch):
+    from nnltl_plugins.tracking.mlflow_tracker import MLflowTracker
+
+    monkeypatch.setenv("MLFLOW_HTTP_REQUEST_TIMEOUT", "120")
+    monkeypatch.delenv("MLFLOW_HTTP_REQUEST_MAX_RETRIES", raising=False)
+    tracker = MLflowTracker(uri="http://127.0.0.1:9", http_timeout=3, http_retries=1)
+    tracker._client = object()  # as after a successful start
+    seen = []
+    tracker._call("look", lambda client: seen.append((os.environ["MLFLOW_HTTP_REQUEST_TIMEOUT"],
+                                                       os.environ["MLFLOW_HTTP_REQUEST_MAX_RETRIES"])))
+    assert seen == [("3", "1")]
+    assert os.environ["MLFLOW_HTTP_REQUEST_TIMEOUT"] == "120" and "MLFLOW_HTTP_REQUEST_MAX_RETRIES" not in os.environ
