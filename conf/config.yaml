@@ -17,6 +17,11 @@ progress_s: 10       # a reach computation still running logs its step this ofte
 debug: false         # true: show full tracebacks instead of one-line errors
 verify:
   rule: settle       # edge rule: settle (early entry into the goal allowed if it stays there; default) | strict (the paper's: R_t in the stay set until R_H is inside the goal)
+  keep_sets: 200     # reach sets kept per attempt and per cached computation; a longer attempt keeps every 2nd, 4th, ... step and its last set (validation checks the kept ones)
+  fixed_point:       # stop an attempt early when a box around its sets is invariant and reads no goal symbol (no later horizon can verify the edge)
+    every: 20        # look for such a box every this many steps (0: never); each look costs one backend step
+    margin: 0.1      # the box: hull of the sets since the last look, widened by this fraction of its width per side
+    floor: 1.0e-3    # ... and by at least this much (state units) in every coordinate
 validation:
   samples: 10000     # initial states simulated after every verified verdict (boundary points included)
 cache:

@@ -73,8 +73,9 @@ class CachedReach(ReachBackend):
     """Wraps a backend; yields cached sets first and computes only the steps not cached yet."""
 
     def __init__(self, inner: ReachBackend, directory: str | Path | None = None,
-                 shared: tuple[dict[str, list[ConvexSet]], dict[str, int]] | None = None):
+                 shared: tuple[dict[str, list[ConvexSet]], dict[str, int]] | None = None, max_sets: int | None = None):
         self.inner = inner
+        self.max_sets = max_sets  # sets cached per computation (its first steps); None: all
         self.name = inner.name
         self.input_types = inner.input_types
         self.directory = _usable_directory(Path(directory)) if directory else None
@@ -87,7 +88,7 @@ class CachedReach(ReachBackend):
     def refined(self) -> CachedReach | None:
         """The inner backend's tighter copy, cached in the same memory, directory and counters."""
         tighter = self.inner.refined()
-        return None if tighter is None else CachedReach(tighter, self.directory, (self.memory, self.stats))
+        return None if tighter is None else CachedReach(tighter, self.directory, (self.memory, self.stats), self.max_sets)
 
     def check_input(self, initial_set: ConvexSet) -> None:
         self.inner.check_input(initial_set)
@@ -121,8 +122,9 @@ class CachedReach(ReachBackend):
             for k, R in enumerate(fresh):
                 if k < stored:
                     continue  # recomputing a cached prefix: the backend is lazy, not resumable
-                sets.append(R)
-                self.memory[key] = sets
+                if self.max_sets is None or len(sets) < self.max_sets:
+                    sets.append(R)
+                    self.memory[key] = sets
                 yield R
         finally:
             if len(sets) > stored:
@@ -178,3 +180,8 @@ class CachedReach(ReachBackend):
             log.warning("could not write reach cache entry %s: %s", path, exc)
             if tmp is not None:
                 Path(tmp).unlink(missing_ok=True)
+
+
+def uncached(backend: ReachBackend) -> ReachBackend:
+    """The backend behind a cache (for one-off computations not worth caching), else the backend itself."""
+    return backend.inner if isinstance(backend, CachedReach) else backend

@@ -3,7 +3,7 @@
 For a failed attempt on edge q -> q' with controller xi, initial states are drawn from X0 and
 simulated through the verified prefix of edges that led to q (so they are true reachable
 states), then under xi for up to the horizon cap. Each trajectory is judged by the same edge rule
-as the reach sets (nnltl.edge_rule.trajectory_windows): the switching steps H at which it
+as the reach sets (nnltl.edge_rule.WindowTracker): the switching steps H at which it
 satisfies the sub-task. Three answers:
 
 - a real failure: some trajectory admits no H (it leaves {q, q'} or the workspace before it
@@ -24,10 +24,10 @@ from dataclasses import replace
 import numpy as np
 
 from nnltl.automaton import DFA
-from nnltl.edge_rule import EdgeRule, trajectory_windows
+from nnltl.edge_rule import EdgeRule, Windows, WindowTracker
 from nnltl.problem import Problem
 from nnltl.sets import ConvexSet
-from nnltl.validation import WordRunner, simulate_strategy
+from nnltl.validation import WordRunner, strategy_states
 from nnltl.verdict import Attempt
 
 REAL_FAILURE = "real_failure"
@@ -38,14 +38,14 @@ LOOSE_SETS = "loose_sets"
 def verified_prefix(attempt: Attempt, attempts: Sequence[Attempt], initial_set: ConvexSet) -> list[Attempt] | None:
     """The chain of verified attempts (or stays cut short, as the exhaustive search keeps them)
     whose last reach set is `attempt`'s initial set, from X0; None when there is none."""
-    where = {id(R): (a, k) for a in attempts if a.verified for k, R in enumerate(a.sets)}
+    where = {id(R): (a, t) for a in attempts if a.verified for t, R in a.sets.items()}
     chain, current = [], attempt.initial_set
     while current is not initial_set:
         found = where.get(id(current))
         if found is None:
             return None
-        previous, k = found
-        chain.append(previous if k == len(previous.sets) - 1 else replace(previous, step=k + 1, sets=previous.sets[: k + 1]))
+        previous, t = found
+        chain.append(previous if t == len(previous.sets) else replace(previous, step=t, sets=previous.sets.prefix(t)))
         current = previous.initial_set
     return chain[::-1]
 
@@ -58,31 +58,42 @@ class SubtaskSimulator:
         self.runner = WordRunner(dfa, problem.labeller.names)
 
     def check(self, failed: Attempt, prefix: Sequence[Attempt], cap: int) -> dict:
-        """The simulation's answer for `failed` (reached through `prefix`), as recorded in result.json."""
+        """The simulation's answer for `failed` (reached through `prefix`), as recorded in result.json.
+
+        Trajectories are simulated step by step up to `cap` (or until every one is decided), so memory
+        does not grow with the cap."""
         lab, system = self.problem.labeller, self.problem.system
+        controller = self.problem.controllers[failed.controller]
         x0, x, states = self._start(prefix, failed.src)
-        traj = system.simulate(self.problem.controllers[failed.controller], x, cap, failed.t0)
-        finite = np.isfinite(traj).all(axis=(0, 2))
-        x0, traj, states = x0[finite], traj[:, finite], [q for q, ok in zip(states, finite) if ok]
-        dfa_states, inside = [], np.zeros((cap, len(x0)), dtype=bool)
+        tracker = WindowTracker(self.rule, failed.src, failed.dst, len(x0))
+        finite = np.ones(len(x0), dtype=bool)
+        broken_x = np.zeros_like(x)  # each trajectory's state at the step it broke the rule
         for k in range(1, cap + 1):
-            states = self.runner.step(states, lab.label_matrix(traj[k]))
-            dfa_states.append(states)
-            inside[k - 1] = lab.in_workspace(traj[k])
-        w = trajectory_windows(self.rule, failed.src, failed.dst, dfa_states, inside)
+            x = system.step(x, controller(x), failed.t0 + k - 1)
+            finite &= np.isfinite(x).all(axis=1)
+            states = self.runner.step(states, lab.label_matrix(x))
+            broke = tracker.update(states, lab.in_workspace(x) & finite)
+            broken_x[broke] = x[broke]
+            if not tracker.open.any():
+                break
+        w = tracker.windows()
+        keep = finite
+        x0, x, broken_x = x0[keep], x[keep], broken_x[keep]
+        w = Windows(w.first[keep], w.last[keep], w.broken[keep], w.broken_at[keep],
+                    [q for q, ok in zip(w.broken_state, keep) if ok], w.outside[keep])
         moved = np.array([q is not None for q in w.broken_state], dtype=bool)
         forbidden, never = np.flatnonzero(w.broken & moved), np.flatnonzero(w.broken & ~moved)
-        out: dict = {"found": bool(len(forbidden) or len(never)), "samples": int(len(x0)), "non_finite": int((~finite).sum()),
+        out: dict = {"found": bool(len(forbidden) or len(never)), "samples": int(len(x0)), "non_finite": int((~keep).sum()),
                      "enters_forbidden": int(len(forbidden)), "left_workspace": int(w.outside.sum()),
                      "goal_not_reached": int(len(never)), "cap": cap, "rule": self.rule.value}
         if len(forbidden):
             i = int(forbidden[np.argmin(w.broken_at[forbidden])])
-            k = int(w.broken_at[i])
-            out.update(explanation=REAL_FAILURE, kind="enters_forbidden", x0=x0[i].tolist(), step=k, state=traj[k, i].tolist(),
-                       symbol=sorted(lab.labels(traj[k, i])[0]), dfa_state=w.broken_state[i], outside_workspace=bool(w.outside[i]))
+            k, state = int(w.broken_at[i]), broken_x[i]
+            out.update(explanation=REAL_FAILURE, kind="enters_forbidden", x0=x0[i].tolist(), step=k, state=state.tolist(),
+                       symbol=sorted(lab.labels(state)[0]), dfa_state=w.broken_state[i], outside_workspace=bool(w.outside[i]))
         elif len(never):
             i = int(never[0])
-            out.update(explanation=REAL_FAILURE, kind="goal_not_reached", x0=x0[i].tolist(), step=cap, state=traj[cap, i].tolist())
+            out.update(explanation=REAL_FAILURE, kind="goal_not_reached", x0=x0[i].tolist(), step=cap, state=x[i].tolist())
         elif len(x0):
             common = w.common()
             out.update(goal_steps={"first": int(w.first.min()), "last": int(w.first.max())},
@@ -102,9 +113,7 @@ class SubtaskSimulator:
         x0 = self.problem.initial_set.sample(self.samples, self.rng)
         states = self.runner.step([self.dfa.initial] * len(x0), lab.label_matrix(x0))
         x = x0
-        for step, traj in zip(prefix, simulate_strategy(self.problem.system, self.problem.controllers, prefix, x0)):
-            for k in range(1, step.horizon + 1):
-                states = self.runner.step(states, lab.label_matrix(traj[k]))
-            x = traj[-1]
+        for _, _, x in strategy_states(self.problem.system, self.problem.controllers, prefix, x0):
+            states = self.runner.step(states, lab.label_matrix(x))
         at_src = np.array([q == src for q in states], dtype=bool)
         return x0[at_src], x[at_src], [q for q in states if q == src]

@@ -12,7 +12,7 @@ K = X_{q'->q'} (symbols that keep q'); S and G are read within the workspace.
 - `strict` (the paper's rule): R_t inside S for 1 <= t < H and R_H inside G. It is settle's special
   case t_G = H: whatever strict verifies, settle verifies with the same H.
 
-`EdgeRuleCheck` decides the rule on the reach sets one step at a time; `trajectory_windows` applies
+`EdgeRuleCheck` decides the rule on the reach sets one step at a time; `WindowTracker` applies
 the same rule to simulated trajectories (each one's admissible switching steps), which is how a
 failed attempt is told apart as a real failure, a missing common switching time, or loose sets.
 """
@@ -114,35 +114,48 @@ class Windows:
         return (lo, hi) if lo <= hi else None
 
 
-def trajectory_windows(rule: EdgeRule, src: str, dst: str, states: list[list[str]], in_workspace: np.ndarray) -> Windows:
-    """The rule on simulated trajectories: `states[k][i]` is trajectory i's DFA state after reading
-    its step-(k+1) symbol, starting from src; `in_workspace[k, i]` whether that state is in the workspace.
+class WindowTracker:
+    """The rule on simulated trajectories, one step at a time (memory independent of the number of steps).
 
+    `update(states, in_workspace)` takes each trajectory's DFA state after reading its next symbol
+    (starting from src) and whether that state is in the workspace; `windows()` gives the result.
     settle: trajectory i arrives at e_i (first step in dst) and admits every H in [e_i, l_i], l_i the
     last step up to which it stays in dst and the workspace. strict: H = e_i only."""
-    steps, count = in_workspace.shape
-    first = np.zeros(count, dtype=int)
-    last = np.zeros(count, dtype=int)
-    broken = np.zeros(count, dtype=bool)
-    broken_at = np.zeros(count, dtype=int)
-    broken_state: list[str | None] = [None] * count
-    outside = np.zeros(count, dtype=bool)
-    open_ = np.ones(count, dtype=bool)  # window still growing (or trajectory not arrived yet)
-    for k in range(steps):
-        t = k + 1
-        for i in np.flatnonzero(open_):
-            q, inside = states[k][i], bool(in_workspace[k, i])
-            if first[i] == 0:
-                if q == dst and inside:
-                    first[i] = last[i] = t
-                    if rule is EdgeRule.STRICT:
-                        open_[i] = False
-                elif q != src or not inside:
-                    broken[i], broken_at[i], broken_state[i], outside[i], open_[i] = True, t, q, not inside, False
-            elif q == dst and inside:
-                last[i] = t
+
+    def __init__(self, rule: EdgeRule, src: str, dst: str, count: int):
+        self.rule, self.src, self.dst, self.t = rule, src, dst, 0
+        self.first = np.zeros(count, dtype=int)
+        self.last = np.zeros(count, dtype=int)
+        self.broken = np.zeros(count, dtype=bool)
+        self.broken_at = np.zeros(count, dtype=int)
+        self.broken_state: list[str | None] = [None] * count
+        self.outside = np.zeros(count, dtype=bool)
+        self.open = np.ones(count, dtype=bool)  # window still growing (or trajectory not arrived yet)
+
+    def update(self, states: list[str], in_workspace: np.ndarray) -> np.ndarray:
+        """One step; returns the indices of the trajectories that broke the rule at this step."""
+        self.t += 1
+        t, newly = self.t, []
+        for i in np.flatnonzero(self.open):
+            q, inside = states[i], bool(in_workspace[i])
+            if self.first[i] == 0:
+                if q == self.dst and inside:
+                    self.first[i] = self.last[i] = t
+                    if self.rule is EdgeRule.STRICT:
+                        self.open[i] = False
+                elif q != self.src or not inside:
+                    self.broken[i], self.broken_at[i], self.broken_state[i] = True, t, q
+                    self.outside[i], self.open[i] = not inside, False
+                    newly.append(i)
+            elif q == self.dst and inside:
+                self.last[i] = t
             else:
-                open_[i] = False
-    never = (first == 0) & ~broken
-    broken[never], broken_at[never] = True, steps
-    return Windows(first, last, broken, broken_at, broken_state, outside)
+                self.open[i] = False
+        return np.array(newly, dtype=int)
+
+    def windows(self) -> Windows:
+        """The windows after the steps so far; a trajectory that never arrived is broken at the last step."""
+        broken, broken_at = self.broken.copy(), self.broken_at.copy()
+        never = (self.first == 0) & ~broken
+        broken[never], broken_at[never] = True, self.t
+        return Windows(self.first.copy(), self.last.copy(), broken, broken_at, list(self.broken_state), self.outside.copy())

@@ -16,6 +16,7 @@ from nnltl.composition import Composition, EventComposition, ModeAttempt, TimeTr
 from nnltl.counterexample import SubtaskSimulator
 from nnltl.edge_rule import EdgeRule
 from nnltl.errors import ConfigError, SpecError
+from nnltl.fixed_point import FixedPointSettings
 from nnltl.problem import Problem
 from nnltl.reach import ReachBackend
 from nnltl.record import DFAInfo, RunRecord, TimeStrategy, Verdict
@@ -86,14 +87,15 @@ def build_problem(cfg: DictConfig) -> Problem:
     return Problem(system, controllers, labeller, initial_set, str(spec.formula), dict(controller_of))
 
 
-# Run-level numeric settings: key -> (type, smallest allowed value).
-# Largest horizon_cap: every R_t of an undecided attempt is kept until it decides (a verified edge needs them all
-# for validation), so the cap bounds an attempt's memory and time.
+# Largest horizon_cap: memory per attempt is bounded by verify.keep_sets whatever the cap, but the time is not:
+# an attempt that never decides (and that no invariant box stops, nnltl.fixed_point) runs to the cap.
 HORIZON_CAP_LIMIT = 10_000
 
 # Run-level numeric settings: key -> (type, smallest allowed value, largest allowed value).
 _NUMBERS = {"seed": (int, 0, None), "horizon_cap": (int, 1, HORIZON_CAP_LIMIT), "progress_s": (float, 0.0, None),
-            "validation.samples": (int, 0, None), "counterexample.samples": (int, 0, None)}
+            "validation.samples": (int, 0, None), "counterexample.samples": (int, 0, None), "verify.keep_sets": (int, 1, None),
+            "verify.fixed_point.every": (int, 0, None), "verify.fixed_point.margin": (float, 0.0, None),
+            "verify.fixed_point.floor": (float, 0.0, None)}
 
 
 def check_numbers(cfg: DictConfig) -> None:
@@ -165,7 +167,8 @@ def _run(cfg: DictConfig) -> RunResult:
     composition: Composition = instantiate_stage(cfg.composition, "composition") if "composition" in cfg else TimeTriggered()
     backend.check_input(problem.initial_set)
     if cfg.cache.enabled:
-        backend = CachedReach(backend, resolve_path(str(cfg.cache.dir)) if cfg.cache.dir else None)
+        backend = CachedReach(backend, resolve_path(str(cfg.cache.dir)) if cfg.cache.dir else None,
+                              max_sets=int(cfg.verify.keep_sets))
     timings["setup"] = time.perf_counter() - tick
 
     tick = time.perf_counter()
@@ -200,7 +203,8 @@ def _run_time(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, ro
     counterexample_rng, validation_rng = rngs
     samples = int(cfg.counterexample.samples)
     simulator = SubtaskSimulator(problem, dfa, samples, counterexample_rng, rule) if samples > 0 else None
-    verifier = EdgeVerifier(problem, pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s))
+    verifier = EdgeVerifier(problem, pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s),
+                            int(cfg.verify.keep_sets), fixed_point_settings(cfg))
     for region, controller in uncontrolled_goals(verifier).items():
         log.warning("goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
                     "edges whose goal needs %s have no candidate", region, controller, region)
@@ -212,8 +216,7 @@ def _run_time(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, ro
         report = None
         if outcome.verified:
             tick = time.perf_counter()
-            report = validate(problem.system, problem.controllers, problem.labeller, dfa, problem.initial_set,
-                              outcome.strategy, int(cfg.validation.samples), validation_rng)
+            report = validate(problem, dfa, outcome.strategy, int(cfg.validation.samples), validation_rng)
             timings["validation"] = time.perf_counter() - tick
             _report_validation(report)
     except KeyboardInterrupt:
@@ -259,6 +262,12 @@ def uncontrolled_goals(verifier: EdgeVerifier) -> dict[str, str]:
     regions = {atom for (src, dst), edge in pruned.edges.items() if src != dst and not pruned.is_rejecting_sink(dst)
                for symbol in edge.symbols for atom in symbol}
     return {r: verifier.controller_of[r] for r in sorted(regions) if verifier.controller_of[r] not in verifier.controllers}
+
+
+def fixed_point_settings(cfg: DictConfig) -> FixedPointSettings:
+    """verify.fixed_point as settings (numbers already checked by check_numbers)."""
+    node = cfg.verify.fixed_point
+    return FixedPointSettings(int(node.every), float(node.margin), float(node.floor))
 
 
 def edge_rule(cfg: DictConfig) -> EdgeRule:

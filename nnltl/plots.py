@@ -69,7 +69,8 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
     fig = FigureCanvasAgg(Figure(figsize=(4.6 * n_panels, 4.6))).figure  # no pyplot: no global backend or figure registry
     x0 = attempt.initial_set.sample(trajectories, rng)
     traj = system.simulate(controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
-    kinds = [classify(labeller, s, goal, forbidden) for s in attempt.sets]
+    kept = [s for _, s in attempt.sets.items()]  # every R_t unless the attempt outgrew verify.keep_sets
+    kinds = [classify(labeller, s, goal, forbidden) for s in kept]
     failed = attempt.outcome.value != "verified" and bool(attempt.sets)  # outline the set that decided the failure
 
     def region_style(name: str) -> dict:
@@ -89,12 +90,12 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
                 ax.annotate(r.name, (lo + hi) / 2, ha="center", va="center", fontsize=9, weight="bold")
         for piece in pieces(attempt.initial_set):
             ax.add_patch(Polygon(projection_polygon(piece, (i, j)), closed=True, fill=False, edgecolor="tab:purple", lw=1.2))
-        for s, kind in zip(attempt.sets, kinds):
+        for s, kind in zip(kept, kinds):
             for piece in pieces(s):
                 ax.add_patch(Polygon(projection_polygon(piece, (i, j)), closed=True, facecolor=COLOURS[kind],
                                      edgecolor=COLOURS[kind], alpha=0.35, lw=0.8))
         if failed:
-            for piece in pieces(attempt.sets[-1]):
+            for piece in pieces(attempt.sets.last):
                 ax.add_patch(Polygon(projection_polygon(piece, (i, j)), closed=True, fill=False, edgecolor=DECIDING, lw=1.2))
         ax.plot(traj[:, :, i], traj[:, :, j], color="tab:gray", lw=0.5, alpha=0.6)
         ax.set_xlabel(AXIS_NAMES.get(i, f"x{i}"))
@@ -120,11 +121,11 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
                 ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=st["facecolor"] if st["facecolor"] != "none" else (0, 0, 0, 0),
                                                      edgecolor=st["edgecolor"], alpha=st["alpha"]))
                 ax.text(*((lo + hi) / 2), r.name, fontsize=8, weight="bold")
-        for s, kind in zip(attempt.sets, kinds):
+        for s, kind in zip(kept, kinds):
             lo, hi = s.bounds([a, b, c])
             ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=COLOURS[kind], edgecolor=COLOURS[kind], alpha=0.15))
         if failed:
-            lo, hi = attempt.sets[-1].bounds([a, b, c])
+            lo, hi = attempt.sets.last.bounds([a, b, c])
             ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5))
         for p in range(traj.shape[1]):
             ax.plot(traj[:, p, a], traj[:, p, b], traj[:, p, c], color="tab:gray", lw=0.5, alpha=0.6)

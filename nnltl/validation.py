@@ -2,15 +2,14 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from nnltl.automaton import DFA
 from nnltl.controllers import NNController
-from nnltl.regions import Labeller
-from nnltl.sets import ConvexSet
+from nnltl.problem import Problem
 from nnltl.systems import LinearSystem
 from nnltl.verdict import Attempt
 
@@ -22,6 +21,7 @@ class ValidationReport:
     outside_reach_sets: int
     left_workspace: int
     off_path: int  # DFA state after an edge differs from the edge's target (informative)
+    unchecked_steps: int = 0  # steps whose reach set a long trace did not keep (nnltl.trace): words still checked
 
     @property
     def clean(self) -> bool:
@@ -34,6 +34,7 @@ class ValidationReport:
             "outside_reach_sets": self.outside_reach_sets,
             "left_workspace": self.left_workspace,
             "off_path": self.off_path,
+            "unchecked_steps": self.unchecked_steps,
         }
 
 
@@ -57,28 +58,36 @@ class WordRunner:
         return out
 
 
-def simulate_strategy(system: LinearSystem, controllers: Mapping[str, NNController],
-                      strategy: Sequence[Attempt], x0: np.ndarray) -> list[np.ndarray]:
-    """Per strategy step, the trajectories (H+1, k, n) of the batch, chained end to start."""
-    out, x, t = [], x0, 0
+def strategy_states(system: LinearSystem, controllers: Mapping[str, NNController], strategy: Sequence[Attempt],
+                    x0: np.ndarray) -> Iterator[tuple[Attempt, int, np.ndarray]]:
+    """(attempt, k, the batch's states after its k-th step) for k = 1..H of each attempt in turn,
+    chained end to start; one step of states in memory at a time."""
+    x, t = x0, 0
     for step in strategy:
-        traj = system.simulate(controllers[step.controller], x, step.horizon, t)
-        out.append(traj)
-        x, t = traj[-1], t + step.horizon
-    return out
+        controller = controllers[step.controller]
+        for k in range(1, step.horizon + 1):
+            x = system.step(x, controller(x), t)
+            t += 1
+            yield step, k, x
 
 
-def validate(system: LinearSystem, controllers: Mapping[str, NNController], labeller: Labeller, dfa: DFA,
-             initial_set: ConvexSet, strategy: Sequence[Attempt], samples: int, rng: np.random.Generator) -> ValidationReport:
-    x0 = initial_set.sample(samples, rng)
+def validate(problem: Problem, dfa: DFA, strategy: Sequence[Attempt], samples: int, rng: np.random.Generator) -> ValidationReport:
+    """Simulate `samples` initial states (boundary points included) through the strategy: every word
+    accepted, every state inside its kept reach set and the workspace."""
+    labeller = problem.labeller
+    x0 = problem.initial_set.sample(samples, rng)
     runner = WordRunner(dfa, labeller.names)
     states = runner.step([dfa.initial] * len(x0), labeller.label_matrix(x0))
-    outside = left = off_path = 0
-    for step, traj in zip(strategy, simulate_strategy(system, controllers, strategy, x0)):
-        for k in range(1, step.horizon + 1):
-            outside += int(np.count_nonzero(~step.sets[k - 1].contains_points(traj[k])))
-            left += int(np.count_nonzero(~labeller.in_workspace(traj[k])))
-            states = runner.step(states, labeller.label_matrix(traj[k]))
-        off_path += sum(q != step.dst for q in states)
+    outside = left = off_path = unchecked = 0
+    for step, k, x in strategy_states(problem.system, problem.controllers, strategy, x0):
+        R = step.sets.at(k)
+        if R is None:
+            unchecked += 1
+        else:
+            outside += int(np.count_nonzero(~R.contains_points(x)))
+        left += int(np.count_nonzero(~labeller.in_workspace(x)))
+        states = runner.step(states, labeller.label_matrix(x))
+        if k == step.horizon:
+            off_path += sum(q != step.dst for q in states)
     rejected = sum(q not in dfa.accepting for q in states)
-    return ValidationReport(len(x0), rejected, outside, left, off_path)
+    return ValidationReport(len(x0), rejected, outside, left, off_path, unchecked)

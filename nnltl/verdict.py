@@ -7,6 +7,7 @@ from enum import Enum
 from typing import Any
 
 from nnltl.sets import ConvexSet
+from nnltl.trace import SetTrace
 
 
 class Outcome(str, Enum):
@@ -20,7 +21,9 @@ class Outcome(str, Enum):
 class Attempt:
     """One reachability check of DFA edge src -> dst from `initial_set` with one controller.
 
-    `sets` holds R_1 .. R_step (R_H = sets[-1] when verified); `step` is the step of the decision.
+    `sets` traces R_1 .. R_step (R_H = sets.last when verified; long traces keep every stride-th
+    step, nnltl.trace); `step` is the step of the decision. `invariant` is the proof that stopped a
+    hopeless attempt early ({step, lo, hi}: nnltl.fixed_point), when one did.
     """
 
     src: str
@@ -33,9 +36,14 @@ class Attempt:
     reach_seconds: float
     initial_set: ConvexSet
     t0: int
-    sets: list[ConvexSet] = field(default_factory=list)
+    sets: SetTrace = field(default_factory=SetTrace)
     counterexample: dict[str, Any] | None = None
     refinement: dict[str, Any] | None = None  # a retry with a tighter backend: {"level": k, "settings": the changed ones}
+    invariant: dict[str, Any] | None = None
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.sets, SetTrace):
+            self.sets = SetTrace(self.sets)  # a plain sequence of sets R_1 .. R_n, every one kept
 
     @property
     def verified(self) -> bool:
@@ -47,7 +55,7 @@ class Attempt:
 
     @property
     def final_set(self) -> ConvexSet:
-        return self.sets[-1]
+        return self.sets.last
 
     def to_dict(self) -> dict[str, Any]:
         out = {
@@ -63,6 +71,8 @@ class Attempt:
         }
         if self.refinement is not None:
             out["refinement"] = self.refinement
+        if self.invariant is not None:
+            out["invariant"] = self.invariant
         if self.counterexample is not None:
             out["counterexample"] = self.counterexample
         return out

@@ -19,11 +19,14 @@ from collections.abc import Iterator, Mapping, Sequence
 
 from nnltl.automaton import PrunedDFA
 from nnltl.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
+from nnltl.cache import uncached
 from nnltl.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision
+from nnltl.fixed_point import FixedPointCheck, FixedPointSettings
 from nnltl.problem import Problem
 from nnltl.reach import ReachBackend, ReachFailure
 from nnltl.regions import Relation, Symbol
 from nnltl.sets import ConvexSet
+from nnltl.trace import SetTrace
 from nnltl.verdict import Attempt, Outcome
 
 log = logging.getLogger(__name__)
@@ -47,6 +50,8 @@ class EdgeVerifier:
         rule: EdgeRule = EdgeRule.SETTLE,
         simulator: SubtaskSimulator | None = None,
         progress_s: float = 10.0,
+        keep_sets: int | None = None,
+        fixed_point: FixedPointSettings = FixedPointSettings(),
     ):
         self.problem = problem
         self.controllers = problem.controllers
@@ -58,6 +63,8 @@ class EdgeVerifier:
         self.simulator = simulator
         self.controller_of = {r: problem.controller_of.get(r, default_controller_name(r)) for r in self.labeller.names}
         self.progress_s = float(progress_s)  # an attempt still running logs its step this often
+        self.keep_sets = keep_sets  # reach sets kept per attempt (nnltl.trace); None: all
+        self.fixed_point = fixed_point
         self.attempts: list[Attempt] = []
         self.reach_calls = 0
         self.reach_seconds = 0.0
@@ -97,7 +104,9 @@ class EdgeVerifier:
             prefix = verified_prefix(attempt, self.attempts, self.problem.initial_set)
             if prefix is None:
                 return attempt
-            attempt.counterexample = self.simulator.check(attempt, prefix, self.cap(src))
+            # an attempt stopped by an invariant box cannot verify after its step: simulate up to it
+            cap = attempt.step if attempt.invariant else self.cap(src)
+            attempt.counterexample = self.simulator.check(attempt, prefix, cap)
             if attempt.counterexample.get("explanation") != LOOSE_SETS:
                 return attempt
             tighter = backend.refined()
@@ -115,9 +124,11 @@ class EdgeVerifier:
         sets_ = EdgeSets(self.pruned.guard(src, src), self.pruned.guard(src, dst), self.pruned.guard(dst, dst))
         rule = EdgeRuleCheck(self.rule, sets_)
         cap = self.cap(src)
-        sets: list[ConvexSet] = []
+        sets = SetTrace(limit=self.keep_sets)
         clock = [0.0]
-        outcome, step, detail = Outcome.GOAL_NOT_REACHED, cap, ""
+        outcome, step, detail, invariant = Outcome.GOAL_NOT_REACHED, cap, "", None
+        watch = FixedPointCheck(self.fixed_point, uncached(backend), self.problem.system, self.controllers[controller],
+                                self.labeller, sets_.goal, t0)
         try:
             for t, R in self._stream(backend, controller, initial_set, t0, cap, clock, f"edge {src} -> {dst} with {controller}"):
                 sets.append(R)
@@ -132,7 +143,16 @@ class EdgeVerifier:
                         f" (R_{entered} first may enter it; settled by step {t})" if entered is not None else "")
                     break
                 if not decision.forbidden:
-                    continue
+                    tick = time.perf_counter()
+                    proof = watch.offer(t, R) if t < cap else None
+                    clock[0] += time.perf_counter() - tick
+                    if proof is None:
+                        continue
+                    step, invariant = t, proof.to_dict()
+                    detail = (f"R_{t} lies in the box {proof.box!r}, which the closed loop maps into itself and which reads "
+                              f"no goal symbol {describe(sets_.goal)}: no horizon after {t} can verify the edge (stopped "
+                              f"early; horizon cap {cap})")
+                    break
                 step = t
                 why = self._forbidden(t, decision, relations, in_ws, symbols, src, dst)
                 if not sets_.stay:
@@ -143,10 +163,12 @@ class EdgeVerifier:
                     detail = why
                 break
             else:
-                detail = f"no R_t (t <= {cap}) inside the goal {describe(sets_.goal)}; R_{cap} = {sets[-1]!r}"
+                detail = f"no R_t (t <= {cap}) inside the goal {describe(sets_.goal)}; R_{cap} = {sets.last!r}"
         except ReachFailure as exc:
             outcome, step, detail = Outcome.SOLVER_FAILED, len(sets) + 1, f"backend {backend.name} failed at step {len(sets) + 1}: {exc}"
-        return self._record(src, dst, controller, outcome, step, detail, start, clock[0], initial_set, t0, sets)
+        attempt = self._record(src, dst, controller, outcome, step, detail, start, clock[0], initial_set, t0, sets)
+        attempt.invariant = invariant
+        return attempt
 
     def dwell(self, state: str, controller: str, initial_set: ConvexSet, t0: int, max_steps: int) -> Attempt:
         """Stay in `state` under `controller`: R_1..R_k, the longest run (k <= max_steps) inside X_{q->q}.
@@ -155,7 +177,7 @@ class EdgeVerifier:
         """
         start = time.perf_counter()
         stay = self.pruned.guard(state, state)
-        sets: list[ConvexSet] = []
+        sets = SetTrace(limit=self.keep_sets)
         clock = [0.0]
         outcome, detail = Outcome.VERIFIED, ""
         try:

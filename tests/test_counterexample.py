@@ -102,7 +102,7 @@ def test_verified_prefix_follows_stays_cut_short():
     stay = Attempt("q", "q", "xi1", Outcome.VERIFIED, 2, "", 0.0, 0.0, x0, 0, [a, b])
     edge = Attempt("q", "r", "xi2", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, a, 1)
     (prefix,) = verified_prefix(edge, [stay, edge], x0)
-    assert prefix.horizon == 1 and prefix.sets == [a] and prefix.controller == "xi1"
+    assert prefix.horizon == 1 and prefix.sets.items() == [(1, a)] and prefix.controller == "xi1"
     assert verified_prefix(Attempt("q", "r", "xi2", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, Box([5, 5], [6, 6]), 0),
                            [stay], x0) is None
 
@@ -110,7 +110,9 @@ def test_verified_prefix_follows_stays_cut_short():
 def test_trajectories_that_blow_up_are_counted_never_reported():
     from nnltl.systems import LinearSystem
 
-    lab = make_labeller(REGIONS, {"lo": [-20, -20], "hi": [20, 20]}, [0, 1], 2)
+    # no workspace: the trajectories stay undecided until they overflow (a trajectory that breaks the
+    # sub-task at a finite state before it blows up is a real counterexample and is reported)
+    lab = make_labeller(REGIONS, None, [0, 1], 2)
     dfa = MonaDFABuilder().build(REACH_L1_AVOIDING_L2, lab.names)
     q0 = dfa.initial
     x0 = Box([0.1, -1], [0.4, 1])

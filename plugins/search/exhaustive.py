@@ -99,9 +99,10 @@ class Exhaustive(SearchStrategy):
             stay = verifier.dwell(q, name, x0, t0, steps)
             if len(stay.sets) == self.max_dwell:
                 caps_hit.add("max_dwell")  # the closed loop stayed in q up to the cap: longer dwells untried
-            for d in range(self.dwell_stride, len(stay.sets) + 1, self.dwell_stride):
-                part = replace(stay, step=d, sets=stay.sets[:d], detail=f"dwell in {q} for {d} steps")
-                children.append((q, stay.sets[d - 1], t0 + d, strategy + [part], depth, "arrived"))
+            for d, R in stay.sets.items():  # every kept stay (all of them unless the dwell outgrew verify.keep_sets)
+                if d % self.dwell_stride == 0:
+                    part = replace(stay, step=d, sets=stay.sets.prefix(d), detail=f"dwell in {q} for {d} steps")
+                    children.append((q, R, t0 + d, strategy + [part], depth, "arrived"))
         for child in reversed(children):  # LIFO: shorter stays under first-listed controllers first
             push(*child)
         return True
