@@ -1,49 +1,60 @@
-"""Feed-forward ReLU controllers: a torch nn.Sequential of Linear / ReLU layers, with ONNX and torch I/O."""
+"""Feed-forward ReLU controllers held as float64 numpy affine layers; read from ONNX, Keras .h5 or torch files.
+
+Evaluation and the ONNX / Keras readers use numpy only: torch is imported only to read or write
+.pt/.pth files, to convert from or to an nn.Sequential, and in training.
+"""
 
 from __future__ import annotations
 
+import hashlib
+import json
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
-from torch import nn
 
 from nnltl.errors import ConfigError
 
+if TYPE_CHECKING:
+    from torch import nn
+
+Layer = tuple[np.ndarray, np.ndarray, bool]
+"""(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
+
+SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
+
 
 class NNController:
-    """A named ReLU network x -> u. Analysis sees it as alternating affine layers and ReLUs."""
+    """A named ReLU network x -> u: alternating affine layers and ReLUs, evaluated with numpy in float64."""
 
-    def __init__(self, name: str, module: nn.Sequential):
-        for layer in module:
-            if not isinstance(layer, (nn.Linear, nn.ReLU)):
-                raise ConfigError(f"controller {name}: only Linear and ReLU layers are supported, found {type(layer).__name__}")
-        linears = [layer for layer in module if isinstance(layer, nn.Linear)]
-        if not linears:
+    def __init__(self, name: str, network: Sequence[Layer] | nn.Sequential):
+        """network: a list of (W, b, relu_after) layers, or a torch nn.Sequential of Linear and ReLU layers."""
+        raw = list(network) if isinstance(network, (list, tuple)) else _layers_from_torch(name, network)
+        if not raw:
             raise ConfigError(f"controller {name} has no Linear layer")
+        layers: list[Layer] = []
+        for k, (W, b, relu) in enumerate(raw, start=1):
+            W, b = _frozen(W), _frozen(b)
+            if W.ndim != 2 or b.shape != (W.shape[0],):
+                raise ConfigError(f"controller {name}: layer {k} has weight shape {W.shape} and bias shape {b.shape}")
+            if layers and W.shape[1] != layers[-1][0].shape[0]:
+                raise ConfigError(f"controller {name}: layer {k} takes {W.shape[1]} inputs but layer {k - 1} gives {layers[-1][0].shape[0]}")
+            layers.append((W, b, bool(relu)))
         self.name = name
-        self.module = module.double().eval()
+        self._layers = tuple(layers)
 
     @property
     def in_dim(self) -> int:
-        return next(layer for layer in self.module if isinstance(layer, nn.Linear)).in_features
+        return self._layers[0][0].shape[1]
 
     @property
     def out_dim(self) -> int:
-        return [layer for layer in self.module if isinstance(layer, nn.Linear)][-1].out_features
+        return self._layers[-1][0].shape[0]
 
     def affine_layers(self) -> list[tuple[np.ndarray, np.ndarray, bool]]:
-        """[(W, b, relu_after)] in float64: the network is x -> W_k (... relu(W_1 x + b_1) ...) + b_k."""
-        layers: list[tuple[np.ndarray, np.ndarray, bool]] = []
-        for layer in self.module:
-            if isinstance(layer, nn.Linear):
-                W = layer.weight.detach().cpu().numpy().astype(float)
-                b = layer.bias.detach().cpu().numpy().astype(float) if layer.bias is not None else np.zeros(W.shape[0])
-                layers.append((W, b, False))
-            elif layers and not layers[-1][2]:
-                W, b, _ = layers[-1]
-                layers[-1] = (W, b, True)
-        return layers
+        """[(W, b, relu_after)] in float64 (read-only arrays): x -> W_k (... relu(W_1 x + b_1) ...) + b_k."""
+        return list(self._layers)
 
     def nonfinite(self) -> str:
         """'' when every weight and bias is finite, else which Linear layers hold NaN/Inf and how many."""
@@ -51,51 +62,70 @@ class NNController:
 
     def fingerprint(self) -> str:
         """Content hash of the weights (for caches and records)."""
-        import hashlib
-
         h = hashlib.sha256()
-        for W, b, relu in self.affine_layers():
+        for W, b, relu in self._layers:
             h.update(np.ascontiguousarray(W).tobytes())
             h.update(np.ascontiguousarray(b).tobytes())
             h.update(b"r" if relu else b"l")
         return h.hexdigest()[:16]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        with torch.no_grad():
-            return self.module(torch.as_tensor(np.atleast_2d(x), dtype=torch.float64)).numpy()
+        """u for each row of x (a single state is taken as one row); always 2-D, float64."""
+        h = np.atleast_2d(np.asarray(x, dtype=np.float64))
+        for W, b, relu in self._layers:
+            h = h @ W.T + b
+            if relu:
+                np.maximum(h, 0.0, out=h)
+        return h
+
+    def to_torch(self) -> nn.Sequential:
+        """The same network as a float64 torch nn.Sequential of Linear and ReLU layers (imports torch)."""
+        import torch
+        from torch import nn
+
+        modules: list[nn.Module] = []
+        for W, b, relu in self._layers:
+            linear = nn.Linear(W.shape[1], W.shape[0]).double()
+            with torch.no_grad():
+                linear.weight.copy_(torch.from_numpy(W.copy()))
+                linear.bias.copy_(torch.from_numpy(b.copy()))
+            modules.append(linear)
+            if relu:
+                modules.append(nn.ReLU())
+        return nn.Sequential(*modules).eval()
 
     # ---- persistence -------------------------------------------------------------------------
     @classmethod
-    def load(cls, name: str, path: str | Path) -> "NNController":
-        """Load from .onnx, or from torch weights (.pt/.pth: a saved nn.Sequential or its state dict with 'layers')."""
+    def load(cls, name: str, path: str | Path) -> NNController:
+        """Load from .onnx, Keras .h5 (Sequential of Dense/ReLU) or torch weights (.pt/.pth: an nn.Sequential or
+        {'sizes', 'state_dict'})."""
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"controller {name}: file not found: {path}")
-        controller = cls(name, cls._read_module(name, path))
+        if path.suffix == ".onnx":
+            controller = cls(name, _layers_from_onnx(path, name))
+        elif path.suffix == ".h5":
+            controller = cls(name, _layers_from_keras(path, name))
+        elif path.suffix in (".pt", ".pth"):
+            controller = cls(name, _read_torch(path, name))
+        else:
+            raise ConfigError(f"controller {name}: unknown file type {path.suffix!r} (use {', '.join(SUFFIXES)})")
         bad = controller.nonfinite()
         if bad:
             raise ConfigError(f"controller {name}: {path} has non-finite weights or biases (NaN or Inf): {bad}")
         return controller
 
-    @staticmethod
-    def _read_module(name: str, path: Path) -> nn.Sequential:
-        """The nn.Sequential stored in an .onnx, .pt or .pth file."""
-        if path.suffix == ".onnx":
-            return _sequential_from_onnx(path, name)
-        if path.suffix in (".pt", ".pth"):
-            obj = torch.load(path, map_location="cpu", weights_only=False)
-            if isinstance(obj, nn.Sequential):
-                return obj
-            if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
-                module = relu_mlp(obj["sizes"])
-                module.load_state_dict(obj["state_dict"])
-                return module
-            raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
-        raise ConfigError(f"controller {name}: unknown file type {path.suffix!r} (use .onnx, .pt or .pth)")
-
     def save_torch(self, path: str | Path) -> None:
-        sizes = [self.in_dim] + [W.shape[0] for W, _, _ in self.affine_layers()]
-        torch.save({"sizes": sizes, "state_dict": self.module.state_dict()}, Path(path))
+        """Write {'sizes', 'state_dict'} (a ReLU after every layer but the last), else the nn.Sequential itself."""
+        import torch
+
+        module = self.to_torch()
+        relus = [relu for _, _, relu in self._layers]
+        if relus == [True] * (len(relus) - 1) + [False]:
+            sizes = [self.in_dim] + [W.shape[0] for W, _, _ in self._layers]
+            torch.save({"sizes": sizes, "state_dict": module.state_dict()}, Path(path))
+        else:
+            torch.save(module, Path(path))
 
     def save_onnx(self, path: str | Path) -> None:
         """Write a Gemm/Relu ONNX graph (opset 13), input `x` [batch, n], output `u` [batch, m]."""
@@ -137,7 +167,9 @@ def nonfinite_summary(layers: list[tuple[np.ndarray, np.ndarray, bool]]) -> str:
 
 
 def relu_mlp(sizes: list[int]) -> nn.Sequential:
-    """Linear/ReLU network with the given layer sizes [in, hidden..., out] (no ReLU after the last)."""
+    """Torch Linear/ReLU network with the given layer sizes [in, hidden..., out] (no ReLU after the last)."""
+    from torch import nn
+
     layers: list[nn.Module] = []
     for k in range(len(sizes) - 1):
         layers.append(nn.Linear(sizes[k], sizes[k + 1]))
@@ -146,59 +178,201 @@ def relu_mlp(sizes: list[int]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def _sequential_from_onnx(path: Path, name: str) -> nn.Sequential:
-    """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes into Linear/ReLU layers."""
+def _frozen(a: Any) -> np.ndarray:
+    """A read-only C-contiguous float64 copy."""
+    out = np.array(a, dtype=np.float64, order="C")
+    out.flags.writeable = False
+    return out
+
+
+def _add_relu(layers: list[Layer], name: str, where: str) -> None:
+    """Mark a ReLU after the last affine layer (a second ReLU in a row changes nothing)."""
+    if not layers:
+        raise ConfigError(f"controller {name}: a ReLU before the first affine layer is not supported ({where})")
+    W, b, _ = layers[-1]
+    layers[-1] = (W, b, True)
+
+
+def _layers_from_torch(name: str, module: Any) -> list[Layer]:
+    """The affine layers of an nn.Sequential of Linear and ReLU layers."""
+    from torch import nn
+
+    if not isinstance(module, nn.Sequential):
+        raise ConfigError(f"controller {name}: expected a list of (W, b, relu) layers or an nn.Sequential, got {type(module).__name__}")
+    layers: list[Layer] = []
+    for layer in module:
+        if isinstance(layer, nn.Linear):
+            W = layer.weight.detach().cpu().double().numpy()
+            b = layer.bias.detach().cpu().double().numpy() if layer.bias is not None else np.zeros(W.shape[0])
+            layers.append((W, b, False))
+        elif isinstance(layer, nn.ReLU):
+            _add_relu(layers, name, "torch")
+        else:
+            raise ConfigError(f"controller {name}: only Linear and ReLU layers are supported, found {type(layer).__name__}")
+    return layers
+
+
+def _read_torch(path: Path, name: str) -> list[Layer]:
+    """The layers of a .pt/.pth file: a saved nn.Sequential or {'sizes', 'state_dict'}."""
+    import torch
+    from torch import nn
+
+    try:
+        obj = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as exc:  # noqa: BLE001 - pickle and zip errors of every kind
+        raise ConfigError(f"controller {name}: cannot read torch file {path}: {exc}") from None
+    if isinstance(obj, nn.Sequential):
+        return _layers_from_torch(name, obj)
+    if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
+        module = relu_mlp(obj["sizes"])
+        module.load_state_dict(obj["state_dict"])
+        return _layers_from_torch(name, module)
+    raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
+
+
+def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
+    """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes, each fed by the one before."""
     import onnx
     from onnx import numpy_helper
 
     try:
         model = onnx.load(str(path))
-    except Exception as exc:  # onnx raises DecodeError and friends
+    except Exception as exc:  # noqa: BLE001 - onnx raises DecodeError and friends
         raise ConfigError(f"controller {name}: cannot read ONNX file {path}: {exc}") from None
-    inits = {t.name: numpy_helper.to_array(t).astype(np.float64) for t in model.graph.initializer}
-    for node in model.graph.node:
+    graph = model.graph
+    inits = {t.name: numpy_helper.to_array(t).astype(np.float64) for t in graph.initializer}
+    for node in graph.node:
         if node.op_type == "Constant":
             inits[node.output[0]] = numpy_helper.to_array(node.attribute[0].t).astype(np.float64)
-    layers: list[nn.Module] = []
-    pending: nn.Linear | None = None
+    data_inputs = [i.name for i in graph.input if i.name not in inits]
+    if len(data_inputs) != 1:
+        raise ConfigError(f"controller {name}: the ONNX graph in {path} has {len(data_inputs)} data inputs, not 1")
+    current = data_inputs[0]
 
-    def linear(W: np.ndarray, b: np.ndarray) -> nn.Linear:
-        lin = nn.Linear(W.shape[1], W.shape[0]).double()
-        with torch.no_grad():
-            lin.weight.copy_(torch.as_tensor(W))
-            lin.bias.copy_(torch.as_tensor(b))
-        return lin
+    def weight(node: Any, k: int) -> np.ndarray:
+        if len(node.input) <= k or node.input[k] not in inits:
+            raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} has no constant weight input {k}")
+        return inits[node.input[k]]
 
-    for node in model.graph.node:
+    layers: list[Layer] = []
+    after_matmul = False
+    for node in graph.node:
         op = node.op_type
-        attrs = {a.name: onnx.helper.get_attribute_value(a) for a in node.attribute}
         if op == "Constant":
             continue
+        attrs = {a.name: onnx.helper.get_attribute_value(a) for a in node.attribute}
+        data = [i for i in node.input if i not in inits]
+        if data != [current]:
+            raise ConfigError(f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})")
         if op == "Gemm":
-            W = inits[node.input[1]]
             if attrs.get("transA", 0):
                 raise ConfigError(f"controller {name}: Gemm with transA is not supported")
-            W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> nn.Linear weight is W^T
+            W = weight(node, 1)
+            W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> the layer's W is its transpose
             W = W * attrs.get("alpha", 1.0)
-            b = inits[node.input[2]].reshape(-1) * attrs.get("beta", 1.0) if len(node.input) > 2 else np.zeros(W.shape[0])
-            layers.append(linear(W, np.broadcast_to(b, (W.shape[0],)).copy()))
+            b = weight(node, 2).reshape(-1) * attrs.get("beta", 1.0) if len(node.input) > 2 else np.zeros(W.shape[0])
+            layers.append((W, np.broadcast_to(b, (W.shape[0],)).copy(), False))
         elif op == "MatMul":
-            W = inits[node.input[1]].T
-            pending = linear(W, np.zeros(W.shape[0]))
-            layers.append(pending)
+            W = weight(node, 1).T
+            layers.append((W, np.zeros(W.shape[0]), False))
         elif op == "Add":
-            other = node.input[1] if node.input[1] in inits else node.input[0]
-            if pending is None or other not in inits:
+            if not after_matmul:
                 raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
-            with torch.no_grad():
-                pending.bias.copy_(torch.as_tensor(np.broadcast_to(inits[other].reshape(-1), pending.bias.shape)))
-            pending = None
+            W, _, _ = layers[-1]
+            bias = inits[next(i for i in node.input if i in inits)]
+            layers[-1] = (W, np.broadcast_to(bias.reshape(-1), (W.shape[0],)).copy(), False)
         elif op == "Relu":
-            layers.append(nn.ReLU())
-        elif op in ("Identity", "Flatten"):
-            continue
-        else:
+            _add_relu(layers, name, f"ONNX node {node.name!r}")
+        elif op not in ("Identity", "Flatten"):
             raise ConfigError(f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, Relu)")
+        after_matmul = op == "MatMul"
+        current = node.output[0]
     if not layers:
         raise ConfigError(f"controller {name}: the ONNX graph in {path} has no layers")
-    return nn.Sequential(*layers)
+    outputs = [o.name for o in graph.output]
+    if outputs != [current]:
+        raise ConfigError(f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}")
+    return layers
+
+
+def _h5_strings(group: Any, key: str) -> list[str]:
+    """A Keras string-list attribute, also when Keras split it into key0, key1, ... (large models)."""
+    if key in group.attrs:
+        chunks = [group.attrs[key]]
+    else:
+        chunks, k = [], 0
+        while f"{key}{k}" in group.attrs:
+            chunks.append(group.attrs[f"{key}{k}"])
+            k += 1
+    return [s.decode("utf8") if isinstance(s, bytes) else str(s) for chunk in chunks for s in np.atleast_1d(chunk)]
+
+
+def _layers_from_keras(path: Path, name: str) -> list[Layer]:
+    """Read a Keras model.save(...) .h5 file: a Sequential of Dense / Activation / ReLU layers, relu or linear.
+
+    The layer order and activations come from the `model_config` JSON attribute (Keras 2's
+    {"config": {"layers": [...]}} and older Keras 2's {"config": [...]}), the weights from
+    model_weights/<layer>/ named by the layer group's `weight_names` (kernel [in, out], bias [out]).
+    """
+    import h5py
+
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        raise ConfigError(f"controller {name}: cannot read HDF5 file {path}: {exc}") from None
+    with f:
+        raw = f.attrs.get("model_config")
+        if raw is None or "model_weights" not in f:
+            raise ConfigError(f"controller {name}: {path} has no model_config and model_weights "
+                              "(a weights-only file?): save the whole model with Keras model.save('....h5')")
+        config = json.loads(raw.decode("utf8") if isinstance(raw, bytes) else str(raw))
+        if config.get("class_name") != "Sequential":
+            raise ConfigError(f"controller {name}: {path} holds a Keras {config.get('class_name')} model; only Sequential is supported")
+        inner = config.get("config")
+        specs = inner if isinstance(inner, list) else (inner or {}).get("layers", [])
+        weights = f["model_weights"]
+        layers: list[Layer] = []
+        for spec in specs:
+            kind, cfg = spec.get("class_name"), spec.get("config", {})
+            if kind == "InputLayer":
+                continue
+            if kind == "Dense":
+                layers.append(_keras_dense(weights, cfg, name, path))
+                relu = _keras_activation(cfg.get("activation", "linear"), cfg, name)
+            elif kind == "Activation":
+                relu = _keras_activation(cfg.get("activation"), cfg, name)
+            elif kind == "ReLU":
+                plain = cfg.get("max_value") is None and not cfg.get("negative_slope") and not cfg.get("threshold")
+                if not plain:
+                    raise ConfigError(f"controller {name}: Keras ReLU layer {cfg.get('name')!r} with max_value, "
+                                      "negative_slope or threshold is not supported")
+                relu = True
+            else:
+                raise ConfigError(f"controller {name}: Keras layer {kind} ({cfg.get('name')!r}) is not supported "
+                                  "(only Dense, Activation and ReLU, with relu or linear activations)")
+            if relu:
+                _add_relu(layers, name, f"Keras layer {cfg.get('name')!r}")
+    return layers
+
+
+def _keras_activation(activation: Any, cfg: dict, name: str) -> bool:
+    """True for relu, False for linear; anything else is refused."""
+    if activation not in ("relu", "linear"):
+        raise ConfigError(f"controller {name}: Keras layer {cfg.get('name')!r} has activation {activation!r}; only relu and linear are supported")
+    return activation == "relu"
+
+
+def _keras_dense(weights: Any, cfg: dict, name: str, path: Path) -> Layer:
+    """(W, b, False) of a Dense layer from its model_weights group (W is the kernel transposed)."""
+    layer = cfg.get("name")
+    if not isinstance(layer, str) or layer not in weights:
+        raise ConfigError(f"controller {name}: {path} has no weights for Dense layer {layer!r}")
+    group = weights[layer]
+    names = _h5_strings(group, "weight_names")
+    found = {n.split("/")[-1].split(":")[0]: np.asarray(group[n], dtype=np.float64) for n in names}
+    kernel, bias = found.get("kernel"), found.get("bias")
+    use_bias = bool(cfg.get("use_bias", True))
+    if kernel is None or kernel.ndim != 2 or set(found) != ({"kernel", "bias"} if use_bias else {"kernel"}):
+        expected = "a 2-D kernel and a bias" if use_bias else "a 2-D kernel"
+        raise ConfigError(f"controller {name}: Dense layer {layer!r} in {path} should hold {expected}, holds {names}")
+    return kernel.T, (bias if bias is not None else np.zeros(kernel.shape[1])), False

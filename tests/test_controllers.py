@@ -54,20 +54,21 @@ def test_bad_controllers_are_rejected(tmp_path):
         NNController.load("xi1", tmp_path / "junk.onnx")
 
 
-def nonfinite_controller(rng, value: float, entries: int = 2) -> NNController:
-    """A 2-4-2 controller with `entries` entries of its second layer set to value (in memory: no loader check)."""
-    c = random_controller(rng, 2, 2, hidden=(4,))
-    with torch.no_grad():
-        c.module[2].weight.view(-1)[:entries] = value
-    return c
+def nonfinite_controller(rng, value: float, entries: int = 2, first_bias: bool = False) -> NNController:
+    """A 2-4-2 controller with `entries` entries of its second layer set to value, and the first layer's bias[1]
+    too if first_bias (in memory: no loader check)."""
+    (W1, b1, r1), (W2, b2, r2) = random_controller(rng, 2, 2, hidden=(4,)).affine_layers()
+    W2, b1 = W2.copy(), b1.copy()
+    W2.reshape(-1)[:entries] = value
+    if first_bias:
+        b1[1] = value
+    return NNController("xi1", [(W1, b1, r1), (W2, b2, r2)])
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf, -np.inf])
 @pytest.mark.parametrize("suffix", [".onnx", ".pt"])
 def test_non_finite_weights_are_rejected_on_load(tmp_path, rng, value, suffix):
-    c = nonfinite_controller(rng, value, entries=3)
-    with torch.no_grad():
-        c.module[0].bias[1] = value
+    c = nonfinite_controller(rng, value, entries=3, first_bias=True)
     path = tmp_path / f"c{suffix}"
     c.save_onnx(path) if suffix == ".onnx" else c.save_torch(path)
     with pytest.raises(ConfigError) as err:
@@ -79,7 +80,7 @@ def test_non_finite_weights_are_rejected_on_load(tmp_path, rng, value, suffix):
 
 def test_a_saved_nn_sequential_with_nan_is_rejected(tmp_path, rng):
     c = nonfinite_controller(rng, np.nan, entries=1)
-    torch.save(c.module, tmp_path / "c.pth")
+    torch.save(c.to_torch(), tmp_path / "c.pth")
     with pytest.raises(ConfigError, match=r"layer 2 \(Linear 4 -> 2\): 1 non-finite entry$"):
         NNController.load("xi2", tmp_path / "c.pth")
 
@@ -105,3 +106,133 @@ def test_command_line_refuses_a_nan_controller_with_one_line(tmp_path, rng):
     assert proc.stderr.splitlines() == [
         f"error: controller xi1: {path} has non-finite weights or biases (NaN or Inf): layer 2 (Linear 4 -> 2): 2 non-finite entries"
     ]
+
+
+def test_evaluating_an_onnx_controller_never_imports_torch():
+    import subprocess
+    import sys
+
+    code = (f"import sys, numpy as np; from nnltl.controllers import NNController; "
+            f"c = NNController.load('xi1', {str(BENCH)!r}); c(np.zeros((3, 2))); c.fingerprint(); "
+            f"print('torch' in sys.modules)")
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+
+
+def test_to_torch_computes_the_same_network(rng):
+    c = random_controller(rng, 3, 2, hidden=(5, 4))
+    x = rng.standard_normal((30, 3))
+    with torch.no_grad():
+        assert np.allclose(c.to_torch()(torch.as_tensor(x)).numpy(), c(x), rtol=1e-12, atol=1e-12)
+    assert NNController("xi1", c.to_torch()).fingerprint() == c.fingerprint()
+
+
+def test_a_relu_after_the_output_survives_the_torch_round_trip(tmp_path, rng):
+    (W1, b1, _), (W2, b2, _) = random_controller(rng, 2, 2, hidden=(4,)).affine_layers()
+    c = NNController("xi1", [(W1, b1, True), (W2, b2, True)])
+    c.save_torch(tmp_path / "c.pt")
+    back = NNController.load("xi1", tmp_path / "c.pt")
+    assert back.fingerprint() == c.fingerprint() and (back(rng.standard_normal((20, 2))) >= 0).all()
+
+
+def test_layers_are_read_only_and_shapes_must_chain(rng):
+    c = random_controller(rng, 2, 2)
+    with pytest.raises(ValueError):
+        c.affine_layers()[0][0][0, 0] = 1.0
+    with pytest.raises(ConfigError, match="layer 2 takes 3 inputs but layer 1 gives 4"):
+        NNController("xi1", [(np.ones((4, 2)), np.zeros(4), True), (np.ones((1, 3)), np.zeros(1), False)])
+
+
+def test_onnx_graphs_that_are_not_a_chain_or_start_with_relu_are_refused(tmp_path):
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    def save(nodes, output: str, path) -> None:
+        inits = [numpy_helper.from_array(np.eye(2, dtype=np.float32), "W"), numpy_helper.from_array(np.zeros(2, np.float32), "b")]
+        graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 2])],
+                                  [helper.make_tensor_value_info(output, TensorProto.FLOAT, [1, 2])], inits)
+        onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), str(path))
+
+    save([helper.make_node("Gemm", ["x", "W", "b"], ["h"]), helper.make_node("Relu", ["x"], ["u"])], "u", tmp_path / "fork.onnx")
+    with pytest.raises(ConfigError, match="is not a chain"):
+        NNController.load("xi1", tmp_path / "fork.onnx")
+    save([helper.make_node("Relu", ["x"], ["h"]), helper.make_node("Gemm", ["h", "W", "b"], ["u"])], "u", tmp_path / "relu.onnx")
+    with pytest.raises(ConfigError, match="a ReLU before the first affine layer"):
+        NNController.load("xi1", tmp_path / "relu.onnx")
+    save([helper.make_node("MatMul", ["x", "W"], ["h"]), helper.make_node("Relu", ["h"], ["r"]),
+          helper.make_node("Add", ["r", "b"], ["u"])], "u", tmp_path / "add.onnx")
+    with pytest.raises(ConfigError, match="not a bias after MatMul"):
+        NNController.load("xi1", tmp_path / "add.onnx")
+
+
+# ---- Keras .h5 --------------------------------------------------------------------------------
+def write_keras_h5(path: Path, layers: list[dict], weights: dict[str, dict[str, np.ndarray]], listed: bool = False,
+                   suffix: str = ":0") -> None:
+    """An .h5 file in Keras' model.save layout, written with h5py: model_config (JSON) and
+    model_weights/<layer>/<layer>/<weight><suffix>. listed: older Keras 2's {"config": [layers]}."""
+    import json
+
+    import h5py
+
+    config = {"class_name": "Sequential", "config": layers if listed else {"name": "sequential", "layers": layers}}
+    with h5py.File(path, "w") as f:
+        f.attrs["model_config"] = json.dumps(config).encode("utf8")
+        f.attrs["keras_version"] = b"2.4.0"
+        group = f.create_group("model_weights")
+        group.attrs["layer_names"] = [spec["config"]["name"].encode("utf8") for spec in layers]
+        for spec in layers:
+            layer = spec["config"]["name"]
+            g = group.create_group(layer)
+            names = [f"{layer}/{w}{suffix}" for w in weights.get(layer, {})]
+            g.attrs["weight_names"] = [n.encode("utf8") for n in names]
+            for n, w in zip(names, weights.get(layer, {}).values()):
+                g.create_dataset(n, data=w)
+
+
+def dense(name: str, units: int, activation: str = "relu", use_bias: bool = True) -> dict:
+    return {"class_name": "Dense", "config": {"name": name, "units": units, "activation": activation, "use_bias": use_bias}}
+
+
+@pytest.mark.parametrize("listed, suffix", [(False, ":0"), (True, ":0"), (False, "")])
+def test_a_keras_h5_controller_loads_and_matches_a_numpy_forward_pass(tmp_path, rng, listed, suffix):
+    K1, c1 = rng.standard_normal((3, 8)).astype(np.float32), rng.standard_normal(8).astype(np.float32)
+    K2 = rng.standard_normal((8, 6)).astype(np.float32)
+    K3, c3 = rng.standard_normal((6, 2)).astype(np.float32), rng.standard_normal(2).astype(np.float32)
+    layers = [{"class_name": "InputLayer", "config": {"name": "input_1", "batch_input_shape": [None, 3]}},
+              dense("dense", 8), dense("dense_1", 6, "linear", use_bias=False),
+              {"class_name": "Activation", "config": {"name": "activation", "activation": "relu"}},
+              dense("dense_2", 2, "linear")]
+    weights = {"dense": {"kernel": K1, "bias": c1}, "dense_1": {"kernel": K2}, "dense_2": {"kernel": K3, "bias": c3}}
+    write_keras_h5(tmp_path / "c.h5", layers, weights, listed, suffix)
+    c = NNController.load("xi1", tmp_path / "c.h5")
+    x = rng.standard_normal((50, 3))
+    K1, c1, K2, K3, c3 = (a.astype(np.float64) for a in (K1, c1, K2, K3, c3))
+    expected = np.maximum(np.maximum(x @ K1 + c1, 0) @ K2, 0) @ K3 + c3
+    assert (c.in_dim, c.out_dim) == (3, 2)
+    assert np.allclose(c(x), expected, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("spec, match", [
+    (dense("dense", 2, "tanh"), r"Keras layer 'dense' has activation 'tanh'; only relu and linear are supported"),
+    ({"class_name": "Dropout", "config": {"name": "dropout", "rate": 0.5}}, r"Keras layer Dropout \('dropout'\) is not supported"),
+    ({"class_name": "ReLU", "config": {"name": "re_lu", "max_value": 6.0}}, r"Keras ReLU layer 're_lu' with max_value"),
+])
+def test_unsupported_keras_layers_are_refused_with_one_line(tmp_path, rng, spec, match):
+    first = dense("dense_0", 2, "linear")
+    weights = {"dense_0": {"kernel": np.eye(2, dtype=np.float32), "bias": np.zeros(2, np.float32)},
+               "dense": {"kernel": np.eye(2, dtype=np.float32), "bias": np.zeros(2, np.float32)}}
+    write_keras_h5(tmp_path / "c.h5", [first, spec], weights)
+    with pytest.raises(ConfigError, match=match) as err:
+        NNController.load("xi1", tmp_path / "c.h5")
+    assert "\n" not in str(err.value)
+
+
+def test_keras_files_without_a_model_or_unreadable_are_refused(tmp_path):
+    import h5py
+
+    with h5py.File(tmp_path / "weights.h5", "w") as f:  # model.save_weights: no model_config
+        f.attrs["layer_names"] = [b"dense"]
+    with pytest.raises(ConfigError, match="weights-only file"):
+        NNController.load("xi1", tmp_path / "weights.h5")
+    (tmp_path / "junk.h5").write_bytes(b"not hdf5")
+    with pytest.raises(ConfigError, match="cannot read HDF5 file"):
+        NNController.load("xi1", tmp_path / "junk.h5")

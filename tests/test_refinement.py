@@ -5,6 +5,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from nnltl.automaton import PrunedDFA
+from nnltl.controllers import NNController
 from nnltl.counterexample import SubtaskSimulator
 from nnltl.edge_rule import EdgeRule
 from nnltl.problem import Problem
@@ -49,9 +50,8 @@ def verifier(backend: ReachBackend, velocity=(1.0, 1.0)) -> tuple[EdgeVerifier, 
     lab = make_labeller(REGIONS, {"lo": [-1, -1], "hi": [6, 6]}, [0, 1], 2)
     dfa = MonaDFABuilder().build("F l2 & (!l2 U l1)", lab.names)
     pruned = PrunedDFA(dfa, lab.feasible)
-    controller = affine_controller(np.zeros((2, 2)), np.zeros(2))
-    with_bias = controller.module[2].bias
-    with_bias.data[:] = with_bias.data.new_tensor(velocity)
+    (W1, b1, _), (W2, _, _) = affine_controller(np.zeros((2, 2)), np.zeros(2)).affine_layers()
+    controller = NNController("xi1", [(W1, b1, True), (W2, np.asarray(velocity, float), False)])
     problem = Problem(single_integrator(2, 1.0, 3.0), {"xi1": controller}, lab, X0, "F l2 & (!l2 U l1)", {})
     simulator = SubtaskSimulator(problem, dfa, 500, np.random.default_rng(0), EdgeRule.SETTLE)
     q0 = dfa.initial

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-import torch
 
 from nnltl.controllers import NNController
 from nnltl.reach import ReachFailure
@@ -34,10 +33,9 @@ def planar() -> LinearSystem:
 def poisoned(rng, value: float, layer: int = 2) -> NNController:
     """A 2-8-8-2 controller with one weight of Linear layer `layer` (1-based) set to value, built in memory."""
     c = random_controller(rng, 2, 2, hidden=(8, 8))
-    linears = [m for m in c.module if isinstance(m, torch.nn.Linear)]
-    with torch.no_grad():
-        linears[layer - 1].weight[0, 0] = value
-    return c
+    layers = [(W.copy(), b, relu) for W, b, relu in c.affine_layers()]
+    layers[layer - 1][0][0, 0] = value
+    return NNController(c.name, layers)
 
 
 @pytest.mark.parametrize("name", BACKENDS)
