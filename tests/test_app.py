@@ -4,19 +4,14 @@ import json
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
 from nnltl.app import CONF_DIR, execute
+from nnltl.paths import PROJECT_ROOT
+from tests.helpers import cfg_for
 
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
-
-
-def cfg_for(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
 
 
 @pytest.mark.parametrize("name", EXPERIMENTS)
@@ -68,6 +63,9 @@ def test_unreachable_goal_is_not_verified_with_a_reason(tmp_path):
         ("horizon_cap=0", "horizon_cap must be an integer >= 1 and <= 10000, got 0"),
         ("progress_s=-1", "progress_s must be a number >= 0"),
         ("validation.samples=2.5", "validation.samples must be an integer >= 0"),
+        ("verify.keep_sets=0", "verify.keep_sets must be an integer >= 1"),
+        ("verify.fixed_point.every=-2", "verify.fixed_point.every must be an integer >= 0"),
+        ("verify.fixed_point.floor=0", "verify.fixed_point needs every >= 0, margin >= 0 and floor > 0"),
     ],
 )
 def test_bad_input_is_a_one_line_error(tmp_path, override, message):
@@ -78,10 +76,9 @@ def test_bad_input_is_a_one_line_error(tmp_path, override, message):
 
 
 def test_command_line_exit_code_and_message(tmp_path):
-    root = Path(__file__).resolve().parents[1]
     proc = subprocess.run(
         [sys.executable, "-m", "nnltl", "+experiment=paper_example", "spec.formula=F l9", "tracking=none", f"hydra.run.dir={tmp_path}"],
-        capture_output=True, text=True, cwd=root, env={**os.environ, "HYDRA_FULL_ERROR": "0"},
+        capture_output=True, text=True, cwd=PROJECT_ROOT, env={**os.environ, "HYDRA_FULL_ERROR": "0"},
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1] == "error: formula atom(s) l9 name no region (regions: l1, l2)"
@@ -89,11 +86,10 @@ def test_command_line_exit_code_and_message(tmp_path):
 
 
 def test_an_internal_error_is_exit_code_4_with_the_traceback_in_result_json(tmp_path):
-    root = Path(__file__).resolve().parents[1]
     proc = subprocess.run(
         [sys.executable, "-m", "nnltl", "+experiment=paper_example", "reach=interval", "cache.enabled=false",
-         "reach._target_=tests.test_sweep.CrashingReach", "tracking=none", "plots.enabled=false", f"hydra.run.dir={tmp_path}"],
-        capture_output=True, text=True, cwd=root,
+         "reach._target_=tests.helpers.CrashingReach", "tracking=none", "plots.enabled=false", f"hydra.run.dir={tmp_path}"],
+        capture_output=True, text=True, cwd=PROJECT_ROOT,
     )
     assert proc.returncode == 4
     assert proc.stderr.strip().splitlines()[-1] == "error: internal error: ZeroDivisionError: a bug in a backend"

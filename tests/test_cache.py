@@ -8,7 +8,7 @@ import numpy as np
 from nnltl.cache import CachedReach
 from nnltl.sets import Box
 from nnltl_plugins.reach.interval import IntervalReach
-from tests.conftest import random_controller, random_system
+from tests.helpers import random_controller, random_system
 
 
 def take(iterator, n):
@@ -34,6 +34,15 @@ def test_hits_return_the_sets_of_a_recomputation():
     fresh = take(IntervalReach().reach(system, ctrl, x0), 6)
     assert same(again, fresh) and same(first, fresh[:4])
     assert cache.stats["hits"] == 1 and cache.stats["misses"] == 1
+
+
+def test_a_long_computation_caches_only_its_first_max_sets_steps():
+    system, ctrl, x0 = problem()
+    cache = CachedReach(IntervalReach(), max_sets=3)
+    first = take(cache.reach(system, ctrl, x0), 8)
+    (stored,) = cache.memory.values()
+    again = take(cache.reach(system, ctrl, x0), 8)  # 3 from the cache, 5 recomputed
+    assert len(stored) == 3 and same(again, first) and same(first, take(IntervalReach().reach(system, ctrl, x0), 8))
 
 
 def test_key_separates_settings_controllers_and_sets():

@@ -5,14 +5,13 @@ import os
 import shlex
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
 from nnltl.app import CONF_DIR, cli, execute, report
+from nnltl.paths import PROJECT_ROOT
+from tests.helpers import cfg_for
 
-ROOT = Path(__file__).resolve().parents[1]
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))
 FAST = ["tracking=none", "plots.enabled=false", "reach=interval", "validation.samples=200", "counterexample.samples=0"]
 
@@ -32,11 +31,6 @@ def one_line(stderr: str) -> str:
     return lines[0]
 
 
-def cfg_for(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=list(overrides))
-
-
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -50,6 +44,9 @@ def cfg_for(*overrides: str):
         (["+experiment=paper_example", "spec.initial_set={type: box, lo: [0,0], hi: [1,1]}"],
          "error: spec.initial_set={type: box, lo: [0,0], hi: [1,1]} merges into the current spec.initial_set, which has no key 'lo'"),
         (["+experiment=paper_example", "horizon_cap"], "error: cannot parse the override 'horizon_cap' (missing EQUAL at '<EOF>')"),
+        (["+experiment=paper_example", "spec.initial_set.center.x=1"],
+         "error: cannot apply the override 'spec.initial_set.center.x=1': invalid literal for int() with base 10: 'x' "
+         "(spec.initial_set.center is a list: index it by position, e.g. spec.initial_set.center.0=..., or give the whole list)"),
     ],
 )
 def test_what_hydra_rejects_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path, args, message):
@@ -92,7 +89,7 @@ def test_a_run_dir_hydra_writes_nothing_into_is_checked_before_the_work(tmp_path
     """No .hydra/ files and no log file: Hydra creates nothing in /proc, the app's own check answers."""
     proc = subprocess.run(
         [sys.executable, "-m", "nnltl", "+experiment=paper_example", *FAST, "hydra.run.dir=/proc", "hydra.output_subdir=null",
-         "hydra/job_logging=none"], capture_output=True, text=True, cwd=ROOT, env={**os.environ, "HYDRA_FULL_ERROR": "0"})
+         "hydra/job_logging=none"], capture_output=True, text=True, cwd=PROJECT_ROOT, env={**os.environ, "HYDRA_FULL_ERROR": "0"})
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     assert one_line(proc.stderr).startswith("error: cannot write the run directory /proc (")
     assert proc.stdout == ""  # the work never started

@@ -6,7 +6,7 @@ import torch
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
-from tests.conftest import random_controller
+from tests.helpers import random_controller
 
 BENCH = Path(__file__).resolve().parents[1] / "experiments" / "paper_example" / "xi1.onnx"
 

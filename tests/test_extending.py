@@ -8,7 +8,7 @@ from omegaconf import open_dict
 
 from nnltl.app import CONF_DIR, execute
 from nnltl.paths import PROJECT_ROOT
-from tests.conftest import random_controller, random_system
+from tests.helpers import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))
 from input_box_reach import InputBoxReach  # noqa: E402

@@ -5,7 +5,7 @@ import numpy as np
 from nnltl.cache import CachedReach
 from nnltl.reach import ReachBackend
 from nnltl.sets import Box
-from tests.conftest import random_controller, random_system
+from tests.helpers import random_controller, random_system
 
 
 class Inflating(ReachBackend):

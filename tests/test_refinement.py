@@ -17,7 +17,7 @@ from nnltl.verdict import Outcome
 from nnltl.verify import EdgeVerifier
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.reach.lp import LPReach
-from tests.conftest import affine_controller
+from tests.helpers import affine_controller
 
 REGIONS = {"l1": {"lo": [4, 4], "hi": [5, 5]}, "l2": {"lo": [0, 4], "hi": [1, 5]}}
 X0 = Box([0.1, 0.1], [0.3, 0.3])

@@ -9,12 +9,13 @@ from omegaconf import OmegaConf
 from nnltl.errors import ConfigError
 from nnltl.event_validation import validate_event, validate_strategy
 from nnltl.export import export
+from nnltl.paths import PROJECT_ROOT
 from nnltl.runtime import Status, Supervisor
 from nnltl.sets import Box
 from nnltl.tube import Tube
 from nnltl_plugins.composition.event import EventTriggered
 from nnltl_plugins.reach.lp import LPReach
-from tests.plugins.composition.test_event import GATE_REGIONS, gate_problem
+from tests.helpers import GATE_REGIONS, gate_problem
 
 
 @pytest.fixture(scope="module")
@@ -118,5 +119,5 @@ def test_export_command_line_reports_bad_input_in_one_line(tmp_path):
     import sys
 
     proc = subprocess.run([sys.executable, "-m", "nnltl.export", str(tmp_path), str(tmp_path / "out")],
-                          capture_output=True, text=True, cwd=str(__import__("pathlib").Path(__file__).parents[1]))
+                          capture_output=True, text=True, cwd=PROJECT_ROOT)
     assert proc.returncode == 2 and proc.stderr.startswith("error: ") and len(proc.stderr.splitlines()) == 1

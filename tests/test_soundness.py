@@ -18,7 +18,7 @@ from nnltl.verify import EdgeVerifier
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.search.dfs import ReachDFS
-from tests.conftest import affine_controller
+from tests.helpers import affine_controller
 
 FORMULAS = ["F l1", "F l1 & (!l3 U l1)", "F (l1 & F l2)", "F l1 & F l2 & (!l3 U l1) & (!l3 U l2)",
             "F l2 & (!l2 U l1)", "F (l1 | l2) & (!l3 U (l1 | l2))"]

@@ -11,8 +11,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from nnltl.app import CONF_DIR
+from nnltl.paths import PROJECT_ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 # 4 jobs of the paper example: two X0 centres x two horizon caps (only centre 0 with cap 20 verifies).
 SWEEP = ["+experiment=paper_example", "spec.initial_set.center=[0,0],[0.4,0.2]", "horizon_cap=2,20",
          "plots.enabled=false", "validation.samples=200", "counterexample.samples=0"]
@@ -20,7 +20,7 @@ SWEEP = ["+experiment=paper_example", "spec.initial_set.center=[0,0],[0.4,0.2]",
 
 def multirun(sweep_dir: Path, *overrides: str) -> subprocess.CompletedProcess:
     proc = subprocess.run([sys.executable, "-m", "nnltl", "-m", *SWEEP, *overrides, f"hydra.sweep.dir={sweep_dir}"],
-                          capture_output=True, text=True, cwd=ROOT, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+                          capture_output=True, text=True, cwd=PROJECT_ROOT, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
     assert proc.returncode == 0, proc.stderr
     assert "Callback SweepCallback" not in proc.stderr, proc.stderr   # Hydra turns callback errors into warnings
     return proc
@@ -92,17 +92,6 @@ def test_ready_sweep_configs_compose_with_case1(name):
     assert len(center) == 6 and list(center[3:]) == [0.0, 0.0, 0.0]
 
 
-from nnltl_plugins.reach.interval import IntervalReach  # noqa: E402
-
-
-class CrashingReach(IntervalReach):
-    """A backend with a bug: its reach raises."""
-
-    def reach(self, system, controller, initial_set, t0=0):
-        raise ZeroDivisionError("a bug in a backend")
-        yield  # a generator, like every backend
-
-
 @pytest.mark.slow
 def test_failing_jobs_are_failed_runs_and_the_sweep_goes_on(tmp_path):
     """4 jobs: a good one, bad input (unknown atom), a crashing backend, and both; all in the summary."""
@@ -113,9 +102,9 @@ def test_failing_jobs_are_failed_runs_and_the_sweep_goes_on(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "nnltl", "-m", "+experiment=paper_example", "plots.enabled=false", "validation.samples=200",
          "counterexample.samples=0", "reach=interval", "cache.enabled=false",
-         "reach._target_=nnltl_plugins.reach.interval.IntervalReach,tests.test_sweep.CrashingReach",
+         "reach._target_=nnltl_plugins.reach.interval.IntervalReach,tests.helpers.CrashingReach",
          "spec.formula='F l2 & (!l2 U l1)','F l9'", f"tracking.uri={uri}", f"hydra.sweep.dir={sweep}"],
-        capture_output=True, text=True, cwd=ROOT)
+        capture_output=True, text=True, cwd=PROJECT_ROOT)
     assert proc.returncode == 0, proc.stderr
     results = job_results(sweep)
     assert sorted(results) == ["0", "1", "2", "3"]
@@ -148,7 +137,7 @@ def test_a_submitit_sweep_runs_its_jobs_with_the_local_executor(tmp_path):
         [sys.executable, "-m", "nnltl", "-m", "+experiment=paper_example", "horizon_cap=2,20", "plots.enabled=false",
          "validation.samples=200", "counterexample.samples=0", "hydra/launcher=submitit_local", "hydra.launcher.timeout_min=5",
          f"tracking.uri={uri}", f"hydra.sweep.dir={sweep}"],
-        capture_output=True, text=True, cwd=ROOT)
+        capture_output=True, text=True, cwd=PROJECT_ROOT)
     assert proc.returncode == 0, proc.stderr
     assert sorted(r["verdict"] for r in job_results(sweep).values()) == ["not_verified", "verified"]
     assert (sweep / "summary.md").exists() and list(sweep.glob(".submitit/*"))  # submitit's job folders
@@ -177,7 +166,7 @@ callback.on_multirun_start(cfg)
 print("parent", callback.tracker.run_id, flush=True)
 raise KeyboardInterrupt
 """
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=PROJECT_ROOT)
     assert proc.returncode != 0 and "KeyboardInterrupt" in proc.stderr
     run_id = proc.stdout.split("parent ")[1].split()[0]
     assert MlflowClient(uri).get_run(run_id).info.status == "KILLED"

@@ -11,7 +11,7 @@ from nnltl.tube import (NeedsMode, TubeFailure, TubeVerifier, box_reduce, good_p
                         verify_mode)
 from nnltl.verdict import Outcome
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
-from tests.conftest import affine_controller
+from tests.helpers import affine_controller
 
 REGIONS = {"l1": {"lo": [2.0, 0.0], "hi": [3.0, 1.0]}, "l2": {"lo": [5.0, 0.0], "hi": [6.0, 1.0]},
            "l3": {"lo": [2.0, 2.0], "hi": [3.0, 3.0]}}

@@ -15,7 +15,7 @@ from nnltl.systems import single_integrator
 from nnltl.verdict import Outcome
 from nnltl.verify import EdgeVerifier
 from nnltl_plugins.dfa.mona import MonaDFABuilder
-from tests.conftest import random_controller
+from tests.helpers import random_controller
 
 REGIONS = {"l1": {"lo": [4, 4], "hi": [5, 5]}, "l2": {"lo": [0, 4], "hi": [1, 5]}}
 

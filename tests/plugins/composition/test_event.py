@@ -17,24 +17,7 @@ from nnltl_plugins.composition.event import EventTriggered, candidates
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.search.exhaustive import Exhaustive
-from tests.conftest import affine_controller
-
-GATE_REGIONS = {"gate": {"lo": [3.0, -1.0], "hi": [3.55, 5.0]},  # a wall-wide strip, thinner than X0 is wide
-                "l1": {"lo": [0.0, 3.5], "hi": [1.0, 4.5]},
-                "l2": {"lo": [5.0, 3.0], "hi": [6.0, 4.0]}}
-GATE_FORMULA = "F(gate & F l2)"
-
-
-def gate_problem(controller_of=None):
-    """Planar point, steps of at most 0.2 per axis; xi1 only climbs to l1's height (it keeps the set's width), xi2
-    flies to l2 straight through the gate. The gate is thinner than the set is wide, so no set is ever inside it."""
-    lab = make_labeller(GATE_REGIONS, {"lo": [-1, -1], "hi": [7, 5]}, [0, 1], 2)
-    system = single_integrator(2, 0.5, 0.4)
-    ctrls = {"xi1": affine_controller(np.diag([0.0, 1.0]), [0.5, 4.0], name="xi1"),
-             "xi2": affine_controller(np.eye(2), [5.5, 3.5], name="xi2")}
-    problem = Problem(system, ctrls, lab, Box([0.0, 1.5], [0.6, 2.5]), GATE_FORMULA, dict(controller_of or {}))
-    dfa = build_dfa(ProgressionDFABuilder(), GATE_FORMULA, lab.names, lab.label_alphabet)
-    return problem, dfa, PrunedDFA(dfa, lab.feasible)
+from tests.helpers import affine_controller, gate_problem
 
 
 def test_gate_is_verified_event_triggered_after_backtracking_and_validates():

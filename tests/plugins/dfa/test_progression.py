@@ -200,7 +200,7 @@ def test_words_over_a_random_alphabet_match_mona(rng):
 
 def run_app(tmp_path, experiment: str, dfa: str, *overrides: str) -> tuple[int, dict]:
     from nnltl.app import execute
-    from tests.test_app import cfg_for
+    from tests.helpers import cfg_for
 
     out = tmp_path / f"{experiment}-{dfa}-{len(overrides)}"
     out.mkdir()

@@ -3,7 +3,7 @@ import pytest
 
 from nnltl.sets import Box, Ellipsoid
 from nnltl_plugins.reach.interval import IntervalReach, interval_network
-from tests.conftest import random_controller, random_system
+from tests.helpers import random_controller, random_system
 
 
 @pytest.mark.parametrize("seed", range(12))

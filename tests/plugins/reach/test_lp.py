@@ -12,7 +12,7 @@ from nnltl.systems import LinearSystem
 from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import controller_bounds
 from nnltl_plugins.reach.lp import LPReach
-from tests.conftest import random_controller, random_system
+from tests.helpers import random_controller, random_system
 
 SETTINGS = [
     {"partition": "none"},

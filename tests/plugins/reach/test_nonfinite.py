@@ -13,7 +13,7 @@ from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, step
-from tests.conftest import random_controller
+from tests.helpers import random_controller
 
 BACKENDS = {
     "interval": IntervalReach,

@@ -2,7 +2,6 @@
 
 import json
 from itertools import islice
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -10,6 +9,7 @@ import torch
 
 from nnltl.controllers import NNController, relu_mlp
 from nnltl.errors import ConfigError
+from nnltl.paths import PROJECT_ROOT
 from nnltl.reach import ReachFailure
 from nnltl.sets import Box, Ellipsoid, Polytope
 from nnltl.systems import LinearSystem
@@ -17,9 +17,8 @@ from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
-from tests.conftest import random_controller, random_system
+from tests.helpers import random_controller, random_system
 
-ROOT = Path(__file__).resolve().parents[3]
 
 
 def true_z(net: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.ndarray:
@@ -57,7 +56,7 @@ def random_input_set(rng, n, kind):
 
 
 def paper_example_controller(name: str) -> NNController:
-    return NNController.load(name, ROOT / f"experiments/paper_example/{name}.onnx")
+    return NNController.load(name, PROJECT_ROOT / f"experiments/paper_example/{name}.onnx")
 
 
 # ---- lifted coordinates and QCs ------------------------------------------------------------------
@@ -262,9 +261,9 @@ def test_saturated_controller_gives_the_exact_translation():
 def test_double_integrator_is_as_tight_as_published_reach_sdp():
     """The benchmark's box-output sets score at most Reach-SDP's 154 (reference box) at t = 5."""
     system = LinearSystem.create([[1, 1], [0, 1]], [[0.5], [1]], [-1], [1])
-    controller = NNController.load("di", ROOT / "experiments/benchmarks/double_integrator/controller.onnx")
+    controller = NNController.load("di", PROJECT_ROOT / "experiments/benchmarks/double_integrator/controller.onnx")
     sets = list(islice(SDPReach().reach(system, controller, Box([2.5, -0.25], [3.0, 0.25])), 5))
-    ref = json.loads((ROOT / "experiments/benchmarks/double_integrator/sampled_ranges.json").read_text())["steps"][4]
+    ref = json.loads((PROJECT_ROOT / "experiments/benchmarks/double_integrator/sampled_ranges.json").read_text())["steps"][4]
     area = np.prod(np.subtract(ref["hi"], ref["lo"]))
     assert (np.prod(sets[-1].hi - sets[-1].lo) - area) / area <= 154
 
@@ -313,10 +312,10 @@ def test_yaml_instantiates_the_backend():
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    backend = instantiate(OmegaConf.load(ROOT / "conf/reach/sdp.yaml"))
+    backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"))
     assert isinstance(backend, SDPReach) and backend.settings()["solver"] == "CLARABEL"
     assert "static_regularization_constant" in backend.solver_options  # options keyed by solver
-    scs = instantiate(OmegaConf.load(ROOT / "conf/reach/sdp.yaml"), solver="SCS")
+    scs = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), solver="SCS")
     assert scs.solver_options == {}
 
 
@@ -333,7 +332,7 @@ def test_an_almost_always_active_relu_is_flipped():
     from nnltl.systems import single_integrator
 
     system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
-    backend = instantiate(OmegaConf.load(ROOT / "conf/reach/sdp.yaml"))
+    backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"))
     x0set = list(islice(backend.reach(system, paper_example_controller("xi1"), Ellipsoid([0, 0], 0.04 * np.eye(2))), 3))[-1]
     sets = list(islice(backend.reach(system, controller, x0set, t0=3), 2))
     traj = system.simulate(controller, x0set.sample(2000, np.random.default_rng(0)), 2, t0=3)

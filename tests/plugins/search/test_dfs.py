@@ -8,7 +8,7 @@ from nnltl.systems import single_integrator
 from nnltl.verify import EdgeVerifier
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.search.dfs import ReachDFS
-from tests.conftest import random_controller
+from tests.helpers import random_controller
 
 REGIONS = {f"l{k}": {"lo": [2 * k, 0], "hi": [2 * k + 1, 1]} for k in (1, 2, 3)}
 

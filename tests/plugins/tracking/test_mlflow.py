@@ -7,16 +7,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-
-from nnltl.app import CONF_DIR, execute
-
-ROOT = Path(__file__).resolve().parents[3]
-
-
-def cfg_for(*overrides: str):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=["+experiment=paper_example", "validation.samples=200", *overrides])
+from nnltl.app import execute
+from nnltl.paths import PROJECT_ROOT
+from tests.helpers import paper_example_cfg
 
 
 def test_a_run_logs_params_metrics_tags_and_artifacts(tmp_path):
@@ -25,7 +18,7 @@ def test_a_run_logs_params_metrics_tags_and_artifacts(tmp_path):
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    cfg = cfg_for("tracking=mlflow", f"tracking.uri={uri}", "plots.max_edges=1", "plots.trajectories=2")
+    cfg = paper_example_cfg("tracking=mlflow", f"tracking.uri={uri}", "plots.max_edges=1", "plots.trajectories=2")
     code, summary = execute(cfg, run_dir)
     assert code == 0 and summary["verdict"] == "verified"
 
@@ -42,7 +35,7 @@ def test_a_run_logs_params_metrics_tags_and_artifacts(tmp_path):
     assert metrics["seconds_total"] == summary["timings"]["total"] and "seconds_search" in metrics
     assert tags["experiment"] == "paper_example" and tags["backend.reach"] == cfg.reach._target_
     assert tags["backend.dfa"].endswith("MonaDFABuilder") and tags["backend.search"].endswith("ReachDFS")
-    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
+    head = subprocess.run(["git", "-C", str(PROJECT_ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
     assert tags["git_commit"] == head and "mlflow.parentRunId" not in tags
     artifacts = {a.path for a in client.list_artifacts(run.info.run_id)}
     assert {"result.json", "dfa.json", "plots"} <= artifacts
@@ -57,9 +50,10 @@ def test_a_run_with_a_parent_id_is_nested_and_a_failure_is_logged_failed(tmp_pat
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     client = MlflowClient(uri)
-    parent = client.create_run(client.create_experiment("parent"), run_name="p").info.run_id
-    cfg = cfg_for("tracking=mlflow", f"tracking.uri={uri}", f"tracking.parent_run_id={parent}",
-                  "tracking.experiment=parent", "plots.enabled=false", "spec.formula='F l9'")
+    experiment = client.create_experiment("parent", artifact_location=(tmp_path / "mlartifacts").as_uri())  # not ./mlruns
+    parent = client.create_run(experiment, run_name="p").info.run_id
+    cfg = paper_example_cfg("tracking=mlflow", f"tracking.uri={uri}", f"tracking.parent_run_id={parent}",
+                            "tracking.experiment=parent", "plots.enabled=false", "spec.formula='F l9'")
     code, summary = execute(cfg, tmp_path)
     assert code == 2
     (child,) = [r for r in client.search_runs([client.get_experiment_by_name("parent").experiment_id]) if r.info.run_id != parent]
@@ -68,7 +62,7 @@ def test_a_run_with_a_parent_id_is_nested_and_a_failure_is_logged_failed(tmp_pat
 
 
 def test_an_unreachable_tracking_server_is_one_warning_and_the_run_goes_on(tmp_path, caplog):
-    cfg = cfg_for("tracking=mlflow", "tracking.uri=http://127.0.0.1:9", "tracking.http_timeout=2", "plots.enabled=false")
+    cfg = paper_example_cfg("tracking=mlflow", "tracking.uri=http://127.0.0.1:9", "tracking.http_timeout=2", "plots.enabled=false")
     environment = dict(os.environ)
     with caplog.at_level(logging.WARNING, logger="nnltl.tracking"):
         code, summary = execute(cfg, tmp_path)
@@ -90,7 +84,7 @@ def test_a_run_without_tracking_never_imports_mlflow(tmp_path):
         "assert 'nnltl_plugins.tracking.sweep_callback' in sys.modules\n"
         "print('MLFLOW_IMPORTED' if any(m == 'mlflow' or m.startswith('mlflow.') for m in sys.modules) else 'CLEAN')\n"
     )
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=ROOT,
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=PROJECT_ROOT,
                           env={**os.environ, "HYDRA_FULL_ERROR": "1"})
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip().splitlines()[-1] == "CLEAN"

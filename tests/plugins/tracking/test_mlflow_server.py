@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from nnltl.app import execute
-from tests.plugins.tracking.test_mlflow import cfg_for
+from tests.helpers import paper_example_cfg
 
 
 def free_port() -> int:
@@ -56,8 +56,8 @@ def test_a_tracking_server_receives_the_run(mlflow_server, tmp_path):
 
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    code, summary = execute(cfg_for("tracking=mlflow", f"tracking.uri={mlflow_server}", "plots.max_edges=1",
-                                    "plots.trajectories=2"), run_dir)
+    code, summary = execute(paper_example_cfg("tracking=mlflow", f"tracking.uri={mlflow_server}", "plots.max_edges=1",
+                                              "plots.trajectories=2"), run_dir)
     assert code == 0 and summary["verdict"] == "verified"
     client = MlflowClient(mlflow_server)
     (run,) = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])

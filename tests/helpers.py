@@ -1,0 +1,100 @@
+"""Helpers shared by test modules (imported as `tests.helpers`; fixtures live in conftest.py).
+
+Random and affine ReLU controllers, random linear systems, the composed run config, the
+event-triggered gate example, and a reach backend with a bug (a `_target_` for subprocess runs).
+"""
+
+from __future__ import annotations
+
+from typing import Mapping
+
+import numpy as np
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import DictConfig
+
+from nnltl.automaton import DFA, PrunedDFA, build_dfa
+from nnltl.controllers import NNController, relu_mlp
+from nnltl.paths import CONF_DIR
+from nnltl.problem import Problem
+from nnltl.regions import make_labeller
+from nnltl.sets import Box
+from nnltl.systems import LinearSystem, single_integrator
+from nnltl_plugins.dfa.progression import ProgressionDFABuilder
+from nnltl_plugins.reach.interval import IntervalReach
+
+
+def random_controller(rng: np.random.Generator, n: int, m: int, hidden=(8, 8), name: str = "xi1", scale: float = 1.0) -> NNController:
+    torch.manual_seed(int(rng.integers(1 << 31)))
+    module = relu_mlp([n, *hidden, m])
+    with torch.no_grad():
+        for p in module.parameters():
+            p.mul_(scale)
+    return NNController(name, module)
+
+
+def random_system(rng: np.random.Generator, n: int, m: int) -> LinearSystem:
+    A = np.eye(n) + 0.2 * rng.standard_normal((n, n))
+    B = 0.5 * rng.standard_normal((n, m))
+    c = 0.1 * rng.standard_normal(n)
+    u_max = rng.uniform(0.5, 2.0, size=m)
+    return LinearSystem.create(A, B, -u_max, u_max, c)
+
+
+def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: float = 0.0,
+                      rng: np.random.Generator | None = None, hidden: int = 0) -> NNController:
+    """u = K (c - x) as an exact ReLU network (relu(z) - relu(-z)), plus `hidden` random ReLU neurons
+    whose outputs are added with weight `noise` (a goal-directed but nonlinear controller)."""
+    K, c = np.atleast_2d(np.asarray(K, float)), np.asarray(c, float)
+    m, n = K.shape
+    extra_in = rng.standard_normal((hidden, n)) if hidden else np.zeros((0, n))
+    extra_b = rng.standard_normal(hidden) if hidden else np.zeros(0)
+    extra_out = noise * rng.standard_normal((m, hidden)) if hidden else np.zeros((m, 0))
+    W1 = np.vstack([-K, K, extra_in])
+    b1 = np.concatenate([K @ c, -(K @ c), extra_b])
+    W2 = np.hstack([np.eye(m), -np.eye(m), extra_out])
+    module = torch.nn.Sequential(torch.nn.Linear(n, len(b1)), torch.nn.ReLU(), torch.nn.Linear(len(b1), m))
+    with torch.no_grad():
+        module[0].weight.copy_(torch.tensor(W1))
+        module[0].bias.copy_(torch.tensor(b1))
+        module[2].weight.copy_(torch.tensor(W2))
+        module[2].bias.zero_()
+    return NNController(name, module)
+
+
+def cfg_for(*overrides: str) -> DictConfig:
+    """conf/config.yaml composed with these command-line overrides, as `python -m nnltl` would."""
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=list(overrides))
+
+
+def paper_example_cfg(*overrides: str) -> DictConfig:
+    """The paper example with a 200-sample validation, plus these overrides (the tracking tests' run)."""
+    return cfg_for("+experiment=paper_example", "validation.samples=200", *overrides)
+
+
+GATE_REGIONS = {"gate": {"lo": [3.0, -1.0], "hi": [3.55, 5.0]},  # a wall-wide strip, thinner than X0 is wide
+                "l1": {"lo": [0.0, 3.5], "hi": [1.0, 4.5]},
+                "l2": {"lo": [5.0, 3.0], "hi": [6.0, 4.0]}}
+GATE_FORMULA = "F(gate & F l2)"
+
+
+def gate_problem(controller_of: Mapping[str, str] | None = None) -> tuple[Problem, DFA, PrunedDFA]:
+    """Planar point, steps of at most 0.2 per axis; xi1 only climbs to l1's height (it keeps the set's width), xi2
+    flies to l2 straight through the gate. The gate is thinner than the set is wide, so no set is ever inside it."""
+    lab = make_labeller(GATE_REGIONS, {"lo": [-1, -1], "hi": [7, 5]}, [0, 1], 2)
+    system = single_integrator(2, 0.5, 0.4)
+    ctrls = {"xi1": affine_controller(np.diag([0.0, 1.0]), [0.5, 4.0], name="xi1"),
+             "xi2": affine_controller(np.eye(2), [5.5, 3.5], name="xi2")}
+    problem = Problem(system, ctrls, lab, Box([0.0, 1.5], [0.6, 2.5]), GATE_FORMULA, dict(controller_of or {}))
+    dfa = build_dfa(ProgressionDFABuilder(), GATE_FORMULA, lab.names, lab.label_alphabet)
+    return problem, dfa, PrunedDFA(dfa, lab.feasible)
+
+
+
+class CrashingReach(IntervalReach):
+    """A backend with a bug: its reach raises (`reach._target_=tests.helpers.CrashingReach`)."""
+
+    def reach(self, system, controller, initial_set, t0=0):
+        raise ZeroDivisionError("a bug in a backend")
+        yield  # a generator, like every backend
