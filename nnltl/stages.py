@@ -31,11 +31,26 @@ def instantiate_stage(node: Any, what: str, **kwargs: Any) -> Any:
         raise ConfigError(f"cannot build the {what} stage: {message}") from None
 
 
+def user_config_dirs() -> list[Path]:
+    """The folders added to Hydra's config search path (`--config-dir`, `hydra.searchpath` file:// entries), in
+    search order; none outside a Hydra run."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if not HydraConfig.initialized():
+        return []
+    sources = HydraConfig.get().runtime.config_sources
+    return [Path(s.path).expanduser() for s in sources if s.schema == "file" and s.provider != "main"]
+
+
 def resolve_path(path: str) -> Path:
-    """A relative path is read from the working directory if it exists there, else from the project root."""
+    """A relative path is read from the working directory if it exists there, else from the first folder added
+    with `--config-dir` / `hydra.searchpath` that holds it, else from the project root."""
     p = Path(path).expanduser()
     if p.is_absolute() or p.exists():
         return p
+    for folder in user_config_dirs():
+        if (folder / p).exists():
+            return folder / p
     return PROJECT_ROOT / p
 
 

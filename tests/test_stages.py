@@ -1,0 +1,80 @@
+"""docs/own_problem.md's worked example, run from a folder outside the project: its files are the doc's own blocks."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from nnltl.paths import PROJECT_ROOT
+from nnltl.stages import resolve_path
+
+DOC = PROJECT_ROOT / "docs" / "own_problem.md"
+FAST = ["tracking=none", "plots.enabled=false", "validation.samples=200", "counterexample.samples=100"]
+
+
+def doc_files() -> dict[str, str]:
+    """Every `path`: block of the doc, as {relative path: text}."""
+    blocks = re.findall(r"^`([\w./-]+\.(?:yaml|py))`:\n\n```(?:yaml|python)\n(.*?)^```", DOC.read_text(), re.S | re.M)
+    return dict(blocks)
+
+
+def run(cwd: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict]:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    proc = subprocess.run([sys.executable, "-m", "nnltl", *args, *FAST, "hydra.run.dir=run"], cwd=cwd,
+                          capture_output=True, text=True, env=env)
+    result = cwd / "run" / "result.json"
+    return proc, json.loads(result.read_text()) if result.exists() else {}
+
+
+def make_project(tmp_path: Path) -> Path:
+    """my_project/ with the doc's files and the two example networks in my_conf/nets/."""
+    files = doc_files()
+    assert {"my_conf/experiment/reach_avoid.yaml", "my_conf/system/planar_point.yaml", "my_systems.py"} <= set(files)
+    project = tmp_path / "my_project"
+    for name, text in files.items():
+        (project / name).parent.mkdir(parents=True, exist_ok=True)
+        (project / name).write_text(text)
+    (project / "my_conf" / "nets").mkdir()
+    for src, dst in (("xi1", "to_l1"), ("xi2", "to_l2")):
+        shutil.copy(PROJECT_ROOT / "experiments" / "paper_example" / f"{src}.onnx", project / "my_conf" / "nets" / f"{dst}.onnx")
+    return project
+
+
+def test_the_doc_example_runs_with_its_networks_found_in_the_config_folder(tmp_path):
+    project = make_project(tmp_path)  # the working directory has no nets/: they are read from my_conf/nets/
+    proc, result = run(project, "--config-dir", "my_conf", "+experiment=reach_avoid")
+    assert proc.returncode == 0, proc.stderr
+    assert result["name"] == "reach_avoid" and result["verdict"] == "verified"
+
+
+@pytest.mark.slow
+def test_the_working_directory_comes_first_and_holds_the_users_code(tmp_path):
+    project = make_project(tmp_path)
+    (project / "local").mkdir()
+    shutil.copy(project / "my_conf" / "nets" / "to_l2.onnx", project / "local" / "mine.onnx")
+    (project / "my_conf" / "local").mkdir()
+    (project / "my_conf" / "local" / "mine.onnx").write_bytes(b"not onnx")  # would fail if read before the working directory
+    proc, result = run(project, "--config-dir", str(project / "my_conf"), "+experiment=reach_avoid",
+                       "system=planar_point_code", "controllers.xi2=local/mine.onnx")
+    assert proc.returncode == 0, proc.stderr
+    assert result["verdict"] == "verified"
+
+
+def test_a_missing_network_is_one_line_naming_the_last_place_tried(tmp_path):
+    (tmp_path / "my_conf" / "experiment").mkdir(parents=True)
+    (tmp_path / "my_conf" / "experiment" / "x.yaml").write_text("# @package _global_\nname: x\n")
+    proc, _ = run(tmp_path, "--config-dir", "my_conf", "+experiment=x", "controllers.xi1=nets/none.onnx")
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == [f"error: controller xi1: file not found: {PROJECT_ROOT / 'nets' / 'none.onnx'}"]
+
+
+def test_outside_hydra_relative_paths_are_the_working_directory_then_the_project(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "here.onnx").write_bytes(b"")
+    assert resolve_path("here.onnx") == Path("here.onnx")
+    assert resolve_path("experiments/paper_example/xi1.onnx") == PROJECT_ROOT / "experiments" / "paper_example" / "xi1.onnx"
