@@ -117,3 +117,27 @@ def run_command(main: Callable[[], None]) -> None:
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"error: {config_error_line(exc)}", file=sys.stderr)
         sys.exit(2)
+    except (ValueError, TypeError, KeyError) as exc:
+        line = failed_override(exc)
+        if line is None:
+            raise
+        print(f"error: {line}", file=sys.stderr)
+        sys.exit(2)
+
+
+def failed_override(exc: BaseException) -> str | None:
+    """The one-line message for an error Hydra raised while applying a command-line override to the
+    composed config (OmegaConf lets some through as plain ValueError/TypeError/KeyError), else None."""
+    tb = exc.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_name == "_apply_overrides_to_config":
+            override = tb.tb_frame.f_locals.get("override")
+            text = getattr(override, "input_line", None) or str(override)
+            hint = ""
+            if "int()" in str(exc):
+                key = text.partition("=")[0].lstrip("+~")
+                hint = (f" ({key.rpartition('.')[0]} is a list: index it by position, e.g. "
+                        f"{key.rpartition('.')[0]}.0=..., or give the whole list)")
+            return f"cannot apply the override {text!r}: {str(exc).splitlines()[0]}{hint}"
+        tb = tb.tb_next
+    return None

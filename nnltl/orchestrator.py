@@ -73,7 +73,11 @@ def build_problem(cfg: DictConfig) -> Problem:
     labeller = make_labeller(regions, workspace, region_dims, system.n_states)
     if spec.get("initial_set") is None:
         raise SpecError("spec.initial_set is missing")
-    initial_set = make_set(OmegaConf.to_container(spec.initial_set, resolve=True))
+    try:
+        initial_set = make_set(OmegaConf.to_container(spec.initial_set, resolve=True))
+    except SpecError as exc:
+        hint = "; to write a set in another form, replace it whole: '~spec.initial_set' '+spec.initial_set={...}'"
+        raise SpecError(f"spec.initial_set: {exc}" + (hint if "has no key" in str(exc) else "")) from None
     if initial_set.dim != system.n_states:
         raise SpecError(f"spec.initial_set has dimension {initial_set.dim}, the system has {system.n_states} states")
     controller_of = OmegaConf.to_container(spec.controller_of, resolve=True) if spec.get("controller_of") else {}

@@ -44,6 +44,9 @@ def one_line(stderr: str) -> str:
         (["+experiment=paper_example", "spec.initial_set={type: box, lo: [0,0], hi: [1,1]}"],
          "error: spec.initial_set={type: box, lo: [0,0], hi: [1,1]} merges into the current spec.initial_set, which has no key 'lo'"),
         (["+experiment=paper_example", "horizon_cap"], "error: cannot parse the override 'horizon_cap' (missing EQUAL at '<EOF>')"),
+        (["+experiment=paper_example", "spec.initial_set.center.x=1"],
+         "error: cannot apply the override 'spec.initial_set.center.x=1': invalid literal for int() with base 10: 'x' "
+         "(spec.initial_set.center is a list: index it by position, e.g. spec.initial_set.center.0=..., or give the whole list)"),
     ],
 )
 def test_what_hydra_rejects_is_one_line_and_exit_2(monkeypatch, capsys, tmp_path, args, message):

@@ -9,6 +9,15 @@ from typing import Any
 from nnltl.errors import SpecError
 
 
+# The keys of each way to write a set, by type.
+FORMS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "box": (("lo", "hi"), ("center", "radius")),
+    "ellipsoid": (("center", "shape"),),
+    "zonotope": (("center", "generators"),),
+    "polytope": (("H", "h"),),
+}
+
+
 def make_set(spec: Mapping[str, Any]):
     from nnltl.sets.box import Box
     from nnltl.sets.ellipsoid import Ellipsoid
@@ -17,6 +26,10 @@ def make_set(spec: Mapping[str, Any]):
 
     kind = str(spec.get("type", "")).lower()
     keys = set(spec.keys()) - {"type"}
+    for form in FORMS.get(kind, ()):
+        if set(form) <= keys and keys - set(form):
+            raise SpecError(f"set {dict(spec)}: {'an' if kind[0] in 'aeiou' else 'a'} {kind} given by {'/'.join(form)} has no key(s) "
+                            f"{', '.join(sorted(map(str, keys - set(form))))}")
     try:
         if kind == "box" and {"lo", "hi"} <= keys:
             return Box(list(spec["lo"]), list(spec["hi"]))
