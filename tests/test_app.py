@@ -63,6 +63,11 @@ def test_unreachable_goal_is_not_verified_with_a_reason(tmp_path):
         ("horizon_cap=0", "horizon_cap must be an integer >= 1 and <= 10000, got 0"),
         ("progress_s=-1", "progress_s must be a number >= 0"),
         ("validation.samples=2.5", "validation.samples must be an integer >= 0"),
+        ("verify.keep_sets=0", "verify.keep_sets must be an integer >= 1"),
+        ("++spec.initial_set={type: box, lo: [0,0], hi: [0.1,0.1]}", "a box given by lo/hi has no key(s) center, shape"),
+        ("+spec.initial_set.lo=[0,0]", "an ellipsoid given by center/shape has no key(s) lo"),
+        ("verify.fixed_point.every=-2", "verify.fixed_point.every must be an integer >= 0"),
+        ("verify.fixed_point.floor=0", "verify.fixed_point needs every >= 0, margin >= 0 and floor > 0"),
     ],
 )
 def test_bad_input_is_a_one_line_error(tmp_path, override, message):

@@ -36,6 +36,15 @@ def test_hits_return_the_sets_of_a_recomputation():
     assert cache.stats["hits"] == 1 and cache.stats["misses"] == 1
 
 
+def test_a_long_computation_caches_only_its_first_max_sets_steps():
+    system, ctrl, x0 = problem()
+    cache = CachedReach(IntervalReach(), max_sets=3)
+    first = take(cache.reach(system, ctrl, x0), 8)
+    (stored,) = cache.memory.values()
+    again = take(cache.reach(system, ctrl, x0), 8)  # 3 from the cache, 5 recomputed
+    assert len(stored) == 3 and same(again, first) and same(first, take(IntervalReach().reach(system, ctrl, x0), 8))
+
+
 def test_key_separates_settings_controllers_and_sets():
     system, ctrl, x0 = problem()
     other_ctrl = problem(1)[1]

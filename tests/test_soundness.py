@@ -60,5 +60,5 @@ def test_every_verified_strategy_passes_monte_carlo_validation(task):
     verifier = EdgeVerifier(problem, pruned, LPReach(budget=4, refine_max_budget=16), 40, task["rule"], simulator)
     outcome = ReachDFS(seed=0).search(dfa.step(dfa.initial, first), x0, pruned, verifier)
     assume(outcome.verified and outcome.strategy)  # only verified strategies are checked (most drawn tasks verify)
-    report = validate(system, controllers, lab, dfa, x0, outcome.strategy, 10_000, rng)
+    report = validate(problem, dfa, outcome.strategy, 10_000, rng)
     assert report.clean, (task, report)
