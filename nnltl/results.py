@@ -4,29 +4,50 @@ from __future__ import annotations
 
 import json
 import platform
-import shutil
-import subprocess
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
+from omegaconf import DictConfig, OmegaConf
 
-@lru_cache(maxsize=1)
-def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for pkg in ("nnltl", "numpy", "torch", "hydra-core", "omegaconf", "ltlf2dfa", "cvxpy", "clarabel", "osqp"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            out[pkg] = "not installed"
-    mona = shutil.which("mona")
-    if mona:
-        try:
-            head = subprocess.run([mona, "-v"], capture_output=True, text=True, timeout=5).stdout.strip().splitlines()
-            out["mona"] = head[0] if head else "unknown"
-        except (OSError, subprocess.TimeoutExpired):
-            out["mona"] = "unknown"
+CORE_REQUIRES = ("nnltl", "numpy", "scipy", "highspy", "cvxpy", "clarabel", "torch", "hydra-core", "omegaconf")
+STAGE_GROUPS = ("system", "dfa", "reach", "search", "composition", "tracking")  # config groups that name a _target_
+
+
+@lru_cache(maxsize=None)
+def distribution_version(name: str) -> str:
+    """The installed version of a distribution (a pip package name), or "not installed"."""
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "not installed"
+
+
+def stage_versions(stage: Any) -> dict[str, str]:
+    """What one stage class declares: each distribution in its `requires`, then its `tool_versions()`
+    (external programs, e.g. MONA) when it has one."""
+    out = {name: distribution_version(name) for name in getattr(stage, "requires", ())}
+    tools = getattr(stage, "tool_versions", None)
+    if callable(tools):
+        out.update(tools())
+    return out
+
+
+def versions(cfg: DictConfig | None = None) -> dict[str, str]:
+    """result.json's `versions`: Python, the core's packages, and those the stages of `cfg` declare.
+
+    A stage is the object a group's `_target_` names (STAGE_GROUPS); what it declares is read from
+    the class, so nothing is instantiated here.
+    """
+    out = {"python": platform.python_version(), **{name: distribution_version(name) for name in CORE_REQUIRES}}
+    if cfg is not None:
+        from hydra.utils import get_object
+
+        for group in STAGE_GROUPS:
+            target = OmegaConf.select(cfg, f"{group}._target_")
+            if target:
+                out.update(stage_versions(get_object(str(target))))
     return out
 
 

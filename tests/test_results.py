@@ -1,6 +1,13 @@
-"""The printed summary: readable, each distinct failure once."""
+"""The printed summary (readable, each distinct failure once) and the versions record."""
 
-from nnltl.results import format_summary
+import json
+import shutil
+
+import numpy as np
+
+from nnltl.app import execute
+from nnltl.results import CORE_REQUIRES, format_summary, stage_versions, versions
+from tests.helpers import cfg_for
 
 
 def attempt(t0: int, detail: str = "R_3 may read {l3}, which moves the DFA out of 1: touches l3") -> dict:
@@ -16,3 +23,38 @@ def test_repeated_failures_are_printed_once_with_their_count_and_start_steps():
 def test_different_failures_stay_apart():
     text = format_summary({"verdict": "not_verified", "formula": "F l1", "attempts": [attempt(0), attempt(2, "R_3 leaves the workspace")]})
     assert len([line for line in text.splitlines() if "enters_forbidden" in line]) == 2 and "times" not in text
+
+
+class _Stage:
+    """A stage that declares one installed distribution, one that is not installed, and a tool."""
+
+    requires = ("numpy", "no-such-distribution-nnltl")
+
+    @classmethod
+    def tool_versions(cls) -> dict[str, str]:
+        return {"some-tool": "1.2"}
+
+
+def test_a_stage_reports_the_distributions_it_requires_and_its_tools():
+    assert stage_versions(_Stage) == {"numpy": np.__version__, "no-such-distribution-nnltl": "not installed", "some-tool": "1.2"}
+    assert stage_versions(object) == {}  # a stage that declares nothing adds nothing
+
+
+def test_versions_are_the_core_packages_plus_those_of_the_configured_stages():
+    core = versions()
+    assert set(core) == {"python", *CORE_REQUIRES}
+    interval = versions(cfg_for("+experiment=paper_example", "reach=interval", "dfa=progression", "tracking=none"))
+    assert set(interval) == set(core) | {"ltlf2dfa", "lark"}
+    sdp = versions(cfg_for("+experiment=paper_example", "reach=sdp", "dfa=progression", "tracking=mlflow"))
+    assert set(sdp) == set(interval) | {"scs", "mlflow"}
+    assert all(isinstance(v, str) for v in sdp.values())
+
+
+def test_result_json_records_the_versions_of_the_stages_the_run_used(tmp_path):
+    cfg = cfg_for("+experiment=paper_example", "reach=interval", "dfa=mona", "tracking=none", "plots.enabled=false",
+                  "validation.samples=200")
+    code, summary = execute(cfg, tmp_path)
+    assert code == 0
+    written = json.loads((tmp_path / "result.json").read_text())["versions"]
+    assert written == summary["versions"] and {"python", "nnltl", "ltlf2dfa"} <= set(written)
+    assert ("mona" in written) == (shutil.which("mona") is not None) and "scs" not in written and "mlflow" not in written

@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Iterable
+from functools import lru_cache
 
 from nnltl.automaton import DFA, DFABuilder, Guard
 from nnltl.errors import NNLTLError, ToolMissingError
@@ -64,10 +65,28 @@ def parse_mona_output(text: str, atoms: tuple[str, ...]) -> DFA:
     return DFA(atoms, ordered, starts.pop(), accepting & states, transitions)
 
 
+@lru_cache(maxsize=None)
+def _mona_version(binary: str) -> dict[str, str]:
+    path = shutil.which(binary)
+    if path is None:
+        return {}
+    try:
+        head = subprocess.run([path, "-v"], capture_output=True, text=True, timeout=5).stdout.strip().splitlines()
+    except (OSError, subprocess.TimeoutExpired):
+        return {"mona": "unknown"}
+    return {"mona": head[0] if head else "unknown"}
+
+
 class MonaDFABuilder(DFABuilder):
     """LTLf -> DFA with MONA (Debian package `mona`)."""
 
     name = "mona"
+    requires = ("ltlf2dfa", "lark")  # the LTLf parser and its MONA encoding
+
+    @classmethod
+    def tool_versions(cls) -> dict[str, str]:
+        """The first line of `mona -v` for the `mona` on PATH (absent when there is none)."""
+        return _mona_version("mona")
 
     def __init__(self, mona_binary: str = "mona", timeout_s: float = 60.0):
         self.mona_binary = mona_binary

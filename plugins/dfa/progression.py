@@ -198,6 +198,7 @@ class ProgressionDFABuilder(DFABuilder):
     """LTLf -> minimal DFA over the feasible alphabet by formula progression; no external tool."""
 
     name = "progression"
+    requires = ("ltlf2dfa", "lark")  # the LTLf parser (plugins/dfa/formula.py)
 
     def __init__(self, max_states: int = 200_000):
         self.max_states = int(max_states)

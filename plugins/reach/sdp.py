@@ -36,6 +36,7 @@ class SDPReach(ReachBackend):
 
     name = "sdp"
     input_types = (Box, Ellipsoid, Polytope)
+    requires = ("cvxpy", "clarabel", "scs")  # the modelling layer and the two solvers reach.solver chooses from
 
     def __init__(
         self,

@@ -30,6 +30,7 @@ class MLflowTracker(Tracker):
     """Params, metrics, tags and artifacts of one run in an MLflow tracking store."""
 
     name = "mlflow"
+    requires = ("mlflow",)
 
     def __init__(self, uri: str | None = None, experiment: str = "nnltl", artifact_location: str | None = None,
                  parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0) -> None:

@@ -242,9 +242,6 @@ def test_uav_case_studies_same_with_either_builder(tmp_path, experiment, search)
 
 
 def test_without_mona_on_path_progression_runs_and_mona_says_what_to_use(tmp_path, monkeypatch):
-    from nnltl.results import versions
-
-    versions()  # cache the versions record with the real PATH
     monkeypatch.setenv("PATH", str(tmp_path))
     code, summary = run_app(tmp_path, "paper_example", "progression")
     assert code == 0 and summary["verdict"] == "verified"
