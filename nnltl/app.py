@@ -34,7 +34,7 @@ from nnltl.errors import NNLTLError, config_error_line, run_command, unwritable
 from nnltl.orchestrator import RunInterrupted, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
-from nnltl.results import format_summary, versions, write_result
+from nnltl.results import format_summary, write_result
 from nnltl.paths import CONF_DIR
 from nnltl.stages import instantiate_stage
 from nnltl.tracking import Tracker
@@ -63,7 +63,6 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
             summary_plots = []
         result.timings["total"] = time.perf_counter() - start
         record = run_record(result, cfg.get("name"), int(cfg.seed), summary_plots)
-        record.versions = versions(cfg)  # the core's packages and those the configured stages declare
         code = 3 if record.verdict is Verdict.ERROR else 0
     except (RunInterrupted, KeyboardInterrupt) as exc:  # Ctrl-C or SIGTERM: keep what was done, say so
         record = RunRecord.failed(cfg.get("name"), "interrupted")

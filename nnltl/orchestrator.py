@@ -21,6 +21,7 @@ from nnltl.problem import Problem
 from nnltl.reach import ReachBackend
 from nnltl.record import DFAInfo, RunRecord, TimeStrategy, Verdict
 from nnltl.regions import make_labeller
+from nnltl.results import versions
 from nnltl.search import SearchStrategy
 from nnltl.sets import make_set
 from nnltl.stages import instantiate_stage, load_controllers, resolve_path
@@ -50,6 +51,7 @@ class RunResult:
     validation: ValidationReport | EventValidationReport | None
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    versions: dict[str, str] = field(default_factory=dict)  # Python, the core's packages and those the stages declare
 
     @property
     def verdict(self) -> Verdict:
@@ -157,6 +159,7 @@ def run(cfg: DictConfig) -> RunResult:
             exc.warnings = recorder.messages
             raise
     result.warnings = recorder.messages
+    result.versions = versions(cfg)
     return result
 
 
@@ -285,8 +288,6 @@ def edge_rule(cfg: DictConfig) -> EdgeRule:
 
 def run_record(result: RunResult, name: str | None = None, seed: int | None = None, plots: list[str] | None = None) -> RunRecord:
     """The typed record of a finished run (result.json is its to_dict())."""
-    from nnltl.results import versions
-
     pruned, dfa = result.pruned, result.dfa
     info = DFAInfo(
         states=list(dfa.states), initial=dfa.initial, search_root=result.root, accepting=sorted(dfa.accepting),
@@ -298,5 +299,5 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
     return RunRecord(
         verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.edge_rule, strategy=result.strategy,
         root=result.root, attempts=list(result.attempts), validation=result.validation, dfa=info, search=dict(result.search),
-        warnings=list(result.warnings), timings=dict(result.timings), versions=versions(), plots=list(plots or []),
+        warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions), plots=list(plots or []),
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)
