@@ -30,6 +30,11 @@ def test_a_run_without_trouble_records_no_warnings():
     assert summary["verdict"] == "verified" and summary["warnings"] == []
 
 
+def test_the_record_of_a_library_run_has_the_versions_its_stages_declare():
+    versions = run_record(run(config("reach=interval"))).versions
+    assert "python" in versions and "lark" in versions and "mona" in versions  # declared by the mona DFA builder
+
+
 def test_the_event_triggered_composition_runs_through_the_engine():
     summary = run_record(run(config("composition=event", "validation.samples=2000"))).to_dict()
     assert summary["verdict"] == "verified" and summary["composition"] == "event" and summary["edge_rule"] is None
