@@ -31,7 +31,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.errors import NNLTLError, config_error_line, run_command, unwritable
-from nnltl.orchestrator import RunInterrupted, run, run_record
+from nnltl.orchestrator import RunInterrupted, random_stream, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
 from nnltl.results import format_summary, write_result
@@ -103,20 +103,16 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
 
 def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
     """One figure per attempted edge (up to plots.max_edges) and the DFA; paths relative to run_dir."""
-    import numpy as np
-
     from nnltl.plots import plot_attempt, plot_dfa
 
     out_dir = run_dir / "plots"
     out_dir.mkdir(exist_ok=True)
-    problem = result.problem
-    rng = np.random.default_rng(int(cfg.seed) + 2)
+    rng = random_stream(int(cfg.seed), "plots")
     names = []
     edge_attempts = [a for a in result.attempts if isinstance(a, Attempt)]  # time-triggered edges (an event run has none)
     for k, attempt in enumerate(edge_attempts[: int(cfg.plots.max_edges)]):
         name = f"edge{k:02d}_{attempt.src}-{attempt.dst}_{attempt.controller}_{attempt.outcome.value}.png"
-        plot_attempt(out_dir / name, attempt, problem.labeller, result.pruned, problem.system, problem.controllers,
-                     rng, int(cfg.plots.trajectories))
+        plot_attempt(out_dir / name, attempt, result.problem, result.pruned, rng, int(cfg.plots.trajectories))
         names.append(f"plots/{name}")
     steps = result.strategy.steps if isinstance(result.strategy, TimeStrategy) else []
     plot_dfa(out_dir / "dfa.png", result.pruned, result.root, {(a.src, a.dst) for a in steps})

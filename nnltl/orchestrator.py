@@ -188,10 +188,19 @@ def _run(cfg: DictConfig) -> RunResult:
     log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
              len(dfa.states), len(pruned.edges), len(pruned.pruned_edges),
              "several symbols" if first_symbol is None else sorted(first_symbol) or "{}", composition.kind, root)
-    counterexample_rng, validation_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg.seed)).spawn(2))
+    counterexample_rng, validation_rng = random_stream(int(cfg.seed), "counterexample"), random_stream(int(cfg.seed), "validation")
     if event:
         return _run_event(cfg, problem, dfa, pruned, root, backend, composition, validation_rng, timings)
     return _run_time(cfg, problem, dfa, pruned, root, backend, search, (counterexample_rng, validation_rng), timings)
+
+
+# The consumers of a run's randomness, each with its own stream spawned from the one seed.
+RANDOM_STREAMS = ("counterexample", "validation", "plots")
+
+
+def random_stream(seed: int, consumer: str) -> np.random.Generator:
+    """`consumer`'s generator: child RANDOM_STREAMS.index(consumer) of SeedSequence(seed) (independent of the others)."""
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(len(RANDOM_STREAMS))[RANDOM_STREAMS.index(consumer)])
 
 
 def straddles(problem: Problem) -> bool:

@@ -16,7 +16,7 @@ from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 from nnltl.automaton import PrunedDFA
 from nnltl.regions import Labeller, Relation
 from nnltl.sets import ConvexSet
-from nnltl.systems import LinearSystem
+from nnltl.problem import Problem
 from nnltl.verdict import Attempt
 
 COLOURS = {"outside": "tab:orange", "goal": "tab:green", "forbidden": "tab:red"}
@@ -56,8 +56,11 @@ def _box_faces(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
     return [c[i] for i in idx]
 
 
-def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: PrunedDFA, system: LinearSystem,
-                 controllers: Mapping, rng: np.random.Generator, trajectories: int = 30) -> None:
+def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
+                 trajectories: int = 30) -> None:
+    """The attempt's reach sets over the regions, projected on every pair of region axes (and a 3-D
+    view of their boxes), with sampled trajectories of its controller."""
+    labeller = problem.labeller
     goal = pruned.guard(attempt.src, attempt.dst)
     stay = pruned.guard(attempt.src, attempt.src)
     goal_regions = sorted({a for s in goal for a in s})
@@ -68,7 +71,7 @@ def plot_attempt(path: Path, attempt: Attempt, labeller: Labeller, pruned: Prune
     n_panels = len(pairs) + (1 if three_d else 0)
     fig = FigureCanvasAgg(Figure(figsize=(4.6 * n_panels, 4.6))).figure  # no pyplot: no global backend or figure registry
     x0 = attempt.initial_set.sample(trajectories, rng)
-    traj = system.simulate(controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
+    traj = problem.system.simulate(problem.controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
     kept = [s for _, s in attempt.sets.items()]  # every R_t unless the attempt outgrew verify.keep_sets
     kinds = [classify(labeller, s, goal, forbidden) for s in kept]
     failed = attempt.outcome.value != "verified" and bool(attempt.sets)  # outline the set that decided the failure
