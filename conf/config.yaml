@@ -1,4 +1,6 @@
 # nnltl primary config. Pick an experiment with +experiment=NAME; every stage is a config group.
+# A `_target_: nnltl_plugins.reach.lp.LPReach` in a group names the class LPReach in plugins/reach/lp.py
+# (the folder plugins/ is installed under the import name nnltl_plugins).
 defaults:
   - system: integrator2d
   - controllers: paper_example
