@@ -35,6 +35,7 @@ def test_every_benchmark_runs_with_every_backend(benchmark, backend):
     assert record["benchmark"] in markdown_row(record)
 
 
+@pytest.mark.slow  # > 10 s: the full suite (make test) runs it
 def test_lp_defaults_meet_the_tightness_targets():
     di = run(bench_cfg("benchmark=double_integrator", "reach=lp"))
     assert di["error"][-1] <= 0.1

@@ -4,6 +4,7 @@ import multiprocessing as mp
 import pickle
 
 import numpy as np
+import pytest
 
 from nnltl.cache import CachedReach
 from nnltl.sets import Box
@@ -82,6 +83,7 @@ def _worker(directory, steps):
     take(CachedReach(IntervalReach(), directory).reach(system, ctrl, x0), steps)
 
 
+@pytest.mark.slow  # > 10 s: the full suite (make test) runs it
 def test_parallel_writers_leave_a_valid_entry(tmp_path):
     procs = [mp.get_context("spawn").Process(target=_worker, args=(str(tmp_path), 3 + k)) for k in range(4)]
     for p in procs:

@@ -75,6 +75,7 @@ def test_a_joblib_sweep_has_one_parent_run_with_nested_children_and_a_summary(tm
     assert {a.path for a in client.list_artifacts(parent.info.run_id)} == {"summary.md", "summary.csv", "verdict_map.png"}
 
 
+@pytest.mark.slow  # > 10 s: the full suite (make test) runs it
 def test_without_tracking_a_sweep_still_writes_its_summary(tmp_path):
     proc = multirun(tmp_path / "sweep", "tracking=none")
     check_summary(tmp_path / "sweep")

@@ -20,6 +20,7 @@ from nnltl_plugins.search.exhaustive import Exhaustive
 from tests.helpers import affine_controller, gate_problem
 
 
+@pytest.mark.slow  # > 10 s: the full suite (make test) runs it
 def test_gate_is_verified_event_triggered_after_backtracking_and_validates():
     problem, dfa, pruned = gate_problem()
     out = EventTriggered(horizon_cap=40, max_reach_calls=500).search(problem, pruned, LPReach(budget=8))

@@ -71,6 +71,7 @@ def assert_same_as_mona(formula: str, alphabet) -> None:
         assert all(mona.step(q, sym) == prog.step(q, sym) for q in prog.states for sym in FULL)
 
 
+@pytest.mark.slow  # > 10 s: the full suite (make test) runs it
 @settings(max_examples=500, **SETTINGS)
 @given(formulas, alphabets)
 def test_random_formulas_same_language_and_size_as_mona(formula, alphabet):
