@@ -120,6 +120,28 @@ def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
     return names
 
 
+# Overrides that say how a job runs, not which problem it solves: left out of a multirun job's name.
+NOT_IN_RUN_NAME = ("experiment", "sweep", "hydra", "tracking", "plots", "validation", "counterexample", "cache",
+                   "progress_s", "debug")
+
+
+def run_name(cfg: DictConfig) -> str:
+    """The tracked run's name: the experiment name, and in a multirun what this job's overrides set
+    (NOT_IN_RUN_NAME aside; a key the sweep config sweeps by its last part), e.g. "case1 px=0.5 py=2.5"."""
+    name = str(cfg.get("name", "run"))
+    if not HydraConfig.initialized() or HydraConfig.get().mode != RunMode.MULTIRUN:
+        return name
+    hydra_cfg = HydraConfig.get()
+    swept = set((hydra_cfg.sweeper.get("params") or {}).keys())
+    parts = []
+    for line in hydra_cfg.overrides.task:
+        key, _, value = line.partition("=")
+        key = key.lstrip("+~")
+        if key.split(".")[0].split("/")[0] not in NOT_IN_RUN_NAME:
+            parts.append(f"{key.rpartition('.')[2] if key in swept else key}={value}")
+    return " ".join([name, *parts])
+
+
 def _tags(cfg: DictConfig) -> dict[str, str]:
     """Run tags: the experiment name and the `_target_` of each backend stage."""
     tags = {"experiment": str(cfg.get("name", ""))}
