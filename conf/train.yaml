@@ -9,6 +9,7 @@ defaults:
 seed: 0
 progress: true
 out_dir: experiments/uav/controllers          # relative to the repository root
+overwrite: false      # the default out_dir holds the shipped controllers: existing files are an error unless true
 regions_file: conf/spec/uav_geometry.yaml    # relative to the repository root
 
 system:               # nnltl.systems.quadrotor

@@ -33,9 +33,22 @@ def build_expert(cfg: DictConfig) -> tuple[LinearSystem, MPCExpert]:
     return system, MPCExpert(system, rest_state_at(regions[cfg.controller.region], system.n_states), settings)
 
 
-def train(cfg: DictConfig) -> tuple[Path, Path]:
+def output_paths(cfg: DictConfig) -> tuple[Path, Path, Path]:
+    """<out_dir>/<name>.onnx, .pt and .json; an error before any work when one exists and overwrite is false
+    (the default out_dir holds the shipped controllers)."""
+    out = resolve_path(cfg.out_dir)
+    paths = tuple(out / f"{cfg.controller.name}{ext}" for ext in (".onnx", ".pt", ".json"))
+    existing = [str(p) for p in paths if p.exists()]
+    if existing and not bool(cfg.get("overwrite", False)):
+        raise ConfigError(f"{', '.join(existing)} already exist(s) (shipped controllers live in the default out_dir): "
+                          "write elsewhere with out_dir=DIR, or replace them with overwrite=true")
+    return paths  # type: ignore[return-value]
+
+
+def train(cfg: DictConfig) -> tuple[Path, Path, Path]:
     """Train the controller cfg.controller.name; write <out_dir>/<name>.onnx, <name>.pt (torch) and <name>.json."""
     start = time.perf_counter()
+    onnx_path, torch_path, record_path = output_paths(cfg)
     system, expert = build_expert(cfg)
     d = cfg.dataset
     train_rng, val_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg.seed)).spawn(2))
@@ -45,11 +58,9 @@ def train(cfg: DictConfig) -> tuple[Path, Path]:
     f = cfg.fit
     settings = FitSettings(tuple(f.hidden), int(f.epochs), int(f.batch_size), float(f.lr), float(f.weight_decay), int(f.threads))
     controller, stats = fit(data, settings, int(cfg.seed), cfg.controller.name, progress=bool(cfg.progress))
-    out = resolve_path(cfg.out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    onnx_path = out / f"{cfg.controller.name}.onnx"
+    onnx_path.parent.mkdir(parents=True, exist_ok=True)
     controller.save_onnx(onnx_path)
-    controller.save_torch(out / f"{cfg.controller.name}.pt")
+    controller.save_torch(torch_path)
     reloaded = NNController.load(cfg.controller.name, onnx_path)
     record = {
         "controller": cfg.controller.name,
@@ -63,6 +74,5 @@ def train(cfg: DictConfig) -> tuple[Path, Path]:
         "seconds": time.perf_counter() - start,
         "versions": {"python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__},
     }
-    record_path = out / f"{cfg.controller.name}.json"
     record_path.write_text(json.dumps(record, indent=2) + "\n")
-    return onnx_path, record_path
+    return onnx_path, torch_path, record_path

@@ -25,7 +25,8 @@ def tiny_cfg(out: Path, *extra: str):
 
 
 def test_tiny_training_writes_a_loadable_onnx_and_its_record(tmp_path):
-    onnx_path, record_path = train(tiny_cfg(tmp_path))
+    onnx_path, torch_path, record_path = train(tiny_cfg(tmp_path))
+    assert torch_path == tmp_path / "xi2.pt"
     ctrl = NNController.load("xi2", onnx_path)
     assert (ctrl.in_dim, ctrl.out_dim) == (6, 3)
     assert [W.shape for W, _, _ in ctrl.affine_layers()] == [(30, 6), (30, 30), (3, 30)]
@@ -40,9 +41,9 @@ def test_tiny_training_writes_a_loadable_onnx_and_its_record(tmp_path):
 
 
 def test_same_seed_same_weights_other_seed_other_weights(tmp_path):
-    a, _ = train(tiny_cfg(tmp_path / "a"))
-    b, _ = train(tiny_cfg(tmp_path / "b"))
-    c, _ = train(tiny_cfg(tmp_path / "c", "seed=1"))
+    a, *_ = train(tiny_cfg(tmp_path / "a"))
+    b, *_ = train(tiny_cfg(tmp_path / "b"))
+    c, *_ = train(tiny_cfg(tmp_path / "c", "seed=1"))
     assert a.read_bytes() == b.read_bytes()
     assert a.read_bytes() != c.read_bytes()
 
@@ -52,13 +53,32 @@ def test_unknown_region_is_a_config_error(tmp_path):
         train(tiny_cfg(tmp_path, "controller.region=l9"))
 
 
+def test_existing_controllers_are_not_overwritten_unless_asked(tmp_path):
+    shipped = tmp_path / "xi2.onnx"
+    shipped.write_bytes(b"shipped")
+    with pytest.raises(ConfigError, match="already exist.*overwrite=true"):
+        train(tiny_cfg(tmp_path))  # refused before any rollout
+    assert shipped.read_bytes() == b"shipped"
+    onnx_path, *_ = train(tiny_cfg(tmp_path, "overwrite=true"))
+    assert NNController.load("xi2", onnx_path).out_dim == 3
+
+
+def test_the_default_out_dir_holds_the_shipped_controllers_and_is_refused():
+    with initialize_config_dir(config_dir=str(PROJECT_ROOT / "conf"), version_base="1.3"):
+        cfg = compose("train", overrides=["train_controller=xi2", *TINY])
+    with pytest.raises(ConfigError, match="xi2.onnx"):
+        train(cfg)
+
+
 @pytest.mark.slow
 def test_command_line_entry(tmp_path):
     cmd = [sys.executable, "-m", "nnltl.train", "train_controller=xi1_poor", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}", *TINY]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "xi1_poor.onnx").is_file() and (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
-    bad = subprocess.run([*cmd, "controller.region=l9"], capture_output=True, text=True, timeout=300)
+    out = done.stdout
+    assert "held-out" in out and "R^2" in out and all(f"wrote {tmp_path / ('xi1_poor' + e)}" in out for e in (".onnx", ".pt", ".json"))
+    bad = subprocess.run([*cmd, "controller.region=l9", "overwrite=true"], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].startswith("error: controller.region")
 
 
