@@ -2,7 +2,7 @@
 
 Reads the two bench.json files of
     python -m nnltl.bench benchmark=quadrotor_30_xi2 reach=B runs=1 memory=false benchmark.steps=8 \
-        '+benchmark.initial_set={type: ellipsoid, center: [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], shape: [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}'
+        '~benchmark.initial_set' '+benchmark.initial_set={type: ellipsoid, center: [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], shape: [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}'
 (B = lp, sdp; copied here as case1_xi2_B.json) and plots, per state coordinate, the width of each
 backend's bounding box over the step, with the width of the sampled states. Run: python experiments/reach_sdp/widths.py
 """
