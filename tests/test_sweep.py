@@ -62,6 +62,8 @@ def test_a_joblib_sweep_has_one_parent_run_with_nested_children_and_a_summary(tm
     assert len(parents) == 1 and len(children) == 4
     parent = parents[0]
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {parent.info.run_id}
+    names = {c.info.run_name for c in children}  # named by what the job sets, not all "paper_example"
+    assert names == {f"paper_example spec.initial_set.center={c} horizon_cap={h}" for c in ("[0,0]", "[0.4,0.2]") for h in (2, 20)}
     assert all(r.info.status == "FINISHED" for r in runs)
     by_cap = {(c.data.params["spec.initial_set.center"], c.data.params["horizon_cap"]): c.data.metrics["verdict"] for c in children}
     results = job_results(tmp_path / "sweep")
