@@ -90,6 +90,7 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         summary["write_error"] = f"cannot write {path}: {exc.strerror or exc}"
         code, path = code or 2, None
     if tracker is not None:
+        tracker.set_tags({"verdict": record.verdict.value})  # the runs table shows and filters it (metric: 1/0)
         tracker.log_metrics(record.metrics())
         if path is not None:
             tracker.log_artifact(path)
