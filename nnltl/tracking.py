@@ -21,6 +21,9 @@ class Tracker:
     def log_metrics(self, metrics: Mapping[str, float]) -> None:
         """Record numeric results."""
 
+    def set_tags(self, tags: Mapping[str, str]) -> None:
+        """Record labels of the run's outcome (its verdict), for a runs table to show and filter."""
+
     def log_artifact(self, path: Path, folder: str | None = None) -> None:
         """Record a file the run wrote (under `folder` of the run's artifacts, if given)."""
 

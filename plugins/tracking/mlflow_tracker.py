@@ -79,6 +79,13 @@ class MLflowTracker(Tracker):
             client.log_batch(self.run_id, metrics=[Metric(str(k), float(v), stamp, 0) for k, v in metrics.items()])
         self._call("log metrics", send)
 
+    def set_tags(self, tags: Mapping[str, str]) -> None:
+        def send(client) -> None:
+            from mlflow.entities import RunTag
+
+            client.log_batch(self.run_id, tags=[RunTag(str(k), str(v)) for k, v in tags.items()])
+        self._call("set tags", send)
+
     def log_artifact(self, path: Path, folder: str | None = None) -> None:
         self._call(f"log {Path(path).name}", lambda client: client.log_artifact(self.run_id, str(path), folder or None))
 

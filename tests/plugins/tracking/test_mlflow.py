@@ -34,6 +34,7 @@ def test_a_run_logs_params_metrics_tags_and_artifacts(tmp_path):
     assert metrics["dfa_states"] == len(summary["dfa"]["states"]) and metrics["dfa_edges"] == len(summary["dfa"]["edges"])
     assert metrics["seconds_total"] == summary["timings"]["total"] and "seconds_search" in metrics
     assert tags["experiment"] == "paper_example" and tags["backend.reach"] == cfg.reach._target_
+    assert tags["verdict"] == "verified" and metrics["verdict"] == 1.0  # a tag the runs table can filter on
     assert tags["backend.dfa"].endswith("MonaDFABuilder") and tags["backend.search"].endswith("ReachDFS")
     head = subprocess.run(["git", "-C", str(PROJECT_ROOT), "rev-parse", "HEAD"], capture_output=True, text=True).stdout.strip()
     assert tags["git_commit"] == head and "mlflow.parentRunId" not in tags
