@@ -103,8 +103,10 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
 
 
 def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
-    """One figure per attempted edge (up to plots.max_edges) and the DFA; paths relative to run_dir."""
-    from nnltl.plots import plot_attempt, plot_dfa
+    """One figure per attempted edge (up to plots.max_edges), the tube of a verified event-triggered
+    strategy, and the DFA (with the mode map of an event-triggered one); paths relative to run_dir."""
+    from nnltl.plots import plot_attempt, plot_dfa, plot_tube
+    from nnltl.tube import EventStrategy
 
     out_dir = run_dir / "plots"
     out_dir.mkdir(exist_ok=True)
@@ -115,8 +117,13 @@ def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
         name = f"edge{k:02d}_{attempt.src}-{attempt.dst}_{attempt.controller}_{attempt.outcome.value}.png"
         plot_attempt(out_dir / name, attempt, result.problem, result.pruned, rng, int(cfg.plots.trajectories))
         names.append(f"plots/{name}")
+    event = isinstance(result.strategy, EventStrategy)
+    if event:
+        plot_tube(out_dir / "tube.png", result.strategy, result.problem, result.pruned, rng, int(cfg.plots.trajectories))
+        names.append("plots/tube.png")
     steps = result.strategy.steps if isinstance(result.strategy, TimeStrategy) else []
-    plot_dfa(out_dir / "dfa.png", result.pruned, result.root, {(a.src, a.dst) for a in steps})
+    plot_dfa(out_dir / "dfa.png", result.pruned, result.root, {(a.src, a.dst) for a in steps},
+             result.strategy.mode if event else None)
     names.append("plots/dfa.png")
     return names
 

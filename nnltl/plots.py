@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, FancyArrowPatch, Patch, Polygon, Rectangle
@@ -17,6 +19,8 @@ from nnltl.automaton import PrunedDFA
 from nnltl.regions import Labeller, Relation
 from nnltl.sets import ConvexSet
 from nnltl.problem import Problem
+from nnltl.runtime import Supervisor
+from nnltl.tube import EventStrategy
 from nnltl.verdict import Attempt
 
 COLOURS = {"outside": "tab:orange", "goal": "tab:green", "forbidden": "tab:red"}
@@ -56,6 +60,80 @@ def _box_faces(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
     return [c[i] for i in idx]
 
 
+def region_dims(labeller: Labeller) -> list[int]:
+    """The state dimensions the regions are over, in order."""
+    return sorted({d for r in labeller.regions for d in r.dims})
+
+
+def _panels(labeller: Labeller) -> tuple[Figure, list[tuple[Axes, tuple[int, ...]]]]:
+    """A figure with one panel per pair of region axes and, with three or more, a 3-D view of the first three."""
+    dims = region_dims(labeller)
+    views: list[tuple[int, ...]] = list(itertools.combinations(dims, 2)) if len(dims) >= 2 else [(0, 1)]
+    if len(dims) >= 3:
+        views.append(tuple(dims[:3]))
+    fig = FigureCanvasAgg(Figure(figsize=(4.6 * len(views), 4.6))).figure  # no pyplot: no global backend or figure registry
+    axes = [fig.add_subplot(1, len(views), k + 1, **({"projection": "3d"} if len(v) == 3 else {})) for k, v in enumerate(views)]
+    return fig, list(zip(axes, views))
+
+
+def _draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Callable[[str], dict]) -> None:
+    """Every region over the view's axes, as a rectangle (2-D) or a box (3-D), named at its centre."""
+    for r in labeller.regions:
+        if not set(view) <= set(r.dims):
+            continue
+        lo = r.lo[[r.dims.index(d) for d in view]]
+        hi = r.hi[[r.dims.index(d) for d in view]]
+        st = style(r.name)
+        if len(view) == 2:
+            ax.add_patch(Rectangle(lo, *(hi - lo), **st))
+            ax.annotate(r.name, (lo + hi) / 2, ha="center", va="center", fontsize=9, weight="bold")
+        else:
+            ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=st["facecolor"] if st["facecolor"] != "none" else (0, 0, 0, 0),
+                                                 edgecolor=st["edgecolor"], alpha=st["alpha"]))
+            ax.text(*((lo + hi) / 2), r.name, fontsize=8, weight="bold")
+
+
+def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], **style) -> None:
+    """s on the view: the tangent polygon of each of its pieces (2-D), its bounding box (3-D)."""
+    if len(view) == 2:
+        for piece in pieces(s):
+            ax.add_patch(Polygon(projection_polygon(piece, view), closed=True, **style))
+    else:
+        lo, hi = s.bounds(list(view))
+        ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), **style))
+
+
+def _draw_trajectories(ax: Axes, traj: np.ndarray, view: tuple[int, ...], **style) -> None:
+    """Trajectories (T, k, n) on the view (NaN rows, after a run's end, are not drawn)."""
+    if len(view) == 2:
+        ax.plot(traj[:, :, view[0]], traj[:, :, view[1]], **style)
+    else:
+        for p in range(traj.shape[1]):
+            ax.plot(*(traj[:, p, d] for d in view), **style)
+
+
+def _finish(ax: Axes, view: tuple[int, ...], title_3d: str) -> None:
+    """Axis names; a 2-D panel is fitted to what it shows, equal-scaled and gridded."""
+    ax.set_xlabel(AXIS_NAMES.get(view[0], f"x{view[0]}"))
+    ax.set_ylabel(AXIS_NAMES.get(view[1], f"x{view[1]}"))
+    if len(view) == 3:
+        ax.set_zlabel(AXIS_NAMES.get(view[2], f"x{view[2]}"))
+        ax.set_title(title_3d, fontsize=9)
+        return
+    ax.autoscale_view()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+
+
+def _workspace_rectangle(labeller: Labeller, view: tuple[int, ...]) -> Rectangle | None:
+    """The workspace boundary on a 2-D view, if the workspace bounds both its axes."""
+    ws = labeller.workspace
+    if ws is None or len(view) != 2 or not set(view) <= set(ws.dims):
+        return None
+    idx = [ws.dims.index(d) for d in view]
+    return Rectangle(ws.lo[idx], *(ws.hi[idx] - ws.lo[idx]), **WORKSPACE_STYLE)
+
+
 def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
                  trajectories: int = 30) -> None:
     """The attempt's reach sets over the regions, projected on every pair of region axes (and a 3-D
@@ -65,11 +143,7 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     stay = pruned.guard(attempt.src, attempt.src)
     goal_regions = sorted({a for s in goal for a in s})
     forbidden = sorted({a for s in labeller.feasible if s not in goal and s not in stay for a in s})
-    dims = sorted({d for r in labeller.regions for d in r.dims})
-    pairs = list(itertools.combinations(dims, 2)) if len(dims) >= 2 else [(0, 1)]
-    three_d = len(dims) >= 3
-    n_panels = len(pairs) + (1 if three_d else 0)
-    fig = FigureCanvasAgg(Figure(figsize=(4.6 * n_panels, 4.6))).figure  # no pyplot: no global backend or figure registry
+    fig, views = _panels(labeller)
     x0 = attempt.initial_set.sample(trajectories, rng)
     traj = problem.system.simulate(problem.controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
     kept = [s for _, s in attempt.sets.items()]  # every R_t unless the attempt outgrew verify.keep_sets
@@ -83,59 +157,24 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
             return {"edgecolor": "black", "facecolor": "black", "alpha": 0.35}
         return {"edgecolor": "grey", "facecolor": "none", "alpha": 0.6, "linestyle": ":"}
 
-    for k, (i, j) in enumerate(pairs):
-        ax = fig.add_subplot(1, n_panels, k + 1)
-        for r in labeller.regions:
-            if i in r.dims and j in r.dims:
-                lo = r.lo[[r.dims.index(i), r.dims.index(j)]]
-                hi = r.hi[[r.dims.index(i), r.dims.index(j)]]
-                ax.add_patch(Rectangle(lo, *(hi - lo), **region_style(r.name)))
-                ax.annotate(r.name, (lo + hi) / 2, ha="center", va="center", fontsize=9, weight="bold")
-        for piece in pieces(attempt.initial_set):
-            ax.add_patch(Polygon(projection_polygon(piece, (i, j)), closed=True, fill=False, edgecolor="tab:purple", lw=1.2))
+    for ax, view in views:
+        _draw_regions(ax, labeller, view, region_style)
+        if len(view) == 2:
+            _draw_set(ax, attempt.initial_set, view, fill=False, edgecolor="tab:purple", lw=1.2)
         for s, kind in zip(kept, kinds):
-            for piece in pieces(s):
-                ax.add_patch(Polygon(projection_polygon(piece, (i, j)), closed=True, facecolor=COLOURS[kind],
-                                     edgecolor=COLOURS[kind], alpha=0.35, lw=0.8))
+            style = {"alpha": 0.35, "lw": 0.8} if len(view) == 2 else {"alpha": 0.15}
+            _draw_set(ax, s, view, facecolor=COLOURS[kind], edgecolor=COLOURS[kind], **style)
         if failed:
-            for piece in pieces(attempt.sets.last):
-                ax.add_patch(Polygon(projection_polygon(piece, (i, j)), closed=True, fill=False, edgecolor=DECIDING, lw=1.2))
-        ax.plot(traj[:, :, i], traj[:, :, j], color="tab:gray", lw=0.5, alpha=0.6)
-        ax.set_xlabel(AXIS_NAMES.get(i, f"x{i}"))
-        ax.set_ylabel(AXIS_NAMES.get(j, f"x{j}"))
-        ax.autoscale_view()
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.grid(alpha=0.3)
-        ws = labeller.workspace
-        if ws is not None and i in ws.dims and j in ws.dims:  # drawn where it meets the view, which it does not widen
+            style = {"fill": False, "lw": 1.2} if len(view) == 2 else {"facecolor": (0, 0, 0, 0), "lw": 1.5}
+            _draw_set(ax, attempt.sets.last, view, edgecolor=DECIDING, **style)
+        _draw_trajectories(ax, traj, view, color="tab:gray", lw=0.5, alpha=0.6)
+        _finish(ax, view, "3-D view (bounding boxes of the reach sets)")
+        ws = _workspace_rectangle(labeller, view)
+        if ws is not None:  # meant not to widen the view; matplotlib's aspect rule widens x anyway (with a warning)
             limits = ax.get_xlim(), ax.get_ylim()
-            lo, hi = ws.lo[[ws.dims.index(i), ws.dims.index(j)]], ws.hi[[ws.dims.index(i), ws.dims.index(j)]]
-            ax.add_patch(Rectangle(lo, *(hi - lo), **WORKSPACE_STYLE))
+            ax.add_patch(ws)
             ax.set_xlim(*limits[0])
             ax.set_ylim(*limits[1])
-    if three_d:
-        ax = fig.add_subplot(1, n_panels, n_panels, projection="3d")
-        a, b, c = dims[:3]
-        for r in labeller.regions:
-            if {a, b, c} <= set(r.dims):
-                lo = r.lo[[r.dims.index(a), r.dims.index(b), r.dims.index(c)]]
-                hi = r.hi[[r.dims.index(a), r.dims.index(b), r.dims.index(c)]]
-                st = region_style(r.name)
-                ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=st["facecolor"] if st["facecolor"] != "none" else (0, 0, 0, 0),
-                                                     edgecolor=st["edgecolor"], alpha=st["alpha"]))
-                ax.text(*((lo + hi) / 2), r.name, fontsize=8, weight="bold")
-        for s, kind in zip(kept, kinds):
-            lo, hi = s.bounds([a, b, c])
-            ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=COLOURS[kind], edgecolor=COLOURS[kind], alpha=0.15))
-        if failed:
-            lo, hi = attempt.sets.last.bounds([a, b, c])
-            ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5))
-        for p in range(traj.shape[1]):
-            ax.plot(traj[:, p, a], traj[:, p, b], traj[:, p, c], color="tab:gray", lw=0.5, alpha=0.6)
-        ax.set_xlabel(AXIS_NAMES.get(a, f"x{a}"))
-        ax.set_ylabel(AXIS_NAMES.get(b, f"x{b}"))
-        ax.set_zlabel(AXIS_NAMES.get(c, f"x{c}"))
-        ax.set_title("3-D view (bounding boxes of the reach sets)", fontsize=9)
     handles = [
         Patch(facecolor="tab:blue", alpha=0.25, label="region to reach"),
         Patch(facecolor="black", alpha=0.35, label="region to avoid"),
@@ -154,8 +193,73 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     fig.savefig(path, dpi=110)
 
 
-def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple[str, str]]) -> None:
-    """States in layers by distance from the search root; pruned edges dashed red; the strategy bold."""
+def state_colours(states: Sequence[str]) -> dict[str, str]:
+    """One colour per DFA state (tab10, in state order)."""
+    return {q: f"C{k % 10}" for k, q in enumerate(states)}
+
+
+def _light_region(name: str) -> dict:
+    return {"edgecolor": "black", "facecolor": "lightgrey", "alpha": 0.2}
+
+
+def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
+              trajectories: int = 30) -> None:
+    """A verified event-triggered strategy's tube over the regions, one colour per DFA state, projected on
+    every pair of region axes (and a 3-D view of the pieces' bounding boxes), with sampled runs of the
+    supervisor (grey)."""
+    labeller, states = problem.labeller, pruned.dfa.states
+    supervisor = Supervisor(pruned.dfa, labeller, problem.controllers, strategy.mode, problem.system, strategy.horizon_cap)
+    runs = supervisor.simulate(problem.initial_set.sample(trajectories, rng))
+    colours = state_colours(states)
+    arrival: dict[str, int] = {}  # per tagged state: the first step of its pieces
+    for t, layer in enumerate(strategy.tube.layers):
+        for piece in layer:
+            arrival.setdefault(piece.state, t)
+
+    def state_label(q: str) -> str:
+        if q in strategy.mode:
+            return f"DFA state {q}: {strategy.mode[q]}, steps {strategy.steps[q][0]}-{strategy.steps[q][1]}"
+        return f"DFA state {q}: done (good prefix), from step {arrival[q]}"
+
+    fig, views = _panels(labeller)
+    for ax, view in views:
+        if len(view) == 3:
+            ax.computed_zorder = False  # drawn in the order added: later DFA states over earlier ones
+        _draw_regions(ax, labeller, view, _light_region)
+        for q in states:
+            sets = [piece.set for layer in strategy.tube.layers for piece in layer if piece.state == q]
+            if len(view) == 2 and sets:  # one collection per state: thousands of patches would take minutes
+                polygons = [projection_polygon(z, view) for s in sets for z in pieces(s)]
+                ax.add_collection(PolyCollection(polygons, facecolor=colours[q], edgecolor=colours[q], alpha=0.25, lw=0.5))
+            for s in sets if len(view) == 3 else []:
+                _draw_set(ax, s, view, facecolor=colours[q], edgecolor=colours[q], alpha=0.15, lw=0.3)
+        if len(view) == 2:
+            _draw_set(ax, problem.initial_set, view, fill=False, edgecolor="black", lw=1.2)
+        _draw_trajectories(ax, runs.states, view, color="dimgrey", lw=0.4, alpha=0.8)
+        _finish(ax, view, "3-D view (bounding boxes of the pieces)")
+        ws = _workspace_rectangle(labeller, view)
+        if ws is not None:
+            ax.add_artist(ws)  # an artist: drawn where it meets the view, which it does not widen
+    handles = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=state_label(q)) for q in states if q in arrival]
+    handles += [Patch(**_light_region(""), label="region"),
+                Patch(facecolor="none", edgecolor="black", label="initial set"),
+                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else []),
+                Line2D([], [], color="dimgrey", lw=0.8, label=f"{len(runs.status)} runs of the supervisor")]
+    fig.suptitle(f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}", fontsize=10)
+    if len(views) == 1:  # a single panel is too narrow for a legend below it: beside it
+        fig.set_size_inches(8.4, 4.6)
+        fig.legend(handles=handles, loc="center right", fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0, 0, 0.6, 0.92))
+    else:
+        fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
+        fig.tight_layout(rect=(0, 0.045 * -(-len(handles) // 3) + 0.02, 1, 0.92))
+    fig.savefig(path, dpi=110)
+
+
+def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple[str, str]],
+             mode: Mapping[str, str] | None = None) -> None:
+    """States in layers by distance from the search root; pruned edges dashed red; the strategy bold;
+    an event-triggered mode map's controller written under each state that has one."""
     dfa = pruned.dfa
     depth = longest_path_layers(pruned, root)
     layers: dict[int, list[str]] = {}
@@ -182,9 +286,13 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
         if q in dfa.accepting:
             ax.add_patch(Circle((x, y), 0.27, facecolor="none", edgecolor="black", lw=1.0, zorder=4))
         ax.text(x, y, q, ha="center", va="center", zorder=5, fontsize=10)
+        if mode and q in mode:
+            ax.text(x, y - NODE_RADIUS - 0.08, mode[q], ha="center", va="top", zorder=5, fontsize=9, color=MODE_COLOUR, weight="bold")
     ax.annotate("", xy=(pos[root][0] - 0.36, pos[root][1]), xytext=(pos[root][0] - 1.1, pos[root][1]), arrowprops={"arrowstyle": "->"})
     ax.text(pos[root][0] - 1.1, pos[root][1] + 0.12, "X0", fontsize=8)
-    handles = [Line2D([], [], color="black", label="feasible edge"), Line2D([], [], color="tab:green", lw=2.4, label="strategy"),
+    strategy = (Patch(facecolor=MODE_COLOUR, label="name under a state: its controller (mode map)") if mode
+                else Line2D([], [], color="tab:green", lw=2.4, label="strategy"))
+    handles = [Line2D([], [], color="black", label="feasible edge"), strategy,
                Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)"),
                Patch(facecolor="#f4d6d6", edgecolor="black", label="rejecting sink"),
                Patch(facecolor="white", edgecolor="black", label="double ring: accepting")]
@@ -215,6 +323,7 @@ def longest_path_layers(pruned: PrunedDFA, root: str) -> dict[str, int]:
 
 
 NODE_RADIUS = 0.34  # DFA state circles, in data units
+MODE_COLOUR = "tab:blue"  # a state's controller under an event-triggered mode map
 LABEL_AT = 0.4  # an edge's label sits this far along it from its source, so crossing edges' labels do not meet
 
 
