@@ -19,7 +19,7 @@ from nnltl.automaton import PrunedDFA
 from nnltl.regions import Labeller, Relation
 from nnltl.sets import ConvexSet
 from nnltl.problem import Problem
-from nnltl.runtime import Supervisor
+from nnltl.runtime import SupervisedRun, Supervisor
 from nnltl.tube import EventStrategy
 from nnltl.verdict import Attempt
 
@@ -245,8 +245,42 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
                 Patch(facecolor="none", edgecolor="black", label="initial set"),
                 *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else []),
                 Line2D([], [], color="dimgrey", lw=0.8, label=f"{len(runs.status)} runs of the supervisor")]
-    fig.suptitle(f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}", fontsize=10)
-    if len(views) == 1:  # a single panel is too narrow for a legend below it: beside it
+    _legend_and_save(fig, path, handles, len(views), f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}")
+
+
+def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, title: str) -> None:
+    """Runs of `supervisor` over its regions, each step x_t -> x_{t+1} coloured by the DFA state q_t
+    whose controller made it, a dot where the DFA state changes; 2-D projections and a 3-D view."""
+    labeller, states = supervisor.labeller, supervisor.dfa.states
+    colours = state_colours(states)
+    seen = {q for q in run.dfa_states.ravel() if q is not None}
+    fig, views = _panels(labeller)
+    for ax, view in views:
+        _draw_regions(ax, labeller, view, _light_region)
+        for k in range(run.states.shape[1]):
+            x, q = run.states[: run.end_step[k] + 1, k], run.dfa_states[: run.end_step[k] + 1, k]
+            for t in range(len(x) - 1):
+                ax.plot(*(x[t: t + 2, d] for d in view), color=colours[q[t]], lw=1.2)
+            changes = [t for t in range(1, len(x)) if q[t] != q[t - 1]]
+            ax.scatter(*(x[changes, d] for d in view), c=[colours[q[t]] for t in changes], s=18, zorder=3)
+            ax.scatter(*(x[:1, d] for d in view), color="black", marker="o", s=14, zorder=3)
+        _finish(ax, view, "3-D view")
+        ws = _workspace_rectangle(labeller, view)
+        if ws is not None:
+            ax.add_artist(ws)  # an artist: drawn where it meets the view, which it does not widen
+    handles = [Line2D([], [], color=colours[q], lw=1.2, marker="o", markersize=4,
+                      label=f"DFA state {q}: " + (supervisor.mode[q] if q in supervisor.mode else "done"))
+               for q in states if q in seen]
+    handles += [Line2D([], [], color="black", marker="o", ls="none", markersize=4, label="x_0"),
+                Patch(**_light_region(""), label="region"),
+                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else [])]
+    _legend_and_save(fig, path, handles, len(views), title)
+
+
+def _legend_and_save(fig: Figure, path: Path, handles: list, panels: int, title: str) -> None:
+    """The title, the legend (beside a single panel, below several) and the PNG."""
+    fig.suptitle(title, fontsize=10)
+    if panels == 1:  # a single panel is too narrow for a legend below it
         fig.set_size_inches(8.4, 4.6)
         fig.legend(handles=handles, loc="center right", fontsize=8, frameon=False)
         fig.tight_layout(rect=(0, 0, 0.6, 0.92))
