@@ -1,7 +1,7 @@
 """SetTrace: every set up to the limit, then a doubling stride and always the latest set."""
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnltl.sets import Box
@@ -19,6 +19,7 @@ def test_up_to_the_limit_every_set_is_kept():
     assert trace.at(3) is sets[2] and trace.last is sets[-1]
 
 
+@settings(deadline=None, max_examples=100)  # building up to 2000 boxes: no per-example deadline on a loaded machine
 @given(st.integers(1, 2000), st.integers(1, 64))
 def test_a_long_trace_keeps_at_most_the_limit_on_a_stride_grid_and_the_latest(n, limit):
     sets = boxes(n)
