@@ -12,7 +12,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, FancyArrowPatch, Patch, Polygon, Rectangle
+from matplotlib.patches import Circle, FancyArrowPatch, Patch, Rectangle
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
 from nnltl.automaton import PrunedDFA
@@ -94,10 +94,12 @@ def _draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Ca
 
 
 def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], **style) -> None:
-    """s on the view: the tangent polygon of each of its pieces (2-D), its bounding box (3-D)."""
+    """s on the view: the tangent polygons of its pieces as one collection (2-D; one artist, so a union
+    of many pieces draws fast), its bounding box (3-D). `fill=False` draws outlines only."""
     if len(view) == 2:
-        for piece in pieces(s):
-            ax.add_patch(Polygon(projection_polygon(piece, view), closed=True, **style))
+        if not style.pop("fill", True):
+            style["facecolor"] = "none"
+        ax.add_collection(PolyCollection([projection_polygon(piece, view) for piece in pieces(s)], closed=True, **style))
     else:
         lo, hi = s.bounds(list(view))
         ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), **style))
@@ -170,11 +172,8 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
         _draw_trajectories(ax, traj, view, color="tab:gray", lw=0.5, alpha=0.6)
         _finish(ax, view, "3-D view (bounding boxes of the reach sets)")
         ws = _workspace_rectangle(labeller, view)
-        if ws is not None:  # meant not to widen the view; matplotlib's aspect rule widens x anyway (with a warning)
-            limits = ax.get_xlim(), ax.get_ylim()
-            ax.add_patch(ws)
-            ax.set_xlim(*limits[0])
-            ax.set_ylim(*limits[1])
+        if ws is not None:
+            ax.add_artist(ws)  # an artist: drawn where it meets the view, which it does not widen
     handles = [
         Patch(facecolor="tab:blue", alpha=0.25, label="region to reach"),
         Patch(facecolor="black", alpha=0.35, label="region to avoid"),
@@ -187,10 +186,8 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     if failed:
         handles.append(Patch(facecolor="none", edgecolor=DECIDING, lw=1.8,
                              label=f"R_{len(attempt.sets)}: the set that fails ({attempt.outcome.value})"))
-    fig.legend(handles=handles, loc="lower center", ncol=3 if len(handles) < 7 else 4, fontsize=8, frameon=False)
-    fig.suptitle(f"edge {attempt.src} -> {attempt.dst} with {attempt.controller}: {attempt.outcome.value} at step {attempt.step}", fontsize=11)
-    fig.tight_layout(rect=(0, 0.12, 1, 0.94))
-    fig.savefig(path, dpi=110)
+    _legend_and_save(fig, path, handles, len(views),
+                     f"edge {attempt.src} -> {attempt.dst} with {attempt.controller}: {attempt.outcome.value} at step {attempt.step}")
 
 
 def state_colours(states: Sequence[str]) -> dict[str, str]:

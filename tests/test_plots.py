@@ -14,6 +14,7 @@ def png_size(path: Path) -> tuple[int, int]:
     return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
 
 
+@pytest.mark.filterwarnings("error::UserWarning")  # e.g. matplotlib's "Ignoring fixed x limits" (the workspace drawn as a patch)
 @pytest.mark.parametrize("experiment,panels", [("paper_example", 1), ("case3", 4)])  # 2-D regions; 3 projections + 3-D
 def test_every_attempt_and_the_dfa_get_a_figure(tmp_path, experiment, panels):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
