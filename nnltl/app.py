@@ -13,6 +13,7 @@ cannot be written (checked before the work), and a result.json that cannot be wr
 
 from __future__ import annotations
 
+import importlib
 import logging
 import os
 import signal
@@ -34,9 +35,9 @@ from nnltl.errors import NNLTLError, config_error_line, run_command, unwritable
 from nnltl.orchestrator import RunInterrupted, random_stream, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
-from nnltl.results import format_summary, write_result
+from nnltl.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.paths import CONF_DIR
-from nnltl.stages import instantiate_stage
+from nnltl.stages import instantiate_stage, preload_stages
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl")
@@ -45,6 +46,11 @@ INTERRUPTED = 130  # the exit code of a run stopped by Ctrl-C or SIGTERM (128 + 
 
 def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     """Run, write result.json into run_dir, report to the tracker; return (exit code, summary)."""
+    startup = preload_stages(cfg, STAGE_GROUPS)  # one-time imports: timings.startup, not part of total
+    if cfg.get("plots", {}).get("enabled", False):
+        tick = time.perf_counter()
+        importlib.import_module("nnltl.plots")  # matplotlib, on first use otherwise
+        startup += time.perf_counter() - tick
     start = time.perf_counter()
     tracker: Tracker | None = None
     try:
@@ -62,6 +68,7 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         else:
             summary_plots = []
         result.timings["total"] = time.perf_counter() - start
+        result.timings["startup"] = startup
         record = run_record(result, cfg.get("name"), int(cfg.seed), summary_plots)
         code = 3 if record.verdict is Verdict.ERROR else 0
     except (RunInterrupted, KeyboardInterrupt) as exc:  # Ctrl-C or SIGTERM: keep what was done, say so

@@ -31,6 +31,29 @@ def instantiate_stage(node: Any, what: str, **kwargs: Any) -> Any:
         raise ConfigError(f"cannot build the {what} stage: {message}") from None
 
 
+def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
+    """Import the classes the groups' `_target_`s name, and what each declares in an optional static
+    `preload()` (a dependency it would otherwise import on first use); returns the seconds it took.
+    Once per process: a sweep's later jobs find everything imported, so their timings do not carry it."""
+    import time
+
+    from hydra.utils import get_object
+
+    start = time.perf_counter()
+    for group in groups:
+        target = OmegaConf.select(cfg, f"{group}._target_")
+        if not target:
+            continue
+        try:
+            stage = get_object(str(target))
+        except Exception:  # noqa: BLE001 - reported with its one-line message where the stage is built
+            continue
+        preload = getattr(stage, "preload", None)
+        if callable(preload):
+            preload()
+    return time.perf_counter() - start
+
+
 def user_config_dirs() -> list[Path]:
     """The folders added to Hydra's config search path (`--config-dir`, `hydra.searchpath` file:// entries), in
     search order; none outside a Hydra run."""

@@ -78,3 +78,16 @@ def test_outside_hydra_relative_paths_are_the_working_directory_then_the_project
     (tmp_path / "here.onnx").write_bytes(b"")
     assert resolve_path("here.onnx") == Path("here.onnx")
     assert resolve_path("experiments/paper_example/xi1.onnx") == PROJECT_ROOT / "experiments" / "paper_example" / "xi1.onnx"
+
+
+def test_preload_imports_the_stages_and_what_they_declare_once():
+    import sys
+
+    from nnltl.results import STAGE_GROUPS
+    from nnltl.stages import preload_stages
+    from tests.helpers import cfg_for
+
+    cfg = cfg_for("+experiment=paper_example", "tracking=mlflow")
+    preload_stages(cfg, STAGE_GROUPS)
+    assert "mlflow" in sys.modules and "nnltl_plugins.reach.lp" in sys.modules  # the tracker's preload(), the backend's module
+    assert preload_stages(cfg, STAGE_GROUPS) < 0.5  # imported once: a sweep's later jobs pay (almost) nothing

@@ -8,6 +8,7 @@ one line and the tracker turns itself off; result.json is written as usual.
 
 from __future__ import annotations
 
+import importlib
 import json
 import logging
 import os
@@ -42,6 +43,11 @@ class MLflowTracker(Tracker):
         self.http_retries = http_retries
         self.run_id: str | None = None
         self._client = None
+
+    @staticmethod
+    def preload() -> None:
+        """Import mlflow (over a second) before the run's clock starts (nnltl.stages.preload_stages)."""
+        importlib.import_module("mlflow")
 
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         try:

@@ -21,7 +21,7 @@ VERDICT_COLOURS = {"verified": "tab:green", "not_verified": "tab:red", "error": 
 # Why a job ended as it did (its verdict, or for not_verified what the simulations of its failed edges said).
 OUTCOME_COLOURS = {"verified": "tab:green", "real failure": "tab:red", "no common H": "tab:orange",
                    "conservatism": "tab:purple", "undecided": "tab:olive", "error": "tab:gray", "missing": "black"}
-TIMES = ("total", "setup", "dfa", "search", "reach", "validation", "plots", "tracking")
+TIMES = ("total", "setup", "dfa", "search", "reach", "validation", "plots", "tracking", "startup")  # startup: one-time imports, not in total
 
 
 def outcome(result: dict[str, Any]) -> str:
