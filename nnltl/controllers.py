@@ -23,6 +23,7 @@ Layer = tuple[np.ndarray, np.ndarray, bool]
 """(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
 
 SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
+READERS = {".onnx": "onnx", ".h5": "h5py", ".pt": "torch", ".pth": "torch"}  # the module each file type is read with
 
 
 class NNController:

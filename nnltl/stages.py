@@ -7,7 +7,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.controllers import NNController
+from nnltl.controllers import READERS, NNController
 from nnltl.errors import ConfigError, NNLTLError
 from nnltl.paths import PROJECT_ROOT
 
@@ -32,9 +32,11 @@ def instantiate_stage(node: Any, what: str, **kwargs: Any) -> Any:
 
 
 def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
-    """Import the classes the groups' `_target_`s name, and what each declares in an optional static
-    `preload()` (a dependency it would otherwise import on first use); returns the seconds it took.
+    """Import the classes the groups' `_target_`s name, what each declares in an optional static
+    `preload()` (a dependency it would otherwise import on first use) and the configured controllers'
+    file readers; returns the seconds it took.
     Once per process: a sweep's later jobs find everything imported, so their timings do not carry it."""
+    import importlib
     import time
 
     from hydra.utils import get_object
@@ -51,6 +53,9 @@ def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
         preload = getattr(stage, "preload", None)
         if callable(preload):
             preload()
+    files = OmegaConf.select(cfg, "controllers") or {}
+    for module in sorted({READERS[Path(str(f)).suffix] for f in files.values() if Path(str(f)).suffix in READERS}):
+        importlib.import_module(module)  # the controllers' file readers (onnx, h5py, torch)
     return time.perf_counter() - start
 
 

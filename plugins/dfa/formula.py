@@ -41,6 +41,11 @@ def _parser():
     return _local.parser
 
 
+def preload() -> None:
+    """Build the parser now (a DFA builder's preload(): the one-time cost lands in timings.startup)."""
+    _parser()
+
+
 def nesting_depth(tree) -> int:
     """Nesting levels of a lark parse tree, without recursion: one per unary operator, parenthesis and
     &/| chain, and k - 1 for a chain of k operands of U, R, -> or <-> (the builders nest those pairwise)."""

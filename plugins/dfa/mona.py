@@ -9,6 +9,7 @@ raw output is parsed directly, and MONA's dummy start state 0 is dropped: its on
 
 from __future__ import annotations
 
+import importlib
 import os
 import re
 import shutil
@@ -21,6 +22,7 @@ from nnltl.automaton import DFA, DFABuilder, Guard
 from nnltl.errors import NNLTLError, ToolMissingError
 from nnltl.regions import Symbol
 from nnltl_plugins.dfa.formula import checked_formula
+from nnltl_plugins.dfa.formula import preload as import_formula_parser
 
 _TRANSITION = re.compile(r"^State (\d+): ([01X]*) -> state (\d+)$")
 
@@ -87,6 +89,12 @@ class MonaDFABuilder(DFABuilder):
     def tool_versions(cls) -> dict[str, str]:
         """The first line of `mona -v` for the `mona` on PATH (absent when there is none)."""
         return _mona_version("mona")
+
+    @staticmethod
+    def preload() -> None:
+        """The LTLf parser and ltlf2dfa's MONA encoder, imported and built before the run's clock starts."""
+        import_formula_parser()
+        importlib.import_module("ltlf2dfa.base")
 
     def __init__(self, mona_binary: str = "mona", timeout_s: float = 60.0):
         self.mona_binary = mona_binary

@@ -31,6 +31,7 @@ from nnltl.minimise import minimal_dfa, symbol_order
 from nnltl.regions import Symbol
 from nnltl_plugins.dfa.bdd import FALSE, TRUE, BDD
 from nnltl_plugins.dfa.formula import checked_formula
+from nnltl_plugins.dfa.formula import preload as import_formula_parser
 
 Formula = tuple  # ("true",) ("false",) ("ap", name) ("not", f) ("and", f, g) ("or", f, g) ("X", f) ("U", f, g)
 _TRUE: Formula = ("true",)
@@ -199,6 +200,7 @@ class ProgressionDFABuilder(DFABuilder):
 
     name = "progression"
     requires = ("ltlf2dfa", "lark")  # the LTLf parser (plugins/dfa/formula.py)
+    preload = staticmethod(import_formula_parser)  # built before the run's clock starts
 
     def __init__(self, max_states: int = 200_000):
         self.max_states = int(max_states)

@@ -160,6 +160,7 @@ def _figure(figsize: tuple[float, float]) -> Figure:
 
 def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
     """Scatter of the centres, one panel per combination of the swept keys that are not the centre."""
+    from nnltl.plots import AXIS_NAMES  # the state names the edge figures use
     others = [k for k in swept_keys(jobs) if _varies_at_fixed_center(jobs, k)]
     groups: dict[str, list[Job]] = {}
     for job in jobs:
@@ -176,8 +177,8 @@ def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
             total = j.result.get("timings", {}).get("total")
             ax.annotate(f"{total:.1f}s" if total is not None else "", (x, y), textcoords="offset points",
                         xytext=(0, -20), ha="center", fontsize=7)
-        ax.set_xlabel(f"X0 centre, state {dims[0]}")
-        ax.set_ylabel(f"X0 centre, state {dims[1]}" if len(dims) > 1 else "")
+        ax.set_xlabel(f"X0 centre: {AXIS_NAMES.get(dims[0], f'x{dims[0]}')}")
+        ax.set_ylabel(f"X0 centre: {AXIS_NAMES.get(dims[1], f'x{dims[1]}')}" if len(dims) > 1 else "")
         ax.set_title(label or "verdict per X0 centre", fontsize=8)
         ax.margins(0.25)
         ax.grid(alpha=0.3)
