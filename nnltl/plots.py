@@ -301,7 +301,8 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     ax = fig.subplots()
 
     def label(symbols) -> str:
-        text = " | ".join(sorted("{" + ",".join(sorted(s)) + "}" for s in symbols))
+        """The symbols that enable an edge; the empty symbol (no region) written as "none"."""
+        text = " | ".join(sorted("{" + ",".join(sorted(s)) + "}" if s else "none" for s in symbols))
         return text if len(text) < 28 else text[:25] + "..."
 
     every_edge = set(pruned.edges) | set(pruned.pruned_edges)
@@ -321,9 +322,9 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
             ax.text(x, y - NODE_RADIUS - 0.08, mode[q], ha="center", va="top", zorder=5, fontsize=9, color=MODE_COLOUR, weight="bold")
     ax.annotate("", xy=(pos[root][0] - 0.36, pos[root][1]), xytext=(pos[root][0] - 1.1, pos[root][1]), arrowprops={"arrowstyle": "->"})
     ax.text(pos[root][0] - 1.1, pos[root][1] + 0.12, "X0", fontsize=8)
-    strategy = (Patch(facecolor=MODE_COLOUR, label="name under a state: its controller (mode map)") if mode
-                else Line2D([], [], color="tab:green", lw=2.4, label="strategy"))
-    handles = [Line2D([], [], color="black", label="feasible edge"), strategy,
+    strategy = ([Patch(facecolor=MODE_COLOUR, label="name under a state: its controller (mode map)")] if mode
+                else [Line2D([], [], color="tab:green", lw=2.4, label="strategy")] if strategy_edges else [])
+    handles = [Line2D([], [], color="black", label='feasible edge, labelled by its symbols ("none": in no region)'), *strategy,
                Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)"),
                Patch(facecolor="#f4d6d6", edgecolor="black", label="rejecting sink"),
                Patch(facecolor="white", edgecolor="black", label="double ring: accepting")]
