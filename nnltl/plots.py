@@ -174,9 +174,11 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
         ws = _workspace_rectangle(labeller, view)
         if ws is not None:
             ax.add_artist(ws)  # an artist: drawn where it meets the view, which it does not widen
+    others = [r.name for r in labeller.regions if r.name not in goal_regions and r.name not in forbidden]
     handles = [
         Patch(facecolor="tab:blue", alpha=0.25, label="region to reach"),
         Patch(facecolor="black", alpha=0.35, label="region to avoid"),
+        *([Patch(label=f"region this edge allows ({', '.join(others)})", **region_style(others[0]))] if others else []),
         Patch(facecolor="none", edgecolor="tab:purple", label="initial set"),
         *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else []),
         Patch(facecolor=COLOURS["outside"], alpha=0.35, label="reach set, outside the goal"),
