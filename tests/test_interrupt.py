@@ -20,7 +20,10 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     # during the search or the (long) validation, on a fast machine as on a slow one
     cmd = [sys.executable, "-m", "nnltl", "+experiment=paper_example", "validation.samples=3000000", "plots.enabled=false",
            "cache.enabled=false", f"tracking.uri=sqlite:///{db}", f"hydra.run.dir={run_dir}"]
-    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT's default restored in the child: a suite started in the background (`cmd &` in a script) has SIGINT
+    # ignored, the child would inherit that, and Python then installs no KeyboardInterrupt handler
+    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and "edge " not in _log(run_dir):  # wait until the search has made attempts
         time.sleep(0.5)
