@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -229,12 +230,8 @@ def _run_time(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, ro
         outcome = search.search(root, problem.initial_set, pruned, verifier)
         timings["search"] = time.perf_counter() - tick
         timings["reach"] = verifier.reach_seconds
-        report = None
-        if outcome.verified:
-            tick = time.perf_counter()
-            report = validate(problem, dfa, outcome.strategy, int(cfg.validation.samples), validation_rng)
-            timings["validation"] = time.perf_counter() - tick
-            _report_validation(report)
+        report = _timed_validation(timings, lambda: validate(problem, dfa, outcome.strategy, int(cfg.validation.samples),
+                                                             validation_rng)) if outcome.verified else None
     except KeyboardInterrupt:
         timings.setdefault("search", time.perf_counter() - tick)
         timings["reach"] = verifier.reach_seconds
@@ -256,20 +253,22 @@ def _run_event(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, r
         raise RunInterrupted([], timings) from None
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = float(outcome.notes.get("reach_seconds", 0.0))
-    report = None
-    if outcome.verified:
-        tick = time.perf_counter()
-        report = validate_strategy(problem, dfa, outcome.strategy, int(cfg.validation.samples), validation_rng)
-        timings["validation"] = time.perf_counter() - tick
-        _report_validation(report)
+    report = _timed_validation(timings, lambda: validate_strategy(problem, dfa, outcome.strategy, int(cfg.validation.samples),
+                                                                 validation_rng)) if outcome.verified else None
     notes = {**outcome.notes, **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
     return RunResult(problem, dfa, pruned, root, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None,
                      report, timings)
 
 
-def _report_validation(report: ValidationReport | EventValidationReport) -> None:
+def _timed_validation(timings: dict[str, float], check: Callable[[], ValidationReport | EventValidationReport]
+                      ) -> ValidationReport | EventValidationReport:
+    """Run the Monte-Carlo check of a verified strategy, time it (timings['validation']) and log a contradiction."""
+    tick = time.perf_counter()
+    report = check()
+    timings["validation"] = time.perf_counter() - tick
     if not report.clean:
         log.error("VALIDATION FAILED: %s contradicts the verified verdict; this is a soundness bug", report.to_dict())
+    return report
 
 
 def uncontrolled_goals(verifier: EdgeVerifier) -> dict[str, str]:
