@@ -16,6 +16,8 @@ from nnltl.errors import SpecError
 
 log = logging.getLogger(__name__)
 _local = threading.local()
+_building = threading.Lock()  # lark compiles a grammar with ast.literal_eval, which CPython 3.11 cannot run in two
+                              # threads at once ("AST constructor recursion depth mismatch")
 
 
 # Nesting levels a formula may have: ltlf2dfa's tree transformer, its MONA encoding and the progression
@@ -36,8 +38,9 @@ def _parser():
         from ltlf2dfa.parser import LTLF_GRAMMAR_FILE, PARSERS_DIRECTORY
         from ltlf2dfa.parser.ltlf import LTLfTransformer
 
-        _local.parser = (Lark(LTLF_GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY]),
-                         LTLfTransformer())
+        with _building:
+            _local.parser = (Lark(LTLF_GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY]),
+                             LTLfTransformer())
     return _local.parser
 
 
