@@ -122,14 +122,14 @@ def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
     edge_attempts = [a for a in result.attempts if isinstance(a, Attempt)]  # time-triggered edges (an event run has none)
     for k, attempt in enumerate(edge_attempts[: int(cfg.plots.max_edges)]):
         name = f"edge{k:02d}_{attempt.src}-{attempt.dst}_{attempt.controller}_{attempt.outcome.value}.png"
-        plot_attempt(out_dir / name, attempt, result.problem, result.pruned, rng, int(cfg.plots.trajectories))
+        plot_attempt(out_dir / name, attempt, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories))
         names.append(f"plots/{name}")
     event = isinstance(result.strategy, EventStrategy)
     if event:
-        plot_tube(out_dir / "tube.png", result.strategy, result.problem, result.pruned, rng, int(cfg.plots.trajectories))
+        plot_tube(out_dir / "tube.png", result.strategy, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories))
         names.append("plots/tube.png")
     steps = result.strategy.steps if isinstance(result.strategy, TimeStrategy) else []
-    plot_dfa(out_dir / "dfa.png", result.pruned, result.root, {(a.src, a.dst) for a in steps},
+    plot_dfa(out_dir / "dfa.png", result.automaton.pruned, result.automaton.root, {(a.src, a.dst) for a in steps},
              result.strategy.mode if event else None)
     names.append("plots/dfa.png")
     return names

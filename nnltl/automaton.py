@@ -117,6 +117,15 @@ class PrunedDFA:
 
 
 @dataclass(frozen=True)
+class TaskAutomaton:
+    """A task's DFA, its edges restricted to the feasible symbols, and the state the composition starts in."""
+
+    dfa: DFA
+    pruned: PrunedDFA
+    root: str
+
+
+@dataclass(frozen=True)
 class TreeNode:
     """A node of D': the DFA path from the root (self-loops excluded); its state is the last entry."""
 

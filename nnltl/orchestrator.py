@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.automaton import DFA, DFABuilder, PrunedDFA, build_dfa
+from nnltl.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa
 from nnltl.cache import CachedReach
 from nnltl.composition import Composition, EventComposition, ModeAttempt, TimeTriggered
 from nnltl.counterexample import SubtaskSimulator
@@ -41,9 +41,7 @@ class RunResult:
     """A finished run's live objects (sets included), for the record and the figures."""
 
     problem: Problem
-    dfa: DFA
-    pruned: PrunedDFA
-    root: str
+    automaton: TaskAutomaton
     verified: bool
     strategy: TimeStrategy | EventStrategy | None
     attempts: list[Attempt] | list[ModeAttempt]
@@ -180,19 +178,11 @@ def _run(cfg: DictConfig) -> RunResult:
     timings["setup"] = time.perf_counter() - tick
 
     tick = time.perf_counter()
-    dfa = build_dfa(builder, problem.formula, problem.labeller.names, problem.labeller.label_alphabet)
-    pruned = PrunedDFA(dfa, problem.labeller.feasible)
-    event = composition.kind == "event"
-    first_symbol = None if event and straddles(problem) else problem.labeller.symbol_of_set(problem.initial_set)
-    root = dfa.initial if first_symbol is None else dfa.step(dfa.initial, first_symbol)
+    automaton = task_automaton(builder, problem, composition.kind)
     timings["dfa"] = time.perf_counter() - tick
-    log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
-             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges),
-             "several symbols" if first_symbol is None else sorted(first_symbol) or "{}", composition.kind, root)
-    counterexample_rng, validation_rng = random_stream(int(cfg.seed), "counterexample"), random_stream(int(cfg.seed), "validation")
-    if event:
-        return _run_event(cfg, problem, dfa, pruned, root, backend, composition, validation_rng, timings)
-    return _run_time(cfg, problem, dfa, pruned, root, backend, search, (counterexample_rng, validation_rng), timings)
+    if composition.kind == "event":
+        return _run_event(cfg, problem, automaton, backend, composition, timings)
+    return _run_time(cfg, problem, automaton, backend, search, timings)
 
 
 # The consumers of a run's randomness, each with its own stream spawned from the one seed.
@@ -204,6 +194,20 @@ def random_stream(seed: int, consumer: str) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence(seed).spawn(len(RANDOM_STREAMS))[RANDOM_STREAMS.index(consumer)])
 
 
+def task_automaton(builder: DFABuilder, problem: Problem, composition_kind: str) -> TaskAutomaton:
+    """The problem's DFA, pruned to its feasible symbols, and the state the composition starts in: the DFA's
+    initial state after X0's symbol, or the initial state itself for an event-triggered tube whose X0 straddles cells."""
+    dfa = build_dfa(builder, problem.formula, problem.labeller.names, problem.labeller.label_alphabet)
+    pruned = PrunedDFA(dfa, problem.labeller.feasible)
+    first_symbol = (None if composition_kind == "event" and straddles(problem)
+                    else problem.labeller.symbol_of_set(problem.initial_set))
+    root = dfa.initial if first_symbol is None else dfa.step(dfa.initial, first_symbol)
+    log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
+             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges),
+             "several symbols" if first_symbol is None else sorted(first_symbol) or "{}", composition_kind, root)
+    return TaskAutomaton(dfa, pruned, root)
+
+
 def straddles(problem: Problem) -> bool:
     """True when X0 is not inside one label cell (an event-triggered tube may start from several symbols)."""
     try:
@@ -213,51 +217,50 @@ def straddles(problem: Problem) -> bool:
     return False
 
 
-def _run_time(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, root: str, backend: ReachBackend,
-              search: SearchStrategy, rngs: tuple[np.random.Generator, np.random.Generator], timings: dict[str, float]) -> RunResult:
+def _run_time(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, search: SearchStrategy,
+              timings: dict[str, float]) -> RunResult:
     """Time-triggered: the search stage over DFA edges, each edge checked by the verifier's rule."""
     rule = edge_rule(cfg)
-    counterexample_rng, validation_rng = rngs
     samples = int(cfg.counterexample.samples)
-    simulator = SubtaskSimulator(problem, dfa, samples, counterexample_rng, rule) if samples > 0 else None
-    verifier = EdgeVerifier(problem, pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s),
+    simulator = (SubtaskSimulator(problem, automaton.dfa, samples, random_stream(int(cfg.seed), "counterexample"), rule)
+                 if samples > 0 else None)
+    verifier = EdgeVerifier(problem, automaton.pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s),
                             int(cfg.verify.keep_sets), fixed_point_settings(cfg))
     for region, controller in uncontrolled_goals(verifier).items():
         log.warning("goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
                     "edges whose goal needs %s have no candidate", region, controller, region)
     tick = time.perf_counter()
     try:
-        outcome = search.search(root, problem.initial_set, pruned, verifier)
+        outcome = search.search(automaton.root, problem.initial_set, automaton.pruned, verifier)
         timings["search"] = time.perf_counter() - tick
         timings["reach"] = verifier.reach_seconds
-        report = _timed_validation(timings, lambda: validate(problem, dfa, outcome.strategy, int(cfg.validation.samples),
-                                                             validation_rng)) if outcome.verified else None
+        report = None if not outcome.verified else _timed_validation(timings, lambda: validate(
+            problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
     except KeyboardInterrupt:
         timings.setdefault("search", time.perf_counter() - tick)
         timings["reach"] = verifier.reach_seconds
         raise RunInterrupted(list(verifier.attempts), timings) from None
     notes = {"reach_calls": verifier.reach_calls, **outcome.notes,
              **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
-    return RunResult(problem, dfa, pruned, root, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
+    return RunResult(problem, automaton, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
                      list(verifier.attempts), notes, rule.value, report, timings)
 
 
-def _run_event(cfg: DictConfig, problem: Problem, dfa: DFA, pruned: PrunedDFA, root: str, backend: ReachBackend,
-               composition: EventComposition, validation_rng: np.random.Generator, timings: dict[str, float]) -> RunResult:
+def _run_event(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend,
+               composition: EventComposition, timings: dict[str, float]) -> RunResult:
     """Event-triggered: a mode map DFA state -> controller, verified by the tube, validated by the supervisor."""
     tick = time.perf_counter()
     try:
-        outcome = composition.search(problem, pruned, backend)
+        outcome = composition.search(problem, automaton.pruned, backend)
     except KeyboardInterrupt:
         timings["search"] = time.perf_counter() - tick
         raise RunInterrupted([], timings) from None
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = float(outcome.notes.get("reach_seconds", 0.0))
-    report = _timed_validation(timings, lambda: validate_strategy(problem, dfa, outcome.strategy, int(cfg.validation.samples),
-                                                                 validation_rng)) if outcome.verified else None
+    report = None if not outcome.verified else _timed_validation(timings, lambda: validate_strategy(
+        problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
     notes = {**outcome.notes, **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
-    return RunResult(problem, dfa, pruned, root, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None,
-                     report, timings)
+    return RunResult(problem, automaton, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None, report, timings)
 
 
 def _timed_validation(timings: dict[str, float], check: Callable[[], ValidationReport | EventValidationReport]
@@ -296,9 +299,9 @@ def edge_rule(cfg: DictConfig) -> EdgeRule:
 
 def run_record(result: RunResult, name: str | None = None, seed: int | None = None, plots: list[str] | None = None) -> RunRecord:
     """The typed record of a finished run (result.json is its to_dict())."""
-    pruned, dfa = result.pruned, result.dfa
+    pruned, dfa = result.automaton.pruned, result.automaton.dfa
     info = DFAInfo(
-        states=list(dfa.states), initial=dfa.initial, search_root=result.root, accepting=sorted(dfa.accepting),
+        states=list(dfa.states), initial=dfa.initial, search_root=result.automaton.root, accepting=sorted(dfa.accepting),
         rejecting_sinks=[q for q in dfa.states if pruned.is_rejecting_sink(q)],
         edges=[[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(pruned.edges.items())],
         pruned_edges=[list(e) for e in pruned.pruned_edges],
@@ -306,6 +309,6 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
     verdict = result.verdict
     return RunRecord(
         verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.edge_rule, strategy=result.strategy,
-        root=result.root, attempts=list(result.attempts), validation=result.validation, dfa=info, search=dict(result.search),
-        warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions), plots=list(plots or []),
+        root=result.automaton.root, attempts=list(result.attempts), validation=result.validation, dfa=info,
+        search=dict(result.search), warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions), plots=list(plots or []),
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)

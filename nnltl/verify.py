@@ -166,9 +166,8 @@ class EdgeVerifier:
                 detail = f"no R_t (t <= {cap}) inside the goal {describe(sets_.goal)}; R_{cap} = {sets.last!r}"
         except ReachFailure as exc:
             outcome, step, detail = Outcome.SOLVER_FAILED, len(sets) + 1, f"backend {backend.name} failed at step {len(sets) + 1}: {exc}"
-        attempt = self._record(src, dst, controller, outcome, step, detail, start, clock[0], initial_set, t0, sets)
-        attempt.invariant = invariant
-        return attempt
+        return self._record(Attempt(src, dst, controller, outcome, step, detail, time.perf_counter() - start, clock[0],
+                                    initial_set, t0, sets, invariant=invariant))
 
     def dwell(self, state: str, controller: str, initial_set: ConvexSet, t0: int, max_steps: int) -> Attempt:
         """Stay in `state` under `controller`: R_1..R_k, the longest run (k <= max_steps) inside X_{q->q}.
@@ -197,7 +196,8 @@ class EdgeVerifier:
             outcome = Outcome.ENTERS_FORBIDDEN
         kept = f"R_1..R_{len(sets)} inside the stay set {describe(stay)}" if sets else f"no R_t inside the stay set {describe(stay)}"
         detail = kept + (f"; {detail}" if detail else "")
-        return self._record(state, state, controller, outcome, len(sets) if sets else 1, detail, start, clock[0], initial_set, t0, sets)
+        return self._record(Attempt(state, state, controller, outcome, len(sets) if sets else 1, detail,
+                                    time.perf_counter() - start, clock[0], initial_set, t0, sets))
 
     def _stream(self, backend: ReachBackend, controller: str, initial_set: ConvexSet, t0: int, cap: int, clock: list[float],
                 what: str) -> Iterator[tuple[int, ConvexSet]]:
@@ -224,13 +224,12 @@ class EdgeVerifier:
             if close:
                 close()
 
-    def _record(self, src, dst, controller, outcome, step, detail, start, reach_time, initial_set, t0, sets) -> Attempt:
-        self.reach_seconds += reach_time
-        attempt = Attempt(src, dst, controller, outcome, step, detail, time.perf_counter() - start, reach_time,
-                          initial_set, t0, sets)
+    def _record(self, attempt: Attempt) -> Attempt:
+        """Keep a finished attempt: its reach time joins the run's total, and the log says how it ended."""
+        self.reach_seconds += attempt.reach_seconds
         self.attempts.append(attempt)
-        log.info("%s %s -> %s with %s: %s at step %d (%.2f s)", "dwell" if src == dst else "edge", src, dst, controller,
-                 outcome.value, step, attempt.seconds)
+        log.info("%s %s -> %s with %s: %s at step %d (%.2f s)", "dwell" if attempt.src == attempt.dst else "edge",
+                 attempt.src, attempt.dst, attempt.controller, attempt.outcome.value, attempt.step, attempt.seconds)
         return attempt
 
     def _forbidden(self, t: int, decision: StepDecision, relations: Mapping[str, Relation], in_ws: bool,
