@@ -1,5 +1,5 @@
 # The two commands of the README: `make run` (the main job) and `make test` (the whole test suite, as CI runs it).
-# `make test-fast` is the developer's tier after every change (slow-marked tests left out).
+# `make test-fast` is the developer's tier after every change (slow-marked tests left out, two pytest-xdist workers).
 # Each sets the machine up first when needed (MONA, .venv with torch 2.13.0 CPU, nnltl editable).
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -19,4 +19,4 @@ test: setup
 	$(PY) -m pytest -m "slow or not slow"
 
 test-fast: setup
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2
