@@ -151,20 +151,43 @@ def _cut_to_cell(labeller: Labeller, relations: Mapping[str, Relation], sym: Sym
 
 
 def piece_relations(labeller: Labeller, union: ZonotopeUnion) -> list[dict[str, Relation]]:
-    """Per zonotope piece, its relation to every region: bounds decide first, the exact disjointness test the rest."""
+    """Per zonotope piece, its relation to every region: bounds decide first, then a point of the piece found in
+    the region (a witness: not disjoint), and the exact disjointness test the rest."""
     rows: list[dict[str, Relation]] = [{} for _ in range(len(union))]
     for region in labeller.regions:
-        lo, hi = union.piece_bounds(region.dims)
+        dims = list(region.dims)
+        lo, hi = union.piece_bounds(dims)
         inside = np.all((lo >= region.lo) & (hi <= region.hi), axis=1)
         apart = np.any((hi < region.lo) | (lo > region.hi), axis=1)
         for k in range(len(union)):
             if inside[k]:
                 rows[k][region.name] = Relation.INSIDE
-            elif apart[k] or union.pieces[k].is_disjoint_from_box(region.lo, region.hi, region.dims):
+            elif apart[k]:
+                rows[k][region.name] = Relation.DISJOINT
+            elif meets_box(union.centers[k, dims], union.generator_batch[k][dims], region.lo, region.hi):
+                rows[k][region.name] = Relation.UNKNOWN
+            elif union.pieces[k].is_disjoint_from_box(region.lo, region.hi, region.dims):
                 rows[k][region.name] = Relation.DISJOINT
             else:
                 rows[k][region.name] = Relation.UNKNOWN
     return rows
+
+
+def meets_box(c: np.ndarray, G: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    """True when a point of the zonotope {c + G xi} is found in the box [lo, hi]: on the segment from c to the
+    vertex furthest towards the box point nearest c, or towards the box centre (False proves nothing).
+
+    A witness only ever leads to the answer "may meet", which is always sound; it spares the exact test's
+    facet enumeration in the common case of a piece that does straddle the region."""
+    for target in (np.clip(c, lo, hi), (lo + hi) / 2):
+        v = G @ np.sign(G.T @ (target - c))  # the segment c + s v, s in [0, 1], lies in the zonotope
+        moving = v != 0
+        if np.any(~moving & ((c < lo) | (c > hi))):
+            continue  # a coordinate that stays outside the box along the whole segment
+        a, b = (lo - c)[moving] / v[moving], (hi - c)[moving] / v[moving]
+        if max(0.0, np.minimum(a, b).max(initial=0.0)) <= min(1.0, np.maximum(a, b).min(initial=1.0)):
+            return True
+    return False
 
 
 def _split_box(labeller: Labeller, pruned: PrunedDFA, state: str, R: Box) -> dict[str, Branch]:

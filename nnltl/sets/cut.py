@@ -19,21 +19,22 @@ def cut_zonotope(center: np.ndarray, generators: np.ndarray, normals: np.ndarray
                  sweeps: int = 2) -> tuple[np.ndarray, np.ndarray] | None:
     """A zonotope containing Z ∩ {x : normals @ x <= offsets}, or None when that cut is provably empty."""
     c, G = np.asarray(center, float), np.asarray(generators, float)
+    A, b = np.atleast_2d(normals), np.atleast_1d(offsets)
+    S, room = A @ G, b - A @ c  # constraint i: S[i] . xi <= room[i]
     lo, hi = -np.ones(G.shape[1]), np.ones(G.shape[1])
     for _ in range(sweeps):
-        for a, b in zip(np.atleast_2d(normals), np.atleast_1d(offsets)):
+        for Si, ri in zip(S, room):
             mid, rad = (lo + hi) / 2, (hi - lo) / 2
-            s = (a @ G) * rad  # the constraint in the coordinates of the current ranges, zeta in [-1, 1]
-            slack = b - a @ (c + G @ mid) + np.abs(s).sum() - np.abs(s)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                bound = np.where(s != 0, slack / np.where(s != 0, s, 1.0), np.inf)
-            if np.any((s == 0) & (slack < 0)):
+            s = Si * rad  # the constraint in the coordinates of the current ranges, zeta in [-1, 1]
+            slack = ri - Si @ mid + np.abs(s).sum() - np.abs(s)
+            pos, neg = s > 0, s < 0
+            if np.any(~(pos | neg) & (slack < 0)):
                 return None
-            z_lo = np.where(s < 0, np.maximum(-1.0, bound), -1.0)
-            z_hi = np.where(s > 0, np.minimum(1.0, bound), 1.0)
-            if np.any(z_lo > z_hi):
+            bound = np.divide(slack, s, out=np.zeros_like(s), where=pos | neg)
+            new_lo = np.where(neg, mid + rad * np.maximum(-1.0, bound), lo)
+            new_hi = np.where(pos, mid + rad * np.minimum(1.0, bound), hi)
+            if np.any(new_lo > new_hi):
                 return None
-            new_lo, new_hi = mid + rad * z_lo, mid + rad * z_hi
             lo, hi = np.maximum(lo, new_lo), np.minimum(hi, new_hi)
     shrunk = (lo > -1.0) | (hi < 1.0)
     if not shrunk.any():

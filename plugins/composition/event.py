@@ -5,8 +5,10 @@ step). Candidates for q: every configured controller, those of the regions that 
 worth verifying need first (region lN -> xiN unless spec.controller_of says otherwise), each group
 in config order. On failure the search backtracks chronologically to the latest choice. Resuming
 from the tube's snapshot at the choice and memoising one-step reach per (controller, set object,
-step) shares every computation the alternatives have in common. `max_reach_calls` caps the
-backend calls; an attempt cut short by it is recorded as undecided.
+step) shares every computation the alternatives have in common (so an in-memory reach cache is
+bypassed: within a run it only repeats the memo, at the price of fingerprinting every set; a cache
+with a directory is kept, for later runs). `max_reach_calls` caps the backend calls; an attempt
+cut short by it is recorded as undecided.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import time
 from typing import Any
 
 from nnltl.automaton import PrunedDFA
+from nnltl.cache import CachedReach
 from nnltl.composition import EventComposition, EventSearchOutcome, ModeAttempt
 from nnltl.errors import ConfigError
 from nnltl.problem import Problem
@@ -42,6 +45,8 @@ class EventTriggered(EventComposition):
 
     def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
         start = time.perf_counter()
+        if isinstance(backend, CachedReach) and backend.directory is None:
+            backend = backend.inner  # the tube's own memo covers a run; fingerprinting every piece costs more than it saves
         verifier = TubeVerifier(problem, pruned, backend, self.horizon_cap, self.max_pieces, self.max_union_pieces,
                                 self.max_reach_calls)
         attempts: list[ModeAttempt] = []
