@@ -149,11 +149,18 @@ class WarningRecorder(logging.Handler):
             logging.getLogger(name).removeHandler(self)
 
 
-def run(cfg: DictConfig) -> RunResult:
-    """Carry out one verification run (no files written here); its warnings are kept in the result."""
+# Called with the run's result once the search has ended, before Monte-Carlo validation (validation is None then).
+SearchDone = Callable[["RunResult"], None]
+
+
+def run(cfg: DictConfig, on_search_done: SearchDone | None = None) -> RunResult:
+    """Carry out one verification run (no files written here); its warnings are kept in the result.
+
+    `on_search_done` lets a caller start work that needs only the search's outcome (the figures)
+    while validation runs."""
     with WarningRecorder() as recorder:
         try:
-            result = _run(cfg)
+            result = _run(cfg, on_search_done or (lambda result: None))
         except RunInterrupted as exc:
             exc.warnings = recorder.messages
             raise
@@ -162,7 +169,7 @@ def run(cfg: DictConfig) -> RunResult:
     return result
 
 
-def _run(cfg: DictConfig) -> RunResult:
+def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
     check_numbers(cfg)
     timings: dict[str, float] = {}
     tick = time.perf_counter()
@@ -181,8 +188,8 @@ def _run(cfg: DictConfig) -> RunResult:
     automaton = task_automaton(builder, problem, composition.kind)
     timings["dfa"] = time.perf_counter() - tick
     if composition.kind == "event":
-        return _run_event(cfg, problem, automaton, backend, composition, timings)
-    return _run_time(cfg, problem, automaton, backend, search, timings)
+        return _run_event(cfg, problem, automaton, backend, composition, timings, on_search_done)
+    return _run_time(cfg, problem, automaton, backend, search, timings, on_search_done)
 
 
 # The consumers of a run's randomness, each with its own stream spawned from the one seed.
@@ -218,7 +225,7 @@ def straddles(problem: Problem) -> bool:
 
 
 def _run_time(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, search: SearchStrategy,
-              timings: dict[str, float]) -> RunResult:
+              timings: dict[str, float], on_search_done: SearchDone) -> RunResult:
     """Time-triggered: the search stage over DFA edges, each edge checked by the verifier's rule."""
     rule = edge_rule(cfg)
     samples = int(cfg.counterexample.samples)
@@ -232,22 +239,22 @@ def _run_time(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backe
     tick = time.perf_counter()
     try:
         outcome = search.search(automaton.root, problem.initial_set, automaton.pruned, verifier)
+    except KeyboardInterrupt:
         timings["search"] = time.perf_counter() - tick
         timings["reach"] = verifier.reach_seconds
-        report = None if not outcome.verified else _timed_validation(timings, lambda: validate(
-            problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
-    except KeyboardInterrupt:
-        timings.setdefault("search", time.perf_counter() - tick)
-        timings["reach"] = verifier.reach_seconds
         raise RunInterrupted(list(verifier.attempts), timings) from None
+    timings["search"] = time.perf_counter() - tick
+    timings["reach"] = verifier.reach_seconds
     notes = {"reach_calls": verifier.reach_calls, **outcome.notes,
              **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
-    return RunResult(problem, automaton, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
-                     list(verifier.attempts), notes, rule.value, report, timings)
+    result = RunResult(problem, automaton, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
+                       list(verifier.attempts), notes, rule.value, None, timings)
+    return _validated(result, on_search_done, lambda: validate(
+        problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
 
 
 def _run_event(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend,
-               composition: EventComposition, timings: dict[str, float]) -> RunResult:
+               composition: EventComposition, timings: dict[str, float], on_search_done: SearchDone) -> RunResult:
     """Event-triggered: a mode map DFA state -> controller, verified by the tube, validated by the supervisor."""
     tick = time.perf_counter()
     try:
@@ -257,21 +264,29 @@ def _run_event(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, back
         raise RunInterrupted([], timings) from None
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = float(outcome.notes.get("reach_seconds", 0.0))
-    report = None if not outcome.verified else _timed_validation(timings, lambda: validate_strategy(
-        problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
     notes = {**outcome.notes, **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
-    return RunResult(problem, automaton, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None, report, timings)
+    result = RunResult(problem, automaton, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None, None, timings)
+    return _validated(result, on_search_done, lambda: validate_strategy(
+        problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
 
 
-def _timed_validation(timings: dict[str, float], check: Callable[[], ValidationReport | EventValidationReport]
-                      ) -> ValidationReport | EventValidationReport:
-    """Run the Monte-Carlo check of a verified strategy, time it (timings['validation']) and log a contradiction."""
+def _validated(result: RunResult, on_search_done: SearchDone,
+               check: Callable[[], ValidationReport | EventValidationReport]) -> RunResult:
+    """Hand the searched result to on_search_done, then run the Monte-Carlo check of a verified strategy
+    (timed: timings['validation']); a contradiction is logged as the soundness bug it is."""
+    on_search_done(result)
+    if not result.verified:
+        return result
     tick = time.perf_counter()
-    report = check()
-    timings["validation"] = time.perf_counter() - tick
+    try:
+        report = check()
+    except KeyboardInterrupt:
+        raise RunInterrupted(list(result.attempts), result.timings) from None
+    result.timings["validation"] = time.perf_counter() - tick
     if not report.clean:
         log.error("VALIDATION FAILED: %s contradicts the verified verdict; this is a soundness bug", report.to_dict())
-    return report
+    result.validation = report
+    return result
 
 
 def uncontrolled_goals(verifier: EdgeVerifier) -> dict[str, str]:
