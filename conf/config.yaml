@@ -35,6 +35,7 @@ plots:
   enabled: true      # reach sets per attempted edge and the DFA, under <run dir>/plots
   max_edges: 30      # plot at most this many attempts
   trajectories: 30   # sampled trajectories drawn over the reach sets
+  worker: true       # draw the figures in a forked process while validation runs (false: after the run, in this process)
 
 hydra:
   callbacks:

@@ -32,6 +32,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.errors import NNLTLError, config_error_line, run_command, unwritable
+from nnltl.figure_worker import FigureWorker
 from nnltl.orchestrator import RunInterrupted, random_stream, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
@@ -53,20 +54,20 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         startup += time.perf_counter() - tick
     start = time.perf_counter()
     tracker: Tracker | None = None
+    figures = FigureWorker(lambda result: write_plots(cfg, result, run_dir), bool(cfg.plots.get("worker", True)))
     try:
         tracker = instantiate_stage(cfg.tracking, "tracking")
         tick = time.perf_counter()
         tracker.start(run_name(cfg), _tags(cfg))
         tracker.log_params(_flat(OmegaConf.to_container(cfg, resolve=True)))
         tracking_seconds = time.perf_counter() - tick
-        result = run(cfg)
+        result = run(cfg, figures.start if cfg.plots.enabled else None)
         result.timings["tracking"] = tracking_seconds
+        summary_plots = []
         if cfg.plots.enabled:
             tick = time.perf_counter()
-            summary_plots = write_plots(cfg, result, run_dir)
-            result.timings["plots"] = time.perf_counter() - tick
-        else:
-            summary_plots = []
+            summary_plots, result.timings["plots"] = figures.finish()
+            result.timings["plots_wait"] = time.perf_counter() - tick
         result.timings["total"] = time.perf_counter() - start
         result.timings["startup"] = startup
         record = run_record(result, cfg.get("name"), int(cfg.seed), summary_plots)
@@ -89,6 +90,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         log.exception("internal error")
         record = RunRecord.failed(cfg.get("name"), f"internal error: {type(exc).__name__}: {exc}", traceback.format_exc())
         code = 4
+    finally:
+        figures.stop()
     summary = record.to_dict()
     path: Path | None = run_dir / "result.json"
     try:

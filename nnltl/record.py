@@ -14,9 +14,6 @@ from typing import Any, Protocol
 from nnltl.validation import ValidationReport
 from nnltl.verdict import Attempt
 
-# The stage timings a run records (seconds), in the order they are shown.
-TIMING_KEYS = ("setup", "dfa", "search", "reach", "validation", "plots", "tracking", "total")
-
 
 class Verdict(str, Enum):
     VERIFIED = "verified"

@@ -33,6 +33,17 @@ def test_paper_example_is_verified_with_the_two_controller_strategy(tmp_path):
     assert {a["outcome"] for a in written["attempts"]} == {"verified"}
 
 
+@pytest.mark.parametrize("worker", ["true", "false"])
+def test_figures_drawn_beside_validation_or_after_it_are_the_same(tmp_path, worker):
+    code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", f"plots.worker={worker}",
+                                    "plots.trajectories=3", "validation.samples=500"), tmp_path)
+    assert code == 0 and summary["verdict"] == "verified"
+    assert summary["plots"] == ["plots/edge00_1-2_xi1_verified.png", "plots/edge01_2-4_xi2_verified.png", "plots/dfa.png"]
+    assert all((tmp_path / p).stat().st_size > 10_000 for p in summary["plots"])
+    t = summary["timings"]
+    assert t["plots"] > 0 and 0 <= t["plots_wait"] <= t["total"]
+
+
 def test_stable_command_line_keys(tmp_path):
     cfg = cfg_for("+experiment=paper_example", "tracking=none", "spec.formula=F l1", "seed=3",
                   "spec.initial_set.center=[0.1,0.1]", "search=dfs", "reach=interval", "dfa=mona")

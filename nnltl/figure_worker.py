@@ -1,0 +1,90 @@
+"""A run's figures drawn in a forked process while the run validates its verdict.
+
+The figures need only the search's outcome (attempts, strategy, DFA), so `start` forks a child
+that draws them the moment the search ends, and `finish` waits for it after validation: on two
+cores the drawing then costs the run little wall time. Without fork (Windows) or with
+`plots.worker=false` the figures are drawn in the process, after the run. A child that fails
+sends its error back; the parent logs it and the run keeps its verdict, without figures.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import signal
+import time
+from collections.abc import Callable
+from multiprocessing.connection import Connection
+from typing import Any
+
+log = logging.getLogger(__name__)
+
+Draw = Callable[[Any], list[str]]  # the run's result -> figure paths relative to the run dir
+
+
+class FigureWorker:
+    """Draws a run's figures with `draw`, in a forked child when `fork` is true and the platform has fork."""
+
+    def __init__(self, draw: Draw, fork: bool = True):
+        self.draw = draw
+        self.fork = fork and "fork" in multiprocessing.get_all_start_methods()
+        self._result: Any = None
+        self._child: multiprocessing.process.BaseProcess | None = None
+        self._conn: Connection | None = None
+
+    def start(self, result: Any) -> None:
+        """The search has ended: begin drawing (in the child), or keep the result for finish()."""
+        self._result = result
+        if not self.fork:
+            return
+        receive, send = multiprocessing.Pipe(duplex=False)
+        self._child = multiprocessing.get_context("fork").Process(target=_draw_in_child, args=(self.draw, result, send),
+                                                                  name="nnltl-figures", daemon=True)
+        self._child.start()
+        send.close()
+        self._conn = receive
+
+    def finish(self) -> tuple[list[str], float]:
+        """The figure paths and the seconds spent drawing them ([] if the search never ended or drawing failed)."""
+        if self._result is None:
+            return [], 0.0
+        if self._child is None:
+            tick = time.perf_counter()
+            return self.draw(self._result), time.perf_counter() - tick
+        try:
+            status, value, seconds = self._conn.recv()
+        except EOFError:
+            status, value, seconds = "error", f"the figure process died (exit code {self._wait()})", 0.0
+        self._wait()
+        if status == "error":
+            log.warning("figures not drawn: %s", value)
+            return [], seconds
+        return value, seconds
+
+    def stop(self) -> None:
+        """End a child still drawing (the run was interrupted or failed)."""
+        if self._child is not None and self._child.is_alive():
+            self._child.terminate()
+        self._wait()
+
+    def _wait(self) -> int | None:
+        if self._child is None:
+            return None
+        self._child.join()
+        if self._conn is not None:
+            self._conn.close()
+        code, self._child, self._conn = self._child.exitcode, None, None
+        return code
+
+
+def _draw_in_child(draw: Draw, result: Any, send: Connection) -> None:
+    """The child's work: draw, then send ("ok", paths, seconds) or ("error", message, seconds). Ctrl-C is the
+    parent's to handle (it ends the child)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    tick = time.perf_counter()
+    try:
+        message = ("ok", draw(result), time.perf_counter() - tick)
+    except Exception as exc:  # noqa: BLE001 - reported to the parent, which keeps the run's verdict
+        message = ("error", f"{type(exc).__name__}: {exc}", time.perf_counter() - tick)
+    send.send(message)
+    send.close()

@@ -1,0 +1,77 @@
+import logging
+import multiprocessing
+import time
+from pathlib import Path
+
+from nnltl.figure_worker import FigureWorker
+
+
+def writer(tmp_path: Path, pid_file: str = "drawn.txt"):
+    def draw(result) -> list[str]:
+        import os
+
+        (tmp_path / pid_file).write_text(f"{result} {os.getpid()}")
+        return [pid_file]
+
+    return draw
+
+
+def test_a_forked_worker_draws_in_another_process_and_returns_the_paths(tmp_path):
+    import os
+
+    worker = FigureWorker(writer(tmp_path), fork=True)
+    worker.start("result-1")
+    paths, seconds = worker.finish()
+    assert paths == ["drawn.txt"] and seconds >= 0
+    text, pid = (tmp_path / "drawn.txt").read_text().split()
+    assert text == "result-1" and int(pid) != os.getpid()
+
+
+def test_without_fork_the_figures_are_drawn_in_finish(tmp_path):
+    import os
+
+    worker = FigureWorker(writer(tmp_path), fork=False)
+    worker.start("result-2")
+    assert not (tmp_path / "drawn.txt").exists()  # nothing drawn before finish
+    assert worker.finish()[0] == ["drawn.txt"]
+    assert (tmp_path / "drawn.txt").read_text().split() == ["result-2", str(os.getpid())]
+
+
+def test_a_failing_drawing_is_a_warning_and_no_paths(tmp_path, caplog):
+    def broken(result):
+        raise ValueError("no axes")
+
+    worker = FigureWorker(broken, fork=True)
+    worker.start("r")
+    with caplog.at_level(logging.WARNING, logger="nnltl.figure_worker"):
+        paths, _ = worker.finish()
+    assert paths == []
+    assert "figures not drawn: ValueError: no axes" in caplog.text
+
+
+def test_a_child_that_dies_is_reported(tmp_path, caplog):
+    def dies(result):
+        import os
+
+        os._exit(7)
+
+    worker = FigureWorker(dies, fork=True)
+    worker.start("r")
+    with caplog.at_level(logging.WARNING, logger="nnltl.figure_worker"):
+        assert worker.finish()[0] == []
+    assert "exit code 7" in caplog.text
+
+
+def test_no_search_no_figures_and_stop_ends_a_drawing_child(tmp_path):
+    assert FigureWorker(writer(tmp_path)).finish() == ([], 0.0)
+
+    def slow(result):
+        time.sleep(60)
+        return []
+
+    worker = FigureWorker(slow, fork=True)
+    worker.start("r")
+    tick = time.perf_counter()
+    worker.stop()
+    assert time.perf_counter() - tick < 10
+    assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]
