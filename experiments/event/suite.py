@@ -1,0 +1,202 @@
+"""Verification power of the time- and event-triggered compositions on a suite of UAV tasks (issue 15).
+
+    python experiments/event/suite.py [--quick] [--only NAME ...] [--fresh]
+
+Tasks: FORMULAS x (start, X0 radius) on the quadrotor of UAV cases I-III (`+experiment=case1`: its
+system, controllers xi1 and xi2, regions, workspace, horizon cap 60); X0 is an ellipsoid about the
+start with position radius r and velocity radius r / 10 (the cases' proportions). Per task, in this
+process: the engine (nnltl.app.execute, tracking and plots off, VALIDATION Monte-Carlo samples)
+with composition=time (the default search, counterexamples and refinement included) and with
+composition=event, then the simulation oracle (sim_oracle.py: every mode map, ORACLE_SAMPLES runs
+of the event-triggered supervisor from X0). A verified verdict is false when the oracle finds the
+task infeasible or its own validation is not clean; for the event composition that would be a
+soundness bug.
+
+Progress is printed per task; experiments/event/suite.json is rewritten after each task (a rerun
+skips the tasks already in it, unless --fresh), then suite.md gets the table. --quick runs the
+QUICK tasks only and writes suite_quick.json / suite_quick.md.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from hydra import compose, initialize_config_dir
+
+from nnltl.app import execute
+from nnltl.automaton import DFABuilder
+from nnltl.orchestrator import build_problem, task_automaton
+from nnltl.paths import CONF_DIR
+from nnltl.stages import instantiate_stage
+from sim_oracle import simulation_oracle
+
+HERE = Path(__file__).resolve().parent
+FORMULAS = {
+    "I": "F l1 & F l2 & (!(l3 | l4) U l1) & (!(l3 | l4) U l2)",  # case I
+    "II": "F (l1 | l2) & (!(l3 | l4) U (l1 | l2))",               # case II
+    "III": "F l2 & (!l2 U l1)",                                    # case III
+    "F1": "F l1",
+    "F2": "F l2",
+    "F12": "F (l1 & F l2)",
+    "F21": "F (l2 & F l1)",
+    "U2": "!(l3 | l4) U l2",
+}
+STARTS = {"A": [3.5, 3.5, 2.9], "B": [0.4, 0.4, 0.3]}  # case I's X0 centre, case II's
+# (start, radius): case I's centre at three radii, case II's at two; every formula at each
+PLACES = [("A", 0.05), ("A", 0.2), ("A", 0.5), ("B", 0.05), ("B", 0.2)]
+QUICK = ["F2-A-0.05", "III-A-0.05", "II-B-0.05"]
+VALIDATION = 2000
+ORACLE_SAMPLES = 2000
+
+
+def tasks() -> list[dict[str, Any]]:
+    """Every task, cheapest radius first (a partial run has the small ones)."""
+    out = [{"name": f"{key}-{start}-{radius}", "formula": formula, "start": start, "radius": radius}
+           for start, radius in sorted(PLACES, key=lambda p: p[1]) for key, formula in FORMULAS.items()]
+    return out
+
+
+def overrides(task: dict[str, Any]) -> list[str]:
+    r, centre = task["radius"], STARTS[task["start"]]
+    shape = [r ** 2] * 3 + [(r / 10) ** 2] * 3
+    return ["+experiment=case1", f"spec.formula='{task['formula']}'", f"spec.initial_set.center={centre + [0.0, 0.0, 0.0]}",
+            f"spec.initial_set.shape={shape}", "tracking=none", "plots.enabled=false", f"validation.samples={VALIDATION}"]
+
+
+def config(task: dict[str, Any], *extra: str):
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=[*overrides(task), *extra])
+
+
+def engine(task: dict[str, Any], composition: str) -> dict[str, Any]:
+    """One run of the engine: verdict, strategy, validation, the failure on record, times."""
+    with tempfile.TemporaryDirectory() as tmp:
+        code, s = execute(config(task, f"composition={composition}"), Path(tmp))
+    t = s.get("timings", {})
+    row = {"verdict": s["verdict"], "code": code, "strategy": s.get("strategy"), "validation": s.get("validation"),
+           "search_s": t.get("search"), "reach_s": t.get("reach"), "validation_s": t.get("validation"),
+           "total_s": t.get("total"), "reason": s.get("reason")}
+    if composition == "event":
+        row["failure"] = (s.get("search") or {}).get("failure")
+        row["reach_calls"] = (s.get("search") or {}).get("reach_calls")
+    else:
+        row["attempts"] = [{**{k: a.get(k) for k in ("from", "to", "controller", "outcome", "step", "detail")},
+                            "explanation": (a.get("counterexample") or {}).get("explanation")} for a in s.get("attempts", [])]
+    return row
+
+
+def oracle(task: dict[str, Any]) -> dict[str, Any]:
+    cfg = config(task)
+    problem = build_problem(cfg)
+    builder: DFABuilder = instantiate_stage(cfg.dfa, "dfa")
+    automaton = task_automaton(builder, problem, "event")
+    x0 = problem.initial_set.sample(ORACLE_SAMPLES, np.random.default_rng(int(cfg.seed)))
+    return simulation_oracle(problem, automaton.dfa, int(cfg.horizon_cap), x0).to_dict()
+
+
+def clean(run: dict[str, Any]) -> bool:
+    """The run's own Monte-Carlo validation found nothing (time: nnltl.validation; event: nnltl.event_validation)."""
+    v = run.get("validation") or {}
+    if "rejected_words" in v:
+        return v["rejected_words"] == v["outside_reach_sets"] == v["left_workspace"] == 0
+    return bool(v) and v["done"] == v["samples"] and v["outside_tube"] == 0
+
+
+def false_verified(row: dict[str, Any], composition: str) -> bool:
+    run = row[composition]
+    return run["verdict"] != "not_verified" and (not row["oracle"]["feasible"] or not clean(run) or run["verdict"] != "verified")
+
+
+def load() -> list[float]:
+    return [round(x, 2) for x in os.getloadavg()]
+
+
+def run_task(task: dict[str, Any]) -> dict[str, Any]:
+    row = {**task, "load_before": load()}
+    tick = time.perf_counter()
+    row["time"] = engine(task, "time")
+    row["event"] = engine(task, "event")
+    row["oracle"] = oracle(task)
+    row["seconds"] = round(time.perf_counter() - tick, 3)
+    row["load_after"] = load()
+    return row
+
+
+def describe(run: dict[str, Any], composition: str) -> str:
+    if run["verdict"] == "verified":
+        if composition == "event":
+            return "verified (" + ", ".join(f"{q}: {c}" for q, c in run["strategy"]["mode"].items()) + ")"
+        return "verified (" + ", ".join(f"{p['controller']} x{p['horizon']}" for p in run["strategy"]) + ")"
+    if run["verdict"] != "not_verified":
+        return f"{run['verdict']}: {run.get('reason')}"
+    if composition == "event" and run.get("failure"):
+        f = run["failure"]
+        return f"no: {f['outcome']} at {f['step']} in {f['state']}" + (" (undecided)" if f.get("undecided") else "")
+    last = (run.get("attempts") or [{}])[-1]
+    return f"no: {last.get('outcome', '-')}" + (f" ({last['explanation']})" if last.get("explanation") else "")
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    lines = ["| task | formula | X0 centre, r | sim-feasible (good maps) | time-triggered | event-triggered | time s | event s | oracle s | load |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        o = r["oracle"]
+        maps = "; ".join(", ".join(f"{q}: {c}" for q, c in m.items()) for m in o["good_maps"])
+        lines.append(f"| {r['name']} | `{r['formula']}` | {STARTS[r['start']]}, {r['radius']} | "
+                     f"{'yes (' + maps + ')' if o['feasible'] else 'no'} | {describe(r['time'], 'time')} | "
+                     f"{describe(r['event'], 'event')} | {r['time']['total_s']:.1f} | {r['event']['total_s']:.1f} | "
+                     f"{o['seconds']:.1f} | {r['load_before'][0]}-{r['load_after'][0]} |")
+    feasible = [r for r in rows if r["oracle"]["feasible"]]
+    lines.append("")
+    lines.append(f"{len(rows)} tasks, {len(feasible)} simulation-feasible ({ORACLE_SAMPLES} runs per mode map).")
+    for comp in ("time", "event"):
+        hit = sum(r[comp]["verdict"] == "verified" for r in feasible)
+        share = f"{100 * hit / len(feasible):.0f} %" if feasible else "-"
+        secs = [r[comp]["total_s"] for r in rows]
+        lines.append(f"- {comp}-triggered: verifies {hit} of {len(feasible)} simulation-feasible tasks ({share}); false "
+                     f"verified {sum(false_verified(r, comp) for r in rows)}; run time per task {min(secs):.1f}-{max(secs):.1f} s, "
+                     f"{sum(secs):.0f} s in all.")
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
+    parser.add_argument("--only", nargs="*", default=None, help="run only these task names")
+    parser.add_argument("--fresh", action="store_true", help="ignore the tasks already in the json file")
+    args = parser.parse_args()
+    stem = "suite_quick" if args.quick else "suite"
+    out = HERE / f"{stem}.json"
+    todo = [t for t in tasks() if (not args.quick or t["name"] in QUICK) and (args.only is None or t["name"] in args.only)]
+    done = {} if args.fresh or not out.is_file() else {r["name"]: r for r in json.loads(out.read_text())["rows"]}
+    for i, task in enumerate(todo, 1):
+        if task["name"] in done:
+            continue
+        print(f"[{i}/{len(todo)}] {task['name']}: {task['formula']} from {STARTS[task['start']]}, r = {task['radius']} "
+              f"(load {load()[0]})", flush=True)
+        row = run_task(task)
+        done[task["name"]] = row
+        print(f"    sim-feasible: {row['oracle']['feasible']}; time: {describe(row['time'], 'time')} "
+              f"({row['time']['total_s']:.1f} s); event: {describe(row['event'], 'event')} ({row['event']['total_s']:.1f} s)",
+              flush=True)
+        for comp in ("time", "event"):
+            if false_verified(row, comp):
+                print(f"    FALSE VERIFIED ({comp}-triggered): {row[comp]['validation']}, oracle feasible "
+                      f"{row['oracle']['feasible']}", flush=True)
+        rows = [done[t["name"]] for t in tasks() if t["name"] in done]
+        out.write_text(json.dumps({"validation_samples": VALIDATION, "oracle_samples": ORACLE_SAMPLES, "rows": rows}, indent=1) + "\n")
+    rows = [done[t["name"]] for t in tasks() if t["name"] in done]
+    text = table(rows)
+    (HERE / f"{stem}.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
