@@ -14,8 +14,12 @@ solver_retries:           # when a solve is not OPTIMAL: each entry, merged over
     - {equilibrate_enable: false}
     - {static_regularization_constant: 1.0e-6}
   SCS: []
-output: box               # box (+-axes facets, Reach-SDP's default) | polytope (facets `directions`) | ellipsoid (max log det)
+output: box               # box (+-axes facets, Reach-SDP's default) | polytope (facets `directions`) | parallelotope (facets +-W chosen per step: the set mapped by the linearised closed loop) | ellipsoid (max log det)
 directions: octagon       # polytope output: box | octagon (+-e_i, +-(e_i +- e_j)/sqrt 2) | a list of facet normals
+with_box: true            # parallelotope output: also the box facets +-e_i (the set is the intersection; facets whose successor does not depend on the controller cost no SDP)
+max_condition: 1.0e+6     # parallelotope output: the box facets instead when the mapped template's condition number exceeds this
+zonotope_bounds: true     # also bound the pre-activations over the lp backend's zonotope of the same step (carried alongside; it contains every reachable state): fewer unstable ReLUs, smaller LMIs
+max_generators: 50        # that zonotope's order budget (as reach=lp's max_generators)
 bounds: lp                # pre-activation bounds that tighten the ReLU QCs: interval | lp (CROWN; fewer unstable ReLUs, so smaller LMIs)
 coupling: all             # repeated-ReLU QCs between neurons: all pairs | layer (pairs within a layer) | none
 # Conditioning (no setting; plugins/reach/sdp_network.py, LiftedNetwork.reduce): a mostly active ReLU (bounds

@@ -19,15 +19,17 @@ import numpy as np
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError, SpecError
 from nnltl.reach import ReachBackend, ReachFailure
-from nnltl.sets import Box, ConvexSet, Ellipsoid
+from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.systems import LinearSystem
-from nnltl_plugins.reach.crown import require_finite, require_finite_controller
-from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
+from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
+from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
+from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
+from nnltl_plugins.reach.symbolic import step as zonotope_step
 
 SOLVERS = ("CLARABEL", "SCS")
-OUTPUTS = ("box", "polytope", "ellipsoid")
+OUTPUTS = ("box", "polytope", "parallelotope", "ellipsoid")
 SCALINGS = ("bounds", "none")
 
 
@@ -50,6 +52,10 @@ class SDPReach(ReachBackend):
         scaling: str = "bounds",
         round_off_abs: float = 1e-9,
         round_off_rel: float = 1e-9,
+        max_condition: float = 1e6,
+        with_box: bool = True,
+        zonotope_bounds: bool = True,
+        max_generators: int = 50,
     ):
         self.solver = str(solver).upper()
         if self.solver not in SOLVERS:
@@ -81,6 +87,12 @@ class SDPReach(ReachBackend):
             if self.directions.ndim != 2 or not np.all(np.isfinite(self.directions)):
                 raise ConfigError("reach.directions must be box, octagon or a list of facet normals (rows of one length)")
         self.round_off_abs, self.round_off_rel = float(round_off_abs), float(round_off_rel)
+        self.max_condition, self.with_box = float(max_condition), bool(with_box)
+        self.zonotope_bounds, self.max_generators = bool(zonotope_bounds), int(max_generators)
+        if self.max_generators < 1:
+            raise ConfigError(f"reach.max_generators must be a positive integer, not {max_generators!r}")
+        if not self.max_condition >= 1.0:
+            raise ConfigError(f"reach.max_condition must be a number >= 1, not {max_condition!r}")
         self._networks: dict[tuple, LiftedNetwork] = {}
         self._problems: dict[tuple, StepSDP] = {}
 
@@ -96,6 +108,10 @@ class SDPReach(ReachBackend):
             "scaling": self.scaling,
             "round_off_abs": self.round_off_abs,
             "round_off_rel": self.round_off_rel,
+            "max_condition": self.max_condition,
+            "with_box": self.with_box,
+            "zonotope_bounds": self.zonotope_bounds,
+            "max_generators": self.max_generators,
         }
 
     # ---- the step loop ----------------------------------------------------------------------
@@ -106,13 +122,26 @@ class SDPReach(ReachBackend):
         if key not in self._networks:
             self._networks[key] = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
         net = self._networks[key]
-        directions = self._directions(net.n)
+        directions = None if self.output == "parallelotope" else self._directions(net.n)  # parallelotope: chosen per step
         current, t = initial_set, t0
+        if self.zonotope_bounds and self.max_generators < net.n:
+            raise ConfigError(f"reach.max_generators must be at least the state dimension {net.n}, not {self.max_generators}")
+        companion = self._companion(initial_set) if self.zonotope_bounds else None
         while True:
             facets, data = self._input(current)
-            p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.bounds)
-            reduced = net.reduce(p_lo, p_hi)
             A, B, c = system.matrices(t)
+            zonotopes = [] if companion is None else [(companion.c[0], companion.full_generators()[0])]
+            if self.output == "parallelotope":
+                G, zonotope = self._shape(current, data)
+                directions = self._oriented_directions(controller, system, A, B, (data.lo + data.hi) / 2, G)
+                zonotopes += [] if zonotope is None else [zonotope]
+            p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.bounds, zonotopes)
+            if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
+                companion = reduce_order(
+                    zonotope_step(companion, controller.affine_layers(), system, t, "parallel", (self.round_off_abs, self.round_off_rel)),
+                    self.max_generators,
+                )
+            reduced = net.reduce(p_lo, p_hi)
             T = B @ reduced.control  # x+ = T z
             T[:, : net.n] += A
             T[:, -1] += c
@@ -145,6 +174,45 @@ class SDPReach(ReachBackend):
         if np.any(l[n:-1] != 0.0):
             return problem.facet_bound(T_sdp, d)
         return float(current.support(l[None, :n])[0]) + float(l[-1])
+
+    @staticmethod
+    def _companion(initial_set: ConvexSet) -> ZonotopeBatch:
+        """The initial set as the lp backend's one-piece zonotope state (a polytope: its bounding box)."""
+        z = Zonotope.from_box(*initial_set.bounds()) if isinstance(initial_set, Polytope) else Zonotope.from_set(initial_set)
+        return ZonotopeBatch.zonotopes(z.center[None], z.generators[None])
+
+    @staticmethod
+    def _shape(current: ConvexSet, data: InputData) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray] | None]:
+        """(G, zonotope) of the current set: G's columns span its template (W^-1 of a parallelotope {lo <= W x <= hi},
+        else the box's half-widths) and `zonotope` (c, G) contains it (None: only its box is used)."""
+        n = current.dim
+        H = current.H if isinstance(current, Polytope) else np.zeros((0, n))
+        if len(H) >= 2 * n and np.array_equal(H[n : 2 * n], -H[:n]):  # its first 2n facets: a parallelotope around it
+            zonotope = parallelotope_zonotope(H[:n], -current.h[n : 2 * n], current.h[:n])
+            if zonotope is not None:
+                return zonotope[1][:, :n], zonotope
+        r = (data.hi - data.lo) / 2
+        return np.diag(np.where(r > 0, r, 1.0)), None
+
+    def _oriented_directions(
+        self, controller: NNController, system: LinearSystem, A: np.ndarray, B: np.ndarray, center: np.ndarray, G: np.ndarray
+    ) -> np.ndarray:
+        """Facet normals +-W of the next parallelotope: W = (A G + B K)^-1 (rows normalised), K the mean CROWN slope of
+        the clipped controller over {center + G xi}, i.e. the current template mapped by the linearised closed loop
+        (Reach-SDP's polytope output with its facet directions chosen per step). Falls back to the box (+-e_i)
+        when that matrix's condition number (columns normalised) exceeds max_condition. Any W is sound."""
+        n = G.shape[0]
+        empty = (np.zeros((1, n, 0)), np.zeros((1, 1, 0)))
+        bnd = controller_bounds(controller.affine_layers(), system.u_lo, system.u_hi, (center[None], G[None], *empty), "parallel")
+        G_next = A @ G + B @ ((bnd.lower_A[0] + bnd.upper_A[0]) / 2)
+        norms = np.linalg.norm(G_next, axis=0)
+        W = np.eye(n)
+        if np.all(np.isfinite(G_next)) and np.all(norms > 0):
+            G_next = G_next / norms
+            if np.linalg.cond(G_next) <= self.max_condition:
+                W = np.linalg.inv(G_next)
+                W /= np.linalg.norm(W, axis=1, keepdims=True)
+        return np.vstack([W, -W, np.eye(n), -np.eye(n)] if self.with_box else [W, -W])
 
     def _directions(self, n: int) -> np.ndarray:
         if self.output == "box":

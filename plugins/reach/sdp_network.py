@@ -163,14 +163,18 @@ class LiftedNetwork:
         """The same network in coordinates z' with z = S z' (every row r.z becomes (r S).z')."""
         return replace(self, pre=self.pre @ S, post=self.post @ S, control=self.control @ S, coord=self.coord @ S)
 
-    def neuron_bounds(self, lo: np.ndarray, hi: np.ndarray, method: str) -> tuple[np.ndarray, np.ndarray]:
-        """Sound bounds of every pre-activation p_j for x in the box [lo, hi] (interval or CROWN/LP)."""
+    def neuron_bounds(
+        self, lo: np.ndarray, hi: np.ndarray, method: str, zonotopes: list[tuple[np.ndarray, np.ndarray]] = ()
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Sound bounds of every pre-activation p_j for x in the box [lo, hi] (interval or CROWN/LP) and in each of the
+        `zonotopes` (c, G), {c + G xi : |xi|_inf <= 1}: with lp, CROWN's bounds over each, intersected."""
         if method == "interval":
             per_layer = _interval_layers(self.layers, lo, hi)
         elif method == "lp":
-            n = lo.size  # the box as a zonotope: centre, diagonal generators, no polytope part
-            crown = Crown(self.layers, ((lo + hi) / 2)[None], np.diag((hi - lo) / 2)[None], np.zeros((1, n, 0)), np.zeros((1, 1, 0)))
-            per_layer = [tuple(a[0] for a in crown.add_layer_bounds()) for _ in self.layers]
+            per_layer = _crown_layers(self.layers, (lo + hi) / 2, np.diag((hi - lo) / 2))
+            for zonotope in zonotopes:
+                other = _crown_layers(self.layers, *zonotope)
+                per_layer = [(np.maximum(a, c), np.minimum(b, d)) for (a, b), (c, d) in zip(per_layer, other)]
         else:
             raise ConfigError(f"reach.bounds must be interval or lp, not {method!r}")
         pieces = per_layer if self.layers[-1][2] else per_layer[:-1]
@@ -182,7 +186,41 @@ class LiftedNetwork:
         slack = _BOUND_SLACK * (np.abs(p_lo) + np.abs(p_hi) + 1.0)
         p_lo, p_hi = p_lo - slack, p_hi + slack
         require_finite(f"{method} pre-activation bounds", p_lo, p_hi)
+        if np.any(p_lo > p_hi):  # the sets share no point: one of them does not contain the states it stands for
+            raise ReachFailure("pre-activation bounds over the box and the zonotopes are disjoint")
         return p_lo, p_hi
+
+
+def _crown_layers(layers: list[Layer], c: np.ndarray, G: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """CROWN's pre-activation bounds of every layer over the zonotope {c + G xi : |xi|_inf <= 1}."""
+    n = c.size
+    crown = Crown(layers, c[None], G[None], np.zeros((1, n, 0)), np.zeros((1, 1, 0)))
+    return [tuple(a[0] for a in crown.add_layer_bounds()) for _ in layers]
+
+
+def parallelotope_zonotope(W: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """A zonotope (c, G) that contains {x : lo <= W x <= hi} (W square), or None if W is too ill-conditioned.
+
+    With Gt ~ W^-1 (computed) and W Gt = I + E, every such x is Gt w' with w' = (I + E)^-1 W x, and
+    |w' - W x|_inf <= e / (1 - e) |W x|_inf for e >= |E|_inf (E's own round-off included). The generators
+    Gt diag(r + delta) are followed by an axis-aligned pad covering the round-off of forming c and G.
+    """
+    n = W.shape[0]
+    eps = np.finfo(float).eps
+    try:
+        Gt = np.linalg.inv(W)
+    except np.linalg.LinAlgError:
+        return None
+    E = W @ Gt - np.eye(n)
+    e = float(np.abs(E).sum(axis=1).max() + (n + 2) * eps * (np.abs(W) @ np.abs(Gt)).sum(axis=1).max())
+    if not (np.all(np.isfinite(Gt)) and e < 0.5):
+        return None
+    m = (lo + hi) / 2
+    r = (hi - lo) / 2 + eps * (np.abs(lo) + np.abs(hi))
+    delta = 2.0 * e / (1.0 - e) * float(np.maximum(np.abs(lo), np.abs(hi)).max())
+    c, G = Gt @ m, Gt * (r + delta)
+    pad = (n + 2) * eps * (np.abs(Gt) @ (np.abs(m) + r + delta)) + np.finfo(float).tiny
+    return c, np.hstack([G, np.diag(pad)])
 
 
 def scaling_matrix(x_lo: np.ndarray, x_hi: np.ndarray, y_hi: np.ndarray) -> np.ndarray:

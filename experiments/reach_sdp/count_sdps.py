@@ -1,0 +1,51 @@
+"""Run `python -m nnltl ...` and report how many SDPs reach=sdp solved, their sizes and the time in the solver.
+
+    python experiments/reach_sdp/count_sdps.py +experiment=case1 reach=sdp tracking=none plots.enabled=false
+
+Counts every StepSDP solve (one per facet or ellipsoid, retries included) with its LMI size D (= the number of
+lifted coordinates), the seconds spent in cvxpy's solve (compilation + solver) and, of those, in the solver
+itself (cvxpy's solver_stats.solve_time); printed as one line when the process exits.
+"""
+
+from __future__ import annotations
+
+import atexit
+import sys
+import time
+from collections import Counter
+
+from nnltl.app import cli
+from nnltl_plugins.reach import sdp_problem
+
+COUNTS: Counter = Counter()
+SIZES: Counter = Counter()
+
+
+def _counting(solve):
+    def wrapped(self, *args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return solve(self, *args, **kwargs)
+        finally:
+            COUNTS["sdps"] += 1
+            COUNTS["seconds"] += time.perf_counter() - start
+            stats = self.problem.solver_stats
+            COUNTS["solver_seconds"] += (stats.solve_time or 0.0) if stats is not None else 0.0
+            SIZES[self.net.dim] += 1
+
+    return wrapped
+
+
+def report() -> None:
+    sizes = ", ".join(f"D={d}: {k}" for d, k in sorted(SIZES.items()))
+    print(
+        f"SDPs solved: {COUNTS['sdps']}, {COUNTS['seconds']:.1f} s in solve() ({COUNTS['solver_seconds']:.1f} s in the solver); "
+        f"sizes {sizes}",
+        file=sys.stderr,
+    )
+
+
+if __name__ == "__main__":
+    sdp_problem.StepSDP._solve = _counting(sdp_problem.StepSDP._solve)
+    atexit.register(report)
+    cli()
