@@ -13,7 +13,7 @@ task infeasible or its own validation is not clean; for the event composition th
 soundness bug.
 
 Progress is printed per task; experiments/event/suite.json is rewritten after each task (a rerun
-skips the tasks already in it, unless --fresh), then suite.md gets the table. --quick runs the
+skips the tasks already in it; --fresh runs the selected ones again), then suite.md gets the table. --quick runs the
 QUICK tasks only and writes suite_quick.json / suite_quick.md.
 """
 
@@ -149,7 +149,8 @@ def table(rows: list[dict[str, Any]]) -> str:
     for r in rows:
         o = r["oracle"]
         maps = "; ".join(", ".join(f"{q}: {c}" for q, c in m.items()) for m in o["good_maps"])
-        lines.append(f"| {r['name']} | `{r['formula']}` | {STARTS[r['start']]}, {r['radius']} | "
+        formula = r["formula"].replace("|", "\\|")  # a bar inside a table cell
+        lines.append(f"| {r['name']} | `{formula}` | {STARTS[r['start']]}, {r['radius']} | "
                      f"{'yes (' + maps + ')' if o['feasible'] else 'no'} | {describe(r['time'], 'time')} | "
                      f"{describe(r['event'], 'event')} | {r['time']['total_s']:.1f} | {r['event']['total_s']:.1f} | "
                      f"{o['seconds']:.1f} | {r['load_before'][0]}-{r['load_after'][0]} |")
@@ -170,12 +171,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
     parser.add_argument("--only", nargs="*", default=None, help="run only these task names")
-    parser.add_argument("--fresh", action="store_true", help="ignore the tasks already in the json file")
+    parser.add_argument("--fresh", action="store_true", help="run the selected tasks again (others stay in the json file)")
     args = parser.parse_args()
     stem = "suite_quick" if args.quick else "suite"
     out = HERE / f"{stem}.json"
     todo = [t for t in tasks() if (not args.quick or t["name"] in QUICK) and (args.only is None or t["name"] in args.only)]
-    done = {} if args.fresh or not out.is_file() else {r["name"]: r for r in json.loads(out.read_text())["rows"]}
+    done = {r["name"]: r for r in json.loads(out.read_text())["rows"]} if out.is_file() else {}
+    if args.fresh:
+        done = {name: r for name, r in done.items() if name not in {t["name"] for t in todo}}
     for i, task in enumerate(todo, 1):
         if task["name"] in done:
             continue
