@@ -3,30 +3,41 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Callable, Mapping, Sequence
+import re
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.cm import ScalarMappable
 from matplotlib.collections import PolyCollection
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
+from matplotlib.legend_handler import HandlerTuple
 from matplotlib.lines import Line2D
-from matplotlib.patches import Circle, FancyArrowPatch, Patch, Rectangle
+from matplotlib.patches import Circle, FancyArrowPatch, Patch, Polygon, Rectangle
+from matplotlib.text import Text
+from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from scipy.spatial import ConvexHull
 
 from nnltl.automaton import PrunedDFA
-from nnltl.regions import Labeller, Relation
+from nnltl.plot_regions import AXIS_NAMES, axis_name, box_faces, draw_regions, name_regions, opaque, overlap_note
+from nnltl.regions import Labeller
 from nnltl.sets import ConvexSet
 from nnltl.problem import Problem
 from nnltl.runtime import SupervisedRun, Supervisor
 from nnltl.tube import EventStrategy
 from nnltl.verdict import Attempt
 
-COLOURS = {"outside": "tab:orange", "goal": "tab:green", "forbidden": "tab:red"}
+__all__ = ["AXIS_NAMES", "plot_attempt", "plot_dfa", "plot_supervised", "plot_tube"]
+
+STEP_COLOURMAP = "viridis"  # reach set R_t filled by its step t (the colour bar gives the numbers)
 DECIDING = "darkred"  # outline of the reach set that made a failed attempt fail
+INITIAL = "deeppink"  # outline of the initial set (apart from the step colours and DECIDING)
 WORKSPACE_STYLE = {"facecolor": "none", "edgecolor": "dimgrey", "linestyle": "--", "lw": 1.2}
-AXIS_NAMES = {0: "p_x", 1: "p_y", 2: "p_z", 3: "v_x", 4: "v_y", 5: "v_z"}
+ZORDER = {"sets": 2.0, "deciding": 2.5, "trajectories": 3.0, "initial": 3.5}  # regions are at 1 (nnltl.plot_regions)
 
 
 def projection_polygon(s: ConvexSet, dims: tuple[int, int], directions: int = 48) -> np.ndarray:
@@ -45,19 +56,10 @@ def pieces(s: ConvexSet) -> list[ConvexSet]:
     return list(getattr(s, "pieces", [s]))
 
 
-def classify(labeller: Labeller, s: ConvexSet, goal_symbols, forbidden: Sequence[str]) -> str:
-    symbols = labeller.possible_symbols(s)
-    if symbols and symbols <= goal_symbols and labeller.inside_workspace(s):
-        return "goal"
-    if any(labeller.relation(s, labeller.region(r)) is Relation.INSIDE for r in forbidden):
-        return "forbidden"
-    return "outside"
-
-
-def _box_faces(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
-    c = np.array(list(itertools.product(*zip(lo, hi))))
-    idx = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
-    return [c[i] for i in idx]
+def hull_polygon(s: ConvexSet, view: tuple[int, int]) -> np.ndarray:
+    """The convex hull of s's pieces' tangent polygons on the view: one outline for a union of pieces."""
+    points = np.concatenate([projection_polygon(piece, view) for piece in pieces(s)])
+    return points[ConvexHull(points).vertices]
 
 
 def region_dims(labeller: Labeller) -> list[int]:
@@ -71,26 +73,9 @@ def _panels(labeller: Labeller) -> tuple[Figure, list[tuple[Axes, tuple[int, ...
     views: list[tuple[int, ...]] = list(itertools.combinations(dims, 2)) if len(dims) >= 2 else [(0, 1)]
     if len(dims) >= 3:
         views.append(tuple(dims[:3]))
-    fig = FigureCanvasAgg(Figure(figsize=(4.6 * len(views), 4.6))).figure  # no pyplot: no global backend or figure registry
+    fig = FigureCanvasAgg(Figure(figsize=(4.6 * len(views), 5.2))).figure  # no pyplot: no global backend or figure registry
     axes = [fig.add_subplot(1, len(views), k + 1, **({"projection": "3d"} if len(v) == 3 else {})) for k, v in enumerate(views)]
     return fig, list(zip(axes, views))
-
-
-def _draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Callable[[str], dict]) -> None:
-    """Every region over the view's axes, as a rectangle (2-D) or a box (3-D), named at its centre."""
-    for r in labeller.regions:
-        if not set(view) <= set(r.dims):
-            continue
-        lo = r.lo[[r.dims.index(d) for d in view]]
-        hi = r.hi[[r.dims.index(d) for d in view]]
-        st = style(r.name)
-        if len(view) == 2:
-            ax.add_patch(Rectangle(lo, *(hi - lo), **st))
-            ax.annotate(r.name, (lo + hi) / 2, ha="center", va="center", fontsize=9, weight="bold")
-        else:
-            ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), facecolor=st["facecolor"] if st["facecolor"] != "none" else (0, 0, 0, 0),
-                                                 edgecolor=st["edgecolor"], alpha=st["alpha"]))
-            ax.text(*((lo + hi) / 2), r.name, fontsize=8, weight="bold")
 
 
 def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], **style) -> None:
@@ -102,7 +87,7 @@ def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], **style) -> None:
         ax.add_collection(PolyCollection([projection_polygon(piece, view) for piece in pieces(s)], closed=True, **style))
     else:
         lo, hi = s.bounds(list(view))
-        ax.add_collection3d(Poly3DCollection(_box_faces(lo, hi), **style))
+        ax.add_collection3d(Poly3DCollection(box_faces(lo, hi), **style))
 
 
 def _draw_trajectories(ax: Axes, traj: np.ndarray, view: tuple[int, ...], **style) -> None:
@@ -114,82 +99,127 @@ def _draw_trajectories(ax: Axes, traj: np.ndarray, view: tuple[int, ...], **styl
             ax.plot(*(traj[:, p, d] for d in view), **style)
 
 
-def _finish(ax: Axes, view: tuple[int, ...], title_3d: str) -> None:
-    """Axis names; a 2-D panel is fitted to what it shows, equal-scaled and gridded."""
-    ax.set_xlabel(AXIS_NAMES.get(view[0], f"x{view[0]}"))
-    ax.set_ylabel(AXIS_NAMES.get(view[1], f"x{view[1]}"))
-    if len(view) == 3:
-        ax.set_zlabel(AXIS_NAMES.get(view[2], f"x{view[2]}"))
+def leaves_workspace(labeller: Labeller, sets: Iterable[ConvexSet], states: np.ndarray) -> bool:
+    """True when a drawn set or state (T, k, n; NaN rows, after a run's end, skipped) is not inside the workspace."""
+    if labeller.workspace is None:
+        return False
+    points = states.reshape(-1, states.shape[-1])
+    points = points[~np.isnan(points).any(axis=1)]
+    return not labeller.in_workspace(points).all() or not all(labeller.inside_workspace(s) for s in sets)
+
+
+def _finish(ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, workspace: bool) -> bool:
+    """Axis names; a 2-D panel is fitted to what it shows (with `workspace`, the whole workspace on
+    the axes it bounds, else none of it), equal-scaled and gridded, titled with the regions that
+    overlap only in its projection; the 3-D view is fitted to its boxes. True when the workspace
+    boundary was drawn."""
+    ax.set_xlabel(axis_name(view[0]))
+    ax.set_ylabel(axis_name(view[1]))
+    if len(view) == 3:  # a close-up of the boxes: no workspace on its axes
+        ax.set_zlabel(axis_name(view[2]))
         ax.set_title(title_3d, fontsize=9)
-        return
+        return False
+    ws = labeller.workspace
+    bounded = workspace and ws is not None and set(view) <= set(ws.dims)
+    if bounded:
+        idx = [ws.dims.index(d) for d in view]
+        ax.update_datalim(np.stack([ws.lo[idx], ws.hi[idx]]))
+        ax.add_artist(Rectangle(ws.lo[idx], *(ws.hi[idx] - ws.lo[idx]), **WORKSPACE_STYLE))
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
+    ax.set_title(overlap_note(labeller, view), fontsize=7.5)
+    return bounded
 
 
-def _workspace_rectangle(labeller: Labeller, view: tuple[int, ...]) -> Rectangle | None:
-    """The workspace boundary on a 2-D view, if the workspace bounds both its axes."""
-    ws = labeller.workspace
-    if ws is None or len(view) != 2 or not set(view) <= set(ws.dims):
-        return None
-    idx = [ws.dims.index(d) for d in view]
-    return Rectangle(ws.lo[idx], *(ws.hi[idx] - ws.lo[idx]), **WORKSPACE_STYLE)
+def mentions(formula: str, name: str) -> bool:
+    """True when the LTLf formula names the atom `name`."""
+    return re.search(rf"(?<![\w]){re.escape(name)}(?![\w])", formula) is not None
+
+
+REGION_ROLES = {  # an edge figure's regions: legend text and style (nnltl.plot_regions.draw_regions)
+    "goal": ("region to reach", {"edgecolor": "tab:blue", "facecolor": "tab:blue", "alpha": 0.25}),
+    "avoid": ("region to avoid", {"edgecolor": "black", "facecolor": "black", "alpha": 0.35}),
+    "allowed": ("region this edge allows", {"edgecolor": "grey", "facecolor": "none", "linestyle": ":"}),
+    "unused": ("region not in the formula", {"edgecolor": "grey", "facecolor": "lightgrey", "alpha": 0.5, "linestyle": "--"}),
+}
+
+
+def region_roles(attempt: Attempt, problem: Problem, pruned: PrunedDFA) -> dict[str, str]:
+    """Each region's role on the attempt's edge: goal (in a symbol of the edge), avoid (in a symbol
+    that leaves the source state elsewhere), unused (the formula does not name it), else allowed."""
+    labeller = problem.labeller
+    goal = pruned.guard(attempt.src, attempt.dst)
+    stay = pruned.guard(attempt.src, attempt.src)
+    goal_regions = {a for s in goal for a in s}
+    forbidden = {a for s in labeller.feasible if s not in goal and s not in stay for a in s}
+    return {r.name: "goal" if r.name in goal_regions else "avoid" if r.name in forbidden
+            else "allowed" if mentions(problem.formula, r.name) else "unused" for r in labeller.regions}
+
+
+def step_scale(steps: int) -> ScalarMappable:
+    """Colour of step t = 1 .. steps (STEP_COLOURMAP)."""
+    return ScalarMappable(Normalize(1, steps) if steps > 1 else Normalize(0.5, 1.5), STEP_COLOURMAP)
 
 
 def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
                  trajectories: int = 30) -> None:
-    """The attempt's reach sets over the regions, projected on every pair of region axes (and a 3-D
-    view of their boxes), with sampled trajectories of its controller."""
+    """The attempt's reach sets R_t, coloured by step t, over the regions (filled by their role on the
+    edge), projected on every pair of region axes (and a 3-D view of their boxes), under sampled
+    trajectories of its controller and the initial set; the set that decided a failure outlined."""
     labeller = problem.labeller
-    goal = pruned.guard(attempt.src, attempt.dst)
-    stay = pruned.guard(attempt.src, attempt.src)
-    goal_regions = sorted({a for s in goal for a in s})
-    forbidden = sorted({a for s in labeller.feasible if s not in goal and s not in stay for a in s})
+    roles = region_roles(attempt, problem, pruned)
     fig, views = _panels(labeller)
     x0 = attempt.initial_set.sample(trajectories, rng)
     traj = problem.system.simulate(problem.controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
-    kept = [s for _, s in attempt.sets.items()]  # every R_t unless the attempt outgrew verify.keep_sets
-    kinds = [classify(labeller, s, goal, forbidden) for s in kept]
-    failed = attempt.outcome.value != "verified" and bool(attempt.sets)  # outline the set that decided the failure
-
-    def region_style(name: str) -> dict:
-        if name in goal_regions:
-            return {"edgecolor": "tab:blue", "facecolor": "tab:blue", "alpha": 0.25}
-        if name in forbidden:
-            return {"edgecolor": "black", "facecolor": "black", "alpha": 0.35}
-        return {"edgecolor": "grey", "facecolor": "none", "alpha": 0.6, "linestyle": ":"}
-
+    kept = attempt.sets.items()  # every R_t unless the attempt outgrew verify.keep_sets
+    scale = step_scale(len(attempt.sets))
+    failed = attempt.outcome.value != "verified" and bool(kept)  # outline the set that decided the failure
+    outside = leaves_workspace(labeller, [s for _, s in kept], traj)  # then every panel shows the whole workspace
+    bounded = False
     for ax, view in views:
-        _draw_regions(ax, labeller, view, region_style)
+        draw_regions(ax, labeller, view, lambda name: REGION_ROLES[roles[name]][1])
+        for t, s in kept:
+            colour = scale.to_rgba(t)
+            if len(view) == 2:
+                _draw_set(ax, s, view, facecolor=(*colour[:3], 0.35), edgecolor=colour, lw=0.8, zorder=ZORDER["sets"])
+            else:
+                _draw_set(ax, s, view, facecolor=(*colour[:3], 0.15), edgecolor=(*colour[:3], 0.5), lw=0.5)
+        if failed and len(view) == 2:
+            ax.add_patch(Polygon(hull_polygon(attempt.sets.last, view), facecolor="none", edgecolor=DECIDING, lw=1.6,
+                                 zorder=ZORDER["deciding"]))
+        elif failed:
+            _draw_set(ax, attempt.sets.last, view, facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5)
+        _draw_trajectories(ax, traj, view, color="black", lw=0.4, alpha=0.45, zorder=ZORDER["trajectories"])
         if len(view) == 2:
-            _draw_set(ax, attempt.initial_set, view, fill=False, edgecolor="tab:purple", lw=1.2)
-        for s, kind in zip(kept, kinds):
-            style = {"alpha": 0.35, "lw": 0.8} if len(view) == 2 else {"alpha": 0.15}
-            _draw_set(ax, s, view, facecolor=COLOURS[kind], edgecolor=COLOURS[kind], **style)
-        if failed:
-            style = {"fill": False, "lw": 1.2} if len(view) == 2 else {"facecolor": (0, 0, 0, 0), "lw": 1.5}
-            _draw_set(ax, attempt.sets.last, view, edgecolor=DECIDING, **style)
-        _draw_trajectories(ax, traj, view, color="tab:gray", lw=0.5, alpha=0.6)
-        _finish(ax, view, "3-D view (bounding boxes of the reach sets)")
-        ws = _workspace_rectangle(labeller, view)
-        if ws is not None:
-            ax.add_artist(ws)  # an artist: drawn where it meets the view, which it does not widen
-    others = [r.name for r in labeller.regions if r.name not in goal_regions and r.name not in forbidden]
-    handles = [
-        Patch(facecolor="tab:blue", alpha=0.25, label="region to reach"),
-        Patch(facecolor="black", alpha=0.35, label="region to avoid"),
-        *([Patch(label=f"region this edge allows ({', '.join(others)})", **region_style(others[0]))] if others else []),
-        Patch(facecolor="none", edgecolor="tab:purple", label="initial set"),
-        *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else []),
-        Patch(facecolor=COLOURS["outside"], alpha=0.35, label="reach set, outside the goal"),
-        Patch(facecolor=COLOURS["goal"], alpha=0.35, label="reach set, inside the goal"),
-        Patch(facecolor=COLOURS["forbidden"], alpha=0.35, label="reach set, inside a region to avoid"),
-    ]
+            ax.add_patch(Polygon(hull_polygon(attempt.initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
+                                 zorder=ZORDER["initial"]))
+        bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the reach sets)", outside)
+    present = {role: sorted(n for n, r in roles.items() if r == role) for role in REGION_ROLES}
+    handles = [Patch(label=f"{text} ({', '.join(present[role])})", **_legend_style(style))
+               for role, (text, style) in REGION_ROLES.items() if present[role]]
+    n0 = len(pieces(attempt.initial_set))
+    handles += [Patch(facecolor="none", edgecolor=INITIAL, lw=1.4, label="initial set" + (f": hull of its {n0} pieces" if n0 > 1 else "")),
+                Line2D([], [], color="black", lw=0.8, alpha=0.45, label=f"{trajectories} sampled trajectories of {attempt.controller}"),
+                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else [])]
+    if kept:
+        ramp = tuple(Patch(facecolor=scale.to_rgba(t), alpha=0.5) for t in np.linspace(1, max(len(attempt.sets), 1), 4))
+        handles.append((ramp, f"reach set R_t (colour: its step t, see the bar){'' if attempt.sets.complete else ', every kept step'}"))
     if failed:
-        handles.append(Patch(facecolor="none", edgecolor=DECIDING, lw=1.8,
-                             label=f"R_{len(attempt.sets)}: the set that fails ({attempt.outcome.value})"))
-    _legend_and_save(fig, path, handles, len(views),
-                     f"edge {attempt.src} -> {attempt.dst} with {attempt.controller}: {attempt.outcome.value} at step {attempt.step}")
+        n = len(pieces(attempt.sets.last))
+        handles.append(Patch(facecolor="none", edgecolor=DECIDING, lw=1.6, label=f"R_{len(attempt.sets)}, the set that fails "
+                             f"({attempt.outcome.value}){f': hull of its {n} pieces' if n > 1 else ''}"))
+    _legend_and_save(fig, path, handles, views, labeller,
+                     f"edge {attempt.src} -> {attempt.dst} with {attempt.controller}: {attempt.outcome.value} at step {attempt.step}",
+                     scale if kept else None)
+
+
+def _legend_style(style: dict) -> dict:
+    """A region style as a legend patch shows it (opaque, as drawn)."""
+    out = {k: v for k, v in style.items() if k != "alpha"}
+    if out["facecolor"] != "none":
+        out["facecolor"] = opaque(out["facecolor"], style.get("alpha", 1.0))
+    return out
 
 
 def state_colours(states: Sequence[str]) -> dict[str, str]:
@@ -221,30 +251,30 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
         return f"DFA state {q}: done (good prefix), from step {arrival[q]}"
 
     fig, views = _panels(labeller)
+    outside = leaves_workspace(labeller, [p.set for layer in strategy.tube.layers for p in layer], runs.states)
+    bounded = False
     for ax, view in views:
         if len(view) == 3:
             ax.computed_zorder = False  # drawn in the order added: later DFA states over earlier ones
-        _draw_regions(ax, labeller, view, _light_region)
+        draw_regions(ax, labeller, view, _light_region)
         for q in states:
             sets = [piece.set for layer in strategy.tube.layers for piece in layer if piece.state == q]
             if len(view) == 2 and sets:  # one collection per state: thousands of patches would take minutes
                 polygons = [projection_polygon(z, view) for s in sets for z in pieces(s)]
-                ax.add_collection(PolyCollection(polygons, facecolor=colours[q], edgecolor=colours[q], alpha=0.25, lw=0.5))
+                ax.add_collection(PolyCollection(polygons, facecolor=colours[q], edgecolor=colours[q], alpha=0.25, lw=0.5,
+                                                 zorder=ZORDER["sets"]))
             for s in sets if len(view) == 3 else []:
                 _draw_set(ax, s, view, facecolor=colours[q], edgecolor=colours[q], alpha=0.15, lw=0.3)
+        _draw_trajectories(ax, runs.states, view, color="dimgrey", lw=0.4, alpha=0.8, zorder=ZORDER["trajectories"])
         if len(view) == 2:
-            _draw_set(ax, problem.initial_set, view, fill=False, edgecolor="black", lw=1.2)
-        _draw_trajectories(ax, runs.states, view, color="dimgrey", lw=0.4, alpha=0.8)
-        _finish(ax, view, "3-D view (bounding boxes of the pieces)")
-        ws = _workspace_rectangle(labeller, view)
-        if ws is not None:
-            ax.add_artist(ws)  # an artist: drawn where it meets the view, which it does not widen
+            _draw_set(ax, problem.initial_set, view, fill=False, edgecolor="black", lw=1.2, zorder=ZORDER["initial"])
+        bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the pieces)", outside)
     handles = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=state_label(q)) for q in states if q in arrival]
-    handles += [Patch(**_light_region(""), label="region"),
+    handles += [Patch(**_legend_style(_light_region("")), label="region"),
                 Patch(facecolor="none", edgecolor="black", label="initial set"),
-                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else []),
+                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
                 Line2D([], [], color="dimgrey", lw=0.8, label=f"{len(runs.status)} runs of the supervisor")]
-    _legend_and_save(fig, path, handles, len(views), f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}")
+    _legend_and_save(fig, path, handles, views, labeller, f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}")
 
 
 def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, title: str) -> None:
@@ -254,8 +284,10 @@ def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, titl
     colours = state_colours(states)
     seen = {q for q in run.dfa_states.ravel() if q is not None}
     fig, views = _panels(labeller)
+    outside = leaves_workspace(labeller, [], run.states)
+    bounded = False
     for ax, view in views:
-        _draw_regions(ax, labeller, view, _light_region)
+        draw_regions(ax, labeller, view, _light_region)
         for k in range(run.states.shape[1]):
             x, q = run.states[: run.end_step[k] + 1, k], run.dfa_states[: run.end_step[k] + 1, k]
             for t in range(len(x) - 1):
@@ -263,36 +295,70 @@ def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, titl
             changes = [t for t in range(1, len(x)) if q[t] != q[t - 1]]
             ax.scatter(*(x[changes, d] for d in view), c=[colours[q[t]] for t in changes], s=18, zorder=3)
             ax.scatter(*(x[:1, d] for d in view), color="black", marker="o", s=14, zorder=3)
-        _finish(ax, view, "3-D view")
-        ws = _workspace_rectangle(labeller, view)
-        if ws is not None:
-            ax.add_artist(ws)  # an artist: drawn where it meets the view, which it does not widen
+        bounded |= _finish(ax, view, labeller, "3-D view", outside)
     handles = [Line2D([], [], color=colours[q], lw=1.2, marker="o", markersize=4,
                       label=f"DFA state {q}: " + (supervisor.mode[q] if q in supervisor.mode else "done"))
                for q in states if q in seen]
     handles += [Line2D([], [], color="black", marker="o", ls="none", markersize=4, label="x_0"),
-                Patch(**_light_region(""), label="region"),
-                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if labeller.workspace is not None else [])]
-    _legend_and_save(fig, path, handles, len(views), title)
+                Patch(**_legend_style(_light_region("")), label="region"),
+                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else [])]
+    _legend_and_save(fig, path, handles, views, labeller, title)
 
 
-def _legend_and_save(fig: Figure, path: Path, handles: list, panels: int, title: str) -> None:
-    """The title, the legend (beside a single panel, below several) and the PNG."""
+COLOUR_BAR_WIDTH = 0.9  # inches at the right of a figure for the step colour bar, its ticks and label
+
+
+def _legend_and_save(fig: Figure, path: Path, handles: list, views: list[tuple[Axes, tuple[int, ...]]],
+                     labeller: Labeller, title: str, steps: ScalarMappable | None = None) -> None:
+    """The title, the legend (beside a single panel, below several), the step colour bar (with
+    `steps`), the region names (placed once the layout is final) and the PNG. A handle is an artist
+    or (artists, label): a tuple drawn side by side, as a colour ramp."""
     fig.suptitle(title, fontsize=10)
-    if panels == 1:  # a single panel is too narrow for a legend below it
-        fig.set_size_inches(8.4, 4.6)
-        fig.legend(handles=handles, loc="center right", fontsize=8, frameon=False)
-        fig.tight_layout(rect=(0, 0, 0.6, 0.92))
+    artists = [h[0] if isinstance(h, tuple) else h for h in handles]
+    labels = [h[1] if isinstance(h, tuple) else h.get_label() for h in handles]
+    tuples = {"handler_map": {tuple: HandlerTuple(ndivide=None, pad=0)}}
+    if len(views) == 1:  # a single panel is too narrow for a legend below it
+        fig.set_size_inches(9.6, 4.6)
+        bar = COLOUR_BAR_WIDTH / 9.6 if steps is not None else 0.0
+        fig.legend(artists, labels, loc="center left", bbox_to_anchor=(0.56 + bar, 0.5), fontsize=8, frameon=False, **tuples)
+        fig.tight_layout(rect=(0, 0, 0.56, 0.92))
+        right = 0.56
     else:
-        fig.legend(handles=handles, loc="lower center", ncol=3, fontsize=8, frameon=False)
-        fig.tight_layout(rect=(0, 0.045 * -(-len(handles) // 3) + 0.02, 1, 0.92))
+        bar = COLOUR_BAR_WIDTH / fig.get_figwidth() if steps is not None else 0.0
+        fig.legend(artists, labels, loc="lower center", ncol=3, fontsize=8, frameon=False, **tuples)
+        fig.tight_layout(rect=(0, 0.045 * -(-len(handles) // 3) + 0.02, 1 - bar, 0.92))
+        right = 1 - bar
+    flat = [ax for ax, view in views if len(view) == 2]
+    for ax, view in views:
+        if len(view) == 2:
+            name_regions(fig, ax, labeller, view)
+    if steps is not None:
+        y0 = min(ax.get_position().y0 for ax in flat)
+        y1 = max(ax.get_position().y1 for ax in flat)
+        inch = 1 / fig.get_figwidth()
+        bar_axes = fig.add_axes((right + 0.1 * inch, y0, 0.12 * inch, y1 - y0))
+        colour_bar = fig.colorbar(steps, cax=bar_axes)
+        colour_bar.set_label("step t of R_t", fontsize=8)
+        colour_bar.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        colour_bar.ax.tick_params(labelsize=7)
     fig.savefig(path, dpi=110)
+
+
+SINK_COLOUR = "#f4d6d6"  # fill of a rejecting sink's circle
+SYMBOLS_PER_LINE = 3  # an edge label wraps after this many symbols: never cut
+
+
+def edge_label(symbols: Iterable[frozenset[str]]) -> str:
+    """The symbols that enable an edge, SYMBOLS_PER_LINE to a line; the empty symbol (no region) written as "none"."""
+    names = sorted("{" + ",".join(sorted(s)) + "}" if s else "none" for s in symbols)
+    return " |\n".join(" | ".join(names[k: k + SYMBOLS_PER_LINE]) for k in range(0, len(names), SYMBOLS_PER_LINE))
 
 
 def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple[str, str]],
              mode: Mapping[str, str] | None = None) -> None:
     """States in layers by distance from the search root; pruned edges dashed red; the strategy bold;
-    an event-triggered mode map's controller written under each state that has one."""
+    an event-triggered mode map's controller written under each state that has one. Edge labels are
+    wrapped, not cut, moved along their edges off each other, and the view is widened to show them."""
     dfa = pruned.dfa
     depth = longest_path_layers(pruned, root)
     layers: dict[int, list[str]] = {}
@@ -301,22 +367,18 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     pos = {q: (d * 2.8, -(k - (len(qs) - 1) / 2) * 2.2) for d, qs in layers.items() for k, q in enumerate(qs)}
     fig = FigureCanvasAgg(Figure(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)))).figure
     ax = fig.subplots()
-
-    def label(symbols) -> str:
-        """The symbols that enable an edge; the empty symbol (no region) written as "none"."""
-        text = " | ".join(sorted("{" + ",".join(sorted(s)) + "}" if s else "none" for s in symbols))
-        return text if len(text) < 28 else text[:25] + "..."
-
     every_edge = set(pruned.edges) | set(pruned.pruned_edges)
     looped = {s for s, d in every_edge if s == d}
+    labels = []
     for (s, d), edge in pruned.edges.items():
         style = {"color": "tab:green", "lw": 2.4} if (s, d) in strategy_edges else {"color": "black", "lw": 1.0}
-        _arrow(ax, pos[s], pos[d], s == d, label(edge.symbols), style, _bend(pos, looped, s, d, (d, s) in every_edge))
+        labels.append(_arrow(ax, pos[s], pos[d], s == d, edge_label(edge.symbols), style, _bend(pos, looped, s, d, (d, s) in every_edge)))
     for s, d in pruned.pruned_edges:
-        _arrow(ax, pos[s], pos[d], s == d, "pruned", {"color": "tab:red", "lw": 1.0, "linestyle": "--"}, _bend(pos, looped, s, d, (d, s) in every_edge))
+        labels.append(_arrow(ax, pos[s], pos[d], s == d, "pruned", {"color": "tab:red", "lw": 1.0, "linestyle": "--"},
+                             _bend(pos, looped, s, d, (d, s) in every_edge)))
     for q, (x, y) in pos.items():
         sink = pruned.is_rejecting_sink(q)
-        ax.add_patch(Circle((x, y), 0.34, facecolor="#f4d6d6" if sink else "white", edgecolor="black", lw=1.2, zorder=3))
+        ax.add_patch(Circle((x, y), NODE_RADIUS, facecolor=SINK_COLOUR if sink else "white", edgecolor="black", lw=1.2, zorder=3))
         if q in dfa.accepting:
             ax.add_patch(Circle((x, y), 0.27, facecolor="none", edgecolor="black", lw=1.0, zorder=4))
         ax.text(x, y, q, ha="center", va="center", zorder=5, fontsize=10)
@@ -326,20 +388,59 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     ax.text(pos[root][0] - 1.1, pos[root][1] + 0.12, "X0", fontsize=8)
     strategy = ([Patch(facecolor=MODE_COLOUR, label="name under a state: its controller (mode map)")] if mode
                 else [Line2D([], [], color="tab:green", lw=2.4, label="strategy")] if strategy_edges else [])
+    ring = {"ls": "none", "marker": "o", "markeredgecolor": "black"}
+    accepting = (Line2D([], [], markersize=12, markerfacecolor="white", **ring), Line2D([], [], markersize=8, markerfacecolor="none", **ring))
     handles = [Line2D([], [], color="black", label='feasible edge, labelled by its symbols ("none": in no region)'), *strategy,
-               Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)"),
-               Patch(facecolor="#f4d6d6", edgecolor="black", label="rejecting sink"),
-               Patch(facecolor="white", edgecolor="black", label="double ring: accepting")]
-    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=3, fontsize=8, frameon=False)
+               *([Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)")] if pruned.pruned_edges else []),
+               *([Line2D([], [], markersize=12, markerfacecolor=SINK_COLOUR, label="rejecting sink", **ring)]
+                 if any(pruned.is_rejecting_sink(q) for q in dfa.states) else [])]
+    ax.legend([*handles, accepting], [*(h.get_label() for h in handles), "accepting (double ring)"],
+              handler_map={tuple: HandlerTuple(ndivide=1)}, loc="upper center", bbox_to_anchor=(0.5, -0.02),
+              ncol=3, fontsize=8, frameon=False)
     ax.set_aspect("equal")
     ax.axis("off")
-    ax.autoscale_view()
     xs, ys = zip(*pos.values())
     ax.set_xlim(min(xs) - 1.4, max(xs) + 1.0)
     ax.set_ylim(min(ys) - 1.2, max(ys) + 1.2)
     ax.set_title("DFA (MONA states; search starts at the arrow)", fontsize=10)
     fig.tight_layout()
+    _separate_labels(fig, ax, labels)
+    _fit_texts(fig, ax)
     fig.savefig(path, dpi=110)
+
+
+def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], np.ndarray] | None]]) -> None:
+    """Move each edge label that meets an earlier one (or a state) along its edge to the first spot
+    (LABEL_SPOTS) where it meets none; self-loop labels stay above their states."""
+    renderer = fig.canvas.get_renderer()
+    ax.apply_aspect()
+    states = [p.get_window_extent(renderer) for p in ax.patches if isinstance(p, Circle)]
+    placed = [text.get_window_extent(renderer) for text, along in labels if along is None]
+    for text, along in labels:
+        if along is None:
+            continue
+        for t in LABEL_SPOTS:
+            text.set_position(along(t))
+            extent = text.get_window_extent(renderer)
+            if not any(extent.overlaps(b) for b in placed + states):
+                break
+        else:
+            text.set_position(along(LABEL_AT))
+            extent = text.get_window_extent(renderer)
+        placed.append(extent)
+
+
+def _fit_texts(fig: Figure, ax: Axes) -> None:
+    """Widen the view so that every text in it shows whole (tall wrapped labels above the self-loops)."""
+    renderer = fig.canvas.get_renderer()
+    for _ in range(2):  # the scale changes with the limits: once more to settle
+        ax.apply_aspect()
+        inverse = ax.transData.inverted()
+        corners = np.concatenate([inverse.transform(t.get_window_extent(renderer).corners()) for t in ax.texts])
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        ax.set_xlim(min(x0, corners[:, 0].min() - 0.1), max(x1, corners[:, 0].max() + 0.1))
+        ax.set_ylim(min(y0, corners[:, 1].min() - 0.1), max(y1, corners[:, 1].max() + 0.1))
+        fig.tight_layout()
 
 
 def longest_path_layers(pruned: PrunedDFA, root: str) -> dict[str, int]:
@@ -359,6 +460,7 @@ def longest_path_layers(pruned: PrunedDFA, root: str) -> dict[str, int]:
 NODE_RADIUS = 0.34  # DFA state circles, in data units
 MODE_COLOUR = "tab:blue"  # a state's controller under an event-triggered mode map
 LABEL_AT = 0.4  # an edge's label sits this far along it from its source, so crossing edges' labels do not meet
+LABEL_SPOTS = (0.4, 0.3, 0.5, 0.25, 0.6, 0.2, 0.7)  # where else along its edge a label may go when it meets another
 
 
 def _bend(pos: Mapping[str, tuple[float, float]], looped: set[str], s: str, d: str, separate: bool) -> float:
@@ -382,21 +484,24 @@ def _bend(pos: Mapping[str, tuple[float, float]], looped: set[str], s: str, d: s
     return max((0.25, 0.45) if separate else (0.25, -0.25, 0.45, -0.45), key=clearance)
 
 
-def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> None:
+def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> tuple[Text, Callable[[float], np.ndarray] | None]:
+    """Edge a -> b (a self-loop above a when `loop`) with its label; returns the label and, for an
+    edge between two states, the point at fraction t along it (to move the label)."""
     box = {"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.85}
     if loop:
         x, y = a
         ax.add_patch(FancyArrowPatch((x - 0.15, y + 0.32), (x + 0.15, y + 0.32), connectionstyle="arc3,rad=-2.2",
                                      arrowstyle="->", mutation_scale=10, **style))
-        ax.text(x, y + 0.85, text, ha="center", fontsize=7, color=style["color"], bbox=box)
-        return
+        return ax.text(x, y + 0.78, text, ha="center", va="bottom", fontsize=7, color=style["color"], bbox=box), None
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     u = (b - a) / np.linalg.norm(b - a)
     start, end = a + NODE_RADIUS * u, b - (NODE_RADIUS + 0.02) * u  # from circle to circle, so the head shows
     ax.add_patch(FancyArrowPatch(tuple(start), tuple(end), connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>",
                                  mutation_scale=12, shrinkA=0, shrinkB=0, zorder=2, **style))
-    d = end - start  # matplotlib's arc3 control point, then the quadratic Bezier at LABEL_AT
+    d = end - start  # matplotlib's arc3 control point, then the quadratic Bezier
     control = (start + end) / 2 + rad * np.array([d[1], -d[0]])
-    t = LABEL_AT
-    at = (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
-    ax.text(*at, text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5)
+
+    def along(t: float) -> np.ndarray:
+        return (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
+
+    return ax.text(*along(LABEL_AT), text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5), along
