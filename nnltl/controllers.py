@@ -23,7 +23,7 @@ Layer = tuple[np.ndarray, np.ndarray, bool]
 """(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
 
 SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
-READERS = {".onnx": "onnx", ".h5": "h5py", ".pt": "torch", ".pth": "torch"}  # the module each file type is read with
+READERS = {".onnx": "nnltl.onnx_graph", ".h5": "h5py", ".pt": "torch", ".pth": "torch"}  # the module each file type is read with
 
 
 class NNController:
@@ -233,36 +233,37 @@ def _read_torch(path: Path, name: str) -> list[Layer]:
 
 def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
     """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes, each fed by the one before."""
-    import onnx
-    from onnx import numpy_helper
+    from nnltl.onnx_graph import OnnxDecodeError, read_graph
 
     try:
-        model = onnx.load(str(path))
-    except Exception as exc:  # noqa: BLE001 - onnx raises DecodeError and friends
+        graph = read_graph(path.read_bytes())
+    except OnnxDecodeError as exc:
         raise ConfigError(f"controller {name}: cannot read ONNX file {path}: {exc}") from None
-    graph = model.graph
-    inits = {t.name: numpy_helper.to_array(t).astype(np.float64) for t in graph.initializer}
-    for node in graph.node:
+    inits = dict(graph.initializers)
+    for node in graph.nodes:
         if node.op_type == "Constant":
-            inits[node.output[0]] = numpy_helper.to_array(node.attribute[0].t).astype(np.float64)
-    data_inputs = [i.name for i in graph.input if i.name not in inits]
+            value = node.attributes.get("value")
+            if not isinstance(value, np.ndarray):
+                raise ConfigError(f"controller {name}: Constant node {node.name!r} in {path} has no tensor value")
+            inits[node.outputs[0]] = value
+    data_inputs = [i for i in graph.inputs if i not in inits]
     if len(data_inputs) != 1:
         raise ConfigError(f"controller {name}: the ONNX graph in {path} has {len(data_inputs)} data inputs, not 1")
     current = data_inputs[0]
 
     def weight(node: Any, k: int) -> np.ndarray:
-        if len(node.input) <= k or node.input[k] not in inits:
+        if len(node.inputs) <= k or node.inputs[k] not in inits:
             raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} has no constant weight input {k}")
-        return inits[node.input[k]]
+        return inits[node.inputs[k]]
 
     layers: list[Layer] = []
     after_matmul = False
-    for node in graph.node:
+    for node in graph.nodes:
         op = node.op_type
         if op == "Constant":
             continue
-        attrs = {a.name: onnx.helper.get_attribute_value(a) for a in node.attribute}
-        data = [i for i in node.input if i not in inits]
+        attrs = node.attributes
+        data = [i for i in node.inputs if i not in inits]
         if data != [current]:
             raise ConfigError(f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})")
         if op == "Gemm":
@@ -271,7 +272,7 @@ def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
             W = weight(node, 1)
             W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> the layer's W is its transpose
             W = W * attrs.get("alpha", 1.0)
-            b = weight(node, 2).reshape(-1) * attrs.get("beta", 1.0) if len(node.input) > 2 else np.zeros(W.shape[0])
+            b = weight(node, 2).reshape(-1) * attrs.get("beta", 1.0) if len(node.inputs) > 2 else np.zeros(W.shape[0])
             layers.append((W, np.broadcast_to(b, (W.shape[0],)).copy(), False))
         elif op == "MatMul":
             W = weight(node, 1).T
@@ -280,17 +281,17 @@ def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
             if not after_matmul:
                 raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
             W, _, _ = layers[-1]
-            bias = inits[next(i for i in node.input if i in inits)]
+            bias = inits[next(i for i in node.inputs if i in inits)]
             layers[-1] = (W, np.broadcast_to(bias.reshape(-1), (W.shape[0],)).copy(), False)
         elif op == "Relu":
             _add_relu(layers, name, f"ONNX node {node.name!r}")
         elif op not in ("Identity", "Flatten"):
             raise ConfigError(f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, Relu)")
         after_matmul = op == "MatMul"
-        current = node.output[0]
+        current = node.outputs[0]
     if not layers:
         raise ConfigError(f"controller {name}: the ONNX graph in {path} has no layers")
-    outputs = [o.name for o in graph.output]
+    outputs = graph.outputs
     if outputs != [current]:
         raise ConfigError(f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}")
     return layers
