@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -21,6 +21,10 @@ VERDICT_COLOURS = {"verified": "tab:green", "not_verified": "tab:red", "error": 
 # Why a job ended as it did (its verdict, or for not_verified what the simulations of its failed edges said).
 OUTCOME_COLOURS = {"verified": "tab:green", "real failure": "tab:red", "no common H": "tab:orange",
                    "conservatism": "tab:purple", "undecided": "tab:olive", "error": "tab:gray", "missing": "black"}
+# The same reasons as a mark in each map cell, so the map reads without colour (in print, for colour-blind readers).
+OUTCOME_MARKS = {"verified": "\u2713", "real failure": "\u2717", "no common H": "H", "conservatism": "C",
+                 "undecided": "?", "error": "!", "missing": "\u2013"}
+REGION_STYLE = {"facecolor": "lightsteelblue", "edgecolor": "steelblue", "alpha": 0.35, "lw": 1.0}  # regions under the map's cells
 TIMES = ("total", "setup", "dfa", "search", "reach", "validation", "plots", "tracking", "startup")  # startup: one-time imports, not in total
 
 
@@ -48,6 +52,16 @@ class Job:
     overrides: dict[str, str]     # its command-line overrides (key -> value)
     result: dict[str, Any]        # its result.json ({"verdict": "missing"} if it wrote none)
     center: list[float] | None    # centre of its initial set, if the config gives one
+    regions: dict[str, Region] = field(default_factory=dict)  # its spec's regions, drawn under the map
+
+
+@dataclass(frozen=True)
+class Region:
+    """A region of a job's spec as the map draws it: the box lo..hi over the state dimensions dims."""
+
+    lo: list[float]
+    hi: list[float]
+    dims: list[int]
 
 
 def collect(sweep_dir: Path) -> list[Job]:
@@ -65,15 +79,37 @@ def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
         for line in OmegaConf.to_container(OmegaConf.load(job_dir / ".hydra" / "overrides.yaml")):
             key, _, value = str(line).partition("=")
             overrides[key.lstrip("+~")] = _unquote(value)
-    return Job(str(job_dir.relative_to(sweep_dir)), overrides, result, _center(job_dir / ".hydra" / "config.yaml"))
+    spec = _spec(job_dir / ".hydra" / "config.yaml")
+    return Job(str(job_dir.relative_to(sweep_dir)), overrides, result, _center(spec), _regions(spec))
 
 
-def _center(config_path: Path) -> list[float] | None:
-    """The centre of the job's spec.initial_set (`center`, or the middle of `lo`/`hi`)."""
+def _spec(config_path: Path) -> dict[str, Any]:
+    """The job's resolved `spec` node ({} when its config is missing or does not resolve)."""
     if not config_path.exists():
-        return None
+        return {}
     try:
-        node = OmegaConf.to_container(OmegaConf.load(config_path), resolve=True).get("spec", {}).get("initial_set") or {}
+        return OmegaConf.to_container(OmegaConf.load(config_path), resolve=True).get("spec", {}) or {}
+    except Exception:  # noqa: BLE001 - a config that cannot be read just gives no centre and no regions
+        return {}
+
+
+def _regions(spec: dict[str, Any]) -> dict[str, Region]:
+    """The spec's regions (dims: their own, else spec.region_dims, else the first len(lo))."""
+    out = {}
+    for name, node in (spec.get("regions") or {}).items():
+        try:
+            lo, hi = [float(v) for v in node["lo"]], [float(v) for v in node["hi"]]
+            dims = [int(d) for d in node.get("dims") or spec.get("region_dims") or range(len(lo))]
+        except (KeyError, TypeError, ValueError):  # a region the map cannot read is not drawn
+            continue
+        out[str(name)] = Region(lo, hi, dims)
+    return out
+
+
+def _center(spec: dict[str, Any]) -> list[float] | None:
+    """The centre of the job's spec.initial_set (`center`, or the middle of `lo`/`hi`)."""
+    node = spec.get("initial_set") or {}
+    try:
         if "center" in node:
             return [float(v) for v in node["center"]]
         if "lo" in node and "hi" in node:
@@ -132,7 +168,8 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
     """The verdict over the swept initial-set centres (one panel per value of the other swept keys).
 
     x, y: the first two centre coordinates that differ between jobs; with none differing, the
-    picture is each job's total time instead, coloured by verdict.
+    picture is each job's total time instead, coloured by verdict. Each cell is coloured and marked
+    by its outcome (`outcome`: why a job failed); the regions of the jobs' spec lie under the cells.
     """
     from matplotlib.patches import Patch
 
@@ -144,8 +181,13 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
     else:
         fig = _plot_centres(centred, dims)
     present = [v for v in OUTCOME_COLOURS if any(outcome(j.result) == v for j in jobs)]
-    fig.legend(handles=[Patch(color=OUTCOME_COLOURS[v], label=v) for v in present], loc="lower center",
-               ncol=len(present), frameon=False)
+    handles = [Patch(color=OUTCOME_COLOURS[v], label=f"{OUTCOME_MARKS[v]} {v}") for v in present]
+    if dims and any(_drawn_regions(j, dims) for j in centred):
+        handles.append(Patch(**REGION_STYLE, label="region (projected)"))
+    ncol = min(len(handles), 3)
+    fig.legend(handles=handles, loc="lower center", ncol=ncol, frameon=False)
+    legend_rows = -(-len(handles) // ncol) if handles else 0
+    fig.tight_layout(rect=(0, (0.3 * legend_rows + 0.1) / fig.get_figheight(), 1, 0.95))  # the legend below, inside the figure
     fig.savefig(path, dpi=110)
     return path
 
@@ -170,13 +212,16 @@ def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
     fig = _figure((max(6.0, 4.6 * cols), 4.2 * ((n + cols - 1) // cols) + 1.0))
     axes = fig.subplots((n + cols - 1) // cols, cols, squeeze=False)
     for ax, (label, group) in zip(axes.flat, groups.items()):
+        _draw_regions(ax, _drawn_regions(group[0], dims), dims)
         xs = [j.center[dims[0]] for j in group]
         ys = [j.center[dims[1]] if len(dims) > 1 else 0.0 for j in group]
-        ax.scatter(xs, ys, c=[OUTCOME_COLOURS[outcome(j.result)] for j in group], s=260, marker="s", edgecolors="k")
+        ax.scatter(xs, ys, c=[OUTCOME_COLOURS[outcome(j.result)] for j in group], s=260, marker="s", edgecolors="k", zorder=3)
         for x, y, j in zip(xs, ys, group):
+            ax.text(x, y, OUTCOME_MARKS[outcome(j.result)], ha="center", va="center", fontsize=10, weight="bold",
+                    color="white", zorder=4, gid="outcome mark")
             total = j.result.get("timings", {}).get("total")
             ax.annotate(f"{total:.1f}s" if total is not None else "", (x, y), textcoords="offset points",
-                        xytext=(0, -20), ha="center", fontsize=7)
+                        xytext=(0, -20), ha="center", fontsize=7, zorder=4)
         ax.set_xlabel(f"X0 centre: {AXIS_NAMES.get(dims[0], f'x{dims[0]}')}")
         ax.set_ylabel(f"X0 centre: {AXIS_NAMES.get(dims[1], f'x{dims[1]}')}" if len(dims) > 1 else "")
         ax.set_title(label or "verdict per X0 centre", fontsize=8)
@@ -185,23 +230,45 @@ def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     fig.suptitle("Sweep: verdict over the initial-set centres")
-    fig.tight_layout(rect=(0, 0.06, 1, 0.95))
     return fig
 
 
+def _drawn_regions(job: Job, dims: list[int]) -> dict[str, Region]:
+    """The job's regions over both map axes (with one map axis: over it)."""
+    return {n: r for n, r in job.regions.items() if set(dims) <= set(r.dims)}
+
+
+def _draw_regions(ax: Any, regions: dict[str, Region], dims: list[int]) -> None:
+    """Each region's box projected on the map's axes (a band with one axis), named, under the cells."""
+    from matplotlib.patches import Rectangle
+
+    for name, r in regions.items():
+        lo = [r.lo[r.dims.index(d)] for d in dims]
+        hi = [r.hi[r.dims.index(d)] for d in dims]
+        if len(dims) == 1:  # one swept coordinate: the map's y is 0, the region a band across it
+            ax.axvspan(lo[0], hi[0], zorder=1, **REGION_STYLE)
+            ax.text((lo[0] + hi[0]) / 2, 1.0, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=8)
+            continue
+        ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], zorder=1, **REGION_STYLE))
+        ax.annotate(name, (hi[0], hi[1]), textcoords="offset points", xytext=(2, 2), fontsize=8, color="steelblue",
+                    weight="bold", zorder=2)
+
+
 def _plot_times(jobs: list[Job]) -> Figure:
-    """Bars: each job's total seconds, coloured by outcome, labelled by its swept values."""
+    """Bars: each job's total seconds, coloured and marked by outcome, labelled by its swept values."""
     keys = swept_keys(jobs)
     labels = [", ".join(j.overrides.get(k, "") for k in keys) or j.dir for j in jobs]
     fig = _figure((9, 0.45 * len(jobs) + 2.0))
     ax = fig.subplots()
-    ax.barh(range(len(jobs)), [j.result.get("timings", {}).get("total", 0.0) for j in jobs],
-            color=[OUTCOME_COLOURS[outcome(j.result)] for j in jobs])
+    totals = [j.result.get("timings", {}).get("total", 0.0) for j in jobs]
+    ax.barh(range(len(jobs)), totals, color=[OUTCOME_COLOURS[outcome(j.result)] for j in jobs])
+    for k, (total, job) in enumerate(zip(totals, jobs)):
+        ax.text(total, k, f" {OUTCOME_MARKS[outcome(job.result)]} {outcome(job.result)}", va="center", fontsize=7, gid="outcome mark")
+    ax.set_xlim(0, 1.35 * max(totals, default=0.0) or 1.0)  # room for the marks after the bars
     ax.set_yticks(range(len(jobs)), labels, fontsize=7)
     ax.invert_yaxis()
     ax.set_xlabel("total seconds")
     ax.set_title("Sweep: verdict and time per job" + (f" ({', '.join(keys)})" if keys else ""), fontsize=9)
-    fig.tight_layout(rect=(0, 0.06, 1, 1))
     return fig
 
 
