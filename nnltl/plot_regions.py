@@ -108,7 +108,7 @@ def name_regions(fig: Figure, ax: Axes, labeller: Labeller, view: tuple[int, ...
     frame, placed = ax.bbox, []
     for r in sorted(regions, key=lambda r: -boxes[r.name].width * boxes[r.name].height):  # large ones first
         box = boxes[r.name]
-        text = ax.text(*ax.transData.inverted().transform(box.corners().mean(axis=0)), r.name, ha="center",
+        text = ax.text(*np.mean(_span(r, view), axis=0), r.name, ha="center",
                        va="center", clip_on=True, **NAME_STYLE)
         extent = text.get_window_extent(renderer)
         fits = extent.width + 4 <= box.width and extent.height + 2 <= box.height

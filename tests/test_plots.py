@@ -80,3 +80,141 @@ def test_the_dfa_figure_writes_the_mode_map_under_its_states(tmp_path, monkeypat
     assert texts_under("1") == ["xi1"] and texts_under("2") == ["xi2"] and texts_under("3") == []
     plot_dfa(tmp_path / "dfa.png", pruned, "1", set())  # a time-triggered run's DFA: no mode map
     assert texts_under("1") == texts_under("2") == []
+
+
+def _captured(monkeypatch) -> list:
+    from matplotlib.figure import Figure
+
+    saved: list[Figure] = []
+    monkeypatch.setattr(Figure, "savefig", lambda fig, *args, **kwargs: saved.append(fig))
+    return saved
+
+
+@pytest.fixture(scope="module")
+def case3_run():
+    """Case III's run (one failed edge, enters_forbidden; pillars l3, l4 not in its formula)."""
+    from nnltl.orchestrator import run
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+experiment=case3", "tracking=none", "validation.samples=0",
+                                                       "counterexample.samples=20"])
+    return run(cfg)
+
+
+@pytest.mark.filterwarnings("error::UserWarning")
+def test_an_edge_figure_colours_the_sets_by_step_under_the_trajectories_and_x0(case3_run, tmp_path, monkeypatch):
+    import numpy as np
+    from matplotlib.collections import PolyCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Polygon
+
+    from nnltl.plots import DECIDING, INITIAL, plot_attempt
+
+    saved = _captured(monkeypatch)
+    (attempt,) = case3_run.attempts
+    plot_attempt(tmp_path / "edge.png", attempt, case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 5)
+    fig = saved[-1]
+    (bar,) = [ax for ax in fig.axes if ax.get_ylabel() == "step t of R_t"]
+    lo, hi = bar.get_ylim()
+    ticks = [t for t in bar.get_yticks() if lo <= t <= hi]
+    assert (lo, hi) == (1, len(attempt.sets)) and len(ticks) >= 2 and all(float(t).is_integer() for t in ticks)
+    for ax in fig.axes[:3]:  # the 2-D projections
+        sets = [c.get_zorder() for c in ax.collections if isinstance(c, PolyCollection)]
+        lines = [line.get_zorder() for line in ax.lines if isinstance(line, Line2D)]
+        outlines = {p.get_edgecolor()[:3]: p.get_zorder() for p in ax.patches if isinstance(p, Polygon)}
+        from matplotlib.colors import to_rgb
+        assert sets and lines and max(sets) < min(lines) < outlines[to_rgb(INITIAL)]
+        assert to_rgb(DECIDING) in outlines  # the failing set outlined
+        colours = {tuple(np.round(c.get_facecolor()[0][:3], 3)) for c in ax.collections if isinstance(c, PolyCollection)}
+        assert len(colours) == len(attempt.sets.items())  # one colour per step
+
+
+@pytest.mark.filterwarnings("error::UserWarning")
+def test_an_edge_figure_legend_fits_and_lists_only_what_is_drawn(case3_run, tmp_path, monkeypatch):
+    import numpy as np
+
+    from nnltl.plots import plot_attempt
+
+    saved = _captured(monkeypatch)
+    plot_attempt(tmp_path / "edge.png", case3_run.attempts[0], case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 5)
+    fig = saved[-1]
+    (legend,) = fig.legends
+    box, frame = legend.get_window_extent(fig.canvas.get_renderer()), fig.bbox
+    assert frame.x0 <= box.x0 and box.x1 <= frame.x1 and frame.y0 <= box.y0 and box.y1 <= frame.y1
+    texts = [t.get_text() for t in legend.get_texts()]
+    assert "region not in the formula (l3, l4)" in texts and "region this edge allows" not in " ".join(texts)
+    assert "workspace boundary" not in texts  # every set and trajectory stays inside it: not drawn
+    assert not any(p.get_linestyle() == "--" and p.get_facecolor()[3] == 0 for ax in fig.axes[:3] for p in ax.artists)
+
+
+def _labeller(*boxes):
+    import numpy as np
+
+    from nnltl.regions import Labeller, Region
+
+    return Labeller([Region(name, np.array(lo, float), np.array(hi, float), tuple(range(len(lo)))) for name, lo, hi in boxes])
+
+
+def test_a_thin_region_is_named_outside_it_with_a_leader_line_and_a_large_one_inside():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from nnltl.plot_regions import draw_regions, name_regions
+
+    labeller = _labeller(("big", [0, 0], [4, 4]), ("pillar", [5, 0], [5.08, 4]))
+    fig = FigureCanvasAgg(Figure(figsize=(4, 4))).figure
+    ax = fig.subplots()
+    draw_regions(ax, labeller, (0, 1), lambda name: {"facecolor": "grey", "edgecolor": "black", "alpha": 0.4})
+    ax.set_xlim(-1, 7)
+    ax.set_ylim(-1, 5)
+    name_regions(fig, ax, labeller, (0, 1))
+    (big,) = [t for t in ax.texts if t.get_text() == "big"]
+    (pillar,) = [t for t in ax.texts if t.get_text() == "pillar"]
+    assert tuple(big.get_position()) == (2.0, 2.0) and not hasattr(big, "arrow_patch")
+    x, y = pillar.xyann
+    assert not (5 <= x <= 5.08 and 0 <= y <= 4) and pillar.arrow_patch is not None  # outside, with a leader line
+    assert 5 - 1e-9 <= pillar.xy[0] <= 5.08 + 1e-9 and -1e-9 <= pillar.xy[1] <= 4 + 1e-9  # the line ends on the pillar
+    assert -1 < x < 7 and -1 < y < 5  # in the panel
+
+
+def test_regions_that_overlap_only_in_a_projection_are_drawn_front_over_back_and_noted():
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from nnltl.plot_regions import draw_regions, overlap_note, projection_overlaps
+
+    labeller = _labeller(("low", [0, 0, 0], [2, 2, 1]), ("high", [1, 1, 2], [3, 3, 3]), ("aside", [5, 5, 0], [6, 6, 3]))
+    (front, back, d), = projection_overlaps(labeller, (0, 1))  # the top-down view: they overlap there only
+    assert (front.name, back.name, d) == ("high", "low", 2)
+    assert overlap_note(labeller, (0, 1)) == "high in front of low: apart in p_z, they do not meet"
+    assert projection_overlaps(labeller, (0, 2)) == []  # side by side in p_x-p_z: nothing to say
+    ax = FigureCanvasAgg(Figure()).figure.subplots()
+    draw_regions(ax, labeller, (0, 1), lambda name: {"facecolor": "tab:blue", "edgecolor": "black", "alpha": 0.3})
+    order = {tuple(p.get_xy()): p for p in ax.patches}
+    assert order[(1.0, 1.0)].get_zorder() > order[(0.0, 0.0)].get_zorder()
+    assert order[(1.0, 1.0)].get_facecolor()[3] == 1.0  # opaque: the front one hides the back one, no blend
+
+
+def test_dfa_labels_are_wrapped_never_cut_and_the_legend_draws_what_the_figure_does(tmp_path, monkeypatch):
+    from nnltl.automaton import DFA, Guard, PrunedDFA
+    from nnltl.plots import edge_label, plot_dfa
+
+    atoms = ("a", "b", "c", "d", "e")
+    symbols = [frozenset()] + [frozenset({x}) for x in atoms]
+    text = edge_label(symbols)
+    assert text == "none | {a} | {b} |\n{c} | {d} | {e}"
+    dfa = DFA(atoms, ("1", "2"), "1", frozenset({"2"}),
+              {"1": [(Guard("XXXX0"), "1"), (Guard("XXXX1"), "2")], "2": [(Guard("XXXXX"), "2")]})
+    saved = _captured(monkeypatch)
+    plot_dfa(tmp_path / "dfa.png", PrunedDFA(dfa, symbols), "1", set())
+    fig = saved[-1]
+    ax = fig.axes[0]
+    renderer = fig.canvas.get_renderer()
+    (loop,) = [t for t in ax.texts if "{e}" in t.get_text() and "none" in t.get_text()]
+    assert "..." not in loop.get_text()
+    for t in ax.texts:  # every text inside the panel's view: nothing cut at its edge
+        box, view = t.get_window_extent(renderer), ax.bbox
+        assert view.x0 <= box.x0 and box.x1 <= view.x1 and view.y0 <= box.y0 and box.y1 <= view.y1, t.get_text()
+    legend = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "accepting (double ring)" in legend
+    assert "rejecting sink" not in legend and "strategy" not in legend and "pruned (infeasible symbols)" not in legend
