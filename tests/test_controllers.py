@@ -192,6 +192,14 @@ def dense(name: str, units: int, activation: str = "relu", use_bias: bool = True
     return {"class_name": "Dense", "config": {"name": name, "units": units, "activation": activation, "use_bias": use_bias}}
 
 
+def test_a_file_saved_by_keras_itself_computes_what_keras_computed():
+    data = Path(__file__).parent / "data"  # written by tests/data/make_keras_fixture.py with Keras 3.16
+    c = NNController.load("k", data / "keras3_dense.h5")
+    assert [(W.shape, relu) for W, _, relu in c.affine_layers()] == [((16, 6), True), ((8, 16), True), ((3, 8), False)]
+    x, keras_out = np.load(data / "keras3_dense_inputs.npy"), np.load(data / "keras3_dense_outputs.npy")
+    assert np.allclose(c(x), keras_out, rtol=1e-5, atol=1e-6)  # Keras computed in float32
+
+
 @pytest.mark.parametrize("listed, suffix", [(False, ":0"), (True, ":0"), (False, "")])
 def test_a_keras_h5_controller_loads_and_matches_a_numpy_forward_pass(tmp_path, rng, listed, suffix):
     K1, c1 = rng.standard_normal((3, 8)).astype(np.float32), rng.standard_normal(8).astype(np.float32)
