@@ -49,8 +49,8 @@ FORMULAS = {
     "U2": "!(l3 | l4) U l2",
 }
 STARTS = {"A": [3.5, 3.5, 2.9], "B": [0.4, 0.4, 0.3]}  # case I's X0 centre, case II's
-# (start, radius): case I's centre at three radii, case II's at two; every formula at each
-PLACES = [("A", 0.05), ("A", 0.2), ("A", 0.5), ("B", 0.05), ("B", 0.2)]
+# (start, radius): each centre at three radii (0.5: the cases' own X0); every formula at each
+PLACES = [("A", 0.05), ("A", 0.2), ("A", 0.5), ("B", 0.05), ("B", 0.2), ("B", 0.5)]
 QUICK = ["F2-A-0.05", "III-A-0.05", "II-B-0.05"]
 VALIDATION = 2000
 ORACLE_SAMPLES = 2000
