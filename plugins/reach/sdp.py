@@ -4,7 +4,10 @@ Each step maps the input set X_t (box, polytope or ellipsoid, described by a qua
 constraint) through the ReLU QCs of the controller (tightened by interval or CROWN/LP
 pre-activation bounds), the input clipping (two more ReLUs per input) and the dynamics, and
 bounds the successors by a polytope with fixed facet normals (one SDP per facet; `box`: the
-+-axes) or by an ellipsoid (one log-det SDP). The result is the next step's input set.
++-axes), by a parallelotope whose facet normals follow the linearised closed loop (chosen per
+step, optionally with the box facets too) or by an ellipsoid (one log-det SDP). The result is
+the next step's input set. The pre-activation bounds can also be taken over the lp backend's
+zonotope of the same step (carried alongside; it contains every reachable state).
 Every solve must end OPTIMAL; its certificate is re-checked in float64 and the bound padded by
 what the check finds, then by the round-off cover. See sdp_problem.py for the LMIs.
 """
@@ -34,7 +37,7 @@ SCALINGS = ("bounds", "none")
 
 
 class SDPReach(ReachBackend):
-    """Step-wise Reach-SDP with box, polytope or ellipsoid outputs; problems compiled once and re-solved."""
+    """Step-wise Reach-SDP with box, polytope, parallelotope or ellipsoid outputs."""
 
     name = "sdp"
     input_types = (Box, Ellipsoid, Polytope)
