@@ -40,6 +40,8 @@ class EventValidationReport:
 def validate_event(supervisor: Supervisor, initial_set: ConvexSet, strategy: EventStrategy, samples: int,
                    rng: np.random.Generator) -> EventValidationReport:
     """Simulate `samples` initial states under `supervisor` and check them against `strategy`'s tube."""
+    if samples == 0:  # validation.samples=0: nothing simulated, nothing to report
+        return EventValidationReport(0, 0, 0, 0, 0, 0, 0)
     run = supervisor.simulate(initial_set.sample(samples, rng))
     outside = 0
     for t in range(len(run.dfa_states)):
