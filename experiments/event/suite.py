@@ -167,6 +167,25 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def matrix(rows: list[dict[str, Any]]) -> str:
+    """Formulas x places: which composition verifies (T time, E event), '-' neither, 'infeasible' in simulation."""
+    places = [p for p in PLACES if any((r["start"], r["radius"]) == p for r in rows)]
+    lines = ["| formula | " + " | ".join(f"{s} {STARTS[s]}, r {radius}" for s, radius in places) + " |",
+             "|---|" + "---|" * len(places)]
+    for key, formula in FORMULAS.items():
+        cells = []
+        for start, radius in places:
+            r = next((r for r in rows if r["name"] == f"{key}-{start}-{radius}"), None)
+            if r is None:
+                cells.append("")
+            elif not r["oracle"]["feasible"]:
+                cells.append("infeasible" + ("" if r["time"]["verdict"] == r["event"]["verdict"] == "not_verified" else " (!)"))
+            else:
+                cells.append(" ".join(c for c, comp in (("T", "time"), ("E", "event")) if r[comp]["verdict"] == "verified") or "-")
+        lines.append(f"| {key}: `{formula.replace('|', chr(92) + '|')}` | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
@@ -196,7 +215,7 @@ def main() -> None:
         rows = [done[t["name"]] for t in tasks() if t["name"] in done]
         out.write_text(json.dumps({"validation_samples": VALIDATION, "oracle_samples": ORACLE_SAMPLES, "rows": rows}, indent=1) + "\n")
     rows = [done[t["name"]] for t in tasks() if t["name"] in done]
-    text = table(rows)
+    text = matrix(rows) + "\n" + table(rows)
     (HERE / f"{stem}.md").write_text(text)
     print(text)
 
