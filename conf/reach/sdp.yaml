@@ -16,9 +16,9 @@ solver_retries:           # when a solve is not OPTIMAL: each entry, merged over
   SCS: []
 output: box               # box (+-axes facets, Reach-SDP's default) | polytope (facets `directions`) | parallelotope (facets +-W chosen per step: the set mapped by the linearised closed loop) | ellipsoid (max log det)
 directions: octagon       # polytope output: box | octagon (+-e_i, +-(e_i +- e_j)/sqrt 2) | a list of facet normals
-with_box: true            # parallelotope output: also the box facets +-e_i (the set is the intersection; facets whose successor does not depend on the controller cost no SDP)
+with_box: sdp             # parallelotope output: also the box facets +-e_i (the set is the intersection), bounded by SDPs (sdp), by the zonotope of zonotope_bounds (zonotope: no SDP) | none; facets whose successor does not depend on the controller cost no SDP either way
 max_condition: 1.0e+6     # parallelotope output: the box facets instead when the mapped template's condition number exceeds this
-zonotope_bounds: true     # also bound the pre-activations over the lp backend's zonotope of the same step (carried alongside; it contains every reachable state): fewer unstable ReLUs, smaller LMIs
+zonotope_bounds: true     # the lp backend's zonotope carried alongside (it contains every reachable state): pre-activations also bounded over it (fewer unstable ReLUs, smaller LMIs) and every facet offset the smaller of the SDP's and its support
 max_generators: 50        # that zonotope's order budget (as reach=lp's max_generators)
 bounds: lp                # pre-activation bounds that tighten the ReLU QCs: interval | lp (CROWN; fewer unstable ReLUs, so smaller LMIs)
 coupling: all             # repeated-ReLU QCs between neurons: all pairs | layer (pairs within a layer) | none

@@ -34,6 +34,7 @@ from nnltl_plugins.reach.symbolic import step as zonotope_step
 SOLVERS = ("CLARABEL", "SCS")
 OUTPUTS = ("box", "polytope", "parallelotope", "ellipsoid")
 SCALINGS = ("bounds", "none")
+BOX_FACETS = ("sdp", "zonotope", "none")  # parallelotope output: how its extra box facets are bounded
 
 
 class SDPReach(ReachBackend):
@@ -56,7 +57,7 @@ class SDPReach(ReachBackend):
         round_off_abs: float = 1e-9,
         round_off_rel: float = 1e-9,
         max_condition: float = 1e6,
-        with_box: bool = True,
+        with_box: str = "sdp",
         zonotope_bounds: bool = True,
         max_generators: int = 50,
     ):
@@ -90,8 +91,12 @@ class SDPReach(ReachBackend):
             if self.directions.ndim != 2 or not np.all(np.isfinite(self.directions)):
                 raise ConfigError("reach.directions must be box, octagon or a list of facet normals (rows of one length)")
         self.round_off_abs, self.round_off_rel = float(round_off_abs), float(round_off_rel)
-        self.max_condition, self.with_box = float(max_condition), bool(with_box)
+        self.max_condition, self.with_box = float(max_condition), str(with_box)
         self.zonotope_bounds, self.max_generators = bool(zonotope_bounds), int(max_generators)
+        if self.with_box not in BOX_FACETS:
+            raise ConfigError(f"reach.with_box must be one of {', '.join(BOX_FACETS)}, not {with_box!r}")
+        if self.with_box == "zonotope" and not self.zonotope_bounds:
+            raise ConfigError("reach.with_box=zonotope needs reach.zonotope_bounds=true (the zonotope it reads)")
         if self.max_generators < 1:
             raise ConfigError(f"reach.max_generators must be a positive integer, not {max_generators!r}")
         if not self.max_condition >= 1.0:
@@ -162,20 +167,28 @@ class SDPReach(ReachBackend):
             if self.output == "ellipsoid":
                 current = self._ellipsoid(*problem.ellipsoid(T_sdp))
             else:
-                offsets = np.array([self._facet_bound(problem, current, T, T_sdp, d) for d in directions])
+                solve = np.ones(len(directions), dtype=bool)
+                if self.output == "parallelotope" and self.with_box == "zonotope":
+                    solve[2 * net.n :] = False  # the box facets: from the zonotope below
+                offsets = np.array([self._facet_bound(problem, current, T, T_sdp, d, k) for d, k in zip(directions, solve)])
+                if companion is not None:  # the zonotope's support: it also holds for every successor of R_t
+                    G = companion.full_generators()[0]
+                    offsets = np.minimum(offsets, directions @ companion.c[0] + np.abs(directions @ G).sum(axis=1))
                 current = self._facet_set(directions, offsets)
             t += 1
             yield current
 
     @staticmethod
-    def _facet_bound(problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray, d: np.ndarray) -> float:
-        """max d.x+ over the successors: by the SDP (x+ = T_sdp z' in the SDP's coordinates), or exactly by
-        the input set's support function when d.x+ = d.T z does not depend on the controller (e.g. positions
-        one step ahead; such an SDP is degenerate)."""
+    def _facet_bound(
+        problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray, d: np.ndarray, solve: bool = True
+    ) -> float:
+        """max d.x+ over the successors: by the SDP (x+ = T_sdp z' in the SDP's coordinates; inf without `solve`), or
+        exactly by the input set's support function when d.x+ = d.T z does not depend on the controller (e.g.
+        positions one step ahead; such an SDP is degenerate)."""
         n = current.dim
         l = T.T @ d
         if np.any(l[n:-1] != 0.0):
-            return problem.facet_bound(T_sdp, d)
+            return problem.facet_bound(T_sdp, d) if solve else np.inf
         return float(current.support(l[None, :n])[0]) + float(l[-1])
 
     @staticmethod
@@ -215,7 +228,7 @@ class SDPReach(ReachBackend):
             if np.linalg.cond(G_next) <= self.max_condition:
                 W = np.linalg.inv(G_next)
                 W /= np.linalg.norm(W, axis=1, keepdims=True)
-        return np.vstack([W, -W, np.eye(n), -np.eye(n)] if self.with_box else [W, -W])
+        return np.vstack([W, -W] if self.with_box == "none" else [W, -W, np.eye(n), -np.eye(n)])
 
     def _directions(self, n: int) -> np.ndarray:
         if self.output == "box":

@@ -50,7 +50,8 @@ def test_zonotope_bounds_contain_sampled_pre_activations_and_are_within_the_box_
 
 CASES = [
     ("box", {"output": "parallelotope"}),
-    ("ellipsoid", {"output": "parallelotope", "with_box": False}),
+    ("ellipsoid", {"output": "parallelotope", "with_box": "none"}),
+    ("polytope", {"output": "parallelotope", "with_box": "zonotope"}),
     ("polytope", {"output": "parallelotope", "zonotope_bounds": False}),
     ("box", {"output": "box", "zonotope_bounds": True}),
     ("ellipsoid", {"output": "ellipsoid", "zonotope_bounds": True, "max_generators": 4}),
@@ -89,7 +90,9 @@ def test_parallelotope_with_box_is_within_the_box_output_on_a_random_loop():
     assert np.prod(oriented[-1].bounds()[1] - oriented[-1].bounds()[0]) < 0.9 * np.prod(plain[-1].hi - plain[-1].lo)
 
 
-@pytest.mark.parametrize("kwargs", [{"max_condition": 0.5}, {"max_generators": 0}])
+@pytest.mark.parametrize(
+    "kwargs", [{"max_condition": 0.5}, {"max_generators": 0}, {"with_box": "yes"}, {"with_box": "zonotope", "zonotope_bounds": False}]
+)
 def test_bad_parallelotope_settings_are_config_errors(kwargs):
     with pytest.raises(ConfigError):
         SDPReach(**kwargs)
