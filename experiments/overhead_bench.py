@@ -1,0 +1,98 @@
+"""What tracking, figures and process start-up add to a run, and what a parallel sweep adds to its jobs.
+
+    python experiments/overhead_bench.py [--repeat 3] [--sweep] [--out experiments/overhead.json]
+
+Per repetition, side by side in this order: `python -c "import nnltl"`, the bare case I run
+(`tracking=none plots.enabled=false`) and the default one (MLflow on, figures on), each a fresh
+process in the project root; the MLflow store is a temporary SQLite file created by a warm-up
+run first, as a user's store exists after their first run. Printed: the medians and the two
+ratios of the run-time targets (default / bare, bare / (import + the bare run's timings.total)).
+With --sweep, the 16-job `+sweep=case1_grid` with `hydra/launcher=joblib` (2 workers, MLflow on,
+an empty reach cache) once: its wall time against the sum of its jobs' timings.total.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CASE = ["-m", "nnltl", "+experiment=case1"]
+BARE = ["tracking=none", "plots.enabled=false"]
+
+
+def timed(args: list[str]) -> float:
+    """Wall seconds of `python ARGS` in the project root (exit on failure)."""
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, *args], cwd=ROOT, capture_output=True, text=True)
+    seconds = time.perf_counter() - start
+    if proc.returncode != 0:
+        sys.exit(f"error: python {' '.join(args)} exited {proc.returncode}: {proc.stderr.strip().splitlines()[-1:]}")
+    return seconds
+
+
+def total(run_dir: Path) -> float:
+    """timings.total of a run directory's result.json."""
+    return float(json.loads((run_dir / "result.json").read_text())["timings"]["total"])
+
+
+def runs(tmp: Path, repeat: int) -> dict:
+    store = [f"tracking.uri=sqlite:///{tmp / 'mlflow.db'}"]
+    timed([*CASE, *store, f"hydra.run.dir={tmp / 'warmup'}"])
+    rows = []
+    for k in range(repeat):
+        row = {"import": timed(["-c", "import nnltl"])}
+        row["bare"] = timed([*CASE, *BARE, f"hydra.run.dir={tmp / f'bare{k}'}"])
+        row["bare_total"] = total(tmp / f"bare{k}")
+        row["default"] = timed([*CASE, *store, f"hydra.run.dir={tmp / f'default{k}'}"])
+        row["default_total"] = total(tmp / f"default{k}")
+        rows.append(row)
+        print(f"repetition {k + 1}/{repeat}: " + ", ".join(f"{key} {value:.2f} s" for key, value in row.items()), flush=True)
+    median = {key: statistics.median(r[key] for r in rows) for key in rows[0]}
+    return {"repetitions": rows, "median": median,
+            "default_over_bare": median["default"] / median["bare"],
+            "bare_over_import_plus_total": median["bare"] / (median["import"] + median["bare_total"])}
+
+
+def sweep(tmp: Path) -> dict:
+    sweep_dir = tmp / "sweep"
+    wall = timed([*CASE[:2], "-m", "+experiment=case1", "+sweep=case1_grid", "hydra/launcher=joblib",
+                  "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep_dir}", f"cache.dir={tmp / 'cache'}",
+                  f"tracking.uri=sqlite:///{tmp / 'sweep.db'}"])
+    totals = [total(d) for d in sorted(sweep_dir.iterdir()) if (d / "result.json").is_file()]
+    print(f"sweep: {len(totals)} jobs, wall {wall:.2f} s, sum of timings.total {sum(totals):.2f} s", flush=True)
+    return {"jobs": len(totals), "wall": wall, "sum_of_totals": sum(totals), "wall_over_sum": wall / sum(totals)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--sweep", action="store_true", help="also the 16-job joblib sweep")
+    parser.add_argument("--out", type=Path, default=ROOT / "experiments" / "overhead.json")
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as name:
+        tmp = Path(name)
+        result = {"load_before": os.getloadavg(), **runs(tmp, args.repeat)}
+        if args.sweep:
+            result["sweep"] = sweep(tmp)
+        result["load_after"] = os.getloadavg()
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    m = result["median"]
+    print(f"medians: import {m['import']:.2f} s, bare {m['bare']:.2f} s (timings.total {m['bare_total']:.2f} s), "
+          f"default {m['default']:.2f} s")
+    print(f"default / bare = {result['default_over_bare']:.2f} (target <= 1.5); bare / (import + total) = "
+          f"{result['bare_over_import_plus_total']:.2f} (target <= 1.5)")
+    if "sweep" in result:
+        print(f"sweep wall / sum of job totals = {result['sweep']['wall_over_sum']:.2f} (target <= 2)")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
