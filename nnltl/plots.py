@@ -179,12 +179,8 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     bounded = False
     for ax, view in views:
         draw_regions(ax, labeller, view, lambda name: REGION_ROLES[roles[name]][1])
-        for t, s in kept:
-            colour = scale.to_rgba(t)
-            if len(view) == 2:
-                _draw_set(ax, s, view, facecolor=(*colour[:3], 0.35), edgecolor=colour, lw=0.8, zorder=ZORDER["sets"])
-            else:
-                _draw_set(ax, s, view, facecolor=(*colour[:3], 0.15), edgecolor=(*colour[:3], 0.5), lw=0.5)
+        if kept:
+            _draw_steps(ax, kept, view, scale)
         if failed and len(view) == 2:
             ax.add_patch(Polygon(hull_polygon(attempt.sets.last, view), facecolor="none", edgecolor=DECIDING, lw=1.6,
                                  zorder=ZORDER["deciding"]))
@@ -212,6 +208,28 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     _legend_and_save(fig, path, handles, views, labeller,
                      f"edge {attempt.src} -> {attempt.dst} with {attempt.controller}: {attempt.outcome.value} at step {attempt.step}",
                      scale if kept else None)
+
+
+def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ...], scale: ScalarMappable) -> None:
+    """Every kept R_t as one collection (one artist draws fastest), in step order, in the colour of
+    its step t: the tangent polygons of its pieces (2-D), its bounding box (3-D)."""
+    shapes, colours = [], []
+    for t, s in kept:
+        if len(view) == 2:
+            polygons = [projection_polygon(piece, view) for piece in pieces(s)]
+        else:
+            polygons = box_faces(*s.bounds(list(view)))
+        shapes += polygons
+        colours += [scale.to_rgba(t)] * len(polygons)
+    rgb = np.array(colours)[:, :3]
+
+    def alpha(a: float) -> np.ndarray:
+        return np.column_stack([rgb, np.full(len(rgb), a)])
+
+    if len(view) == 2:
+        ax.add_collection(PolyCollection(shapes, closed=True, facecolors=alpha(0.35), edgecolors=alpha(1.0), lw=0.8, zorder=ZORDER["sets"]))
+    else:
+        ax.add_collection3d(Poly3DCollection(shapes, facecolors=alpha(0.15), edgecolors=alpha(0.5), lw=0.5))
 
 
 def _legend_style(style: dict) -> dict:

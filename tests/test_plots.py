@@ -125,7 +125,8 @@ def test_an_edge_figure_colours_the_sets_by_step_under_the_trajectories_and_x0(c
         from matplotlib.colors import to_rgb
         assert sets and lines and max(sets) < min(lines) < outlines[to_rgb(INITIAL)]
         assert to_rgb(DECIDING) in outlines  # the failing set outlined
-        colours = {tuple(np.round(c.get_facecolor()[0][:3], 3)) for c in ax.collections if isinstance(c, PolyCollection)}
+        (steps,) = [c for c in ax.collections if isinstance(c, PolyCollection)]  # every R_t: one artist
+        colours = {tuple(np.round(rgba[:3], 3)) for rgba in steps.get_facecolor()}
         assert len(colours) == len(attempt.sets.items())  # one colour per step
 
 
