@@ -8,7 +8,8 @@ from the tube's snapshot at the choice and memoising one-step reach per (control
 step) shares every computation the alternatives have in common (so an in-memory reach cache is
 bypassed: within a run it only repeats the memo, at the price of fingerprinting every set; a cache
 with a directory is kept, for later runs). `max_reach_calls` caps the backend calls; an attempt
-cut short by it is recorded as undecided.
+cut short by it is recorded as undecided. A search that fails is run again with the backend's
+tighter copy (`refined()`), up to `refinements` times; `notes["rounds"]` says what each round used.
 """
 
 from __future__ import annotations
@@ -30,30 +31,45 @@ from nnltl.verify import default_controller_name
 class EventTriggered(EventComposition):
     """Event-triggered composition: depth-first search over mode maps, backtracking on tube failures."""
 
-    def __init__(self, horizon_cap: int, max_pieces: int = 8, max_union_pieces: int = 256, max_reach_calls: int = 2000):
+    def __init__(self, horizon_cap: int, max_pieces: int = 8, max_union_pieces: int = 256, max_reach_calls: int = 2000,
+                 refinements: int = 1):
         values = {"horizon_cap": horizon_cap, "max_pieces": max_pieces, "max_union_pieces": max_union_pieces,
                   "max_reach_calls": max_reach_calls}
         for key, value in values.items():
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ConfigError(f"composition.{key} must be a positive integer, got {value!r}")
+        if isinstance(refinements, bool) or not isinstance(refinements, int) or refinements < 0:
+            raise ConfigError(f"composition.refinements must be a non-negative integer, got {refinements!r}")
         self.horizon_cap, self.max_pieces = horizon_cap, max_pieces
-        self.max_union_pieces, self.max_reach_calls = max_union_pieces, max_reach_calls
+        self.max_union_pieces, self.max_reach_calls, self.refinements = max_union_pieces, max_reach_calls, refinements
 
     def settings(self) -> dict[str, Any]:
-        return {"horizon_cap": self.horizon_cap, "max_pieces": self.max_pieces,
-                "max_union_pieces": self.max_union_pieces, "max_reach_calls": self.max_reach_calls}
+        return {"horizon_cap": self.horizon_cap, "max_pieces": self.max_pieces, "max_union_pieces": self.max_union_pieces,
+                "max_reach_calls": self.max_reach_calls, "refinements": self.refinements}
 
     def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
+        """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's
+        tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times."""
         start = time.perf_counter()
         if isinstance(backend, CachedReach) and backend.directory is None:
             backend = backend.inner  # the tube's own memo covers a run; fingerprinting every piece costs more than it saves
-        verifier = TubeVerifier(problem, pruned, backend, self.horizon_cap, self.max_pieces, self.max_union_pieces,
-                                self.max_reach_calls)
         attempts: list[ModeAttempt] = []
-        result = self._explore(problem, pruned, verifier, {}, None, attempts)
-        notes = {"reach_calls": verifier.reach_calls, "memo_hits": verifier.memo_hits,
-                 "reach_seconds": round(verifier.reach_seconds, 6),
-                 "caps_hit": ["max_reach_calls"] if verifier.cap_hit else [], **self.settings()}
+        rounds: list[dict[str, Any]] = []
+        calls = hits = seconds = 0.0
+        while True:
+            verifier = TubeVerifier(problem, pruned, backend, self.horizon_cap, self.max_pieces, self.max_union_pieces,
+                                    self.max_reach_calls)
+            result = self._explore(problem, pruned, verifier, {}, None, attempts)
+            calls, hits, seconds = calls + verifier.reach_calls, hits + verifier.memo_hits, seconds + verifier.reach_seconds
+            rounds.append({"backend": backend.settings(), "verified": isinstance(result, EventStrategy),
+                           "reach_calls": verifier.reach_calls, "attempts": len(attempts)})
+            tighter = None if isinstance(result, EventStrategy) or verifier.cap_hit or len(rounds) > self.refinements \
+                else backend.refined()
+            if tighter is None:
+                break
+            backend = tighter
+        notes = {"reach_calls": int(calls), "memo_hits": int(hits), "reach_seconds": round(seconds, 6),
+                 "caps_hit": ["max_reach_calls"] if verifier.cap_hit else [], "rounds": rounds, **self.settings()}
         if isinstance(result, TubeFailure):
             notes["failure"] = result.to_dict()
         strategy = result if isinstance(result, EventStrategy) else None

@@ -60,12 +60,41 @@ def test_the_reach_call_cap_stops_the_search_undecided():
     assert out.attempts[-1].undecided and "undecided" in out.attempts[-1].detail
 
 
-@pytest.mark.parametrize("bad", [{"horizon_cap": 0}, {"max_pieces": 0}, {"max_reach_calls": 1.5}])
+@pytest.mark.parametrize("bad", [{"horizon_cap": 0}, {"max_pieces": 0}, {"max_reach_calls": 1.5}, {"refinements": -1}])
 def test_settings_are_checked(bad):
     from nnltl.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="positive integer"):
+    with pytest.raises(ConfigError, match="integer"):
         EventTriggered(**{"horizon_cap": 10, **bad})
+
+
+class Loose:
+    """Backend stub: every one-step set is `sets[controller]`; refined() is the tighter stub, if any."""
+
+    name = "stub"
+
+    def __init__(self, sets, tighter=None, level=0):
+        self.sets, self.tighter, self.level = sets, tighter, level
+
+    def reach(self, system, controller, initial_set, t0=0):
+        yield self.sets[controller.name]
+
+    def refined(self):
+        return self.tighter
+
+    def settings(self):
+        return {"level": self.level}
+
+
+def test_a_failed_search_is_run_again_with_the_refined_backend():
+    problem, _, pruned = gate_problem()  # both stubs keep X0 where it is: the cap is reached in each round
+    tight = Loose({"xi1": problem.initial_set, "xi2": problem.initial_set}, level=1)
+    loose = Loose({"xi1": problem.initial_set, "xi2": problem.initial_set}, tighter=tight)
+    out = EventTriggered(horizon_cap=3).search(problem, pruned, loose)
+    assert [r["backend"] for r in out.notes["rounds"]] == [{"level": 0}, {"level": 1}]  # refined once, then stopped
+    assert not out.verified and out.notes["refinements"] == 1
+    out = EventTriggered(horizon_cap=3, refinements=0).search(problem, pruned, loose)
+    assert len(out.notes["rounds"]) == 1
 
 
 FORMULAS = ["F l1", "F l1 & (!l3 U l1)", "F (l1 & F l2)", "F l1 & F l2 & (!l3 U l1) & (!l3 U l2)",
