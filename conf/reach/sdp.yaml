@@ -14,7 +14,7 @@ solver_retries:           # when a solve is not OPTIMAL: each entry, merged over
     - {equilibrate_enable: false}
     - {static_regularization_constant: 1.0e-6}
   SCS: []
-output: box               # box (+-axes facets, Reach-SDP's default) | polytope (facets `directions`) | parallelotope (facets +-W chosen per step: the set mapped by the linearised closed loop) | ellipsoid (max log det)
+output: parallelotope     # box (+-axes facets, Reach-SDP's default) | polytope (facets `directions`) | parallelotope (facets +-W chosen per step: the set mapped by the linearised closed loop) | ellipsoid (max log det)
 directions: octagon       # polytope output: box | octagon (+-e_i, +-(e_i +- e_j)/sqrt 2) | a list of facet normals
 with_box: sdp             # parallelotope output: also the box facets +-e_i (the set is the intersection), bounded by SDPs (sdp), by the zonotope of zonotope_bounds (zonotope: no SDP) | none; facets whose successor does not depend on the controller cost no SDP either way
 max_condition: 1.0e+6     # parallelotope output: the box facets instead when the mapped template's condition number exceeds this
