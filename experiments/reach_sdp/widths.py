@@ -3,8 +3,10 @@
 Reads the two bench.json files of
     python -m nnltl.bench benchmark=quadrotor_30_xi2 reach=B runs=1 memory=false benchmark.steps=8 \
         '~benchmark.initial_set' '+benchmark.initial_set={type: ellipsoid, center: [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], shape: [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}'
-(B = lp, sdp; copied here as case1_xi2_B.json) and plots, per state coordinate, the width of each
-backend's bounding box over the step, with the width of the sampled states. Run: python experiments/reach_sdp/widths.py
+(B = lp, sdp; copied here as case1_xi2_B.json), and of the same command with reach=sdp
+reach.output=parallelotope (case1_xi2_sdp_parallelotope.json, the defaults of conf/reach/sdp.yaml otherwise),
+and plots, per state coordinate, the width of each backend's bounding box over the step, with the width of
+the sampled states. Run: python experiments/reach_sdp/widths.py
 """
 
 from __future__ import annotations
@@ -26,12 +28,13 @@ def widths(bench: dict, key: str) -> np.ndarray:
 
 
 def main() -> None:
-    runs = {b: json.loads((HERE / f"case1_xi2_{b}.json").read_text()) for b in ("lp", "sdp")}
+    runs = {b: json.loads((HERE / f"case1_xi2_{b}.json").read_text()) for b in ("lp", "sdp", "sdp_parallelotope")}
     steps = [s["t"] for s in runs["sdp"]["steps"]]
     fig = FigureCanvasAgg(Figure(figsize=(11, 5.6))).figure
     axes = fig.subplots(2, 3, sharex=True)
     for k, ax in enumerate(axes.flat):
-        ax.plot(steps, widths(runs["sdp"], "reach")[:, k], "o-", color="tab:red", label="Reach-SDP box (sdp)")
+        ax.plot(steps, widths(runs["sdp"], "reach")[:, k], "o-", color="tab:red", label="Reach-SDP, box output (old defaults)")
+        ax.plot(steps, widths(runs["sdp_parallelotope"], "reach")[:, k], "^-", color="tab:green", label="Reach-SDP, parallelotope output")
         ax.plot(steps, widths(runs["lp"], "reach")[:, k], "s-", color="tab:blue", label="lp zonotopes (bounding box)")
         ax.plot(steps, widths(runs["sdp"], "sampled")[:, k], "k--", label="sampled states (10,000)")
         ax.set_title(NAMES[k], fontsize=10)
@@ -42,7 +45,7 @@ def main() -> None:
     for ax in axes[:, 0]:
         ax.set_ylabel("width")
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=3, frameon=False, fontsize=9)
+    fig.legend(handles, labels, loc="lower center", ncol=4, frameon=False, fontsize=9)
     fig.suptitle("Case I, xi2 from X0: width of the reach set per coordinate and step", fontsize=11)
     fig.tight_layout(rect=(0, 0.07, 1, 0.95))
     out = HERE / "case1_xi2_widths.png"
