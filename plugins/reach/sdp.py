@@ -222,13 +222,12 @@ class SDPReach(ReachBackend):
         bnd = controller_bounds(controller.affine_layers(), system.u_lo, system.u_hi, (center[None], G[None], *empty), "parallel")
         G_next = A @ G + B @ ((bnd.lower_A[0] + bnd.upper_A[0]) / 2)
         norms = np.linalg.norm(G_next, axis=0)
-        W = np.eye(n)
-        if np.all(np.isfinite(G_next)) and np.all(norms > 0):
-            G_next = G_next / norms
-            if np.linalg.cond(G_next) <= self.max_condition:
-                W = np.linalg.inv(G_next)
-                W /= np.linalg.norm(W, axis=1, keepdims=True)
-        return np.vstack([W, -W] if self.with_box == "none" else [W, -W, np.eye(n), -np.eye(n)])
+        box = np.vstack([np.eye(n), -np.eye(n)])
+        if not (np.all(np.isfinite(G_next)) and np.all(norms > 0)) or np.linalg.cond(G_next / norms) > self.max_condition:
+            return box  # once: repeated facets would only make the next input QC degenerate
+        W = np.linalg.inv(G_next / norms)
+        W /= np.linalg.norm(W, axis=1, keepdims=True)
+        return np.vstack([W, -W] if self.with_box == "none" else [W, -W, box])
 
     def _directions(self, n: int) -> np.ndarray:
         if self.output == "box":
