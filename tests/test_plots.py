@@ -133,8 +133,9 @@ def test_an_edge_figure_colours_the_sets_by_step_under_the_trajectories_and_x0(c
 @pytest.mark.filterwarnings("error::UserWarning")
 def test_an_edge_figure_legend_fits_and_lists_only_what_is_drawn(case3_run, tmp_path, monkeypatch):
     import numpy as np
+    from matplotlib.colors import to_rgb
 
-    from nnltl.plots import plot_attempt
+    from nnltl.plots import WORKSPACE_STYLE, plot_attempt
 
     saved = _captured(monkeypatch)
     plot_attempt(tmp_path / "edge.png", case3_run.attempts[0], case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 5)
@@ -145,7 +146,7 @@ def test_an_edge_figure_legend_fits_and_lists_only_what_is_drawn(case3_run, tmp_
     texts = [t.get_text() for t in legend.get_texts()]
     assert "region not in the formula (l3, l4)" in texts and "region this edge allows" not in " ".join(texts)
     assert "workspace boundary" not in texts  # every set and trajectory stays inside it: not drawn
-    assert not any(p.get_linestyle() == "--" and p.get_facecolor()[3] == 0 for ax in fig.axes[:3] for p in ax.artists)
+    assert not [p for ax in fig.axes[:3] for p in ax.patches if p.get_edgecolor()[:3] == to_rgb(WORKSPACE_STYLE["edgecolor"])]  # none drawn
 
 
 def _labeller(*boxes):
@@ -219,3 +220,33 @@ def test_dfa_labels_are_wrapped_never_cut_and_the_legend_draws_what_the_figure_d
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "accepting (double ring)" in legend
     assert "rejecting sink" not in legend and "strategy" not in legend and "pruned (infeasible symbols)" not in legend
+
+
+@pytest.mark.filterwarnings("error::UserWarning")
+def test_the_workspace_is_drawn_whole_when_something_leaves_it_else_not_at_all(tmp_path):
+    import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from matplotlib.colors import to_rgb
+
+    from nnltl.plots import WORKSPACE_STYLE, _finish, leaves_workspace
+    from nnltl.regions import Labeller, Region
+
+    workspace = Region("workspace", np.array([-1.0, -1.0]), np.array([5.0, 5.0]), (0, 1))
+    labeller = Labeller([Region("l1", np.array([0.0, 0.0]), np.array([1.0, 1.0]), (0, 1))], workspace)
+    inside, outside = np.array([[[0.5, 0.5]], [[2.0, 2.0]]]), np.array([[[0.5, 0.5]], [[6.0, 2.0]], [[np.nan, np.nan]]])
+    assert not leaves_workspace(labeller, [], inside) and leaves_workspace(labeller, [], outside)
+    for states in (inside, outside):
+        fig = FigureCanvasAgg(Figure()).figure
+        ax = fig.subplots()
+        ax.plot(states[:, 0, 0], states[:, 0, 1])
+        drawn = _finish(ax, (0, 1), labeller, "", leaves_workspace(labeller, [], states))
+        fig.savefig(tmp_path / "ws.png")  # no "Ignoring fixed limits" warning
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        boundary = [p for p in ax.patches if p.get_edgecolor()[:3] == to_rgb(WORKSPACE_STYLE["edgecolor"])]
+        assert drawn == (states is outside) and len(boundary) == int(drawn)
+        if drawn:
+            assert x0 <= -1 and x1 >= 6 and y0 <= -1 and y1 >= 5  # the whole workspace and what left it
+        else:
+            assert x0 > -1 and y0 > -1  # fitted to what is drawn: no part of the workspace
