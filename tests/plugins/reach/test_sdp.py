@@ -332,7 +332,7 @@ def test_an_almost_always_active_relu_is_flipped():
     from nnltl.systems import single_integrator
 
     system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
-    backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"))
+    backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), output="box")  # the box step of that record
     x0set = list(islice(backend.reach(system, paper_example_controller("xi1"), Ellipsoid([0, 0], 0.04 * np.eye(2))), 3))[-1]
     sets = list(islice(backend.reach(system, controller, x0set, t0=3), 2))
     traj = system.simulate(controller, x0set.sample(2000, np.random.default_rng(0)), 2, t0=3)
