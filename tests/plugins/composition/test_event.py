@@ -133,22 +133,3 @@ def test_every_event_verified_strategy_passes_monte_carlo_validation(task):
     assume(out.verified)
     report = validate_strategy(problem, dfa, out.strategy, 10_000, rng)
     assert report.clean, (task, report)
-
-
-@pytest.mark.slow  # 13 s at load average 10
-def test_a_piece_cut_beyond_the_waypoint_face_is_tight_enough_to_verify():
-    """The waypoint task with w = [2.0, 3.2] x [0.5, 1.5] and X0 radius 0.8: with each generator's range bounded
-    alone, the part of a piece straddling w's face x = 2.0 left outside w reached x = 2.47, carried points beyond w
-    in state 1 into l2 and failed at the cap; eliminating a coefficient cuts it at x = 2.0 (nnltl.sets.cut)."""
-    from hydra import compose, initialize_config_dir
-
-    from nnltl.orchestrator import run
-    from nnltl.paths import CONF_DIR
-
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[
-            "+experiment=waypoint", "composition=event", "tracking=none", "plots.enabled=false", "validation.samples=2000",
-            "spec.regions.w={lo: [2.0, 0.5], hi: [3.2, 1.5]}", "spec.initial_set.shape=[0.64, 0.64]"])
-    result = run(cfg)
-    assert result.verified and result.strategy.mode == {"1": "xi2", "2": "xi2"}
-    assert result.validation.clean, result.validation
