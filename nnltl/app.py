@@ -31,7 +31,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from nnltl.errors import NNLTLError, config_error_line, run_command, unwritable
+from nnltl.errors import ConfigError, NNLTLError, config_error_line, run_command, unwritable
 from nnltl.figure_worker import FigureWorker
 from nnltl.orchestrator import RunInterrupted, random_stream, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
@@ -54,8 +54,11 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         startup += time.perf_counter() - tick
     start = time.perf_counter()
     tracker: Tracker | None = None
-    figures = FigureWorker(lambda result: write_plots(cfg, result, run_dir), bool(cfg.plots.get("worker", True)))
+    worker = cfg.plots.get("worker", True)
+    figures = FigureWorker(lambda result: write_plots(cfg, result, run_dir), worker is True)
     try:
+        if not isinstance(worker, bool):
+            raise ConfigError(f"plots.worker must be true or false, got {worker!r}")
         tracker = instantiate_stage(cfg.tracking, "tracking")
         tick = time.perf_counter()
         tracker.start(run_name(cfg), _tags(cfg))

@@ -44,6 +44,12 @@ def test_figures_drawn_beside_validation_or_after_it_are_the_same(tmp_path, work
     assert t["plots"] > 0 and 0 <= t["plots_wait"] <= t["total"]
 
 
+def test_a_plots_worker_that_is_not_a_boolean_is_a_one_line_error(tmp_path):
+    code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "plots.worker=maybe"), tmp_path)
+    assert code == 2 and summary["verdict"] == "error"
+    assert summary["error"] == "plots.worker must be true or false, got 'maybe'"
+
+
 def test_stable_command_line_keys(tmp_path):
     cfg = cfg_for("+experiment=paper_example", "tracking=none", "spec.formula=F l1", "seed=3",
                   "spec.initial_set.center=[0.1,0.1]", "search=dfs", "reach=interval", "dfa=mona")
