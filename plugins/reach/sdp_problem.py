@@ -20,6 +20,7 @@ import cvxpy as cp
 import numpy as np
 
 from nnltl.reach import ReachFailure
+from nnltl_plugins.reach.clarabel_solve import solve_with_clarabel
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
@@ -164,7 +165,7 @@ class StepSDP:
             try:
                 with warnings.catch_warnings():  # cvxpy warns of inaccurate solutions: they are failures here
                     warnings.simplefilter("ignore", UserWarning)
-                    self.problem.solve(solver=self.solver, warm_start=False, **{**self.options, **extra})
+                    self._solve_once({**self.options, **extra})
             except cp.error.SolverError as exc:
                 reasons.append(f"failed: {exc}")
                 continue
@@ -179,6 +180,13 @@ class StepSDP:
         self.v.value = np.where(self.qc.nonneg, np.maximum(self.v.value, 0.0), self.v.value)
         if self.facets is None:
             self.mu.value = max(float(self.mu.value), 0.0)
+
+    def _solve_once(self, options: dict[str, Any]) -> None:
+        """One solve; a Clarabel solve stops at its next iteration on Ctrl-C or SIGTERM (clarabel_solve)."""
+        if self.solver == cp.CLARABEL:
+            solve_with_clarabel(self.problem, options)
+        else:
+            self.problem.solve(solver=self.solver, warm_start=False, **options)
 
     @staticmethod
     def _sym(M: np.ndarray) -> np.ndarray:
