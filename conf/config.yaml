@@ -36,6 +36,10 @@ plots:
   max_edges: 30      # plot at most this many attempts
   trajectories: 30   # sampled trajectories drawn over the reach sets
   worker: true       # draw the figures in a forked process while validation runs (false: after the run, in this process)
+  colour_map: viridis  # matplotlib colour map of the reach sets R_t, coloured by their step t (the colour bar gives the numbers)
+  panel_size: [4.6, 5.2]  # inches (width, height) of one projection panel of the edge and tube figures
+  dpi: 110           # pixels per inch of the PNGs
+  axis_names: [p_x, p_y, p_z, v_x, v_y, v_z]  # the figures' names of state dimensions 0, 1, ... (x<d> beyond the list)
 
 hydra:
   callbacks:

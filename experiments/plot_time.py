@@ -1,11 +1,14 @@
 """Seconds spent writing one run's figures (every attempted edge and the DFA): case I by default.
 
-Run: python experiments/plot_time.py [+experiment=NAME ...]  (config overrides; tracking and validation off)
+Run: python experiments/plot_time.py [--repeat N] [+experiment=NAME ...]  (config overrides; tracking and
+validation off). Prints the matplotlib import (nnltl.plots), then the seconds of each repetition of
+write_plots (the figures of the run's search, drawn as the figure worker draws them).
 """
 
 from __future__ import annotations
 
-import sys
+import argparse
+import importlib
 import tempfile
 import time
 from pathlib import Path
@@ -18,14 +21,20 @@ from nnltl.paths import CONF_DIR
 
 
 def main() -> None:
-    overrides = sys.argv[1:] or ["+experiment=case1"]
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=1)
+    args, overrides = parser.parse_known_args()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=[*overrides, "tracking=none", "validation.samples=0"])
+        cfg = compose("config", overrides=[*(overrides or ["+experiment=case1"]), "tracking=none", "validation.samples=0"])
     result = run(cfg)
-    with tempfile.TemporaryDirectory() as out:
-        start = time.perf_counter()
-        names = write_plots(cfg, result, Path(out))
-        print(f"{len(names)} figures in {time.perf_counter() - start:.1f} s")
+    tick = time.perf_counter()
+    importlib.import_module("nnltl.plots")
+    print(f"import nnltl.plots (matplotlib): {time.perf_counter() - tick:.2f} s")
+    for _ in range(args.repeat):
+        with tempfile.TemporaryDirectory() as out:
+            start = time.perf_counter()
+            names = write_plots(cfg, result, Path(out))
+            print(f"{len(names)} figures in {time.perf_counter() - start:.2f} s", flush=True)
 
 
 if __name__ == "__main__":

@@ -15,18 +15,14 @@ from matplotlib.patches import Rectangle
 from matplotlib.transforms import Bbox
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
+from nnltl.plot_style import PlotStyle
 from nnltl.regions import Labeller, Region
 
-AXIS_NAMES = {0: "p_x", 1: "p_y", 2: "p_z", 3: "v_x", 4: "v_y", 5: "v_z"}
 REGION_ZORDER = 1.0  # regions under everything else; a region nearer the viewer a little higher
 NAME_ZORDER = 6.0    # region names over the reach sets and trajectories
 NAME_GAP = 8.0       # pixels between a region and a name placed outside it
 NAME_STYLE = {"fontsize": 9, "weight": "bold", "zorder": NAME_ZORDER,
               "path_effects": [withStroke(linewidth=2.5, foreground="white")]}  # a halo: legible over sets and lines
-
-
-def axis_name(d: int) -> str:
-    return AXIS_NAMES.get(d, f"x{d}")
 
 
 def opaque(colour: str, alpha: float) -> tuple[float, float, float]:
@@ -65,9 +61,9 @@ def projection_overlaps(labeller: Labeller, view: tuple[int, ...]) -> list[tuple
     return pairs
 
 
-def overlap_note(labeller: Labeller, view: tuple[int, ...]) -> str:
-    """One line per pair that overlaps only in this view, saying which is drawn in front."""
-    return "\n".join(f"{f.name} in front of {b.name}: apart in {axis_name(d)}, they do not meet"
+def overlap_note(labeller: Labeller, view: tuple[int, ...], style: PlotStyle = PlotStyle()) -> str:
+    """One line per pair that overlaps only in this view, saying which is drawn in front (axes named by `style`)."""
+    return "\n".join(f"{f.name} in front of {b.name}: apart in {style.axis_name(d)}, they do not meet"
                      for f, b, d in projection_overlaps(labeller, view))
 
 

@@ -11,7 +11,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
-from matplotlib.collections import PolyCollection
+from matplotlib.collections import LineCollection, PolyCollection
 from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 from matplotlib.legend_handler import HandlerTuple
@@ -19,11 +19,12 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, FancyArrowPatch, Patch, Polygon, Rectangle
 from matplotlib.text import Text
 from matplotlib.ticker import MaxNLocator
-from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 from scipy.spatial import ConvexHull
 
 from nnltl.automaton import PrunedDFA
-from nnltl.plot_regions import AXIS_NAMES, axis_name, box_faces, draw_regions, name_regions, opaque, overlap_note
+from nnltl.plot_regions import box_faces, draw_regions, name_regions, opaque, overlap_note
+from nnltl.plot_style import PlotStyle
 from nnltl.regions import Labeller
 from nnltl.sets import ConvexSet
 from nnltl.problem import Problem
@@ -31,35 +32,55 @@ from nnltl.runtime import SupervisedRun, Supervisor
 from nnltl.tube import EventStrategy
 from nnltl.verdict import Attempt
 
-__all__ = ["AXIS_NAMES", "plot_attempt", "plot_dfa", "plot_supervised", "plot_tube"]
+__all__ = ["PlotStyle", "plot_attempt", "plot_dfa", "plot_supervised", "plot_tube"]
 
-STEP_COLOURMAP = "viridis"  # reach set R_t filled by its step t (the colour bar gives the numbers)
 DECIDING = "darkred"  # outline of the reach set that made a failed attempt fail
 INITIAL = "deeppink"  # outline of the initial set (apart from the step colours and DECIDING)
 WORKSPACE_STYLE = {"facecolor": "none", "edgecolor": "dimgrey", "linestyle": "--", "lw": 1.2}
 ZORDER = {"sets": 2.0, "deciding": 2.5, "trajectories": 3.0, "initial": 3.5}  # regions are at 1 (nnltl.plot_regions)
 
 
-def projection_polygon(s: ConvexSet, dims: tuple[int, int], directions: int = 48) -> np.ndarray:
-    """Vertices of the tangent polygon of s projected on dims (an outer approximation, exact for boxes)."""
-    theta = np.linspace(0, 2 * np.pi, directions, endpoint=False)
-    d2 = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-    full = np.zeros((directions, s.dim))
-    full[:, list(dims)] = d2
-    h = s.support(full)
-    M = np.stack([d2, np.roll(d2, -1, axis=0)], axis=1)  # consecutive tangent lines meet at a vertex
-    rhs = np.stack([h, np.roll(h, -1)], axis=1)[..., None]
-    return np.linalg.solve(M, rhs)[..., 0]
+DIRECTIONS = 48  # tangent lines per projected set
+_THETA = np.linspace(0, 2 * np.pi, DIRECTIONS, endpoint=False)
+_UNIT = np.stack([np.cos(_THETA), np.sin(_THETA)], axis=1)
+_CORNERS = np.linalg.inv(np.stack([_UNIT, np.roll(_UNIT, -1, axis=0)], axis=1))  # consecutive tangent lines meet at a vertex
+
+
+def tangent_polygons(s: ConvexSet, views: Sequence[tuple[int, int]]) -> list[np.ndarray]:
+    """Vertices of the tangent polygon of s projected on each view (an outer approximation, exact for
+    boxes), from one support-function call over the directions of all views."""
+    full = np.zeros((len(views) * DIRECTIONS, s.dim))
+    for k, dims in enumerate(views):
+        full[k * DIRECTIONS:(k + 1) * DIRECTIONS, list(dims)] = _UNIT
+    h = s.support(full).reshape(len(views), DIRECTIONS)
+    rhs = np.stack([h, np.roll(h, -1, axis=1)], axis=2)  # (views, directions, 2)
+    return list(np.einsum("dij,vdj->vdi", _CORNERS, rhs))
+
+
+class Shadows:
+    """The tangent polygons of sets on a figure's 2-D views, each piece's computed once for all the views."""
+
+    def __init__(self, views: Sequence[tuple[int, ...]]):
+        self.views = [v for v in views if len(v) == 2]
+        self._done: dict[int, tuple[ConvexSet, dict[tuple[int, ...], np.ndarray]]] = {}  # id -> (piece, view -> polygon)
+
+    def of(self, s: ConvexSet, view: tuple[int, ...]) -> list[np.ndarray]:
+        """The polygons of s's pieces on the view."""
+        out = []
+        for piece in pieces(s):
+            if id(piece) not in self._done:  # the piece is kept with its polygons: its id is not reused meanwhile
+                self._done[id(piece)] = (piece, dict(zip(self.views, tangent_polygons(piece, self.views))))
+            out.append(self._done[id(piece)][1][view])
+        return out
+
+    def hull(self, s: ConvexSet, view: tuple[int, ...]) -> np.ndarray:
+        """The convex hull of s's pieces' polygons on the view: one outline for a union of pieces."""
+        points = np.concatenate(self.of(s, view))
+        return points[ConvexHull(points).vertices]
 
 
 def pieces(s: ConvexSet) -> list[ConvexSet]:
     return list(getattr(s, "pieces", [s]))
-
-
-def hull_polygon(s: ConvexSet, view: tuple[int, int]) -> np.ndarray:
-    """The convex hull of s's pieces' tangent polygons on the view: one outline for a union of pieces."""
-    points = np.concatenate([projection_polygon(piece, view) for piece in pieces(s)])
-    return points[ConvexHull(points).vertices]
 
 
 def region_dims(labeller: Labeller) -> list[int]:
@@ -67,36 +88,45 @@ def region_dims(labeller: Labeller) -> list[int]:
     return sorted({d for r in labeller.regions for d in r.dims})
 
 
-def _panels(labeller: Labeller) -> tuple[Figure, list[tuple[Axes, tuple[int, ...]]]]:
-    """A figure with one panel per pair of region axes and, with three or more, a 3-D view of the first three."""
+LEGEND_BESIDE = 5.0  # inches right of a single panel for its legend
+
+
+def _panels(labeller: Labeller, style: PlotStyle) -> tuple[Figure, list[tuple[Axes, tuple[int, ...]]]]:
+    """A figure with one panel per pair of region axes and, with three or more, a 3-D view of the first
+    three; each panel style.panel_size, a single one with room for the legend beside it."""
     dims = region_dims(labeller)
     views: list[tuple[int, ...]] = list(itertools.combinations(dims, 2)) if len(dims) >= 2 else [(0, 1)]
     if len(dims) >= 3:
         views.append(tuple(dims[:3]))
-    fig = FigureCanvasAgg(Figure(figsize=(4.6 * len(views), 5.2))).figure  # no pyplot: no global backend or figure registry
+    width, height = style.panel_size
+    size = (width + LEGEND_BESIDE, height - 0.6) if len(views) == 1 else (width * len(views), height)
+    fig = FigureCanvasAgg(Figure(figsize=size, dpi=style.dpi)).figure  # no pyplot: no global backend or figure registry
     axes = [fig.add_subplot(1, len(views), k + 1, **({"projection": "3d"} if len(v) == 3 else {})) for k, v in enumerate(views)]
     return fig, list(zip(axes, views))
 
 
-def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], **style) -> None:
+def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], shadows: Shadows, **style) -> None:
     """s on the view: the tangent polygons of its pieces as one collection (2-D; one artist, so a union
     of many pieces draws fast), its bounding box (3-D). `fill=False` draws outlines only."""
     if len(view) == 2:
         if not style.pop("fill", True):
             style["facecolor"] = "none"
-        ax.add_collection(PolyCollection([projection_polygon(piece, view) for piece in pieces(s)], closed=True, **style))
+        ax.add_collection(PolyCollection(shadows.of(s, view), closed=True, **style))
     else:
         lo, hi = s.bounds(list(view))
         ax.add_collection3d(Poly3DCollection(box_faces(lo, hi), **style))
 
 
 def _draw_trajectories(ax: Axes, traj: np.ndarray, view: tuple[int, ...], **style) -> None:
-    """Trajectories (T, k, n) on the view (NaN rows, after a run's end, are not drawn)."""
+    """Trajectories (T, k, n) on the view as one line collection (NaN rows, after a run's end, are not drawn)."""
+    paths = [traj[:, p][~np.isnan(traj[:, p]).any(axis=1)][:, list(view)] for p in range(traj.shape[1])]
+    paths = [path for path in paths if len(path)]
+    if not paths:
+        return
     if len(view) == 2:
-        ax.plot(traj[:, :, view[0]], traj[:, :, view[1]], **style)
+        ax.add_collection(LineCollection(paths, **style))
     else:
-        for p in range(traj.shape[1]):
-            ax.plot(*(traj[:, p, d] for d in view), **style)
+        ax.add_collection3d(Line3DCollection(paths, **style))
 
 
 def leaves_workspace(labeller: Labeller, sets: Iterable[ConvexSet], states: np.ndarray) -> bool:
@@ -108,15 +138,16 @@ def leaves_workspace(labeller: Labeller, sets: Iterable[ConvexSet], states: np.n
     return not labeller.in_workspace(points).all() or not all(labeller.inside_workspace(s) for s in sets)
 
 
-def _finish(ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, workspace: bool) -> bool:
+def _finish(ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, workspace: bool,
+            style: PlotStyle = PlotStyle()) -> bool:
     """Axis names; a 2-D panel is fitted to what it shows (with `workspace`, the whole workspace on
     the axes it bounds, else none of it), equal-scaled and gridded, titled with the regions that
     overlap only in its projection; the 3-D view is fitted to its boxes. True when the workspace
-    boundary was drawn."""
-    ax.set_xlabel(axis_name(view[0]))
-    ax.set_ylabel(axis_name(view[1]))
+    boundary was drawn. Axes are named by `style`."""
+    ax.set_xlabel(style.axis_name(view[0]))
+    ax.set_ylabel(style.axis_name(view[1]))
     if len(view) == 3:  # a close-up of the boxes: no workspace on its axes
-        ax.set_zlabel(axis_name(view[2]))
+        ax.set_zlabel(style.axis_name(view[2]))
         ax.set_title(title_3d, fontsize=9)
         return False
     ws = labeller.workspace
@@ -128,7 +159,7 @@ def _finish(ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, 
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.set_title(overlap_note(labeller, view), fontsize=7.5)
+    ax.set_title(overlap_note(labeller, view, style), fontsize=7.5)
     return bounded
 
 
@@ -157,40 +188,41 @@ def region_roles(attempt: Attempt, problem: Problem, pruned: PrunedDFA) -> dict[
             else "allowed" if mentions(problem.formula, r.name) else "unused" for r in labeller.regions}
 
 
-def step_scale(steps: int) -> ScalarMappable:
-    """Colour of step t = 1 .. steps (STEP_COLOURMAP)."""
-    return ScalarMappable(Normalize(1, steps) if steps > 1 else Normalize(0.5, 1.5), STEP_COLOURMAP)
+def step_scale(steps: int, colour_map: str = PlotStyle.colour_map) -> ScalarMappable:
+    """Colour of step t = 1 .. steps (in the colour map plots.colour_map)."""
+    return ScalarMappable(Normalize(1, steps) if steps > 1 else Normalize(0.5, 1.5), colour_map)
 
 
 def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
-                 trajectories: int = 30) -> None:
+                 trajectories: int = 30, style: PlotStyle = PlotStyle()) -> None:
     """The attempt's reach sets R_t, coloured by step t, over the regions (filled by their role on the
     edge), projected on every pair of region axes (and a 3-D view of their boxes), under sampled
     trajectories of its controller and the initial set; the set that decided a failure outlined."""
     labeller = problem.labeller
     roles = region_roles(attempt, problem, pruned)
-    fig, views = _panels(labeller)
+    fig, views = _panels(labeller, style)
+    shadows = Shadows([view for _, view in views])
     x0 = attempt.initial_set.sample(trajectories, rng)
     traj = problem.system.simulate(problem.controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
     kept = attempt.sets.items()  # every R_t unless the attempt outgrew verify.keep_sets
-    scale = step_scale(len(attempt.sets))
+    scale = step_scale(len(attempt.sets), style.colour_map)
     failed = attempt.outcome.value != "verified" and bool(kept)  # outline the set that decided the failure
     outside = leaves_workspace(labeller, [s for _, s in kept], traj)  # then every panel shows the whole workspace
     bounded = False
     for ax, view in views:
         draw_regions(ax, labeller, view, lambda name: REGION_ROLES[roles[name]][1])
         if kept:
-            _draw_steps(ax, kept, view, scale)
+            _draw_steps(ax, kept, view, scale, shadows)
         if failed and len(view) == 2:
-            ax.add_patch(Polygon(hull_polygon(attempt.sets.last, view), facecolor="none", edgecolor=DECIDING, lw=1.6,
+            ax.add_patch(Polygon(shadows.hull(attempt.sets.last, view), facecolor="none", edgecolor=DECIDING, lw=1.6,
                                  zorder=ZORDER["deciding"]))
         elif failed:
-            _draw_set(ax, attempt.sets.last, view, facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5)
+            _draw_set(ax, attempt.sets.last, view, shadows, facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5)
         _draw_trajectories(ax, traj, view, color="black", lw=0.4, alpha=0.45, zorder=ZORDER["trajectories"])
         if len(view) == 2:
-            ax.add_patch(Polygon(hull_polygon(attempt.initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
+            ax.add_patch(Polygon(shadows.hull(attempt.initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
                                  zorder=ZORDER["initial"]))
-        bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the reach sets)", outside)
+        bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the reach sets)", outside, style)
     present = {role: sorted(n for n, r in roles.items() if r == role) for role in REGION_ROLES}
     handles = [Patch(label=f"{text} ({', '.join(present[role])})", **_legend_style(style))
                for role, (text, style) in REGION_ROLES.items() if present[role]]
@@ -210,13 +242,14 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
                      scale if kept else None)
 
 
-def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ...], scale: ScalarMappable) -> None:
+def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ...], scale: ScalarMappable,
+                shadows: Shadows) -> None:
     """Every kept R_t as one collection (one artist draws fastest), in step order, in the colour of
     its step t: the tangent polygons of its pieces (2-D), its bounding box (3-D)."""
     shapes, colours = [], []
     for t, s in kept:
         if len(view) == 2:
-            polygons = [projection_polygon(piece, view) for piece in pieces(s)]
+            polygons = shadows.of(s, view)
         else:
             polygons = box_faces(*s.bounds(list(view)))
         shapes += polygons
@@ -250,7 +283,7 @@ def _light_region(name: str) -> dict:
 
 
 def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
-              trajectories: int = 30) -> None:
+              trajectories: int = 30, style: PlotStyle = PlotStyle()) -> None:
     """A verified event-triggered strategy's tube over the regions, one colour per DFA state, projected on
     every pair of region axes (and a 3-D view of the pieces' bounding boxes), with sampled runs of the
     supervisor (grey)."""
@@ -268,7 +301,8 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
             return f"DFA state {q}: {strategy.mode[q]}, steps {strategy.steps[q][0]}-{strategy.steps[q][1]}"
         return f"DFA state {q}: done (good prefix), from step {arrival[q]}"
 
-    fig, views = _panels(labeller)
+    fig, views = _panels(labeller, style)
+    shadows = Shadows([view for _, view in views])
     outside = leaves_workspace(labeller, [p.set for layer in strategy.tube.layers for p in layer], runs.states)
     bounded = False
     for ax, view in views:
@@ -278,15 +312,15 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
         for q in states:
             sets = [piece.set for layer in strategy.tube.layers for piece in layer if piece.state == q]
             if len(view) == 2 and sets:  # one collection per state: thousands of patches would take minutes
-                polygons = [projection_polygon(z, view) for s in sets for z in pieces(s)]
+                polygons = [polygon for s in sets for polygon in shadows.of(s, view)]
                 ax.add_collection(PolyCollection(polygons, facecolor=colours[q], edgecolor=colours[q], alpha=0.25, lw=0.5,
                                                  zorder=ZORDER["sets"]))
             for s in sets if len(view) == 3 else []:
-                _draw_set(ax, s, view, facecolor=colours[q], edgecolor=colours[q], alpha=0.15, lw=0.3)
+                _draw_set(ax, s, view, shadows, facecolor=colours[q], edgecolor=colours[q], alpha=0.15, lw=0.3)
         _draw_trajectories(ax, runs.states, view, color="dimgrey", lw=0.4, alpha=0.8, zorder=ZORDER["trajectories"])
         if len(view) == 2:
-            _draw_set(ax, problem.initial_set, view, fill=False, edgecolor="black", lw=1.2, zorder=ZORDER["initial"])
-        bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the pieces)", outside)
+            _draw_set(ax, problem.initial_set, view, shadows, fill=False, edgecolor="black", lw=1.2, zorder=ZORDER["initial"])
+        bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the pieces)", outside, style)
     handles = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=state_label(q)) for q in states if q in arrival]
     handles += [Patch(**_legend_style(_light_region("")), label="region"),
                 Patch(facecolor="none", edgecolor="black", label="initial set"),
@@ -295,13 +329,13 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
     _legend_and_save(fig, path, handles, views, labeller, f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}")
 
 
-def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, title: str) -> None:
+def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, title: str, style: PlotStyle = PlotStyle()) -> None:
     """Runs of `supervisor` over its regions, each step x_t -> x_{t+1} coloured by the DFA state q_t
     whose controller made it, a dot where the DFA state changes; 2-D projections and a 3-D view."""
     labeller, states = supervisor.labeller, supervisor.dfa.states
     colours = state_colours(states)
     seen = {q for q in run.dfa_states.ravel() if q is not None}
-    fig, views = _panels(labeller)
+    fig, views = _panels(labeller, style)
     outside = leaves_workspace(labeller, [], run.states)
     bounded = False
     for ax, view in views:
@@ -313,7 +347,7 @@ def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, titl
             changes = [t for t in range(1, len(x)) if q[t] != q[t - 1]]
             ax.scatter(*(x[changes, d] for d in view), c=[colours[q[t]] for t in changes], s=18, zorder=3)
             ax.scatter(*(x[:1, d] for d in view), color="black", marker="o", s=14, zorder=3)
-        bounded |= _finish(ax, view, labeller, "3-D view", outside)
+        bounded |= _finish(ax, view, labeller, "3-D view", outside, style)
     handles = [Line2D([], [], color=colours[q], lw=1.2, marker="o", markersize=4,
                       label=f"DFA state {q}: " + (supervisor.mode[q] if q in supervisor.mode else "done"))
                for q in states if q in seen]
@@ -324,28 +358,44 @@ def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, titl
 
 
 COLOUR_BAR_WIDTH = 0.9  # inches at the right of a figure for the step colour bar, its ticks and label
+# The fixed layout (inches), computed once instead of by tight_layout (which draws every panel's ticks
+# to measure them): room for tick labels of up to five characters and the axis names.
+MARGIN_LEFT, PANEL_GAP, MARGIN_RIGHT, MARGIN_BOTTOM = 0.75, 0.85, 0.25, 0.6
+TITLE_LINE, NOTE_LINE, LEGEND_ROW = 0.2, 0.14, 0.2  # a suptitle line (10 pt), a panel-title line (7.5-9 pt), a legend row (8 pt)
+
+
+def _place_panels(fig: Figure, views: list[tuple[Axes, tuple[int, ...]]], title: str, right: float, bottom: float) -> None:
+    """The panels in a row at fixed margins: the suptitle and the panels' titles above them, `right`
+    inches at the right (a legend, the colour bar), `bottom` inches below the axis names (a legend)."""
+    width, height = fig.get_size_inches()
+    notes = max(len(ax.get_title().splitlines()) for ax, _ in views)
+    top = 0.15 + TITLE_LINE * len(title.splitlines()) + NOTE_LINE * notes + 0.1
+    n = len(views)
+    panel = (width - MARGIN_LEFT - right - PANEL_GAP * (n - 1)) / n
+    fig.subplots_adjust(left=MARGIN_LEFT / width, right=1 - right / width, bottom=(bottom + MARGIN_BOTTOM) / height,
+                        top=1 - top / height, wspace=PANEL_GAP / panel)
 
 
 def _legend_and_save(fig: Figure, path: Path, handles: list, views: list[tuple[Axes, tuple[int, ...]]],
                      labeller: Labeller, title: str, steps: ScalarMappable | None = None) -> None:
     """The title, the legend (beside a single panel, below several), the step colour bar (with
-    `steps`), the region names (placed once the layout is final) and the PNG. A handle is an artist
-    or (artists, label): a tuple drawn side by side, as a colour ramp."""
+    `steps`), the region names (placed once the layout is final) and the PNG, rendered once. A handle
+    is an artist or (artists, label): a tuple drawn side by side, as a colour ramp."""
     fig.suptitle(title, fontsize=10)
     artists = [h[0] if isinstance(h, tuple) else h for h in handles]
     labels = [h[1] if isinstance(h, tuple) else h.get_label() for h in handles]
     tuples = {"handler_map": {tuple: HandlerTuple(ndivide=None, pad=0)}}
+    width = fig.get_figwidth()
+    bar = COLOUR_BAR_WIDTH if steps is not None else 0.0
     if len(views) == 1:  # a single panel is too narrow for a legend below it
-        fig.set_size_inches(9.6, 4.6)
-        bar = COLOUR_BAR_WIDTH / 9.6 if steps is not None else 0.0
-        fig.legend(artists, labels, loc="center left", bbox_to_anchor=(0.56 + bar, 0.5), fontsize=8, frameon=False, **tuples)
-        fig.tight_layout(rect=(0, 0, 0.56, 0.92))
-        right = 0.56
+        right = (width - LEGEND_BESIDE) / width
+        fig.legend(artists, labels, loc="center left", bbox_to_anchor=(right + bar / width, 0.5), fontsize=8, frameon=False, **tuples)
+        _place_panels(fig, views, title, LEGEND_BESIDE + 0.2, 0.0)
     else:
-        bar = COLOUR_BAR_WIDTH / fig.get_figwidth() if steps is not None else 0.0
         fig.legend(artists, labels, loc="lower center", ncol=3, fontsize=8, frameon=False, **tuples)
-        fig.tight_layout(rect=(0, 0.045 * -(-len(handles) // 3) + 0.02, 1 - bar, 0.92))
-        right = 1 - bar
+        beside_3d = 0.45 if len(views[-1][1]) == 3 else 0.0  # a 3-D view's z-axis name stands out of its box
+        _place_panels(fig, views, title, bar + MARGIN_RIGHT + beside_3d, LEGEND_ROW * -(-len(handles) // 3) + 0.1)
+        right = 1 - bar / width
     flat = [ax for ax, view in views if len(view) == 2]
     for ax, view in views:
         if len(view) == 2:
@@ -359,7 +409,7 @@ def _legend_and_save(fig: Figure, path: Path, handles: list, views: list[tuple[A
         colour_bar.set_label("step t of R_t", fontsize=8)
         colour_bar.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         colour_bar.ax.tick_params(labelsize=7)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=fig.dpi)
 
 
 SINK_COLOUR = "#f4d6d6"  # fill of a rejecting sink's circle
@@ -373,7 +423,7 @@ def edge_label(symbols: Iterable[frozenset[str]]) -> str:
 
 
 def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple[str, str]],
-             mode: Mapping[str, str] | None = None) -> None:
+             mode: Mapping[str, str] | None = None, style: PlotStyle = PlotStyle()) -> None:
     """States in layers by distance from the search root; pruned edges dashed red; the strategy bold;
     an event-triggered mode map's controller written under each state that has one. Edge labels are
     wrapped, not cut, moved along their edges off each other, and the view is widened to show them."""
@@ -383,7 +433,8 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     for q in dfa.states:
         layers.setdefault(depth[q], []).append(q)
     pos = {q: (d * 2.8, -(k - (len(qs) - 1) / 2) * 2.2) for d, qs in layers.items() for k, q in enumerate(qs)}
-    fig = FigureCanvasAgg(Figure(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)))).figure
+    fig = FigureCanvasAgg(Figure(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)),
+                                 dpi=style.dpi)).figure
     ax = fig.subplots()
     every_edge = set(pruned.edges) | set(pruned.pruned_edges)
     looped = {s for s, d in every_edge if s == d}
@@ -415,16 +466,18 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     ax.legend([*handles, accepting], [*(h.get_label() for h in handles), "accepting (double ring)"],
               handler_map={tuple: HandlerTuple(ndivide=1)}, loc="upper center", bbox_to_anchor=(0.5, -0.02),
               ncol=3, fontsize=8, frameon=False)
+    width, height = fig.get_size_inches()  # a fixed layout: the title above, the legend's rows below
+    bottom = (LEGEND_ROW * -(-(len(handles) + 1) // 3) + 0.25) / height
+    ax.set_position((0.02, bottom, 0.96, 1 - 0.5 / height - bottom))
     ax.set_aspect("equal")
     ax.axis("off")
     xs, ys = zip(*pos.values())
     ax.set_xlim(min(xs) - 1.4, max(xs) + 1.0)
     ax.set_ylim(min(ys) - 1.2, max(ys) + 1.2)
     ax.set_title("DFA (MONA states; search starts at the arrow)", fontsize=10)
-    fig.tight_layout()
     _separate_labels(fig, ax, labels)
     _fit_texts(fig, ax)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=fig.dpi)
 
 
 def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], np.ndarray] | None]]) -> None:
@@ -458,7 +511,6 @@ def _fit_texts(fig: Figure, ax: Axes) -> None:
         (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
         ax.set_xlim(min(x0, corners[:, 0].min() - 0.1), max(x1, corners[:, 0].max() + 0.1))
         ax.set_ylim(min(y0, corners[:, 1].min() - 0.1), max(y1, corners[:, 1].max() + 0.1))
-        fig.tight_layout()
 
 
 def longest_path_layers(pruned: PrunedDFA, root: str) -> dict[str, int]:

@@ -104,8 +104,7 @@ def case3_run():
 @pytest.mark.filterwarnings("error::UserWarning")
 def test_an_edge_figure_colours_the_sets_by_step_under_the_trajectories_and_x0(case3_run, tmp_path, monkeypatch):
     import numpy as np
-    from matplotlib.collections import PolyCollection
-    from matplotlib.lines import Line2D
+    from matplotlib.collections import LineCollection, PolyCollection
     from matplotlib.patches import Polygon
 
     from nnltl.plots import DECIDING, INITIAL, plot_attempt
@@ -120,7 +119,9 @@ def test_an_edge_figure_colours_the_sets_by_step_under_the_trajectories_and_x0(c
     assert (lo, hi) == (1, len(attempt.sets)) and len(ticks) >= 2 and all(float(t).is_integer() for t in ticks)
     for ax in fig.axes[:3]:  # the 2-D projections
         sets = [c.get_zorder() for c in ax.collections if isinstance(c, PolyCollection)]
-        lines = [line.get_zorder() for line in ax.lines if isinstance(line, Line2D)]
+        (trajectories,) = [c for c in ax.collections if isinstance(c, LineCollection)]  # every trajectory: one artist
+        lines = [trajectories.get_zorder()]
+        assert len(trajectories.get_segments()) == 5
         outlines = {p.get_edgecolor()[:3]: p.get_zorder() for p in ax.patches if isinstance(p, Polygon)}
         from matplotlib.colors import to_rgb
         assert sets and lines and max(sets) < min(lines) < outlines[to_rgb(INITIAL)]
@@ -250,3 +251,32 @@ def test_the_workspace_is_drawn_whole_when_something_leaves_it_else_not_at_all(t
             assert x0 <= -1 and x1 >= 6 and y0 <= -1 and y1 >= 5  # the whole workspace and what left it
         else:
             assert x0 > -1 and y0 > -1  # fitted to what is drawn: no part of the workspace
+
+
+def test_an_edge_figure_and_the_dfa_are_rendered_once_in_the_configured_style(case3_run, tmp_path, monkeypatch):
+    """One draw per figure (a fixed layout: no tight_layout, no layout engine's extra draw at savefig);
+    the step colours from plots.colour_map, the axes named by plots.axis_names, the PNG at plots.dpi."""
+    import numpy as np
+    from matplotlib import colormaps
+    from matplotlib.collections import PolyCollection
+    from matplotlib.figure import Figure
+
+    from nnltl.plot_style import PlotStyle
+    from nnltl.plots import plot_attempt, plot_dfa
+
+    draws: list[Figure] = []
+    draw = Figure.draw
+    monkeypatch.setattr(Figure, "draw", lambda fig, renderer: (draws.append(fig), draw(fig, renderer))[1])
+    monkeypatch.setattr(Figure, "tight_layout", lambda fig, *a, **k: pytest.fail("tight_layout draws the figure to measure it"))
+    style = PlotStyle(colour_map="plasma", dpi=60, axis_names=("east", "north", "up"))
+    (attempt,) = case3_run.attempts
+    plot_attempt(tmp_path / "edge.png", attempt, case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 3, style)
+    assert len(draws) == 1
+    fig = draws[0]
+    assert [ax.get_xlabel() for ax in fig.axes[:3]] == ["east", "east", "north"] and fig.axes[3].get_zlabel() == "up"
+    (steps,) = [c for c in fig.axes[0].collections if isinstance(c, PolyCollection)]
+    last = np.round(steps.get_facecolor()[-1][:3], 3)
+    assert tuple(last) == tuple(np.round(colormaps["plasma"](1.0)[:3], 3))  # R_H: the top of the colour map
+    assert png_size(tmp_path / "edge.png") == tuple(round(v * 60) for v in fig.get_size_inches())
+    plot_dfa(tmp_path / "dfa.png", case3_run.automaton.pruned, case3_run.automaton.root, set(), None, style)
+    assert len(draws) == 2

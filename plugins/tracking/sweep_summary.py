@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 from omegaconf import OmegaConf
 
+from nnltl.plot_style import DEFAULT_AXIS_NAMES
+
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
@@ -53,6 +55,10 @@ class Job:
     result: dict[str, Any]        # its result.json ({"verdict": "missing"} if it wrote none)
     center: list[float] | None    # centre of its initial set, if the config gives one
     regions: dict[str, Region] = field(default_factory=dict)  # its spec's regions, drawn under the map
+    axis_names: list[str] = field(default_factory=lambda: list(DEFAULT_AXIS_NAMES))  # its plots.axis_names
+
+    def axis_name(self, d: int) -> str:
+        return self.axis_names[d] if d < len(self.axis_names) else f"x{d}"
 
 
 @dataclass(frozen=True)
@@ -79,17 +85,19 @@ def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
         for line in OmegaConf.to_container(OmegaConf.load(job_dir / ".hydra" / "overrides.yaml")):
             key, _, value = str(line).partition("=")
             overrides[key.lstrip("+~")] = _unquote(value)
-    spec = _spec(job_dir / ".hydra" / "config.yaml")
-    return Job(str(job_dir.relative_to(sweep_dir)), overrides, result, _center(spec), _regions(spec))
+    config = _config(job_dir / ".hydra" / "config.yaml")
+    spec = config.get("spec") or {}
+    names = (config.get("plots") or {}).get("axis_names") or DEFAULT_AXIS_NAMES
+    return Job(str(job_dir.relative_to(sweep_dir)), overrides, result, _center(spec), _regions(spec), [str(n) for n in names])
 
 
-def _spec(config_path: Path) -> dict[str, Any]:
-    """The job's resolved `spec` node ({} when its config is missing or does not resolve)."""
+def _config(config_path: Path) -> dict[str, Any]:
+    """The job's resolved config ({} when it is missing or does not resolve)."""
     if not config_path.exists():
         return {}
     try:
-        return OmegaConf.to_container(OmegaConf.load(config_path), resolve=True).get("spec", {}) or {}
-    except Exception:  # noqa: BLE001 - a config that cannot be read just gives no centre and no regions
+        return OmegaConf.to_container(OmegaConf.load(config_path), resolve=True) or {}
+    except Exception:  # noqa: BLE001 - a config that cannot be read just gives no centre, regions or axis names
         return {}
 
 
@@ -202,7 +210,6 @@ def _figure(figsize: tuple[float, float]) -> Figure:
 
 def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
     """Scatter of the centres, one panel per combination of the swept keys that are not the centre."""
-    from nnltl.plots import AXIS_NAMES  # the state names the edge figures use
     others = [k for k in swept_keys(jobs) if _varies_at_fixed_center(jobs, k)]
     groups: dict[str, list[Job]] = {}
     for job in jobs:
@@ -222,8 +229,8 @@ def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
             total = j.result.get("timings", {}).get("total")
             ax.annotate(f"{total:.1f}s" if total is not None else "", (x, y), textcoords="offset points",
                         xytext=(0, -20), ha="center", fontsize=7, zorder=4)
-        ax.set_xlabel(f"X0 centre: {AXIS_NAMES.get(dims[0], f'x{dims[0]}')}")
-        ax.set_ylabel(f"X0 centre: {AXIS_NAMES.get(dims[1], f'x{dims[1]}')}" if len(dims) > 1 else "")
+        ax.set_xlabel(f"X0 centre: {group[0].axis_name(dims[0])}")  # the state names the edge figures use
+        ax.set_ylabel(f"X0 centre: {group[0].axis_name(dims[1])}" if len(dims) > 1 else "")
         ax.set_title(label or "verdict per X0 centre", fontsize=8)
         ax.margins(0.25)
         ax.grid(alpha=0.3)

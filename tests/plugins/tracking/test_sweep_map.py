@@ -71,3 +71,13 @@ def test_without_a_swept_centre_the_bars_carry_the_reasons(tmp_path, saved):
     plot_map(jobs, tmp_path / "map.png")
     marks = [t.get_text() for t in saved[-1].axes[0].texts if t.get_gid() == "outcome mark"]
     assert marks == [f" {OUTCOME_MARKS['real failure']} real failure", f" {OUTCOME_MARKS['conservatism']} conservatism"]
+
+
+def test_the_map_names_its_axes_by_the_jobs_plots_axis_names(tmp_path, saved):
+    root = write_sweep(tmp_path, [(0.5, 0.5), (1.5, 0.5), (0.5, 1.5)], RESULTS[:3])
+    for job in ("0", "1", "2"):
+        config = root / job / ".hydra" / "config.yaml"
+        config.write_text(config.read_text() + "plots:\n  axis_names: [east, north, up]\n")
+    plot_map(collect(root), tmp_path / "map.png")
+    ax = saved[-1].axes[0]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("X0 centre: east", "X0 centre: north")
