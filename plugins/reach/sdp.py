@@ -31,7 +31,7 @@ from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
 from nnltl_plugins.reach.symbolic import step as zonotope_step
 
-SOLVERS = ("CLARABEL", "SCS")
+SOLVERS = ("CLARABEL", "SCS", "CVXOPT")
 OUTPUTS = ("box", "polytope", "parallelotope", "ellipsoid")
 SCALINGS = ("bounds", "none")
 BOX_FACETS = ("sdp", "zonotope", "none")  # parallelotope output: how its extra box facets are bounded
@@ -42,7 +42,7 @@ class SDPReach(ReachBackend):
 
     name = "sdp"
     input_types = (Box, Ellipsoid, Polytope)
-    requires = ("cvxpy", "clarabel", "scs")  # the modelling layer and the two solvers reach.solver chooses from
+    requires = ("cvxpy", "clarabel", "scs", "cvxopt")  # the modelling layer and the solvers reach.solver chooses from
 
     def __init__(
         self,
@@ -66,6 +66,8 @@ class SDPReach(ReachBackend):
             raise ConfigError(f"reach.solver must be one of {', '.join(SOLVERS)}, not {solver!r}")
         if output not in OUTPUTS:
             raise ConfigError(f"reach.output must be one of {', '.join(OUTPUTS)}, not {output!r}")
+        if self.solver == "CVXOPT" and output == "ellipsoid":
+            raise ConfigError("reach.solver=CVXOPT cannot solve reach.output=ellipsoid (a log-det objective): use CLARABEL")
         if bounds not in ("interval", "lp"):
             raise ConfigError(f"reach.bounds must be interval or lp, not {bounds!r}")
         if coupling not in ("all", "layer", "none"):

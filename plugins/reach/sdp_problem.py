@@ -20,7 +20,7 @@ import cvxpy as cp
 import numpy as np
 
 from nnltl.reach import ReachFailure
-from nnltl_plugins.reach.clarabel_solve import solve_with_clarabel
+from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
@@ -182,9 +182,11 @@ class StepSDP:
             self.mu.value = max(float(self.mu.value), 0.0)
 
     def _solve_once(self, options: dict[str, Any]) -> None:
-        """One solve; a Clarabel solve stops at its next iteration on Ctrl-C or SIGTERM (clarabel_solve)."""
+        """One solve (sdp_solvers: Clarabel stoppable mid-solve, CVXOPT without cvxpy's interface)."""
         if self.solver == cp.CLARABEL:
             solve_with_clarabel(self.problem, options)
+        elif self.solver == cp.CVXOPT:
+            solve_with_cvxopt(self.problem, options)
         else:
             self.problem.solve(solver=self.solver, warm_start=False, **options)
 

@@ -215,6 +215,8 @@ CASES = [
     ("box", {"output": "polytope", "directions": "box", "coupling": "layer"}),
     ("ellipsoid", {"output": "ellipsoid"}),
     ("polytope", {"output": "ellipsoid", "coupling": "none", "bounds": "lp"}),
+    ("box", {"output": "box", "solver": "CVXOPT"}),
+    ("ellipsoid", {"output": "parallelotope", "coupling": "none", "solver": "CVXOPT"}),
 ]
 
 
@@ -362,13 +364,15 @@ def test_flipped_neurons_give_sound_sets_with_every_output(output, scaling):
     assert R1.contains_points(system.simulate(controller, x, 1)[1]).all()
 
 
-def test_the_paper_example_is_verified_with_sdp(tmp_path):
+@pytest.mark.parametrize("solver", ["CLARABEL", "CVXOPT"])
+def test_the_paper_example_is_verified_with_sdp(tmp_path, solver):
     from hydra import compose, initialize_config_dir
 
     from nnltl.app import CONF_DIR, execute
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "reach=sdp", "tracking=none", "plots.enabled=false"])
+        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "reach=sdp", f"reach.solver={solver}",
+                                                       "tracking=none", "plots.enabled=false"])
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] == "verified", summary
     assert [(s["controller"], s["horizon"]) for s in summary["strategy"]] == [("xi1", 3), ("xi2", 2)]

@@ -1,4 +1,4 @@
-"""Clarabel solves stoppable mid-solve: the same answers as cvxpy's solve, and a signal taken at the next iteration."""
+"""The SDP solves of reach=sdp: the same answers as cvxpy's Clarabel solve; Clarabel stops at the next iteration on a signal."""
 
 import signal
 import threading
@@ -8,7 +8,9 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from nnltl_plugins.reach.clarabel_solve import HELD_SIGNALS, solve_with_clarabel
+from nnltl.errors import ConfigError
+from nnltl_plugins.reach.sdp import SDPReach
+from nnltl_plugins.reach.sdp_solvers import HELD_SIGNALS, solve_with_clarabel, solve_with_cvxopt
 
 
 class Stop(Exception):
@@ -31,6 +33,38 @@ def test_the_solution_is_cvxpys_and_the_signal_handlers_are_restored():
     assert problem.value == pytest.approx(reference.value, abs=1e-7)
     assert problem.solver_stats.num_iters > 0
     assert {sig: signal.getsignal(sig) for sig in HELD_SIGNALS} == before
+
+
+def _mixed(seed: int) -> tuple[cp.Problem, cp.Variable]:
+    """Two PSD blocks, nonnegative variables, equalities and inequalities: every cone the CVXOPT path converts."""
+    rng = np.random.default_rng(seed)
+    C = rng.standard_normal((6, 6))
+    X, Y, y = cp.Variable((6, 6), PSD=True), cp.Variable((2, 2), PSD=True), cp.Variable(3)
+    constraints = [cp.trace(X) == 1, X[0, 4] >= -0.05, y >= 0, cp.trace(Y) + cp.sum(y) <= 2, Y[0, 1] == 0.3]
+    return cp.Problem(cp.Minimize(cp.trace((C + C.T) @ X) - Y[0, 0] + y[0] - 0.5 * y[2]), constraints), X
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_cvxopt_finds_clarabels_optimum_and_variables(seed):
+    reference, X_ref = _mixed(seed)
+    reference.solve(solver=cp.CLARABEL)
+    problem, X = _mixed(seed)
+    solve_with_cvxopt(problem, {})
+    assert problem.status == cp.OPTIMAL
+    assert problem.value == pytest.approx(reference.value, abs=1e-5)
+    assert np.abs(X.value - X_ref.value).max() < 1e-3
+    assert problem.solver_stats.num_iters > 0
+
+
+def test_cvxopt_short_of_its_tolerances_is_not_optimal():
+    problem, _ = _mixed(0)
+    with pytest.raises(cp.error.SolverError):  # cvxpy's unpacking: "unknown" is a solver error, never a solution
+        solve_with_cvxopt(problem, {"maxiters": 1})
+
+
+def test_cvxopt_refuses_the_log_det_output():
+    with pytest.raises(ConfigError, match="CVXOPT cannot solve reach.output=ellipsoid"):
+        SDPReach(solver="CVXOPT", output="ellipsoid")
 
 
 @pytest.mark.slow
