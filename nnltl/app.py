@@ -13,8 +13,8 @@ cannot be written (checked before the work), and a result.json that cannot be wr
 
 from __future__ import annotations
 
-import importlib
 import logging
+import multiprocessing
 import os
 import signal
 import sys
@@ -38,7 +38,9 @@ from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
 from nnltl.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.paths import CONF_DIR
+from nnltl.plot_style import style_from_config
 from nnltl.stages import instantiate_stage, preload_stages
+from nnltl.tracker_worker import TrackerWorker
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl")
@@ -46,12 +48,11 @@ INTERRUPTED = 130  # the exit code of a run stopped by Ctrl-C or SIGTERM (128 + 
 
 
 def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
-    """Run, write result.json into run_dir, report to the tracker; return (exit code, summary)."""
-    startup = preload_stages(cfg, STAGE_GROUPS)  # one-time imports: timings.startup, not part of total
-    if cfg.get("plots", {}).get("enabled", False):
-        tick = time.perf_counter()
-        importlib.import_module("nnltl.plots")  # matplotlib, on first use otherwise
-        startup += time.perf_counter() - tick
+    """Run, write result.json into run_dir, report to the tracker; return (exit code, summary).
+
+    The tracker runs in a forked process when it can (tracker_in_worker): forked first, it imports
+    its library and opens its run while this process imports the stages and runs. The figures are
+    drawn in another forked process beside validation (plots.worker); matplotlib is imported there."""
     start = time.perf_counter()
     tracker: Tracker | None = None
     worker = cfg.plots.get("worker", True)
@@ -59,11 +60,17 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     try:
         if not isinstance(worker, bool):
             raise ConfigError(f"plots.worker must be true or false, got {worker!r}")
+        style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
         tracker = instantiate_stage(cfg.tracking, "tracking")
-        tick = time.perf_counter()
-        tracker.start(run_name(cfg), _tags(cfg))
-        tracker.log_params(_flat(OmegaConf.to_container(cfg, resolve=True)))
-        tracking_seconds = time.perf_counter() - tick
+        in_worker = tracker_in_worker(tracker)
+        if in_worker:  # forked before the imports below, so that its own (mlflow) overlap them
+            tracker = TrackerWorker(tracker)
+            tracking_seconds = _open_run(cfg, tracker)
+        startup = preload_stages(cfg, tuple(g for g in STAGE_GROUPS if g != "tracking" or not in_worker))
+        # the one-time imports are timings.startup, not part of timings.total (which has the fork)
+        start = time.perf_counter() - (tracking_seconds if in_worker else 0.0)
+        if not in_worker:
+            tracking_seconds = _open_run(cfg, tracker)
         result = run(cfg, figures.start if cfg.plots.enabled else None)
         result.timings["tracking"] = tracking_seconds
         summary_plots = []
@@ -115,12 +122,31 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     return code, summary
 
 
+def tracker_in_worker(tracker: Tracker) -> bool:
+    """True when the tracker is to run in a forked process (nnltl.tracker_worker): it asks for it (`worker`:
+    tracking.worker), the platform forks, this is a single run (a sweep's jobs share their process's import
+    and open store, so they track in it), and no module the tracker needs is imported yet (a fork would
+    share its open store)."""
+    multirun = HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+    return (getattr(tracker, "worker", False) is True and "fork" in multiprocessing.get_all_start_methods()
+            and not multirun and not any(m in sys.modules for m in getattr(tracker, "requires", ())))
+
+
+def _open_run(cfg: DictConfig, tracker: Tracker) -> float:
+    """Open the tracked run and log the flattened config; the seconds it took this process."""
+    tick = time.perf_counter()
+    tracker.start(run_name(cfg), _tags(cfg))
+    tracker.log_params(_flat(OmegaConf.to_container(cfg, resolve=True)))
+    return time.perf_counter() - tick
+
+
 def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
     """One figure per attempted edge (up to plots.max_edges), the tube of a verified event-triggered
     strategy, and the DFA (with the mode map of an event-triggered one); paths relative to run_dir."""
     from nnltl.plots import plot_attempt, plot_dfa, plot_tube
     from nnltl.tube import EventStrategy
 
+    style = style_from_config(cfg.plots)
     out_dir = run_dir / "plots"
     out_dir.mkdir(exist_ok=True)
     rng = random_stream(int(cfg.seed), "plots")
@@ -128,15 +154,16 @@ def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
     edge_attempts = [a for a in result.attempts if isinstance(a, Attempt)]  # time-triggered edges (an event run has none)
     for k, attempt in enumerate(edge_attempts[: int(cfg.plots.max_edges)]):
         name = f"edge{k:02d}_{attempt.src}-{attempt.dst}_{attempt.controller}_{attempt.outcome.value}.png"
-        plot_attempt(out_dir / name, attempt, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories))
+        plot_attempt(out_dir / name, attempt, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories), style)
         names.append(f"plots/{name}")
     event = isinstance(result.strategy, EventStrategy)
     if event:
-        plot_tube(out_dir / "tube.png", result.strategy, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories))
+        plot_tube(out_dir / "tube.png", result.strategy, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories),
+                  style)
         names.append("plots/tube.png")
     steps = result.strategy.steps if isinstance(result.strategy, TimeStrategy) else []
     plot_dfa(out_dir / "dfa.png", result.automaton.pruned, result.automaton.root, {(a.src, a.dst) for a in steps},
-             result.strategy.mode if event else None)
+             result.strategy.mode if event else None, style)
     names.append("plots/dfa.png")
     return names
 

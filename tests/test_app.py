@@ -50,6 +50,20 @@ def test_a_plots_worker_that_is_not_a_boolean_is_a_one_line_error(tmp_path):
     assert summary["error"] == "plots.worker must be true or false, got 'maybe'"
 
 
+@pytest.mark.parametrize(
+    "override,message",
+    [
+        ("plots.colour_map=rainbowz", "plots.colour_map must be a matplotlib colour map name (e.g. viridis, plasma, cividis), got 'rainbowz'"),
+        ("plots.dpi=0", "plots.dpi must be an integer >= 20 and <= 600, got 0"),
+        ("plots.panel_size=[4]", "plots.panel_size must be [width, height] in inches, each >= 1 and <= 40, got [4]"),
+        ("plots.axis_names=p_x", "plots.axis_names must be a list of names of the state dimensions (e.g. [p_x, p_y]), got 'p_x'"),
+    ],
+)
+def test_a_bad_figure_style_is_a_one_line_error_before_the_run(tmp_path, override, message):
+    code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", override), tmp_path)
+    assert code == 2 and summary["error"] == message and not summary.get("attempts")
+
+
 def test_stable_command_line_keys(tmp_path):
     cfg = cfg_for("+experiment=paper_example", "tracking=none", "spec.formula=F l1", "seed=3",
                   "spec.initial_set.center=[0.1,0.1]", "search=dfs", "reach=interval", "dfa=mona")

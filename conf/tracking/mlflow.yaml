@@ -7,3 +7,4 @@ artifact_location: null   # null: beside the SQLite file (<db dir>/mlartifacts);
 parent_run_id: ${oc.env:NNLTL_PARENT_RUN_ID,null}   # set for every sweep job by the sweep callback (nests the run)
 http_timeout: 10          # seconds per request to a tracking server
 http_retries: 0           # retries of a failed request (a dead server is reported at once, not after minutes)
+worker: true              # single runs: track in a forked process beside the run (mlflow's import, the store, the run opened off its critical path)

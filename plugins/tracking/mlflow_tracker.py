@@ -19,6 +19,7 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
+from nnltl.errors import ConfigError
 from nnltl.paths import PROJECT_ROOT
 from nnltl.tracking import Tracker
 
@@ -34,7 +35,10 @@ class MLflowTracker(Tracker):
     requires = ("mlflow",)
 
     def __init__(self, uri: str | None = None, experiment: str = "nnltl", artifact_location: str | None = None,
-                 parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0) -> None:
+                 parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0, worker: bool = True) -> None:
+        if not isinstance(worker, bool):
+            raise ConfigError(f"tracking.worker must be true or false, got {worker!r}")
+        self.worker = worker  # run in a forked process where the app can (nnltl.app.tracker_in_worker)
         self.uri = uri or f"sqlite:///{DEFAULT_DB}"
         self.experiment = experiment
         self.artifact_location = artifact_location or _default_artifacts(self.uri)

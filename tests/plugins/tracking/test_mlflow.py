@@ -104,3 +104,36 @@ def test_the_http_settings_hold_during_a_tracking_call_and_are_put_back_after(mo
                                                        os.environ["MLFLOW_HTTP_REQUEST_MAX_RETRIES"])))
     assert seen == [("3", "1")]
     assert os.environ["MLFLOW_HTTP_REQUEST_TIMEOUT"] == "120" and "MLFLOW_HTTP_REQUEST_MAX_RETRIES" not in os.environ
+
+
+def test_a_single_run_tracks_in_a_worker_and_never_imports_mlflow_or_matplotlib_itself(tmp_path):
+    """The default command line: the tracker's process opens the run and logs it all (params, metrics,
+    artifacts, FINISHED); the figures are drawn in theirs; neither library is imported by the run's process."""
+    from mlflow import MlflowClient
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    script = (
+        "import runpy, sys\n"
+        f"sys.argv = ['nnltl', '+experiment=paper_example', 'tracking.uri={uri}', 'plots.trajectories=3', "
+        f"'validation.samples=200', 'hydra.run.dir={tmp_path / 'run'}']\n"
+        "runpy.run_module('nnltl', run_name='__main__')\n"
+        "print(sorted({m.split('.')[0] for m in sys.modules} & {'mlflow', 'matplotlib'}))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=PROJECT_ROOT,
+                          env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[]"
+    summary = json.loads((tmp_path / "run" / "result.json").read_text())
+    client = MlflowClient(uri)
+    (run,) = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
+    assert run.info.status == "FINISHED" and run.data.tags["verdict"] == "verified"
+    assert run.data.params["spec.formula"] == "F l2 & (!l2 U l1)" and run.data.metrics["seconds_total"] == summary["timings"]["total"]
+    assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"result.json", "dfa.json", "plots"}
+    assert {a.path for a in client.list_artifacts(run.info.run_id, "plots")} == set(summary["plots"])
+
+
+def test_a_tracking_worker_that_is_not_a_boolean_is_a_one_line_error(tmp_path):
+    cfg = paper_example_cfg("tracking=mlflow", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.worker=sometimes",
+                            "plots.enabled=false")
+    code, summary = execute(cfg, tmp_path)
+    assert code == 2 and summary["error"] == "tracking.worker must be true or false, got 'sometimes'"
