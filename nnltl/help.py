@@ -16,6 +16,7 @@ KEYS = [
     ("validation.samples", "Monte-Carlo samples after a verified verdict (default 10000)"),
     ("counterexample.samples", "simulated trajectories per failed edge (0: off; refinement needs them)"),
     ("plots.enabled", "figures under <run dir>/plots"),
+    ("plots.axis_names", "the figures' names of the state dimensions, e.g. 'plots.axis_names=[x,y]' (also colour_map, dpi, panel_size)"),
 ]
 
 
