@@ -8,14 +8,17 @@ solver_options:           # passed to the chosen solver (a flat dict, or keyed b
     # OPTIMAL_INACCURATE (dual residual ~1e-6) on the quadrotor, with 1e-7 it ends OPTIMAL.
     static_regularization_constant: 1.0e-7
   SCS: {}                 # e.g. {eps_abs: 1.0e-6, max_iters: 20000}
-  CVXOPT: {}              # e.g. {abstol: 1.0e-8, maxiters: 200, refinement: 2}
+  CVXOPT:                 # conelp's kktsolver (chol: Cholesky of the Schur complement; ldl, qr: slower, for rank-deficient systems) and options (abstol, reltol, feastol, maxiters, refinement)
+    kktsolver: chol
 solver_retries:           # when a solve is not OPTIMAL: each entry, merged over solver_options, tried in turn; still not OPTIMAL -> solver_failed
   CLARABEL:               # (quadrotor SDPs that stopped at OPTIMAL_INACCURATE by a hair ended OPTIMAL with one of these)
     - {max_step_fraction: 0.9}
     - {equilibrate_enable: false}
     - {static_regularization_constant: 1.0e-6}
   SCS: []
-  CVXOPT: []
+  CVXOPT:                 # (chol fails on a rank-deficient KKT system; qr is conelp's own default for PSD cones)
+    - {kktsolver: ldl}
+    - {kktsolver: qr}
 output: parallelotope     # box (+-axes facets, Reach-SDP's default) | polytope (facets `directions`) | parallelotope (facets +-W chosen per step: the set mapped by the linearised closed loop) | ellipsoid (max log det)
 directions: octagon       # polytope output: box | octagon (+-e_i, +-(e_i +- e_j)/sqrt 2) | a list of facet normals
 with_box: sdp             # parallelotope output: also the box facets +-e_i (the set is the intersection), bounded by SDPs (sdp), by the zonotope of zonotope_bounds (zonotope: no SDP) | none; facets whose successor does not depend on the controller cost no SDP either way

@@ -13,7 +13,8 @@ again to the handlers that were in place (KeyboardInterrupt, as before).
 CVXOPT (conelp): a Schur-complement interior-point method, whose work per iteration grows with the
 number of multipliers and the LMI's size rather than with the square of its packed size, as
 Clarabel's KKT system does; faster on LMIs with few multipliers (reach.coupling none or layer).
-Its loop is Python, so signals stop it between iterations anyway. cvxpy's own CVXOPT interface is
+Its loop is Python, so signals stop it between iterations anyway. Its KKT solver is an option:
+conelp's default for PSD cones, `qr`, is robust but 3x slower here than `chol`. cvxpy's own CVXOPT interface is
 not used: on these problems it reported `unbounded` where Clarabel and this path find the optimum.
 """
 
@@ -36,9 +37,8 @@ from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import dims_to_solver
 from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 
 HELD_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-# CVXOPT's statuses as Clarabel's, for cvxpy's unpacking ("unknown": stopped short of its tolerances)
-CVXOPT_STATUS = {"optimal": "Solved", "primal infeasible": "PrimalInfeasible", "dual infeasible": "DualInfeasible",
-                 "unknown": "InsufficientProgress"}
+# CVXOPT's statuses as Clarabel's, for cvxpy's unpacking ("unknown", stopped short of its tolerances, is an error)
+CVXOPT_STATUS = {"optimal": "Solved", "primal infeasible": "PrimalInfeasible", "dual infeasible": "DualInfeasible"}
 
 
 def solve_with_clarabel(problem: cp.Problem, options: dict[str, Any]) -> None:
@@ -56,7 +56,7 @@ def solve_with_clarabel(problem: cp.Problem, options: dict[str, Any]) -> None:
 
 
 def solve_with_cvxopt(problem: cp.Problem, options: dict[str, Any]) -> None:
-    """The problem solved by CVXOPT's conelp with `options` (abstol, reltol, feastol, maxiters, refinement)."""
+    """The problem solved by CVXOPT's conelp with `options` (kktsolver, abstol, reltol, feastol, maxiters, refinement)."""
     from cvxopt import matrix, solvers, spmatrix
 
     data, chain, inverse = problem.get_problem_data(cp.CLARABEL, solver_opts={})
@@ -72,12 +72,20 @@ def solve_with_cvxopt(problem: cp.Problem, options: dict[str, Any]) -> None:
         return spmatrix(M.data.tolist(), M.row.tolist(), M.col.tolist(), size=M.shape)
 
     equalities = dict(A=sparse(A[:zero].tocoo()), b=matrix(b[:zero])) if zero else {}
+    options = dict(options)
+    kktsolver = options.pop("kktsolver", None)  # conelp's argument, not one of its options
     start = time.perf_counter()
-    result = solvers.conelp(matrix(np.asarray(data[names.C], dtype=float)), sparse(G), matrix(h),
-                            dims={"l": nonneg, "q": [], "s": list(dims.psd)}, options={"show_progress": False, **options},
-                            **equalities)
+    try:
+        result = solvers.conelp(matrix(np.asarray(data[names.C], dtype=float)), sparse(G), matrix(h),
+                                dims={"l": nonneg, "q": [], "s": list(dims.psd)}, kktsolver=kktsolver,
+                                options={"show_progress": False, **options}, **equalities)
+    except (ValueError, ArithmeticError) as exc:  # a rank-deficient or singular KKT system (kktsolver chol)
+        raise cp.error.SolverError(f"CVXOPT: {exc}") from exc
+    if result["status"] not in CVXOPT_STATUS or result["status"] == "unknown":
+        raise cp.error.SolverError(f"CVXOPT stopped short of its tolerances (status {result['status']}) "
+                                   f"after {result['iterations']} iterations")
     x = None if result["x"] is None else np.asarray(result["x"]).ravel()
-    solution = SimpleNamespace(status=CVXOPT_STATUS.get(result["status"], "Unsolved"), x=x, z=None,
+    solution = SimpleNamespace(status=CVXOPT_STATUS[result["status"]], x=x, z=None,
                                obj_val=result["primal objective"], iterations=result["iterations"],
                                solve_time=time.perf_counter() - start)
     problem.unpack_results(solution, chain, inverse)

@@ -58,8 +58,17 @@ def test_cvxopt_finds_clarabels_optimum_and_variables(seed):
 
 def test_cvxopt_short_of_its_tolerances_is_not_optimal():
     problem, _ = _mixed(0)
-    with pytest.raises(cp.error.SolverError):  # cvxpy's unpacking: "unknown" is a solver error, never a solution
+    with pytest.raises(cp.error.SolverError, match="CVXOPT stopped short of its tolerances"):
         solve_with_cvxopt(problem, {"maxiters": 1})
+    assert problem.status is None  # nothing unpacked
+
+
+@pytest.mark.parametrize("kktsolver", ["chol", "ldl", "qr"])
+def test_a_rank_deficient_problem_is_a_solver_error_for_every_kkt_solver(kktsolver):
+    X, y = cp.Variable((3, 3), PSD=True), cp.Variable(2)  # y enters only as y0 + y1: the KKT system is singular
+    problem = cp.Problem(cp.Minimize(cp.trace(X) + cp.sum(y)), [X[0, 0] >= cp.sum(y), cp.sum(y) >= 1, X[1, 1] >= 0.5])
+    with pytest.raises(cp.error.SolverError, match="CVXOPT"):
+        solve_with_cvxopt(problem, {"kktsolver": kktsolver})
 
 
 def test_cvxopt_refuses_the_log_det_output():
