@@ -75,20 +75,25 @@ def test_an_unreachable_tracking_server_is_one_warning_and_the_run_goes_on(tmp_p
     assert "\n" not in warnings[0]
 
 
-def test_a_run_without_tracking_never_imports_mlflow(tmp_path):
-    """The whole app (Hydra callbacks included) with tracking=none: mlflow stays out of sys.modules."""
+def libraries_after_a_command_line_run(*args: str) -> list[str]:
+    """Run `python -m nnltl +experiment=paper_example ARGS` in a fresh interpreter; which of mlflow and
+    matplotlib its process imported (the Hydra callbacks are imported, as in every run)."""
     script = (
-        "import runpy, sys\n"
-        f"sys.argv = ['nnltl', '+experiment=paper_example', 'tracking=none', 'plots.enabled=false', "
-        f"'validation.samples=100', 'hydra.run.dir={tmp_path}']\n"
+        "import json, runpy, sys\n"
+        f"sys.argv = ['nnltl', '+experiment=paper_example', *{list(args)!r}]\n"
         "runpy.run_module('nnltl', run_name='__main__')\n"
         "assert 'nnltl_plugins.tracking.sweep_callback' in sys.modules\n"
-        "print('MLFLOW_IMPORTED' if any(m == 'mlflow' or m.startswith('mlflow.') for m in sys.modules) else 'CLEAN')\n"
+        "print(json.dumps(sorted({m.split('.')[0] for m in sys.modules} & {'mlflow', 'matplotlib'})))\n"
     )
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=PROJECT_ROOT,
                           env={**os.environ, "HYDRA_FULL_ERROR": "1"})
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip().splitlines()[-1] == "CLEAN"
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_a_run_without_tracking_never_imports_mlflow(tmp_path):
+    assert libraries_after_a_command_line_run("tracking=none", "plots.enabled=false", "validation.samples=100",
+                                              f"hydra.run.dir={tmp_path}") == []
     assert json.loads((tmp_path / "result.json").read_text())["verdict"] == "verified"
 
 
@@ -112,17 +117,8 @@ def test_a_single_run_tracks_in_a_worker_and_never_imports_mlflow_or_matplotlib_
     from mlflow import MlflowClient
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    script = (
-        "import runpy, sys\n"
-        f"sys.argv = ['nnltl', '+experiment=paper_example', 'tracking.uri={uri}', 'plots.trajectories=3', "
-        f"'validation.samples=200', 'hydra.run.dir={tmp_path / 'run'}']\n"
-        "runpy.run_module('nnltl', run_name='__main__')\n"
-        "print(sorted({m.split('.')[0] for m in sys.modules} & {'mlflow', 'matplotlib'}))\n"
-    )
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=PROJECT_ROOT,
-                          env={**os.environ, "HYDRA_FULL_ERROR": "1"})
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip().splitlines()[-1] == "[]"
+    assert libraries_after_a_command_line_run(f"tracking.uri={uri}", "plots.trajectories=3", "validation.samples=200",
+                                              f"hydra.run.dir={tmp_path / 'run'}") == []
     summary = json.loads((tmp_path / "run" / "result.json").read_text())
     client = MlflowClient(uri)
     (run,) = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
