@@ -46,7 +46,7 @@ def test_versions_are_the_core_packages_plus_those_of_the_configured_stages():
     interval = versions(cfg_for("+experiment=paper_example", "reach=interval", "dfa=progression", "tracking=none"))
     assert set(interval) == set(core) | {"ltlf2dfa", "lark"}
     sdp = versions(cfg_for("+experiment=paper_example", "reach=sdp", "dfa=progression", "tracking=mlflow"))
-    assert set(sdp) == set(interval) | {"scs", "mlflow"}
+    assert set(sdp) == set(interval) | {"scs", "cvxopt", "mlflow"}
     assert all(isinstance(v, str) for v in sdp.values())
 
 
