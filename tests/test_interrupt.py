@@ -31,7 +31,7 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     sent = time.time()
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert time.time() - sent < 15  # stops within a few seconds (this machine is shared and slow)
+    assert time.time() - sent < 5  # stops within a few seconds (this machine is shared and slow)
     assert "Traceback" not in err and "error: interrupted" in err
     result = json.loads((run_dir / "result.json").read_text())
     assert result["verdict"] == "error" and result["reason"] == "interrupted" and result["attempts"]
@@ -39,8 +39,13 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     from mlflow import MlflowClient
 
     client = MlflowClient(tracking_uri=f"sqlite:///{db}")
-    (run,) = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
-    assert run.info.status == "KILLED"
+    # the tracker's process closes the run on its own after the run's process has exited (nnltl.tracker_worker)
+    deadline, runs = time.time() + 60, []
+    while time.time() < deadline and [r.info.status for r in runs] != ["KILLED"]:
+        time.sleep(0.5)
+        experiment = client.get_experiment_by_name("paper_example")
+        runs = client.search_runs([experiment.experiment_id]) if experiment is not None else []
+    assert [r.info.status for r in runs] == ["KILLED"]
 
 
 def _log(run_dir: Path) -> str:

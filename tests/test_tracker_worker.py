@@ -89,13 +89,25 @@ def test_a_run_whose_process_never_finishes_is_closed_killed_and_ctrl_c_is_left_
     worker = TrackerWorker(FileTracker(record))
     worker.start("r", {})
     worker.log_params({"seed": 0})
-    child = worker._child
     deadline = time.time() + 20
     while time.time() < deadline and len(calls(record)) < 2:
         time.sleep(0.05)
-    os.kill(child.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group: the child ignores it
+    os.kill(worker.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group: the child ignores it
     time.sleep(0.3)
-    assert child.is_alive()
+    assert os.waitpid(worker.pid, os.WNOHANG) == (0, 0)  # still running
     worker._calls.close()  # the run's process gone without finish: the pipe closes
-    child.join(20)
+    assert os.waitstatus_to_exitcode(os.waitpid(worker.pid, 0)[1]) == 0
     assert [c[1:] for c in calls(record)][-1] == ["finish", "KILLED"]
+
+
+def test_after_an_interrupt_the_run_does_not_wait_and_the_child_still_closes_the_run_killed(tmp_path):
+    record = tmp_path / "calls.jsonl"
+    worker = TrackerWorker(FileTracker(record, slow_start=2.0))  # a store still opening when Ctrl-C comes
+    worker.start("r", {})
+    worker.log_params({"seed": 0})
+    pid = worker.pid
+    tick = time.perf_counter()
+    worker.finish("KILLED")
+    assert time.perf_counter() - tick < 0.5 and calls(record) == []  # the run's process is free at once
+    assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 0
+    assert [c[1:] for c in calls(record)] == [["start", "r", {}], ["log_params", {"seed": 0}], ["finish", "KILLED"]]
