@@ -31,7 +31,7 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     sent = time.time()
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert time.time() - sent < 5  # stops within a few seconds (this machine is shared and slow)
+    assert time.time() - sent < 8  # stops within a few seconds (1.6-3.0 s measured at load 3; the machine is shared)
     assert "Traceback" not in err and "error: interrupted" in err
     result = json.loads((run_dir / "result.json").read_text())
     assert result["verdict"] == "error" and result["reason"] == "interrupted" and result["attempts"]
