@@ -2,9 +2,11 @@
 
 import json
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
+from contextlib import closing
 from pathlib import Path
 
 import pytest
@@ -36,16 +38,25 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     result = json.loads((run_dir / "result.json").read_text())
     assert result["verdict"] == "error" and result["reason"] == "interrupted" and result["attempts"]
 
-    from mlflow import MlflowClient
-
-    client = MlflowClient(tracking_uri=f"sqlite:///{db}")
-    # the tracker's process closes the run on its own after the run's process has exited (nnltl.tracker_worker)
-    deadline, runs = time.time() + 60, []
-    while time.time() < deadline and [r.info.status for r in runs] != ["KILLED"]:
+    # The tracker's process closes the run on its own after the run's process has exited (nnltl.tracker_worker),
+    # and may still be creating the store: read it without opening it through mlflow, whose first open of a
+    # store runs the schema's migrations, which would race the tracker's own.
+    deadline, statuses = time.time() + 60, []
+    while time.time() < deadline and statuses != ["KILLED"]:
         time.sleep(0.5)
-        experiment = client.get_experiment_by_name("paper_example")
-        runs = client.search_runs([experiment.experiment_id]) if experiment is not None else []
-    assert [r.info.status for r in runs] == ["KILLED"]
+        statuses = _run_statuses(db)
+    assert statuses == ["KILLED"]
+
+
+def _run_statuses(db: Path) -> list[str]:
+    """The status of every run in an MLflow SQLite store ([] while it is not created yet)."""
+    if not db.exists():
+        return []
+    try:
+        with closing(sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)) as store:
+            return [status for (status,) in store.execute("SELECT status FROM runs")]
+    except sqlite3.OperationalError:  # the tables are not there yet
+        return []
 
 
 def _log(run_dir: Path) -> str:
