@@ -32,6 +32,7 @@ from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
 from nnltl_plugins.reach.symbolic import step as zonotope_step
 
 SOLVERS = ("CLARABEL", "SCS", "CVXOPT")
+CVXOPT_KKT_SOLVERS = ("chol", "chol2", "ldl", "ldl2", "qr")  # conelp's built-in ones
 OUTPUTS = ("box", "polytope", "parallelotope", "ellipsoid")
 SCALINGS = ("bounds", "none")
 BOX_FACETS = ("sdp", "zonotope", "none")  # parallelotope output: how its extra box facets are bounded
@@ -83,6 +84,11 @@ class SDPReach(ReachBackend):
         if isinstance(retries, dict) or hasattr(retries, "keys"):  # keyed by solver
             retries = retries.get(self.solver) or []
         self.solver_retries = [dict(r) for r in retries]
+        if self.solver == "CVXOPT":  # a bad KKT solver name would only surface as a failed solve, then a retry
+            for where, opts in [("solver_options", options)] + [("solver_retries", r) for r in self.solver_retries]:
+                if opts.get("kktsolver", "chol") not in CVXOPT_KKT_SOLVERS:
+                    raise ConfigError(f"reach.{where}: CVXOPT's kktsolver must be one of {', '.join(CVXOPT_KKT_SOLVERS)}, "
+                                      f"not {opts['kktsolver']!r}")
         self.output, self.bounds, self.coupling = output, bounds, coupling
         if isinstance(directions, str):
             if directions not in ("box", "octagon"):

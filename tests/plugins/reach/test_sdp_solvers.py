@@ -107,3 +107,10 @@ def test_sigterm_during_a_long_solve_is_taken_at_the_next_iteration():
     whole = time.perf_counter() - start
     assert problem.status == cp.OPTIMAL
     assert latency < whole / 3, (latency, whole)  # the stop came well before the solve would have ended
+
+
+@pytest.mark.parametrize("settings", [{"solver_options": {"CVXOPT": {"kktsolver": "foo"}}},
+                                      {"solver_retries": {"CVXOPT": [{"kktsolver": "cholesky"}]}}])
+def test_an_unknown_cvxopt_kkt_solver_is_a_config_error_not_a_silent_retry(settings):
+    with pytest.raises(ConfigError, match="CVXOPT's kktsolver must be one of chol"):
+        SDPReach(solver="CVXOPT", **settings)
