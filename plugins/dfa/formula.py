@@ -8,8 +8,11 @@ co-safe, and ltlf2dfa's readings of chained operators (`a -> b -> c` is `(a -> b
 
 from __future__ import annotations
 
+import importlib
 import logging
+import sys
 import threading
+import types
 from collections.abc import Iterable
 
 from nnltl.errors import SpecError
@@ -28,6 +31,34 @@ _LEVELS = frozenset({"ltlf_always", "ltlf_eventually", "ltlf_next", "ltlf_weak_n
                      "ltlf_and", "ltlf_or"})  # one level each (&, | chains stay flat)
 
 
+def ltlf_module() -> types.ModuleType:
+    """ltlf2dfa's LTLf classes (`ltlf2dfa.ltlf`), imported without sympy.
+
+    Loading `ltlf2dfa.ltlf` imports ltlf2dfa's own MONA driver `to_dfa`, whose module imports sympy: a
+    second of import that nnltl never uses (its builders run MONA themselves). So before the first
+    import, `ltlf2dfa.ltlf2dfa` is registered as a stand-in whose `to_dfa` and every other attribute load
+    the real module on first use.
+    """
+    name = "ltlf2dfa.ltlf2dfa"
+    if name not in sys.modules and "ltlf2dfa.ltlf" not in sys.modules:
+        stand_in = types.ModuleType(name, "ltlf2dfa's MONA driver, imported on first use")
+
+        def real() -> types.ModuleType:
+            if sys.modules.get(name) is stand_in:
+                del sys.modules[name]
+            return importlib.import_module(name)
+
+        def attribute_of_real(attribute: str):
+            if attribute.startswith("__"):  # the import system's probes (__path__, ...): not a use
+                raise AttributeError(attribute)
+            return getattr(real(), attribute)
+
+        stand_in.to_dfa = lambda *args, **kwargs: real().to_dfa(*args, **kwargs)
+        stand_in.__getattr__ = attribute_of_real
+        sys.modules[name] = stand_in
+    return importlib.import_module("ltlf2dfa.ltlf")
+
+
 def _parser():
     """ltlf2dfa's LALR parser and its tree transformer, built once per thread (building the grammar takes ~0.2 s).
 
@@ -35,6 +66,8 @@ def _parser():
     """
     if not hasattr(_local, "parser"):
         from lark import Lark
+
+        ltlf_module()
         from ltlf2dfa.parser import LTLF_GRAMMAR_FILE, PARSERS_DIRECTORY
         from ltlf2dfa.parser.ltlf import LTLfTransformer
 
@@ -98,7 +131,7 @@ def parse_formula(formula: str):
 
 def non_cosafe_operators(node, negated: bool = False) -> list[str]:
     """Operators that make the formula not syntactically co-safe (G, R, weak next, or negated F/U/X)."""
-    from ltlf2dfa import ltlf
+    ltlf = ltlf_module()
 
     name = type(node).__name__
     if isinstance(node, ltlf.LTLfNot):

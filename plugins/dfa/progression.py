@@ -30,7 +30,7 @@ from nnltl.errors import NNLTLError
 from nnltl.minimise import minimal_dfa, symbol_order
 from nnltl.regions import Symbol
 from nnltl_plugins.dfa.bdd import FALSE, TRUE, BDD
-from nnltl_plugins.dfa.formula import checked_formula
+from nnltl_plugins.dfa.formula import checked_formula, ltlf_module
 from nnltl_plugins.dfa.formula import preload as import_formula_parser
 
 Formula = tuple  # ("true",) ("false",) ("ap", name) ("not", f) ("and", f, g) ("or", f, g) ("X", f) ("U", f, g)
@@ -58,8 +58,7 @@ def desugar(node, nnf: bool = False) -> Formula:
     `nnf`: inside an operand of `->` or `<->`, where ltlf2dfa encodes the negation normal form,
     which reads `last` as `WX false & F true` (false on the empty word) instead of `WX false`.
     """
-    from ltlf2dfa import ltlf
-
+    ltlf = ltlf_module()
     if isinstance(node, ltlf.LTLfTrue):
         return _TRUE
     if isinstance(node, ltlf.LTLfFalse):
