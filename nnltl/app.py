@@ -64,7 +64,9 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         tracker = instantiate_stage(cfg.tracking, "tracking")
         in_worker = tracker_in_worker(tracker)
         if in_worker:  # forked before the imports below, so that its own (mlflow) overlap them
-            tracker = TrackerWorker(tracker)
+            service_dir = getattr(tracker, "service_dir", None)
+            tracker = TrackerWorker(tracker, getattr(tracker, "service_idle_s", 0.0),
+                                    Path(str(service_dir)).expanduser().absolute() if service_dir else None)
             tracking_seconds = _open_run(cfg, tracker)
         startup = preload_stages(cfg, tuple(g for g in STAGE_GROUPS if g != "tracking" or not in_worker))
         # the one-time imports are timings.startup, not part of timings.total (which has the fork)

@@ -1,8 +1,10 @@
-"""A run's tracker in a forked process, so that importing the tracking library, opening its store,
+"""A run's tracker in another process, so that importing the tracking library, opening its store,
 creating the run and logging params happen beside the run's work; the run waits only for the final flush.
 
-`TrackerWorker(tracker)` forks a child at `start` that makes every call the run makes on `tracker`, in
-order, read from a pipe; `finish(status)` sends the last call and waits for the child to end, except
+That process is the tracking service (nnltl.tracker_service) when `service_idle_s` > 0: one process that
+serves run after run, so the import and the store are paid once. Otherwise, or when no service can be
+reached, `TrackerWorker(tracker)` forks a child at `start`. Either makes every call the run makes on
+`tracker`, in order, read from a connection; `finish(status)` sends the last call and waits for the child to end, except
 after Ctrl-C or SIGTERM (status KILLED): then the run's process exits at once and the child, which
 ignores Ctrl-C and is not the run's to wait for or terminate at exit (a plain fork, not a
 multiprocessing child), makes the calls still queued (a store still opening, the run still being
@@ -18,6 +20,9 @@ import logging
 import multiprocessing
 import os
 import signal
+import threading
+from collections.abc import Callable
+from contextlib import AbstractContextManager, nullcontext
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any, Mapping
@@ -29,35 +34,50 @@ TRACKER_LOGGERS = ("nnltl.tracking", "nnltl_plugins")  # a tracker's warnings, s
 
 
 class TrackerWorker(Tracker):
-    """Forwards every call to `tracker` in a forked child (see the module docstring)."""
+    """Forwards every call to `tracker` in another process (see the module docstring): the tracking
+    service of nnltl.tracker_service when `service_idle_s` > 0 and one can be reached, else a forked child."""
 
-    def __init__(self, tracker: Tracker) -> None:
+    def __init__(self, tracker: Tracker, service_idle_s: float = 0.0, service_dir: Path | None = None) -> None:
         self.tracker = tracker
         self.name = tracker.name
-        self.pid: int | None = None  # the child's
+        self.service_idle_s = service_idle_s
+        self.service_dir = service_dir
+        self.pid: int | None = None  # the forked child's
+        self.served = False  # True: the calls go to the tracking service
         self._code: int | None = None
-        self._calls: Connection | None = None
-        self._replies: Connection | None = None
+        self._conn: Connection | None = None
 
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
-        calls, self._calls = multiprocessing.Pipe(duplex=False)
-        self._replies, replies = multiprocessing.Pipe(duplex=False)
+        if self.service_idle_s > 0:
+            from nnltl.tracker_service import connect, default_dir
+
+            try:
+                self._conn = connect(self.tracker, self.service_dir or default_dir(), self.service_idle_s)
+                self.served = True
+            except Exception as exc:  # noqa: BLE001 - no service: a tracker process of this run's own
+                log.info("tracking service not used (%s: %s): tracking in a forked process", type(exc).__name__, exc)
+        if self._conn is None:
+            self._fork()
+        self._send("start", run_name, dict(tags))
+
+    def _fork(self) -> None:
+        conn, self._conn = multiprocessing.Pipe()
         pid = os.fork()
         if pid == 0:  # the child: serve, then end without the run's exit handlers
             code = 0
             try:
-                self._calls.close()  # the fork's copy of the run's end: the pipe must close when the run's process does
-                self._replies.close()
+                self._conn.close()  # the fork's copy of the run's end: the pipe must close when the run's process does
                 _detach_output()
-                _serve(self.tracker, calls, replies)
+                signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the run answers it
+                signal.signal(signal.SIGTERM, _exit_on_sigterm)  # sent to the whole process group (a scheduler's stop)
+                collect_tracker_warnings()
+                serve_calls(self.tracker, conn)
             except BaseException:  # noqa: BLE001 - nothing may reach the run's code copied into this process
                 code = 1
             finally:
                 os._exit(code)
         self.pid = pid
-        calls.close()
-        replies.close()
-        self._send("start", run_name, dict(tags))
+        conn.close()
 
     def log_params(self, params: Mapping[str, Any]) -> None:
         self._send("log_params", dict(params))
@@ -75,49 +95,52 @@ class TrackerWorker(Tracker):
         self._send("log_dict", dict(data), name)
 
     def finish(self, status: str) -> None:
-        """Send the last call, then wait for the child to make every call and end and log its warnings;
-        after an interrupt (KILLED) leave the child to finish on its own."""
+        """Send the last call, then wait for the tracker's warnings (and a forked child's end) and log them;
+        after an interrupt (KILLED) leave the other process to finish on its own."""
         self._send("finish", status)
-        if self._calls is not None:
-            self._calls.close()
-            self._calls = None
-        if self.pid is None:
+        if self._conn is None:
             return
+        conn, self._conn = self._conn, None
         if status == "KILLED":
-            self._replies.close()
+            conn.close()
             self.pid = None
             return
         try:
-            warnings = self._replies.recv()
+            warnings = conn.recv()
         except (EOFError, OSError):
-            warnings = [f"tracking off: the tracker process died (exit code {self._exit_code()}); "
+            warnings = ["tracking off: the tracking service closed the connection (its log: tracker-*.log in "
+                        f"{self.service_dir or 'the service folder'}); result.json has the run's results" if self.served else
+                        f"tracking off: the tracker process died (exit code {self._exit_code()}); "
                         "result.json has the run's results"]
+        conn.close()
         self._exit_code()
-        self._replies.close()
         self.pid = None
         for line in warnings:
             log.warning("%s", line)
 
     def _exit_code(self) -> int | None:
-        """Wait for the child (once) and return its exit code."""
+        """Wait for a forked child (once) and return its exit code."""
         if self._code is None and self.pid is not None:
             self._code = os.waitstatus_to_exitcode(os.waitpid(self.pid, 0)[1])
         return self._code
 
     def _send(self, method: str, *args: Any) -> None:
-        if self._calls is None:
+        if self._conn is None:
             return
         try:
-            self._calls.send((method, args))
-        except OSError:  # the child died: finish() says so
-            self._calls.close()
-            self._calls = None
+            self._conn.send((method, args))
+        except OSError:  # the other process died: finish() says so
+            pass
+
+
+def _exit_on_sigterm(signum, frame):
+    raise SystemExit
 
 
 def _detach_output() -> None:
     """The child's stdout and stderr to /dev/null: whoever reads the run's output (a pipe) gets its end when
     the run's process exits, not when a child closing a run after an interrupt does; the tracker's own
-    warnings come back through the replies pipe."""
+    warnings come back through the connection."""
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, 1)
     os.dup2(devnull, 2)
@@ -125,45 +148,52 @@ def _detach_output() -> None:
 
 
 class _Collect(logging.Handler):
-    """The child's tracker warnings, kept to send back to the run's process."""
+    """Tracker warnings, kept per thread (a service serves several runs) to send back to the run that caused them."""
 
     def __init__(self) -> None:
         super().__init__(logging.WARNING)
-        self.lines: list[str] = []
+        self.lines: dict[int, list[str]] = {}
 
     def emit(self, record: logging.LogRecord) -> None:
-        self.lines.append(record.getMessage())
+        self.lines.setdefault(record.thread, []).append(record.getMessage())
+
+    def take(self) -> list[str]:
+        return self.lines.pop(threading.get_ident(), [])
 
 
-def _serve(tracker: Tracker, calls: Connection, replies: Connection) -> None:
-    """The child: make the calls as they come, until finish (or the run's process is gone: then KILLED)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the run answers it
+_COLLECT = _Collect()
 
-    def stop(signum, frame):  # a SIGTERM sent to the whole process group (a scheduler's stop)
-        raise SystemExit
 
-    signal.signal(signal.SIGTERM, stop)
-    collect = _Collect()
-    loggers = [logging.getLogger(name) for name in TRACKER_LOGGERS]
-    for logger in loggers:  # warnings go back to the run's process, not to the handlers the fork copied
-        logger.handlers, logger.propagate = [collect], False
-    finished = False
+def collect_tracker_warnings() -> None:
+    """In a tracker process: a tracker's warnings go back to its run, not to the handlers a fork copied."""
+    for logger in (logging.getLogger(name) for name in TRACKER_LOGGERS):
+        logger.handlers, logger.propagate = [_COLLECT], False
+
+
+def serve_calls(tracker: Tracker, conn: Connection, lock: AbstractContextManager = nullcontext(),
+                finished: Callable[[], None] = lambda: None) -> None:
+    """Make a run's calls as they come (each under `lock`), until finish (then `finished()`), or until the run's
+    process is gone (then close its run KILLED); then send back the tracker's warnings."""
+    done = False
     try:
-        while not finished:
+        while not done:
             try:
-                method, args = calls.recv()
+                method, args = conn.recv()
             except EOFError:  # the run's process ended (or was killed) without closing its run
-                tracker.finish("KILLED")
+                with lock:
+                    tracker.finish("KILLED")
                 break
-            finished = method == "finish"
-            getattr(tracker, method)(*args)
+            done = method == "finish"
+            with lock:
+                getattr(tracker, method)(*args)
+            if done:
+                finished()
     except SystemExit:  # ended with the run's process
-        if not finished:
+        if not done:
             tracker.finish("KILLED")
     except Exception as exc:  # noqa: BLE001 - a tracker that raises is off; the run goes on
-        collect.lines.append(f"tracking off: {type(exc).__name__}: {exc}")
+        _COLLECT.lines.setdefault(threading.get_ident(), []).append(f"tracking off: {type(exc).__name__}: {exc}")
     try:
-        replies.send(collect.lines)
-        replies.close()
+        conn.send(_COLLECT.take())
     except OSError:  # no one is waiting any more
         pass

@@ -11,6 +11,8 @@ class Tracker:
 
     name = "none"
     run_id: str | None = None  # the open run's id, when the tracker has one (a sweep's parent run)
+    requires: tuple[str, ...] = ()  # the packages it imports (their versions are in a tracking service's key)
+    service_env: tuple[str, ...] = ()  # prefixes of the environment variables it reads (likewise)
 
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         """Open a run."""

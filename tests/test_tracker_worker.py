@@ -95,7 +95,7 @@ def test_a_run_whose_process_never_finishes_is_closed_killed_and_ctrl_c_is_left_
     os.kill(worker.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group: the child ignores it
     time.sleep(0.3)
     assert os.waitpid(worker.pid, os.WNOHANG) == (0, 0)  # still running
-    worker._calls.close()  # the run's process gone without finish: the pipe closes
+    worker._conn.close()  # the run's process gone without finish: the pipe closes
     assert os.waitstatus_to_exitcode(os.waitpid(worker.pid, 0)[1]) == 0
     assert [c[1:] for c in calls(record)][-1] == ["finish", "KILLED"]
 

@@ -7,4 +7,6 @@ artifact_location: null   # null: beside the SQLite file (<db dir>/mlartifacts);
 parent_run_id: ${oc.env:NNLTL_PARENT_RUN_ID,null}   # set for every sweep job by the sweep callback (nests the run)
 http_timeout: 10          # seconds per request to a tracking server
 http_retries: 0           # retries of a failed request (a dead server is reported at once, not after minutes)
-worker: true              # single runs: track in a forked process beside the run (mlflow's import, the store, the run opened off its critical path)
+worker: true              # single runs: track in another process beside the run (mlflow's import, the store, the run opened off its critical path)
+service_idle_s: 900       # worker: that process is a tracking service shared by later runs (mlflow imported and the store opened once), ending after this many idle seconds; 0: a forked tracker per run
+service_dir: null         # the service's socket, lock and log (mode 0700); null: $XDG_RUNTIME_DIR/nnltl, else <tmp>/nnltl-<uid>

@@ -33,12 +33,21 @@ class MLflowTracker(Tracker):
 
     name = "mlflow"
     requires = ("mlflow",)
+    # environment variables mlflow reads (credentials, its settings, artifact stores, proxies): a tracking
+    # service serves only runs that set them alike (nnltl.tracker_service)
+    service_env = ("MLFLOW_", "DATABRICKS_", "AWS_", "AZURE_", "GOOGLE_", "HTTP_PROXY", "HTTPS_PROXY", "NO_PROXY",
+                   "REQUESTS_CA_BUNDLE", "SSL_CERT_", "CURL_CA_BUNDLE")
 
     def __init__(self, uri: str | None = None, experiment: str = "nnltl", artifact_location: str | None = None,
-                 parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0, worker: bool = True) -> None:
+                 parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0, worker: bool = True,
+                 service_idle_s: float = 900, service_dir: str | None = None) -> None:
         if not isinstance(worker, bool):
             raise ConfigError(f"tracking.worker must be true or false, got {worker!r}")
-        self.worker = worker  # run in a forked process where the app can (nnltl.app.tracker_in_worker)
+        if isinstance(service_idle_s, bool) or not isinstance(service_idle_s, (int, float)) or not service_idle_s >= 0:
+            raise ConfigError(f"tracking.service_idle_s must be a number of seconds >= 0, got {service_idle_s!r}")
+        self.worker = worker  # run in another process where the app can (nnltl.app.tracker_in_worker)
+        self.service_idle_s = float(service_idle_s)  # > 0: that process is a tracking service, kept this long idle
+        self.service_dir = service_dir
         self.uri = uri or f"sqlite:///{DEFAULT_DB}"
         self.experiment = experiment
         self.artifact_location = artifact_location or _default_artifacts(self.uri)

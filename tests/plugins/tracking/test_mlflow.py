@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from nnltl.app import execute
 from nnltl.paths import PROJECT_ROOT
 from tests.helpers import paper_example_cfg
@@ -126,6 +128,37 @@ def test_a_single_run_tracks_in_a_worker_and_never_imports_mlflow_or_matplotlib_
     assert run.data.params["spec.formula"] == "F l2 & (!l2 U l1)" and run.data.metrics["seconds_total"] == summary["timings"]["total"]
     assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"result.json", "dfa.json", "plots"}
     assert {a.path for a in client.list_artifacts(run.info.run_id, "plots")} == set(summary["plots"])
+
+
+def test_later_command_line_runs_track_through_the_service_the_first_one_started(tmp_path):
+    """Two runs with one service folder: one service (one start in its log) logs both runs in full;
+    with service_idle_s=0 a run forks its own tracker and starts none."""
+    from mlflow import MlflowClient
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    service = tmp_path / "service"
+    for k in range(2):
+        assert libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={service}",
+                                                  "tracking.service_idle_s=30", "plots.enabled=false",
+                                                  "validation.samples=200", f"hydra.run.dir={tmp_path / f'run{k}'}") == []
+    (log,) = service.glob("tracker-*.log")
+    assert log.read_text().count("listening at") == 1
+    client = MlflowClient(uri)
+    runs = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
+    assert [r.info.status for r in runs] == ["FINISHED"] * 2 and all("seconds_total" in r.data.metrics for r in runs)
+    assert {a.path for r in runs for a in client.list_artifacts(r.info.run_id)} == {"result.json", "dfa.json"}
+    alone = tmp_path / "alone"
+    libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={alone}", "tracking.service_idle_s=0",
+                                       "plots.enabled=false", "validation.samples=200", f"hydra.run.dir={tmp_path / 'run2'}")
+    assert not alone.exists() and len(client.search_runs([runs[0].info.experiment_id])) == 3
+
+
+@pytest.mark.parametrize("value", ["-1", "soon", "true"])
+def test_a_service_idle_time_that_is_not_seconds_is_a_one_line_error(tmp_path, value):
+    cfg = paper_example_cfg("tracking=mlflow", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
+                            f"tracking.service_idle_s={value}", "plots.enabled=false")
+    code, summary = execute(cfg, tmp_path)
+    assert code == 2 and summary["error"].startswith("tracking.service_idle_s must be a number of seconds >= 0, got ")
 
 
 def test_a_tracking_worker_that_is_not_a_boolean_is_a_one_line_error(tmp_path):
