@@ -17,3 +17,7 @@ refine_factor: 4          # a failed edge that simulation shows is only loose is
 refine_max_budget: 256    # ... up to this many pieces (then the failure stands)
 round_off_abs: 1.0e-9     # outward padding per step, covering float round-off
 round_off_rel: 1.0e-9
+alpha_steps: 0            # alpha-CROWN: projected Adam steps on the ReLU lower slopes per piece and step (0: off, plain CROWN); every iterate is sound, the best is kept
+alpha_lr: 0.2             # alpha-CROWN: Adam step size on the slopes (in [0, 1])
+alpha_layers: clip        # alpha-CROWN: whose bounds are optimised: output (the clipped output) | clip (also the raw output and the clip layers) | all (also every hidden layer: tighter, ~steps x slower)
+alpha_objective: width    # alpha-CROWN: the output slopes minimise width (the next state's box, each dim / its current width) | gap (the relaxation gap's part of it) | concrete (the output bounds)

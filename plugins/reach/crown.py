@@ -101,9 +101,14 @@ _EXTRA_SLOPES = ("parallel", "zero", "one")
 class Crown:
     """Bounds of every layer of `layers` over the input sets (c, G, M, V) of a batch of partitions."""
 
-    def __init__(self, layers: list[Layer], c: np.ndarray, G: np.ndarray, M: np.ndarray, V: np.ndarray, intermediate: str = "adaptive"):
+    def __init__(self, layers: list[Layer], c: np.ndarray, G: np.ndarray, M: np.ndarray, V: np.ndarray, intermediate: str = "adaptive",
+                 alpha: "Alpha | None" = None, alpha_from: int | None = None):
+        """alpha: alpha-CROWN settings (None or 0 steps: plain CROWN); the pre-activation bounds of layers alpha_from..
+        (default: only the last layer's) are optimised."""
         W0, b0, _ = layers[0]
         self.layers, self.V, self.intermediate = layers, V, intermediate
+        self.alpha = alpha if alpha is not None and alpha.steps > 0 else None
+        self.alpha_from = len(layers) - 1 if alpha_from is None else max(1, alpha_from)
         self.first_A = np.einsum("hn,pnq->phq", W0, G)  # z_0 = first_A xi + first_Z z + first_b
         self.first_Z = np.einsum("hn,pnq->phq", W0, M)
         self.first_b = c @ W0.T + b0
@@ -123,20 +128,27 @@ class Crown:
                 relax = [_relaxation(l, u, layer[2], slope) for (l, u), layer in zip(self.bounds, self.layers)]
                 other_lo, other_hi = self.backward(k, C, relax).concrete()
                 lo, hi = np.maximum(lo, other_lo), np.minimum(hi, other_hi)
+        if self.alpha is not None and k >= self.alpha_from:  # any slope in [0, 1] is valid: intersect
+            a_lo, a_hi = optimise(self, k, C, self.relax, concrete_objective, self.alpha).concrete()
+            lo, hi = np.maximum(lo, a_lo), np.minimum(hi, a_hi)
         slack = _BOUND_SLACK * (np.abs(lo) + np.abs(hi) + 1.0)
         lo, hi = lo - slack, hi + slack
         self.bounds.append((lo, hi))
         self.relax.append(_relaxation(lo, hi, self.layers[k][2], "adaptive"))
         return lo, hi
 
-    def output(self, lower_slope: str) -> AffineBounds:
-        """Affine bounds of the last layer, whose intermediate relaxations use `lower_slope`."""
+    def output(self, lower_slope: str, objective=None) -> AffineBounds:
+        """Affine bounds of the last layer, whose intermediate relaxations use `lower_slope` (with alpha: as the
+        start of the optimisation of `objective`, by default the concrete bounds' widths; see optimise)."""
         while len(self.bounds) < len(self.layers) - 1:
             self.add_layer_bounds()
         relax = [_relaxation(lo, hi, layer[2], lower_slope) for (lo, hi), layer in zip(self.bounds, self.layers)]
         k = len(self.layers) - 1
         P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
-        return self.backward(k, np.broadcast_to(np.eye(h), (P, h, h)), relax)
+        C = np.broadcast_to(np.eye(h), (P, h, h))
+        if self.alpha is not None:
+            return optimise(self, k, C, relax, objective or concrete_objective, self.alpha)
+        return self.backward(k, C, relax)
 
     def backward(self, k: int, C: np.ndarray, relax) -> AffineBounds:
         """Back-substitute the objective C z_k (C: (P, o, h_k)) to an affine function of xi."""
@@ -160,16 +172,133 @@ class Crown:
 
 def controller_bounds(
     layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray, inputs: tuple[np.ndarray, ...], lower_slope: str,
-    intermediate: str = "adaptive",
+    intermediate: str = "adaptive", alpha: Alpha | None = None, objective=None,
 ) -> AffineBounds:
     """Affine bounds, in (xi, z), of clip(net(c + G xi + M z), u_lo, u_hi); inputs = (c, G, M, V); intermediate:
-    "adaptive" (CROWN's pre-activation bounds) or "best" (intersected over several lower slopes, see Crown)."""
+    "adaptive" (CROWN's pre-activation bounds) or "best" (intersected over several lower slopes, see Crown);
+    alpha: alpha-CROWN on the layers alpha.layers names, the output's slopes minimising `objective` (see optimise;
+    default: the concrete bounds' widths)."""
     if np.any(np.isnan(u_lo)) or np.any(np.isnan(u_hi)):  # an infinite limit is no limit; NaN is not one of those
         raise ReachFailure("the input limits u_lo, u_hi contain NaN")
+
+    def crown(net: list[Layer]) -> Crown:
+        start = {"output": len(net) - 1, "clip": len(net) - 3, "all": 1}[alpha.layers] if alpha is not None else None
+        return Crown(net, *inputs, intermediate, alpha, start)
+
     if np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi)):
-        return Crown(clipped_layers(layers, u_lo, u_hi), *inputs, intermediate).output(lower_slope)
+        return crown(clipped_layers(layers, u_lo, u_hi)).output(lower_slope, objective)
     raw = Crown(layers, *inputs, intermediate)
     while len(raw.bounds) < len(layers):
         raw_lo, raw_hi = raw.add_layer_bounds()
     lo, hi = finite_clip(u_lo, u_hi, raw_lo.min(axis=0), raw_hi.max(axis=0))
-    return Crown(clipped_layers(layers, lo, hi), *inputs, intermediate).output(lower_slope)
+    return crown(clipped_layers(layers, lo, hi)).output(lower_slope, objective)
+
+
+# ---- alpha-CROWN: lower slopes optimised by projected gradient (numpy, analytic gradient) ---------------------
+# Any lower slope in [0, 1] of an unstable ReLU gives a valid lower relaxation, so every iterate is a sound bound
+# and the optimisation only decides which sound bound is kept. Slopes are per piece, per bounded row (output or
+# neuron) and per bound direction (upper / lower path), as in alpha-CROWN (Xu et al. 2021); the gradient is that
+# of the affine bounds' closed-form objective with the ReLU sign patterns held fixed (exact almost everywhere).
+
+
+@dataclass
+class Alpha:
+    """alpha-CROWN settings: `steps` Adam iterations of step size `lr` (0: off); `layers`: which bounds are
+    optimised, "output" (the clipped controller output only), "clip" (also the raw output and the clip layers'
+    pre-activations), "all" (also every hidden layer's pre-activation bounds)."""
+
+    steps: int = 0
+    lr: float = 0.2
+    layers: str = "clip"
+
+
+ALPHA_LAYERS = ("output", "clip", "all")
+
+
+def concrete_objective(bnd: AffineBounds):
+    """Sum of (upper - lower) concrete bounds per row: value (P, o) and gradients (gA_u, gb_u, gA_l, gb_l)."""
+    lo, hi = bnd.concrete()
+    one = np.ones_like(lo)
+    return hi - lo, (np.sign(bnd.upper_A), one, np.sign(bnd.lower_A), -one)
+
+
+def _path(crown: "Crown", k: int, C: np.ndarray, relax, slopes, upper: bool):
+    """One direction of the back-substitution of C z_k with lower slopes `slopes` ((P, o, h) per layer):
+    (coefficients on z_0, bias, the coefficients w_j on a_{j-1} of every layer j = k..1)."""
+    v, bias, ws = C, np.zeros(C.shape[:2]), []
+    for j in range(k, 0, -1):
+        W, b, _ = crown.layers[j]
+        bias = bias + v @ b
+        w = v @ W
+        su, tu, _ = relax[j - 1]
+        pos, neg = np.maximum(w, 0.0), np.minimum(w, 0.0)
+        if upper:
+            bias = bias + (pos * tu[:, None, :]).sum(-1)
+            v = pos * su[:, None, :] + neg * slopes[j - 1]
+        else:
+            bias = bias + (neg * tu[:, None, :]).sum(-1)
+            v = pos * slopes[j - 1] + neg * su[:, None, :]
+        ws.append(w)
+    return v, bias, ws[::-1]  # ws[j - 1]: layer j
+
+
+def _path_gradient(crown: "Crown", k: int, relax, slopes, upper: bool, ws, gA: np.ndarray, gb: np.ndarray):
+    """Gradient of <gA, A> + <gb, b> (A = v_0 first_A, b = bias + v_0 first_b) with respect to every layer's slopes."""
+    g_v = np.einsum("poq,phq->poh", gA, crown.first_A) + gb[:, :, None] * crown.first_b[:, None, :]
+    grads = []
+    for j in range(1, k + 1):
+        w, (su, tu, _), sl = ws[j - 1], relax[j - 1], slopes[j - 1]
+        pos = w > 0
+        if upper:
+            grads.append(g_v * np.minimum(w, 0.0))
+            g_w = g_v * np.where(pos, su[:, None, :], sl) + gb[:, :, None] * np.where(pos, tu[:, None, :], 0.0)
+        else:
+            grads.append(g_v * np.maximum(w, 0.0))
+            g_w = g_v * np.where(pos, sl, su[:, None, :]) + gb[:, :, None] * np.where(pos, 0.0, tu[:, None, :])
+        W, b, _ = crown.layers[j]
+        g_v = g_w @ W.T + gb[:, :, None] * b
+    return grads
+
+
+def optimise(crown: "Crown", k: int, C: np.ndarray, relax, objective, alpha: Alpha) -> AffineBounds:
+    """Bounds of C z_k after alpha.steps projected Adam steps on the lower slopes of the unstable ReLUs, starting
+    from relax's; the best iterate per piece and row (by objective's value, which may be (P, o) or (P, 1)) is kept,
+    the start included, so the result is never worse than the start by that measure. objective(bnd) -> (value,
+    (gA_u, gb_u, gA_l, gb_l)): the value and its gradients with respect to the bounds' A and b."""
+    P, o = C.shape[:2]
+    free = [((lo < 0) & (hi > 0))[:, None, :] & np.ones((1, o, 1), bool) if layer[2] else np.zeros((P, o, lo.shape[1]), bool)
+            for (lo, hi), layer in zip(crown.bounds[:k], crown.layers[:k])]
+    start = [np.broadcast_to(sl[:, None, :], (P, o, sl.shape[1])).copy() for _, _, sl in relax]
+    slopes = {True: [s.copy() for s in start], False: [s.copy() for s in start]}
+    moments = {d: [(np.zeros_like(s), np.zeros_like(s)) for s in start] for d in (True, False)}
+    best, best_val = None, None
+    for it in range(alpha.steps + 1):
+        (vu, bu, wu), (vl, bl, wl) = (_path(crown, k, C, relax, slopes[d], d) for d in (True, False))
+        bnd = AffineBounds(vl @ crown.first_A, vl @ crown.first_Z, bl + np.einsum("poh,ph->po", vl, crown.first_b),
+                           vu @ crown.first_A, vu @ crown.first_Z, bu + np.einsum("poh,ph->po", vu, crown.first_b), crown.V)
+        val, (gAu, gbu, gAl, gbl) = objective(bnd)
+        val = np.broadcast_to(val, (P, o)) if val.ndim == 2 else np.broadcast_to(val[:, None], (P, o))
+        if best is None:
+            best, best_val = bnd, val.copy()
+        else:
+            better = val < best_val
+            best_val = np.where(better, val, best_val)
+            best = AffineBounds(*(np.where(better[..., None], new, old) for new, old in
+                                  ((bnd.lower_A, best.lower_A), (bnd.lower_Z, best.lower_Z))),
+                                np.where(better, bnd.lower_b, best.lower_b),
+                                *(np.where(better[..., None], new, old) for new, old in
+                                  ((bnd.upper_A, best.upper_A), (bnd.upper_Z, best.upper_Z))),
+                                np.where(better, bnd.upper_b, best.upper_b), crown.V)
+        if it == alpha.steps:
+            break
+        for d, ws, gA, gb in ((True, wu, gAu, gbu), (False, wl, gAl, gbl)):
+            for j, g in enumerate(_path_gradient(crown, k, relax, slopes[d], d, ws, gA, gb)):
+                m, v2 = moments[d][j]
+                m *= 0.9
+                m += 0.1 * g
+                v2 *= 0.999
+                v2 += 0.001 * g * g
+                m_hat, v_hat = m / (1 - 0.9 ** (it + 1)), v2 / (1 - 0.999 ** (it + 1))
+                step_ = alpha.lr * m_hat / (np.sqrt(v_hat) + 1e-12)
+                slopes[d][j] = np.where(free[j], np.clip(slopes[d][j] - step_, 0.0, 1.0), slopes[d][j])
+    return best

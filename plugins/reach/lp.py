@@ -24,8 +24,8 @@ from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUn
 from nnltl.sets.polytope import _enumerate_vertices, template_directions
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach import partition as part
-from nnltl_plugins.reach.crown import Layer, require_finite_controller
-from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
+from nnltl_plugins.reach.crown import ALPHA_LAYERS, Alpha, Layer, require_finite_controller
+from nnltl_plugins.reach.symbolic import ALPHA_OBJECTIVES, ZonotopeBatch, reduce_order, step
 
 PARTITIONS = ("none", "uniform", "adaptive")
 SLOPES = ("parallel", "adaptive")
@@ -64,6 +64,10 @@ class LPReach(ReachBackend):
         round_off_rel: float = 1e-9,
         refine_factor: int = 4,
         refine_max_budget: int = 256,
+        alpha_steps: int = 0,
+        alpha_lr: float = 0.2,
+        alpha_layers: str = "clip",
+        alpha_objective: str = "width",
     ):
         self.partition = _choice("partition", partition, PARTITIONS)
         self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
@@ -83,6 +87,10 @@ class LPReach(ReachBackend):
         if int(refine_factor) < 2 or int(refine_max_budget) < 1:
             raise ConfigError("reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer")
         self.refine_factor, self.refine_max_budget = int(refine_factor), int(refine_max_budget)
+        if int(alpha_steps) < 0 or not float(alpha_lr) > 0:
+            raise ConfigError(f"reach.alpha_steps must be a non-negative integer and reach.alpha_lr positive, got {alpha_steps}, {alpha_lr}")
+        self.alpha = Alpha(int(alpha_steps), float(alpha_lr), _choice("alpha_layers", alpha_layers, ALPHA_LAYERS))
+        self.alpha_objective = _choice("alpha_objective", alpha_objective, ALPHA_OBJECTIVES)
 
     def refined(self) -> LPReach | None:
         """The same backend with refine_factor times as many pieces of X0, up to refine_max_budget (None past it)."""
@@ -99,6 +107,8 @@ class LPReach(ReachBackend):
             "seed": self.seed, "lower_slope": self.lower_slope, "intermediate": self.intermediate, "max_generators": self.max_generators,
             "output": self.output, "polytope_template": self.polytope_template, "ellipsoid_generators": self.ellipsoid_generators,
             "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
+            "alpha_steps": self.alpha.steps, "alpha_lr": self.alpha.lr, "alpha_layers": self.alpha.layers,
+            "alpha_objective": self.alpha_objective,
         }
 
     # ---- the lazy sequence of sets ------------------------------------------------------------
@@ -140,7 +150,8 @@ class LPReach(ReachBackend):
         return z0.center[None], z0.generators[None]
 
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int) -> ZonotopeBatch:
-        z = reduce_order(step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate), self.max_generators)
+        z = step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha, self.alpha_objective)
+        z = reduce_order(z, self.max_generators)
         if not all(np.all(np.isfinite(a)) for a in (z.c, z.G, z.pad, z.M)):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")
         return z
