@@ -17,6 +17,7 @@ seed: 0              # seeds the search's random choices and the validation samp
 horizon_cap: 50      # largest horizon H tried on one DFA edge before goal_not_reached
 progress_s: 10       # a reach computation still running logs its step this often (seconds); every attempt logs its outcome
 debug: false         # true: show full tracebacks instead of one-line errors
+blas_threads: 1      # threads of numpy's BLAS in a run (and its figure process): its matrices are small, so more threads only spin and take the cores the figure and tracker processes need; null: the BLAS library's default
 verify:
   rule: settle       # edge rule: settle (early entry into the goal allowed if it stays there; default) | strict (the paper's: R_t in the stay set until R_H is inside the goal)
   keep_sets: 200     # reach sets kept per attempt and per cached computation; a longer attempt keeps every 2nd, 4th, ... step and its last set (validation checks the kept ones)

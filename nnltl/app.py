@@ -13,6 +13,7 @@ cannot be written (checked before the work), and a result.json that cannot be wr
 
 from __future__ import annotations
 
+import importlib
 import logging
 import multiprocessing
 import os
@@ -24,6 +25,7 @@ import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -61,6 +63,9 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         if not isinstance(worker, bool):
             raise ConfigError(f"plots.worker must be true or false, got {worker!r}")
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
+        limit_blas_threads(cfg.get("blas_threads"))  # before the figure process forks: it inherits the limit
+        if cfg.plots.enabled:  # the figure process imports matplotlib while this one searches
+            figures.prepare(lambda: importlib.import_module("nnltl.plots"))
         tracker = instantiate_stage(cfg.tracking, "tracking")
         in_worker = tracker_in_worker(tracker)
         if in_worker:  # forked before the imports below, so that its own (mlflow) overlap them
@@ -124,6 +129,19 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     return code, summary
 
 
+def limit_blas_threads(threads: Any) -> None:
+    """At most `threads` BLAS threads in this process from now on (blas_threads; None: the library's default)."""
+    if threads is None:
+        return
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ConfigError(f"blas_threads must be an integer >= 1 or null, got {threads!r}")
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(threads, user_api="blas")  # the libraries loaded so far (numpy's OpenBLAS)
+    for variable in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # read by one loaded later (scipy's own OpenBLAS)
+        os.environ[variable] = str(threads)
+
+
 def tracker_in_worker(tracker: Tracker) -> bool:
     """True when the tracker is to run in a forked process (nnltl.tracker_worker): it asks for it (`worker`:
     tracking.worker), the platform forks, this is a single run (a sweep's jobs share their process's import
@@ -171,7 +189,7 @@ def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
 
 
 # Overrides that say how a job runs, not which problem it solves: left out of a multirun job's name.
-NOT_IN_RUN_NAME = ("experiment", "sweep", "hydra", "tracking", "plots", "validation", "counterexample", "cache",
+NOT_IN_RUN_NAME = ("experiment", "sweep", "hydra", "tracking", "plots", "validation", "counterexample", "cache", "blas_threads",
                    "progress_s", "debug")
 
 

@@ -1,8 +1,10 @@
 """A run's figures drawn in a forked process while the run validates its verdict.
 
-The figures need only the search's outcome (attempts, strategy, DFA), so `start` forks a child
-that draws them the moment the search ends, and `finish` waits for it after validation: on two
-cores the drawing then costs the run little wall time. Without fork (Windows) or with
+The figures need only the search's outcome (attempts, strategy, DFA). `prepare` forks the child at
+the start of the run, and it imports its plotting library (matplotlib: over a second) while the run
+searches; `start` sends it the outcome (pickled) the moment the search ends, and `finish` waits for
+it after validation: on two cores the drawing then costs the run little wall time. Without a
+prepared child (or with an outcome that cannot be pickled) `start` forks one that inherits it. Without fork (Windows) or with
 `plots.worker=false` the figures are drawn in the process, after the run. A child that fails
 sends its error back; the parent logs it and the run keeps its verdict, without figures.
 """
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import logging
 import multiprocessing
+import pickle
 import signal
 import time
 from collections.abc import Callable
@@ -31,18 +34,34 @@ class FigureWorker:
         self._result: Any = None
         self._child: multiprocessing.process.BaseProcess | None = None
         self._conn: Connection | None = None
+        self._prepared = False
+
+    def prepare(self, preload: Callable[[], None]) -> None:
+        """Fork the child now; it runs `preload` (imports) and waits for the search's outcome."""
+        if self.fork:
+            self._fork(None, preload)
+            self._prepared = True
 
     def start(self, result: Any) -> None:
         """The search has ended: begin drawing (in the child), or keep the result for finish()."""
         self._result = result
         if not self.fork:
             return
-        receive, send = multiprocessing.Pipe(duplex=False)
-        self._child = multiprocessing.get_context("fork").Process(target=_draw_in_child, args=(self.draw, result, send),
-                                                                  name="nnltl-figures", daemon=True)
+        if self._prepared:
+            try:
+                self._conn.send(result)
+                return
+            except (OSError, pickle.PicklingError, TypeError, AttributeError):  # died, or an outcome pickle cannot send
+                self.stop()
+        self._fork(result, lambda: None)
+
+    def _fork(self, result: Any, preload: Callable[[], None]) -> None:
+        ours, theirs = multiprocessing.Pipe()
+        self._child = multiprocessing.get_context("fork").Process(
+            target=_draw_in_child, args=(self.draw, preload, result, theirs), name="nnltl-figures", daemon=True)
         self._child.start()
-        send.close()
-        self._conn = receive
+        theirs.close()
+        self._conn = ours
 
     def finish(self) -> tuple[list[str], float]:
         """The figure paths and the seconds spent drawing them ([] if the search never ended or drawing failed)."""
@@ -62,10 +81,11 @@ class FigureWorker:
         return value, seconds
 
     def stop(self) -> None:
-        """End a child still drawing (the run was interrupted or failed)."""
+        """End a child still drawing or waiting (the run was interrupted or failed)."""
         if self._child is not None and self._child.is_alive():
             self._child.terminate()
         self._wait()
+        self._prepared = False
 
     def _wait(self) -> int | None:
         if self._child is None:
@@ -77,14 +97,23 @@ class FigureWorker:
         return code
 
 
-def _draw_in_child(draw: Draw, result: Any, send: Connection) -> None:
-    """The child's work: draw, then send ("ok", paths, seconds) or ("error", message, seconds). Ctrl-C is the
-    parent's to handle (it ends the child)."""
+def _draw_in_child(draw: Draw, preload: Callable[[], None], result: Any, conn: Connection) -> None:
+    """The child's work: preload, wait for the result unless it has it, draw, then send ("ok", paths, seconds)
+    or ("error", message, seconds). Ctrl-C is the parent's to handle (it ends the child), and so is SIGTERM:
+    here it ends the process silently, whatever handler the run set."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
     tick = time.perf_counter()
     try:
+        preload()
+        if result is None:
+            try:
+                result = conn.recv()
+            except EOFError:  # the run ended before its search did
+                return
+            tick = time.perf_counter()
         message = ("ok", draw(result), time.perf_counter() - tick)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which keeps the run's verdict
         message = ("error", f"{type(exc).__name__}: {exc}", time.perf_counter() - tick)
-    send.send(message)
-    send.close()
+    conn.send(message)
+    conn.close()

@@ -75,3 +75,31 @@ def test_no_search_no_figures_and_stop_ends_a_drawing_child(tmp_path):
     worker.stop()
     assert time.perf_counter() - tick < 10
     assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]
+
+
+def test_a_prepared_child_preloads_while_the_run_searches_then_draws_the_result_it_is_sent(tmp_path):
+    import os
+
+    worker = FigureWorker(writer(tmp_path), fork=True)
+    worker.prepare(lambda: (tmp_path / "preloaded.txt").write_text(str(os.getpid())))
+    deadline = time.time() + 20
+    while not (tmp_path / "preloaded.txt").exists() and time.time() < deadline:
+        time.sleep(0.02)
+    assert not (tmp_path / "drawn.txt").exists()  # preloaded, waiting for the search's outcome
+    worker.start({"attempts": [1, 2]})  # sent, not inherited: the child was forked before it existed
+    assert worker.finish()[0] == ["drawn.txt"]
+    text, pid = (tmp_path / "drawn.txt").read_text().rsplit(" ", 1)
+    assert text == "{'attempts': [1, 2]}" and pid == (tmp_path / "preloaded.txt").read_text() != str(os.getpid())
+
+
+def test_an_outcome_that_cannot_be_sent_is_drawn_by_a_child_that_inherits_it_and_a_waiting_child_is_stopped(tmp_path):
+    worker = FigureWorker(writer(tmp_path), fork=True)
+    worker.prepare(lambda: None)
+    worker.start(lambda: "unpicklable")  # a lambda pickles to an error: a new child inherits it
+    assert worker.finish()[0] == ["drawn.txt"] and "lambda" in (tmp_path / "drawn.txt").read_text()
+    waiting = FigureWorker(writer(tmp_path, "never.txt"), fork=True)
+    waiting.prepare(lambda: None)
+    tick = time.perf_counter()
+    waiting.stop()  # the run failed before its search ended
+    assert time.perf_counter() - tick < 10 and not (tmp_path / "never.txt").exists()
+    assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]
