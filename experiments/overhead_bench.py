@@ -5,7 +5,10 @@
 Per repetition, side by side in this order: `python -c "import nnltl"`, the bare case I run
 (`tracking=none plots.enabled=false`) and the default one (MLflow on, figures on), each a fresh
 process in the project root; the MLflow store is a temporary SQLite file created by a warm-up
-run first, as a user's store exists after their first run. Printed: the medians and the two
+run first, as a user's store exists after their first run, and that run starts the tracking service
+the later default runs use (in a folder of the benchmark's own, so it is never one already up; its
+wall time is reported as `first_default`, and the service is stopped at the end). Each repetition
+also times a default run that starts a service of its own (`default_cold`: a first run's cost). Printed: the medians and the two
 ratios of the run-time targets (default / bare, bare / (import + the bare run's timings.total)).
 With --sweep, the 16-job `+sweep=case1_grid` with `hydra/launcher=joblib` (2 workers, MLflow on,
 an empty reach cache) once: its wall time against the sum of its jobs' timings.total.
@@ -14,8 +17,11 @@ an empty reach cache) once: its wall time against the sum of its jobs' timings.t
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
+import re
+import signal
 import statistics
 import subprocess
 import sys
@@ -44,8 +50,9 @@ def total(run_dir: Path) -> float:
 
 
 def runs(tmp: Path, repeat: int) -> dict:
-    store = [f"tracking.uri=sqlite:///{tmp / 'mlflow.db'}"]
-    timed([*CASE, *store, f"hydra.run.dir={tmp / 'warmup'}"])
+    store = [f"tracking.uri=sqlite:///{tmp / 'mlflow.db'}", f"tracking.service_dir={tmp / 'service'}"]
+    first = timed([*CASE, *store, f"hydra.run.dir={tmp / 'warmup'}"])
+    print(f"first default run (creates the store, starts the tracking service): {first:.2f} s", flush=True)
     rows = []
     for k in range(repeat):
         row = {"import": timed(["-c", "import nnltl"])}
@@ -53,12 +60,25 @@ def runs(tmp: Path, repeat: int) -> dict:
         row["bare_total"] = total(tmp / f"bare{k}")
         row["default"] = timed([*CASE, *store, f"hydra.run.dir={tmp / f'default{k}'}"])
         row["default_total"] = total(tmp / f"default{k}")
+        cold = tmp / f"service-cold{k}"  # a service folder of its own: this run starts its service, as a first run does
+        row["default_cold"] = timed([*CASE, store[0], f"tracking.service_dir={cold}", f"hydra.run.dir={tmp / f'cold{k}'}"])
+        stop_services(cold)
         rows.append(row)
         print(f"repetition {k + 1}/{repeat}: " + ", ".join(f"{key} {value:.2f} s" for key, value in row.items()), flush=True)
     median = {key: statistics.median(r[key] for r in rows) for key in rows[0]}
-    return {"repetitions": rows, "median": median,
+    stop_services(tmp / "service")
+    return {"first_default": first, "repetitions": rows, "median": median,
             "default_over_bare": median["default"] / median["bare"],
+            "default_cold_over_bare": median["default_cold"] / median["bare"],
             "bare_over_import_plus_total": median["bare"] / (median["import"] + median["bare_total"])}
+
+
+def stop_services(folder: Path) -> None:
+    """End the tracking services of this benchmark's own service folder (their logs name their pids)."""
+    for log in folder.glob("tracker-*.log"):
+        for pid in re.findall(r"tracking service (\d+) listening", log.read_text()):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(int(pid), signal.SIGTERM)
 
 
 def sweep(tmp: Path) -> dict:
@@ -88,7 +108,8 @@ def main() -> None:
     print(f"medians: import {m['import']:.2f} s, bare {m['bare']:.2f} s (timings.total {m['bare_total']:.2f} s), "
           f"default {m['default']:.2f} s")
     print(f"default / bare = {result['default_over_bare']:.2f} (target <= 1.5); bare / (import + total) = "
-          f"{result['bare_over_import_plus_total']:.2f} (target <= 1.5)")
+          f"{result['bare_over_import_plus_total']:.2f} (target <= 1.5); a default run that starts its tracking "
+          f"service / bare = {result['default_cold_over_bare']:.2f}")
     if "sweep" in result:
         print(f"sweep wall / sum of job totals = {result['sweep']['wall_over_sum']:.2f} (target <= 2)")
     print(f"wrote {args.out}")
