@@ -21,3 +21,5 @@ alpha_steps: 0            # alpha-CROWN: projected Adam steps on the ReLU lower 
 alpha_lr: 0.2             # alpha-CROWN: Adam step size on the slopes (in [0, 1])
 alpha_layers: clip        # alpha-CROWN: whose bounds are optimised: output (the clipped output) | clip (also the raw output and the clip layers) | all (also every hidden layer: tighter, ~steps x slower)
 alpha_objective: width    # alpha-CROWN: the output slopes minimise width (the next state's box, each dim / its current width) | gap (the relaxation gap's part of it) | concrete (the output bounds)
+time_splits: 0            # branching in time: per step, bound the controller on the 2^k halves of each piece cut along its k generators of highest score (partition.scores) and merge them back into one affine bound (same piece count; ~2^k x slower)
+time_budget: 0            # branching in time: before each step, bisect the pieces whose next sets are widest along their generator of highest score and keep both halves, up to this many pieces in all (0: off; partition none or uniform)

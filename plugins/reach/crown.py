@@ -146,7 +146,7 @@ class Crown:
         k = len(self.layers) - 1
         P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
         C = np.broadcast_to(np.eye(h), (P, h, h))
-        if self.alpha is not None:
+        if self.alpha is not None and not (isinstance(objective, str) and objective == "none"):  # "none": only the intermediate bounds
             return optimise(self, k, C, relax, objective or concrete_objective, self.alpha)
         return self.backward(k, C, relax)
 

@@ -68,6 +68,8 @@ class LPReach(ReachBackend):
         alpha_lr: float = 0.2,
         alpha_layers: str = "clip",
         alpha_objective: str = "width",
+        time_splits: int = 0,
+        time_budget: int = 0,
     ):
         self.partition = _choice("partition", partition, PARTITIONS)
         self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
@@ -91,6 +93,14 @@ class LPReach(ReachBackend):
             raise ConfigError(f"reach.alpha_steps must be a non-negative integer and reach.alpha_lr positive, got {alpha_steps}, {alpha_lr}")
         self.alpha = Alpha(int(alpha_steps), float(alpha_lr), _choice("alpha_layers", alpha_layers, ALPHA_LAYERS))
         self.alpha_objective = _choice("alpha_objective", alpha_objective, ALPHA_OBJECTIVES)
+        if not 0 <= int(time_splits) <= 8:
+            raise ConfigError(f"reach.time_splits must be an integer in 0..8, got {time_splits}")
+        self.time_splits = int(time_splits)
+        if int(time_budget) < 0:
+            raise ConfigError(f"reach.time_budget must be a non-negative integer, got {time_budget}")
+        if int(time_budget) > 0 and self.partition == "adaptive":
+            raise ConfigError("reach.time_budget needs reach.partition none or uniform (adaptive refinement re-runs pieces of X0)")
+        self.time_budget = int(time_budget)
 
     def refined(self) -> LPReach | None:
         """The same backend with refine_factor times as many pieces of X0, up to refine_max_budget (None past it)."""
@@ -108,7 +118,7 @@ class LPReach(ReachBackend):
             "output": self.output, "polytope_template": self.polytope_template, "ellipsoid_generators": self.ellipsoid_generators,
             "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
             "alpha_steps": self.alpha.steps, "alpha_lr": self.alpha.lr, "alpha_layers": self.alpha.layers,
-            "alpha_objective": self.alpha_objective,
+            "alpha_objective": self.alpha_objective, "time_splits": self.time_splits, "time_budget": self.time_budget,
         }
 
     # ---- the lazy sequence of sets ------------------------------------------------------------
@@ -132,7 +142,7 @@ class LPReach(ReachBackend):
         ctx = (layers, system, t0, polytope)
         k = 0
         while True:
-            state = self._advance(state, layers, system, t0 + k)
+            state = self._advance_split(state, layers, system, t0 + k) if self.time_budget > len(state.c) else self._advance(state, layers, system, t0 + k)
             k += 1
             if guide is not None:
                 init, state = self._refine(init, state, guide.states(k), ctx, k, mask, first)
@@ -150,11 +160,29 @@ class LPReach(ReachBackend):
         return z0.center[None], z0.generators[None]
 
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int) -> ZonotopeBatch:
-        z = step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha, self.alpha_objective)
+        z = step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha, self.alpha_objective, self.time_splits)
         z = reduce_order(z, self.max_generators)
         if not all(np.all(np.isfinite(a)) for a in (z.c, z.G, z.pad, z.M)):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")
         return z
+
+    def _advance_split(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int) -> ZonotopeBatch:
+        """One step, after bisecting (in time) the pieces whose next sets are widest, up to time_budget pieces: each
+        is cut in two along its generator of highest partition score (the children's union is the piece exactly), so
+        the children are bounded on half the set."""
+        nxt = self._advance(z, layers, system, t)
+        P, n = z.c.shape
+        lo, hi = _piece_bounds(nxt, np.arange(n))
+        width = hi - lo
+        score = (width / np.maximum(np.median(width, axis=0), 1e-12)).sum(axis=1)
+        worst = np.argsort(-score)[: min(P, self.time_budget - P)]
+        mask = np.ones(z.G.shape[2], dtype=bool)
+        which = np.argmax(part.scores(z.c[worst], z.G[worst], *layers[0][:2], mask), axis=1)
+        c, G = part.bisect(z.c[worst], z.G[worst], which)
+        twice = np.concatenate([worst, worst])
+        halves = ZonotopeBatch(c, G, z.pad[twice], z.M[twice], z.V[twice])
+        rest = np.setdiff1d(np.arange(P), worst)
+        return ZonotopeBatch.concat([nxt.take(rest), self._advance(halves, layers, system, t)])
 
     def _refine(self, init, state: ZonotopeBatch, samples: np.ndarray, ctx, k: int, mask, first):
         """Bisect the pieces whose sets stick out furthest beyond the simulated states at step k."""

@@ -17,6 +17,7 @@ import numpy as np
 
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Layer, concrete_objective, controller_bounds, require_finite
+from nnltl_plugins.reach.timesplit import split_controller_bounds
 
 
 @dataclass
@@ -54,15 +55,16 @@ class ZonotopeBatch:
         return ZonotopeBatch(*fields, np.concatenate(padded))
 
 
-ALPHA_OBJECTIVES = ("width", "gap", "concrete")
+ALPHA_OBJECTIVES = ("width", "gap", "concrete", "none")
 
 
 def width_objective(A: np.ndarray, B: np.ndarray, G_in: np.ndarray, V: np.ndarray, kind: str):
     """alpha-CROWN's objective for the controller output's slopes (crown.optimise): "width", the next state's box
     widths sum_i w_i (|A G + B K|_1 + |B| e)_i, each dim weighted by 1 / its current width (scale-free); "gap",
-    only the relaxation-gap part sum_i w_i (|B| e)_i; "concrete", the concrete output bounds' widths."""
-    if kind == "concrete":
-        return concrete_objective
+    only the relaxation-gap part sum_i w_i (|B| e)_i; "concrete", the concrete output bounds' widths; "none", no
+    optimisation of the output's slopes (crown.Crown.output)."""
+    if kind in ("concrete", "none"):  # "none": the output keeps lower_slope's slopes (only intermediate bounds optimised)
+        return concrete_objective if kind == "concrete" else "none"
     width = 2.0 * np.abs(G_in).sum(-1)  # (P, n)
     w = 1.0 / (width + 1e-9 * (1.0 + width.max(axis=1, keepdims=True)))
     beta = np.einsum("pn,nm->pm", w, np.abs(B))  # (P, m): weight of each output's gap
@@ -85,17 +87,24 @@ def width_objective(A: np.ndarray, B: np.ndarray, G_in: np.ndarray, V: np.ndarra
 
 def step(
     z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, lower_slope: str, round_off: tuple[float, float],
-    intermediate: str = "adaptive", alpha: Alpha | None = None, alpha_objective: str = "width",
+    intermediate: str = "adaptive", alpha: Alpha | None = None, alpha_objective: str = "width", time_splits: int = 0,
 ) -> ZonotopeBatch:
     """The batch one step later (sound: every successor of every point of Z_p lies in the new Z_p); intermediate:
     how CROWN bounds the hidden pre-activations, alpha: alpha-CROWN's settings (crown.controller_bounds), its output
-    slopes minimising alpha_objective (width_objective)."""
+    slopes minimising alpha_objective (width_objective); time_splits > 0: the controller bounded on the 2^time_splits
+    children of each piece and merged back (timesplit)."""
     A, B, c_sys = system.matrices(t)
     require_finite(f"system matrices A, B, c at time {t}", A, B, c_sys)
     n, q = z.c.shape[1], z.G.shape[2]
     G_in = z.full_generators()
-    objective = width_objective(A, B, G_in, z.V, alpha_objective) if alpha is not None and alpha.steps > 0 else None
-    bnd = controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope, intermediate, alpha, objective)
+    optimised = alpha is not None and alpha.steps > 0
+    if time_splits > 0:
+        objective_for = (lambda G, V: width_objective(A, B, G, V, alpha_objective)) if optimised else None
+        bnd = split_controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope, intermediate, alpha,
+                                      objective_for, time_splits)
+    else:
+        objective = width_objective(A, B, G_in, z.V, alpha_objective) if optimised else None
+        bnd = controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope, intermediate, alpha, objective)
     K, L = (bnd.lower_A + bnd.upper_A) / 2, (bnd.lower_Z + bnd.upper_Z) / 2
     k = (bnd.lower_b + bnd.upper_b) / 2
     gap_z = np.einsum("pon,pvn->pov", bnd.upper_Z - bnd.lower_Z, z.V).max(-1)
