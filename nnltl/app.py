@@ -23,7 +23,7 @@ import threading
 import time
 import traceback
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -57,13 +57,14 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     drawn in another forked process beside validation (plots.worker); matplotlib is imported there."""
     start = time.perf_counter()
     tracker: Tracker | None = None
+    blas = ExitStack()
     worker = cfg.plots.get("worker", True)
     figures = FigureWorker(lambda result: write_plots(cfg, result, run_dir), worker is True)
     try:
         if not isinstance(worker, bool):
             raise ConfigError(f"plots.worker must be true or false, got {worker!r}")
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
-        limit_blas_threads(cfg.get("blas_threads"))  # before the figure process forks: it inherits the limit
+        blas.enter_context(blas_threads(cfg.get("blas_threads")))  # before the figure process forks: it inherits it
         if cfg.plots.enabled:  # the figure process imports matplotlib while this one searches
             figures.prepare(lambda: importlib.import_module("nnltl.plots"))
         tracker = instantiate_stage(cfg.tracking, "tracking")
@@ -109,6 +110,7 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         code = 4
     finally:
         figures.stop()
+        blas.close()
     summary = record.to_dict()
     path: Path | None = run_dir / "result.json"
     try:
@@ -129,17 +131,30 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     return code, summary
 
 
-def limit_blas_threads(threads: Any) -> None:
-    """At most `threads` BLAS threads in this process from now on (blas_threads; None: the library's default)."""
+@contextmanager
+def blas_threads(threads: Any) -> Iterator[None]:
+    """At most `threads` BLAS threads while a run runs (blas_threads; None: the library's default): threadpoolctl
+    for the libraries loaded so far (numpy's OpenBLAS), the environment for those loaded later (scipy's own);
+    the limits and the environment are put back after (a BLAS loaded during the run keeps its count)."""
     if threads is None:
+        yield
         return
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ConfigError(f"blas_threads must be an integer >= 1 or null, got {threads!r}")
-    from threadpoolctl import threadpool_limits
+    touched = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "KMP_DUPLICATE_LIB_OK")  # the last: set by threadpoolctl's import
+    saved = {name: os.environ.get(name) for name in touched}
+    try:
+        from threadpoolctl import threadpool_limits
 
-    threadpool_limits(threads, user_api="blas")  # the libraries loaded so far (numpy's OpenBLAS)
-    for variable in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):  # read by one loaded later (scipy's own OpenBLAS)
-        os.environ[variable] = str(threads)
+        os.environ.update({name: str(threads) for name in touched[:2]})
+        with threadpool_limits(threads, user_api="blas"):
+            yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def tracker_in_worker(tracker: Tracker) -> bool:

@@ -43,6 +43,7 @@ from nnltl.tracking import Tracker
 log = logging.getLogger("nnltl.tracking")
 MODULES = ("nnltl.tracking", "nnltl.tracker_worker", "nnltl.tracker_service")  # their source is in the key
 POLL_S = 0.5  # how often an idle service looks at the clock
+SOCKET_PATH_MAX = 107  # bytes of a Unix socket's path (Linux: 108 with the final NUL)
 
 
 def default_dir() -> Path:
@@ -82,6 +83,9 @@ def connect(tracker: Tracker, folder: Path, idle_s: float) -> Connection:
     folder = private_dir(folder)
     key = service_key(tracker)
     address = folder / f"tracker-{key}.sock"
+    if len(os.fsencode(address)) > SOCKET_PATH_MAX:
+        raise OSError(f"the socket path {address} is longer than a Unix socket allows ({SOCKET_PATH_MAX} bytes): "
+                      "choose a shorter tracking.service_dir")
     payload = pickle.dumps(tracker)
     with open(folder / f"tracker-{key}.lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one starter at a time; a service closing takes it too

@@ -45,25 +45,37 @@ def test_figures_drawn_beside_validation_or_after_it_are_the_same(tmp_path, work
 
 
 PROBE_BLAS = """
-import json, sys, threadpoolctl
+import json, os, sys, threadpoolctl
 from pathlib import Path
-from nnltl.app import execute
+import nnltl.app as app
 from tests.helpers import cfg_for
-code, _ = execute(cfg_for("+experiment=paper_example", "tracking=none", "validation.samples=100", *sys.argv[2:]), Path(sys.argv[1]))
-print(json.dumps([code, [p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"]]))
+
+def blas():
+    return [p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"]
+
+during, real = [], app.run
+def spy(*args):
+    result = real(*args)
+    during.append(blas())  # numpy's and scipy's BLAS, both loaded by now
+    return result
+app.run = spy
+code, _ = app.execute(cfg_for("+experiment=paper_example", "tracking=none", "validation.samples=100", *sys.argv[2:]),
+                      Path(sys.argv[1]))
+print(json.dumps([code, during, blas()[0], os.environ.get("OPENBLAS_NUM_THREADS")]))
 """
 
 
-def test_a_run_sets_its_blas_threads_and_a_bad_count_is_a_one_line_error(tmp_path):
+def test_a_run_sets_its_blas_threads_and_puts_them_back_and_a_bad_count_is_a_one_line_error(tmp_path):
     def probe(*overrides: str) -> list:
         proc = subprocess.run([sys.executable, "-c", PROBE_BLAS, str(tmp_path), *overrides], capture_output=True, text=True,
                               cwd=PROJECT_ROOT, env={**os.environ, "OPENBLAS_NUM_THREADS": "2"}, check=True)
         return json.loads(proc.stdout.strip().splitlines()[-1])
 
-    code, threads = probe("plots.enabled=false")
-    assert code == 0 and threads and set(threads) == {1}  # numpy's BLAS and those loaded after it (scipy's)
-    code, threads = probe("plots.enabled=false", "blas_threads=null")
-    assert code == 0 and set(threads) == {2}  # the environment's, untouched
+    code, (during,), numpy_after, variable = probe("plots.enabled=false")
+    assert code == 0 and len(during) == 2 and set(during) == {1}  # numpy's BLAS and scipy's, loaded during the run
+    assert numpy_after == 2 and variable == "2"  # the caller's limit and environment, put back
+    code, (during,), _, _ = probe("plots.enabled=false", "blas_threads=null")
+    assert code == 0 and set(during) == {2}  # the environment's, untouched
     code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "blas_threads=0"), tmp_path)
     assert code == 2 and summary["error"] == "blas_threads must be an integer >= 1 or null, got 0"
 

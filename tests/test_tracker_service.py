@@ -2,9 +2,12 @@
 vanishes is closed KILLED, an interrupted run does not wait, a stale socket is replaced, and its key
 separates runs that must not share one."""
 
+import logging
 import os
+import shutil
 import socket
 import stat
+import tempfile
 import time
 from pathlib import Path
 
@@ -16,6 +19,14 @@ from nnltl.tracking import Tracker
 from tests.test_tracker_worker import FileTracker, calls
 
 IDLE_S = 2.0
+
+
+@pytest.fixture
+def short_dir():
+    """A service folder with a short path (tmp_path's can pass the 107 bytes a Unix socket's path may have)."""
+    folder = Path(tempfile.mkdtemp(prefix="nnltl-t-"))
+    yield folder / "service"
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 def sockets(folder: Path) -> list[Path]:
@@ -39,8 +50,8 @@ def session(record: Path, folder: Path, status: str = "FINISHED") -> TrackerWork
     return worker
 
 
-def test_later_runs_reuse_the_service_which_ends_when_idle(tmp_path):
-    folder = tmp_path / "service"
+def test_later_runs_reuse_the_service_which_ends_when_idle(tmp_path, short_dir):
+    folder = short_dir
     first, second = tmp_path / "first.jsonl", tmp_path / "second.jsonl"
     assert session(first, folder).served and session(second, folder).served
     pids = {c[0] for c in calls(first) + calls(second)}
@@ -56,8 +67,8 @@ def test_later_runs_reuse_the_service_which_ends_when_idle(tmp_path):
     assert {c[0] for c in calls(third)} != pids  # a new service
 
 
-def test_a_run_that_vanishes_is_closed_killed_and_an_interrupted_run_does_not_wait(tmp_path):
-    folder = tmp_path / "service"
+def test_a_run_that_vanishes_is_closed_killed_and_an_interrupted_run_does_not_wait(tmp_path, short_dir):
+    folder = short_dir
     record = tmp_path / "calls.jsonl"
     worker = TrackerWorker(FileTracker(record, slow_start=1.5), IDLE_S, folder)
     worker.start("r", {})
@@ -72,8 +83,8 @@ def test_a_run_that_vanishes_is_closed_killed_and_an_interrupted_run_does_not_wa
     assert wait_for(lambda: [c[1:] for c in calls(gone)] == [["start", "r", {}], ["finish", "KILLED"]])
 
 
-def test_a_stale_socket_is_replaced(tmp_path):
-    folder = private_dir(tmp_path / "service")
+def test_a_stale_socket_is_replaced(tmp_path, short_dir):
+    folder = private_dir(short_dir)
     key = service_key(FileTracker(tmp_path / "x"))
     stale = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     stale.bind(str(folder / f"tracker-{key}.sock"))
@@ -97,6 +108,15 @@ def test_the_key_separates_environments_folders_and_tracker_classes(tmp_path, mo
     assert service_key(Tracker()) != base
     monkeypatch.chdir(tmp_path)
     assert service_key(EnvTracker()) != base
+
+
+def test_a_socket_path_too_long_for_unix_is_said_and_the_run_tracks_in_a_fork(tmp_path, caplog):
+    folder = tmp_path / ("x" * 100)
+    record = tmp_path / "calls.jsonl"
+    with caplog.at_level(logging.INFO, logger="nnltl.tracking"):
+        worker = session(record, folder)
+    assert not worker.served and [c[1] for c in calls(record)] == ["start", "log_params", "finish"]
+    assert "longer than a Unix socket allows (107 bytes): choose a shorter tracking.service_dir" in caplog.text
 
 
 def test_a_folder_open_to_others_is_refused_and_the_run_tracks_in_a_fork(tmp_path):

@@ -5,6 +5,7 @@ import logging
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -136,7 +137,7 @@ def test_later_command_line_runs_track_through_the_service_the_first_one_started
     from mlflow import MlflowClient
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
-    service = tmp_path / "service"
+    service = Path(tempfile.mkdtemp(prefix="nnltl-test-"))  # short: a Unix socket's path has at most 107 bytes
     for k in range(2):
         assert libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={service}",
                                                   "tracking.service_idle_s=30", "plots.enabled=false",
