@@ -61,7 +61,8 @@ def spy(*args):
 app.run = spy
 code, _ = app.execute(cfg_for("+experiment=paper_example", "tracking=none", "validation.samples=100", *sys.argv[2:]),
                       Path(sys.argv[1]))
-print(json.dumps([code, during, blas()[0], os.environ.get("OPENBLAS_NUM_THREADS")]))
+numpy_blas = [p["num_threads"] for p in threadpoolctl.threadpool_info() if "numpy" in p["filepath"]]
+print(json.dumps([code, during, numpy_blas, os.environ.get("OPENBLAS_NUM_THREADS")]))
 """
 
 
@@ -73,7 +74,7 @@ def test_a_run_sets_its_blas_threads_and_puts_them_back_and_a_bad_count_is_a_one
 
     code, (during,), numpy_after, variable = probe("plots.enabled=false")
     assert code == 0 and len(during) == 2 and set(during) == {1}  # numpy's BLAS and scipy's, loaded during the run
-    assert numpy_after == 2 and variable == "2"  # the caller's limit and environment, put back
+    assert numpy_after == [2] and variable == "2"  # the caller's limit and environment, put back
     code, (during,), _, _ = probe("plots.enabled=false", "blas_threads=null")
     assert code == 0 and set(during) == {2}  # the environment's, untouched
     code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "blas_threads=0"), tmp_path)
