@@ -12,6 +12,13 @@ lp does), compare per controller output:
 and the unstable neurons per layer (CROWN's bounds vs the sampled ranges).
 
     .venv/bin/python experiments/scaling/diagnose_size.py [controller.onnx ...]
+
+Second mode, the later steps: lp's pieces (16, uniform) carried step by step with the given alpha steps and time
+splits; per step, the median over pieces of: each piece's zonotope width / the width of the true states from its
+X0 cell (per state dim), and per output the true range over those states, the true range over the zonotope,
+CROWN's bound (concrete width) and the relaxation gap 2e that enters the next set:
+
+    .venv/bin/python experiments/scaling/diagnose_size.py later CONTROLLER.onnx ALPHA_STEPS TIME_SPLITS [STEPS]
 """
 
 from __future__ import annotations
@@ -129,5 +136,53 @@ def main(paths):
                 )
 
 
+def later(path: str, alpha_steps: int, time_splits: int, steps: int = 9) -> None:
+    from nnltl_plugins.reach.lp import LPReach
+    from nnltl_plugins.reach.symbolic import ZonotopeBatch, width_objective
+    from nnltl_plugins.reach.timesplit import split_controller_bounds
+
+    system = quadrotor(dt=0.1)
+    z0 = Zonotope.from_set(make_set(X0))
+    ctrl = NNController.load(path, path)
+    layers = ctrl.affine_layers()
+    backend = LPReach(budget=16, alpha_steps=alpha_steps, time_splits=time_splits)
+    c0, G0 = z0.center[None], z0.generators[None]
+    cells = part.uniform_cells(part.scores(c0, G0, *layers[0][:2], part.eligible(G0[0], None)).sum(0), 16)
+    c, G = part.grid(z0.center, z0.generators, cells)
+    state = ZonotopeBatch.zonotopes(c, G)
+    rng = np.random.default_rng(0)
+    xi0 = rng.uniform(-1, 1, size=(2000, G.shape[2]))
+    xi0[:500] = np.sign(xi0[:500])
+    X = c[:, None, :] + np.einsum("pnq,sq->psn", G, xi0)  # true states per piece
+    clip = lambda x: np.clip(ctrl(x), system.u_lo, system.u_hi)  # noqa: E731
+    print(f"{path}: 16 pieces, alpha_steps {alpha_steps}, time_splits {time_splits}")
+    for k in range(steps):
+        Gf = state.full_generators()
+        P, n, q = Gf.shape
+        xi = rng.uniform(-1, 1, size=(3000, q))
+        xi[:700] = np.sign(xi[:700])
+        Z = state.c[:, None, :] + np.einsum("pnq,sq->psn", Gf, xi)
+        uz, ut = np.stack([clip(Z[p]) for p in range(P)]), np.stack([clip(X[p]) for p in range(P)])
+        A, B, _ = system.matrices(k)
+        inputs = (state.c, Gf, state.M, state.V)
+        if time_splits:
+            objective_for = (lambda G_, V_: width_objective(A, B, G_, V_, "width")) if alpha_steps else None
+            bnd = split_controller_bounds(layers, system.u_lo, system.u_hi, inputs, "parallel", "adaptive", backend.alpha, objective_for, time_splits)
+        else:
+            objective = width_objective(A, B, Gf, state.V, "width") if alpha_steps else None
+            bnd = controller_bounds(layers, system.u_lo, system.u_hi, inputs, "parallel", "adaptive", backend.alpha, objective)
+        lo, hi = bnd.concrete()
+        e = (bnd.upper_b - bnd.lower_b + np.abs(bnd.upper_A - bnd.lower_A).sum(-1)) / 2
+        ratio = np.median(2 * np.abs(Gf).sum(-1) / np.ptp(X, axis=1), axis=0)
+        print(f"step {k}: piece width / true width per dim {np.round(ratio, 2)} (generators {q})\n"
+              f"   output range: true {np.round(np.median(np.ptp(ut, 1), 0), 4)}, over the zonotope {np.round(np.median(np.ptp(uz, 1), 0), 4)},"
+              f" CROWN {np.round(np.median(hi - lo, 0), 4)}, gap 2e {np.round(np.median(2 * e, 0), 4)}")
+        state = backend._advance(state, layers, system, k)
+        X = np.stack([system.step(X[p], clip(X[p]), k) for p in range(len(X))])
+
+
 if __name__ == "__main__":
+    if sys.argv[1:2] == ["later"]:
+        later(sys.argv[2], int(sys.argv[3]), int(sys.argv[4]), *(int(a) for a in sys.argv[5:6]))
+        sys.exit()
     main(sys.argv[1:] or ["experiments/uav/controllers/xi2.onnx", "experiments/scaling/controllers/xi2_3x64.onnx"])

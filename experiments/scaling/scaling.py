@@ -2,6 +2,8 @@
 
     python experiments/scaling/scaling.py size [RUNS [SIZE ...]]   # size_xi2_* benchmarks, default lp and tighter
                                                     # settings (the rows of SIZE replace theirs in size.json)
+    python experiments/scaling/scaling.py tighten RUNS SIZE [SKIP ...]  # TIGHTER settings side by side on one size
+                                                    # (rows appended to size_tighten.json; SKIP: labels not run)
     python experiments/scaling/scaling.py horizon   # horizon_xi2 at 10..300 steps: time and peak memory
     python experiments/scaling/scaling.py mission   # python -m nnltl +experiment=scaling_seqK, K = 1..8
     python experiments/scaling/scaling.py plot      # scaling.png from the three json files
@@ -33,6 +35,15 @@ SETTINGS = [
     ("default", []),
     ("best intermediate", ["reach.intermediate=best"]),
     ("adaptive slopes, best intermediate", ["reach.lower_slope=adaptive", "reach.intermediate=best"]),
+]
+# (label, lp overrides): issue 17 item 1's second round (alpha-CROWN, branching in time), run side by side with the default
+TIGHTER = [
+    ("default", []),
+    ("alpha 20", ["reach.alpha_steps=20"]),
+    ("time splits 2", ["reach.time_splits=2"]),
+    ("time budget 64", ["reach.time_budget=64"]),
+    ("time splits 2, alpha 10 (gap)", ["reach.time_splits=2", "reach.alpha_steps=10", "reach.alpha_objective=gap"]),
+    ("time budget 256, alpha 10", ["reach.time_budget=256", "reach.alpha_steps=10"]),
 ]
 HORIZONS = [10, 30, 100, 200, 300]
 MISSIONS = range(1, 9)
@@ -69,6 +80,27 @@ def size(runs: int, sizes: list[str]) -> None:
     old = json.loads((HERE / "size.json").read_text())["rows"] if (HERE / "size.json").is_file() else []
     kept = [r for r in old if r["controller"] not in sizes]
     (HERE / "size.json").write_text(json.dumps({"rows": sorted(kept + rows, key=lambda r: SIZES.index(r["controller"]))}, indent=1) + "\n")
+
+
+def tighten(runs: int, sizes: list[str], skip: list[str]) -> None:
+    """The TIGHTER settings side by side per size (one process, one after another); rows appended to size_tighten.json.
+    skip: labels not run (e.g. the slowest on 4x128)."""
+    rows = json.loads((HERE / "size_tighten.json").read_text())["rows"] if (HERE / "size_tighten.json").is_file() else []
+    print("| controller | neurons | setting | seconds | ratio at 10 / 20 | max width ratio (step) | sound | load |\n|---|---|---|---|---|---|---|---|")
+    for name in sizes:
+        for label, overrides in TIGHTER:
+            if label in skip:
+                continue
+            load = _load()
+            r = _bench(f"benchmark=size_xi2_{name}", "reach=lp", f"runs={runs}", "memory=false", *overrides)
+            w = r["sampled_width_ratio"]
+            row = {"controller": name, "neurons": sum(r["controller"]["hidden"]), "setting": label,
+                   "overrides": overrides, "runs": runs, "seconds": r["seconds"], "step_seconds": r["step_seconds"],
+                   "width_ratio": w, "sound": r["sound"], "settings": r["settings"], "load_before": load, "load_after": _load()}
+            rows.append(row)
+            print(f"| {name} | {row['neurons']} | {label} | {r['seconds']:.3g} | {w[9]:.3g} / {w[19]:.3g} | {max(w):.4g} ({w.index(max(w)) + 1}) | "
+                  f"{'yes' if r['sound'] else 'NO'} | {load[0]}-{row['load_after'][0]} |", flush=True)
+            (HERE / "size_tighten.json").write_text(json.dumps({"rows": rows}, indent=1) + "\n")
 
 
 def horizon(runs: int) -> None:
@@ -154,6 +186,8 @@ if __name__ == "__main__":
     part = sys.argv[1] if len(sys.argv) > 1 else ""
     if part == "size":
         size(int(sys.argv[2]) if len(sys.argv) > 2 else 3, sys.argv[3:] or SIZES)
+    elif part == "tighten":  # tighten RUNS SIZE [SKIP_LABEL ...]
+        tighten(int(sys.argv[2]), [sys.argv[3]], sys.argv[4:])
     elif part == "horizon":
         horizon(int(sys.argv[2]) if len(sys.argv) > 2 else 3)
     elif part == "mission":
