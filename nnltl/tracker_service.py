@@ -11,13 +11,17 @@ class, the source of the modules involved, the installed versions of what the tr
 the environment variables it reads (`service_env` prefixes, e.g. MLFLOW_). A run whose key differs
 (other code, another folder, another token) starts its own. The first run of a key starts the service
 (`python -m nnltl.tracker_service`, a new session, its output in <service_dir>/tracker-KEY.log) and
-waits only until it listens; the service ends after `tracking.service` idle seconds with no run.
-Sessions are served in threads, their calls one at a time. Anything that keeps a run from the
+waits only until it listens; the service ends after `tracking.service_idle_s` seconds with no run.
+Sessions are served in threads, their calls one at a time. A store the service keeps open (an SQLite
+file: `Tracker.store_identity`) must still be the one it opened: if the file was deleted or replaced,
+the service refuses the run and retires (it removes its socket and ends once its runs are done), so
+that the next run starts a service that opens the file now there. Anything that keeps a run from the
 service makes the run fall back to a tracker process of its own (nnltl.tracker_worker).
 """
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import inspect
@@ -36,6 +40,7 @@ import threading
 import time
 from multiprocessing.connection import Connection
 from pathlib import Path
+from typing import Any
 
 from nnltl.results import distribution_version
 from nnltl.tracking import Tracker
@@ -43,6 +48,7 @@ from nnltl.tracking import Tracker
 log = logging.getLogger("nnltl.tracking")
 MODULES = ("nnltl.tracking", "nnltl.tracker_worker", "nnltl.tracker_service")  # their source is in the key
 POLL_S = 0.5  # how often an idle service looks at the clock
+REPLY_S = 10.0  # longest wait for a service to take a run (it answers in milliseconds)
 SOCKET_PATH_MAX = 107  # bytes of a Unix socket's path (Linux: 108 with the final NUL)
 
 
@@ -96,7 +102,14 @@ def connect(tracker: Tracker, folder: Path, idle_s: float) -> Connection:
             conn = _dial(address)
             if conn is None:
                 raise ConnectionError(f"the tracking service at {address} does not answer")
-        conn.send_bytes(payload)
+    conn.send_bytes(payload)  # the lock is free: a service refusing this run takes it to remove its socket
+    if not conn.poll(REPLY_S):
+        conn.close()
+        raise ConnectionError(f"the tracking service at {address} did not answer within {REPLY_S:g} s")
+    if conn.recv() != "ok":  # the store's file changed under the service: it retires, this run tracks alone
+        conn.close()
+        raise ConnectionError(f"the tracking service at {address} has another store file open at this path "
+                              "(deleted or replaced since); a new service starts with the next run")
     return conn
 
 
@@ -133,6 +146,9 @@ class _Service:
         self.sessions: dict[int, tuple[Tracker | None, bool]] = {}  # thread id -> (its tracker, finished)
         self.guard = threading.Lock()
         self.last_end = time.monotonic()
+        self.stores: dict[str, Any] = {}  # store name -> the identity of the content this process opened
+        self.retired = False  # a store's file changed: serve no new run, end when the open ones are done
+        self.own: int | None = None  # the inode of the socket file this service bound
 
     def session(self, conn: Connection) -> None:
         from nnltl.tracker_worker import serve_calls
@@ -140,6 +156,10 @@ class _Service:
         ident = threading.get_ident()
         try:
             tracker = pickle.loads(conn.recv_bytes())
+            if not self._admit(tracker):
+                conn.send("stale")
+                return
+            conn.send("ok")
             with self.guard:
                 self.sessions[ident] = (tracker, False)
             serve_calls(tracker, conn, self.calls, lambda: self._finished(ident))
@@ -151,14 +171,31 @@ class _Service:
                 self.sessions.pop(ident, None)
                 self.last_end = time.monotonic()
 
+    def _admit(self, tracker: Tracker) -> bool:
+        """True unless the tracker's store is one this process opened and its identity has changed since (then
+        the service retires: it stops taking runs, so the next one starts a service that opens the store anew)."""
+        store = tracker.store_identity()
+        with self.guard:
+            if self.retired:
+                return False
+            stale = store is not None and store[0] in self.stores and self.stores[store[0]] != store[1]
+            self.retired = stale
+        if stale:  # at once, so that the very next run starts a new service
+            _remove_socket(self)
+        return not stale
+
     def _finished(self, ident: int) -> None:
         with self.guard:
             tracker, _ = self.sessions.get(ident, (None, False))
             self.sessions[ident] = (tracker, True)
+        store = tracker.store_identity() if tracker is not None else None
+        if store is not None:  # after the run: the store exists now (its first run created it)
+            with self.guard:
+                self.stores.setdefault(store[0], store[1])
 
     def idle(self) -> bool:
         with self.guard:
-            return not self.sessions and time.monotonic() - self.last_end >= self.idle_s
+            return not self.sessions and (self.retired or time.monotonic() - self.last_end >= self.idle_s)
 
     def close_open_runs(self) -> None:
         """The runs still open when the service is stopped: closed KILLED."""
@@ -180,17 +217,17 @@ def serve(address: Path, idle_s: float, ready_fd: int) -> None:
     listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
     listener.bind(str(address))
     listener.listen(16)
-    own = os.stat(address).st_ino
+    service = _Service(address, idle_s)
+    service.own = os.stat(address).st_ino
     os.write(ready_fd, b"1")
     os.close(ready_fd)
     print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} tracking service {os.getpid()} listening at {address} "
           f"(it ends after {idle_s:g} idle seconds)", flush=True)
-    service = _Service(address, idle_s)
     try:
         while True:
             if select.select([listener], [], [], POLL_S)[0]:
                 _accept(listener, service)
-            elif service.idle() and _close_if_idle(listener, service, own):
+            elif service.idle() and _close_if_idle(listener, service):
                 return
     finally:
         service.close_open_runs()
@@ -202,7 +239,7 @@ def _accept(listener: socket.socket, service: _Service) -> None:
     threading.Thread(target=service.session, args=(Connection(sock.detach()),), daemon=True).start()
 
 
-def _close_if_idle(listener: socket.socket, service: _Service, own: int) -> bool:
+def _close_if_idle(listener: socket.socket, service: _Service) -> bool:
     """Stop listening, under the starters' lock so that no run connects meanwhile; False if one just did."""
     with open(service.address.with_suffix(".lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
@@ -213,13 +250,22 @@ def _close_if_idle(listener: socket.socket, service: _Service, own: int) -> bool
             return False
         except BlockingIOError:
             pass
+        _remove_socket(service, locked=True)
+        listener.close()
+    return True
+
+
+def _remove_socket(service: _Service, locked: bool = False) -> None:
+    """Remove the socket file if it is still this service's (a new service may have bound the path since),
+    under the starters' lock unless the caller holds it."""
+    with contextlib.nullcontext() if locked else open(service.address.with_suffix(".lock"), "a") as lock:
+        if lock is not None:
+            fcntl.flock(lock, fcntl.LOCK_EX)
         try:
-            if os.stat(service.address).st_ino == own:
+            if os.stat(service.address).st_ino == service.own:
                 service.address.unlink()
         except FileNotFoundError:
             pass
-        listener.close()
-    return True
 
 
 if __name__ == "__main__":

@@ -14,6 +14,11 @@ class Tracker:
     requires: tuple[str, ...] = ()  # the packages it imports (their versions are in a tracking service's key)
     service_env: tuple[str, ...] = ()  # prefixes of the environment variables it reads (likewise)
 
+    def store_identity(self) -> tuple[str, Any] | None:
+        """(store name, what identifies its current content) for a store that a long-lived process keeps open,
+        such as a database file: a tracking service serves a run only while that identity is the one it opened."""
+        return None
+
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         """Open a run."""
 

@@ -94,6 +94,44 @@ def test_a_stale_socket_is_replaced(tmp_path, short_dir):
     assert [c[1] for c in calls(record)] == ["start", "log_params", "finish"]
 
 
+class StoreTracker(FileTracker):
+    """A FileTracker whose store is the file `store`, created by its first run (as an SQLite store is)."""
+
+    def __init__(self, path: Path, store: Path) -> None:
+        super().__init__(path)
+        self.store = store
+
+    def store_identity(self):
+        return str(self.store), self.store.stat().st_ino if self.store.exists() else None
+
+    def start(self, run_name, tags):
+        self.store.touch()
+        super().start(run_name, tags)
+
+
+def test_a_store_file_deleted_under_the_service_retires_it_and_the_runs_still_track(tmp_path, short_dir):
+    store = tmp_path / "store.db"
+
+    def run(name: str) -> tuple[TrackerWorker, int]:
+        worker = TrackerWorker(StoreTracker(tmp_path / f"{name}.jsonl", store), IDLE_S, short_dir)
+        worker.start(name, {})
+        worker.finish("FINISHED")
+        made = calls(tmp_path / f"{name}.jsonl")
+        assert [c[1] for c in made] == ["start", "finish"]
+        return worker, made[0][0]
+
+    first, first_pid = run("first")
+    same, same_pid = run("same")
+    assert first.served and same.served and same_pid == first_pid
+    store.unlink()  # e.g. rm -rf outputs/: the service's connections are on the deleted file
+    alone, alone_pid = run("alone")
+    assert not alone.served  # refused by the service, tracked by a fork of its own
+    anew, anew_pid = run("anew")
+    assert anew.served and anew_pid not in (first_pid, alone_pid)  # a new service opened the new file
+    assert wait_for(lambda: not Path(f"/proc/{first_pid}").exists()
+                    or "Z" in Path(f"/proc/{first_pid}/stat").read_text().split()[2])  # the retired one ended
+
+
 class EnvTracker(Tracker):
     service_env = ("MLFLOW_",)
 

@@ -62,6 +62,18 @@ class MLflowTracker(Tracker):
         """Import mlflow (over a second) before the run's clock starts (nnltl.stages.preload_stages)."""
         importlib.import_module("mlflow")
 
+    def store_identity(self) -> tuple[str, Any] | None:
+        """An SQLite store's URI and its database file's (device, inode), None while the file does not exist: a
+        tracking service has mlflow's connections open on the file it found, so it must not serve a run once the
+        file was deleted or replaced (nnltl.tracker_service)."""
+        if not self.uri.startswith("sqlite:///"):
+            return None
+        try:
+            info = Path(self.uri.removeprefix("sqlite:///")).stat()
+        except FileNotFoundError:
+            return self.uri, None
+        return self.uri, (info.st_dev, info.st_ino)
+
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         try:
             from mlflow import MlflowClient
