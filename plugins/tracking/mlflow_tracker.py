@@ -15,7 +15,6 @@ import os
 import subprocess
 import time
 from contextlib import contextmanager
-from functools import lru_cache
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
@@ -171,9 +170,9 @@ def _default_artifacts(uri: str) -> str | None:
     return None
 
 
-@lru_cache(maxsize=1)
 def _git_tags() -> dict[str, str]:
-    """The project's git commit (and whether the checkout had uncommitted changes)."""
+    """The project's git commit (and whether the checkout had uncommitted changes), read at every run's start:
+    a process that outlives a commit (the tracking service, a long sweep) must not tag later runs with the old one."""
     def git(*args: str) -> str:
         return subprocess.run(["git", "-C", str(PROJECT_ROOT), *args], capture_output=True, text=True,
                               timeout=10, check=True).stdout.strip()

@@ -167,3 +167,17 @@ def test_a_tracking_worker_that_is_not_a_boolean_is_a_one_line_error(tmp_path):
                             "plots.enabled=false")
     code, summary = execute(cfg, tmp_path)
     assert code == 2 and summary["error"] == "tracking.worker must be true or false, got 'sometimes'"
+
+
+def test_the_git_tags_are_read_at_every_start(monkeypatch):
+    """A process that outlives a commit (the tracking service) tags each run with the commit of its start."""
+    from nnltl_plugins.tracking import mlflow_tracker
+
+    commits = iter(["a" * 40, "", "b" * 40, " M x.py"])
+
+    def fake_git(args, **kwargs):
+        return subprocess.CompletedProcess(args, 0, stdout=next(commits))
+
+    monkeypatch.setattr(mlflow_tracker.subprocess, "run", fake_git)
+    assert mlflow_tracker._git_tags()["git_commit"] == "a" * 40
+    assert mlflow_tracker._git_tags() == {"git_commit": "b" * 40, "git_dirty": "true", "mlflow.source.git.commit": "b" * 40}
