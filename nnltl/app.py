@@ -33,6 +33,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from nnltl.environment import scoped_environment
 from nnltl.errors import ConfigError, NNLTLError, config_error_line, run_command, unwritable
 from nnltl.figure_worker import FigureWorker
 from nnltl.orchestrator import RunInterrupted, random_stream, run, run_record
@@ -141,20 +142,13 @@ def blas_threads(threads: Any) -> Iterator[None]:
         return
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ConfigError(f"blas_threads must be an integer >= 1 or null, got {threads!r}")
-    touched = ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "KMP_DUPLICATE_LIB_OK")  # the last: set by threadpoolctl's import
-    saved = {name: os.environ.get(name) for name in touched}
-    try:
+    # the environment for a BLAS loaded later (scipy's own OpenBLAS); threadpoolctl's import sets KMP_DUPLICATE_LIB_OK
+    with scoped_environment({"OPENBLAS_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)},
+                            restore=("KMP_DUPLICATE_LIB_OK",)):
         from threadpoolctl import threadpool_limits
 
-        os.environ.update({name: str(threads) for name in touched[:2]})
-        with threadpool_limits(threads, user_api="blas"):
+        with threadpool_limits(threads, user_api="blas"):  # the libraries loaded so far (numpy's OpenBLAS)
             yield
-    finally:
-        for name, value in saved.items():
-            if value is None:
-                os.environ.pop(name, None)
-            else:
-                os.environ[name] = value
 
 
 def tracker_in_worker(tracker: Tracker) -> bool:

@@ -11,13 +11,13 @@ from __future__ import annotations
 import importlib
 import json
 import logging
-import os
 import subprocess
 import time
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
+from nnltl.environment import scoped_environment
 from nnltl.errors import ConfigError
 from nnltl.paths import PROJECT_ROOT
 from nnltl.tracking import Tracker
@@ -142,18 +142,9 @@ class MLflowTracker(Tracker):
         MLflow reads them from the environment at every request and has no per-client setting, so
         they are set for the duration of the call and the previous values are put back after it.
         """
-        values = {"MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.http_timeout),
-                  "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.http_retries)}
-        saved = {name: os.environ.get(name) for name in values}
-        os.environ.update(values)
-        try:
+        with scoped_environment({"MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.http_timeout),
+                                 "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.http_retries)}):
             yield
-        finally:
-            for name, value in saved.items():
-                if value is None:
-                    os.environ.pop(name, None)
-                else:
-                    os.environ[name] = value
 
     def _off(self, action: str, exc: Exception) -> None:
         """Report a tracking failure in one line and stop tracking this run."""
