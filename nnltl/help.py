@@ -17,6 +17,7 @@ KEYS = [
     ("counterexample.samples", "simulated trajectories per failed edge (0: off; refinement needs them)"),
     ("plots.enabled", "figures under <run dir>/plots"),
     ("plots.axis_names", "the figures' names of the state dimensions, e.g. 'plots.axis_names=[x,y]' (also colour_map, dpi, panel_size)"),
+    ("tracking.service_idle_s", "seconds the background MLflow tracking service that later runs share stays up idle (0: none)"),
 ]
 
 
