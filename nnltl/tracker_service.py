@@ -241,6 +241,9 @@ def _accept(listener: socket.socket, service: _Service) -> None:
 
 def _close_if_idle(listener: socket.socket, service: _Service) -> bool:
     """Stop listening, under the starters' lock so that no run connects meanwhile; False if one just did."""
+    if not service.address.parent.is_dir():  # its folder was removed: no run can reach it any more
+        listener.close()
+        return True
     with open(service.address.with_suffix(".lock"), "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
         listener.setblocking(False)
@@ -258,6 +261,8 @@ def _close_if_idle(listener: socket.socket, service: _Service) -> bool:
 def _remove_socket(service: _Service, locked: bool = False) -> None:
     """Remove the socket file if it is still this service's (a new service may have bound the path since),
     under the starters' lock unless the caller holds it."""
+    if not service.address.parent.is_dir():
+        return
     with contextlib.nullcontext() if locked else open(service.address.with_suffix(".lock"), "a") as lock:
         if lock is not None:
             fcntl.flock(lock, fcntl.LOCK_EX)

@@ -8,5 +8,5 @@ parent_run_id: ${oc.env:NNLTL_PARENT_RUN_ID,null}   # set for every sweep job by
 http_timeout: 10          # seconds per request to a tracking server
 http_retries: 0           # retries of a failed request (a dead server is reported at once, not after minutes)
 worker: true              # single runs: track in another process beside the run (mlflow's import, the store, the run opened off its critical path)
-service_idle_s: 900       # worker: that process is a tracking service shared by later runs (mlflow imported and the store opened once), ending after this many idle seconds; 0: a forked tracker per run
+service_idle_s: ${oc.decode:${oc.env:NNLTL_TRACKING_SERVICE_IDLE_S,900}}   # worker: that process is a tracking service shared by later runs (mlflow imported and the store opened once), ending after this many idle seconds (default 900, or the environment's NNLTL_TRACKING_SERVICE_IDLE_S); 0: a forked tracker per run
 service_dir: null         # the service's socket, lock and log (mode 0700); null: $XDG_RUNTIME_DIR/nnltl, else <tmp>/nnltl-<uid>

@@ -3,6 +3,7 @@
 import json
 import logging
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -140,7 +141,7 @@ def test_later_command_line_runs_track_through_the_service_the_first_one_started
     service = Path(tempfile.mkdtemp(prefix="nnltl-test-"))  # short: a Unix socket's path has at most 107 bytes
     for k in range(2):
         assert libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={service}",
-                                                  "tracking.service_idle_s=30", "plots.enabled=false",
+                                                  "tracking.service_idle_s=10", "plots.enabled=false",
                                                   "validation.samples=200", f"hydra.run.dir={tmp_path / f'run{k}'}") == []
     (log,) = service.glob("tracker-*.log")
     assert log.read_text().count("listening at") == 1
@@ -152,6 +153,7 @@ def test_later_command_line_runs_track_through_the_service_the_first_one_started
     libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={alone}", "tracking.service_idle_s=0",
                                        "plots.enabled=false", "validation.samples=200", f"hydra.run.dir={tmp_path / 'run2'}")
     assert not alone.exists() and len(client.search_runs([runs[0].info.experiment_id])) == 3
+    shutil.rmtree(service)  # its service ends at its next look at the clock
 
 
 @pytest.mark.parametrize("value", ["-1", "soon", "true"])
