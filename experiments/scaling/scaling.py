@@ -29,7 +29,7 @@ from nnltl.bench import run
 from nnltl.paths import CONF_DIR, PROJECT_ROOT
 
 HERE = Path(__file__).resolve().parent
-SIZES = ["2x30", "3x64", "4x128"]  # 4x256: conf/train_controller/xi2_4x256.yaml, not trained here (README)
+SIZES = ["2x30", "3x64", "4x128"]  # 4x256 (trained later, conf/benchmark/size_xi2_4x256.yaml): only in `tighten`
 # (label, lp overrides): the default and the tighter relaxations tried on every size
 SETTINGS = [
     ("default", []),
