@@ -42,7 +42,6 @@ from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
 
-from nnltl.results import distribution_version
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl.tracking")
@@ -73,6 +72,8 @@ def service_key(tracker: Tracker) -> str:
     cls = type(tracker)
     sources = [inspect.getfile(sys.modules[name]) for name in (*MODULES, cls.__module__) if name in sys.modules]
     prefixes = tuple(tracker.service_env)
+    from nnltl.results import distribution_version  # a run has it imported; the service itself never needs it
+
     versions = {name: distribution_version(name) for name in tracker.requires}
     digest = hashlib.sha256(json.dumps({
         "python": sys.executable, "path": sys.path, "cwd": os.getcwd(), "class": f"{cls.__module__}.{cls.__qualname__}",
