@@ -230,8 +230,9 @@ def serve(address: Path, idle_s: float, ready_fd: int) -> None:
                 _accept(listener, service)
             elif service.idle() and _close_if_idle(listener, service):
                 return
-    finally:
+    finally:  # idle, or SIGTERM
         service.close_open_runs()
+        _remove_socket(service)
         listener.close()
 
 

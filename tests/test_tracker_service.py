@@ -5,6 +5,7 @@ separates runs that must not share one."""
 import logging
 import os
 import shutil
+import signal
 import socket
 import stat
 import tempfile
@@ -166,3 +167,16 @@ def test_a_folder_open_to_others_is_refused_and_the_run_tracks_in_a_fork(tmp_pat
     record = tmp_path / "calls.jsonl"
     worker = session(record, folder)
     assert not worker.served and [c[1] for c in calls(record)] == ["start", "log_params", "finish"]
+
+
+def test_a_service_stopped_by_sigterm_closes_its_open_runs_killed_and_removes_its_socket(tmp_path, short_dir):
+    record = tmp_path / "calls.jsonl"
+    worker = TrackerWorker(FileTracker(record), 60.0, short_dir)
+    worker.start("r", {})
+    worker.log_params({"seed": 0})
+    assert wait_for(lambda: len(calls(record)) == 2)
+    (pid,) = {c[0] for c in calls(record)}
+    (address,) = sockets(short_dir)
+    os.kill(pid, signal.SIGTERM)  # e.g. the machine shutting down, or `pkill -f nnltl.tracker_service`
+    assert wait_for(lambda: [c[1:] for c in calls(record)][-1] == ["finish", "KILLED"])
+    assert wait_for(lambda: not address.exists())
