@@ -186,7 +186,7 @@ def cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarray
 
 
 def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
-    """Exact membership by LP, min t s.t. G xi = x - c, |xi| <= t; inside iff t <= 1.
+    """Exact membership by LP, min t s.t. G xi = x - c (each row scaled by its radius), |xi| <= t; inside iff t <= 1.
 
     One HiGHS model is built per call and re-solved for each point with only the equality bounds
     changed (warm-started dual simplex), several times faster than a fresh LP per point. An LP
@@ -196,7 +196,11 @@ def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
     import highspy
     import scipy.sparse as sp
 
-    G = z.generators
+    # each equality row divided by that dimension's radius: the same constraints, at a scale HiGHS's absolute
+    # tolerances fit whatever the set's size (a diverged set of radius 1e16 made every point "outside")
+    radius = np.abs(z.generators).sum(axis=1)
+    row_scale = np.where(radius > 0, radius, 1.0)
+    G = z.generators / row_scale[:, None]
     n, q = G.shape
     inf = highspy.kHighsInf
     rows = sp.vstack([sp.hstack([sp.csr_matrix(G), sp.csr_matrix((n, 1))]),  # G xi = x - c
@@ -215,7 +219,7 @@ def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
     eq_rows = np.arange(n, dtype=np.int32)
     out = np.zeros(len(points), dtype=bool)
     decided = (highspy.HighsModelStatus.kOptimal, highspy.HighsModelStatus.kInfeasible)
-    for k, d in enumerate(np.asarray(points, dtype=float) - z.center):
+    for k, d in enumerate((np.asarray(points, dtype=float) - z.center) / row_scale):
         solver.changeRowsBounds(n, eq_rows, d, d)
         solver.run()
         if solver.getModelStatus() not in decided:  # once more from scratch, without the warm start

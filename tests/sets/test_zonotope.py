@@ -217,3 +217,18 @@ def test_lp_membership_prints_nothing_and_leaves_stdout_alone():
             "print(_lp_contains(z, np.array([[0.1, 0.1], [3.0, 3.0]])).tolist())")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout == "[True, False]\n"
+
+
+def test_lp_membership_does_not_depend_on_the_set_s_scale():
+    """A diverged reach set (centre 5e15, radius 1e16) answers as the same set at unit scale does: the LP's
+    rows are scaled by their radius (unscaled, HiGHS's absolute tolerances made every point outside)."""
+    from nnltl.sets.zonotope import _lp_contains
+
+    rng = np.random.default_rng(7)
+    unit = Zonotope(rng.standard_normal(6) * 0.2, rng.standard_normal((6, 12)))
+    points = unit.center + rng.uniform(-1.0, 1.0, (60, 6)) * np.abs(unit.generators).sum(axis=1) * 0.6
+    expected = _lp_contains(unit, points)
+    assert 0 < expected.sum() < len(points)  # some in, some out
+    scale, shift = 1e16, 5e15
+    huge = Zonotope(unit.center * scale + shift, unit.generators * scale)
+    assert np.array_equal(_lp_contains(huge, points * scale + shift), expected)
