@@ -142,25 +142,28 @@ def mission() -> None:
 
 
 def plot() -> None:
-    """scaling.png: width ratio per step per size, seconds against neurons, mission time against k, horizon."""
+    """scaling.png: controller size (width ratio per step, seconds against neurons) for the first round's lp
+    settings and for round 2 (each size's default and best setting; alpha-CROWN across all four sizes), mission
+    time against k, horizon time and memory."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 4, figsize=(19, 4.2))
+    fig, axes = plt.subplots(2, 3, figsize=(17, 8.6))
+    ax = [axes[0, 0], axes[0, 1], axes[0, 2], axes[1, 2], axes[1, 0], axes[1, 1]]
     size_rows = json.loads((HERE / "size.json").read_text())["rows"]
     for r in size_rows:
         style = {label: ls for (label, _), ls in zip(SETTINGS, ("-", ":", "--"))}[r["setting"]]
         ax[0].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{SIZES.index(r['controller'])}",
                        label=f"{r['controller']}, {r['setting']}")
     ax[0].axhline(1.5, color="k", lw=0.8, label="target 1.5")
-    ax[0].set(xlabel="step", ylabel="reach / sampled width (max over positions)", title="controller size: width ratio")
+    ax[0].set(xlabel="step", ylabel="reach / sampled width (max over positions)", title="controller size, round 1: width ratio")
     ax[0].legend(fontsize=6)
     for label, _ in SETTINGS:
         rows = [r for r in size_rows if r["setting"] == label]
         ax[1].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-", label=label)
-    ax[1].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size: time", yscale="log")
+    ax[1].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size, round 1: time", yscale="log")
     ax[1].legend(fontsize=7)
     mission_rows = json.loads((HERE / "mission.json").read_text())["rows"]
     ks = [r["k"] for r in mission_rows]
@@ -178,6 +181,24 @@ def plot() -> None:
     twin.set_ylim(0, 1.2 * max(r["peak_mib"] for r in horizon_rows))
     twin.set_ylabel("peak traced MiB")
     ax[3].legend(fontsize=7, loc="upper left")
+    tighten_rows = json.loads((HERE / "size_tighten.json").read_text())["rows"]
+    sizes = list(dict.fromkeys(r["controller"] for r in tighten_rows))
+    for k, size_name in enumerate(sizes):
+        rows = [r for r in tighten_rows if r["controller"] == size_name]
+        best = min(rows, key=lambda r: max(r["width_ratio"]))
+        for r, style in ((rows[0], ":"), (best, "-")):  # the first row of each size is its default
+            ax[4].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{k}",
+                           label=f"{size_name}, {r['setting']}")
+    ax[4].axhline(1.5, color="k", lw=0.8, label="target 1.5")
+    ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)",
+              title="controller size, round 2: default (dotted) and best setting")
+    ax[4].legend(fontsize=6, ncol=2)
+    for setting in ("default", "alpha 20"):
+        rows = sorted((r for r in tighten_rows if r["setting"] == setting), key=lambda r: r["neurons"])
+        ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-", label=setting)
+    ax[5].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size, round 2: time",
+              xscale="log", yscale="log")
+    ax[5].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(HERE / "scaling.png", dpi=110)
 
