@@ -33,6 +33,34 @@ def random_controller(rng: np.random.Generator, n: int, m: int, hidden=(8, 8), n
     return NNController(name, module)
 
 
+def random_layers(rng: np.random.Generator, widths: list[int]) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+    """Affine layers (W, b, relu) of a random ReLU network with these widths (input first, linear output)."""
+    return [(rng.normal(size=(o, i)), rng.normal(size=o), k < len(widths) - 2) for k, (i, o) in enumerate(zip(widths, widths[1:]))]
+
+
+def forward(layers: list[tuple[np.ndarray, np.ndarray, bool]], x: np.ndarray) -> np.ndarray:
+    """The network of `layers` on the rows of x."""
+    for W, b, relu in layers:
+        x = x @ W.T + b
+        x = np.maximum(x, 0.0) if relu else x
+    return x
+
+
+def assert_clipped_bounds_enclose(layers, bnd, inputs, u_lo: np.ndarray, u_hi: np.ndarray, rng: np.random.Generator) -> None:
+    """Every clipped output of the network on x = c_p + G_p xi + M_p z (3000 samples per piece, 800 of them at
+    box corners, z in conv(V_p)) lies between the affine bounds `bnd` of that piece."""
+    c, G, M, V = inputs
+    xi = rng.uniform(-1, 1, size=(3000, G.shape[2]))
+    xi[:800] = np.sign(xi[:800])
+    weights = rng.dirichlet(np.ones(V.shape[1]), size=3000)
+    for p in range(len(c)):
+        z = weights @ V[p]
+        u = np.clip(forward(layers, c[p] + xi @ G[p].T + z @ M[p].T), u_lo, u_hi)
+        lower = xi @ bnd.lower_A[p].T + z @ bnd.lower_Z[p].T + bnd.lower_b[p]
+        upper = xi @ bnd.upper_A[p].T + z @ bnd.upper_Z[p].T + bnd.upper_b[p]
+        assert np.all(u >= lower - 1e-9) and np.all(u <= upper + 1e-9)
+
+
 def random_system(rng: np.random.Generator, n: int, m: int) -> LinearSystem:
     A = np.eye(n) + 0.2 * rng.standard_normal((n, n))
     B = 0.5 * rng.standard_normal((n, m))

@@ -10,18 +10,7 @@ from nnltl.systems import make_system
 from nnltl_plugins.reach.crown import Alpha, Crown, _path, _path_gradient, _relaxation, controller_bounds
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.reach.symbolic import width_objective
-from tests.helpers import random_controller, random_system
-
-
-def _net(rng, widths):
-    return [(rng.normal(size=(o, i)), rng.normal(size=o), k < len(widths) - 2) for k, (i, o) in enumerate(zip(widths, widths[1:]))]
-
-
-def _forward(layers, x):
-    for W, b, relu in layers:
-        x = x @ W.T + b
-        x = np.maximum(x, 0.0) if relu else x
-    return x
+from tests.helpers import assert_clipped_bounds_enclose, forward, random_controller, random_layers, random_system
 
 
 @pytest.mark.parametrize("layers_opt", ["output", "clip", "all"])
@@ -29,7 +18,7 @@ def _forward(layers, x):
 def test_alpha_bounds_enclose_the_clipped_network(layers_opt, seed):
     """x = c + G xi + M z over a zonotope-and-polytope input: every clipped output between the optimised affine bounds."""
     rng = np.random.default_rng(seed)
-    layers = _net(rng, [3, 12, 12, 10, 2])
+    layers = random_layers(rng, [3, 12, 12, 10, 2])
     P, q = 3, 4
     c, G = rng.normal(size=(P, 3)), rng.normal(size=(P, 3, q))
     M, V = 0.5 * rng.normal(size=(P, 3, 2)), rng.normal(size=(P, 3, 2))
@@ -37,21 +26,13 @@ def test_alpha_bounds_enclose_the_clipped_network(layers_opt, seed):
     A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 2))
     for objective in (None, width_objective(A, B, G, V, "width"), width_objective(A, B, G, V, "gap")):
         bnd = controller_bounds(layers, u_lo, u_hi, (c, G, M, V), "parallel", alpha=Alpha(15, 0.3, layers_opt), objective=objective)
-        xi = rng.uniform(-1, 1, size=(3000, q))
-        xi[:800] = np.sign(xi[:800])
-        weights = rng.dirichlet(np.ones(3), size=3000)
-        for p in range(P):
-            z = weights @ V[p]
-            u = np.clip(_forward(layers, c[p] + xi @ G[p].T + z @ M[p].T), u_lo, u_hi)
-            lower = xi @ bnd.lower_A[p].T + z @ bnd.lower_Z[p].T + bnd.lower_b[p]
-            upper = xi @ bnd.upper_A[p].T + z @ bnd.upper_Z[p].T + bnd.upper_b[p]
-            assert np.all(u >= lower - 1e-9) and np.all(u <= upper + 1e-9)
+        assert_clipped_bounds_enclose(layers, bnd, (c, G, M, V), u_lo, u_hi, rng)
 
 
 @pytest.mark.parametrize("seed", range(4))
 def test_alpha_intermediate_bounds_are_sound_and_no_looser(seed):
     rng = np.random.default_rng(seed)
-    layers = _net(rng, [3, 16, 16, 16, 2])
+    layers = random_layers(rng, [3, 16, 16, 16, 2])
     c, G = rng.normal(size=(2, 3)), rng.normal(size=(2, 3, 3))
     inputs = (c, G, np.zeros((2, 3, 0)), np.zeros((2, 1, 0)))
     plain, opt = Crown(layers, *inputs), Crown(layers, *inputs, alpha=Alpha(20, 0.3), alpha_from=1)
@@ -64,14 +45,14 @@ def test_alpha_intermediate_bounds_are_sound_and_no_looser(seed):
             assert np.all(a_lo >= lo - 1e-9) and np.all(a_hi <= hi + 1e-9)
         tighter = max(tighter, float(np.max((hi - lo) - (a_hi - a_lo))))
         for p in range(2):
-            pre = _forward(layers[:k], c[p] + xi @ G[p].T) @ layers[k][0].T + layers[k][1]
+            pre = forward(layers[:k], c[p] + xi @ G[p].T) @ layers[k][0].T + layers[k][1]
             assert np.all(pre >= a_lo[p] - 1e-9) and np.all(pre <= a_hi[p] + 1e-9)
     assert tighter > 1e-3  # the optimisation does something on these networks
 
 
 def test_path_gradient_matches_finite_differences():
     rng = np.random.default_rng(1)
-    layers = _net(rng, [3, 8, 8, 8, 2])
+    layers = random_layers(rng, [3, 8, 8, 8, 2])
     P = 2
     crown = Crown(layers, rng.normal(size=(P, 3)), rng.normal(size=(P, 3, 4)), np.zeros((P, 3, 0)), np.zeros((P, 1, 0)))
     for _ in range(len(layers) - 1):
@@ -112,7 +93,7 @@ def test_lp_with_alpha_is_sound_on_random_closed_loops(seed):
 
 def test_alpha_is_tighter_on_a_deep_closed_loop():
     rng = np.random.default_rng(2)
-    layers = _net(rng, [2, 16, 16, 16, 1])
+    layers = random_layers(rng, [2, 16, 16, 16, 1])
     from nnltl.controllers import NNController
     from nnltl.sets import Box
 

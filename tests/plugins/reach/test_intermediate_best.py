@@ -12,16 +12,13 @@ from nnltl.sets import Box
 from nnltl.systems import make_system
 from nnltl_plugins.reach.crown import Crown
 from nnltl_plugins.reach.lp import LPReach
-
-
-def _net(rng: np.random.Generator, widths: list[int]) -> list[tuple[np.ndarray, np.ndarray, bool]]:
-    return [(rng.normal(size=(o, i)), rng.normal(size=o), k < len(widths) - 2) for k, (i, o) in enumerate(zip(widths, widths[1:]))]
+from tests.helpers import random_layers
 
 
 @pytest.mark.parametrize("seed", range(5))
 def test_best_intermediate_bounds_are_sound(seed):
     rng = np.random.default_rng(seed)
-    layers = _net(rng, [3, 16, 16, 16, 2])
+    layers = random_layers(rng, [3, 16, 16, 16, 2])
     c, G = rng.normal(size=(2, 3)), rng.normal(size=(2, 3, 3))
     inputs = (c, G, np.zeros((2, 3, 0)), np.zeros((2, 1, 0)))
     plain, best = Crown(layers, *inputs), Crown(layers, *inputs, intermediate="best")

@@ -49,14 +49,19 @@ def assert_sound(backend, system, controller, x0set, steps, rng, t0=0):
     return sets, traj
 
 
-@pytest.mark.parametrize("settings", SETTINGS)
-@pytest.mark.parametrize("seed", range(8))
-def test_every_simulated_state_is_inside_every_set(settings, seed):
+def assert_sound_on_a_random_loop(settings: dict, seed: int) -> None:
+    """assert_sound for lp with these settings on a random system, ReLU controller and initial set of the seed."""
     rng = np.random.default_rng(seed)
     n, m = int(rng.integers(2, 4)), int(rng.integers(1, 3))
     system = random_system(rng, n, m)
     controller = random_controller(rng, n, m, hidden=(int(rng.integers(3, 9)),) * int(rng.integers(1, 3)))
     assert_sound(LPReach(**settings), system, controller, random_initial_set(rng, n), 6, rng)
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+@pytest.mark.parametrize("seed", range(8))
+def test_every_simulated_state_is_inside_every_set(settings, seed):
+    assert_sound_on_a_random_loop(settings, seed)
 
 
 def test_crown_bounds_enclose_the_clipped_network(rng):

@@ -10,19 +10,8 @@ from nnltl_plugins.reach.crown import Alpha, controller_bounds
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.reach.symbolic import width_objective
 from nnltl_plugins.reach.timesplit import children, split_controller_bounds
-from tests.helpers import random_controller, random_system
-from tests.plugins.reach.test_lp import assert_sound, random_initial_set
-
-
-def _net(rng, widths):
-    return [(rng.normal(size=(o, i)), rng.normal(size=o), k < len(widths) - 2) for k, (i, o) in enumerate(zip(widths, widths[1:]))]
-
-
-def _forward(layers, x):
-    for W, b, relu in layers:
-        x = x @ W.T + b
-        x = np.maximum(x, 0.0) if relu else x
-    return x
+from tests.helpers import assert_clipped_bounds_enclose, random_controller, random_layers, random_system
+from tests.plugins.reach.test_lp import assert_sound_on_a_random_loop
 
 
 def test_children_cover_the_piece_exactly():
@@ -48,7 +37,7 @@ def test_children_cover_the_piece_exactly():
 @pytest.mark.parametrize("seed", range(6))
 def test_merged_bounds_enclose_the_clipped_network(splits, seed):
     rng = np.random.default_rng(seed)
-    layers = _net(rng, [3, 10, 10, 2])
+    layers = random_layers(rng, [3, 10, 10, 2])
     P, q = 3, 4
     c, G = rng.normal(size=(P, 3)), rng.normal(size=(P, 3, q))
     M, V = 0.5 * rng.normal(size=(P, 3, 2)), rng.normal(size=(P, 3, 2))
@@ -56,15 +45,7 @@ def test_merged_bounds_enclose_the_clipped_network(splits, seed):
     A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 2))
     for alpha, objective_for in ((None, None), (Alpha(8, 0.3, "clip"), lambda G_, V_: width_objective(A, B, G_, V_, "width"))):
         bnd = split_controller_bounds(layers, u_lo, u_hi, (c, G, M, V), "parallel", "adaptive", alpha, objective_for, splits)
-        xi = rng.uniform(-1, 1, size=(3000, q))
-        xi[:800] = np.sign(xi[:800])
-        weights = rng.dirichlet(np.ones(3), size=3000)
-        for p in range(P):
-            z = weights @ V[p]
-            u = np.clip(_forward(layers, c[p] + xi @ G[p].T + z @ M[p].T), u_lo, u_hi)
-            lower = xi @ bnd.lower_A[p].T + z @ bnd.lower_Z[p].T + bnd.lower_b[p]
-            upper = xi @ bnd.upper_A[p].T + z @ bnd.upper_Z[p].T + bnd.upper_b[p]
-            assert np.all(u >= lower - 1e-9) and np.all(u <= upper + 1e-9)
+        assert_clipped_bounds_enclose(layers, bnd, (c, G, M, V), u_lo, u_hi, rng)
 
 
 def test_merged_gap_is_never_above_the_unsplit_one():
@@ -73,7 +54,7 @@ def test_merged_gap_is_never_above_the_unsplit_one():
     rng = np.random.default_rng(5)
     gain = 0.0
     for _ in range(5):
-        net = _net(rng, [2, 8, 8, 2])
+        net = random_layers(rng, [2, 8, 8, 2])
         inp = (rng.normal(size=(3, 2)), rng.normal(size=(3, 2, 3)), np.zeros((3, 2, 0)), np.zeros((3, 1, 0)))
         lim = (-2 * np.ones(2), 2 * np.ones(2))
         merged = gap(split_controller_bounds(net, *lim, inp, "parallel", "adaptive", None, None, 2))
@@ -95,11 +76,7 @@ SETTINGS = [
 @pytest.mark.parametrize("settings", SETTINGS)
 @pytest.mark.parametrize("seed", range(5))
 def test_every_simulated_state_is_inside_every_set(settings, seed):
-    rng = np.random.default_rng(seed)
-    n, m = int(rng.integers(2, 4)), int(rng.integers(1, 3))
-    system = random_system(rng, n, m)
-    controller = random_controller(rng, n, m, hidden=(int(rng.integers(3, 9)),) * int(rng.integers(1, 3)))
-    assert_sound(LPReach(**settings), system, controller, random_initial_set(rng, n), 6, rng)
+    assert_sound_on_a_random_loop(settings, seed)
 
 
 def test_time_budget_caps_the_pieces():
