@@ -10,6 +10,7 @@ from nnltl.sets.base import ConvexSet, Dims, _dims
 _REL_TOL = 1e-12  # membership slack, relative to the size of the numbers compared
 _LP_PAD = 1e-9  # outward pad of LP support values (the solver's optimality tolerance)
 VERTEX_LIMIT = 200_000  # most n-subsets of facets tried when enumerating vertices
+SUBSETS_PER_LP = 2_000  # n-subsets tried in about the time of one support LP (support: vertices or LPs)
 
 
 def _linprog(cost: np.ndarray, H: np.ndarray, h: np.ndarray, **kw):
@@ -82,9 +83,13 @@ class Polytope(ConvexSet):
         return self._vertices
 
     def support(self, directions: np.ndarray) -> np.ndarray:
-        """max d.x over the vertices when they are enumerable, else by LP; padded outward by the round-off."""
+        """max d.x over the vertices when they are enumerated already or cost less to enumerate than one LP per
+        direction, else by LP; padded outward by the round-off."""
+        from math import comb
+
         d = np.atleast_2d(directions)
-        V = self.vertices()
+        cheap = comb(len(self.h), self.dim) <= SUBSETS_PER_LP * len(d)
+        V = self.vertices() if self._vertices is not None or cheap else None
         if V is not None:
             values = d @ V.T
             return values.max(axis=1) + _LP_PAD * (1.0 + np.abs(d) @ np.maximum(np.abs(self._lo), np.abs(self._hi)))

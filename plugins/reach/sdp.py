@@ -28,11 +28,13 @@ from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
+from nnltl_plugins.reach.sdp_qc import INPUT_PAIRS
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
 from nnltl_plugins.reach.symbolic import step as zonotope_step
 
-SOLVERS = ("CLARABEL", "SCS", "CVXOPT")
+SOLVERS = ("CLARABEL", "SCS", "CVXOPT", "LOWRANK")
 CVXOPT_KKT_SOLVERS = ("chol", "chol2", "ldl", "ldl2", "qr")  # conelp's built-in ones
+LOWRANK_OPTIONS = ("feastol", "gaptol", "max_iters", "step_fraction")  # sdp_ipm.LMI.solve's
 OUTPUTS = ("box", "polytope", "parallelotope", "ellipsoid")
 SCALINGS = ("bounds", "none")
 BOX_FACETS = ("sdp", "zonotope", "none")  # parallelotope output: how its extra box facets are bounded
@@ -61,14 +63,15 @@ class SDPReach(ReachBackend):
         with_box: str = "sdp",
         zonotope_bounds: bool = True,
         max_generators: int = 50,
+        input_pairs: str = "all",
     ):
         self.solver = str(solver).upper()
         if self.solver not in SOLVERS:
             raise ConfigError(f"reach.solver must be one of {', '.join(SOLVERS)}, not {solver!r}")
         if output not in OUTPUTS:
             raise ConfigError(f"reach.output must be one of {', '.join(OUTPUTS)}, not {output!r}")
-        if self.solver == "CVXOPT" and output == "ellipsoid":
-            raise ConfigError("reach.solver=CVXOPT cannot solve reach.output=ellipsoid (a log-det objective): use CLARABEL")
+        if self.solver in ("CVXOPT", "LOWRANK") and output == "ellipsoid":
+            raise ConfigError(f"reach.solver={self.solver} cannot solve reach.output=ellipsoid (a log-det objective): use CLARABEL")
         if bounds not in ("interval", "lp"):
             raise ConfigError(f"reach.bounds must be interval or lp, not {bounds!r}")
         if coupling not in ("all", "layer", "none"):
@@ -84,6 +87,11 @@ class SDPReach(ReachBackend):
         if isinstance(retries, dict) or hasattr(retries, "keys"):  # keyed by solver
             retries = retries.get(self.solver) or []
         self.solver_retries = [dict(r) for r in retries]
+        if self.solver == "LOWRANK":  # options are LMI.solve's keyword arguments: a wrong one would be a TypeError mid-run
+            for where, opts in [("solver_options", options)] + [("solver_retries", r) for r in self.solver_retries]:
+                unknown = sorted(set(opts) - set(LOWRANK_OPTIONS))
+                if unknown:
+                    raise ConfigError(f"reach.{where}: LOWRANK takes {', '.join(LOWRANK_OPTIONS)}, not {', '.join(unknown)}")
         if self.solver == "CVXOPT":  # a bad KKT solver name would only surface as a failed solve, then a retry
             for where, opts in [("solver_options", options)] + [("solver_retries", r) for r in self.solver_retries]:
                 if opts.get("kktsolver", "chol") not in CVXOPT_KKT_SOLVERS:
@@ -109,6 +117,9 @@ class SDPReach(ReachBackend):
             raise ConfigError(f"reach.max_generators must be a positive integer, not {max_generators!r}")
         if not self.max_condition >= 1.0:
             raise ConfigError(f"reach.max_condition must be a number >= 1, not {max_condition!r}")
+        if input_pairs not in INPUT_PAIRS:
+            raise ConfigError(f"reach.input_pairs must be one of {', '.join(INPUT_PAIRS)}, not {input_pairs!r}")
+        self.input_pairs = str(input_pairs)
         self._networks: dict[tuple, LiftedNetwork] = {}
         self._problems: dict[tuple, StepSDP] = {}
 
@@ -128,6 +139,7 @@ class SDPReach(ReachBackend):
             "with_box": self.with_box,
             "zonotope_bounds": self.zonotope_bounds,
             "max_generators": self.max_generators,
+            "input_pairs": self.input_pairs,
         }
 
     # ---- the step loop ----------------------------------------------------------------------
@@ -168,7 +180,8 @@ class SDPReach(ReachBackend):
                 S = scaling_matrix(data.lo, data.hi, y_hi)
                 facets, data = data.scaled(facets, S, y_hi)
                 reduced, T_sdp = reduced.transform(S), T @ S
-                problem = StepSDP(reduced, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries)
+                problem = StepSDP(reduced, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries,
+                                  self.input_pairs)
             else:
                 problem = self._problem(key, reduced, facets, p_lo >= 0)
             problem.set_step(data, p_lo, p_hi, *chord(p_lo, p_hi))
@@ -250,7 +263,8 @@ class SDPReach(ReachBackend):
         pattern = (net.free.tobytes(), net.flipped.tobytes(), active.tobytes())
         pkey = key + pattern + (None if facets is None else (facets.shape, facets.tobytes()),)
         if pkey not in self._problems:
-            self._problems[pkey] = StepSDP(net, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries)
+            self._problems[pkey] = StepSDP(net, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries,
+                                           self.input_pairs)
         return self._problems[pkey]
 
     # ---- sets in and out --------------------------------------------------------------------

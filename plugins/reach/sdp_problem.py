@@ -18,10 +18,12 @@ from typing import Any
 
 import cvxpy as cp
 import numpy as np
+import scipy.sparse as sp
 
 from nnltl.reach import ReachFailure
-from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
 from nnltl_plugins.reach.crown import require_finite
+from nnltl_plugins.reach.sdp_ipm import LMI
+from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
 
@@ -64,7 +66,7 @@ class StepSDP:
 
     def __init__(
         self, net: LiftedNetwork, facets: np.ndarray | None, output: str, coupling: str, solver: str, options: dict[str, Any],
-        retries: list[dict[str, Any]] | tuple = (),
+        retries: list[dict[str, Any]] | tuple = (), input_pairs: str = "all",
     ):
         self.net, self.facets, self.output = net, facets, output
         self.solver, self.options = solver, dict(options)
@@ -73,7 +75,7 @@ class StepSDP:
         qc = QCBuilder(D)
         add_network_qcs(qc, net, coupling)
         if facets is not None:
-            add_polytope_input_qcs(qc, facets)
+            add_polytope_input_qcs(qc, facets, input_pairs)
         self.qc = qc.build()
         self.v = cp.Variable(self.qc.size)
         self.scale = cp.Parameter(self.qc.size, nonneg=True, name="scale")  # per multiplier (AffineQC.scales)
@@ -127,6 +129,7 @@ class StepSDP:
         x_rad = np.maximum(np.abs(data.lo), np.abs(data.hi))
         y_hi = self.net.coordinate_bounds(p_lo, p_hi) if data.y_hi is None else data.y_hi  # the other coordinates of z
         self.radius2 = float(x_rad @ x_rad + y_hi @ y_hi + 1.0)
+        self._lmi = None  # the low-rank solver's forms of this step (built on its first solve)
 
     # ---- solves -----------------------------------------------------------------------------
     def facet_bound(self, T: np.ndarray, c: np.ndarray) -> float:
@@ -165,15 +168,14 @@ class StepSDP:
             try:
                 with warnings.catch_warnings():  # cvxpy warns of inaccurate solutions: they are failures here
                     warnings.simplefilter("ignore", UserWarning)
-                    self._solve_once({**self.options, **extra})
+                    status, iterations = self._solve_once({**self.options, **extra})
             except cp.error.SolverError as exc:
                 reasons.append(f"failed: {exc}")
                 continue
-            if self.problem.status == cp.OPTIMAL:
+            if status == cp.OPTIMAL:
                 break
-            stats = self.problem.solver_stats
-            its = f" after {stats.num_iters} iterations" if stats is not None and stats.num_iters is not None else ""
-            reasons.append(f"returned status {self.problem.status}{its}")
+            its = f" after {iterations} iterations" if iterations is not None else ""
+            reasons.append(f"returned status {status}{its}")
         else:
             tried = f" (and {len(self.retries)} retries: {'; '.join(reasons[1:])})" if self.retries else ""
             raise ReachFailure(f"SDP solver {self.solver} {reasons[0]}{tried}")
@@ -181,14 +183,44 @@ class StepSDP:
         if self.facets is None:
             self.mu.value = max(float(self.mu.value), 0.0)
 
-    def _solve_once(self, options: dict[str, Any]) -> None:
-        """One solve (sdp_solvers: Clarabel stoppable mid-solve, CVXOPT without cvxpy's interface)."""
+    def _solve_once(self, options: dict[str, Any]) -> tuple[str, int | None]:
+        """One solve (sdp_solvers: Clarabel stoppable mid-solve, CVXOPT without cvxpy's interface; sdp_ipm: LOWRANK);
+        (status, iterations)."""
+        if self.solver == "LOWRANK":
+            return self._solve_low_rank(options)
         if self.solver == cp.CLARABEL:
             solve_with_clarabel(self.problem, options)
         elif self.solver == cp.CVXOPT:
             solve_with_cvxopt(self.problem, options)
         else:
             self.problem.solve(solver=self.solver, warm_start=False, **options)
+        stats = self.problem.solver_stats
+        return self.problem.status, None if stats is None else stats.num_iters
+
+    def _solve_low_rank(self, options: dict[str, Any]) -> tuple[str, int]:
+        """min b s.t. F(v) (+ mu P_in) + sym(L) - b E <= 0 by sdp_ipm, the variables written back into the cvxpy ones."""
+        if self.output == "ellipsoid":
+            raise ValueError("the LOWRANK solver solves facet SDPs only")  # SDPReach refuses this configuration
+        if self._lmi is None:
+            D = self.net.dim
+            cols = self.qc.K0 @ sp.diags(self.scale.value)
+            for name, K in self.qc.K.items():
+                cols = cols + K @ sp.diags(self.w[name].value)
+            forms = np.asarray(cols.todense()).T.reshape(-1, D, D)
+            extra = [] if self.facets is not None else [self.P_in.value]
+            F = np.concatenate([forms, np.array(extra).reshape(-1, D, D), -self.E[None]])
+            F = (F + F.transpose(0, 2, 1)) / 2
+            nonneg = np.r_[self.qc.nonneg, np.ones(len(extra), dtype=bool), False]
+            self._lmi = LMI(F, nonneg)
+        c = np.zeros(self._lmi.m)
+        c[-1] = 1.0
+        result = self._lmi.solve(self._sym(self.L.value), c, **options)
+        nv = self.qc.size
+        self.v.value = result.y[:nv]
+        if self.facets is None:
+            self.mu.value = max(float(result.y[nv]), 0.0)
+        self.b.value = float(result.y[-1])
+        return (cp.OPTIMAL if result.status == "optimal" else result.status), result.iterations
 
     @staticmethod
     def _sym(M: np.ndarray) -> np.ndarray:

@@ -23,6 +23,8 @@ import scipy.sparse as sp
 from nnltl.errors import ConfigError
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 
+INPUT_PAIRS = ("all", "opposite")  # which products of input facets are QCs (add_polytope_input_qcs)
+
 
 @dataclass
 class AffineQC:
@@ -174,8 +176,13 @@ def _form(qc: QCBuilder, slot: int, neuron: int, base: list, **channels: list) -
         qc.bind(slot, name, name, neuron)
 
 
-def add_polytope_input_qcs(qc: QCBuilder, facets: np.ndarray) -> None:
-    """x in {H x <= h}: (h_i - H_i x) >= 0 and (h_i - H_i x)(h_j - H_j x) >= 0 for i < j (h: parameter)."""
+def add_polytope_input_qcs(qc: QCBuilder, facets: np.ndarray, pairs: str = "all") -> None:
+    """x in {H x <= h}: (h_i - H_i x) >= 0 and products (h_i - H_i x)(h_j - H_j x) >= 0 (h: parameter) of the pairs
+    i < j: `all` (Reach-SDP's), or `opposite`, only the pairs of opposite facets H_j = -H_i (the slab of each
+    direction: for a box, the diagonal box QC). Fewer multipliers (24 facets: 12 pairs instead of 276), a little
+    looser: measured 1 % wider after 8 steps on the quadrotor."""
+    if pairs not in INPUT_PAIRS:
+        raise ConfigError(f"reach.input_pairs must be one of {', '.join(INPUT_PAIRS)}, not {pairs!r}")
     m, n = facets.shape
     e = np.zeros(qc.dim)
     e[-1] = 1.0
@@ -185,6 +192,8 @@ def add_polytope_input_qcs(qc: QCBuilder, facets: np.ndarray) -> None:
         s = qc.slot()
         qc.add(s, -rows[i], e), qc.add(s, e, e, "h_a"), qc.bind(s, "h_a", "h", i)
         for j in range(i + 1, m):
+            if pairs == "opposite" and not np.array_equal(facets[j], -facets[i]):
+                continue
             s = qc.slot()
             qc.add(s, rows[i], rows[j])
             qc.add(s, -e, rows[j], "h_a"), qc.bind(s, "h_a", "h", i)

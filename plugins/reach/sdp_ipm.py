@@ -1,0 +1,225 @@
+"""A primal-dual interior-point method for one LMI whose coefficient matrices have low rank (reach.solver=LOWRANK).
+
+Problem (the Reach-SDP facet SDP: F_i are the QC forms, each a product of two linear forms of z):
+
+    minimize c^T y  subject to  F0 + sum_i y_i F_i <= 0 (one D x D block),  y_i >= 0 for i in N.
+
+It is solved as the dual of a standard-form SDP, max b^T y s.t. S = C - sum_i y_i A_i >= 0 with
+C = -F0, A_i = F_i, b = -c and the sign constraints as a diagonal block, by the infeasible-start
+HKM path-following method with Mehrotra's predictor-corrector (as SDPT3 and SDPA do). The cost of
+an interior-point iteration is in its Schur complement M_ij = tr(A_i X A_j S^-1): with every F_i
+factored once as U_i diag(lam_i) U_i^T (rank r_i, 2 for a product of two forms), M is
+E^T ((lam lam^T) o (U^T X U) o (U^T S^-1 U)) E for the stacked factors U (D x R, R = sum r_i) and E
+the indicator of whose factor each column is: O(D^2 R + D R^2) instead of O(m D^3 + m^2 D^2) for
+dense coefficients, the cost of general-purpose solvers' Schur complements.
+
+Soundness does not rest on this solver: the caller re-checks the certificate of whatever multipliers
+it returns in float64 and pads the bound by what it finds (sdp_problem.StepSDP). The status is
+"optimal" only when the relative residuals and gap are within tolerance, else "max_iterations" or
+"stalled" (a step too short to make progress), which the caller treats as any other failed solve.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as la
+import scipy.sparse as sp
+
+
+@dataclass(frozen=True)
+class LMIResult:
+    status: str  # "optimal" | "max_iterations" | "stalled"
+    y: np.ndarray
+    iterations: int
+    primal_objective: float  # c^T y
+    gap: float  # relative duality gap at the end
+    residual: float  # largest relative infeasibility at the end
+
+
+class LMI:
+    """The coefficient matrices F_i of min c^T y s.t. F0 + sum_i y_i F_i <= 0, y[nonneg] >= 0, prepared once for
+    several (F0, c): one step's facet SDPs share them. Each symmetric F_i is eigen-factored as U_i diag(lam_i) U_i^T,
+    eigenvalues below `rel_tol` times its largest dropped (this only perturbs the search directions: the caller
+    certifies the multipliers against the exact matrices)."""
+
+    def __init__(self, F: np.ndarray, nonneg: np.ndarray, rel_tol: float = 1e-13):
+        m, D = F.shape[0], F.shape[1]
+        self.m, self.D = m, D
+        self.A = F.reshape(m, D * D)
+        self.idx = np.flatnonzero(nonneg)
+        w, V = np.linalg.eigh(F)  # (m, D), (m, D, D)
+        keep = np.abs(w) > rel_tol * np.maximum(np.abs(w).max(axis=1, keepdims=True), 1e-300)
+        i, k = np.nonzero(keep)
+        self.U = np.ascontiguousarray(V[i, :, k].T)  # (D, R): column r is eigenvector k[r] of F[i[r]]
+        self.lam = w[i, k]
+        self.owner = sp.csr_matrix((np.ones(i.size), (np.arange(i.size), i)), shape=(i.size, m))  # column of U -> F_i
+
+    def apply(self, X: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """The primal map (X, x) -> (tr(F_i X))_i - x placed at the sign-constrained i."""
+        out = self.A @ X.ravel()
+        out[self.idx] -= x
+        return out
+
+    def adjoint(self, y: np.ndarray) -> np.ndarray:
+        """sum_i y_i F_i."""
+        return (y @ self.A).reshape(self.D, self.D)
+
+    def schur(self, X: np.ndarray, S_inv: np.ndarray) -> np.ndarray:
+        """M_ij = tr(F_i X F_j S^-1), from the factors: E^T ((lam lam^T) o (U^T X U) o (U^T S^-1 U)) E."""
+        P = self.U.T @ X @ self.U
+        Q = self.U.T @ S_inv @ self.U
+        T = (self.lam[:, None] * self.lam[None, :]) * P * Q
+        return np.asarray(self.owner.T @ (self.owner.T @ T).T)
+
+    def project(self, X: np.ndarray, x: np.ndarray, rp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(X, x) moved to remove the primal residual rp = b - apply(X, x) by the least change in X's own metric,
+        X + X A*(w) X (and x - x^2 w on the sign block): it stays inside the cone when the residual is small."""
+        M = self.schur(X, X)
+        M[self.idx, self.idx] += x * x
+        w = _solver(M)(rp)
+        return X + X @ self.adjoint(w) @ X, x - x * x * w[self.idx]
+
+    def solve(
+        self,
+        F0: np.ndarray,
+        c: np.ndarray,
+        *,
+        feastol: float = 1e-7,
+        gaptol: float = 1e-7,
+        max_iters: int = 100,
+        step_fraction: float = 0.9,
+    ) -> LMIResult:
+        """min c^T y s.t. F0 + sum_i y_i F_i <= 0 and y[nonneg] >= 0 (F0 symmetric)."""
+        D, idx = self.D, self.idx
+        C, b = -F0, -np.asarray(c, dtype=float)
+        n_cone = D + idx.size
+        norm_b, norm_C = np.linalg.norm(b), np.linalg.norm(C)
+        norm_A = np.linalg.norm(self.A, axis=1)
+        # SDPT3's starting point: X = xi I, S = eta I, scaled to the data
+        xi = max(10.0, np.sqrt(D), D * float(np.max((1.0 + np.abs(b)) / (1.0 + norm_A))))
+        eta = max(10.0, np.sqrt(D), float(norm_A.max(initial=0.0)), norm_C)
+        X, S = xi * np.eye(D), eta * np.eye(D)
+        x, s = np.full(idx.size, xi), np.full(idx.size, eta)
+        y = np.zeros(self.m)
+
+        def measures(X: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, float, float]:
+            """Primal residual, its relative norm and the relative gap <X, S> (pobj - dobj once feasible)."""
+            rp = b - self.apply(X, x)
+            scale = 1.0 + abs(float(np.sum(C * X))) + abs(float(b @ y))
+            return rp, np.linalg.norm(rp) / (1.0 + norm_b), (float(np.sum(X * S)) + float(x @ s)) / scale
+
+        gap = residual = np.inf
+        for it in range(max_iters + 1):
+            Rd = C - S - self.adjoint(y)
+            rd = y[idx] - s
+            dual_res = (np.linalg.norm(Rd) + np.linalg.norm(rd)) / (1.0 + norm_C)
+            rp, primal_res, gap = measures(X, x)
+            if dual_res <= feastol and gap <= gaptol < primal_res:  # X's round-off drift: its projection, if still interior
+                Xp, xp = self.project(X, x, rp)
+                if np.all(xp > 0) and _is_pd(Xp):
+                    _, primal_p, gap_p = measures(Xp, xp)
+                    if primal_p <= feastol and gap_p <= gaptol:
+                        return LMIResult("optimal", y, it, float(c @ y), gap_p, max(primal_p, dual_res))
+            residual = max(primal_res, dual_res)
+            if residual <= feastol and gap <= gaptol:
+                return LMIResult("optimal", y, it, float(c @ y), gap, residual)
+            if it == max_iters:
+                break
+            mu = (float(np.sum(X * S)) + float(x @ s)) / n_cone
+            try:
+                X_root, S_root = _inverse_root(X), _inverse_root(S)  # L^-1 of X = L L^T, of S
+            except la.LinAlgError:  # an iterate on the boundary to round-off
+                return LMIResult("stalled", y, it, float(c @ y), gap, residual)
+            S_inv = S_root.T @ S_root
+            M = self.schur(X, S_inv)
+            M[idx, idx] += x / s
+            solve_M = _solver(M)
+            base = rp + self.apply(X @ Rd @ S_inv, x * rd / s)
+
+            def direction(Rc: np.ndarray, rc: np.ndarray):
+                """The HKM direction for the complementarity target Rc (X S -> X S + Rc), rc for the sign block."""
+                dy = solve_M(base - self.apply(Rc @ S_inv, rc / s))
+                dS = Rd - self.adjoint(dy)
+                ds = rd + dy[idx]
+                dX = Rc @ S_inv - X @ dS @ S_inv
+                return dy, (dX + dX.T) / 2, (rc - x * ds) / s, dS, ds
+
+            dy, dX, dx, dS, ds = direction(-X @ S, -x * s)  # predictor
+            ap, ad = min(1.0, _max_step(X_root, dX, x, dx)), min(1.0, _max_step(S_root, dS, s, ds))
+            mu_aff = (float(np.sum((X + ap * dX) * (S + ad * dS))) + float((x + ap * dx) @ (s + ad * ds))) / n_cone
+            sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
+            fraction = step_fraction + (1.0 - step_fraction) * 0.9 * min(ap, ad)  # SDPT3's: bolder as the predictor's steps grow
+            targets = [(sigma * mu * np.eye(D) - X @ S - dX @ dS, sigma * mu - x * s - dx * ds),  # Mehrotra's corrector
+                       (mu * np.eye(D) - X @ S, mu - x * s)]  # if its steps collapse: a centring step
+            for Rc, rc in targets:
+                dy, dX, dx, dS, ds = direction(Rc, rc)
+                ap = min(1.0, fraction * _max_step(X_root, dX, x, dx))
+                ad = min(1.0, fraction * _max_step(S_root, dS, s, ds))
+                if max(ap, ad) >= 1e-10:
+                    break
+            else:
+                return LMIResult("stalled", y, it, float(c @ y), gap, residual)
+            X, x = X + ap * dX, x + ap * dx
+            X = (X + X.T) / 2
+            y, S, s = y + ad * dy, S + ad * dS, s + ad * ds
+            S = (S + S.T) / 2
+        return LMIResult("max_iterations", y, max_iters, float(c @ y), gap, residual)
+
+
+def solve_lmi(F0: np.ndarray, F: np.ndarray, c: np.ndarray, nonneg: np.ndarray, **options) -> LMIResult:
+    """min c^T y s.t. F0 + sum_i y_i F[i] <= 0 and y[nonneg] >= 0 (F0, F[i] symmetric D x D); options: LMI.solve's."""
+    return LMI(F, nonneg).solve(F0, c, **options)
+
+
+def _is_pd(X: np.ndarray) -> bool:
+    try:
+        la.cholesky(X, lower=True, check_finite=False)
+    except la.LinAlgError:
+        return False
+    return True
+
+
+def _inverse_root(X: np.ndarray) -> np.ndarray:
+    """L^-1 for the Cholesky factor X = L L^T (X^-1 = L^-T L^-1); LinAlgError if X is not positive definite."""
+    L = la.cholesky(X, lower=True, check_finite=False)
+    return la.solve_triangular(L, np.eye(X.shape[0]), lower=True, check_finite=False)
+
+
+def _solver(M: np.ndarray, refinements: int = 3):
+    """Solve M d = r for the Schur complement (symmetric PSD, badly conditioned: the input QCs' forms are many in a
+    small space). Cholesky of M scaled to a unit diagonal (regularised by 1e-15; eigenvalues below 1e-15 dropped
+    if it fails), then `refinements` steps of iterative refinement: without the scaling and refinement, the primal
+    residual stalled near 1e-7 on the quadrotor's SDPs."""
+    scale = np.sqrt(np.maximum(np.diag(M), 1e-300))
+    Ms = M / scale[:, None] / scale[None, :]
+    try:
+        factor = la.cho_factor(Ms + 1e-15 * np.eye(M.shape[0]), lower=True, check_finite=False)
+
+        def base(r: np.ndarray) -> np.ndarray:
+            return la.cho_solve(factor, r / scale, check_finite=False) / scale
+    except la.LinAlgError:  # dependent multipliers: the minimum-norm step
+        w, V = np.linalg.eigh(Ms)
+        inv = np.where(w > 1e-15, 1.0 / np.where(w > 1e-15, w, 1.0), 0.0)
+
+        def base(r: np.ndarray) -> np.ndarray:
+            return V @ (inv * (V.T @ (r / scale))) / scale
+
+    def solve(r: np.ndarray) -> np.ndarray:
+        d = base(r)
+        for _ in range(refinements):
+            d = d + base(r - M @ d)
+        return d
+
+    return solve
+
+
+def _max_step(root: np.ndarray, dX: np.ndarray, x: np.ndarray, dx: np.ndarray) -> float:
+    """The largest a with X + a dX >= 0 (root: X's _inverse_root) and x + a dx >= 0 (inf if every a is)."""
+    lam = float(np.linalg.eigvalsh(root @ dX @ root.T)[0])  # X + a dX = L (I + a L^-1 dX L^-T) L^T
+    step = -1.0 / lam if lam < 0 else np.inf
+    neg = dx < 0
+    if np.any(neg):
+        step = min(step, float(np.min(-x[neg] / dx[neg])))
+    return step
