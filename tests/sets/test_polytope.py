@@ -33,7 +33,7 @@ def vertices(p: Polytope) -> np.ndarray:
     return np.array(out)
 
 
-@pytest.mark.parametrize("n,k", [(2, 5), (3, 6)])
+@pytest.mark.parametrize("n,k", [(2, 5), (3, 6), (5, 14)])  # (5, 14): 24 facets, the support by LP (not enumerated)
 def test_support_and_bounds_match_vertices(n, k):
     rng = np.random.default_rng(n + k)
     p = random_polytope(rng, n, k)
