@@ -27,7 +27,7 @@ from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
-from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
+from nnltl_plugins.reach.sdp_problem import InputData, StepSDP, solver_workers
 from nnltl_plugins.reach.sdp_qc import INPUT_PAIRS
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
 from nnltl_plugins.reach.symbolic import step as zonotope_step
@@ -64,6 +64,7 @@ class SDPReach(ReachBackend):
         zonotope_bounds: bool = True,
         max_generators: int = 50,
         input_pairs: str = "all",
+        workers: int | str = 1,
     ):
         self.solver = str(solver).upper()
         if self.solver not in SOLVERS:
@@ -120,6 +121,7 @@ class SDPReach(ReachBackend):
         if input_pairs not in INPUT_PAIRS:
             raise ConfigError(f"reach.input_pairs must be one of {', '.join(INPUT_PAIRS)}, not {input_pairs!r}")
         self.input_pairs = str(input_pairs)
+        self.workers = solver_workers(workers)
         self._networks: dict[tuple, LiftedNetwork] = {}
         self._problems: dict[tuple, StepSDP] = {}
 
@@ -140,6 +142,7 @@ class SDPReach(ReachBackend):
             "zonotope_bounds": self.zonotope_bounds,
             "max_generators": self.max_generators,
             "input_pairs": self.input_pairs,
+            "workers": self.workers,
         }
 
     # ---- the step loop ----------------------------------------------------------------------
@@ -191,7 +194,7 @@ class SDPReach(ReachBackend):
                 solve = np.ones(len(directions), dtype=bool)
                 if self.output == "parallelotope" and self.with_box == "zonotope":
                     solve[2 * net.n :] = False  # the box facets: from the zonotope below
-                offsets = np.array([self._facet_bound(problem, current, T, T_sdp, d, k) for d, k in zip(directions, solve)])
+                offsets = self._facet_bounds(problem, current, T, T_sdp, directions, solve)
                 if companion is not None:  # the zonotope's support: it also holds for every successor of R_t
                     G = companion.full_generators()[0]
                     offsets = np.minimum(offsets, directions @ companion.c[0] + np.abs(directions @ G).sum(axis=1))
@@ -199,18 +202,23 @@ class SDPReach(ReachBackend):
             t += 1
             yield current
 
-    @staticmethod
-    def _facet_bound(
-        problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray, d: np.ndarray, solve: bool = True
-    ) -> float:
-        """max d.x+ over the successors: by the SDP (x+ = T_sdp z' in the SDP's coordinates; inf without `solve`), or
-        exactly by the input set's support function when d.x+ = d.T z does not depend on the controller (e.g.
-        positions one step ahead; such an SDP is degenerate)."""
+    def _facet_bounds(
+        self, problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray, directions: np.ndarray, solve: np.ndarray
+    ) -> np.ndarray:
+        """max d.x+ over the successors for each facet normal d: by the SDP (x+ = T_sdp z' in the SDP's coordinates;
+        inf where `solve` is false), or exactly by the input set's support function when d.x+ = d.T z does not
+        depend on the controller (e.g. positions one step ahead; such an SDP is degenerate). The SDPs are solved
+        by `workers` processes."""
         n = current.dim
-        l = T.T @ d
-        if np.any(l[n:-1] != 0.0):
-            return problem.facet_bound(T_sdp, d) if solve else np.inf
-        return float(current.support(l[None, :n])[0]) + float(l[-1])
+        L = directions @ T  # rows: d.T as a form of z
+        free = np.any(L[:, n:-1] != 0.0, axis=1)
+        offsets = np.full(len(directions), np.inf)
+        exact = ~free
+        if np.any(exact):
+            offsets[exact] = current.support(L[exact, :n]) + L[exact, -1]
+        sdp = np.flatnonzero(free & solve)
+        offsets[sdp] = problem.facet_bounds(T_sdp, directions[sdp], self.workers)
+        return offsets
 
     @staticmethod
     def _companion(initial_set: ConvexSet) -> ZonotopeBatch:

@@ -12,6 +12,9 @@ eigenvalue lam is used to pad the result: z^T M z <= lam |z|^2 <= lam R^2 on the
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -20,12 +23,42 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
+from nnltl.errors import ConfigError
 from nnltl.reach import ReachFailure
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_ipm import LMI
 from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
+
+_FORKED: tuple | None = None  # (problem, T, C) of StepSDP.facet_bounds, inherited by its forked workers
+
+
+def solver_workers(workers: int | str) -> int:
+    """reach.workers: a positive integer, or auto (the CPUs this process may run on)."""
+    if workers == "auto":
+        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"reach.workers must be a positive integer or auto, not {workers!r}")
+    return workers
+
+
+def _ignore_interrupts() -> None:
+    """In a forked worker: Ctrl-C is the parent's to handle (it terminates the pool)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _solve_forked_facet(k: int) -> tuple[np.ndarray, float, float | None] | ReachFailure:
+    """In a forked worker: solve facet k of _FORKED; its multipliers v, b and mu (ellipsoid input), or the failure."""
+    problem, T, C = _FORKED
+    problem.L.value = problem.facet_term(T, C[k])
+    try:
+        problem._solve()
+    except ReachFailure as exc:
+        return exc
+    mu = None if problem.facets is not None else float(problem.mu.value)
+    return np.asarray(problem.v.value, dtype=float), float(problem.b.value), mu
+
 
 # Relative float error allowed for evaluating the certificate matrix and its eigenvalues
 # (D * eps * number of summed terms is far below this for the sizes handled here).
@@ -138,6 +171,30 @@ class StepSDP:
         self._solve()
         return self.certified_facet()
 
+    def facet_bounds(self, T: np.ndarray, C: np.ndarray, workers: int = 1) -> np.ndarray:
+        """facet_bound for each row of C, the SDPs solved by `workers` forked processes (each certificate checked here)."""
+        if workers <= 1 or len(C) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+            return np.array([self.facet_bound(T, c) for c in C], dtype=float)
+        if self.solver == "LOWRANK":
+            self._low_rank_lmi()  # built once, before the fork, and inherited
+        global _FORKED
+        _FORKED = (self, T, C)
+        try:
+            with multiprocessing.get_context("fork").Pool(min(workers, len(C)), initializer=_ignore_interrupts) as pool:
+                solutions = pool.map(_solve_forked_facet, range(len(C)), chunksize=1)
+        finally:
+            _FORKED = None
+        bounds = []
+        for c, solution in zip(C, solutions):
+            if isinstance(solution, ReachFailure):
+                raise solution
+            self.L.value = self.facet_term(T, c)
+            self.v.value, self.b.value, mu = solution
+            if mu is not None:
+                self.mu.value = mu
+            bounds.append(self.certified_facet())
+        return np.array(bounds, dtype=float)
+
     def facet_term(self, T: np.ndarray, c: np.ndarray) -> np.ndarray:
         """The output form z -> c^T x+ = c^T T z as a matrix (unsymmetrised: T^T c e^T)."""
         L = np.zeros_like(self.E)
@@ -201,6 +258,19 @@ class StepSDP:
         """min b s.t. F(v) (+ mu P_in) + sym(L) - b E <= 0 by sdp_ipm, the variables written back into the cvxpy ones."""
         if self.output == "ellipsoid":
             raise ValueError("the LOWRANK solver solves facet SDPs only")  # SDPReach refuses this configuration
+        lmi = self._low_rank_lmi()
+        c = np.zeros(lmi.m)
+        c[-1] = 1.0
+        result = lmi.solve(self._sym(self.L.value), c, **options)
+        nv = self.qc.size
+        self.v.value = result.y[:nv]
+        if self.facets is None:
+            self.mu.value = max(float(result.y[nv]), 0.0)
+        self.b.value = float(result.y[-1])
+        return (cp.OPTIMAL if result.status == "optimal" else result.status), result.iterations
+
+    def _low_rank_lmi(self) -> LMI:
+        """This step's LMI for sdp_ipm: the forms of v (and mu), then -E for b (built on first use)."""
         if self._lmi is None:
             D = self.net.dim
             cols = self.qc.K0 @ sp.diags(self.scale.value)
@@ -212,15 +282,7 @@ class StepSDP:
             F = (F + F.transpose(0, 2, 1)) / 2
             nonneg = np.r_[self.qc.nonneg, np.ones(len(extra), dtype=bool), False]
             self._lmi = LMI(F, nonneg)
-        c = np.zeros(self._lmi.m)
-        c[-1] = 1.0
-        result = self._lmi.solve(self._sym(self.L.value), c, **options)
-        nv = self.qc.size
-        self.v.value = result.y[:nv]
-        if self.facets is None:
-            self.mu.value = max(float(result.y[nv]), 0.0)
-        self.b.value = float(result.y[-1])
-        return (cp.OPTIMAL if result.status == "optimal" else result.status), result.iterations
+        return self._lmi
 
     @staticmethod
     def _sym(M: np.ndarray) -> np.ndarray:

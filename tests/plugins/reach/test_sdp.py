@@ -377,3 +377,31 @@ def test_the_paper_example_is_verified_with_sdp(tmp_path, solver):
     assert code == 0 and summary["verdict"] == "verified", summary
     assert [(s["controller"], s["horizon"]) for s in summary["strategy"]] == [("xi1", 3), ("xi2", 2)]
     assert summary["validation"]["outside_reach_sets"] == 0
+
+
+# ---- facet SDPs in forked workers ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("kind, settings", [("ellipsoid", {"output": "parallelotope", "solver": "LOWRANK", "coupling": "none"}),
+                                            ("box", {"output": "box"})])
+def test_workers_give_the_serial_sets(kind, settings):
+    rng = np.random.default_rng(21)
+    system = random_system(rng, 3, 2)
+    controller = random_controller(rng, 3, 2, hidden=(5, 5))
+    x0set = random_input_set(rng, 3, kind)
+    runs = {w: list(islice(SDPReach(workers=w, **settings).reach(system, controller, x0set), 2)) for w in (1, 2)}
+    for serial, forked in zip(runs[1], runs[2]):
+        np.testing.assert_allclose(serial.bounds(), forked.bounds(), rtol=0, atol=0)
+
+
+def test_a_failed_solve_in_a_worker_fails_the_step(rng):
+    system = random_system(rng, 2, 1)
+    controller = random_controller(rng, 2, 1, hidden=(6,))
+    with pytest.raises(ReachFailure, match="LOWRANK returned status max_iterations"):
+        next(SDPReach(solver="LOWRANK", solver_options={"max_iters": 2}, workers=2).reach(system, controller, Box([0, 0], [0.5, 0.5])))
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, "many", True])
+def test_bad_workers_are_config_errors(workers):
+    with pytest.raises(ConfigError, match="reach.workers"):
+        SDPReach(workers=workers)
