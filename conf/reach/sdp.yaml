@@ -1,6 +1,6 @@
 # Reach-SDP (Hu, Fazlyab, Morari, Pappas, CDC 2020): one SDP per output facet and step.
 _target_: nnltl_plugins.reach.sdp.SDPReach
-solver: CLARABEL          # CLARABEL (interior point) | CVXOPT (interior point on the Schur complement: faster with coupling none or layer) | LOWRANK (nnltl's interior point on the QCs' rank-2 forms: the fastest on facet SDPs) | SCS (first order); any status but OPTIMAL fails the edge (solver_failed)
+solver: LOWRANK           # CLARABEL (interior point) | CVXOPT (interior point on the Schur complement: faster with coupling none or layer) | LOWRANK (nnltl's interior point on the QCs' rank-2 forms: the fastest on facet SDPs) | SCS (first order); any status but OPTIMAL fails the edge (solver_failed)
 solver_options:           # passed to the chosen solver (a flat dict, or keyed by solver as here)
   CLARABEL:
     # Clarabel's default is 1e-8. The QC multipliers are linearly dependent (several forms per ReLU
@@ -29,9 +29,9 @@ max_condition: 1.0e+6     # parallelotope output: the box facets instead when th
 zonotope_bounds: true     # the lp backend's zonotope carried alongside (it contains every reachable state): pre-activations also bounded over it (fewer unstable ReLUs, smaller LMIs) and every facet offset the smaller of the SDP's and its support
 max_generators: 50        # that zonotope's order budget (as reach=lp's max_generators)
 bounds: lp                # pre-activation bounds that tighten the ReLU QCs: interval | lp (CROWN; fewer unstable ReLUs, so smaller LMIs)
-workers: 1                # processes solving one step's facet SDPs (forked; their certificates are checked in this one) | auto (one per CPU)
-input_pairs: all          # products of input facets used as QCs: all pairs (Reach-SDP) | opposite (only H_j = -H_i: far fewer multipliers, about 1 % looser after 8 quadrotor steps)
-coupling: all             # repeated-ReLU QCs between neurons: all pairs | layer (pairs within a layer) | none
+workers: auto             # processes solving one step's facet SDPs side by side (forked; their certificates are checked in this one): auto (one per CPU) | a positive integer (1: in this process)
+input_pairs: opposite     # products of input facets used as QCs: opposite (only H_j = -H_i: far fewer multipliers, about 1 % looser after 8 quadrotor steps) | all pairs (Reach-SDP's)
+coupling: none            # repeated-ReLU QCs between neurons: all pairs | layer (pairs within a layer) | none
 # Conditioning (no setting; plugins/reach/sdp_network.py, LiftedNetwork.reduce): a mostly active ReLU (bounds
 # -lo < hi) has the coordinate e = relu(-p) in [0, -lo], y = p + e (the same QCs, written in e). With y as its
 # coordinate, `python -m nnltl +experiment=paper_example reach=sdp` was solver_failed: OPTIMAL_INACCURATE at xi2's

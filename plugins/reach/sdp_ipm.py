@@ -54,29 +54,36 @@ class LMI:
         i, k = np.nonzero(keep)
         self.U = np.ascontiguousarray(V[i, :, k].T)  # (D, R): column r is eigenvector k[r] of F[i[r]]
         self.lam = w[i, k]
-        self.owner = sp.csr_matrix((np.ones(i.size), (np.arange(i.size), i)), shape=(i.size, m))  # column of U -> F_i
+        self.col_owner = i  # column r of U belongs to F[i[r]]
+        self.owner = sp.csr_matrix((np.ones(i.size), (np.arange(i.size), i)), shape=(i.size, m))
 
     def apply(self, X: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """The primal map (X, x) -> (tr(F_i X))_i - x placed at the sign-constrained i."""
-        out = self.A @ X.ravel()
+        """The primal map (X, x) -> (tr(F_i X))_i - x placed at the sign-constrained i (from the factors)."""
+        quad = np.einsum("dr,dr->r", self.U, X @ self.U)  # u_r^T X u_r
+        out = np.bincount(self.col_owner, weights=self.lam * quad, minlength=self.m)
         out[self.idx] -= x
         return out
 
     def adjoint(self, y: np.ndarray) -> np.ndarray:
-        """sum_i y_i F_i."""
-        return (y @ self.A).reshape(self.D, self.D)
+        """sum_i y_i F_i (from the factors)."""
+        return (self.U * (self.lam * y[self.col_owner])) @ self.U.T
 
-    def schur(self, X: np.ndarray, S_inv: np.ndarray) -> np.ndarray:
-        """M_ij = tr(F_i X F_j S^-1), from the factors: E^T ((lam lam^T) o (U^T X U) o (U^T S^-1 U)) E."""
-        P = self.U.T @ X @ self.U
-        Q = self.U.T @ S_inv @ self.U
+    def schur(self, X_half: np.ndarray, S_inv_half: np.ndarray) -> np.ndarray:
+        """M_ij = tr(F_i X F_j S^-1) for X = X_half^T X_half, S^-1 = S_inv_half^T S_inv_half, from the factors:
+        E^T ((lam lam^T) o (U^T X U) o (U^T S^-1 U)) E (E: the sums over each F_i's columns), each Gram matrix as
+        B^T B with B = half U (a symmetric product: half the work of U^T X U)."""
+        B = X_half @ self.U
+        P = B.T @ B
+        B = S_inv_half @ self.U
+        Q = B.T @ B
         T = (self.lam[:, None] * self.lam[None, :]) * P * Q
-        return np.asarray(self.owner.T @ (self.owner.T @ T).T)
+        return np.asarray(self.owner.T @ (self.owner.T @ T).T)  # summed over each F_i's columns
 
     def project(self, X: np.ndarray, x: np.ndarray, rp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(X, x) moved to remove the primal residual rp = b - apply(X, x) by the least change in X's own metric,
         X + X A*(w) X (and x - x^2 w on the sign block): it stays inside the cone when the residual is small."""
-        M = self.schur(X, X)
+        half = la.cholesky(X, lower=False, check_finite=False)  # X = half^T half
+        M = self.schur(half, half)
         M[self.idx, self.idx] += x * x
         w = _solver(M)(rp)
         return X + X @ self.adjoint(w) @ X, x - x * x * w[self.idx]
@@ -129,11 +136,12 @@ class LMI:
                 break
             mu = (float(np.sum(X * S)) + float(x @ s)) / n_cone
             try:
-                X_root, S_root = _inverse_root(X), _inverse_root(S)  # L^-1 of X = L L^T, of S
+                X_half = la.cholesky(X, lower=False, check_finite=False)  # X = X_half^T X_half
+                X_root, S_root = _inverse_root(X_half.T), _inverse_root(la.cholesky(S, lower=True, check_finite=False))
             except la.LinAlgError:  # an iterate on the boundary to round-off
                 return LMIResult("stalled", y, it, float(c @ y), gap, residual)
-            S_inv = S_root.T @ S_root
-            M = self.schur(X, S_inv)
+            S_inv = S_root.T @ S_root  # S = L L^T: S^-1 = L^-T L^-1
+            M = self.schur(X_half, S_root)
             M[idx, idx] += x / s
             solve_M = _solver(M)
             base = rp + self.apply(X @ Rd @ S_inv, x * rd / s)
@@ -181,10 +189,9 @@ def _is_pd(X: np.ndarray) -> bool:
     return True
 
 
-def _inverse_root(X: np.ndarray) -> np.ndarray:
-    """L^-1 for the Cholesky factor X = L L^T (X^-1 = L^-T L^-1); LinAlgError if X is not positive definite."""
-    L = la.cholesky(X, lower=True, check_finite=False)
-    return la.solve_triangular(L, np.eye(X.shape[0]), lower=True, check_finite=False)
+def _inverse_root(L: np.ndarray) -> np.ndarray:
+    """L^-1 of a lower-triangular Cholesky factor (X = L L^T: X + a dX = L (I + a L^-1 dX L^-T) L^T)."""
+    return la.solve_triangular(L, np.eye(L.shape[0]), lower=True, check_finite=False)
 
 
 def _solver(M: np.ndarray, refinements: int = 3):

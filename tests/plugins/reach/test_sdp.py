@@ -315,8 +315,10 @@ def test_yaml_instantiates_the_backend():
     from omegaconf import OmegaConf
 
     backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"))
-    assert isinstance(backend, SDPReach) and backend.settings()["solver"] == "CLARABEL"
-    assert "static_regularization_constant" in backend.solver_options  # options keyed by solver
+    assert isinstance(backend, SDPReach) and backend.settings()["solver"] == "LOWRANK"
+    assert backend.solver_retries == [{"step_fraction": 0.7}]  # retries keyed by solver
+    clarabel = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), solver="CLARABEL")
+    assert "static_regularization_constant" in clarabel.solver_options  # options keyed by solver
     scs = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), solver="SCS")
     assert scs.solver_options == {}
 
