@@ -43,9 +43,12 @@ def solver_workers(workers: int | str) -> int:
     return workers
 
 
-def _ignore_interrupts() -> None:
-    """In a forked worker: Ctrl-C is the parent's to handle (it terminates the pool)."""
+def _worker_signals() -> None:
+    """In a forked worker: Ctrl-C is the parent's to handle, and SIGTERM (the pool's terminate, at the end of every
+    step) ends the worker at once. Inherited, the run's SIGTERM handler raised KeyboardInterrupt in an idle worker,
+    which could then hang in its exit on the task queue's lock, and the run with it (case II, once in three runs)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _solve_forked_facet(k: int) -> tuple[np.ndarray, float, float | None] | ReachFailure:
@@ -180,7 +183,7 @@ class StepSDP:
         global _FORKED
         _FORKED = (self, T, C)
         try:
-            with multiprocessing.get_context("fork").Pool(min(workers, len(C)), initializer=_ignore_interrupts) as pool:
+            with multiprocessing.get_context("fork").Pool(min(workers, len(C)), initializer=_worker_signals) as pool:
                 solutions = pool.map(_solve_forked_facet, range(len(C)), chunksize=1)
         finally:
             _FORKED = None
