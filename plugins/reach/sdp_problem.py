@@ -22,6 +22,7 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
+from threadpoolctl import threadpool_limits
 
 from nnltl.errors import ConfigError
 from nnltl.reach import ReachFailure
@@ -43,10 +44,13 @@ def solver_workers(workers: int | str) -> int:
     return workers
 
 
-def _worker_signals() -> None:
-    """In a forked worker: Ctrl-C is the parent's to handle, and SIGTERM (the pool's terminate, at the end of every
-    step) ends the worker at once. Inherited, the run's SIGTERM handler raised KeyboardInterrupt in an idle worker,
-    which could then hang in its exit on the task queue's lock, and the run with it (case II, once in three runs)."""
+def _worker_setup() -> None:
+    """In a forked worker: one BLAS thread (the workers are one per CPU; the bench, unlike a run, does not limit
+    BLAS, and two workers of two threads each on two cores ran the 8-step bench in 111 s). Ctrl-C is the
+    parent's to handle, and SIGTERM (the pool's terminate, at the end of every step) ends the worker at once.
+    Inherited, the run's SIGTERM handler raised KeyboardInterrupt in an idle worker, which could then hang in its
+    exit on the task queue's lock, and the run with it (case II hung once)."""
+    threadpool_limits(1, user_api="blas")
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
@@ -183,7 +187,7 @@ class StepSDP:
         global _FORKED
         _FORKED = (self, T, C)
         try:
-            with multiprocessing.get_context("fork").Pool(min(workers, len(C)), initializer=_worker_signals) as pool:
+            with multiprocessing.get_context("fork").Pool(min(workers, len(C)), initializer=_worker_setup) as pool:
                 solutions = pool.map(_solve_forked_facet, range(len(C)), chunksize=1)
         finally:
             _FORKED = None

@@ -420,14 +420,14 @@ def test_a_worker_leaves_ctrl_c_to_the_run_and_dies_on_sigterm():
     import multiprocessing
     import signal
 
-    from nnltl_plugins.reach.sdp_problem import _worker_signals
+    from nnltl_plugins.reach.sdp_problem import _worker_setup
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, interrupt)
     try:
-        with multiprocessing.get_context("fork").Pool(1, initializer=_worker_signals) as pool:
+        with multiprocessing.get_context("fork").Pool(1, initializer=_worker_setup) as pool:
             assert pool.map(_dispositions, [0]) == [(signal.SIG_IGN, signal.SIG_DFL)]
     finally:
         signal.signal(signal.SIGTERM, previous)
