@@ -366,7 +366,7 @@ def test_flipped_neurons_give_sound_sets_with_every_output(output, scaling):
     assert R1.contains_points(system.simulate(controller, x, 1)[1]).all()
 
 
-@pytest.mark.parametrize("solver", ["CLARABEL", "CVXOPT"])
+@pytest.mark.parametrize("solver", ["CLARABEL", "CVXOPT", "LOWRANK"])
 def test_the_paper_example_is_verified_with_sdp(tmp_path, solver):
     from hydra import compose, initialize_config_dir
 
