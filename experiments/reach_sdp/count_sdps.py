@@ -5,6 +5,7 @@
 Counts every StepSDP solve (one per facet or ellipsoid, retries included) with its LMI size D (= the number of
 lifted coordinates), the seconds spent in cvxpy's solve (compilation + solver; wall and CPU time of this process) and, of
 those, in the solver itself (cvxpy's solver_stats.solve_time); printed as one line when the process exits.
+Only this process's solves are counted: add `reach.workers=1` (the default `auto` solves them in forked workers).
 """
 
 from __future__ import annotations
