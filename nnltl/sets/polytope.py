@@ -19,6 +19,23 @@ def _linprog(cost: np.ndarray, H: np.ndarray, h: np.ndarray, **kw):
     return linprog(cost, A_ub=H, b_ub=h, bounds=[(None, None)] * len(cost), method="highs", **kw)
 
 
+def _maxima(directions: np.ndarray, H: np.ndarray, h: np.ndarray):
+    """max d.x over H x <= h for every row d, as one LP over a copy of x per direction (the copies are independent,
+    so its optimum is each direction's optimum): one solver call instead of one per direction, whose set-up costs
+    far more than these small LPs. (values or None, the LP's result: status 2 infeasible, 3 unbounded)."""
+    import scipy.sparse as sp
+
+    k, n = directions.shape
+    rows = len(h)
+    cols = np.arange(n)[None, None, :] + n * np.arange(k)[:, None, None]  # copy j's variables: columns j n .. j n + n - 1
+    blocks = sp.csr_matrix((np.tile(H.ravel(), k), np.broadcast_to(cols, (k, rows, n)).ravel(), np.arange(k * rows + 1) * n),
+                           shape=(k * rows, k * n))
+    res = _linprog(-directions.ravel(), blocks, np.tile(h, k))
+    if res.status != 0:
+        return None, res
+    return np.einsum("kn,kn->k", directions, res.x.reshape(k, n)), res
+
+
 class Polytope(ConvexSet):
     """{x : H x <= h}, checked non-empty and bounded when built."""
 
@@ -32,7 +49,7 @@ class Polytope(ConvexSet):
         self.H, self.h = H, h
         self._vertices: np.ndarray | None = None
         self._lo, self._hi = self._axis_bounds()
-        self._center = self._chebyshev_center()
+        self._center: np.ndarray | None = None  # the Chebyshev centre, found on first use
 
     @classmethod
     def from_support(cls, s: ConvexSet, directions: np.ndarray) -> "Polytope":
@@ -42,19 +59,15 @@ class Polytope(ConvexSet):
 
     def _axis_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         n = self.dim
-        lo, hi = np.empty(n), np.empty(n)
-        for i in range(n):
-            for sign, out in ((1.0, hi), (-1.0, lo)):
-                cost = np.zeros(n)
-                cost[i] = -sign
-                res = _linprog(cost, self.H, self.h)
-                if res.status == 2:
-                    raise SpecError("empty polytope: the inequalities H x <= h have no solution")
-                if res.status == 3:
-                    raise SpecError(f"unbounded polytope: no bound along coordinate {i}")
-                if res.status != 0:
-                    raise SpecError(f"polytope bounds: the LP solver failed ({res.message})")
-                out[i] = -res.fun * sign
+        values, res = _maxima(np.vstack([np.eye(n), -np.eye(n)]), self.H, self.h)
+        if values is None:
+            if res.status == 2:
+                raise SpecError("empty polytope: the inequalities H x <= h have no solution")
+            if res.status == 3:
+                unbounded = [i for i in range(n) for sign in (1.0, -1.0) if _linprog(-sign * np.eye(n)[i], self.H, self.h).status == 3]
+                raise SpecError(f"unbounded polytope: no bound along coordinate {unbounded[0] if unbounded else '?'}")
+            raise SpecError(f"polytope bounds: the LP solver failed ({res.message})")
+        hi, lo = values[:n], -values[n:]
         pad = _LP_PAD * (1.0 + np.abs(lo) + np.abs(hi))
         return lo - pad, hi + pad
 
@@ -72,6 +85,8 @@ class Polytope(ConvexSet):
 
     @property
     def center(self) -> np.ndarray:
+        if self._center is None:
+            self._center = self._chebyshev_center()
         return self._center
 
     def vertices(self) -> np.ndarray | None:
@@ -93,13 +108,10 @@ class Polytope(ConvexSet):
         if V is not None:
             values = d @ V.T
             return values.max(axis=1) + _LP_PAD * (1.0 + np.abs(d) @ np.maximum(np.abs(self._lo), np.abs(self._hi)))
-        out = np.empty(len(d))
-        for k, dk in enumerate(d):
-            res = _linprog(-dk, self.H, self.h)
-            if res.status != 0:
-                raise SpecError(f"polytope support: the LP solver failed ({res.message})")
-            out[k] = -res.fun + _LP_PAD * (1.0 + abs(res.fun) + np.abs(dk) @ np.maximum(np.abs(self._lo), np.abs(self._hi)))
-        return out
+        values, res = _maxima(d, self.H, self.h)
+        if values is None:
+            raise SpecError(f"polytope support: the LP solver failed ({res.message})")
+        return values + _LP_PAD * (1.0 + np.abs(values) + np.abs(d) @ np.maximum(np.abs(self._lo), np.abs(self._hi)))
 
     def bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:
         idx = _dims(dims, self.dim)
@@ -134,13 +146,13 @@ class Polytope(ConvexSet):
         r = rng.standard_normal((count, n))
         r /= np.linalg.norm(r, axis=1, keepdims=True)
         rate = r @ self.H.T  # (count, k)
-        room = np.maximum(self.h - self.H @ self._center, 0.0)
+        room = np.maximum(self.h - self.H @ self.center, 0.0)
         with np.errstate(divide="ignore"):
             t = np.where(rate > 0, room / np.where(rate > 0, rate, 1.0), np.inf).min(axis=1)
         t = np.where(np.isfinite(t), t, 0.0)
         scale = np.ones(count)
         scale[count // 4 :] = rng.uniform(size=count - count // 4) ** (1.0 / n)
-        return self._center + r * (t * scale)[:, None]
+        return self.center + r * (t * scale)[:, None]
 
     def __repr__(self) -> str:
         return f"Polytope(facets={len(self.h)}, lo={np.round(self._lo, 4).tolist()}, hi={np.round(self._hi, 4).tolist()})"

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as la
-import scipy.sparse as sp
+from scipy.linalg.lapack import dsyevx as _dsyevx
 
 
 # The Reach-SDP programs come scaled (coordinates in [-1, 1], unit-norm forms), and SDPT3's starting point sits
@@ -33,6 +33,7 @@ import scipy.sparse as sp
 # and 621 on 36 of case III's with all input pairs plus one that had stalled from SDPT3's point, against 692 on
 # the 36 alone; every one OPTIMAL (1/10 and 1/100 saved less).
 _START_SCALE = 1.0 / 30.0
+_PROBES = 8  # random probes per form in _eigen_factors: forms of lower rank are factored without an eigendecomposition
 
 
 @dataclass(frozen=True)
@@ -56,13 +57,26 @@ class LMI:
         self.m, self.D = m, D
         self.A = F.reshape(m, D * D)
         self.idx = np.flatnonzero(nonneg)
-        w, V = np.linalg.eigh(F)  # (m, D), (m, D, D)
-        keep = np.abs(w) > rel_tol * np.maximum(np.abs(w).max(axis=1, keepdims=True), 1e-300)
-        i, k = np.nonzero(keep)
-        self.U = np.ascontiguousarray(V[i, :, k].T)  # (D, R): column r is eigenvector k[r] of F[i[r]]
-        self.lam = w[i, k]
-        self.col_owner = i  # column r of U belongs to F[i[r]]
-        self.owner = sp.csr_matrix((np.ones(i.size), (np.arange(i.size), i)), shape=(i.size, m))
+        owner, lam, U, slot = _eigen_factors(F, rel_tol)
+        # Columns grouped by slot (the k-th factor of each form), so that the Schur complement is a sum of blocks: a
+        # slot that most forms fill is padded to all m (zero factors), its block then a slice of M, not a scatter.
+        blocks, cols, start = [], [], 0
+        for k in range(int(slot.max(initial=-1)) + 1):
+            sel = np.flatnonzero(slot == k)
+            padded = 2 * sel.size >= m
+            if padded:
+                block_owner, block_U, block_lam = np.arange(m), np.zeros((D, m)), np.zeros(m)
+                block_U[:, owner[sel]], block_lam[owner[sel]] = U[:, sel], lam[sel]
+            else:
+                block_owner, block_U, block_lam = owner[sel], U[:, sel], lam[sel]
+            blocks.append((start, start + block_owner.size, None if padded else block_owner))
+            cols.append((block_owner, block_U, block_lam))
+            start += block_owner.size
+        self.col_owner = np.concatenate([c[0] for c in cols]) if cols else np.zeros(0, dtype=int)  # column r belongs to F[col_owner[r]]
+        self.U = np.ascontiguousarray(np.hstack([c[1] for c in cols])) if cols else np.zeros((D, 0))
+        self.lam = np.concatenate([c[2] for c in cols]) if cols else np.zeros(0)
+        self.U_lam = self.U * self.lam
+        self._blocks = blocks  # (first column, end column, owners: None for all m in order)
 
     def apply(self, X: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The primal map (X, x) -> (tr(F_i X))_i - x placed at the sign-constrained i (from the factors)."""
@@ -78,13 +92,24 @@ class LMI:
     def schur(self, X_half: np.ndarray, S_inv_half: np.ndarray) -> np.ndarray:
         """M_ij = tr(F_i X F_j S^-1) for X = X_half^T X_half, S^-1 = S_inv_half^T S_inv_half, from the factors:
         E^T ((lam lam^T) o (U^T X U) o (U^T S^-1 U)) E (E: the sums over each F_i's columns), each Gram matrix as
-        B^T B with B = half U (a symmetric product: half the work of U^T X U)."""
-        B = X_half @ self.U
-        P = B.T @ B
+        B^T B with B = half U (a symmetric product: half the work of U^T X U), lam folded into the first."""
+        B = X_half @ self.U_lam
+        T = B.T @ B
         B = S_inv_half @ self.U
-        Q = B.T @ B
-        T = (self.lam[:, None] * self.lam[None, :]) * P * Q
-        return np.asarray(self.owner.T @ (self.owner.T @ T).T)  # summed over each F_i's columns
+        T *= B.T @ B
+        M = np.zeros((self.m, self.m))
+        for a0, a1, rows in self._blocks:
+            for b0, b1, cols in self._blocks:
+                part = T[a0:a1, b0:b1]
+                if rows is None and cols is None:
+                    M += part
+                elif rows is None:
+                    M[:, cols] += part
+                elif cols is None:
+                    M[rows, :] += part
+                else:
+                    M[np.ix_(rows, cols)] += part
+        return M
 
     def project(self, X: np.ndarray, x: np.ndarray, rp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(X, x) moved to remove the primal residual rp = b - apply(X, x) by the least change in X's own metric,
@@ -188,6 +213,28 @@ def solve_lmi(F0: np.ndarray, F: np.ndarray, c: np.ndarray, nonneg: np.ndarray, 
     return LMI(F, nonneg).solve(F0, c, **options)
 
 
+def _eigen_factors(F: np.ndarray, rel_tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Each symmetric F_i as sum_k lam_k u_k u_k^T: (owner i, lam, u as columns of U, slot k) per kept factor, eigenvalues
+    below rel_tol times F_i's largest dropped. Forms of rank below _PROBES (the QCs': 2) from their range, sketched by
+    random probes (O(D^2) per form; the result checked), the others by a full eigendecomposition."""
+    m, D = F.shape[:2]
+    k = min(_PROBES, D)
+    basis = np.linalg.qr(F @ np.random.default_rng(0).standard_normal((D, k)))[0]  # (m, D, k): F_i's range if its rank <= k
+    w, V = np.linalg.eigh(basis.transpose(0, 2, 1) @ F @ basis)
+    vectors = basis @ V
+    error = np.linalg.norm(F - (vectors * w[:, None, :]) @ vectors.transpose(0, 2, 1), axis=(1, 2))
+    full = np.flatnonzero(~(error <= 1e-10 * np.linalg.norm(F, axis=(1, 2))))
+    if full.size:
+        w = np.concatenate([w, np.zeros((m, D - k))], axis=1) if D > k else w
+        vectors = np.concatenate([vectors, np.zeros((m, D, D - k))], axis=2) if D > k else vectors
+        w[full], vectors[full] = np.linalg.eigh(F[full])
+    order = np.argsort(-np.abs(w), axis=1, kind="stable")  # the kept factors of each form first
+    w, vectors = np.take_along_axis(w, order, axis=1), np.take_along_axis(vectors, order[:, None, :], axis=2)
+    keep = np.abs(w) > rel_tol * np.maximum(np.abs(w[:, :1]), 1e-300)
+    owner, slot = np.nonzero(keep)
+    return owner, w[owner, slot], vectors[owner, :, slot].T, slot
+
+
 def _is_pd(X: np.ndarray) -> bool:
     try:
         la.cholesky(X, lower=True, check_finite=False)
@@ -231,7 +278,10 @@ def _solver(M: np.ndarray, refinements: int = 3):
 
 def _max_step(root: np.ndarray, dX: np.ndarray, x: np.ndarray, dx: np.ndarray) -> float:
     """The largest a with X + a dX >= 0 (root: X's _inverse_root) and x + a dx >= 0 (inf if every a is)."""
-    lam = float(np.linalg.eigvalsh(root @ dX @ root.T)[0])  # X + a dX = L (I + a L^-1 dX L^-T) L^T
+    # X + a dX = L (I + a L^-1 dX L^-T) L^T; only its smallest eigenvalue, by LAPACK's dsyevx called directly (half the
+    # time of numpy's eigvalsh on the quadrotor's D = 65: scipy.linalg.eigh's checks cost as much as the bisection)
+    w, _, found, _, info = _dsyevx(root @ dX @ root.T, compute_v=0, range="I", il=1, iu=1)
+    lam = float(w[0]) if info == 0 and found == 1 else float(np.linalg.eigvalsh(root @ dX @ root.T)[0])
     step = -1.0 / lam if lam < 0 else np.inf
     neg = dx < 0
     if np.any(neg):

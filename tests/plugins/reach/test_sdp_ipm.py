@@ -68,6 +68,20 @@ def test_one_preparation_serves_several_objectives():
             _clarabel(F0 + shift * np.eye(len(F0)), F, c, nonneg), abs=1e-5)
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_the_factored_schur_complement_is_the_dense_one(seed):
+    """Forms of rank 1, 2 and D (factored by the range sketch and by eigendecomposition; slots padded or not)."""
+    _, F, _, nonneg = _lambda_max_problem(seed, D=9, free=5, signed=3)
+    lmi = LMI(F, nonneg)
+    rng = np.random.default_rng(seed)
+    X_half, S_inv_half = rng.standard_normal((9, 9)), rng.standard_normal((9, 9))
+    X, S_inv = X_half.T @ X_half, S_inv_half.T @ S_inv_half
+    dense = np.einsum("iab,bc,jcd,da->ij", F, X, F, S_inv)
+    assert np.allclose(lmi.schur(X_half, S_inv_half), dense, rtol=1e-10, atol=1e-10 * np.abs(dense).max())
+    y = rng.standard_normal(len(F))
+    assert np.allclose(lmi.adjoint(y), np.tensordot(y, F, axes=1), atol=1e-12 * np.abs(F).max())
+
+
 @pytest.mark.parametrize("max_iters", [0, 2, 5])
 def test_a_solve_short_of_its_tolerances_says_so(max_iters):
     F0, F, c, nonneg = _lambda_max_problem(1)
