@@ -32,6 +32,7 @@ cache:
   dir: null          # a directory (e.g. outputs/reach_cache): also keep reach sets on disk across runs and sweep jobs
 counterexample:
   samples: 2000      # initial states simulated per failed edge: a real violation, no common switching time, or loose sets (then the backend is refined and the edge retried); 0: off
+  first: 100         # initial states simulated per edge BEFORE its reach sets: one that breaks the edge rule proves no horizon can verify the edge, which then fails without reachability; 0: off
 plots:
   enabled: true      # reach sets per attempted edge and the DFA, under <run dir>/plots
   max_edges: 30      # plot at most this many attempts

@@ -15,6 +15,7 @@ KEYS = [
     ("seed", "seeds the search and the simulations"),
     ("validation.samples", "Monte-Carlo samples after a verified verdict (default 10000)"),
     ("counterexample.samples", "simulated trajectories per failed edge (0: off; refinement needs them)"),
+    ("counterexample.first", "trajectories simulated per edge before its reach sets: one that breaks the edge fails it (0: off)"),
     ("plots.enabled", "figures under <run dir>/plots"),
     ("plots.axis_names", "the figures' names of the state dimensions, e.g. 'plots.axis_names=[x,y]' (also colour_map, dpi, panel_size)"),
     ("tracking.service_idle_s", "seconds the background MLflow tracking service that later runs share stays up idle (0: none)"),

@@ -98,7 +98,8 @@ HORIZON_CAP_LIMIT = 10_000
 
 # Run-level numeric settings: key -> (type, smallest allowed value, largest allowed value).
 _NUMBERS = {"seed": (int, 0, None), "horizon_cap": (int, 1, HORIZON_CAP_LIMIT), "progress_s": (float, 0.0, None),
-            "validation.samples": (int, 0, None), "counterexample.samples": (int, 0, None), "verify.keep_sets": (int, 1, None),
+            "validation.samples": (int, 0, None), "counterexample.samples": (int, 0, None),
+            "counterexample.first": (int, 0, None), "verify.keep_sets": (int, 1, None),
             "verify.fixed_point.every": (int, 0, None), "verify.fixed_point.margin": (float, 0.0, None),
             "verify.fixed_point.floor": (float, 0.0, None)}
 
@@ -193,7 +194,7 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
 
 
 # The consumers of a run's randomness, each with its own stream spawned from the one seed.
-RANDOM_STREAMS = ("counterexample", "validation", "plots")
+RANDOM_STREAMS = ("counterexample", "validation", "plots", "refutation")
 
 
 def random_stream(seed: int, consumer: str) -> np.random.Generator:
@@ -228,11 +229,13 @@ def _run_time(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backe
               timings: dict[str, float], on_search_done: SearchDone) -> RunResult:
     """Time-triggered: the search stage over DFA edges, each edge checked by the verifier's rule."""
     rule = edge_rule(cfg)
-    samples = int(cfg.counterexample.samples)
+    samples, first = int(cfg.counterexample.samples), int(cfg.counterexample.first)
     simulator = (SubtaskSimulator(problem, automaton.dfa, samples, random_stream(int(cfg.seed), "counterexample"), rule)
                  if samples > 0 else None)
+    refuter = (SubtaskSimulator(problem, automaton.dfa, first, random_stream(int(cfg.seed), "refutation"), rule)
+               if first > 0 else None)
     verifier = EdgeVerifier(problem, automaton.pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s),
-                            int(cfg.verify.keep_sets), fixed_point_settings(cfg))
+                            int(cfg.verify.keep_sets), fixed_point_settings(cfg), refuter)
     for region, controller in uncontrolled_goals(verifier).items():
         log.warning("goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
                     "edges whose goal needs %s have no candidate", region, controller, region)

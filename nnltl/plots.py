@@ -203,11 +203,14 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     fig, views = _panels(labeller, style)
     shadows = Shadows([view for _, view in views])
     x0 = attempt.initial_set.sample(trajectories, rng)
-    traj = problem.system.simulate(problem.controllers[attempt.controller], x0, len(attempt.sets), attempt.t0)
+    steps = len(attempt.sets) or attempt.step  # an attempt refuted by simulation has no reach set: up to its step
+    traj = problem.system.simulate(problem.controllers[attempt.controller], x0, steps, attempt.t0)
     kept = attempt.sets.items()  # every R_t unless the attempt outgrew verify.keep_sets
     scale = step_scale(len(attempt.sets), style.colour_map)
     failed = attempt.outcome.value != "verified" and bool(kept)  # outline the set that decided the failure
-    outside = leaves_workspace(labeller, [s for _, s in kept], traj)  # then every panel shows the whole workspace
+    cex = attempt.counterexample if attempt.counterexample and attempt.counterexample.get("found") else None
+    broken = np.array([[cex["state"]]]) if cex else np.zeros((0, 1, problem.system.n_states))  # the counterexample's state where it broke the rule
+    outside = leaves_workspace(labeller, [s for _, s in kept], traj) or leaves_workspace(labeller, [], broken)  # then every panel shows the whole workspace
     bounded = False
     for ax, view in views:
         draw_regions(ax, labeller, view, lambda name: REGION_ROLES[roles[name]][1])
@@ -219,6 +222,8 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
         elif failed:
             _draw_set(ax, attempt.sets.last, view, shadows, facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5)
         _draw_trajectories(ax, traj, view, color="black", lw=0.4, alpha=0.45, zorder=ZORDER["trajectories"])
+        if cex:
+            ax.scatter(*broken[0, 0, list(view)], marker="X", s=60, color=DECIDING, zorder=ZORDER["initial"])
         if len(view) == 2:
             ax.add_patch(Polygon(shadows.hull(attempt.initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
                                  zorder=ZORDER["initial"]))
@@ -229,7 +234,9 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     n0 = len(pieces(attempt.initial_set))
     handles += [Patch(facecolor="none", edgecolor=INITIAL, lw=1.4, label="initial set" + (f": hull of its {n0} pieces" if n0 > 1 else "")),
                 Line2D([], [], color="black", lw=0.8, alpha=0.45, label=f"{trajectories} sampled trajectories of {attempt.controller}"),
-                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else [])]
+                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
+                *([Line2D([], [], ls="", marker="X", markersize=8, color=DECIDING,
+                          label=f"a simulated state that breaks the edge rule (step {cex['step']}: {cex['kind']})")] if cex else [])]
     if kept:
         ramp = tuple(Patch(facecolor=scale.to_rgba(t), alpha=0.5) for t in np.linspace(1, max(len(attempt.sets), 1), 4))
         handles.append((ramp, f"reach set R_t (colour: its step t, see the bar){'' if attempt.sets.complete else ', every kept step'}"))

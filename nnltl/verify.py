@@ -7,7 +7,9 @@ is not checked: its symbol was already consumed. A failed attempt is simulated (
 SubtaskSimulator is given): a real failure gets its counterexample; when every sampled trajectory
 satisfies the rule with a common switching step, the failure is the reach sets' looseness and the
 attempt is retried with the backend's tighter setting (ReachBackend.refined()), each retry an
-attempt on record.
+attempt on record. With a `refuter` (a SubtaskSimulator of a few samples), an edge is simulated
+before its reach sets: a sampled trajectory that breaks the rule proves that no horizon can
+verify the edge, and the attempt fails on it without any reachability.
 """
 
 from __future__ import annotations
@@ -52,6 +54,7 @@ class EdgeVerifier:
         progress_s: float = 10.0,
         keep_sets: int | None = None,
         fixed_point: FixedPointSettings = FixedPointSettings(),
+        refuter: SubtaskSimulator | None = None,
     ):
         self.problem = problem
         self.controllers = problem.controllers
@@ -65,6 +68,7 @@ class EdgeVerifier:
         self.progress_s = float(progress_s)  # an attempt still running logs its step this often
         self.keep_sets = keep_sets  # reach sets kept per attempt (nnltl.trace); None: all
         self.fixed_point = fixed_point
+        self.refuter = refuter  # simulates an edge before its reach sets (counterexample.first)
         self.attempts: list[Attempt] = []
         self.reach_calls = 0
         self.reach_seconds = 0.0
@@ -94,6 +98,9 @@ class EdgeVerifier:
         """The edge with `controller` from `initial_set`, refined while simulation shows the sets are only loose.
 
         Returns the last attempt (verified, or the failure that stands)."""
+        refuted = self._refute(src, dst, controller, initial_set, t0)
+        if refuted is not None:
+            return refuted
         backend, level, base = self.backend, 0, {}
         while True:
             attempt = self._check(backend, src, dst, controller, initial_set, t0)
@@ -117,6 +124,31 @@ class EdgeVerifier:
             backend, level = tighter, level + 1
             log.info("edge %s -> %s with %s: every simulated trajectory satisfies it, so the sets are loose: retrying with %s",
                      src, dst, controller, _changed(base, backend.settings()))
+
+    def _refute(self, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int) -> Attempt | None:
+        """The edge failed by a simulated trajectory that breaks the rule (then no horizon can verify it: every reach
+        set would contain its state), found before any reach set; None when the refuter's samples all keep the rule."""
+        if self.refuter is None:
+            return None
+        start = time.perf_counter()
+        attempt = Attempt(src, dst, controller, Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, initial_set, t0)
+        prefix = verified_prefix(attempt, self.attempts, self.problem.initial_set)
+        if prefix is None:
+            return None
+        found = self.refuter.check(attempt, prefix, self.cap(src))
+        if not found["found"]:
+            return None
+        broke = "leaves the workspace" if found.get("outside_workspace") else (
+            f"reads {describe([frozenset(found['symbol'])])}, which moves the DFA to {found['dfa_state']}"
+            if found["kind"] == "enters_forbidden" else f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
+        attempt.outcome = Outcome.ENTERS_FORBIDDEN if found["kind"] == "enters_forbidden" and self.pruned.has_self_loop(src) else (
+            Outcome.GOAL_NOT_REACHED)
+        attempt.step = int(found["step"])
+        attempt.detail = (f"refuted by simulation before any reach set: a sampled trajectory {broke} at step {found['step']}, "
+                          "so no horizon can verify this edge")
+        attempt.counterexample = {**found, "before_reach": True}
+        attempt.seconds = time.perf_counter() - start
+        return self._record(attempt)
 
     def _check(self, backend: ReachBackend, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int) -> Attempt:
         """One reach computation checked by the edge rule."""

@@ -97,8 +97,38 @@ def case3_run():
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+experiment=case3", "tracking=none", "validation.samples=0",
-                                                       "counterexample.samples=20"])
+                                                       "counterexample.samples=20", "counterexample.first=0"])
     return run(cfg)
+
+
+@pytest.mark.filterwarnings("error::UserWarning")
+def test_an_edge_refuted_by_simulation_is_drawn_with_its_trajectories_and_the_breaking_state(tmp_path, monkeypatch):
+    """No reach set to draw: the sampled trajectories up to the refuting step, and the state that broke the rule."""
+    import numpy as np
+    from matplotlib.collections import LineCollection, PathCollection, PolyCollection
+    from matplotlib.colors import to_rgb
+
+    from nnltl.orchestrator import run
+    from nnltl.plots import DECIDING, plot_attempt
+
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+experiment=case3", "tracking=none", "validation.samples=0",
+                                                       "counterexample.samples=20", "counterexample.first=20"])
+    result = run(cfg)
+    (attempt,) = result.attempts
+    assert attempt.counterexample["before_reach"] and len(attempt.sets) == 0
+    saved = _captured(monkeypatch)
+    plot_attempt(tmp_path / "edge.png", attempt, result.problem, result.automaton.pruned, np.random.default_rng(0), 5)
+    fig = saved[-1]
+    for ax in fig.axes[:3]:  # the 2-D projections
+        assert not [c for c in ax.collections if isinstance(c, PolyCollection)]  # no reach set
+        (trajectories,) = [c for c in ax.collections if isinstance(c, LineCollection)]
+        assert len(trajectories.get_segments()) == 5
+        assert all(len(segment) == attempt.step + 1 for segment in trajectories.get_segments())
+        (marker,) = [c for c in ax.collections if isinstance(c, PathCollection)]
+        assert tuple(marker.get_facecolor()[0][:3]) == to_rgb(DECIDING)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert any(label.startswith(f"a simulated state that breaks the edge rule (step {attempt.step}") for label in labels)
 
 
 @pytest.mark.filterwarnings("error::UserWarning")

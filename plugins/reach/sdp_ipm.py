@@ -55,7 +55,7 @@ class LMI:
     def __init__(self, F: np.ndarray, nonneg: np.ndarray, rel_tol: float = 1e-13):
         m, D = F.shape[0], F.shape[1]
         self.m, self.D = m, D
-        self.A = F.reshape(m, D * D)
+        self.norm_F = np.linalg.norm(F.reshape(m, D * D), axis=1)  # Frobenius norms (SDPT3's starting point reads them)
         self.idx = np.flatnonzero(nonneg)
         owner, lam, U, slot = _eigen_factors(F, rel_tol)
         # Columns grouped by slot (the k-th factor of each form), so that the Schur complement is a sum of blocks: a
@@ -135,7 +135,7 @@ class LMI:
         C, b = -F0, -np.asarray(c, dtype=float)
         n_cone = D + idx.size
         norm_b, norm_C = np.linalg.norm(b), np.linalg.norm(C)
-        norm_A = np.linalg.norm(self.A, axis=1)
+        norm_A = self.norm_F
         # SDPT3's starting point X = xi I, S = eta I, both scaled by _START_SCALE
         xi = _START_SCALE * max(10.0, np.sqrt(D), D * float(np.max((1.0 + np.abs(b)) / (1.0 + norm_A))))
         eta = _START_SCALE * max(10.0, np.sqrt(D), float(norm_A.max(initial=0.0)), norm_C)
