@@ -106,7 +106,8 @@ class GivesUpReach:
 
 
 def test_a_solver_failure_is_still_searched_for_a_counterexample(tmp_path):
-    code, s = execute(case("case3", "cache.enabled=false", "reach._target_=tests.test_case_studies.GivesUpReach"), tmp_path)
+    code, s = execute(case("case3", "cache.enabled=false", "counterexample.first=0",  # else simulation refutes the edge first
+                           "reach._target_=tests.test_case_studies.GivesUpReach"), tmp_path)
     assert code == 0 and s["verdict"] == "not_verified"
     (attempt,) = s["attempts"]
     assert attempt["outcome"] == "solver_failed" and attempt["step"] == 2 and "optimal_inaccurate" in attempt["detail"]

@@ -71,7 +71,8 @@ def test_a_joblib_sweep_has_one_parent_run_with_nested_children_and_a_summary(tm
     assert by_cap[("[0, 0]", "20")] == 1.0 and by_cap[("[0, 0]", "2")] == 0.0
     for child in children:
         assert child.data.params["spec.formula"] == "F l2 & (!l2 U l1)" and child.data.tags["experiment"] == "paper_example"
-        assert child.data.metrics["reach_calls"] >= 1 and child.data.metrics["seconds_total"] > 0
+        # a verified job computed reach sets; a failed one may have been refuted by simulation alone (counterexample.first)
+        assert child.data.metrics["reach_calls"] >= child.data.metrics["verdict"] and child.data.metrics["seconds_total"] > 0
     assert parent.data.metrics["jobs"] == 4
     assert parent.data.metrics["jobs_verified"] == sum(r["verdict"] == "verified" for r in results.values())
     assert {a.path for a in client.list_artifacts(parent.info.run_id)} == {"summary.md", "summary.csv", "verdict_map.png"}
