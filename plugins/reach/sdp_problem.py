@@ -55,16 +55,13 @@ def _worker_setup() -> None:
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
-def _solve_forked_facet(k: int) -> tuple[np.ndarray, float, float | None] | ReachFailure:
-    """In a forked worker: solve facet k of _FORKED; its multipliers v, b and mu (ellipsoid input), or the failure."""
+def _solve_forked_facet(k: int) -> float | ReachFailure:
+    """In a forked worker: facet k of _FORKED's certified bound (StepSDP.facet_bound, certificate included), or the failure."""
     problem, T, C = _FORKED
-    problem.L.value = problem.facet_term(T, C[k])
     try:
-        problem._solve()
+        return problem.facet_bound(T, C[k])
     except ReachFailure as exc:
         return exc
-    mu = None if problem.facets is not None else float(problem.mu.value)
-    return np.asarray(problem.v.value, dtype=float), float(problem.b.value), mu
 
 
 # Relative float error allowed for evaluating the certificate matrix and its eigenvalues
@@ -179,7 +176,8 @@ class StepSDP:
         return self.certified_facet()
 
     def facet_bounds(self, T: np.ndarray, C: np.ndarray, workers: int = 1) -> np.ndarray:
-        """facet_bound for each row of C, the SDPs solved by `workers` forked processes (each certificate checked here)."""
+        """facet_bound for each row of C, solved by `workers` forked processes (each SDP solved and its certificate
+        checked in one worker, by the same code as a serial solve: a copy of this problem)."""
         if workers <= 1 or len(C) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
             return np.array([self.facet_bound(T, c) for c in C], dtype=float)
         if self.solver == "LOWRANK":
@@ -191,16 +189,10 @@ class StepSDP:
                 solutions = pool.map(_solve_forked_facet, range(len(C)), chunksize=1)
         finally:
             _FORKED = None
-        bounds = []
-        for c, solution in zip(C, solutions):
+        for solution in solutions:
             if isinstance(solution, ReachFailure):
                 raise solution
-            self.L.value = self.facet_term(T, c)
-            self.v.value, self.b.value, mu = solution
-            if mu is not None:
-                self.mu.value = mu
-            bounds.append(self.certified_facet())
-        return np.array(bounds, dtype=float)
+        return np.array(solutions, dtype=float)
 
     def facet_term(self, T: np.ndarray, c: np.ndarray) -> np.ndarray:
         """The output form z -> c^T x+ = c^T T z as a matrix (unsymmetrised: T^T c e^T)."""
