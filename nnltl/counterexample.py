@@ -57,11 +57,13 @@ class SubtaskSimulator:
         self.problem, self.dfa, self.samples, self.rng, self.rule = problem, dfa, int(samples), rng, rule
         self.runner = WordRunner(dfa, problem.labeller.names)
 
-    def check(self, failed: Attempt, prefix: Sequence[Attempt], cap: int) -> dict:
+    def check(self, failed: Attempt, prefix: Sequence[Attempt], cap: int, arrivals_only: bool = False) -> dict:
         """The simulation's answer for `failed` (reached through `prefix`), as recorded in result.json.
 
         Trajectories are simulated step by step up to `cap` (or until every one is decided), so memory
-        does not grow with the cap."""
+        does not grow with the cap. arrivals_only: stop once every trajectory has arrived in the target or broken
+        the rule (no later step can break it); whether a counterexample is `found` is then final, the windows
+        (for the explanation of no counterexample) are not."""
         lab, system = self.problem.labeller, self.problem.system
         controller = self.problem.controllers[failed.controller]
         x0, x, states = self._start(prefix, failed.src)
@@ -74,7 +76,7 @@ class SubtaskSimulator:
             states = self.runner.step(states, lab.label_matrix(x))
             broke = tracker.update(states, lab.in_workspace(x) & finite)
             broken_x[broke] = x[broke]
-            if not tracker.open.any():
+            if not tracker.open.any() or (arrivals_only and np.all((tracker.first > 0) | tracker.broken)):
                 break
         w = tracker.windows()
         keep = finite

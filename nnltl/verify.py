@@ -135,7 +135,7 @@ class EdgeVerifier:
         prefix = verified_prefix(attempt, self.attempts, self.problem.initial_set)
         if prefix is None:
             return None
-        found = self.refuter.check(attempt, prefix, self.cap(src))
+        found = self.refuter.check(attempt, prefix, self.cap(src), arrivals_only=True)
         if not found["found"]:
             return None
         broke = "leaves the workspace" if found.get("outside_workspace") else (

@@ -52,3 +52,16 @@ def test_a_bad_refuter_sample_count_is_a_one_line_error(tmp_path, value):
     shown = {"-1": "-1", "many": "'many'", "2.5": "2.5"}[value]
     assert code == 2 and summary["error"] == f"counterexample.first must be an integer >= 0, got {shown}"
     assert not summary.get("attempts")
+
+
+def test_the_refuter_stops_simulating_once_every_trajectory_has_arrived(monkeypatch):
+    from nnltl.verdict import Attempt
+
+    v, q0, q1 = verifier(Levels([TIGHT]), (1.0, 1.0))  # every trajectory arrives in l1 at step 4 (and passes through it)
+    attempt = Attempt(q0, q1, "xi1", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, X0, 0)
+    steps, step = [], type(v.problem.system).step
+    monkeypatch.setattr(type(v.problem.system), "step", lambda self, x, u, t: (steps.append(t), step(self, x, u, t))[1])
+    simulator = SubtaskSimulator(v.problem, v.pruned.dfa, 20, np.random.default_rng(0), EdgeRule.SETTLE)
+    assert not simulator.check(attempt, [], 10, arrivals_only=True)["found"] and len(steps) == 4
+    steps.clear()
+    assert not simulator.check(attempt, [], 10)["found"] and len(steps) == 6  # until every window closes (all leave l1 by step 6)
