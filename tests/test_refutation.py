@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 
 from nnltl.app import execute
-
 from nnltl.counterexample import SubtaskSimulator
 from nnltl.edge_rule import EdgeRule
 from nnltl.sets import Box
-from nnltl.verdict import Outcome
+from nnltl.verdict import Attempt, Outcome
 from tests.helpers import cfg_for
 from tests.test_refinement import TIGHT, X0, Levels, verifier
 
@@ -55,8 +54,6 @@ def test_a_bad_refuter_sample_count_is_a_one_line_error(tmp_path, value):
 
 
 def test_the_refuter_stops_simulating_once_every_trajectory_has_arrived(monkeypatch):
-    from nnltl.verdict import Attempt
-
     v, q0, q1 = verifier(Levels([TIGHT]), (1.0, 1.0))  # every trajectory arrives in l1 at step 4 (and passes through it)
     attempt = Attempt(q0, q1, "xi1", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, X0, 0)
     steps, step = [], type(v.problem.system).step
