@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as la
-from scipy.linalg.lapack import dsyevx as _dsyevx
+from scipy.linalg.lapack import dpotrf as _dpotrf, dpotrs as _dpotrs, dsyevx as _dsyevx, dtrtri as _dtrtri
 
 
 # The Reach-SDP programs come scaled (coordinates in [-1, 1], unit-norm forms), and SDPT3's starting point sits
@@ -59,24 +59,28 @@ class LMI:
         self.idx = np.flatnonzero(nonneg)
         owner, lam, U, slot = _eigen_factors(F, rel_tol)
         # Columns grouped by slot (the k-th factor of each form), so that the Schur complement is a sum of blocks: a
-        # slot that most forms fill is padded to all m (zero factors), its block then a slice of M, not a scatter.
-        blocks, cols, start = [], [], 0
+        # slot that most forms fill is padded to all m (zero factors), its block then a slice of M, not a scatter. The
+        # columns of the other slots form one last group, summed into their forms by an indicator matrix.
+        padded, rest = [], []
         for k in range(int(slot.max(initial=-1)) + 1):
             sel = np.flatnonzero(slot == k)
-            padded = 2 * sel.size >= m
-            if padded:
-                block_owner, block_U, block_lam = np.arange(m), np.zeros((D, m)), np.zeros(m)
-                block_U[:, owner[sel]], block_lam[owner[sel]] = U[:, sel], lam[sel]
-            else:
-                block_owner, block_U, block_lam = owner[sel], U[:, sel], lam[sel]
-            blocks.append((start, start + block_owner.size, None if padded else block_owner))
-            cols.append((block_owner, block_U, block_lam))
-            start += block_owner.size
-        self.col_owner = np.concatenate([c[0] for c in cols]) if cols else np.zeros(0, dtype=int)  # column r belongs to F[col_owner[r]]
-        self.U = np.ascontiguousarray(np.hstack([c[1] for c in cols])) if cols else np.zeros((D, 0))
-        self.lam = np.concatenate([c[2] for c in cols]) if cols else np.zeros(0)
+            (padded if 2 * sel.size >= m else rest).append(sel)
+        rest = np.concatenate(rest) if rest else np.zeros(0, dtype=int)
+        owners, factors, values = [], [], []
+        for sel in padded:
+            block_U, block_lam = np.zeros((D, m)), np.zeros(m)
+            block_U[:, owner[sel]], block_lam[owner[sel]] = U[:, sel], lam[sel]
+            owners.append(np.arange(m)), factors.append(block_U), values.append(block_lam)
+        owners.append(owner[rest]), factors.append(U[:, rest]), values.append(lam[rest])
+        self.col_owner = np.concatenate(owners)  # column r belongs to F[col_owner[r]]
+        self.U = np.ascontiguousarray(np.hstack(factors))
+        self.lam = np.concatenate(values)
         self.U_lam = self.U * self.lam
-        self._blocks = blocks  # (first column, end column, owners: None for all m in order)
+        self._padded = [(k * m, (k + 1) * m) for k in range(len(padded))]  # column ranges of the padded slots
+        self._rest_start = len(padded) * m
+        self._rest_owners, rest_index = np.unique(owner[rest], return_inverse=True)
+        self._rest_sum = np.zeros((rest.size, self._rest_owners.size))  # column -> its form, for the last group
+        self._rest_sum[np.arange(rest.size), rest_index] = 1.0
 
     def apply(self, X: np.ndarray, x: np.ndarray) -> np.ndarray:
         """The primal map (X, x) -> (tr(F_i X))_i - x placed at the sign-constrained i (from the factors)."""
@@ -98,23 +102,22 @@ class LMI:
         B = S_inv_half @ self.U
         T *= B.T @ B
         M = np.zeros((self.m, self.m))
-        for a0, a1, rows in self._blocks:
-            for b0, b1, cols in self._blocks:
-                part = T[a0:a1, b0:b1]
-                if rows is None and cols is None:
-                    M += part
-                elif rows is None:
-                    M[:, cols] += part
-                elif cols is None:
-                    M[rows, :] += part
-                else:
-                    M[np.ix_(rows, cols)] += part
+        r0, E, own = self._rest_start, self._rest_sum, self._rest_owners
+        for a0, a1 in self._padded:
+            for b0, b1 in self._padded:
+                M += T[a0:a1, b0:b1]
+            if own.size:
+                part = T[a0:a1, r0:] @ E  # (m, forms of the last group)
+                M[:, own] += part
+                M[own, :] += part.T
+        if own.size:
+            M[np.ix_(own, own)] += E.T @ T[r0:, r0:] @ E
         return M
 
     def project(self, X: np.ndarray, x: np.ndarray, rp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(X, x) moved to remove the primal residual rp = b - apply(X, x) by the least change in X's own metric,
         X + X A*(w) X (and x - x^2 w on the sign block): it stays inside the cone when the residual is small."""
-        half = la.cholesky(X, lower=False, check_finite=False)  # X = half^T half
+        half = _cholesky(X, lower=False)  # X = half^T half
         M = self.schur(half, half)
         M[self.idx, self.idx] += x * x
         w = _solver(M)(rp)
@@ -168,8 +171,8 @@ class LMI:
                 break
             mu = (float(np.sum(X * S)) + float(x @ s)) / n_cone
             try:
-                X_half = la.cholesky(X, lower=False, check_finite=False)  # X = X_half^T X_half
-                X_root, S_root = _inverse_root(X_half.T), _inverse_root(la.cholesky(S, lower=True, check_finite=False))
+                X_half = _cholesky(X, lower=False)  # X = X_half^T X_half
+                X_root, S_root = _inverse_root(X_half.T), _inverse_root(_cholesky(S, lower=True))
             except la.LinAlgError:  # an iterate on the boundary to round-off
                 return LMIResult("stalled", y, it, float(c @ y), gap, residual)
             S_inv = S_root.T @ S_root  # S = L L^T: S^-1 = L^-T L^-1
@@ -178,21 +181,22 @@ class LMI:
             solve_M = _solver(M)
             base = rp + self.apply(X @ Rd @ S_inv, x * rd / s)
 
-            def direction(Rc: np.ndarray, rc: np.ndarray):
-                """The HKM direction for the complementarity target Rc (X S -> X S + Rc), rc for the sign block."""
-                dy = solve_M(base - self.apply(Rc @ S_inv, rc / s))
+            def direction(RcS: np.ndarray, rcs: np.ndarray, applied: np.ndarray | None = None):
+                """The HKM direction for the complementarity target Rc (X S -> X S + Rc), given as RcS = Rc S^-1 and,
+                for the sign block, rcs = rc / s; applied: apply(RcS, rcs), when known."""
+                dy = solve_M(base - (self.apply(RcS, rcs) if applied is None else applied))
                 dS = Rd - self.adjoint(dy)
                 ds = rd + dy[idx]
-                dX = Rc @ S_inv - X @ dS @ S_inv
-                return dy, (dX + dX.T) / 2, (rc - x * ds) / s, dS, ds
+                dX = RcS - X @ dS @ S_inv
+                return dy, (dX + dX.T) / 2, rcs - x * ds / s, dS, ds
 
-            dy, dX, dx, dS, ds = direction(-X @ S, -x * s)  # predictor
+            dy, dX, dx, dS, ds = direction(-X, -x, rp - b)  # predictor: Rc = -X S, and apply(X, x) = b - rp
             ap, ad = min(1.0, _max_step(X_root, dX, x, dx)), min(1.0, _max_step(S_root, dS, s, ds))
             mu_aff = (float(np.sum((X + ap * dX) * (S + ad * dS))) + float((x + ap * dx) @ (s + ad * ds))) / n_cone
             sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
             fraction = step_fraction + (1.0 - step_fraction) * 0.9 * min(ap, ad)  # SDPT3's: bolder as the predictor's steps grow
-            targets = [(sigma * mu * np.eye(D) - X @ S - dX @ dS, sigma * mu - x * s - dx * ds),  # Mehrotra's corrector
-                       (mu * np.eye(D) - X @ S, mu - x * s)]  # if its steps collapse: a centring step
+            targets = [(sigma * mu * S_inv - X - dX @ dS @ S_inv, (sigma * mu - dx * ds) / s - x),  # Mehrotra's corrector
+                       (mu * S_inv - X, mu / s - x)]  # if its steps collapse: a centring step
             for Rc, rc in targets:
                 dy, dX, dx, dS, ds = direction(Rc, rc)
                 ap = min(1.0, fraction * _max_step(X_root, dX, x, dx))
@@ -235,17 +239,28 @@ def _eigen_factors(F: np.ndarray, rel_tol: float) -> tuple[np.ndarray, np.ndarra
     return owner, w[owner, slot], vectors[owner, :, slot].T, slot
 
 
+# LAPACK is called directly below: at these sizes (D and m up to a few hundred) scipy.linalg's argument checks and
+# array-API dispatch cost about as much as the factorisations themselves.
+
+def _cholesky(X: np.ndarray, lower: bool) -> np.ndarray:
+    """X's Cholesky factor, the other triangle zero (lower: X = L L^T, else X = R^T R); LinAlgError if X is not
+    positive definite."""
+    factor, info = _dpotrf(X, lower=lower, clean=1)
+    if info != 0:
+        raise la.LinAlgError(f"Cholesky factorisation failed (LAPACK info {info})")
+    return factor
+
+
 def _is_pd(X: np.ndarray) -> bool:
-    try:
-        la.cholesky(X, lower=True, check_finite=False)
-    except la.LinAlgError:
-        return False
-    return True
+    return _dpotrf(X, lower=1, clean=0)[1] == 0
 
 
 def _inverse_root(L: np.ndarray) -> np.ndarray:
     """L^-1 of a lower-triangular Cholesky factor (X = L L^T: X + a dX = L (I + a L^-1 dX L^-T) L^T)."""
-    return la.solve_triangular(L, np.eye(L.shape[0]), lower=True, check_finite=False)
+    inverse, info = _dtrtri(L, lower=1)
+    if info != 0:
+        raise la.LinAlgError(f"triangular inverse failed (LAPACK info {info})")
+    return inverse
 
 
 def _solver(M: np.ndarray, refinements: int = 3):
@@ -256,10 +271,10 @@ def _solver(M: np.ndarray, refinements: int = 3):
     scale = np.sqrt(np.maximum(np.diag(M), 1e-300))
     Ms = M / scale[:, None] / scale[None, :]
     try:
-        factor = la.cho_factor(Ms + 1e-15 * np.eye(M.shape[0]), lower=True, check_finite=False)
+        factor = _cholesky(Ms + 1e-15 * np.eye(M.shape[0]), lower=True)
 
         def base(r: np.ndarray) -> np.ndarray:
-            return la.cho_solve(factor, r / scale, check_finite=False) / scale
+            return _dpotrs(factor, r / scale, lower=1)[0] / scale
     except la.LinAlgError:  # dependent multipliers: the minimum-norm step
         w, V = np.linalg.eigh(Ms)
         inv = np.where(w > 1e-15, 1.0 / np.where(w > 1e-15, w, 1.0), 0.0)
