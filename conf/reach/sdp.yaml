@@ -29,7 +29,7 @@ max_condition: 1.0e+6     # parallelotope output: the box facets instead when th
 zonotope_bounds: true     # the lp backend's zonotope carried alongside (it contains every reachable state): pre-activations also bounded over it (fewer unstable ReLUs, smaller LMIs) and every facet offset the smaller of the SDP's and its support
 max_generators: 50        # that zonotope's order budget (as reach=lp's max_generators)
 bounds: lp                # pre-activation bounds that tighten the ReLU QCs: interval | lp (CROWN; fewer unstable ReLUs, so smaller LMIs)
-workers: auto             # processes solving one step's facet SDPs side by side (forked; each checks the certificate of what it solved): auto (one per CPU) | a positive integer (1: in this process)
+workers: auto             # processes solving one step's facet SDPs side by side (forked once per reach pass; each checks the certificate of what it solved): auto (one per CPU) | a positive integer (1: in this process)
 input_pairs: opposite     # products of input facets used as QCs: opposite (only H_j = -H_i: far fewer multipliers, about 1 % looser after 8 quadrotor steps) | all pairs (Reach-SDP's)
 coupling: none            # repeated-ReLU QCs between neurons: all pairs | layer (pairs within a layer) | none
 # Conditioning (no setting; plugins/reach/sdp_network.py, LiftedNetwork.reduce): a mostly active ReLU (bounds

@@ -27,8 +27,9 @@ from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
-from nnltl_plugins.reach.sdp_problem import InputData, StepSDP, solver_workers
+from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 from nnltl_plugins.reach.sdp_qc import INPUT_PAIRS
+from nnltl_plugins.reach.sdp_workers import FacetWorkers, solver_workers
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
 from nnltl_plugins.reach.symbolic import step as zonotope_step
 
@@ -158,52 +159,58 @@ class SDPReach(ReachBackend):
         if self.zonotope_bounds and self.max_generators < net.n:
             raise ConfigError(f"reach.max_generators must be at least the state dimension {net.n}, not {self.max_generators}")
         companion = self._companion(initial_set) if self.zonotope_bounds else None
-        while True:
-            facets, data = self._input(current)
-            A, B, c = system.matrices(t)
-            zonotopes = [] if companion is None else [(companion.c[0], companion.full_generators()[0])]
-            if self.output == "parallelotope":
-                G, zonotope = self._shape(current, data)
-                directions = self._oriented_directions(controller, system, A, B, (data.lo + data.hi) / 2, G)
-                zonotopes += [] if zonotope is None else [zonotope]
-            p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.bounds, zonotopes)
-            if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
-                companion = reduce_order(
-                    zonotope_step(companion, controller.affine_layers(), system, t, "parallel", (self.round_off_abs, self.round_off_rel)),
-                    self.max_generators,
-                )
-            reduced = net.reduce(p_lo, p_hi)
-            T = B @ reduced.control  # x+ = T z
-            T[:, : net.n] += A
-            T[:, -1] += c
-            require_finite(f"system matrices A, B, c at time {t}", T)
-            T_sdp = T
-            if self.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
-                y_hi = reduced.coordinate_bounds(p_lo, p_hi)
-                S = scaling_matrix(data.lo, data.hi, y_hi)
-                facets, data = data.scaled(facets, S, y_hi)
-                reduced, T_sdp = reduced.transform(S), T @ S
-                problem = StepSDP(reduced, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries,
-                                  self.input_pairs)
-            else:
-                problem = self._problem(key, reduced, facets, p_lo >= 0)
-            problem.set_step(data, p_lo, p_hi, *chord(p_lo, p_hi))
-            if self.output == "ellipsoid":
-                current = self._ellipsoid(*problem.ellipsoid(T_sdp))
-            else:
-                solve = np.ones(len(directions), dtype=bool)
-                if self.output == "parallelotope" and self.with_box == "zonotope":
-                    solve[2 * net.n :] = False  # the box facets: from the zonotope below
-                offsets = self._facet_bounds(problem, current, T, T_sdp, directions, solve)
-                if companion is not None:  # the zonotope's support: it also holds for every successor of R_t
-                    G = companion.full_generators()[0]
-                    offsets = np.minimum(offsets, directions @ companion.c[0] + np.abs(directions @ G).sum(axis=1))
-                current = self._facet_set(directions, offsets)
-            t += 1
-            yield current
+        workers = FacetWorkers(self.workers)  # forked once for this pass, on the first step with SDPs
+        try:
+            while True:
+                facets, data = self._input(current)
+                A, B, c = system.matrices(t)
+                zonotopes = [] if companion is None else [(companion.c[0], companion.full_generators()[0])]
+                if self.output == "parallelotope":
+                    G, zonotope = self._shape(current, data)
+                    directions = self._oriented_directions(controller, system, A, B, (data.lo + data.hi) / 2, G)
+                    zonotopes += [] if zonotope is None else [zonotope]
+                p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.bounds, zonotopes)
+                if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
+                    companion = reduce_order(
+                        zonotope_step(companion, controller.affine_layers(), system, t, "parallel",
+                                      (self.round_off_abs, self.round_off_rel)),
+                        self.max_generators,
+                    )
+                reduced = net.reduce(p_lo, p_hi)
+                T = B @ reduced.control  # x+ = T z
+                T[:, : net.n] += A
+                T[:, -1] += c
+                require_finite(f"system matrices A, B, c at time {t}", T)
+                T_sdp = T
+                if self.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
+                    y_hi = reduced.coordinate_bounds(p_lo, p_hi)
+                    S = scaling_matrix(data.lo, data.hi, y_hi)
+                    facets, data = data.scaled(facets, S, y_hi)
+                    reduced, T_sdp = reduced.transform(S), T @ S
+                    problem = StepSDP(reduced, facets, self.output, self.coupling, self.solver, self.solver_options,
+                                      self.solver_retries, self.input_pairs)
+                else:
+                    problem = self._problem(key, reduced, facets, p_lo >= 0)
+                problem.set_step(data, p_lo, p_hi, *chord(p_lo, p_hi))
+                if self.output == "ellipsoid":
+                    current = self._ellipsoid(*problem.ellipsoid(T_sdp))
+                else:
+                    solve = np.ones(len(directions), dtype=bool)
+                    if self.output == "parallelotope" and self.with_box == "zonotope":
+                        solve[2 * net.n :] = False  # the box facets: from the zonotope below
+                    offsets = self._facet_bounds(workers, problem, current, T, T_sdp, directions, solve)
+                    if companion is not None:  # the zonotope's support: it also holds for every successor of R_t
+                        G = companion.full_generators()[0]
+                        offsets = np.minimum(offsets, directions @ companion.c[0] + np.abs(directions @ G).sum(axis=1))
+                    current = self._facet_set(directions, offsets)
+                t += 1
+                yield current
+        finally:
+            workers.close()
 
     def _facet_bounds(
-        self, problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray, directions: np.ndarray, solve: np.ndarray
+        self, workers: FacetWorkers, problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray,
+        directions: np.ndarray, solve: np.ndarray,
     ) -> np.ndarray:
         """max d.x+ over the successors for each facet normal d: by the SDP (x+ = T_sdp z' in the SDP's coordinates;
         inf where `solve` is false), or exactly by the input set's support function when d.x+ = d.T z does not
@@ -217,7 +224,7 @@ class SDPReach(ReachBackend):
         if np.any(exact):
             offsets[exact] = current.support(L[exact, :n]) + L[exact, -1]
         sdp = np.flatnonzero(free & solve)
-        offsets[sdp] = problem.facet_bounds(T_sdp, directions[sdp], self.workers)
+        offsets[sdp] = workers.bounds(problem, T_sdp, directions[sdp])
         return offsets
 
     @staticmethod

@@ -12,9 +12,6 @@ eigenvalue lam is used to pad the result: z^T M z <= lam |z|^2 <= lam R^2 on the
 
 from __future__ import annotations
 
-import multiprocessing
-import os
-import signal
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -22,47 +19,13 @@ from typing import Any
 import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
-from threadpoolctl import threadpool_limits
 
-from nnltl.errors import ConfigError
 from nnltl.reach import ReachFailure
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_ipm import LMI
 from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
-
-_FORKED: tuple | None = None  # (problem, T, C) of StepSDP.facet_bounds, inherited by its forked workers
-
-
-def solver_workers(workers: int | str) -> int:
-    """reach.workers: a positive integer, or auto (the CPUs this process may run on)."""
-    if workers == "auto":
-        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ConfigError(f"reach.workers must be a positive integer or auto, not {workers!r}")
-    return workers
-
-
-def _worker_setup() -> None:
-    """In a forked worker: one BLAS thread (the workers are one per CPU; the bench, unlike a run, does not limit
-    BLAS, and two workers of two threads each on two cores ran the 8-step bench in 111 s). Ctrl-C is the
-    parent's to handle, and SIGTERM (the pool's terminate, at the end of every step) ends the worker at once.
-    Inherited, the run's SIGTERM handler raised KeyboardInterrupt in an idle worker, which could then hang in its
-    exit on the task queue's lock, and the run with it (case II hung once)."""
-    threadpool_limits(1, user_api="blas")
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-
-
-def _solve_forked_facet(k: int) -> float | ReachFailure:
-    """In a forked worker: facet k of _FORKED's certified bound (StepSDP.facet_bound, certificate included), or the failure."""
-    problem, T, C = _FORKED
-    try:
-        return problem.facet_bound(T, C[k])
-    except ReachFailure as exc:
-        return exc
-
 
 # Relative float error allowed for evaluating the certificate matrix and its eigenvalues
 # (D * eps * number of summed terms is far below this for the sizes handled here).
@@ -175,24 +138,11 @@ class StepSDP:
         self._solve()
         return self.certified_facet()
 
-    def facet_bounds(self, T: np.ndarray, C: np.ndarray, workers: int = 1) -> np.ndarray:
-        """facet_bound for each row of C, solved by `workers` forked processes (each SDP solved and its certificate
-        checked in one worker, by the same code as a serial solve: a copy of this problem)."""
-        if workers <= 1 or len(C) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-            return np.array([self.facet_bound(T, c) for c in C], dtype=float)
+    def prepare(self) -> None:
+        """Build what every facet's solve of this step shares (LOWRANK: the factored forms), before the problem is
+        shipped to worker processes."""
         if self.solver == "LOWRANK":
-            self._low_rank_lmi()  # built once, before the fork, and inherited
-        global _FORKED
-        _FORKED = (self, T, C)
-        try:
-            with multiprocessing.get_context("fork").Pool(min(workers, len(C)), initializer=_worker_setup) as pool:
-                solutions = pool.map(_solve_forked_facet, range(len(C)), chunksize=1)
-        finally:
-            _FORKED = None
-        for solution in solutions:
-            if isinstance(solution, ReachFailure):
-                raise solution
-        return np.array(solutions, dtype=float)
+            self._low_rank_lmi()
 
     def facet_term(self, T: np.ndarray, c: np.ndarray) -> np.ndarray:
         """The output form z -> c^T x+ = c^T T z as a matrix (unsymmetrised: T^T c e^T)."""

@@ -407,27 +407,3 @@ def test_a_failed_solve_in_a_worker_fails_the_step(rng):
 def test_bad_workers_are_config_errors(workers):
     with pytest.raises(ConfigError, match="reach.workers"):
         SDPReach(workers=workers)
-
-
-def _dispositions(_: int) -> tuple:
-    import signal
-
-    return signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
-
-
-def test_a_worker_leaves_ctrl_c_to_the_run_and_dies_on_sigterm():
-    """The run's SIGTERM handler raises KeyboardInterrupt; inherited by an idle worker, the pool's terminate could hang."""
-    import multiprocessing
-    import signal
-
-    from nnltl_plugins.reach.sdp_problem import _worker_setup
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        with multiprocessing.get_context("fork").Pool(1, initializer=_worker_setup) as pool:
-            assert pool.map(_dispositions, [0]) == [(signal.SIG_IGN, signal.SIG_DFL)]
-    finally:
-        signal.signal(signal.SIGTERM, previous)
