@@ -84,49 +84,45 @@ class FacetWorkers:
 
     def bounds(self, problem: Any, T: np.ndarray, C: np.ndarray) -> np.ndarray:
         """problem.facet_bound(T, c) for each row c of C, solved by the workers (in this process when only one is
-        wanted, the platform cannot fork, or every worker has died). A facet's failure fails the step: raised
-        once every facet has its answer."""
+        wanted, the platform cannot fork, or every worker has died). A facet's failure fails the step: no further
+        facet is handed out, and it is raised once the facets being solved have ended."""
         if self.count <= 1 or len(C) <= 1 or "fork" not in multiprocessing.get_all_start_methods():
             return np.array([problem.facet_bound(T, c) for c in C], dtype=float)
         if not self._started:
             self._start()
         problem.prepare()  # once here, shipped with the problem, not once per worker
         message = pickle.dumps(("step", (problem, T, C)), protocol=pickle.HIGHEST_PROTOCOL)
-        pending = list(range(len(C)))
-        answers: dict[int, Any] = {}
+        pending, answers, failure = list(range(len(C))), {}, None
         busy: dict[Connection, int] = {}
-        for process, conn in list(self._workers[: len(C)]):
-            if self._send(process, conn, message) and pending:
-                k = pending.pop(0)
-                if self._send(process, conn, pickle.dumps(("facet", k))):
+        idle = [conn for _, conn in list(self._workers[: len(C)]) if self._send(conn, message)]
+
+        def feed() -> None:
+            while pending and idle and failure is None:
+                conn, k = idle.pop(), pending.pop(0)
+                if self._send(conn, pickle.dumps(("facet", k))):
                     busy[conn] = k
                 else:
                     pending.insert(0, k)
+
+        feed()
         while busy:
             for conn in wait(list(busy)):
                 k = busy.pop(conn)
                 try:
-                    index, answer = pickle.loads(conn.recv_bytes())
-                except (EOFError, OSError):  # the worker died: its facet is solved again below
+                    _, answer = pickle.loads(conn.recv_bytes())
+                except (EOFError, OSError):  # the worker died: its facet goes to another, or is solved below
                     self._drop(conn)
                     pending.append(k)
-                    continue
-                answers[index] = answer
-                if pending:
-                    nxt = pending.pop(0)
-                    process = next(p for p, c in self._workers if c is conn)
-                    if self._send(process, conn, pickle.dumps(("facet", nxt))):
-                        busy[conn] = nxt
-                    else:
-                        pending.append(nxt)
-        for k in pending:  # no worker left
-            try:
-                answers[k] = problem.facet_bound(T, C[k])
-            except ReachFailure as exc:
-                answers[k] = exc
-        for k in range(len(C)):
-            if isinstance(answers[k], BaseException):
-                raise answers[k]
+                else:
+                    answers[k] = answer
+                    idle.append(conn)
+                    if isinstance(answer, BaseException) and failure is None:
+                        failure = answer
+                feed()
+        if failure is not None:
+            raise failure
+        for k in pending:  # every worker has died
+            answers[k] = problem.facet_bound(T, C[k])
         return np.array([answers[k] for k in range(len(C))], dtype=float)
 
     def close(self) -> None:
@@ -152,7 +148,7 @@ class FacetWorkers:
             theirs.close()
             self._workers.append((process, ours))
 
-    def _send(self, process: multiprocessing.process.BaseProcess, conn: Connection, message: bytes) -> bool:
+    def _send(self, conn: Connection, message: bytes) -> bool:
         """Send to a worker; False (and the worker dropped) if it has died."""
         try:
             conn.send_bytes(message)

@@ -39,6 +39,20 @@ class FakeProblem:
         return float(T @ c)
 
 
+class LoggingProblem(FakeProblem):
+    """Each facet solved leaves a file in `folder`; facets other than `fail` take 50 ms."""
+
+    def __init__(self, folder: str, fail: int):
+        super().__init__(fail=fail)
+        self.folder = folder
+
+    def facet_bound(self, T: np.ndarray, c: np.ndarray) -> float:
+        open(os.path.join(self.folder, str(int(c[0]))), "w").close()
+        if int(c[0]) != self.fail:
+            time.sleep(0.05)
+        return super().facet_bound(T, c)
+
+
 class SignalProbe(FakeProblem):
     """facet_bound reports the worker's dispositions: 1 if SIGINT is ignored, + 2 if SIGTERM has its default action."""
 
@@ -90,6 +104,16 @@ def test_a_facet_that_fails_in_a_worker_fails_the_step():
         np.testing.assert_array_equal(workers.bounds(FakeProblem(), np.ones(2), _facets(4)), _facets(4) @ np.ones(2))
     finally:
         workers.close()
+
+
+def test_after_a_failure_no_further_facet_is_handed_out(tmp_path):
+    workers = FacetWorkers(2)
+    try:
+        with pytest.raises(ReachFailure, match="facet 0 failed"):
+            workers.bounds(LoggingProblem(str(tmp_path), fail=0), np.ones(2), _facets(12))
+    finally:
+        workers.close()
+    assert 1 <= len(list(tmp_path.iterdir())) <= 3  # facet 0, the one solved beside it, perhaps one more
 
 
 def test_the_problem_is_prepared_once_in_this_process_before_it_is_shipped():
