@@ -120,9 +120,9 @@ def step(
         + (np.abs(A) @ np.abs(G_in) + np.abs(B) @ np.abs(K)).sum(-1) + e @ np.abs(B).T
         + ((np.abs(A) @ np.abs(z.M) + np.abs(B) @ np.abs(L)) @ v_abs)[..., 0]
     )
-    pad = np.abs(G_img[:, :, q:]).sum(-1) + r_abs + r_rel * magnitude  # old pad's image, boxed, plus round-off
+    pad = r_abs + r_rel * magnitude  # round-off; the old pad's exact image becomes n generators (not re-boxed)
     require_finite(f"zonotope bounds at time {t + 1}", c_new, G_img, err, pad, M_new)
-    return ZonotopeBatch(c_new, np.concatenate([G_img[:, :, :q], err], axis=2), pad, M_new, z.V)
+    return ZonotopeBatch(c_new, np.concatenate([G_img[:, :, :q], err, G_img[:, :, q:]], axis=2), pad, M_new, z.V)
 
 
 def reduce_order(z: ZonotopeBatch, max_generators: int) -> ZonotopeBatch:
