@@ -45,6 +45,9 @@ TIGHTER = [
     ("time splits 2, alpha 10 (gap)", ["reach.time_splits=2", "reach.alpha_steps=10", "reach.alpha_objective=gap"]),
     ("time budget 256, alpha 10", ["reach.time_budget=256", "reach.alpha_steps=10"]),
 ]
+# the lp code a `tighten` row was measured with (rows without "round" are round 2); round 3: the pad box's image
+# carried as generators instead of re-boxed each step (2026-12-17). The plot's bottom row shows the latest round.
+ROUND = 3
 HORIZONS = [10, 30, 100, 200, 300]
 MISSIONS = range(1, 9)
 
@@ -94,7 +97,7 @@ def tighten(runs: int, sizes: list[str], skip: list[str]) -> None:
             load = _load()
             r = _bench(f"benchmark=size_xi2_{name}", "reach=lp", f"runs={runs}", "memory=false", *overrides)
             w = r["sampled_width_ratio"]
-            row = {"controller": name, "neurons": sum(r["controller"]["hidden"]), "setting": label,
+            row = {"controller": name, "neurons": sum(r["controller"]["hidden"]), "setting": label, "round": ROUND,
                    "overrides": overrides, "runs": runs, "seconds": r["seconds"], "step_seconds": r["step_seconds"],
                    "width_ratio": w, "sound": r["sound"], "settings": r["settings"], "load_before": load, "load_after": _load()}
             rows.append(row)
@@ -143,7 +146,8 @@ def mission() -> None:
 
 def plot() -> None:
     """scaling.png: controller size (width ratio per step, seconds against neurons) for the first round's lp
-    settings and for round 2 (each size's default and best setting; alpha-CROWN across all four sizes), mission
+    settings and for the latest `tighten` round (each size's default and best setting; alpha-CROWN across all four
+    sizes), mission
     time against k, horizon time and memory."""
     import matplotlib
 
@@ -182,6 +186,8 @@ def plot() -> None:
     twin.set_ylabel("peak traced MiB")
     ax[3].legend(fontsize=7, loc="upper left")
     tighten_rows = json.loads((HERE / "size_tighten.json").read_text())["rows"]
+    latest = max(r.get("round", 2) for r in tighten_rows)
+    tighten_rows = [r for r in tighten_rows if r.get("round", 2) == latest]
     sizes = list(dict.fromkeys(r["controller"] for r in tighten_rows))
     for k, size_name in enumerate(sizes):
         rows = [r for r in tighten_rows if r["controller"] == size_name]
@@ -191,12 +197,12 @@ def plot() -> None:
                            label=f"{size_name}, {r['setting']}")
     ax[4].axhline(1.5, color="k", lw=0.8, label="target 1.5")
     ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)",
-              title="controller size, round 2: default (dotted) and best setting")
+              title=f"controller size, round {latest}: default (dotted) and best setting")
     ax[4].legend(fontsize=6, ncol=2)
     for setting in ("default", "alpha 20"):
         rows = sorted((r for r in tighten_rows if r["setting"] == setting), key=lambda r: r["neurons"])
         ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-", label=setting)
-    ax[5].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size, round 2: time",
+    ax[5].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title=f"controller size, round {latest}: time",
               xscale="log", yscale="log")
     ax[5].legend(fontsize=7)
     fig.tight_layout()

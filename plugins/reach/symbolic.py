@@ -3,8 +3,9 @@
 A state of partition p is S_p = {c_p + G_p xi + M_p z : xi in [-1, 1]^q, z in conv(V_p)} (+)
 box(pad_p): the generators carry the correlation between steps, M z the exact image of a
 polytope initial set (n0 = 0 columns for zonotope inputs), the pad box the outward round-off
-cover. One step maps it through the CROWN relaxation of the clipped controller and the exact
-linear dynamics:
+cover and what order reduction boxed. One step maps it through the CROWN relaxation of the
+clipped controller and the exact linear dynamics (the pad's image becomes n generators, so a
+box is never re-boxed unless order reduction picks those generators again):
   u = K xi + L z + k + diag(e) eta,  x' = A x + B u + c_sys,
 where (K, L, k) is the mid affine form of the lower and upper CROWN bounds and e its worst gap.
 """
