@@ -52,10 +52,13 @@ def test_case_ii_tries_the_poor_xi1_first_then_verifies_with_xi2(results):
     assert clean(s["validation"])
 
 
-def test_case_ii_retries_xi2_with_more_pieces_after_simulation_shows_the_sets_are_loose(results):
-    xi2 = [a for a in results["case2"]["attempts"] if a["controller"] == "xi2"]
+def test_case_ii_retries_xi2_with_more_pieces_after_simulation_shows_the_sets_are_loose(tmp_path):
+    """With 4 pieces of X0 (the default 16 verify it at once) xi2's sets are too loose, which simulation tells."""
+    code, s = execute(case("case2", "reach.budget=4"), tmp_path)
+    assert code == 0 and s["verdict"] == "verified"
+    xi2 = [a for a in s["attempts"] if a["controller"] == "xi2"]
     assert xi2[0]["outcome"] != "verified" and xi2[0]["counterexample"]["explanation"] == "loose_sets"
-    assert xi2[-1]["outcome"] == "verified" and xi2[-1]["refinement"]["settings"]["budget"] > 16
+    assert xi2[-1]["outcome"] == "verified" and xi2[-1]["refinement"]["settings"]["budget"] > 4
     assert all(a["refinement"]["level"] == k for k, a in enumerate(xi2[1:], start=1))
 
 

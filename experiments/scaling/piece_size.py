@@ -1,12 +1,14 @@
 """How small must one piece of X0 be for lp's sets to stay bounded? (issue 17, item 1)
 
 Boxes of position radius R and velocity radius V about points sampled from case I's ellipsoid, each
-carried alone by lp (partition none, the other settings default) for 30 steps; per step, the piece's
+carried alone by lp (partition none, the other settings default or as given) for 30 steps; per step, the piece's
 bounding-box width over its own 3,000 simulated states (the largest ratio over the positions).
 A piece whose ratio keeps growing has entered the relaxation's feedback (a wider set has more
 unstable neurons, hence a wider gap, hence a wider next set); one whose ratio levels off has not.
 
-    .venv/bin/python experiments/scaling/piece_size.py CONTROLLER.onnx R V [TRIALS]
+    .venv/bin/python experiments/scaling/piece_size.py CONTROLLER.onnx R V [TRIALS [SETTING=VALUE ...]]
+
+(SETTING=VALUE: LPReach's keyword arguments, as in conf/reach/lp.yaml, e.g. alpha_steps=20 alpha_layers=all.)
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import sys
 
 import numpy as np
+import yaml
 
 from nnltl.controllers import NNController
 from nnltl.sets import Box, make_set
@@ -33,18 +36,18 @@ def simulate(controller: NNController, system, x: np.ndarray, steps: int) -> lis
     return states
 
 
-def main(path: str, position_radius: float, velocity_radius: float, trials: int) -> None:
+def main(path: str, position_radius: float, velocity_radius: float, trials: int, settings: dict) -> None:
     system, controller = quadrotor(dt=0.1), NNController.load(path, path)
     rng = np.random.default_rng(1)
     radius = np.r_[np.full(3, position_radius), np.full(3, velocity_radius)]
     print(f"{path}: pieces of position radius {position_radius}, velocity radius {velocity_radius}; "
-          "reach / sampled width per step (max over the positions)")
+          f"lp settings {settings or 'default'}; reach / sampled width per step (max over the positions)")
     for trial in range(trials):
         x0 = make_set(X0).sample(1, rng)[0]
         piece = Box(x0 - radius, x0 + radius)
         states = simulate(controller, system, piece.sample(SAMPLES, rng), STEPS)
         ratios = []
-        for k, reach_set in zip(range(STEPS), LPReach(partition="none").reach(system, controller, piece)):
+        for k, reach_set in zip(range(STEPS), LPReach(**{"partition": "none", **settings}).reach(system, controller, piece)):
             lo, hi = reach_set.bounds()
             sampled = states[k + 1].max(axis=0) - states[k + 1].min(axis=0)
             ratios.append(float(((hi - lo) / sampled)[:3].max()))
@@ -52,4 +55,6 @@ def main(path: str, position_radius: float, velocity_radius: float, trials: int)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 3)
+    overrides = dict(arg.split("=", 1) for arg in sys.argv[5:])
+    main(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 3,
+         {key: yaml.safe_load(value) for key, value in overrides.items()})

@@ -44,6 +44,8 @@ TIGHTER = [
     ("time budget 64", ["reach.time_budget=64"]),
     ("time splits 2, alpha 10 (gap)", ["reach.time_splits=2", "reach.alpha_steps=10", "reach.alpha_objective=gap"]),
     ("time budget 256, alpha 10", ["reach.time_budget=256", "reach.alpha_steps=10"]),
+    ("budget 4096", ["reach.budget=4096"]),  # round 3: many pieces of X0 (about 256 / 512 times the default's work)
+    ("budget 8192", ["reach.budget=8192"]),
 ]
 # the lp code a `tighten` row was measured with (rows without "round" are round 2); round 3: the pad box's image
 # carried as generators instead of re-boxed each step (2026-12-17). The plot's bottom row shows the latest round.
@@ -196,8 +198,8 @@ def plot() -> None:
             ax[4].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{k}",
                            label=f"{size_name}, {r['setting']}")
     ax[4].axhline(1.5, color="k", lw=0.8, label="target 1.5")
-    ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)",
-              title=f"controller size, round {latest}: default (dotted) and best setting")
+    ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)", ylim=(0.9, 1e4),
+              title=f"controller size, round {latest}: default (dotted) and best setting (cut at 10^4)")
     ax[4].legend(fontsize=6, ncol=2)
     for setting in ("default", "alpha 20"):
         rows = sorted((r for r in tighten_rows if r["setting"] == setting), key=lambda r: r["neurons"])

@@ -1,0 +1,51 @@
+"""How steep are the size controllers along their closed-loop trajectories? (issue 17, item 1)
+
+Per controller: the product of its layers' spectral norms (a Lipschitz bound) and, over 2,000 states
+sampled from case I's ellipsoid and simulated for 30 steps, the spectral norm of the network's Jacobian
+at every state: its median and its largest value over all steps.
+
+    .venv/bin/python experiments/scaling/steepness.py
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from piece_size import X0, simulate  # this folder is on sys.path when run as a script
+from nnltl.controllers import NNController
+from nnltl.sets import make_set
+from nnltl.systems import quadrotor
+
+CONTROLLERS = ["experiments/uav/controllers/xi2.onnx"] + [
+    f"experiments/scaling/controllers/xi2_{size}.onnx" for size in ("3x64", "4x128", "4x256")
+]
+
+
+def jacobians(layers, x: np.ndarray) -> np.ndarray:
+    """The network's Jacobian at each row of x, (N, m, n) (ReLU derivative 0 at 0)."""
+    J = np.broadcast_to(np.eye(x.shape[1]), (len(x), x.shape[1], x.shape[1]))
+    h = x
+    for W, b, relu in layers:
+        h = h @ W.T + b
+        J = np.einsum("ij,njk->nik", W, J)
+        if relu:
+            J = J * (h > 0)[:, :, None]
+            h = np.maximum(h, 0.0)
+    return J
+
+
+def main() -> None:
+    system = quadrotor(dt=0.1)
+    x0 = make_set(X0).sample(2000, np.random.default_rng(0))
+    print("| controller | product of spectral norms | Jacobian norm: median | largest (step) |\n|---|---|---|---|")
+    for path in CONTROLLERS:
+        controller = NNController.load(path, path)
+        layers = controller.affine_layers()
+        bound = np.prod([np.linalg.norm(W, 2) for W, _, _ in layers])
+        norms = np.array([np.linalg.norm(jacobians(layers, x), 2, axis=(1, 2)) for x in simulate(controller, system, x0, 30)])
+        step = int(np.argmax(norms.max(axis=1)))
+        print(f"| {path.split('/')[-1]} | {bound:.3g} | {np.median(norms):.2f} | {norms.max():.2f} ({step}) |")
+
+
+if __name__ == "__main__":
+    main()
