@@ -3,7 +3,8 @@
     python experiments/scaling/scaling.py size [RUNS [SIZE ...]]   # size_xi2_* benchmarks, default lp and tighter
                                                     # settings (the rows of SIZE replace theirs in size.json)
     python experiments/scaling/scaling.py tighten RUNS SIZE [SKIP ...]  # TIGHTER settings side by side on one size
-                                                    # (rows appended to size_tighten.json; SKIP: labels not run)
+                                                    # (rows appended to size_tighten.json; SKIP: labels not run,
+                                                    # or +LABEL ...: only those labels run)
     python experiments/scaling/scaling.py horizon   # horizon_xi2 at 10..300 steps: time and peak memory
     python experiments/scaling/scaling.py mission   # python -m nnltl +experiment=scaling_seqK, K = 1..8
     python experiments/scaling/scaling.py plot      # scaling.png from the three json files
@@ -44,7 +45,9 @@ TIGHTER = [
     ("time budget 64", ["reach.time_budget=64"]),
     ("time splits 2, alpha 10 (gap)", ["reach.time_splits=2", "reach.alpha_steps=10", "reach.alpha_objective=gap"]),
     ("time budget 256, alpha 10", ["reach.time_budget=256", "reach.alpha_steps=10"]),
-    ("budget 4096", ["reach.budget=4096"]),  # round 3: many pieces of X0 (about 256 / 512 times the default's work)
+    ("budget 256", ["reach.budget=256"]),  # round 3: more pieces of X0 (16x, 64x, 256x, 512x the default's work)
+    ("budget 1024", ["reach.budget=1024"]),
+    ("budget 4096", ["reach.budget=4096"]),
     ("budget 8192", ["reach.budget=8192"]),
 ]
 # the lp code a `tighten` row was measured with (rows without "round" are round 2); round 3: the pad box's image
@@ -89,12 +92,13 @@ def size(runs: int, sizes: list[str]) -> None:
 
 def tighten(runs: int, sizes: list[str], skip: list[str]) -> None:
     """The TIGHTER settings side by side per size (one process, one after another); rows appended to size_tighten.json.
-    skip: labels not run (e.g. the slowest on 4x128)."""
+    skip: labels not run (e.g. the slowest on 4x128), or "+LABEL" entries: only those run."""
     rows = json.loads((HERE / "size_tighten.json").read_text())["rows"] if (HERE / "size_tighten.json").is_file() else []
     print("| controller | neurons | setting | seconds | ratio at 10 / 20 | max width ratio (step) | sound | load |\n|---|---|---|---|---|---|---|---|")
+    only = [label[1:] for label in skip if label.startswith("+")]
     for name in sizes:
         for label, overrides in TIGHTER:
-            if label in skip:
+            if label in skip or (only and label not in only):
                 continue
             load = _load()
             r = _bench(f"benchmark=size_xi2_{name}", "reach=lp", f"runs={runs}", "memory=false", *overrides)
