@@ -205,9 +205,11 @@ def plot() -> None:
     ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)", ylim=(0.9, 1e4),
               title=f"controller size, round {latest}: default (dotted) and best setting (cut at 10^4)")
     ax[4].legend(fontsize=6, ncol=2)
-    for setting in ("default", "alpha 20"):
-        rows = sorted((r for r in tighten_rows if r["setting"] == setting), key=lambda r: r["neurons"])
-        ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-", label=setting)
+    for setting, weight_decay in (("default", False), ("alpha 20", False), ("default", True), ("budget 256", True)):
+        rows = sorted((r for r in tighten_rows if r["setting"] == setting and r["controller"].endswith("_wd") == weight_decay),
+                      key=lambda r: r["neurons"])
+        ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-" if not weight_decay else "s--",
+                   label=setting + (", trained with weight decay" if weight_decay else ""))
     ax[5].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title=f"controller size, round {latest}: time",
               xscale="log", yscale="log")
     ax[5].legend(fontsize=7)

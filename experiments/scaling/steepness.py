@@ -17,7 +17,7 @@ from nnltl.sets import make_set
 from nnltl.systems import quadrotor
 
 CONTROLLERS = ["experiments/uav/controllers/xi2.onnx"] + [
-    f"experiments/scaling/controllers/xi2_{size}.onnx" for size in ("3x64", "4x128", "4x256")
+    f"experiments/scaling/controllers/xi2_{size}.onnx" for size in ("3x64", "4x128", "4x256", "3x64_wd", "4x128_wd", "4x256_wd")
 ]
 
 
