@@ -55,6 +55,8 @@ def main(path: str, position_radius: float, velocity_radius: float, trials: int,
 
 
 if __name__ == "__main__":
+    if len(sys.argv) < 4 or any("=" not in arg for arg in sys.argv[5:]):
+        sys.exit("usage: piece_size.py CONTROLLER.onnx R V [TRIALS [SETTING=VALUE ...]]")
     overrides = dict(arg.split("=", 1) for arg in sys.argv[5:])
     main(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 3,
          {key: yaml.safe_load(value) for key, value in overrides.items()})

@@ -94,8 +94,11 @@ def tighten(runs: int, sizes: list[str], skip: list[str]) -> None:
     """The TIGHTER settings side by side per size (one process, one after another); rows appended to size_tighten.json.
     skip: labels not run (e.g. the slowest on 4x128), or "+LABEL" entries: only those run."""
     rows = json.loads((HERE / "size_tighten.json").read_text())["rows"] if (HERE / "size_tighten.json").is_file() else []
-    print("| controller | neurons | setting | seconds | ratio at 10 / 20 | max width ratio (step) | sound | load |\n|---|---|---|---|---|---|---|---|")
     only = [label[1:] for label in skip if label.startswith("+")]
+    unknown = sorted({label.lstrip("+") for label in skip} - {label for label, _ in TIGHTER})
+    if unknown:
+        sys.exit(f"tighten: unknown setting label(s) {unknown}; known: {[label for label, _ in TIGHTER]}")
+    print("| controller | neurons | setting | seconds | ratio at 10 / 20 | max width ratio (step) | sound | load |\n|---|---|---|---|---|---|---|---|")
     for name in sizes:
         for label, overrides in TIGHTER:
             if label in skip or (only and label not in only):

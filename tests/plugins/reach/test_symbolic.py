@@ -8,7 +8,7 @@ from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 
 def test_a_boxed_remainder_is_rotated_not_re_boxed_each_step():
     """A 45-degree rotation (x 0.99) of a set held only in the pad box: after 8 steps (a full turn) the set is the
-    square again, shrunk by 0.99^8. Re-boxing the pad's image each step would widen it by 1.41 per step (12x)."""
+    square again, shrunk by 0.99^8. Re-boxing the pad's image each step would widen it by 1.41 per step (16x)."""
     angle, shrink = np.pi / 4, 0.99
     A = shrink * np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     system = LinearSystem.create(A, np.zeros((2, 1)), [-1.0], [1.0])
