@@ -94,6 +94,15 @@ def _relaxation(lo: np.ndarray, hi: np.ndarray, relu: bool, lower_slope: str) ->
     return chord, intercept, lower
 
 
+def _unstable_rows(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Per piece, the indices of the neurons with lo < 0 < hi, (P, r) with r the largest count over the pieces;
+    a piece with fewer repeats its first such index (or 0), so every row names a neuron of that piece."""
+    unstable = (lo < 0) & (hi > 0)
+    order = np.argsort(~unstable, axis=1, kind="stable")[:, : int(unstable.sum(axis=1).max(initial=0))]
+    count = unstable.sum(axis=1, keepdims=True)
+    return np.where(np.arange(order.shape[1]) < count, order, order[:, :1])
+
+
 # Lower-slope choices whose intermediate bounds are intersected with CROWN's (intermediate="best")
 _EXTRA_SLOPES = ("parallel", "zero", "one")
 
@@ -102,11 +111,13 @@ class Crown:
     """Bounds of every layer of `layers` over the input sets (c, G, M, V) of a batch of partitions."""
 
     def __init__(self, layers: list[Layer], c: np.ndarray, G: np.ndarray, M: np.ndarray, V: np.ndarray, intermediate: str = "adaptive",
-                 alpha: "Alpha | None" = None, alpha_from: int | None = None):
+                 alpha: "Alpha | None" = None, alpha_from: int | None = None, skip_stable: bool = False):
         """alpha: alpha-CROWN settings (None or 0 steps: plain CROWN); the pre-activation bounds of layers alpha_from..
-        (default: only the last layer's) are optimised."""
+        (default: only the last layer's) are optimised. skip_stable: a hidden neuron that interval arithmetic from the
+        layer below already shows stable on a piece keeps that interval bound (its relaxation is exact either way), so
+        CROWN back-substitutes only the other rows; the relaxations, hence the output bounds, are CROWN's or tighter."""
         W0, b0, _ = layers[0]
-        self.layers, self.V, self.intermediate = layers, V, intermediate
+        self.layers, self.V, self.intermediate, self.skip_stable = layers, V, intermediate, skip_stable
         self.alpha = alpha if alpha is not None and alpha.steps > 0 else None
         self.alpha_from = len(layers) - 1 if alpha_from is None else max(1, alpha_from)
         self.first_A = np.einsum("hn,pnq->phq", W0, G)  # z_0 = first_A xi + first_Z z + first_b
@@ -116,26 +127,52 @@ class Crown:
         self.bounds: list[tuple[np.ndarray, np.ndarray]] = []
 
     def add_layer_bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Bound the next layer's pre-activation and store its (adaptive) relaxation. intermediate="best":
-        the bounds are the intersection of CROWN's with those of the earlier layers relaxed with every lower
-        slope of _EXTRA_SLOPES (each a valid bound, so their intersection is one)."""
+        """Bound the next layer's pre-activation (see _crown_bounds, and skip_stable) and store its (adaptive) relaxation."""
         k = len(self.bounds)
         P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
-        C = np.broadcast_to(np.eye(h), (P, h, h))
-        lo, hi = self.backward(k, C, self.relax).concrete()
-        if self.intermediate == "best" and k > 0:
-            for slope in _EXTRA_SLOPES:
-                relax = [_relaxation(l, u, layer[2], slope) for (l, u), layer in zip(self.bounds, self.layers)]
-                other_lo, other_hi = self.backward(k, C, relax).concrete()
-                lo, hi = np.maximum(lo, other_lo), np.minimum(hi, other_hi)
-        if self.alpha is not None and k >= self.alpha_from:  # any slope in [0, 1] is valid: intersect
-            a_lo, a_hi = optimise(self, k, C, self.relax, concrete_objective, self.alpha).concrete()
-            lo, hi = np.maximum(lo, a_lo), np.minimum(hi, a_hi)
+        if self.skip_stable and k > 0 and self.layers[k][2]:
+            lo, hi = self._interval_bounds(k)
+            rows = _unstable_rows(lo, hi)
+            if rows.shape[1]:
+                C = np.zeros((P, rows.shape[1], h))
+                np.put_along_axis(C, rows[:, :, None], 1.0, axis=2)
+                r_lo, r_hi = self._crown_bounds(k, C, rows)
+                np.put_along_axis(lo, rows, np.maximum(np.take_along_axis(lo, rows, 1), r_lo), axis=1)
+                np.put_along_axis(hi, rows, np.minimum(np.take_along_axis(hi, rows, 1), r_hi), axis=1)
+        else:
+            lo, hi = self._crown_bounds(k, np.broadcast_to(np.eye(h), (P, h, h)))
         slack = _BOUND_SLACK * (np.abs(lo) + np.abs(hi) + 1.0)
         lo, hi = lo - slack, hi + slack
         self.bounds.append((lo, hi))
         self.relax.append(_relaxation(lo, hi, self.layers[k][2], "adaptive"))
         return lo, hi
+
+    def _crown_bounds(self, k: int, C: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Concrete bounds of C z_k (C: (P, o, h_k); rows: see backward) by CROWN; intermediate="best": intersected
+        with those of the earlier layers relaxed with every lower slope of _EXTRA_SLOPES (each a valid bound, so
+        their intersection is one); alpha from alpha_from on: also with the optimised slopes'."""
+        lo, hi = self.backward(k, C, self.relax, rows).concrete()
+        if self.intermediate == "best" and k > 0:
+            for slope in _EXTRA_SLOPES:
+                relax = [_relaxation(l, u, layer[2], slope) for (l, u), layer in zip(self.bounds, self.layers)]
+                other_lo, other_hi = self.backward(k, C, relax, rows).concrete()
+                lo, hi = np.maximum(lo, other_lo), np.minimum(hi, other_hi)
+        if self.alpha is not None and k >= self.alpha_from:  # any slope in [0, 1] is valid: intersect
+            a_lo, a_hi = optimise(self, k, C, self.relax, concrete_objective, self.alpha).concrete()
+            lo, hi = np.maximum(lo, a_lo), np.minimum(hi, a_hi)
+        return lo, hi
+
+    def _interval_bounds(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """Interval arithmetic of layer k from the bounds of layer k - 1 (P, h_k), widened by a bound on the
+        float round-off of the products (2 h eps of the magnitudes summed)."""
+        lo, hi = self.bounds[k - 1]
+        if self.layers[k - 1][2]:
+            lo, hi = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
+        W, b, _ = self.layers[k]
+        mid, rad = (lo + hi) / 2, (hi - lo) / 2
+        centre, spread = mid @ W.T + b, rad @ np.abs(W).T
+        round_off = 2 * W.shape[1] * np.finfo(float).eps * ((np.abs(mid) + rad) @ np.abs(W).T + np.abs(b))
+        return centre - spread - round_off, centre + spread + round_off
 
     def output(self, lower_slope: str, objective=None) -> AffineBounds:
         """Affine bounds of the last layer, whose intermediate relaxations use `lower_slope` (with alpha: as the
@@ -150,21 +187,30 @@ class Crown:
             return optimise(self, k, C, relax, objective or concrete_objective, self.alpha)
         return self.backward(k, C, relax)
 
-    def backward(self, k: int, C: np.ndarray, relax) -> AffineBounds:
-        """Back-substitute the objective C z_k (C: (P, o, h_k)) to an affine function of xi."""
-        up, lw = C, C
-        up_b = np.zeros(C.shape[:2])
-        lw_b = np.zeros(C.shape[:2])
+    def backward(self, k: int, C: np.ndarray, relax, rows: np.ndarray | None = None) -> AffineBounds:
+        """Back-substitute the objective C z_k (C: (P, o, h_k)) to an affine function of xi; rows (P, o): C is the
+        selection of those neurons of z_k, taken from the layer's weights directly (C is then not read)."""
         for j in range(k, 0, -1):
             W, b, _ = self.layers[j]
-            up_b, lw_b = up_b + up @ b, lw_b + lw @ b
-            up, lw = up @ W, lw @ W  # coefficients on a_{j-1}
-            su, tu, sl = (r[:, None, :] for r in relax[j - 1])
-            up_pos, up_neg = np.maximum(up, 0.0), np.minimum(up, 0.0)
-            lw_pos, lw_neg = np.maximum(lw, 0.0), np.minimum(lw, 0.0)
-            up_b = up_b + (up_pos * tu).sum(-1)
-            lw_b = lw_b + (lw_neg * tu).sum(-1)
-            up, lw = up_pos * su + up_neg * sl, lw_pos * sl + lw_neg * su
+            if j == k and rows is not None:
+                up = lw = W[rows]  # coefficients on a_{k-1}
+                up_b = lw_b = b[rows]
+            elif j == k:
+                up = lw = C @ W
+                up_b = lw_b = C @ b
+            else:
+                up_b, lw_b = up_b + up @ b, lw_b + lw @ b
+                up, lw = up @ W, lw @ W  # coefficients on a_{j-1}
+            su, tu, sl = relax[j - 1]
+            up_pos, lw_neg = np.maximum(up, 0.0), np.minimum(lw, 0.0)
+            up_b = up_b + (up_pos @ tu[:, :, None])[..., 0]
+            lw_b = lw_b + (lw_neg @ tu[:, :, None])[..., 0]
+            up_pos *= (su - sl)[:, None, :]  # up_pos su + up_neg sl = up sl + up_pos (su - sl)
+            lw_neg *= (su - sl)[:, None, :]  # lw_pos sl + lw_neg su = lw sl + lw_neg (su - sl)
+            up, lw = up * sl[:, None, :] + up_pos, lw * sl[:, None, :] + lw_neg
+        if k == 0:
+            up = lw = C
+            up_b = lw_b = np.zeros(C.shape[:2])
         up_b = up_b + np.einsum("poh,ph->po", up, self.first_b)
         lw_b = lw_b + np.einsum("poh,ph->po", lw, self.first_b)
         return AffineBounds(lw @ self.first_A, lw @ self.first_Z, lw_b, up @ self.first_A, up @ self.first_Z, up_b, self.V)
@@ -183,11 +229,11 @@ def controller_bounds(
 
     def crown(net: list[Layer]) -> Crown:
         start = {"output": len(net) - 1, "clip": len(net) - 3, "all": 1}[alpha.layers] if alpha is not None else None
-        return Crown(net, *inputs, intermediate, alpha, start)
+        return Crown(net, *inputs, intermediate, alpha, start, skip_stable=True)
 
     if np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi)):
         return crown(clipped_layers(layers, u_lo, u_hi)).output(lower_slope, objective)
-    raw = Crown(layers, *inputs, intermediate)
+    raw = Crown(layers, *inputs, intermediate, skip_stable=True)
     while len(raw.bounds) < len(layers):
         raw_lo, raw_hi = raw.add_layer_bounds()
     lo, hi = finite_clip(u_lo, u_hi, raw_lo.min(axis=0), raw_hi.max(axis=0))
