@@ -51,8 +51,10 @@ TIGHTER = [
     ("budget 8192", ["reach.budget=8192"]),
 ]
 # the lp code a `tighten` row was measured with (rows without "round" are round 2); round 3: the pad box's image
-# carried as generators instead of re-boxed each step (2026-12-17). The plot's bottom row shows the latest round.
-ROUND = 3
+# carried as generators instead of re-boxed each step (2026-12-17); round 4: hidden-layer bounds by interval
+# arithmetic first, CROWN back-substituting only the neurons it leaves unstable (2026-12-21). The plot's bottom row
+# shows the latest round.
+ROUND = 4
 HORIZONS = [10, 30, 100, 200, 300]
 MISSIONS = range(1, 9)
 
@@ -208,7 +210,7 @@ def plot() -> None:
     ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)", ylim=(0.9, 1e4),
               title=f"controller size, round {latest}: default (dotted) and best setting (cut at 10^4)")
     ax[4].legend(fontsize=6, ncol=2)
-    for setting, weight_decay in (("default", False), ("alpha 20", False), ("default", True), ("budget 256", True)):
+    for setting, weight_decay in (("default", False), ("alpha 20", False), ("budget 256", False), ("default", True), ("budget 256", True)):
         rows = sorted((r for r in tighten_rows if r["setting"] == setting and r["controller"].endswith("_wd") == weight_decay),
                       key=lambda r: r["neurons"])
         ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-" if not weight_decay else "s--",
