@@ -38,6 +38,15 @@ def random_layers(rng: np.random.Generator, widths: list[int]) -> list[tuple[np.
     return [(rng.normal(size=(o, i)), rng.normal(size=o), k < len(widths) - 2) for k, (i, o) in enumerate(zip(widths, widths[1:]))]
 
 
+def pre_activations(layers: list[tuple[np.ndarray, np.ndarray, bool]], x: np.ndarray) -> list[np.ndarray]:
+    """Every layer's pre-activation (W a + b) on the rows of x, first layer first."""
+    out, a = [], x
+    for W, b, relu in layers:
+        out.append(a @ W.T + b)
+        a = np.maximum(out[-1], 0.0) if relu else out[-1]
+    return out
+
+
 def forward(layers: list[tuple[np.ndarray, np.ndarray, bool]], x: np.ndarray) -> np.ndarray:
     """The network of `layers` on the rows of x."""
     for W, b, relu in layers:

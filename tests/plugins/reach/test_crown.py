@@ -9,16 +9,7 @@ import pytest
 
 from nnltl_plugins.reach import crown as crown_module
 from nnltl_plugins.reach.crown import Crown, _unstable_rows
-from tests.helpers import random_layers
-
-
-def _pre_activations(layers, x: np.ndarray) -> list[np.ndarray]:
-    out, a = [], x
-    for W, b, relu in layers:
-        z = a @ W.T + b
-        out.append(z)
-        a = np.maximum(z, 0.0) if relu else z
-    return out
+from tests.helpers import pre_activations, random_layers
 
 
 def _inputs(rng, P: int, n: int, q: int, scale: float):
@@ -36,7 +27,7 @@ def test_skip_stable_bounds_are_sound_at_every_layer(seed, scale):
     bounds = [crown.add_layer_bounds() for _ in layers]
     xi = rng.uniform(-1, 1, size=(3000, 3))
     for p in range(5):
-        for (lo, hi), pre in zip(bounds, _pre_activations(layers, inputs[0][p] + xi @ inputs[1][p].T)):
+        for (lo, hi), pre in zip(bounds, pre_activations(layers, inputs[0][p] + xi @ inputs[1][p].T)):
             assert np.all(pre >= lo[p] - 1e-9) and np.all(pre <= hi[p] + 1e-9)
 
 

@@ -12,7 +12,7 @@ from nnltl.sets import Box
 from nnltl.systems import make_system
 from nnltl_plugins.reach.crown import Crown
 from nnltl_plugins.reach.lp import LPReach
-from tests.helpers import random_layers
+from tests.helpers import pre_activations, random_layers
 
 
 @pytest.mark.parametrize("seed", range(5))
@@ -29,11 +29,7 @@ def test_best_intermediate_bounds_are_sound(seed):
         if k <= 1:  # same earlier bounds: the intersection includes CROWN's own
             assert np.all(b_lo >= lo - 1e-9) and np.all(b_hi <= hi + 1e-9)  # each bound carries its own 1e-12 slack
         for p in range(2):
-            a = c[p] + xi @ G[p].T
-            for W, b, relu in layers[:k]:
-                a = a @ W.T + b
-                a = np.maximum(a, 0.0) if relu else a
-            pre = a @ layers[k][0].T + layers[k][1]
+            pre = pre_activations(layers, c[p] + xi @ G[p].T)[k]
             assert np.all(pre >= b_lo[p] - 1e-9) and np.all(pre <= b_hi[p] + 1e-9)
 
 
