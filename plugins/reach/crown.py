@@ -10,6 +10,7 @@ All arrays carry the partition batch as their first axis.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -103,6 +104,11 @@ def _unstable_rows(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.where(np.arange(order.shape[1]) < count, order, order[:, :1])
 
 
+# skip_stable: the pieces are bounded in this many groups of similar unstable-neuron counts (each group's rows are
+# padded only to its own largest count), when there are at least 16 pieces per group
+_ROW_GROUPS = 4
+
+
 # Lower-slope choices whose intermediate bounds are intersected with CROWN's (intermediate="best")
 _EXTRA_SLOPES = ("parallel", "zero", "one")
 
@@ -132,13 +138,19 @@ class Crown:
         P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
         if self.skip_stable and k > 0 and self.layers[k][2]:
             lo, hi = self._interval_bounds(k)
-            rows = _unstable_rows(lo, hi)
-            if rows.shape[1]:
-                C = np.zeros((P, rows.shape[1], h))
-                np.put_along_axis(C, rows[:, :, None], 1.0, axis=2)
-                r_lo, r_hi = self._crown_bounds(k, C, rows)
-                np.put_along_axis(lo, rows, np.maximum(np.take_along_axis(lo, rows, 1), r_lo), axis=1)
-                np.put_along_axis(hi, rows, np.minimum(np.take_along_axis(hi, rows, 1), r_hi), axis=1)
+            groups = [np.arange(P)]
+            if _ROW_GROUPS > 1 and P >= _ROW_GROUPS * 16:  # pieces of similar counts together: little padding
+                groups = np.array_split(np.argsort(((lo < 0) & (hi > 0)).sum(axis=1), kind="stable"), _ROW_GROUPS)
+            for pieces in groups:
+                rows = _unstable_rows(lo[pieces], hi[pieces])
+                if rows.shape[1]:
+                    C = np.zeros((len(pieces), rows.shape[1], h))
+                    np.put_along_axis(C, rows[:, :, None], 1.0, axis=2)
+                    r_lo, r_hi = (self if len(groups) == 1 else self._pieces(pieces))._crown_bounds(k, C, rows)
+                    p_lo, p_hi = lo[pieces], hi[pieces]
+                    np.put_along_axis(p_lo, rows, np.maximum(np.take_along_axis(p_lo, rows, 1), r_lo), axis=1)
+                    np.put_along_axis(p_hi, rows, np.minimum(np.take_along_axis(p_hi, rows, 1), r_hi), axis=1)
+                    lo[pieces], hi[pieces] = p_lo, p_hi
         else:
             lo, hi = self._crown_bounds(k, np.broadcast_to(np.eye(h), (P, h, h)))
         slack = _BOUND_SLACK * (np.abs(lo) + np.abs(hi) + 1.0)
@@ -146,6 +158,14 @@ class Crown:
         self.bounds.append((lo, hi))
         self.relax.append(_relaxation(lo, hi, self.layers[k][2], "adaptive"))
         return lo, hi
+
+    def _pieces(self, pieces: np.ndarray) -> "Crown":
+        """The same bounds computation restricted to those pieces (the per-piece arrays sliced, the layers shared)."""
+        part = copy.copy(self)
+        part.first_A, part.first_Z, part.first_b, part.V = self.first_A[pieces], self.first_Z[pieces], self.first_b[pieces], self.V[pieces]
+        part.relax = [tuple(a[pieces] for a in r) for r in self.relax]
+        part.bounds = [(lo[pieces], hi[pieces]) for lo, hi in self.bounds]
+        return part
 
     def _crown_bounds(self, k: int, C: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Concrete bounds of C z_k (C: (P, o, h_k); rows: see backward) by CROWN; intermediate="best": intersected

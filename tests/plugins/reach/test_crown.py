@@ -87,3 +87,24 @@ def test_unstable_rows_pad_with_a_row_of_the_same_piece():
     rows = _unstable_rows(lo, hi)
     assert rows.shape == (3, 2)
     assert set(rows[0]) == {0, 2} and set(rows[1]) == {3}
+
+
+def test_pieces_bounded_in_groups_get_the_bounds_of_one_batch(monkeypatch):
+    """With 64 pieces the rows are back-substituted in groups of pieces of similar counts: the same bounds as one
+    batch padded to the largest count, and sound."""
+    rng = np.random.default_rng(3)
+    layers = random_layers(rng, [3, 24, 24, 24, 2])
+    c, G = rng.normal(size=(64, 3)), rng.uniform(0.01, 0.6, size=(64, 1, 1)) * rng.normal(size=(64, 3, 3))
+    inputs = (c, G, np.zeros((64, 3, 0)), np.zeros((64, 1, 0)))
+    crown = Crown(layers, *inputs, skip_stable=True)
+    grouped = [crown.add_layer_bounds() for _ in layers]
+    monkeypatch.setattr(crown_module, "_ROW_GROUPS", 1)
+    crown = Crown(layers, *inputs, skip_stable=True)
+    single = [crown.add_layer_bounds() for _ in layers]
+    for (g_lo, g_hi), (s_lo, s_hi) in zip(grouped, single):
+        np.testing.assert_allclose(g_lo, s_lo, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(g_hi, s_hi, rtol=1e-12, atol=1e-12)
+    xi = rng.uniform(-1, 1, size=(500, 3))
+    for p in range(64):
+        for (lo, hi), pre in zip(grouped, pre_activations(layers, c[p] + xi @ G[p].T)):
+            assert np.all(pre >= lo[p] - 1e-9) and np.all(pre <= hi[p] + 1e-9)
