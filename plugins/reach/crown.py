@@ -121,7 +121,10 @@ class Crown:
         """alpha: alpha-CROWN settings (None or 0 steps: plain CROWN); the pre-activation bounds of layers alpha_from..
         (default: only the last layer's) are optimised. skip_stable: a hidden neuron that interval arithmetic from the
         layer below already shows stable on a piece keeps that interval bound (its relaxation is exact either way), so
-        CROWN back-substitutes only the other rows; the relaxations, hence the output bounds, are CROWN's or tighter."""
+        CROWN back-substitutes only the other rows, whose bounds are CROWN's intersected with the interval ones. Each
+        neuron's relaxation is then CROWN's or tighter; the output bounds usually are too, but not always (CROWN's
+        bounds are not monotone in the intermediate ones: one output of the 4x256 UAV controller at step 0 came out
+        1.6 % wider, another 3.6 % narrower)."""
         W0, b0, _ = layers[0]
         self.layers, self.V, self.intermediate, self.skip_stable = layers, V, intermediate, skip_stable
         self.alpha = alpha if alpha is not None and alpha.steps > 0 else None

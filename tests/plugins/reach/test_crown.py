@@ -1,8 +1,9 @@
 """CROWN with skip_stable (lp's default): interval arithmetic picks the rows that CROWN back-substitutes.
 
 The bounds stay sound at every layer, CROWN is asked only for the neurons interval arithmetic leaves
-unstable, each such neuron's bound is no wider than CROWN's own, and on a network where every neuron is
-stable by intervals no row is back-substituted at all."""
+unstable, from the same earlier bounds each such neuron's bound is no wider than CROWN's own, on a network
+where every neuron is stable by intervals no row is back-substituted at all, and pieces bounded in groups get
+the bounds of one batch."""
 
 import numpy as np
 import pytest
