@@ -26,6 +26,7 @@ from nnltl.systems import LinearSystem
 from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import ALPHA_LAYERS, Alpha, Layer, require_finite_controller
 from nnltl_plugins.reach.symbolic import ALPHA_OBJECTIVES, ZonotopeBatch, reduce_order, step
+from nnltl_plugins.reach.unrolled import UnrolledLoop
 
 PARTITIONS = ("none", "uniform", "adaptive")
 SLOPES = ("parallel", "adaptive")
@@ -70,6 +71,7 @@ class LPReach(ReachBackend):
         alpha_objective: str = "width",
         time_splits: int = 0,
         time_budget: int = 0,
+        unroll_steps: int = 0,
     ):
         self.partition = _choice("partition", partition, PARTITIONS)
         self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
@@ -101,6 +103,11 @@ class LPReach(ReachBackend):
         if int(time_budget) > 0 and self.partition == "adaptive":
             raise ConfigError("reach.time_budget needs reach.partition none or uniform (adaptive refinement re-runs pieces of X0)")
         self.time_budget = int(time_budget)
+        if int(unroll_steps) < 0:
+            raise ConfigError(f"reach.unroll_steps must be a non-negative integer, got {unroll_steps}")
+        if int(unroll_steps) > 0 and (self.partition == "adaptive" or self.time_budget or self.time_splits or self.alpha.steps):
+            raise ConfigError("reach.unroll_steps needs reach.partition none or uniform, and time_splits, time_budget and alpha_steps 0")
+        self.unroll_steps = int(unroll_steps)
 
     def refined(self) -> LPReach | None:
         """The same backend with refine_factor times as many pieces of X0, up to refine_max_budget (None past it)."""
@@ -119,6 +126,7 @@ class LPReach(ReachBackend):
             "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
             "alpha_steps": self.alpha.steps, "alpha_lr": self.alpha.lr, "alpha_layers": self.alpha.layers,
             "alpha_objective": self.alpha_objective, "time_splits": self.time_splits, "time_budget": self.time_budget,
+            "unroll_steps": self.unroll_steps,
         }
 
     # ---- the lazy sequence of sets ------------------------------------------------------------
@@ -140,9 +148,15 @@ class LPReach(ReachBackend):
         init, state = _start((np.concatenate([g[0] for g in grids]), np.concatenate([g[1] for g in grids])), polytope)
         guide = _Guide(system, controller, initial_set, self.guide_samples, self.seed, t0) if self.partition == "adaptive" else None
         ctx = (layers, system, t0, polytope)
+        loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off) if self.unroll_steps else None
         k = 0
         while True:
-            state = self._advance_split(state, layers, system, t0 + k) if self.time_budget > len(state.c) else self._advance(state, layers, system, t0 + k)
+            if loop is not None:
+                state = self._checked(loop.step(state, t0 + k), t0 + k)
+            elif self.time_budget > len(state.c):
+                state = self._advance_split(state, layers, system, t0 + k)
+            else:
+                state = self._advance(state, layers, system, t0 + k)
             k += 1
             if guide is not None:
                 init, state = self._refine(init, state, guide.states(k), ctx, k, mask, first)
@@ -160,7 +174,11 @@ class LPReach(ReachBackend):
         return z0.center[None], z0.generators[None]
 
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int) -> ZonotopeBatch:
-        z = step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha, self.alpha_objective, self.time_splits)
+        return self._checked(step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha,
+                                  self.alpha_objective, self.time_splits), t)
+
+    def _checked(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
+        """The state at t + 1 after order reduction; ReachFailure if its bounds overflowed."""
         z = reduce_order(z, self.max_generators)
         if not all(np.all(np.isfinite(a)) for a in (z.c, z.G, z.pad, z.M)):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")

@@ -1,0 +1,106 @@
+"""lp's unroll_steps (plugins/reach/unrolled.py): one closed-loop step as layers, and sets bounded back through W steps."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nnltl.controllers import NNController
+from nnltl.errors import ConfigError
+from nnltl.sets import Box
+from nnltl.systems import LinearSystem, quadrotor
+from nnltl_plugins.reach.lp import LPReach
+from nnltl_plugins.reach.unrolled import step_layers
+from tests.helpers import forward, random_controller, random_layers, random_system
+from tests.plugins.reach.test_lp import assert_sound, random_initial_set
+
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.mark.parametrize("limits", ["finite", "infinite", "mixed"])
+def test_step_layers_are_the_closed_loop_step(rng, limits):
+    """On states inside the boxes it was built for, the block of layers computes A x + B clip(net(x)) + c exactly
+    (the carried rows x - l are never cut by their ReLUs)."""
+    n, m = 3, 2
+    system = random_system(rng, n, m)
+    if limits != "finite":
+        u_lo, u_hi = system.u_lo.copy(), system.u_hi.copy()
+        u_hi[0] = np.inf
+        if limits == "infinite":
+            u_lo[:], u_hi[:] = -np.inf, np.inf
+        system = LinearSystem.create(system.A[0], system.B[0], u_lo, u_hi, system.c[0])
+    layers = random_layers(rng, [n, 6, 5, m])
+    lo, hi = rng.normal(size=(4, n)) - 1.0, rng.normal(size=(4, n)) + 1.0  # four pieces' boxes
+    block = step_layers(layers, system, 0, np.minimum(lo, hi), np.maximum(lo, hi))
+    x = rng.uniform(np.minimum(lo, hi).min(axis=0), np.maximum(lo, hi).max(axis=0), size=(2000, n))
+    expected = system.step(x, forward(layers, x), 0)
+    assert np.allclose(forward(block, x), expected, rtol=1e-12, atol=1e-10)
+
+
+UNROLLED = [
+    {"partition": "none", "unroll_steps": 1},
+    {"partition": "none", "unroll_steps": 3, "lower_slope": "adaptive", "max_generators": 6},
+    {"partition": "uniform", "budget": 4, "unroll_steps": 10},
+    {"partition": "uniform", "budget": 4, "unroll_steps": 2, "output": "box"},
+]
+
+
+@pytest.mark.parametrize("settings", UNROLLED)
+@pytest.mark.parametrize("seed", range(6))
+def test_every_simulated_state_is_inside_every_set(settings, seed):
+    """Random systems, controllers and initial sets (boxes, zonotopes, ellipsoids, polytopes) for 8 steps."""
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(2, 4)), int(rng.integers(1, 3))
+    system = random_system(rng, n, m)
+    controller = random_controller(rng, n, m, hidden=(int(rng.integers(3, 9)),) * int(rng.integers(1, 3)))
+    assert_sound(LPReach(**settings), system, controller, random_initial_set(rng, n), 8, rng)
+
+
+def test_time_varying_system_and_unlimited_inputs_from_t0(rng):
+    n, m = 2, 1
+    A = np.stack([np.eye(n) + 0.1 * rng.normal(size=(n, n)) for _ in range(10)])
+    B = np.stack([0.3 * rng.normal(size=(n, m)) for _ in range(10)])
+    system = LinearSystem.create(A, B, [-np.inf], [np.inf])
+    controller = random_controller(rng, n, m, hidden=(6, 6))
+    assert_sound(LPReach(partition="none", unroll_steps=4), system, controller, Box([0.0, 0.0], [0.4, 0.3]), 6, rng, t0=3)
+
+
+def _largest_ratio(backend: LPReach, controller: NNController, piece: Box, rng: np.random.Generator, steps: int) -> float:
+    system = quadrotor(dt=0.1)
+    x = piece.sample(2000, rng)
+    ratios = []
+    for s, _ in zip(backend.reach(system, controller, piece), range(steps)):
+        x = system.step(x, controller(x), len(ratios))
+        lo, hi = s.bounds()
+        assert np.all(lo <= x.min(axis=0)) and np.all(hi >= x.max(axis=0))
+        ratios.append(float(((hi - lo) / (x.max(axis=0) - x.min(axis=0)))[:3].max()))
+    return max(ratios)
+
+
+def test_unrolling_keeps_a_steep_controller_bounded(rng):
+    """The 4x128 UAV controller on a box of 0.05 m / 0.01 m/s: one step at a time the relaxation feeds back (a wider
+    set, a wider gap, a wider set) and the sets grow to 1585x the simulated width in 24 steps; bounded back through 3
+    steps they stay at 2.03x."""
+    path = ROOT / "experiments/scaling/controllers/xi2_4x128.onnx"
+    controller = NNController.load("xi2_4x128", str(path))
+    centre = np.array([3.168, 3.731, 3.014, 0.0088, 0.0209, 0.0084])
+    radius = np.r_[np.full(3, 0.05), np.full(3, 0.01)]
+    piece = Box(centre - radius, centre + radius)
+    one_step = _largest_ratio(LPReach(partition="none"), controller, piece, rng, 24)
+    unrolled = _largest_ratio(LPReach(partition="none", unroll_steps=3, lower_slope="adaptive"), controller, piece, rng, 24)
+    assert one_step > 100 and unrolled < 5, (one_step, unrolled)
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"unroll_steps": -1}, "non-negative"),
+        ({"unroll_steps": 2, "partition": "adaptive"}, "unroll_steps needs"),
+        ({"unroll_steps": 2, "alpha_steps": 5}, "unroll_steps needs"),
+        ({"unroll_steps": 2, "time_splits": 1}, "unroll_steps needs"),
+        ({"unroll_steps": 2, "time_budget": 32}, "unroll_steps needs"),
+    ],
+)
+def test_unsupported_combinations_are_config_errors(kwargs, match):
+    with pytest.raises(ConfigError, match=match):
+        LPReach(**kwargs)
