@@ -105,8 +105,8 @@ class LPReach(ReachBackend):
         self.time_budget = int(time_budget)
         if int(unroll_steps) < 0:
             raise ConfigError(f"reach.unroll_steps must be a non-negative integer, got {unroll_steps}")
-        if int(unroll_steps) > 0 and (self.partition == "adaptive" or self.time_budget or self.time_splits or self.alpha.steps):
-            raise ConfigError("reach.unroll_steps needs reach.partition none or uniform, and time_splits, time_budget and alpha_steps 0")
+        if int(unroll_steps) > 0 and (self.partition == "adaptive" or self.time_budget or self.time_splits):
+            raise ConfigError("reach.unroll_steps needs reach.partition none or uniform, and time_splits and time_budget 0")
         self.unroll_steps = int(unroll_steps)
 
     def refined(self) -> LPReach | None:
@@ -148,7 +148,7 @@ class LPReach(ReachBackend):
         init, state = _start((np.concatenate([g[0] for g in grids]), np.concatenate([g[1] for g in grids])), polytope)
         guide = _Guide(system, controller, initial_set, self.guide_samples, self.seed, t0) if self.partition == "adaptive" else None
         ctx = (layers, system, t0, polytope)
-        loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off) if self.unroll_steps else None
+        loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha) if self.unroll_steps else None
         k = 0
         while True:
             if loop is not None:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.systems import LinearSystem
-from nnltl_plugins.reach.crown import Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
+from nnltl_plugins.reach.crown import Alpha, Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
 from nnltl_plugins.reach.interval import interval_network
 from nnltl_plugins.reach.symbolic import ZonotopeBatch
 
@@ -71,8 +71,8 @@ class UnrolledLoop:
     """The zonotopes of the closed loop, each bounded through the last `window` steps (see the module docstring)."""
 
     def __init__(self, layers: list[Layer], system: LinearSystem, window: int, lower_slope: str, intermediate: str,
-                 round_off: tuple[float, float]):
-        self.layers, self.system, self.window = layers, system, window
+                 round_off: tuple[float, float], alpha: Alpha | None = None):
+        self.layers, self.system, self.window, self.alpha = layers, system, window, alpha
         self.lower_slope, self.intermediate, self.round_off = lower_slope, intermediate, round_off
         self.states: deque[ZonotopeBatch] = deque(maxlen=window)  # Z_{t+1-W} .. Z_t
         self.blocks: deque[_Block] = deque(maxlen=window - 1)  # blocks t+1-W .. t-1, each with its next state's box
@@ -84,7 +84,9 @@ class UnrolledLoop:
         block = _Block(step_layers(self.layers, self.system, t, lo, hi), [])
         start = self.states[0]
         net = [layer for b in self.blocks for layer in b.layers] + block.layers
-        crown = Crown(net, start.c, start.full_generators(), start.M, start.V, self.intermediate, skip_stable=True)
+        optimised = {"output": 1, "clip": 3, "all": len(block.layers)}[self.alpha.layers] if self.alpha is not None else 1
+        crown = Crown(net, start.c, start.full_generators(), start.M, start.V, self.intermediate, self.alpha, len(net) - optimised,
+                      skip_stable=True)
         for b in self.blocks:
             crown.bounds += b.bounds
         crown.relax = [_relaxation(l, u, layer[2], "adaptive") for (l, u), layer in zip(crown.bounds, net)]

@@ -42,6 +42,8 @@ UNROLLED = [
     {"partition": "none", "unroll_steps": 3, "lower_slope": "adaptive", "max_generators": 6},
     {"partition": "uniform", "budget": 4, "unroll_steps": 10},
     {"partition": "uniform", "budget": 4, "unroll_steps": 2, "output": "box"},
+    {"partition": "none", "unroll_steps": 4, "alpha_steps": 3, "alpha_layers": "all"},
+    {"partition": "none", "unroll_steps": 4, "alpha_steps": 3, "alpha_layers": "output", "intermediate": "best"},
 ]
 
 
@@ -96,7 +98,6 @@ def test_unrolling_keeps_a_steep_controller_bounded(rng):
     [
         ({"unroll_steps": -1}, "non-negative"),
         ({"unroll_steps": 2, "partition": "adaptive"}, "unroll_steps needs"),
-        ({"unroll_steps": 2, "alpha_steps": 5}, "unroll_steps needs"),
         ({"unroll_steps": 2, "time_splits": 1}, "unroll_steps needs"),
         ({"unroll_steps": 2, "time_budget": 32}, "unroll_steps needs"),
     ],
