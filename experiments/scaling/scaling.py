@@ -49,12 +49,17 @@ TIGHTER = [
     ("budget 1024", ["reach.budget=1024"]),
     ("budget 4096", ["reach.budget=4096"]),
     ("budget 8192", ["reach.budget=8192"]),
+    # round 5: every step's set bounded back through all earlier steps (reach.unroll_steps, CROWN's 0/1 lower slopes)
+    ("unroll 30", ["reach.unroll_steps=30", "reach.lower_slope=adaptive"]),
+    ("unroll 30, budget 256", ["reach.unroll_steps=30", "reach.lower_slope=adaptive", "reach.budget=256"]),
+    ("unroll 30, budget 1024", ["reach.unroll_steps=30", "reach.lower_slope=adaptive", "reach.budget=1024"]),
 ]
 # the lp code a `tighten` row was measured with (rows without "round" are round 2); round 3: the pad box's image
 # carried as generators instead of re-boxed each step (2026-12-17); round 4: hidden-layer bounds by interval
-# arithmetic first, CROWN back-substituting only the neurons it leaves unstable (2026-12-21). The plot's bottom row
-# shows the latest round.
-ROUND = 4
+# arithmetic first, CROWN back-substituting only the neurons it leaves unstable (2026-12-21); round 5: lp's
+# unroll_steps, bounds back through the earlier steps of the closed loop (2026-12-22). The plot's bottom row shows the
+# latest round.
+ROUND = 5
 HORIZONS = [10, 30, 100, 200, 300]
 MISSIONS = range(1, 9)
 
@@ -210,7 +215,8 @@ def plot() -> None:
     ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)", ylim=(0.9, 1e4),
               title=f"controller size, round {latest}: default (dotted) and best setting (cut at 10^4)")
     ax[4].legend(fontsize=6, ncol=2)
-    for setting, weight_decay in (("default", False), ("alpha 20", False), ("budget 256", False), ("default", True), ("budget 256", True)):
+    for setting, weight_decay in (("default", False), ("unroll 30", False), ("unroll 30, budget 256", False), ("default", True),
+                                  ("unroll 30", True)):
         rows = sorted((r for r in tighten_rows if r["setting"] == setting and r["controller"].endswith("_wd") == weight_decay),
                       key=lambda r: r["neurons"])
         ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-" if not weight_decay else "s--",

@@ -7,7 +7,8 @@ effect); generators beyond `max_generators` are boxed (Girard). The initial set 
 pieces, uniformly or adaptively (where a piece's set sticks out furthest beyond simulated
 states), within a budget, along the generators the network is sensitive to. The yielded set is
 the union of the pieces (a Zonotope for one piece), or its bounding box, or a template polytope
-(facet directions +-e_i, and +-e_i +- e_j for the octagon template) around it.
+(facet directions +-e_i, and +-e_i +- e_j for the octagon template) around it. With unroll_steps W > 0,
+each step's set is instead bounded through the last W steps of the closed loop (unrolled.py).
 """
 
 from __future__ import annotations
