@@ -7,7 +7,7 @@ import pytest
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
-from nnltl.sets import Box
+from nnltl.sets import Box, ZonotopeUnion
 from nnltl.systems import LinearSystem, quadrotor
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.reach.unrolled import step_layers
@@ -105,3 +105,17 @@ def test_unrolling_keeps_a_steep_controller_bounded(rng):
 def test_unsupported_combinations_are_config_errors(kwargs, match):
     with pytest.raises(ConfigError, match=match):
         LPReach(**kwargs)
+
+
+def test_an_unrolled_reach_set_chains_into_the_next_edge(rng):
+    """The verifier chains edges: the union of zonotopes of one controller's last step is X0 of the next."""
+    system = random_system(rng, 2, 1)
+    first, second = random_controller(rng, 2, 1), random_controller(rng, 2, 1)
+    backend = LPReach(partition="uniform", budget=4, unroll_steps=5, lower_slope="adaptive")
+    x0 = Box([0, 0], [0.5, 0.5])
+    r3 = [s for s, _ in zip(backend.reach(system, first, x0), range(3))][-1]
+    assert isinstance(r3, ZonotopeUnion)
+    states = system.simulate(first, x0.sample(1500, rng), 3)[-1]
+    traj = system.simulate(second, states, 4, t0=3)
+    for k, s in enumerate(s for s, _ in zip(backend.reach(system, second, r3, t0=3), range(4))):
+        assert s.contains_points(traj[k + 1]).all(), k
