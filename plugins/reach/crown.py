@@ -134,6 +134,9 @@ class Crown:
         self.first_b = c @ W0.T + b0
         self.relax: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []  # adaptive relaxations of a_0..a_{k-1}
         self.bounds: list[tuple[np.ndarray, np.ndarray]] = []
+        # skip_stable: sound bounds known from elsewhere for some layers' pre-activations (layer index -> (lo, hi)),
+        # intersected with the interval ones before the unstable rows are picked
+        self.prior: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def add_layer_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Bound the next layer's pre-activation (see _crown_bounds, and skip_stable) and store its (adaptive) relaxation."""
@@ -141,6 +144,8 @@ class Crown:
         P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
         if self.skip_stable and k > 0 and self.layers[k][2]:
             lo, hi = self._interval_bounds(k)
+            if k in self.prior:
+                lo, hi = np.maximum(lo, self.prior[k][0]), np.minimum(hi, self.prior[k][1])
             groups = [np.arange(P)]
             if _ROW_GROUPS > 1 and P >= _ROW_GROUPS * 16:  # pieces of similar counts together: little padding
                 groups = np.array_split(np.argsort(((lo < 0) & (hi > 0)).sum(axis=1), kind="stable"), _ROW_GROUPS)

@@ -90,6 +90,11 @@ class UnrolledLoop:
         for b in self.blocks:
             crown.bounds += b.bounds
         crown.relax = [_relaxation(l, u, layer[2], "adaptive") for (l, u), layer in zip(crown.bounds, net)]
+        if self.blocks:  # the newest step bounded over Z_t alone first: only the neurons that leaves unstable go deep
+            shallow = Crown(block.layers, z.c, z.full_generators(), z.M, z.V, self.intermediate, skip_stable=True)
+            offset = len(net) - len(block.layers)
+            for j in range(len(block.layers) - 1):
+                crown.prior[offset + j] = shallow.add_layer_bounds()
         bnd = crown.output(self.lower_slope)
         block.bounds = crown.bounds[len(crown.bounds) - len(block.layers) + 1:]
         K, L = (bnd.lower_A + bnd.upper_A) / 2, (bnd.lower_Z + bnd.upper_Z) / 2

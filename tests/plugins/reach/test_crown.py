@@ -109,3 +109,32 @@ def test_pieces_bounded_in_groups_get_the_bounds_of_one_batch(monkeypatch):
     for p in range(64):
         for (lo, hi), pre in zip(grouped, pre_activations(layers, c[p] + xi @ G[p].T)):
             assert np.all(pre >= lo[p] - 1e-9) and np.all(pre <= hi[p] + 1e-9)
+
+
+def test_prior_bounds_narrow_the_rows_and_are_intersected(monkeypatch):
+    """A layer's prior bounds (sound bounds known from elsewhere; here CROWN's own) are intersected with the interval
+    ones before the rows are picked: only the neurons unstable under both are back-substituted, and the bounds are
+    within both."""
+    rng = np.random.default_rng(3)
+    layers = random_layers(rng, [3, 20, 20, 20, 2])
+    inputs = _inputs(rng, 4, 3, 3, 0.3)
+    plain = Crown(layers, *inputs)
+    plain_bounds = [plain.add_layer_bounds() for _ in layers]
+    asked: list[np.ndarray] = []
+    backward = Crown.backward
+    monkeypatch.setattr(crown_module.Crown, "backward",
+                        lambda self, k, C, relax, rows=None: asked.append(rows) or backward(self, k, C, relax, rows))
+    k = 2
+    skip = Crown(layers, *inputs, skip_stable=True)
+    skip.bounds, skip.relax = list(plain.bounds[:k]), list(plain.relax[:k])
+    i_lo, i_hi = skip._interval_bounds(k)
+    skip.prior[k] = plain_bounds[k]
+    lo, hi = skip.add_layer_bounds()
+    p_lo, p_hi = plain_bounds[k]
+    unstable = (np.maximum(i_lo, p_lo) < 0) & (np.minimum(i_hi, p_hi) > 0)
+    assert unstable.sum() < ((i_lo < 0) & (i_hi > 0)).sum()  # the prior shows more neurons stable
+    (rows,) = asked
+    for p in range(len(rows)):
+        assert set(rows[p]) == set(np.flatnonzero(unstable[p]))
+    slack = 1e-9 * (1 + np.abs(p_lo) + np.abs(p_hi))
+    assert np.all(lo >= np.maximum(i_lo, p_lo) - slack) and np.all(hi <= np.minimum(i_hi, p_hi) + slack)
