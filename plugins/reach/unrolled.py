@@ -8,7 +8,8 @@ choosing every earlier step's relaxation for this bound (back-substitution), whe
 `symbolic.step` fixes each step's relaxation once and carries its gap forward as noise. The hidden bounds of
 blocks other than the newest are those found when each was the newest (bounds on every true trajectory from X0,
 so the relaxations built from them hold along every true trajectory, which is all a sound bound needs); only the
-newest block's are back-substituted, so a step costs about W blocks of back-substitution.
+newest block's are back-substituted, and only for the neurons that CROWN over Z_t alone (the newest block by
+itself) leaves unstable, so a step costs about W blocks of back-substitution for those neurons.
 """
 
 from __future__ import annotations
