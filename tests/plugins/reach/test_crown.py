@@ -18,6 +18,26 @@ def _inputs(rng, P: int, n: int, q: int, scale: float):
     return c, G, np.zeros((P, n, 0)), np.zeros((P, 1, 0))
 
 
+def _plain_crown_and_row_recorder(seed: int, monkeypatch):
+    """A random 3-20-20-20-2 network on 4 pieces, plain CROWN's bounds of every layer, and the list into which
+    Crown.backward now records the rows it is asked to back-substitute (calls with rows only)."""
+    rng = np.random.default_rng(seed)
+    layers = random_layers(rng, [3, 20, 20, 20, 2])
+    inputs = _inputs(rng, 4, 3, 3, 0.3)
+    plain = Crown(layers, *inputs)
+    plain_bounds = [plain.add_layer_bounds() for _ in layers]
+    asked: list[np.ndarray] = []
+    backward = Crown.backward
+
+    def recording(self, k, C, relax, rows=None):
+        if rows is not None:
+            asked.append(rows)
+        return backward(self, k, C, relax, rows)
+
+    monkeypatch.setattr(crown_module.Crown, "backward", recording)
+    return layers, inputs, plain, plain_bounds, asked
+
+
 @pytest.mark.parametrize("seed", range(6))
 @pytest.mark.parametrize("scale", [0.05, 0.5])
 def test_skip_stable_bounds_are_sound_at_every_layer(seed, scale):
@@ -37,20 +57,7 @@ def test_only_interval_unstable_rows_are_back_substituted_and_none_is_looser(see
     """Layer by layer, from the same earlier bounds (copied from plain CROWN): the skipped rows are exactly the
     neurons interval arithmetic shows stable, and a neuron left unstable has bounds within CROWN's (a skipped one
     keeps its interval bounds, which may be wider than CROWN's but show it stable: its relaxation is exact)."""
-    rng = np.random.default_rng(seed)
-    layers = random_layers(rng, [3, 20, 20, 20, 2])
-    inputs = _inputs(rng, 4, 3, 3, 0.3)
-    plain = Crown(layers, *inputs)
-    plain_bounds = [plain.add_layer_bounds() for _ in layers]
-    asked: list[np.ndarray] = []
-    backward = Crown.backward
-
-    def recording(self, k, C, relax, rows=None):
-        if rows is not None:
-            asked.append(rows)
-        return backward(self, k, C, relax, rows)
-
-    monkeypatch.setattr(crown_module.Crown, "backward", recording)
+    layers, inputs, plain, plain_bounds, asked = _plain_crown_and_row_recorder(seed, monkeypatch)
     for k in range(1, len(layers) - 1):  # hidden ReLU layers
         skip = Crown(layers, *inputs, skip_stable=True)
         skip.bounds, skip.relax = list(plain.bounds[:k]), list(plain.relax[:k])
@@ -115,15 +122,7 @@ def test_prior_bounds_narrow_the_rows_and_are_intersected(monkeypatch):
     """A layer's prior bounds (sound bounds known from elsewhere; here CROWN's own) are intersected with the interval
     ones before the rows are picked: only the neurons unstable under both are back-substituted, and the bounds are
     within both."""
-    rng = np.random.default_rng(3)
-    layers = random_layers(rng, [3, 20, 20, 20, 2])
-    inputs = _inputs(rng, 4, 3, 3, 0.3)
-    plain = Crown(layers, *inputs)
-    plain_bounds = [plain.add_layer_bounds() for _ in layers]
-    asked: list[np.ndarray] = []
-    backward = Crown.backward
-    monkeypatch.setattr(crown_module.Crown, "backward",
-                        lambda self, k, C, relax, rows=None: asked.append(rows) or backward(self, k, C, relax, rows))
+    layers, inputs, plain, plain_bounds, asked = _plain_crown_and_row_recorder(3, monkeypatch)
     k = 2
     skip = Crown(layers, *inputs, skip_stable=True)
     skip.bounds, skip.relax = list(plain.bounds[:k]), list(plain.relax[:k])
