@@ -27,7 +27,10 @@ def instantiate_stage(node: Any, what: str, **kwargs: Any) -> Any:
             cause = cause.__cause__
         if isinstance(cause, NNLTLError):
             raise cause from None
-        message = str(exc).strip().splitlines()[0]
+        message = str(exc).strip().splitlines()[0].rstrip(":")
+        if cause is not None:  # e.g. int("abc") in a constructor: say what went wrong, not only where
+            detail = str(cause).strip().splitlines()
+            message += f": {type(cause).__name__}" + (f": {detail[0]}" if detail else "")
         raise ConfigError(f"cannot build the {what} stage: {message}") from None
 
 

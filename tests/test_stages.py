@@ -91,3 +91,17 @@ def test_preload_imports_the_stages_and_what_they_declare_once():
     preload_stages(cfg, STAGE_GROUPS)
     assert "mlflow" in sys.modules and "nnltl_plugins.reach.lp" in sys.modules  # the tracker's preload(), the backend's module
     assert preload_stages(cfg, STAGE_GROUPS) < 0.5  # imported once: a sweep's later jobs pay (almost) nothing
+
+
+def test_a_constructor_that_fails_outside_nnltl_says_what_failed_in_one_line():
+    """A setting the backend cannot convert (int("abc")) is a ConfigError naming the target and the cause."""
+    from omegaconf import OmegaConf
+
+    from nnltl.errors import ConfigError
+    from nnltl.stages import instantiate_stage
+
+    node = OmegaConf.create({"_target_": "nnltl_plugins.reach.lp.LPReach", "unroll_steps": "abc"})
+    with pytest.raises(ConfigError) as info:
+        instantiate_stage(node, "reach")
+    message = str(info.value)
+    assert "\n" not in message and "LPReach" in message and "ValueError: invalid literal for int()" in message
