@@ -190,8 +190,8 @@ class LPReach(ReachBackend):
         is cut in two along its generator of highest partition score (the children's union is the piece exactly), so
         the children are bounded on half the set."""
         nxt = self._advance(z, layers, system, t)
-        P, n = z.c.shape
-        lo, hi = _piece_bounds(nxt, np.arange(n))
+        P = len(z.c)
+        lo, hi = nxt.bounds()
         width = hi - lo
         score = (width / np.maximum(np.median(width, axis=0), 1e-12)).sum(axis=1)
         worst = np.argsort(-score)[: min(P, self.time_budget - P)]
@@ -210,7 +210,7 @@ class LPReach(ReachBackend):
         s_lo, s_hi = samples[:, dims].min(axis=0), samples[:, dims].max(axis=0)
         width = np.maximum(s_hi - s_lo, 1e-6 * (1.0 + np.abs(s_lo) + np.abs(s_hi)))
         while len(state.c) < self.budget:
-            lo, hi = _piece_bounds(state, dims)
+            lo, hi = state.bounds(dims)
             excess = np.maximum((hi - s_hi) / width, (s_lo - lo) / width).max(axis=1)
             worst = np.argsort(-excess)[: self.budget - len(state.c)]
             worst = worst[excess[worst] > self.tolerance]
@@ -229,7 +229,7 @@ class LPReach(ReachBackend):
         """The union of the pieces as zonotopes (a template polytope for polytope inputs), or a box / template."""
         n = z.c.shape[1]
         if self.output == "box":
-            lo, hi = _piece_bounds(z, np.arange(n))
+            lo, hi = z.bounds()
             return Box(lo.min(axis=0), hi.max(axis=0)).inflate(*self.round_off)
         if self.output == "polytope" or polytope_input:
             d = template_directions(n, self.polytope_template)
@@ -237,13 +237,6 @@ class LPReach(ReachBackend):
             return Polytope(d, h + self.round_off[0] + self.round_off[1] * np.abs(h))
         G = z.full_generators()
         return Zonotope(z.c[0], G[0]) if len(z.c) == 1 else ZonotopeUnion(z.c, G)
-
-
-def _piece_bounds(z: ZonotopeBatch, dims: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-piece bounds on dims, each (P, len(dims))."""
-    eye = np.eye(z.c.shape[1])[dims]
-    rad = np.abs(z.G[:, dims]).sum(-1) + z.pad[:, dims]
-    return z.c[:, dims] - rad - z.polytope_support(-eye), z.c[:, dims] + rad + z.polytope_support(eye)
 
 
 def _start(cells: tuple[np.ndarray, np.ndarray], polytope: Polytope | None):

@@ -41,6 +41,13 @@ class ZonotopeBatch:
         """max over z of d.(M_p z) for the rows of d (k, n): (P, k)."""
         return np.einsum("kn,pnj,pvj->pkv", d, self.M, self.V).max(-1)
 
+    def bounds(self, dims: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Per-piece bounds on dims (default: all), each (P, len(dims))."""
+        dims = np.arange(self.c.shape[1]) if dims is None else dims
+        eye = np.eye(self.c.shape[1])[dims]
+        rad = np.abs(self.G[:, dims]).sum(-1) + self.pad[:, dims]
+        return self.c[:, dims] - rad - self.polytope_support(-eye), self.c[:, dims] + rad + self.polytope_support(eye)
+
     def full_generators(self) -> np.ndarray:
         """Generators with the pad box appended as n axis-aligned columns: (P, n, q + n)."""
         return np.concatenate([self.G, self.pad[:, :, None] * np.eye(self.c.shape[1])], axis=2)

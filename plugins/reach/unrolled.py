@@ -37,12 +37,6 @@ class _Block:
     bounds: list[tuple[np.ndarray, np.ndarray]]
 
 
-def _box(z: ZonotopeBatch) -> tuple[np.ndarray, np.ndarray]:
-    eye = np.eye(z.c.shape[1])
-    rad = np.abs(z.G).sum(-1) + z.pad
-    return z.c - rad - z.polytope_support(-eye), z.c + rad + z.polytope_support(eye)
-
-
 def step_layers(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray) -> list[Layer]:
     """The closed loop's step t as layers on x, for states in the boxes [lo, hi] (P, n): the clipped controller with
     the rows p = x - l (l below every lo) carried through it, then x' = A (p + l) + B u + c as a linear layer."""
@@ -81,7 +75,7 @@ class UnrolledLoop:
     def step(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
         """Z_{t+1} from Z_t = z (sound: it holds every state at t + 1 of every true trajectory through z)."""
         self.states.append(z)
-        lo, hi = _box(z)
+        lo, hi = z.bounds()
         block = _Block(step_layers(self.layers, self.system, t, lo, hi), [])
         start = self.states[0]
         net = [layer for b in self.blocks for layer in b.layers] + block.layers
@@ -109,7 +103,7 @@ class UnrolledLoop:
         G = np.concatenate([K, e[:, :, None] * np.eye(len(e[0]))], axis=2)
         require_finite(f"zonotope bounds at time {t + 1}", k, G, pad, L)
         nxt = ZonotopeBatch(k, G, pad, L, start.V)
-        z_lo, z_hi = _box(nxt)
+        z_lo, z_hi = nxt.bounds()
         c_lo, c_hi = bnd.concrete()  # CROWN's own box of x_{t+1} (at most the zonotope's): the next blocks' bounds
         slack = pad + r_rel * (np.abs(c_lo) + np.abs(c_hi))
         block.bounds.append((np.maximum(z_lo, c_lo - slack), np.minimum(z_hi, c_hi + slack)))
