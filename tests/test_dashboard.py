@@ -3,8 +3,8 @@
 The script runs a 4-job tracked sweep and one run into a fresh SQLite store, starts `mlflow ui`
 and takes its screenshots with headless Chromium, waiting on each page for its own content (a run
 name, an artifact's text, a loaded image); it exits 1 if a page never shows it. Needs
-/usr/bin/chromium (not installed by `make setup`: its apt install takes over a minute), so the
-test is skipped where it is absent. Takes 3-5 minutes on 2 cores.
+/usr/bin/chromium, which `.ci/run` installs (`make setup` does not: only this test needs it); the
+test is skipped where it is absent. Takes 1-5 minutes on 2 cores.
 """
 
 from __future__ import annotations
