@@ -2,6 +2,7 @@
 _target_: nnltl_plugins.reach.lp.LPReach
 partition: uniform        # none | uniform (a grid within the budget) | adaptive (bisect the loosest pieces, guided by simulation)
 budget: 16                # most pieces of the initial set
+cells: null               # uniform: X0's grid as cells per state dim instead of the budget's choice (e.g. [10,10,10,2,2,2]: per dim, X0's longest generator in it is cut into that many slabs; at most their product in pieces; an edge starting from an earlier edge's set is still cut within the budget; no refinement retries)
 split_dims: null          # state dims along which X0 may be cut (null: any; only generators the network is sensitive to are cut)
 tolerance: 0.05           # adaptive: stop when no piece sticks out beyond the simulated states by more than this fraction of their width
 refine_dims: null         # adaptive: dims on which that excess is measured (null: all)
@@ -24,3 +25,4 @@ alpha_objective: width    # alpha-CROWN: the output slopes minimise width (the n
 time_splits: 0            # branching in time: per step, bound the controller on the 2^k halves of each piece cut along its k generators of highest score (partition.scores) and merge them back into one affine bound (same piece count; ~2^k x slower)
 time_budget: 0            # branching in time: before each step, bisect the pieces whose next sets are widest along their generator of highest score and keep both halves, up to this many pieces in all (0: off; partition none or uniform)
 unroll_steps: 0           # 0: one step at a time (the relaxation gap carried as new generators) | W >= 1: each step's set bounded by CROWN through the last W steps of the closed loop, back to the set W steps earlier (tighter for steep controllers; W at least the horizon is the tight choice; with W = 30 over 30 steps 1.3-36x the work of one step at a time; partition none or uniform, no time splits or time budget; best with lower_slope adaptive)
+chunk: 64                 # unroll_steps: pieces bounded together in one batch (the same sets whatever the value; larger batches fall out of cache: 6,144 pieces in one batch were several times slower than in chunks of 64)

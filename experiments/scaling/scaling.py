@@ -53,13 +53,16 @@ TIGHTER = [
     ("unroll 30", ["reach.unroll_steps=30", "reach.lower_slope=adaptive"]),
     ("unroll 30, budget 256", ["reach.unroll_steps=30", "reach.lower_slope=adaptive", "reach.budget=256"]),
     ("unroll 30, budget 1024", ["reach.unroll_steps=30", "reach.lower_slope=adaptive", "reach.budget=1024"]),
+    # round 6: a fixed grid of X0 (10 cells per position axis, 2 per velocity axis; the cells missing the ellipsoid dropped)
+    ("unroll 30, grid 10/2", ["reach.unroll_steps=30", "reach.lower_slope=adaptive", "reach.cells=[10,10,10,2,2,2]"]),
 ]
 # the lp code a `tighten` row was measured with (rows without "round" are round 2); round 3: the pad box's image
 # carried as generators instead of re-boxed each step (2026-12-17); round 4: hidden-layer bounds by interval
 # arithmetic first, CROWN back-substituting only the neurons it leaves unstable (2026-12-21); round 5: lp's
-# unroll_steps, bounds back through the earlier steps of the closed loop (2026-12-22). The plot's bottom row shows the
-# latest round.
-ROUND = 5
+# unroll_steps, bounds back through the earlier steps of the closed loop (2026-12-22); round 6: lp's cells (a fixed grid,
+# cells missing an ellipsoidal X0 dropped) and the unrolled pieces bounded in chunks (2026-12-23). The plot's bottom row
+# shows the latest round.
+ROUND = 6
 HORIZONS = [10, 30, 100, 200, 300]
 MISSIONS = range(1, 9)
 

@@ -73,6 +73,8 @@ class LPReach(ReachBackend):
         time_splits: int = 0,
         time_budget: int = 0,
         unroll_steps: int = 0,
+        cells: list[int] | None = None,
+        chunk: int = 64,
     ):
         self.partition = _choice("partition", partition, PARTITIONS)
         self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
@@ -109,10 +111,18 @@ class LPReach(ReachBackend):
         if int(unroll_steps) > 0 and (self.partition == "adaptive" or self.time_budget or self.time_splits):
             raise ConfigError("reach.unroll_steps needs reach.partition none or uniform, and time_splits and time_budget 0")
         self.unroll_steps = int(unroll_steps)
+        if int(chunk) < 1:
+            raise ConfigError(f"reach.chunk must be a positive integer, got {chunk}")
+        self.chunk = int(chunk)
+        if cells is not None and self.partition != "uniform":
+            raise ConfigError(f"reach.cells needs reach.partition uniform, got {self.partition}")
+        self.cells = None if cells is None else [int(k) for k in cells]
+        if self.cells is not None and min(self.cells, default=0) < 1:
+            raise ConfigError(f"reach.cells must be positive integers (cells per state dim), got {self.cells}")
 
     def refined(self) -> LPReach | None:
         """The same backend with refine_factor times as many pieces of X0, up to refine_max_budget (None past it)."""
-        if self.partition == "none" or self.budget >= self.refine_max_budget:
+        if self.partition == "none" or self.cells is not None or self.budget >= self.refine_max_budget:
             return None
         tighter = copy.copy(self)
         tighter.budget = min(self.budget * self.refine_factor, self.refine_max_budget)
@@ -127,7 +137,7 @@ class LPReach(ReachBackend):
             "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
             "alpha_steps": self.alpha.steps, "alpha_lr": self.alpha.lr, "alpha_layers": self.alpha.layers,
             "alpha_objective": self.alpha_objective, "time_splits": self.time_splits, "time_budget": self.time_budget,
-            "unroll_steps": self.unroll_steps,
+            "unroll_steps": self.unroll_steps, "cells": self.cells, "chunk": self.chunk,
         }
 
     # ---- the lazy sequence of sets ------------------------------------------------------------
@@ -143,13 +153,20 @@ class LPReach(ReachBackend):
         mask = part.eligible(base_G[0], self.split_dims)
         first = layers[0][:2]
         cells = np.ones(base_G.shape[2], dtype=int)
-        if self.partition == "uniform":
+        if self.cells is not None and len(base_c) == 1:  # the grid of X0; a union (an earlier edge's set) is cut within the budget
+            cells = part.cells_per_dim(base_G[0], self.cells)
+        elif self.partition == "uniform":
             cells = part.uniform_cells(part.scores(base_c, base_G, *first, mask).sum(axis=0), max(1, self.budget // len(base_c)))
         grids = [part.grid(c, G, cells) for c, G in zip(base_c, base_G)]
+        radius = _ball_radius(initial_set, base_G[0]) if isinstance(initial_set, Ellipsoid) else None
+        if radius is not None:  # drop the cells of the enclosing zonotope that miss the ellipsoid
+            keep = part.meets_ball(cells, radius)
+            grids = [(c[keep], G[keep]) for c, G in grids]
         init, state = _start((np.concatenate([g[0] for g in grids]), np.concatenate([g[1] for g in grids])), polytope)
         guide = _Guide(system, controller, initial_set, self.guide_samples, self.seed, t0) if self.partition == "adaptive" else None
         ctx = (layers, system, t0, polytope)
-        loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha) if self.unroll_steps else None
+        loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha,
+                            self.chunk) if self.unroll_steps else None
         k = 0
         while True:
             if loop is not None:
@@ -237,6 +254,21 @@ class LPReach(ReachBackend):
             return Polytope(d, h + self.round_off[0] + self.round_off[1] * np.abs(h))
         G = z.full_generators()
         return Zonotope(z.c[0], G[0]) if len(z.c) == 1 else ZonotopeUnion(z.c, G)
+
+
+def _ball_radius(ellipsoid: Ellipsoid, G: np.ndarray) -> float | None:
+    """r with the ellipsoid inside {c + G xi : |xi|_2 <= r}, for a square invertible G (else None).
+
+    In xi the ellipsoid is {xi^T M xi <= 1}, M = (L^-1 G)^T (L^-1 G), so |xi| <= 1 / sigma_min(L^-1 G);
+    r is that, widened by 1e-9 against round-off."""
+    if G.shape[0] != G.shape[1]:
+        return None
+    with np.errstate(all="ignore"):
+        try:
+            smallest = float(np.linalg.svd(np.linalg.solve(ellipsoid.factor, G), compute_uv=False).min())
+        except np.linalg.LinAlgError:
+            return None
+    return (1.0 + 1e-9) / smallest if np.isfinite(smallest) and smallest > 0 else None
 
 
 def _start(cells: tuple[np.ndarray, np.ndarray], polytope: Polytope | None):

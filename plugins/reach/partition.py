@@ -46,14 +46,43 @@ def uniform_cells(score: np.ndarray, budget: int) -> np.ndarray:
         cells[j] *= 2
 
 
-def grid(c: np.ndarray, G: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The pieces of {c + G xi} cut into cells[j] equal slabs along each generator j: (P, n), (P, n, q)."""
+def cells_per_dim(G0: np.ndarray, cells: list[int]) -> np.ndarray:
+    """Cells per generator (q,) from cells per state dim: per dim d, of the generators whose largest component
+    lies in d, the longest along d is cut into cells[d] slabs; the others stay whole (at most prod(cells) pieces)."""
+    n = G0.shape[0]
+    counts = np.asarray(list(cells), dtype=int)
+    if counts.shape != (n,) or np.any(counts < 1):
+        raise ConfigError(f"reach.cells must be {n} positive integers (cells per state dim), got {list(cells)}")
+    size = np.abs(G0)
+    dominant = np.argmax(size, axis=0)
+    per_generator = np.ones(G0.shape[1], dtype=int)
+    for d in np.unique(dominant):
+        mine = np.flatnonzero(dominant == d)
+        per_generator[mine[np.argmax(size[d, mine])]] = counts[d]
+    return per_generator
+
+
+def _mesh(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The generators that are cut (k,) and the cell centres in their xi coordinates (P, k)."""
     cut = np.flatnonzero(cells > 1)  # generators kept whole contribute centre 0 (a mesh over all exceeds numpy's 32 axes)
     axes = [(-1.0 + (2.0 * np.arange(cells[j]) + 1.0) / cells[j]) for j in cut]  # cell centres in xi_j
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(cut)) if cut.size else np.zeros((1, 0))
+    return cut, mesh
+
+
+def grid(c: np.ndarray, G: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pieces of {c + G xi} cut into cells[j] equal slabs along each generator j: (P, n), (P, n, q)."""
+    cut, mesh = _mesh(cells)
     centers = c + mesh @ G[:, cut].T
     Gs = np.broadcast_to(G / cells, (len(mesh), *G.shape)).copy()
     return centers, Gs
+
+
+def meets_ball(cells: np.ndarray, radius: float) -> np.ndarray:
+    """Which cells of grid(c, G, cells) meet the ball |xi|_2 <= radius, (P,): the cell's nearest xi to 0 is in it."""
+    cut, mesh = _mesh(cells)
+    nearest = np.maximum(np.abs(mesh) - 1.0 / cells[cut], 0.0)  # per cut axis; a whole generator's range [-1, 1] holds 0
+    return (nearest ** 2).sum(axis=1) <= radius ** 2
 
 
 def bisect(c: np.ndarray, G: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

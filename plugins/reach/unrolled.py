@@ -66,32 +66,43 @@ class UnrolledLoop:
     """The zonotopes of the closed loop, each bounded through the last `window` steps (see the module docstring)."""
 
     def __init__(self, layers: list[Layer], system: LinearSystem, window: int, lower_slope: str, intermediate: str,
-                 round_off: tuple[float, float], alpha: Alpha | None = None):
-        self.layers, self.system, self.window, self.alpha = layers, system, window, alpha
+                 round_off: tuple[float, float], alpha: Alpha | None = None, chunk: int = 64):
+        self.layers, self.system, self.window, self.alpha, self.chunk = layers, system, window, alpha, chunk
         self.lower_slope, self.intermediate, self.round_off = lower_slope, intermediate, round_off
         self.states: deque[ZonotopeBatch] = deque(maxlen=window)  # Z_{t+1-W} .. Z_t
         self.blocks: deque[_Block] = deque(maxlen=window - 1)  # blocks t+1-W .. t-1, each with its next state's box
 
     def step(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
-        """Z_{t+1} from Z_t = z (sound: it holds every state at t + 1 of every true trajectory through z)."""
+        """Z_{t+1} from Z_t = z (sound: it holds every state at t + 1 of every true trajectory through z).
+
+        The block's layers are shared by all pieces; the pieces are bounded `chunk` at a time (the same bounds as one
+        batch, with arrays small enough to stay in cache: one batch of thousands of pieces is several times slower)."""
         self.states.append(z)
         lo, hi = z.bounds()
-        block = _Block(step_layers(self.layers, self.system, t, lo, hi), [])
-        start = self.states[0]
-        net = [layer for b in self.blocks for layer in b.layers] + block.layers
-        optimised = {"output": 1, "clip": 3, "all": len(block.layers)}[self.alpha.layers] if self.alpha is not None else 1
+        layers = step_layers(self.layers, self.system, t, lo, hi)
+        parts = [self._bound(layers, np.arange(first, min(first + self.chunk, len(z.c))), t)
+                 for first in range(0, len(z.c), self.chunk)]
+        bounds = [tuple(np.concatenate([b[k][side] for _, b in parts]) for side in (0, 1)) for k in range(len(parts[0][1]))]
+        self.blocks.append(_Block(layers, bounds))
+        return ZonotopeBatch.concat([nxt for nxt, _ in parts])
+
+    def _bound(self, layers: list[Layer], rows: np.ndarray, t: int) -> tuple[ZonotopeBatch, list[tuple[np.ndarray, np.ndarray]]]:
+        """Z_{t+1} of the pieces `rows`, and the pre-activation bounds of their newest block (with the next state's box)."""
+        start, z = self.states[0].take(rows), self.states[-1].take(rows)
+        net = [layer for b in self.blocks for layer in b.layers] + layers
+        optimised = {"output": 1, "clip": 3, "all": len(layers)}[self.alpha.layers] if self.alpha is not None else 1
         crown = Crown(net, start.c, start.full_generators(), start.M, start.V, self.intermediate, self.alpha, len(net) - optimised,
                       skip_stable=True)
         for b in self.blocks:
-            crown.bounds += b.bounds
+            crown.bounds += [(l[rows], u[rows]) for l, u in b.bounds]
         crown.relax = [_relaxation(l, u, layer[2], "adaptive") for (l, u), layer in zip(crown.bounds, net)]
         if self.blocks:  # the newest step bounded over Z_t alone first: only the neurons that leaves unstable go deep
-            shallow = Crown(block.layers, z.c, z.full_generators(), z.M, z.V, self.intermediate, skip_stable=True)
-            offset = len(net) - len(block.layers)
-            for j in range(len(block.layers) - 1):
+            shallow = Crown(layers, z.c, z.full_generators(), z.M, z.V, self.intermediate, skip_stable=True)
+            offset = len(net) - len(layers)
+            for j in range(len(layers) - 1):
                 crown.prior[offset + j] = shallow.add_layer_bounds()
         bnd = crown.output(self.lower_slope)
-        block.bounds = crown.bounds[len(crown.bounds) - len(block.layers) + 1:]
+        bounds = crown.bounds[len(crown.bounds) - len(layers) + 1:]
         K, L = (bnd.lower_A + bnd.upper_A) / 2, (bnd.lower_Z + bnd.upper_Z) / 2
         k = (bnd.lower_b + bnd.upper_b) / 2
         gap_z = np.einsum("pon,pvn->pov", bnd.upper_Z - bnd.lower_Z, start.V).max(-1)
@@ -106,6 +117,5 @@ class UnrolledLoop:
         z_lo, z_hi = nxt.bounds()
         c_lo, c_hi = bnd.concrete()  # CROWN's own box of x_{t+1} (at most the zonotope's): the next blocks' bounds
         slack = pad + r_rel * (np.abs(c_lo) + np.abs(c_hi))
-        block.bounds.append((np.maximum(z_lo, c_lo - slack), np.minimum(z_hi, c_hi + slack)))
-        self.blocks.append(block)
-        return nxt
+        bounds.append((np.maximum(z_lo, c_lo - slack), np.minimum(z_hi, c_hi + slack)))
+        return nxt, bounds

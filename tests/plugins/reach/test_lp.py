@@ -209,3 +209,65 @@ def test_an_initial_set_of_many_generators_is_partitioned(rng):
     x0 = Zonotope(rng.normal(size=3), 0.02 * rng.normal(size=(3, 40)))
     sets, _ = assert_sound(LPReach(partition="uniform", budget=8, max_generators=50), system, controller, x0, 4, rng)
     assert isinstance(sets[0], ZonotopeUnion) and len(sets[0].pieces) > 1
+
+
+def test_cells_per_dim_give_each_generator_its_dims_count():
+    G0 = np.array([[0.0, 0.3, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.2]])  # generators along dims 1, 0, 2
+    assert part.cells_per_dim(G0, [5, 2, 3]).tolist() == [2, 5, 3]
+    for bad in ([5, 2], [5, 0, 3], [1, 1, -2]):
+        with pytest.raises(ConfigError, match="reach.cells must be 3 positive integers"):
+            part.cells_per_dim(G0, bad)
+
+
+def _tilted_ellipsoid(rng, n: int) -> Ellipsoid:
+    M = rng.normal(size=(n, n))
+    return Ellipsoid(rng.normal(size=n), M @ M.T + 0.1 * np.eye(n))
+
+
+@pytest.mark.parametrize("square", [True, False])
+def test_cells_missing_an_ellipsoid_are_dropped_and_the_rest_cover_it(rng, square):
+    from nnltl_plugins.reach.lp import _ball_radius
+
+    e = _tilted_ellipsoid(rng, 3)
+    # the principal-axes box, or a sheared square enclosing zonotope: L (I + S) with |(I + S)^-1| <= 1 in xi
+    G = e.factor if square else e.factor @ np.array([[1.0, 0.4, 0.0], [0.0, 1.0, 0.3], [0.0, 0.0, 1.0]]) * 2.0
+    radius = _ball_radius(e, G)
+    cells = np.array([6, 5, 4])
+    keep = part.meets_ball(cells, radius)
+    assert 0 < keep.sum() < keep.size  # some cells miss the ellipsoid, not all
+    centers, Gs = part.grid(e.center, G, cells)
+    surface = rng.normal(size=(4000, 3))
+    points = np.vstack([e.sample(4000, rng), e.center + (surface / np.linalg.norm(surface, axis=1, keepdims=True)) @ e.factor.T])
+    kept = [Zonotope(c, g) for c, g in zip(centers[keep], Gs[keep])]
+    assert np.all(np.any([z.contains_points(points) for z in kept], axis=0))  # the kept cells cover the ellipsoid
+    for c, g in zip(centers[~keep], Gs[~keep]):  # and a dropped cell holds none of its points
+        assert not np.any(e.contains_points(Zonotope(c, g).sample(300, rng)))
+    assert _ball_radius(e, np.hstack([G, G[:, :1]])) is None  # more generators than dims: no ball in xi
+
+
+def test_lp_cells_fix_the_grid_drop_cells_outside_an_ellipsoid_and_stay_sound(rng):
+    system, controller = random_system(rng, 3, 2), random_controller(rng, 3, 2, hidden=(8, 8))
+    x0set = _tilted_ellipsoid(rng, 3)
+    backend = LPReach(cells=[6, 5, 6], ellipsoid_generators=3, budget=2)
+    sets, _ = assert_sound(backend, system, controller, x0set, 5, rng)
+    # of the 6 x 5 x 6 cells of the principal-axes box, only the 8 corners miss the ellipsoid (in xi, the unit
+    # ball: a corner's nearest point is at |(2/3, 3/5, 2/3)| > 1, its neighbours' at |(2/3, 3/5, 1/3)| < 1)
+    assert isinstance(sets[0], ZonotopeUnion) and len(sets[0]) == 180 - 8
+    assert backend.refined() is None  # a fixed grid has no larger budget to retry with
+    assert backend.settings()["cells"] == [6, 5, 6]
+    box = Box(x0set.center - 1, x0set.center + 1)
+    assert len(next(LPReach(cells=[6, 5, 6]).reach(system, controller, box))) == 180  # a box keeps every cell
+
+
+def test_cells_need_the_uniform_partition():
+    with pytest.raises(ConfigError, match="reach.cells needs reach.partition uniform"):
+        LPReach(partition="none", cells=[2, 2])
+
+
+def test_cells_bound_the_pieces_of_a_many_generator_x0_and_leave_a_union_to_the_budget(rng):
+    system, controller = random_system(rng, 3, 1), random_controller(rng, 3, 1)
+    G = 0.2 * rng.normal(size=(3, 40))
+    assert part.cells_per_dim(G, [3, 2, 2]).prod() <= 12  # one generator cut per dim, not every generator
+    assert len(next(LPReach(cells=[3, 2, 2]).reach(system, controller, Zonotope(np.zeros(3), G)))) <= 12
+    union = ZonotopeUnion(np.zeros((2, 3)), np.stack([G, G[:, ::-1]]))  # an earlier edge's set
+    assert len(next(LPReach(cells=[3, 2, 2], budget=4).reach(system, controller, union))) <= 4

@@ -119,3 +119,17 @@ def test_an_unrolled_reach_set_chains_into_the_next_edge(rng):
     traj = system.simulate(second, states, 4, t0=3)
     for k, s in enumerate(s for s, _ in zip(backend.reach(system, second, r3, t0=3), range(4))):
         assert s.contains_points(traj[k + 1]).all(), k
+
+
+@pytest.mark.parametrize("chunk", [1, 3])
+def test_pieces_bounded_in_chunks_give_the_sets_of_one_batch(rng, chunk):
+    system = random_system(rng, 3, 2)
+    controller = random_controller(rng, 3, 2, hidden=(8, 8))
+    x0set = Box.from_center(rng.normal(size=3), rng.uniform(0.2, 0.5, size=3))
+    settings = {"partition": "uniform", "budget": 8, "unroll_steps": 4, "lower_slope": "adaptive"}
+    chunked = LPReach(**settings, chunk=chunk).reach(system, controller, x0set)
+    whole = LPReach(**settings, chunk=1000).reach(system, controller, x0set)
+    for _, a, b in zip(range(6), chunked, whole):
+        assert len(a) == len(b) == 8
+        np.testing.assert_allclose(a.centers, b.centers, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(np.abs(a.generator_batch).sum(-1), np.abs(b.generator_batch).sum(-1), rtol=1e-12, atol=1e-12)
