@@ -8,6 +8,7 @@ runs: 5           # timed repetitions of the reach computation (the median is re
 samples: 10000    # simulated initial states (boundary points included) for soundness and sampled widths
 seed: 0           # seed of those samples
 memory: true      # also measure the peak traced memory of one more (untimed) reach pass (peak_mib)
+progress_every: 30  # seconds between progress lines on stderr during a timed run (run, step, elapsed)
 
 hydra:
   run:

@@ -83,6 +83,8 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     bench = cfg.benchmark
     if int(cfg.runs) < 1 or int(bench.steps) < 1:
         raise ConfigError("runs and benchmark.steps must be positive integers")
+    if not isinstance(cfg.progress_every, (int, float)) or cfg.progress_every < 0:
+        raise ConfigError(f"progress_every must be a non-negative number of seconds, got {cfg.progress_every!r}")
     system = instantiate(bench.system)
     controller = NNController.load(bench.name, _path(bench.controller))
     check_compatible(system, [(controller.name, controller.in_dim, controller.out_dim)])
@@ -92,16 +94,21 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     reference = _reference_boxes(bench, system.n_states)
 
     seconds, marks, sets = [], [], []
-    for _ in range(int(cfg.runs)):
-        start, sets, mark = time.perf_counter(), [], []
+    for run_index in range(int(cfg.runs)):
+        start, sets, mark, shown = time.perf_counter(), [], [], 0.0
         for s in islice(backend.reach(system, controller, x0), steps):
             sets.append(s)
             mark.append(time.perf_counter() - start)  # seconds until R_t was produced
+            if mark[-1] - shown >= float(cfg.progress_every):  # long runs show where they are (stderr, not timed)
+                shown = mark[-1]
+                print(f"bench: run {run_index + 1}/{cfg.runs}, step {len(sets)}/{steps}, {shown:.1f} s", file=sys.stderr, flush=True)
         seconds.append(mark[-1])
         marks.append(mark)
     peak = _peak_mib(backend, system, controller, x0, steps) if cfg.memory else None
 
     traj = system.simulate(controller, x0.sample(int(cfg.samples), np.random.default_rng(int(cfg.seed))), steps)
+    if seconds[-1] >= float(cfg.progress_every):
+        print(f"bench: checking {int(cfg.samples)} simulated trajectories against the {steps} sets", file=sys.stderr, flush=True)
     sound = all(bool(s.contains_points(traj[k + 1]).all()) for k, s in enumerate(sets))
     error, width_ratio, sampled_ratio, boxes, excess = [], [], [], [], -np.inf
     for k, s in enumerate(sets):

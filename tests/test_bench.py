@@ -107,3 +107,19 @@ def test_malformed_reference_is_a_config_error(tmp_path: Path, bad):
 def test_scaling_benchmarks_are_sound(benchmark):
     record = run(bench_cfg(f"benchmark={benchmark}", "reach=lp", "benchmark.steps=30", "memory=false"))
     assert record["sound"] is True and len(record["steps"]) == 30
+
+
+def test_a_long_run_shows_its_progress_on_stderr(capsys):
+    run(bench_cfg("benchmark=double_integrator", "reach=lp", "progress_every=0"))
+    err = capsys.readouterr().err
+    steps = bench_cfg("benchmark=double_integrator").benchmark.steps
+    assert f"bench: run 1/1, step 1/{steps}," in err and f"step {steps}/{steps}," in err
+    assert "checking 400 simulated trajectories" in err
+    run(bench_cfg("benchmark=double_integrator", "reach=lp", "progress_every=1000"))
+    assert "bench:" not in capsys.readouterr().err  # a short run stays quiet
+
+
+@pytest.mark.parametrize("bad", ["-1", "abc"])
+def test_bad_progress_every_is_a_config_error(bad):
+    with pytest.raises(ConfigError, match="progress_every"):
+        run(bench_cfg("benchmark=double_integrator", f"progress_every={bad}"))
