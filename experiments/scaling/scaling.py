@@ -204,19 +204,21 @@ def plot() -> None:
     twin.set_ylim(0, 1.2 * max(r["peak_mib"] for r in horizon_rows))
     twin.set_ylabel("peak traced MiB")
     ax[3].legend(fontsize=7, loc="upper left")
-    tighten_rows = json.loads((HERE / "size_tighten.json").read_text())["rows"]
-    latest = max(r.get("round", 2) for r in tighten_rows)
-    tighten_rows = [r for r in tighten_rows if r.get("round", 2) == latest]
-    sizes = list(dict.fromkeys(r["controller"] for r in tighten_rows))
+    latest_rows: dict[tuple[str, str], dict[str, Any]] = {}  # the latest measurement of each size and setting
+    for r in json.loads((HERE / "size_tighten.json").read_text())["rows"]:
+        if r.get("round", 2) >= latest_rows.get((r["controller"], r["setting"]), {}).get("round", 2):
+            latest_rows[(r["controller"], r["setting"])] = {**r, "round": r.get("round", 2)}
+    tighten_rows = list(latest_rows.values())
+    sizes = [size for size in dict.fromkeys(r["controller"] for r in tighten_rows) if (size, "default") in latest_rows]
     for k, size_name in enumerate(sizes):
         rows = [r for r in tighten_rows if r["controller"] == size_name]
         best = min(rows, key=lambda r: max(r["width_ratio"]))
-        for r, style in ((rows[0], ":"), (best, "-")):  # the first row of each size is its default
+        for r, style in ((latest_rows[(size_name, "default")], ":"), (best, "-")):
             ax[4].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{k}",
-                           label=f"{size_name}, {r['setting']}")
+                           label=f"{size_name}, {r['setting']} (round {r['round']})")
     ax[4].axhline(1.5, color="k", lw=0.8, label="target 1.5")
     ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)", ylim=(0.9, 1e4),
-              title=f"controller size, round {latest}: default (dotted) and best setting (cut at 10^4)")
+              title="controller size: default (dotted) and best setting (cut at 10^4)")
     ax[4].legend(fontsize=6, ncol=2)
     for setting, weight_decay in (("default", False), ("unroll 30", False), ("unroll 30, budget 256", False), ("default", True),
                                   ("unroll 30", True)):
@@ -224,7 +226,7 @@ def plot() -> None:
                       key=lambda r: r["neurons"])
         ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-" if not weight_decay else "s--",
                    label=setting + (", trained with weight decay" if weight_decay else ""))
-    ax[5].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title=f"controller size, round {latest}: time",
+    ax[5].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size: time (latest measurement of each)",
               xscale="log", yscale="log")
     ax[5].legend(fontsize=7)
     fig.tight_layout()
