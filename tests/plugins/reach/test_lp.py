@@ -271,3 +271,10 @@ def test_cells_bound_the_pieces_of_a_many_generator_x0_and_leave_a_union_to_the_
     assert len(next(LPReach(cells=[3, 2, 2]).reach(system, controller, Zonotope(np.zeros(3), G)))) <= 12
     union = ZonotopeUnion(np.zeros((2, 3)), np.stack([G, G[:, ::-1]]))  # an earlier edge's set
     assert len(next(LPReach(cells=[3, 2, 2], budget=4).reach(system, controller, union))) <= 4
+
+
+def test_the_budget_grid_of_an_ellipsoid_drops_the_cells_missing_it_and_stays_sound(rng):
+    system, controller = random_system(rng, 3, 2), random_controller(rng, 3, 2, hidden=(8, 8))
+    x0set = _tilted_ellipsoid(rng, 3)
+    sets, _ = assert_sound(LPReach(budget=512, ellipsoid_generators=3), system, controller, x0set, 5, rng)
+    assert len(sets[0]) < 512  # a grid of 512 cells of the principal-axes box has cells that miss the ellipsoid
