@@ -1,22 +1,27 @@
 # The two commands of the README: `make run` (the main job) and `make test` (the whole test suite, as CI runs it).
 # `make test-fast` is the developer's tier after every change (slow-marked tests left out, two pytest-xdist workers).
-# Each sets the machine up first when needed (MONA, .venv with torch 2.13.0 CPU, nnltl editable).
+# Each sets the machine up first when needed: `make run` installs what runs need (no PyTorch); the test
+# targets also install PyTorch (CPU build) and the test tools.
 VENV ?= .venv
 PY := $(VENV)/bin/python
 EXPERIMENT ?= paper_example
 
-.PHONY: setup run test test-fast
+.PHONY: setup setup-dev run test test-fast
 setup: $(VENV)/.setup-stamp
+setup-dev: $(VENV)/.setup-dev-stamp
 
 $(VENV)/.setup-stamp: pyproject.toml scripts/setup.sh
 	VENV=$(VENV) bash scripts/setup.sh
+
+$(VENV)/.setup-dev-stamp: pyproject.toml scripts/setup.sh
+	VENV=$(VENV) bash scripts/setup.sh dev
 
 run: setup
 	$(PY) -m nnltl +experiment=$(EXPERIMENT)
 
 # pytest exits 5 when it collects no tests; any non-zero code fails the target.
-test: setup
+test: setup-dev
 	$(PY) -m pytest -m "slow or not slow"
 
-test-fast: setup
+test-fast: setup-dev
 	$(PY) -m pytest -n 2

@@ -1,4 +1,4 @@
-# Training of one UAV controller by imitation of a linear MPC expert (issue 4).
+# Training of one UAV controller by imitation of a linear MPC expert (needs PyTorch: pip install -e ".[torch]").
 #   python -m nnltl.train train_controller=xi2          # 16,000 points
 #   python -m nnltl.train train_controller=xi1_poor     # 100 points
 # Writes <out_dir>/<name>.onnx, <name>.pt (the torch weights) and <name>.json (resolved config + fit metrics).

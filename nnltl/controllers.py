@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from nnltl.errors import ConfigError
+from nnltl.errors import ConfigError, import_torch
 
 if TYPE_CHECKING:
     from torch import nn
@@ -215,7 +215,7 @@ def _layers_from_torch(name: str, module: Any) -> list[Layer]:
 
 def _read_torch(path: Path, name: str) -> list[Layer]:
     """The layers of a .pt/.pth file: a saved nn.Sequential or {'sizes', 'state_dict'}."""
-    import torch
+    torch = import_torch(f"controller {name} ({path.name}, a torch file)")
     from torch import nn
 
     try:

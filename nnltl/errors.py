@@ -27,6 +27,19 @@ class ToolMissingError(NNLTLError):
     """An external program the chosen stage needs is not installed."""
 
 
+TORCH_INSTALL = ("pip install 'nnltl[torch]' (for the CPU build, first: "
+                 "pip install torch --index-url https://download.pytorch.org/whl/cpu)")
+
+
+def import_torch(purpose: str):
+    """The torch module, or a ToolMissingError saying how to install it: only torch controllers and training need it."""
+    try:
+        import torch
+    except ModuleNotFoundError:
+        raise ToolMissingError(f"{purpose} needs PyTorch, which is not installed: {TORCH_INSTALL}") from None
+    return torch
+
+
 def unwritable(directory: Path) -> str | None:
     """Why no file can be created in directory (made first if missing); None when one can."""
     try:

@@ -58,7 +58,10 @@ def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
             preload()
     files = OmegaConf.select(cfg, "controllers") or {}
     for module in sorted({READERS[Path(str(f)).suffix] for f in files.values() if Path(str(f)).suffix in READERS}):
-        importlib.import_module(module)  # the controllers' file readers (onnx, h5py, torch)
+        try:
+            importlib.import_module(module)  # the controllers' file readers (onnx, h5py, torch)
+        except ModuleNotFoundError:
+            pass  # an optional reader (torch) that is not installed: its controller's load says how to install it
     return time.perf_counter() - start
 
 

@@ -8,15 +8,17 @@ import sys
 import hydra
 from omegaconf import DictConfig
 
-from nnltl.errors import NNLTLError
+from nnltl.errors import NNLTLError, import_torch
 from nnltl.paths import CONF_DIR
-from nnltl.training.run import train
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train")
 def main(cfg: DictConfig) -> None:
     """Hydra entry: user errors are reported as one line and a non-zero exit."""
     try:
+        import_torch("the training command")
+        from nnltl.training.run import train  # imports torch
+
         paths = train(cfg)
     except NNLTLError as exc:
         print(f"error: {exc}", file=sys.stderr)
