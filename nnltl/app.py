@@ -33,10 +33,11 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from nnltl.checks import flag
 from nnltl.environment import scoped_environment
 from nnltl.errors import ConfigError, NNLTLError, config_error_line, run_command, unwritable
 from nnltl.figure_worker import FigureWorker
-from nnltl.orchestrator import RunInterrupted, random_stream, run, run_record
+from nnltl.orchestrator import RunInterrupted, check_numbers, random_stream, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
 from nnltl.results import STAGE_GROUPS, format_summary, write_result
@@ -62,8 +63,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     worker = cfg.plots.get("worker", True)
     figures = FigureWorker(lambda result: write_plots(cfg, result, run_dir), worker is True)
     try:
-        if not isinstance(worker, bool):
-            raise ConfigError(f"plots.worker must be true or false, got {worker!r}")
+        flag("plots.worker", worker)
+        check_numbers(cfg)  # before plots.enabled and the other settings are read here (run checks them again)
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
         blas.enter_context(blas_threads(cfg.get("blas_threads")))  # before the figure process forks: it inherits it
         if cfg.plots.enabled:  # the figure process imports matplotlib while this one searches

@@ -256,6 +256,14 @@ def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
             raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} has no constant weight input {k}")
         return inits[node.inputs[k]]
 
+    def bias(node: Any, b: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """A layer's bias: one entry per output of W (or one for all), else a ConfigError."""
+        rows = W.shape[0] if W.ndim == 2 else -1
+        if np.size(b) not in (1, rows):
+            raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} in {path} has a bias of shape "
+                              f"{list(np.shape(b))} for a weight of shape {list(W.shape)} (one entry per output expected)")
+        return np.broadcast_to(np.reshape(b, -1), (rows,)).copy()
+
     layers: list[Layer] = []
     after_matmul = False
     for node in graph.nodes:
@@ -272,8 +280,8 @@ def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
             W = weight(node, 1)
             W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> the layer's W is its transpose
             W = W * attrs.get("alpha", 1.0)
-            b = weight(node, 2).reshape(-1) * attrs.get("beta", 1.0) if len(node.inputs) > 2 else np.zeros(W.shape[0])
-            layers.append((W, np.broadcast_to(b, (W.shape[0],)).copy(), False))
+            b = weight(node, 2) * attrs.get("beta", 1.0) if len(node.inputs) > 2 else np.zeros(W.shape[0])
+            layers.append((W, bias(node, b, W), False))
         elif op == "MatMul":
             W = weight(node, 1).T
             layers.append((W, np.zeros(W.shape[0]), False))
@@ -281,8 +289,7 @@ def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
             if not after_matmul:
                 raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
             W, _, _ = layers[-1]
-            bias = inits[next(i for i in node.inputs if i in inits)]
-            layers[-1] = (W, np.broadcast_to(bias.reshape(-1), (W.shape[0],)).copy(), False)
+            layers[-1] = (W, bias(node, inits[next(i for i in node.inputs if i in inits)], W), False)
         elif op == "Relu":
             _add_relu(layers, name, f"ONNX node {node.name!r}")
         elif op not in ("Identity", "Flatten"):

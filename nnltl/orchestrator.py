@@ -6,6 +6,7 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ from nnltl.cache import CachedReach
 from nnltl.composition import Composition, EventComposition, ModeAttempt, TimeTriggered
 from nnltl.counterexample import SubtaskSimulator
 from nnltl.edge_rule import EdgeRule
+from nnltl.checks import fits_in_memory, flag, integer, integers, number
 from nnltl.errors import ConfigError, SpecError
 from nnltl.fixed_point import FixedPointSettings
 from nnltl.problem import Problem
@@ -68,7 +70,7 @@ def build_problem(cfg: DictConfig) -> Problem:
     spec = cfg.spec
     if "formula" not in spec or spec.formula is None:
         raise SpecError("spec.formula is missing")
-    region_dims = list(spec.get("region_dims", list(range(system.n_states))))
+    region_dims = integers("spec.region_dims", spec.get("region_dims", list(range(system.n_states))), "state indices (integers)")
     regions = OmegaConf.to_container(spec.regions, resolve=True) if spec.get("regions") else {}
     workspace = OmegaConf.to_container(spec.workspace, resolve=True) if spec.get("workspace") else None
     labeller = make_labeller(regions, workspace, region_dims, system.n_states)
@@ -96,28 +98,37 @@ def build_problem(cfg: DictConfig) -> Problem:
 # an attempt that never decides (and that no invariant box stops, nnltl.fixed_point) runs to the cap.
 HORIZON_CAP_LIMIT = 10_000
 
-# Run-level numeric settings: key -> (type, smallest allowed value, largest allowed value).
-_NUMBERS = {"seed": (int, 0, None), "horizon_cap": (int, 1, HORIZON_CAP_LIMIT), "progress_s": (float, 0.0, None),
-            "validation.samples": (int, 0, None), "counterexample.samples": (int, 0, None),
-            "counterexample.first": (int, 0, None), "verify.keep_sets": (int, 1, None),
-            "verify.fixed_point.every": (int, 0, None), "verify.fixed_point.margin": (float, 0.0, None),
-            "verify.fixed_point.floor": (float, 0.0, None)}
+# Run-level settings: key -> its check (nnltl.checks), which names the key and what it must be.
+_SETTINGS: dict[str, Callable[[str, Any], Any]] = {
+    "seed": integer, "horizon_cap": partial(integer, least=1, most=HORIZON_CAP_LIMIT), "progress_s": partial(number, least=0.0),
+    "validation.samples": integer, "counterexample.samples": integer, "counterexample.first": integer,
+    "verify.keep_sets": partial(integer, least=1), "verify.fixed_point.every": integer,
+    "verify.fixed_point.margin": partial(number, least=0.0), "verify.fixed_point.floor": partial(number, least=0.0),
+    "cache.enabled": flag, "plots.enabled": flag, "plots.max_edges": integer, "plots.trajectories": integer}
+
+# The counts of simulated initial states, each held in memory at once (nnltl.validation, nnltl.counterexample).
+SAMPLE_COUNTS = ("validation.samples", "counterexample.samples", "counterexample.first")
 
 
 def check_numbers(cfg: DictConfig) -> None:
-    """Every run-level numeric setting has its type and range, else a one-line ConfigError."""
-    for key, (kind, least, most) in _NUMBERS.items():
-        value = OmegaConf.select(cfg, key)
-        try:
-            number = kind(value)
-            ok = (not isinstance(value, bool) and number == float(value) and (least is None or number >= least)
-                  and (most is None or number <= most))
-        except (TypeError, ValueError, OverflowError):
-            ok = False
-        if not ok:
-            what = "an integer" if kind is int else "a number"
-            bounds = (f" >= {least:g}" if least is not None else "") + (f" and <= {most:g}" if most is not None else "")
-            raise ConfigError(f"{key} must be {what}{bounds}, got {value!r}")
+    """Every run-level setting has its type and range, else a one-line ConfigError."""
+    for key, check in _SETTINGS.items():
+        check(key, OmegaConf.select(cfg, key))
+
+
+def sample_bytes(problem: Problem) -> int:
+    """Bytes that one simulated initial state needs at least while a batch is simulated: its state five times
+    (start, current, next, where it broke the rule, the workspace test), the widest layer's activations twice
+    (the product and its bias sum), its label row and a DFA state reference and window counters (8 bytes each)."""
+    widest = max(W.shape[0] for c in problem.controllers.values() for W, _, _ in c.affine_layers())
+    return 8 * (5 * problem.system.n_states + 2 * widest + 6) + len(problem.labeller.names)
+
+
+def check_sample_counts(cfg: DictConfig, problem: Problem) -> None:
+    """Every count of simulated initial states fits in memory (nnltl.checks.fits_in_memory), else a ConfigError."""
+    each = sample_bytes(problem)
+    for key in SAMPLE_COUNTS:
+        fits_in_memory(key, int(OmegaConf.select(cfg, key)), each, "sampled state")
 
 
 class RunInterrupted(Exception):
@@ -175,6 +186,7 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
     timings: dict[str, float] = {}
     tick = time.perf_counter()
     problem = build_problem(cfg)
+    check_sample_counts(cfg, problem)
     builder: DFABuilder = instantiate_stage(cfg.dfa, "dfa")
     backend: ReachBackend = instantiate_stage(cfg.reach, "reach")
     search: SearchStrategy = instantiate_stage(cfg.search, "search")

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from nnltl.checks import integers
 from nnltl.errors import SpecError
 from nnltl.sets import ConvexSet
 
@@ -68,7 +69,7 @@ def make_region(name: str, spec: Mapping[str, Any], default_dims: Sequence[int],
         hi = np.asarray(list(spec["hi"]), dtype=float)
     except (KeyError, TypeError, ValueError):
         raise SpecError(f"region {name} needs numeric lists lo and hi, got {dict(spec)}") from None
-    dims = tuple(int(d) for d in spec.get("dims", default_dims))
+    dims = tuple(integers(f"region {name}: dims", spec.get("dims", default_dims), "state indices (integers)"))
     if len(dims) == 0 or lo.shape != (len(dims),) or hi.shape != (len(dims),):
         raise SpecError(f"region {name}: lo and hi must have one entry per dimension in dims={list(dims)}, got {lo.tolist()} and {hi.tolist()}")
     if any(d < 0 or d >= n_states for d in dims) or len(set(dims)) != len(dims):

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from nnltl.checks import integer, number
 from nnltl.errors import ConfigError
 
 if TYPE_CHECKING:
@@ -52,6 +53,9 @@ class LinearSystem:
         hi = np.asarray(u_hi, dtype=float).reshape(-1)
         if lo.shape != (m,) or hi.shape != (m,):
             raise ConfigError(f"system.u_lo and system.u_hi must have {m} entries (one per input)")
+        for key, arr in (("A", A_), ("B", B_), ("c", c_), ("u_lo", lo), ("u_hi", hi)):
+            if not np.all(np.isfinite(arr)):
+                raise ConfigError(f"system.{key} must be finite (no NaN or Inf), got {arr.tolist()}")
         if np.any(lo > hi):
             raise ConfigError("system input box is empty: u_lo exceeds u_hi")
         return cls(A_, B_, c_, lo, hi)
@@ -107,6 +111,9 @@ def double_integrator_matrices(dt: float) -> tuple[list, list]:
 
 def quadrotor(dt: float = 0.1, g: float = 9.8, tilt_max: float | None = None, thrust_max: float | None = None) -> LinearSystem:
     """The 6-D quadrotor of Reach-SDP: state [p, v], input [tan(theta), tan(phi), tau]."""
+    dt, g = number("system.dt", dt, positive=True), number("system.g", g)
+    tilt_max = None if tilt_max is None else number("system.tilt_max", tilt_max, least=0.0)
+    thrust_max = None if thrust_max is None else number("system.thrust_max", thrust_max, least=0.0)
     tilt = float(np.tan(np.pi / 9)) if tilt_max is None else tilt_max
     thrust = 2 * g if thrust_max is None else thrust_max
     A = np.eye(6)
@@ -129,4 +136,5 @@ def check_compatible(system: LinearSystem, names_and_shapes: Sequence[tuple[str,
 
 def single_integrator(n: int, dt: float, u_max: float) -> LinearSystem:
     """x_{t+1} = x_t + dt * u_t in R^n with |u_i| <= u_max (velocity-controlled point)."""
+    n, dt, u_max = integer("system.n", n, least=1), number("system.dt", dt, positive=True), number("system.u_max", u_max, least=0.0)
     return LinearSystem.create(np.eye(n), dt * np.eye(n), [-u_max] * n, [u_max] * n)

@@ -244,3 +244,21 @@ def test_keras_files_without_a_model_or_unreadable_are_refused(tmp_path):
     (tmp_path / "junk.h5").write_bytes(b"not hdf5")
     with pytest.raises(ConfigError, match="cannot read HDF5 file"):
         NNController.load("xi1", tmp_path / "junk.h5")
+
+
+@pytest.mark.parametrize("op", ["Gemm", "MatMul+Add"])
+def test_an_onnx_bias_of_the_wrong_shape_is_bad_input(tmp_path, op):
+    """A bias with 3 entries on a 2-output layer: a one-line ConfigError (before: numpy's broadcast ValueError, exit 4)."""
+    import onnx
+    from onnx import TensorProto, helper, numpy_helper
+
+    inits = [numpy_helper.from_array(np.eye(2, dtype=np.float32), "W"), numpy_helper.from_array(np.zeros(3, np.float32), "b")]
+    nodes = ([helper.make_node("Gemm", ["x", "W", "b"], ["u"])] if op == "Gemm" else
+             [helper.make_node("MatMul", ["x", "W"], ["h"]), helper.make_node("Add", ["h", "b"], ["u"])])
+    graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 2])],
+                              [helper.make_tensor_value_info("u", TensorProto.FLOAT, [1, 2])], inits)
+    path = tmp_path / "bias.onnx"
+    onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), str(path))
+    node = "Gemm" if op == "Gemm" else "Add"
+    with pytest.raises(ConfigError, match=rf"{node} node '.*' in .* has a bias of shape \[3\] for a weight of shape \[2, 2\]"):
+        NNController.load("xi1", path)

@@ -20,7 +20,7 @@ from nnltl.stages import resolve_path
 
 def evaluate(cfg: DictConfig) -> list[dict]:
     """One record per run and leg: measured horizon, contacts with other regions, final spread."""
-    system = quadrotor(dt=float(cfg.system.dt), g=float(cfg.system.g))
+    system = quadrotor(dt=cfg.system.dt, g=cfg.system.g)
     regions, _ = load_regions(cfg.regions_file)
     rng = np.random.default_rng(int(cfg.seed))
     controllers: dict[str, NNController] = {}

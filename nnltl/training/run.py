@@ -24,7 +24,7 @@ from nnltl.training.mpc import MPCExpert, MPCSettings
 
 def build_expert(cfg: DictConfig) -> tuple[LinearSystem, MPCExpert]:
     """The quadrotor and the MPC expert that drives it to rest at the centre of cfg.controller.region."""
-    system = quadrotor(dt=float(cfg.system.dt), g=float(cfg.system.g))
+    system = quadrotor(dt=cfg.system.dt, g=cfg.system.g)
     regions, _ = load_regions(cfg.regions_file)
     if cfg.controller.region not in regions:
         raise ConfigError(f"controller.region {cfg.controller.region!r} is not in {cfg.regions_file} (has {sorted(regions)})")

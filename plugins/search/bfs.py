@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import deque
 
 from nnltl.automaton import PrunedDFA, UnfoldedTree
+from nnltl.checks import integer
 from nnltl.search import SearchStrategy
 from nnltl.sets import ConvexSet
 from nnltl.verdict import Attempt, SearchOutcome
@@ -17,7 +18,7 @@ class BreadthFirst(SearchStrategy):
     name = "bfs"
 
     def __init__(self, max_depth: int = 20):
-        self.max_depth = int(max_depth)
+        self.max_depth = integer("search.max_depth", max_depth, least=1)
 
     def settings(self) -> dict:
         return {"max_depth": self.max_depth}

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.automaton import PrunedDFA, TreeNode, UnfoldedTree
+from nnltl.checks import integer
 from nnltl.search import SearchStrategy
 from nnltl.sets import ConvexSet
 from nnltl.verdict import Attempt, SearchOutcome
@@ -27,8 +28,8 @@ class ReachDFS(SearchStrategy):
     name = "dfs"
 
     def __init__(self, seed: int = 0, max_depth: int = 20):
-        self.seed = int(seed)
-        self.max_depth = int(max_depth)
+        self.seed = integer("search.seed", seed)
+        self.max_depth = integer("search.max_depth", max_depth, least=1)
 
     def settings(self) -> dict:
         return {"seed": self.seed, "max_depth": self.max_depth}

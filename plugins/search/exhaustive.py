@@ -13,6 +13,7 @@ import itertools
 from dataclasses import replace
 
 from nnltl.automaton import PrunedDFA
+from nnltl.checks import integer
 from nnltl.errors import ConfigError
 from nnltl.search import SearchStrategy
 from nnltl.sets import ConvexSet
@@ -29,14 +30,12 @@ class Exhaustive(SearchStrategy):
                  max_total_horizon: int = 200, max_reach_calls: int = 500, max_depth: int = 20):
         if objective not in ("first", "shortest"):
             raise ConfigError(f"search.objective must be 'first' or 'shortest', got {objective!r}")
-        if min(max_dwell, dwell_stride, max_total_horizon, max_reach_calls, max_depth) < 0 or dwell_stride == 0:
-            raise ConfigError("search caps must be non-negative and dwell_stride positive")
         self.objective = objective
-        self.max_dwell = int(max_dwell)
-        self.dwell_stride = int(dwell_stride)
-        self.max_total_horizon = int(max_total_horizon)
-        self.max_reach_calls = int(max_reach_calls)
-        self.max_depth = int(max_depth)
+        self.max_dwell = integer("search.max_dwell", max_dwell)
+        self.dwell_stride = integer("search.dwell_stride", dwell_stride, least=1)
+        self.max_total_horizon = integer("search.max_total_horizon", max_total_horizon)
+        self.max_reach_calls = integer("search.max_reach_calls", max_reach_calls)
+        self.max_depth = integer("search.max_depth", max_depth)
 
     def settings(self) -> dict:
         return {k: getattr(self, k) for k in ("objective", "max_dwell", "dwell_stride", "max_total_horizon", "max_reach_calls", "max_depth")}
