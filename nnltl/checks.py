@@ -97,8 +97,8 @@ def _size(n: float) -> str:
 
 
 def fits_in_memory(key: str, count: int, bytes_each: int, each: str) -> None:
-    """A ConfigError when `count` items of `bytes_each` bytes (what `count` needs at least) exceed memory_bytes()."""
+    """A ConfigError when `count` items of `bytes_each` bytes (what each needs, estimated) exceed memory_bytes()."""
     limit = memory_bytes()
     if count * bytes_each > limit:
-        raise ConfigError(f"{key}={count} needs at least {_size(count * bytes_each)} of memory ({bytes_each} bytes per {each}), "
+        raise ConfigError(f"{key}={count} needs about {_size(count * bytes_each)} of memory ({bytes_each} bytes per {each}), "
                           f"more than the {_size(limit)} this machine allows: at most {limit // bytes_each}")

@@ -146,9 +146,9 @@ def test_unreachable_goal_is_not_verified_with_a_reason(tmp_path):
         ("plots.max_edges=-1", "plots.max_edges must be an integer >= 0, got -1"),
         ("plots.trajectories=-1", "plots.trajectories must be an integer >= 0, got -1"),
         ("search.max_depth=-1", "search.max_depth must be an integer >= 1, got -1"),
-        ("validation.samples=1e11", "validation.samples=100000000000 needs at least 17.64 TiB of memory (194 bytes per sampled state)"),
-        ("counterexample.first=1e10", "counterexample.first=10000000000 needs at least 1.764 TiB of memory"),
-        ("counterexample.samples=1e10", "counterexample.samples=10000000000 needs at least 1.764 TiB of memory"),
+        ("validation.samples=1e11", "validation.samples=100000000000 needs about 17.64 TiB of memory (194 bytes per sampled state)"),
+        ("counterexample.first=1e10", "counterexample.first=10000000000 needs about 1.764 TiB of memory"),
+        ("counterexample.samples=1e10", "counterexample.samples=10000000000 needs about 1.764 TiB of memory"),
     ],
 )
 def test_bad_input_is_a_one_line_error(tmp_path, override, message):

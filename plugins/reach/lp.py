@@ -18,6 +18,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from nnltl.checks import fits_in_memory
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
 from nnltl.reach import ReachBackend, ReachFailure
@@ -139,6 +140,17 @@ class LPReach(ReachBackend):
             "alpha_objective": self.alpha_objective, "time_splits": self.time_splits, "time_budget": self.time_budget,
             "unroll_steps": self.unroll_steps, "cells": self.cells, "chunk": self.chunk,
         }
+
+    def check_input(self, initial_set: ConvexSet) -> None:
+        """The base check, and every count of pieces of X0 fits in memory: a step holds each piece's current and next
+        zonotope, of up to max_generators generators each (nnltl.checks.fits_in_memory)."""
+        super().check_input(initial_set)
+        n = initial_set.dim
+        each = 2 * 8 * n * (self.max_generators + 1)
+        counts = {"reach.budget": self.budget, "reach.refine_max_budget": self.refine_max_budget, "reach.time_budget": self.time_budget,
+                  "the product of reach.cells": int(np.prod(self.cells, dtype=object)) if self.cells else 0}
+        for key, count in counts.items():
+            fits_in_memory(key, count, each, "piece of X0")
 
     # ---- the lazy sequence of sets ------------------------------------------------------------
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:

@@ -278,3 +278,16 @@ def test_the_budget_grid_of_an_ellipsoid_drops_the_cells_missing_it_and_stays_so
     x0set = _tilted_ellipsoid(rng, 3)
     sets, _ = assert_sound(LPReach(budget=512, ellipsoid_generators=3), system, controller, x0set, 5, rng)
     assert len(sets[0]) < 512  # a grid of 512 cells of the principal-axes box has cells that miss the ellipsoid
+
+
+@pytest.mark.parametrize("setting, key", [({"budget": 1e9}, "reach.budget"), ({"time_budget": 1e9}, "reach.time_budget"),
+                                          ({"refine_max_budget": 1e12}, "reach.refine_max_budget"),
+                                          ({"cells": [100000, 100000]}, "the product of reach.cells")])
+def test_a_count_of_pieces_that_cannot_fit_in_memory_is_refused_before_any_step(rng, setting, key):
+    """Before: numpy's MemoryError from the grid of X0 (exit 4); now a ConfigError naming the key and the limit."""
+    system = random_system(rng, 2, 1)
+    backend = LPReach(**setting)
+    with pytest.raises(ConfigError, match=rf"^{key}=\d+ needs about .* \(1632 bytes per piece of X0\), more than the .* this "
+                                          r"machine allows: at most \d+$"):
+        next(backend.reach(system, random_controller(rng, 2, 1), Box([0, 0], [1, 1])))
+    LPReach(budget=16).check_input(Box([0, 0], [1, 1]))  # the default fits
