@@ -16,7 +16,6 @@ from __future__ import annotations
 import importlib
 import logging
 import multiprocessing
-import os
 import signal
 import sys
 import threading
@@ -35,7 +34,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.checks import flag
 from nnltl.environment import scoped_environment
-from nnltl.errors import ConfigError, NNLTLError, config_error_line, run_command, unwritable
+from nnltl.errors import ConfigError, NNLTLError, config_error_line, hydra_command, unwritable
 from nnltl.figure_worker import FigureWorker
 from nnltl.orchestrator import RunInterrupted, check_numbers, random_stream, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
@@ -296,9 +295,9 @@ def stop_on_sigterm() -> Iterator[None]:
 
 
 def cli() -> None:
-    """`python -m nnltl`: main through run_command, so that what Hydra rejects (an unknown option or
-    key, an override it cannot parse) is one line and exit 2 too. For that Hydra must raise its errors
-    instead of printing them (HYDRA_FULL_ERROR=1); a user who set HYDRA_FULL_ERROR=1 gets Hydra's own report."""
+    """`python -m nnltl`: main through hydra_command, so that what Hydra rejects (an unknown option or
+    key, an override it cannot parse) is one line and exit 2 too (HYDRA_FULL_ERROR=1 set by the user: Hydra's
+    own report)."""
     if any(arg in ("--help", "-h") for arg in sys.argv[1:]):
         from nnltl.help import help_text
 
@@ -307,12 +306,8 @@ def cli() -> None:
     if not any(arg.startswith(("+experiment=", "experiment=")) or arg.startswith("--") for arg in sys.argv[1:]):
         print("nnltl: no +experiment=NAME given, running the paper example (python -m nnltl --help lists the experiments)",
               file=sys.stderr)
-    if os.environ.get("HYDRA_FULL_ERROR") == "1":
-        main()
-        return
-    os.environ["HYDRA_FULL_ERROR"] = "1"
     try:
-        run_command(main)
+        hydra_command(main)
     except OSError as exc:  # Hydra could not make or write the run directory (the run answers its own errors)
         print(f"error: cannot write {exc.filename} ({exc.strerror}): set hydra.run.dir (with -m: hydra.sweep.dir) "
               "to a writable directory", file=sys.stderr)

@@ -25,13 +25,14 @@ from typing import Any
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from nnltl.checks import fits_in_memory, flag, integer, integers, number
 from nnltl.controllers import NNController
-from nnltl.errors import ConfigError, NNLTLError
+from nnltl.errors import ConfigError, hydra_command, run_command
 from nnltl.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.sets import make_set
+from nnltl.stages import instantiate_stage
 from nnltl.systems import check_compatible
 
 HEADER = "| benchmark | backend | seconds | error at T | max width ratio | sound |\n|---|---|---|---|---|---|"
@@ -81,34 +82,37 @@ def run(cfg: DictConfig) -> dict[str, Any]:
     """The benchmark's record: backend, settings, seconds, peak memory, sound, and per step the error, width
     ratios and the reach, sampled (and reference) boxes."""
     bench = cfg.benchmark
-    if int(cfg.runs) < 1 or int(bench.steps) < 1:
-        raise ConfigError("runs and benchmark.steps must be positive integers")
-    if not isinstance(cfg.progress_every, (int, float)) or cfg.progress_every < 0:
-        raise ConfigError(f"progress_every must be a non-negative number of seconds, got {cfg.progress_every!r}")
-    system = instantiate(bench.system)
+    runs, steps = integer("runs", cfg.runs, least=1), integer("benchmark.steps", bench.steps, least=1)
+    samples, seed = integer("samples", cfg.samples, least=1), integer("seed", cfg.seed)
+    progress_every, memory = number("progress_every", cfg.progress_every, least=0.0), flag("memory", cfg.memory)
+    system = instantiate_stage(bench.system, "benchmark.system")
     controller = NNController.load(bench.name, _path(bench.controller))
     check_compatible(system, [(controller.name, controller.in_dim, controller.out_dim)])
     x0 = make_set(OmegaConf.to_container(bench.initial_set, resolve=True))
-    backend = instantiate(cfg.reach)
-    steps, dims = int(bench.steps), list(bench.dims)
+    backend = instantiate_stage(cfg.reach, "reach")
+    dims = integers("benchmark.dims", bench.dims)
+    if not dims or not all(0 <= d < system.n_states for d in dims):
+        raise ConfigError(f"benchmark.dims must be state indices in 0..{system.n_states - 1}, got {dims}")
+    widest = max(W.shape[0] for W, _, _ in controller.affine_layers())
+    fits_in_memory("samples", samples, 8 * (system.n_states * (steps + 1) + 2 * widest), "sampled trajectory")  # all steps kept
     reference = _reference_boxes(bench, system.n_states)
 
     seconds, marks, sets = [], [], []
-    for run_index in range(int(cfg.runs)):
+    for run_index in range(runs):
         start, sets, mark, shown = time.perf_counter(), [], [], 0.0
         for s in islice(backend.reach(system, controller, x0), steps):
             sets.append(s)
             mark.append(time.perf_counter() - start)  # seconds until R_t was produced
-            if mark[-1] - shown >= float(cfg.progress_every):  # long runs show where they are (stderr, not timed)
+            if mark[-1] - shown >= progress_every:  # long runs show where they are (stderr, not timed)
                 shown = mark[-1]
-                print(f"bench: run {run_index + 1}/{cfg.runs}, step {len(sets)}/{steps}, {shown:.1f} s", file=sys.stderr, flush=True)
+                print(f"bench: run {run_index + 1}/{runs}, step {len(sets)}/{steps}, {shown:.1f} s", file=sys.stderr, flush=True)
         seconds.append(mark[-1])
         marks.append(mark)
-    peak = _peak_mib(backend, system, controller, x0, steps) if cfg.memory else None
+    peak = _peak_mib(backend, system, controller, x0, steps) if memory else None
 
-    traj = system.simulate(controller, x0.sample(int(cfg.samples), np.random.default_rng(int(cfg.seed))), steps)
-    if seconds[-1] >= float(cfg.progress_every):
-        print(f"bench: checking {int(cfg.samples)} simulated trajectories against the {steps} sets", file=sys.stderr, flush=True)
+    traj = system.simulate(controller, x0.sample(samples, np.random.default_rng(seed)), steps)
+    if seconds[-1] >= progress_every:
+        print(f"bench: checking {samples} simulated trajectories against the {steps} sets", file=sys.stderr, flush=True)
     sound = all(bool(s.contains_points(traj[k + 1]).all()) for k, s in enumerate(sets))
     error, width_ratio, sampled_ratio, boxes, excess = [], [], [], [], -np.inf
     for k, s in enumerate(sets):
@@ -151,11 +155,13 @@ def markdown_row(record: dict[str, Any]) -> str:
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="bench")
 def main(cfg: DictConfig) -> None:
-    try:
-        record = run(cfg)
-    except NNLTLError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    """Hydra entry: bad input is one line `error: ...` and exit 2 (run_command here for what the run finds,
+    nnltl.errors.hydra_command around it for what Hydra rejects while composing)."""
+    run_command(lambda: write_record(run(cfg)))
+
+
+def write_record(record: dict[str, Any]) -> None:
+    """bench.json into the Hydra run dir; then where it went and the markdown table row."""
     out = Path(HydraConfig.get().runtime.output_dir) / "bench.json"
     out.write_text(json.dumps(record, indent=1))
     print(f"wrote {out}")
@@ -164,4 +170,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    hydra_command(main)

@@ -72,6 +72,18 @@ def integers(key: str, value: Any, what: str = "integers") -> list[int]:
     return out
 
 
+def numbers(key: str, value: Any) -> list[float]:
+    """A list of finite numbers."""
+    items = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else None
+    try:
+        out = None if items is None else [float(v) for v in items if not isinstance(v, bool)]
+    except (TypeError, ValueError):
+        out = None
+    if out is None or len(out) != len(items) or not all(math.isfinite(v) for v in out):
+        raise ConfigError(f"{key} must be a list of finite numbers, got {_shown(value)}")
+    return out
+
+
 def memory_bytes() -> int:
     """The memory this process can have: the machine's physical memory, or less where an address-space limit
     (ulimit -v) or the container's cgroup says so."""

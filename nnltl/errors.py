@@ -125,6 +125,20 @@ def run_command(main: Callable[[], None]) -> None:
         sys.exit(2)
 
 
+def hydra_command(main: Callable[[], None]) -> None:
+    """Run a @hydra.main entry point through run_command, so that what Hydra rejects (an unknown option or key,
+    an override it cannot parse, a config that does not compose) is one line and exit 2 too. For that Hydra must
+    raise its errors instead of printing them (HYDRA_FULL_ERROR=1); a user who set HYDRA_FULL_ERROR=1 gets
+    Hydra's own report."""
+    import os
+
+    if os.environ.get("HYDRA_FULL_ERROR") == "1":
+        main()
+        return
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    run_command(main)
+
+
 def failed_override(exc: BaseException) -> str | None:
     """The one-line message for an error Hydra raised while applying a command-line override to the
     composed config (OmegaConf lets some through as plain ValueError/TypeError/KeyError), else None."""

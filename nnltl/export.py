@@ -31,7 +31,7 @@ import argparse
 import json
 import shutil
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -187,8 +187,15 @@ def _json(path: Path) -> dict[str, Any]:
         raise ConfigError(f"cannot read {path}: {exc}") from None
 
 
+class _Parser(argparse.ArgumentParser):
+    """Usage mistakes are bad input: one line (and exit 2 through run_command), not argparse's usage and message."""
+
+    def error(self, message: str) -> NoReturn:
+        raise ConfigError(f"{message} (usage: {self.format_usage().strip().removeprefix('usage: ')})")
+
+
 def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m nnltl.export", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="python -m nnltl.export", description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path, help="a run directory with result.json and .hydra/config.yaml")
     parser.add_argument("out", type=Path, help="the bundle directory to write (new or empty)")
     args = parser.parse_args(argv)

@@ -3,24 +3,25 @@
 from __future__ import annotations
 
 import json
-import sys
+from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
-from nnltl.errors import NNLTLError
+from nnltl.errors import hydra_command, run_command
 from nnltl.paths import CONF_DIR
 from nnltl.training.run import train
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train")
 def main(cfg: DictConfig) -> None:
-    """Hydra entry: user errors are reported as one line and a non-zero exit."""
-    try:
-        paths = train(cfg)
-    except NNLTLError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    """Hydra entry: bad input is one line `error: ...` and exit 2 (run_command here for what training finds,
+    nnltl.errors.hydra_command around it for what Hydra rejects while composing)."""
+    run_command(lambda: report(train(cfg)))
+
+
+def report(paths: tuple[Path, ...]) -> None:
+    """The fit summary of the training record (the last path), then every file written."""
     print(fit_summary(json.loads(paths[-1].read_text())))
     for path in paths:
         print(f"wrote {path}")
@@ -37,4 +38,4 @@ def fit_summary(record: dict) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    hydra_command(main)

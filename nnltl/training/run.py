@@ -12,6 +12,7 @@ import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from nnltl.checks import fits_in_memory, flag, integer, integers, number, numbers
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
 from nnltl.systems import LinearSystem, quadrotor
@@ -29,7 +30,9 @@ def build_expert(cfg: DictConfig) -> tuple[LinearSystem, MPCExpert]:
     if cfg.controller.region not in regions:
         raise ConfigError(f"controller.region {cfg.controller.region!r} is not in {cfg.regions_file} (has {sorted(regions)})")
     m = cfg.mpc
-    settings = MPCSettings(int(m.horizon), tuple(m.q), tuple(m.r), float(m.v_max), eps_abs=float(m.eps_abs), eps_rel=float(m.eps_rel))
+    settings = MPCSettings(integer("mpc.horizon", m.horizon, least=1), tuple(numbers("mpc.q", m.q)), tuple(numbers("mpc.r", m.r)),
+                           number("mpc.v_max", m.v_max, positive=True), eps_abs=number("mpc.eps_abs", m.eps_abs, positive=True),
+                           eps_rel=number("mpc.eps_rel", m.eps_rel, positive=True))
     return system, MPCExpert(system, rest_state_at(regions[cfg.controller.region], system.n_states), settings)
 
 
@@ -39,7 +42,7 @@ def output_paths(cfg: DictConfig) -> tuple[Path, Path, Path]:
     out = resolve_path(cfg.out_dir)
     paths = tuple(out / f"{cfg.controller.name}{ext}" for ext in (".onnx", ".pt", ".json"))
     existing = [str(p) for p in paths if p.exists()]
-    if existing and not bool(cfg.get("overwrite", False)):
+    if existing and not flag("overwrite", cfg.get("overwrite", False)):
         raise ConfigError(f"{', '.join(existing)} already exist(s) (shipped controllers live in the default out_dir): "
                           "write elsewhere with out_dir=DIR, or replace them with overwrite=true")
     return paths  # type: ignore[return-value]
@@ -50,14 +53,20 @@ def train(cfg: DictConfig) -> tuple[Path, Path, Path]:
     start = time.perf_counter()
     onnx_path, torch_path, record_path = output_paths(cfg)
     system, expert = build_expert(cfg)
-    d = cfg.dataset
-    train_rng, val_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(int(cfg.seed)).spawn(2))
-    common = dict(lo=list(d.sample_lo), hi=list(d.sample_hi), rollout_steps=int(d.rollout_steps), progress=bool(cfg.progress))
-    data = collect(system, expert, train_rng, n_points=int(d.n_points), desc="train rollouts", **common)
-    val = collect(system, expert, val_rng, n_points=int(d.n_val_points), desc="val rollouts", **common)
-    f = cfg.fit
-    settings = FitSettings(tuple(f.hidden), int(f.epochs), int(f.batch_size), float(f.lr), float(f.weight_decay), int(f.threads))
-    controller, stats = fit(data, settings, int(cfg.seed), cfg.controller.name, progress=bool(cfg.progress))
+    d, f = cfg.dataset, cfg.fit
+    seed, progress = integer("seed", cfg.seed), flag("progress", cfg.progress)
+    settings = FitSettings(tuple(integers("fit.hidden", f.hidden)), integer("fit.epochs", f.epochs, least=1),
+                           integer("fit.batch_size", f.batch_size, least=1), number("fit.lr", f.lr, positive=True),
+                           number("fit.weight_decay", f.weight_decay, least=0.0), integer("fit.threads", f.threads, least=1))
+    points = {key: integer(f"dataset.{key}", d[key], least=1) for key in ("n_points", "n_val_points")}
+    for key, count in points.items():  # each point is a state and an input in float64
+        fits_in_memory(f"dataset.{key}", count, 8 * (system.n_states + system.n_inputs + 1), "point")
+    train_rng, val_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    common = dict(lo=numbers("dataset.sample_lo", d.sample_lo), hi=numbers("dataset.sample_hi", d.sample_hi),
+                  rollout_steps=integer("dataset.rollout_steps", d.rollout_steps, least=1), progress=progress)
+    data = collect(system, expert, train_rng, n_points=points["n_points"], desc="train rollouts", **common)
+    val = collect(system, expert, val_rng, n_points=points["n_val_points"], desc="val rollouts", **common)
+    controller, stats = fit(data, settings, seed, cfg.controller.name, progress=progress)
     onnx_path.parent.mkdir(parents=True, exist_ok=True)
     controller.save_onnx(onnx_path)
     controller.save_torch(torch_path)
