@@ -6,6 +6,8 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
+
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
 from nnltl.sets import ConvexSet
@@ -14,6 +16,29 @@ from nnltl.systems import LinearSystem
 
 class ReachFailure(Exception):
     """A backend could not produce a sound set (solver failure, numerical trouble); carries the reason."""
+
+
+# What numerical code raises when it fails on its data: a factorisation or eigensolver (numpy's and scipy's
+# LinAlgError), an overflow or a division by zero; a backend turns them into ReachFailure (numerical_failures).
+NUMERICAL_ERRORS: tuple[type[Exception], ...] = (np.linalg.LinAlgError, ArithmeticError)
+
+
+def numerical_failures(sets: Iterator[ConvexSet]) -> Iterator[ConvexSet]:
+    """The sets of a backend's reach iterator; a numerical exception while one is computed is a ReachFailure naming
+    the step and the exception, never a crash. Closing this closes `sets` (its workers, its solver state)."""
+    step = 1
+    try:
+        while True:
+            try:
+                current = next(sets)
+            except StopIteration:
+                return
+            except NUMERICAL_ERRORS as exc:
+                raise ReachFailure(f"numerical failure at step {step}: {type(exc).__name__}: {exc}") from exc
+            yield current
+            step += 1
+    finally:
+        sets.close()
 
 
 class ReachBackend(ABC):

@@ -33,3 +33,22 @@ def test_a_backend_without_its_own_settings_is_keyed_by_its_fields():
 
 def test_refined_defaults_to_nothing_tighter():
     assert Inflating(0.1).refined() is None
+
+
+def test_numerical_failures_turns_a_numerical_exception_into_a_reach_failure_naming_the_step():
+    from nnltl.reach import ReachFailure, numerical_failures
+
+    closed = []
+
+    def sets():
+        try:
+            yield "R1"
+            raise ZeroDivisionError("float division by zero")
+        finally:
+            closed.append(True)
+
+    wrapped = numerical_failures(sets())
+    assert next(wrapped) == "R1"
+    with pytest.raises(ReachFailure, match=r"^numerical failure at step 2: ZeroDivisionError: float division by zero$"):
+        next(wrapped)
+    assert closed == [True]

@@ -21,7 +21,7 @@ import numpy as np
 
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError, SpecError
-from nnltl.reach import ReachBackend, ReachFailure
+from nnltl.reach import ReachBackend, ReachFailure, numerical_failures
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.systems import LinearSystem
@@ -148,6 +148,10 @@ class SDPReach(ReachBackend):
 
     # ---- the step loop ----------------------------------------------------------------------
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
+        """The sets of _reach; a numerical exception in a step is a ReachFailure with its reason (numerical_failures)."""
+        return numerical_failures(self._reach(system, controller, initial_set, t0))
+
+    def _reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
         require_finite_controller(controller)
         key = (controller.fingerprint(), system.u_lo.tobytes(), system.u_hi.tobytes())

@@ -20,7 +20,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
-from nnltl.reach import ReachFailure
+from nnltl.reach import NUMERICAL_ERRORS, ReachFailure
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_ipm import LMI
 from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
@@ -175,8 +175,8 @@ class StepSDP:
                 with warnings.catch_warnings():  # cvxpy warns of inaccurate solutions: they are failures here
                     warnings.simplefilter("ignore", UserWarning)
                     status, iterations = self._solve_once({**self.options, **extra})
-            except cp.error.SolverError as exc:
-                reasons.append(f"failed: {exc}")
+            except (cp.error.SolverError, *NUMERICAL_ERRORS) as exc:  # e.g. LOWRANK's Cholesky of an iterate off the cone
+                reasons.append(f"failed: {exc}" if isinstance(exc, cp.error.SolverError) else f"failed: {type(exc).__name__}: {exc}")
                 continue
             if status == cp.OPTIMAL:
                 break
@@ -241,7 +241,10 @@ class StepSDP:
     def _excess(M: np.ndarray) -> float:
         """A sound upper bound on max(0, lambda_max(M))."""
         require_finite("SDP certificate matrix entries", M)  # eigvalsh sorts a NaN eigenvalue anywhere
-        lam = float(np.linalg.eigvalsh(M)[-1])
+        try:
+            lam = float(np.linalg.eigvalsh(M)[-1])
+        except np.linalg.LinAlgError as exc:
+            raise ReachFailure(f"SDP certificate: the eigenvalues of its matrix did not converge ({exc})") from None
         bound = lam + _EIG_MARGIN * max(1.0, float(np.linalg.norm(M)))
         require_finite("SDP certificate bound", np.array(bound))
         return max(bound, 0.0)

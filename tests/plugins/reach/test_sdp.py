@@ -407,3 +407,46 @@ def test_a_failed_solve_in_a_worker_fails_the_step(rng):
 def test_bad_workers_are_config_errors(workers):
     with pytest.raises(ConfigError, match="reach.workers"):
         SDPReach(workers=workers)
+
+
+def failing_lmi_solve(self, F0, c, **options):
+    """LMI.solve as it ended on trained quadrotor controllers: a LinAlgError out of a Cholesky of an iterate."""
+    raise np.linalg.LinAlgError("Cholesky factorisation failed (LAPACK info 3)")
+
+
+def test_a_cholesky_failure_in_the_lowrank_solver_is_a_reach_failure_after_the_retries(rng, monkeypatch):
+    """Before: the LinAlgError left the backend (nnltl.bench reach=sdp: a traceback, exit 1)."""
+    from nnltl_plugins.reach import sdp_ipm
+
+    monkeypatch.setattr(sdp_ipm.LMI, "solve", failing_lmi_solve)
+    system, controller = random_system(rng, 2, 1), random_controller(rng, 2, 1, hidden=(6,))
+    backend = SDPReach(solver="LOWRANK", workers=1, solver_retries=[{"max_iters": 300}])
+    with pytest.raises(ReachFailure, match=r"^SDP solver LOWRANK failed: LinAlgError: Cholesky factorisation failed \(LAPACK info 3\) "
+                                           r"\(and 1 retries: failed: LinAlgError: Cholesky"):
+        next(backend.reach(system, controller, Box([0, 0], [0.5, 0.5])))
+
+
+def test_a_numerical_error_elsewhere_in_a_step_is_a_reach_failure_naming_the_step(rng, monkeypatch):
+    """An eigendecomposition that does not converge outside the solve (here: the certificate's): a ReachFailure, not a crash."""
+    def no_convergence(M):
+        raise np.linalg.LinAlgError("Eigenvalues did not converge")
+
+    system, controller = random_system(rng, 2, 1), random_controller(rng, 2, 1, hidden=(6,))
+    sets = SDPReach(workers=1).reach(system, controller, Box([0, 0], [0.5, 0.5]))
+    next(sets)
+    monkeypatch.setattr(np.linalg, "eigvalsh", no_convergence)
+    with pytest.raises(ReachFailure, match="SDP certificate: the eigenvalues of its matrix did not converge"):
+        next(sets)
+
+
+def test_a_run_whose_sdp_solver_fails_reports_solver_failed_with_the_reason(tmp_path, monkeypatch):
+    from nnltl.app import execute
+    from nnltl_plugins.reach import sdp_ipm
+    from tests.helpers import cfg_for
+
+    monkeypatch.setattr(sdp_ipm.LMI, "solve", failing_lmi_solve)
+    code, summary = execute(cfg_for("+experiment=paper_example", "reach=sdp", "reach.workers=1", "tracking=none",
+                                    "plots.enabled=false", "counterexample.first=0"), tmp_path)
+    assert code == 0 and summary["verdict"] == "not_verified"
+    first = summary["attempts"][0]
+    assert first["outcome"] == "solver_failed" and "LOWRANK failed: LinAlgError: Cholesky factorisation failed" in first["detail"]
