@@ -1,6 +1,7 @@
 """The reach-backend contract: settings default to the backend's own fields, so cache keys cannot collide."""
 
 import numpy as np
+import pytest
 
 from nnltl.cache import CachedReach
 from nnltl.reach import ReachBackend
