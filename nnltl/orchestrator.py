@@ -260,6 +260,10 @@ def _run_time(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backe
         raise RunInterrupted(list(verifier.attempts), timings) from None
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = verifier.reach_seconds
+    for skipped in outcome.notes.get("skipped_edges", []):
+        log.info("edge %s -> %s skipped: %s", skipped["from"], skipped["to"], skipped["reason"])
+    if not outcome.verified and not verifier.attempts:
+        log.info("not verified: no edge was attempted (search notes: %s)", outcome.notes)
     notes = {"reach_calls": verifier.reach_calls, **outcome.notes,
              **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
     result = RunResult(problem, automaton, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,

@@ -98,6 +98,21 @@ def _rounded(x: list[float]) -> list[float]:
     return [round(v, 3) for v in x]
 
 
+def not_verified_reasons(summary: dict[str, Any]) -> list[str]:
+    """Why a not-verified search found no strategy beyond its failed attempts: the edges it skipped, each with its
+    reason, the caps it hit, and when it attempted no edge at all, that it did not."""
+    search = summary.get("search") or {}
+    lines = [f"{e['from']}->{e['to']}: skipped: {e['reason']}" for e in search.get("skipped_edges", [])]
+    caps = (["depth cap " + str(search.get("tree_depth_cap"))] if search.get("depth_cap_hit") else []) + [
+        f"{cap} cap" for cap in search.get("caps_hit", [])]
+    if caps:
+        lines.append(f"the search stopped at its {', '.join(caps)}")
+    if not summary.get("attempts"):
+        root = (summary.get("dfa") or {}).get("search_root")
+        lines.append("no edge was attempted" + ("" if lines else f": the search found no DFA edge from state {root} worth verifying"))
+    return lines
+
+
 def format_summary(summary: dict[str, Any]) -> str:
     """A few readable lines: verdict, strategy, failed attempts, validation, time."""
     rule = f", edge rule {summary['edge_rule']}" if summary.get("edge_rule") else ""
@@ -122,6 +137,8 @@ def format_summary(summary: dict[str, Any]) -> str:
                          + (", outside the workspace)" if cex.get("outside_workspace") else ")"))
         elif cex:
             lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")
+    if summary["verdict"] == "not_verified":
+        lines += [f"  {line}" for line in not_verified_reasons(summary)]
     v = summary.get("validation")
     if v and "rejected_words" in v:
         lines.append(f"validation: {v['samples']} samples, {v['rejected_words']} rejected words, "

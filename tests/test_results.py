@@ -58,3 +58,31 @@ def test_result_json_records_the_versions_of_the_stages_the_run_used(tmp_path):
     written = json.loads((tmp_path / "result.json").read_text())["versions"]
     assert written == summary["versions"] and {"python", "nnltl", "ltlf2dfa"} <= set(written)
     assert ("mona" in written) == (shutil.which("mona") is not None) and "scs" not in written and "mlflow" not in written
+
+
+def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
+    """A safety-only task whose only edge has no controller for its goal: the summary and the log say so (before: the
+    verdict alone, the reason only in result.json's search.skipped_edges)."""
+    import logging
+
+    from nnltl.app import execute
+    from nnltl.results import format_summary
+    from tests.helpers import cfg_for
+
+    with caplog.at_level(logging.INFO, logger="nnltl"):
+        code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false",
+                                        'spec.formula="X(!l1 & !l2)"'), tmp_path)
+    assert code == 0 and summary["verdict"] == "not_verified" and summary["attempts"] == []
+    lines = format_summary(summary).splitlines()
+    assert lines[1:3] == ["  2->3: skipped: no controller for any region of the goal", "  no edge was attempted"]
+    assert "edge 2 -> 3 skipped: no controller for any region of the goal" in caplog.text
+
+
+def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
+    from nnltl.results import not_verified_reasons
+
+    summary = {"verdict": "not_verified", "attempts": [], "dfa": {"search_root": "1"},
+               "search": {"tree_depth_cap": 1, "depth_cap_hit": True, "skipped_edges": []}}
+    assert not_verified_reasons(summary) == ["the search stopped at its depth cap 1", "no edge was attempted"]
+    summary["search"] = {"skipped_edges": []}
+    assert not_verified_reasons(summary) == ["no edge was attempted: the search found no DFA edge from state 1 worth verifying"]
