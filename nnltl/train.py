@@ -3,26 +3,32 @@
 from __future__ import annotations
 
 import json
-import sys
+from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
-from nnltl.errors import NNLTLError, import_torch
+from nnltl.errors import hydra_command, import_torch, run_command
 from nnltl.paths import CONF_DIR
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train")
 def main(cfg: DictConfig) -> None:
-    """Hydra entry: user errors are reported as one line and a non-zero exit."""
-    try:
-        import_torch("the training command")
-        from nnltl.training.run import train  # imports torch
+    """Hydra entry: bad input is one line `error: ...` and exit 2 (run_command here for what training finds,
+    nnltl.errors.hydra_command around it for what Hydra rejects while composing)."""
+    run_command(lambda: report(train_controller(cfg)))
 
-        paths = train(cfg)
-    except NNLTLError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+
+def train_controller(cfg: DictConfig) -> tuple[Path, ...]:
+    """The training run, once PyTorch is known to be there (one line saying how to install it if not)."""
+    import_torch("the training command")
+    from nnltl.training.run import train  # imports torch
+
+    return train(cfg)
+
+
+def report(paths: tuple[Path, ...]) -> None:
+    """The fit summary of the training record (the last path), then every file written."""
     print(fit_summary(json.loads(paths[-1].read_text())))
     for path in paths:
         print(f"wrote {path}")
@@ -39,4 +45,4 @@ def fit_summary(record: dict) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    hydra_command(main)
