@@ -7,8 +7,11 @@ Evaluation and the ONNX / Keras readers use numpy only: torch is imported only t
 from __future__ import annotations
 
 import hashlib
+import io
 import json
+import re
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -24,6 +27,19 @@ Layer = tuple[np.ndarray, np.ndarray, bool]
 
 SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
 READERS = {".onnx": "nnltl.onnx_graph", ".h5": "h5py", ".pt": "torch", ".pth": "torch"}  # the module each file type is read with
+
+
+@dataclass(frozen=True)
+class SourceFile:
+    """The file a controller was read from and the SHA-256 of the very bytes that were parsed."""
+
+    path: str
+    sha256: str
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 class NNController:
@@ -44,6 +60,7 @@ class NNController:
             layers.append((W, b, bool(relu)))
         self.name = name
         self._layers = tuple(layers)
+        self.source: SourceFile | None = None  # set by load()
 
     @property
     def in_dim(self) -> int:
@@ -61,14 +78,20 @@ class NNController:
         """'' when every weight and bias is finite, else which Linear layers hold NaN/Inf and how many."""
         return nonfinite_summary(self.affine_layers())
 
-    def fingerprint(self) -> str:
-        """Content hash of the weights (for caches and records)."""
-        h = hashlib.sha256()
+    def weights_sha256(self) -> str:
+        """SHA-256 (hex) of the network in a canonical form, the same whatever file format it was read from:
+        per layer its shape, W and b as little-endian float64 in C order, and whether a ReLU follows."""
+        h = hashlib.sha256(b"nnltl-relu-net-v1")
         for W, b, relu in self._layers:
-            h.update(np.ascontiguousarray(W).tobytes())
-            h.update(np.ascontiguousarray(b).tobytes())
+            h.update(np.asarray(W.shape, dtype="<i8").tobytes())
+            h.update(np.ascontiguousarray(W, dtype="<f8").tobytes())
+            h.update(np.ascontiguousarray(b, dtype="<f8").tobytes())
             h.update(b"r" if relu else b"l")
-        return h.hexdigest()[:16]
+        return h.hexdigest()
+
+    def fingerprint(self) -> str:
+        """A short weights hash (the first 16 hex digits of weights_sha256), for caches and memos."""
+        return self.weights_sha256()[:16]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """u for each row of x (a single state is taken as one row); always 2-D, float64."""
@@ -103,17 +126,22 @@ class NNController:
         path = Path(path)
         if not path.is_file():
             raise ConfigError(f"controller {name}: file not found: {path}")
-        if path.suffix == ".onnx":
-            controller = cls(name, _layers_from_onnx(path, name))
-        elif path.suffix == ".h5":
-            controller = cls(name, _layers_from_keras(path, name))
-        elif path.suffix in (".pt", ".pth"):
-            controller = cls(name, _read_torch(path, name))
-        else:
+        if path.suffix not in SUFFIXES:
             raise ConfigError(f"controller {name}: unknown file type {path.suffix!r} (use {', '.join(SUFFIXES)})")
+        try:
+            data = path.read_bytes()  # read once: the hash is of exactly the bytes parsed
+        except OSError as exc:
+            raise ConfigError(f"controller {name}: cannot read {path}: {exc.strerror or exc}") from None
+        if path.suffix == ".onnx":
+            controller = cls(name, _layers_from_onnx(data, path, name))
+        elif path.suffix == ".h5":
+            controller = cls(name, _layers_from_keras(data, path, name))
+        else:
+            controller = cls(name, _read_torch(data, path, name))
         bad = controller.nonfinite()
         if bad:
             raise ConfigError(f"controller {name}: {path} has non-finite weights or biases (NaN or Inf): {bad}")
+        controller.source = SourceFile(str(path), hashlib.sha256(data).hexdigest())
         return controller
 
     def save_torch(self, path: str | Path) -> None:
@@ -213,15 +241,26 @@ def _layers_from_torch(name: str, module: Any) -> list[Layer]:
     return layers
 
 
-def _read_torch(path: Path, name: str) -> list[Layer]:
-    """The layers of a .pt/.pth file: a saved nn.Sequential or {'sizes', 'state_dict'}."""
+def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
+    """The layers of a .pt/.pth file: a saved nn.Sequential of Linear/ReLU layers or {'sizes', 'state_dict'}.
+
+    Read with torch's weights-only unpickler (tensors, containers and, allowed here, the Sequential,
+    Linear and ReLU classes): a file that would call any other code while unpickled is refused."""
+    import pickle
+
     torch = import_torch(f"controller {name} ({path.name}, a torch file)")
     from torch import nn
 
     try:
-        obj = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as exc:  # noqa: BLE001 - pickle and zip errors of every kind
-        raise ConfigError(f"controller {name}: cannot read torch file {path}: {exc}") from None
+        with torch.serialization.safe_globals([nn.Sequential, nn.Linear, nn.ReLU]):
+            obj = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        found = re.search(r"GLOBAL (\S+)", str(exc))
+        calls = f" (it calls {found.group(1)})" if found else ""
+        raise ConfigError(f"controller {name}: {path} is not a weights-only torch file{calls}: refused, a controller file must not "
+                          "run code; save a state_dict or an nn.Sequential of Linear and ReLU layers") from None
+    except Exception as exc:  # noqa: BLE001 - zip and format errors of every kind
+        raise ConfigError(f"controller {name}: cannot read torch file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
     if isinstance(obj, nn.Sequential):
         return _layers_from_torch(name, obj)
     if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
@@ -231,12 +270,12 @@ def _read_torch(path: Path, name: str) -> list[Layer]:
     raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
 
 
-def _layers_from_onnx(path: Path, name: str) -> list[Layer]:
+def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
     """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes, each fed by the one before."""
     from nnltl.onnx_graph import OnnxDecodeError, read_graph
 
     try:
-        graph = read_graph(path.read_bytes())
+        graph = read_graph(data)
     except OnnxDecodeError as exc:
         raise ConfigError(f"controller {name}: cannot read ONNX file {path}: {exc}") from None
     inits = dict(graph.initializers)
@@ -316,7 +355,7 @@ def _h5_strings(group: Any, key: str) -> list[str]:
     return [s.decode("utf8") if isinstance(s, bytes) else str(s) for chunk in chunks for s in np.atleast_1d(chunk)]
 
 
-def _layers_from_keras(path: Path, name: str) -> list[Layer]:
+def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
     """Read a Keras model.save(...) .h5 file: a Sequential of Dense / Activation / ReLU layers, relu or linear.
 
     The layer order and activations come from the `model_config` JSON attribute (Keras 2's
@@ -326,7 +365,7 @@ def _layers_from_keras(path: Path, name: str) -> list[Layer]:
     import h5py
 
     try:
-        f = h5py.File(path, "r")
+        f = h5py.File(io.BytesIO(data), "r")
     except OSError as exc:
         raise ConfigError(f"controller {name}: cannot read HDF5 file {path}: {exc}") from None
     with f:

@@ -5,7 +5,7 @@ The bundle is a directory:
     OUT/supervisor.json
     OUT/controllers/<name>.onnx      one per controller the mode map uses
 
-supervisor.json (format "nnltl-event-supervisor", version 1):
+supervisor.json (format "nnltl-event-supervisor", version 2):
 
     formula       the task (for the record)
     mode          {DFA state: controller name}
@@ -16,33 +16,45 @@ supervisor.json (format "nnltl-event-supervisor", version 1):
                    the edges cover every feasible symbol (result.json's dfa.edges)
     regions       {name: {"lo", "hi", "dims"}}: closed boxes over state dimensions dims
     workspace     {"lo", "hi", "dims"} or null
+    initial_set   X0, as a set's config ({"type": "box", "lo", "hi"}, {"type": "ellipsoid", ...}): the
+                  supervisor refuses a run that starts outside it
     system        {"A", "B", "c": per-step stacks, "u_lo", "u_hi"}: the dynamics and the input box
-    controllers   {name: {"file": "controllers/<name>.onnx", "fingerprint": weight hash}}
+    controllers   {name: {"file": "controllers/<name>.onnx", "sha256": of that file's bytes,
+                   "weights_sha256": of the weights in canonical form, "source": {"file", "sha256"}:
+                   the file the run verified}}
 
-Controllers configured as .onnx are copied byte for byte; others (.pt, .pth) are written as ONNX with
-float64 weights, so the deployed network is the verified one. Loading checks every fingerprint.
-A run directory is read from result.json (strategy of kind "event", the dfa section) and
-.hydra/config.yaml (spec regions, workspace, region_dims, controllers, system, horizon_cap).
+Only a run whose verdict is `verified` (and whose validation, where one ran, is clean) is exported,
+and only when every controller file still has the SHA-256 result.json recorded when the run read
+it. Controllers configured as .onnx are copied byte for byte; others (.pt, .pth, .h5) are written as
+ONNX with float64 weights, so the deployed network is the verified one (the same weights_sha256).
+Loading checks both hashes of every controller. The bundle is written into a temporary folder
+beside OUT, read back, then renamed to OUT: a failed export leaves nothing behind.
+A run directory is read from result.json (strategy of kind "event", the dfa section, the controllers'
+fingerprints) and .hydra/config.yaml (spec regions, workspace, region_dims, initial_set, controllers,
+system, horizon_cap).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import shutil
+import tempfile
 from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
 
 from nnltl.automaton import DFA, Guard
-from nnltl.controllers import NNController
-from nnltl.errors import ConfigError, run_command
+from nnltl.controllers import NNController, file_sha256
+from nnltl.errors import run_command, unwritable
 from nnltl.regions import Labeller, Region, make_labeller
-from nnltl.runtime import Supervisor
+from nnltl.runtime import BundleError, FingerprintMismatch, Supervisor
+from nnltl.sets import make_set
 from nnltl.systems import LinearSystem
 
-FORMAT, VERSION = "nnltl-event-supervisor", 1
+FORMAT, VERSION = "nnltl-event-supervisor", 2
 BUNDLE_FILE = "supervisor.json"
 
 
@@ -53,7 +65,7 @@ def dfa_from_dict(d: dict[str, Any], atoms: tuple[str, ...]) -> DFA:
         for sym in symbols:
             unknown = set(sym) - set(atoms)
             if unknown:
-                raise ConfigError(f"the DFA's symbol {sorted(sym)} names atoms {sorted(unknown)} that are not regions")
+                raise BundleError(f"the DFA's symbol {sorted(sym)} names atoms {sorted(unknown)} that are not regions")
             transitions.setdefault(str(src), []).append((Guard("".join("1" if a in sym else "0" for a in atoms)), str(dst)))
     return DFA(tuple(atoms), tuple(str(q) for q in d["states"]), str(d["initial"]), frozenset(str(q) for q in d["accepting"]),
                transitions)
@@ -65,33 +77,74 @@ def load_supervisor(path: Path) -> Supervisor:
         return _from_bundle(path)
     if (path / "result.json").is_file():
         return _from_run_dir(path)[0]
-    raise ConfigError(f"{path} is neither an export bundle ({BUNDLE_FILE}) nor a run directory (result.json)")
+    raise BundleError(f"{path} is neither an export bundle ({BUNDLE_FILE}) nor a run directory (result.json)")
 
 
 def _from_bundle(path: Path) -> Supervisor:
-    doc = _json(path / BUNDLE_FILE)
+    file = path / BUNDLE_FILE
+    doc = _json(file)
     if doc.get("format") != FORMAT or doc.get("version") != VERSION:
-        raise ConfigError(f"{path / BUNDLE_FILE} is not a {FORMAT} bundle of version {VERSION}")
+        raise BundleError(f"{file} is not a {FORMAT} bundle of version {VERSION} (format {doc.get('format')!r}, "
+                          f"version {doc.get('version')!r}): export the run again")
+    try:
+        return _bundle_supervisor(path, doc)
+    except KeyError as exc:
+        raise BundleError(f"{file} is malformed: it has no key {exc.args[0]!r}") from None
+    except (TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise BundleError(f"{file} is malformed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+
+
+def _bundle_supervisor(path: Path, doc: dict[str, Any]) -> Supervisor:
+    """The supervisor a parsed supervisor.json describes, every controller checked by both its hashes."""
     system = doc["system"]
     n = len(system["A"][0])
     regions = [Region(name, np.asarray(r["lo"], float), np.asarray(r["hi"], float), tuple(r["dims"])) for name, r in doc["regions"].items()]
     ws = doc["workspace"]
     labeller = Labeller(regions, Region("workspace", np.asarray(ws["lo"], float), np.asarray(ws["hi"], float), tuple(ws["dims"])) if ws else None)
     if tuple(doc["dfa"]["atoms"]) != labeller.names:
-        raise ConfigError(f"the bundle's DFA atoms {doc['dfa']['atoms']} differ from its regions {list(labeller.names)}")
+        raise BundleError(f"the bundle's DFA atoms {doc['dfa']['atoms']} differ from its regions {list(labeller.names)}")
     controllers = {}
     for name, entry in doc["controllers"].items():
         controllers[name] = NNController.load(name, path / entry["file"])
-        if controllers[name].fingerprint() != entry["fingerprint"]:
-            raise ConfigError(f"controller {name}: {entry['file']} is not the verified network (fingerprint differs)")
+        check_fingerprint(controllers[name], entry, f"the bundle's {entry['file']}")
     if controllers and next(iter(controllers.values())).in_dim != n:
-        raise ConfigError(f"the bundle's controllers take {next(iter(controllers.values())).in_dim} states, its system has {n}")
+        raise BundleError(f"the bundle's controllers take {next(iter(controllers.values())).in_dim} states, its system has {n}")
+    initial_set = make_set(doc["initial_set"])
+    if initial_set.dim != n:
+        raise BundleError(f"the bundle's initial_set has dimension {initial_set.dim}, its system has {n} states")
     sys_ = LinearSystem.create(system["A"], system["B"], system["u_lo"], system["u_hi"], system["c"])
-    return Supervisor(dfa_from_dict(doc["dfa"], labeller.names), labeller, controllers, doc["mode"], sys_, int(doc["horizon_cap"]))
+    return Supervisor(dfa_from_dict(doc["dfa"], labeller.names), labeller, controllers, doc["mode"], sys_, int(doc["horizon_cap"]),
+                      initial_set)
+
+
+def check_fingerprint(controller: NNController, recorded: Any, what: str) -> None:
+    """FingerprintMismatch unless the bytes controller was read from and its weights have the recorded SHA-256s."""
+    if not isinstance(recorded, dict) or not recorded.get("sha256") or not recorded.get("weights_sha256"):
+        raise BundleError(f"controller {controller.name}: no fingerprint of the verified network is recorded for {what} "
+                          "(written by an older nnltl?): run the verification again")
+    source = controller.source
+    if source is None or source.sha256 != recorded["sha256"]:
+        raise FingerprintMismatch(f"controller {controller.name}: {what} is not the verified file (SHA-256 "
+                                  f"{source.sha256[:12] if source else '?'}... differs from the recorded {recorded['sha256'][:12]}...)")
+    if controller.weights_sha256() != recorded["weights_sha256"]:
+        raise FingerprintMismatch(f"controller {controller.name}: {what} does not hold the verified weights (weights SHA-256 differs)")
+
+
+def _check_verified(result: dict[str, Any], where: Path) -> None:
+    """BundleError unless result.json says verified and its validation, where one ran, is clean."""
+    verdict = result.get("verdict")
+    if verdict != "verified":
+        raise BundleError(f"{where} has verdict {verdict!r}: only a verified strategy is deployed")
+    validation = result.get("validation")
+    if isinstance(validation, dict) and validation.get("samples"):
+        clean = validation.get("done") == validation["samples"] and validation.get("outside_tube") == 0
+        if not clean:
+            raise BundleError(f"{where}: Monte-Carlo validation contradicts the verified verdict ({validation}): not deployed")
 
 
 def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str]]:
-    """The supervisor of a run, its result.json and its controller files (name -> path)."""
+    """The supervisor of a verified run, its result.json and its controller files (name -> path), every
+    controller file checked against the fingerprints result.json recorded."""
     from omegaconf import OmegaConf
 
     from nnltl.stages import instantiate_stage, resolve_path
@@ -99,10 +152,11 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str
     result = _json(path / "result.json")
     strategy = result.get("strategy")
     if not isinstance(strategy, dict) or strategy.get("kind") != "event":
-        raise ConfigError(f"{path / 'result.json'} holds no event-triggered strategy (verdict {result.get('verdict')!r})")
+        raise BundleError(f"{path / 'result.json'} holds no event-triggered strategy (verdict {result.get('verdict')!r})")
+    _check_verified(result, path / "result.json")
     config = path / ".hydra" / "config.yaml"
     if not config.is_file():
-        raise ConfigError(f"{config} is missing: the run's regions, controllers and system are read from it")
+        raise BundleError(f"{config} is missing: the run's regions, controllers and system are read from it")
     cfg = OmegaConf.load(config)
     system = instantiate_stage(cfg.system, "system")
     spec = cfg.spec
@@ -110,32 +164,74 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str
     workspace = OmegaConf.to_container(spec.workspace, resolve=True) if spec.get("workspace") else None
     dims = list(spec.get("region_dims", list(range(system.n_states))))
     labeller = make_labeller(regions, workspace, dims, system.n_states)
+    if spec.get("initial_set") is None:
+        raise BundleError(f"{config} has no spec.initial_set: the bundle records X0")
+    initial_set = make_set(OmegaConf.to_container(spec.initial_set, resolve=True))
     files = {str(k): str(v) for k, v in OmegaConf.to_container(cfg.controllers, resolve=True).items()}
     mode = {str(q): str(c) for q, c in strategy["mode"].items()}
     missing = sorted(set(mode.values()) - set(files))
     if missing:
-        raise ConfigError(f"the mode map uses controller(s) {', '.join(missing)}, which the run's config does not list")
+        raise BundleError(f"the mode map uses controller(s) {', '.join(missing)}, which the run's config does not list")
     used = {name: str(resolve_path(files[name])) for name in dict.fromkeys(mode.values())}
-    controllers = {name: NNController.load(name, p) for name, p in used.items()}
+    recorded = result.get("controllers") or {}
+    controllers = {}
+    for name, file in used.items():
+        controllers[name] = NNController.load(name, file)
+        check_fingerprint(controllers[name], recorded.get(name), file)
     cap = strategy.get("horizon_cap", OmegaConf.select(cfg, "composition.horizon_cap", default=cfg.get("horizon_cap")))
-    supervisor = Supervisor(dfa_from_dict(result["dfa"], labeller.names), labeller, controllers, mode, system, int(cap))
+    supervisor = Supervisor(dfa_from_dict(result["dfa"], labeller.names), labeller, controllers, mode, system, int(cap), initial_set)
     return supervisor, result, used
 
 
 def export(run_dir: Path, out: Path) -> Path:
-    """Write the bundle of the run in run_dir to out (a new or empty directory); returns supervisor.json's path."""
+    """Write the bundle of the verified run in run_dir to out (a new or empty directory), atomically;
+    returns supervisor.json's path."""
     supervisor, result, files = _from_run_dir(run_dir)
-    if out.exists() and any(out.iterdir()):
-        raise ConfigError(f"{out} exists and is not empty")
-    (out / "controllers").mkdir(parents=True, exist_ok=True)
+    _check_destination(out)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    except OSError as exc:
+        raise BundleError(f"cannot write the bundle to {out}: {exc.strerror or exc}") from None
+    try:
+        tmp.chmod(0o755)
+        _write_bundle(tmp, run_dir, supervisor, result, files)
+        load_supervisor(tmp)  # the bundle reads back (fingerprints checked)
+        os.replace(tmp, out)  # atomic; onto an empty directory too
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise BundleError(f"cannot write the bundle to {out}: {exc.strerror or exc}") from None
+        raise
+    return out / BUNDLE_FILE
+
+
+def _check_destination(out: Path) -> None:
+    """BundleError unless out is a new or empty directory in a folder one can write to."""
+    if out.exists() and not out.is_dir():
+        raise BundleError(f"{out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        raise BundleError(f"{out} exists and is not empty")
+    if out.parent.exists() and not out.parent.is_dir():
+        raise BundleError(f"{out.parent} is not a folder")
+    reason = unwritable(out.parent)
+    if reason:
+        raise BundleError(f"cannot write the bundle into {out.parent}: {reason}")
+
+
+def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, result: dict[str, Any], files: dict[str, str]) -> None:
+    """supervisor.json and controllers/ in the (empty) directory out."""
+    (out / "controllers").mkdir()
     entries = {}
     for name, src in files.items():
         target = out / "controllers" / f"{name}.onnx"
+        controller = supervisor.controllers[name]
         if Path(src).suffix == ".onnx":
             shutil.copyfile(src, target)
         else:
-            save_onnx_float64(supervisor.controllers[name], target)
-        entries[name] = {"file": f"controllers/{name}.onnx", "fingerprint": supervisor.controllers[name].fingerprint()}
+            save_onnx_float64(controller, target)
+        entries[name] = {"file": f"controllers/{name}.onnx", "sha256": file_sha256(target),
+                         "weights_sha256": controller.weights_sha256(),
+                         "source": {"file": src, "sha256": controller.source.sha256 if controller.source else None}}
     lab, s = supervisor.labeller, supervisor.system
     doc = {
         "format": FORMAT, "version": VERSION, "formula": result.get("formula"), "source": str(run_dir),
@@ -143,13 +239,11 @@ def export(run_dir: Path, out: Path) -> Path:
         "dfa": {"atoms": list(lab.names), **{k: result["dfa"][k] for k in ("states", "initial", "accepting", "edges")}},
         "regions": {r.name: _region(r) for r in lab.regions},
         "workspace": _region(lab.workspace) if lab.workspace else None,
+        "initial_set": supervisor.initial_set.to_dict(),
         "system": {"A": s.A.tolist(), "B": s.B.tolist(), "c": s.c.tolist(), "u_lo": s.u_lo.tolist(), "u_hi": s.u_hi.tolist()},
         "controllers": entries,
     }
-    path = out / BUNDLE_FILE
-    path.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    load_supervisor(out)  # the bundle reads back (fingerprints checked)
-    return path
+    (out / BUNDLE_FILE).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
 
 
 def save_onnx_float64(controller: NNController, path: Path) -> None:
@@ -184,7 +278,7 @@ def _json(path: Path) -> dict[str, Any]:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as exc:
-        raise ConfigError(f"cannot read {path}: {exc}") from None
+        raise BundleError(f"cannot read {path}: {exc}") from None
 
 
 class _Parser(argparse.ArgumentParser):

@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from nnltl.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa
 from nnltl.cache import CachedReach
 from nnltl.composition import Composition, EventComposition, ModeAttempt, TimeTriggered
+from nnltl.controllers import NNController
 from nnltl.counterexample import SubtaskSimulator
 from nnltl.edge_rule import EdgeRule
 from nnltl.checks import fits_in_memory, flag, integer, integers, number
@@ -331,6 +332,13 @@ def edge_rule(cfg: DictConfig) -> EdgeRule:
         raise ConfigError(f"verify.rule must be one of {', '.join(r.value for r in EdgeRule)}, got {value!r}") from None
 
 
+def controller_record(controller: NNController) -> dict[str, str | None]:
+    """result.json's entry of a verified network: its file, the SHA-256 of the bytes read and of its weights."""
+    source = controller.source
+    return {"file": source.path if source else None, "sha256": source.sha256 if source else None,
+            "weights_sha256": controller.weights_sha256()}
+
+
 def run_record(result: RunResult, name: str | None = None, seed: int | None = None, plots: list[str] | None = None) -> RunRecord:
     """The typed record of a finished run (result.json is its to_dict())."""
     pruned, dfa = result.automaton.pruned, result.automaton.dfa
@@ -344,5 +352,6 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
     return RunRecord(
         verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.edge_rule, strategy=result.strategy,
         root=result.automaton.root, attempts=list(result.attempts), validation=result.validation, dfa=info,
-        search=dict(result.search), warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions), plots=list(plots or []),
+        search=dict(result.search), warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions),
+        controllers={n: controller_record(c) for n, c in result.problem.controllers.items()}, plots=list(plots or []),
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)

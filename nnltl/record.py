@@ -83,6 +83,7 @@ class RunRecord:
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     versions: dict[str, str] = field(default_factory=dict)
+    controllers: dict[str, dict[str, str | None]] = field(default_factory=dict)  # name -> file, sha256, weights_sha256
     plots: list[str] = field(default_factory=list)
     error: str | None = None
     traceback: str | None = None
@@ -125,6 +126,7 @@ class RunRecord:
             "warnings": self.warnings,
             "timings": {k: round(v, 6) for k, v in self.timings.items()},
             "versions": self.versions,
+            "controllers": self.controllers,
         }
         if self.error:
             out["error"] = self.error

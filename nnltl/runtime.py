@@ -4,7 +4,11 @@ One run: `u0 = reset(x0)` reads L(x0) from the DFA's initial state and returns t
 `u = step(x)` reads the label of the next state x and returns its input. Either returns None once
 the run is over; `status` says how: `done` (a good prefix of the task: an accepting state from which
 every feasible word stays accepting), `rejected` (a rejecting sink), `left_workspace`,
-`horizon_cap` (not done after reading x_cap), or `no_mode` (a state the mode map lacks).
+`horizon_cap` (not done after reading x_cap), or `no_mode` (a state the mode map lacks). The
+guarantee covers runs that start in X0 and follow the verified model, so the supervisor refuses to
+act (returns None, the run is over) on a state it cannot vouch for: `outside_x0` (reset from a state
+outside the bundle's X0) and `invalid_state` (NaN or infinite coordinates, or not one state of the
+system's dimension). While the status is `running` the guarantee holds.
 `simulate` runs a batch through the very same two methods (`_read`, `_control`), so validation
 checks exactly what is deployed. `Supervisor.load` reads an export bundle or a run directory
 (nnltl.export).
@@ -23,8 +27,17 @@ from nnltl.automaton import DFA, PrunedDFA
 from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
 from nnltl.regions import Labeller
+from nnltl.sets import ConvexSet
 from nnltl.systems import LinearSystem
 from nnltl.tube import good_prefix_states
+
+
+class BundleError(ConfigError):
+    """A bundle or run directory that cannot be deployed: malformed, incomplete or not verified."""
+
+
+class FingerprintMismatch(BundleError):
+    """A controller file is not the network that was verified (its SHA-256 or its weights' differ)."""
 
 
 class Status(str, Enum):
@@ -34,6 +47,8 @@ class Status(str, Enum):
     LEFT_WORKSPACE = "left_workspace"
     HORIZON_CAP = "horizon_cap"
     NO_MODE = "no_mode"
+    OUTSIDE_X0 = "outside_x0"
+    INVALID_STATE = "invalid_state"
 
 
 @dataclass
@@ -48,16 +63,21 @@ class SupervisedRun:
 
 
 class Supervisor:
-    """Runs the mode map `mode` (DFA state -> controller name) on `dfa` with `labeller`'s regions."""
+    """Runs the mode map `mode` (DFA state -> controller name) on `dfa` with `labeller`'s regions.
+
+    With `initial_set` (X0), a run that starts outside it ends at once with status `outside_x0`."""
 
     def __init__(self, dfa: DFA, labeller: Labeller, controllers: Mapping[str, NNController], mode: Mapping[str, str],
-                 system: LinearSystem | None = None, horizon_cap: int | None = None):
+                 system: LinearSystem | None = None, horizon_cap: int | None = None, initial_set: ConvexSet | None = None):
         unknown = sorted({c for c in mode.values() if c not in controllers})
         if unknown:
             raise ConfigError(f"the mode map uses controller(s) {', '.join(unknown)}, which are not given")
         self.dfa, self.labeller, self.system = dfa, labeller, system
         self.controllers, self.mode = dict(controllers), dict(mode)
         self.horizon_cap = None if horizon_cap is None else int(horizon_cap)
+        self.initial_set = initial_set
+        first = next(iter(self.controllers.values()), None)
+        self.n_states = system.n_states if system is not None else (first.in_dim if first is not None else None)
         pruned = PrunedDFA(dfa, labeller.feasible)
         self.good = good_prefix_states(pruned)
         self.sinks = frozenset(q for q in dfa.states if pruned.is_rejecting_sink(q))
@@ -85,11 +105,23 @@ class Supervisor:
             raise RuntimeError("call reset(x0) before step(x)")
         if self.status is not Status.RUNNING:
             return None
-        x = np.atleast_2d(np.asarray(x, dtype=float))
         self.t += 1
+        x = self._one_state(x)
+        if x is None:
+            self.status = Status.INVALID_STATE
+            return None
         states, status = self._read([self.state], [self.status], x, self.t)
         self.state, self.status = states[0], status[0]
         return self._control(states, x)[0] if self.status is Status.RUNNING else None
+
+    def _one_state(self, x: object) -> np.ndarray | None:
+        """x as one row (1, n) of floats, or None when it is not one state of the system's dimension."""
+        try:
+            row = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            return None
+        n = self.n_states
+        return row.reshape(1, n) if n is not None and row.shape in ((n,), (1, n)) else None
 
     # ---- a batch -------------------------------------------------------------------------------
     def simulate(self, x0: np.ndarray) -> SupervisedRun:
@@ -97,6 +129,8 @@ class Supervisor:
         if self.system is None or self.horizon_cap is None:
             raise ConfigError("simulating the supervisor needs its system and horizon cap")
         x = np.atleast_2d(np.array(x0, dtype=float))  # a copy: the caller's x0 stays as it was
+        if x.ndim != 2 or x.shape[1] != self.n_states:
+            raise ConfigError(f"simulate takes initial states of shape (k, {self.n_states}), got {x.shape}")
         k = len(x)
         states_out = np.full((self.horizon_cap + 1, *x.shape), np.nan)
         dfa_out = np.full((self.horizon_cap + 1, k), None, dtype=object)
@@ -118,12 +152,21 @@ class Supervisor:
 
     # ---- the logic shared by both --------------------------------------------------------------
     def _read(self, states: list[str], status: list[Status], x: np.ndarray, t: int) -> tuple[list[str], list[Status]]:
-        """The DFA states and statuses after reading x (one row per run) at step t."""
+        """The DFA states and statuses after reading x (one row per run) at step t (t = 0: the starts)."""
+        finite = np.isfinite(x).all(axis=1)
+        in_x0 = (self.initial_set.contains_points(x) if t == 0 and self.initial_set is not None
+                 else np.ones(len(x), dtype=bool))
         inside = self.labeller.in_workspace(x)
         labels = self.labeller.label_matrix(x)
         names = self.labeller.names
         out_q, out_s = list(states), list(status)
         for i, (q, row) in enumerate(zip(states, labels)):
+            if not finite[i]:
+                out_s[i] = Status.INVALID_STATE
+                continue
+            if not in_x0[i]:
+                out_s[i] = Status.OUTSIDE_X0
+                continue
             if not inside[i]:
                 out_s[i] = Status.LEFT_WORKSPACE
                 continue

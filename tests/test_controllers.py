@@ -262,3 +262,54 @@ def test_an_onnx_bias_of_the_wrong_shape_is_bad_input(tmp_path, op):
     node = "Gemm" if op == "Gemm" else "Add"
     with pytest.raises(ConfigError, match=rf"{node} node '.*' in .* has a bias of shape \[3\] for a weight of shape \[2, 2\]"):
         NNController.load("xi1", path)
+
+
+class _CreatesAFile:
+    """Unpickled, it opens (creates) the file at `path`: code a controller file must never run."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __reduce__(self):
+        return (open, (str(self.path), "w"))
+
+
+@pytest.mark.parametrize("payload", ["dict", "module"])
+def test_a_torch_file_that_would_run_code_is_refused_and_runs_nothing(tmp_path, rng, payload):
+    marker = tmp_path / "pwned"
+    c = random_controller(rng, 2, 1)
+    if payload == "dict":
+        obj = {"sizes": [2, 8, 1], "state_dict": c.to_torch().state_dict(), "extra": _CreatesAFile(marker)}
+    else:
+        obj = c.to_torch()
+        obj.hook = _CreatesAFile(marker)  # an attribute of an otherwise plain nn.Sequential
+    torch.save(obj, tmp_path / "evil.pt")
+    assert not marker.exists()
+    with pytest.raises(ConfigError) as err:
+        NNController.load("xi1", tmp_path / "evil.pt")
+    assert not marker.exists()  # nothing ran
+    message = str(err.value)
+    assert "\n" not in message and message.startswith(f"controller xi1: {tmp_path / 'evil.pt'} is not a weights-only torch file")
+
+
+def test_a_saved_nn_sequential_of_linear_and_relu_layers_still_loads(tmp_path, rng):
+    c = random_controller(rng, 3, 2)
+    torch.save(c.to_torch(), tmp_path / "c.pt")
+    assert NNController.load("xi1", tmp_path / "c.pt").weights_sha256() == c.weights_sha256()
+
+
+def test_load_records_the_sha256_of_the_bytes_it_read_and_the_weights_hash_is_format_free(tmp_path, rng):
+    import hashlib
+
+    from nnltl.export import save_onnx_float64
+
+    c = random_controller(rng, 3, 2, hidden=(5,))
+    c.save_torch(tmp_path / "c.pt")
+    save_onnx_float64(c, tmp_path / "c.onnx")
+    pt, onnx = NNController.load("xi1", tmp_path / "c.pt"), NNController.load("xi1", tmp_path / "c.onnx")
+    assert pt.source.sha256 == hashlib.sha256((tmp_path / "c.pt").read_bytes()).hexdigest()
+    assert pt.source.path == str(tmp_path / "c.pt") and pt.source.sha256 != onnx.source.sha256
+    assert pt.weights_sha256() == onnx.weights_sha256() == c.weights_sha256()
+    assert c.fingerprint() == c.weights_sha256()[:16] and c.source is None
+    other = NNController("xi1", [(W.copy(), b + (k == 1) * 1e-12, relu) for k, (W, b, relu) in enumerate(c.affine_layers())])
+    assert other.weights_sha256() != c.weights_sha256()

@@ -1,21 +1,33 @@
-"""The supervisor: one run and the batch agree, statuses, validation catches an unsound tube, export round trip."""
+"""The supervisor: one run and the batch agree, statuses, validation catches an unsound tube, export: round trip,
+fingerprints, verdicts, X0 and invalid states, malformed bundles, destinations."""
 
+import errno
+import hashlib
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
+from nnltl.automaton import PrunedDFA
+from nnltl.controllers import NNController
 from nnltl.errors import ConfigError
 from nnltl.event_validation import validate_event, validate_strategy
-from nnltl.export import export
+from nnltl.export import export, save_onnx_float64
+from nnltl.orchestrator import controller_record
 from nnltl.paths import PROJECT_ROOT
-from nnltl.runtime import Status, Supervisor
+from nnltl.runtime import BundleError, FingerprintMismatch, Status, Supervisor
 from nnltl.sets import Box
 from nnltl.tube import Tube
 from nnltl_plugins.composition.event import EventTriggered
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import GATE_REGIONS, gate_problem
+
+REPLAY = PROJECT_ROOT / "experiments" / "event" / "replay.py"
 
 
 @pytest.fixture(scope="module")
@@ -69,8 +81,9 @@ def test_the_verified_gate_strategy_validates_and_a_shrunk_tube_is_caught(gate, 
     assert not bad.clean and bad.outside_tube > 0 and bad.done == 500
 
 
-def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges):
-    """A run directory as the orchestrator will write it: result.json (event strategy, dfa) + .hydra/config.yaml."""
+def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges, **result_keys):
+    """A run directory as the orchestrator writes it: result.json (event strategy, dfa, the controllers' fingerprints,
+    recorded from the files as read) + .hydra/config.yaml; result_keys override result.json's keys."""
     run = tmp_path / "run"
     (run / ".hydra").mkdir(parents=True)
     files = {}
@@ -80,22 +93,36 @@ def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges):
     cfg = {"horizon_cap": strategy.horizon_cap, "controllers": files,
            "system": {"_target_": "nnltl.systems.single_integrator", "n": 2, "dt": 0.5, "u_max": 0.4},
            "spec": {"formula": problem.formula, "region_dims": [0, 1], "regions": GATE_REGIONS,
-                    "workspace": {"lo": [-1, -1], "hi": [7, 5]}}}
+                    "workspace": {"lo": [-1, -1], "hi": [7, 5]}, "initial_set": problem.initial_set.to_dict()}}
     (run / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)))
     result = {"verdict": "verified", "formula": problem.formula, "strategy": strategy.to_dict(),
               "dfa": {"states": list(dfa.states), "initial": dfa.initial, "accepting": sorted(dfa.accepting),
-                      "edges": pruned_edges}}
+                      "edges": pruned_edges},
+              "controllers": {name: controller_record(NNController.load(name, f)) for name, f in files.items()},
+              **result_keys}
     (run / "result.json").write_text(json.dumps(result))
     return run
 
 
-def test_export_bundle_round_trip_runs_exactly_the_verified_supervisor(gate, tmp_path, rng):
+@pytest.fixture
+def run_dir(gate, tmp_path):
+    """A fake run directory of the verified gate strategy and a function making more (with other result keys)."""
     problem, dfa, strategy = gate
-    from nnltl.automaton import PrunedDFA
-
     pruned = PrunedDFA(dfa, problem.labeller.feasible)
     edges = [[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(pruned.edges.items())]
-    run = fake_run_dir(tmp_path, problem, dfa, strategy, edges)
+    return lambda where=tmp_path, **keys: fake_run_dir(where, problem, dfa, strategy, edges, **keys)
+
+
+def one_line_error(*args: str) -> str:
+    """Run a command that must fail on bad input: exit 2 and one line `error: ...` on stderr; that line."""
+    proc = subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=PROJECT_ROOT, timeout=600)
+    assert proc.returncode == 2 and proc.stderr.startswith("error: ") and len(proc.stderr.splitlines()) == 1, proc.stderr
+    return proc.stderr
+
+
+def test_export_bundle_round_trip_runs_exactly_the_verified_supervisor(gate, run_dir, tmp_path, rng):
+    problem, dfa, strategy = gate
+    run = run_dir()
     bundle = tmp_path / "bundle"
     export(run, bundle)
     assert sorted(p.name for p in (bundle / "controllers").iterdir()) == ["xi2.onnx"]
@@ -107,17 +134,122 @@ def test_export_bundle_round_trip_runs_exactly_the_verified_supervisor(gate, tmp
         assert again.status == reference.status and np.array_equal(again.states, reference.states, equal_nan=True)
     doc = json.loads((bundle / "supervisor.json").read_text())
     assert doc["mode"] == strategy.mode and doc["dfa"]["atoms"] == list(problem.labeller.names)
+    assert doc["initial_set"] == problem.initial_set.to_dict()
+    entry = doc["controllers"]["xi2"]
+    assert entry["sha256"] == hashlib.sha256((bundle / entry["file"]).read_bytes()).hexdigest()
+    assert entry["weights_sha256"] == problem.controllers["xi2"].weights_sha256()  # .pt -> float64 ONNX: the same weights
+    assert entry["source"]["sha256"] == json.loads((run / "result.json").read_text())["controllers"]["xi2"]["sha256"]
     with pytest.raises(ConfigError, match="not empty"):
         export(run, bundle)
-    problem.controllers["xi1"].save_onnx(bundle / "controllers" / "xi2.onnx")  # a different network in the bundle
-    with pytest.raises(ConfigError, match="fingerprint"):
+
+
+def test_a_controller_file_replaced_after_the_run_is_neither_exported_nor_loaded(gate, run_dir, tmp_path):
+    problem, _, _ = gate
+    run = run_dir()
+    problem.controllers["xi1"].save_torch(tmp_path / "xi2.pt")  # another network in the verified file's place
+    with pytest.raises(FingerprintMismatch, match="xi2.pt is not the verified file"):
+        export(run, tmp_path / "bundle")
+    with pytest.raises(FingerprintMismatch):
+        Supervisor.load(run)
+    assert not (tmp_path / "bundle").exists()
+    assert "is not the verified file" in one_line_error("-m", "nnltl.export", str(run), str(tmp_path / "bundle"))
+
+
+def test_a_bundle_whose_controller_was_replaced_is_refused(gate, run_dir, tmp_path):
+    problem, _, _ = gate
+    bundle = tmp_path / "bundle"
+    export(run_dir(), bundle)
+    save_onnx_float64(NNController("xi2", problem.controllers["xi1"].affine_layers()), bundle / "controllers" / "xi2.onnx")
+    with pytest.raises(FingerprintMismatch, match="controllers/xi2.onnx is not the verified file"):
+        Supervisor.load(bundle)
+    assert "is not the verified file" in one_line_error(str(REPLAY), str(bundle), "--runs", "1")
+
+
+def test_only_a_verified_and_cleanly_validated_run_is_exported(run_dir, tmp_path):
+    refuted = run_dir(tmp_path / "a", verdict="error")  # validation refuted it, the strategy is still recorded
+    with pytest.raises(BundleError, match="verdict 'error'"):
+        export(refuted, tmp_path / "a" / "bundle")
+    dirty = run_dir(tmp_path / "b", validation={"samples": 100, "done": 99, "rejected": 1, "left_workspace": 0,
+                                                "horizon_cap": 0, "no_mode": 0, "outside_tube": 0})
+    with pytest.raises(BundleError, match="validation contradicts"):
+        export(dirty, tmp_path / "b" / "bundle")
+    unrecorded = run_dir(tmp_path / "c", controllers={})  # a run that recorded no fingerprints
+    with pytest.raises(BundleError, match="no fingerprint"):
+        export(unrecorded, tmp_path / "c" / "bundle")
+    assert not any((tmp_path / d / "bundle").exists() for d in "abc")
+
+
+def test_the_bundle_supervisor_refuses_states_it_cannot_vouch_for(run_dir, tmp_path):
+    bundle = tmp_path / "bundle"
+    export(run_dir(), bundle)
+    sup = Supervisor.load(bundle)
+    assert sup.reset(np.array([0.3, 2.0])) is not None and sup.status is Status.RUNNING  # inside X0
+    assert sup.reset(np.array([3.5, 3.5])) is None and sup.status is Status.OUTSIDE_X0  # in the workspace, not in X0
+    assert sup.reset(np.array([0.6 + 1e-9, 2.0])) is None and sup.status is Status.OUTSIDE_X0  # just past X0's face
+    for bad in (np.array([np.nan, 2.0]), np.array([0.3, np.inf]), np.array([0.3]), np.zeros((2, 2)), "x", None):
+        assert sup.reset(bad) is None and sup.status is Status.INVALID_STATE
+    assert sup.reset(np.array([0.3, 2.0])) is not None
+    assert sup.step(np.array([np.nan, 2.0])) is None and sup.status is Status.INVALID_STATE
+    assert sup.step(np.array([0.3, 2.0])) is None  # the run is over
+    run = sup.simulate(np.array([[0.3, 2.0], [3.5, 3.5], [np.nan, 0.0]]))
+    assert run.status == [Status.DONE, Status.OUTSIDE_X0, Status.INVALID_STATE]
+    with pytest.raises(ConfigError, match="shape"):
+        sup.simulate(np.zeros((3, 5)))
+
+
+@pytest.mark.parametrize("key", ["mode", "system", "initial_set", "controllers"])
+def test_a_bundle_missing_a_key_is_refused_in_one_line(run_dir, tmp_path, key):
+    bundle = tmp_path / "bundle"
+    export(run_dir(), bundle)
+    doc = json.loads((bundle / "supervisor.json").read_text())
+    del doc[key]
+    (bundle / "supervisor.json").write_text(json.dumps(doc))
+    with pytest.raises(BundleError, match=f"has no key '{key}'"):
         Supervisor.load(bundle)
 
 
-def test_export_command_line_reports_bad_input_in_one_line(tmp_path):
-    import subprocess
-    import sys
+def test_a_bundle_missing_a_key_fails_the_command_line_in_one_line(run_dir, tmp_path):
+    bundle = tmp_path / "bundle"
+    export(run_dir(), bundle)
+    doc = json.loads((bundle / "supervisor.json").read_text())
+    del doc["dfa"]["edges"]
+    (bundle / "supervisor.json").write_text(json.dumps(doc))
+    assert "has no key 'edges'" in one_line_error(str(REPLAY), str(bundle), "--runs", "1")
 
-    proc = subprocess.run([sys.executable, "-m", "nnltl.export", str(tmp_path), str(tmp_path / "out")],
-                          capture_output=True, text=True, cwd=PROJECT_ROOT)
-    assert proc.returncode == 2 and proc.stderr.startswith("error: ") and len(proc.stderr.splitlines()) == 1
+
+def test_export_checks_its_destination_first(run_dir, tmp_path):
+    run = run_dir()
+    (tmp_path / "file").write_text("not a folder")
+    assert "exists and is not a folder" in one_line_error("-m", "nnltl.export", str(run), str(tmp_path / "file"))
+    assert "is not a folder" in one_line_error("-m", "nnltl.export", str(run), str(tmp_path / "file" / "bundle"))
+    assert (tmp_path / "file").read_text() == "not a folder"
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a read-only folder")
+def test_export_into_a_read_only_folder_fails_in_one_line(run_dir, tmp_path):
+    run = run_dir()
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        assert "cannot write the bundle into" in one_line_error("-m", "nnltl.export", str(run), str(locked / "bundle"))
+    finally:
+        locked.chmod(0o700)
+
+
+def test_export_on_a_full_disk_leaves_nothing_behind(run_dir, tmp_path, monkeypatch):
+    run = run_dir()
+    out = tmp_path / "out"
+    out.mkdir()
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
+
+    monkeypatch.setattr(Path, "write_text", full)  # supervisor.json is written after the controllers
+    with pytest.raises(BundleError, match="cannot write the bundle to .*: No space left on device"):
+        export(run, out / "bundle")
+    assert list(out.iterdir()) == []  # no bundle, no partial folder
+
+
+def test_export_command_line_reports_bad_input_in_one_line(tmp_path):
+    one_line_error("-m", "nnltl.export", str(tmp_path), str(tmp_path / "out"))
