@@ -48,3 +48,18 @@ def test_a_formula_that_is_not_co_safe_is_a_warning_that_says_how_it_is_read():
     summary = run_record(run(config("spec.formula='G !l2'"))).to_dict()
     (warning,) = [w for w in summary["warnings"] if "co-safe" in w]
     assert "finite word" in warning and "G !l2 holds on the empty strategy" in warning
+
+
+def test_the_record_fingerprints_every_controller_as_the_run_read_it():
+    import hashlib
+
+    from nnltl.stages import resolve_path
+
+    cfg = config("reach=interval")
+    summary = run_record(run(cfg)).to_dict()
+    problem = build_problem(cfg)
+    assert set(summary["controllers"]) == set(problem.controllers)
+    for name, entry in summary["controllers"].items():
+        path = resolve_path(str(cfg.controllers[name]))
+        assert entry == {"file": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+                         "weights_sha256": problem.controllers[name].weights_sha256()}

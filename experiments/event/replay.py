@@ -6,7 +6,8 @@ PATH is a run directory of `composition=event` (result.json + .hydra/config.yaml
 by `python -m nnltl.export RUN_DIR OUT`. The supervisor is the deployed one (nnltl.runtime.Supervisor
 .load); each run calls `u = supervisor.step(x)` on the state the system reaches, as a robot would.
 Initial states: every --x0 (comma-separated coordinates; write --x0=-0.5,1 when the first is
-negative), else --runs samples of the run's X0 (a run directory only: a bundle does not hold X0). Prints each run's DFA state changes and how it ended, and
+negative), else --runs samples of X0 (both a run directory and a bundle hold it); a state outside X0
+ends its run at once (`outside_x0`). Prints each run's DFA state changes and how it ended, and
 writes the figure (default PATH/replay.png): the runs over the regions, coloured by DFA state.
 """
 
@@ -16,12 +17,10 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from omegaconf import OmegaConf
 
 from nnltl.errors import ConfigError, run_command
 from nnltl.plots import plot_supervised
 from nnltl.runtime import Status, SupervisedRun, Supervisor
-from nnltl.sets.factory import make_set
 
 
 def replay(supervisor: Supervisor, x0: np.ndarray) -> tuple[list[np.ndarray], list[str], Status]:
@@ -48,18 +47,15 @@ def changes(supervisor: Supervisor, xs: list[np.ndarray], qs: list[str], status:
     return lines
 
 
-def initial_states(path: Path, given: list[str], runs: int, seed: int, n: int) -> np.ndarray:
-    """The --x0 states, else `runs` samples of the X0 of the run directory at path."""
+def initial_states(supervisor: Supervisor, given: list[str], runs: int, seed: int) -> np.ndarray:
+    """The --x0 states, else `runs` samples of the supervisor's X0 (a run directory's or a bundle's)."""
+    n = supervisor.system.n_states
     if given:
         x0 = np.array([[float(v) for v in s.split(",")] for s in given])
         if x0.shape[1] != n:
             raise ConfigError(f"--x0 has {x0.shape[1]} coordinates, the system has {n} states")
         return x0
-    config = path / ".hydra" / "config.yaml"
-    if not config.is_file():
-        raise ConfigError(f"{path} is not a run directory (no .hydra/config.yaml): give initial states with --x0")
-    spec = OmegaConf.load(config).spec
-    return make_set(OmegaConf.to_container(spec.initial_set, resolve=True)).sample(runs, np.random.default_rng(seed))
+    return supervisor.initial_set.sample(runs, np.random.default_rng(seed))
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -71,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--png", type=Path, help="the figure (default PATH/replay.png)")
     args = parser.parse_args(argv)
     supervisor = Supervisor.load(args.path)
-    x0 = initial_states(args.path, args.x0, args.runs, args.seed, supervisor.system.n_states)
+    x0 = initial_states(supervisor, args.x0, args.runs, args.seed)
     runs = [replay(supervisor, x) for x in x0]
     for k, (xs, qs, status) in enumerate(runs):
         print(f"run {k}:")
