@@ -18,6 +18,8 @@ supervisor.json (format "nnltl-event-supervisor", version 2):
     workspace     {"lo", "hi", "dims"} or null
     initial_set   X0, as a set's config ({"type": "box", "lo", "hi"}, {"type": "ellipsoid", ...}): the
                   supervisor refuses a run that starts outside it
+    tube          [{DFA state: {"lo", "hi"}}, ...] per step: boxes containing the verified tube's pieces
+                  (result.json's strategy.tube); a run whose state leaves its box is stopped
     system        {"A", "B", "c": per-step stacks, "u_lo", "u_hi"}: the dynamics and the input box
     controllers   {name: {"file": "controllers/<name>.onnx", "sha256": of that file's bytes,
                    "weights_sha256": of the weights in canonical form, "source": {"file", "sha256"}:
@@ -114,7 +116,7 @@ def _bundle_supervisor(path: Path, doc: dict[str, Any]) -> Supervisor:
         raise BundleError(f"the bundle's initial_set has dimension {initial_set.dim}, its system has {n} states")
     sys_ = LinearSystem.create(system["A"], system["B"], system["u_lo"], system["u_hi"], system["c"])
     return Supervisor(dfa_from_dict(doc["dfa"], labeller.names), labeller, controllers, doc["mode"], sys_, int(doc["horizon_cap"]),
-                      initial_set)
+                      initial_set, doc["tube"])
 
 
 def check_fingerprint(controller: NNController, recorded: Any, what: str) -> None:
@@ -179,7 +181,10 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str
         controllers[name] = NNController.load(name, file)
         check_fingerprint(controllers[name], recorded.get(name), file)
     cap = strategy.get("horizon_cap", OmegaConf.select(cfg, "composition.horizon_cap", default=cfg.get("horizon_cap")))
-    supervisor = Supervisor(dfa_from_dict(result["dfa"], labeller.names), labeller, controllers, mode, system, int(cap), initial_set)
+    if not isinstance(strategy.get("tube"), list):
+        raise BundleError(f"{path / 'result.json'} records no tube (written by an older nnltl?): run the verification again")
+    supervisor = Supervisor(dfa_from_dict(result["dfa"], labeller.names), labeller, controllers, mode, system, int(cap),
+                            initial_set, strategy["tube"])
     return supervisor, result, used
 
 
@@ -239,7 +244,7 @@ def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, result: dict
         "dfa": {"atoms": list(lab.names), **{k: result["dfa"][k] for k in ("states", "initial", "accepting", "edges")}},
         "regions": {r.name: _region(r) for r in lab.regions},
         "workspace": _region(lab.workspace) if lab.workspace else None,
-        "initial_set": supervisor.initial_set.to_dict(),
+        "initial_set": supervisor.initial_set.to_dict(), "tube": result["strategy"]["tube"],
         "system": {"A": s.A.tolist(), "B": s.B.tolist(), "c": s.c.tolist(), "u_lo": s.u_lo.tolist(), "u_hi": s.u_hi.tolist()},
         "controllers": entries,
     }

@@ -7,8 +7,10 @@ every feasible word stays accepting), `rejected` (a rejecting sink), `left_works
 `horizon_cap` (not done after reading x_cap), or `no_mode` (a state the mode map lacks). The
 guarantee covers runs that start in X0 and follow the verified model, so the supervisor refuses to
 act (returns None, the run is over) on a state it cannot vouch for: `outside_x0` (reset from a state
-outside the bundle's X0) and `invalid_state` (NaN or infinite coordinates, or not one state of the
-system's dimension). While the status is `running` the guarantee holds.
+outside the bundle's X0), `outside_tube` (a state outside the verified reach tube's box for its step
+and DFA state: the system does not behave as verified) and `invalid_state` (NaN or infinite
+coordinates, or not one state of the system's dimension). While the status is `running` the
+guarantee holds.
 `simulate` runs a batch through the very same two methods (`_read`, `_control`), so validation
 checks exactly what is deployed. `Supervisor.load` reads an export bundle or a run directory
 (nnltl.export).
@@ -16,7 +18,7 @@ checks exactly what is deployed. `Supervisor.load` reads an export bundle or a r
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from enum import Enum
 from pathlib import Path
@@ -49,6 +51,7 @@ class Status(str, Enum):
     NO_MODE = "no_mode"
     OUTSIDE_X0 = "outside_x0"
     INVALID_STATE = "invalid_state"
+    OUTSIDE_TUBE = "outside_tube"
 
 
 @dataclass
@@ -65,10 +68,13 @@ class SupervisedRun:
 class Supervisor:
     """Runs the mode map `mode` (DFA state -> controller name) on `dfa` with `labeller`'s regions.
 
-    With `initial_set` (X0), a run that starts outside it ends at once with status `outside_x0`."""
+    With `initial_set` (X0), a run that starts outside it ends at once with status `outside_x0`; with `tube`
+    (nnltl.tube.Tube.boxes: per step, per DFA state, a box {lo, hi} containing the tube's pieces), a run
+    whose state leaves its step's box ends with status `outside_tube`."""
 
     def __init__(self, dfa: DFA, labeller: Labeller, controllers: Mapping[str, NNController], mode: Mapping[str, str],
-                 system: LinearSystem | None = None, horizon_cap: int | None = None, initial_set: ConvexSet | None = None):
+                 system: LinearSystem | None = None, horizon_cap: int | None = None, initial_set: ConvexSet | None = None,
+                 tube: Sequence[Mapping[str, Mapping[str, Sequence[float]]]] | None = None):
         unknown = sorted({c for c in mode.values() if c not in controllers})
         if unknown:
             raise ConfigError(f"the mode map uses controller(s) {', '.join(unknown)}, which are not given")
@@ -76,6 +82,8 @@ class Supervisor:
         self.controllers, self.mode = dict(controllers), dict(mode)
         self.horizon_cap = None if horizon_cap is None else int(horizon_cap)
         self.initial_set = initial_set
+        self.tube = None if tube is None else [{str(q): (np.asarray(b["lo"], float), np.asarray(b["hi"], float)) for q, b in layer.items()}
+                                               for layer in tube]
         first = next(iter(self.controllers.values()), None)
         self.n_states = system.n_states if system is not None else (first.in_dim if first is not None else None)
         pruned = PrunedDFA(dfa, labeller.feasible)
@@ -183,7 +191,16 @@ class Supervisor:
                 out_s[i] = Status.HORIZON_CAP
             elif nxt not in self.mode:
                 out_s[i] = Status.NO_MODE
+            elif not self._in_tube(t, nxt, x[i]):
+                out_s[i] = Status.OUTSIDE_TUBE
         return out_q, out_s
+
+    def _in_tube(self, t: int, q: str, x: np.ndarray) -> bool:
+        """x lies in the tube's box of DFA state q at step t (True when no tube is given)."""
+        if self.tube is None:
+            return True
+        box = self.tube[t].get(q) if t < len(self.tube) else None
+        return box is not None and bool(np.all((box[0] <= x) & (x <= box[1])))
 
     def _control(self, states: list[str], x: np.ndarray) -> np.ndarray:
         """mode[q] applied to each row of x, clipped to the system's input box (when the system is known)."""

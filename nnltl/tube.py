@@ -30,6 +30,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -286,6 +287,24 @@ class Tube:
     def sets_at(self, step: int, state: str) -> list[ConvexSet]:
         return [p.set for p in self.layers[step] if p.state == state] if step < len(self.layers) else []
 
+    @cached_property
+    def boxes(self) -> list[dict[str, dict[str, list[float]]]]:
+        """(Computed once.) Per step, per DFA state: {lo, hi}, the bounding box of its pieces (exact bounds) grown outward by
+        TUBE_BOX_PAD (round-off), a cheap outer bound of the tube that a deployed supervisor checks."""
+        out = []
+        for layer in self.layers:
+            per: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+            for p in layer:
+                lo, hi = p.set.bounds()
+                old = per.get(p.state)
+                per[p.state] = (lo, hi) if old is None else (np.minimum(old[0], lo), np.maximum(old[1], hi))
+            out.append({q: {"lo": (lo - TUBE_BOX_PAD * (1 + np.abs(lo))).tolist(), "hi": (hi + TUBE_BOX_PAD * (1 + np.abs(hi))).tolist()}
+                        for q, (lo, hi) in sorted(per.items())})
+        return out
+
+
+TUBE_BOX_PAD = 1e-9  # relative and absolute outward growth of Tube.boxes: far above round-off, far below any set's size
+
 
 @dataclass
 class EventStrategy:
@@ -301,7 +320,7 @@ class EventStrategy:
     def to_dict(self) -> dict[str, Any]:
         return {"kind": "event", "mode": dict(self.mode),
                 "steps": {q: {"first": a, "last": b} for q, (a, b) in self.steps.items()},
-                "horizon": self.horizon, "horizon_cap": self.horizon_cap}
+                "horizon": self.horizon, "horizon_cap": self.horizon_cap, "tube": self.tube.boxes}
 
     @property
     def total_horizon(self) -> int:

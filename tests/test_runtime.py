@@ -197,6 +197,23 @@ def test_the_bundle_supervisor_refuses_states_it_cannot_vouch_for(run_dir, tmp_p
         sup.simulate(np.zeros((3, 5)))
 
 
+def test_the_bundle_supervisor_stops_a_run_that_leaves_the_verified_tube(gate, run_dir, tmp_path):
+    problem, _, strategy = gate
+    bundle = tmp_path / "bundle"
+    export(run_dir(), bundle)
+    doc = json.loads((bundle / "supervisor.json").read_text())
+    assert doc["tube"] == strategy.tube.boxes and len(doc["tube"]) == len(strategy.tube.layers)
+    sup = Supervisor.load(bundle)
+    x = np.array([0.3, 2.0])
+    u = sup.reset(x)
+    x = problem.system.step(x[None], u[None], 0)[0]
+    assert sup.step(x) is not None and sup.status is Status.RUNNING  # the verified model: inside the tube
+    pushed = np.array([6.5, 0.0])  # in the workspace, in no region, far from where the tube is at step 2
+    assert sup.step(pushed) is None and sup.status is Status.OUTSIDE_TUBE
+    box = doc["tube"][2][sup.state]
+    assert not np.all((np.array(box["lo"]) <= pushed) & (pushed <= np.array(box["hi"])))
+
+
 @pytest.mark.parametrize("key", ["mode", "system", "initial_set", "controllers"])
 def test_a_bundle_missing_a_key_is_refused_in_one_line(run_dir, tmp_path, key):
     bundle = tmp_path / "bundle"

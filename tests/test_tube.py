@@ -7,7 +7,7 @@ from nnltl.problem import Problem
 from nnltl.regions import make_labeller
 from nnltl.sets import Box, Ellipsoid, Zonotope, ZonotopeUnion
 from nnltl.systems import single_integrator
-from nnltl.tube import (NeedsMode, TubeFailure, TubeVerifier, box_reduce, good_prefix_states, merge_sets, split,
+from nnltl.tube import (NeedsMode, Piece, Tube, TubeFailure, TubeVerifier, box_reduce, good_prefix_states, merge_sets, split,
                         verify_mode)
 from nnltl.verdict import Outcome
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
@@ -221,3 +221,20 @@ def test_a_witness_point_is_found_only_in_a_zonotope_that_meets_the_box():
         if Zonotope(c, G).is_disjoint_from_box(lo, hi):
             assert not meets_box(c, G, lo, hi)
     assert found > 0.4 * meeting  # 32 of 71 here (random shapes); all 1727 straddling pieces of case I's tube
+
+
+def test_tube_boxes_contain_every_piece_of_their_step_and_state(rng):
+    zono = Zonotope([1.0, 2.0], [[0.5, 0.1], [0.0, 0.3]])  # bounds [0.4, 1.6] x [1.7, 2.3]
+    tube = Tube([[Piece("1", Box([0.0, 0.0], [1.0, 1.0])), Piece("1", zono), Piece("2", Box([-3.0, 5.0], [-2.0, 6.0]))],
+                 [Piece("2", ZonotopeUnion([[1.0, 2.0], [4.0, 4.0]], [zono.generators, zono.generators]))]])
+    boxes = tube.boxes
+    assert [sorted(layer) for layer in boxes] == [["1", "2"], ["2"]]
+    for t, layer in enumerate(tube.layers):
+        for p in layer:
+            lo, hi = np.array(boxes[t][p.state]["lo"]), np.array(boxes[t][p.state]["hi"])
+            points = p.set.sample(500, rng)
+            assert np.all((lo <= points) & (points <= hi))
+            plo, phi = p.set.bounds()
+            assert np.all(lo < plo) and np.all(phi < hi)  # grown outward
+    for state, (lo, hi) in {"1": ([0.0, 0.0], [1.6, 2.3]), "2": ([-3.0, 5.0], [-2.0, 6.0])}.items():
+        assert np.allclose(boxes[0][state]["lo"], lo, rtol=0, atol=1e-8) and np.allclose(boxes[0][state]["hi"], hi, rtol=0, atol=1e-8)
