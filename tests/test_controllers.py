@@ -279,16 +279,19 @@ def test_a_torch_file_that_would_run_code_is_refused_and_runs_nothing(tmp_path, 
     marker = tmp_path / "pwned"
     c = random_controller(rng, 2, 1)
     if payload == "dict":
-        obj = {"sizes": [2, 8, 1], "state_dict": c.to_torch().state_dict(), "extra": _CreatesAFile(marker)}
+        sizes = [c.in_dim] + [W.shape[0] for W, _, _ in c.affine_layers()]
+        obj = {"sizes": sizes, "state_dict": c.to_torch().state_dict(), "extra": _CreatesAFile(marker)}
     else:
         obj = c.to_torch()
         obj.hook = _CreatesAFile(marker)  # an attribute of an otherwise plain nn.Sequential
     torch.save(obj, tmp_path / "evil.pt")
     assert not marker.exists()
-    with pytest.raises(ConfigError) as err:
+    try:
         NNController.load("xi1", tmp_path / "evil.pt")
+        message = ""
+    except ConfigError as exc:
+        message = str(exc)
     assert not marker.exists()  # nothing ran
-    message = str(err.value)
     assert "\n" not in message and message.startswith(f"controller xi1: {tmp_path / 'evil.pt'} is not a weights-only torch file")
 
 
