@@ -5,6 +5,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
+from pathlib import Path
 from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
@@ -335,7 +336,7 @@ def edge_rule(cfg: DictConfig) -> EdgeRule:
 def controller_record(controller: NNController) -> dict[str, str | None]:
     """result.json's entry of a verified network: its file, the SHA-256 of the bytes read and of its weights."""
     source = controller.source
-    return {"file": source.path if source else None, "sha256": source.sha256 if source else None,
+    return {"file": str(Path(source.path).resolve()) if source else None, "sha256": source.sha256 if source else None,
             "weights_sha256": controller.weights_sha256()}
 
 

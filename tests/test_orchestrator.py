@@ -60,6 +60,6 @@ def test_the_record_fingerprints_every_controller_as_the_run_read_it():
     problem = build_problem(cfg)
     assert set(summary["controllers"]) == set(problem.controllers)
     for name, entry in summary["controllers"].items():
-        path = resolve_path(str(cfg.controllers[name]))
+        path = resolve_path(str(cfg.controllers[name])).resolve()
         assert entry == {"file": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
                          "weights_sha256": problem.controllers[name].weights_sha256()}
