@@ -10,6 +10,7 @@ import hashlib
 import io
 import json
 import re
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -251,15 +252,18 @@ def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
     torch = import_torch(f"controller {name} ({path.name}, a torch file)")
     from torch import nn
 
+    advice = "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and ReLU layers"
     try:
-        with torch.serialization.safe_globals([nn.Sequential, nn.Linear, nn.ReLU]):
+        with torch.serialization.safe_globals([nn.Sequential, nn.Linear, nn.ReLU]), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch warns about TorchScript archives before refusing them
             obj = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
         found = re.search(r"GLOBAL (\S+)", str(exc))
         calls = f" (it calls {found.group(1)})" if found else ""
-        raise ConfigError(f"controller {name}: {path} is not a weights-only torch file{calls}: refused, a controller file must not "
-                          "run code; save a state_dict or an nn.Sequential of Linear and ReLU layers") from None
+        raise ConfigError(f"controller {name}: {path} is not a weights-only torch file{calls}: {advice}") from None
     except Exception as exc:  # noqa: BLE001 - zip and format errors of every kind
+        if "TorchScript" in str(exc):
+            raise ConfigError(f"controller {name}: {path} is a TorchScript archive (it holds code): {advice}") from None
         raise ConfigError(f"controller {name}: cannot read torch file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
     if isinstance(obj, nn.Sequential):
         return _layers_from_torch(name, obj)

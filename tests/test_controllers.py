@@ -295,6 +295,12 @@ def test_a_torch_file_that_would_run_code_is_refused_and_runs_nothing(tmp_path, 
     assert "\n" not in message and message.startswith(f"controller xi1: {tmp_path / 'evil.pt'} is not a weights-only torch file")
 
 
+def test_a_torchscript_archive_is_refused_in_one_line(tmp_path, rng):
+    torch.jit.script(random_controller(rng, 2, 1).to_torch()).save(str(tmp_path / "ts.pt"))
+    with pytest.raises(ConfigError, match=r"ts.pt is a TorchScript archive \(it holds code\): refused"):
+        NNController.load("xi1", tmp_path / "ts.pt")
+
+
 def test_a_saved_nn_sequential_of_linear_and_relu_layers_still_loads(tmp_path, rng):
     c = random_controller(rng, 3, 2)
     torch.save(c.to_torch(), tmp_path / "c.pt")
