@@ -234,9 +234,12 @@ def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, result: dict
             shutil.copyfile(src, target)
         else:
             save_onnx_float64(controller, target)
-        entries[name] = {"file": f"controllers/{name}.onnx", "sha256": file_sha256(target),
+        shipped = file_sha256(target)
+        if Path(src).suffix == ".onnx" and shipped != controller.source.sha256:
+            raise FingerprintMismatch(f"controller {name}: {src} changed while it was exported")
+        entries[name] = {"file": f"controllers/{name}.onnx", "sha256": shipped,
                          "weights_sha256": controller.weights_sha256(),
-                         "source": {"file": src, "sha256": controller.source.sha256 if controller.source else None}}
+                         "source": {"file": src, "sha256": controller.source.sha256}}
     lab, s = supervisor.labeller, supervisor.system
     doc = {
         "format": FORMAT, "version": VERSION, "formula": result.get("formula"), "source": str(run_dir),

@@ -81,15 +81,15 @@ def test_the_verified_gate_strategy_validates_and_a_shrunk_tube_is_caught(gate, 
     assert not bad.clean and bad.outside_tube > 0 and bad.done == 500
 
 
-def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges, **result_keys):
+def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges, suffix=".pt", **result_keys):
     """A run directory as the orchestrator writes it: result.json (event strategy, dfa, the controllers' fingerprints,
     recorded from the files as read) + .hydra/config.yaml; result_keys override result.json's keys."""
     run = tmp_path / "run"
     (run / ".hydra").mkdir(parents=True)
     files = {}
     for name, c in problem.controllers.items():
-        files[name] = str(tmp_path / f"{name}.pt")
-        c.save_torch(files[name])
+        files[name] = str(tmp_path / f"{name}{suffix}")
+        c.save_torch(files[name]) if suffix == ".pt" else save_onnx_float64(c, Path(files[name]))
     cfg = {"horizon_cap": strategy.horizon_cap, "controllers": files,
            "system": {"_target_": "nnltl.systems.single_integrator", "n": 2, "dt": 0.5, "u_max": 0.4},
            "spec": {"formula": problem.formula, "region_dims": [0, 1], "regions": GATE_REGIONS,
@@ -106,7 +106,7 @@ def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges, **result_keys):
 
 @pytest.fixture
 def run_dir(gate, tmp_path):
-    """A fake run directory of the verified gate strategy and a function making more (with other result keys)."""
+    """Makes fake run directories of the verified gate strategy (controllers as .pt, or suffix=".onnx"; other result keys)."""
     problem, dfa, strategy = gate
     pruned = PrunedDFA(dfa, problem.labeller.feasible)
     edges = [[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(pruned.edges.items())]
@@ -141,6 +141,24 @@ def test_export_bundle_round_trip_runs_exactly_the_verified_supervisor(gate, run
     assert entry["source"]["sha256"] == json.loads((run / "result.json").read_text())["controllers"]["xi2"]["sha256"]
     with pytest.raises(ConfigError, match="not empty"):
         export(run, bundle)
+
+
+def test_an_onnx_controller_ships_byte_for_byte_and_a_change_during_export_is_caught(run_dir, tmp_path, monkeypatch):
+    run = run_dir(suffix=".onnx")
+    export(run, tmp_path / "bundle")
+    assert (tmp_path / "bundle" / "controllers" / "xi2.onnx").read_bytes() == (tmp_path / "xi2.onnx").read_bytes()
+
+    def copy_of_a_rewritten_file(src, dst):  # rewritten between its check and its copy: other bytes, the same weights
+        import onnx
+
+        model = onnx.load(src)
+        model.doc_string = "rewritten"
+        onnx.save(model, dst)
+
+    monkeypatch.setattr("nnltl.export.shutil.copyfile", copy_of_a_rewritten_file)
+    with pytest.raises(FingerprintMismatch, match="changed while it was exported"):
+        export(run, tmp_path / "again")
+    assert not (tmp_path / "again").exists() and not list(tmp_path.glob(".again*"))
 
 
 def test_a_controller_file_replaced_after_the_run_is_neither_exported_nor_loaded(gate, run_dir, tmp_path):
