@@ -50,7 +50,7 @@ import numpy as np
 
 from nnltl.automaton import DFA, Guard
 from nnltl.controllers import NNController, file_sha256
-from nnltl.errors import run_command, unwritable
+from nnltl.errors import ConfigError, run_command, unwritable
 from nnltl.regions import Labeller, Region, make_labeller
 from nnltl.runtime import BundleError, FingerprintMismatch, Supervisor
 from nnltl.sets import make_set
