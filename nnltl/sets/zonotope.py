@@ -87,7 +87,7 @@ class Zonotope(ConvexSet):
         return self._facets if self._facets[0].size else None
 
     def contains_points(self, points: np.ndarray) -> np.ndarray:
-        """Exact membership: bounding-box rejection, then facets (or one LP per undecided point)."""
+        """Exact membership: bounding-box rejection, cheap certificates, then facets (or _lp_contains)."""
         p = np.atleast_2d(np.asarray(points, dtype=float))
         lo, hi = self.bounds()
         slack = _REL_TOL * (np.abs(lo) + np.abs(hi) + 1.0)
@@ -176,8 +176,7 @@ def cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarray
     """
     G, d = z.generators, p - z.center
     xi = d @ np.linalg.pinv(G).T
-    scale = np.abs(z.center) + np.abs(G).sum(axis=1) + 1.0
-    reproduces = np.all(np.abs(xi @ G.T - d) <= _REL_TOL * 10 * scale, axis=1)
+    reproduces = np.all(np.abs(xi @ G.T - d) <= reproduction_tolerance(z), axis=1)
     proved_in = reproduces & (np.abs(xi).max(axis=1, initial=0.0) <= 1.0)
     along = np.einsum("ij,ij->i", d, d)
     support = np.abs(d @ G).sum(axis=1)
@@ -185,49 +184,124 @@ def cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return proved_in, proved_out & ~proved_in
 
 
+def reproduction_tolerance(z: Zonotope) -> np.ndarray:
+    """Per dimension, how far c + G xi may miss a point that counts as inside: a few hundred ulps of the
+    numbers in that row (the round-off of computing c + G xi, as sample() does)."""
+    return _REL_TOL * 10 * (np.abs(z.center) + np.abs(z.generators).sum(axis=1) + 1.0)
+
+
 def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
-    """Exact membership by LP, min t s.t. G xi = x - c (each row scaled by its radius), |xi| <= t; inside iff t <= 1.
+    """Membership of each point, decided by a certificate checked in float64; the LP only proposes one.
 
-    One HiGHS model is built per call and re-solved for each point with only the equality bounds
-    changed (warm-started dual simplex), several times faster than a fresh LP per point. An LP
-    that ends neither optimal nor infeasible is re-solved from scratch once. If it still does,
-    the point counts as outside, so a validation reports it rather than hiding it.
+    A point is inside when some xi in [-1, 1]^q has |c + G xi - x| <= reproduction_tolerance(z) in every
+    dimension, and outside when a direction y shows it: y.(x - c) > |G^T y|_1 + sum_i |y_i| tol_i (+ the
+    round-off of that sum), which no point within the tolerance of Z can satisfy. The two certificates
+    exclude each other, so an answer never depends on which LP basis, warm start or batch found it.
+    Candidates: the LP min t s.t. G xi = x - c, |xi| <= t gives xi (clipped to [-1, 1], its free entries
+    corrected by least squares) and its equality rows' duals give y. One HiGHS model per call, re-solved
+    per point from the last basis; a point left without a certificate is solved again from scratch with
+    tight tolerances, then by bounded least squares (an inside certificate if one exists). A point that
+    still has none (closer to the tolerance band's edge than the solvers resolve) counts as outside, so
+    a validation reports it rather than hiding it.
     """
-    import highspy
-    import scipy.sparse as sp
+    lp = _MembershipLP(z)
+    return np.array([lp.contains(x) for x in np.asarray(points, dtype=float)], dtype=bool)
 
-    # each equality row divided by that dimension's radius: the same constraints, at a scale HiGHS's absolute
-    # tolerances fit whatever the set's size (a diverged set of radius 1e16 made every point "outside")
-    radius = np.abs(z.generators).sum(axis=1)
-    row_scale = np.where(radius > 0, radius, 1.0)
-    G = z.generators / row_scale[:, None]
+
+class _MembershipLP:
+    """The HiGHS model of one zonotope's membership LP, each equality row divided by that dimension's radius."""
+
+    def __init__(self, z: Zonotope):
+        import highspy
+        import scipy.sparse as sp
+
+        # the same constraints at a scale HiGHS's absolute tolerances fit whatever the set's size (a diverged
+        # set of radius 1e16 made every point "outside")
+        radius = np.abs(z.generators).sum(axis=1)
+        self.row_scale = np.where(radius > 0, radius, 1.0)
+        self.center = z.center
+        self.G = z.generators / self.row_scale[:, None]
+        self.tol = reproduction_tolerance(z) / self.row_scale
+        n, q = self.G.shape
+        inf = highspy.kHighsInf
+        rows = sp.vstack([sp.hstack([sp.csr_matrix(self.G), sp.csr_matrix((n, 1))]),  # G xi = x - c
+                          sp.hstack([sp.eye(q), -np.ones((q, 1))]),                    # xi_j - t <= 0
+                          sp.hstack([-sp.eye(q), -np.ones((q, 1))])], format="csc")    # -xi_j - t <= 0
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = q + 1, n + 2 * q
+        lp.col_cost_ = np.r_[np.zeros(q), 1.0]
+        lp.col_lower_, lp.col_upper_ = np.r_[np.full(q, -inf), 0.0], np.full(q + 1, inf)
+        lp.row_lower_, lp.row_upper_ = np.r_[np.zeros(n), np.full(2 * q, -inf)], np.zeros(n + 2 * q)
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = q + 1, n + 2 * q
+        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = rows.indptr, rows.indices, rows.data
+        self.solver = _quiet_highs()
+        self.solver.passModel(lp)
+        self.eq_rows = np.arange(n, dtype=np.int32)
+
+    def contains(self, point: np.ndarray) -> bool:
+        d = (point - self.center) / self.row_scale
+        self.solver.changeRowsBounds(len(d), self.eq_rows, d, d)
+        self.solver.run()  # warm: from the last point's basis
+        answer = self._certified(d)
+        if answer is None:  # from scratch, with tight tolerances
+            tolerances = {k: self.solver.getOptionValue(k)[1] for k in ("primal_feasibility_tolerance", "dual_feasibility_tolerance")}
+            for option in tolerances:
+                self.solver.setOptionValue(option, 1e-10)
+            self.solver.clearSolver()
+            self.solver.run()
+            answer = self._certified(d)
+            for option, value in tolerances.items():  # back to the defaults for the next warm start
+                self.solver.setOptionValue(option, value)
+        if answer is None:
+            from scipy.optimize import lsq_linear
+
+            # rows in units of their tolerance: BVLS's absolute stopping test then cannot stop short of it
+            fit = lsq_linear(self.G / self.tol[:, None], d / self.tol, bounds=(-1.0, 1.0), method="bvls")
+            answer = _inside_witness(self.G, d, fit.x, self.tol)
+        return bool(answer)
+
+    def _certified(self, d: np.ndarray) -> bool | None:
+        """True or False as the solver's solution certifies it, None when it certifies neither."""
+        import highspy
+
+        status = self.solver.getModelStatus()
+        q = self.G.shape[1]
+        if status == highspy.HighsModelStatus.kOptimal:
+            solution = self.solver.getSolution()
+            if _inside_witness(self.G, d, np.asarray(solution.col_value[:q]), self.tol):
+                return True
+            y = np.asarray(solution.row_dual[: len(d)])
+        elif status == highspy.HighsModelStatus.kInfeasible:  # x - c outside G's range: a Farkas ray separates
+            _, has_ray, ray = self.solver.getDualRay()
+            if not has_ray:
+                return None
+            y = np.asarray(ray[: len(d)])
+        else:
+            return None
+        return False if _separates(self.G, d, y, self.tol) or _separates(self.G, d, -y, self.tol) else None
+
+
+def _inside_witness(G: np.ndarray, d: np.ndarray, xi: np.ndarray, tol: np.ndarray) -> bool:
+    """xi clipped to [-1, 1] (its entries strictly inside corrected by least squares first) reproduces d
+    within tol in every row: a certificate that d lies within tol of {G xi : |xi| <= 1}."""
+    xi = np.clip(xi, -1.0, 1.0)
+    if np.all(np.abs(G @ xi - d) <= tol):
+        return True
+    free = np.abs(xi) < 1.0
+    if free.any():
+        xi[free] += np.linalg.lstsq(G[:, free], d - G @ xi, rcond=None)[0]
+        xi = np.clip(xi, -1.0, 1.0)
+    return bool(np.all(np.abs(G @ xi - d) <= tol))
+
+
+def _separates(G: np.ndarray, d: np.ndarray, y: np.ndarray, tol: np.ndarray) -> bool:
+    """y.d > h(y) + |y|.tol for h(y) = |G^T y|_1 the support of {G xi}, with the float64 round-off of
+    both sides bounded: d is farther than tol from the set along y (an exact separating certificate)."""
     n, q = G.shape
-    inf = highspy.kHighsInf
-    rows = sp.vstack([sp.hstack([sp.csr_matrix(G), sp.csr_matrix((n, 1))]),  # G xi = x - c
-                      sp.hstack([sp.eye(q), -np.ones((q, 1))]),               # xi_j - t <= 0
-                      sp.hstack([-sp.eye(q), -np.ones((q, 1))])], format="csc")  # -xi_j - t <= 0
-    lp = highspy.HighsLp()
-    lp.num_col_, lp.num_row_ = q + 1, n + 2 * q
-    lp.col_cost_ = np.r_[np.zeros(q), 1.0]
-    lp.col_lower_, lp.col_upper_ = np.r_[np.full(q, -inf), 0.0], np.full(q + 1, inf)
-    lp.row_lower_, lp.row_upper_ = np.r_[np.zeros(n), np.full(2 * q, -inf)], np.zeros(n + 2 * q)
-    lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = q + 1, n + 2 * q
-    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = rows.indptr, rows.indices, rows.data
-    solver = _quiet_highs()
-    solver.passModel(lp)
-    eq_rows = np.arange(n, dtype=np.int32)
-    out = np.zeros(len(points), dtype=bool)
-    decided = (highspy.HighsModelStatus.kOptimal, highspy.HighsModelStatus.kInfeasible)
-    for k, d in enumerate((np.asarray(points, dtype=float) - z.center) / row_scale):
-        solver.changeRowsBounds(n, eq_rows, d, d)
-        solver.run()
-        if solver.getModelStatus() not in decided:  # once more from scratch, without the warm start
-            solver.clearSolver()
-            solver.run()
-        out[k] = (solver.getModelStatus() == highspy.HighsModelStatus.kOptimal
-                  and solver.getInfo().objective_function_value <= 1.0 + 1e-9)
-    return out
+    along, support = float(y @ d), float(np.abs(G.T @ y).sum())
+    round_off = 4 * (n + q) * np.finfo(float).eps * float(np.abs(y) @ (np.abs(d) + np.abs(G).sum(axis=1)))
+    return along > support + float(np.abs(y) @ tol) + round_off
 
 
 def _quiet_highs():

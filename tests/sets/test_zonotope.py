@@ -4,6 +4,8 @@ from itertools import combinations, product
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 import nnltl.sets.zonotope as zmod
@@ -232,3 +234,53 @@ def test_lp_membership_does_not_depend_on_the_set_s_scale():
     scale, shift = 1e16, 5e15
     huge = Zonotope(unit.center * scale + shift, unit.generators * scale)
     assert np.array_equal(_lp_contains(huge, points * scale + shift), expected)
+
+
+def reach_like_piece(rng: np.random.Generator, steps: int = 3) -> tuple[Zonotope, np.ndarray]:
+    """A 6-D zonotope built as the lp backend builds its pieces: X0's box generators pushed through a few
+    affine steps, each adding relaxation generators of mixed sizes and round-off columns of ~1e-9 (those
+    make HiGHS's 1e-7 tolerances coarse for the LP). Its first 6 columns are the images of X0's generators."""
+    n = 6
+    G = rng.standard_normal((n, n)) @ np.diag(rng.uniform(0.01, 0.5, n))
+    for _ in range(steps):
+        A = np.eye(n) + 0.1 * rng.standard_normal((n, n))
+        relax = rng.standard_normal((n, 4)) * np.exp(rng.uniform(-6, -3, 4))
+        round_off = 1e-9 * rng.uniform(0.5, 3.0, n) * rng.standard_normal((n, n))
+        G = np.c_[A @ G, relax, round_off]
+    return Zonotope(rng.uniform(-5.0, 5.0, n), G), G[:, :n]
+
+
+def boundary_batch(z: Zonotope, box_images: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Points with an exact answer, shuffled: X0's corners' images c + G (s, 0) (inside), vertices c + G s for
+    s = sign(G^T a) (inside, on the boundary), points a hair inside / outside them, c + G u for u uniform in the
+    cube (inside). A hair outside, a separates: a.(x - c) = (1 + 1e-6) |G^T a|_1 > h_{Z-c}(a)."""
+    corners = np.array(list(product([-1.0, 1.0], repeat=z.dim)))
+    a = rng.standard_normal((60, z.dim))
+    vertex = z.center + np.where(a @ z.generators >= 0, 1.0, -1.0) @ z.generators.T
+    groups = [(z.center + corners @ box_images.T, True), (vertex, True),
+              (z.center + (1 - 1e-6) * (vertex - z.center), True), (z.center + (1 + 1e-6) * (vertex - z.center), False),
+              (z.center + rng.uniform(-1, 1, (60, z.order)) @ z.generators.T, True)]
+    points = np.vstack([p for p, _ in groups])
+    truth = np.concatenate([np.full(len(p), inside) for p, inside in groups])
+    order = rng.permutation(len(points))
+    return points[order], truth[order]
+
+
+@pytest.mark.slow  # about 15 s: every point is also asked alone
+@settings(max_examples=4, deadline=None)
+@given(st.integers(0, 2**16))
+def test_membership_of_a_point_does_not_depend_on_its_batch_and_agrees_with_its_certificate(seed):
+    """6-D reach-like pieces far beyond FACET_LIMIT (the LP path): in a mixed batch, in a union with another
+    piece and alone, each answer is the exact one. (HiGHS's optimum t = 1 + 2e-9 at a vertex, with the old
+    threshold 1 + 1e-9, called vertices outside, some of them only in a batch.)"""
+    rng = np.random.default_rng(seed)
+    z, box_images = reach_like_piece(rng)
+    assert z.facets() is None
+    points, truth = boundary_batch(z, box_images, rng)
+    far = Zonotope(z.center + 10 * np.abs(z.generators).sum(axis=1), z.generators)  # its bounding box misses z's
+    union = ZonotopeUnion(np.array([far.center, z.center]), np.array([far.generators, z.generators]))
+    np.testing.assert_array_equal(z.contains_points(points), truth)
+    np.testing.assert_array_equal(union.contains_points(points), truth)
+    np.testing.assert_array_equal(zmod._lp_contains(z, points), truth)
+    alone = np.array([z.contains_points(p[None])[0] for p in points])
+    np.testing.assert_array_equal(alone, truth)
