@@ -9,6 +9,7 @@ samples: 10000    # simulated initial states (boundary points included) for soun
 seed: 0           # seed of those samples
 memory: true      # also measure the peak traced memory of one more (untimed) reach pass (peak_mib)
 progress_every: 30  # seconds between progress lines on stderr during a timed run (run, step, elapsed)
+blas_threads: 1   # threads of numpy's BLAS while the bench runs, as in a run (conf/config.yaml): one, for the same small matrices; null: the BLAS library's default (one per core)
 
 hydra:
   run:

@@ -33,7 +33,7 @@ from hydra.types import RunMode
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from nnltl.environment import scoped_environment
+from nnltl.environment import blas_threads
 from nnltl.errors import ConfigError, NNLTLError, config_error_line, run_command, unwritable
 from nnltl.figure_worker import FigureWorker
 from nnltl.orchestrator import RunInterrupted, random_stream, run, run_record
@@ -130,25 +130,6 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
             tracker.log_artifact(run_dir / plot, str(Path(plot).parent))
         tracker.finish("FINISHED" if code == 0 else "KILLED" if code == INTERRUPTED else "FAILED")
     return code, summary
-
-
-@contextmanager
-def blas_threads(threads: Any) -> Iterator[None]:
-    """At most `threads` BLAS threads while a run runs (blas_threads; None: the library's default): threadpoolctl
-    for the libraries loaded so far (numpy's OpenBLAS), the environment for those loaded later (scipy's own);
-    the limits and the environment are put back after (a BLAS loaded during the run keeps its count)."""
-    if threads is None:
-        yield
-        return
-    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-        raise ConfigError(f"blas_threads must be an integer >= 1 or null, got {threads!r}")
-    # the environment for a BLAS loaded later (scipy's own OpenBLAS); threadpoolctl's import sets KMP_DUPLICATE_LIB_OK
-    with scoped_environment({"OPENBLAS_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)},
-                            restore=("KMP_DUPLICATE_LIB_OK",)):
-        from threadpoolctl import threadpool_limits
-
-        with threadpool_limits(threads, user_api="blas"):  # the libraries loaded so far (numpy's OpenBLAS)
-            yield
 
 
 def tracker_in_worker(tracker: Tracker) -> bool:

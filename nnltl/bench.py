@@ -29,6 +29,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from nnltl.controllers import NNController
+from nnltl.environment import blas_threads
 from nnltl.errors import ConfigError, NNLTLError
 from nnltl.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.sets import make_set
@@ -79,7 +80,12 @@ def _box(lo: np.ndarray, hi: np.ndarray) -> dict[str, list[float]]:
 
 def run(cfg: DictConfig) -> dict[str, Any]:
     """The benchmark's record: backend, settings, seconds, peak memory, sound, and per step the error, width
-    ratios and the reach, sampled (and reference) boxes."""
+    ratios and the reach, sampled (and reference) boxes; measured with the BLAS threads of a run (blas_threads)."""
+    with blas_threads(cfg.get("blas_threads")):
+        return _record(cfg)
+
+
+def _record(cfg: DictConfig) -> dict[str, Any]:
     bench = cfg.benchmark
     if int(cfg.runs) < 1 or int(bench.steps) < 1:
         raise ConfigError("runs and benchmark.steps must be positive integers")
@@ -126,6 +132,7 @@ def run(cfg: DictConfig) -> dict[str, Any]:
         "benchmark": bench.name,
         "backend": backend.name,
         "settings": backend.settings(),
+        "blas_threads": cfg.get("blas_threads"),  # BLAS threads while measured (null: the library's default)
         "controller": {"file": str(bench.controller), "hidden": [W.shape[0] for W, _, _ in controller.affine_layers()[:-1]]},
         "reference": None if reference is None else str(bench.reference),
         "seconds": statistics.median(seconds),

@@ -1,6 +1,7 @@
 """The benchmark app: configs compose, records are complete, the lp backend meets its tightness targets."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,7 +10,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from nnltl.bench import markdown_row, run
-from nnltl.paths import CONF_DIR
+from nnltl.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.errors import ConfigError
 
 ALL_BENCHMARKS = sorted(p.stem for p in (CONF_DIR / "benchmark").glob("*.yaml"))
@@ -123,3 +124,37 @@ def test_a_long_run_shows_its_progress_on_stderr(capsys):
 def test_bad_progress_every_is_a_config_error(bad):
     with pytest.raises(ConfigError, match="progress_every"):
         run(bench_cfg("benchmark=double_integrator", f"progress_every={bad}"))
+
+
+PROBE_BLAS = """
+import json, sys, threadpoolctl
+import nnltl.systems
+from nnltl.bench import run
+from tests.test_bench import bench_cfg
+
+during, real = [], nnltl.systems.LinearSystem.simulate
+def spy(*args, **kwargs):  # the bench's own simulation, after its reach passes: numpy's and scipy's BLAS loaded
+    during.append([p["num_threads"] for p in threadpoolctl.threadpool_info() if p["user_api"] == "blas"])
+    return real(*args, **kwargs)
+nnltl.systems.LinearSystem.simulate = spy
+record = run(bench_cfg("benchmark=double_integrator", "reach=lp", "memory=false", *sys.argv[1:]))
+after = [p["num_threads"] for p in threadpoolctl.threadpool_info() if "numpy" in p["filepath"]]
+print(json.dumps([during, after, record.get("blas_threads")]))
+"""
+
+
+def test_the_bench_runs_with_the_blas_threads_of_a_run_and_puts_them_back():
+    """The bench applies blas_threads as python -m nnltl does (it ran with one thread per core, 7-10x slower on
+    the 4x256 benchmark of a loaded 2-core machine); the caller's limit is back after it."""
+    def probe(*overrides: str) -> list:
+        proc = subprocess.run([sys.executable, "-c", PROBE_BLAS, *overrides], capture_output=True, text=True,
+                              cwd=PROJECT_ROOT, env={**os.environ, "OPENBLAS_NUM_THREADS": "2"}, check=True)
+        return json.loads(proc.stdout.strip().splitlines()[-1])
+
+    (during,), after, setting = probe()
+    assert during and set(during) == {1} and setting == 1  # every BLAS loaded by then (numpy's at least): the default of runs
+    assert after == [2]
+    (during,), _, setting = probe("blas_threads=null")
+    assert set(during) == {2} and setting is None  # the environment's, untouched
+    with pytest.raises(ConfigError, match="blas_threads must be an integer >= 1 or null, got 0"):
+        run(bench_cfg("benchmark=double_integrator", "blas_threads=0"))
