@@ -266,7 +266,7 @@ def boundary_batch(z: Zonotope, box_images: np.ndarray, rng: np.random.Generator
     return points[order], truth[order]
 
 
-@pytest.mark.slow  # about 15 s: every point is also asked alone
+@pytest.mark.slow  # a property test, 6 s at load 4: every point is also asked alone
 @settings(max_examples=4, deadline=None)
 @given(st.integers(0, 2**16))
 def test_membership_of_a_point_does_not_depend_on_its_batch_and_agrees_with_its_certificate(seed):
