@@ -152,7 +152,7 @@ def test_the_bench_runs_with_the_blas_threads_of_a_run_and_puts_them_back():
         return json.loads(proc.stdout.strip().splitlines()[-1])
 
     (during,), after, setting = probe()
-    assert during and set(during) == {1} and setting == 1  # every BLAS loaded by then (numpy's at least): the default of runs
+    assert during and set(during) == {1} and setting == 1  # every BLAS loaded by then: the default of runs
     assert after == [2]
     (during,), _, setting = probe("blas_threads=null")
     assert set(during) == {2} and setting is None  # the environment's, untouched

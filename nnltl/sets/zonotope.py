@@ -245,7 +245,8 @@ class _MembershipLP:
         self.solver.run()  # warm: from the last point's basis
         answer = self._certified(d)
         if answer is None:  # from scratch, with tight tolerances
-            tolerances = {k: self.solver.getOptionValue(k)[1] for k in ("primal_feasibility_tolerance", "dual_feasibility_tolerance")}
+            names = ("primal_feasibility_tolerance", "dual_feasibility_tolerance")
+            tolerances = {name: self.solver.getOptionValue(name)[1] for name in names}
             for option in tolerances:
                 self.solver.setOptionValue(option, 1e-10)
             self.solver.clearSolver()
@@ -283,8 +284,8 @@ class _MembershipLP:
 
 
 def _inside_witness(G: np.ndarray, d: np.ndarray, xi: np.ndarray, tol: np.ndarray) -> bool:
-    """xi clipped to [-1, 1] (its entries strictly inside corrected by least squares first) reproduces d
-    within tol in every row: a certificate that d lies within tol of {G xi : |xi| <= 1}."""
+    """xi clipped to [-1, 1] (where that misses, its entries strictly inside corrected by least squares and
+    clipped again) reproduces d within tol in every row: a certificate that d lies within tol of {G xi : |xi| <= 1}."""
     xi = np.clip(xi, -1.0, 1.0)
     if np.all(np.abs(G @ xi - d) <= tol):
         return True
