@@ -144,8 +144,8 @@ print(json.dumps([during, after, record.get("blas_threads")]))
 
 
 def test_the_bench_runs_with_the_blas_threads_of_a_run_and_puts_them_back():
-    """The bench applies blas_threads as python -m nnltl does (it ran with one thread per core, 7-10x slower on
-    the 4x256 benchmark of a loaded 2-core machine); the caller's limit is back after it."""
+    """The bench applies blas_threads as python -m nnltl does (it ran with one thread per core, 4-6x slower on
+    the 4x256 weight-decay benchmark of a loaded 2-core machine); the caller's limit is back after it."""
     def probe(*overrides: str) -> list:
         proc = subprocess.run([sys.executable, "-c", PROBE_BLAS, *overrides], capture_output=True, text=True,
                               cwd=PROJECT_ROOT, env={**os.environ, "OPENBLAS_NUM_THREADS": "2"}, check=True)
