@@ -24,8 +24,9 @@ from dataclasses import replace
 import numpy as np
 
 from nnltl.automaton import DFA
-from nnltl.edge_rule import EdgeRule, Windows, WindowTracker
+from nnltl.edge_rule import EdgeRule, Windows, WindowTracker, excluded
 from nnltl.problem import Problem
+from nnltl.regions import Symbol
 from nnltl.sets import ConvexSet
 from nnltl.validation import WordRunner, strategy_states
 from nnltl.verdict import Attempt
@@ -57,13 +58,16 @@ class SubtaskSimulator:
         self.problem, self.dfa, self.samples, self.rng, self.rule = problem, dfa, int(samples), rng, rule
         self.runner = WordRunner(dfa, problem.labeller.names)
 
-    def check(self, failed: Attempt, prefix: Sequence[Attempt], cap: int, arrivals_only: bool = False) -> dict:
+    def check(self, failed: Attempt, prefix: Sequence[Attempt], cap: int, arrivals_only: bool = False,
+              goal: frozenset[Symbol] | None = None) -> dict:
         """The simulation's answer for `failed` (reached through `prefix`), as recorded in result.json.
 
         Trajectories are simulated step by step up to `cap` (or until every one is decided), so memory
         does not grow with the cap. arrivals_only: stop once every trajectory has arrived in the target or broken
         the rule (no later step can break it); whether a counterexample is `found` is then final, the windows
-        (for the explanation of no counterexample) are not."""
+        (for the explanation of no counterexample) are not. goal: the edge's goal symbols when its source has no
+        self-loop; a trajectory that leaves the source on a symbol some goal symbol contains then only missed the
+        goal (goal_not_reached), as the edge rule's reach sets are judged (nnltl.edge_rule.excluded)."""
         lab, system = self.problem.labeller, self.problem.system
         controller = self.problem.controllers[failed.controller]
         x0, x, states = self._start(prefix, failed.src)
@@ -83,7 +87,9 @@ class SubtaskSimulator:
         x0, x, broken_x = x0[keep], x[keep], broken_x[keep]
         w = Windows(w.first[keep], w.last[keep], w.broken[keep], w.broken_at[keep],
                     [q for q, ok in zip(w.broken_state, keep) if ok], w.outside[keep])
-        moved = np.array([q is not None for q in w.broken_state], dtype=bool)
+        moved = np.array([q is not None for q in w.broken_state], dtype=bool)  # broke by a forbidden move, not a miss
+        if goal is not None:
+            moved &= w.outside | np.array([bool(excluded({s}, goal)) for s in lab.labels(broken_x)], dtype=bool)
         forbidden, never = np.flatnonzero(w.broken & moved), np.flatnonzero(w.broken & ~moved)
         out: dict = {"found": bool(len(forbidden) or len(never)), "samples": int(len(x0)), "non_finite": int((~keep).sum()),
                      "enters_forbidden": int(len(forbidden)), "left_workspace": int(w.outside.sum()),
@@ -95,7 +101,9 @@ class SubtaskSimulator:
                        symbol=sorted(lab.labels(state)[0]), dfa_state=w.broken_state[i], outside_workspace=bool(w.outside[i]))
         elif len(never):
             i = int(never[0])
-            out.update(explanation=REAL_FAILURE, kind="goal_not_reached", x0=x0[i].tolist(), step=cap, state=x[i].tolist())
+            state = x[i] if w.broken_state[i] is None else broken_x[i]
+            out.update(explanation=REAL_FAILURE, kind="goal_not_reached", x0=x0[i].tolist(), step=int(w.broken_at[i]),
+                       state=state.tolist())
         elif len(x0):
             common = w.common()
             out.update(goal_steps={"first": int(w.first.min()), "last": int(w.first.max())},

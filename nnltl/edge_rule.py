@@ -12,6 +12,11 @@ K = X_{q'->q'} (symbols that keep q'); S and G are read within the workspace.
 - `strict` (the paper's rule): R_t inside S for 1 <= t < H and R_H inside G. It is settle's special
   case t_G = H: whatever strict verifies, settle verifies with the same H.
 
+Without a self-loop at q (S empty) H is 1 and R_1 must lie inside G. A symbol of R_1 outside G
+then fails the edge in one of two ways (`excluded`): contained in some goal symbol, it only lacks
+regions the goal needs (the goal is not reached); contained in none, it is in a region, or a
+combination of regions, that every goal symbol excludes (it enters a forbidden region).
+
 `EdgeRuleCheck` decides the rule on the reach sets one step at a time; `WindowTracker` applies
 the same rule to simulated trajectories (each one's admissible switching steps), which is how a
 failed attempt is told apart as a real failure, a missing common switching time, or loose sets.
@@ -56,6 +61,13 @@ class StepDecision:
 
 
 CONTINUE = StepDecision()
+
+
+def excluded(symbols: set[Symbol] | frozenset[Symbol], goal: frozenset[Symbol]) -> frozenset[Symbol]:
+    """The symbols no goal symbol contains: each has a region (or regions together) that every goal symbol excludes.
+
+    A symbol outside the goal that some goal symbol contains only lacks regions the goal needs."""
+    return frozenset(s for s in symbols if not any(s <= g for g in goal))
 
 
 class EdgeRuleCheck:

@@ -18,11 +18,12 @@ import logging
 import re
 import time
 from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import replace
 
 from nnltl.automaton import PrunedDFA
 from nnltl.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
 from nnltl.cache import uncached
-from nnltl.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision
+from nnltl.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision, excluded
 from nnltl.fixed_point import FixedPointCheck, FixedPointSettings
 from nnltl.problem import Problem
 from nnltl.reach import ReachBackend, ReachFailure
@@ -85,6 +86,10 @@ class EdgeVerifier:
         """The largest horizon tried on an edge out of src: 1 without a self-loop (R_1 must be in the goal)."""
         return self.horizon_cap if self.pruned.has_self_loop(src) else 1
 
+    def _goal_only(self, src: str, dst: str) -> frozenset[Symbol] | None:
+        """The goal symbols of src -> dst when src has no self-loop (R_1 must be inside them), else None."""
+        return None if self.pruned.has_self_loop(src) else self.pruned.guard(src, dst)
+
     # ---- one edge ---------------------------------------------------------------------------
     def verify_edge(self, src: str, dst: str, initial_set: ConvexSet, t0: int = 0) -> Attempt | None:
         """Try the candidate controllers in order; the first verified attempt, or None."""
@@ -113,7 +118,7 @@ class EdgeVerifier:
                 return attempt
             # an attempt stopped by an invariant box cannot verify after its step: simulate up to it
             cap = attempt.step if attempt.invariant else self.cap(src)
-            attempt.counterexample = self.simulator.check(attempt, prefix, cap)
+            attempt.counterexample = self.simulator.check(attempt, prefix, cap, goal=self._goal_only(src, dst))
             if attempt.counterexample.get("explanation") != LOOSE_SETS:
                 return attempt
             tighter = backend.refined()
@@ -135,14 +140,13 @@ class EdgeVerifier:
         prefix = verified_prefix(attempt, self.attempts, self.problem.initial_set)
         if prefix is None:
             return None
-        found = self.refuter.check(attempt, prefix, self.cap(src), arrivals_only=True)
+        found = self.refuter.check(attempt, prefix, self.cap(src), arrivals_only=True, goal=self._goal_only(src, dst))
         if not found["found"]:
             return None
         broke = "leaves the workspace" if found.get("outside_workspace") else (
             f"reads {describe([frozenset(found['symbol'])])}, which moves the DFA to {found['dfa_state']}"
             if found["kind"] == "enters_forbidden" else f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
-        attempt.outcome = Outcome.ENTERS_FORBIDDEN if found["kind"] == "enters_forbidden" and self.pruned.has_self_loop(src) else (
-            Outcome.GOAL_NOT_REACHED)
+        attempt.outcome = Outcome(found["kind"])
         attempt.step = int(found["step"])
         attempt.detail = (f"refuted by simulation before any reach set: a sampled trajectory {broke} at step {found['step']}, "
                           "so no horizon can verify this edge")
@@ -185,14 +189,19 @@ class EdgeVerifier:
                               f"no goal symbol {describe(sets_.goal)}: no horizon after {t} can verify the edge (stopped "
                               f"early; horizon cap {cap})")
                     break
-                step = t
-                why = self._forbidden(t, decision, relations, in_ws, symbols, src, dst)
-                if not sets_.stay:
+                step, outcome = t, Outcome.ENTERS_FORBIDDEN
+                if sets_.stay:
+                    detail = self._forbidden(t, decision, relations, in_ws, symbols, src, dst)
+                    break
+                # no self-loop: R_1 must lie inside the goal; a symbol some goal symbol contains only misses it
+                bad = excluded(decision.leaves_source, sets_.goal)
+                detail = f"no self-loop at {src}: R_1 must lie inside the goal {describe(sets_.goal)}; "
+                if in_ws and symbols and not bad:
                     outcome = Outcome.GOAL_NOT_REACHED
-                    detail = f"no self-loop at {src}: R_1 must lie inside the goal {describe(sets_.goal)}; " + why
+                    detail += (f"R_1 may read {describe(decision.leaves_source)}, which lacks a region the goal needs "
+                               "(it touches none the goal excludes)")
                 else:
-                    outcome = Outcome.ENTERS_FORBIDDEN
-                    detail = why
+                    detail += self._forbidden(t, replace(decision, leaves_source=bad), relations, in_ws, symbols, src, dst)
                 break
             else:
                 detail = f"no R_t (t <= {cap}) inside the goal {describe(sets_.goal)}; R_{cap} = {sets.last!r}"

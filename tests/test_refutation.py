@@ -4,11 +4,18 @@ import numpy as np
 import pytest
 
 from nnltl.app import execute
+from nnltl.automaton import PrunedDFA
+from nnltl.controllers import NNController
 from nnltl.counterexample import SubtaskSimulator
 from nnltl.edge_rule import EdgeRule
+from nnltl.problem import Problem
+from nnltl.regions import make_labeller
 from nnltl.sets import Box
+from nnltl.systems import single_integrator
 from nnltl.verdict import Attempt, Outcome
-from tests.helpers import cfg_for
+from nnltl.verify import EdgeVerifier
+from nnltl_plugins.dfa.mona import MonaDFABuilder
+from tests.helpers import affine_controller, cfg_for
 from tests.test_refinement import TIGHT, X0, Levels, verifier
 
 UP = [Box([0.1, 0.1 + k], [0.3, 0.3 + k]) for k in range(1, 5)]  # the true sets under velocity (0, 1): inside l2 at step 4
@@ -62,3 +69,44 @@ def test_the_refuter_stops_simulating_once_every_trajectory_has_arrived(monkeypa
     assert not simulator.check(attempt, [], 10, arrivals_only=True)["found"] and len(steps) == 4
     steps.clear()
     assert not simulator.check(attempt, [], 10)["found"] and len(steps) == 6  # until every window closes (all leave l1 by step 6)
+
+
+def no_self_loop_verifier(velocity, refuter: bool):
+    """`X l1 & G !l3` from X0 (symbol {}): the state it starts in has no self-loop, so R_1 must be inside l1.
+
+    Under velocity (1, 0) X0 lands half in the obstacle l3 and half in free space at step 1; under (0, 1) in free space."""
+    lab = make_labeller({"l1": {"lo": [4, 4], "hi": [5, 5]}, "l3": {"lo": [1.2, 0], "hi": [2, 1]}},
+                        {"lo": [-1, -1], "hi": [6, 6]}, [0, 1], 2)
+    dfa = MonaDFABuilder().build("X l1 & G !l3", lab.names)
+    pruned = PrunedDFA(dfa, lab.feasible)
+    (W1, b1, _), (W2, _, _) = affine_controller(np.zeros((2, 2)), np.zeros(2)).affine_layers()
+    controller = NNController("xi1", [(W1, b1, True), (W2, np.asarray(velocity, float), False)])
+    problem = Problem(single_integrator(2, 1.0, 3.0), {"xi1": controller}, lab, X0, "X l1 & G !l3", {})
+    simulator = SubtaskSimulator(problem, dfa, 50, np.random.default_rng(1), EdgeRule.SETTLE)
+    true_R1 = X0.lo + velocity, X0.hi + velocity
+    v = EdgeVerifier(problem, pruned, Levels([[Box(*true_R1)]]), 10, EdgeRule.SETTLE, simulator,
+                     refuter=simulator if refuter else None)
+    q = dfa.step(dfa.initial, frozenset())
+    assert not pruned.has_self_loop(q)
+    return v, q, pruned.target_states(q)[0]
+
+
+def test_without_a_self_loop_a_refuting_trajectory_in_an_obstacle_enters_forbidden():
+    v, q, qF = no_self_loop_verifier((1.0, 0.0), refuter=True)
+    a = v.attempt(q, qF, "xi1", X0)
+    assert v.reach_calls == 0 and a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1
+    cex = a.counterexample
+    assert cex["before_reach"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l3"] and cex["dfa_state"] != q
+    assert "reads {l3}" in a.detail and 0 < cex["enters_forbidden"] < cex["samples"]  # the others only miss l1
+    assert cex["goal_not_reached"] == cex["samples"] - cex["enters_forbidden"]
+
+
+@pytest.mark.parametrize("refuter", [True, False])
+def test_without_a_self_loop_a_trajectory_that_only_misses_the_goal_is_goal_not_reached(refuter):
+    v, q, qF = no_self_loop_verifier((0.0, 1.0), refuter)
+    a = v.attempt(q, qF, "xi1", X0)
+    assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step == 1 and v.reach_calls == (0 if refuter else 1)
+    cex = a.counterexample
+    assert cex["kind"] == "goal_not_reached" and cex["step"] == 1 and cex["enters_forbidden"] == 0
+    assert cex["goal_not_reached"] == cex["samples"]
+    assert Box(X0.lo + [0, 1], X0.hi + [0, 1]).contains_points(np.array([cex["state"]])).all()  # its state at step 1

@@ -182,3 +182,42 @@ def test_attempts_log_their_progress_and_outcome(setup, caplog):
     with caplog.at_level("INFO", logger="nnltl.verify"):
         v.attempt(q0, q1, "xi1", box(0, 0))
     assert len(caplog.records) == 1
+
+
+OBSTACLE = {"l1": {"lo": [4, 4], "hi": [5, 5]}, "l3": {"lo": [2, 0], "hi": [3, 1]}}
+
+
+@pytest.mark.parametrize("formula", ["!l3 & X(!l3 & X(!l3))", "X l1 & G !l3"])
+def test_without_a_self_loop_meeting_an_obstacle_enters_forbidden(formula):
+    """R_1 must lie inside the goal; one that meets l3, which every goal symbol excludes, enters a forbidden region."""
+    lab = make_labeller(OBSTACLE, {"lo": [-1, -1], "hi": [6, 6]}, [0, 1], 2)
+    dfa = MonaDFABuilder().build(formula, lab.names)
+    pruned = PrunedDFA(dfa, lab.feasible)
+    q = dfa.step(dfa.initial, frozenset())
+    assert not pruned.has_self_loop(q)
+    qF = pruned.target_states(q)[0]
+    for R1 in (box(2.5, 0.5), box(2, 1.5, 0.6)):  # inside l3; partly in l3, partly in free space
+        a = EdgeVerifier(problem(lab), pruned, Scripted([R1]), 10).attempt(q, qF, "xi1", box(0, 0))
+        assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1
+        assert f"R_1 may read {{l3}}, which moves the DFA out of {q}: touches l3" in a.detail
+
+
+def test_without_a_self_loop_missing_the_goal_region_is_goal_not_reached():
+    lab = make_labeller(OBSTACLE, {"lo": [-1, -1], "hi": [6, 6]}, [0, 1], 2)
+    dfa = MonaDFABuilder().build("X l1 & G !l3", lab.names)
+    pruned = PrunedDFA(dfa, lab.feasible)
+    q = dfa.step(dfa.initial, frozenset())
+    qF = pruned.target_states(q)[0]
+    for R1 in (box(2, 2), box(4, 4, 0.5)):  # in free space; partly in l1
+        a = EdgeVerifier(problem(lab), pruned, Scripted([R1]), 10).attempt(q, qF, "xi1", box(0, 0))
+        assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step == 1
+        assert "may read {}, which lacks a region the goal needs" in a.detail and "l3" not in a.detail
+
+
+def test_without_a_self_loop_leaving_the_workspace_enters_forbidden():
+    lab = make_labeller(OBSTACLE, {"lo": [-1, -1], "hi": [6, 6]}, [0, 1], 2)
+    dfa = MonaDFABuilder().build("X l1 & G !l3", lab.names)
+    pruned = PrunedDFA(dfa, lab.feasible)
+    q = dfa.step(dfa.initial, frozenset())
+    a = EdgeVerifier(problem(lab), pruned, Scripted([box(-1, 2)]), 10).attempt(q, pruned.target_states(q)[0], "xi1", box(0, 0))
+    assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1 and "R_1 leaves the workspace" in a.detail
