@@ -8,9 +8,12 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.bench import markdown_row, run
+from nnltl.bench import FAILED_EXIT, BenchFailure, cli, markdown_row, run
 from nnltl.paths import CONF_DIR
 from nnltl.errors import ConfigError
+from nnltl.reach import ReachFailure
+from nnltl_plugins.reach.interval import IntervalReach
+from nnltl_plugins.reach.sdp import SDPReach
 
 ALL_BENCHMARKS = sorted(p.stem for p in (CONF_DIR / "benchmark").glob("*.yaml"))
 SCALING = [b for b in ALL_BENCHMARKS if b.startswith(("size_", "horizon_"))]  # issue 17: slow, tested below
@@ -123,3 +126,67 @@ def test_a_long_run_shows_its_progress_on_stderr(capsys):
 def test_bad_progress_every_is_a_config_error(bad):
     with pytest.raises(ConfigError, match="progress_every"):
         run(bench_cfg("benchmark=double_integrator", f"progress_every={bad}"))
+
+
+SOLVER_GAVE_UP = "SDP solver LOWRANK failed: LinAlgError: Cholesky factorisation failed (LAPACK info 3)"
+
+
+def fail_at_step_2(monkeypatch, backend_class, from_call=1):
+    """backend_class.reach from its `from_call`-th call on: R_1 as before, then a ReachFailure at step 2."""
+    original, calls = backend_class.reach, []
+
+    def reach(self, system, controller, initial_set, t0=0):
+        calls.append(1)
+        sets = original(self, system, controller, initial_set, t0)
+        if len(calls) < from_call:
+            yield from sets
+            return
+        yield next(sets)
+        raise ReachFailure(SOLVER_GAVE_UP)
+
+    monkeypatch.setattr(backend_class, "reach", reach)
+
+
+def run_cli(monkeypatch, capsys, *args: str) -> tuple[int, str, str]:
+    """python -m nnltl.bench in this process: (exit code, stdout, stderr)."""
+    monkeypatch.setenv("HYDRA_FULL_ERROR", "0")  # hydra_command sets it to 1 for Hydra; restored afterwards
+    monkeypatch.setattr(sys, "argv", ["bench", *args])
+    with pytest.raises(SystemExit) as exit_info:
+        cli()
+    out = capsys.readouterr()
+    return exit_info.value.code, out.out, out.err
+
+
+def test_a_failed_reach_computation_is_one_line_a_record_and_its_own_exit_code(monkeypatch, capsys, tmp_path):
+    """reach=sdp whose solver gives up at step 2. Before: the ReachFailure left the command (a traceback, exit 1,
+    no bench.json)."""
+    fail_at_step_2(monkeypatch, SDPReach)
+    code, out, err = run_cli(monkeypatch, capsys, "benchmark=double_integrator", "reach=sdp", "reach.workers=1", "runs=2",
+                             "samples=50", f"hydra.run.dir={tmp_path}")
+    assert code == FAILED_EXIT != 2
+    assert err.strip().splitlines() == [f"bench: reach failed in run 1 of 2 at step 2: {SOLVER_GAVE_UP}"]
+    record = json.loads((tmp_path / "bench.json").read_text())
+    assert record["failed"] == {"pass": "run 1 of 2", "step": 2, "reason": SOLVER_GAVE_UP}
+    assert [s["t"] for s in record["steps"]] == [1] and len(record["width_ratio"]) == len(record["step_seconds"]) == 1
+    assert record["seconds"] is None and record["peak_mib"] is None and record["sound"] is True
+    assert "| double_integrator | sdp | - | failed at step 2 |" in out
+
+
+def test_run_raises_the_failure_with_the_record_up_to_it(monkeypatch):
+    fail_at_step_2(monkeypatch, IntervalReach, from_call=3)  # the two timed runs complete, the memory pass fails
+    with pytest.raises(BenchFailure, match="^reach failed in the memory pass at step 2: ") as failure:
+        run(bench_cfg("benchmark=double_integrator", "reach=interval", "runs=2"))
+    record = failure.value.record
+    assert record["failed"]["pass"] == "the memory pass" and record["peak_mib"] is None
+    assert record["seconds"] > 0 and len(record["error"]) == bench_cfg("benchmark=double_integrator").benchmark.steps
+    assert markdown_row(record).startswith(f"| double_integrator | interval | {record['seconds']:.4f} | ")
+
+
+def test_a_sweep_runs_every_job_and_exits_with_the_failure(monkeypatch, capsys, tmp_path):
+    fail_at_step_2(monkeypatch, IntervalReach)
+    code, out, err = run_cli(monkeypatch, capsys, "-m", "benchmark=double_integrator", "reach=interval,lp", "runs=1",
+                             "samples=50", "memory=false", f"hydra.sweep.dir={tmp_path}")
+    assert code == FAILED_EXIT and err.count("bench: reach failed in run 1 of 1 at step 2") == 1
+    first, second = (json.loads((tmp_path / str(k) / "bench.json").read_text()) for k in (0, 1))
+    assert first["backend"] == "interval" and first["failed"]["step"] == 2
+    assert second["backend"] == "lp" and "failed" not in second and second["sound"]
