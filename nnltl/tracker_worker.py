@@ -12,6 +12,9 @@ created) and closes the run KILLED on its own. If the run's process ends without
 outright), the child sees the pipe close and closes the run as KILLED itself.
 The tracker's warnings (its failures, one line each) are sent back and logged by the run's process at
 finish; a child that dies is one warning too. Nothing the tracker does can change the run's verdict.
+A run whose tracking service ends before the run does (killed, stopped) notices it at finish and makes its
+calls again in a forked child: the tracked run the service opened (its id came back after `start`) is
+resumed, completed and closed with the run's own status, so it is not left RUNNING, nor closed KILLED.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import os
 import signal
 import threading
 from collections.abc import Callable
-from contextlib import AbstractContextManager, nullcontext
+from contextlib import AbstractContextManager, nullcontext, suppress
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any, Mapping
@@ -46,6 +49,7 @@ class TrackerWorker(Tracker):
         self.served = False  # True: the calls go to the tracking service
         self._code: int | None = None
         self._conn: Connection | None = None
+        self._sent: list[tuple[str, tuple[Any, ...]]] = []  # a served run's calls, to make again if the service ends
 
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         if self.service_idle_s > 0:
@@ -96,7 +100,8 @@ class TrackerWorker(Tracker):
 
     def finish(self, status: str) -> None:
         """Send the last call, then wait for the tracker's warnings (and a forked child's end) and log them;
-        after an interrupt (KILLED) leave the other process to finish on its own."""
+        after an interrupt (KILLED) leave the other process to finish on its own. A service that ended before
+        the run: the calls are made again in a forked child, which finishes the run's tracked run."""
         self._send("finish", status)
         if self._conn is None:
             return
@@ -105,18 +110,30 @@ class TrackerWorker(Tracker):
             conn.close()
             self.pid = None
             return
-        try:
-            warnings = conn.recv()
-        except (EOFError, OSError):
-            warnings = ["tracking off: the tracking service closed the connection (its log: tracker-*.log in "
-                        f"{self.service_dir or 'the service folder'}); result.json has the run's results" if self.served else
-                        f"tracking off: the tracker process died (exit code {self._exit_code()}); "
-                        "result.json has the run's results"]
+        run_id, warnings = _reply(conn)
         conn.close()
-        self._exit_code()
+        code = self._exit_code()
         self.pid = None
+        if warnings is None and self.served:
+            log.warning("tracking: the tracking service ended before this run did (its log: tracker-*.log in %s): "
+                        "the run's tracking is finished by a process of its own", self.service_dir or "the service folder")
+            self._make_again(run_id)
+            self.finish(status)
+            return
+        if warnings is None:
+            warnings = [f"tracking off: the tracker process died (exit code {code}); result.json has the run's results"]
         for line in warnings:
             log.warning("%s", line)
+
+    def _make_again(self, run_id: str | None) -> None:
+        """The calls sent to a service that ended, but the last (finish), in a forked child; the run the service
+        opened (`run_id`) resumed instead of a new one started."""
+        calls, self._sent, self.served = self._sent, [], False
+        if run_id is not None:
+            calls[0] = ("resume", (run_id,))
+        self._fork()
+        for method, args in calls[:-1]:
+            self._send(method, *args)
 
     def _exit_code(self) -> int | None:
         """Wait for a forked child (once) and return its exit code."""
@@ -127,10 +144,26 @@ class TrackerWorker(Tracker):
     def _send(self, method: str, *args: Any) -> None:
         if self._conn is None:
             return
+        if self.served:
+            self._sent.append((method, args))
         try:
             self._conn.send((method, args))
         except OSError:  # the other process died: finish() says so
             pass
+
+
+def _reply(conn: Connection) -> tuple[str | None, list[str] | None]:
+    """What the tracker process sends back: the id of the run it opened (after start) and, at the end, its
+    warnings; warnings None if the connection closed before them (the process ended)."""
+    run_id = None
+    try:
+        while True:
+            message = conn.recv()
+            if isinstance(message, list):
+                return run_id, message
+            run_id = message[1]
+    except (EOFError, OSError):
+        return run_id, None
 
 
 def _exit_on_sigterm(signum, frame):
@@ -173,19 +206,24 @@ def collect_tracker_warnings() -> None:
 def serve_calls(tracker: Tracker, conn: Connection, lock: AbstractContextManager = nullcontext(),
                 finished: Callable[[], None] = lambda: None) -> None:
     """Make a run's calls as they come (each under `lock`), until finish (then `finished()`), or until the run's
-    process is gone (then close its run KILLED); then send back the tracker's warnings."""
+    process is gone (then close its run KILLED); send back the id of the run start opened and, at the end,
+    the tracker's warnings."""
     done = False
     try:
         while not done:
             try:
                 method, args = conn.recv()
-            except EOFError:  # the run's process ended (or was killed) without closing its run
+            except (EOFError, OSError):  # the run's process ended (or was killed) without closing its run (a reset:
+                # it had not read the run's id this process sent back)
                 with lock:
                     tracker.finish("KILLED")
                 break
             done = method == "finish"
             with lock:
                 getattr(tracker, method)(*args)
+            if method in ("start", "resume"):
+                with suppress(OSError):  # the run's process is gone: the next recv says so
+                    conn.send(("run_id", tracker.run_id))  # kept by the run: it resumes the run if this process ends
             if done:
                 finished()
     except SystemExit:  # ended with the run's process

@@ -22,6 +22,10 @@ class Tracker:
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         """Open a run."""
 
+    def resume(self, run_id: str) -> None:
+        """Go on with the open run `run_id`, which another process opened (a tracking service that ended before
+        the run did): the calls that follow complete and close it."""
+
     def log_params(self, params: Mapping[str, Any]) -> None:
         """Record the flattened configuration."""
 

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+import shutil
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,10 +19,20 @@ def _hypothesis_under_tmp(tmp_path_factory: pytest.TempPathFactory) -> None:
 
 
 @pytest.fixture(scope="session", autouse=True)
-def _short_lived_tracking_services() -> None:
-    """The tracking services the tests' runs start end 5 s after their last run, not 15 min after the suite
-    (the runs in subprocesses inherit the variable; tracking.service_idle_s reads it)."""
-    os.environ.setdefault("NNLTL_TRACKING_SERVICE_IDLE_S", "5")
+def _the_suites_own_tracking_services():
+    """The tracking services the tests' runs start: in a folder of the session's own (XDG_RUNTIME_DIR: the
+    default tracking.service_dir and the services' registry), with an idle time no test can reach however
+    loaded the machine (tracking.service_idle_s reads NNLTL_TRACKING_SERVICE_IDLE_S), and stopped at the
+    session's end. Runs in subprocesses inherit both variables."""
+    folder = Path(tempfile.mkdtemp(prefix="nnltl-t-"))  # short: a Unix socket's path has at most 107 bytes
+    os.environ["XDG_RUNTIME_DIR"] = str(folder)
+    os.environ["NNLTL_TRACKING_SERVICE_IDLE_S"] = "86400"
+    yield
+    from nnltl.tracker_service import services, stop
+
+    for service in services():
+        stop(service)
+    shutil.rmtree(folder, ignore_errors=True)
 
 
 @pytest.fixture

@@ -1,32 +1,42 @@
 """The tracking service: later runs reuse it (one process, calls in order), it ends when idle, a run that
-vanishes is closed KILLED, an interrupted run does not wait, a stale socket is replaced, and its key
-separates runs that must not share one."""
+vanishes is closed KILLED, an interrupted run does not wait, a stale socket is replaced, its key
+separates runs that must not share one, a run whose service is killed finishes its tracked run itself, and
+its command line lists and stops services. A service that must serve several runs has an idle time no test
+can reach; waits end on their condition (bounded only against a hang)."""
 
+import json
 import logging
 import os
 import shutil
 import signal
 import socket
 import stat
+import subprocess
+import sys
 import tempfile
-import time
 from pathlib import Path
 
 import pytest
 
-from nnltl.tracker_service import private_dir, service_key
+from nnltl.paths import PROJECT_ROOT
+from nnltl.tracker_service import main, private_dir, service_key, services, stop
 from nnltl.tracker_worker import TrackerWorker
 from nnltl.tracking import Tracker
-from tests.test_tracker_worker import FileTracker, calls
+from tests.test_tracker_worker import FileTracker, alive, calls, wait_for
 
-IDLE_S = 2.0
+IDLE_S = 86400.0  # never reached in a test: a service ends when a test stops it
+SHORT_IDLE_S = 0.5  # for the one test of the idle ending: a single run, then the service is to end
 
 
 @pytest.fixture
 def short_dir():
-    """A service folder with a short path (tmp_path's can pass the 107 bytes a Unix socket's path may have)."""
+    """A service folder with a short path (tmp_path's can pass the 107 bytes a Unix socket's path may have);
+    its services are stopped at the end."""
     folder = Path(tempfile.mkdtemp(prefix="nnltl-t-"))
     yield folder / "service"
+    for service in services():
+        if service["folder"] == str(folder / "service"):
+            stop(service)
     shutil.rmtree(folder, ignore_errors=True)
 
 
@@ -34,48 +44,50 @@ def sockets(folder: Path) -> list[Path]:
     return sorted(folder.glob("tracker-*.sock"))
 
 
-def wait_for(predicate, seconds: float = 20.0) -> bool:
-    deadline = time.time() + seconds
-    while time.time() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
+def log_of(folder: Path) -> str:
+    (log,) = folder.glob("tracker-*.log")
+    return log.read_text()
 
 
-def session(record: Path, folder: Path, status: str = "FINISHED") -> TrackerWorker:
-    worker = TrackerWorker(FileTracker(record), IDLE_S, folder)
+def session(record: Path, folder: Path, idle_s: float = IDLE_S) -> TrackerWorker:
+    worker = TrackerWorker(FileTracker(record), idle_s, folder)
     worker.start("r", {"experiment": "e"})
     worker.log_params({"seed": 0})
-    worker.finish(status)
+    worker.finish("FINISHED")
     return worker
 
 
-def test_later_runs_reuse_the_service_which_ends_when_idle(tmp_path, short_dir):
+def test_later_runs_reuse_the_service(tmp_path, short_dir):
     folder = short_dir
     first, second = tmp_path / "first.jsonl", tmp_path / "second.jsonl"
     assert session(first, folder).served and session(second, folder).served
     pids = {c[0] for c in calls(first) + calls(second)}
     assert len(pids) == 1 and os.getpid() not in pids  # one service, not this process, served both
     assert [c[1] for c in calls(second)] == ["start", "log_params", "finish"]
+    assert len(sockets(folder)) == 1 and stat.S_IMODE(folder.stat().st_mode) == 0o700
+
+
+def test_a_service_ends_when_idle_says_why_in_its_log_and_the_next_run_starts_a_new_one(tmp_path, short_dir):
+    folder = short_dir
+    first = tmp_path / "first.jsonl"
+    assert session(first, folder, SHORT_IDLE_S).served
     (address,) = sockets(folder)
-    assert stat.S_IMODE(folder.stat().st_mode) == 0o700
-    assert wait_for(lambda: not address.exists(), IDLE_S + 10)  # idle: it removes its socket and ends
-    (pid,) = pids
-    assert wait_for(lambda: not Path(f"/proc/{pid}").exists() or "Z" in Path(f"/proc/{pid}/stat").read_text().split()[2])
-    third = tmp_path / "third.jsonl"
-    session(third, folder)
-    assert {c[0] for c in calls(third)} != pids  # a new service
+    (pid,) = {c[0] for c in calls(first)}
+    assert wait_for(lambda: not address.exists() and not alive(pid))  # idle: it removes its socket and ends
+    assert f"tracking service {pid} stopped: idle timeout (0.5 s without a run)" in log_of(folder)
+    second = tmp_path / "second.jsonl"
+    session(second, folder)
+    assert {c[0] for c in calls(second)} != {pid}  # a new service
 
 
 def test_a_run_that_vanishes_is_closed_killed_and_an_interrupted_run_does_not_wait(tmp_path, short_dir):
     folder = short_dir
-    record = tmp_path / "calls.jsonl"
-    worker = TrackerWorker(FileTracker(record, slow_start=1.5), IDLE_S, folder)
+    record, gate = tmp_path / "calls.jsonl", tmp_path / "gate"
+    worker = TrackerWorker(FileTracker(record, gate), IDLE_S, folder)
     worker.start("r", {})
-    tick = time.perf_counter()
-    worker.finish("KILLED")
-    assert time.perf_counter() - tick < 0.5  # the service is still in the slow start
+    worker.finish("KILLED")  # returns though the service is still in the tracker's start
+    assert calls(record) == []
+    gate.touch()
     assert wait_for(lambda: [c[1:] for c in calls(record)][-1:] == [["finish", "KILLED"]])
     gone = tmp_path / "gone.jsonl"
     worker = TrackerWorker(FileTracker(gone), IDLE_S, folder)
@@ -129,8 +141,9 @@ def test_a_store_file_deleted_under_the_service_retires_it_and_the_runs_still_tr
     assert not alone.served  # refused by the service, tracked by a fork of its own
     anew, anew_pid = run("anew")
     assert anew.served and anew_pid not in (first_pid, alone_pid)  # a new service opened the new file
-    assert wait_for(lambda: not Path(f"/proc/{first_pid}").exists()
-                    or "Z" in Path(f"/proc/{first_pid}/stat").read_text().split()[2])  # the retired one ended
+    assert wait_for(lambda: not alive(first_pid))  # the retired one ended
+    assert (f"tracking service {first_pid} stopped: retired (its store file was deleted or replaced) and its last run "
+            "ended") in log_of(short_dir)
 
 
 class EnvTracker(Tracker):
@@ -171,12 +184,76 @@ def test_a_folder_open_to_others_is_refused_and_the_run_tracks_in_a_fork(tmp_pat
 
 def test_a_service_stopped_by_sigterm_closes_its_open_runs_killed_and_removes_its_socket(tmp_path, short_dir):
     record = tmp_path / "calls.jsonl"
-    worker = TrackerWorker(FileTracker(record), 60.0, short_dir)
+    worker = TrackerWorker(FileTracker(record), IDLE_S, short_dir)
     worker.start("r", {})
     worker.log_params({"seed": 0})
     assert wait_for(lambda: len(calls(record)) == 2)
     (pid,) = {c[0] for c in calls(record)}
     (address,) = sockets(short_dir)
-    os.kill(pid, signal.SIGTERM)  # e.g. the machine shutting down, or `pkill -f nnltl.tracker_service`
+    os.kill(pid, signal.SIGTERM)  # e.g. the machine shutting down
     assert wait_for(lambda: [c[1:] for c in calls(record)][-1] == ["finish", "KILLED"])
-    assert wait_for(lambda: not address.exists())
+    assert wait_for(lambda: not address.exists() and not alive(pid))
+    assert f"tracking service {pid} stopped: signal SIGTERM (1 open run(s) closed KILLED)" in log_of(short_dir)
+
+
+def test_a_run_whose_service_is_killed_finishes_its_tracked_run_itself(tmp_path, short_dir, caplog):
+    """SIGKILL: the service cannot close anything. The run, at finish, makes its calls again in a fork of its
+    own, which resumes the run the service opened (not a new one) and closes it with the run's status."""
+    record = tmp_path / "calls.jsonl"
+    worker = TrackerWorker(FileTracker(record), IDLE_S, short_dir)
+    worker.start("r", {})
+    worker.log_params({"seed": 0})
+    assert wait_for(lambda: len(calls(record)) == 2)
+    (pid,) = {c[0] for c in calls(record)}
+    os.kill(pid, signal.SIGKILL)
+    assert wait_for(lambda: not alive(pid))
+    worker.log_metrics({"verdict": 1.0})
+    with caplog.at_level(logging.WARNING, logger="nnltl.tracking"):
+        worker.finish("FINISHED")
+    served, alone = calls(record)[:2], calls(record)[2:]
+    assert [c[1] for c in served] == ["start", "log_params"]
+    assert [c[1:] for c in alone] == [["resume", f"run-{pid}"], ["log_params", {"seed": 0}],
+                                      ["log_metrics", {"verdict": 1.0}], ["finish", "FINISHED"]]
+    assert {c[0] for c in alone} not in ({pid}, {os.getpid()})  # in a fork of the run's own
+    assert "the tracking service ended before this run did" in caplog.text
+    assert not any(s["pid"] == pid for s in services())  # its registry entry, left behind, is removed
+
+
+def cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "nnltl.tracker_service", *args], capture_output=True, text=True,
+                          cwd=PROJECT_ROOT)
+
+
+def test_the_command_line_explains_itself_and_bad_usage_is_one_line_exit_2():
+    helped = cli("--help")
+    assert helped.returncode == 0 and "{status,stop}" in helped.stdout and "Traceback" not in helped.stderr
+    assert "KEY|PID" in cli("stop", "--help").stdout
+    for bad in ((), ("frobnicate",), ("stop", "--everything"), ("stop", "99999999")):
+        done = cli(*bad)
+        assert done.returncode == 2 and done.stdout == "", bad
+        (line,) = done.stderr.splitlines()
+        assert line.startswith("error: "), bad
+
+
+def test_status_lists_the_services_and_stop_ends_one_by_pid_or_key_saying_why_in_its_log(tmp_path, short_dir, capsys):
+    first, second = short_dir, short_dir.with_name("other")
+    session(tmp_path / "a.jsonl", first)
+    session(tmp_path / "b.jsonl", second, 3600)
+    listed = {s["folder"]: s for s in services()}
+    a, b = listed[str(first)], listed[str(second)]
+    assert a["state"] == b["state"] == "idle" and a["checkout"] == str(PROJECT_ROOT) and a["idle_s"] == IDLE_S
+    assert a["key"] == b["key"] == service_key(FileTracker(tmp_path / "x")) and a["pid"] != b["pid"]
+    assert cli("status").returncode == 0
+    assert main(["status"]) == 0
+    header, *rows = capsys.readouterr().out.splitlines()
+    assert header.split() == ["PID", "KEY", "STATE", "IDLE", "RUNS", "FOLDER", "CHECKOUT"]
+    assert [str(a["pid"]), a["key"], "idle"] in [row.split()[:3] for row in rows]
+    ambiguous = cli("stop", a["key"][:8])  # two services have that key
+    assert ambiguous.returncode == 2 and "more than one tracking service" in ambiguous.stderr
+    assert main(["stop", str(a["pid"])]) == 0
+    assert capsys.readouterr().out == f"stopped tracking service {a['pid']} (key {a['key']}, folder {first})\n"
+    assert wait_for(lambda: not alive(a["pid"])) and not sockets(first)  # its files closed: it is exiting
+    assert f"tracking service {a['pid']} stopped: the stop command" in log_of(first)
+    assert main(["stop", b["key"][:8]]) == 0 and wait_for(lambda: not alive(b["pid"]))  # now one of a kind
+    assert f"tracking service {b['pid']} stopped: the stop command" in log_of(second)
+    shutil.rmtree(second)

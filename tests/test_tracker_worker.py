@@ -1,5 +1,7 @@
 """The tracker in a forked process: every call made there in order, the run waits only at finish, a
-tracker's warnings come back, a dead child is one warning, and a run that never finishes is closed KILLED."""
+tracker's warnings come back, a dead child is one warning, and a run that never finishes is closed KILLED.
+No wall-clock thresholds: a tracker that must be slow waits for a gate file the test creates, and waits end
+on their condition (bounded only against a hang)."""
 
 import json
 import logging
@@ -12,6 +14,26 @@ from nnltl.tracker_worker import TrackerWorker
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl.tracking")
+WAIT_S = 600.0  # a bound against a hang, not a deadline: the conditions waited for hold within seconds
+
+
+def wait_for(predicate, seconds: float = WAIT_S) -> bool:
+    """True once predicate() is; False only if it is not after `seconds`."""
+    deadline = time.monotonic() + seconds
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.05)
+    return True
+
+
+def alive(pid: int) -> bool:
+    """True while the process `pid` runs (a zombie, ended but not waited for, is not)."""
+    stat = Path(f"/proc/{pid}/stat")
+    try:
+        return stat.read_text().rpartition(")")[2].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
 
 
 class FileTracker(Tracker):
@@ -19,8 +41,8 @@ class FileTracker(Tracker):
 
     name = "file"
 
-    def __init__(self, path: Path, slow_start: float = 0.0, die_on: str | None = None) -> None:
-        self.path, self.slow_start, self.die_on = path, slow_start, die_on
+    def __init__(self, path: Path, gate: Path | None = None, die_on: str | None = None) -> None:
+        self.path, self.gate, self.die_on = path, gate, die_on
 
     def _write(self, *call) -> None:
         if call[0] == self.die_on:
@@ -29,8 +51,14 @@ class FileTracker(Tracker):
             f.write(json.dumps([os.getpid(), *call], default=str) + "\n")
 
     def start(self, run_name, tags):
-        time.sleep(self.slow_start)  # as an import and a store that take seconds
+        if self.gate is not None:  # as an import and a store that take seconds: until the test opens the gate
+            wait_for(self.gate.exists)
+        self.run_id = f"run-{os.getpid()}"
         self._write("start", run_name, dict(tags))
+
+    def resume(self, run_id):
+        self.run_id = run_id
+        self._write("resume", run_id)
 
     def log_params(self, params):
         self._write("log_params", dict(params))
@@ -38,6 +66,9 @@ class FileTracker(Tracker):
     def log_metrics(self, metrics):
         self._write("log_metrics", dict(metrics))
         log.warning("MLflow tracking off: cannot log metrics at nowhere: OSError: full")
+
+    def set_tags(self, tags):
+        self._write("set_tags", dict(tags))
 
     def log_artifact(self, path, folder=None):
         self._write("log_artifact", str(path), folder)
@@ -51,14 +82,14 @@ def calls(path: Path) -> list[list]:
 
 
 def test_every_call_is_made_in_the_child_in_order_and_only_finish_waits(tmp_path, caplog):
-    record = tmp_path / "calls.jsonl"
-    worker = TrackerWorker(FileTracker(record, slow_start=1.0))
-    tick = time.perf_counter()
+    record, gate = tmp_path / "calls.jsonl", tmp_path / "gate"
+    worker = TrackerWorker(FileTracker(record, gate))
     worker.start("case1", {"experiment": "case1"})
     worker.log_params({"seed": 0})
     worker.log_metrics({"verdict": 1.0})
     worker.log_artifact(tmp_path / "result.json", "plots")
-    assert time.perf_counter() - tick < 0.8  # the slow start happens beside the caller
+    assert calls(record) == []  # the calls returned while the tracker is still starting, beside the caller
+    gate.touch()
     with caplog.at_level(logging.WARNING, logger="nnltl.tracking"):
         worker.finish("FINISHED")
     made = calls(record)
@@ -89,25 +120,24 @@ def test_a_run_whose_process_never_finishes_is_closed_killed_and_ctrl_c_is_left_
     worker = TrackerWorker(FileTracker(record))
     worker.start("r", {})
     worker.log_params({"seed": 0})
-    deadline = time.time() + 20
-    while time.time() < deadline and len(calls(record)) < 2:
-        time.sleep(0.05)
+    assert wait_for(lambda: len(calls(record)) == 2)
     os.kill(worker.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group: the child ignores it
-    time.sleep(0.3)
-    assert os.waitpid(worker.pid, os.WNOHANG) == (0, 0)  # still running
+    worker.set_tags({"after": "ctrl-c"})  # made only by a child that lived through the signal
+    assert wait_for(lambda: len(calls(record)) == 3 or not alive(worker.pid))
+    assert alive(worker.pid) and calls(record)[-1][1:] == ["set_tags", {"after": "ctrl-c"}]
     worker._conn.close()  # the run's process gone without finish: the pipe closes
     assert os.waitstatus_to_exitcode(os.waitpid(worker.pid, 0)[1]) == 0
     assert [c[1:] for c in calls(record)][-1] == ["finish", "KILLED"]
 
 
 def test_after_an_interrupt_the_run_does_not_wait_and_the_child_still_closes_the_run_killed(tmp_path):
-    record = tmp_path / "calls.jsonl"
-    worker = TrackerWorker(FileTracker(record, slow_start=2.0))  # a store still opening when Ctrl-C comes
+    record, gate = tmp_path / "calls.jsonl", tmp_path / "gate"
+    worker = TrackerWorker(FileTracker(record, gate))  # a store still opening when Ctrl-C comes
     worker.start("r", {})
     worker.log_params({"seed": 0})
     pid = worker.pid
-    tick = time.perf_counter()
-    worker.finish("KILLED")
-    assert time.perf_counter() - tick < 0.5 and calls(record) == []  # the run's process is free at once
+    worker.finish("KILLED")  # returns though the child is still starting: the run's process is free at once
+    assert calls(record) == []
+    gate.touch()
     assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 0
     assert [c[1:] for c in calls(record)] == [["start", "r", {}], ["log_params", {"seed": 0}], ["finish", "KILLED"]]

@@ -92,6 +92,17 @@ class MLflowTracker(Tracker):
         except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone
             self._off("open a run", exc)
 
+    def resume(self, run_id: str) -> None:
+        try:
+            from mlflow import MlflowClient
+
+            client = MlflowClient(tracking_uri=self.uri)
+            with self._http_settings():
+                self.run_id = client.get_run(run_id).info.run_id
+            self._client = client
+        except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone
+            self._off("resume the run", exc)
+
     def log_params(self, params: Mapping[str, Any]) -> None:
         def send(client) -> None:
             from mlflow.entities import Param
