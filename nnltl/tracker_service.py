@@ -349,8 +349,9 @@ def _register(address: Path, idle_s: float) -> Path | None:
     try:
         folder = private_dir(registry_dir())
         path, part = folder / f"{os.getpid()}.json", folder / f"{os.getpid()}.json.part"
-        fd = os.open(part, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)  # a bare descriptor: no Python object
-        fcntl.flock(fd, fcntl.LOCK_EX)  # closes it (and frees the lock) before the process is gone
+        # a bare descriptor, which no Python object closes (freeing the lock) before the process is gone
+        fd = os.open(part, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        fcntl.flock(fd, fcntl.LOCK_EX)
         os.write(fd, json.dumps(entry).encode())
         os.replace(part, path)  # the same file, locked: a reader never sees it unlocked or half written
     except OSError as exc:
@@ -436,7 +437,7 @@ def main(argv: list[str] | None = None) -> int:
         "The tracking service: a background process that the first tracked run starts and later runs of the "
         "same checkout reuse (mlflow imported and its store opened once); it ends after tracking.service_idle_s "
         "seconds without a run. Its log: tracker-KEY.log in its folder (tracking.service_dir)."))
-    commands = parser.add_subparsers(dest="command", required=True, metavar="{status,stop}")
+    commands = parser.add_subparsers(dest="command", required=True, metavar="{status,stop,serve}")
     commands.add_parser("status", help="list this user's tracking services: PID, key, state, idle time, folder, checkout",
                         description="List this user's tracking services (of every checkout and folder).")
     stopping = commands.add_parser("stop", help="stop this checkout's tracking services, or the one named by key or PID",
@@ -447,7 +448,7 @@ def main(argv: list[str] | None = None) -> int:
     which.add_argument("service", nargs="?", metavar="KEY|PID", help="the service's key (or its start) or its PID, "
                                                                      "as `status` shows them")
     which.add_argument("--all", action="store_true", help="every tracking service of this user")
-    serving = commands.add_parser("serve", help=argparse.SUPPRESS)  # what a run starts (nnltl.tracker_service._start)
+    serving = commands.add_parser("serve", help="run a service (what a tracked run starts; not for direct use)")
     serving.add_argument("address", type=Path)
     serving.add_argument("--idle-s", type=float, required=True)
     serving.add_argument("--ready-fd", type=int, required=True)
@@ -468,8 +469,8 @@ def main(argv: list[str] | None = None) -> int:
     else:
         chosen = [s for s in found if str(s["pid"]) == args.service or s["key"].startswith(args.service)]
         if len(chosen) != 1:
-            parser.error(f"{'no' if not chosen else 'more than one'} tracking service of this user has the "
-                         f"{'PID' if args.service.isdigit() else 'key'} {args.service} (`status` lists them)")
+            parser.exit(2, f"error: {'no' if not chosen else 'more than one'} tracking service of this user has the "
+                           f"{'PID' if args.service.isdigit() else 'key'} {args.service} (`status` lists them)\n")
     if not chosen:
         print(f"no tracking service of this checkout ({PROJECT_ROOT}) is running")
     code = 0

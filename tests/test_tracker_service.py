@@ -226,7 +226,7 @@ def cli(*args: str) -> subprocess.CompletedProcess:
 
 def test_the_command_line_explains_itself_and_bad_usage_is_one_line_exit_2():
     helped = cli("--help")
-    assert helped.returncode == 0 and "{status,stop}" in helped.stdout and "Traceback" not in helped.stderr
+    assert helped.returncode == 0 and "{status,stop,serve}" in helped.stdout and "Traceback" not in helped.stderr
     assert "KEY|PID" in cli("stop", "--help").stdout
     for bad in ((), ("frobnicate",), ("stop", "--everything"), ("stop", "99999999")):
         done = cli(*bad)
@@ -239,9 +239,13 @@ def test_status_lists_the_services_and_stop_ends_one_by_pid_or_key_saying_why_in
     first, second = short_dir, short_dir.with_name("other")
     session(tmp_path / "a.jsonl", first)
     session(tmp_path / "b.jsonl", second, 3600)
-    listed = {s["folder"]: s for s in services()}
-    a, b = listed[str(first)], listed[str(second)]
-    assert a["state"] == b["state"] == "idle" and a["checkout"] == str(PROJECT_ROOT) and a["idle_s"] == IDLE_S
+    def listed() -> dict:
+        return {s["folder"]: s for s in services()}
+
+    # idle once each has closed its session (a moment after the run got its last answer)
+    assert wait_for(lambda: [listed()[str(f)]["state"] for f in (first, second)] == ["idle", "idle"])
+    a, b = listed()[str(first)], listed()[str(second)]
+    assert a["checkout"] == str(PROJECT_ROOT) and a["idle_s"] == IDLE_S
     assert a["key"] == b["key"] == service_key(FileTracker(tmp_path / "x")) and a["pid"] != b["pid"]
     assert cli("status").returncode == 0
     assert main(["status"]) == 0

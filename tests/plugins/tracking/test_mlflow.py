@@ -4,6 +4,7 @@ import json
 import logging
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -139,10 +140,10 @@ def test_later_command_line_runs_track_through_the_service_the_first_one_started
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     service = Path(tempfile.mkdtemp(prefix="nnltl-test-"))  # short: a Unix socket's path has at most 107 bytes
-    for k in range(2):
+    for k in range(2):  # the service's idle time (the suite's, tests/conftest.py) is never reached between them
         assert libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={service}",
-                                                  "tracking.service_idle_s=10", "plots.enabled=false",
-                                                  "validation.samples=200", f"hydra.run.dir={tmp_path / f'run{k}'}") == []
+                                                  "plots.enabled=false", "validation.samples=200",
+                                                  f"hydra.run.dir={tmp_path / f'run{k}'}") == []
     (log,) = service.glob("tracker-*.log")
     assert log.read_text().count("listening at") == 1
     client = MlflowClient(uri)
@@ -153,7 +154,55 @@ def test_later_command_line_runs_track_through_the_service_the_first_one_started
     libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={alone}", "tracking.service_idle_s=0",
                                        "plots.enabled=false", "validation.samples=200", f"hydra.run.dir={tmp_path / 'run2'}")
     assert not alone.exists() and len(client.search_runs([runs[0].info.experiment_id])) == 3
-    shutil.rmtree(service)  # its service ends at its next look at the clock
+    stop_services_in(service)
+
+
+def stop_services_in(folder: Path) -> None:
+    """Stop the tracking services of `folder` (`python -m nnltl.tracker_service stop`) and remove it."""
+    from nnltl.tracker_service import services, stop
+
+    for service in services():
+        if service["folder"] == str(folder):
+            assert stop(service)
+    shutil.rmtree(folder)
+
+
+@pytest.mark.slow
+def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_run_with_its_verdict(tmp_path):
+    """SIGKILL of the service while a run it serves is working (the run held by SIGSTOP meanwhile): the run exits 0
+    with its verdict in result.json, and its MLflow run, which the service opened, is completed and closed FINISHED
+    by the run itself."""
+    from mlflow import MlflowClient
+
+    from nnltl.tracker_service import services
+    from tests.test_tracker_worker import alive, wait_for
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    folder = Path(tempfile.mkdtemp(prefix="nnltl-test-"))
+    common = [f"tracking.uri={uri}", f"tracking.service_dir={folder}", "plots.enabled=false", "cache.enabled=false"]
+    client = MlflowClient(uri)  # the store made here first: its migrations must not race the service's
+    experiment = client.create_experiment("paper_example", artifact_location=(tmp_path / "mlartifacts").as_uri())
+    run_dir = tmp_path / "run"  # the planar example with 3 million validation samples: seconds of work after its start
+    proc = subprocess.Popen([sys.executable, "-m", "nnltl", "+experiment=paper_example", *common,
+                             "validation.samples=3000000", f"hydra.run.dir={run_dir}"],
+                            cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert wait_for(lambda: len(client.search_runs([experiment], "attributes.status = 'RUNNING'")) == 1
+                    or proc.poll() is not None)  # the service opened the run
+    proc.send_signal(signal.SIGSTOP)  # held mid-run while its service is killed
+    assert not (run_dir / "result.json").exists()
+    (service,) = [s for s in services() if s["folder"] == str(folder)]
+    os.kill(service["pid"], signal.SIGKILL)
+    assert wait_for(lambda: not alive(service["pid"]))
+    proc.send_signal(signal.SIGCONT)
+    out, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert json.loads((run_dir / "result.json").read_text())["verdict"] == "verified"
+    (run,) = client.search_runs([experiment])  # the one the service opened, no new one
+    assert run.info.status == "FINISHED" and run.data.tags["verdict"] == "verified" and "seconds_total" in run.data.metrics
+    (log,) = run_dir.glob("*.log")
+    assert "the tracking service ended before this run did" in log.read_text(), (out, err)
+    assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"result.json", "dfa.json"}
+    shutil.rmtree(folder)
 
 
 @pytest.mark.parametrize("value", ["-1", "soon", "true"])

@@ -3,7 +3,6 @@
 import socket
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
@@ -11,6 +10,15 @@ import pytest
 
 from nnltl.app import execute
 from tests.helpers import paper_example_cfg
+from tests.test_tracker_worker import wait_for
+
+
+def healthy(url: str) -> bool:
+    try:
+        with urllib.request.urlopen(f"{url}/health", timeout=30) as response:
+            return response.status == 200
+    except OSError:  # not listening yet (or a request cut short: asked again)
+        return False
 
 
 def free_port() -> int:
@@ -29,17 +37,10 @@ def mlflow_server(tmp_path: Path):
         stdout=log, stderr=subprocess.STDOUT, cwd=tmp_path)
     url = f"http://127.0.0.1:{port}"
     try:
-        deadline = time.monotonic() + 90
-        while True:
-            try:
-                with urllib.request.urlopen(f"{url}/health", timeout=2) as response:
-                    if response.status == 200:
-                        break
-            except OSError:
-                pass
-            if proc.poll() is not None or time.monotonic() > deadline:
-                pytest.fail(f"mlflow server did not come up: {(tmp_path / 'server.log').read_text()[-2000:]}")
-            time.sleep(0.5)
+        # up when its health endpoint answers: minutes on a loaded machine (about 100 s at load 11), so the bound is
+        # only against a hang; a server that exits is a failure at once
+        if not wait_for(lambda: healthy(url) or proc.poll() is not None, 1800) or proc.poll() is not None:
+            pytest.fail(f"mlflow server did not come up: {(tmp_path / 'server.log').read_text()[-2000:]}")
         yield url
     finally:
         proc.terminate()
@@ -56,8 +57,9 @@ def test_a_tracking_server_receives_the_run(mlflow_server, tmp_path):
 
     run_dir = tmp_path / "run"
     run_dir.mkdir()
-    code, summary = execute(paper_example_cfg("tracking=mlflow", f"tracking.uri={mlflow_server}", "plots.max_edges=1",
-                                              "plots.trajectories=2"), run_dir)
+    # a request's timeout no loaded machine reaches (the default, 10 s, is for a server that may be down)
+    code, summary = execute(paper_example_cfg("tracking=mlflow", f"tracking.uri={mlflow_server}", "tracking.http_timeout=600",
+                                              "plots.max_edges=1", "plots.trajectories=2"), run_dir)
     assert code == 0 and summary["verdict"] == "verified"
     client = MlflowClient(mlflow_server)
     (run,) = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
