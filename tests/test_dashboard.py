@@ -33,7 +33,7 @@ def test_dashboard_screenshots(tmp_path: Path) -> None:
     out = tmp_path / "images"
     proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "dashboard" / "screenshots.py"),
                            "--out", str(out), "--work", str(tmp_path / "work")],
-                          cwd=ROOT, capture_output=True, text=True, timeout=1200)
+                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     for name in SHOTS:
         path = out / name

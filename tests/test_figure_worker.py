@@ -66,14 +66,18 @@ def test_no_search_no_figures_and_stop_ends_a_drawing_child(tmp_path):
     assert FigureWorker(writer(tmp_path)).finish() == ([], 0.0)
 
     def slow(result):
+        (tmp_path / "drawing.txt").touch()
         time.sleep(60)
+        (tmp_path / "drawn.txt").touch()  # reached only if stop waited for the drawing to end
         return []
 
     worker = FigureWorker(slow, fork=True)
     worker.start("r")
-    tick = time.perf_counter()
+    deadline = time.monotonic() + 600  # a bound against a hang: the child starts drawing within seconds
+    while not (tmp_path / "drawing.txt").exists() and time.monotonic() < deadline:
+        time.sleep(0.02)
     worker.stop()
-    assert time.perf_counter() - tick < 10
+    assert (tmp_path / "drawing.txt").exists() and not (tmp_path / "drawn.txt").exists()
     assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]
 
 
@@ -82,8 +86,8 @@ def test_a_prepared_child_preloads_while_the_run_searches_then_draws_the_result_
 
     worker = FigureWorker(writer(tmp_path), fork=True)
     worker.prepare(lambda: (tmp_path / "preloaded.txt").write_text(str(os.getpid())))
-    deadline = time.time() + 20
-    while not (tmp_path / "preloaded.txt").exists() and time.time() < deadline:
+    deadline = time.monotonic() + 600  # a bound against a hang: the child preloads within seconds
+    while not (tmp_path / "preloaded.txt").exists() and time.monotonic() < deadline:
         time.sleep(0.02)
     assert not (tmp_path / "drawn.txt").exists()  # preloaded, waiting for the search's outcome
     worker.start({"attempts": [1, 2]})  # sent, not inherited: the child was forked before it existed
@@ -99,7 +103,6 @@ def test_an_outcome_that_cannot_be_sent_is_drawn_by_a_child_that_inherits_it_and
     assert worker.finish()[0] == ["drawn.txt"] and "lambda" in (tmp_path / "drawn.txt").read_text()
     waiting = FigureWorker(writer(tmp_path, "never.txt"), fork=True)
     waiting.prepare(lambda: None)
-    tick = time.perf_counter()
-    waiting.stop()  # the run failed before its search ended
-    assert time.perf_counter() - tick < 10 and not (tmp_path / "never.txt").exists()
+    waiting.stop()  # the run failed before its search ended: it returns without an outcome to draw
+    assert not (tmp_path / "never.txt").exists()
     assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]

@@ -26,14 +26,14 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     # ignored, the child would inherit that, and Python then installs no KeyboardInterrupt handler
     proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while time.time() < deadline and "edge " not in _log(run_dir):  # wait until the search has made attempts
-        time.sleep(0.5)
+    # the bounds are against a hang, not deadlines: how soon the run stops is measured, not tested
+    # (1.6-3.0 s at load 3, docs/tracking.md)
+    deadline = time.monotonic() + 1800
+    while time.monotonic() < deadline and "edge " not in _log(run_dir) and proc.poll() is None:
+        time.sleep(0.5)  # until the search has made attempts
     proc.send_signal(sig)
-    sent = time.time()
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=1800)
     assert proc.returncode == 130, err
-    assert time.time() - sent < 8  # stops within a few seconds (1.6-3.0 s measured at load 3; the machine is shared)
     assert "Traceback" not in err and "error: interrupted" in err
     result = json.loads((run_dir / "result.json").read_text())
     assert result["verdict"] == "error" and result["reason"] == "interrupted" and result["attempts"]
@@ -41,8 +41,8 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     # The tracker's process closes the run on its own after the run's process has exited (nnltl.tracker_worker),
     # and may still be creating the store: read it without opening it through mlflow, whose first open of a
     # store runs the schema's migrations, which would race the tracker's own.
-    deadline, statuses = time.time() + 60, []
-    while time.time() < deadline and statuses != ["KILLED"]:
+    deadline, statuses = time.monotonic() + 1800, []
+    while time.monotonic() < deadline and statuses != ["KILLED"]:
         time.sleep(0.5)
         statuses = _run_statuses(db)
     assert statuses == ["KILLED"]

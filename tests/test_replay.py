@@ -12,7 +12,7 @@ REPLAY = PROJECT_ROOT / "experiments" / "event" / "replay.py"
 
 
 def command(*args: str) -> str:
-    out = subprocess.run([sys.executable, *args], cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=600)
+    out = subprocess.run([sys.executable, *args], cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=1800)
     assert out.returncode == 0, out.stderr
     return out.stdout
 

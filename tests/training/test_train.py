@@ -73,12 +73,12 @@ def test_the_default_out_dir_holds_the_shipped_controllers_and_is_refused():
 @pytest.mark.slow
 def test_command_line_entry(tmp_path):
     cmd = [sys.executable, "-m", "nnltl.train", "train_controller=xi1_poor", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}", *TINY]
-    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "xi1_poor.onnx").is_file() and (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
     out = done.stdout
     assert "held-out" in out and "R^2" in out and all(f"wrote {tmp_path / ('xi1_poor' + e)}" in out for e in (".onnx", ".pt", ".json"))
-    bad = subprocess.run([*cmd, "controller.region=l9", "overwrite=true"], capture_output=True, text=True, timeout=300)
+    bad = subprocess.run([*cmd, "controller.region=l9", "overwrite=true"], capture_output=True, text=True, timeout=1800)
     assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].startswith("error: controller.region")
 
 

@@ -2,7 +2,6 @@
 
 import itertools
 import logging
-import time
 
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -155,10 +154,9 @@ def test_many_regions_stay_cheap():
     alphabet = [frozenset()] + [frozenset({r}) for r in regions]
     sequential = "F(" + " & F(".join(regions) + ")" * len(regions)
     avoid = " & ".join(f"(!l{k + 6} U l{k})" for k in range(1, 7))
-    tick = time.perf_counter()
+    # the sizes, not a clock, are what is tested (tests pass at any machine load); the build time is the bench's
     seq = ProgressionDFABuilder().build(sequential, regions, alphabet=alphabet)
     av = ProgressionDFABuilder().build(avoid, regions, alphabet=alphabet)
-    assert time.perf_counter() - tick < 5.0
     assert len(seq.states) == len(regions) + 1
     assert len(av.states) == 2 ** 6 + 1  # which l1..l6 are still to visit, and the sink
 

@@ -2,13 +2,15 @@
 
 import signal
 import threading
-import time
+from types import SimpleNamespace
 
+import clarabel
 import cvxpy as cp
 import numpy as np
 import pytest
 
 from nnltl.errors import ConfigError
+from nnltl_plugins.reach import sdp_solvers
 from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_solvers import HELD_SIGNALS, solve_with_clarabel, solve_with_cvxopt
 
@@ -77,36 +79,52 @@ def test_cvxopt_refuses_the_log_det_output():
 
 
 @pytest.mark.slow
-def test_sigterm_during_a_long_solve_is_taken_at_the_next_iteration():
+class _CountingSolver:
+    """clarabel.DefaultSolver, its termination callback's iterations counted; SIGTERM sent at iteration `signal_at`
+    (from that callback, on the main thread, as a signal arriving mid-solve)."""
+
+    iterations: list[int] = []
+    signal_at: int | None = None
+
+    def __init__(self, *args) -> None:
+        self.solver = clarabel.DefaultSolver(*args)
+
+    def set_termination_callback(self, callback) -> None:
+        def counted(info) -> bool:
+            _CountingSolver.iterations.append(info.iterations)
+            if info.iterations == _CountingSolver.signal_at:
+                signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
+            return callback(info)
+        self.solver.set_termination_callback(counted)
+
+    def solve(self):
+        return self.solver.solve()
+
+
+def test_sigterm_during_a_long_solve_is_taken_at_the_next_iteration(monkeypatch):
+    """Counted in the solver's iterations, not timed: a signal at iteration 2 ends the solve there, long before the
+    iterations a whole solve takes."""
     problem = _sdp(60)
     problem.get_problem_data(cp.CLARABEL)  # compiled: what follows is mostly the native solve
+    monkeypatch.setattr(sdp_solvers, "clarabel", SimpleNamespace(DefaultSolver=_CountingSolver))
 
     def stop(signum, frame):
         raise Stop
 
     previous = signal.signal(signal.SIGTERM, stop)
-    sent: list[float] = []
-
-    def send() -> None:
-        sent.append(time.perf_counter())
-        signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
-
-    timer = threading.Timer(0.5, send)
     try:
-        timer.start()
+        _CountingSolver.iterations, _CountingSolver.signal_at = [], 2
         with pytest.raises(Stop):
             solve_with_clarabel(problem, {})
-        latency = time.perf_counter() - sent[0]
+        stopped_at = _CountingSolver.iterations[-1]
     finally:
-        timer.cancel()
         signal.signal(signal.SIGTERM, previous)
     assert problem.status is None  # the solve was cut short: nothing unpacked
 
-    start = time.perf_counter()
+    _CountingSolver.iterations, _CountingSolver.signal_at = [], None
     solve_with_clarabel(problem, {})
-    whole = time.perf_counter() - start
     assert problem.status == cp.OPTIMAL
-    assert latency < whole / 3, (latency, whole)  # the stop came well before the solve would have ended
+    assert stopped_at <= 3 < _CountingSolver.iterations[-1], (stopped_at, _CountingSolver.iterations[-1])
 
 
 @pytest.mark.parametrize("settings", [{"solver_options": {"CVXOPT": {"kktsolver": "foo"}}},

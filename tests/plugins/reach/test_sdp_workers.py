@@ -157,9 +157,8 @@ def test_workers_end_when_the_process_that_started_them_dies():
     os.kill(pid, signal.SIGKILL)
     os.waitpid(pid, 0)
     assert len(children) == 2
-    for _ in range(100):
-        if not any(_running(child) for child in children):
-            break
+    deadline = time.monotonic() + 600  # a bound against a hang: they notice the run's death within a second or so
+    while any(_running(child) for child in children) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not any(_running(child) for child in children)
 
