@@ -133,13 +133,26 @@ def test_a_single_run_tracks_in_a_worker_and_never_imports_mlflow_or_matplotlib_
     assert {a.path for a in client.list_artifacts(run.info.run_id, "plots")} == set(summary["plots"])
 
 
-def test_later_command_line_runs_track_through_the_service_the_first_one_started(tmp_path):
+@pytest.fixture
+def service_folder():
+    """A tracking.service_dir with a short path (a Unix socket's path has at most 107 bytes); its services are
+    stopped (`python -m nnltl.tracker_service stop`) and it is removed at the end."""
+    from nnltl.tracker_service import services, stop
+
+    folder = Path(tempfile.mkdtemp(prefix="nnltl-test-"))
+    yield folder
+    for service in services():
+        if service["folder"] == str(folder):
+            stop(service)
+    shutil.rmtree(folder)
+
+
+def test_later_command_line_runs_track_through_the_service_the_first_one_started(tmp_path, service_folder):
     """Two runs with one service folder: one service (one start in its log) logs both runs in full;
     with service_idle_s=0 a run forks its own tracker and starts none."""
     from mlflow import MlflowClient
 
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    service = Path(tempfile.mkdtemp(prefix="nnltl-test-"))  # short: a Unix socket's path has at most 107 bytes
+    uri, service = f"sqlite:///{tmp_path}/mlflow.db", service_folder
     for k in range(2):  # the service's idle time (the suite's, tests/conftest.py) is never reached between them
         assert libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={service}",
                                                   "plots.enabled=false", "validation.samples=200",
@@ -154,21 +167,11 @@ def test_later_command_line_runs_track_through_the_service_the_first_one_started
     libraries_after_a_command_line_run(f"tracking.uri={uri}", f"tracking.service_dir={alone}", "tracking.service_idle_s=0",
                                        "plots.enabled=false", "validation.samples=200", f"hydra.run.dir={tmp_path / 'run2'}")
     assert not alone.exists() and len(client.search_runs([runs[0].info.experiment_id])) == 3
-    stop_services_in(service)
-
-
-def stop_services_in(folder: Path) -> None:
-    """Stop the tracking services of `folder` (`python -m nnltl.tracker_service stop`) and remove it."""
-    from nnltl.tracker_service import services, stop
-
-    for service in services():
-        if service["folder"] == str(folder):
-            assert stop(service)
-    shutil.rmtree(folder)
 
 
 @pytest.mark.slow
-def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_run_with_its_verdict(tmp_path):
+def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_run_with_its_verdict(tmp_path,
+                                                                                                   service_folder):
     """SIGKILL of the service while a run it serves is working (the run held by SIGSTOP meanwhile): the run exits 0
     with its verdict in result.json, and its MLflow run, which the service opened, is completed and closed FINISHED
     by the run itself."""
@@ -177,8 +180,7 @@ def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_
     from nnltl.tracker_service import services
     from tests.test_tracker_worker import alive, wait_for
 
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
-    folder = Path(tempfile.mkdtemp(prefix="nnltl-test-"))
+    uri, folder = f"sqlite:///{tmp_path}/mlflow.db", service_folder
     common = [f"tracking.uri={uri}", f"tracking.service_dir={folder}", "plots.enabled=false", "cache.enabled=false"]
     client = MlflowClient(uri)  # the store made here first: its migrations must not race the service's
     experiment = client.create_experiment("paper_example", artifact_location=(tmp_path / "mlartifacts").as_uri())
@@ -186,15 +188,20 @@ def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_
     proc = subprocess.Popen([sys.executable, "-m", "nnltl", "+experiment=paper_example", *common,
                              "validation.samples=3000000", f"hydra.run.dir={run_dir}"],
                             cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    assert wait_for(lambda: len(client.search_runs([experiment], "attributes.status = 'RUNNING'")) == 1
-                    or proc.poll() is not None)  # the service opened the run
-    proc.send_signal(signal.SIGSTOP)  # held mid-run while its service is killed
-    assert not (run_dir / "result.json").exists()
-    (service,) = [s for s in services() if s["folder"] == str(folder)]
-    os.kill(service["pid"], signal.SIGKILL)
-    assert wait_for(lambda: not alive(service["pid"]))
-    proc.send_signal(signal.SIGCONT)
-    out, err = proc.communicate()
+    try:
+        assert wait_for(lambda: len(client.search_runs([experiment], "attributes.status = 'RUNNING'")) == 1
+                        or proc.poll() is not None)  # the service opened the run
+        proc.send_signal(signal.SIGSTOP)  # held mid-run while its service is killed
+        assert not (run_dir / "result.json").exists()
+        (service,) = [s for s in services() if s["folder"] == str(folder)]
+        os.kill(service["pid"], signal.SIGKILL)
+        assert wait_for(lambda: not alive(service["pid"]))
+        proc.send_signal(signal.SIGCONT)
+        out, err = proc.communicate()
+    finally:
+        if proc.poll() is None:  # a failed check above: the run must not stay stopped
+            proc.kill()
+            proc.wait()
     assert proc.returncode == 0, err
     assert json.loads((run_dir / "result.json").read_text())["verdict"] == "verified"
     (run,) = client.search_runs([experiment])  # the one the service opened, no new one
@@ -202,7 +209,6 @@ def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_
     (log,) = run_dir.glob("*.log")
     assert "the tracking service ended before this run did" in log.read_text(), (out, err)
     assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"result.json", "dfa.json"}
-    shutil.rmtree(folder)
 
 
 @pytest.mark.parametrize("value", ["-1", "soon", "true"])
