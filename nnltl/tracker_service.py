@@ -10,7 +10,7 @@ One service per *key*: the Python interpreter, its sys.path, the working directo
 class, the source of the modules involved, the installed versions of what the tracker requires and
 the environment variables it reads (`service_env` prefixes, e.g. MLFLOW_). A run whose key differs
 (other code, another folder, another token) starts its own. The first run of a key starts the service
-(`python -m nnltl.tracker_service`, a new session, its output in <service_dir>/tracker-KEY.log) and
+(`python -m nnltl.tracker_service serve`, a new session, its output in <service_dir>/tracker-KEY.log) and
 waits only until it listens; the service ends after `tracking.service_idle_s` seconds with no run.
 Sessions are served in threads, their calls one at a time. A store the service keeps open (an SQLite
 file: `Tracker.store_identity`) must still be the one it opened: if the file was deleted or replaced,
