@@ -4,7 +4,6 @@ separates runs that must not share one, a run whose service is killed finishes i
 its command line lists and stops services. A service that must serve several runs has an idle time no test
 can reach; waits end on their condition (bounded only against a hang)."""
 
-import json
 import logging
 import os
 import shutil
