@@ -43,7 +43,7 @@ from nnltl.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.paths import CONF_DIR
 from nnltl.plot_style import style_from_config
 from nnltl.stages import instantiate_stage, preload_stages
-from nnltl.tracker_worker import TrackerWorker
+from nnltl.tracker_worker import worker_for
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl")
@@ -53,9 +53,10 @@ INTERRUPTED = 130  # the exit code of a run stopped by Ctrl-C or SIGTERM (128 + 
 def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     """Run, write result.json into run_dir, report to the tracker; return (exit code, summary).
 
-    The tracker runs in a forked process when it can (tracker_in_worker): forked first, it imports
-    its library and opens its run while this process imports the stages and runs. The figures are
-    drawn in another forked process beside validation (plots.worker); matplotlib is imported there."""
+    The tracker runs in another process when it can (tracker_in_worker): the tracking service, or a forked
+    child that imports its library and opens its run while this process runs. The figures are drawn in
+    another forked process beside validation (plots.worker), forked once the stages are imported (it shares
+    them, and imports only matplotlib)."""
     start = time.perf_counter()
     tracker: Tracker | None = None
     blas = ExitStack()
@@ -66,20 +67,19 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         check_numbers(cfg)  # before plots.enabled and the other settings are read here (run checks them again)
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
         blas.enter_context(blas_threads(cfg.get("blas_threads")))  # before the figure process forks: it inherits it
-        if cfg.plots.enabled:  # the figure process imports matplotlib while this one searches
-            figures.prepare(lambda: importlib.import_module("nnltl.plots"))
         tracker = instantiate_stage(cfg.tracking, "tracking")
         in_worker = tracker_in_worker(tracker)
-        if in_worker:  # forked before the imports below, so that its own (mlflow) overlap them
-            service_dir = getattr(tracker, "service_dir", None)
-            tracker = TrackerWorker(tracker, getattr(tracker, "service_idle_s", 0.0),
-                                    Path(str(service_dir)).expanduser().absolute() if service_dir else None)
-            tracking_seconds = _open_run(cfg, tracker)
         startup = preload_stages(cfg, tuple(g for g in STAGE_GROUPS if g != "tracking" or not in_worker))
-        # the one-time imports are timings.startup, not part of timings.total (which has the fork)
-        start = time.perf_counter() - (tracking_seconds if in_worker else 0.0)
-        if not in_worker:
-            tracking_seconds = _open_run(cfg, tracker)
+        # the one-time imports are timings.startup, not part of timings.total (which has the forks)
+        start = time.perf_counter()
+        if cfg.plots.enabled:  # forked after the imports (it shares them) and before the tracker's connection or
+            # process (it holds neither); it imports matplotlib while this process searches
+            importlib.import_module("scipy.spatial")  # the figures' hulls; with it scipy.sparse and scipy.linalg, which
+            # the run's sets import later: imported once for both processes (0.3 s of CPU in the figure process)
+            figures.prepare(lambda: importlib.import_module("nnltl.plots"))
+        if in_worker:  # a sweep's jobs share their process: no tracker process forked per job
+            tracker = worker_for(tracker, fork=not _multirun())
+        tracking_seconds = _open_run(cfg, tracker)
         result = run(cfg, figures.start if cfg.plots.enabled else None)
         result.timings["tracking"] = tracking_seconds
         summary_plots = []
@@ -133,13 +133,18 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
 
 
 def tracker_in_worker(tracker: Tracker) -> bool:
-    """True when the tracker is to run in a forked process (nnltl.tracker_worker): it asks for it (`worker`:
-    tracking.worker), the platform forks, this is a single run (a sweep's jobs share their process's import
-    and open store, so they track in it), and no module the tracker needs is imported yet (a fork would
-    share its open store)."""
-    multirun = HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+    """True when the tracker is to run in another process (nnltl.tracker_worker): it asks for it (`worker`:
+    tracking.worker), the platform forks, no module the tracker needs is imported yet (a fork would share its
+    open store), and this is a single run or a sweep's job with a tracking service to serve it
+    (`service_idle_s` > 0): a sweep's jobs share their process, which then never imports the tracker's
+    library; without a service they track in it (nnltl.tracker_worker, fork=False)."""
     return (getattr(tracker, "worker", False) is True and "fork" in multiprocessing.get_all_start_methods()
-            and not multirun and not any(m in sys.modules for m in getattr(tracker, "requires", ())))
+            and (not _multirun() or getattr(tracker, "service_idle_s", 0) > 0)
+            and not any(m in sys.modules for m in getattr(tracker, "requires", ())))
+
+
+def _multirun() -> bool:
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
 
 
 def _open_run(cfg: DictConfig, tracker: Tracker) -> float:

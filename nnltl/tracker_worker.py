@@ -15,6 +15,8 @@ finish; a child that dies is one warning too. Nothing the tracker does can chang
 A run whose tracking service ends before the run does (killed, stopped) notices it at finish and makes its
 calls again in a forked child: the tracked run the service opened (its id came back after `start`) is
 resumed, completed and closed with the run's own status, so it is not left RUNNING, nor closed KILLED.
+With `fork=False` (a sweep's jobs and its parent run, which share one process: a forked child per job would
+import the tracking library per job) no child is forked: without a service the calls are made in this process.
 """
 
 from __future__ import annotations
@@ -38,10 +40,14 @@ TRACKER_LOGGERS = ("nnltl.tracking", "nnltl_plugins")  # a tracker's warnings, s
 
 class TrackerWorker(Tracker):
     """Forwards every call to `tracker` in another process (see the module docstring): the tracking
-    service of nnltl.tracker_service when `service_idle_s` > 0 and one can be reached, else a forked child."""
+    service of nnltl.tracker_service when `service_idle_s` > 0 and one can be reached, else a forked child
+    (`fork`), else this process."""
 
-    def __init__(self, tracker: Tracker, service_idle_s: float = 0.0, service_dir: Path | None = None) -> None:
+    def __init__(self, tracker: Tracker, service_idle_s: float = 0.0, service_dir: Path | None = None,
+                 fork: bool = True) -> None:
         self.tracker = tracker
+        self.fork = fork
+        self.local = False  # True: no other process; the calls are made here, on `tracker`
         self.name = tracker.name
         self.service_idle_s = service_idle_s
         self.service_dir = service_dir
@@ -50,6 +56,8 @@ class TrackerWorker(Tracker):
         self._code: int | None = None
         self._conn: Connection | None = None
         self._sent: list[tuple[str, tuple[Any, ...]]] = []  # a served run's calls, to make again if the service ends
+        self._run_id: str | None = None  # the opened run's id, once read (`run_id`)
+        self._early: list[str] | None = None  # warnings that came instead of the run's id (the tracker failed)
 
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         if self.service_idle_s > 0:
@@ -59,10 +67,35 @@ class TrackerWorker(Tracker):
                 self._conn = connect(self.tracker, self.service_dir or default_dir(), self.service_idle_s)
                 self.served = True
             except Exception as exc:  # noqa: BLE001 - no service: a tracker process of this run's own
-                log.info("tracking service not used (%s: %s): tracking in a forked process", type(exc).__name__, exc)
+                log.info("tracking service not used (%s: %s): tracking in a %s", type(exc).__name__, exc,
+                         "forked process" if self.fork else "this process")
         if self._conn is None:
-            self._fork()
+            self._alone()
         self._send("start", run_name, dict(tags))
+
+    @property
+    def run_id(self) -> str | None:  # type: ignore[override]
+        """The id of the run `start` opened, waiting for the other process to say it (a sweep's parent run: its
+        jobs nest under it); None if it opened none."""
+        if self.local:
+            return self.tracker.run_id
+        if self._run_id is None and self._early is None and self._conn is not None:
+            try:
+                message = self._conn.recv()
+            except (EOFError, OSError):  # the other process ended: finish() says so
+                return None
+            if isinstance(message, list):
+                self._early = message
+            else:
+                self._run_id = message[1]
+        return self._run_id
+
+    def _alone(self) -> None:
+        """No service: a forked child (`fork`), else the calls in this process."""
+        if self.fork:
+            self._fork()
+        else:
+            self.local = True
 
     def _fork(self) -> None:
         conn, self._conn = multiprocessing.Pipe()
@@ -110,7 +143,8 @@ class TrackerWorker(Tracker):
             conn.close()
             self.pid = None
             return
-        run_id, warnings = _reply(conn)
+        run_id, warnings = (self._run_id, self._early) if self._early is not None else _reply(conn)
+        run_id = run_id or self._run_id
         conn.close()
         code = self._exit_code()
         self.pid = None
@@ -126,12 +160,12 @@ class TrackerWorker(Tracker):
             log.warning("%s", line)
 
     def _make_again(self, run_id: str | None) -> None:
-        """The calls sent to a service that ended, but the last (finish), in a forked child; the run the service
-        opened (`run_id`) resumed instead of a new one started."""
+        """The calls sent to a service that ended, but the last (finish), in a forked child (or this process:
+        `fork`); the run the service opened (`run_id`) resumed instead of a new one started."""
         calls, self._sent, self.served = self._sent, [], False
         if run_id is not None:
             calls[0] = ("resume", (run_id,))
-        self._fork()
+        self._alone()
         for method, args in calls[:-1]:
             self._send(method, *args)
 
@@ -142,6 +176,9 @@ class TrackerWorker(Tracker):
         return self._code
 
     def _send(self, method: str, *args: Any) -> None:
+        if self.local:
+            getattr(self.tracker, method)(*args)
+            return
         if self._conn is None:
             return
         if self.served:
@@ -150,6 +187,13 @@ class TrackerWorker(Tracker):
             self._conn.send((method, args))
         except OSError:  # the other process died: finish() says so
             pass
+
+
+def worker_for(tracker: Tracker, fork: bool = True) -> TrackerWorker:
+    """A TrackerWorker around `tracker` with the tracker's own service settings (`service_idle_s`, `service_dir`)."""
+    folder = getattr(tracker, "service_dir", None)
+    return TrackerWorker(tracker, getattr(tracker, "service_idle_s", 0.0),
+                         Path(str(folder)).expanduser().absolute() if folder else None, fork)
 
 
 def _reply(conn: Connection) -> tuple[str | None, list[str] | None]:

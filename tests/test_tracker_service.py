@@ -218,6 +218,27 @@ def test_a_run_whose_service_is_killed_finishes_its_tracked_run_itself(tmp_path,
     assert not any(s["pid"] == pid for s in services())  # its registry entry, left behind, is removed
 
 
+def test_a_served_run_says_its_id_before_finish_and_a_killed_service_is_made_up_for_in_this_process(tmp_path, short_dir,
+                                                                                                     caplog):
+    """A sweep's parent run (fork=False): its id, which the sweep hands to its jobs, is the one the service's
+    tracker opened; if the service is killed, the run's calls are made again in the sweep's own process."""
+    record = tmp_path / "calls.jsonl"
+    worker = TrackerWorker(FileTracker(record), IDLE_S, short_dir, fork=False)
+    worker.start("sweep", {})
+    run_id = worker.run_id  # waits for the service's answer to start
+    worker.log_params({"sweep": "p"})
+    assert wait_for(lambda: len(calls(record)) == 2)
+    (pid,) = {c[0] for c in calls(record)}
+    assert run_id == f"run-{pid}" and pid != os.getpid()
+    os.kill(pid, signal.SIGKILL)
+    assert wait_for(lambda: not alive(pid))
+    with caplog.at_level(logging.WARNING, logger="nnltl.tracking"):
+        worker.finish("FINISHED")
+    alone = calls(record)[2:]
+    assert [c[1:] for c in alone] == [["resume", f"run-{pid}"], ["log_params", {"sweep": "p"}], ["finish", "FINISHED"]]
+    assert {c[0] for c in alone} == {os.getpid()} and worker.pid is None
+
+
 def cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "nnltl.tracker_service", *args], capture_output=True, text=True,
                           cwd=PROJECT_ROOT)

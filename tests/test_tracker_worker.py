@@ -141,3 +141,21 @@ def test_after_an_interrupt_the_run_does_not_wait_and_the_child_still_closes_the
     gate.touch()
     assert os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]) == 0
     assert [c[1:] for c in calls(record)] == [["start", "r", {}], ["log_params", {"seed": 0}], ["finish", "KILLED"]]
+
+
+def test_without_fork_and_without_a_service_every_call_is_made_in_this_process(tmp_path, caplog):
+    """fork=False (a sweep's jobs and parent run, which share one process): no child is forked; the calls,
+    the opened run's id and the tracker's warnings are this process's."""
+    record = tmp_path / "calls.jsonl"
+    worker = TrackerWorker(FileTracker(record), fork=False)
+    worker.start("r", {"experiment": "e"})
+    assert worker.run_id == f"run-{os.getpid()}" and worker.pid is None
+    worker.log_params({"seed": 0})
+    with caplog.at_level(logging.WARNING, logger="nnltl.tracking"):
+        worker.log_metrics({"verdict": 1.0})
+        worker.finish("FINISHED")
+    made = calls(record)
+    assert [c[1] for c in made] == ["start", "log_params", "log_metrics", "finish"]
+    assert {c[0] for c in made} == {os.getpid()}
+    assert [r.getMessage() for r in caplog.records if r.name == "nnltl.tracking"] == [
+        "MLflow tracking off: cannot log metrics at nowhere: OSError: full"]

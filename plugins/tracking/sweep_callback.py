@@ -1,7 +1,8 @@
 """Hydra callback for sweeps (`python -m nnltl -m ...`): one parent run, a child run per job, a summary.
 
 At the start of a multirun it opens the parent run with the sweep's tracker (none for
-`tracking=none`) and hands its id to every job through the job config:
+`tracking=none`), through the tracking service as the jobs do (nnltl.app.tracker_in_worker), and hands
+its id to every job through the job config:
 `hydra.job.env_set.NNLTL_PARENT_RUN_ID`, which Hydra sets in the job's environment wherever the
 launcher runs it (this process, a subprocess, a cluster node); the tracker config reads it.
 At the end it reads every job's result.json from the sweep dir, writes the summary table
@@ -19,8 +20,10 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
+from nnltl.app import tracker_in_worker
 from nnltl.errors import NNLTLError
 from nnltl.stages import instantiate_stage
+from nnltl.tracker_worker import worker_for
 from nnltl.tracking import NoOpTracker, Tracker
 from nnltl_plugins.tracking import sweep_summary
 
@@ -43,6 +46,8 @@ class SweepCallback(Callback):
         except NNLTLError as exc:
             log.warning("sweep: no parent run: %s", exc)
             return
+        if tracker_in_worker(self.tracker):  # the tracking service opens it: this process never imports mlflow
+            self.tracker = worker_for(self.tracker, fork=False)
         task = list(config.hydra.overrides.task)
         self.tracker.start(f"{config.get('name', 'run')} sweep", {
             "experiment": str(config.get("name", "")), "sweep": "parent",

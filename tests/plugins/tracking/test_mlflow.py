@@ -238,3 +238,27 @@ def test_the_git_tags_are_read_at_every_start(monkeypatch):
     monkeypatch.setattr(mlflow_tracker.subprocess, "run", fake_git)
     assert mlflow_tracker._git_tags()["git_commit"] == "a" * 40
     assert mlflow_tracker._git_tags() == {"git_commit": "b" * 40, "git_dirty": "true", "mlflow.source.git.commit": "b" * 40}
+
+
+@pytest.mark.slow
+def test_a_sweep_tracks_through_the_tracking_service_and_never_imports_mlflow(tmp_path):
+    """A sweep on Hydra's basic launcher (its jobs in one process): the parent run and the jobs' runs are opened
+    and logged by the tracking service, so the sweep's process never imports mlflow (3-5 s of CPU); the
+    records are those of in-process tracking: jobs nested under the parent, params, metrics, artifacts, FINISHED."""
+    from mlflow import MlflowClient
+
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    assert libraries_after_a_command_line_run("horizon_cap=2,20", f"tracking.uri={uri}", "plots.enabled=false",
+                                              "validation.samples=100", "counterexample.samples=0",
+                                              f"hydra.sweep.dir={tmp_path / 'sweep'}", "-m") == ["matplotlib"]  # the verdict map
+    client = MlflowClient(uri)
+    runs = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
+    (parent,) = [r for r in runs if "mlflow.parentRunId" not in r.data.tags]
+    children = [r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id]
+    assert len(runs) == 3 and all(r.info.status == "FINISHED" for r in runs)
+    assert {a.path for a in client.list_artifacts(parent.info.run_id)} == {"summary.md", "summary.csv", "verdict_map.png"}
+    assert parent.data.metrics["jobs"] == 2.0
+    for child in children:
+        assert child.data.tags["verdict"] in ("verified", "not_verified") and "verdict" in child.data.metrics
+        assert {a.path for a in client.list_artifacts(child.info.run_id)} == {"result.json", "dfa.json"}
+    assert sorted(r.data.params["horizon_cap"] for r in children) == ["2", "20"]
