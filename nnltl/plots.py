@@ -40,6 +40,7 @@ WORKSPACE_STYLE = {"facecolor": "none", "edgecolor": "dimgrey", "linestyle": "--
 ZORDER = {"sets": 2.0, "deciding": 2.5, "trajectories": 3.0, "initial": 3.5}  # regions are at 1 (nnltl.plot_regions)
 
 
+PNG = {"compress_level": 1}  # zlib's fastest level: a third less encoding CPU than the default 6, files about as large
 DIRECTIONS = 48  # tangent lines per projected set
 _THETA = np.linspace(0, 2 * np.pi, DIRECTIONS, endpoint=False)
 _UNIT = np.stack([np.cos(_THETA), np.sin(_THETA)], axis=1)
@@ -253,15 +254,15 @@ def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ..
                 shadows: Shadows) -> None:
     """Every kept R_t as one collection (one artist draws fastest), in step order, in the colour of
     its step t: the tangent polygons of its pieces (2-D), its bounding box (3-D)."""
-    shapes, colours = [], []
+    shapes, steps = [], []
     for t, s in kept:
         if len(view) == 2:
             polygons = shadows.of(s, view)
         else:
             polygons = box_faces(*s.bounds(list(view)))
         shapes += polygons
-        colours += [scale.to_rgba(t)] * len(polygons)
-    rgb = np.array(colours)[:, :3]
+        steps += [t] * len(polygons)
+    rgb = scale.to_rgba(np.array(steps, dtype=float))[:, :3]  # one colour-map call for every polygon
 
     def alpha(a: float) -> np.ndarray:
         return np.column_stack([rgb, np.full(len(rgb), a)])
@@ -416,7 +417,7 @@ def _legend_and_save(fig: Figure, path: Path, handles: list, views: list[tuple[A
         colour_bar.set_label("step t of R_t", fontsize=8)
         colour_bar.ax.yaxis.set_major_locator(MaxNLocator(integer=True))
         colour_bar.ax.tick_params(labelsize=7)
-    fig.savefig(path, dpi=fig.dpi)
+    fig.savefig(path, dpi=fig.dpi, pil_kwargs=PNG)
 
 
 SINK_COLOUR = "#f4d6d6"  # fill of a rejecting sink's circle
@@ -484,7 +485,7 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     ax.set_title("DFA (MONA states; search starts at the arrow)", fontsize=10)
     _separate_labels(fig, ax, labels)
     _fit_texts(fig, ax)
-    fig.savefig(path, dpi=fig.dpi)
+    fig.savefig(path, dpi=fig.dpi, pil_kwargs=PNG)
 
 
 def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], np.ndarray] | None]]) -> None:
