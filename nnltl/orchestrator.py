@@ -55,6 +55,7 @@ class RunResult:
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     versions: dict[str, str] = field(default_factory=dict)  # Python, the core's packages and those the stages declare
+    composition: str = "time"  # the composition kind searched (result.json's `composition`, verified or not)
 
     @property
     def verdict(self) -> Verdict:
@@ -286,7 +287,8 @@ def _run_event(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, back
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = float(outcome.notes.get("reach_seconds", 0.0))
     notes = {**outcome.notes, **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
-    result = RunResult(problem, automaton, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None, None, timings)
+    result = RunResult(problem, automaton, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None, None, timings,
+                       composition=composition.kind)
     return _validated(result, on_search_done, lambda: validate_strategy(
         problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
 
@@ -355,4 +357,5 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
         root=result.automaton.root, attempts=list(result.attempts), validation=result.validation, dfa=info,
         search=dict(result.search), warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions),
         controllers={n: controller_record(c) for n, c in result.problem.controllers.items()}, plots=list(plots or []),
+        composition=result.composition,
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)

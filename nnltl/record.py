@@ -88,6 +88,7 @@ class RunRecord:
     error: str | None = None
     traceback: str | None = None
     reason: str | None = None  # why a run ended without a verdict: "interrupted" (Ctrl-C, SIGTERM)
+    composition: str = "time"  # the composition searched ("time" or "event"), with or without a strategy
 
     @classmethod
     def failed(cls, name: str | None, error: str, traceback: str | None = None) -> RunRecord:
@@ -115,7 +116,7 @@ class RunRecord:
             "verdict": self.verdict.value,
             "formula": self.formula,
             "edge_rule": self.edge_rule,
-            "composition": self.strategy.kind if self.strategy is not None else "time",
+            "composition": self.composition,
             "strategy": strategy,
             "total_horizon": self.strategy.total_horizon if self.strategy is not None else 0,
             "dfa_path": [self.root] + [a.dst for a in steps],

@@ -79,14 +79,27 @@ def _distinct_failures(attempts: list[dict[str, Any]]) -> list[tuple[dict[str, A
     groups: dict[tuple, tuple[dict[str, Any], list[int]]] = {}
     for a in attempts:
         if a["outcome"] != "verified":
-            key = (_where(a), a["controller"], a["outcome"], a["step"], a["detail"], bool(a.get("refinement")))
+            key = (where(a), a["controller"], a["outcome"], a["step"], a["detail"], bool(a.get("refinement")))
             groups.setdefault(key, (a, []))[1].append(a.get("t0", a.get("from_step", 0)))
     return list(groups.values())
 
 
-def _where(attempt: dict[str, Any]) -> str:
+def where(attempt: dict[str, Any]) -> str:
     """The DFA edge of a time-triggered attempt ("1->2"), or the DFA state of an event-triggered one."""
     return f"{attempt['from']}->{attempt['to']}" if "from" in attempt else f"in state {attempt['state']}"
+
+
+def is_dwell(attempt: dict[str, Any]) -> bool:
+    """True for a time-triggered attempt that stays in its DFA state (an exhaustive search's dwell)."""
+    return "from" in attempt and attempt["from"] == attempt["to"]
+
+
+def strategy_brief(strategy: Any) -> str:
+    """A strategy of result.json in a few words, for either composition: "xi1 x3, xi2 x2" (time) or
+    "mode 1: xi1, 2: xi2" (event); "" when there is none."""
+    if isinstance(strategy, dict):
+        return "mode " + ", ".join(f"{q}: {c}" for q, c in strategy["mode"].items())
+    return ", ".join(f"{s['controller']} x{s['horizon']}" for s in strategy or [])
 
 
 def _steps(starts: list[int]) -> str:
@@ -129,7 +142,7 @@ def format_summary(summary: dict[str, Any]) -> str:
     for a, starts in _distinct_failures(summary.get("attempts", [])):
         retry = f" (refined: {a['refinement']['settings']})" if a.get("refinement") else ""
         times = f" [{len(starts)} times, from steps {_steps(starts)}]" if len(starts) > 1 else ""
-        lines.append(f"  {_where(a)} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}{times}: {a['detail']}")
+        lines.append(f"  {where(a)} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}{times}: {a['detail']}")
         cex = a.get("counterexample")
         if cex and cex["found"]:
             lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "

@@ -135,3 +135,18 @@ class CrashingReach(IntervalReach):
     def reach(self, system, controller, initial_set, t0=0):
         raise ZeroDivisionError("a bug in a backend")
         yield  # a generator, like every backend
+
+
+# The paper example's event-triggered runs: a verified one, and one whose horizon cap is too short to verify.
+EVENT_RUNS = {"verified": (), "not_verified": ("composition.horizon_cap=2",)}
+
+
+def event_run(run_dir, verdict: str) -> tuple[int, dict]:
+    """execute() of the paper example's event-triggered run with that verdict in run_dir: (exit code, result.json)."""
+    from nnltl.app import execute
+
+    cfg = paper_example_cfg("composition=event", "tracking=none", "plots.enabled=false", *EVENT_RUNS[verdict])
+    run_dir.mkdir(parents=True, exist_ok=True)
+    code, summary = execute(cfg, run_dir)
+    assert summary["verdict"] == verdict and "write_error" not in summary, summary
+    return code, summary

@@ -1,8 +1,13 @@
 """The typed run record: result.json keys, the failed-run form, and the metrics a tracker logs."""
 
+import json
+
+import pytest
+
 from nnltl.record import DFAInfo, RunRecord, TimeStrategy, Verdict
 from nnltl.sets import Box
 from nnltl.verdict import Attempt, Outcome
+from tests.helpers import event_run
 
 
 def record() -> RunRecord:
@@ -34,3 +39,12 @@ def test_a_failed_run_records_only_its_error():
     r = RunRecord.failed("demo", "spec.formula is missing")
     assert r.to_dict() == {"verdict": "error", "error": "spec.formula is missing", "name": "demo"}
     assert r.metrics() == {"verdict": 0.0}
+
+
+@pytest.mark.parametrize("verdict", ["verified", "not_verified"])
+def test_an_event_run_records_its_composition_verified_or_not(tmp_path, verdict):
+    code, summary = event_run(tmp_path, verdict)
+    written = json.loads((tmp_path / "result.json").read_text())
+    assert code == 0 and written == json.loads(json.dumps(summary))
+    assert written["composition"] == "event" and all("state" in a for a in written["attempts"])
+    assert isinstance(written["strategy"], dict) == (verdict == "verified")

@@ -4,10 +4,11 @@ import json
 import shutil
 
 import numpy as np
+import pytest
 
 from nnltl.app import execute
 from nnltl.results import CORE_REQUIRES, format_summary, stage_versions, versions
-from tests.helpers import cfg_for
+from tests.helpers import cfg_for, event_run
 
 
 def attempt(t0: int, detail: str = "R_3 may read {l3}, which moves the DFA out of 1: touches l3") -> dict:
@@ -86,3 +87,14 @@ def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
     assert not_verified_reasons(summary) == ["the search stopped at its depth cap 1", "no edge was attempted"]
     summary["search"] = {"skipped_edges": []}
     assert not_verified_reasons(summary) == ["no edge was attempted: the search found no DFA edge from state 1 worth verifying"]
+
+
+@pytest.mark.parametrize("verdict", ["verified", "not_verified"])
+def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, verdict):
+    _, summary = event_run(tmp_path, verdict)
+    text = format_summary(json.loads((tmp_path / "result.json").read_text()))
+    assert text.startswith(f"verdict: {verdict.upper()}")
+    if verdict == "verified":
+        assert "strategy (event-triggered mode map): 1: xi1, 2: xi2" in text and "validation (supervisor)" in text
+    else:
+        assert "in state 1 with xi1: goal_not_reached at step 2" in text and "strategy" not in text

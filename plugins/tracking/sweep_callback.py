@@ -6,13 +6,14 @@ At the start of a multirun it opens the parent run with the sweep's tracker (non
 launcher runs it (this process, a subprocess, a cluster node); the tracker config reads it.
 At the end it reads every job's result.json from the sweep dir, writes the summary table
 (markdown + CSV) and the verdict map there, and logs them to the parent run. The summary is
-written with or without tracking.
+written with or without tracking, and by a sweep stopped early (Ctrl-C, SIGTERM) for the jobs it ran.
 """
 
 from __future__ import annotations
 
 import atexit
 import logging
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -35,9 +36,13 @@ class SweepCallback(Callback):
         self.summary = summary
         self.map_file = map_file
         self.tracker: Tracker = NoOpTracker()
+        self.sweep_dir = Path(".")
         self.open = False
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        self.sweep_dir = Path(config.hydra.sweep.dir)
+        self.open = True
+        atexit.register(self._close_if_interrupted)
         try:
             self.tracker = instantiate_stage(config.tracking, "tracking")
         except NNLTLError as exc:
@@ -46,40 +51,55 @@ class SweepCallback(Callback):
         task = list(config.hydra.overrides.task)
         self.tracker.start(f"{config.get('name', 'run')} sweep", {
             "experiment": str(config.get("name", "")), "sweep": "parent",
-            "sweep.dir": str(Path(config.hydra.sweep.dir).resolve()), "sweep.overrides": " ".join(task)})
+            "sweep.dir": str(self.sweep_dir.resolve()), "sweep.overrides": " ".join(task)})
         params = {"sweep.overrides": " ".join(task)}
         sweeper_params = config.hydra.sweeper.get("params")
         if sweeper_params:
             params.update({f"sweep.params.{k}": str(v) for k, v in OmegaConf.to_container(sweeper_params).items()})
         self.tracker.log_params(params)
-        self.open = True
-        atexit.register(self._close_if_interrupted)
         if self.tracker.run_id:
             with read_write(config.hydra), open_dict(config.hydra):
                 config.hydra.overrides.hydra.append(f"++hydra.job.env_set.{PARENT_ENV}={self.tracker.run_id}")
 
     def _close_if_interrupted(self) -> None:
-        """At interpreter exit: a sweep that never reached its end (Ctrl-C, an exception) is KILLED, not RUNNING."""
-        if self.open:
-            self.open = False
-            self.tracker.finish("KILLED")
+        """At interpreter exit: a sweep that never reached its end (Ctrl-C, SIGTERM, an exception) summarises
+        the jobs it ran and closes its parent run as KILLED, not RUNNING."""
+        if not self.open:
+            return
+        self.open = False
+        try:
+            self._summarise(interrupted=True)
+        except (Exception, KeyboardInterrupt) as exc:  # noqa: BLE001 - at exit: say so, and still close the parent run
+            log.warning("sweep: interrupted, and its summary could not be written: %s: %s", type(exc).__name__, exc)
+        self.tracker.finish("KILLED")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        """The summary and the parent run's end. Hydra turns a callback's exception into a warning and exits 0:
+        a summary that cannot be written is one line on stderr and the sweep's exit code (2 if it could not be
+        written, 4 for a bug), never a silent loss."""
         self.open = False
         atexit.unregister(self._close_if_interrupted)
-        sweep_dir = Path(config.hydra.sweep.dir)
-        jobs = sweep_summary.collect(sweep_dir)
-        if not jobs:
-            log.warning("sweep: no job results under %s", sweep_dir)
+        try:
+            status = self._summarise(interrupted=False)
+        except Exception as exc:  # noqa: BLE001 - reported as the sweep's error, below
             self.tracker.finish("FAILED")
-            return
-        files = sweep_summary.write_tables(jobs, sweep_dir, self.summary)
-        files.append(sweep_summary.plot_map(jobs, sweep_dir / self.map_file))
+            print(f"error: the sweep summary was not written ({self.sweep_dir}): {type(exc).__name__}: {exc}", file=sys.stderr)
+            raise SystemExit(2 if isinstance(exc, OSError) else 4) from exc
+        self.tracker.finish(status)
+
+    def _summarise(self, interrupted: bool) -> str:
+        """Write the summary of the jobs under the sweep dir, log it to the parent run; the parent run's status."""
+        jobs = sweep_summary.collect(self.sweep_dir)
+        if not jobs:
+            log.warning("sweep: no job results under %s", self.sweep_dir)
+            return "KILLED" if interrupted else "FAILED"
+        files = sweep_summary.write_tables(jobs, self.sweep_dir, self.summary)
+        files.append(sweep_summary.plot_map(jobs, self.sweep_dir / self.map_file))
         counts = {v: sum(j.result["verdict"] == v for j in jobs) for v in sweep_summary.VERDICT_COLOURS}
         self.tracker.log_metrics({"jobs": len(jobs), **{f"jobs_{v}": n for v, n in counts.items()},
                                   "seconds_jobs_total": sum(j.result.get("timings", {}).get("total", 0.0) for j in jobs)})
         for path in files:
             self.tracker.log_artifact(path)
-        self.tracker.finish("FAILED" if counts["missing"] else "FINISHED")
-        log.info("sweep: %d jobs (%s); summary %s", len(jobs),
+        log.info("sweep: %s%d jobs (%s); summary %s", "interrupted after " if interrupted else "", len(jobs),
                  ", ".join(f"{n} {v}" for v, n in counts.items() if n), ", ".join(str(p) for p in files))
+        return "KILLED" if interrupted else "FAILED" if counts["missing"] else "FINISHED"

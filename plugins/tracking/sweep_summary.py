@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,10 +16,12 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import OmegaConf
 
 from nnltl.plot_style import DEFAULT_AXIS_NAMES
+from nnltl.results import is_dwell, strategy_brief, where
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+log = logging.getLogger("nnltl.sweep")
 VERDICT_COLOURS = {"verified": "tab:green", "not_verified": "tab:red", "error": "tab:gray", "missing": "black"}
 # Why a job ended as it did (its verdict, or for not_verified what the simulations of its failed edges said).
 OUTCOME_COLOURS = {"verified": "tab:green", "real failure": "tab:red", "no common H": "tab:orange",
@@ -34,11 +37,12 @@ def outcome(result: dict[str, Any]) -> str:
     """verified; for not_verified the weakest reason among the failed edges: conservatism (some edge
     failed only by the reach sets' looseness, even after refinement), no common H (every simulated
     trajectory satisfied an edge, but at no common switching step), real failure (every failed edge has a
-    violating trajectory), undecided (no simulation answered); else the verdict (error, missing)."""
+    violating trajectory), undecided (no simulation answered: an event-triggered search simulates no
+    counterexample); else the verdict (error, missing)."""
     if result["verdict"] != "not_verified":
         return result["verdict"]
     explanations = {(a.get("counterexample") or {}).get("explanation") for a in result.get("attempts", [])
-                    if a["outcome"] != "verified" and a["from"] != a["to"]}
+                    if a["outcome"] != "verified" and not is_dwell(a)}
     for explanation, name in (("loose_sets", "conservatism"), ("no_common_switching_time", "no common H"),
                               ("real_failure", "real failure")):
         if explanation in explanations:
@@ -78,8 +82,7 @@ def collect(sweep_dir: Path) -> list[Job]:
 
 
 def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
-    result_path = job_dir / "result.json"
-    result = json.loads(result_path.read_text()) if result_path.exists() else {"verdict": "missing"}
+    result = _result(job_dir / "result.json")
     overrides: dict[str, str] = {}
     if (job_dir / ".hydra" / "overrides.yaml").exists():
         for line in OmegaConf.to_container(OmegaConf.load(job_dir / ".hydra" / "overrides.yaml")):
@@ -89,6 +92,20 @@ def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
     spec = config.get("spec") or {}
     names = (config.get("plots") or {}).get("axis_names") or DEFAULT_AXIS_NAMES
     return Job(str(job_dir.relative_to(sweep_dir)), overrides, result, _center(spec), _regions(spec), [str(n) for n in names])
+
+
+def _result(path: Path) -> dict[str, Any]:
+    """A job's result.json; {"verdict": "missing"} when it wrote none, or (with a warning) one that cannot be read."""
+    if not path.exists():
+        return {"verdict": "missing"}
+    try:
+        result = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(result, dict) or result.get("verdict") not in VERDICT_COLOURS:
+            raise ValueError("no verdict in it")
+        return result
+    except (OSError, ValueError) as exc:  # a truncated or foreign file: the job counts as missing, the others are summarised
+        log.warning("sweep: %s cannot be read (%s): the job counts as missing", path, exc)
+        return {"verdict": "missing", "error": f"result.json cannot be read: {exc}"}
 
 
 def _config(config_path: Path) -> dict[str, Any]:
@@ -147,10 +164,9 @@ def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
     body = []
     for job in jobs:
         r = job.result
-        strategy = ", ".join(f"{s['controller']} x{s['horizon']}" for s in r.get("strategy", []))
+        strategy = strategy_brief(r.get("strategy"))
         times = r.get("timings", {})
-        attempts = "; ".join(f"{a['controller']} {a['from']}->{a['to']}: {a['outcome']} at {a['step']}"
-                             for a in r.get("attempts", []))
+        attempts = "; ".join(f"{a['controller']} {where(a)}: {a['outcome']} at {a['step']}" for a in r.get("attempts", []))
         body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), strategy, attempts,
                      str(r.get("search", {}).get("reach_calls", "")),
                      *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), str(r.get("error", ""))])

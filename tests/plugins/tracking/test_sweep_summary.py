@@ -1,0 +1,55 @@
+"""The sweep summary reads every job's result.json: both compositions, verified or not, and files it cannot read."""
+
+import csv
+import json
+import logging
+import shutil
+from pathlib import Path
+
+import pytest
+
+from nnltl_plugins.tracking.sweep_summary import collect, outcome, plot_map, rows, write_tables
+from tests.helpers import event_run
+
+
+@pytest.fixture(scope="module")
+def event_sweep(tmp_path_factory) -> Path:
+    """A sweep dir of two event-triggered jobs of the paper example: 0 not verified (horizon cap 2), 1 verified."""
+    root = tmp_path_factory.mktemp("sweep")
+    for k, (verdict, cap) in enumerate([("not_verified", 2), ("verified", 20)]):
+        job = root / str(k)
+        (job / ".hydra").mkdir(parents=True)
+        (job / ".hydra" / "overrides.yaml").write_text(f"- composition=event\n- composition.horizon_cap={cap}\n")
+        event_run(job, verdict)
+    return root
+
+
+def test_event_jobs_verified_or_not_are_rows_of_the_summary_and_cells_of_the_map(event_sweep, tmp_path):
+    sweep = shutil.copytree(event_sweep, tmp_path / "sweep")
+    jobs = collect(sweep)
+    assert [outcome(j.result) for j in jobs] == ["undecided", "verified"]  # an event search simulates no counterexample
+    header, body = rows(jobs)
+    table = [dict(zip(header, row)) for row in body]
+    assert [r["composition.horizon_cap"] for r in table] == ["2", "20"]
+    assert table[1]["strategy"] == "mode 1: xi1, 2: xi2" and "xi2 in state 2: verified at 5" in table[1]["attempts"]
+    assert table[0]["strategy"] == "" and "xi1 in state 1: goal_not_reached at 2" in table[0]["attempts"]
+    md, path = write_tables(jobs, sweep, "summary")
+    with path.open() as f:
+        assert [r["verdict"] for r in csv.DictReader(f)] == ["not_verified", "verified"]
+    assert "2 jobs, 1 verified, 1 not_verified" in md.read_text()
+    assert plot_map(jobs, sweep / "verdict_map.png").read_bytes()[:4] == b"\x89PNG"
+
+
+@pytest.mark.parametrize("text", ["", "{\"verd", "[1, 2]", "{\"verdict\": \"maybe\"}"])
+def test_a_result_json_that_cannot_be_read_is_a_missing_job_with_a_warning(event_sweep, tmp_path, caplog, text):
+    sweep = shutil.copytree(event_sweep, tmp_path / "sweep")
+    (sweep / "0" / "result.json").write_text(text)  # e.g. left empty by a disk that filled up
+    with caplog.at_level(logging.WARNING, logger="nnltl.sweep"):
+        jobs = collect(sweep)
+    assert [j.result["verdict"] for j in jobs] == ["missing", "verified"]
+    assert "result.json cannot be read" in jobs[0].result["error"]
+    (message,) = [r.getMessage() for r in caplog.records if r.name == "nnltl.sweep"]
+    assert "0/result.json cannot be read" in message and "counts as missing" in message
+    header, body = rows(jobs)
+    assert dict(zip(header, body[0]))["verdict"] == "missing"
+    assert json.loads((sweep / "1" / "result.json").read_text())["verdict"] == "verified"
