@@ -6,15 +6,21 @@ searches; `start` sends it the outcome (pickled) the moment the search ends, and
 it after validation: on two cores the drawing then costs the run little wall time. Without a
 prepared child (or with an outcome that cannot be pickled) `start` forks one that inherits it. Without fork (Windows) or with
 `plots.worker=false` the figures are drawn in the process, after the run. A child that fails
-sends its error back; the parent logs it and the run keeps its verdict, without figures.
+sends its error back; the parent logs it and the run keeps its verdict, without figures. A child
+that dies (killed, out of memory) is logged the same way. The child dies with its run: it closes
+its copy of the run's end of the pipe (a run that ends leaves it an end of file), and on Linux the
+kernel kills it when the run's process ends, however that ends (prctl PR_SET_PDEATHSIG).
 """
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import multiprocessing
+import os
 import pickle
 import signal
+import sys
 import time
 from collections.abc import Callable
 from multiprocessing.connection import Connection
@@ -23,6 +29,7 @@ from typing import Any
 log = logging.getLogger(__name__)
 
 Draw = Callable[[Any], list[str]]  # the run's result -> figure paths relative to the run dir
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 class FigureWorker:
@@ -58,22 +65,28 @@ class FigureWorker:
     def _fork(self, result: Any, preload: Callable[[], None]) -> None:
         ours, theirs = multiprocessing.Pipe()
         self._child = multiprocessing.get_context("fork").Process(
-            target=_draw_in_child, args=(self.draw, preload, result, theirs), name="nnltl-figures", daemon=True)
+            target=_draw_in_child, args=(self.draw, preload, result, theirs, ours, os.getpid()), name="nnltl-figures",
+            daemon=True)
         self._child.start()
         theirs.close()
         self._conn = ours
 
     def finish(self) -> tuple[list[str], float]:
-        """The figure paths and the seconds spent drawing them ([] if the search never ended or drawing failed)."""
+        """The figure paths and the seconds spent drawing them ([] if the search never ended or drawing failed:
+        a warning says why, and the run keeps its verdict)."""
         if self._result is None:
             return [], 0.0
+        tick = time.perf_counter()
         if self._child is None:
-            tick = time.perf_counter()
-            return self.draw(self._result), time.perf_counter() - tick
-        try:
-            status, value, seconds = self._conn.recv()
-        except EOFError:
-            status, value, seconds = "error", f"the figure process died (exit code {self._wait()})", 0.0
+            try:
+                return self.draw(self._result), time.perf_counter() - tick
+            except Exception as exc:  # noqa: BLE001 - figures failing never cost the run its verdict
+                status, value, seconds = "error", f"{type(exc).__name__}: {exc}", time.perf_counter() - tick
+        else:
+            try:
+                status, value, seconds = self._conn.recv()
+            except (EOFError, OSError):  # OSError: it died with the outcome unread (connection reset)
+                status, value, seconds = "error", f"the figure process died (exit code {self._wait()})", 0.0
         self._wait()
         if status == "error":
             log.warning("figures not drawn: %s", value)
@@ -97,10 +110,25 @@ class FigureWorker:
         return code
 
 
-def _draw_in_child(draw: Draw, preload: Callable[[], None], result: Any, conn: Connection) -> None:
+def _die_with(parent: int) -> None:
+    """Have the kernel kill this process when its parent's process ends (Linux), and end now if it already has."""
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+        except (OSError, AttributeError):  # no prctl in this libc: the pipe's end of file still ends a waiting child
+            pass
+    if os.getppid() != parent:  # the parent ended before prctl took effect
+        os._exit(0)
+
+
+def _draw_in_child(draw: Draw, preload: Callable[[], None], result: Any, conn: Connection, parents: Connection,
+                   parent: int) -> None:
     """The child's work: preload, wait for the result unless it has it, draw, then send ("ok", paths, seconds)
     or ("error", message, seconds). Ctrl-C is the parent's to handle (it ends the child), and so is SIGTERM:
-    here it ends the process silently, whatever handler the run set."""
+    here it ends the process silently, whatever handler the run set. `parents` is the parent's end of the
+    pipe, closed here so that the parent's end alone keeps the pipe open."""
+    _die_with(parent)
+    parents.close()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     tick = time.perf_counter()
@@ -115,5 +143,8 @@ def _draw_in_child(draw: Draw, preload: Callable[[], None], result: Any, conn: C
         message = ("ok", draw(result), time.perf_counter() - tick)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which keeps the run's verdict
         message = ("error", f"{type(exc).__name__}: {exc}", time.perf_counter() - tick)
-    conn.send(message)
+    try:
+        conn.send(message)
+    except OSError:  # the run has ended without waiting for the figures
+        return
     conn.close()

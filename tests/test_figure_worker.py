@@ -1,9 +1,16 @@
 import logging
 import multiprocessing
+import os
+import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from nnltl.figure_worker import FigureWorker
+from nnltl.paths import PROJECT_ROOT
 
 
 def writer(tmp_path: Path, pid_file: str = "drawn.txt"):
@@ -103,3 +110,63 @@ def test_an_outcome_that_cannot_be_sent_is_drawn_by_a_child_that_inherits_it_and
     waiting.stop()  # the run failed before its search ended
     assert time.perf_counter() - tick < 10 and not (tmp_path / "never.txt").exists()
     assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]
+
+
+def test_a_child_that_dies_with_the_outcome_unread_is_a_warning_not_an_error(tmp_path, caplog):
+    """Killed while it imports (the outcome sent, not read yet), the child resets the connection: a warning, no paths."""
+    go = tmp_path / "go"
+
+    def preload_then_die():
+        import os
+        import signal
+
+        while not go.exists():
+            time.sleep(0.01)
+        os.kill(os.getpid(), signal.SIGKILL)
+
+    worker = FigureWorker(writer(tmp_path), fork=True)
+    worker.prepare(preload_then_die)
+    worker.start({"attempts": list(range(1000))})  # sent into the pipe while the child still preloads
+    go.write_text("")
+    with caplog.at_level(logging.WARNING, logger="nnltl.figure_worker"):
+        assert worker.finish() == ([], 0.0)
+    assert "figures not drawn: the figure process died (exit code -9)" in caplog.text
+
+
+def test_a_drawing_in_the_process_that_fails_is_a_warning_and_no_paths(tmp_path, caplog):
+    def broken(result):
+        raise OSError(28, "No space left on device")
+
+    worker = FigureWorker(broken, fork=False)
+    worker.start("r")
+    with caplog.at_level(logging.WARNING, logger="nnltl.figure_worker"):
+        assert worker.finish()[0] == []
+    assert "figures not drawn: OSError: [Errno 28] No space left on device" in caplog.text
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the kernel's parent-death signal is Linux's")
+def test_the_figure_process_dies_with_its_run_even_a_killed_one(tmp_path):
+    pid_file = tmp_path / "child.pid"
+    script = ("import os, signal, sys\nfrom pathlib import Path\nfrom nnltl.figure_worker import FigureWorker\n"
+              "worker = FigureWorker(lambda result: [], fork=True)\nworker.prepare(lambda: None)\n"
+              f"Path({str(pid_file)!r}).write_text(str(worker._child.pid))\nos.kill(os.getpid(), signal.SIGKILL)\n")
+    with (tmp_path / "out.txt").open("w") as out:  # a file, not a pipe: an orphan holding it open cannot hang the test
+        proc = subprocess.run([sys.executable, "-c", script], stdout=out, stderr=out, cwd=PROJECT_ROOT)
+    assert proc.returncode == -signal.SIGKILL, (tmp_path / "out.txt").read_text()
+    child = int(pid_file.read_text())
+    deadline = time.time() + 60
+    while alive(child) and time.time() < deadline:
+        time.sleep(0.1)
+    orphaned = alive(child)
+    if orphaned:
+        os.kill(child, signal.SIGKILL)
+    assert not orphaned
+
+
+def alive(pid: int) -> bool:
+    """True while pid is a process that has not exited (a zombie nobody reaps has exited)."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError):
+        return False
+    return fields[0] not in ("Z", "X")
