@@ -4,7 +4,8 @@ Key: the backend's class and settings, the source of the reachability code, the 
 weights, the initial set, the system and (for a time-varying system) the start time. Within a run
 the sets live in memory; with a directory they are also stored on disk, content-addressed
 (<dir>/<key[:2]>/<key>.pkl), written atomically (temporary file + rename, so parallel jobs never
-see half a file), and checked on load (key and digest): a corrupt entry is recomputed. A directory
+see half a file), and checked on load (key and digest): a corrupt entry, or anything but a regular
+file in its place (a named pipe is never read from), is recomputed. A directory
 that cannot be written, or an entry that cannot be read or written, costs a one-line warning and a
 recomputation, never the run.
 The files are pickles: point `cache.dir` only at a directory you trust.
@@ -18,6 +19,7 @@ import json
 import logging
 import os
 import pickle
+import stat
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -141,7 +143,7 @@ class CachedReach(ReachBackend):
             return None
         path = self._path(key)
         try:
-            entry = pickle.loads(path.read_bytes())
+            entry = pickle.loads(_read_regular(path))
             payload = entry["sets"]
             if entry["key"] != key or hashlib.sha256(payload).hexdigest() != entry["digest"]:
                 raise ValueError("key or digest mismatch")
@@ -162,8 +164,8 @@ class CachedReach(ReachBackend):
         if self.directory is None:
             return
         path = self._path(key)
-        if path.is_dir():
-            return  # a directory in the entry's place (reported when loading): left alone
+        if path.exists() and not path.is_file():
+            return  # a directory or a pipe in the entry's place (reported when loading): left alone
         existing = self._load(key)
         if existing is not None and len(existing) >= len(sets):
             return
@@ -180,6 +182,16 @@ class CachedReach(ReachBackend):
             log.warning("could not write reach cache entry %s: %s", path, exc)
             if tmp is not None:
                 Path(tmp).unlink(missing_ok=True)
+
+
+def _read_regular(path: Path) -> bytes:
+    """The bytes of the regular file at path; a ValueError for anything else (a named pipe, a device, a
+    directory), opened without blocking so that a pipe nobody writes cannot hang the run."""
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as fh:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise ValueError("not a regular file")
+        return fh.read()
 
 
 def uncached(backend: ReachBackend) -> ReachBackend:

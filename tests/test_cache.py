@@ -1,7 +1,9 @@
 """The reach-result cache: hits equal recomputation, disk entries survive runs, corruption is detected."""
 
 import multiprocessing as mp
+import os
 import pickle
+import threading
 
 import numpy as np
 import pytest
@@ -126,3 +128,23 @@ def test_a_cache_dir_under_a_file_warns_once_and_caches_in_memory(tmp_path, capl
     assert same(first, again) and cache.stats["hits"] == 1 and cache.directory is None
     (message,) = warnings_of(caplog)
     assert message.startswith("cache.dir ") and "cached in memory only" in message and "\n" not in message
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="named pipes are POSIX")
+def test_an_entry_replaced_by_a_named_pipe_is_a_miss_with_one_warning_not_a_hang(tmp_path, caplog):
+    system, ctrl, x0 = problem()
+    take(CachedReach(IntervalReach(), tmp_path).reach(system, ctrl, x0), 3)
+    (path,) = list(tmp_path.rglob("*.pkl"))
+    path.unlink()
+    os.mkfifo(path)
+    reader = CachedReach(IntervalReach(), tmp_path)
+    got: list = []
+    thread = threading.Thread(target=lambda: got.extend(take(reader.reach(system, ctrl, x0), 4)), daemon=True)
+    thread.start()
+    thread.join(60)
+    if thread.is_alive():  # blocked opening the pipe: a writer lets it go before the test fails
+        os.close(os.open(path, os.O_WRONLY | os.O_NONBLOCK))
+    assert not thread.is_alive() and same(got, take(IntervalReach().reach(system, ctrl, x0), 4))
+    assert reader.stats["corrupt"] == 1
+    (message,) = warnings_of(caplog)
+    assert "not a regular file" in message and "recomputing" in message
