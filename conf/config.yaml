@@ -56,3 +56,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  job_logging:
+    handlers:
+      file:            # the run's log file; one that cannot be written (a full disk) is one warning, not a traceback a line
+        class: nnltl.app.RunLogFile

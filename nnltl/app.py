@@ -36,7 +36,7 @@ from nnltl.checks import flag
 from nnltl.environment import blas_threads, scoped_environment
 from nnltl.errors import ConfigError, NNLTLError, config_error_line, hydra_command, unwritable
 from nnltl.figure_worker import FigureWorker
-from nnltl.orchestrator import RunInterrupted, check_numbers, random_stream, run, run_record
+from nnltl.orchestrator import RunInterrupted, WarningRecorder, check_numbers, random_stream, run, run_record
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
 from nnltl.results import STAGE_GROUPS, format_summary, write_result
@@ -85,7 +85,9 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         summary_plots = []
         if cfg.plots.enabled:
             tick = time.perf_counter()
-            summary_plots, result.timings["plots"] = figures.finish()
+            with WarningRecorder() as recorder:  # figures that failed: a warning in result.json, the verdict kept
+                summary_plots, result.timings["plots"] = figures.finish()
+            result.warnings += recorder.messages
             result.timings["plots_wait"] = time.perf_counter() - tick
         result.timings["total"] = time.perf_counter() - start
         result.timings["startup"] = startup
@@ -253,9 +255,36 @@ def main(cfg: DictConfig) -> None:
             traceback.print_exc()
             sys.exit(2 if isinstance(exc, (NNLTLError, OmegaConfBaseException)) else 4)
     report(code, summary, run_dir)
+    if code == INTERRUPTED and multirun:  # the signal stops the sweep, not only this job
+        raise SweepStopped
     if code and not multirun:
         sys.stdout.flush()
         sys.exit(code)
+
+
+class SweepStopped(KeyboardInterrupt):
+    """Raised by a sweep's job stopped by Ctrl-C or SIGTERM (its result.json written, its error printed): the
+    launcher starts no further job, the sweep's callback summarises the jobs run, and the command exits 130."""
+
+
+class RunLogFile(logging.FileHandler):
+    """The run's log file (hydra.job_logging): a file that cannot be written (a full disk) is one warning on
+    stderr, and the log goes on on the console only, instead of a traceback per logged line."""
+
+    failed = False
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if not self.failed:
+            super().emit(record)
+
+    def handleError(self, record: logging.LogRecord) -> None:
+        exc = sys.exc_info()[1]
+        if not isinstance(exc, OSError):
+            super().handleError(record)
+            return
+        self.failed = True
+        print(f"warning: cannot write the log file {self.baseFilename} ({exc.strerror or exc}): "
+              "the run logs to the console only", file=sys.stderr)
 
 
 @contextmanager
@@ -288,8 +317,16 @@ def cli() -> None:
         print("nnltl: no +experiment=NAME given, running the paper example (python -m nnltl --help lists the experiments)",
               file=sys.stderr)
     try:
-        hydra_command(main)
-    except OSError as exc:  # Hydra could not make or write the run directory (the run answers its own errors)
-        print(f"error: cannot write {exc.filename} ({exc.strerror}): set hydra.run.dir (with -m: hydra.sweep.dir) "
+        with stop_on_sigterm():  # between a sweep's jobs too
+            hydra_command(main)
+    except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM outside a run (a stopped sweep job has printed its line)
+        if not isinstance(exc, SweepStopped):
+            print("error: interrupted", file=sys.stderr)
+        sys.exit(INTERRUPTED)
+    except (OSError, ValueError) as exc:  # Hydra could not make or write the run directory (the run answers its own errors)
+        cause = exc if isinstance(exc, OSError) else exc.__cause__  # ValueError: logging could not open the log file
+        if not isinstance(cause, OSError):
+            raise
+        print(f"error: cannot write {cause.filename} ({cause.strerror}): set hydra.run.dir (with -m: hydra.sweep.dir) "
               "to a writable directory", file=sys.stderr)
         sys.exit(2)

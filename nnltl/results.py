@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 import platform
 from functools import lru_cache
 from importlib import metadata
@@ -52,8 +54,24 @@ def versions(cfg: DictConfig | None = None) -> dict[str, str]:
 
 
 def write_result(run_dir: Path, summary: dict[str, Any]) -> Path:
+    """result.json, whole or not at all: written to a temporary file in run_dir, then renamed over the old one.
+
+    An OSError (a full disk, a folder that cannot be written) leaves no partial file, and no result.json
+    of an earlier run in the same folder either: whatever result.json is there is this run's."""
     path = Path(run_dir) / "result.json"
-    path.write_text(json.dumps(summary, indent=2, default=str) + "\n", encoding="utf-8")
+    tmp = path.with_name(f".result.json.{os.getpid()}.tmp")
+    data = (json.dumps(summary, indent=2, default=str) + "\n").encode("utf-8")
+    try:
+        with open(tmp, "wb") as fh:  # mode 0666 less the umask, as a plain write gives
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except OSError:
+        for stale in (tmp, path):
+            with contextlib.suppress(OSError):
+                stale.unlink(missing_ok=True)
+        raise
     return path
 
 

@@ -178,3 +178,60 @@ def test_an_internal_error_is_exit_code_4_with_the_traceback_in_result_json(tmp_
     assert proc.stderr.strip().splitlines()[-1] == "error: internal error: ZeroDivisionError: a bug in a backend"
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["verdict"] == "error" and "ZeroDivisionError" in result["traceback"]
+
+
+def test_a_figure_process_killed_while_drawing_costs_the_figures_not_the_verdict(tmp_path, monkeypatch):
+    import signal
+
+    import nnltl.app as app
+
+    monkeypatch.setattr(app, "write_plots", lambda cfg, result, run_dir: os.kill(os.getpid(), signal.SIGKILL))  # in the child
+    code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "validation.samples=500"), tmp_path)
+    written = json.loads((tmp_path / "result.json").read_text())
+    assert code == 0 and written["verdict"] == "verified" and written["plots"] == []
+    assert "figures not drawn: the figure process died (exit code -9)" in written["warnings"]
+
+
+# `python -m nnltl` with the run's files limited to LIMIT bytes once Hydra has set the run up (a disk that fills
+# during the run): writes beyond it fail with EFBIG, as on a full disk they fail with ENOSPC.
+FULL_DISK_RUN = """
+import resource, signal, sys
+import nnltl.app as app
+real = app.execute
+def execute(cfg, run_dir):
+    signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+    resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, resource.getrlimit(resource.RLIMIT_FSIZE)[1]))
+    return real(cfg, run_dir)
+app.execute = execute
+sys.argv = ["nnltl", *sys.argv[1:]]
+app.cli()
+"""
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="/dev/full and RLIMIT_FSIZE")
+def test_a_disk_that_fills_during_the_run_leaves_no_partial_result_json_and_no_log_tracebacks(tmp_path):
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "result.json").write_text('{"verdict": "verified"}')  # an earlier run's, in the same folder
+    (run / "app.log").symlink_to("/dev/full")  # the log file: every write fails with ENOSPC
+    proc = subprocess.run([sys.executable, "-c", FULL_DISK_RUN.format(limit=1000), "+experiment=paper_example", "tracking=none",
+                           "plots.enabled=false", "validation.samples=200", f"hydra.run.dir={run}"],
+                          capture_output=True, text=True, cwd=PROJECT_ROOT)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and "Logging error" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert lines[-1] == f"error: cannot write {run / 'result.json'}: File too large"
+    assert [line for line in lines if "log file" in line] == [
+        f"warning: cannot write the log file {run / 'app.log'} (No space left on device): the run logs to the console only"]
+    assert "verdict: VERIFIED" in proc.stdout  # the verdict is printed, then why result.json is not there
+    assert sorted(p.name for p in run.iterdir()) == [".hydra", "app.log"]  # no partial, temporary or stale result.json
+
+
+def test_a_run_folder_whose_log_file_cannot_be_written_is_one_line_and_exit_2(tmp_path):
+    run = tmp_path / "run"
+    (run / "app.log").mkdir(parents=True)  # in the log file's place: Hydra cannot open it
+    proc = subprocess.run([sys.executable, "-m", "nnltl", "+experiment=paper_example", "tracking=none", f"hydra.run.dir={run}"],
+                          capture_output=True, text=True, cwd=PROJECT_ROOT)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        f"error: cannot write {run / 'app.log'} (Is a directory): set hydra.run.dir (with -m: hydra.sweep.dir) to a writable directory"]

@@ -62,3 +62,25 @@ def _run_statuses(db: Path) -> list[str]:
 def _log(run_dir: Path) -> str:
     logs = list(run_dir.glob("*.log"))
     return logs[0].read_text() if logs else ""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_the_whole_sweep_with_its_summary_and_its_parent_run_killed(tmp_path, sig):
+    sweep, db = tmp_path / "sweep", tmp_path / "mlflow.db"
+    cmd = [sys.executable, "-m", "nnltl", "-m", "+experiment=paper_example", "seed=0,1,2", "validation.samples=3000000",
+           "plots.enabled=false", "cache.enabled=false", f"tracking.uri=sqlite:///{db}", f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 120
+    while time.time() < deadline and "edge " not in _log(sweep / "0"):  # the first job's search has made attempts
+        time.sleep(0.5)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and err.strip().splitlines()[-1] == "error: interrupted"
+    assert not (sweep / "1").exists()  # no job after the stopped one
+    result = json.loads((sweep / "0" / "result.json").read_text())
+    assert result["reason"] == "interrupted" and result["attempts"]
+    assert "# Sweep summary: 1 jobs, 1 error" in (sweep / "summary.md").read_text()
+    assert sorted(_run_statuses(db)) == ["KILLED", "KILLED"]  # the parent run and the stopped job's
