@@ -2,13 +2,15 @@
 
 Exit codes: 0 for a verdict (verified or not_verified), 2 for bad input (one-line error, no
 traceback unless `debug=true`), 3 when Monte-Carlo validation contradicts a verified verdict,
-4 for an internal error (a bug: traceback in the log and in result.json). In a multirun no job
-exits: a failed job is a FAILED run with verdict `error`, and the sweep goes on.
+4 for an internal error (a bug: traceback in the log and in result.json), 130 for a run stopped by
+Ctrl-C or SIGTERM. In a multirun no job exits: a failed job is a FAILED run with verdict `error`, and
+the sweep goes on; Ctrl-C or SIGTERM stops the whole sweep (SweepStopped), exit 130.
 
 Bad input includes what Hydra rejects before a run exists (an unknown experiment, option or key,
 an override its grammar cannot parse: no run directory, so no result.json), a run directory that
 cannot be written (checked before the work), and a result.json that cannot be written at the end
-(the verdict is printed, then the error). docs/bad_input.md lists the answers.
+(the verdict is printed, then the error; result.json is written whole or not at all). Figures that
+fail are a warning: the run keeps its verdict and exit code. docs/bad_input.md lists the answers.
 """
 
 from __future__ import annotations
