@@ -111,7 +111,8 @@ class FigureWorker:
 
 
 def _die_with(parent: int) -> None:
-    """Have the kernel kill this process when its parent's process ends (Linux), and end now if it already has."""
+    """Have the kernel kill this process when its parent ends (Linux), and end now if it already has. The kernel's
+    parent is the thread that forked: the one that runs the run and waits for its figures."""
     if sys.platform.startswith("linux"):
         try:
             ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
