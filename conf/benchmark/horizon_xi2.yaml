@@ -1,4 +1,4 @@
-# Horizon scaling (issue 17, item 3): one closed loop (the shipped 6-30-30-3 xi2 from case I's
+# Horizon scaling: one closed loop (the shipped 6-30-30-3 xi2 from case I's
 # ellipsoid) over 300 steps; shorter horizons with benchmark.steps=N.
 defaults:
   - size_xi2_2x30

@@ -1,4 +1,4 @@
-# Controller-size scaling (issue 17, item 1), and the base of size_xi2_* and horizon_xi2: the shipped
+# Controller-size scaling, and the base of size_xi2_* and horizon_xi2: the shipped
 # 6-30-30-3 xi2 (experiments/uav/controllers/xi2.onnx) on the 6-D quadrotor of the UAV case studies
 # from case I's initial ellipsoid (conf/spec/case1.yaml: position radius 0.5 about [3.5, 3.5, 2.9],
 # velocity radius 0.05), positions compared.

@@ -1,4 +1,4 @@
-# Controller-size scaling (issue 17, item 1): the UAV quadrotor under xi2's recipe at 4x128 hidden ReLUs
+# Controller-size scaling: the UAV quadrotor under xi2's recipe at 4x128 hidden ReLUs
 # (experiments/scaling/controllers/xi2_4x128.onnx), X0 = case I's ellipsoid, 30 steps.
 defaults:
   - size_xi2_2x30

@@ -1,4 +1,4 @@
-# Controller-size scaling (issue 17, item 1): xi2_4x256 trained with weight decay 1e-3
+# Controller-size scaling: xi2_4x256 trained with weight decay 1e-3
 # (experiments/scaling/controllers/xi2_4x256_wd.onnx), X0 = case I's ellipsoid, 30 steps.
 defaults:
   - size_xi2_2x30

@@ -1,4 +1,4 @@
-# Controllers of the mission-length scaling (issue 17, item 2): xiN drives the quadrotor to rest at the
+# Controllers of the mission-length scaling: xiN drives the quadrotor to rest at the
 # centre of region lN of conf/spec/scaling_geometry.yaml (6-30-30-3 ReLU, 8,000 MPC points each,
 # experiments/scaling/controllers/seqN.json).
 xi1: experiments/scaling/controllers/seq1.onnx

@@ -1,5 +1,5 @@
 # @package _global_
-# Mission-length scaling (issue 17, item 2), k = 7 regions in order (experiments/scaling/README.md).
+# Mission-length scaling, k = 7 regions in order (experiments/scaling/README.md).
 defaults:
   - override /system: quadrotor
   - override /controllers: scaling_seq

@@ -1,4 +1,4 @@
-# Regions of the mission-length scaling (issue 17, item 2): eight disjoint 0.8 m cubes l1..l8 on a
+# Regions of the mission-length scaling: eight disjoint 0.8 m cubes l1..l8 on a
 # ring of side 3 m at height 1.5 in the UAV workspace, consecutive centres 1.5 m apart along one axis
 # (gaps of 0.7 m). Task k visits l1..lk in order; lN's controller is xiN (experiments/scaling/controllers/
 # seqN.onnx, trained to rest at lN's centre). The tasks' X0 sits 1.4 m above l1, so the first leg

@@ -1,4 +1,4 @@
-# Mission-length scaling (issue 17, item 2), k = 5: visit l1..l5 of conf/spec/scaling_geometry.yaml in order.
+# Mission-length scaling, k = 5: visit l1..l5 of conf/spec/scaling_geometry.yaml in order.
 defaults:
   - scaling_geometry
   - _self_

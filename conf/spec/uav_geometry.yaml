@@ -1,4 +1,4 @@
-# Regions of the UAV case studies (issue 4): closed axis-aligned boxes over position dims [0, 1, 2].
+# Regions of the UAV case studies: closed axis-aligned boxes over position dims [0, 1, 2].
 # The single source of the geometry: the case specs (conf/spec/case*.yaml) compose it, and the
 # training command reads it (conf/train.yaml: regions_file).
 # Pairwise disjoint, and disjoint from the three initial sets X0 (see README.md, "Geometry").

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 17 mission-length scaling: controller of region l7 of conf/spec/scaling_geometry.yaml
+# Mission-length scaling: controller of region l7 of conf/spec/scaling_geometry.yaml
 # (the UAV recipe of conf/train.yaml with 8,000 instead of 16,000 training points).
 controller:
   name: seq7

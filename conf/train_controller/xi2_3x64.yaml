@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 17 controller-size scaling: xi2's recipe (same MPC expert, data and seed), 3x64 hidden ReLUs.
+# Controller-size scaling: xi2's recipe (same MPC expert, data and seed), 3x64 hidden ReLUs.
 controller:
   name: xi2_3x64
   region: l2

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 17 controller-size scaling: xi2's recipe (same MPC expert, data and seed), 4x128 hidden ReLUs.
+# Controller-size scaling: xi2's recipe (same MPC expert, data and seed), 4x128 hidden ReLUs.
 controller:
   name: xi2_4x128
   region: l2

@@ -1,5 +1,5 @@
 # @package _global_
-# Issue 17 controller-size scaling: xi2_4x256's recipe (same MPC expert, data, seed and size) with weight decay
+# Controller-size scaling: xi2_4x256's recipe (same MPC expert, data, seed and size) with weight decay
 # 1e-3 (Adam's L2 penalty), which keeps the weights small: a controller that linear relaxations bound tightly.
 controller:
   name: xi2_4x256_wd
