@@ -1,4 +1,4 @@
-"""Build times of the two DFA builders (issue 8): the paper's formulas and growing families.
+"""Build times of the two DFA builders: the paper's formulas and growing families.
 
 Run: python experiments/dfa_bench.py [--k-max 10] [--runs 3] [--timeout 120]
 Prints a markdown table. Alphabet: disjoint regions (the empty symbol and one per region), the

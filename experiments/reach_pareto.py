@@ -1,4 +1,4 @@
-"""Error against time of the reachability backends over partition budgets and set types (issue 3).
+"""Error against time of the reachability backends over partition budgets and set types.
 
 Run: python experiments/reach_pareto.py  (one process, every configuration side by side: prints a
 markdown table and writes experiments/reach_pareto.png). Each row is nnltl.bench's record for one

@@ -1,4 +1,4 @@
-"""Every search strategy on the suite of tasks: verdict, reach calls, strategy and times (issue 6).
+"""Every search strategy on the suite of tasks: verdict, reach calls, strategy and times.
 
 Run: python experiments/search_table.py  (prints a markdown table; each row is one in-process run
 with tracking, plots and counterexamples off, default reach backend of each experiment).

@@ -17,7 +17,7 @@ from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.sdp import SDPReach
 
 ALL_BENCHMARKS = sorted(p.stem for p in (CONF_DIR / "benchmark").glob("*.yaml"))
-SCALING = [b for b in ALL_BENCHMARKS if b.startswith(("size_", "horizon_"))]  # issue 17: slow, tested below
+SCALING = [b for b in ALL_BENCHMARKS if b.startswith(("size_", "horizon_"))]  # the scaling benchmarks: slow, tested below
 BENCHMARKS = [b for b in ALL_BENCHMARKS if b not in SCALING]
 BACKENDS = ["interval", "lp"]  # the fast backends; slower ones are run by the bench command itself
 

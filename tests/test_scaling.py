@@ -1,4 +1,4 @@
-"""Issue 17's scaling configs: the sequence tasks compose over disjoint regions, and one runs verified."""
+"""The mission-length scaling configs: the sequence tasks compose over disjoint regions, and one runs verified."""
 
 import json
 import subprocess

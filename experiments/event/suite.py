@@ -1,4 +1,4 @@
-"""Verification power of the time- and event-triggered compositions on a suite of UAV tasks (issue 15).
+"""Verification power of the time- and event-triggered compositions on a suite of UAV tasks.
 
     python experiments/event/suite.py [--quick] [--only NAME ...] [--fresh]
 

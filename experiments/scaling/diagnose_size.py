@@ -1,4 +1,4 @@
-"""Where does lp's looseness on the larger size controllers come from? (issue 17, item 1)
+"""Where does lp's looseness on the larger size controllers come from?
 
 At step 0, over case I's X0 (the ellipsoid's enclosing zonotope, cut into 1, 16, 256 uniform pieces as
 lp does), compare per controller output:

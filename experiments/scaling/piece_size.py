@@ -1,4 +1,4 @@
-"""How small must one piece of X0 be for lp's sets to stay bounded? (issue 17, item 1)
+"""How small must one piece of X0 be for lp's sets to stay bounded?
 
 Boxes of position radius R and velocity radius V about points sampled from case I's ellipsoid, each
 carried alone by lp (partition none, the other settings default or as given) for 30 steps; per step, the piece's

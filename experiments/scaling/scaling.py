@@ -1,4 +1,4 @@
-"""Scaling of the lp backend and the engine (issue 17): controller size, mission length, horizon.
+"""Scaling of the lp backend and the engine: controller size, mission length, horizon.
 
     python experiments/scaling/scaling.py size [RUNS [SIZE ...]]   # size_xi2_* benchmarks, default lp and tighter
                                                     # settings (the rows of SIZE replace theirs in size.json)
@@ -37,7 +37,7 @@ SETTINGS = [
     ("best intermediate", ["reach.intermediate=best"]),
     ("adaptive slopes, best intermediate", ["reach.lower_slope=adaptive", "reach.intermediate=best"]),
 ]
-# (label, lp overrides): issue 17 item 1's second round (alpha-CROWN, branching in time), run side by side with the default
+# (label, lp overrides): the tightening settings, run side by side with the default; the first six are round 2's (alpha-CROWN, branching in time)
 TIGHTER = [
     ("default", []),
     ("alpha 20", ["reach.alpha_steps=20"]),

@@ -1,4 +1,4 @@
-"""How steep are the size controllers along their closed-loop trajectories? (issue 17, item 1)
+"""How steep are the size controllers along their closed-loop trajectories?
 
 Per controller: the product of its layers' spectral norms (a Lipschitz bound) and, over 2,000 states
 sampled from case I's ellipsoid and simulated for 30 steps, the spectral norm of the network's Jacobian

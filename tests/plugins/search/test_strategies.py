@@ -1,4 +1,4 @@
-"""The search strategies on a suite of tasks where they differ (issue 6)."""
+"""The search strategies on a suite of tasks where they differ."""
 
 import pytest
 from hydra import compose, initialize_config_dir
