@@ -24,14 +24,14 @@ REFERENCES = {
     "an issue number": r"\bissues? ?#?\d+",
     "a #N reference": r"(?<![\w&#/\[(])#\d+\b(?![0-9a-fA-F])",
     "an item number": r"\(items? \d+(?:, \d+)*\)",
-    "the shared folder": r"\.\./shared|shared folder",
+    "the shared folder": r"\.\./shared|shared (?:\w+ )?folder|the team's",
     "who did the work": r"other engineers?|engineers'",
     "the brief": r"\bthe brief\b",
     "a working session": r"\b(?:this|last|previous|second|third|same|one) sessions?\b|the session's",
     "a stop of the work": r"\bthis stop\b",
 }
 MACHINE_PATHS = {
-    "a machine path": r"/work/|/root/|/Users/\w|/home/(?!me/)\w|/tmp/(?!nnltl-<uid>|x_\(y\))",
+    "a machine path": r"/work/|/root/|/Users/\w|/home/(?!me/)\w|/tmp/(?!nnltl-<uid>|x_\(y\))|`/tmp`",
 }
 DOCS = ["README.md", "docs/**/*.md", "conf/**/*.yaml", "experiments/README.md", "experiments/**/README.md"]
 SOURCES = ["nnltl/**/*.py", "plugins/**/*.py", "experiments/**/*.py", "scripts/*"]
@@ -57,6 +57,8 @@ def findings(text: str, patterns: dict[str, str]) -> list[str]:
     ("`--config-dir /home/me/my_conf`, `/tmp/nnltl-<uid>`", []),
     ("out_dir=/tmp/try", ["a machine path"]),
     ("while three other engineers' jobs ran", ["who did the work"]),
+    ("copied from the team's shared benchmark folder", ["the shared folder"]),
+    ("the previous commit in a `/tmp` worktree", ["a machine path"]),
     ("run this session at load 5", ["a working session"]),
     ("in its own session, so Ctrl-C", []),
 ])
