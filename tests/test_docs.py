@@ -35,7 +35,8 @@ MACHINE_PATHS = {
 }
 DOCS = ["README.md", "docs/**/*.md", "conf/**/*.yaml", "experiments/README.md", "experiments/**/README.md"]
 SOURCES = ["nnltl/**/*.py", "plugins/**/*.py", "experiments/**/*.py", "scripts/*"]
-ENTRY_POINTS = ["nnltl", "nnltl.train", "nnltl.bench", "nnltl.export", "nnltl.tracker_service", "nnltl.training.evaluate"]
+ENTRY_POINTS = ["nnltl", "nnltl.train", "nnltl.bench", "nnltl.export", "nnltl.tracker_service",
+                "nnltl.training.evaluate"]
 
 
 def files(patterns: list[str]) -> list[Path]:
