@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import inspect
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -114,6 +114,70 @@ class PrunedDFA:
     def target_states(self, q: str) -> list[str]:
         """Successors worth verifying: neither q itself nor a rejecting sink."""
         return [d for d in self.successors(q) if not self.is_rejecting_sink(d)]
+
+    def describe_state(self, q: str) -> str:
+        """What state q means: "rejecting sink", "accepting for good" (every feasible word keeps it accepting),
+        "accepting", "start" (the DFA's initial state), else what the feasible edges into it read ("after l2")."""
+        if self.is_rejecting_sink(q):
+            return "rejecting sink"
+        if q in good_prefix_states(self):
+            return "accepting for good"
+        if self.is_accepting(q):
+            return "accepting"
+        if q == self.dfa.initial:
+            return "start"
+        into = {sym for (src, dst), edge in self.edges.items() if dst == q and src != q for sym in edge.symbols}
+        return "after " + symbols_name(into) if into else "unreachable"
+
+    @cached_property
+    def state_names(self) -> dict[str, str]:
+        """Every state -> describe_state (result.json's dfa.state_names)."""
+        return {q: self.describe_state(q) for q in self.dfa.states}
+
+    def describe_edge(self, src: str, dst: str) -> str:
+        """The edge src -> dst with its states' meanings, e.g. "1 start -> 3 after l2"."""
+        return edge_text(src, dst, self.state_names)
+
+
+def good_prefix_states(pruned: PrunedDFA) -> frozenset[str]:
+    """Accepting states from which every feasible word stays accepting (the greatest such set)."""
+    good = set(pruned.dfa.accepting)
+    changed = True
+    while changed:
+        bad = {src for (src, dst) in pruned.edges if src in good and dst not in good}
+        changed = bool(bad)
+        good -= bad
+    return frozenset(good)
+
+
+SYMBOLS_NAMED = 3  # symbols_name lists at most this many alternatives
+
+
+def symbol_name(symbol: Symbol) -> str:
+    """A symbol as the regions it is in: "l1", "l1&l2"; the empty symbol is "no region"."""
+    return "&".join(sorted(symbol)) or "no region"
+
+
+def symbols_name(symbols: Iterable[Symbol]) -> str:
+    """A set of symbols in words: the regions all of them are in ("l1"), else the alternatives ("l1 or l3"), else
+    their number ("one of 5 symbols")."""
+    symbols = list(symbols)
+    common = frozenset.intersection(*map(frozenset, symbols)) if symbols else frozenset()
+    if common:
+        return symbol_name(common)
+    if len(symbols) > SYMBOLS_NAMED:
+        return f"one of {len(symbols)} symbols"
+    return " or ".join(sorted(map(symbol_name, symbols)))
+
+
+def state_text(q: str, names: Mapping[str, str]) -> str:
+    """State q for a sentence: "3 (rejecting sink)"; the bare number when `names` has none for it."""
+    return f"{q} ({names[q]})" if q in names else q
+
+
+def edge_text(src: str, dst: str, names: Mapping[str, str]) -> str:
+    """Edge src -> dst for a list or a title: "1 start -> 3 after l2"; bare numbers where `names` has none."""
+    return " -> ".join(f"{q} {names[q]}" if q in names else q for q in (src, dst))
 
 
 @dataclass(frozen=True)

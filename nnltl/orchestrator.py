@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa
+from nnltl.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa, state_text, symbol_name
 from nnltl.cache import CachedReach
 from nnltl.composition import Composition, EventComposition, ModeAttempt, TimeTriggered
 from nnltl.controllers import NNController
@@ -35,7 +35,7 @@ from nnltl.event_validation import EventValidationReport, validate_strategy
 from nnltl.tube import EventStrategy
 from nnltl.validation import ValidationReport, validate
 from nnltl.verdict import Attempt
-from nnltl.verify import EdgeVerifier
+from nnltl.verify import EdgeVerifier, describe
 
 log = logging.getLogger(__name__)
 
@@ -225,9 +225,10 @@ def task_automaton(builder: DFABuilder, problem: Problem, composition_kind: str)
     first_symbol = (None if composition_kind == "event" and straddles(problem)
                     else problem.labeller.symbol_of_set(problem.initial_set))
     root = dfa.initial if first_symbol is None else dfa.step(dfa.initial, first_symbol)
+    reads = "several symbols" if first_symbol is None else f"{symbol_name(first_symbol)} (symbol {describe([first_symbol])})"
     log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
-             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges),
-             "several symbols" if first_symbol is None else sorted(first_symbol) or "{}", composition_kind, root)
+             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges), reads, composition_kind,
+             state_text(root, pruned.state_names))
     return TaskAutomaton(dfa, pruned, root)
 
 
@@ -264,7 +265,7 @@ def _run_time(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backe
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = verifier.reach_seconds
     for skipped in outcome.notes.get("skipped_edges", []):
-        log.info("edge %s -> %s skipped: %s", skipped["from"], skipped["to"], skipped["reason"])
+        log.info("edge %s skipped: %s", automaton.pruned.describe_edge(skipped["from"], skipped["to"]), skipped["reason"])
     if not outcome.verified and not verifier.attempts:
         log.info("not verified: no edge was attempted (search notes: %s)", outcome.notes)
     notes = {"reach_calls": verifier.reach_calls, **outcome.notes,
@@ -350,7 +351,7 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
         rejecting_sinks=[q for q in dfa.states if pruned.is_rejecting_sink(q)],
         edges=[[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(pruned.edges.items())],
         pruned_edges=[list(e) for e in pruned.pruned_edges],
-        feasible_alphabet=sorted(sorted(s) for s in result.problem.labeller.feasible))
+        feasible_alphabet=sorted(sorted(s) for s in result.problem.labeller.feasible), state_names=dict(pruned.state_names))
     verdict = result.verdict
     return RunRecord(
         verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.edge_rule, strategy=result.strategy,

@@ -60,6 +60,7 @@ class DFAInfo:
     edges: list[list[Any]]
     pruned_edges: list[list[str]]
     feasible_alphabet: list[list[str]]
+    state_names: dict[str, str] = field(default_factory=dict)  # state -> what it means (PrunedDFA.describe_state)
 
     def to_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
@@ -117,10 +118,10 @@ class RunRecord:
             "formula": self.formula,
             "edge_rule": self.edge_rule,
             "composition": self.composition,
-            "strategy": strategy,
+            "strategy": self._named(strategy) if isinstance(self.strategy, TimeStrategy) else strategy,
             "total_horizon": self.strategy.total_horizon if self.strategy is not None else 0,
             "dfa_path": [self.root] + [a.dst for a in steps],
-            "attempts": [a.to_dict() for a in self.attempts],
+            "attempts": self._named([a.to_dict() for a in self.attempts]),
             "validation": self.validation.to_dict() if self.validation else None,
             "dfa": self.dfa.to_dict(),
             "search": self.search,
@@ -133,6 +134,12 @@ class RunRecord:
             out["error"] = self.error
         out.update(name=self.name, seed=self.seed, plots=self.plots)
         return out
+
+    def _named(self, entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """Strategy steps or attempts with the meaning of each DFA state they name beside it: `from_name` and
+        `to_name` next to `from` and `to`, `state_name` next to `state`."""
+        names = self.dfa.state_names
+        return [{**e, **{f"{k}_name": names[e[k]] for k in ("from", "to", "state") if e.get(k) in names}} for e in entries]
 
     def metrics(self) -> dict[str, float]:
         """What a tracker logs: the verdict (1 verified, 0 otherwise), seconds per stage, search and DFA sizes."""

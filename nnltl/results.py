@@ -6,12 +6,15 @@ import contextlib
 import json
 import os
 import platform
+from collections.abc import Mapping
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
+
+from nnltl.automaton import edge_text, state_text, symbol_name
 
 CORE_REQUIRES = ("nnltl", "numpy", "scipy", "highspy", "cvxpy", "clarabel", "torch", "hydra-core", "omegaconf")
 STAGE_GROUPS = ("system", "dfa", "reach", "search", "composition", "tracking")  # config groups that name a _target_
@@ -102,9 +105,16 @@ def _distinct_failures(attempts: list[dict[str, Any]]) -> list[tuple[dict[str, A
     return list(groups.values())
 
 
-def where(attempt: dict[str, Any]) -> str:
-    """The DFA edge of a time-triggered attempt ("1->2"), or the DFA state of an event-triggered one."""
-    return f"{attempt['from']}->{attempt['to']}" if "from" in attempt else f"in state {attempt['state']}"
+def where(attempt: dict[str, Any], names: Mapping[str, str] | None = None) -> str:
+    """The DFA edge of a time-triggered attempt ("1 start -> 2 after l1" with the states' `names`, else "1 -> 2"),
+    or the DFA state of an event-triggered one."""
+    names = names or {}
+    return edge_text(attempt["from"], attempt["to"], names) if "from" in attempt else f"in state {state_text(attempt['state'], names)}"
+
+
+def state_names(summary: dict[str, Any]) -> dict[str, str]:
+    """result.json's dfa.state_names: what each DFA state means (empty for a summary without them)."""
+    return (summary.get("dfa") or {}).get("state_names") or {}
 
 
 def is_dwell(attempt: dict[str, Any]) -> bool:
@@ -132,39 +142,43 @@ def _rounded(x: list[float]) -> list[float]:
 def not_verified_reasons(summary: dict[str, Any]) -> list[str]:
     """Why a not-verified search found no strategy beyond its failed attempts: the edges it skipped, each with its
     reason, the caps it hit, and when it attempted no edge at all, that it did not."""
-    search = summary.get("search") or {}
-    lines = [f"{e['from']}->{e['to']}: skipped: {e['reason']}" for e in search.get("skipped_edges", [])]
+    search, names = summary.get("search") or {}, state_names(summary)
+    lines = [f"{edge_text(e['from'], e['to'], names)}: skipped: {e['reason']}" for e in search.get("skipped_edges", [])]
     caps = (["depth cap " + str(search.get("tree_depth_cap"))] if search.get("depth_cap_hit") else []) + [
         f"{cap} cap" for cap in search.get("caps_hit", [])]
     if caps:
         lines.append(f"the search stopped at its {', '.join(caps)}")
     if not summary.get("attempts"):
         root = (summary.get("dfa") or {}).get("search_root")
-        lines.append("no edge was attempted" + ("" if lines else f": the search found no DFA edge from state {root} worth verifying"))
+        lines.append("no edge was attempted" + ("" if lines else f": the search found no DFA edge from state "
+                                                               f"{state_text(root, names)} worth verifying"))
     return lines
 
 
 def format_summary(summary: dict[str, Any]) -> str:
-    """A few readable lines: verdict, strategy, failed attempts, validation, time."""
+    """A few readable lines: verdict, strategy, failed attempts, validation, time; DFA states with their meanings."""
+    names = state_names(summary)
     rule = f", edge rule {summary['edge_rule']}" if summary.get("edge_rule") else ""
     lines = [f"verdict: {summary['verdict'].upper()}  ({summary.get('formula', '')}{rule})"]
     if summary.get("error"):
         lines.append(f"error: {summary['error']}")
     if isinstance(summary.get("strategy"), dict):  # event-triggered: a controller per DFA state
-        mode = ", ".join(f"{q}: {c}" for q, c in summary["strategy"]["mode"].items())
+        mode = ", ".join(f"{state_text(q, names)}: {c}" for q, c in summary["strategy"]["mode"].items())
         lines.append(f"strategy (event-triggered mode map): {mode}; every run done by step {summary['total_horizon']}")
     elif summary.get("strategy"):
-        steps = ", ".join(f"{s['controller']} x{s['horizon']} ({s['from']}->{s['to']})" + (f" with {s['refinement']['settings']}" if s.get("refinement") else "")
+        steps = ", ".join(f"{s['controller']} x{s['horizon']} ({edge_text(s['from'], s['to'], names)})" + (f" with {s['refinement']['settings']}" if s.get("refinement") else "")
                           for s in summary["strategy"])
         lines.append(f"strategy: {steps}; total horizon {summary['total_horizon']}")
     for a, starts in _distinct_failures(summary.get("attempts", [])):
         retry = f" (refined: {a['refinement']['settings']})" if a.get("refinement") else ""
         times = f" [{len(starts)} times, from steps {_steps(starts)}]" if len(starts) > 1 else ""
-        lines.append(f"  {where(a)} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}{times}: {a['detail']}")
+        lines.append(f"  {where(a, names)} with {a['controller']}{retry}: {a['outcome']} at step {a['step']}{times}: {a['detail']}")
         cex = a.get("counterexample")
         if cex and cex["found"]:
             lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
                          f"trajectories break it, e.g. from x0 = {_rounded(cex['x0'])} ({cex['kind']} at step {cex['step']}"
+                         + (f": reads {symbol_name(cex['symbol'])}, into {state_text(cex['dfa_state'], names)}"
+                            if cex.get("dfa_state") is not None else "")
                          + (", outside the workspace)" if cex.get("outside_workspace") else ")"))
         elif cex:
             lines.append(f"    no counterexample among {cex['samples']} simulated trajectories: {no_counterexample_reason(a)}")

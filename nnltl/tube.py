@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from nnltl.automaton import PrunedDFA
+from nnltl.automaton import PrunedDFA, good_prefix_states, state_text
 from nnltl.problem import Problem
 from nnltl.reach import ReachBackend, ReachFailure
 from nnltl.regions import Labeller, Relation, Symbol
@@ -46,17 +46,6 @@ from nnltl.verdict import Outcome
 # Outward pad of a merged or box-reduced set (relative and absolute): covers the round-off of the
 # bounds it is computed from (a few ulps of the numbers summed).
 MERGE_PAD = 1e-12
-
-
-def good_prefix_states(pruned: PrunedDFA) -> frozenset[str]:
-    """Accepting states from which every feasible word stays accepting (the greatest such set)."""
-    good = set(pruned.dfa.accepting)
-    changed = True
-    while changed:
-        bad = {src for (src, dst) in pruned.edges if src in good and dst not in good}
-        changed = bool(bad)
-        good -= bad
-    return frozenset(good)
 
 
 @dataclass(frozen=True)
@@ -382,7 +371,7 @@ class TubeVerifier:
             if t >= self.horizon_cap:
                 left = sorted({p.state for p in live}, key=self.pruned.dfa.states.index)
                 return TubeFailure(Outcome.GOAL_NOT_REACHED, t, left[0], mode.get(left[0]), None,
-                                   f"step {t} (the horizon cap): pieces are left in DFA state(s) {', '.join(left)}, "
+                                   f"step {t} (the horizon cap): pieces are left in DFA state(s) {', '.join(self._named(q) for q in left)}, "
                                    "not a good prefix")
             missing = [q for q in self.pruned.dfa.states if q not in mode and any(p.state == q for p in live)]
             if missing:
@@ -398,7 +387,7 @@ class TubeVerifier:
                 except ReachFailure as exc:
                     return TubeFailure(Outcome.SOLVER_FAILED, t + 1, piece.state, controller, None,
                                        f"step {t + 1}: backend {self.backend.name} failed on a piece in DFA state "
-                                       f"{piece.state} under {controller}: {exc}")
+                                       f"{self._named(piece.state)} under {controller}: {exc}")
                 except _ReachCapHit:
                     return TubeFailure(Outcome.GOAL_NOT_REACHED, t + 1, piece.state, controller, None,
                                        f"undecided at step {t + 1}: the search's cap of {self.max_reach_calls} reach "
@@ -441,7 +430,8 @@ class TubeVerifier:
         """Split each new set (its source state and controller) over its successors; check workspace and sinks."""
         lab, out = self.problem.labeller, []
         for q, controller, R in items:
-            who = f"X0 (read from the initial state {q})" if controller is None else f"the set of a piece in DFA state {q} under {controller}"
+            who = (f"X0 (read from the initial state {self._named(q)})" if controller is None
+                   else f"the set of a piece in DFA state {self._named(q)} under {controller}")
             if not lab.inside_workspace(R):
                 return TubeFailure(Outcome.ENTERS_FORBIDDEN, t, q, controller, None, f"step {t}: {who} leaves the workspace")
             branches = split(lab, self.pruned, q, R)
@@ -451,9 +441,12 @@ class TubeVerifier:
                 if self.pruned.is_rejecting_sink(dst):
                     sym = min(branch.symbols, key=lambda s: sorted(s))
                     return TubeFailure(Outcome.ENTERS_FORBIDDEN, t, q, controller, sym,
-                                       f"step {t}: {who} may read {_show(sym)}, which moves the DFA to the rejecting sink {dst}")
+                                       f"step {t}: {who} may read {_show(sym)}, which moves the DFA to {self._named(dst)}")
                 out.append(Piece(dst, branch.set))
         return out
+
+    def _named(self, q: str) -> str:
+        return state_text(q, self.pruned.state_names)
 
     def _merge(self, pieces: list[Piece]) -> list[Piece]:
         """Above max_pieces, one merged piece per DFA state (first-appearance order)."""
@@ -469,8 +462,9 @@ def verify_mode(verifier: TubeVerifier, mode: Mapping[str, str]) -> EventStrateg
     """The tube of a complete mode map: verified, or the failure (a state the map lacks is one)."""
     result = verifier.run(mode)
     if isinstance(result, NeedsMode):
+        named = state_text(result.state, verifier.pruned.state_names)
         return TubeFailure(Outcome.GOAL_NOT_REACHED, result.snapshot.step, result.state, None, None,
-                           f"step {result.snapshot.step}: pieces reach DFA state {result.state}, which the mode map does not cover")
+                           f"step {result.snapshot.step}: pieces reach DFA state {named}, which the mode map does not cover")
     return result
 
 

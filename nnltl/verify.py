@@ -20,7 +20,7 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
 
-from nnltl.automaton import PrunedDFA
+from nnltl.automaton import PrunedDFA, state_text
 from nnltl.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
 from nnltl.cache import uncached
 from nnltl.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision, excluded
@@ -144,7 +144,7 @@ class EdgeVerifier:
         if not found["found"]:
             return None
         broke = "leaves the workspace" if found.get("outside_workspace") else (
-            f"reads {describe([frozenset(found['symbol'])])}, which moves the DFA to {found['dfa_state']}"
+            f"reads {describe([frozenset(found['symbol'])])}, which moves the DFA to {self._named(found['dfa_state'])}"
             if found["kind"] == "enters_forbidden" else f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
         attempt.outcome = Outcome(found["kind"])
         attempt.step = int(found["step"])
@@ -195,7 +195,7 @@ class EdgeVerifier:
                     break
                 # no self-loop: R_1 must lie inside the goal; a symbol some goal symbol contains only misses it
                 bad = excluded(decision.leaves_source, sets_.goal)
-                detail = f"no self-loop at {src}: R_1 must lie inside the goal {describe(sets_.goal)}; "
+                detail = f"no self-loop at {self._named(src)}: R_1 must lie inside the goal {describe(sets_.goal)}; "
                 if in_ws and symbols and not bad:
                     outcome = Outcome.GOAL_NOT_REACHED
                     detail += (f"R_1 may read {describe(decision.leaves_source)}, which lacks a region the goal needs "
@@ -269,8 +269,9 @@ class EdgeVerifier:
         """Keep a finished attempt: its reach time joins the run's total, and the log says how it ended."""
         self.reach_seconds += attempt.reach_seconds
         self.attempts.append(attempt)
-        log.info("%s %s -> %s with %s: %s at step %d (%.2f s)", "dwell" if attempt.src == attempt.dst else "edge",
-                 attempt.src, attempt.dst, attempt.controller, attempt.outcome.value, attempt.step, attempt.seconds)
+        log.info("%s %s with %s: %s at step %d (%.2f s)", "dwell" if attempt.src == attempt.dst else "edge",
+                 self.pruned.describe_edge(attempt.src, attempt.dst), attempt.controller, attempt.outcome.value, attempt.step,
+                 attempt.seconds)
         return attempt
 
     def _forbidden(self, t: int, decision: StepDecision, relations: Mapping[str, Relation], in_ws: bool,
@@ -278,11 +279,11 @@ class EdgeVerifier:
         """Why R_t breaks the rule: the symbols it may read, the step and the DFA state each would leave."""
         parts = []
         if decision.leaves_source:
-            parts.append(f"R_{t} may read {describe(decision.leaves_source)}, which moves the DFA out of {src}: "
-                         + self._touches(relations, True, decision.leaves_source))
+            parts.append(f"R_{t} may read {describe(decision.leaves_source)}, which moves the DFA out of {self._named(src)}"
+                         f"{self._into(src, decision.leaves_source)}: " + self._touches(relations, True, decision.leaves_source))
         if decision.leaves_target:
-            parts.append(f"R_{t} may read {describe(decision.leaves_target)} after an early entry into {dst}, "
-                         f"which moves the DFA out of {dst}")
+            parts.append(f"R_{t} may read {describe(decision.leaves_target)} after an early entry into {self._named(dst)}, "
+                         f"which moves the DFA out of it{self._into(dst, decision.leaves_target)}")
         if decision.partly_in_goal and self.rule is EdgeRule.STRICT:
             parts.append(f"R_{t} is only partly inside the goal")
         if not in_ws:
@@ -290,6 +291,15 @@ class EdgeVerifier:
         if not symbols:
             parts.append(f"R_{t} has no feasible symbol")
         return "; ".join(parts)
+
+    def _named(self, q: str) -> str:
+        """State q in a reason: its number and meaning, "3 (rejecting sink)"."""
+        return state_text(q, self.pruned.state_names)
+
+    def _into(self, q: str, symbols: set[Symbol] | frozenset[Symbol]) -> str:
+        """Where `symbols` move the DFA from q (" into 3 (rejecting sink)"); empty when no feasible edge reads them."""
+        dsts = [d for d in self.pruned.dfa.states if d != q and self.pruned.guard(q, d) & symbols]
+        return " into " + " or ".join(map(self._named, dsts)) if dsts else ""
 
     @staticmethod
     def _touches(relations: Mapping[str, Relation], in_ws: bool, bad: set[Symbol] | frozenset[Symbol]) -> str:

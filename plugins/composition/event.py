@@ -17,7 +17,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from nnltl.automaton import PrunedDFA
+from nnltl.automaton import PrunedDFA, state_text
 from nnltl.cache import CachedReach
 from nnltl.composition import EventComposition, EventSearchOutcome, ModeAttempt
 from nnltl.errors import ConfigError
@@ -82,7 +82,7 @@ class EventTriggered(EventComposition):
             return result
         q, snap = result.state, result.snapshot
         last = TubeFailure(Outcome.GOAL_NOT_REACHED, snap.step, q, None, None,
-                           f"step {snap.step}: pieces reach DFA state {q} and no controller is configured")
+                           f"step {snap.step}: pieces reach DFA state {state_text(q, pruned.state_names)} and no controller is configured")
         for controller in candidates(problem, pruned, q):
             tick = time.perf_counter()
             below = self._explore(problem, pruned, verifier, {**mode, q: controller}, snap, attempts)
