@@ -175,9 +175,14 @@ def state_text(q: str, names: Mapping[str, str]) -> str:
     return f"{q} ({names[q]})" if q in names else q
 
 
+def state_label(q: str, names: Mapping[str, str]) -> str:
+    """State q in a list or a title: "3 rejecting sink"; the bare number when `names` has none for it."""
+    return f"{q} {names[q]}" if q in names else q
+
+
 def edge_text(src: str, dst: str, names: Mapping[str, str]) -> str:
-    """Edge src -> dst for a list or a title: "1 start -> 3 after l2"; bare numbers where `names` has none."""
-    return " -> ".join(f"{q} {names[q]}" if q in names else q for q in (src, dst))
+    """Edge src -> dst in a list or a title: "1 start -> 3 after l2"."""
+    return f"{state_label(src, names)} -> {state_label(dst, names)}"
 
 
 @dataclass(frozen=True)

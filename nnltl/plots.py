@@ -22,7 +22,7 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 from scipy.spatial import ConvexHull
 
-from nnltl.automaton import PrunedDFA
+from nnltl.automaton import PrunedDFA, state_label, state_text
 from nnltl.plot_regions import box_faces, draw_regions, name_regions, opaque, overlap_note
 from nnltl.plot_style import PlotStyle
 from nnltl.regions import Labeller
@@ -245,7 +245,8 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
         handles.append(Patch(facecolor="none", edgecolor=DECIDING, lw=1.6, label=f"R_{len(attempt.sets)}, the set that fails "
                              f"({attempt.outcome.value}){f': hull of its {n} pieces' if n > 1 else ''}"))
     _legend_and_save(fig, path, handles, views, labeller,
-                     f"edge {attempt.src} -> {attempt.dst} with {attempt.controller}: {attempt.outcome.value} at step {attempt.step}",
+                     f"edge {pruned.describe_edge(attempt.src, attempt.dst)} with {attempt.controller}: "
+                     f"{attempt.outcome.value} at step {attempt.step}",
                      scale if kept else None)
 
 
@@ -303,10 +304,11 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
         for piece in layer:
             arrival.setdefault(piece.state, t)
 
-    def state_label(q: str) -> str:
+    def legend_label(q: str) -> str:
+        named = state_text(q, pruned.state_names)
         if q in strategy.mode:
-            return f"DFA state {q}: {strategy.mode[q]}, steps {strategy.steps[q][0]}-{strategy.steps[q][1]}"
-        return f"DFA state {q}: done (good prefix), from step {arrival[q]}"
+            return f"DFA state {named}: {strategy.mode[q]}, steps {strategy.steps[q][0]}-{strategy.steps[q][1]}"
+        return f"DFA state {named}: done (good prefix), from step {arrival[q]}"
 
     fig, views = _panels(labeller, style)
     shadows = Shadows([view for _, view in views])
@@ -328,7 +330,7 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
         if len(view) == 2:
             _draw_set(ax, problem.initial_set, view, shadows, fill=False, edgecolor="black", lw=1.2, zorder=ZORDER["initial"])
         bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the pieces)", outside, style)
-    handles = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=state_label(q)) for q in states if q in arrival]
+    handles = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=legend_label(q)) for q in states if q in arrival]
     handles += [Patch(**_legend_style(_light_region("")), label="region"),
                 Patch(facecolor="none", edgecolor="black", label="initial set"),
                 *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
@@ -474,17 +476,31 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
               handler_map={tuple: HandlerTuple(ndivide=1)}, loc="upper center", bbox_to_anchor=(0.5, -0.02),
               ncol=3, fontsize=8, frameon=False)
     width, height = fig.get_size_inches()  # a fixed layout: the title above, the legend's rows below
+    title = dfa_title(pruned, width)
     bottom = (LEGEND_ROW * -(-(len(handles) + 1) // 3) + 0.25) / height
-    ax.set_position((0.02, bottom, 0.96, 1 - 0.5 / height - bottom))
+    ax.set_position((0.02, bottom, 0.96, 1 - (0.3 + TITLE_LINE * len(title.splitlines())) / height - bottom))
     ax.set_aspect("equal")
     ax.axis("off")
     xs, ys = zip(*pos.values())
     ax.set_xlim(min(xs) - 1.4, max(xs) + 1.0)
     ax.set_ylim(min(ys) - 1.2, max(ys) + 1.2)
-    ax.set_title("DFA (MONA states; search starts at the arrow)", fontsize=10)
+    ax.set_title(title, fontsize=10)
     _separate_labels(fig, ax, labels)
     _fit_texts(fig, ax)
     fig.savefig(path, dpi=fig.dpi)
+
+
+def dfa_title(pruned: PrunedDFA, width: float) -> str:
+    """The DFA figure's title: what it shows, then every state with its meaning, as many to a line as fit `width`
+    inches (about 12 characters an inch at 10 pt)."""
+    lines, line = ["DFA (MONA states; search starts at the arrow)"], ""
+    for q in pruned.dfa.states:
+        item = state_label(q, pruned.state_names)
+        if line and len(line) + len(item) + 2 > 12 * width:
+            lines.append(line + ",")
+            line = ""
+        line = f"{line}, {item}" if line else item
+    return "\n".join(lines + [line])
 
 
 def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], np.ndarray] | None]]) -> None:

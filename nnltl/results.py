@@ -14,7 +14,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.automaton import edge_text, state_text, symbol_name
+from nnltl.automaton import edge_text, state_label, state_text, symbol_name
 
 CORE_REQUIRES = ("nnltl", "numpy", "scipy", "highspy", "cvxpy", "clarabel", "torch", "hydra-core", "omegaconf")
 STAGE_GROUPS = ("system", "dfa", "reach", "search", "composition", "tracking")  # config groups that name a _target_
@@ -177,7 +177,7 @@ def format_summary(summary: dict[str, Any]) -> str:
         if cex and cex["found"]:
             lines.append(f"    real failure: {cex['enters_forbidden'] + cex['goal_not_reached']} of {cex['samples']} simulated "
                          f"trajectories break it, e.g. from x0 = {_rounded(cex['x0'])} ({cex['kind']} at step {cex['step']}"
-                         + (f": reads {symbol_name(cex['symbol'])}, into {state_text(cex['dfa_state'], names)}"
+                         + (f", reading {symbol_name(cex['symbol'])} -> {state_label(cex['dfa_state'], names)}"
                             if cex.get("dfa_state") is not None else "")
                          + (", outside the workspace)" if cex.get("outside_workspace") else ")"))
         elif cex:
