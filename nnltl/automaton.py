@@ -117,7 +117,9 @@ class PrunedDFA:
 
     def describe_state(self, q: str) -> str:
         """What state q means: "rejecting sink", "accepting for good" (every feasible word keeps it accepting),
-        "accepting", "start" (the DFA's initial state), else what the feasible edges into it read ("after l2")."""
+        "accepting", "start" (the DFA's initial state), else what the feasible edges into it read ("after l2",
+        "after l1 or l3", "after anything but l3": the shorter of the symbols read and the feasible ones not read;
+        "after any symbol" when it reads every one)."""
         if self.is_rejecting_sink(q):
             return "rejecting sink"
         if q in good_prefix_states(self):
@@ -127,7 +129,14 @@ class PrunedDFA:
         if q == self.dfa.initial:
             return "start"
         into = {sym for (src, dst), edge in self.edges.items() if dst == q and src != q for sym in edge.symbols}
-        return "after " + symbols_name(into) if into else "unreachable"
+        if not into:
+            return "unreachable"
+        others = self.feasible - into
+        if not others:
+            return "after any symbol"
+        if len(others) < len(into) and not frozenset.intersection(*into):
+            return "after anything but " + symbols_name(others)
+        return "after " + symbols_name(into)
 
     @cached_property
     def state_names(self) -> dict[str, str]:

@@ -166,7 +166,8 @@ class EdgeVerifier:
         watch = FixedPointCheck(self.fixed_point, uncached(backend), self.problem.system, self.controllers[controller],
                                 self.labeller, sets_.goal, t0)
         try:
-            for t, R in self._stream(backend, controller, initial_set, t0, cap, clock, f"edge {src} -> {dst} with {controller}"):
+            for t, R in self._stream(backend, controller, initial_set, t0, cap, clock,
+                                      f"edge {self.pruned.describe_edge(src, dst)} with {controller}"):
                 sets.append(R)
                 relations = self.labeller.relations(R)
                 symbols = self.labeller.possible_symbols(R, relations)

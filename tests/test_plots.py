@@ -310,3 +310,30 @@ def test_an_edge_figure_and_the_dfa_are_rendered_once_in_the_configured_style(ca
     assert png_size(tmp_path / "edge.png") == tuple(round(v * 60) for v in fig.get_size_inches())
     plot_dfa(tmp_path / "dfa.png", case3_run.automaton.pruned, case3_run.automaton.root, set(), None, style)
     assert len(draws) == 2
+
+
+def test_figure_titles_name_the_dfa_states(case3_run, tmp_path, monkeypatch):
+    """The edge figure's title names its states' meanings; the DFA figure's title lists every state's, wrapped to its width."""
+    import numpy as np
+
+    from nnltl.automaton import DFA, Guard, PrunedDFA
+    from nnltl.plots import dfa_title, plot_attempt, plot_dfa
+
+    saved = _captured(monkeypatch)
+    (attempt,) = case3_run.attempts  # F l2 & (!l2 U l1): start -> after l1, failed into the rejecting sink
+    pruned = case3_run.automaton.pruned
+    plot_attempt(tmp_path / "edge.png", attempt, case3_run.problem, pruned, np.random.default_rng(0), 3)
+    assert saved[-1]._suptitle.get_text() == (f"edge {attempt.src} start -> {attempt.dst} after l1 with {attempt.controller}: "
+                                               f"enters_forbidden at step {attempt.step}")
+    plot_dfa(tmp_path / "dfa.png", pruned, case3_run.automaton.root, set())
+    title = saved[-1].axes[0].get_title().splitlines()
+    sink = pruned.dfa.step(pruned.dfa.initial, frozenset({"l2"}))
+    assert title[0] == "DFA (MONA states; search starts at the arrow)"
+    assert f"{pruned.dfa.initial} start" in title[1] and f"{sink} rejecting sink" in title[1] and "accepting for good" in title[1]
+    atoms = tuple(f"l{k}" for k in range(12))  # one layer of 12 states after the start: a narrow figure, several lines
+    dfa = DFA(atoms, ("s", *atoms), "s", frozenset(atoms), {"s": [(Guard("".join("1" if j == k else "X" for j in range(12))), a)
+                                                                      for k, a in enumerate(atoms)], **{a: [(Guard("X" * 12), a)] for a in atoms}})
+    wide = PrunedDFA(dfa, [frozenset({a}) for a in atoms])
+    lines = dfa_title(wide, 5.0).splitlines()[1:]
+    assert len(lines) > 1 and all(len(line) <= 60 for line in lines)
+    assert " ".join(lines) == "s start, " + ", ".join(f"{a} accepting for good" for a in atoms)

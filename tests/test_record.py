@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from nnltl.composition import ModeAttempt
 from nnltl.record import DFAInfo, RunRecord, TimeStrategy, Verdict
 from nnltl.sets import Box
 from nnltl.verdict import Attempt, Outcome
@@ -27,6 +28,17 @@ def test_result_json_keeps_the_documented_keys():
     assert out["dfa_path"] == ["1", "2"] and out["attempts"][0]["refinement"]["level"] == 1
     for key in ("validation", "dfa", "search", "warnings", "timings", "versions", "name", "seed", "plots"):
         assert key in out
+
+
+def test_dfa_states_are_named_in_result_json_beside_every_state_a_step_or_attempt_names():
+    r = record()
+    r.dfa.state_names = {"1": "start", "2": "accepting for good"}
+    out = r.to_dict()
+    assert out["dfa"]["state_names"] == {"1": "start", "2": "accepting for good"} and out["dfa"]["states"] == ["1", "2"]
+    for entry in (out["strategy"][0], out["attempts"][0]):
+        assert (entry["from"], entry["from_name"], entry["to"], entry["to_name"]) == ("1", "start", "2", "accepting for good")
+    r.attempts = [ModeAttempt("1", "xi1", 0, Outcome.VERIFIED, 4, "", 0.1)]  # an event-triggered attempt names one state
+    assert r.to_dict()["attempts"][0]["state_name"] == "start"
 
 
 def test_metrics_are_numbers_with_the_verdict_as_one_or_zero():

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from nnltl.app import execute
+from nnltl.automaton import edge_text
 from nnltl.results import CORE_REQUIRES, format_summary, stage_versions, versions
 from tests.helpers import cfg_for, event_run
 
@@ -75,8 +76,9 @@ def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
                                         'spec.formula="X(!l1 & !l2)"'), tmp_path)
     assert code == 0 and summary["verdict"] == "not_verified" and summary["attempts"] == []
     lines = format_summary(summary).splitlines()
-    assert lines[1:3] == ["  2->3: skipped: no controller for any region of the goal", "  no edge was attempted"]
-    assert "edge 2 -> 3 skipped: no controller for any region of the goal" in caplog.text
+    edge = "2 after any symbol -> 3 accepting for good"  # X(...): any first symbol, then the one the goal reads
+    assert lines[1:3] == [f"  {edge}: skipped: no controller for any region of the goal", "  no edge was attempted"]
+    assert f"edge {edge} skipped: no controller for any region of the goal" in caplog.text
 
 
 def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
@@ -98,3 +100,42 @@ def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, ver
         assert "strategy (event-triggered mode map): 1: xi1, 2: xi2" in text and "validation (supervisor)" in text
     else:
         assert "in state 1 with xi1: goal_not_reached at step 2" in text and "strategy" not in text
+
+
+NAMES = {"1": "start", "2": "after l1", "3": "rejecting sink", "4": "accepting for good"}
+
+
+def test_the_summary_names_the_dfa_states_of_the_strategy_and_of_a_failure_into_the_rejecting_sink():
+    failed = {**attempt(0, "R_5 may read {l2}, which moves the DFA out of 1 (start) into 3 (rejecting sink): touches l2"),
+              "counterexample": {"found": True, "enters_forbidden": 20, "goal_not_reached": 0, "samples": 20, "x0": [0.0, 0.0],
+                                 "kind": "enters_forbidden", "step": 5, "symbol": ["l2"], "dfa_state": "3"}}
+    strategy = [{"controller": "xi1", "horizon": 3, "from": "1", "to": "2"}, {"controller": "xi2", "horizon": 2, "from": "2", "to": "4"}]
+    text = format_summary({"verdict": "verified", "formula": "F l2 & (!l2 U l1)", "strategy": strategy, "total_horizon": 5,
+                           "attempts": [failed], "dfa": {"state_names": NAMES}})
+    lines = text.splitlines()
+    assert lines[1] == "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good); total horizon 5"
+    assert lines[2].startswith("  1 start -> 2 after l1 with xi1: enters_forbidden at step 3: ")
+    assert lines[3].endswith("(enters_forbidden at step 5, reading l2 -> 3 rejecting sink)")
+    event = format_summary({"verdict": "verified", "strategy": {"mode": {"1": "xi1", "2": "xi2"}}, "total_horizon": 5,
+                            "dfa": {"state_names": NAMES}})
+    assert "mode map): 1 (start): xi1, 2 (after l1): xi2;" in event
+
+
+def test_a_run_names_its_dfa_states_in_result_json_and_the_summary(tmp_path):
+    code, summary = execute(cfg_for("+experiment=paper_example", "reach=interval", "tracking=none", "plots.enabled=false",
+                                    "validation.samples=200"), tmp_path)
+    assert code == 0
+    written = json.loads((tmp_path / "result.json").read_text())
+    assert written["dfa"]["state_names"] == NAMES  # MONA's numbers for F l2 & (!l2 U l1)
+    assert [(s["from_name"], s["to_name"]) for s in written["strategy"]] == [("start", "after l1"), ("after l1", "accepting for good")]
+    assert "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good)" in format_summary(written)
+
+
+def test_case1s_summary_names_the_regions_its_strategy_visits_and_the_accepting_state(tmp_path):
+    code, summary = execute(cfg_for("+experiment=case1", "tracking=none", "plots.enabled=false", "validation.samples=200"), tmp_path)
+    assert code == 0 and summary["verdict"] == "verified"
+    names = summary["dfa"]["state_names"]
+    assert sorted(names.values()) == ["accepting for good", "after l1", "after l2", "rejecting sink", "start"]
+    (line,) = [line for line in format_summary(summary).splitlines() if line.startswith("strategy:")]
+    steps = [f"({edge_text(s['from'], s['to'], names)})" for s in summary["strategy"]]
+    assert all(step in line for step in steps) and steps[0].startswith("(1 start -> ") and steps[-1].endswith("accepting for good)")

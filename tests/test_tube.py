@@ -139,7 +139,9 @@ def test_a_rejecting_symbol_is_a_failure_with_step_state_and_symbol_on_record():
     q0 = pruned.dfa.step(pruned.dfa.initial, frozenset())
     assert isinstance(result, TubeFailure) and result.outcome is Outcome.ENTERS_FORBIDDEN
     assert (result.step, result.state, result.controller, result.symbol) == (1, q0, "xi3", frozenset({"l3"}))
-    assert "rejecting sink" in result.detail and "{l3}" in result.detail
+    sink = pruned.dfa.step(q0, frozenset({"l3"}))
+    assert f"may read {{l3}}, which moves the DFA to {sink} (rejecting sink)" in result.detail
+    assert f"a piece in DFA state {q0} (start) under xi3" in result.detail
 
 
 def test_leaving_the_workspace_and_the_cap_are_failures():

@@ -110,7 +110,9 @@ def test_settle_still_forbids_a_symbol_that_leaves_the_source(setup):
     sets = [box(4, 4, 0.5), box(0.5, 4.5)]  # enters l1 partly, then may touch l2 (neither stay, goal nor keep of q0)
     a = verifier(setup, sets).attempt(q0, q1, "xi1", box(0, 0))
     assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 2
-    assert f"may read {{l2}}, which moves the DFA out of {q0}" in a.detail and "l2 (inside)" in a.detail
+    sink = setup[1].dfa.step(q0, frozenset({"l2"}))  # l2 before l1: the task is lost, and the reason says so
+    assert f"may read {{l2}}, which moves the DFA out of {q0} (start) into {sink} (rejecting sink)" in a.detail
+    assert "l2 (inside)" in a.detail
 
 
 def test_overshooting_the_goal_after_entry_never_settles(setup):
@@ -131,7 +133,8 @@ def test_after_an_early_entry_a_symbol_outside_the_keep_set_is_forbidden():
     v = EdgeVerifier(problem(lab), pruned, Scripted([box(4, 4, 0.5), box(4.2, 4.2, 0.4), box(4.5, 4.5)]), 10)
     a = v.attempt(q0, q1, "xi1", box(0, 0))
     assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 2
-    assert f"may read {{}} after an early entry into {q1}, which moves the DFA out of {q1}" in a.detail
+    sink = dfa.step(q1, frozenset())
+    assert f"may read {{}} after an early entry into {q1} (after l1), which moves the DFA out of it into {sink} (rejecting sink)" in a.detail
 
 
 def test_leaving_the_workspace_is_forbidden(setup):
@@ -175,8 +178,9 @@ def test_attempts_log_their_progress_and_outcome(setup, caplog):
     with caplog.at_level("INFO", logger="nnltl.verify"):
         v.attempt(q0, q1, "xi1", box(0, 0))
     lines = [r.getMessage() for r in caplog.records]
-    assert [m for m in lines if "R_" in m] == [f"edge {q0} -> {q1} with xi1: R_{t} of at most 10 after 0 s (scripted)" for t in (1, 2, 3)]
-    assert lines[-1].startswith(f"edge {q0} -> {q1} with xi1: verified at step 3 (")
+    edge = f"{q0} start -> {q1} after l1"  # the states with their meanings
+    assert [m for m in lines if "R_" in m] == [f"edge {edge} with xi1: R_{t} of at most 10 after 0 s (scripted)" for t in (1, 2, 3)]
+    assert lines[-1].startswith(f"edge {edge} with xi1: verified at step 3 (")
     caplog.clear()
     v.progress_s = 3600.0  # a fast attempt logs only its outcome
     with caplog.at_level("INFO", logger="nnltl.verify"):
@@ -199,7 +203,9 @@ def test_without_a_self_loop_meeting_an_obstacle_enters_forbidden(formula):
     for R1 in (box(2.5, 0.5), box(2, 1.5, 0.6)):  # inside l3; partly in l3, partly in free space
         a = EdgeVerifier(problem(lab), pruned, Scripted([R1]), 10).attempt(q, qF, "xi1", box(0, 0))
         assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1
-        assert f"R_1 may read {{l3}}, which moves the DFA out of {q}: touches l3" in a.detail
+        sink = dfa.step(q, frozenset({"l3"}))
+        assert (f"R_1 may read {{l3}}, which moves the DFA out of {q} (after anything but l3) into {sink} (rejecting sink): "
+                "touches l3") in a.detail
 
 
 def test_without_a_self_loop_missing_the_goal_region_is_goal_not_reached():
@@ -211,7 +217,8 @@ def test_without_a_self_loop_missing_the_goal_region_is_goal_not_reached():
     for R1 in (box(2, 2), box(4, 4, 0.5)):  # in free space; partly in l1
         a = EdgeVerifier(problem(lab), pruned, Scripted([R1]), 10).attempt(q, qF, "xi1", box(0, 0))
         assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step == 1
-        assert "may read {}, which lacks a region the goal needs" in a.detail and "l3" not in a.detail
+        reason = a.detail.split("; ", 1)[1]  # after "no self-loop at <q> (<its meaning>): R_1 must lie inside the goal ..."
+        assert "may read {}, which lacks a region the goal needs" in reason and "l3" not in reason
 
 
 def test_without_a_self_loop_leaving_the_workspace_enters_forbidden():
