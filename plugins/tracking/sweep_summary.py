@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import OmegaConf
 
 from nnltl.plot_style import DEFAULT_AXIS_NAMES
-from nnltl.results import is_dwell, strategy_brief, where
+from nnltl.results import is_dwell, state_names, strategy_brief, where
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -166,7 +166,9 @@ def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
         r = job.result
         strategy = strategy_brief(r.get("strategy"))
         times = r.get("timings", {})
-        attempts = "; ".join(f"{a['controller']} {where(a)}: {a['outcome']} at {a['step']}" for a in r.get("attempts", []))
+        # the jobs' formulas may differ: each attempt names its states as its own job's DFA means them
+        attempts = "; ".join(f"{a['controller']} {where(a, state_names(r))}: {a['outcome']} at {a['step']}"
+                             for a in r.get("attempts", []))
         body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), strategy, attempts,
                      str(r.get("search", {}).get("reach_calls", "")),
                      *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), str(r.get("error", ""))])
