@@ -97,9 +97,9 @@ def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, ver
     text = format_summary(json.loads((tmp_path / "result.json").read_text()))
     assert text.startswith(f"verdict: {verdict.upper()}")
     if verdict == "verified":
-        assert "strategy (event-triggered mode map): 1: xi1, 2: xi2" in text and "validation (supervisor)" in text
+        assert "strategy (event-triggered mode map): 1 (start): xi1, 2 (after l1): xi2" in text and "validation (supervisor)" in text
     else:
-        assert "in state 1 with xi1: goal_not_reached at step 2" in text and "strategy" not in text
+        assert "in state 1 (start) with xi1: goal_not_reached at step 2" in text and "strategy" not in text
 
 
 NAMES = {"1": "start", "2": "after l1", "3": "rejecting sink", "4": "accepting for good"}

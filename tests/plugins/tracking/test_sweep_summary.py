@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from nnltl_plugins.tracking.sweep_summary import collect, outcome, plot_map, rows, write_tables
+from nnltl_plugins.tracking.sweep_summary import Job, collect, outcome, plot_map, rows, write_tables
 from tests.helpers import event_run
 
 
@@ -31,8 +31,8 @@ def test_event_jobs_verified_or_not_are_rows_of_the_summary_and_cells_of_the_map
     header, body = rows(jobs)
     table = [dict(zip(header, row)) for row in body]
     assert [r["composition.horizon_cap"] for r in table] == ["2", "20"]
-    assert table[1]["strategy"] == "mode 1: xi1, 2: xi2" and "xi2 in state 2: verified at 5" in table[1]["attempts"]
-    assert table[0]["strategy"] == "" and "xi1 in state 1: goal_not_reached at 2" in table[0]["attempts"]
+    assert table[1]["strategy"] == "mode 1: xi1, 2: xi2" and "xi2 in state 2 (after l1): verified at 5" in table[1]["attempts"]
+    assert table[0]["strategy"] == "" and "xi1 in state 1 (start): goal_not_reached at 2" in table[0]["attempts"]
     md, path = write_tables(jobs, sweep, "summary")
     with path.open() as f:
         assert [r["verdict"] for r in csv.DictReader(f)] == ["not_verified", "verified"]
@@ -53,3 +53,13 @@ def test_a_result_json_that_cannot_be_read_is_a_missing_job_with_a_warning(event
     header, body = rows(jobs)
     assert dict(zip(header, body[0]))["verdict"] == "missing"
     assert json.loads((sweep / "1" / "result.json").read_text())["verdict"] == "verified"
+
+
+def test_the_attempts_column_names_each_jobs_dfa_states():
+    """Jobs of a formula sweep number their DFAs apart: each attempt names what its states mean in its job."""
+    attempt = {"from": "1", "to": "2", "controller": "xi1", "outcome": "verified", "step": 3}
+    named = {"verdict": "verified", "attempts": [attempt], "dfa": {"state_names": {"1": "start", "2": "accepting for good"}}}
+    jobs = [Job("0", {}, named, None), Job("1", {}, {"verdict": "not_verified", "attempts": [attempt]}, None)]
+    header, body = rows(jobs)
+    column = header.index("attempts")
+    assert [row[column] for row in body] == ["xi1 1 start -> 2 accepting for good: verified at 3", "xi1 1 -> 2: verified at 3"]
