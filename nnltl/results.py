@@ -109,7 +109,9 @@ def where(attempt: dict[str, Any], names: Mapping[str, str] | None = None) -> st
     """The DFA edge of a time-triggered attempt ("1 start -> 2 after l1" with the states' `names`, else "1 -> 2"),
     or the DFA state of an event-triggered one."""
     names = names or {}
-    return edge_text(attempt["from"], attempt["to"], names) if "from" in attempt else f"in state {state_text(attempt['state'], names)}"
+    if "from" in attempt:
+        return edge_text(attempt["from"], attempt["to"], names)
+    return f"in state {state_text(attempt['state'], names)}"
 
 
 def state_names(summary: dict[str, Any]) -> dict[str, str]:

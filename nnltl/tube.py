@@ -370,8 +370,9 @@ class TubeVerifier:
         while live:
             if t >= self.horizon_cap:
                 left = sorted({p.state for p in live}, key=self.pruned.dfa.states.index)
+                named = ", ".join(map(self._named, left))
                 return TubeFailure(Outcome.GOAL_NOT_REACHED, t, left[0], mode.get(left[0]), None,
-                                   f"step {t} (the horizon cap): pieces are left in DFA state(s) {', '.join(self._named(q) for q in left)}, "
+                                   f"step {t} (the horizon cap): pieces are left in DFA state(s) {named}, "
                                    "not a good prefix")
             missing = [q for q in self.pruned.dfa.states if q not in mode and any(p.state == q for p in live)]
             if missing:
@@ -430,7 +431,7 @@ class TubeVerifier:
         """Split each new set (its source state and controller) over its successors; check workspace and sinks."""
         lab, out = self.problem.labeller, []
         for q, controller, R in items:
-            who = (f"X0 (read from the initial state {self._named(q)})" if controller is None
+            who = (f"X0 (read from the initial state {q})" if controller is None
                    else f"the set of a piece in DFA state {self._named(q)} under {controller}")
             if not lab.inside_workspace(R):
                 return TubeFailure(Outcome.ENTERS_FORBIDDEN, t, q, controller, None, f"step {t}: {who} leaves the workspace")

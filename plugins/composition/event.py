@@ -81,8 +81,9 @@ class EventTriggered(EventComposition):
         if not isinstance(result, NeedsMode):
             return result
         q, snap = result.state, result.snapshot
+        named = state_text(q, pruned.state_names)
         last = TubeFailure(Outcome.GOAL_NOT_REACHED, snap.step, q, None, None,
-                           f"step {snap.step}: pieces reach DFA state {state_text(q, pruned.state_names)} and no controller is configured")
+                           f"step {snap.step}: pieces reach DFA state {named} and no controller is configured")
         for controller in candidates(problem, pruned, q):
             tick = time.perf_counter()
             below = self._explore(problem, pruned, verifier, {**mode, q: controller}, snap, attempts)
