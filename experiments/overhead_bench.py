@@ -14,8 +14,9 @@ seconds (user + system) of each run's process tree and of the tracking service m
 grows with the machine's load, CPU time much less).
 With --sweep, the 16-job `+sweep=case1_grid` with `hydra/launcher=joblib` (2 workers, MLflow on,
 an empty reach cache) once: its wall time against the sum of its jobs' timings.total. With --formulas,
-the shipped 8-job `+sweep=case1_formulas` as shipped (the basic launcher), with MLflow and then with
-`tracking=none`, each once with an empty reach cache: the same ratio.
+the shipped 8-job `+sweep=case1_formulas` as shipped (the basic launcher), each once with an empty reach
+cache: tracked into the runs' store through their running tracking service, through a service it starts
+itself, and with `tracking=none`: the same ratio.
 """
 
 from __future__ import annotations
@@ -97,7 +98,6 @@ def runs(tmp: Path, repeat: int) -> dict:
         rows.append(row)
         print(f"repetition {k + 1}/{repeat}: " + ", ".join(f"{key} {value:.2f} s" for key, value in row.items()), flush=True)
     median = {key: statistics.median(r[key] for r in rows) for key in rows[0]}
-    stop_services(tmp / "service")
     return {"first_default": first, "repetitions": rows, "median": median,
             "default_over_bare": median["default"] / median["bare"],
             "default_cold_over_bare": median["default_cold"] / median["bare"],
@@ -130,16 +130,26 @@ def sweep(tmp: Path) -> dict:
 
 def formulas(tmp: Path) -> dict:
     """The shipped formula sweep as shipped (Hydra's basic launcher: its 8 jobs one after another in one process),
-    with MLflow (a new SQLite store) and then with tracking=none, each with an empty reach cache."""
+    each time with an empty reach cache: tracked into the store of the runs above through their tracking service
+    (`warm`: up, as after a user's run in the last 15 minutes), tracked through a service the sweep starts
+    (`cold`: its CPU seconds are added), and with tracking=none."""
     out = {}
-    for label, tracking in (("tracking", [f"tracking.uri=sqlite:///{tmp / 'formulas.db'}"]), ("none", ["tracking=none"])):
+    store = f"tracking.uri=sqlite:///{tmp / 'mlflow.db'}"
+    variants = {"warm": ([store, f"tracking.service_dir={tmp / 'service'}"], tmp / "service"),
+                "cold": ([store, f"tracking.service_dir={tmp / 'service-formulas'}"], tmp / "service-formulas"),
+                "none": (["tracking=none"], None)}
+    for label, (tracking, service) in variants.items():
         sweep_dir = tmp / f"formulas-{label}"
         wall = timed([*CASE[:2], "-m", "+experiment=case1", "+sweep=case1_formulas", f"hydra.sweep.dir={sweep_dir}",
-                      f"cache.dir={tmp / f'formulas-cache-{label}'}", *tracking])
+                      f"cache.dir={tmp / f'formulas-cache-{label}'}", *tracking], service if label == "warm" else None)
+        cpu = CPU["cpu"] + (CPU["service"] if label == "warm" else 0.0)
+        if label == "cold":
+            cpu += sum(process_cpu(pid) for pid in service_pids(service))
+            stop_services(service)
         totals = [total(d) for d in sorted(sweep_dir.iterdir()) if (d / "result.json").is_file()]
-        out[label] = {"jobs": len(totals), "wall": wall, "cpu": CPU["cpu"], "sum_of_totals": sum(totals),
+        out[label] = {"jobs": len(totals), "wall": wall, "cpu": cpu, "sum_of_totals": sum(totals),
                       "wall_over_sum": wall / sum(totals)}
-        print(f"formula sweep ({label}): {len(totals)} jobs, wall {wall:.2f} s (CPU {CPU['cpu']:.2f} s), "
+        print(f"formula sweep ({label}): {len(totals)} jobs, wall {wall:.2f} s (CPU {cpu:.2f} s with the service's), "
               f"sum of timings.total {sum(totals):.2f} s, wall / sum {wall / sum(totals):.2f}", flush=True)
     return out
 
@@ -158,6 +168,7 @@ def main() -> None:
             result["sweep"] = sweep(tmp)
         if args.formulas:
             result["formulas"] = formulas(tmp)
+        stop_services(tmp / "service")
         result["load_after"] = os.getloadavg()
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     m = result["median"]
@@ -172,8 +183,10 @@ def main() -> None:
     if "sweep" in result:
         print(f"sweep wall / sum of job totals = {result['sweep']['wall_over_sum']:.2f} (target <= 2)")
     if "formulas" in result:
-        print(f"formula sweep wall / sum of job totals = {result['formulas']['tracking']['wall_over_sum']:.2f} with "
-              f"tracking (target <= 2), {result['formulas']['none']['wall_over_sum']:.2f} without")
+        f = result["formulas"]
+        print(f"formula sweep wall / sum of job totals = {f['warm']['wall_over_sum']:.2f} tracked through a running "
+              f"service, {f['cold']['wall_over_sum']:.2f} through one it starts (target <= 2), "
+              f"{f['none']['wall_over_sum']:.2f} without tracking")
     print(f"wrote {args.out}")
 
 
