@@ -56,9 +56,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     """Run, write result.json into run_dir, report to the tracker; return (exit code, summary).
 
     The tracker runs in another process when it can (tracker_in_worker): the tracking service, or a forked
-    child that imports its library and opens its run while this process runs. The figures are drawn in
-    another forked process beside validation (plots.worker), forked once the stages are imported (it shares
-    them, and imports only matplotlib)."""
+    child that imports its library and opens its run while this process imports the stages and runs. The
+    figures are drawn in another forked process beside validation (plots.worker); matplotlib is imported there."""
     start = time.perf_counter()
     tracker: Tracker | None = None
     blas = ExitStack()
@@ -69,19 +68,19 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         check_numbers(cfg)  # before plots.enabled and the other settings are read here (run checks them again)
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
         blas.enter_context(blas_threads(cfg.get("blas_threads")))  # before the figure process forks: it inherits it
+        if cfg.plots.enabled:  # the figure process imports matplotlib while this one searches
+            figures.prepare(lambda: importlib.import_module("nnltl.plots"))
         tracker = instantiate_stage(cfg.tracking, "tracking")
         in_worker = tracker_in_worker(tracker)
-        startup = preload_stages(cfg, tuple(g for g in STAGE_GROUPS if g != "tracking" or not in_worker))
-        # the one-time imports are timings.startup, not part of timings.total (which has the forks)
-        start = time.perf_counter()
-        if cfg.plots.enabled:  # forked after the imports (it shares them) and before the tracker's connection or
-            # process (it holds neither); it imports matplotlib while this process searches
-            importlib.import_module("scipy.spatial")  # the figures' hulls; with it scipy.sparse and scipy.linalg, which
-            # the run's sets import later: imported once for both processes (0.3 s of CPU in the figure process)
-            figures.prepare(lambda: importlib.import_module("nnltl.plots"))
-        if in_worker:  # a sweep's jobs share their process: no tracker process forked per job
+        if in_worker:  # before the imports below, so that a forked tracker's own (mlflow) overlap them; a sweep's
+            # jobs share their process: no tracker process forked per job
             tracker = worker_for(tracker, fork=not _multirun())
-        tracking_seconds = _open_run(cfg, tracker)
+            tracking_seconds = _open_run(cfg, tracker)
+        startup = preload_stages(cfg, tuple(g for g in STAGE_GROUPS if g != "tracking" or not in_worker))
+        # the one-time imports are timings.startup, not part of timings.total (which has the fork)
+        start = time.perf_counter() - (tracking_seconds if in_worker else 0.0)
+        if not in_worker:
+            tracking_seconds = _open_run(cfg, tracker)
         result = run(cfg, figures.start if cfg.plots.enabled else None)
         result.timings["tracking"] = tracking_seconds
         summary_plots = []

@@ -235,26 +235,3 @@ def test_a_run_folder_whose_log_file_cannot_be_written_is_one_line_and_exit_2(tm
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert proc.stderr.strip().splitlines() == [
         f"error: cannot write {run / 'app.log'} (Is a directory): set hydra.run.dir (with -m: hydra.sweep.dir) to a writable directory"]
-
-
-def test_the_figure_process_is_forked_once_the_imports_it_shares_with_the_run_are_done(tmp_path):
-    """A fresh interpreter (nothing imported before the run): at the fork, the run's process has imported the
-    stages and scipy.spatial (the figures' hulls, with scipy.sparse and scipy.linalg that the run's sets use),
-    so the figure process imports only matplotlib and the figures' modules itself."""
-    script = (
-        "import json, runpy, sys\n"
-        "from nnltl.figure_worker import FigureWorker\n"
-        "seen, prepare = [], FigureWorker.prepare\n"
-        "def recording(self, preload):\n"
-        "    seen.append(sorted(m for m in ('scipy.spatial', 'nnltl_plugins.reach.lp', 'matplotlib') if m in sys.modules))\n"
-        "    prepare(self, preload)\n"
-        "FigureWorker.prepare = recording\n"
-        f"sys.argv = ['nnltl', '+experiment=paper_example', 'tracking=none', 'plots.trajectories=3',\n"
-        f"            'validation.samples=100', 'hydra.run.dir={tmp_path}']\n"
-        "runpy.run_module('nnltl', run_name='__main__')\n"
-        "print(json.dumps(seen))\n"
-    )
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=PROJECT_ROOT)
-    assert proc.returncode == 0, proc.stderr
-    assert json.loads(proc.stdout.strip().splitlines()[-1]) == [["nnltl_plugins.reach.lp", "scipy.spatial"]]
-    assert json.loads((tmp_path / "result.json").read_text())["plots"][-1] == "plots/dfa.png"  # the figures were drawn
