@@ -9,6 +9,7 @@ defaults:
   - reach: lp
   - search: dfs
   - composition: time
+  - paths: default
   - tracking: mlflow
   - _self_
 
@@ -29,7 +30,7 @@ validation:
   samples: 10000     # initial states simulated after every verified verdict (boundary points included)
 cache:
   enabled: true      # identical reach computations (controller, initial set, backend settings) are done once per run
-  dir: null          # a directory (e.g. outputs/reach_cache): also keep reach sets on disk across runs and sweep jobs
+  dir: null          # a directory (e.g. ${paths.reach_cache_dir}): also keep reach sets on disk across runs and sweep jobs
 counterexample:
   samples: 2000      # initial states simulated per failed edge: a real violation, no common switching time, or loose sets (then the backend is refined and the edge retried); 0: off
   first: 100         # initial states simulated per edge BEFORE its reach sets: one that breaks the edge rule proves no horizon can verify the edge, which then fails without reachability; 0: off
@@ -50,9 +51,9 @@ hydra:
       summary: summary            # <sweep dir>/summary.md and summary.csv
       map_file: verdict_map.png   # <sweep dir>/verdict_map.png
   run:
-    dir: outputs/runs/${name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${paths.runs_dir}/${name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
-    dir: outputs/sweeps/${name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: ${paths.sweeps_dir}/${name}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -42,7 +42,7 @@ from nnltl.verdict import Attempt
 from nnltl.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.paths import CONF_DIR
 from nnltl.plot_style import style_from_config
-from nnltl.stages import instantiate_stage, preload_stages
+from nnltl.stages import instantiate_stage, preload_stages, shadowed_configs
 from nnltl.tracker_worker import TrackerWorker
 from nnltl.tracking import Tracker
 
@@ -239,6 +239,9 @@ def report(code: int, summary: dict, run_dir: Path) -> None:
 def main(cfg: DictConfig) -> None:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     multirun = HydraConfig.get().mode == RunMode.MULTIRUN
+    if not multirun or HydraConfig.get().job.num == 0:  # a sweep says it once
+        for line in shadowed_configs():
+            print(f"warning: {line}", file=sys.stderr)
     reason = unwritable(run_dir)
     if reason is not None:  # before the work: no result.json can be written
         error = f"cannot write the run directory {run_dir} ({reason}): set hydra.run.dir to a writable directory"

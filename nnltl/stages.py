@@ -65,15 +65,43 @@ def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
     return time.perf_counter() - start
 
 
-def user_config_dirs() -> list[Path]:
-    """The folders added to Hydra's config search path (`--config-dir`, `hydra.searchpath` file:// entries), in
-    search order; none outside a Hydra run."""
+def config_dirs() -> list[tuple[Path, bool]]:
+    """The folders of Hydra's config search path, in search order, each with True for nnltl's own conf/ and False
+    for one added with `--config-dir` or `hydra.searchpath` (file:// entries); none outside a Hydra run."""
     from hydra.core.hydra_config import HydraConfig
 
     if not HydraConfig.initialized():
         return []
     sources = HydraConfig.get().runtime.config_sources
-    return [Path(s.path).expanduser() for s in sources if s.schema == "file" and s.provider != "main"]
+    return [(Path(s.path).expanduser(), s.provider == "main") for s in sources if s.schema == "file"]
+
+
+def user_config_dirs() -> list[Path]:
+    """The folders added to Hydra's config search path (`--config-dir`, `hydra.searchpath` file:// entries), in
+    search order; none outside a Hydra run."""
+    return [folder for folder, own in config_dirs() if not own]
+
+
+def shadowed_configs() -> list[str]:
+    """One line per config file that a user's config folder and nnltl's conf/ both hold under the same name
+    (`experiment/case1.yaml`): Hydra reads only the one of the folder it searches first, the other is lost."""
+    folders = config_dirs()
+    own = next((folder for folder, is_own in folders if is_own), None)
+    if own is None or len(folders) < 2:
+        return []
+    lines = []
+    for name in sorted(p.relative_to(own) for p in own.rglob("*.yaml")):
+        holders = [(folder, is_own) for folder, is_own in folders if (folder / name).is_file()]
+        (read, read_own), *lost = holders
+        for folder, is_own in lost:
+            lines.append(f"config {name.with_suffix('')}: {_whose(is_own)} {folder / name} is not read, "
+                         f"{_whose(read_own)} {read / name} of the same name is (the first config folder that has it wins)"
+                         + ("" if is_own else "; give yours another name"))
+    return lines
+
+
+def _whose(own: bool) -> str:
+    return "nnltl's own" if own else "yours"
 
 
 def resolve_path(path: str) -> Path:

@@ -105,3 +105,58 @@ def test_a_constructor_that_fails_outside_nnltl_says_what_failed_in_one_line():
         instantiate_stage(node, "reach")
     message = str(info.value)
     assert "\n" not in message and "LPReach" in message and "ValueError: invalid literal for int()" in message
+
+
+def test_a_users_config_of_one_of_nnltls_names_is_reported_with_the_file_that_is_read(tmp_path):
+    project = make_project(tmp_path)
+    proc, _ = run(project, "--config-dir", "my_conf", "+experiment=reach_avoid")
+    assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr  # names of its own: nothing to report
+    (project / "my_conf" / "system" / "integrator2d.yaml").write_text((project / "my_conf" / "system" / "planar_point.yaml").read_text())
+    proc, result = run(project, "--config-dir", "my_conf", "+experiment=reach_avoid")
+    assert proc.returncode == 0 and result["verdict"] == "verified", proc.stderr
+    mine, own = project / "my_conf" / "system" / "integrator2d.yaml", PROJECT_ROOT / "conf" / "system" / "integrator2d.yaml"
+    assert [line for line in proc.stderr.splitlines() if line.startswith("warning")] == [
+        f"warning: config system/integrator2d: yours {mine} is not read, nnltl's own {own} of the same name is "
+        "(the first config folder that has it wins); give yours another name"]
+
+
+@pytest.mark.slow
+def test_a_run_from_the_users_folder_tracks_into_that_folders_outputs(tmp_path):
+    """The run dir, the MLflow store and the tracking service of a run started in the user's folder are that
+    folder's, not the checkout's (whose outputs/ keeps only its own runs)."""
+    import sqlite3
+    import tempfile
+
+    from mlflow import MlflowClient
+
+    from nnltl.tracker_service import services, stop
+
+    def runs_in_checkout() -> int:
+        db = PROJECT_ROOT / "outputs" / "mlflow.db"
+        if not db.exists():
+            return 0
+        with sqlite3.connect(db) as con:
+            return con.execute("SELECT COUNT(*) FROM runs JOIN experiments USING (experiment_id) "
+                               "WHERE experiments.name = 'reach_avoid'").fetchone()[0]
+
+    project = make_project(tmp_path)
+    before = runs_in_checkout()
+    service_dir = Path(tempfile.mkdtemp(prefix="nnltl-test-"))  # a socket's path has at most 107 bytes
+    try:
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        proc = subprocess.run([sys.executable, "-m", "nnltl", "--config-dir", "my_conf", "+experiment=reach_avoid",
+                               "plots.enabled=false", "validation.samples=200", f"tracking.service_dir={service_dir}"],
+                              cwd=project, capture_output=True, text=True, env=env)
+        assert proc.returncode == 0, proc.stderr
+        assert [s["cwd"] for s in services() if s["folder"] == str(service_dir)] == [str(project)]
+    finally:
+        for service in services():
+            if service["folder"] == str(service_dir):
+                stop(service)
+        shutil.rmtree(service_dir)
+    assert len(list((project / "outputs" / "runs" / "reach_avoid").glob("*/result.json"))) == 1
+    client = MlflowClient(tracking_uri=f"sqlite:///{project / 'outputs' / 'mlflow.db'}")
+    (found,) = client.search_runs([client.get_experiment_by_name("reach_avoid").experiment_id])
+    assert found.info.status == "FINISHED" and found.data.params["spec.formula"] == "F l2 & (!l2 U l1)"
+    assert found.info.artifact_uri.startswith((project / "outputs" / "mlartifacts").as_uri())
+    assert runs_in_checkout() == before

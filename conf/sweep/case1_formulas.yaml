@@ -3,7 +3,7 @@
 # Run: python -m nnltl -m +experiment=case1 +sweep=case1_formulas
 # Table: <sweep dir>/summary.md; picture: <sweep dir>/verdict_map.png (verdict and time per formula).
 cache:
-  dir: outputs/reach_cache   # reach sets shared on disk by the sweep's jobs (and later sweeps)
+  dir: ${paths.reach_cache_dir}   # reach sets shared on disk by the sweep's jobs (and later sweeps)
 plots:
   enabled: false          # per-job plots would dominate the sweep's time
 counterexample:

@@ -10,7 +10,7 @@ spec:
   initial_set:
     center: ['${x0_center.px}', '${x0_center.py}', '${x0_center.pz}', 0.0, 0.0, 0.0]   # [px, py, pz, vx, vy, vz]
 cache:
-  dir: outputs/reach_cache   # reach sets shared on disk by the sweep's jobs (and later sweeps)
+  dir: ${paths.reach_cache_dir}   # reach sets shared on disk by the sweep's jobs (and later sweeps)
 plots:
   enabled: false          # per-job plots would dominate the sweep's time
 counterexample:

@@ -1,7 +1,7 @@
 # MLflow tracking: params (the flattened resolved config), metrics (verdict, DFA size, reach calls,
 # seconds per stage), tags (experiment, backends, git commit), artifacts (result.json, plots, dfa.json).
 _target_: nnltl_plugins.tracking.mlflow_tracker.MLflowTracker
-uri: null                 # null: the embedded SQLite store sqlite:///<project>/outputs/mlflow.db; or a server, e.g. http://host:5000
+uri: sqlite:///${paths.mlflow_db}   # the embedded SQLite store (default <working dir>/outputs/mlflow.db, see conf/paths/); or a server, e.g. http://host:5000
 experiment: ${name}       # MLflow experiment the runs go to
 artifact_location: null   # null: beside the SQLite file (<db dir>/mlartifacts); with a server, the server's default
 parent_run_id: ${oc.env:NNLTL_PARENT_RUN_ID,null}   # set for every sweep job by the sweep callback (nests the run)

@@ -23,7 +23,6 @@ from nnltl.paths import PROJECT_ROOT
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl.tracking")
-DEFAULT_DB = PROJECT_ROOT / "outputs" / "mlflow.db"
 BATCH = 100  # MLflow's limit of params (and tags) per log_batch request
 
 
@@ -37,7 +36,7 @@ class MLflowTracker(Tracker):
     service_env = ("MLFLOW_", "DATABRICKS_", "AWS_", "AZURE_", "GOOGLE_", "HTTP_PROXY", "HTTPS_PROXY", "NO_PROXY",
                    "REQUESTS_CA_BUNDLE", "SSL_CERT_", "CURL_CA_BUNDLE")
 
-    def __init__(self, uri: str | None = None, experiment: str = "nnltl", artifact_location: str | None = None,
+    def __init__(self, uri: str | None, experiment: str = "nnltl", artifact_location: str | None = None,
                  parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0, worker: bool = True,
                  service_idle_s: float = 900, service_dir: str | None = None) -> None:
         if not isinstance(worker, bool):
@@ -47,7 +46,10 @@ class MLflowTracker(Tracker):
         self.worker = worker  # run in another process where the app can (nnltl.app.tracker_in_worker)
         self.service_idle_s = float(service_idle_s)  # > 0: that process is a tracking service, kept this long idle
         self.service_dir = service_dir
-        self.uri = uri or f"sqlite:///{DEFAULT_DB}"
+        if not uri:
+            raise ConfigError("tracking.uri is not set: give a store (sqlite:///DIR/mlflow.db; by default "
+                              "sqlite:///${paths.mlflow_db}) or a server (http://host:5000)")
+        self.uri = str(uri)
         self.experiment = experiment
         self.artifact_location = artifact_location or _default_artifacts(self.uri)
         self.parent_run_id = parent_run_id or None
