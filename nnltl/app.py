@@ -40,6 +40,7 @@ from nnltl.orchestrator import RunInterrupted, check_numbers, random_stream, run
 from nnltl.record import RunRecord, TimeStrategy, Verdict
 from nnltl.verdict import Attempt
 from nnltl.results import STAGE_GROUPS, format_summary, write_result
+from nnltl.run_names import closing_params, closing_tags, run_name
 from nnltl.paths import CONF_DIR
 from nnltl.plot_style import style_from_config
 from nnltl.stages import instantiate_stage, preload_stages, shadowed_configs
@@ -120,7 +121,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         summary["write_error"] = f"cannot write {path}: {exc.strerror or exc}"
         code, path = code or 2, None
     if tracker is not None:
-        tracker.set_tags({"verdict": record.verdict.value})  # the runs table shows and filters it (metric: 1/0)
+        tracker.set_tags(closing_tags(run_name(cfg), summary))  # the verdict: a tag, first in the run's name
+        tracker.log_params(closing_params(summary))  # ... and a param (verdict, why), a runs-table column
         tracker.log_metrics(record.metrics())
         if path is not None:
             tracker.log_artifact(path)
@@ -176,28 +178,6 @@ def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
              result.strategy.mode if event else None, style)
     names.append("plots/dfa.png")
     return names
-
-
-# Overrides that say how a job runs, not which problem it solves: left out of a multirun job's name.
-NOT_IN_RUN_NAME = ("experiment", "sweep", "hydra", "tracking", "plots", "validation", "counterexample", "cache", "blas_threads",
-                   "progress_s", "debug")
-
-
-def run_name(cfg: DictConfig) -> str:
-    """The tracked run's name: the experiment name, and in a multirun what this job's overrides set
-    (NOT_IN_RUN_NAME aside; a key the sweep config sweeps by its last part), e.g. "case1 px=0.5 py=2.5"."""
-    name = str(cfg.get("name", "run"))
-    if not HydraConfig.initialized() or HydraConfig.get().mode != RunMode.MULTIRUN:
-        return name
-    hydra_cfg = HydraConfig.get()
-    swept = set((hydra_cfg.sweeper.get("params") or {}).keys())
-    parts = []
-    for line in hydra_cfg.overrides.task:
-        key, _, value = line.partition("=")
-        key = key.lstrip("+~")
-        if key.split(".")[0].split("/")[0] not in NOT_IN_RUN_NAME:
-            parts.append(f"{key.rpartition('.')[2] if key in swept else key}={value}")
-    return " ".join([name, *parts])
 
 
 def _tags(cfg: DictConfig) -> dict[str, str]:

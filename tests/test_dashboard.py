@@ -17,7 +17,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = Path("/usr/bin/chromium")
-SHOTS = ["runs_table.png", "runs_filtered.png", "child_run.png", "parent_summary.png", "parent_verdict_map.png",
+SHOTS = ["runs_table.png", "runs_view.png", "runs_filtered.png", "child_run.png", "parent_summary.png", "parent_verdict_map.png",
          "run_plot.png"]
 # Distinct colours: a blank page has 1, MLflow's sidebar over an empty page about 480 (measured), the
 # six pages 1200-3100 (measured at 1400x900).

@@ -62,8 +62,15 @@ def test_a_joblib_sweep_has_one_parent_run_with_nested_children_and_a_summary(tm
     assert len(parents) == 1 and len(children) == 4
     parent = parents[0]
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {parent.info.run_id}
-    names = {c.info.run_name for c in children}  # named by what the job sets, not all "paper_example"
-    assert names == {f"paper_example spec.initial_set.center={c} horizon_cap={h}" for c in ("[0,0]", "[0.4,0.2]") for h in (2, 20)}
+    # named by their verdict, then what the job sets: the names differ in their first words, not all "paper_example ..."
+    leads = {"verified": "\u2713", "not_verified": "\u2717 real failure"}
+    names = {c.info.run_name for c in children}
+    assert names == {f"{leads[c.data.params['verdict']]} · center={c.data.params['spec.initial_set.center'].replace(' ', '')} · "
+                     f"horizon_cap={c.data.params['horizon_cap']} · F l2 & (!l2 U l1) · time · lp · paper_example" for c in children}
+    assert {n.split(" · ", 1)[1].split(" · F")[0] for n in names} == {
+        f"center={c} · horizon_cap={h}" for c in ("[0,0]", "[0.4,0.2]") for h in (2, 20)}
+    verified = sum(c.data.params["verdict"] == "verified" for c in children)
+    assert parent.info.run_name == f"sweep: {verified}/4 verified · center=[0,0],[0.4,0.2] · horizon_cap=2,20 · paper_example"
     assert all(r.info.status == "FINISHED" for r in runs)
     by_cap = {(c.data.params["spec.initial_set.center"], c.data.params["horizon_cap"]): c.data.metrics["verdict"] for c in children}
     results = job_results(tmp_path / "sweep")

@@ -3,22 +3,21 @@
     .venv/bin/python experiments/dashboard/screenshots.py [--out docs/images] [--work DIR]
 
 1. Makes a fresh SQLite store in a temp dir (or --work) and runs into it the paper example's
-   4-job sweep (two X0 centres x two horizon caps, plots off) and one single run with plots on.
-2. Adds two shared views of the runs table to the experiment (experiment tags
-   `mlflow.sharedViewState.verdicts` and `...not_verified`: columns verdict tag, verdict metric,
-   the swept params, seconds_total; the second filtered by `tags.verdict = 'not_verified'`).
-   MLflow's UI has no URL parameter for columns, only for a shared view's key.
+   4-job sweep (two X0 centres x two horizon caps, plots off) and two single runs with plots on, one
+   time-triggered and one event-triggered (`composition=event`).
+2. Adds to the experiment a copy of the shared view nnltl gives every experiment it creates (`nnltl`: the
+   verdict, why and formula columns), filtered by `params.verdict = 'not_verified'` (key `not_verified`).
 3. Starts `mlflow ui` on a free port, waits until it answers, and drives Chromium (headless, over
-   the Chrome DevTools Protocol, with aiohttp's websocket client) through six pages, waiting for
-   each page's own content (a run name, an artifact's text, a loaded image) before each shot:
-   runs_table.png, runs_filtered.png, child_run.png, parent_summary.png, parent_verdict_map.png,
-   run_plot.png.
+   the Chrome DevTools Protocol, with aiohttp's websocket client) with a fresh profile (no choice of
+   the browser's remembered) through seven pages, waiting for each page's own content (a run name, an
+   artifact's text, a loaded image) before each shot: runs_table.png (the runs table as it opens,
+   default columns), runs_view.png (the `nnltl` view), runs_filtered.png, child_run.png,
+   parent_summary.png, parent_verdict_map.png, run_plot.png.
 
-The UI opens on the runs table because every URL carries `workflowType=machine_learning` (MLflow
-3.18 chooses GenAI or model-training pages from that parameter or from the browser's own
-"GenAI / Model training" switch, not from an experiment tag).
-Needs /usr/bin/chromium (Debian: apt-get install chromium). Exit status 1 if a page never shows
-its content; the PNGs taken so far are kept.
+Every URL carries `workflowType=machine_learning`: MLflow 3.18 chooses its GenAI or its model-training
+pages from that parameter or from the browser's "GenAI / Model training" switch (default GenAI), not from
+the experiment's kind. Needs /usr/bin/chromium (Debian: apt-get install chromium). Exit status 1 if a
+page never shows its content; the PNGs taken so far are kept.
 """
 
 from __future__ import annotations
@@ -42,7 +41,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
 WIDTH, HEIGHT = 1400, 900
 EXPERIMENT = "paper_example"
-VIEW_KEY = "verdicts"
+VIEW_KEY = "nnltl"             # the shared view the tracker adds to every experiment it creates
 FAILING_KEY = "not_verified"
 ML = "workflowType=machine_learning"
 
@@ -71,11 +70,14 @@ def make_runs(work: Path, uri: str) -> None:
     run_nnltl(["-m", f"+experiment={EXPERIMENT}", "spec.initial_set.center=[0,0],[0.4,0.2]", "horizon_cap=2,20",
                "plots.enabled=false", "validation.samples=200", f"tracking.uri={uri}",
                f"hydra.sweep.dir={work / 'sweep'}"], work / "sweep.log")
-    run_nnltl([f"+experiment={EXPERIMENT}", f"tracking.uri={uri}", f"hydra.run.dir={work / 'run'}"], work / "run.log")
+    for composition in ("event", "time"):  # the time-triggered one (the default) last: the newest, at the table's top
+        run_nnltl([f"+experiment={EXPERIMENT}", *(["composition=event"] if composition == "event" else []),
+                   f"tracking.uri={uri}", f"hydra.run.dir={work / composition}"], work / f"{composition}.log")
 
 
 def find_runs(uri: str) -> dict[str, str]:
-    """Experiment id, the sweep's parent run, a child run (a failing one if any), the single run, its first plot."""
+    """Experiment id, the sweep's parent run, a child run (a failing one if any), the time-triggered single run
+    and its first edge plot; adds the filtered view (FAILING_KEY)."""
     from mlflow import MlflowClient
 
     client = MlflowClient(tracking_uri=uri)
@@ -84,24 +86,16 @@ def find_runs(uri: str) -> dict[str, str]:
     parent = next(r for r in runs if r.data.tags.get("sweep") == "parent")
     children = sorted((r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id),
                       key=lambda r: r.info.run_name)
-    child = next((r for r in children if r.data.tags.get("verdict") == "not_verified"), children[0])
-    single = next(r for r in runs if r.data.tags.get("sweep") != "parent" and "mlflow.parentRunId" not in r.data.tags)
+    child = next((r for r in children if r.data.params.get("verdict") == "not_verified"), children[0])
+    single = next(r for r in runs if r.data.tags.get("sweep") != "parent" and "mlflow.parentRunId" not in r.data.tags
+                  and r.data.params.get("composition._target_", "").endswith("TimeTriggered"))
     plots = [f.path for f in client.list_artifacts(single.info.run_id, "plots") if f.path.endswith(".png")]
     edge_plots = [p for p in plots if "/edge" in p]
-    ids = {"experiment": exp.experiment_id, "parent": parent.info.run_id, "child": child.info.run_id,
-           "child_name": child.info.run_name, "single": single.info.run_id, "plot": (edge_plots or plots)[0]}
-    # The shared view: which columns the runs table shows (keys as the UI writes them: type.`name`).
-    # columnWidths only apply with a columnOrder (ag-grid column ids, read off the page).
-    params = [p for p in ("spec.initial_set.center", "horizon_cap") if p in children[0].data.params]
-    columns = ["tags.`verdict`", "metrics.`verdict`", *[f"params.`{p}`" for p in params], "metrics.`seconds_total`"]
-    view = {"selectedColumns": columns,
-            "columnOrder": ["0", "attributes.`Run Name`", *columns, "runDateAndNestInfo", "duration"],
-            "columnWidths": {"attributes.`Run Name`": 440, "params.`spec.initial_set.center`": 170,
-                             "metrics.`seconds_total`": 120},
-            "orderByKey": "attributes.start_time", "orderByAsc": False}
-    client.set_experiment_tag(exp.experiment_id, f"mlflow.sharedViewState.{VIEW_KEY}", json.dumps(view))
-    # The same columns, filtered by the verdict tag (URL filters would switch the shared view off).
-    failing = {**view, "searchFilter": "tags.verdict = 'not_verified'"}
+    ids = {"experiment": exp.experiment_id, "parent": parent.info.run_id, "parent_name": parent.info.run_name,
+           "child": child.info.run_id, "child_name": child.info.run_name, "single": single.info.run_id,
+           "plot": (edge_plots or plots)[0]}
+    view = json.loads(exp.tags[f"mlflow.sharedViewState.{VIEW_KEY}"])  # URL filters would switch a shared view off
+    failing = {**view, "searchFilter": "params.verdict = 'not_verified'"}
     client.set_experiment_tag(exp.experiment_id, f"mlflow.sharedViewState.{FAILING_KEY}", json.dumps(failing))
     return ids
 
@@ -208,15 +202,18 @@ CLOSE_ASSISTANT = """(() => {
 def shots(base: str, ids: dict[str, str]) -> list[dict]:
     exp = f"{base}/#/experiments/{ids['experiment']}"
     return [
-        {"file": "runs_table.png", "url": f"{exp}/runs?{ML}&viewStateShareKey={VIEW_KEY}",
-         "ready": text_has("paper_example sweep", "verdict"), "action": EXPAND_PARENT,
-         "after": text_has("horizon_cap=2", "horizon_cap=20")},
+        {"file": "runs_table.png", "url": f"{exp}/runs?{ML}",
+         "ready": text_has(ids["parent_name"], "\u2713 \u00b7 F l2", "\u2713 \u00b7 event"), "action": EXPAND_PARENT,
+         "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7")},
+        {"file": "runs_view.png", "url": f"{exp}/runs?{ML}&viewStateShareKey={VIEW_KEY}",
+         "ready": text_has(ids["parent_name"], "spec.formula", "F l2 & (!l2 U l1)"), "action": EXPAND_PARENT,
+         "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7", "real failure")},
         {"file": "runs_filtered.png", "url": f"{exp}/runs?{ML}&viewStateShareKey={FAILING_KEY}",
-         "ready": text_has("paper_example sweep", "matching runs"), "action": EXPAND_PARENT,
-         "after": text_has("center=[0,0] horizon_cap=2", "center=[0.4,0.2] horizon_cap=2")
+         "ready": text_has(ids["parent_name"], "matching runs"), "action": EXPAND_PARENT,
+         "after": text_has("center=[0,0] \u00b7 horizon_cap=2 \u00b7", "center=[0.4,0.2] \u00b7 horizon_cap=2 \u00b7")
          + " && !document.body.innerText.includes('horizon_cap=20')"},
         {"file": "child_run.png", "url": f"{exp}/runs/{ids['child']}?{ML}",
-         "ready": text_has(ids["child_name"], "Parameters", "Metrics", "not_verified", "paper_example sweep")},
+         "ready": text_has(ids["child_name"], "Parameters", "Metrics", "not_verified", "real failure")},
         {"file": "parent_summary.png", "url": f"{exp}/runs/{ids['parent']}/artifacts/summary.md?{ML}",
          "ready": text_has("summary.md", "verdict_map.png", "not_verified")},
         {"file": "parent_verdict_map.png", "url": f"{exp}/runs/{ids['parent']}/artifacts/verdict_map.png?{ML}",
@@ -237,9 +234,8 @@ async def take(devtools_port: int, base: str, ids: dict[str, str], out: Path, ti
             page = Page(ws)
             await page.call("Emulation.setDeviceMetricsOverride", width=WIDTH, height=HEIGHT, deviceScaleFactor=1,
                             mobile=False)
-            # Browser-side settings, as a user would leave them: model-training pages, the assistant panel closed.
+            # The assistant panel closed, as a user would leave it (the pages' kind is the URL's workflowType).
             await page.call("Page.addScriptToEvaluateOnNewDocument", source="""
-                localStorage.setItem('mlflow.workflowType_v1', JSON.stringify('machine_learning'));
                 localStorage.setItem('mlflow.assistant.panelOpen_v1', 'false');
                 localStorage.setItem('mlflow.assistant.fab.autoOpenedOnFirstLoad_v1', 'true');""")
             for shot in shots(base, ids):

@@ -24,6 +24,16 @@ from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl.tracking")
 BATCH = 100  # MLflow's limit of params (and tags) per log_batch request
+# A new experiment's kind, as MLflow's UI sets it when one picks "Machine learning" as the experiment's type (its
+# runs pages, not its GenAI pages; MLflow 3.18's UI chooses those by its sidebar switch or the URL: docs/dashboard.md)
+# and a shared view of its runs table with the verdict, why and formula columns: the runs page's URL with
+# `viewStateShareKey=nnltl` opens it (MLflow's UI takes a table's columns from no other setting)
+VIEW = {"selectedColumns": ["params.`verdict`", "params.`why`", "params.`spec.formula`", "metrics.`seconds_total`"],
+        "columnOrder": ["0", "attributes.`Run Name`", "params.`verdict`", "params.`why`", "params.`spec.formula`",
+                        "metrics.`seconds_total`", "runDateAndNestInfo", "duration"],
+        "columnWidths": {"attributes.`Run Name`": 420, "params.`spec.formula`": 220},
+        "orderByKey": "attributes.start_time", "orderByAsc": False}
+EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development", "mlflow.sharedViewState.nnltl": json.dumps(VIEW)}
 
 
 class MLflowTracker(Tracker):
@@ -88,7 +98,7 @@ class MLflowTracker(Tracker):
             with self._http_settings():
                 found = client.get_experiment_by_name(self.experiment)
                 experiment_id = found.experiment_id if found else client.create_experiment(
-                    self.experiment, artifact_location=self.artifact_location)
+                    self.experiment, artifact_location=self.artifact_location, tags=EXPERIMENT_TAGS)
                 self.run_id = client.create_run(experiment_id, tags=all_tags, run_name=run_name).info.run_id
             self._client = client
         except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone

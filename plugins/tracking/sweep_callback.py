@@ -20,6 +20,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
 from nnltl.errors import NNLTLError
+from nnltl.run_names import sweep_name
 from nnltl.stages import instantiate_stage
 from nnltl.tracking import NoOpTracker, Tracker
 from nnltl_plugins.tracking import sweep_summary
@@ -44,7 +45,7 @@ class SweepCallback(Callback):
             log.warning("sweep: no parent run: %s", exc)
             return
         task = list(config.hydra.overrides.task)
-        self.tracker.start(f"{config.get('name', 'run')} sweep", {
+        self.tracker.start(sweep_name(config), {
             "experiment": str(config.get("name", "")), "sweep": "parent",
             "sweep.dir": str(Path(config.hydra.sweep.dir).resolve()), "sweep.overrides": " ".join(task)})
         params = {"sweep.overrides": " ".join(task)}
@@ -76,6 +77,7 @@ class SweepCallback(Callback):
         files = sweep_summary.write_tables(jobs, sweep_dir, self.summary)
         files.append(sweep_summary.plot_map(jobs, sweep_dir / self.map_file))
         counts = {v: sum(j.result["verdict"] == v for j in jobs) for v in sweep_summary.VERDICT_COLOURS}
+        self.tracker.set_tags({"mlflow.runName": sweep_name(config, (counts["verified"], len(jobs)))})
         self.tracker.log_metrics({"jobs": len(jobs), **{f"jobs_{v}": n for v, n in counts.items()},
                                   "seconds_jobs_total": sum(j.result.get("timings", {}).get("total", 0.0) for j in jobs)})
         for path in files:

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import OmegaConf
 
 from nnltl.plot_style import DEFAULT_AXIS_NAMES
+from nnltl.run_names import outcome
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -28,22 +29,6 @@ OUTCOME_MARKS = {"verified": "\u2713", "real failure": "\u2717", "no common H": 
                  "undecided": "?", "error": "!", "missing": "\u2013"}
 REGION_STYLE = {"facecolor": "lightsteelblue", "edgecolor": "steelblue", "alpha": 0.35, "lw": 1.0}  # regions under the map's cells
 TIMES = ("total", "setup", "dfa", "search", "reach", "validation", "plots", "tracking", "startup")  # startup: one-time imports, not in total
-
-
-def outcome(result: dict[str, Any]) -> str:
-    """verified; for not_verified the weakest reason among the failed edges: conservatism (some edge
-    failed only by the reach sets' looseness, even after refinement), no common H (every simulated
-    trajectory satisfied an edge, but at no common switching step), real failure (every failed edge has a
-    violating trajectory), undecided (no simulation answered); else the verdict (error, missing)."""
-    if result["verdict"] != "not_verified":
-        return result["verdict"]
-    explanations = {(a.get("counterexample") or {}).get("explanation") for a in result.get("attempts", [])
-                    if a["outcome"] != "verified" and a["from"] != a["to"]}
-    for explanation, name in (("loose_sets", "conservatism"), ("no_common_switching_time", "no common H"),
-                              ("real_failure", "real failure")):
-        if explanation in explanations:
-            return name
-    return "undecided"
 
 
 @dataclass
@@ -141,31 +126,75 @@ def swept_keys(jobs: list[Job]) -> list[str]:
 
 
 def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
-    """The summary table: header and one row per job."""
+    """The summary table (summary.csv): header and one row per job, with every stage's seconds."""
     keys = swept_keys(jobs)
     header = ["job", *keys, "verdict", "why", "strategy", "attempts", "reach_calls", *(f"{t}_s" for t in TIMES), "error"]
     body = []
     for job in jobs:
         r = job.result
-        strategy = ", ".join(f"{s['controller']} x{s['horizon']}" for s in r.get("strategy", []))
         times = r.get("timings", {})
-        attempts = "; ".join(f"{a['controller']} {a['from']}->{a['to']}: {a['outcome']} at {a['step']}"
-                             for a in r.get("attempts", []))
-        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), strategy, attempts,
+        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), _strategy(r), _attempts(r),
                      str(r.get("search", {}).get("reach_calls", "")),
                      *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), str(r.get("error", ""))])
     return header, body
 
 
-def write_tables(jobs: list[Job], out_dir: Path, stem: str) -> list[Path]:
-    """<stem>.md and <stem>.csv in out_dir."""
-    header, body = rows(jobs)
-    md = out_dir / f"{stem}.md"
+def markdown(jobs: list[Job]) -> str:
+    """summary.md: a narrow table (job, swept values by their last key part, verdict, why, strategy, seconds) that
+    a markdown preview shows at a readable width, then each job's attempts, reach calls, stage times and error."""
+    keys = swept_keys(jobs)
+    lasts = [k.rpartition(".")[2] for k in keys]
+    names = [last if lasts.count(last) == 1 else key for key, last in zip(keys, lasts)]
     counts = {v: sum(j.result["verdict"] == v for j in jobs) for v in VERDICT_COLOURS}
     lines = [f"# Sweep summary: {len(jobs)} jobs, " + ", ".join(f"{n} {v}" for v, n in counts.items() if n), "",
-             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in row) + " |" for row in body]
-    md.write_text("\n".join(lines) + "\n", encoding="utf-8")
+             _md_row(["job", *names, "verdict", "why", "strategy", "total s"]), "|" + "---|" * (len(names) + 5)]
+    for job in jobs:
+        r = job.result
+        total = r.get("timings", {}).get("total")
+        lines.append(_md_row([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), _strategy(r),
+                              f"{total:.2f}" if total is not None else ""]))
+    lines += ["", "Every stage's seconds, one column each: summary.csv.", ""]
+    for job, name in zip(jobs, [", ".join(f"{n}={j.overrides.get(k, '')}" for n, k in zip(names, keys)) for j in jobs]):
+        r = job.result
+        lines += [f"## Job {job.dir}" + (f": {name}" if name else ""), ""]
+        lines += [f"- {a['controller']} {_where(a)}: {a['outcome']} at step {a['step']}" for a in r.get("attempts", [])]
+        if "reach_calls" in r.get("search", {}):
+            lines.append(f"- reach calls: {r['search']['reach_calls']}")
+        times = r.get("timings", {})
+        if times:
+            lines.append("- seconds: " + ", ".join(f"{t} {times[t]:.3f}" for t in TIMES if t in times))
+        if r.get("error"):
+            lines.append(f"- error: {r['error']}")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _md_row(cells: list[str]) -> str:
+    return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
+
+
+def _strategy(result: dict[str, Any]) -> str:
+    """A time-triggered strategy as `xi1 x3, xi2 x2`; an event-triggered one as its mode map `1: xi1, 2: xi2`."""
+    strategy = result.get("strategy") or []
+    if isinstance(strategy, dict):
+        return ", ".join(f"{q}: {c}" for q, c in strategy.get("mode", {}).items())
+    return ", ".join(f"{s['controller']} x{s['horizon']}" for s in strategy)
+
+
+def _attempts(result: dict[str, Any]) -> str:
+    return "; ".join(f"{a['controller']} {_where(a)}: {a['outcome']} at {a['step']}" for a in result.get("attempts", []))
+
+
+def _where(attempt: dict[str, Any]) -> str:
+    """A time-triggered attempt's DFA edge `1->2`, an event-triggered one's DFA state `in 1`."""
+    return f"{attempt['from']}->{attempt['to']}" if "from" in attempt else f"in {attempt.get('state', '?')}"
+
+
+def write_tables(jobs: list[Job], out_dir: Path, stem: str) -> list[Path]:
+    """<stem>.md (markdown) and <stem>.csv (rows) in out_dir."""
+    header, body = rows(jobs)
+    md = out_dir / f"{stem}.md"
+    md.write_text(markdown(jobs), encoding="utf-8")
     path = out_dir / f"{stem}.csv"
     with path.open("w", newline="", encoding="utf-8") as f:
         csv.writer(f).writerows([header, *body])
