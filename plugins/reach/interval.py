@@ -10,18 +10,42 @@ from nnltl.controllers import NNController
 from nnltl.reach import ReachBackend
 from nnltl.sets import Box, ConvexSet, Ellipsoid
 from nnltl.systems import LinearSystem
-from nnltl_plugins.reach.crown import require_finite, require_finite_controller
+from nnltl_plugins.reach.crown import Layer, require_finite, require_finite_controller
 
 
-def interval_network(layers: list[tuple[np.ndarray, np.ndarray, bool]], lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sound output bounds of a ReLU network over the box [lo, hi] (centre/radius form)."""
+def interval_network(layers: list[Layer], lo: np.ndarray, hi: np.ndarray,
+                     widen: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """Sound output bounds of a ReLU network over the box [lo, hi] (centre/radius form; a batch (P, n) gives (P, o));
+    widen: each layer's bounds also widened by a bound on its products' float round-off (2 h eps of the magnitudes
+    summed), so they hold in exact arithmetic."""
     for W, b, relu in layers:
         mid, rad = (lo + hi) / 2, (hi - lo) / 2
-        mid, rad = W @ mid + b, np.abs(W) @ rad
+        round_off = 2 * (W.shape[1] + 2) * np.finfo(float).eps * ((np.abs(mid) + rad) @ np.abs(W).T + np.abs(b)) if widen else 0.0
+        mid, rad = mid @ W.T + b, rad @ np.abs(W).T + round_off
         lo, hi = mid - rad, mid + rad
         if relu:
             lo, hi = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
     return lo, hi
+
+
+def image_bounds(B: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds of B u over the box [lo, hi] ((m,) or (P, m)), infinite limits allowed (a zero entry of B contributes
+    0, never 0 * inf)."""
+    a, b = lo[..., None, :] * B, hi[..., None, :] * B
+    zero = B == 0.0
+    return np.where(zero, 0.0, np.minimum(a, b)).sum(-1), np.where(zero, 0.0, np.maximum(a, b)).sum(-1)
+
+
+def interval_step(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray, widen: bool = False):
+    """One step of interval arithmetic from the boxes [lo, hi] ((n,) or a batch (P, n)): (x_lo, x_hi, u_lo, u_hi),
+    the next state's box (not padded for round-off) and the clipped controller output's (widen: see interval_network)."""
+    u_lo, u_hi = interval_network(layers, lo, hi, widen)
+    u_lo, u_hi = system.clip(u_lo), system.clip(u_hi)
+    A, B, c = system.matrices(t)
+    mid = ((lo + hi) / 2) @ A.T + ((u_lo + u_hi) / 2) @ B.T + c
+    rad = ((hi - lo) / 2) @ np.abs(A).T + ((u_hi - u_lo) / 2) @ np.abs(B).T
+    require_finite(f"interval bounds at time {t + 1}", mid, rad)
+    return mid - rad, mid + rad, u_lo, u_hi
 
 
 class IntervalReach(ReachBackend):
@@ -48,12 +72,7 @@ class IntervalReach(ReachBackend):
         box = initial_set.bounding_box()
         t = t0
         while True:
-            u_lo, u_hi = interval_network(layers, box.lo, box.hi)
-            u_lo, u_hi = system.clip(u_lo), system.clip(u_hi)
-            A, B, c = system.matrices(t)
-            mid = A @ box.center + B @ ((u_lo + u_hi) / 2) + c
-            rad = np.abs(A) @ box.radius + np.abs(B) @ ((u_hi - u_lo) / 2)
-            require_finite(f"interval bounds at step {t - t0 + 1}", mid, rad)
-            box = Box(mid - rad, mid + rad).inflate(self.round_off_abs, self.round_off_rel)
+            lo, hi, _, _ = interval_step(layers, system, t, box.lo, box.hi)
+            box = Box(lo, hi).inflate(self.round_off_abs, self.round_off_rel)
             t += 1
             yield box

@@ -179,18 +179,21 @@ class LPReach(ReachBackend):
         ctx = (layers, system, t0, polytope)
         loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha,
                             self.chunk) if self.unroll_steps else None
+        known = [initial_set.bounds()]  # known[k]: a box of every state at t0 + k (X0's, then each set's)
         k = 0
         while True:
             if loop is not None:
-                state = self._checked(loop.step(state, t0 + k), t0 + k)
+                state = self._checked(loop.step(state, t0 + k, known[k]), t0 + k)
             elif self.time_budget > len(state.c):
-                state = self._advance_split(state, layers, system, t0 + k)
+                state = self._advance_split(state, layers, system, t0 + k, known[k])
             else:
-                state = self._advance(state, layers, system, t0 + k)
+                state = self._advance(state, layers, system, t0 + k, known[k])
             k += 1
             if guide is not None:
-                init, state = self._refine(init, state, guide.states(k), ctx, k, mask, first)
-            yield self._output(state, polytope is not None)
+                init, state = self._refine(init, state, guide.states(k), ctx, k, mask, first, known)
+            lo, hi = state.hull_bounds()
+            known.append((lo.min(axis=0), hi.max(axis=0)))
+            yield self._output(state.settled(self.round_off), polytope is not None)
 
     def _base_pieces(self, initial_set: ConvexSet) -> tuple[np.ndarray, np.ndarray]:
         """The initial set as a batch of zonotope cells (B, n), (B, n, q): the pieces of a union (an earlier
@@ -203,9 +206,11 @@ class LPReach(ReachBackend):
             z0 = Zonotope.from_set(initial_set, self.ellipsoid_generators)
         return z0.center[None], z0.generators[None]
 
-    def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int) -> ZonotopeBatch:
+    def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
+                 known: tuple[np.ndarray, np.ndarray]) -> ZonotopeBatch:
+        """One step (symbolic.step; known: a box of every state at t)."""
         return self._checked(step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha,
-                                  self.alpha_objective, self.time_splits), t)
+                                  self.alpha_objective, self.time_splits, known), t)
 
     def _checked(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
         """The state at t + 1 after order reduction; ReachFailure if its bounds overflowed."""
@@ -214,11 +219,12 @@ class LPReach(ReachBackend):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")
         return z
 
-    def _advance_split(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int) -> ZonotopeBatch:
+    def _advance_split(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
+                       known: tuple[np.ndarray, np.ndarray]) -> ZonotopeBatch:
         """One step, after bisecting (in time) the pieces whose next sets are widest, up to time_budget pieces: each
         is cut in two along its generator of highest partition score (the children's union is the piece exactly), so
         the children are bounded on half the set."""
-        nxt = self._advance(z, layers, system, t)
+        nxt = self._advance(z, layers, system, t, known)
         P = len(z.c)
         lo, hi = nxt.bounds()
         width = hi - lo
@@ -230,10 +236,11 @@ class LPReach(ReachBackend):
         twice = np.concatenate([worst, worst])
         halves = ZonotopeBatch(c, G, z.pad[twice], z.M[twice], z.V[twice])
         rest = np.setdiff1d(np.arange(P), worst)
-        return ZonotopeBatch.concat([nxt.take(rest), self._advance(halves, layers, system, t)])
+        return ZonotopeBatch.concat([nxt.take(rest), self._advance(halves, layers, system, t, known)])
 
-    def _refine(self, init, state: ZonotopeBatch, samples: np.ndarray, ctx, k: int, mask, first):
-        """Bisect the pieces whose sets stick out furthest beyond the simulated states at step k."""
+    def _refine(self, init, state: ZonotopeBatch, samples: np.ndarray, ctx, k: int, mask, first, known):
+        """Bisect the pieces whose sets stick out furthest beyond the simulated states at step k (known: the boxes
+        of every state at the steps before)."""
         layers, system, t0, polytope = ctx
         dims = np.arange(state.c.shape[1]) if self.refine_dims is None else np.asarray(self.refine_dims)
         s_lo, s_hi = samples[:, dims].min(axis=0), samples[:, dims].max(axis=0)
@@ -248,7 +255,7 @@ class LPReach(ReachBackend):
             which = np.argmax(part.scores(init[0][worst], init[1][worst], *first, mask), axis=1)
             children, child_state = _start(part.bisect(init[0][worst], init[1][worst], which), polytope)
             for j in range(k):
-                child_state = self._advance(child_state, layers, system, t0 + j)
+                child_state = self._advance(child_state, layers, system, t0 + j, known[j])
             rest = np.setdiff1d(np.arange(len(state.c)), worst)
             init = (np.concatenate([init[0][rest], children[0]]), np.concatenate([init[1][rest], children[1]]))
             state = ZonotopeBatch.concat([state.take(rest), child_state])

@@ -18,18 +18,22 @@ import numpy as np
 
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Layer, concrete_objective, controller_bounds, require_finite
+from nnltl_plugins.reach.interval import image_bounds, interval_step
 from nnltl_plugins.reach.timesplit import split_controller_bounds
 
 
 @dataclass
 class ZonotopeBatch:
-    """Centres (P, n), generators (P, n, q), pad-box radii (P, n), polytope maps (P, n, n0) and vertices (P, nv, n0)."""
+    """Centres (P, n), generators (P, n, q), pad-box radii (P, n), polytope maps (P, n, n0) and vertices (P, nv, n0);
+    hull (P, 2, n) or None: per piece a box [hull[:, 0], hull[:, 1]] that also holds every state of the piece
+    (InputBox), so each piece's states lie in its zonotope and that box."""
 
     c: np.ndarray
     G: np.ndarray
     pad: np.ndarray
     M: np.ndarray
     V: np.ndarray
+    hull: np.ndarray | None = None
 
     @staticmethod
     def zonotopes(c: np.ndarray, G: np.ndarray) -> "ZonotopeBatch":
@@ -53,14 +57,46 @@ class ZonotopeBatch:
         return np.concatenate([self.G, self.pad[:, :, None] * np.eye(self.c.shape[1])], axis=2)
 
     def take(self, rows: np.ndarray) -> "ZonotopeBatch":
-        return ZonotopeBatch(self.c[rows], self.G[rows], self.pad[rows], self.M[rows], self.V[rows])
+        return ZonotopeBatch(self.c[rows], self.G[rows], self.pad[rows], self.M[rows], self.V[rows],
+                             None if self.hull is None else self.hull[rows])
+
+    def hull_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-piece bounds of what the piece holds: its zonotope's box met with its hull box, each (P, n)."""
+        lo, hi = self.bounds()
+        return (lo, hi) if self.hull is None else _meet(lo, hi, self.hull[:, 0], self.hull[:, 1])
+
+    def settled(self, round_off: tuple[float, float]) -> "ZonotopeBatch":
+        """The pieces as sets: each zonotope whose box lies in its hull box (up to its round-off pad), the others
+        replaced by the meet of both boxes (a box piece, padded for the round-off of its centre and half-widths)."""
+        plain = ZonotopeBatch(self.c, self.G, self.pad, self.M, self.V)
+        if self.hull is None:
+            return plain
+        lo, hi = self.bounds()
+        h_lo, h_hi = self.hull_bounds()
+        out = ~np.all((lo >= h_lo - self.pad) & (hi <= h_hi + self.pad), axis=1)
+        if not out.any():
+            return plain
+        P, n, q = self.G.shape
+        r_abs, r_rel = round_off
+        G = np.concatenate([self.G, np.zeros((P, n, max(n - q, 0)))], axis=2)
+        box_G = np.zeros_like(G)
+        box_G[:, :, :n] = ((h_hi - h_lo) / 2)[:, :, None] * np.eye(n)
+        box_pad = r_abs + r_rel * (np.abs(h_lo) + np.abs(h_hi))
+        pick = lambda a, b: np.where(out.reshape(-1, *([1] * (a.ndim - 1))), b, a)  # noqa: E731
+        return ZonotopeBatch(pick(self.c, (h_lo + h_hi) / 2), pick(G, box_G), pick(self.pad, box_pad),
+                             pick(self.M, np.zeros_like(self.M)), self.V)
 
     @staticmethod
     def concat(batches: list["ZonotopeBatch"]) -> "ZonotopeBatch":
         nv = max(b.V.shape[1] for b in batches)
+        q = max(b.G.shape[2] for b in batches)
         padded = [np.concatenate([b.V, np.repeat(b.V[:, :1], nv - b.V.shape[1], axis=1)], axis=1) for b in batches]
-        fields = [np.concatenate([getattr(b, f) for b in batches]) for f in ("c", "G", "pad", "M")]
-        return ZonotopeBatch(*fields, np.concatenate(padded))
+        G = np.concatenate([np.concatenate([b.G, np.zeros((*b.G.shape[:2], q - b.G.shape[2]))], axis=2) for b in batches])
+        fields = [np.concatenate([getattr(b, f) for b in batches]) for f in ("c", "pad", "M")]
+        hull = None
+        if any(b.hull is not None for b in batches):
+            hull = np.concatenate([np.stack(b.hull_bounds(), axis=1) for b in batches])
+        return ZonotopeBatch(fields[0], G, fields[1], fields[2], np.concatenate(padded), hull)
 
 
 ALPHA_OBJECTIVES = ("width", "gap", "concrete", "none")
@@ -96,14 +132,15 @@ def width_objective(A: np.ndarray, B: np.ndarray, G_in: np.ndarray, V: np.ndarra
 def step(
     z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, lower_slope: str, round_off: tuple[float, float],
     intermediate: str = "adaptive", alpha: Alpha | None = None, alpha_objective: str = "width", time_splits: int = 0,
+    known: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> ZonotopeBatch:
     """The batch one step later (sound: every successor of every point of Z_p lies in the new Z_p); intermediate:
     how CROWN bounds the hidden pre-activations, alpha: alpha-CROWN's settings (crown.controller_bounds), its output
     slopes minimising alpha_objective (width_objective); time_splits > 0: the controller bounded on the 2^time_splits
-    children of each piece and merged back (timesplit)."""
+    children of each piece and merged back (timesplit). Each piece also gets its hull box (InputBox.hull: never wider
+    than what the input box allows); known: a box that holds every state at t (e.g. the whole set's), or None."""
     A, B, c_sys = system.matrices(t)
     require_finite(f"system matrices A, B, c at time {t}", A, B, c_sys)
-    n, q = z.c.shape[1], z.G.shape[2]
     G_in = z.full_generators()
     optimised = alpha is not None and alpha.steps > 0
     if time_splits > 0:
@@ -117,6 +154,19 @@ def step(
     k = (bnd.lower_b + bnd.upper_b) / 2
     gap_z = np.einsum("pon,pvn->pov", bnd.upper_Z - bnd.lower_Z, z.V).max(-1)
     e = (bnd.upper_b - bnd.lower_b + np.abs(bnd.upper_A - bnd.lower_A).sum(-1) + gap_z) / 2
+    nxt = successor(z, A, B, c_sys, K, L, k, e, round_off, t)
+    box = InputBox(layers, system, t, z, known, round_off)
+    box.narrow(*bnd.concrete())
+    nxt.hull = box.hull(z, nxt)
+    return nxt
+
+
+def successor(z: ZonotopeBatch, A: np.ndarray, B: np.ndarray, c_sys: np.ndarray, K: np.ndarray, L: np.ndarray, k: np.ndarray,
+              e: np.ndarray, round_off: tuple[float, float], t: int) -> ZonotopeBatch:
+    """The image of the batch under x' = A x + B u + c_sys for the relaxed input u = K xi + L z + k + diag(e) eta,
+    padded outward for round-off (the relaxation gap e becomes m new generators along B's columns)."""
+    q = z.G.shape[2]
+    G_in = z.full_generators()
     c_new = z.c @ A.T + k @ B.T + c_sys
     G_img = A @ G_in + B @ K  # (P, n, q + n)
     M_new = A @ z.M + B @ L
@@ -133,6 +183,54 @@ def step(
     return ZonotopeBatch(c_new, np.concatenate([G_img[:, :, :q], err, G_img[:, :, q:]], axis=2), pad, M_new, z.V)
 
 
+class InputBox:
+    """What the input box U allows each piece's successors. u_lo, u_hi (P, m): an interval of the clipped controller
+    output on the piece, within U (interval arithmetic over the piece's box, within `known`, narrowed by any other
+    sound bound); lo, hi (P, n): interval arithmetic's box of the successors, padded for round-off. The successors
+    of piece p also lie in A Z_p (+) B [u_lo, u_hi] (+) c, within the controller-free bound A Z_p (+) B U (+) c.
+    `hull` meets these boxes with the relaxed successor's."""
+
+    def __init__(self, layers: list[Layer], system: LinearSystem, t: int, z: ZonotopeBatch,
+                 known: tuple[np.ndarray, np.ndarray] | None, round_off: tuple[float, float]):
+        lo, hi = z.hull_bounds()
+        if known is not None:  # both hold every state of the piece: so does their meet (empty only by round-off)
+            lo, hi = _meet(lo, hi, *known)
+        x_lo, x_hi, self.u_lo, self.u_hi = interval_step(layers, system, t, lo, hi, widen=True)
+        r_abs, r_rel = self.round_off = round_off
+        self.lo, self.hi = x_lo - r_abs - r_rel * np.abs(x_lo), x_hi + r_abs + r_rel * np.abs(x_hi)
+        (self.A, self.B, self.c), self.t = system.matrices(t), t
+
+    def narrow(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Intersect the input interval with another sound bound (P, m) of the clipped output."""
+        self.u_lo, self.u_hi = _meet(self.u_lo, self.u_hi, lo, hi)
+
+    def hull(self, z: ZonotopeBatch, nxt: ZonotopeBatch) -> np.ndarray:
+        """The hull box (P, 2, n) of the successors nxt of z: nxt's box met with interval arithmetic's, the
+        controller-free bound's of z and of z's hull box, and the box of A Z (+) B [u_lo, u_hi] (+) c. Each holds
+        every successor of the piece, so their meet does."""
+        A, B, c = self.A, self.B, self.c
+        P, m = self.u_lo.shape
+        free = successor(z, A, B, c, np.zeros((P, m, z.G.shape[2] + z.c.shape[1])), np.zeros((P, m, z.M.shape[2])),
+                         (self.u_lo + self.u_hi) / 2, (self.u_hi - self.u_lo) / 2, self.round_off, self.t)
+        lo, hi = _meet(*nxt.bounds(), self.lo, self.hi)
+        lo, hi = _meet(lo, hi, *free.bounds())
+        if z.hull is not None:  # the controller-free bound of the hull box: interval products, padded
+            h_lo, h_hi = z.hull[:, 0], z.hull[:, 1]
+            mid, rad = ((h_lo + h_hi) / 2) @ A.T + c, ((h_hi - h_lo) / 2) @ np.abs(A).T
+            b_lo, b_hi = image_bounds(B, self.u_lo, self.u_hi)
+            f_lo, f_hi = mid - rad + b_lo, mid + rad + b_hi
+            r_abs, r_rel = self.round_off
+            lo, hi = _meet(lo, hi, f_lo - r_abs - r_rel * np.abs(f_lo), f_hi + r_abs + r_rel * np.abs(f_hi))
+        return np.stack([lo, hi], axis=1)
+
+
+def _meet(lo: np.ndarray, hi: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The intersection of two boxes that both hold the same non-empty set (where they do not meet, the gap is
+    round-off: the bounds are then taken in order)."""
+    a, b = np.maximum(lo, lo2), np.minimum(hi, hi2)
+    return np.minimum(a, b), np.maximum(a, b)
+
+
 def reduce_order(z: ZonotopeBatch, max_generators: int) -> ZonotopeBatch:
     """Girard's reduction: keep the max_generators - n most non-box-like generators, box the rest into the pad."""
     n, q = z.c.shape[1], z.G.shape[2]
@@ -145,4 +243,4 @@ def reduce_order(z: ZonotopeBatch, max_generators: int) -> ZonotopeBatch:
     boxed, kept = order[:, : q - keep], np.sort(order[:, q - keep :], axis=1)
     rows = np.arange(len(z.c))[:, None]
     pad = z.pad + absG.transpose(0, 2, 1)[rows, boxed].sum(axis=1)
-    return ZonotopeBatch(z.c, z.G.transpose(0, 2, 1)[rows, kept].transpose(0, 2, 1), pad, z.M, z.V)
+    return ZonotopeBatch(z.c, z.G.transpose(0, 2, 1)[rows, kept].transpose(0, 2, 1), pad, z.M, z.V, z.hull)

@@ -22,7 +22,7 @@ import numpy as np
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
 from nnltl_plugins.reach.interval import interval_network
-from nnltl_plugins.reach.symbolic import ZonotopeBatch
+from nnltl_plugins.reach.symbolic import InputBox, ZonotopeBatch
 
 # Margin below the state's lower bound for the carried rows p = x - l (relative to the bound's magnitude), so
 # that p stays positive through the float round-off of the interval bounds and those ReLUs stay stably active
@@ -72,22 +72,25 @@ class UnrolledLoop:
         self.states: deque[ZonotopeBatch] = deque(maxlen=window)  # Z_{t+1-W} .. Z_t
         self.blocks: deque[_Block] = deque(maxlen=window - 1)  # blocks t+1-W .. t-1, each with its next state's box
 
-    def step(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
-        """Z_{t+1} from Z_t = z (sound: it holds every state at t + 1 of every true trajectory through z).
+    def step(self, z: ZonotopeBatch, t: int, known: tuple[np.ndarray, np.ndarray] | None = None) -> ZonotopeBatch:
+        """Z_{t+1} from Z_t = z (sound: it holds every state at t + 1 of every true trajectory through z; known: a box of
+        every state at t). Each piece also gets its hull box (symbolic.InputBox).
 
         The block's layers are shared by all pieces; the pieces are bounded `chunk` at a time (the same bounds as one
         batch, with arrays small enough to stay in cache: one batch of thousands of pieces is several times slower)."""
         self.states.append(z)
         lo, hi = z.bounds()
         layers = step_layers(self.layers, self.system, t, lo, hi)
-        parts = [self._bound(layers, np.arange(first, min(first + self.chunk, len(z.c))), t)
+        parts = [self._bound(layers, np.arange(first, min(first + self.chunk, len(z.c))), t, known)
                  for first in range(0, len(z.c), self.chunk)]
         bounds = [tuple(np.concatenate([b[k][side] for _, b in parts]) for side in (0, 1)) for k in range(len(parts[0][1]))]
         self.blocks.append(_Block(layers, bounds))
         return ZonotopeBatch.concat([nxt for nxt, _ in parts])
 
-    def _bound(self, layers: list[Layer], rows: np.ndarray, t: int) -> tuple[ZonotopeBatch, list[tuple[np.ndarray, np.ndarray]]]:
-        """Z_{t+1} of the pieces `rows`, and the pre-activation bounds of their newest block (with the next state's box)."""
+    def _bound(self, layers: list[Layer], rows: np.ndarray, t: int, known: tuple[np.ndarray, np.ndarray] | None,
+               ) -> tuple[ZonotopeBatch, list[tuple[np.ndarray, np.ndarray]]]:
+        """Z_{t+1} of the pieces `rows` (with its hull box, symbolic.InputBox), and the pre-activation bounds of their
+        newest block (with the next state's box)."""
         start, z = self.states[0].take(rows), self.states[-1].take(rows)
         net = [layer for b in self.blocks for layer in b.layers] + layers
         optimised = {"output": 1, "clip": 3, "all": len(layers)}[self.alpha.layers] if self.alpha is not None else 1
@@ -114,7 +117,8 @@ class UnrolledLoop:
         G = np.concatenate([K, e[:, :, None] * np.eye(len(e[0]))], axis=2)
         require_finite(f"zonotope bounds at time {t + 1}", k, G, pad, L)
         nxt = ZonotopeBatch(k, G, pad, L, start.V)
-        z_lo, z_hi = nxt.bounds()
+        nxt.hull = InputBox(self.layers, self.system, t, z, known, self.round_off).hull(z, nxt)
+        z_lo, z_hi = nxt.hull_bounds()
         c_lo, c_hi = bnd.concrete()  # CROWN's own box of x_{t+1} (at most the zonotope's): the next blocks' bounds
         slack = pad + r_rel * (np.abs(c_lo) + np.abs(c_hi))
         bounds.append((np.maximum(z_lo, c_lo - slack), np.minimum(z_hi, c_hi + slack)))
