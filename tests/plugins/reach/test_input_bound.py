@@ -1,0 +1,81 @@
+"""lp's sets never looser than what the input box allows: random loops with wide input boxes and saturating controllers."""
+
+from itertools import islice
+
+import numpy as np
+import pytest
+
+from nnltl.sets import Box, ConvexSet, Zonotope
+from nnltl.systems import LinearSystem
+from nnltl_plugins.reach.interval import IntervalReach
+from nnltl_plugins.reach.lp import LPReach
+from tests.helpers import random_controller
+
+STEPS = 6
+SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=2, lower_slope="adaptive"), dict(budget=2, time_splits=1)]
+
+
+def _loop(seed: int):
+    """A random loop: A, B (time-varying for odd seeds), wide input boxes (one limit infinite for seeds divisible by 3),
+    a controller with large weights (the clip active on most of the set), and a box or zonotope X0."""
+    rng = np.random.default_rng(seed)
+    n, m = int(rng.integers(2, 5)), int(rng.integers(1, 3))
+    steps = STEPS if seed % 2 else 1
+    A = np.eye(n) + 0.3 * rng.standard_normal((steps, n, n))
+    B = rng.standard_normal((steps, n, m))
+    c = 0.1 * rng.standard_normal((steps, n))
+    u_max = rng.uniform(2.0, 8.0, size=m)
+    u_lo = -u_max.copy()
+    if seed % 3 == 0:
+        u_lo[0] = -np.inf
+    system = LinearSystem.create(A[0] if steps == 1 else A, B[0] if steps == 1 else B, u_lo, u_max, c[0] if steps == 1 else c)
+    controller = random_controller(rng, n, m, hidden=(8, 8), scale=3.0)
+    centre = rng.standard_normal(n)
+    if seed % 2:
+        x0: ConvexSet = Zonotope(centre, 0.3 * rng.standard_normal((n, n + 1)))
+    else:
+        x0 = Box.from_center(centre, rng.uniform(0.1, 0.5, size=n))
+    return system, controller, x0
+
+
+def controller_free_box(system: LinearSystem, t: int, s: ConvexSet) -> tuple[np.ndarray, np.ndarray]:
+    """The box of A S (+) B U (+) c, by S's support function (infinite limits: unbounded where B uses them)."""
+    A, B, c = system.matrices(t)
+    eye = np.eye(len(c))
+    with np.errstate(invalid="ignore"):
+        lo_u, hi_u = B * system.u_lo, B * system.u_hi
+    used = B != 0.0
+    b_lo = np.where(used, np.minimum(lo_u, hi_u), 0.0).sum(axis=1)
+    b_hi = np.where(used, np.maximum(lo_u, hi_u), 0.0).sum(axis=1)
+    return -s.support(-eye @ A) + b_lo + c, s.support(eye @ A) + b_hi + c
+
+
+def _slack(*arrays: np.ndarray) -> np.ndarray:
+    """Round-off allowance: well above the 1e-9 pads, far below any looseness that matters."""
+    return 1e-6 * (1.0 + sum(np.abs(np.where(np.isfinite(a), a, 0.0)) for a in arrays))
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+@pytest.mark.parametrize("seed", range(8))
+def test_lp_sets_hold_every_simulated_state(seed, settings):
+    system, controller, x0 = _loop(seed)
+    traj = system.simulate(controller, x0.sample(2000, np.random.default_rng(seed)), STEPS)
+    for t, R in enumerate(islice(LPReach(**settings).reach(system, controller, x0), STEPS), start=1):
+        assert R.contains_points(traj[t]).all(), f"step {t}: a simulated state is outside lp's set"
+
+
+@pytest.mark.parametrize("settings", SETTINGS)
+@pytest.mark.parametrize("seed", range(8))
+def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, settings):
+    system, controller, x0 = _loop(seed)
+    lp = islice(LPReach(**settings).reach(system, controller, x0), STEPS)
+    interval = IntervalReach().reach(system, controller, x0.bounding_box())
+    previous: ConvexSet = x0
+    for t, (R, box) in enumerate(zip(lp, interval)):
+        lo, hi = R.bounds()
+        f_lo, f_hi = controller_free_box(system, t, previous)
+        assert np.all(lo >= f_lo - _slack(f_lo)) and np.all(hi <= f_hi + _slack(f_hi)), \
+            f"step {t + 1}: lp's box [{lo}, {hi}] sticks out of the controller-free bound's [{f_lo}, {f_hi}]"
+        assert np.all(lo >= box.lo - _slack(box.lo)) and np.all(hi <= box.hi + _slack(box.hi)), \
+            f"step {t + 1}: lp's box [{lo}, {hi}] sticks out of interval's [{box.lo}, {box.hi}]"
+        previous = R
