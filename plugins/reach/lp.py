@@ -191,9 +191,10 @@ class LPReach(ReachBackend):
             k += 1
             if guide is not None:
                 init, state = self._refine(init, state, guide.states(k), ctx, k, mask, first, known)
-            lo, hi = state.hull_bounds()
+            settled = state.settled(self.round_off)
+            lo, hi = settled.bounds()
             known.append((lo.min(axis=0), hi.max(axis=0)))
-            yield self._output(state.settled(self.round_off), polytope is not None)
+            yield self._output(settled, polytope is not None)
 
     def _base_pieces(self, initial_set: ConvexSet) -> tuple[np.ndarray, np.ndarray]:
         """The initial set as a batch of zonotope cells (B, n), (B, n, q): the pieces of a union (an earlier

@@ -26,6 +26,7 @@ from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
+from nnltl_plugins.reach.interval import interval_step
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 from nnltl_plugins.reach.sdp_qc import INPUT_PAIRS
@@ -177,7 +178,7 @@ class SDPReach(ReachBackend):
                 if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
                     companion = reduce_order(
                         zonotope_step(companion, controller.affine_layers(), system, t, "parallel",
-                                      (self.round_off_abs, self.round_off_rel)),
+                                      (self.round_off_abs, self.round_off_rel), known=current.bounds()),
                         self.max_generators,
                     )
                 reduced = net.reduce(p_lo, p_hi)
@@ -206,6 +207,9 @@ class SDPReach(ReachBackend):
                     if companion is not None:  # the zonotope's support: it also holds for every successor of R_t
                         G = companion.full_generators()[0]
                         offsets = np.minimum(offsets, directions @ companion.c[0] + np.abs(directions @ G).sum(axis=1))
+                        h_lo, h_hi = (b[0] for b in companion.hull_bounds())  # and its hull box's
+                        offsets = np.minimum(offsets, directions @ ((h_lo + h_hi) / 2) + np.abs(directions) @ ((h_hi - h_lo) / 2))
+                    offsets = np.minimum(offsets, self._input_box_support(controller, system, t, current, directions))
                     current = self._facet_set(directions, offsets)
                 t += 1
                 yield current
@@ -230,6 +234,20 @@ class SDPReach(ReachBackend):
         sdp = np.flatnonzero(free & solve)
         offsets[sdp] = workers.bounds(problem, T_sdp, directions[sdp])
         return offsets
+
+    def _input_box_support(self, controller: NNController, system: LinearSystem, t: int, current: ConvexSet,
+                           directions: np.ndarray) -> np.ndarray:
+        """Support, in each direction d, of what the input box allows the successors of the current set R: the
+        smaller of interval arithmetic's box and of A R (+) B I (+) c, I the clipped controller's interval over R's
+        box (within U, so this lies in the controller-free bound A R (+) B U (+) c); each holds every successor."""
+        lo, hi = current.bounds()
+        x_lo, x_hi, u_lo, u_hi = interval_step(controller.affine_layers(), system, t, lo, hi, widen=True)
+        x_lo, x_hi = Box(x_lo, x_hi).inflate(self.round_off_abs, self.round_off_rel).bounds()
+        box = directions @ ((x_lo + x_hi) / 2) + np.abs(directions) @ ((x_hi - x_lo) / 2)
+        A, B, c = system.matrices(t)
+        DB = directions @ B
+        free = current.support(directions @ A) + np.maximum(DB * u_lo, DB * u_hi).sum(axis=1) + directions @ c
+        return np.minimum(box, free + self.round_off_abs + self.round_off_rel * np.abs(free))
 
     @staticmethod
     def _companion(initial_set: ConvexSet) -> ZonotopeBatch:

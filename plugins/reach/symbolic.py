@@ -50,6 +50,8 @@ class ZonotopeBatch:
         dims = np.arange(self.c.shape[1]) if dims is None else dims
         eye = np.eye(self.c.shape[1])[dims]
         rad = np.abs(self.G[:, dims]).sum(-1) + self.pad[:, dims]
+        if self.M.shape[2] == 0:  # no polytope part
+            return self.c[:, dims] - rad, self.c[:, dims] + rad
         return self.c[:, dims] - rad - self.polytope_support(-eye), self.c[:, dims] + rad + self.polytope_support(eye)
 
     def full_generators(self) -> np.ndarray:
@@ -72,7 +74,7 @@ class ZonotopeBatch:
         if self.hull is None:
             return plain
         lo, hi = self.bounds()
-        h_lo, h_hi = self.hull_bounds()
+        h_lo, h_hi = _meet(lo, hi, self.hull[:, 0], self.hull[:, 1])
         out = ~np.all((lo >= h_lo - self.pad) & (hi <= h_hi + self.pad), axis=1)
         if not out.any():
             return plain
@@ -209,9 +211,14 @@ class InputBox:
         controller-free bound's of z and of z's hull box, and the box of A Z (+) B [u_lo, u_hi] (+) c. Each holds
         every successor of the piece, so their meet does."""
         A, B, c = self.A, self.B, self.c
-        P, m = self.u_lo.shape
-        free = successor(z, A, B, c, np.zeros((P, m, z.G.shape[2] + z.c.shape[1])), np.zeros((P, m, z.M.shape[2])),
-                         (self.u_lo + self.u_hi) / 2, (self.u_hi - self.u_lo) / 2, self.round_off, self.t)
+        r_abs, r_rel = self.round_off
+        G_in = z.full_generators()
+        mid_u, rad_u = (self.u_lo + self.u_hi) / 2, (self.u_hi - self.u_lo) / 2
+        v_abs = np.abs(z.V).max(axis=1)[:, :, None]
+        magnitude = (np.abs(z.c) + np.abs(G_in).sum(-1) + (np.abs(z.M) @ v_abs)[..., 0]) @ np.abs(A).T \
+            + (np.abs(mid_u) + rad_u) @ np.abs(B).T + np.abs(c)
+        pad = rad_u @ np.abs(B).T + r_abs + r_rel * magnitude  # B [u_lo, u_hi]'s radius as an axis-aligned pad
+        free = ZonotopeBatch(z.c @ A.T + mid_u @ B.T + c, A @ G_in, pad, A @ z.M, z.V)  # A Z (+) B [u_lo, u_hi] (+) c
         lo, hi = _meet(*nxt.bounds(), self.lo, self.hi)
         lo, hi = _meet(lo, hi, *free.bounds())
         if z.hull is not None:  # the controller-free bound of the hull box: interval products, padded

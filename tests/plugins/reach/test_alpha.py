@@ -108,7 +108,9 @@ def test_alpha_is_tighter_on_a_deep_closed_loop():
             assert s.contains_points(traj[k + 1]).all()
         lo, hi = sets[-1].bounds()
         widths[steps] = float(np.sum(hi - lo))
-    assert widths[20] < 0.5 * widths[0]  # measured: 2.36 against 17.6
+    # measured: 2.34 against 3.07 (plain CROWN's own sets reach 17.6; the controller-free and interval bounds
+    # now cap them, InputBox)
+    assert widths[20] < 0.85 * widths[0]
 
 
 def test_bad_alpha_settings_are_config_errors():

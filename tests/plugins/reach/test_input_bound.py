@@ -79,3 +79,22 @@ def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, set
         assert np.all(lo >= box.lo - _slack(box.lo)) and np.all(hi <= box.hi + _slack(box.hi)), \
             f"step {t + 1}: lp's box [{lo}, {hi}] sticks out of interval's [{box.lo}, {box.hi}]"
         previous = R
+
+
+@pytest.mark.parametrize("seed", [0, 2, 4])
+def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_sound(seed):
+    pytest.importorskip("cvxpy")
+    from nnltl_plugins.reach.sdp import SDPReach
+
+    system, controller, x0 = _loop(seed)  # even seeds: box X0, constant A, B
+    steps = 3
+    traj = system.simulate(controller, x0.sample(1000, np.random.default_rng(seed)), steps)
+    sdp = islice(SDPReach(output="box", solver="CLARABEL", zonotope_bounds=False).reach(system, controller, x0), steps)
+    interval = IntervalReach().reach(system, controller, x0)
+    previous: ConvexSet = x0
+    for t, (R, box) in enumerate(zip(sdp, interval)):
+        assert R.contains_points(traj[t + 1]).all(), f"step {t + 1}: a simulated state is outside sdp's set"
+        f_lo, f_hi = controller_free_box(system, t, previous)
+        assert np.all(R.lo >= f_lo - _slack(f_lo)) and np.all(R.hi <= f_hi + _slack(f_hi)), f"step {t + 1}: sdp sticks out of the controller-free bound"
+        assert np.all(R.lo >= box.lo - _slack(box.lo)) and np.all(R.hi <= box.hi + _slack(box.hi)), f"step {t + 1}: sdp sticks out of interval's box"
+        previous = R
