@@ -81,6 +81,7 @@ def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, set
         previous = R
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 2, 4])
 def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_sound(seed):
     pytest.importorskip("cvxpy")
@@ -98,3 +99,13 @@ def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_soun
         assert np.all(R.lo >= f_lo - _slack(f_lo)) and np.all(R.hi <= f_hi + _slack(f_hi)), f"step {t + 1}: sdp sticks out of the controller-free bound"
         assert np.all(R.lo >= box.lo - _slack(box.lo)) and np.all(R.hi <= box.hi + _slack(box.hi)), f"step {t + 1}: sdp sticks out of interval's box"
         previous = R
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_interval_box_lies_in_the_controller_free_bound_of_its_previous_box(seed):
+    system, controller, x0 = _loop(seed)
+    previous: ConvexSet = x0.bounding_box()
+    for t, box in enumerate(islice(IntervalReach().reach(system, controller, previous), STEPS)):
+        f_lo, f_hi = controller_free_box(system, t, previous)
+        assert np.all(box.lo >= f_lo - _slack(f_lo)) and np.all(box.hi <= f_hi + _slack(f_hi)), f"step {t + 1}"
+        previous = box
