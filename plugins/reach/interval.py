@@ -28,14 +28,6 @@ def interval_network(layers: list[Layer], lo: np.ndarray, hi: np.ndarray,
     return lo, hi
 
 
-def image_bounds(B: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bounds of B u over the box [lo, hi] ((m,) or (P, m)), infinite limits allowed (a zero entry of B contributes
-    0, never 0 * inf)."""
-    a, b = lo[..., None, :] * B, hi[..., None, :] * B
-    zero = B == 0.0
-    return np.where(zero, 0.0, np.minimum(a, b)).sum(-1), np.where(zero, 0.0, np.maximum(a, b)).sum(-1)
-
-
 def interval_step(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray, widen: bool = False):
     """One step of interval arithmetic from the boxes [lo, hi] ((n,) or a batch (P, n)): (x_lo, x_hi, u_lo, u_hi),
     the next state's box (not padded for round-off) and the clipped controller output's (widen: see interval_network)."""

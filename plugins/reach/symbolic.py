@@ -18,7 +18,7 @@ import numpy as np
 
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Layer, concrete_objective, controller_bounds, require_finite
-from nnltl_plugins.reach.interval import image_bounds, interval_step
+from nnltl_plugins.reach.interval import interval_network
 from nnltl_plugins.reach.timesplit import split_controller_bounds
 
 
@@ -186,49 +186,44 @@ def successor(z: ZonotopeBatch, A: np.ndarray, B: np.ndarray, c_sys: np.ndarray,
 
 
 class InputBox:
-    """What the input box U allows each piece's successors. u_lo, u_hi (P, m): an interval of the clipped controller
-    output on the piece, within U (interval arithmetic over the piece's box, within `known`, narrowed by any other
-    sound bound); lo, hi (P, n): interval arithmetic's box of the successors, padded for round-off. The successors
-    of piece p also lie in A Z_p (+) B [u_lo, u_hi] (+) c, within the controller-free bound A Z_p (+) B U (+) c.
-    `hull` meets these boxes with the relaxed successor's."""
+    """What the input box U allows each piece's successors: with S the piece's box (its zonotope's box met with its
+    hull box and with `known`) and I (u_lo, u_hi, each (P, m)) an interval of the clipped controller output on S
+    within U (interval arithmetic, narrowed by any other sound bound), they lie in A S (+) B I (+) c by interval
+    products (within interval arithmetic's step from S, and within the controller-free bound of the hull box) and
+    in A Z (+) B I (+) c (within the controller-free bound A Z (+) B U (+) c). `hull` meets these boxes."""
 
     def __init__(self, layers: list[Layer], system: LinearSystem, t: int, z: ZonotopeBatch,
                  known: tuple[np.ndarray, np.ndarray] | None, round_off: tuple[float, float]):
         lo, hi = z.hull_bounds()
         if known is not None:  # both hold every state of the piece: so does their meet (empty only by round-off)
             lo, hi = _meet(lo, hi, *known)
-        x_lo, x_hi, self.u_lo, self.u_hi = interval_step(layers, system, t, lo, hi, widen=True)
-        r_abs, r_rel = self.round_off = round_off
-        self.lo, self.hi = x_lo - r_abs - r_rel * np.abs(x_lo), x_hi + r_abs + r_rel * np.abs(x_hi)
-        (self.A, self.B, self.c), self.t = system.matrices(t), t
+        self.s_lo, self.s_hi = lo, hi
+        u_lo, u_hi = interval_network(layers, lo, hi, widen=True)
+        self.u_lo, self.u_hi = system.clip(u_lo), system.clip(u_hi)
+        (self.A, self.B, self.c), self.round_off = system.matrices(t), round_off
 
     def narrow(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Intersect the input interval with another sound bound (P, m) of the clipped output."""
         self.u_lo, self.u_hi = _meet(self.u_lo, self.u_hi, lo, hi)
 
     def hull(self, z: ZonotopeBatch, nxt: ZonotopeBatch) -> np.ndarray:
-        """The hull box (P, 2, n) of the successors nxt of z: nxt's box met with interval arithmetic's, the
-        controller-free bound's of z and of z's hull box, and the box of A Z (+) B [u_lo, u_hi] (+) c. Each holds
-        every successor of the piece, so their meet does."""
+        """The hull box (P, 2, n) of the successors nxt of z: nxt's box met with those of A S (+) B I (+) c and
+        A Z (+) B I (+) c, each padded for round-off. Each holds every successor of the piece, so their meet does."""
         A, B, c = self.A, self.B, self.c
         r_abs, r_rel = self.round_off
-        G_in = z.full_generators()
         mid_u, rad_u = (self.u_lo + self.u_hi) / 2, (self.u_hi - self.u_lo) / 2
+        b_rad = rad_u @ np.abs(B).T
+        mid = ((self.s_lo + self.s_hi) / 2) @ A.T + mid_u @ B.T + c
+        rad = ((self.s_hi - self.s_lo) / 2) @ np.abs(A).T + b_rad
+        i_lo, i_hi = mid - rad, mid + rad
+        lo, hi = _meet(*nxt.bounds(), i_lo - r_abs - r_rel * np.abs(i_lo), i_hi + r_abs + r_rel * np.abs(i_hi))
+        G_in = z.full_generators()
         v_abs = np.abs(z.V).max(axis=1)[:, :, None]
         magnitude = (np.abs(z.c) + np.abs(G_in).sum(-1) + (np.abs(z.M) @ v_abs)[..., 0]) @ np.abs(A).T \
             + (np.abs(mid_u) + rad_u) @ np.abs(B).T + np.abs(c)
-        pad = rad_u @ np.abs(B).T + r_abs + r_rel * magnitude  # B [u_lo, u_hi]'s radius as an axis-aligned pad
-        free = ZonotopeBatch(z.c @ A.T + mid_u @ B.T + c, A @ G_in, pad, A @ z.M, z.V)  # A Z (+) B [u_lo, u_hi] (+) c
-        lo, hi = _meet(*nxt.bounds(), self.lo, self.hi)
-        lo, hi = _meet(lo, hi, *free.bounds())
-        if z.hull is not None:  # the controller-free bound of the hull box: interval products, padded
-            h_lo, h_hi = z.hull[:, 0], z.hull[:, 1]
-            mid, rad = ((h_lo + h_hi) / 2) @ A.T + c, ((h_hi - h_lo) / 2) @ np.abs(A).T
-            b_lo, b_hi = image_bounds(B, self.u_lo, self.u_hi)
-            f_lo, f_hi = mid - rad + b_lo, mid + rad + b_hi
-            r_abs, r_rel = self.round_off
-            lo, hi = _meet(lo, hi, f_lo - r_abs - r_rel * np.abs(f_lo), f_hi + r_abs + r_rel * np.abs(f_hi))
-        return np.stack([lo, hi], axis=1)
+        pad = b_rad + r_abs + r_rel * magnitude  # B I's radius as an axis-aligned pad
+        free = ZonotopeBatch(z.c @ A.T + mid_u @ B.T + c, A @ G_in, pad, A @ z.M, z.V)  # A Z (+) B I (+) c
+        return np.stack(_meet(lo, hi, *free.bounds()), axis=1)
 
 
 def _meet(lo: np.ndarray, hi: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
