@@ -20,9 +20,12 @@ def interval_network(layers: list[Layer], lo: np.ndarray, hi: np.ndarray,
     summed), so they hold in exact arithmetic."""
     for W, b, relu in layers:
         mid, rad = (lo + hi) / 2, (hi - lo) / 2
-        round_off = 2 * (W.shape[1] + 2) * np.finfo(float).eps * ((np.abs(mid) + rad) @ np.abs(W).T + np.abs(b)) if widen else 0.0
-        mid, rad = mid @ W.T + b, rad @ np.abs(W).T + round_off
-        lo, hi = mid - rad, mid + rad
+        abs_W = np.abs(W).T
+        spread = rad @ abs_W
+        if widen:
+            spread = spread + 2 * (W.shape[1] + 2) * np.finfo(float).eps * (np.abs(mid) @ abs_W + spread + np.abs(b))
+        mid = mid @ W.T + b
+        lo, hi = mid - spread, mid + spread
         if relu:
             lo, hi = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
     return lo, hi

@@ -179,7 +179,7 @@ class LPReach(ReachBackend):
         ctx = (layers, system, t0, polytope)
         loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha,
                             self.chunk) if self.unroll_steps else None
-        known = [initial_set.bounds()]  # known[k]: a box of every state at t0 + k (X0's, then each set's)
+        known = [initial_set]  # known[k]: a set of every state at t0 + k (X0, then each set's box)
         k = 0
         while True:
             if loop is not None:
@@ -193,7 +193,7 @@ class LPReach(ReachBackend):
                 init, state = self._refine(init, state, guide.states(k), ctx, k, mask, first, known)
             settled = state.settled(self.round_off)
             lo, hi = settled.bounds()
-            known.append((lo.min(axis=0), hi.max(axis=0)))
+            known.append(Box(lo.min(axis=0), hi.max(axis=0)))
             yield self._output(settled, polytope is not None)
 
     def _base_pieces(self, initial_set: ConvexSet) -> tuple[np.ndarray, np.ndarray]:
@@ -208,8 +208,8 @@ class LPReach(ReachBackend):
         return z0.center[None], z0.generators[None]
 
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
-                 known: tuple[np.ndarray, np.ndarray]) -> ZonotopeBatch:
-        """One step (symbolic.step; known: a box of every state at t)."""
+                 known: ConvexSet) -> ZonotopeBatch:
+        """One step (symbolic.step; known: a set of every state at t)."""
         return self._checked(step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha,
                                   self.alpha_objective, self.time_splits, known), t)
 
@@ -221,7 +221,7 @@ class LPReach(ReachBackend):
         return z
 
     def _advance_split(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
-                       known: tuple[np.ndarray, np.ndarray]) -> ZonotopeBatch:
+                       known: ConvexSet) -> ZonotopeBatch:
         """One step, after bisecting (in time) the pieces whose next sets are widest, up to time_budget pieces: each
         is cut in two along its generator of highest partition score (the children's union is the piece exactly), so
         the children are bounded on half the set."""
@@ -240,8 +240,8 @@ class LPReach(ReachBackend):
         return ZonotopeBatch.concat([nxt.take(rest), self._advance(halves, layers, system, t, known)])
 
     def _refine(self, init, state: ZonotopeBatch, samples: np.ndarray, ctx, k: int, mask, first, known):
-        """Bisect the pieces whose sets stick out furthest beyond the simulated states at step k (known: the boxes
-        of every state at the steps before)."""
+        """Bisect the pieces whose sets stick out furthest beyond the simulated states at step k (known: sets of
+        every state at the steps before)."""
         layers, system, t0, polytope = ctx
         dims = np.arange(state.c.shape[1]) if self.refine_dims is None else np.asarray(self.refine_dims)
         s_lo, s_hi = samples[:, dims].min(axis=0), samples[:, dims].max(axis=0)

@@ -178,7 +178,7 @@ class SDPReach(ReachBackend):
                 if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
                     companion = reduce_order(
                         zonotope_step(companion, controller.affine_layers(), system, t, "parallel",
-                                      (self.round_off_abs, self.round_off_rel), known=current.bounds()),
+                                      (self.round_off_abs, self.round_off_rel), known=current.bounding_box()),
                         self.max_generators,
                     )
                 reduced = net.reduce(p_lo, p_hi)

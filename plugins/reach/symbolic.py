@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnltl.sets import Box, ConvexSet
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Layer, concrete_objective, controller_bounds, require_finite
 from nnltl_plugins.reach.interval import interval_network
@@ -134,13 +135,13 @@ def width_objective(A: np.ndarray, B: np.ndarray, G_in: np.ndarray, V: np.ndarra
 def step(
     z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, lower_slope: str, round_off: tuple[float, float],
     intermediate: str = "adaptive", alpha: Alpha | None = None, alpha_objective: str = "width", time_splits: int = 0,
-    known: tuple[np.ndarray, np.ndarray] | None = None,
+    known: ConvexSet | None = None,
 ) -> ZonotopeBatch:
     """The batch one step later (sound: every successor of every point of Z_p lies in the new Z_p); intermediate:
     how CROWN bounds the hidden pre-activations, alpha: alpha-CROWN's settings (crown.controller_bounds), its output
     slopes minimising alpha_objective (width_objective); time_splits > 0: the controller bounded on the 2^time_splits
     children of each piece and merged back (timesplit). Each piece also gets its hull box (InputBox.hull: never wider
-    than what the input box allows); known: a box that holds every state at t (e.g. the whole set's), or None."""
+    than what the input box allows); known: a set that holds every state at t (X0, the whole set's box), or None."""
     A, B, c_sys = system.matrices(t)
     require_finite(f"system matrices A, B, c at time {t}", A, B, c_sys)
     G_in = z.full_generators()
@@ -187,16 +188,18 @@ def successor(z: ZonotopeBatch, A: np.ndarray, B: np.ndarray, c_sys: np.ndarray,
 
 class InputBox:
     """What the input box U allows each piece's successors: with S the piece's box (its zonotope's box met with its
-    hull box and with `known`) and I (u_lo, u_hi, each (P, m)) an interval of the clipped controller output on S
-    within U (interval arithmetic, narrowed by any other sound bound), they lie in A S (+) B I (+) c by interval
-    products (within interval arithmetic's step from S, and within the controller-free bound of the hull box) and
-    in A Z (+) B I (+) c (within the controller-free bound A Z (+) B U (+) c). `hull` meets these boxes."""
+    hull box and with `known`'s box) and I (u_lo, u_hi, each (P, m)) an interval of the clipped controller output on
+    S within U (interval arithmetic, narrowed by any other sound bound), they lie in A S (+) B I (+) c by interval
+    products (within interval arithmetic's step from S, and within the controller-free bound of the hull box), in
+    A Z (+) B I (+) c (within the controller-free bound A Z (+) B U (+) c) and, for a `known` other than a box (X0 at
+    the first step, which an ellipsoid's pieces only enclose), in A known (+) B I (+) c. `hull` meets these boxes."""
 
     def __init__(self, layers: list[Layer], system: LinearSystem, t: int, z: ZonotopeBatch,
-                 known: tuple[np.ndarray, np.ndarray] | None, round_off: tuple[float, float]):
+                 known: ConvexSet | None, round_off: tuple[float, float]):
         lo, hi = z.hull_bounds()
         if known is not None:  # both hold every state of the piece: so does their meet (empty only by round-off)
-            lo, hi = _meet(lo, hi, *known)
+            lo, hi = _meet(lo, hi, *known.bounds())
+        self.known = None if isinstance(known, Box) else known
         self.s_lo, self.s_hi = lo, hi
         u_lo, u_hi = interval_network(layers, lo, hi, widen=True)
         self.u_lo, self.u_hi = system.clip(u_lo), system.clip(u_hi)
@@ -217,6 +220,10 @@ class InputBox:
         rad = ((self.s_hi - self.s_lo) / 2) @ np.abs(A).T + b_rad
         i_lo, i_hi = mid - rad, mid + rad
         lo, hi = _meet(*nxt.bounds(), i_lo - r_abs - r_rel * np.abs(i_lo), i_hi + r_abs + r_rel * np.abs(i_hi))
+        if self.known is not None:  # known's exact support along the rows of A
+            centre = mid_u @ B.T + c
+            k_lo, k_hi = centre - self.known.support(-A) - b_rad, centre + self.known.support(A) + b_rad
+            lo, hi = _meet(lo, hi, k_lo - r_abs - r_rel * np.abs(k_lo), k_hi + r_abs + r_rel * np.abs(k_hi))
         G_in = z.full_generators()
         v_abs = np.abs(z.V).max(axis=1)[:, :, None]
         magnitude = (np.abs(z.c) + np.abs(G_in).sum(-1) + (np.abs(z.M) @ v_abs)[..., 0]) @ np.abs(A).T \

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnltl.sets import ConvexSet
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
 from nnltl_plugins.reach.interval import interval_network
@@ -72,8 +73,8 @@ class UnrolledLoop:
         self.states: deque[ZonotopeBatch] = deque(maxlen=window)  # Z_{t+1-W} .. Z_t
         self.blocks: deque[_Block] = deque(maxlen=window - 1)  # blocks t+1-W .. t-1, each with its next state's box
 
-    def step(self, z: ZonotopeBatch, t: int, known: tuple[np.ndarray, np.ndarray] | None = None) -> ZonotopeBatch:
-        """Z_{t+1} from Z_t = z (sound: it holds every state at t + 1 of every true trajectory through z; known: a box of
+    def step(self, z: ZonotopeBatch, t: int, known: ConvexSet | None = None) -> ZonotopeBatch:
+        """Z_{t+1} from Z_t = z (sound: it holds every state at t + 1 of every true trajectory through z; known: a set of
         every state at t). Each piece also gets its hull box (symbolic.InputBox).
 
         The block's layers are shared by all pieces; the pieces are bounded `chunk` at a time (the same bounds as one
@@ -87,7 +88,7 @@ class UnrolledLoop:
         self.blocks.append(_Block(layers, bounds))
         return ZonotopeBatch.concat([nxt for nxt, _ in parts])
 
-    def _bound(self, layers: list[Layer], rows: np.ndarray, t: int, known: tuple[np.ndarray, np.ndarray] | None,
+    def _bound(self, layers: list[Layer], rows: np.ndarray, t: int, known: ConvexSet | None,
                ) -> tuple[ZonotopeBatch, list[tuple[np.ndarray, np.ndarray]]]:
         """Z_{t+1} of the pieces `rows` (with its hull box, symbolic.InputBox), and the pre-activation bounds of their
         newest block (with the next state's box)."""

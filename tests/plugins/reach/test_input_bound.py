@@ -5,7 +5,7 @@ from itertools import islice
 import numpy as np
 import pytest
 
-from nnltl.sets import Box, ConvexSet, Zonotope
+from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
 from nnltl.systems import LinearSystem
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.lp import LPReach
@@ -17,7 +17,8 @@ SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=
 
 def _loop(seed: int):
     """A random loop: A, B (time-varying for odd seeds), wide input boxes (one limit infinite for seeds divisible by 3),
-    a controller with large weights (the clip active on most of the set), and a box or zonotope X0."""
+    a controller with large weights (the clip active on most of the set), and X0 by seed % 4 a box, a zonotope, an
+    ellipsoid or a box cut by a halfspace (a polytope)."""
     rng = np.random.default_rng(seed)
     n, m = int(rng.integers(2, 5)), int(rng.integers(1, 3))
     steps = STEPS if seed % 2 else 1
@@ -31,10 +32,17 @@ def _loop(seed: int):
     system = LinearSystem.create(A[0] if steps == 1 else A, B[0] if steps == 1 else B, u_lo, u_max, c[0] if steps == 1 else c)
     controller = random_controller(rng, n, m, hidden=(8, 8), scale=3.0)
     centre = rng.standard_normal(n)
-    if seed % 2:
+    kind = seed % 4
+    if kind == 1:
         x0: ConvexSet = Zonotope(centre, 0.3 * rng.standard_normal((n, n + 1)))
+    elif kind == 2:
+        F = 0.3 * rng.standard_normal((n, n))
+        x0 = Ellipsoid(centre, F @ F.T + 0.01 * np.eye(n))
     else:
         x0 = Box.from_center(centre, rng.uniform(0.1, 0.5, size=n))
+        if kind == 3:  # the box cut by a halfspace through its centre
+            d = rng.standard_normal(n)
+            x0 = Polytope(np.vstack([np.eye(n), -np.eye(n), d]), np.r_[x0.hi, -x0.lo, d @ centre])
     return system, controller, x0
 
 
@@ -82,16 +90,16 @@ def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, set
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 2, 4])
+@pytest.mark.parametrize("seed", [0, 2, 3])
 def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_sound(seed):
     pytest.importorskip("cvxpy")
     from nnltl_plugins.reach.sdp import SDPReach
 
-    system, controller, x0 = _loop(seed)  # even seeds: box X0, constant A, B
+    system, controller, x0 = _loop(seed)  # a box, an ellipsoid, a polytope
     steps = 3
     traj = system.simulate(controller, x0.sample(1000, np.random.default_rng(seed)), steps)
     sdp = islice(SDPReach(output="box", solver="CLARABEL", zonotope_bounds=False).reach(system, controller, x0), steps)
-    interval = IntervalReach().reach(system, controller, x0)
+    interval = IntervalReach().reach(system, controller, x0.bounding_box())
     previous: ConvexSet = x0
     for t, (R, box) in enumerate(zip(sdp, interval)):
         assert R.contains_points(traj[t + 1]).all(), f"step {t + 1}: a simulated state is outside sdp's set"
