@@ -1,5 +1,6 @@
 """lp's sets never looser than what the input box allows: random loops with wide input boxes and saturating controllers."""
 
+import dataclasses
 from itertools import islice
 
 import numpy as np
@@ -26,10 +27,9 @@ def _loop(seed: int):
     B = rng.standard_normal((steps, n, m))
     c = 0.1 * rng.standard_normal((steps, n))
     u_max = rng.uniform(2.0, 8.0, size=m)
-    u_lo = -u_max.copy()
-    if seed % 3 == 0:
-        u_lo[0] = -np.inf
-    system = LinearSystem.create(A[0] if steps == 1 else A, B[0] if steps == 1 else B, u_lo, u_max, c[0] if steps == 1 else c)
+    system = LinearSystem.create(A[0] if steps == 1 else A, B[0] if steps == 1 else B, -u_max, u_max, c[0] if steps == 1 else c)
+    if seed % 3 == 0:  # no lower limit on input 0 (configs refuse it; a system built in memory may have it)
+        system = dataclasses.replace(system, u_lo=np.r_[-np.inf, system.u_lo[1:]])
     controller = random_controller(rng, n, m, hidden=(8, 8), scale=3.0)
     centre = rng.standard_normal(n)
     kind = seed % 4
