@@ -8,7 +8,9 @@ pieces, uniformly or adaptively (where a piece's set sticks out furthest beyond 
 states), within a budget, along the generators the network is sensitive to. The yielded set is
 the union of the pieces (a Zonotope for one piece), or its bounding box, or a template polytope
 (facet directions +-e_i, and +-e_i +- e_j for the octagon template) around it. With unroll_steps W > 0,
-each step's set is instead bounded through the last W steps of the closed loop (unrolled.py).
+each step's set is instead bounded through the last W steps of the closed loop (unrolled.py). Every piece also
+carries a hull box, what the input box allows its successors (symbolic.InputBox: the controller-free bound and
+interval arithmetic); a piece whose zonotope sticks out of it is yielded as that box.
 """
 
 from __future__ import annotations

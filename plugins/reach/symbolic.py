@@ -92,14 +92,12 @@ class ZonotopeBatch:
     @staticmethod
     def concat(batches: list["ZonotopeBatch"]) -> "ZonotopeBatch":
         nv = max(b.V.shape[1] for b in batches)
-        q = max(b.G.shape[2] for b in batches)
         padded = [np.concatenate([b.V, np.repeat(b.V[:, :1], nv - b.V.shape[1], axis=1)], axis=1) for b in batches]
-        G = np.concatenate([np.concatenate([b.G, np.zeros((*b.G.shape[:2], q - b.G.shape[2]))], axis=2) for b in batches])
-        fields = [np.concatenate([getattr(b, f) for b in batches]) for f in ("c", "pad", "M")]
-        hull = None
+        fields = [np.concatenate([getattr(b, f) for b in batches]) for f in ("c", "G", "pad", "M")]
+        hull = None  # pieces without a hull box get their zonotope's
         if any(b.hull is not None for b in batches):
             hull = np.concatenate([np.stack(b.hull_bounds(), axis=1) for b in batches])
-        return ZonotopeBatch(fields[0], G, fields[1], fields[2], np.concatenate(padded), hull)
+        return ZonotopeBatch(*fields, np.concatenate(padded), hull)
 
 
 ALPHA_OBJECTIVES = ("width", "gap", "concrete", "none")
