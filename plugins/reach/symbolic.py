@@ -69,22 +69,24 @@ class ZonotopeBatch:
         return (lo, hi) if self.hull is None else _meet(lo, hi, self.hull[:, 0], self.hull[:, 1])
 
     def settled(self, round_off: tuple[float, float]) -> "ZonotopeBatch":
-        """The pieces as sets: each zonotope whose box lies in its hull box (up to its round-off pad), the others
-        replaced by the meet of both boxes (a box piece, padded for the round-off of its centre and half-widths)."""
+        """The pieces as sets: each zonotope whose box lies in its hull box (up to round-off: where the zonotope is the
+        tightest bound, the hull box is its box, summed in another order after order reduction), the others replaced by
+        the meet of both boxes (a box piece, padded for the round-off of its centre and half-widths)."""
         plain = ZonotopeBatch(self.c, self.G, self.pad, self.M, self.V)
         if self.hull is None:
             return plain
         lo, hi = self.bounds()
         h_lo, h_hi = _meet(lo, hi, self.hull[:, 0], self.hull[:, 1])
-        out = ~np.all((lo >= h_lo - self.pad) & (hi <= h_hi + self.pad), axis=1)
+        r_abs, r_rel = round_off
+        tol = r_abs + r_rel * (np.abs(h_lo) + np.abs(h_hi))
+        out = ~np.all((lo >= h_lo - tol) & (hi <= h_hi + tol), axis=1)
         if not out.any():
             return plain
         P, n, q = self.G.shape
-        r_abs, r_rel = round_off
         G = np.concatenate([self.G, np.zeros((P, n, max(n - q, 0)))], axis=2)
         box_G = np.zeros_like(G)
         box_G[:, :, :n] = ((h_hi - h_lo) / 2)[:, :, None] * np.eye(n)
-        box_pad = r_abs + r_rel * (np.abs(h_lo) + np.abs(h_hi))
+        box_pad = tol
         pick = lambda a, b: np.where(out.reshape(-1, *([1] * (a.ndim - 1))), b, a)  # noqa: E731
         return ZonotopeBatch(pick(self.c, (h_lo + h_hi) / 2), pick(G, box_G), pick(self.pad, box_pad),
                              pick(self.M, np.zeros_like(self.M)), self.V)

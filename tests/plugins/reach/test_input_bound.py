@@ -13,7 +13,12 @@ from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import random_controller
 
 STEPS = 6
-SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=2, lower_slope="adaptive"), dict(budget=2, time_splits=1)]
+SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=2, lower_slope="adaptive"), dict(budget=2, time_splits=1),
+            dict(budget=2, max_generators="n")]  # "n": the state dimension (every generator boxed into the pad each step)
+
+
+def _lp(settings: dict, n: int) -> LPReach:
+    return LPReach(**{k: n if v == "n" else v for k, v in settings.items()})
 
 
 def _loop(seed: int):
@@ -68,7 +73,7 @@ def _slack(*arrays: np.ndarray) -> np.ndarray:
 def test_lp_sets_hold_every_simulated_state(seed, settings):
     system, controller, x0 = _loop(seed)
     traj = system.simulate(controller, x0.sample(2000, np.random.default_rng(seed)), STEPS)
-    for t, R in enumerate(islice(LPReach(**settings).reach(system, controller, x0), STEPS), start=1):
+    for t, R in enumerate(islice(_lp(settings, system.n_states).reach(system, controller, x0), STEPS), start=1):
         assert R.contains_points(traj[t]).all(), f"step {t}: a simulated state is outside lp's set"
 
 
@@ -76,7 +81,7 @@ def test_lp_sets_hold_every_simulated_state(seed, settings):
 @pytest.mark.parametrize("seed", range(8))
 def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, settings):
     system, controller, x0 = _loop(seed)
-    lp = islice(LPReach(**settings).reach(system, controller, x0), STEPS)
+    lp = islice(_lp(settings, system.n_states).reach(system, controller, x0), STEPS)
     interval = IntervalReach().reach(system, controller, x0.bounding_box())
     previous: ConvexSet = x0
     for t, (R, box) in enumerate(zip(lp, interval)):
