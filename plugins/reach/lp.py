@@ -237,7 +237,8 @@ class LPReach(ReachBackend):
         which = np.argmax(part.scores(z.c[worst], z.G[worst], *layers[0][:2], mask), axis=1)
         c, G = part.bisect(z.c[worst], z.G[worst], which)
         twice = np.concatenate([worst, worst])
-        halves = ZonotopeBatch(c, G, z.pad[twice], z.M[twice], z.V[twice], None if z.hull is None else z.hull[twice])  # in the parent's hull
+        hull = None if z.hull is None else z.hull[twice]  # each half lies in its parent's hull box
+        halves = ZonotopeBatch(c, G, z.pad[twice], z.M[twice], z.V[twice], hull)
         rest = np.setdiff1d(np.arange(P), worst)
         return ZonotopeBatch.concat([nxt.take(rest), self._advance(halves, layers, system, t, known)])
 

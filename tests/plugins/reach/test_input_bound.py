@@ -13,8 +13,9 @@ from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import random_controller
 
 STEPS = 6
-SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=2, lower_slope="adaptive"), dict(budget=2, time_splits=1),
-            dict(budget=2, max_generators="n"), dict(budget=2, time_budget=4)]  # "n": the state dimension (every generator boxed into the pad each step)
+# max_generators "n": the state dimension (every generator boxed into the pad each step)
+SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=2, lower_slope="adaptive"),
+            dict(budget=2, time_splits=1), dict(budget=2, max_generators="n"), dict(budget=2, time_budget=4)]
 
 
 def _lp(settings: dict, n: int, x0: ConvexSet) -> LPReach:
@@ -111,8 +112,10 @@ def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_soun
     for t, (R, box) in enumerate(zip(sdp, interval)):
         assert R.contains_points(traj[t + 1]).all(), f"step {t + 1}: a simulated state is outside sdp's set"
         f_lo, f_hi = controller_free_box(system, t, previous)
-        assert np.all(R.lo >= f_lo - _slack(f_lo)) and np.all(R.hi <= f_hi + _slack(f_hi)), f"step {t + 1}: sdp sticks out of the controller-free bound"
-        assert np.all(R.lo >= box.lo - _slack(box.lo)) and np.all(R.hi <= box.hi + _slack(box.hi)), f"step {t + 1}: sdp sticks out of interval's box"
+        assert np.all(R.lo >= f_lo - _slack(f_lo)) and np.all(R.hi <= f_hi + _slack(f_hi)), \
+            f"step {t + 1}: sdp sticks out of the controller-free bound"
+        assert np.all(R.lo >= box.lo - _slack(box.lo)) and np.all(R.hi <= box.hi + _slack(box.hi)), \
+            f"step {t + 1}: sdp sticks out of interval's box"
         previous = R
 
 
