@@ -53,9 +53,13 @@ class LinearSystem:
         hi = np.asarray(u_hi, dtype=float).reshape(-1)
         if lo.shape != (m,) or hi.shape != (m,):
             raise ConfigError(f"system.u_lo and system.u_hi must have {m} entries (one per input)")
-        for key, arr in (("A", A_), ("B", B_), ("c", c_), ("u_lo", lo), ("u_hi", hi)):
+        for key, arr in (("A", A_), ("B", B_), ("c", c_)):
             if not np.all(np.isfinite(arr)):
                 raise ConfigError(f"system.{key} must be finite (no NaN or Inf), got {arr.tolist()}")
+        # an input limit may be infinite (that input is not clipped on that side), never NaN or the wrong infinity
+        for key, arr, wrong in (("u_lo", lo, np.inf), ("u_hi", hi, -np.inf)):
+            if np.any(np.isnan(arr)) or np.any(arr == wrong):
+                raise ConfigError(f"system.{key} must be a number or {'-' if wrong > 0 else '+'}inf (no NaN), got {arr.tolist()}")
         if np.any(lo > hi):
             raise ConfigError("system input box is empty: u_lo exceeds u_hi")
         return cls(A_, B_, c_, lo, hi)

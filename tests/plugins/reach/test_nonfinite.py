@@ -1,9 +1,12 @@
 """Every backend refuses NaN/Inf (weights, system data, bounds) with ReachFailure, never a set."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from nnltl.controllers import NNController
+from nnltl.errors import ConfigError
 from nnltl.reach import ReachFailure
 from nnltl.sets import Box, Ellipsoid
 from nnltl.systems import LinearSystem
@@ -46,16 +49,28 @@ def test_a_non_finite_controller_gives_reach_failure(rng, name, value, layer):
         next(sets)
 
 
+def bypassing_checks(**fields) -> LinearSystem:
+    """planar() with some fields replaced past LinearSystem.create's own checks (which refuse NaN): a backend
+    must still refuse what a system built another way holds."""
+    return dataclasses.replace(planar(), **{k: np.asarray(v, dtype=float) for k, v in fields.items()})
+
+
+@pytest.mark.parametrize("fields", [{"c": [0.0, np.nan]}, {"u_lo": [-1, np.nan]}])
+def test_create_refuses_nan(fields):
+    with pytest.raises(ConfigError, match="no NaN"):
+        LinearSystem.create(np.eye(2), 0.25 * np.eye(2), fields.get("u_lo", [-1, -1]), [1, 1], c=fields.get("c"))
+
+
 @pytest.mark.parametrize("name", BACKENDS)
 def test_nan_in_the_dynamics_gives_reach_failure(rng, name):
-    system = LinearSystem.create(np.eye(2), 0.25 * np.eye(2), [-1, -1], [1, 1], c=[0.0, np.nan])
+    system = bypassing_checks(c=[[0.0, np.nan]])
     with pytest.raises(ReachFailure, match="not finite"):
         next(BACKENDS[name]().reach(system, random_controller(rng, 2, 2), X0))
 
 
 @pytest.mark.parametrize("name", BACKENDS)
 def test_a_nan_input_limit_is_not_taken_for_no_limit(rng, name):
-    system = LinearSystem.create(np.eye(2), 0.25 * np.eye(2), [-1, np.nan], [1, 1])
+    system = bypassing_checks(u_lo=[-1, np.nan])
     with pytest.raises(ReachFailure, match="NaN|not finite"):
         next(BACKENDS[name]().reach(system, random_controller(rng, 2, 2), X0))
 

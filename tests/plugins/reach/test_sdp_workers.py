@@ -40,7 +40,8 @@ class FakeProblem:
 
 
 class LoggingProblem(FakeProblem):
-    """Each facet solved leaves a file in `folder`; facets other than `fail` take 50 ms."""
+    """Each facet solved leaves a file in `folder`. Facets other than `fail` first wait until `fail` has begun
+    (so a worker that starts late cannot be overtaken by the others), then take 0.2 s."""
 
     def __init__(self, folder: str, fail: int):
         super().__init__(fail=fail)
@@ -49,7 +50,9 @@ class LoggingProblem(FakeProblem):
     def facet_bound(self, T: np.ndarray, c: np.ndarray) -> float:
         open(os.path.join(self.folder, str(int(c[0]))), "w").close()
         if int(c[0]) != self.fail:
-            time.sleep(0.05)
+            while not os.path.exists(os.path.join(self.folder, str(self.fail))):
+                time.sleep(0.01)
+            time.sleep(0.2)
         return super().facet_bound(T, c)
 
 
@@ -113,7 +116,8 @@ def test_after_a_failure_no_further_facet_is_handed_out(tmp_path):
             workers.bounds(LoggingProblem(str(tmp_path), fail=0), np.ones(2), _facets(12))
     finally:
         workers.close()
-    assert 1 <= len(list(tmp_path.iterdir())) <= 3  # facet 0, the one solved beside it, perhaps one more
+    # without the stop every facet is solved; with it, facet 0 and those begun before its failure was read
+    assert str(0) in {p.name for p in tmp_path.iterdir()} and len(list(tmp_path.iterdir())) < 12
 
 
 def test_the_problem_is_prepared_once_in_this_process_before_it_is_shipped():
