@@ -12,7 +12,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.results import format_summary
+from nnltl.results import format_summary, is_dwell
 
 SEP = " \u00b7 "  # " · "
 # Overrides that say how a run runs, not which problem it solves: left out of its name (they are in its params).
@@ -39,14 +39,18 @@ def run_name(cfg: DictConfig) -> str:
     return SEP.join([*parts, str(cfg.get("name", "run"))])
 
 
-def sweep_name(config: DictConfig, verified: tuple[int, int] | None = None) -> str:
-    """A sweep's parent run: `sweep` with its +sweep= config (at its end: how many of its jobs were verified), its
-    overrides, the experiment name (`sweep case1_grid: 12/16 verified · case1`,
-    `sweep · center=[0,0],[0.4,0.2] · horizon_cap=2,20 · paper_example`)."""
+def sweep_name(config: DictConfig) -> str:
+    """A sweep's parent run: `sweep` with its +sweep= config, its overrides, the experiment name
+    (`sweep case1_grid · case1`, `sweep · center=[0,0],[0.4,0.2] · horizon_cap=2,20 · paper_example`)."""
     chosen = OmegaConf.select(config, "hydra.runtime.choices.sweep", default=None)
-    head = "sweep" + (f" {chosen}" if chosen else "") + (f": {verified[0]}/{verified[1]} verified" if verified else "")
     parts = [f"{key.rpartition('.')[2]}={value}" for key, value in _named(config.hydra.overrides.task)]
-    return SEP.join([head, *parts, str(config.get("name", "run"))])
+    return SEP.join(["sweep" + (f" {chosen}" if chosen else ""), *parts, str(config.get("name", "run"))])
+
+
+def swept_name(name: str, verified: int, jobs: int) -> str:
+    """A sweep's name at its end, with how many of its jobs were verified: `sweep case1_grid: 12/16 verified · case1`."""
+    head, _, rest = name.partition(SEP)
+    return SEP.join([f"{head}: {verified}/{jobs} verified", rest])
 
 
 def closing_tags(name: str, summary: dict[str, Any]) -> dict[str, str]:
@@ -72,11 +76,12 @@ def outcome(result: dict[str, Any]) -> str:
     """verified; for not_verified the weakest reason among the failed edges: conservatism (some edge
     failed only by the reach sets' looseness, even after refinement), no common H (every simulated
     trajectory satisfied an edge, but at no common switching step), real failure (every failed edge has a
-    violating trajectory), undecided (no simulation answered); else the verdict (error, missing)."""
+    violating trajectory), undecided (no simulation answered: an event-triggered search simulates no
+    counterexample); else the verdict (error, missing)."""
     if result["verdict"] != "not_verified":
         return result["verdict"]
     explanations = {(a.get("counterexample") or {}).get("explanation") for a in result.get("attempts", [])
-                    if a["outcome"] != "verified" and not ("from" in a and a["from"] == a["to"])}  # a self-loop aside
+                    if a["outcome"] != "verified" and not is_dwell(a)}
     for explanation, name in (("loose_sets", "conservatism"), ("no_common_switching_time", "no common H"),
                               ("real_failure", "real failure")):
         if explanation in explanations:

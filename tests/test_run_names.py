@@ -5,7 +5,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 
 from nnltl.paths import CONF_DIR
-from nnltl.run_names import closing_params, closing_tags, outcome, run_name, sweep_name
+from nnltl.run_names import closing_params, closing_tags, outcome, run_name, sweep_name, swept_name
 
 FORMULA = "F l2 & (!l2 U l1)"
 
@@ -40,7 +40,7 @@ def test_a_jobs_overrides_come_first_by_their_last_key_part(hydra_run):
 def test_a_sweeps_parent_is_named_by_its_sweep_and_at_its_end_by_its_verified_jobs(hydra_run):
     cfg = hydra_run("+experiment=case1", "+sweep=case1_grid", "horizon_cap=30")
     assert sweep_name(cfg) == "sweep case1_grid · horizon_cap=30 · case1"
-    assert sweep_name(cfg, (12, 16)) == "sweep case1_grid: 12/16 verified · horizon_cap=30 · case1"
+    assert swept_name(sweep_name(cfg), 12, 16) == "sweep case1_grid: 12/16 verified · horizon_cap=30 · case1"
 
 
 def failed(explanation: str | None, **attempt) -> dict:

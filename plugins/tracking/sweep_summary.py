@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -15,11 +16,13 @@ from typing import TYPE_CHECKING, Any
 from omegaconf import OmegaConf
 
 from nnltl.plot_style import DEFAULT_AXIS_NAMES
+from nnltl.results import state_names, strategy_brief, where
 from nnltl.run_names import outcome
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+log = logging.getLogger("nnltl.sweep")
 VERDICT_COLOURS = {"verified": "tab:green", "not_verified": "tab:red", "error": "tab:gray", "missing": "black"}
 # Why a job ended as it did (its verdict, or for not_verified what the simulations of its failed edges said).
 OUTCOME_COLOURS = {"verified": "tab:green", "real failure": "tab:red", "no common H": "tab:orange",
@@ -63,8 +66,7 @@ def collect(sweep_dir: Path) -> list[Job]:
 
 
 def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
-    result_path = job_dir / "result.json"
-    result = json.loads(result_path.read_text()) if result_path.exists() else {"verdict": "missing"}
+    result = _result(job_dir / "result.json")
     overrides: dict[str, str] = {}
     if (job_dir / ".hydra" / "overrides.yaml").exists():
         for line in OmegaConf.to_container(OmegaConf.load(job_dir / ".hydra" / "overrides.yaml")):
@@ -74,6 +76,20 @@ def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
     spec = config.get("spec") or {}
     names = (config.get("plots") or {}).get("axis_names") or DEFAULT_AXIS_NAMES
     return Job(str(job_dir.relative_to(sweep_dir)), overrides, result, _center(spec), _regions(spec), [str(n) for n in names])
+
+
+def _result(path: Path) -> dict[str, Any]:
+    """A job's result.json; {"verdict": "missing"} when it wrote none, or (with a warning) one that cannot be read."""
+    if not path.exists():
+        return {"verdict": "missing"}
+    try:
+        result = json.loads(path.read_text(encoding="utf-8"))
+        if not isinstance(result, dict) or result.get("verdict") not in VERDICT_COLOURS:
+            raise ValueError("no verdict in it")
+        return result
+    except (OSError, ValueError) as exc:  # a truncated or foreign file: the job counts as missing, the others are summarised
+        log.warning("sweep: %s cannot be read (%s): the job counts as missing", path, exc)
+        return {"verdict": "missing", "error": f"result.json cannot be read: {exc}"}
 
 
 def _config(config_path: Path) -> dict[str, Any]:
@@ -126,22 +142,26 @@ def swept_keys(jobs: list[Job]) -> list[str]:
 
 
 def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
-    """The summary table (summary.csv): header and one row per job, with every stage's seconds."""
+    """The summary table: header and one row per job."""
     keys = swept_keys(jobs)
     header = ["job", *keys, "verdict", "why", "strategy", "attempts", "reach_calls", *(f"{t}_s" for t in TIMES), "error"]
     body = []
     for job in jobs:
         r = job.result
+        strategy = strategy_brief(r.get("strategy"))
         times = r.get("timings", {})
-        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), _strategy(r), _attempts(r),
+        # the jobs' formulas may differ: each attempt names its states as its own job's DFA means them
+        attempts = "; ".join(f"{a['controller']} {where(a, state_names(r))}: {a['outcome']} at {a['step']}"
+                             for a in r.get("attempts", []))
+        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), strategy, attempts,
                      str(r.get("search", {}).get("reach_calls", "")),
                      *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), str(r.get("error", ""))])
     return header, body
 
 
 def markdown(jobs: list[Job]) -> str:
-    """summary.md: a narrow table (job, swept values by their last key part, verdict, why, strategy, seconds) that
-    a markdown preview shows at a readable width, then each job's attempts, reach calls, stage times and error."""
+    """summary.md: a narrow table (job, swept values by their key's last part, verdict, why, strategy, seconds)
+    that a markdown preview shows at a readable width, then each job's attempts, reach calls, stage times, error."""
     keys = swept_keys(jobs)
     lasts = [k.rpartition(".")[2] for k in keys]
     names = [last if lasts.count(last) == 1 else key for key, last in zip(keys, lasts)]
@@ -151,13 +171,15 @@ def markdown(jobs: list[Job]) -> str:
     for job in jobs:
         r = job.result
         total = r.get("timings", {}).get("total")
-        lines.append(_md_row([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), _strategy(r),
-                              f"{total:.2f}" if total is not None else ""]))
+        lines.append(_md_row([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r),
+                              strategy_brief(r.get("strategy")), f"{total:.2f}" if total is not None else ""]))
     lines += ["", "Every stage's seconds, one column each: summary.csv.", ""]
-    for job, name in zip(jobs, [", ".join(f"{n}={j.overrides.get(k, '')}" for n, k in zip(names, keys)) for j in jobs]):
+    for job in jobs:
         r = job.result
-        lines += [f"## Job {job.dir}" + (f": {name}" if name else ""), ""]
-        lines += [f"- {a['controller']} {_where(a)}: {a['outcome']} at step {a['step']}" for a in r.get("attempts", [])]
+        swept = ", ".join(f"{n}={job.overrides.get(k, '')}" for n, k in zip(names, keys))
+        lines += [f"## Job {job.dir}" + (f": {swept}" if swept else ""), ""]
+        lines += [f"- {a['controller']} {where(a, state_names(r))}: {a['outcome']} at step {a['step']}"
+                  for a in r.get("attempts", [])]
         if "reach_calls" in r.get("search", {}):
             lines.append(f"- reach calls: {r['search']['reach_calls']}")
         times = r.get("timings", {})
@@ -171,23 +193,6 @@ def markdown(jobs: list[Job]) -> str:
 
 def _md_row(cells: list[str]) -> str:
     return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
-
-
-def _strategy(result: dict[str, Any]) -> str:
-    """A time-triggered strategy as `xi1 x3, xi2 x2`; an event-triggered one as its mode map `1: xi1, 2: xi2`."""
-    strategy = result.get("strategy") or []
-    if isinstance(strategy, dict):
-        return ", ".join(f"{q}: {c}" for q, c in strategy.get("mode", {}).items())
-    return ", ".join(f"{s['controller']} x{s['horizon']}" for s in strategy)
-
-
-def _attempts(result: dict[str, Any]) -> str:
-    return "; ".join(f"{a['controller']} {_where(a)}: {a['outcome']} at {a['step']}" for a in result.get("attempts", []))
-
-
-def _where(attempt: dict[str, Any]) -> str:
-    """A time-triggered attempt's DFA edge `1->2`, an event-triggered one's DFA state `in 1`."""
-    return f"{attempt['from']}->{attempt['to']}" if "from" in attempt else f"in {attempt.get('state', '?')}"
 
 
 def write_tables(jobs: list[Job], out_dir: Path, stem: str) -> list[Path]:
