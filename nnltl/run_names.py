@@ -19,6 +19,7 @@ SEP = " \u00b7 "  # " · "
 NOT_IN_RUN_NAME = ("experiment", "sweep", "hydra", "tracking", "plots", "validation", "counterexample", "cache", "blas_threads",
                    "progress_s", "debug", "paths")
 CHOICES = ("composition", "reach")  # the config groups a name always shows (their value: "time", "lp")
+MAX_NAME = 250  # characters of a run name that MLflow's database stores (runs.name: String(250))
 
 
 def run_name(cfg: DictConfig) -> str:
@@ -36,7 +37,7 @@ def run_name(cfg: DictConfig) -> str:
     if formula is not None and "spec.formula" not in keys:
         parts.append(str(formula))
     parts += [str(choices[group]) for group in CHOICES if group in choices and group not in keys]
-    return SEP.join([*parts, str(cfg.get("name", "run"))])
+    return _fit(SEP.join([*parts, str(cfg.get("name", "run"))]))
 
 
 def sweep_name(config: DictConfig) -> str:
@@ -44,20 +45,20 @@ def sweep_name(config: DictConfig) -> str:
     (`sweep case1_grid · case1`, `sweep · center=[0,0],[0.4,0.2] · horizon_cap=2,20 · paper_example`)."""
     chosen = OmegaConf.select(config, "hydra.runtime.choices.sweep", default=None)
     parts = [f"{key.rpartition('.')[2]}={value}" for key, value in _named(config.hydra.overrides.task)]
-    return SEP.join(["sweep" + (f" {chosen}" if chosen else ""), *parts, str(config.get("name", "run"))])
+    return _fit(SEP.join(["sweep" + (f" {chosen}" if chosen else ""), *parts, str(config.get("name", "run"))]))
 
 
 def swept_name(name: str, verified: int, jobs: int) -> str:
     """A sweep's name at its end, with how many of its jobs were verified: `sweep case1_grid: 12/16 verified · case1`."""
     head, _, rest = name.partition(SEP)
-    return SEP.join([f"{head}: {verified}/{jobs} verified", rest])
+    return _fit(SEP.join([f"{head}: {verified}/{jobs} verified", rest]))
 
 
 def closing_tags(name: str, summary: dict[str, Any]) -> dict[str, str]:
     """Tags set at a run's end: the verdict, the name with the verdict first, and the run's description (the
     printed summary, shown on the run's page)."""
     lead = verdict_label(summary)
-    return {"verdict": summary["verdict"], "mlflow.runName": SEP.join([lead, name]),
+    return {"verdict": summary["verdict"], "mlflow.runName": _fit(SEP.join([lead, name])),
             "mlflow.note.content": f"**{lead}** ({summary['verdict']})\n\n```\n{format_summary(summary)}\n```\n"}
 
 
@@ -112,6 +113,11 @@ def _choices() -> dict[str, Any]:
     from hydra.core.hydra_config import HydraConfig
 
     return dict(HydraConfig.get().runtime.choices) if HydraConfig.initialized() else {}
+
+
+def _fit(name: str) -> str:
+    """The name, cut to MAX_NAME characters (its end replaced by "…") when longer."""
+    return name if len(name) <= MAX_NAME else name[:MAX_NAME - 1] + "\u2026"
 
 
 def _unquote(value: str) -> str:

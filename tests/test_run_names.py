@@ -43,6 +43,13 @@ def test_a_sweeps_parent_is_named_by_its_sweep_and_at_its_end_by_its_verified_jo
     assert swept_name(sweep_name(cfg), 12, 16) == "sweep case1_grid: 12/16 verified · horizon_cap=30 · case1"
 
 
+def test_a_long_name_is_cut_to_what_mlflows_database_stores(hydra_run):
+    formula = " & ".join(f"F l{k}" for k in range(60))
+    name = run_name(hydra_run("+experiment=paper_example", f"spec.formula='{formula}'"))
+    assert len(name) == 250 and name.startswith("formula=F l0 & F l1") and name.endswith("\u2026")
+    assert len(closing_tags(name, {"verdict": "verified", "formula": formula})["mlflow.runName"]) == 250
+
+
 def failed(explanation: str | None, **attempt) -> dict:
     cex = {"counterexample": {"found": True, "samples": 100, "enters_forbidden": 0, "goal_not_reached": 100, "explanation":
                               explanation, "kind": "goal_not_reached", "x0": [0.1, 0.0], "step": 2}} if explanation else {}
