@@ -83,6 +83,9 @@ def test_without_tracking_a_sweep_still_writes_its_summary(tmp_path):
     proc = multirun(tmp_path / "sweep", "tracking=none")
     check_summary(tmp_path / "sweep")
     assert "MLflow" not in proc.stderr + proc.stdout
+    # it says what it does before Hydra launches the jobs (opening the parent run can take a while)
+    out = proc.stdout + proc.stderr
+    assert out.index("sweep: into ") < out.index("sweep: composing and launching the jobs") < out.index("Launching 4 jobs")
 
 
 @pytest.mark.parametrize("name", ["case1_grid", "case1_formulas"])

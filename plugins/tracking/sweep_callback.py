@@ -43,6 +43,7 @@ class SweepCallback(Callback):
         self.sweep_dir = Path(config.hydra.sweep.dir)
         self.open = True
         atexit.register(self._close_if_interrupted)
+        log.info("sweep: into %s; opening its parent run with the tracker", self.sweep_dir)
         try:
             self.tracker = instantiate_stage(config.tracking, "tracking")
         except NNLTLError as exc:
@@ -60,6 +61,8 @@ class SweepCallback(Callback):
         if self.tracker.run_id:
             with read_write(config.hydra), open_dict(config.hydra):
                 config.hydra.overrides.hydra.append(f"++hydra.job.env_set.{PARENT_ENV}={self.tracker.run_id}")
+        log.info("sweep: %scomposing and launching the jobs",
+                 f"parent run {self.tracker.run_id} open; " if self.tracker.run_id else "")
 
     def _close_if_interrupted(self) -> None:
         """At interpreter exit: a sweep that never reached its end (Ctrl-C, SIGTERM, an exception) summarises
