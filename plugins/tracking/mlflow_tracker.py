@@ -23,8 +23,17 @@ from nnltl.paths import PROJECT_ROOT
 from nnltl.tracking import Tracker
 
 log = logging.getLogger("nnltl.tracking")
-DEFAULT_DB = PROJECT_ROOT / "outputs" / "mlflow.db"
 BATCH = 100  # MLflow's limit of params (and tags) per log_batch request
+# A new experiment's kind, as MLflow's UI sets it when one picks "Machine learning" as the experiment's type (its
+# runs pages, not its GenAI pages; MLflow 3.18's UI chooses those by its sidebar switch or the URL: docs/dashboard.md)
+# and a shared view of its runs table with the verdict, why and formula columns: the runs page's URL with
+# `viewStateShareKey=nnltl` opens it (MLflow's UI takes a table's columns from no other setting)
+VIEW = {"selectedColumns": ["params.`verdict`", "params.`why`", "params.`spec.formula`", "metrics.`seconds_total`"],
+        "columnOrder": ["0", "attributes.`Run Name`", "params.`verdict`", "params.`why`", "params.`spec.formula`",
+                        "metrics.`seconds_total`", "runDateAndNestInfo", "duration"],
+        "columnWidths": {"attributes.`Run Name`": 420, "params.`spec.formula`": 220},
+        "orderByKey": "attributes.start_time", "orderByAsc": False}
+EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development", "mlflow.sharedViewState.nnltl": json.dumps(VIEW)}
 
 
 class MLflowTracker(Tracker):
@@ -37,7 +46,7 @@ class MLflowTracker(Tracker):
     service_env = ("MLFLOW_", "DATABRICKS_", "AWS_", "AZURE_", "GOOGLE_", "HTTP_PROXY", "HTTPS_PROXY", "NO_PROXY",
                    "REQUESTS_CA_BUNDLE", "SSL_CERT_", "CURL_CA_BUNDLE")
 
-    def __init__(self, uri: str | None = None, experiment: str = "nnltl", artifact_location: str | None = None,
+    def __init__(self, uri: str | None, experiment: str = "nnltl", artifact_location: str | None = None,
                  parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0, worker: bool = True,
                  service_idle_s: float = 900, service_dir: str | None = None) -> None:
         if not isinstance(worker, bool):
@@ -47,7 +56,10 @@ class MLflowTracker(Tracker):
         self.worker = worker  # run in another process where the app can (nnltl.app.tracker_in_worker)
         self.service_idle_s = float(service_idle_s)  # > 0: that process is a tracking service, kept this long idle
         self.service_dir = service_dir
-        self.uri = uri or f"sqlite:///{DEFAULT_DB}"
+        if not uri:
+            raise ConfigError("tracking.uri is not set: give a store (sqlite:///DIR/mlflow.db; by default "
+                              "sqlite:///${paths.mlflow_db}) or a server (http://host:5000)")
+        self.uri = str(uri)
         self.experiment = experiment
         self.artifact_location = artifact_location or _default_artifacts(self.uri)
         self.parent_run_id = parent_run_id or None
@@ -86,7 +98,7 @@ class MLflowTracker(Tracker):
             with self._http_settings():
                 found = client.get_experiment_by_name(self.experiment)
                 experiment_id = found.experiment_id if found else client.create_experiment(
-                    self.experiment, artifact_location=self.artifact_location)
+                    self.experiment, artifact_location=self.artifact_location, tags=EXPERIMENT_TAGS)
                 self.run_id = client.create_run(experiment_id, tags=all_tags, run_name=run_name).info.run_id
             self._client = client
         except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone

@@ -23,6 +23,7 @@ from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
 from nnltl.app import tracker_in_worker
 from nnltl.errors import NNLTLError
+from nnltl.run_names import sweep_name, swept_name
 from nnltl.stages import instantiate_stage
 from nnltl.tracker_worker import worker_for
 from nnltl.tracking import NoOpTracker, Tracker
@@ -40,12 +41,14 @@ class SweepCallback(Callback):
         self.map_file = map_file
         self.tracker: Tracker = NoOpTracker()
         self.sweep_dir = Path(".")
+        self.name = "sweep"  # the parent run's name (run_names.sweep_name)
         self.open = False
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         self.sweep_dir = Path(config.hydra.sweep.dir)
         self.open = True
         atexit.register(self._close_if_interrupted)
+        log.info("sweep: into %s; opening its parent run with the tracker", self.sweep_dir)
         try:
             self.tracker = instantiate_stage(config.tracking, "tracking")
         except NNLTLError as exc:
@@ -54,7 +57,8 @@ class SweepCallback(Callback):
         if tracker_in_worker(self.tracker):  # the tracking service opens it: this process never imports mlflow
             self.tracker = worker_for(self.tracker, fork=False)
         task = list(config.hydra.overrides.task)
-        self.tracker.start(f"{config.get('name', 'run')} sweep", {
+        self.name = sweep_name(config)
+        self.tracker.start(self.name, {
             "experiment": str(config.get("name", "")), "sweep": "parent",
             "sweep.dir": str(self.sweep_dir.resolve()), "sweep.overrides": " ".join(task)})
         params = {"sweep.overrides": " ".join(task)}
@@ -65,6 +69,8 @@ class SweepCallback(Callback):
         if self.tracker.run_id:
             with read_write(config.hydra), open_dict(config.hydra):
                 config.hydra.overrides.hydra.append(f"++hydra.job.env_set.{PARENT_ENV}={self.tracker.run_id}")
+        log.info("sweep: %scomposing and launching the jobs",
+                 f"parent run {self.tracker.run_id} open; " if self.tracker.run_id else "")
 
     def _close_if_interrupted(self) -> None:
         """At interpreter exit: a sweep that never reached its end (Ctrl-C, SIGTERM, an exception) summarises
@@ -101,6 +107,7 @@ class SweepCallback(Callback):
         files = sweep_summary.write_tables(jobs, self.sweep_dir, self.summary)
         files.append(sweep_summary.plot_map(jobs, self.sweep_dir / self.map_file))
         counts = {v: sum(j.result["verdict"] == v for j in jobs) for v in sweep_summary.VERDICT_COLOURS}
+        self.tracker.set_tags({"mlflow.runName": swept_name(self.name, counts["verified"], len(jobs))})
         self.tracker.log_metrics({"jobs": len(jobs), **{f"jobs_{v}": n for v, n in counts.items()},
                                   "seconds_jobs_total": sum(j.result.get("timings", {}).get("total", 0.0) for j in jobs)})
         for path in files:
