@@ -347,6 +347,8 @@ def _register(address: Path, idle_s: float) -> Path | None:
              "folder": str(address.parent), "checkout": str(PROJECT_ROOT), "cwd": os.getcwd(), "idle_s": idle_s,
              "started": time.strftime("%Y-%m-%d %H:%M:%S")}
     try:
+        private_dir(default_dir())  # first: made as a parent of the registry, the default service folder would be
+        # left open to others (0755), and every later run with it refused by private_dir (a fork of its own instead)
         folder = private_dir(registry_dir())
         path, part = folder / f"{os.getpid()}.json", folder / f"{os.getpid()}.json.part"
         # a bare descriptor, which no Python object closes (freeing the lock) before the process is gone

@@ -239,6 +239,23 @@ def test_a_served_run_says_its_id_before_finish_and_a_killed_service_is_made_up_
     assert {c[0] for c in alone} == {os.getpid()} and worker.pid is None
 
 
+def test_a_first_service_in_a_folder_of_its_own_leaves_the_default_folder_private(tmp_path, monkeypatch):
+    """Its registry entry goes under the default service folder: that folder must be made 0700 too, else every
+    later run with the default folder is refused by private_dir and forks a tracker of its own (a sweep: tracks
+    in its own process, importing mlflow)."""
+    xdg = Path(tempfile.mkdtemp(prefix="nnltl-x-"))
+    monkeypatch.setenv("XDG_RUNTIME_DIR", str(xdg))  # the service started below inherits it
+    try:
+        worker = session(tmp_path / "calls.jsonl", xdg / "own")
+        assert worker.served
+        assert stat.S_IMODE((xdg / "nnltl").stat().st_mode) == 0o700
+        assert private_dir(xdg / "nnltl") == xdg / "nnltl"  # a run with the default folder may use it
+    finally:
+        for service in services():  # this test's own registry: its one service
+            stop(service)
+        shutil.rmtree(xdg, ignore_errors=True)
+
+
 def cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "nnltl.tracker_service", *args], capture_output=True, text=True,
                           cwd=PROJECT_ROOT)
