@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import tempfile
@@ -10,6 +11,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 from hypothesis.configuration import set_hypothesis_home_dir
+
+
+@pytest.fixture(autouse=True)
+def logging_as_it_was():
+    """Every logger's handlers, level and propagation put back after each test: a test that runs an entry point
+    in this process (Hydra configures logging there) must not leave handlers on streams pytest has closed."""
+    loggers = [logging.root, *(v for v in logging.Logger.manager.loggerDict.values() if isinstance(v, logging.Logger))]
+    saved = [(lg, list(lg.handlers), lg.level, lg.propagate, lg.disabled) for lg in loggers]
+    yield
+    for lg, handlers, level, propagate, disabled in saved:
+        lg.handlers[:] = handlers
+        lg.setLevel(level)
+        lg.propagate, lg.disabled = propagate, disabled
 
 
 @pytest.fixture(scope="session", autouse=True)
