@@ -232,7 +232,9 @@ class LPReach(ReachBackend):
         lo, hi = nxt.bounds()
         width = hi - lo
         score = (width / np.maximum(np.median(width, axis=0), 1e-12)).sum(axis=1)
-        worst = np.argsort(-score)[: min(P, self.time_budget - P)]
+        worst = np.argsort(-score)[: max(0, min(P, self.time_budget - P))]
+        if worst.size == 0 or z.G.shape[2] == 0:  # the budget is spent, or the pieces have no generator to cut
+            return nxt
         mask = np.ones(z.G.shape[2], dtype=bool)
         which = np.argmax(part.scores(z.c[worst], z.G[worst], *layers[0][:2], mask), axis=1)
         c, G = part.bisect(z.c[worst], z.G[worst], which)

@@ -19,8 +19,6 @@ SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=
 
 
 def _lp(settings: dict, n: int, x0: ConvexSet) -> LPReach:
-    if "time_budget" in settings and isinstance(x0, Polytope):  # its pieces have no generators to bisect: a ValueError
-        pytest.skip("time_budget on a polytope X0 fails before any set (a separate defect)")
     return LPReach(**{k: n if v == "n" else v for k, v in settings.items()})
 
 
