@@ -1,4 +1,4 @@
-# Reachability benchmark app: python -m nnltl.bench benchmark=NAME reach=NAME [reach.SETTING=VALUE ...]
+# Reachability benchmark app: python -m nnltl.reach.bench benchmark=NAME reach=NAME [reach.SETTING=VALUE ...]
 defaults:
   - benchmark: double_integrator
   - reach: lp

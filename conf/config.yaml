@@ -60,4 +60,4 @@ hydra:
   job_logging:
     handlers:
       file:            # the run's log file; one that cannot be written (a full disk) is one warning, not a traceback a line
-        class: nnltl.app.RunLogFile
+        class: nnltl.run.app.RunLogFile

@@ -1,6 +1,6 @@
 # Training of one UAV controller by imitation of a linear MPC expert (needs PyTorch: pip install -e ".[torch]").
-#   python -m nnltl.train train_controller=xi2          # 16,000 points
-#   python -m nnltl.train train_controller=xi1_poor     # 100 points
+#   python -m nnltl.training.train train_controller=xi2          # 16,000 points
+#   python -m nnltl.training.train train_controller=xi1_poor     # 100 points
 # Writes <out_dir>/<name>.onnx, <name>.pt (the torch weights) and <name>.json (resolved config + fit metrics).
 defaults:
   - _self_
@@ -12,7 +12,7 @@ out_dir: experiments/uav/controllers          # relative to the repository root
 overwrite: false      # the default out_dir holds the shipped controllers: existing files are an error unless true
 regions_file: conf/spec/uav_geometry.yaml    # relative to the repository root
 
-system:               # nnltl.systems.quadrotor
+system:               # nnltl.problem.plant.quadrotor
   dt: 0.1
   g: 9.8
 

@@ -19,9 +19,9 @@ import statistics
 import time
 from collections.abc import Callable
 
-from nnltl.automaton import DFA
+from nnltl.problem.automaton import DFA
 from nnltl.errors import NNLTLError
-from nnltl.minimise import distinguishing_word, minimise
+from nnltl.problem.minimise import distinguishing_word, minimise
 from nnltl_plugins.dfa.formula import parse_formula
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder

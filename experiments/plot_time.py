@@ -1,7 +1,7 @@
 """Seconds spent writing one run's figures (every attempted edge and the DFA): case I by default.
 
 Run: python experiments/plot_time.py [--repeat N] [+experiment=NAME ...]  (config overrides; tracking and
-validation off). Prints the matplotlib import (nnltl.plots), then the seconds of each repetition of
+validation off). Prints the matplotlib import (nnltl.figures.plots), then the seconds of each repetition of
 write_plots (the figures of the run's search, drawn as the figure worker draws them).
 """
 
@@ -15,9 +15,9 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.app import write_plots
-from nnltl.orchestrator import run
-from nnltl.paths import CONF_DIR
+from nnltl.run.app import write_plots
+from nnltl.run.orchestrator import run
+from nnltl.config.paths import CONF_DIR
 
 
 def main() -> None:
@@ -28,8 +28,8 @@ def main() -> None:
         cfg = compose("config", overrides=[*(overrides or ["+experiment=case1"]), "tracking=none", "validation.samples=0"])
     result = run(cfg)
     tick = time.perf_counter()
-    importlib.import_module("nnltl.plots")
-    print(f"import nnltl.plots (matplotlib): {time.perf_counter() - tick:.2f} s")
+    importlib.import_module("nnltl.figures.plots")
+    print(f"import nnltl.figures.plots (matplotlib): {time.perf_counter() - tick:.2f} s")
     for _ in range(args.repeat):
         with tempfile.TemporaryDirectory() as out:
             start = time.perf_counter()

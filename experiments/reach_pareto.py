@@ -1,7 +1,7 @@
 """Error against time of the reachability backends over partition budgets and set types.
 
 Run: python experiments/reach_pareto.py  (one process, every configuration side by side: prints a
-markdown table and writes experiments/reach_pareto.png). Each row is nnltl.bench's record for one
+markdown table and writes experiments/reach_pareto.png). Each row is nnltl.reach.bench's record for one
 benchmark and backend setting (median of `runs` timed repetitions, soundness against `samples`
 simulated initial states).
 """
@@ -13,8 +13,8 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.bench import run
-from nnltl.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.reach.bench import run
+from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 
 BENCHMARKS = {"double_integrator": 2, "quadrotor_30": 6, "quadrotor_30_xi2": 6}  # name: state dimension
 BUDGETS = (1, 4, 16, 64)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.app import CONF_DIR, execute
+from nnltl.run.app import CONF_DIR, execute
 
 SUITE = ["paper_example", "search_gap", "search_dwell", "case1", "case2", "case3"]
 STRATEGIES = ["dfs", "bfs", "exhaustive", "exhaustive search.objective=shortest"]

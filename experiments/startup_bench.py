@@ -1,4 +1,4 @@
-"""Start-up side by side: wall time of `import nnltl.app` and of the bare case1 run, in several checkouts.
+"""Start-up side by side: wall time of `import nnltl.run.app` and of the bare case1 run, in several checkouts.
 
     python experiments/startup_bench.py CHECKOUT [CHECKOUT ...] [--repeat 3]
 
@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 
 RUN = ["-m", "nnltl", "+experiment=case1", "tracking=none", "plots.enabled=false"]
-IMPORT = ["-c", "import sys, nnltl.app; print('torch' in sys.modules)"]
+IMPORT = ["-c", "import sys, nnltl.run.app; print('torch' in sys.modules)"]
 
 
 def timed(cwd: Path, args: list[str]) -> tuple[float, str]:
@@ -50,7 +50,7 @@ def main() -> None:
                 seconds, _ = timed(c, [*RUN, f"hydra.run.dir={run_dir}"])
                 rows[c]["run"].append(seconds)
                 rows[c]["total"].append(json.loads((run_dir / "result.json").read_text())["timings"]["total"])
-    print("| checkout | torch imported | import nnltl.app (s) | bare case1 run (s) | its timings.total (s) |")
+    print("| checkout | torch imported | import nnltl.run.app (s) | bare case1 run (s) | its timings.total (s) |")
     print("|---|---|---|---|---|")
     for c, r in rows.items():
         cells = [f"{statistics.median(r[key]):.2f} ({', '.join(f'{v:.2f}' for v in r[key])})" for key in ("import", "run", "total")]

@@ -42,7 +42,7 @@ def _the_suites_own_tracking_services():
     os.environ["XDG_RUNTIME_DIR"] = str(folder)
     os.environ["NNLTL_TRACKING_SERVICE_IDLE_S"] = "86400"
     yield
-    from nnltl.tracker_service import services, stop
+    from nnltl.track.service import services, stop
 
     for service in services():
         stop(service)

@@ -13,13 +13,13 @@ import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-from nnltl.automaton import DFA, PrunedDFA, build_dfa
-from nnltl.controllers import NNController, relu_mlp
-from nnltl.paths import CONF_DIR
-from nnltl.problem import Problem
-from nnltl.regions import make_labeller
+from nnltl.problem.automaton import DFA, PrunedDFA, build_dfa
+from nnltl.problem.network import NNController, relu_mlp
+from nnltl.config.paths import CONF_DIR
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
-from nnltl.systems import LinearSystem, single_integrator
+from nnltl.problem.plant import LinearSystem, single_integrator
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.interval import IntervalReach
 
@@ -143,7 +143,7 @@ EVENT_RUNS = {"verified": (), "not_verified": ("composition.horizon_cap=2",)}
 
 def event_run(run_dir, verdict: str) -> tuple[int, dict]:
     """execute() of the paper example's event-triggered run with that verdict in run_dir: (exit code, result.json)."""
-    from nnltl.app import execute
+    from nnltl.run.app import execute
 
     cfg = paper_example_cfg("composition=event", "tracking=none", "plots.enabled=false", *EVENT_RUNS[verdict])
     run_dir.mkdir(parents=True, exist_ok=True)

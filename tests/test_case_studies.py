@@ -3,7 +3,7 @@
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.app import CONF_DIR, execute
+from nnltl.run.app import CONF_DIR, execute
 
 pytestmark = pytest.mark.slow  # each case runs the whole engine on the 6-D quadrotor (with 10,000-sample validation)
 
@@ -102,7 +102,7 @@ class GivesUpReach:
         self.inner.check_input(initial_set)
 
     def reach(self, system, controller, initial_set, t0=0):
-        from nnltl.reach import ReachFailure
+        from nnltl.reach.backend import ReachFailure
 
         yield next(iter(self.inner.reach(system, controller, initial_set, t0)))
         raise ReachFailure("solver status optimal_inaccurate")

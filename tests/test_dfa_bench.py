@@ -3,7 +3,7 @@
 import subprocess
 import sys
 
-from nnltl.paths import PROJECT_ROOT
+from nnltl.config.paths import PROJECT_ROOT
 
 
 def test_dfa_bench_small_run_prints_agreeing_rows():

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.paths import PROJECT_ROOT
+from nnltl.config.paths import PROJECT_ROOT
 
 REFERENCES = {
     "an issue number": r"\bissues? ?#?\d+",
@@ -35,7 +35,7 @@ MACHINE_PATHS = {
 }
 DOCS = ["README.md", "docs/**/*.md", "conf/**/*.yaml", "experiments/README.md", "experiments/**/README.md"]
 SOURCES = ["nnltl/**/*.py", "plugins/**/*.py", "experiments/**/*.py", "scripts/*"]
-ENTRY_POINTS = ["nnltl", "nnltl.train", "nnltl.bench", "nnltl.export", "nnltl.tracker_service",
+ENTRY_POINTS = ["nnltl", "nnltl.training.train", "nnltl.reach.bench", "nnltl.deploy.export", "nnltl.track.service",
                 "nnltl.training.evaluate"]
 
 

@@ -5,7 +5,9 @@ import sys
 
 import pytest
 
-from nnltl import bench, export, train
+from nnltl.deploy import export
+from nnltl.reach import bench
+from nnltl.training import train
 from nnltl.errors import hydra_command, run_command
 
 BENCH_FAST = ["memory=false", "samples=10", "runs=1"]
@@ -59,9 +61,9 @@ def test_train_mistakes_are_one_line_and_exit_2(monkeypatch, capsys, tmp_path, a
 
 
 @pytest.mark.parametrize("argv, line", [
-    ([], "error: the following arguments are required: run_dir, out (usage: python -m nnltl.export [-h] run_dir out)"),
-    (["a", "b", "c"], "error: unrecognized arguments: c (usage: python -m nnltl.export [-h] run_dir out)"),
-    (["--bogus", "a", "b"], "error: unrecognized arguments: --bogus (usage: python -m nnltl.export [-h] run_dir out)"),
+    ([], "error: the following arguments are required: run_dir, out (usage: python -m nnltl.deploy.export [-h] run_dir out)"),
+    (["a", "b", "c"], "error: unrecognized arguments: c (usage: python -m nnltl.deploy.export [-h] run_dir out)"),
+    (["--bogus", "a", "b"], "error: unrecognized arguments: --bogus (usage: python -m nnltl.deploy.export [-h] run_dir out)"),
 ])
 def test_export_usage_mistakes_are_one_line_and_exit_2(capsys, argv, line):
     with pytest.raises(SystemExit) as exit_info:

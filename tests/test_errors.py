@@ -26,7 +26,7 @@ def test_a_bug_is_not_reported_as_bad_input():
 def test_a_config_error_from_composing_is_one_line_saying_what_to_type(capsys):
     from hydra import compose, initialize_config_dir
 
-    from nnltl.app import CONF_DIR
+    from nnltl.run.app import CONF_DIR
 
     def main():
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

@@ -6,8 +6,8 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 from omegaconf import open_dict
 
-from nnltl.app import CONF_DIR, execute
-from nnltl.paths import PROJECT_ROOT
+from nnltl.run.app import CONF_DIR, execute
+from nnltl.config.paths import PROJECT_ROOT
 from tests.helpers import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.paths import PROJECT_ROOT
+from nnltl.config.paths import PROJECT_ROOT
 
 
 @pytest.mark.slow
@@ -38,7 +38,7 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     result = json.loads((run_dir / "result.json").read_text())
     assert result["verdict"] == "error" and result["reason"] == "interrupted" and result["attempts"]
 
-    # The tracker's process closes the run on its own after the run's process has exited (nnltl.tracker_worker),
+    # The tracker's process closes the run on its own after the run's process has exited (nnltl.track.worker),
     # and may still be creating the store: read it without opening it through mlflow, whose first open of a
     # store runs the schema's migrations, which would race the tracker's own.
     deadline, statuses = time.monotonic() + 1800, []

@@ -4,17 +4,17 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from nnltl.automaton import PrunedDFA
-from nnltl.controllers import NNController
-from nnltl.counterexample import SubtaskSimulator
-from nnltl.edge_rule import EdgeRule
-from nnltl.problem import Problem
-from nnltl.reach import ReachBackend
-from nnltl.regions import make_labeller
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.network import NNController
+from nnltl.compose.counterexample import SubtaskSimulator
+from nnltl.compose.edge_rule import EdgeRule
+from nnltl.problem.problem import Problem
+from nnltl.reach.backend import ReachBackend
+from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
-from nnltl.systems import single_integrator
-from nnltl.verdict import Outcome
-from nnltl.verify import EdgeVerifier
+from nnltl.problem.plant import single_integrator
+from nnltl.compose.verdict import Outcome
+from nnltl.compose.verify import EdgeVerifier
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import affine_controller

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from nnltl.paths import PROJECT_ROOT
+from nnltl.config.paths import PROJECT_ROOT
 
 REPLAY = PROJECT_ROOT / "experiments" / "event" / "replay.py"
 
@@ -30,7 +30,7 @@ def test_replay_prints_the_dfa_changes_and_plots_the_runs(tmp_path, experiment, 
     for change in changes:
         assert out.count(change) == 3
     assert (run_dir / "replay.png").stat().st_size > 10_000
-    command("-m", "nnltl.export", str(run_dir), str(bundle))
+    command("-m", "nnltl.deploy.export", str(run_dir), str(bundle))
     x0 = [m.replace(" ", "") for m in re.findall(r"t=0: .* at x = \[(.*)\]", out)]  # as printed: rounded to 3 decimals
     from_bundle = command(str(REPLAY), str(bundle), *(f"--x0={x}" for x in x0), "--png", str(tmp_path / "b.png"))
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 
 KS = range(1, 9)
 

@@ -5,16 +5,16 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from nnltl.automaton import PrunedDFA, build_dfa
-from nnltl.counterexample import SubtaskSimulator
-from nnltl.edge_rule import EdgeRule
+from nnltl.problem.automaton import PrunedDFA, build_dfa
+from nnltl.compose.counterexample import SubtaskSimulator
+from nnltl.compose.edge_rule import EdgeRule
 from nnltl.errors import SpecError
-from nnltl.problem import Problem
-from nnltl.regions import make_labeller
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
-from nnltl.systems import single_integrator
-from nnltl.validation import validate
-from nnltl.verify import EdgeVerifier
+from nnltl.problem.plant import single_integrator
+from nnltl.compose.validation import validate
+from nnltl.compose.verify import EdgeVerifier
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.search.dfs import ReachDFS

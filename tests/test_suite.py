@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.orchestrator import build_problem, task_automaton
-from nnltl.paths import CONF_DIR, PROJECT_ROOT
-from nnltl.stages import instantiate_stage
+from nnltl.run.orchestrator import build_problem, task_automaton
+from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.config.stages import instantiate_stage
 
 sys.path.insert(0, str(PROJECT_ROOT / "experiments" / "event"))
 from sim_oracle import simulation_oracle  # noqa: E402

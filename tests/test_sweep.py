@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.app import CONF_DIR
-from nnltl.paths import PROJECT_ROOT
+from nnltl.run.app import CONF_DIR
+from nnltl.config.paths import PROJECT_ROOT
 
 # 4 jobs of the paper example: two X0 centres x two horizon caps (only centre 0 with cap 20 verifies).
 SWEEP = ["+experiment=paper_example", "spec.initial_set.center=[0,0],[0.4,0.2]", "horizon_cap=2,20",
@@ -170,7 +170,7 @@ def test_an_interrupted_sweep_closes_its_parent_run_as_killed(tmp_path):
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     script = f"""
 from hydra import compose, initialize_config_dir
-from nnltl.app import CONF_DIR
+from nnltl.run.app import CONF_DIR
 from nnltl_plugins.tracking.sweep_callback import SweepCallback
 with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
     cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking.uri={uri}",

@@ -6,7 +6,7 @@ import sys
 import tomllib
 from pathlib import Path
 
-from nnltl.paths import PROJECT_ROOT
+from nnltl.config.paths import PROJECT_ROOT
 
 # Runs a module as `python -m` would, with torch unimportable (as in an install without the torch extra).
 WITHOUT_TORCH = ("import runpy, sys; sys.modules['torch'] = None; module = sys.argv.pop(1); "
@@ -43,7 +43,7 @@ def test_a_torch_controller_without_torch_says_how_to_install_it(tmp_path):
 
 
 def test_training_without_torch_says_how_to_install_it(tmp_path):
-    proc = run_without_torch("nnltl.train", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}")
+    proc = run_without_torch("nnltl.training.train", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}")
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: the training command needs PyTorch"), proc.stderr

@@ -1,7 +1,7 @@
 # Double integrator of Reach-SDP / Reach-LP (data and attribution: experiments/benchmarks/double_integrator/README.md).
 name: double_integrator
 system:
-  _target_: nnltl.systems.make_system
+  _target_: nnltl.problem.plant.make_system
   A: [[1.0, 1.0], [0.0, 1.0]]
   B: [[0.5], [1.0]]
   u_lo: [-1.0]

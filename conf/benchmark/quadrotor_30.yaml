@@ -2,7 +2,7 @@
 # experiments/benchmarks/quadrotor_30/README.md), X0 = a position box of half-width 0.5, 30 steps.
 name: quadrotor_30
 system:
-  _target_: nnltl.systems.quadrotor
+  _target_: nnltl.problem.plant.quadrotor
   dt: 0.1
 controller: experiments/benchmarks/quadrotor_30/controller.onnx
 initial_set: {type: box, center: [4.0, -4.0, 2.0, 0.0, 0.0, 0.0], radius: [0.5, 0.5, 0.5, 0.01, 0.01, 0.01]}

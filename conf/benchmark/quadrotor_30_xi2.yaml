@@ -3,7 +3,7 @@
 # about case I's start, velocities 0 +- 0.01, 30 steps.
 name: quadrotor_30_xi2
 system:
-  _target_: nnltl.systems.quadrotor
+  _target_: nnltl.problem.plant.quadrotor
   dt: 0.1
 controller: experiments/uav/controllers/xi2.onnx
 initial_set: {type: box, center: [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], radius: [0.5, 0.5, 0.5, 0.01, 0.01, 0.01]}

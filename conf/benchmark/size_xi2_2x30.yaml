@@ -4,7 +4,7 @@
 # velocity radius 0.05), positions compared.
 name: size_xi2_2x30
 system:
-  _target_: nnltl.systems.quadrotor
+  _target_: nnltl.problem.plant.quadrotor
   dt: 0.1
 controller: experiments/uav/controllers/xi2.onnx
 initial_set:

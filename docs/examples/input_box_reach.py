@@ -12,7 +12,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from nnltl.reach import ReachBackend, ReachFailure
+from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 
 

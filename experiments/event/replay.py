@@ -3,7 +3,7 @@
     python experiments/event/replay.py PATH [--x0 X0 ...] [--runs N] [--seed S] [--png FILE]
 
 PATH is a run directory of `composition=event` (result.json + .hydra/config.yaml) or a bundle written
-by `python -m nnltl.export RUN_DIR OUT`. The supervisor is the deployed one (nnltl.runtime.Supervisor
+by `python -m nnltl.deploy.export RUN_DIR OUT`. The supervisor is the deployed one (nnltl.compose.supervisor.Supervisor
 .load); each run calls `u = supervisor.step(x)` on the state the system reaches, as a robot would.
 Initial states: every --x0 (comma-separated coordinates; write --x0=-0.5,1 when the first is
 negative), else --runs samples of X0 (both a run directory and a bundle hold it); a state outside X0
@@ -19,8 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from nnltl.errors import ConfigError, run_command
-from nnltl.plots import plot_supervised
-from nnltl.runtime import Status, SupervisedRun, Supervisor
+from nnltl.figures.plots import plot_supervised
+from nnltl.compose.supervisor import Status, SupervisedRun, Supervisor
+from nnltl.deploy.export import load_supervisor
 
 
 def replay(supervisor: Supervisor, x0: np.ndarray) -> tuple[list[np.ndarray], list[str], Status]:
@@ -66,7 +67,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--seed", type=int, default=0, help="seeds those samples")
     parser.add_argument("--png", type=Path, help="the figure (default PATH/replay.png)")
     args = parser.parse_args(argv)
-    supervisor = Supervisor.load(args.path)
+    supervisor = load_supervisor(args.path)
     x0 = initial_states(supervisor, args.x0, args.runs, args.seed)
     runs = [replay(supervisor, x) for x in x0]
     for k, (xs, qs, status) in enumerate(runs):

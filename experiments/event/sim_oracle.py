@@ -3,7 +3,7 @@
 A task is simulation-feasible when some mode map DFA state -> controller, over every state a run
 can be in while it is not done (reachable in the pruned DFA once x_0 is read, not a good prefix, not
 a rejecting sink) and every configured controller, makes every one of the sampled runs
-of nnltl.runtime.Supervisor (the class that validation and deployment use) end `done`: a good
+of nnltl.compose.supervisor.Supervisor (the class that validation and deployment use) end `done`: a good
 prefix, no rejecting sink, inside the workspace, within the horizon cap. Every map is simulated on
 the same initial states.
 """
@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from nnltl.automaton import DFA, PrunedDFA
-from nnltl.problem import Problem
-from nnltl.runtime import Status, Supervisor
-from nnltl.tube import good_prefix_states
+from nnltl.problem.automaton import DFA, PrunedDFA
+from nnltl.problem.problem import Problem
+from nnltl.compose.supervisor import Status, Supervisor
+from nnltl.compose.tube import good_prefix_states
 
 
 @dataclass

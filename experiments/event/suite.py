@@ -5,7 +5,7 @@
 Tasks: FORMULAS x (start, X0 radius) on the quadrotor of UAV cases I-III (`+experiment=case1`: its
 system, controllers xi1 and xi2, regions, workspace, horizon cap 60); X0 is an ellipsoid about the
 start with position radius r and velocity radius r / 10 (the cases' proportions). Per task, in this
-process: the engine (nnltl.app.execute, tracking and plots off, VALIDATION Monte-Carlo samples)
+process: the engine (nnltl.run.app.execute, tracking and plots off, VALIDATION Monte-Carlo samples)
 with composition=time (the default search, counterexamples and refinement included) and with
 composition=event, then the simulation oracle (sim_oracle.py: every mode map, ORACLE_SAMPLES runs
 of the event-triggered supervisor from X0). A verified verdict is false when the oracle finds the
@@ -30,11 +30,11 @@ from typing import Any
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from nnltl.app import execute
-from nnltl.automaton import DFABuilder
-from nnltl.orchestrator import build_problem, task_automaton
-from nnltl.paths import CONF_DIR
-from nnltl.stages import instantiate_stage
+from nnltl.run.app import execute
+from nnltl.problem.automaton import DFABuilder
+from nnltl.run.orchestrator import build_problem, task_automaton
+from nnltl.config.paths import CONF_DIR
+from nnltl.config.stages import instantiate_stage
 from sim_oracle import simulation_oracle
 
 HERE = Path(__file__).resolve().parent
@@ -102,7 +102,7 @@ def oracle(task: dict[str, Any]) -> dict[str, Any]:
 
 
 def clean(run: dict[str, Any]) -> bool:
-    """The run's own Monte-Carlo validation found nothing (time: nnltl.validation; event: nnltl.event_validation)."""
+    """The run's own Monte-Carlo validation found nothing (time: nnltl.compose.validation; event: nnltl.compose.event_validation)."""
     v = run.get("validation") or {}
     if "rejected_words" in v:
         return v["rejected_words"] == v["outside_reach_sets"] == v["left_workspace"] == 0

@@ -15,7 +15,7 @@ import sys
 import time
 from collections import Counter
 
-from nnltl.app import cli
+from nnltl.run.app import cli
 from nnltl_plugins.reach import sdp_problem
 
 COUNTS: Counter = Counter()

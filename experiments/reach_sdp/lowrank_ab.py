@@ -23,7 +23,7 @@ PER_BAND = 8
 
 
 def dump(path: str, overrides: list[str]) -> int:
-    from nnltl.app import cli
+    from nnltl.run.app import cli
     from nnltl_plugins.reach import sdp_ipm
 
     bands: dict[int, list] = {k: [] for k in range(len(BANDS))}

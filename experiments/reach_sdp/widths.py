@@ -1,7 +1,7 @@
 """Per-step widths of the Reach-SDP and lp boxes against the sampled states: case I's X0 under xi2.
 
 Reads the two bench.json files of
-    python -m nnltl.bench benchmark=quadrotor_30_xi2 reach=B runs=1 memory=false benchmark.steps=8 \
+    python -m nnltl.reach.bench benchmark=quadrotor_30_xi2 reach=B runs=1 memory=false benchmark.steps=8 \
         '~benchmark.initial_set' '+benchmark.initial_set={type: ellipsoid, center: [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], shape: [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}'
 (B = lp, sdp; copied here as case1_xi2_B.json), and of the same command with reach=sdp
 reach.output=parallelotope (case1_xi2_sdp_parallelotope.json, the defaults of conf/reach/sdp.yaml otherwise),

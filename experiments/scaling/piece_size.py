@@ -18,9 +18,9 @@ import sys
 import numpy as np
 import yaml
 
-from nnltl.controllers import NNController
+from nnltl.problem.network import NNController
 from nnltl.sets import Box, make_set
-from nnltl.systems import quadrotor
+from nnltl.problem.plant import quadrotor
 from nnltl_plugins.reach.lp import LPReach
 
 X0 = {"type": "ellipsoid", "center": [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], "shape": [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}

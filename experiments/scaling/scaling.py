@@ -10,7 +10,7 @@
     python experiments/scaling/scaling.py plot      # scaling.png from the three json files
 
 Each part writes experiments/scaling/<part>.json (with the machine's 1/5/15-min load averages before and after)
-and prints its markdown table; size and horizon run nnltl.bench.run (the bench command's code) in this
+and prints its markdown table; size and horizon run nnltl.reach.bench.run (the bench command's code) in this
 process, mission runs the engine's command line and reads each run's result.json.
 """
 
@@ -26,8 +26,8 @@ from typing import Any
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.bench import run
-from nnltl.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.reach.bench import run
+from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 
 HERE = Path(__file__).resolve().parent
 SIZES = ["2x30", "3x64", "4x128"]  # 4x256 (trained later, conf/benchmark/size_xi2_4x256.yaml): only in `tighten`

@@ -1,7 +1,7 @@
 """Set types: every initial set and reach set is a ConvexSet with an exact support function."""
 
 from nnltl.sets.base import ConvexSet
-from nnltl.sets.box import Box
+from nnltl.sets.base import Box
 from nnltl.sets.ellipsoid import Ellipsoid
 from nnltl.sets.factory import make_set
 from nnltl.sets.polytope import Polytope

@@ -16,7 +16,7 @@ import numpy as np
 
 from nnltl.errors import SpecError
 from nnltl.sets.ellipsoid import Ellipsoid
-from nnltl.sets.zonotope import Zonotope, _facets
+from nnltl.sets.zonotope_facets import facets
 
 
 def directions(n: int, k: int) -> np.ndarray:
@@ -33,8 +33,9 @@ def directions(n: int, k: int) -> np.ndarray:
     return np.array(cols[:k]).T
 
 
-def enclosing_zonotope(e: Ellipsoid, generators: int | None = None) -> Zonotope:
-    """A zonotope of at most `generators` columns (default 2n, at least n) that contains e."""
+def enclosing_generators(e: Ellipsoid, generators: int | None = None) -> np.ndarray:
+    """Generators G, at most `generators` columns (default 2n, at least n), of a zonotope {e.center + G xi} that
+    contains e."""
     n = e.dim
     k = 2 * n if generators is None else int(generators)
     if k < n:
@@ -42,14 +43,14 @@ def enclosing_zonotope(e: Ellipsoid, generators: int | None = None) -> Zonotope:
     V = directions(n, min(k, n + n * (n - 1)) if n != 2 else k)
     best, best_volume = np.eye(n), 1.0  # the principal-axes box: rho = 1, volume 2^n
     for j in range(n + 1, V.shape[1] + 1):
-        H, h = _facets(np.zeros(n), V[:, :j])
+        H, h = facets(np.zeros(n), V[:, :j])
         if H.size == 0:  # too many facets to check exactly
             break
         scaled = V[:, :j] / float(np.min(h / np.linalg.norm(H, axis=1)))
         volume = _volume(scaled) / 2.0**n
         if volume < best_volume:
             best, best_volume = scaled, volume
-    return Zonotope(e.center, e.factor @ best * (1.0 + 1e-12))  # round-off: the ball lies strictly inside
+    return e.factor @ best * (1.0 + 1e-12)  # round-off: the ball lies strictly inside
 
 
 def _volume(G: np.ndarray) -> float:

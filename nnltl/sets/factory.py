@@ -19,7 +19,7 @@ FORMS: dict[str, tuple[tuple[str, ...], ...]] = {
 
 
 def make_set(spec: Mapping[str, Any]):
-    from nnltl.sets.box import Box
+    from nnltl.sets.base import Box
     from nnltl.sets.ellipsoid import Ellipsoid
     from nnltl.sets.polytope import Polytope
     from nnltl.sets.zonotope import Zonotope

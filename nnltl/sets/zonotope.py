@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-from itertools import combinations
-
 import numpy as np
 
 from nnltl.errors import SpecError
-from nnltl.sets.base import ConvexSet, Dims, _dims
+from nnltl.sets.base import Box, ConvexSet, Dims, _dims
+from nnltl.sets.ellipsoid import Ellipsoid
+from nnltl.sets.ellipsoid_cover import enclosing_generators
+from nnltl.sets.zonotope_facets import facets
 
 # Relative slack of the exact tests, a few hundred ulps of the numbers compared: points that
 # sample() puts on the boundary must test inside despite the round-off of c + G xi.
 _REL_TOL = 1e-12
 # Zonotopes with more (n-1)-subsets of generators than this are tested by LP, not by facets.
-FACET_LIMIT = 20000
 
 
 class Zonotope(ConvexSet):
@@ -40,17 +40,12 @@ class Zonotope(ConvexSet):
     @classmethod
     def from_set(cls, s: ConvexSet, ellipsoid_generators: int | None = None) -> "Zonotope":
         """The zonotope itself, a box's exact zonotope, or an ellipsoid's enclosing zonotope."""
-        from nnltl.sets.box import Box
-        from nnltl.sets.ellipsoid import Ellipsoid
-
         if isinstance(s, Zonotope):
             return s
         if isinstance(s, Box):
             return cls.from_box(s.lo, s.hi)
         if isinstance(s, Ellipsoid):
-            from nnltl.sets.ellipsoid_cover import enclosing_zonotope
-
-            return enclosing_zonotope(s, ellipsoid_generators)
+            return cls(s.center, enclosing_generators(s, ellipsoid_generators))
         raise SpecError(f"no zonotope form of a {type(s).__name__}")
 
     @property
@@ -83,7 +78,7 @@ class Zonotope(ConvexSet):
     def facets(self) -> tuple[np.ndarray, np.ndarray] | None:
         """H-representation (H, h) with Z = {x : H x <= h}, or None (flat zonotope or too many facets)."""
         if self._facets is None:
-            self._facets = _facets(self._center, self.generators)
+            self._facets = facets(self._center, self.generators)
         return self._facets if self._facets[0].size else None
 
     def contains_points(self, points: np.ndarray) -> np.ndarray:
@@ -320,71 +315,6 @@ def _quiet_highs():
             super().enableCallbacks()
 
     return QuietHighs()
-
-
-def _facets(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Facets (H, h) of a full-dimensional zonotope, empty if it is flat or has too many facets.
-
-    A zonotope whose generators split into groups acting on disjoint sets of coordinates is the
-    product of lower-dimensional zonotopes (decoupled dynamics give such sets): its facets are
-    those of the factors. Within a factor every (n-1)-subset of generators of rank n-1 spans a
-    facet pair; duplicates (coplanar subsets) are kept once.
-    """
-    n = G.shape[0]
-    empty = (np.empty((0, n)), np.empty(0))
-    blocks = _blocks(G)
-    if sum(_n_choose(len(gens), len(dims) - 1) for dims, gens in blocks) > FACET_LIMIT:
-        return empty
-    rows = []
-    for dims, gens in blocks:
-        normals = _block_normals(G[np.ix_(dims, gens)])
-        if normals is None:
-            return empty
-        lifted = np.zeros((len(normals), n))
-        lifted[:, dims] = normals
-        rows.append(lifted)
-    H = np.vstack(rows)
-    H = np.vstack([H, -H])
-    return H, H @ c + np.abs(H @ G).sum(axis=1)
-
-
-def _blocks(G: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Groups (coordinates, generators) of the coupling graph of G."""
-    from scipy.sparse.csgraph import connected_components
-
-    nz = G != 0.0
-    _, label = connected_components(nz.astype(float) @ nz.T.astype(float) > 0, directed=False)
-    out = []
-    for k in range(label.max() + 1):
-        dims = np.flatnonzero(label == k)
-        out.append((dims, np.flatnonzero(nz[dims].any(axis=0))))
-    return out
-
-
-def _block_normals(G: np.ndarray) -> np.ndarray | None:
-    """Unit facet normals of {G xi} (one of each +- pair), or None when G (n >= 2 rows) has rank < n."""
-    n, q = G.shape
-    if n == 1:
-        return np.ones((1, 1))  # with no generator the test |x - c| <= 0 pins the coordinate
-    if q < n or np.linalg.matrix_rank(G) < n:
-        return None
-    subsets = np.array(list(combinations(range(q), n - 1)))
-    M = G[:, subsets].transpose(1, 0, 2)  # (k, n, n-1)
-    normals = np.empty((len(subsets), n))
-    for i in range(n):  # generalised cross product: normal_i = (-1)^i det(M without row i)
-        normals[:, i] = (-1) ** i * np.linalg.det(np.delete(M, i, axis=1))
-    norm = np.linalg.norm(normals, axis=1)
-    keep = norm > 1e-12 * norm.max()
-    normals = normals[keep] / norm[keep, None]
-    first = np.argmax(np.abs(normals) > 1e-9, axis=1)  # canonical sign: first clear entry positive
-    normals *= np.sign(normals[np.arange(len(normals)), first])[:, None]
-    return np.unique(np.round(normals, 12), axis=0)
-
-
-def _n_choose(q: int, k: int) -> int:
-    from math import comb
-
-    return comb(q, k)
 
 
 def _lp_separating_direction(z: Zonotope) -> np.ndarray | None:

@@ -6,8 +6,8 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from nnltl.systems import LinearSystem
-from nnltl.regions import Region
+from nnltl.problem.plant import LinearSystem
+from nnltl.problem.regions import Region
 
 Policy = Callable[[np.ndarray], np.ndarray]
 

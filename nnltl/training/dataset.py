@@ -9,7 +9,7 @@ import numpy as np
 from tqdm import tqdm
 
 from nnltl.errors import ConfigError
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,9 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from nnltl.controllers import NNController, relu_mlp
+from nnltl.problem.network import NNController, relu_mlp
 from nnltl.errors import ConfigError
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl.training.dataset import Dataset
 
 

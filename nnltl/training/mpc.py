@@ -18,7 +18,7 @@ import scipy.linalg
 import scipy.sparse as sp
 
 from nnltl.errors import ConfigError
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 
 
 @dataclass(frozen=True)

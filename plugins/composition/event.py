@@ -1,4 +1,4 @@
-"""Depth-first search over mode maps DFA state -> controller, verified by the tube (nnltl.tube).
+"""Depth-first search over mode maps DFA state -> controller, verified by the tube (nnltl.compose.tube).
 
 States get a controller as the tube reaches them (in DFA state order when several appear at one
 step). Candidates for q: every configured controller, those of the regions that q's outgoing edges
@@ -17,15 +17,15 @@ from __future__ import annotations
 import time
 from typing import Any
 
-from nnltl.automaton import PrunedDFA, state_text
-from nnltl.cache import CachedReach
-from nnltl.composition import EventComposition, EventSearchOutcome, ModeAttempt
+from nnltl.problem.automaton import PrunedDFA, state_text
+from nnltl.reach.cache import CachedReach
+from nnltl.compose.composition import EventComposition, EventSearchOutcome, ModeAttempt
 from nnltl.errors import ConfigError
-from nnltl.problem import Problem
-from nnltl.reach import ReachBackend
-from nnltl.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
-from nnltl.verdict import Outcome
-from nnltl.verify import default_controller_name
+from nnltl.problem.problem import Problem
+from nnltl.reach.backend import ReachBackend
+from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
+from nnltl.compose.verdict import Outcome
+from nnltl.compose.verify import default_controller_name
 
 
 class EventTriggered(EventComposition):

@@ -18,9 +18,9 @@ import tempfile
 from collections.abc import Iterable
 from functools import lru_cache
 
-from nnltl.automaton import DFA, DFABuilder, Guard
+from nnltl.problem.automaton import DFA, DFABuilder, Guard
 from nnltl.errors import NNLTLError, ToolMissingError
-from nnltl.regions import Symbol
+from nnltl.problem.regions import Symbol
 from nnltl_plugins.dfa.formula import checked_formula
 from nnltl_plugins.dfa.formula import preload as import_formula_parser
 

@@ -25,10 +25,10 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Iterable
 
-from nnltl.automaton import DFA, DFABuilder
+from nnltl.problem.automaton import DFA, DFABuilder
 from nnltl.errors import NNLTLError
-from nnltl.minimise import minimal_dfa, symbol_order
-from nnltl.regions import Symbol
+from nnltl.problem.minimise import minimal_dfa, symbol_order
+from nnltl.problem.regions import Symbol
 from nnltl_plugins.dfa.bdd import FALSE, TRUE, BDD
 from nnltl_plugins.dfa.formula import checked_formula, ltlf_module
 from nnltl_plugins.dfa.formula import preload as import_formula_parser

@@ -15,8 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnltl.controllers import NNController, nonfinite_summary
-from nnltl.reach import ReachFailure
+from nnltl.problem.network import NNController, nonfinite_summary
+from nnltl.reach.backend import ReachFailure
 
 Layer = tuple[np.ndarray, np.ndarray, bool]
 # Outward slack of intermediate bounds (relative and absolute), so that a relaxation built from

@@ -6,10 +6,10 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from nnltl.controllers import NNController
-from nnltl.reach import ReachBackend
+from nnltl.problem.network import NNController
+from nnltl.reach.backend import ReachBackend
 from nnltl.sets import Box, ConvexSet, Ellipsoid
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import Layer, require_finite, require_finite_controller
 
 

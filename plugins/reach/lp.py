@@ -21,12 +21,12 @@ from collections.abc import Iterator
 import numpy as np
 
 from nnltl.checks import fits_in_memory
-from nnltl.controllers import NNController
+from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
-from nnltl.reach import ReachBackend, ReachFailure
+from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
 from nnltl.sets.polytope import _enumerate_vertices, template_directions
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import ALPHA_LAYERS, Alpha, Layer, require_finite_controller
 from nnltl_plugins.reach.symbolic import ALPHA_OBJECTIVES, ZonotopeBatch, reduce_order, step

@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
-from nnltl.controllers import NNController
+from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError, SpecError
-from nnltl.reach import ReachBackend, ReachFailure, numerical_failures
+from nnltl.reach.backend import ReachBackend, ReachFailure, numerical_failures
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 from nnltl.sets.polytope import Polytope, template_directions
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
 from nnltl_plugins.reach.interval import interval_step
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix

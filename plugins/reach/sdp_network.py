@@ -13,9 +13,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from nnltl.controllers import NNController
+from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
-from nnltl.reach import ReachFailure
+from nnltl.reach.backend import ReachFailure
 from nnltl_plugins.reach.crown import Crown, require_finite
 
 Layer = tuple[np.ndarray, np.ndarray, bool]

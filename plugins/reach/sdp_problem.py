@@ -20,7 +20,7 @@ import cvxpy as cp
 import numpy as np
 import scipy.sparse as sp
 
-from nnltl.reach import NUMERICAL_ERRORS, ReachFailure
+from nnltl.reach.backend import NUMERICAL_ERRORS, ReachFailure
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_ipm import LMI
 from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt

@@ -25,7 +25,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from nnltl.errors import ConfigError
-from nnltl.reach import ReachFailure
+from nnltl.reach.backend import ReachFailure
 
 _JOIN_S = 1.0  # how long close() waits for a terminated worker before killing it
 

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.sets import Box, ConvexSet
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Layer, concrete_objective, controller_bounds, require_finite
 from nnltl_plugins.reach.interval import interval_network
 from nnltl_plugins.reach.timesplit import split_controller_bounds

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.sets import ConvexSet
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
 from nnltl_plugins.reach.interval import interval_network
 from nnltl_plugins.reach.symbolic import InputBox, ZonotopeBatch

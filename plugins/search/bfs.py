@@ -4,12 +4,12 @@ from __future__ import annotations
 
 from collections import deque
 
-from nnltl.automaton import PrunedDFA, UnfoldedTree
+from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
 from nnltl.checks import integer
-from nnltl.search import SearchStrategy
+from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.verdict import Attempt, SearchOutcome
-from nnltl.verify import EdgeVerifier
+from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verify import EdgeVerifier
 
 
 class BreadthFirst(SearchStrategy):

@@ -6,12 +6,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnltl.automaton import PrunedDFA, TreeNode, UnfoldedTree
+from nnltl.problem.automaton import PrunedDFA, TreeNode, UnfoldedTree
 from nnltl.checks import integer
-from nnltl.search import SearchStrategy
+from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.verdict import Attempt, SearchOutcome
-from nnltl.verify import EdgeVerifier
+from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verify import EdgeVerifier
 
 
 @dataclass

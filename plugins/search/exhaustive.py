@@ -12,13 +12,13 @@ import heapq
 import itertools
 from dataclasses import replace
 
-from nnltl.automaton import PrunedDFA
+from nnltl.problem.automaton import PrunedDFA
 from nnltl.checks import integer
 from nnltl.errors import ConfigError
-from nnltl.search import SearchStrategy
+from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.verdict import Attempt, SearchOutcome
-from nnltl.verify import EdgeVerifier
+from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verify import EdgeVerifier
 
 
 class Exhaustive(SearchStrategy):

@@ -17,12 +17,12 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
-from nnltl.environment import scoped_environment
+from nnltl.config.environment import scoped_environment
 from nnltl.errors import ConfigError
-from nnltl.paths import PROJECT_ROOT
-from nnltl.tracking import Tracker
+from nnltl.config.paths import PROJECT_ROOT
+from nnltl.track.tracker import Tracker
 
-log = logging.getLogger("nnltl.tracking")
+log = logging.getLogger("nnltl.track.tracker")
 BATCH = 100  # MLflow's limit of params (and tags) per log_batch request
 # A new experiment's kind, as MLflow's UI sets it when one picks "Machine learning" as the experiment's type (its
 # runs pages, not its GenAI pages; MLflow 3.18's UI chooses those by its sidebar switch or the URL: docs/dashboard.md)
@@ -42,7 +42,7 @@ class MLflowTracker(Tracker):
     name = "mlflow"
     requires = ("mlflow",)
     # environment variables mlflow reads (credentials, its settings, artifact stores, proxies): a tracking
-    # service serves only runs that set them alike (nnltl.tracker_service)
+    # service serves only runs that set them alike (nnltl.track.service)
     service_env = ("MLFLOW_", "DATABRICKS_", "AWS_", "AZURE_", "GOOGLE_", "HTTP_PROXY", "HTTPS_PROXY", "NO_PROXY",
                    "REQUESTS_CA_BUNDLE", "SSL_CERT_", "CURL_CA_BUNDLE")
 
@@ -53,7 +53,7 @@ class MLflowTracker(Tracker):
             raise ConfigError(f"tracking.worker must be true or false, got {worker!r}")
         if isinstance(service_idle_s, bool) or not isinstance(service_idle_s, (int, float)) or not service_idle_s >= 0:
             raise ConfigError(f"tracking.service_idle_s must be a number of seconds >= 0, got {service_idle_s!r}")
-        self.worker = worker  # run in another process where the app can (nnltl.app.tracker_in_worker)
+        self.worker = worker  # run in another process where the app can (nnltl.run.app.tracker_in_worker)
         self.service_idle_s = float(service_idle_s)  # > 0: that process is a tracking service, kept this long idle
         self.service_dir = service_dir
         if not uri:
@@ -70,13 +70,13 @@ class MLflowTracker(Tracker):
 
     @staticmethod
     def preload() -> None:
-        """Import mlflow (over a second) before the run's clock starts (nnltl.stages.preload_stages)."""
+        """Import mlflow (over a second) before the run's clock starts (nnltl.config.stages.preload_stages)."""
         importlib.import_module("mlflow")
 
     def store_identity(self) -> tuple[str, Any] | None:
         """An SQLite store's URI and its database file's (device, inode), None while the file does not exist: a
         tracking service has mlflow's connections open on the file it found, so it must not serve a run once the
-        file was deleted or replaced (nnltl.tracker_service)."""
+        file was deleted or replaced (nnltl.track.service)."""
         if not self.uri.startswith("sqlite:///"):
             return None
         try:

@@ -1,7 +1,7 @@
 """Hydra callback for sweeps (`python -m nnltl -m ...`): one parent run, a child run per job, a summary.
 
 At the start of a multirun it opens the parent run with the sweep's tracker (none for
-`tracking=none`), through the tracking service as the jobs do (nnltl.app.tracker_in_worker), and hands
+`tracking=none`), through the tracking service as the jobs do (nnltl.run.app.tracker_in_worker), and hands
 its id to every job through the job config:
 `hydra.job.env_set.NNLTL_PARENT_RUN_ID`, which Hydra sets in the job's environment wherever the
 launcher runs it (this process, a subprocess, a cluster node); the tracker config reads it.
@@ -21,12 +21,12 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
-from nnltl.app import tracker_in_worker
+from nnltl.run.app import tracker_in_worker
 from nnltl.errors import NNLTLError
-from nnltl.run_names import sweep_name, swept_name
-from nnltl.stages import instantiate_stage
-from nnltl.tracker_worker import worker_for
-from nnltl.tracking import NoOpTracker, Tracker
+from nnltl.run.run_names import sweep_name, swept_name
+from nnltl.config.stages import instantiate_stage
+from nnltl.track.worker import worker_for
+from nnltl.track.tracker import NoOpTracker, Tracker
 from nnltl_plugins.tracking import sweep_summary
 
 log = logging.getLogger("nnltl.sweep")

@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING, Any
 
 from omegaconf import OmegaConf
 
-from nnltl.plot_style import DEFAULT_AXIS_NAMES
-from nnltl.results import state_names, strategy_brief, where
-from nnltl.run_names import outcome
+from nnltl.figures.style import DEFAULT_AXIS_NAMES
+from nnltl.run.results import state_names, strategy_brief, where
+from nnltl.run.run_names import outcome
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure

@@ -1,5 +1,5 @@
 """Writes keras3_dense.h5 (a 6-16-8-3 Dense/ReLU model saved by Keras itself, legacy HDF5 format) and the
-outputs Keras computes on 20 inputs, for tests/test_controllers.py. Keras is not an nnltl dependency:
+outputs Keras computes on 20 inputs, for tests/problem/test_network.py. Keras is not an nnltl dependency:
 
     python -m venv /tmp/kv && /tmp/kv/bin/pip install torch==2.13.0 keras h5py
     /tmp/kv/bin/python tests/data/make_keras_fixture.py tests/data/keras3_dense.h5

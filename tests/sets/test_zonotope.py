@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 import nnltl.sets.zonotope as zmod
+import nnltl.sets.zonotope_facets as facets_module
 from nnltl.errors import SpecError
 from nnltl.sets import Ellipsoid, Zonotope, ZonotopeUnion, make_set
 
@@ -80,7 +81,7 @@ def test_lp_membership_path_agrees_with_facets(monkeypatch):
     lo, hi = z.bounds()
     pts = rng.uniform(lo, hi, size=(200, 3))
     by_facets = z.contains_points(pts)
-    monkeypatch.setattr(zmod, "FACET_LIMIT", 1)
+    monkeypatch.setattr(facets_module, "FACET_LIMIT", 1)
     z2 = Zonotope(z.center, z.generators)
     assert z2.facets() is None
     np.testing.assert_array_equal(z2.contains_points(pts), by_facets)
@@ -150,7 +151,7 @@ def test_box_containment_and_disjointness_match_brute_force(seed):
 def test_disjointness_by_lp_when_facets_are_too_many(monkeypatch):
     rng = np.random.default_rng(9)
     z = random_zonotope(rng, 2, 4)
-    monkeypatch.setattr(zmod, "FACET_LIMIT", 1)
+    monkeypatch.setattr(facets_module, "FACET_LIMIT", 1)
     answers = set()
     for _ in range(40):
         mid, half = rng.normal(size=2) * 3, rng.uniform(0.1, 1.0, size=2)

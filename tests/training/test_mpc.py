@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nnltl.errors import ConfigError
-from nnltl.systems import quadrotor
+from nnltl.problem.plant import quadrotor
 from nnltl.training.closed_loop import rollout
 from nnltl.training.mpc import MPCExpert, MPCSettings
 

@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.controllers import NNController
+from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
-from nnltl.paths import PROJECT_ROOT
+from nnltl.config.paths import PROJECT_ROOT
 from nnltl.training.run import train
 
 TINY = ["dataset.n_points=60", "dataset.rollout_steps=20", "dataset.n_val_points=20", "fit.epochs=3", "progress=false"]
@@ -72,7 +72,7 @@ def test_the_default_out_dir_holds_the_shipped_controllers_and_is_refused():
 
 @pytest.mark.slow
 def test_command_line_entry(tmp_path):
-    cmd = [sys.executable, "-m", "nnltl.train", "train_controller=xi1_poor", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}", *TINY]
+    cmd = [sys.executable, "-m", "nnltl.training.train", "train_controller=xi1_poor", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}", *TINY]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "xi1_poor.onnx").is_file() and (tmp_path / "run" / ".hydra" / "config.yaml").is_file()

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from nnltl.controllers import NNController, relu_mlp
-from nnltl.systems import quadrotor
+from nnltl.problem.network import NNController, relu_mlp
+from nnltl.problem.plant import quadrotor
 
 KP, KD = 1.0, 1.6  # closed-loop poles of each axis (unsaturated): |lambda| = 0.92 per step at dt = 0.1
 COPIES_1, COPIES_2 = 5, 10  # 3 inputs x 2 ReLUs x 5 = 30 units; 3 inputs x 10 = 30 units

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from ltlf2dfa.parser.ltlf import LTLfParser
 
-from nnltl.automaton import PrunedDFA
+from nnltl.problem.automaton import PrunedDFA
 from nnltl.errors import SpecError, ToolMissingError
 from nnltl_plugins.dfa.formula import non_cosafe_operators
 from nnltl_plugins.dfa.mona import MonaDFABuilder, parse_mona_output

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from nnltl.errors import NNLTLError, SpecError
-from nnltl.minimise import distinguishing_word, minimise
+from nnltl.problem.minimise import distinguishing_word, minimise
 from nnltl_plugins.dfa.formula import parse_formula
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
@@ -198,7 +198,7 @@ def test_words_over_a_random_alphabet_match_mona(rng):
 # ---- the whole pipeline: either builder gives the same verdicts, strategies and attempts ----------
 
 def run_app(tmp_path, experiment: str, dfa: str, *overrides: str) -> tuple[int, dict]:
-    from nnltl.app import execute
+    from nnltl.run.app import execute
     from tests.helpers import cfg_for
 
     out = tmp_path / f"{experiment}-{dfa}-{len(overrides)}"

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nnltl.errors import ConfigError
-from nnltl.systems import make_system
+from nnltl.problem.plant import make_system
 from nnltl_plugins.reach.crown import Alpha, Crown, _path, _path_gradient, _relaxation, controller_bounds
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.reach.symbolic import width_objective
@@ -94,7 +94,7 @@ def test_lp_with_alpha_is_sound_on_random_closed_loops(seed):
 def test_alpha_is_tighter_on_a_deep_closed_loop():
     rng = np.random.default_rng(2)
     layers = random_layers(rng, [2, 16, 16, 16, 1])
-    from nnltl.controllers import NNController
+    from nnltl.problem.network import NNController
     from nnltl.sets import Box
 
     controller = NNController("deep", layers)

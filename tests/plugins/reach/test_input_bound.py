@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import random_controller

@@ -34,8 +34,8 @@ def test_network_bounds_contain_sampled_outputs(rng):
 
 
 def test_reach_sets_of_a_saturated_controller_are_exact_translations():
-    from nnltl.systems import single_integrator
-    from nnltl.controllers import NNController, relu_mlp
+    from nnltl.problem.plant import single_integrator
+    from nnltl.problem.network import NNController, relu_mlp
     import torch
 
     module = relu_mlp([2, 1, 2])
@@ -49,7 +49,7 @@ def test_reach_sets_of_a_saturated_controller_are_exact_translations():
 
 
 def test_time_varying_system_uses_absolute_time(rng):
-    from nnltl.systems import LinearSystem
+    from nnltl.problem.plant import LinearSystem
 
     A = np.stack([np.eye(2) * (1 + 0.1 * k) for k in range(10)])
     system = LinearSystem.create(A, np.ones((2, 1)), [-1], [1])

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import torch
 
-from nnltl.controllers import NNController, relu_mlp
+from nnltl.problem.network import NNController, relu_mlp
 from nnltl.errors import ConfigError
 from nnltl.sets import Box, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
 from nnltl.sets.polytope import template_directions
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import controller_bounds
 from nnltl_plugins.reach.lp import LPReach

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 import torch
 
-from nnltl.controllers import NNController, relu_mlp
+from nnltl.problem.network import NNController, relu_mlp
 from nnltl.errors import ConfigError
-from nnltl.paths import PROJECT_ROOT
-from nnltl.reach import ReachFailure
+from nnltl.config.paths import PROJECT_ROOT
+from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Ellipsoid, Polytope
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
@@ -333,7 +333,7 @@ def test_an_almost_always_active_relu_is_flipped():
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
 
-    from nnltl.systems import single_integrator
+    from nnltl.problem.plant import single_integrator
 
     system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
     backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), output="box")  # the box step of that record
@@ -355,7 +355,7 @@ def test_an_almost_always_active_relu_is_flipped():
 def test_flipped_neurons_give_sound_sets_with_every_output(output, scaling):
     """A clip ReLU with bounds [-1e-8, 0.2] (flipped) under every output kind and both scalings: the SDPs end
     OPTIMAL and the set contains every simulated successor."""
-    from nnltl.systems import single_integrator
+    from nnltl.problem.plant import single_integrator
 
     system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
     x0set = Box([3.8, 1.8], [4.0, 2.0 + 1e-8])
@@ -370,7 +370,7 @@ def test_flipped_neurons_give_sound_sets_with_every_output(output, scaling):
 def test_the_paper_example_is_verified_with_sdp(tmp_path, solver):
     from hydra import compose, initialize_config_dir
 
-    from nnltl.app import CONF_DIR, execute
+    from nnltl.run.app import CONF_DIR, execute
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+experiment=paper_example", "reach=sdp", f"reach.solver={solver}",
@@ -415,7 +415,7 @@ def failing_lmi_solve(self, F0, c, **options):
 
 
 def test_a_cholesky_failure_in_the_lowrank_solver_is_a_reach_failure_after_the_retries(rng, monkeypatch):
-    """Before: the LinAlgError left the backend (nnltl.bench reach=sdp: a traceback, exit 1)."""
+    """Before: the LinAlgError left the backend (nnltl.reach.bench reach=sdp: a traceback, exit 1)."""
     from nnltl_plugins.reach import sdp_ipm
 
     monkeypatch.setattr(sdp_ipm.LMI, "solve", failing_lmi_solve)
@@ -440,7 +440,7 @@ def test_a_numerical_error_elsewhere_in_a_step_is_a_reach_failure_naming_the_ste
 
 
 def test_a_run_whose_sdp_solver_fails_reports_solver_failed_with_the_reason(tmp_path, monkeypatch):
-    from nnltl.app import execute
+    from nnltl.run.app import execute
     from nnltl_plugins.reach import sdp_ipm
     from tests.helpers import cfg_for
 

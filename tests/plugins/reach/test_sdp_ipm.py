@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from nnltl.errors import ConfigError
-from nnltl.reach import ReachFailure
+from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Polytope
 from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_ipm import LMI, solve_lmi

@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from nnltl.reach import ReachFailure
+from nnltl.reach.backend import ReachFailure
 from nnltl_plugins.reach.sdp_workers import FacetWorkers
 
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from nnltl.systems import LinearSystem
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 
 

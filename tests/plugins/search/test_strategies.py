@@ -3,7 +3,7 @@
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.app import CONF_DIR, execute
+from nnltl.run.app import CONF_DIR, execute
 
 SUITE = ["paper_example", "search_gap", "search_dwell", "case1", "case2", "case3"]
 STRATEGIES = ["dfs", "bfs", "exhaustive"]

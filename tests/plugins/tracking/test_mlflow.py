@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.app import execute
-from nnltl.paths import PROJECT_ROOT
+from nnltl.run.app import execute
+from nnltl.config.paths import PROJECT_ROOT
 from tests.helpers import paper_example_cfg
 
 
@@ -70,12 +70,12 @@ def test_a_run_with_a_parent_id_is_nested_and_a_failure_is_logged_failed(tmp_pat
 def test_an_unreachable_tracking_server_is_one_warning_and_the_run_goes_on(tmp_path, caplog):
     cfg = paper_example_cfg("tracking=mlflow", "tracking.uri=http://127.0.0.1:9", "tracking.http_timeout=2", "plots.enabled=false")
     environment = dict(os.environ)
-    with caplog.at_level(logging.WARNING, logger="nnltl.tracking"):
+    with caplog.at_level(logging.WARNING, logger="nnltl.track.tracker"):
         code, summary = execute(cfg, tmp_path)
     assert dict(os.environ) == environment  # the HTTP settings were scoped to the tracker's calls
     assert code == 0 and summary["verdict"] == "verified"
     assert json.loads((tmp_path / "result.json").read_text())["verdict"] == "verified"
-    warnings = [r.getMessage() for r in caplog.records if r.name == "nnltl.tracking"]
+    warnings = [r.getMessage() for r in caplog.records if r.name == "nnltl.track.tracker"]
     assert len(warnings) == 1 and "MLflow tracking off" in warnings[0] and "127.0.0.1:9" in warnings[0]
     assert "\n" not in warnings[0]
 
@@ -143,8 +143,8 @@ def test_a_single_run_tracks_in_a_worker_and_never_imports_mlflow_or_matplotlib_
 @pytest.fixture
 def service_folder():
     """A tracking.service_dir with a short path (a Unix socket's path has at most 107 bytes); its services are
-    stopped (`python -m nnltl.tracker_service stop`) and it is removed at the end."""
-    from nnltl.tracker_service import services, stop
+    stopped (`python -m nnltl.track.service stop`) and it is removed at the end."""
+    from nnltl.track.service import services, stop
 
     folder = Path(tempfile.mkdtemp(prefix="nnltl-test-"))
     yield folder
@@ -184,8 +184,8 @@ def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_
     by the run itself."""
     from mlflow import MlflowClient
 
-    from nnltl.tracker_service import services
-    from tests.test_tracker_worker import alive, wait_for
+    from nnltl.track.service import services
+    from tests.track.test_worker import alive, wait_for
 
     uri, folder = f"sqlite:///{tmp_path}/mlflow.db", service_folder
     common = [f"tracking.uri={uri}", f"tracking.service_dir={folder}", "plots.enabled=false", "cache.enabled=false"]

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.app import execute
+from nnltl.run.app import execute
 from tests.helpers import paper_example_cfg
-from tests.test_tracker_worker import wait_for
+from tests.track.test_worker import wait_for
 
 
 def healthy(url: str) -> bool:

@@ -9,8 +9,8 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.paths import CONF_DIR, PROJECT_ROOT
-from nnltl.tracking import Tracker
+from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.track.tracker import Tracker
 from nnltl_plugins.tracking.sweep_callback import SweepCallback
 from tests.helpers import event_run
 

@@ -1,0 +1,1 @@
+"""Figures of a run: reach sets per edge, the DFA, trajectories."""

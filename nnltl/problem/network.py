@@ -1,0 +1,430 @@
+"""Feed-forward ReLU controllers held as float64 numpy affine layers; read from ONNX, Keras .h5 or torch files.
+
+Evaluation and the ONNX / Keras readers use numpy only: torch is imported only to read or write
+.pt/.pth files, to convert from or to an nn.Sequential, and in training.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import re
+import warnings
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from nnltl.errors import ConfigError, import_torch
+
+if TYPE_CHECKING:
+    from torch import nn
+
+Layer = tuple[np.ndarray, np.ndarray, bool]
+"""(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
+
+SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
+READERS = {".onnx": "nnltl.problem.onnx_graph", ".h5": "h5py", ".pt": "torch", ".pth": "torch"}  # the module each file type is read with
+
+
+@dataclass(frozen=True)
+class SourceFile:
+    """The file a controller was read from and the SHA-256 of the very bytes that were parsed."""
+
+    path: str
+    sha256: str
+
+
+def file_sha256(path: str | Path) -> str:
+    """SHA-256 (hex) of a file's bytes."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+class NNController:
+    """A named ReLU network x -> u: alternating affine layers and ReLUs, evaluated with numpy in float64."""
+
+    def __init__(self, name: str, network: Sequence[Layer] | nn.Sequential):
+        """network: a list of (W, b, relu_after) layers, or a torch nn.Sequential of Linear and ReLU layers."""
+        raw = list(network) if isinstance(network, (list, tuple)) else _layers_from_torch(name, network)
+        if not raw:
+            raise ConfigError(f"controller {name} has no Linear layer")
+        layers: list[Layer] = []
+        for k, (W, b, relu) in enumerate(raw, start=1):
+            W, b = _frozen(W), _frozen(b)
+            if W.ndim != 2 or b.shape != (W.shape[0],):
+                raise ConfigError(f"controller {name}: layer {k} has weight shape {W.shape} and bias shape {b.shape}")
+            if layers and W.shape[1] != layers[-1][0].shape[0]:
+                raise ConfigError(f"controller {name}: layer {k} takes {W.shape[1]} inputs but layer {k - 1} gives {layers[-1][0].shape[0]}")
+            layers.append((W, b, bool(relu)))
+        self.name = name
+        self._layers = tuple(layers)
+        self.source: SourceFile | None = None  # set by load()
+
+    @property
+    def in_dim(self) -> int:
+        return self._layers[0][0].shape[1]
+
+    @property
+    def out_dim(self) -> int:
+        return self._layers[-1][0].shape[0]
+
+    def affine_layers(self) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+        """[(W, b, relu_after)] in float64 (read-only arrays): x -> W_k (... relu(W_1 x + b_1) ...) + b_k."""
+        return list(self._layers)
+
+    def nonfinite(self) -> str:
+        """'' when every weight and bias is finite, else which Linear layers hold NaN/Inf and how many."""
+        return nonfinite_summary(self.affine_layers())
+
+    def weights_sha256(self) -> str:
+        """SHA-256 (hex) of the network in a canonical form, the same whatever file format it was read from:
+        per layer its shape, W and b as little-endian float64 in C order, and whether a ReLU follows."""
+        h = hashlib.sha256(b"nnltl-relu-net-v1")
+        for W, b, relu in self._layers:
+            h.update(np.asarray(W.shape, dtype="<i8").tobytes())
+            h.update(np.ascontiguousarray(W, dtype="<f8").tobytes())
+            h.update(np.ascontiguousarray(b, dtype="<f8").tobytes())
+            h.update(b"r" if relu else b"l")
+        return h.hexdigest()
+
+    def fingerprint(self) -> str:
+        """A short weights hash (the first 16 hex digits of weights_sha256), for caches and memos."""
+        return self.weights_sha256()[:16]
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """u for each row of x (a single state is taken as one row); always 2-D, float64."""
+        h = np.atleast_2d(np.asarray(x, dtype=np.float64))
+        for W, b, relu in self._layers:
+            h = h @ W.T + b
+            if relu:
+                np.maximum(h, 0.0, out=h)
+        return h
+
+    def to_torch(self) -> nn.Sequential:
+        """The same network as a float64 torch nn.Sequential of Linear and ReLU layers (imports torch)."""
+        import torch
+        from torch import nn
+
+        modules: list[nn.Module] = []
+        for W, b, relu in self._layers:
+            linear = nn.Linear(W.shape[1], W.shape[0]).double()
+            with torch.no_grad():
+                linear.weight.copy_(torch.from_numpy(W.copy()))
+                linear.bias.copy_(torch.from_numpy(b.copy()))
+            modules.append(linear)
+            if relu:
+                modules.append(nn.ReLU())
+        return nn.Sequential(*modules).eval()
+
+    # ---- persistence -------------------------------------------------------------------------
+    @classmethod
+    def load(cls, name: str, path: str | Path) -> NNController:
+        """Load from .onnx, Keras .h5 (Sequential of Dense/ReLU) or torch weights (.pt/.pth: an nn.Sequential or
+        {'sizes', 'state_dict'})."""
+        path = Path(path)
+        if not path.is_file():
+            raise ConfigError(f"controller {name}: file not found: {path}")
+        if path.suffix not in SUFFIXES:
+            raise ConfigError(f"controller {name}: unknown file type {path.suffix!r} (use {', '.join(SUFFIXES)})")
+        try:
+            data = path.read_bytes()  # read once: the hash is of exactly the bytes parsed
+        except OSError as exc:
+            raise ConfigError(f"controller {name}: cannot read {path}: {exc.strerror or exc}") from None
+        if path.suffix == ".onnx":
+            controller = cls(name, _layers_from_onnx(data, path, name))
+        elif path.suffix == ".h5":
+            controller = cls(name, _layers_from_keras(data, path, name))
+        else:
+            controller = cls(name, _read_torch(data, path, name))
+        bad = controller.nonfinite()
+        if bad:
+            raise ConfigError(f"controller {name}: {path} has non-finite weights or biases (NaN or Inf): {bad}")
+        controller.source = SourceFile(str(path), hashlib.sha256(data).hexdigest())
+        return controller
+
+    def save_torch(self, path: str | Path) -> None:
+        """Write {'sizes', 'state_dict'} (a ReLU after every layer but the last), else the nn.Sequential itself."""
+        import torch
+
+        module = self.to_torch()
+        relus = [relu for _, _, relu in self._layers]
+        if relus == [True] * (len(relus) - 1) + [False]:
+            sizes = [self.in_dim] + [W.shape[0] for W, _, _ in self._layers]
+            torch.save({"sizes": sizes, "state_dict": module.state_dict()}, Path(path))
+        else:
+            torch.save(module, Path(path))
+
+    def save_onnx(self, path: str | Path) -> None:
+        """Write a Gemm/Relu ONNX graph (opset 13), input `x` [batch, n], output `u` [batch, m]."""
+        import onnx
+        from onnx import TensorProto, helper, numpy_helper
+
+        nodes, inits = [], []
+        current = "x"
+        layers = self.affine_layers()
+        for k, (W, b, relu) in enumerate(layers):
+            inits += [numpy_helper.from_array(W.astype(np.float32), f"W{k}"), numpy_helper.from_array(b.astype(np.float32), f"b{k}")]
+            out = "u" if (k == len(layers) - 1 and not relu) else f"h{k}"
+            nodes.append(helper.make_node("Gemm", [current, f"W{k}", f"b{k}"], [out], transB=1))
+            current = out
+            if relu:
+                out = "u" if k == len(layers) - 1 else f"r{k}"
+                nodes.append(helper.make_node("Relu", [current], [out]))
+                current = out
+        graph = helper.make_graph(
+            nodes,
+            self.name,
+            [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["batch", self.in_dim])],
+            [helper.make_tensor_value_info("u", TensorProto.FLOAT, ["batch", self.out_dim])],
+            inits,
+        )
+        model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)], producer_name="nnltl")
+        onnx.checker.check_model(model)
+        onnx.save(model, str(path))
+
+
+def nonfinite_summary(layers: list[tuple[np.ndarray, np.ndarray, bool]]) -> str:
+    """'' when every entry of every (W, b) is finite, else e.g. 'layer 1 (Linear 2 -> 8): 3 non-finite entries; ...'."""
+    parts = []
+    for k, (W, b, _) in enumerate(layers, start=1):
+        count = int(np.size(W) - np.isfinite(W).sum() + np.size(b) - np.isfinite(b).sum())
+        if count:
+            parts.append(f"layer {k} (Linear {W.shape[1]} -> {W.shape[0]}): {count} non-finite entr{'y' if count == 1 else 'ies'}")
+    return "; ".join(parts)
+
+
+def relu_mlp(sizes: list[int]) -> nn.Sequential:
+    """Torch Linear/ReLU network with the given layer sizes [in, hidden..., out] (no ReLU after the last)."""
+    from torch import nn
+
+    layers: list[nn.Module] = []
+    for k in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[k], sizes[k + 1]))
+        if k < len(sizes) - 2:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+def _frozen(a: Any) -> np.ndarray:
+    """A read-only C-contiguous float64 copy."""
+    out = np.array(a, dtype=np.float64, order="C")
+    out.flags.writeable = False
+    return out
+
+
+def _add_relu(layers: list[Layer], name: str, where: str) -> None:
+    """Mark a ReLU after the last affine layer (a second ReLU in a row changes nothing)."""
+    if not layers:
+        raise ConfigError(f"controller {name}: a ReLU before the first affine layer is not supported ({where})")
+    W, b, _ = layers[-1]
+    layers[-1] = (W, b, True)
+
+
+def _layers_from_torch(name: str, module: Any) -> list[Layer]:
+    """The affine layers of an nn.Sequential of Linear and ReLU layers."""
+    from torch import nn
+
+    if not isinstance(module, nn.Sequential):
+        raise ConfigError(f"controller {name}: expected a list of (W, b, relu) layers or an nn.Sequential, got {type(module).__name__}")
+    layers: list[Layer] = []
+    for layer in module:
+        if isinstance(layer, nn.Linear):
+            W = layer.weight.detach().cpu().double().numpy()
+            b = layer.bias.detach().cpu().double().numpy() if layer.bias is not None else np.zeros(W.shape[0])
+            layers.append((W, b, False))
+        elif isinstance(layer, nn.ReLU):
+            _add_relu(layers, name, "torch")
+        else:
+            raise ConfigError(f"controller {name}: only Linear and ReLU layers are supported, found {type(layer).__name__}")
+    return layers
+
+
+def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
+    """The layers of a .pt/.pth file: a saved nn.Sequential of Linear/ReLU layers or {'sizes', 'state_dict'}.
+
+    Read with torch's weights-only unpickler (tensors, containers and, allowed here, the Sequential,
+    Linear and ReLU classes): a file that would call any other code while unpickled is refused."""
+    import pickle
+
+    torch = import_torch(f"controller {name} ({path.name}, a torch file)")
+    from torch import nn
+
+    advice = "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and ReLU layers"
+    try:
+        with torch.serialization.safe_globals([nn.Sequential, nn.Linear, nn.ReLU]), warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # torch warns about TorchScript archives before refusing them
+            obj = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        found = re.search(r"GLOBAL (\S+)", str(exc))
+        calls = f" (it calls {found.group(1)})" if found else ""
+        raise ConfigError(f"controller {name}: {path} is not a weights-only torch file{calls}: {advice}") from None
+    except Exception as exc:  # noqa: BLE001 - zip and format errors of every kind
+        if "TorchScript" in str(exc):
+            raise ConfigError(f"controller {name}: {path} is a TorchScript archive (it holds code): {advice}") from None
+        raise ConfigError(f"controller {name}: cannot read torch file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+    if isinstance(obj, nn.Sequential):
+        return _layers_from_torch(name, obj)
+    if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
+        module = relu_mlp(obj["sizes"])
+        module.load_state_dict(obj["state_dict"])
+        return _layers_from_torch(name, module)
+    raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
+
+
+def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
+    """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes, each fed by the one before."""
+    from nnltl.problem.onnx_graph import OnnxDecodeError, read_graph
+
+    try:
+        graph = read_graph(data)
+    except OnnxDecodeError as exc:
+        raise ConfigError(f"controller {name}: cannot read ONNX file {path}: {exc}") from None
+    inits = dict(graph.initializers)
+    for node in graph.nodes:
+        if node.op_type == "Constant":
+            value = node.attributes.get("value")
+            if not isinstance(value, np.ndarray):
+                raise ConfigError(f"controller {name}: Constant node {node.name!r} in {path} has no tensor value")
+            inits[node.outputs[0]] = value
+    data_inputs = [i for i in graph.inputs if i not in inits]
+    if len(data_inputs) != 1:
+        raise ConfigError(f"controller {name}: the ONNX graph in {path} has {len(data_inputs)} data inputs, not 1")
+    current = data_inputs[0]
+
+    def weight(node: Any, k: int) -> np.ndarray:
+        if len(node.inputs) <= k or node.inputs[k] not in inits:
+            raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} has no constant weight input {k}")
+        return inits[node.inputs[k]]
+
+    def bias(node: Any, b: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """A layer's bias: one entry per output of W (or one for all), else a ConfigError."""
+        rows = W.shape[0] if W.ndim == 2 else -1
+        if np.size(b) not in (1, rows):
+            raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} in {path} has a bias of shape "
+                              f"{list(np.shape(b))} for a weight of shape {list(W.shape)} (one entry per output expected)")
+        return np.broadcast_to(np.reshape(b, -1), (rows,)).copy()
+
+    layers: list[Layer] = []
+    after_matmul = False
+    for node in graph.nodes:
+        op = node.op_type
+        if op == "Constant":
+            continue
+        attrs = node.attributes
+        data = [i for i in node.inputs if i not in inits]
+        if data != [current]:
+            raise ConfigError(f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})")
+        if op == "Gemm":
+            if attrs.get("transA", 0):
+                raise ConfigError(f"controller {name}: Gemm with transA is not supported")
+            W = weight(node, 1)
+            W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> the layer's W is its transpose
+            W = W * attrs.get("alpha", 1.0)
+            b = weight(node, 2) * attrs.get("beta", 1.0) if len(node.inputs) > 2 else np.zeros(W.shape[0])
+            layers.append((W, bias(node, b, W), False))
+        elif op == "MatMul":
+            W = weight(node, 1).T
+            layers.append((W, np.zeros(W.shape[0]), False))
+        elif op == "Add":
+            if not after_matmul:
+                raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
+            W, _, _ = layers[-1]
+            layers[-1] = (W, bias(node, inits[next(i for i in node.inputs if i in inits)], W), False)
+        elif op == "Relu":
+            _add_relu(layers, name, f"ONNX node {node.name!r}")
+        elif op not in ("Identity", "Flatten"):
+            raise ConfigError(f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, Relu)")
+        after_matmul = op == "MatMul"
+        current = node.outputs[0]
+    if not layers:
+        raise ConfigError(f"controller {name}: the ONNX graph in {path} has no layers")
+    outputs = graph.outputs
+    if outputs != [current]:
+        raise ConfigError(f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}")
+    return layers
+
+
+def _h5_strings(group: Any, key: str) -> list[str]:
+    """A Keras string-list attribute, also when Keras split it into key0, key1, ... (large models)."""
+    if key in group.attrs:
+        chunks = [group.attrs[key]]
+    else:
+        chunks, k = [], 0
+        while f"{key}{k}" in group.attrs:
+            chunks.append(group.attrs[f"{key}{k}"])
+            k += 1
+    return [s.decode("utf8") if isinstance(s, bytes) else str(s) for chunk in chunks for s in np.atleast_1d(chunk)]
+
+
+def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
+    """Read a Keras model.save(...) .h5 file: a Sequential of Dense / Activation / ReLU layers, relu or linear.
+
+    The layer order and activations come from the `model_config` JSON attribute (Keras 2's
+    {"config": {"layers": [...]}} and older Keras 2's {"config": [...]}), the weights from
+    model_weights/<layer>/ named by the layer group's `weight_names` (kernel [in, out], bias [out]).
+    """
+    import h5py
+
+    try:
+        f = h5py.File(io.BytesIO(data), "r")
+    except OSError as exc:
+        raise ConfigError(f"controller {name}: cannot read HDF5 file {path}: {exc}") from None
+    with f:
+        raw = f.attrs.get("model_config")
+        if raw is None or "model_weights" not in f:
+            raise ConfigError(f"controller {name}: {path} has no model_config and model_weights "
+                              "(a weights-only file?): save the whole model with Keras model.save('....h5')")
+        config = json.loads(raw.decode("utf8") if isinstance(raw, bytes) else str(raw))
+        if config.get("class_name") != "Sequential":
+            raise ConfigError(f"controller {name}: {path} holds a Keras {config.get('class_name')} model; only Sequential is supported")
+        inner = config.get("config")
+        specs = inner if isinstance(inner, list) else (inner or {}).get("layers", [])
+        weights = f["model_weights"]
+        layers: list[Layer] = []
+        for spec in specs:
+            kind, cfg = spec.get("class_name"), spec.get("config", {})
+            if kind == "InputLayer":
+                continue
+            if kind == "Dense":
+                layers.append(_keras_dense(weights, cfg, name, path))
+                relu = _keras_activation(cfg.get("activation", "linear"), cfg, name)
+            elif kind == "Activation":
+                relu = _keras_activation(cfg.get("activation"), cfg, name)
+            elif kind == "ReLU":
+                plain = cfg.get("max_value") is None and not cfg.get("negative_slope") and not cfg.get("threshold")
+                if not plain:
+                    raise ConfigError(f"controller {name}: Keras ReLU layer {cfg.get('name')!r} with max_value, "
+                                      "negative_slope or threshold is not supported")
+                relu = True
+            else:
+                raise ConfigError(f"controller {name}: Keras layer {kind} ({cfg.get('name')!r}) is not supported "
+                                  "(only Dense, Activation and ReLU, with relu or linear activations)")
+            if relu:
+                _add_relu(layers, name, f"Keras layer {cfg.get('name')!r}")
+    return layers
+
+
+def _keras_activation(activation: Any, cfg: dict, name: str) -> bool:
+    """True for relu, False for linear; anything else is refused."""
+    if activation not in ("relu", "linear"):
+        raise ConfigError(f"controller {name}: Keras layer {cfg.get('name')!r} has activation {activation!r}; only relu and linear are supported")
+    return activation == "relu"
+
+
+def _keras_dense(weights: Any, cfg: dict, name: str, path: Path) -> Layer:
+    """(W, b, False) of a Dense layer from its model_weights group (W is the kernel transposed)."""
+    layer = cfg.get("name")
+    if not isinstance(layer, str) or layer not in weights:
+        raise ConfigError(f"controller {name}: {path} has no weights for Dense layer {layer!r}")
+    group = weights[layer]
+    names = _h5_strings(group, "weight_names")
+    found = {n.split("/")[-1].split(":")[0]: np.asarray(group[n], dtype=np.float64) for n in names}
+    kernel, bias = found.get("kernel"), found.get("bias")
+    use_bias = bool(cfg.get("use_bias", True))
+    if kernel is None or kernel.ndim != 2 or set(found) != ({"kernel", "bias"} if use_bias else {"kernel"}):
+        expected = "a 2-D kernel and a bias" if use_bias else "a 2-D kernel"
+        raise ConfigError(f"controller {name}: Dense layer {layer!r} in {path} should hold {expected}, holds {names}")
+    return kernel.T, (bias if bias is not None else np.zeros(kernel.shape[1])), False

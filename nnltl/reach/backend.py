@@ -1,0 +1,73 @@
+"""The reachability-backend interface. Concrete backends live in nnltl_plugins.reach."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+
+from nnltl.problem.network import NNController
+from nnltl.errors import ConfigError
+from nnltl.sets import ConvexSet
+from nnltl.problem.plant import LinearSystem
+
+
+class ReachFailure(Exception):
+    """A backend could not produce a sound set (solver failure, numerical trouble); carries the reason."""
+
+
+# What numerical code raises when it fails on its data: a factorisation or eigensolver (numpy's and scipy's
+# LinAlgError), an overflow or a division by zero; a backend turns them into ReachFailure (numerical_failures).
+NUMERICAL_ERRORS: tuple[type[Exception], ...] = (np.linalg.LinAlgError, ArithmeticError)
+
+
+def numerical_failures(sets: Iterator[ConvexSet]) -> Iterator[ConvexSet]:
+    """The sets of a backend's reach iterator; a numerical exception while one is computed is a ReachFailure naming
+    the step and the exception, never a crash. Closing this closes `sets` (its workers, its solver state)."""
+    step = 1
+    try:
+        while True:
+            try:
+                current = next(sets)
+            except StopIteration:
+                return
+            except NUMERICAL_ERRORS as exc:
+                raise ReachFailure(f"numerical failure at step {step}: {type(exc).__name__}: {exc}") from exc
+            yield current
+            step += 1
+    finally:
+        sets.close()
+
+
+class ReachBackend(ABC):
+    """Computes sound over-approximations R_1, R_2, ... of the closed loop's reachable sets.
+
+    `reach` is lazy: the verifier pulls sets one step at a time and stops at its first decision.
+    Each R_t must contain every state reachable in t steps from `initial_set` (float round-off
+    included). A backend raises ReachFailure rather than return a set it cannot vouch for.
+    """
+
+    name: str = "abstract"
+    input_types: tuple[type, ...] = (ConvexSet,)
+
+    @abstractmethod
+    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
+        """Yield R_1, R_2, ... for the closed loop started at absolute time t0."""
+
+    def refined(self) -> ReachBackend | None:
+        """A tighter configured copy of this backend (e.g. more pieces of the initial set), or None when
+        it has nothing tighter. The verifier retries an attempt with it when simulation shows the failure
+        is the sets' looseness."""
+        return None
+
+    def settings(self) -> dict[str, Any]:
+        """The settings that determine the sets (recorded in results and cache keys): by default every
+        public attribute, so a backend that adds a setting cannot share cache entries across its values."""
+        return {k: v for k, v in vars(self).items() if not k.startswith("_")}
+
+    def check_input(self, initial_set: ConvexSet) -> None:
+        if not isinstance(initial_set, self.input_types):
+            names = ", ".join(t.__name__ for t in self.input_types)
+            raise ConfigError(f"reach backend {self.name} takes {names} initial sets, not {type(initial_set).__name__}")

@@ -1,0 +1,1 @@
+"""Tracking: the tracker contract, the tracking service and the tracker process."""

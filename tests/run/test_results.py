@@ -1,0 +1,141 @@
+"""The printed summary (readable, each distinct failure once) and the versions record."""
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from nnltl.run.app import execute
+from nnltl.problem.automaton import edge_text
+from nnltl.run.results import CORE_REQUIRES, format_summary, stage_versions, versions
+from tests.helpers import cfg_for, event_run
+
+
+def attempt(t0: int, detail: str = "R_3 may read {l3}, which moves the DFA out of 1: touches l3") -> dict:
+    return {"from": "1", "to": "2", "controller": "xi1", "outcome": "enters_forbidden", "step": 3, "detail": detail, "t0": t0}
+
+
+def test_repeated_failures_are_printed_once_with_their_count_and_start_steps():
+    text = format_summary({"verdict": "not_verified", "formula": "F l1", "attempts": [attempt(t) for t in range(25)]})
+    lines = [line for line in text.splitlines() if "enters_forbidden" in line]
+    assert len(lines) == 1 and "[25 times, from steps 0, 1, 2, 3, 4, 5, 6, 7, ...]" in lines[0]
+
+
+def test_different_failures_stay_apart():
+    text = format_summary({"verdict": "not_verified", "formula": "F l1", "attempts": [attempt(0), attempt(2, "R_3 leaves the workspace")]})
+    assert len([line for line in text.splitlines() if "enters_forbidden" in line]) == 2 and "times" not in text
+
+
+class _Stage:
+    """A stage that declares one installed distribution, one that is not installed, and a tool."""
+
+    requires = ("numpy", "no-such-distribution-nnltl")
+
+    @classmethod
+    def tool_versions(cls) -> dict[str, str]:
+        return {"some-tool": "1.2"}
+
+
+def test_a_stage_reports_the_distributions_it_requires_and_its_tools():
+    assert stage_versions(_Stage) == {"numpy": np.__version__, "no-such-distribution-nnltl": "not installed", "some-tool": "1.2"}
+    assert stage_versions(object) == {}  # a stage that declares nothing adds nothing
+
+
+def test_versions_are_the_core_packages_plus_those_of_the_configured_stages():
+    core = versions()
+    assert set(core) == {"python", *CORE_REQUIRES}
+    interval = versions(cfg_for("+experiment=paper_example", "reach=interval", "dfa=progression", "tracking=none"))
+    assert set(interval) == set(core) | {"ltlf2dfa", "lark"}
+    sdp = versions(cfg_for("+experiment=paper_example", "reach=sdp", "dfa=progression", "tracking=mlflow"))
+    assert set(sdp) == set(interval) | {"scs", "cvxopt", "mlflow"}
+    assert all(isinstance(v, str) for v in sdp.values())
+
+
+def test_result_json_records_the_versions_of_the_stages_the_run_used(tmp_path):
+    cfg = cfg_for("+experiment=paper_example", "reach=interval", "dfa=mona", "tracking=none", "plots.enabled=false",
+                  "validation.samples=200")
+    code, summary = execute(cfg, tmp_path)
+    assert code == 0
+    written = json.loads((tmp_path / "result.json").read_text())["versions"]
+    assert written == summary["versions"] and {"python", "nnltl", "ltlf2dfa"} <= set(written)
+    assert ("mona" in written) == (shutil.which("mona") is not None) and "scs" not in written and "mlflow" not in written
+
+
+def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
+    """A safety-only task whose only edge has no controller for its goal: the summary and the log say so (before: the
+    verdict alone, the reason only in result.json's search.skipped_edges)."""
+    import logging
+
+    from nnltl.run.app import execute
+    from nnltl.run.results import format_summary
+    from tests.helpers import cfg_for
+
+    with caplog.at_level(logging.INFO, logger="nnltl"):
+        code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false",
+                                        'spec.formula="X(!l1 & !l2)"'), tmp_path)
+    assert code == 0 and summary["verdict"] == "not_verified" and summary["attempts"] == []
+    lines = format_summary(summary).splitlines()
+    edge = "2 after any symbol -> 3 accepting for good"  # X(...): any first symbol, then the one the goal reads
+    assert lines[1:3] == [f"  {edge}: skipped: no controller for any region of the goal", "  no edge was attempted"]
+    assert f"edge {edge} skipped: no controller for any region of the goal" in caplog.text
+
+
+def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
+    from nnltl.run.results import not_verified_reasons
+
+    summary = {"verdict": "not_verified", "attempts": [], "dfa": {"search_root": "1"},
+               "search": {"tree_depth_cap": 1, "depth_cap_hit": True, "skipped_edges": []}}
+    assert not_verified_reasons(summary) == ["the search stopped at its depth cap 1", "no edge was attempted"]
+    summary["search"] = {"skipped_edges": []}
+    assert not_verified_reasons(summary) == ["no edge was attempted: the search found no DFA edge from state 1 worth verifying"]
+
+
+@pytest.mark.parametrize("verdict", ["verified", "not_verified"])
+def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, verdict):
+    _, summary = event_run(tmp_path, verdict)
+    text = format_summary(json.loads((tmp_path / "result.json").read_text()))
+    assert text.startswith(f"verdict: {verdict.upper()}")
+    if verdict == "verified":
+        assert "strategy (event-triggered mode map): 1 (start): xi1, 2 (after l1): xi2" in text and "validation (supervisor)" in text
+    else:
+        assert "in state 1 (start) with xi1: goal_not_reached at step 2" in text and "strategy" not in text
+
+
+NAMES = {"1": "start", "2": "after l1", "3": "rejecting sink", "4": "accepting for good"}
+
+
+def test_the_summary_names_the_dfa_states_of_the_strategy_and_of_a_failure_into_the_rejecting_sink():
+    failed = {**attempt(0, "R_5 may read {l2}, which moves the DFA out of 1 (start) into 3 (rejecting sink): touches l2"),
+              "counterexample": {"found": True, "enters_forbidden": 20, "goal_not_reached": 0, "samples": 20, "x0": [0.0, 0.0],
+                                 "kind": "enters_forbidden", "step": 5, "symbol": ["l2"], "dfa_state": "3"}}
+    strategy = [{"controller": "xi1", "horizon": 3, "from": "1", "to": "2"}, {"controller": "xi2", "horizon": 2, "from": "2", "to": "4"}]
+    text = format_summary({"verdict": "verified", "formula": "F l2 & (!l2 U l1)", "strategy": strategy, "total_horizon": 5,
+                           "attempts": [failed], "dfa": {"state_names": NAMES}})
+    lines = text.splitlines()
+    assert lines[1] == "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good); total horizon 5"
+    assert lines[2].startswith("  1 start -> 2 after l1 with xi1: enters_forbidden at step 3: ")
+    assert lines[3].endswith("(enters_forbidden at step 5, reading l2 -> 3 rejecting sink)")
+    event = format_summary({"verdict": "verified", "strategy": {"mode": {"1": "xi1", "2": "xi2"}}, "total_horizon": 5,
+                            "dfa": {"state_names": NAMES}})
+    assert "mode map): 1 (start): xi1, 2 (after l1): xi2;" in event
+
+
+def test_a_run_names_its_dfa_states_in_result_json_and_the_summary(tmp_path):
+    code, summary = execute(cfg_for("+experiment=paper_example", "reach=interval", "tracking=none", "plots.enabled=false",
+                                    "validation.samples=200"), tmp_path)
+    assert code == 0
+    written = json.loads((tmp_path / "result.json").read_text())
+    assert written["dfa"]["state_names"] == NAMES  # MONA's numbers for F l2 & (!l2 U l1)
+    assert [(s["from_name"], s["to_name"]) for s in written["strategy"]] == [("start", "after l1"), ("after l1", "accepting for good")]
+    assert "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good)" in format_summary(written)
+
+
+def test_case1s_summary_names_the_regions_its_strategy_visits_and_the_accepting_state(tmp_path):
+    code, summary = execute(cfg_for("+experiment=case1", "tracking=none", "plots.enabled=false", "validation.samples=200"), tmp_path)
+    assert code == 0 and summary["verdict"] == "verified"
+    names = summary["dfa"]["state_names"]
+    assert sorted(names.values()) == ["accepting for good", "after l1", "after l2", "rejecting sink", "start"]
+    (line,) = [line for line in format_summary(summary).splitlines() if line.startswith("strategy:")]
+    steps = [f"({edge_text(s['from'], s['to'], names)})" for s in summary["strategy"]]
+    assert all(step in line for step in steps) and steps[0].startswith("(1 start -> ") and steps[-1].endswith("accepting for good)")
