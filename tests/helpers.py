@@ -14,6 +14,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 from nnltl.problem.automaton import DFA, PrunedDFA, build_dfa
+from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController, relu_mlp
 from nnltl.config.paths import CONF_DIR
 from nnltl.problem.problem import Problem
@@ -33,25 +34,31 @@ def random_controller(rng: np.random.Generator, n: int, m: int, hidden=(8, 8), n
     return NNController(name, module)
 
 
-def random_layers(rng: np.random.Generator, widths: list[int]) -> list[tuple[np.ndarray, np.ndarray, bool]]:
-    """Affine layers (W, b, relu) of a random ReLU network with these widths (input first, linear output)."""
-    return [(rng.normal(size=(o, i)), rng.normal(size=o), k < len(widths) - 2) for k, (i, o) in enumerate(zip(widths, widths[1:]))]
+def random_layers(rng: np.random.Generator, widths: list[int]) -> list[Dense]:
+    """Typed layers of a random ReLU network with these widths (input first, linear output)."""
+    return [Dense.of(rng.normal(size=(o, i)), rng.normal(size=o), "relu" if k < len(widths) - 2 else "identity")
+            for k, (i, o) in enumerate(zip(widths, widths[1:]))]
 
 
-def pre_activations(layers: list[tuple[np.ndarray, np.ndarray, bool]], x: np.ndarray) -> list[np.ndarray]:
+def _act(layer: Dense, p: np.ndarray) -> np.ndarray:
+    """The layer's activation, written out here (relu or identity) independently of the registry."""
+    assert layer.activation.name in ("relu", "identity"), layer.activation.name
+    return np.maximum(p, 0.0) if layer.activation.name == "relu" else p
+
+
+def pre_activations(layers: list[Dense], x: np.ndarray) -> list[np.ndarray]:
     """Every layer's pre-activation (W a + b) on the rows of x, first layer first."""
     out, a = [], x
-    for W, b, relu in layers:
-        out.append(a @ W.T + b)
-        a = np.maximum(out[-1], 0.0) if relu else out[-1]
+    for layer in layers:
+        out.append(a @ layer.W.T + layer.b)
+        a = _act(layer, out[-1])
     return out
 
 
-def forward(layers: list[tuple[np.ndarray, np.ndarray, bool]], x: np.ndarray) -> np.ndarray:
-    """The network of `layers` on the rows of x."""
-    for W, b, relu in layers:
-        x = x @ W.T + b
-        x = np.maximum(x, 0.0) if relu else x
+def forward(layers: list[Dense], x: np.ndarray) -> np.ndarray:
+    """The network's output on the rows of x."""
+    for layer in layers:
+        x = _act(layer, x @ layer.W.T + layer.b)
     return x
 
 

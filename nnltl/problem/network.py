@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from nnltl.errors import ConfigError, import_torch
+from nnltl.problem.layers import Dense
 
 if TYPE_CHECKING:
     from torch import nn
@@ -47,8 +48,10 @@ class NNController:
     """A named ReLU network x -> u: alternating affine layers and ReLUs, evaluated with numpy in float64."""
 
     def __init__(self, name: str, network: Sequence[Layer] | nn.Sequential):
-        """network: a list of (W, b, relu_after) layers, or a torch nn.Sequential of Linear and ReLU layers."""
+        """network: a list of (W, b, relu_after) layers or of typed layers (Dense, relu or identity), or a torch
+        nn.Sequential of Linear and ReLU layers."""
         raw = list(network) if isinstance(network, (list, tuple)) else _layers_from_torch(name, network)
+        raw = [_untyped(name, layer) if isinstance(layer, Dense) else layer for layer in raw]
         if not raw:
             raise ConfigError(f"controller {name} has no Linear layer")
         layers: list[Layer] = []
@@ -74,6 +77,10 @@ class NNController:
     def affine_layers(self) -> list[tuple[np.ndarray, np.ndarray, bool]]:
         """[(W, b, relu_after)] in float64 (read-only arrays): x -> W_k (... relu(W_1 x + b_1) ...) + b_k."""
         return list(self._layers)
+
+    def layers(self) -> list[Dense]:
+        """The network as typed layers (nnltl.problem.layers): each affine layer with its activation (relu or identity)."""
+        return [Dense.of(W, b, "relu" if relu else "identity") for W, b, relu in self._layers]
 
     def nonfinite(self) -> str:
         """'' when every weight and bias is finite, else which Linear layers hold NaN/Inf and how many."""
@@ -194,6 +201,13 @@ def nonfinite_summary(layers: list[tuple[np.ndarray, np.ndarray, bool]]) -> str:
         if count:
             parts.append(f"layer {k} (Linear {W.shape[1]} -> {W.shape[0]}): {count} non-finite entr{'y' if count == 1 else 'ies'}")
     return "; ".join(parts)
+
+
+def _untyped(name: str, layer: Dense) -> Layer:
+    """(W, b, relu_after) of a typed layer; a controller holds ReLU (or no) activations only."""
+    if layer.activation.name not in ("relu", "identity"):
+        raise ConfigError(f"controller {name}: activation {layer.activation.name} is not supported by controllers (relu or none)")
+    return layer.W, layer.b, layer.activation.name == "relu"
 
 
 def relu_mlp(sizes: list[int]) -> nn.Sequential:

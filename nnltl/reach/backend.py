@@ -18,6 +18,13 @@ class ReachFailure(Exception):
     """A backend could not produce a sound set (solver failure, numerical trouble); carries the reason."""
 
 
+def require_finite(what: str, *arrays: np.ndarray) -> None:
+    """ReachFailure unless every entry is finite: a NaN passes no comparison (it would be taken for an
+    inactive ReLU, a closed-form extreme or a missing limit), so it must be refused before any."""
+    if not all(np.all(np.isfinite(a)) for a in arrays):
+        raise ReachFailure(f"{what} are not finite (NaN or Inf)")
+
+
 # What numerical code raises when it fails on its data: a factorisation or eigensolver (numpy's and scipy's
 # LinAlgError), an overflow or a division by zero; a backend turns them into ReachFailure (numerical_failures).
 NUMERICAL_ERRORS: tuple[type[Exception], ...] = (np.linalg.LinAlgError, ArithmeticError)

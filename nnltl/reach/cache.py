@@ -50,15 +50,22 @@ def system_fingerprint(system: LinearSystem) -> str:
 
 
 @lru_cache(maxsize=None)
+# The core modules that compute sets for every backend (beside nnltl/sets): the plant, its one-step map, the
+# network's typed layers and the activation registry
+_SET_CODE = ("problem/plant.py", "problem/layers.py", "problem/activations.py", "reach/plant_step.py")
+
+
 def code_fingerprint(module_name: str) -> str:
-    """Hash of the backend's package sources and the core set types: new code never reads old sets."""
+    """Hash of the backend's package sources, the core set types and the core modules that compute sets
+    (_SET_CODE): new code never reads old sets."""
     module = sys.modules[module_name]
-    folders = {Path(module.__file__).resolve().parent, Path(__file__).resolve().parents[1] / "sets"}
+    core = Path(__file__).resolve().parents[1]
+    folders = {Path(module.__file__).resolve().parent, core / "sets"}
+    paths = [path for folder in sorted(folders) for path in sorted(folder.glob("*.py"))] + [core / f for f in _SET_CODE]
     h = hashlib.sha256()
-    for folder in sorted(folders):
-        for path in sorted(folder.glob("*.py")):
-            h.update(path.name.encode())
-            h.update(path.read_bytes())
+    for path in paths:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
     return h.hexdigest()
 
 

@@ -15,10 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController, nonfinite_summary
-from nnltl.reach.backend import ReachFailure
+from nnltl.errors import ConfigError
+from nnltl.reach.backend import ReachFailure, require_finite
 
-Layer = tuple[np.ndarray, np.ndarray, bool]
+Layer = Dense
 # Outward slack of intermediate bounds (relative and absolute), so that a relaxation built from
 # bounds carrying float round-off still encloses the true pre-activations.
 _BOUND_SLACK = 1e-12
@@ -43,13 +45,6 @@ class AffineBounds:
         return lo, hi
 
 
-def require_finite(what: str, *arrays: np.ndarray) -> None:
-    """ReachFailure unless every entry is finite: a NaN passes no comparison (it would be taken for an
-    inactive ReLU, a closed-form extreme or a missing limit), so it must be refused before any."""
-    if not all(np.all(np.isfinite(a)) for a in arrays):
-        raise ReachFailure(f"{what} are not finite (NaN or Inf)")
-
-
 def require_finite_controller(controller: NNController) -> None:
     """ReachFailure if a weight or bias of the controller is NaN or Inf (the loader refuses such files;
     this covers controllers built in memory)."""
@@ -63,12 +58,12 @@ def clipped_layers(layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray) -> l
     m = len(u_lo)
     eye = np.eye(m)
     out = list(layers)
-    W, b, relu = out[-1]
-    if relu:
-        out.append((eye, -u_lo, True))
+    last = out[-1]
+    if last.linear:
+        out[-1] = Dense.of(last.W, last.b - u_lo, "relu")
     else:
-        out[-1] = (W, b - u_lo, True)
-    return out + [(-eye, u_hi - u_lo, True), (-eye, u_hi, False)]
+        out.append(Dense.of(eye, -u_lo, "relu"))
+    return out + [Dense.of(-eye, u_hi - u_lo, "relu"), Dense.of(-eye, u_hi)]
 
 
 def finite_clip(u_lo: np.ndarray, u_hi: np.ndarray, raw_lo: np.ndarray, raw_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -77,28 +72,17 @@ def finite_clip(u_lo: np.ndarray, u_hi: np.ndarray, raw_lo: np.ndarray, raw_hi: 
     return np.where(np.isfinite(u_lo), u_lo, raw_lo - span), np.where(np.isfinite(u_hi), u_hi, raw_hi + span)
 
 
-def _relaxation(lo: np.ndarray, hi: np.ndarray, relu: bool, lower_slope: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(upper slope, upper intercept, lower slope) of relu on [lo, hi]; the lower intercept is 0."""
+def _relaxation(lo: np.ndarray, hi: np.ndarray, layer: Layer, lower_slope: str):
+    """(upper slope, upper intercept, lower slope, lower intercept or None for 0) of the layer's activation on
+    [lo, hi] (the activation registry's relaxation)."""
     require_finite("CROWN pre-activation bounds", lo, hi)
-    if not relu:
-        one = np.ones_like(lo)
-        return one, np.zeros_like(lo), one
-    active, unstable = lo >= 0, (lo < 0) & (hi > 0)
-    chord = np.where(unstable, hi / np.where(unstable, hi - lo, 1.0), active.astype(float))
-    intercept = np.where(unstable, -chord * lo, 0.0)
-    if lower_slope == "parallel":
-        lower = chord
-    elif lower_slope == "adaptive":  # CROWN: the better of the slopes 0 and 1 for this neuron
-        lower = np.where(unstable, (hi >= -lo).astype(float), active.astype(float))
-    else:  # "zero" or "one": that lower slope for every unstable neuron
-        lower = np.where(unstable, float(lower_slope == "one"), active.astype(float))
-    return chord, intercept, lower
+    r = layer.activation.relaxation(lo, hi, lower_slope)
+    return r.upper_slope, r.upper_intercept, r.lower_slope, r.lower_intercept
 
 
-def _unstable_rows(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Per piece, the indices of the neurons with lo < 0 < hi, (P, r) with r the largest count over the pieces;
-    a piece with fewer repeats its first such index (or 0), so every row names a neuron of that piece."""
-    unstable = (lo < 0) & (hi > 0)
+def _unstable_rows(unstable: np.ndarray) -> np.ndarray:
+    """Per piece, the indices of the neurons marked unstable (P, h) (relaxation not exact), (P, r) with r the largest
+    count over the pieces; a piece with fewer repeats its first such index (or 0), so every row names a neuron of it."""
     order = np.argsort(~unstable, axis=1, kind="stable")[:, : int(unstable.sum(axis=1).max(initial=0))]
     count = unstable.sum(axis=1, keepdims=True)
     return np.where(np.arange(order.shape[1]) < count, order, order[:, :1])
@@ -125,9 +109,12 @@ class Crown:
         neuron's relaxation is then CROWN's or tighter; the output bounds usually are too, but not always (CROWN's
         bounds are not monotone in the intermediate ones: one output of the 4x256 UAV controller at step 0 came out
         1.6 % wider, another 3.6 % narrower)."""
-        W0, b0, _ = layers[0]
+        W0, b0 = layers[0].W, layers[0].b
         self.layers, self.V, self.intermediate, self.skip_stable = layers, V, intermediate, skip_stable
         self.alpha = alpha if alpha is not None and alpha.steps > 0 else None
+        other = sorted({layer.activation.name for layer in layers if not layer.linear} - {"relu"})
+        if self.alpha is not None and other:  # its slopes range over [0, 1], the lower relaxations of a ReLU
+            raise ConfigError(f"alpha-CROWN (reach.alpha_steps > 0) optimises ReLU slopes only, not {', '.join(other)}")
         self.alpha_from = len(layers) - 1 if alpha_from is None else max(1, alpha_from)
         self.first_A = np.einsum("hn,pnq->phq", W0, G)  # z_0 = first_A xi + first_Z z + first_b
         self.first_Z = np.einsum("hn,pnq->phq", W0, M)
@@ -141,16 +128,17 @@ class Crown:
     def add_layer_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Bound the next layer's pre-activation (see _crown_bounds, and skip_stable) and store its (adaptive) relaxation."""
         k = len(self.bounds)
-        P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
-        if self.skip_stable and k > 0 and self.layers[k][2]:
+        P, h = self.first_b.shape[0], self.layers[k].W.shape[0]
+        if self.skip_stable and k > 0 and not self.layers[k].linear:
             lo, hi = self._interval_bounds(k)
             if k in self.prior:
                 lo, hi = np.maximum(lo, self.prior[k][0]), np.minimum(hi, self.prior[k][1])
+            unstable = self.layers[k].activation.inexact(lo, hi)
             groups = [np.arange(P)]
             if _ROW_GROUPS > 1 and P >= _ROW_GROUPS * 16:  # pieces of similar counts together: little padding
-                groups = np.array_split(np.argsort(((lo < 0) & (hi > 0)).sum(axis=1), kind="stable"), _ROW_GROUPS)
+                groups = np.array_split(np.argsort(unstable.sum(axis=1), kind="stable"), _ROW_GROUPS)
             for pieces in groups:
-                rows = _unstable_rows(lo[pieces], hi[pieces])
+                rows = _unstable_rows(unstable[pieces])
                 if rows.shape[1]:
                     C = np.zeros((len(pieces), rows.shape[1], h))
                     np.put_along_axis(C, rows[:, :, None], 1.0, axis=2)
@@ -164,14 +152,14 @@ class Crown:
         slack = _BOUND_SLACK * (np.abs(lo) + np.abs(hi) + 1.0)
         lo, hi = lo - slack, hi + slack
         self.bounds.append((lo, hi))
-        self.relax.append(_relaxation(lo, hi, self.layers[k][2], "adaptive"))
+        self.relax.append(_relaxation(lo, hi, self.layers[k], "adaptive"))
         return lo, hi
 
     def _pieces(self, pieces: np.ndarray) -> "Crown":
         """The same bounds computation restricted to those pieces (the per-piece arrays sliced, the layers shared)."""
         part = copy.copy(self)
         part.first_A, part.first_Z, part.first_b, part.V = self.first_A[pieces], self.first_Z[pieces], self.first_b[pieces], self.V[pieces]
-        part.relax = [tuple(a[pieces] for a in r) for r in self.relax]
+        part.relax = [tuple(None if a is None else a[pieces] for a in r) for r in self.relax]
         part.bounds = [(lo[pieces], hi[pieces]) for lo, hi in self.bounds]
         return part
 
@@ -182,7 +170,7 @@ class Crown:
         lo, hi = self.backward(k, C, self.relax, rows).concrete()
         if self.intermediate == "best" and k > 0:
             for slope in _EXTRA_SLOPES:
-                relax = [_relaxation(l, u, layer[2], slope) for (l, u), layer in zip(self.bounds, self.layers)]
+                relax = [_relaxation(l, u, layer, slope) for (l, u), layer in zip(self.bounds, self.layers)]
                 other_lo, other_hi = self.backward(k, C, relax, rows).concrete()
                 lo, hi = np.maximum(lo, other_lo), np.minimum(hi, other_hi)
         if self.alpha is not None and k >= self.alpha_from:  # any slope in [0, 1] is valid: intersect
@@ -194,9 +182,8 @@ class Crown:
         """Interval arithmetic of layer k from the bounds of layer k - 1 (P, h_k), widened by a bound on the
         float round-off of the products (2 h eps of the magnitudes summed)."""
         lo, hi = self.bounds[k - 1]
-        if self.layers[k - 1][2]:
-            lo, hi = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
-        W, b, _ = self.layers[k]
+        lo, hi = self.layers[k - 1].activation.interval(lo, hi)
+        W, b = self.layers[k].W, self.layers[k].b
         mid, rad = (lo + hi) / 2, (hi - lo) / 2
         centre, spread = mid @ W.T + b, rad @ np.abs(W).T
         round_off = 2 * W.shape[1] * np.finfo(float).eps * ((np.abs(mid) + rad) @ np.abs(W).T + np.abs(b))
@@ -207,9 +194,9 @@ class Crown:
         start of the optimisation of `objective`, by default the concrete bounds' widths; see optimise)."""
         while len(self.bounds) < len(self.layers) - 1:
             self.add_layer_bounds()
-        relax = [_relaxation(lo, hi, layer[2], lower_slope) for (lo, hi), layer in zip(self.bounds, self.layers)]
+        relax = [_relaxation(lo, hi, layer, lower_slope) for (lo, hi), layer in zip(self.bounds, self.layers)]
         k = len(self.layers) - 1
-        P, h = self.first_b.shape[0], self.layers[k][0].shape[0]
+        P, h = self.first_b.shape[0], self.layers[k].W.shape[0]
         C = np.broadcast_to(np.eye(h), (P, h, h))
         if self.alpha is not None and not (isinstance(objective, str) and objective == "none"):  # "none": only the intermediate bounds
             return optimise(self, k, C, relax, objective or concrete_objective, self.alpha)
@@ -219,7 +206,7 @@ class Crown:
         """Back-substitute the objective C z_k (C: (P, o, h_k)) to an affine function of xi; rows (P, o): C is the
         selection of those neurons of z_k, taken from the layer's weights directly (C is then not read)."""
         for j in range(k, 0, -1):
-            W, b, _ = self.layers[j]
+            W, b = self.layers[j].W, self.layers[j].b
             if j == k and rows is not None:
                 up = lw = W[rows]  # coefficients on a_{k-1}
                 up_b = lw_b = b[rows]
@@ -229,10 +216,13 @@ class Crown:
             else:
                 up_b, lw_b = up_b + up @ b, lw_b + lw @ b
                 up, lw = up @ W, lw @ W  # coefficients on a_{j-1}
-            su, tu, sl = relax[j - 1]
+            su, tu, sl, tl = relax[j - 1]
             up_pos, lw_neg = np.maximum(up, 0.0), np.minimum(lw, 0.0)
             up_b = up_b + (up_pos @ tu[:, :, None])[..., 0]
             lw_b = lw_b + (lw_neg @ tu[:, :, None])[..., 0]
+            if tl is not None:  # the lower relaxation's intercept, on the other sign of each coefficient
+                up_b = up_b + ((up - up_pos) @ tl[:, :, None])[..., 0]
+                lw_b = lw_b + ((lw - lw_neg) @ tl[:, :, None])[..., 0]
             up_pos *= (su - sl)[:, None, :]  # up_pos su + up_neg sl = up sl + up_pos (su - sl)
             lw_neg *= (su - sl)[:, None, :]  # lw_pos sl + lw_neg su = lw sl + lw_neg (su - sl)
             up, lw = up * sl[:, None, :] + up_pos, lw * sl[:, None, :] + lw_neg
@@ -301,10 +291,10 @@ def _path(crown: "Crown", k: int, C: np.ndarray, relax, slopes, upper: bool):
     (coefficients on z_0, bias, the coefficients w_j on a_{j-1} of every layer j = k..1)."""
     v, bias, ws = C, np.zeros(C.shape[:2]), []
     for j in range(k, 0, -1):
-        W, b, _ = crown.layers[j]
+        W, b = crown.layers[j].W, crown.layers[j].b
         bias = bias + v @ b
         w = v @ W
-        su, tu, _ = relax[j - 1]
+        su, tu, _, _ = relax[j - 1]
         pos, neg = np.maximum(w, 0.0), np.minimum(w, 0.0)
         if upper:
             bias = bias + (pos * tu[:, None, :]).sum(-1)
@@ -321,7 +311,7 @@ def _path_gradient(crown: "Crown", k: int, relax, slopes, upper: bool, ws, gA: n
     g_v = np.einsum("poq,phq->poh", gA, crown.first_A) + gb[:, :, None] * crown.first_b[:, None, :]
     grads = []
     for j in range(1, k + 1):
-        w, (su, tu, _), sl = ws[j - 1], relax[j - 1], slopes[j - 1]
+        w, (su, tu, _, _), sl = ws[j - 1], relax[j - 1], slopes[j - 1]
         pos = w > 0
         if upper:
             grads.append(g_v * np.minimum(w, 0.0))
@@ -329,7 +319,7 @@ def _path_gradient(crown: "Crown", k: int, relax, slopes, upper: bool, ws, gA: n
         else:
             grads.append(g_v * np.maximum(w, 0.0))
             g_w = g_v * np.where(pos, sl, su[:, None, :]) + gb[:, :, None] * np.where(pos, 0.0, tu[:, None, :])
-        W, b, _ = crown.layers[j]
+        W, b = crown.layers[j].W, crown.layers[j].b
         g_v = g_w @ W.T + gb[:, :, None] * b
     return grads
 
@@ -340,9 +330,9 @@ def optimise(crown: "Crown", k: int, C: np.ndarray, relax, objective, alpha: Alp
     the start included, so the result is never worse than the start by that measure. objective(bnd) -> (value,
     (gA_u, gb_u, gA_l, gb_l)): the value and its gradients with respect to the bounds' A and b."""
     P, o = C.shape[:2]
-    free = [((lo < 0) & (hi > 0))[:, None, :] & np.ones((1, o, 1), bool) if layer[2] else np.zeros((P, o, lo.shape[1]), bool)
+    free = [layer.activation.inexact(lo, hi)[:, None, :] & np.ones((1, o, 1), bool) if not layer.linear else np.zeros((P, o, lo.shape[1]), bool)
             for (lo, hi), layer in zip(crown.bounds[:k], crown.layers[:k])]
-    start = [np.broadcast_to(sl[:, None, :], (P, o, sl.shape[1])).copy() for _, _, sl in relax]
+    start = [np.broadcast_to(sl[:, None, :], (P, o, sl.shape[1])).copy() for _, _, sl, _ in relax]
     slopes = {True: [s.copy() for s in start], False: [s.copy() for s in start]}
     moments = {d: [(np.zeros_like(s), np.zeros_like(s)) for s in start] for d in (True, False)}
     best, best_val = None, None

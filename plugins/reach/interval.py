@@ -6,39 +6,21 @@ from collections.abc import Iterator
 
 import numpy as np
 
+from nnltl.problem.layers import Dense, interval_network
 from nnltl.problem.network import NNController
 from nnltl.reach.backend import ReachBackend
+from nnltl.reach.plant_step import PlantStep
 from nnltl.sets import Box, ConvexSet, Ellipsoid
 from nnltl.problem.plant import LinearSystem
-from nnltl_plugins.reach.crown import Layer, require_finite, require_finite_controller
+from nnltl_plugins.reach.crown import require_finite, require_finite_controller
 
 
-def interval_network(layers: list[Layer], lo: np.ndarray, hi: np.ndarray,
-                     widen: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """Sound output bounds of a ReLU network over the box [lo, hi] (centre/radius form; a batch (P, n) gives (P, o));
-    widen: each layer's bounds also widened by a bound on its products' float round-off (2 h eps of the magnitudes
-    summed), so they hold in exact arithmetic."""
-    for W, b, relu in layers:
-        mid, rad = (lo + hi) / 2, (hi - lo) / 2
-        abs_W = np.abs(W).T
-        spread = rad @ abs_W
-        if widen:
-            spread = spread + 2 * (W.shape[1] + 2) * np.finfo(float).eps * (np.abs(mid) @ abs_W + spread + np.abs(b))
-        mid = mid @ W.T + b
-        lo, hi = mid - spread, mid + spread
-        if relu:
-            lo, hi = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
-    return lo, hi
-
-
-def interval_step(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray, widen: bool = False):
+def interval_step(layers: list[Dense], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray, widen: bool = False):
     """One step of interval arithmetic from the boxes [lo, hi] ((n,) or a batch (P, n)): (x_lo, x_hi, u_lo, u_hi),
     the next state's box (not padded for round-off) and the clipped controller output's (widen: see interval_network)."""
     u_lo, u_hi = interval_network(layers, lo, hi, widen)
     u_lo, u_hi = system.clip(u_lo), system.clip(u_hi)
-    A, B, c = system.matrices(t)
-    mid = ((lo + hi) / 2) @ A.T + ((u_lo + u_hi) / 2) @ B.T + c
-    rad = ((hi - lo) / 2) @ np.abs(A).T + ((u_hi - u_lo) / 2) @ np.abs(B).T
+    mid, rad = PlantStep.at(system, t).box((lo + hi) / 2, (hi - lo) / 2, (u_lo + u_hi) / 2, (u_hi - u_lo) / 2)
     require_finite(f"interval bounds at time {t + 1}", mid, rad)
     return mid - rad, mid + rad, u_lo, u_hi
 
@@ -63,7 +45,7 @@ class IntervalReach(ReachBackend):
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[Box]:
         self.check_input(initial_set)
         require_finite_controller(controller)
-        layers = controller.affine_layers()
+        layers = controller.layers()
         box = initial_set.bounding_box()
         t = t0
         while True:

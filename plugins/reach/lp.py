@@ -21,6 +21,7 @@ from collections.abc import Iterator
 import numpy as np
 
 from nnltl.checks import fits_in_memory
+from nnltl.problem.layers import forward
 from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachBackend, ReachFailure
@@ -163,9 +164,9 @@ class LPReach(ReachBackend):
             raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.max_generators}")
         polytope = initial_set if isinstance(initial_set, Polytope) else None
         base_c, base_G = self._base_pieces(initial_set)
-        layers = controller.affine_layers()
+        layers = controller.layers()
         mask = part.eligible(base_G[0], self.split_dims)
-        first = layers[0][:2]
+        first = layers[0].W, layers[0].b
         cells = np.ones(base_G.shape[2], dtype=int)
         if self.cells is not None and len(base_c) == 1:  # the grid of X0; a union (an earlier edge's set) is cut within the budget
             cells = part.cells_per_dim(base_G[0], self.cells)
@@ -236,7 +237,7 @@ class LPReach(ReachBackend):
         if worst.size == 0 or z.G.shape[2] == 0:  # the budget is spent, or the pieces have no generator to cut
             return nxt
         mask = np.ones(z.G.shape[2], dtype=bool)
-        which = np.argmax(part.scores(z.c[worst], z.G[worst], *layers[0][:2], mask), axis=1)
+        which = np.argmax(part.scores(z.c[worst], z.G[worst], layers[0].W, layers[0].b, mask), axis=1)
         c, G = part.bisect(z.c[worst], z.G[worst], which)
         twice = np.concatenate([worst, worst])
         hull = None if z.hull is None else z.hull[twice]  # each half lies in its parent's hull box
@@ -319,14 +320,11 @@ class _Guide:
     """Simulated states of sampled initial points, extended lazily one step at a time (numpy forward pass)."""
 
     def __init__(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, count: int, seed: int, t0: int):
-        self.system, self.layers, self.t0 = system, controller.affine_layers(), t0
+        self.system, self.layers, self.t0 = system, controller.layers(), t0
         self.trajectory = [initial_set.sample(count, np.random.default_rng(seed))]
 
     def states(self, k: int) -> np.ndarray:
         while len(self.trajectory) <= k:
-            x = u = self.trajectory[-1]
-            for W, b, relu in self.layers:
-                u = u @ W.T + b
-                u = np.maximum(u, 0.0) if relu else u
-            self.trajectory.append(self.system.step(x, u, self.t0 + len(self.trajectory) - 1))
+            x = self.trajectory[-1]
+            self.trajectory.append(self.system.step(x, forward(self.layers, x), self.t0 + len(self.trajectory) - 1))
         return self.trajectory[k]

@@ -25,6 +25,7 @@ from nnltl.reach.backend import ReachBackend, ReachFailure, numerical_failures
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.problem.plant import LinearSystem
+from nnltl.reach.plant_step import PlantStep
 from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
 from nnltl_plugins.reach.interval import interval_step
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
@@ -168,7 +169,8 @@ class SDPReach(ReachBackend):
         try:
             while True:
                 facets, data = self._input(current)
-                A, B, c = system.matrices(t)
+                plant = PlantStep.at(system, t)
+                A, B = plant.A, plant.B
                 zonotopes = [] if companion is None else [(companion.c[0], companion.full_generators()[0])]
                 if self.output == "parallelotope":
                     G, zonotope = self._shape(current, data)
@@ -177,15 +179,12 @@ class SDPReach(ReachBackend):
                 p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.bounds, zonotopes)
                 if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
                     companion = reduce_order(
-                        zonotope_step(companion, controller.affine_layers(), system, t, "parallel",
+                        zonotope_step(companion, controller.layers(), system, t, "parallel",
                                       (self.round_off_abs, self.round_off_rel), known=current.bounding_box()),
                         self.max_generators,
                     )
                 reduced = net.reduce(p_lo, p_hi)
-                T = B @ reduced.control  # x+ = T z
-                T[:, : net.n] += A
-                T[:, -1] += c
-                require_finite(f"system matrices A, B, c at time {t}", T)
+                T = plant.lifted(reduced.control, net.n)  # x+ = T z
                 T_sdp = T
                 if self.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
                     y_hi = reduced.coordinate_bounds(p_lo, p_hi)
@@ -241,12 +240,10 @@ class SDPReach(ReachBackend):
         smaller of interval arithmetic's box and of A R (+) B I (+) c, I the clipped controller's interval over R's
         box (within U, so this lies in the controller-free bound A R (+) B U (+) c); each holds every successor."""
         lo, hi = current.bounds()
-        x_lo, x_hi, u_lo, u_hi = interval_step(controller.affine_layers(), system, t, lo, hi, widen=True)
+        x_lo, x_hi, u_lo, u_hi = interval_step(controller.layers(), system, t, lo, hi, widen=True)
         x_lo, x_hi = Box(x_lo, x_hi).inflate(self.round_off_abs, self.round_off_rel).bounds()
         box = directions @ ((x_lo + x_hi) / 2) + np.abs(directions) @ ((x_hi - x_lo) / 2)
-        A, B, c = system.matrices(t)
-        DB = directions @ B
-        free = current.support(directions @ A) + np.maximum(DB * u_lo, DB * u_hi).sum(axis=1) + directions @ c
+        free = PlantStep.at(system, t).support(current, directions, u_lo, u_hi)
         return np.minimum(box, free + self.round_off_abs + self.round_off_rel * np.abs(free))
 
     @staticmethod
@@ -277,7 +274,7 @@ class SDPReach(ReachBackend):
         when that matrix's condition number (columns normalised) exceeds max_condition. Any W is sound."""
         n = G.shape[0]
         empty = (np.zeros((1, n, 0)), np.zeros((1, 1, 0)))
-        bnd = controller_bounds(controller.affine_layers(), system.u_lo, system.u_hi, (center[None], G[None], *empty), "parallel")
+        bnd = controller_bounds(controller.layers(), system.u_lo, system.u_hi, (center[None], G[None], *empty), "parallel")
         G_next = A @ G + B @ ((bnd.lower_A[0] + bnd.upper_A[0]) / 2)
         norms = np.linalg.norm(G_next, axis=0)
         box = np.vstack([np.eye(n), -np.eye(n)])

@@ -13,12 +13,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachFailure
 from nnltl_plugins.reach.crown import Crown, require_finite
 
-Layer = tuple[np.ndarray, np.ndarray, bool]
+Layer = Dense
 # Outward slack of the interval pre-activation bounds (relative to |bound|, and absolute), so that
 # bounds carrying float round-off still enclose the true pre-activations (as CROWN's own slack).
 _BOUND_SLACK = 1e-12
@@ -27,11 +28,12 @@ _BOUND_SLACK = 1e-12
 def merge_affine(layers: list[Layer]) -> list[Layer]:
     """Fold affine layers that have no ReLU after them into the next layer (the last one stays)."""
     out: list[Layer] = []
-    for W, b, relu in layers:
-        if out and not out[-1][2]:
-            W0, b0, _ = out.pop()
-            W, b = W @ W0, W @ b0 + b
-        out.append((W, b, relu))
+    for layer in layers:
+        W, b = layer.W, layer.b
+        if out and out[-1].linear:
+            before = out.pop()
+            W, b = W @ before.W, W @ before.b + b
+        out.append(Dense(W, b, layer.activation))
     return out
 
 
@@ -74,11 +76,14 @@ class LiftedNetwork:
     def build(cls, controller: NNController, u_lo: np.ndarray, u_hi: np.ndarray) -> "LiftedNetwork":
         if np.any(np.isnan(u_lo)) or np.any(np.isnan(u_hi)):  # an infinite limit needs no ReLU; NaN is no such limit
             raise ReachFailure("the input limits u_lo, u_hi contain NaN")
-        layers = merge_affine(controller.affine_layers())
+        layers = merge_affine(controller.layers())
+        other = sorted({layer.activation.name for layer in layers if not layer.linear} - {"relu"})
+        if other:  # the QCs model y = relu(p)
+            raise ConfigError(f"reach=sdp models ReLU activations only, not {', '.join(other)}")
         n = controller.in_dim
-        relu_layers = layers if layers[-1][2] else layers[:-1]
+        relu_layers = layers if not layers[-1].linear else layers[:-1]
         finite_lo, finite_hi = np.flatnonzero(np.isfinite(u_lo)), np.flatnonzero(np.isfinite(u_hi))
-        n_hidden = sum(W.shape[0] for W, _, _ in relu_layers)
+        n_hidden = sum(layer.W.shape[0] for layer in relu_layers)
         N = n_hidden + finite_lo.size + finite_hi.size
         D = n + N + 1
         const = D - 1
@@ -86,7 +91,8 @@ class LiftedNetwork:
         layer_of = np.zeros(N, dtype=int)
         prev = np.arange(n)  # columns of the current layer's input
         row = 0
-        for k, (W, b, _) in enumerate(relu_layers):
+        for k, layer in enumerate(relu_layers):
+            W, b = layer.W, layer.b
             h = W.shape[0]
             rows = np.arange(row, row + h)
             pre[np.ix_(rows, prev)] = W
@@ -96,12 +102,11 @@ class LiftedNetwork:
             layer_of[rows] = k
             prev, row = cols, row + h
         u_rows = np.zeros((controller.out_dim, D))
-        if layers[-1][2]:
+        if not layers[-1].linear:
             u_rows[:, prev] = np.eye(prev.size)
         else:
-            W, b, _ = layers[-1]
-            u_rows[:, prev] = W
-            u_rows[:, const] = b
+            u_rows[:, prev] = layers[-1].W
+            u_rows[:, const] = layers[-1].b
         control = u_rows.copy()
         clip_input, clip_offset = [], []
         for i in finite_lo:  # + relu(u_i - lo_i), and the constant lo_i replaces u_i
@@ -177,10 +182,8 @@ class LiftedNetwork:
                 per_layer = [(np.maximum(a, c), np.minimum(b, d)) for (a, b), (c, d) in zip(per_layer, other)]
         else:
             raise ConfigError(f"reach.bounds must be interval or lp, not {method!r}")
-        pieces = per_layer if self.layers[-1][2] else per_layer[:-1]
-        u_lo, u_hi = per_layer[-1]
-        if self.layers[-1][2]:
-            u_lo, u_hi = np.maximum(u_lo, 0.0), np.maximum(u_hi, 0.0)
+        pieces = per_layer if not self.layers[-1].linear else per_layer[:-1]
+        u_lo, u_hi = self.layers[-1].activation.interval(*per_layer[-1])
         p_lo = np.concatenate([p[0] for p in pieces] + [u_lo[self.clip_input] - self.clip_offset])
         p_hi = np.concatenate([p[1] for p in pieces] + [u_hi[self.clip_input] - self.clip_offset])
         slack = _BOUND_SLACK * (np.abs(p_lo) + np.abs(p_hi) + 1.0)
@@ -246,13 +249,12 @@ def scaling_matrix(x_lo: np.ndarray, x_hi: np.ndarray, y_hi: np.ndarray) -> np.n
 def _interval_layers(layers: list[Layer], lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
     """Interval pre-activation bounds of every layer (padded outward for round-off)."""
     out = []
-    for W, b, relu in layers:
-        mid, rad = W @ ((lo + hi) / 2) + b, np.abs(W) @ ((hi - lo) / 2)
+    for layer in layers:
+        mid, rad = layer.W @ ((lo + hi) / 2) + layer.b, np.abs(layer.W) @ ((hi - lo) / 2)
         slack = _BOUND_SLACK * (np.abs(mid) + rad + 1.0)
         lo, hi = mid - rad - slack, mid + rad + slack
         out.append((lo, hi))
-        if relu:
-            lo, hi = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
+        lo, hi = layer.activation.interval(lo, hi)
     return out
 
 

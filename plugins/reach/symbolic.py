@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.sets import Box, ConvexSet
+from nnltl.problem.layers import interval_network
 from nnltl.problem.plant import LinearSystem
+from nnltl.reach.plant_step import PlantStep
 from nnltl_plugins.reach.crown import Alpha, Layer, concrete_objective, controller_bounds, require_finite
-from nnltl_plugins.reach.interval import interval_network
 from nnltl_plugins.reach.timesplit import split_controller_bounds
 
 
@@ -142,8 +143,8 @@ def step(
     slopes minimising alpha_objective (width_objective); time_splits > 0: the controller bounded on the 2^time_splits
     children of each piece and merged back (timesplit). Each piece also gets its hull box (InputBox.hull: never wider
     than what the input box allows); known: a set that holds every state at t (X0, the whole set's box), or None."""
-    A, B, c_sys = system.matrices(t)
-    require_finite(f"system matrices A, B, c at time {t}", A, B, c_sys)
+    plant = PlantStep.at(system, t)
+    A, B = plant.A, plant.B
     G_in = z.full_generators()
     optimised = alpha is not None and alpha.steps > 0
     if time_splits > 0:
@@ -157,22 +158,21 @@ def step(
     k = (bnd.lower_b + bnd.upper_b) / 2
     gap_z = np.einsum("pon,pvn->pov", bnd.upper_Z - bnd.lower_Z, z.V).max(-1)
     e = (bnd.upper_b - bnd.lower_b + np.abs(bnd.upper_A - bnd.lower_A).sum(-1) + gap_z) / 2
-    nxt = successor(z, A, B, c_sys, K, L, k, e, round_off, t)
+    nxt = successor(z, plant, K, L, k, e, round_off, t)
     box = InputBox(layers, system, t, z, known, round_off)
     box.narrow(*bnd.concrete())
     nxt.hull = box.hull(z, nxt)
     return nxt
 
 
-def successor(z: ZonotopeBatch, A: np.ndarray, B: np.ndarray, c_sys: np.ndarray, K: np.ndarray, L: np.ndarray, k: np.ndarray,
+def successor(z: ZonotopeBatch, plant: PlantStep, K: np.ndarray, L: np.ndarray, k: np.ndarray,
               e: np.ndarray, round_off: tuple[float, float], t: int) -> ZonotopeBatch:
-    """The image of the batch under x' = A x + B u + c_sys for the relaxed input u = K xi + L z + k + diag(e) eta,
+    """The image of the batch under the plant for the relaxed input u = K xi + L z + k + diag(e) eta,
     padded outward for round-off (the relaxation gap e becomes m new generators along B's columns)."""
     q = z.G.shape[2]
     G_in = z.full_generators()
-    c_new = z.c @ A.T + k @ B.T + c_sys
-    G_img = A @ G_in + B @ K  # (P, n, q + n)
-    M_new = A @ z.M + B @ L
+    A, B, c_sys = plant.A, plant.B, plant.c
+    c_new, G_img, M_new, _ = plant.affine((z.c, G_in, z.M), (k, K, L))  # G_img: (P, n, q + n)
     err = B[None] * e[:, None, :]  # (P, n, m): the relaxation gap along the input directions
     r_abs, r_rel = round_off
     v_abs = np.abs(z.V).max(axis=1)[:, :, None]  # (P, n0, 1)
@@ -203,7 +203,7 @@ class InputBox:
         self.s_lo, self.s_hi = lo, hi
         u_lo, u_hi = interval_network(layers, lo, hi, widen=True)
         self.u_lo, self.u_hi = system.clip(u_lo), system.clip(u_hi)
-        (self.A, self.B, self.c), self.round_off = system.matrices(t), round_off
+        self.plant, self.round_off = PlantStep.at(system, t), round_off
 
     def narrow(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Intersect the input interval with another sound bound (P, m) of the clipped output."""
@@ -212,24 +212,23 @@ class InputBox:
     def hull(self, z: ZonotopeBatch, nxt: ZonotopeBatch) -> np.ndarray:
         """The hull box (P, 2, n) of the successors nxt of z: nxt's box met with those of A S (+) B I (+) c and
         A Z (+) B I (+) c, each padded for round-off. Each holds every successor of the piece, so their meet does."""
-        A, B, c = self.A, self.B, self.c
+        plant = self.plant
+        A, B, c = plant.A, plant.B, plant.c
         r_abs, r_rel = self.round_off
         mid_u, rad_u = (self.u_lo + self.u_hi) / 2, (self.u_hi - self.u_lo) / 2
-        b_rad = rad_u @ np.abs(B).T
-        mid = ((self.s_lo + self.s_hi) / 2) @ A.T + mid_u @ B.T + c
-        rad = ((self.s_hi - self.s_lo) / 2) @ np.abs(A).T + b_rad
+        mid, rad = plant.box((self.s_lo + self.s_hi) / 2, (self.s_hi - self.s_lo) / 2, mid_u, rad_u)
         i_lo, i_hi = mid - rad, mid + rad
         lo, hi = _meet(*nxt.bounds(), i_lo - r_abs - r_rel * np.abs(i_lo), i_hi + r_abs + r_rel * np.abs(i_hi))
         if self.known is not None:  # known's exact support along the rows of A
-            centre = mid_u @ B.T + c
-            k_lo, k_hi = centre - self.known.support(-A) - b_rad, centre + self.known.support(A) + b_rad
+            k_lo, k_hi = plant.support_box(self.known, mid_u, rad_u)
             lo, hi = _meet(lo, hi, k_lo - r_abs - r_rel * np.abs(k_lo), k_hi + r_abs + r_rel * np.abs(k_hi))
         G_in = z.full_generators()
         v_abs = np.abs(z.V).max(axis=1)[:, :, None]
         magnitude = (np.abs(z.c) + np.abs(G_in).sum(-1) + (np.abs(z.M) @ v_abs)[..., 0]) @ np.abs(A).T \
             + (np.abs(mid_u) + rad_u) @ np.abs(B).T + np.abs(c)
-        pad = b_rad + r_abs + r_rel * magnitude  # B I's radius as an axis-aligned pad
-        free = ZonotopeBatch(z.c @ A.T + mid_u @ B.T + c, A @ G_in, pad, A @ z.M, z.V)  # A Z (+) B I (+) c
+        pad = plant.input_radius(rad_u) + r_abs + r_rel * magnitude  # B I's radius as an axis-aligned pad
+        f_c, f_G, f_M, _ = plant.affine((z.c, G_in, z.M), (mid_u, None, None))
+        free = ZonotopeBatch(f_c, f_G, pad, f_M, z.V)  # A Z (+) B I (+) c
         return np.stack(_meet(lo, hi, *free.bounds()), axis=1)
 
 

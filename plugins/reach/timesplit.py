@@ -97,7 +97,7 @@ def split_controller_bounds(
     builds the alpha objective of a batch with generators G (or None)."""
     c, G, M, V = inputs
     P = len(c)
-    cc, Gc, which, signs = children(c, G, splits, *layers[0][:2])
+    cc, Gc, which, signs = children(c, G, splits, layers[0].W, layers[0].b)
     H = len(signs)
     rep = lambda a: np.broadcast_to(a, (H, *a.shape)).reshape(H * P, *a.shape[1:])  # noqa: E731
     child_inputs = (cc, Gc, rep(M), rep(V))

@@ -20,9 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.sets import ConvexSet
+from nnltl.errors import ConfigError
+from nnltl.problem.layers import Dense, interval_network
 from nnltl.problem.plant import LinearSystem
+from nnltl.reach.plant_step import PlantStep
 from nnltl_plugins.reach.crown import Alpha, Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
-from nnltl_plugins.reach.interval import interval_network
 from nnltl_plugins.reach.symbolic import InputBox, ZonotopeBatch
 
 # Margin below the state's lower bound for the carried rows p = x - l (relative to the bound's magnitude), so
@@ -41,9 +43,8 @@ class _Block:
 def step_layers(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray) -> list[Layer]:
     """The closed loop's step t as layers on x, for states in the boxes [lo, hi] (P, n): the clipped controller with
     the rows p = x - l (l below every lo) carried through it, then x' = A (p + l) + B u + c as a linear layer."""
-    A, B, c_sys = system.matrices(t)
-    require_finite(f"system matrices A, B, c at time {t}", A, B, c_sys)
-    n = A.shape[0]
+    plant = PlantStep.at(system, t)
+    n = plant.A.shape[0]
     u_lo, u_hi = system.u_lo, system.u_hi
     if not (np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi))):  # beyond the raw outputs' bounds, clipping is the identity
         raw_lo, raw_hi = interval_network(layers, lo.min(axis=0), hi.max(axis=0))
@@ -52,14 +53,16 @@ def step_layers(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarra
     floor = lo.min(axis=0)
     shift = floor - _SHIFT_MARGIN * (1.0 + np.abs(floor) + np.abs(hi).max(axis=0))
     out: list[Layer] = []
-    for j, (W, b, relu) in enumerate(net[:-1]):  # the carried rows are exact with or without the ReLU
+    for j, layer in enumerate(net[:-1]):  # the carried rows (>= 0) are exact with or without the ReLU
+        W, b, f = layer.W, layer.b, layer.activation
+        if not layer.linear and f.name != "relu":
+            raise ConfigError(f"reach.unroll_steps carries the state through ReLU layers only, not {f.name}")
         if j == 0:
-            out.append((np.vstack([W, np.eye(n)]), np.r_[b, -shift], relu))
+            out.append(Dense(np.vstack([W, np.eye(n)]), np.r_[b, -shift], f))
         else:
             h, w = W.shape
-            out.append((np.block([[W, np.zeros((h, n))], [np.zeros((n, w)), np.eye(n)]]), np.r_[b, np.zeros(n)], relu))
-    W_u, b_u, _ = net[-1]  # u = W_u v + b_u
-    out.append((np.hstack([B @ W_u, A]), B @ b_u + A @ shift + c_sys, False))
+            out.append(Dense(np.block([[W, np.zeros((h, n))], [np.zeros((n, w)), np.eye(n)]]), np.r_[b, np.zeros(n)], f))
+    out.append(Dense.of(*plant.layer(net[-1].W, net[-1].b, shift)))  # u = W_u v + b_u
     return out
 
 
@@ -99,7 +102,7 @@ class UnrolledLoop:
                       skip_stable=True)
         for b in self.blocks:
             crown.bounds += [(l[rows], u[rows]) for l, u in b.bounds]
-        crown.relax = [_relaxation(l, u, layer[2], "adaptive") for (l, u), layer in zip(crown.bounds, net)]
+        crown.relax = [_relaxation(l, u, layer, "adaptive") for (l, u), layer in zip(crown.bounds, net)]
         if self.blocks:  # the newest step bounded over Z_t alone first: only the neurons that leaves unstable go deep
             shallow = Crown(layers, z.c, z.full_generators(), z.M, z.V, self.intermediate, skip_stable=True)
             offset = len(net) - len(layers)

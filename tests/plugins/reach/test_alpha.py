@@ -45,7 +45,7 @@ def test_alpha_intermediate_bounds_are_sound_and_no_looser(seed):
             assert np.all(a_lo >= lo - 1e-9) and np.all(a_hi <= hi + 1e-9)
         tighter = max(tighter, float(np.max((hi - lo) - (a_hi - a_lo))))
         for p in range(2):
-            pre = forward(layers[:k], c[p] + xi @ G[p].T) @ layers[k][0].T + layers[k][1]
+            pre = forward(layers[:k], c[p] + xi @ G[p].T) @ layers[k].W.T + layers[k].b
             assert np.all(pre >= a_lo[p] - 1e-9) and np.all(pre <= a_hi[p] + 1e-9)
     assert tighter > 1e-3  # the optimisation does something on these networks
 
@@ -58,10 +58,10 @@ def test_path_gradient_matches_finite_differences():
     for _ in range(len(layers) - 1):
         crown.add_layer_bounds()
     k = len(layers) - 1
-    relax = [_relaxation(lo, hi, layer[2], "parallel") for (lo, hi), layer in zip(crown.bounds, crown.layers)]
+    relax = [_relaxation(lo, hi, layer, "parallel") for (lo, hi), layer in zip(crown.bounds, crown.layers)]
     C = np.broadcast_to(np.eye(2), (P, 2, 2))
     for upper in (True, False):
-        slopes = [rng.uniform(0, 1, size=(P, 2, s.shape[1])) for _, _, s in relax]
+        slopes = [rng.uniform(0, 1, size=(P, 2, s.shape[1])) for _, _, s, _ in relax]
         gA, gb = rng.normal(size=(P, 2, 4)), rng.normal(size=(P, 2))
 
         def value(sl):

@@ -8,6 +8,7 @@ the bounds of one batch."""
 import numpy as np
 import pytest
 
+from nnltl.problem.layers import Dense
 from nnltl_plugins.reach import crown as crown_module
 from nnltl_plugins.reach.crown import Crown, _unstable_rows
 from tests.helpers import pre_activations, random_layers
@@ -77,8 +78,8 @@ def test_only_interval_unstable_rows_are_back_substituted_and_none_is_looser(see
 def test_a_network_stable_by_intervals_back_substitutes_nothing(monkeypatch):
     """Positive weights and biases on a positive input box: every hidden neuron is active, intervals show it."""
     rng = np.random.default_rng(0)
-    layers = [(rng.uniform(0.1, 1, (8, 3)), np.ones(8), True), (rng.uniform(0.1, 1, (8, 8)), np.ones(8), True),
-              (rng.normal(size=(2, 8)), np.zeros(2), False)]
+    layers = [Dense.of(rng.uniform(0.1, 1, (8, 3)), np.ones(8), "relu"), Dense.of(rng.uniform(0.1, 1, (8, 8)), np.ones(8), "relu"),
+              Dense.of(rng.normal(size=(2, 8)), np.zeros(2))]
     c, G = np.full((2, 3), 2.0), 0.5 * np.broadcast_to(np.eye(3), (2, 3, 3)).copy()
     calls = []
     backward = Crown.backward
@@ -92,7 +93,7 @@ def test_a_network_stable_by_intervals_back_substitutes_nothing(monkeypatch):
 def test_unstable_rows_pad_with_a_row_of_the_same_piece():
     lo = np.array([[-1.0, 1.0, -1.0, -1.0], [1.0, 1.0, 1.0, -2.0], [1.0, 1.0, 1.0, 1.0]])
     hi = np.array([[1.0, 2.0, 1.0, -0.5], [2.0, 2.0, 2.0, 1.0], [2.0, 2.0, 2.0, 2.0]])
-    rows = _unstable_rows(lo, hi)
+    rows = _unstable_rows((lo < 0) & (hi > 0))
     assert rows.shape == (3, 2)
     assert set(rows[0]) == {0, 2} and set(rows[1]) == {3}
 

@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from nnltl.sets import Box, Ellipsoid
-from nnltl_plugins.reach.interval import IntervalReach, interval_network
+from nnltl.problem.layers import interval_network
+from nnltl_plugins.reach.interval import IntervalReach
 from tests.helpers import random_controller, random_system
 
 
@@ -28,7 +29,7 @@ def test_every_sampled_trajectory_stays_in_the_reach_sets(seed):
 def test_network_bounds_contain_sampled_outputs(rng):
     controller = random_controller(rng, 3, 2, hidden=(16, 16))
     box = Box([-1, 0, 2], [1, 0.5, 3])
-    lo, hi = interval_network(controller.affine_layers(), box.lo, box.hi)
+    lo, hi = interval_network(controller.layers(), box.lo, box.hi)
     u = controller(box.sample(5000, rng))
     assert np.all(u >= lo) and np.all(u <= hi)
 

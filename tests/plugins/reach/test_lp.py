@@ -73,7 +73,7 @@ def test_crown_bounds_enclose_the_clipped_network(rng):
     V = rng.normal(size=(5, 3, 2))
     u_lo, u_hi = np.array([-0.3, -np.inf]), np.array([0.2, np.inf])
     for slope in ("parallel", "adaptive"):
-        bnd = controller_bounds(controller.affine_layers(), u_lo, u_hi, (c, G, M, V), slope)
+        bnd = controller_bounds(controller.layers(), u_lo, u_hi, (c, G, M, V), slope)
         xi = rng.uniform(-1, 1, size=(2000, 4))
         xi[:500] = np.sign(xi[:500])
         weights = rng.dirichlet(np.ones(3), size=2000)

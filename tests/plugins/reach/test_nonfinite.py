@@ -94,7 +94,7 @@ def test_sdp_pre_activation_bounds_of_a_nan_network_are_refused(rng, method):
 
 
 def test_crown_and_the_zonotope_step_refuse_a_nan_network(rng):
-    layers = poisoned(rng, np.nan, layer=1).affine_layers()
+    layers = poisoned(rng, np.nan, layer=1).layers()
     inputs = (X0.center[None], np.diag(X0.radius)[None], np.zeros((1, 2, 0)), np.zeros((1, 1, 0)))
     with pytest.raises(ReachFailure, match="CROWN pre-activation bounds are not finite"):
         Crown(layers, *inputs).add_layer_bounds()

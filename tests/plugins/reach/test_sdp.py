@@ -25,8 +25,8 @@ def true_z(net: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.nd
     """z = [x; every ReLU output; 1] of the full lifted network, computed layer by layer."""
     cols = [x]
     a = x
-    relu_layers = net.layers if net.layers[-1][2] else net.layers[:-1]
-    for W, b, _ in relu_layers:
+    relu_layers = net.layers if not net.layers[-1].linear else net.layers[:-1]
+    for W, b in ((layer.W, layer.b) for layer in relu_layers):
         a = np.maximum(a @ W.T + b, 0.0)
         cols.append(a)
     u = controller(x)

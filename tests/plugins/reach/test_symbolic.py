@@ -3,6 +3,7 @@
 import numpy as np
 
 from nnltl.problem.plant import LinearSystem
+from nnltl.problem.layers import Dense
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 
 
@@ -12,7 +13,7 @@ def test_a_boxed_remainder_is_rotated_not_re_boxed_each_step():
     angle, shrink = np.pi / 4, 0.99
     A = shrink * np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     system = LinearSystem.create(A, np.zeros((2, 1)), [-1.0], [1.0])
-    layers = [(np.zeros((1, 2)), np.zeros(1), False)]  # u = 0
+    layers = [Dense.of(np.zeros((1, 2)), np.zeros(1))]  # u = 0
     z = ZonotopeBatch(np.zeros((1, 2)), np.zeros((1, 2, 0)), np.array([[1.0, 0.5]]), np.zeros((1, 2, 0)), np.zeros((1, 1, 0)))
     round_off = (1e-12, 1e-12)
     for t in range(8):
