@@ -49,12 +49,12 @@ def system_fingerprint(system: LinearSystem) -> str:
     return h.hexdigest()
 
 
-@lru_cache(maxsize=None)
 # The core modules that compute sets for every backend (beside nnltl/sets): the plant, its one-step map, the
 # network's typed layers and the activation registry
 _SET_CODE = ("problem/plant.py", "problem/layers.py", "problem/activations.py", "reach/plant_step.py")
 
 
+@lru_cache(maxsize=None)
 def code_fingerprint(module_name: str) -> str:
     """Hash of the backend's package sources, the core set types and the core modules that compute sets
     (_SET_CODE): new code never reads old sets."""

@@ -148,3 +148,14 @@ def test_an_entry_replaced_by_a_named_pipe_is_a_miss_with_one_warning_not_a_hang
     assert reader.stats["corrupt"] == 1
     (message,) = warnings_of(caplog)
     assert "not a regular file" in message and "recomputing" in message
+
+
+def test_code_fingerprint_covers_the_core_modules_that_compute_sets(monkeypatch):
+    from nnltl.reach import cache
+
+    full = cache.code_fingerprint.__wrapped__("nnltl_plugins.reach.interval")
+    for name in cache._SET_CODE:
+        assert (cache.Path(cache.__file__).resolve().parents[1] / name).is_file()
+        monkeypatch.setattr(cache, "_SET_CODE", tuple(f for f in cache._SET_CODE if f != name) + ("sets/base.py",))
+        assert cache.code_fingerprint.__wrapped__("nnltl_plugins.reach.interval") != full, name
+        monkeypatch.undo()
