@@ -1,5 +1,9 @@
 # Reach-SDP (Hu, Fazlyab, Morari, Pappas, CDC 2020): one SDP per output facet and step.
 _target_: nnltl_plugins.reach.sdp.SDPReach
+defaults:
+  - /partition/default@_here_
+  - _self_
+partition: none           # X0 in one piece; uniform | adaptive and the other keys of conf/partition/default.yaml as for reach=lp
 solver: LOWRANK           # CLARABEL (interior point) | CVXOPT (interior point on the Schur complement: faster with coupling none or layer) | LOWRANK (nnltl's interior point on the QCs' rank-2 forms: the fastest on facet SDPs) | SCS (first order); any status but OPTIMAL fails the edge (solver_failed)
 solver_options:           # passed to the chosen solver (a flat dict, or keyed by solver as here)
   CLARABEL:

@@ -30,7 +30,7 @@ import numpy as np
 from nnltl.problem.network import NNController
 from nnltl.sets import Zonotope, make_set
 from nnltl.problem.plant import quadrotor
-from nnltl_plugins.reach import partition as part
+from nnltl.reach import partition as part
 from nnltl_plugins.reach.crown import Crown, clipped_layers, controller_bounds
 
 X0 = {"type": "ellipsoid", "center": [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], "shape": [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}

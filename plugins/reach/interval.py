@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
 from nnltl.problem.layers import Dense, interval_network
 from nnltl.problem.network import NNController
 from nnltl.reach.backend import ReachBackend
+from nnltl.reach.partitioner import PartitionSettings, Partitioned, Partitioner
 from nnltl.reach.plant_step import PlantStep
-from nnltl.sets import Box, ConvexSet, Ellipsoid
+from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope, ZonotopeUnion
 from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import require_finite, require_finite_controller
 
@@ -25,26 +27,37 @@ def interval_step(layers: list[Dense], system: LinearSystem, t: int, lo: np.ndar
     return mid - rad, mid + rad, u_lo, u_hi
 
 
-class IntervalReach(ReachBackend):
+class IntervalReach(Partitioned, ReachBackend):
     """Step-wise boxes: x_t in [lo, hi] -> u in IBP bounds, clipped -> x_{t+1} by interval matrix products.
 
     Boxes are re-formed every step, so the wrapping effect makes them grow; each set is then
-    padded outward by `round_off_abs + round_off_rel * |bound|` to cover float round-off.
+    padded outward by `round_off_abs + round_off_rel * |bound|` to cover float round-off. With partitioning
+    (nnltl.reach.partitioner), each piece of X0 gets its own boxes and the set is their union. A zonotope or a
+    union of zonotopes (an earlier edge's set) is taken by its bounding box, or piece by piece when partitioning.
     """
 
     name = "interval"
-    input_types = (Box, Ellipsoid)
+    input_types = (Box, Ellipsoid, Zonotope, ZonotopeUnion)
 
-    def __init__(self, round_off_abs: float = 1e-9, round_off_rel: float = 1e-9):
+    def __init__(self, round_off_abs: float = 1e-9, round_off_rel: float = 1e-9, **partition: Any):
         self.round_off_abs = float(round_off_abs)
         self.round_off_rel = float(round_off_rel)
+        self.partitioner = Partitioner(PartitionSettings.of({"partition": "none"}, **partition))
 
     def settings(self) -> dict:
-        return {"round_off_abs": self.round_off_abs, "round_off_rel": self.round_off_rel}
+        return {"round_off_abs": self.round_off_abs, "round_off_rel": self.round_off_rel, **self.partitioner.settings.as_dict()}
 
-    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[Box]:
+    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
         require_finite_controller(controller)
+        if self.partitioner.active:
+            yield from self.partitioner.reach(lambda piece: self._boxes(system, controller, piece, t0), self.input_types,
+                                              system, controller, initial_set, t0, (self.round_off_abs, self.round_off_rel))
+        else:
+            yield from self._boxes(system, controller, initial_set, t0)
+
+    def _boxes(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int) -> Iterator[Box]:
+        """The unpartitioned boxes from X0's bounding box."""
         layers = controller.layers()
         box = initial_set.bounding_box()
         t = t0

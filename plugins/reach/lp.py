@@ -15,25 +15,23 @@ interval arithmetic); a piece whose zonotope sticks out of it is yielded as that
 
 from __future__ import annotations
 
-import copy
 from collections.abc import Iterator
 
 import numpy as np
 
 from nnltl.checks import fits_in_memory
-from nnltl.problem.layers import forward
 from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
+from nnltl.reach import partition as part
 from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.reach.partitioner import Guide, PartitionSettings, Partitioned, Partitioner, base_pieces
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
 from nnltl.sets.polytope import _enumerate_vertices, template_directions
 from nnltl.problem.plant import LinearSystem
-from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import ALPHA_LAYERS, Alpha, Layer, require_finite_controller
 from nnltl_plugins.reach.symbolic import ALPHA_OBJECTIVES, ZonotopeBatch, reduce_order, step
 from nnltl_plugins.reach.unrolled import UnrolledLoop
 
-PARTITIONS = ("none", "uniform", "adaptive")
 SLOPES = ("parallel", "adaptive")
 INTERMEDIATE = ("adaptive", "best")
 OUTPUTS = ("zonotope", "box", "polytope")
@@ -45,7 +43,7 @@ def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
     return value
 
 
-class LPReach(ReachBackend):
+class LPReach(Partitioned, ReachBackend):
     """Reach-LP-style linear relaxation with multi-step zonotopes and initial-set partitioning."""
 
     name = "lp"
@@ -80,24 +78,18 @@ class LPReach(ReachBackend):
         cells: list[int] | None = None,
         chunk: int = 64,
     ):
-        self.partition = _choice("partition", partition, PARTITIONS)
+        self.partitioner = Partitioner(PartitionSettings.of(
+            partition=partition, budget=budget, cells=cells, split_dims=split_dims, tolerance=tolerance, refine_dims=refine_dims,
+            guide_samples=guide_samples, seed=seed, refine_factor=refine_factor, refine_max_budget=refine_max_budget))
         self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
         self.intermediate = _choice("intermediate", intermediate, INTERMEDIATE)
         self.output = _choice("output", output, OUTPUTS)
         self.polytope_template = _choice("polytope_template", polytope_template, ("box", "octagon"))
-        if int(budget) < 1 or int(max_generators) < 1 or int(guide_samples) < 1:
-            raise ConfigError("reach.budget, reach.max_generators and reach.guide_samples must be positive integers")
-        if not float(tolerance) >= 0:
-            raise ConfigError(f"reach.tolerance must be a non-negative number, got {tolerance}")
-        self.budget, self.max_generators, self.guide_samples = int(budget), int(max_generators), int(guide_samples)
-        self.split_dims = None if split_dims is None else [int(d) for d in split_dims]
-        self.refine_dims = None if refine_dims is None else [int(d) for d in refine_dims]
-        self.tolerance, self.seed = float(tolerance), int(seed)
+        if int(max_generators) < 1:
+            raise ConfigError("reach.max_generators must be a positive integer")
+        self.max_generators = int(max_generators)
         self.ellipsoid_generators = None if ellipsoid_generators is None else int(ellipsoid_generators)
         self.round_off = (float(round_off_abs), float(round_off_rel))
-        if int(refine_factor) < 2 or int(refine_max_budget) < 1:
-            raise ConfigError("reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer")
-        self.refine_factor, self.refine_max_budget = int(refine_factor), int(refine_max_budget)
         if int(alpha_steps) < 0 or not float(alpha_lr) > 0:
             raise ConfigError(f"reach.alpha_steps must be a non-negative integer and reach.alpha_lr positive, got {alpha_steps}, {alpha_lr}")
         self.alpha = Alpha(int(alpha_steps), float(alpha_lr), _choice("alpha_layers", alpha_layers, ALPHA_LAYERS))
@@ -107,41 +99,27 @@ class LPReach(ReachBackend):
         self.time_splits = int(time_splits)
         if int(time_budget) < 0:
             raise ConfigError(f"reach.time_budget must be a non-negative integer, got {time_budget}")
-        if int(time_budget) > 0 and self.partition == "adaptive":
+        adaptive = self.partitioner.settings.partition == "adaptive"
+        if int(time_budget) > 0 and adaptive:
             raise ConfigError("reach.time_budget needs reach.partition none or uniform (adaptive refinement re-runs pieces of X0)")
         self.time_budget = int(time_budget)
         if int(unroll_steps) < 0:
             raise ConfigError(f"reach.unroll_steps must be a non-negative integer, got {unroll_steps}")
-        if int(unroll_steps) > 0 and (self.partition == "adaptive" or self.time_budget or self.time_splits):
+        if int(unroll_steps) > 0 and (adaptive or self.time_budget or self.time_splits):
             raise ConfigError("reach.unroll_steps needs reach.partition none or uniform, and time_splits and time_budget 0")
         self.unroll_steps = int(unroll_steps)
         if int(chunk) < 1:
             raise ConfigError(f"reach.chunk must be a positive integer, got {chunk}")
         self.chunk = int(chunk)
-        if cells is not None and self.partition != "uniform":
-            raise ConfigError(f"reach.cells needs reach.partition uniform, got {self.partition}")
-        self.cells = None if cells is None else [int(k) for k in cells]
-        if self.cells is not None and min(self.cells, default=0) < 1:
-            raise ConfigError(f"reach.cells must be positive integers (cells per state dim), got {self.cells}")
-
-    def refined(self) -> LPReach | None:
-        """The same backend with refine_factor times as many pieces of X0, up to refine_max_budget (None past it)."""
-        if self.partition == "none" or self.cells is not None or self.budget >= self.refine_max_budget:
-            return None
-        tighter = copy.copy(self)
-        tighter.budget = min(self.budget * self.refine_factor, self.refine_max_budget)
-        return tighter
 
     def settings(self) -> dict:
         return {
-            "partition": self.partition, "budget": self.budget, "split_dims": self.split_dims,
-            "tolerance": self.tolerance, "refine_dims": self.refine_dims, "guide_samples": self.guide_samples,
-            "seed": self.seed, "lower_slope": self.lower_slope, "intermediate": self.intermediate, "max_generators": self.max_generators,
+            **self.partitioner.settings.as_dict(), "lower_slope": self.lower_slope, "intermediate": self.intermediate, "max_generators": self.max_generators,
             "output": self.output, "polytope_template": self.polytope_template, "ellipsoid_generators": self.ellipsoid_generators,
             "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
             "alpha_steps": self.alpha.steps, "alpha_lr": self.alpha.lr, "alpha_layers": self.alpha.layers,
             "alpha_objective": self.alpha_objective, "time_splits": self.time_splits, "time_budget": self.time_budget,
-            "unroll_steps": self.unroll_steps, "cells": self.cells, "chunk": self.chunk,
+            "unroll_steps": self.unroll_steps, "chunk": self.chunk,
         }
 
     def check_input(self, initial_set: ConvexSet) -> None:
@@ -150,8 +128,9 @@ class LPReach(ReachBackend):
         super().check_input(initial_set)
         n = initial_set.dim
         each = 2 * 8 * n * (self.max_generators + 1)
-        counts = {"reach.budget": self.budget, "reach.refine_max_budget": self.refine_max_budget, "reach.time_budget": self.time_budget,
-                  "the product of reach.cells": int(np.prod(self.cells, dtype=object)) if self.cells else 0}
+        s = self.partitioner.settings
+        counts = {"reach.budget": s.budget, "reach.refine_max_budget": s.refine_max_budget, "reach.time_budget": self.time_budget,
+                  "the product of reach.cells": int(np.prod(s.cells, dtype=object)) if s.cells else 0}
         for key, count in counts.items():
             fits_in_memory(key, count, each, "piece of X0")
 
@@ -163,22 +142,14 @@ class LPReach(ReachBackend):
         if self.max_generators < n:
             raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.max_generators}")
         polytope = initial_set if isinstance(initial_set, Polytope) else None
-        base_c, base_G = self._base_pieces(initial_set)
+        base = base_pieces(initial_set, self.ellipsoid_generators)
         layers = controller.layers()
-        mask = part.eligible(base_G[0], self.split_dims)
+        s = self.partitioner.settings
+        mask = self.partitioner.mask(base[1][0])
         first = layers[0].W, layers[0].b
-        cells = np.ones(base_G.shape[2], dtype=int)
-        if self.cells is not None and len(base_c) == 1:  # the grid of X0; a union (an earlier edge's set) is cut within the budget
-            cells = part.cells_per_dim(base_G[0], self.cells)
-        elif self.partition == "uniform":
-            cells = part.uniform_cells(part.scores(base_c, base_G, *first, mask).sum(axis=0), max(1, self.budget // len(base_c)))
-        grids = [part.grid(c, G, cells) for c, G in zip(base_c, base_G)]
-        radius = _ball_radius(initial_set, base_G[0]) if isinstance(initial_set, Ellipsoid) else None
-        if radius is not None:  # drop the cells of the enclosing zonotope that miss the ellipsoid
-            keep = part.meets_ball(cells, radius)
-            grids = [(c[keep], G[keep]) for c, G in grids]
-        init, state = _start((np.concatenate([g[0] for g in grids]), np.concatenate([g[1] for g in grids])), polytope)
-        guide = _Guide(system, controller, initial_set, self.guide_samples, self.seed, t0) if self.partition == "adaptive" else None
+        radius = part.ball_radius(initial_set, base[1][0]) if isinstance(initial_set, Ellipsoid) else None
+        init, state = _start(self.partitioner.cut(base, first, mask, radius), polytope)
+        guide = Guide(system, controller, initial_set, s.guide_samples, s.seed, t0) if s.partition == "adaptive" else None
         ctx = (layers, system, t0, polytope)
         loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha,
                             self.chunk) if self.unroll_steps else None
@@ -198,17 +169,6 @@ class LPReach(ReachBackend):
             lo, hi = settled.bounds()
             known.append(Box(lo.min(axis=0), hi.max(axis=0)))
             yield self._output(settled, polytope is not None)
-
-    def _base_pieces(self, initial_set: ConvexSet) -> tuple[np.ndarray, np.ndarray]:
-        """The initial set as a batch of zonotope cells (B, n), (B, n, q): the pieces of a union (an earlier
-        reach set), the zonotope itself, or for a polytope its bounding box (cut later by the polytope)."""
-        if isinstance(initial_set, ZonotopeUnion):
-            return initial_set.centers, initial_set.generator_batch
-        if isinstance(initial_set, Polytope):
-            z0 = Zonotope.from_box(*initial_set.bounds())
-        else:
-            z0 = Zonotope.from_set(initial_set, self.ellipsoid_generators)
-        return z0.center[None], z0.generators[None]
 
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
                  known: ConvexSet) -> ZonotopeBatch:
@@ -249,18 +209,12 @@ class LPReach(ReachBackend):
         """Bisect the pieces whose sets stick out furthest beyond the simulated states at step k (known: sets of
         every state at the steps before)."""
         layers, system, t0, polytope = ctx
-        dims = np.arange(state.c.shape[1]) if self.refine_dims is None else np.asarray(self.refine_dims)
-        s_lo, s_hi = samples[:, dims].min(axis=0), samples[:, dims].max(axis=0)
-        width = np.maximum(s_hi - s_lo, 1e-6 * (1.0 + np.abs(s_lo) + np.abs(s_hi)))
-        while len(state.c) < self.budget:
-            lo, hi = state.bounds(dims)
-            excess = np.maximum((hi - s_hi) / width, (s_lo - lo) / width).max(axis=1)
-            worst = np.argsort(-excess)[: self.budget - len(state.c)]
-            worst = worst[excess[worst] > self.tolerance]
+        window = self.partitioner.window(samples)
+        while len(state.c) < self.partitioner.settings.budget:
+            worst = self.partitioner.worst(*state.bounds(window.dims), window)
             if worst.size == 0:
                 break
-            which = np.argmax(part.scores(init[0][worst], init[1][worst], *first, mask), axis=1)
-            children, child_state = _start(part.bisect(init[0][worst], init[1][worst], which), polytope)
+            children, child_state = _start(self.partitioner.halves((init[0][worst], init[1][worst]), first, mask), polytope)
             for j in range(k):
                 child_state = self._advance(child_state, layers, system, t0 + j, known[j])
             rest = np.setdiff1d(np.arange(len(state.c)), worst)
@@ -282,21 +236,6 @@ class LPReach(ReachBackend):
         return Zonotope(z.c[0], G[0]) if len(z.c) == 1 else ZonotopeUnion(z.c, G)
 
 
-def _ball_radius(ellipsoid: Ellipsoid, G: np.ndarray) -> float | None:
-    """r with the ellipsoid inside {c + G xi : |xi|_2 <= r}, for a square invertible G (else None).
-
-    In xi the ellipsoid is {xi^T M xi <= 1}, M = (L^-1 G)^T (L^-1 G), so |xi| <= 1 / sigma_min(L^-1 G);
-    r is that, widened by 1e-9 against round-off."""
-    if G.shape[0] != G.shape[1]:
-        return None
-    with np.errstate(all="ignore"):
-        try:
-            smallest = float(np.linalg.svd(np.linalg.solve(ellipsoid.factor, G), compute_uv=False).min())
-        except np.linalg.LinAlgError:
-            return None
-    return (1.0 + 1e-9) / smallest if np.isfinite(smallest) and smallest > 0 else None
-
-
 def _start(cells: tuple[np.ndarray, np.ndarray], polytope: Polytope | None):
     """Time-0 states of the cells: the zonotopes themselves, or the polytope cut by each box cell (empty cuts dropped)."""
     c, G = cells
@@ -314,17 +253,3 @@ def _start(cells: tuple[np.ndarray, np.ndarray], polytope: Polytope | None):
     P = int(keep.sum())
     state = ZonotopeBatch(np.zeros((P, n)), np.zeros((P, n, 0)), np.zeros((P, n)), np.broadcast_to(np.eye(n), (P, n, n)).copy(), V)
     return (c[keep], G[keep]), state
-
-
-class _Guide:
-    """Simulated states of sampled initial points, extended lazily one step at a time (numpy forward pass)."""
-
-    def __init__(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, count: int, seed: int, t0: int):
-        self.system, self.layers, self.t0 = system, controller.layers(), t0
-        self.trajectory = [initial_set.sample(count, np.random.default_rng(seed))]
-
-    def states(self, k: int) -> np.ndarray:
-        while len(self.trajectory) <= k:
-            x = self.trajectory[-1]
-            self.trajectory.append(self.system.step(x, forward(self.layers, x), self.t0 + len(self.trajectory) - 1))
-        return self.trajectory[k]

@@ -22,6 +22,7 @@ import numpy as np
 from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError, SpecError
 from nnltl.reach.backend import ReachBackend, ReachFailure, numerical_failures
+from nnltl.reach.partitioner import PartitionSettings, Partitioned, Partitioner
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 from nnltl.sets.polytope import Polytope, template_directions
 from nnltl.problem.plant import LinearSystem
@@ -43,8 +44,10 @@ SCALINGS = ("bounds", "none")
 BOX_FACETS = ("sdp", "zonotope", "none")  # parallelotope output: how its extra box facets are bounded
 
 
-class SDPReach(ReachBackend):
-    """Step-wise Reach-SDP with box, polytope, parallelotope or ellipsoid outputs."""
+class SDPReach(Partitioned, ReachBackend):
+    """Step-wise Reach-SDP with box, polytope, parallelotope or ellipsoid outputs; with partitioning
+    (nnltl.reach.partitioner), one such sequence per piece of X0 (their SDPs solved by the same worker processes)
+    and the set is their union's outer polytope (a box for box outputs)."""
 
     name = "sdp"
     input_types = (Box, Ellipsoid, Polytope)
@@ -68,6 +71,7 @@ class SDPReach(ReachBackend):
         max_generators: int = 50,
         input_pairs: str = "all",
         workers: int | str = 1,
+        **partition: Any,
     ):
         self.solver = str(solver).upper()
         if self.solver not in SOLVERS:
@@ -125,6 +129,7 @@ class SDPReach(ReachBackend):
             raise ConfigError(f"reach.input_pairs must be one of {', '.join(INPUT_PAIRS)}, not {input_pairs!r}")
         self.input_pairs = str(input_pairs)
         self.workers = solver_workers(workers)
+        self.partitioner = Partitioner(PartitionSettings.of({"partition": "none"}, **partition))
         self._networks: dict[tuple, LiftedNetwork] = {}
         self._problems: dict[tuple, StepSDP] = {}
 
@@ -146,14 +151,30 @@ class SDPReach(ReachBackend):
             "max_generators": self.max_generators,
             "input_pairs": self.input_pairs,
             "workers": self.workers,
+            **self.partitioner.settings.as_dict(),
         }
 
     # ---- the step loop ----------------------------------------------------------------------
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
-        """The sets of _reach; a numerical exception in a step is a ReachFailure with its reason (numerical_failures)."""
-        return numerical_failures(self._reach(system, controller, initial_set, t0))
+        """The sets of _reach (or the union of each piece's with partitioning); a numerical exception in a step is a
+        ReachFailure with its reason (numerical_failures)."""
+        if not self.partitioner.active:
+            return numerical_failures(self._reach(system, controller, initial_set, t0))
+        return numerical_failures(self._pieces(system, controller, initial_set, t0))
 
-    def _reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int) -> Iterator[ConvexSet]:
+    def _pieces(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int) -> Iterator[ConvexSet]:
+        """The union of _reach's sets from each piece of X0, every piece's SDPs solved by one set of workers."""
+        self.check_input(initial_set)
+        workers = FacetWorkers(self.workers)
+        try:
+            yield from self.partitioner.reach(lambda piece: self._reach(system, controller, piece, t0, workers), self.input_types,
+                                              system, controller, initial_set, t0, (self.round_off_abs, self.round_off_rel))
+        finally:
+            workers.close()
+
+    def _reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int,
+               shared: FacetWorkers | None = None) -> Iterator[ConvexSet]:
+        """The sets from X0; the facet SDPs solved by `shared` workers, or by this pass's own."""
         self.check_input(initial_set)
         require_finite_controller(controller)
         key = (controller.fingerprint(), system.u_lo.tobytes(), system.u_hi.tobytes())
@@ -165,7 +186,7 @@ class SDPReach(ReachBackend):
         if self.zonotope_bounds and self.max_generators < net.n:
             raise ConfigError(f"reach.max_generators must be at least the state dimension {net.n}, not {self.max_generators}")
         companion = self._companion(initial_set) if self.zonotope_bounds else None
-        workers = FacetWorkers(self.workers)  # forked once for this pass, on the first step with SDPs
+        workers = shared or FacetWorkers(self.workers)  # forked once for this pass, on the first step with SDPs
         try:
             while True:
                 facets, data = self._input(current)
@@ -213,7 +234,8 @@ class SDPReach(ReachBackend):
                 t += 1
                 yield current
         finally:
-            workers.close()
+            if shared is None:
+                workers.close()
 
     def _facet_bounds(
         self, workers: FacetWorkers, problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray,

@@ -17,7 +17,7 @@ import itertools
 
 import numpy as np
 
-from nnltl_plugins.reach import partition as part
+from nnltl.reach import partition as part
 from nnltl_plugins.reach.crown import AffineBounds, Layer, controller_bounds
 
 

@@ -9,7 +9,7 @@ from nnltl.errors import ConfigError
 from nnltl.sets import Box, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
 from nnltl.sets.polytope import template_directions
 from nnltl.problem.plant import LinearSystem
-from nnltl_plugins.reach import partition as part
+from nnltl.reach import partition as part
 from nnltl_plugins.reach.crown import controller_bounds
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import random_controller, random_system
@@ -226,12 +226,10 @@ def _tilted_ellipsoid(rng, n: int) -> Ellipsoid:
 
 @pytest.mark.parametrize("square", [True, False])
 def test_cells_missing_an_ellipsoid_are_dropped_and_the_rest_cover_it(rng, square):
-    from nnltl_plugins.reach.lp import _ball_radius
-
     e = _tilted_ellipsoid(rng, 3)
     # the principal-axes box, or a sheared square enclosing zonotope: L (I + S) with |(I + S)^-1| <= 1 in xi
     G = e.factor if square else e.factor @ np.array([[1.0, 0.4, 0.0], [0.0, 1.0, 0.3], [0.0, 0.0, 1.0]]) * 2.0
-    radius = _ball_radius(e, G)
+    radius = part.ball_radius(e, G)
     cells = np.array([6, 5, 4])
     keep = part.meets_ball(cells, radius)
     assert 0 < keep.sum() < keep.size  # some cells miss the ellipsoid, not all
@@ -242,7 +240,7 @@ def test_cells_missing_an_ellipsoid_are_dropped_and_the_rest_cover_it(rng, squar
     assert np.all(np.any([z.contains_points(points) for z in kept], axis=0))  # the kept cells cover the ellipsoid
     for c, g in zip(centers[~keep], Gs[~keep]):  # and a dropped cell holds none of its points
         assert not np.any(e.contains_points(Zonotope(c, g).sample(300, rng)))
-    assert _ball_radius(e, np.hstack([G, G[:, :1]])) is None  # more generators than dims: no ball in xi
+    assert part.ball_radius(e, np.hstack([G, G[:, :1]])) is None  # more generators than dims: no ball in xi
 
 
 def test_lp_cells_fix_the_grid_drop_cells_outside_an_ellipsoid_and_stay_sound(rng):

@@ -1,5 +1,8 @@
 """Partitions of a zonotope initial set {c + G xi}: cuts of xi's box along chosen generators.
 
+The geometry of nnltl.reach.partitioner's pieces (which drives any backend over them) and of reach=lp's
+batched pieces.
+
 A cut of generator j into k cells gives k zonotopes whose union is the parent exactly. Only
 generators that matter are cut: a generator's score is how strongly it moves the first-layer
 pre-activations of the neurons that are unstable on the piece (those whose relaxation is
@@ -12,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from nnltl.errors import ConfigError
+from nnltl.sets import Ellipsoid
 
 
 def eligible(G0: np.ndarray, split_dims: list[int] | None) -> np.ndarray:
@@ -92,3 +96,18 @@ def bisect(c: np.ndarray, G: np.ndarray, which: np.ndarray) -> tuple[np.ndarray,
     Gh = G.copy()
     Gh[rows, :, which] = g / 2
     return np.concatenate([c - g / 2, c + g / 2]), np.concatenate([Gh, Gh])
+
+
+def ball_radius(ellipsoid: Ellipsoid, G: np.ndarray) -> float | None:
+    """r with the ellipsoid inside {c + G xi : |xi|_2 <= r}, for a square invertible G (else None).
+
+    In xi the ellipsoid is {xi^T M xi <= 1}, M = (L^-1 G)^T (L^-1 G), so |xi| <= 1 / sigma_min(L^-1 G);
+    r is that, widened by 1e-9 against round-off."""
+    if G.shape[0] != G.shape[1]:
+        return None
+    with np.errstate(all="ignore"):
+        try:
+            smallest = float(np.linalg.svd(np.linalg.solve(ellipsoid.factor, G), compute_uv=False).min())
+        except np.linalg.LinAlgError:
+            return None
+    return (1.0 + 1e-9) / smallest if np.isfinite(smallest) and smallest > 0 else None
