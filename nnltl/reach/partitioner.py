@@ -282,8 +282,8 @@ def _close(stream: Iterator[ConvexSet]) -> None:
 def union(sets: list[ConvexSet], accepts: tuple[type, ...], round_off: tuple[float, float]) -> ConvexSet:
     """A set containing the union of the pieces' sets, of a type the backend takes again as an initial set: the set
     itself (one piece), the union of zonotopes (boxes or zonotopes, when the backend takes a ZonotopeUnion), the
-    bounding box of boxes, else the outer polytope of the pieces' common facet normals (or the octagon template),
-    padded for round-off."""
+    bounding box of boxes, the pieces' common facets pushed out to the furthest, else the octagon template around
+    the pieces (polytopes by their boxes), padded for round-off."""
     if len(sets) == 1:
         return sets[0]
     if all(isinstance(s, (Box, Zonotope)) for s in sets) and ZonotopeUnion in accepts:
@@ -296,6 +296,6 @@ def union(sets: list[ConvexSet], accepts: tuple[type, ...], round_off: tuple[flo
     first = sets[0]
     if isinstance(first, Polytope) and all(isinstance(s, Polytope) and np.array_equal(s.H, first.H) for s in sets):
         return Polytope(first.H, np.max([s.h for s in sets], axis=0))  # each piece's facets, pushed out to the furthest
-    d = template_directions(first.dim, "octagon")
-    h = np.max([s.support(d) for s in sets], axis=0)
+    d = template_directions(first.dim, "octagon")  # a polytope's support by its box (its exact one: an LP per direction)
+    h = np.max([(s.bounding_box() if isinstance(s, Polytope) else s).support(d) for s in sets], axis=0)
     return Polytope(d, h + round_off[0] + round_off[1] * np.abs(h))
