@@ -1,14 +1,21 @@
 # CROWN / Reach-LP relaxation with zonotopes carried across steps and initial-set partitioning.
 _target_: nnltl_plugins.reach.lp.LPReach
-defaults:
-  - /partition/default@_here_
-  - _self_
+partition: uniform        # none | uniform (a grid within the budget) | adaptive (bisect the loosest pieces, guided by simulation)
+budget: 16                # most pieces of the initial set
+cells: null               # uniform: X0's grid as cells per state dim instead of the budget's choice (e.g. [10,10,10,2,2,2]: per dim, X0's longest generator in it is cut into that many slabs; at most their product in pieces; an edge starting from an earlier edge's set is still cut within the budget; no refinement retries)
+split_dims: null          # state dims along which X0 may be cut (null: any; only generators the network is sensitive to are cut)
+tolerance: 0.05           # adaptive: stop when no piece sticks out beyond the simulated states by more than this fraction of their width
+refine_dims: null         # adaptive: dims on which that excess is measured (null: all)
+guide_samples: 500        # adaptive: simulated initial states
+seed: ${seed}             # adaptive: seed of those samples (the run's seed)
 intermediate: adaptive    # hidden-layer pre-activation bounds: adaptive (CROWN) | best (also intersected with the parallel/0/1-slope relaxations of the earlier layers: tighter, ~3x slower)
 lower_slope: parallel     # ReLU lower relaxation: parallel (same slope as the upper chord: no gap growth) | adaptive (CROWN's 0/1)
 max_generators: 50        # zonotope order budget per piece (including the n round-off columns); the rest is boxed (Girard)
 output: zonotope          # zonotope (a union of zonotopes with several pieces; for a polytope X0 the template polytope) | box (their bounding box) | polytope (template)
 polytope_template: octagon  # output=polytope: facet directions box (+-e_i) or octagon (also +-e_i +- e_j)
 ellipsoid_generators: null  # most generators of an ellipsoidal X0's enclosing zonotope (null: 2n)
+refine_factor: 4          # a failed edge that simulation shows is only loose is retried with this many times the budget ...
+refine_max_budget: 256    # ... up to this many pieces (then the failure stands)
 round_off_abs: 1.0e-9     # outward padding per step, covering float round-off
 round_off_rel: 1.0e-9
 alpha_steps: 0            # alpha-CROWN: projected Adam steps on the ReLU lower slopes per piece and step (0: off, plain CROWN); every iterate is sound, the best is kept

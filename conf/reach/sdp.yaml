@@ -1,9 +1,16 @@
 # Reach-SDP (Hu, Fazlyab, Morari, Pappas, CDC 2020): one SDP per output facet and step.
 _target_: nnltl_plugins.reach.sdp.SDPReach
-defaults:
-  - /partition/default@_here_
-  - _self_
-partition: none           # X0 in one piece; uniform | adaptive and the other keys of conf/partition/default.yaml as for reach=lp
+# Partitioning of X0 (docs/reach_backends.md, "Partitioning"): the keys and defaults of reach=lp, but X0 whole
+partition: none           # none | uniform | adaptive
+budget: 16
+cells: null
+split_dims: null
+tolerance: 0.05
+refine_dims: null
+guide_samples: 500
+seed: 0                   # adaptive: seed of the guide samples (reach=lp: the run's seed; here fixed, so that this file loads on its own)
+refine_factor: 4
+refine_max_budget: 256
 solver: LOWRANK           # CLARABEL (interior point) | CVXOPT (interior point on the Schur complement: faster with coupling none or layer) | LOWRANK (nnltl's interior point on the QCs' rank-2 forms: the fastest on facet SDPs) | SCS (first order); any status but OPTIMAL fails the edge (solver_failed)
 solver_options:           # passed to the chosen solver (a flat dict, or keyed by solver as here)
   CLARABEL:

@@ -111,3 +111,19 @@ def test_settings_are_checked_and_refined():
     assert IntervalReach().refined() is None and not IntervalReach().partitioner.active
     tighter = IntervalReach(partition="uniform", budget=16, refine_max_budget=32).refined()
     assert tighter.partitioner.settings.budget == 32 and tighter.refined() is None
+
+
+def test_every_reach_config_has_lps_partition_keys():
+    """The partition keys of conf/reach/*.yaml: the same names and values as lp's, X0 whole by default elsewhere."""
+    from omegaconf import OmegaConf
+
+    from nnltl.config.paths import CONF_DIR
+
+    raw = {name: OmegaConf.to_container(OmegaConf.load(CONF_DIR / "reach" / f"{name}.yaml")) for name in ("lp", "interval", "sdp")}
+    lp = {k: raw["lp"][k] for k in PartitionSettings.NAMES}
+    assert lp["partition"] == "uniform" and lp["budget"] == 16
+    for name in ("interval", "sdp"):
+        mine = {k: raw[name][k] for k in PartitionSettings.NAMES}
+        assert mine["partition"] == "none" and mine["seed"] == 0 and lp["seed"] == "${seed}"
+        assert {k: v for k, v in mine.items() if k not in ("partition", "seed")} == \
+            {k: v for k, v in lp.items() if k not in ("partition", "seed")}
