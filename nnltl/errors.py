@@ -53,7 +53,7 @@ def unwritable(directory: Path) -> str | None:
 def config_error_line(exc: Exception) -> str:
     """One line for a Hydra or OmegaConf error from composing or reading a config, saying what to type instead."""
     from hydra.errors import MissingConfigException, OverrideParseException
-    from omegaconf.errors import OmegaConfBaseException
+    from omegaconf.errors import OmegaConfBaseException, ValidationError
 
     text = str(exc)
     if isinstance(exc, MissingConfigException) and exc.options and exc.missing_cfg_file:
@@ -68,6 +68,9 @@ def config_error_line(exc: Exception) -> str:
         return f"{key.group(1)} is not in the defaults list: choose it with a +, as in {shlex.quote('+' + add.group(2))}"
     if add and key and isinstance(cause, OmegaConfBaseException):
         return _unknown_key_line(key.group(1), add.group(2), cause)
+    merging = re.match(r"Error merging override (.+)$", text.splitlines()[0] if text else "")
+    if merging and isinstance(cause, ValidationError):  # a value of the wrong type for a stage's settings schema
+        return f"cannot apply the override {merging.group(1)!r}: {str(cause).splitlines()[0]}"
     if isinstance(exc, OmegaConfBaseException):
         full_key = getattr(exc, "full_key", None)
         return text.splitlines()[0] + (f" (at {full_key})" if full_key else "")
@@ -110,8 +113,20 @@ def _unknown_key_line(key: str, override: str, cause: Exception) -> str:
         return (f"{key}={value} merges into the current {key}, which has no key {missing.rpartition('.')[2]!r} "
                 f"(it has {', '.join(known)}); replace {key} whole with {shlex.quote('~' + key)} {shlex.quote('+' + key + '=' + value)}")
     where = missing.rpartition(".")[0] or "the config"
+    known = [k for k in known if k != "_target_"]
     has = f"; {where} has {', '.join(known)}" if known else ""
+    if _is_schema(parent):  # a stage's settings: a new key would not be a setting of the stage
+        return f"unknown key {missing}{has}"
     return f"unknown key {missing}{has} (a new key takes a +: {shlex.quote('+' + override)})"
+
+
+def _is_schema(node: object) -> bool:
+    """Whether node is a config typed by a settings dataclass (a stage's schema, nnltl.config.settings)."""
+    import dataclasses
+
+    from omegaconf import DictConfig, OmegaConf
+
+    return isinstance(node, DictConfig) and dataclasses.is_dataclass(OmegaConf.get_type(node))
 
 
 def run_command(main: Callable[[], None]) -> None:

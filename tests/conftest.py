@@ -13,6 +13,13 @@ import pytest
 from hypothesis.configuration import set_hypothesis_home_dir
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    """The stages' settings schemas registered, as the entry points do, before any test composes a config."""
+    from nnltl.config.settings import register_schemas
+
+    register_schemas()
+
+
 @pytest.fixture(autouse=True)
 def logging_as_it_was():
     """Every logger's handlers, level and propagation put back after each test: a test that runs an entry point

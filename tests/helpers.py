@@ -99,6 +99,20 @@ def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: fl
     return NNController(name, module)
 
 
+# Reach-SDP as published (the sdp backend's constructor defaults before its settings were declared once, which now
+# match conf/reach/sdp's): CLARABEL with its own options, box facets, every ReLU pair and input pair, one process.
+# The tests of the method's sets were written against these.
+PUBLISHED_SDP = {"solver": "CLARABEL", "solver_options": {}, "solver_retries": [], "output": "box", "coupling": "all",
+                 "input_pairs": "all", "workers": 1}
+
+
+def published_sdp(**settings):
+    """An SDPReach with PUBLISHED_SDP's settings, updated by `settings`."""
+    from nnltl_plugins.reach.sdp import SDPReach
+
+    return SDPReach(**{**PUBLISHED_SDP, **settings})
+
+
 def cfg_for(*overrides: str) -> DictConfig:
     """conf/config.yaml composed with these command-line overrides, as `python -m nnltl` would."""
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):

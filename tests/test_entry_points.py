@@ -35,8 +35,12 @@ def one_line(stderr: str) -> str:
     (["memory=maybe"], "error: memory must be true or false, got 'maybe'"),
     (["benchmark.dims=[0.5]"], "error: benchmark.dims must be a list of integers, got [0.5]"),
     (["benchmark.controller=no/such.onnx"], "error: controller double_integrator: file not found: "),
-    (["reach.budget=abc"], "error: cannot build the reach stage: Error in call to target 'nnltl_plugins.reach.lp.LPReach': ValueError"),
-    (["reach.budget=1e9"], "error: reach.budget=1000000000 needs about "),
+    (["reach.budget=abc"], "error: cannot apply the override 'reach.budget=abc': Value 'abc' of type 'str' could not be "
+                           "converted to Integer"),
+    (["reach.budget=1e9"], "error: cannot apply the override 'reach.budget=1e9': Value '1000000000.0' of type 'float' could "
+                           "not be converted to Integer"),
+    (["reach.budget=1000000000"], "error: reach.budget=1000000000 needs about "),
+    (["reach.nosuch=1"], "error: unknown key reach.nosuch; reach has partition, budget, cells, "),
     (["samples=1e12"], "error: samples=1000000000000 needs about "),
     (["runs=${oops}"], "error: Interpolation key 'oops' not found (at runs)"),
 ])

@@ -1,9 +1,12 @@
 """docs/extending.md's worked example: a reach backend written outside the project, sound and usable by the engine."""
 
+import re
 import sys
 
 import numpy as np
+import pytest
 from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
 from omegaconf import open_dict
 
 from nnltl.run.app import CONF_DIR, execute
@@ -11,7 +14,23 @@ from nnltl.config.paths import PROJECT_ROOT
 from tests.helpers import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))
-from input_box_reach import InputBoxReach  # noqa: E402
+from input_box_reach import InputBoxReach, InputBoxSettings  # noqa: E402
+
+RECIPE = (PROJECT_ROOT / "docs" / "extending.md").read_text()
+
+
+def recipe_yaml() -> str:
+    """The YAML docs/extending.md gives for conf/reach/input_box.yaml."""
+    return re.search(r"`conf/reach/input_box.yaml` in your config folder:\n\n```yaml\n(.*?)```", RECIPE, re.S).group(1)
+
+
+def recipe_cfg(tmp_path, *overrides: str):
+    (tmp_path / "reach").mkdir(parents=True, exist_ok=True)
+    (tmp_path / "reach" / "input_box.yaml").write_text(recipe_yaml())
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
+                                                       "counterexample.samples=100", "horizon_cap=10", "reach=input_box",
+                                                       f"hydra.searchpath=[file://{tmp_path}]", *overrides])
 
 
 def test_the_example_backend_contains_every_simulated_state(rng):
@@ -24,7 +43,24 @@ def test_the_example_backend_contains_every_simulated_state(rng):
         assert R.contains_points(traj[k]).all()
 
 
-def test_the_engine_runs_with_the_example_backend(tmp_path):
+def test_the_example_declares_its_settings_once():
+    assert InputBoxReach().settings() == {"round_off": 1e-9}
+    assert InputBoxReach(round_off=1e-6).config == InputBoxSettings(round_off=1e-6)
+    with pytest.raises(Exception, match=r"^reach.round_off must be a number >= 0, got -1.0$"):
+        InputBoxReach(round_off=-1)
+
+
+def test_the_engine_runs_with_the_example_backend_and_its_schema(tmp_path):
+    cfg = recipe_cfg(tmp_path / "conf")
+    assert cfg.reach == {"round_off": 1e-9, "_target_": "input_box_reach.InputBoxReach"}
+    code, summary = execute(cfg, tmp_path)
+    assert code == 0 and summary["verdict"] in ("verified", "not_verified") and summary["attempts"]
+    assert all(np.isfinite(a["reach_seconds"]) for a in summary["attempts"])
+    with pytest.raises(ConfigCompositionException, match="reach.round_off=abc"):  # the schema checks the type
+        recipe_cfg(tmp_path / "conf", "reach.round_off=abc")
+
+
+def test_the_engine_runs_with_the_example_backend_without_a_schema(tmp_path):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
                                                        "counterexample.samples=100", "horizon_cap=10"])
@@ -32,4 +68,3 @@ def test_the_engine_runs_with_the_example_backend(tmp_path):
         cfg.reach = {"_target_": "input_box_reach.InputBoxReach", "round_off": 1e-9}
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] in ("verified", "not_verified") and summary["attempts"]
-    assert all(np.isfinite(a["reach_seconds"]) for a in summary["attempts"])

@@ -84,7 +84,7 @@ def test_lp_refines_by_the_factor_up_to_the_maximum_budget():
     lp = LPReach(budget=16, refine_factor=4, refine_max_budget=100)
     budgets = []
     while lp is not None:
-        budgets.append(lp.budget)
+        budgets.append(lp.config.budget)
         lp = lp.refined()
     assert budgets == [16, 64, 100]
     assert LPReach(partition="none").refined() is None

@@ -1,4 +1,5 @@
 # Interval bound propagation: fast, sound, loose (step-wise boxes suffer the wrapping effect).
-_target_: nnltl_plugins.reach.interval.IntervalReach
-round_off_abs: 1.0e-9   # outward padding of every box, covering float round-off
-round_off_rel: 1.0e-9
+# Settings, types and defaults: plugins/reach/settings.py (IntervalSettings; the table in docs/reach_backends.md).
+defaults:
+  - /schema/reach/interval@_here_
+  - _self_

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 
+from nnltl.config.settings import Configured
 from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
 from nnltl.sets import ConvexSet
@@ -41,12 +41,14 @@ def numerical_failures(sets: Iterator[ConvexSet]) -> Iterator[ConvexSet]:
         sets.close()
 
 
-class ReachBackend(ABC):
+class ReachBackend(Configured, ABC):
     """Computes sound over-approximations R_1, R_2, ... of the closed loop's reachable sets.
 
     `reach` is lazy: the verifier pulls sets one step at a time and stops at its first decision.
     Each R_t must contain every state reachable in t steps from `initial_set` (float round-off
     included). A backend raises ReachFailure rather than return a set it cannot vouch for.
+    Its settings are its `Settings` dataclass (nnltl.config.settings): the constructor takes their fields,
+    `self.config` holds them, and `settings()` (recorded in results, the reach cache's key) is exactly them.
     """
 
     name: str = "abstract"
@@ -61,11 +63,6 @@ class ReachBackend(ABC):
         it has nothing tighter. The verifier retries an attempt with it when simulation shows the failure
         is the sets' looseness."""
         return None
-
-    def settings(self) -> dict[str, Any]:
-        """The settings that determine the sets (recorded in results and cache keys): by default every
-        public attribute, so a backend that adds a setting cannot share cache entries across its values."""
-        return {k: v for k, v in vars(self).items() if not k.startswith("_")}
 
     def check_input(self, initial_set: ConvexSet) -> None:
         if not isinstance(initial_set, self.input_types):

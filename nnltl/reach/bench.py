@@ -36,6 +36,7 @@ from omegaconf import DictConfig, OmegaConf
 from nnltl.checks import fits_in_memory, flag, integer, integers, number
 from nnltl.problem.network import NNController
 from nnltl.config.environment import blas_threads
+from nnltl.config.settings import register_schemas
 from nnltl.errors import ConfigError, hydra_command, run_command
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.reach.backend import ReachFailure
@@ -222,6 +223,7 @@ def report(cfg: DictConfig) -> None:
 def cli() -> None:
     """python -m nnltl.reach.bench: every job runs (-m included); exit FAILED_EXIT when a reach computation failed in one."""
     _failures.clear()
+    register_schemas()
     hydra_command(main)
     if _failures:
         sys.exit(FAILED_EXIT)

@@ -36,6 +36,7 @@ from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.checks import flag
 from nnltl.config.environment import blas_threads, scoped_environment
+from nnltl.config.settings import register_schemas
 from nnltl.errors import ConfigError, NNLTLError, config_error_line, hydra_command, unwritable
 from nnltl.figures.worker import FigureWorker
 from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, random_stream, run, run_record
@@ -305,6 +306,7 @@ def cli() -> None:
     if not any(arg.startswith(("+experiment=", "experiment=")) or arg.startswith("--") for arg in sys.argv[1:]):
         print("nnltl: no +experiment=NAME given, running the paper example (python -m nnltl --help lists the experiments)",
               file=sys.stderr)
+    register_schemas()
     try:
         with stop_on_sigterm():  # between a sweep's jobs too
             hydra_command(main)

@@ -286,9 +286,6 @@ class Alpha:
     layers: str = "clip"
 
 
-ALPHA_LAYERS = ("output", "clip", "all")
-
-
 def concrete_objective(bnd: AffineBounds):
     """Sum of (upper - lower) concrete bounds per row: value (P, o) and gradients (gA_u, gb_u, gA_l, gb_l)."""
     lo, hi = bnd.concrete()

@@ -11,6 +11,7 @@ from nnltl.reach.backend import ReachBackend
 from nnltl.sets import Box, ConvexSet, Ellipsoid
 from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import Layer, require_finite, require_finite_controller
+from nnltl_plugins.reach.settings import IntervalSettings
 
 
 def interval_network(layers: list[Layer], lo: np.ndarray, hi: np.ndarray,
@@ -53,12 +54,7 @@ class IntervalReach(ReachBackend):
     name = "interval"
     input_types = (Box, Ellipsoid)
 
-    def __init__(self, round_off_abs: float = 1e-9, round_off_rel: float = 1e-9):
-        self.round_off_abs = float(round_off_abs)
-        self.round_off_rel = float(round_off_rel)
-
-    def settings(self) -> dict:
-        return {"round_off_abs": self.round_off_abs, "round_off_rel": self.round_off_rel}
+    Settings = IntervalSettings
 
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[Box]:
         self.check_input(initial_set)
@@ -68,6 +64,6 @@ class IntervalReach(ReachBackend):
         t = t0
         while True:
             lo, hi, _, _ = interval_step(layers, system, t, box.lo, box.hi)
-            box = Box(lo, hi).inflate(self.round_off_abs, self.round_off_rel)
+            box = Box(lo, hi).inflate(self.config.round_off_abs, self.config.round_off_rel)
             t += 1
             yield box

@@ -16,6 +16,7 @@ interval arithmetic); a piece whose zonotope sticks out of it is yielded as that
 from __future__ import annotations
 
 import copy
+import dataclasses
 from collections.abc import Iterator
 
 import numpy as np
@@ -28,21 +29,10 @@ from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUn
 from nnltl.sets.polytope import _enumerate_vertices, template_directions
 from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach import partition as part
-from nnltl_plugins.reach.crown import ALPHA_LAYERS, Alpha, Layer, require_finite_controller
-from nnltl_plugins.reach.symbolic import ALPHA_OBJECTIVES, ZonotopeBatch, reduce_order, step
+from nnltl_plugins.reach.crown import Alpha, Layer, require_finite_controller
+from nnltl_plugins.reach.settings import LPSettings
+from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 from nnltl_plugins.reach.unrolled import UnrolledLoop
-
-PARTITIONS = ("none", "uniform", "adaptive")
-SLOPES = ("parallel", "adaptive")
-INTERMEDIATE = ("adaptive", "best")
-OUTPUTS = ("zonotope", "box", "polytope")
-
-
-def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ConfigError(f"reach.{name} must be one of {', '.join(allowed)}, got {value!r}")
-    return value
-
 
 class LPReach(ReachBackend):
     """Reach-LP-style linear relaxation with multi-step zonotopes and initial-set partitioning."""
@@ -50,107 +40,30 @@ class LPReach(ReachBackend):
     name = "lp"
     input_types = (Box, Zonotope, ZonotopeUnion, Ellipsoid, Polytope)
 
-    def __init__(
-        self,
-        partition: str = "uniform",
-        budget: int = 16,
-        split_dims: list[int] | None = None,
-        tolerance: float = 0.05,
-        refine_dims: list[int] | None = None,
-        guide_samples: int = 500,
-        seed: int = 0,
-        lower_slope: str = "parallel",
-        intermediate: str = "adaptive",
-        max_generators: int = 50,
-        output: str = "zonotope",
-        polytope_template: str = "octagon",
-        ellipsoid_generators: int | None = None,
-        round_off_abs: float = 1e-9,
-        round_off_rel: float = 1e-9,
-        refine_factor: int = 4,
-        refine_max_budget: int = 256,
-        alpha_steps: int = 0,
-        alpha_lr: float = 0.2,
-        alpha_layers: str = "clip",
-        alpha_objective: str = "width",
-        time_splits: int = 0,
-        time_budget: int = 0,
-        unroll_steps: int = 0,
-        cells: list[int] | None = None,
-        chunk: int = 64,
-    ):
-        self.partition = _choice("partition", partition, PARTITIONS)
-        self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
-        self.intermediate = _choice("intermediate", intermediate, INTERMEDIATE)
-        self.output = _choice("output", output, OUTPUTS)
-        self.polytope_template = _choice("polytope_template", polytope_template, ("box", "octagon"))
-        if int(budget) < 1 or int(max_generators) < 1 or int(guide_samples) < 1:
-            raise ConfigError("reach.budget, reach.max_generators and reach.guide_samples must be positive integers")
-        if not float(tolerance) >= 0:
-            raise ConfigError(f"reach.tolerance must be a non-negative number, got {tolerance}")
-        self.budget, self.max_generators, self.guide_samples = int(budget), int(max_generators), int(guide_samples)
-        self.split_dims = None if split_dims is None else [int(d) for d in split_dims]
-        self.refine_dims = None if refine_dims is None else [int(d) for d in refine_dims]
-        self.tolerance, self.seed = float(tolerance), int(seed)
-        self.ellipsoid_generators = None if ellipsoid_generators is None else int(ellipsoid_generators)
-        self.round_off = (float(round_off_abs), float(round_off_rel))
-        if int(refine_factor) < 2 or int(refine_max_budget) < 1:
-            raise ConfigError("reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer")
-        self.refine_factor, self.refine_max_budget = int(refine_factor), int(refine_max_budget)
-        if int(alpha_steps) < 0 or not float(alpha_lr) > 0:
-            raise ConfigError(f"reach.alpha_steps must be a non-negative integer and reach.alpha_lr positive, got {alpha_steps}, {alpha_lr}")
-        self.alpha = Alpha(int(alpha_steps), float(alpha_lr), _choice("alpha_layers", alpha_layers, ALPHA_LAYERS))
-        self.alpha_objective = _choice("alpha_objective", alpha_objective, ALPHA_OBJECTIVES)
-        if not 0 <= int(time_splits) <= 8:
-            raise ConfigError(f"reach.time_splits must be an integer in 0..8, got {time_splits}")
-        self.time_splits = int(time_splits)
-        if int(time_budget) < 0:
-            raise ConfigError(f"reach.time_budget must be a non-negative integer, got {time_budget}")
-        if int(time_budget) > 0 and self.partition == "adaptive":
-            raise ConfigError("reach.time_budget needs reach.partition none or uniform (adaptive refinement re-runs pieces of X0)")
-        self.time_budget = int(time_budget)
-        if int(unroll_steps) < 0:
-            raise ConfigError(f"reach.unroll_steps must be a non-negative integer, got {unroll_steps}")
-        if int(unroll_steps) > 0 and (self.partition == "adaptive" or self.time_budget or self.time_splits):
-            raise ConfigError("reach.unroll_steps needs reach.partition none or uniform, and time_splits and time_budget 0")
-        self.unroll_steps = int(unroll_steps)
-        if int(chunk) < 1:
-            raise ConfigError(f"reach.chunk must be a positive integer, got {chunk}")
-        self.chunk = int(chunk)
-        if cells is not None and self.partition != "uniform":
-            raise ConfigError(f"reach.cells needs reach.partition uniform, got {self.partition}")
-        self.cells = None if cells is None else [int(k) for k in cells]
-        if self.cells is not None and min(self.cells, default=0) < 1:
-            raise ConfigError(f"reach.cells must be positive integers (cells per state dim), got {self.cells}")
+    Settings = LPSettings
+
+    def __init__(self, **values: object):
+        super().__init__(**values)
+        self.alpha = Alpha(self.config.alpha_steps, self.config.alpha_lr, self.config.alpha_layers)
+        self.round_off = (self.config.round_off_abs, self.config.round_off_rel)
 
     def refined(self) -> LPReach | None:
         """The same backend with refine_factor times as many pieces of X0, up to refine_max_budget (None past it)."""
-        if self.partition == "none" or self.cells is not None or self.budget >= self.refine_max_budget:
+        c = self.config
+        if c.partition == "none" or c.cells is not None or c.budget >= c.refine_max_budget:
             return None
         tighter = copy.copy(self)
-        tighter.budget = min(self.budget * self.refine_factor, self.refine_max_budget)
+        tighter.config = dataclasses.replace(c, budget=min(c.budget * c.refine_factor, c.refine_max_budget))
         return tighter
-
-    def settings(self) -> dict:
-        return {
-            "partition": self.partition, "budget": self.budget, "split_dims": self.split_dims,
-            "tolerance": self.tolerance, "refine_dims": self.refine_dims, "guide_samples": self.guide_samples,
-            "seed": self.seed, "lower_slope": self.lower_slope, "intermediate": self.intermediate, "max_generators": self.max_generators,
-            "output": self.output, "polytope_template": self.polytope_template, "ellipsoid_generators": self.ellipsoid_generators,
-            "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
-            "alpha_steps": self.alpha.steps, "alpha_lr": self.alpha.lr, "alpha_layers": self.alpha.layers,
-            "alpha_objective": self.alpha_objective, "time_splits": self.time_splits, "time_budget": self.time_budget,
-            "unroll_steps": self.unroll_steps, "cells": self.cells, "chunk": self.chunk,
-        }
 
     def check_input(self, initial_set: ConvexSet) -> None:
         """The base check, and every count of pieces of X0 fits in memory: a step holds each piece's current and next
         zonotope, of up to max_generators generators each (nnltl.checks.fits_in_memory)."""
         super().check_input(initial_set)
         n = initial_set.dim
-        each = 2 * 8 * n * (self.max_generators + 1)
-        counts = {"reach.budget": self.budget, "reach.refine_max_budget": self.refine_max_budget, "reach.time_budget": self.time_budget,
-                  "the product of reach.cells": int(np.prod(self.cells, dtype=object)) if self.cells else 0}
+        each = 2 * 8 * n * (self.config.max_generators + 1)
+        counts = {"reach.budget": self.config.budget, "reach.refine_max_budget": self.config.refine_max_budget, "reach.time_budget": self.config.time_budget,
+                  "the product of reach.cells": int(np.prod(self.config.cells, dtype=object)) if self.config.cells else 0}
         for key, count in counts.items():
             fits_in_memory(key, count, each, "piece of X0")
 
@@ -159,34 +72,34 @@ class LPReach(ReachBackend):
         self.check_input(initial_set)
         require_finite_controller(controller)
         n = system.n_states
-        if self.max_generators < n:
-            raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.max_generators}")
+        if self.config.max_generators < n:
+            raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.config.max_generators}")
         polytope = initial_set if isinstance(initial_set, Polytope) else None
         base_c, base_G = self._base_pieces(initial_set)
         layers = controller.affine_layers()
-        mask = part.eligible(base_G[0], self.split_dims)
+        mask = part.eligible(base_G[0], self.config.split_dims)
         first = layers[0][:2]
         cells = np.ones(base_G.shape[2], dtype=int)
-        if self.cells is not None and len(base_c) == 1:  # the grid of X0; a union (an earlier edge's set) is cut within the budget
-            cells = part.cells_per_dim(base_G[0], self.cells)
-        elif self.partition == "uniform":
-            cells = part.uniform_cells(part.scores(base_c, base_G, *first, mask).sum(axis=0), max(1, self.budget // len(base_c)))
+        if self.config.cells is not None and len(base_c) == 1:  # the grid of X0; a union (an earlier edge's set) is cut within the budget
+            cells = part.cells_per_dim(base_G[0], self.config.cells)
+        elif self.config.partition == "uniform":
+            cells = part.uniform_cells(part.scores(base_c, base_G, *first, mask).sum(axis=0), max(1, self.config.budget // len(base_c)))
         grids = [part.grid(c, G, cells) for c, G in zip(base_c, base_G)]
         radius = _ball_radius(initial_set, base_G[0]) if isinstance(initial_set, Ellipsoid) else None
         if radius is not None:  # drop the cells of the enclosing zonotope that miss the ellipsoid
             keep = part.meets_ball(cells, radius)
             grids = [(c[keep], G[keep]) for c, G in grids]
         init, state = _start((np.concatenate([g[0] for g in grids]), np.concatenate([g[1] for g in grids])), polytope)
-        guide = _Guide(system, controller, initial_set, self.guide_samples, self.seed, t0) if self.partition == "adaptive" else None
+        guide = _Guide(system, controller, initial_set, self.config.guide_samples, self.config.seed, t0) if self.config.partition == "adaptive" else None
         ctx = (layers, system, t0, polytope)
-        loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha,
-                            self.chunk) if self.unroll_steps else None
+        loop = UnrolledLoop(layers, system, self.config.unroll_steps, self.config.lower_slope, self.config.intermediate, self.round_off, self.alpha,
+                            self.config.chunk) if self.config.unroll_steps else None
         known = [initial_set]  # known[k]: a set of every state at t0 + k (X0, then each set's box)
         k = 0
         while True:
             if loop is not None:
                 state = self._checked(loop.step(state, t0 + k, known[k]), t0 + k)
-            elif self.time_budget > len(state.c):
+            elif self.config.time_budget > len(state.c):
                 state = self._advance_split(state, layers, system, t0 + k, known[k])
             else:
                 state = self._advance(state, layers, system, t0 + k, known[k])
@@ -206,18 +119,18 @@ class LPReach(ReachBackend):
         if isinstance(initial_set, Polytope):
             z0 = Zonotope.from_box(*initial_set.bounds())
         else:
-            z0 = Zonotope.from_set(initial_set, self.ellipsoid_generators)
+            z0 = Zonotope.from_set(initial_set, self.config.ellipsoid_generators)
         return z0.center[None], z0.generators[None]
 
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
                  known: ConvexSet) -> ZonotopeBatch:
         """One step (symbolic.step; known: a set of every state at t)."""
-        return self._checked(step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha,
-                                  self.alpha_objective, self.time_splits, known), t)
+        return self._checked(step(z, layers, system, t, self.config.lower_slope, self.round_off, self.config.intermediate, self.alpha,
+                                  self.config.alpha_objective, self.config.time_splits, known), t)
 
     def _checked(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
         """The state at t + 1 after order reduction; ReachFailure if its bounds overflowed."""
-        z = reduce_order(z, self.max_generators)
+        z = reduce_order(z, self.config.max_generators)
         if not all(np.all(np.isfinite(a)) for a in (z.c, z.G, z.pad, z.M)):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")
         return z
@@ -232,7 +145,7 @@ class LPReach(ReachBackend):
         lo, hi = nxt.bounds()
         width = hi - lo
         score = (width / np.maximum(np.median(width, axis=0), 1e-12)).sum(axis=1)
-        worst = np.argsort(-score)[: max(0, min(P, self.time_budget - P))]
+        worst = np.argsort(-score)[: max(0, min(P, self.config.time_budget - P))]
         if worst.size == 0 or z.G.shape[2] == 0:  # the budget is spent, or the pieces have no generator to cut
             return nxt
         mask = np.ones(z.G.shape[2], dtype=bool)
@@ -248,14 +161,14 @@ class LPReach(ReachBackend):
         """Bisect the pieces whose sets stick out furthest beyond the simulated states at step k (known: sets of
         every state at the steps before)."""
         layers, system, t0, polytope = ctx
-        dims = np.arange(state.c.shape[1]) if self.refine_dims is None else np.asarray(self.refine_dims)
+        dims = np.arange(state.c.shape[1]) if self.config.refine_dims is None else np.asarray(self.config.refine_dims)
         s_lo, s_hi = samples[:, dims].min(axis=0), samples[:, dims].max(axis=0)
         width = np.maximum(s_hi - s_lo, 1e-6 * (1.0 + np.abs(s_lo) + np.abs(s_hi)))
-        while len(state.c) < self.budget:
+        while len(state.c) < self.config.budget:
             lo, hi = state.bounds(dims)
             excess = np.maximum((hi - s_hi) / width, (s_lo - lo) / width).max(axis=1)
-            worst = np.argsort(-excess)[: self.budget - len(state.c)]
-            worst = worst[excess[worst] > self.tolerance]
+            worst = np.argsort(-excess)[: self.config.budget - len(state.c)]
+            worst = worst[excess[worst] > self.config.tolerance]
             if worst.size == 0:
                 break
             which = np.argmax(part.scores(init[0][worst], init[1][worst], *first, mask), axis=1)
@@ -270,11 +183,11 @@ class LPReach(ReachBackend):
     def _output(self, z: ZonotopeBatch, polytope_input: bool) -> ConvexSet:
         """The union of the pieces as zonotopes (a template polytope for polytope inputs), or a box / template."""
         n = z.c.shape[1]
-        if self.output == "box":
+        if self.config.output == "box":
             lo, hi = z.bounds()
             return Box(lo.min(axis=0), hi.max(axis=0)).inflate(*self.round_off)
-        if self.output == "polytope" or polytope_input:
-            d = template_directions(n, self.polytope_template)
+        if self.config.output == "polytope" or polytope_input:
+            d = template_directions(n, self.config.polytope_template)
             h = (z.c @ d.T + np.abs(np.einsum("kn,pnq->pkq", d, z.full_generators())).sum(-1) + z.polytope_support(d)).max(axis=0)
             return Polytope(d, h + self.round_off[0] + self.round_off[1] * np.abs(h))
         G = z.full_generators()

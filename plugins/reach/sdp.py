@@ -29,18 +29,10 @@ from nnltl_plugins.reach.crown import controller_bounds, require_finite, require
 from nnltl_plugins.reach.interval import interval_step
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
-from nnltl_plugins.reach.sdp_qc import INPUT_PAIRS
+from nnltl_plugins.reach.settings import SDPSettings
 from nnltl_plugins.reach.sdp_workers import FacetWorkers, solver_workers
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
 from nnltl_plugins.reach.symbolic import step as zonotope_step
-
-SOLVERS = ("CLARABEL", "SCS", "CVXOPT", "LOWRANK")
-CVXOPT_KKT_SOLVERS = ("chol", "chol2", "ldl", "ldl2", "qr")  # conelp's built-in ones
-LOWRANK_OPTIONS = ("feastol", "gaptol", "max_iters", "step_fraction")  # sdp_ipm.LMI.solve's
-OUTPUTS = ("box", "polytope", "parallelotope", "ellipsoid")
-SCALINGS = ("bounds", "none")
-BOX_FACETS = ("sdp", "zonotope", "none")  # parallelotope output: how its extra box facets are bounded
-
 
 class SDPReach(ReachBackend):
     """Step-wise Reach-SDP with box, polytope, parallelotope or ellipsoid outputs."""
@@ -49,103 +41,21 @@ class SDPReach(ReachBackend):
     input_types = (Box, Ellipsoid, Polytope)
     requires = ("cvxpy", "clarabel", "scs", "cvxopt")  # the modelling layer and the solvers reach.solver chooses from
 
-    def __init__(
-        self,
-        solver: str = "CLARABEL",
-        solver_options: dict[str, Any] | None = None,
-        solver_retries: dict[str, list] | list | None = None,
-        output: str = "box",
-        directions: str | list[list[float]] = "octagon",
-        bounds: str = "lp",
-        coupling: str = "all",
-        scaling: str = "bounds",
-        round_off_abs: float = 1e-9,
-        round_off_rel: float = 1e-9,
-        max_condition: float = 1e6,
-        with_box: str = "sdp",
-        zonotope_bounds: bool = True,
-        max_generators: int = 50,
-        input_pairs: str = "all",
-        workers: int | str = 1,
-    ):
-        self.solver = str(solver).upper()
-        if self.solver not in SOLVERS:
-            raise ConfigError(f"reach.solver must be one of {', '.join(SOLVERS)}, not {solver!r}")
-        if output not in OUTPUTS:
-            raise ConfigError(f"reach.output must be one of {', '.join(OUTPUTS)}, not {output!r}")
-        if self.solver in ("CVXOPT", "LOWRANK") and output == "ellipsoid":
-            raise ConfigError(f"reach.solver={self.solver} cannot solve reach.output=ellipsoid (a log-det objective): use CLARABEL")
-        if bounds not in ("interval", "lp"):
-            raise ConfigError(f"reach.bounds must be interval or lp, not {bounds!r}")
-        if coupling not in ("all", "layer", "none"):
-            raise ConfigError(f"reach.coupling must be all, layer or none, not {coupling!r}")
-        if scaling not in SCALINGS:
-            raise ConfigError(f"reach.scaling must be one of {', '.join(SCALINGS)}, not {scaling!r}")
-        self.scaling = scaling
-        options = dict(solver_options or {})
-        if options and set(options) <= set(SOLVERS):  # keyed by solver: take the chosen solver's options
-            options = dict(options.get(self.solver) or {})
-        self.solver_options = options
-        retries = solver_retries or []
-        if isinstance(retries, dict) or hasattr(retries, "keys"):  # keyed by solver
-            retries = retries.get(self.solver) or []
-        self.solver_retries = [dict(r) for r in retries]
-        if self.solver == "LOWRANK":  # options are LMI.solve's keyword arguments: a wrong one would be a TypeError mid-run
-            for where, opts in [("solver_options", options)] + [("solver_retries", r) for r in self.solver_retries]:
-                unknown = sorted(set(opts) - set(LOWRANK_OPTIONS))
-                if unknown:
-                    raise ConfigError(f"reach.{where}: LOWRANK takes {', '.join(LOWRANK_OPTIONS)}, not {', '.join(unknown)}")
-        if self.solver == "CVXOPT":  # a bad KKT solver name would only surface as a failed solve, then a retry
-            for where, opts in [("solver_options", options)] + [("solver_retries", r) for r in self.solver_retries]:
-                if opts.get("kktsolver", "chol") not in CVXOPT_KKT_SOLVERS:
-                    raise ConfigError(f"reach.{where}: CVXOPT's kktsolver must be one of {', '.join(CVXOPT_KKT_SOLVERS)}, "
-                                      f"not {opts['kktsolver']!r}")
-        self.output, self.bounds, self.coupling = output, bounds, coupling
-        if isinstance(directions, str):
-            if directions not in ("box", "octagon"):
-                raise ConfigError(f"reach.directions must be box, octagon or a list of facet normals, not {directions!r}")
-            self.directions: str | np.ndarray = directions
+    Settings = SDPSettings
+
+    def __init__(self, **values: Any):
+        super().__init__(**values)
+        self.solver_options = self.config.chosen_options()
+        self.solver_retries = self.config.chosen_retries()
+        if isinstance(self.config.directions, str):
+            self.directions: str | np.ndarray = self.config.directions
         else:
-            self.directions = np.asarray(directions, dtype=float)
+            self.directions = np.asarray(self.config.directions, dtype=float)
             if self.directions.ndim != 2 or not np.all(np.isfinite(self.directions)):
                 raise ConfigError("reach.directions must be box, octagon or a list of facet normals (rows of one length)")
-        self.round_off_abs, self.round_off_rel = float(round_off_abs), float(round_off_rel)
-        self.max_condition, self.with_box = float(max_condition), str(with_box)
-        self.zonotope_bounds, self.max_generators = bool(zonotope_bounds), int(max_generators)
-        if self.with_box not in BOX_FACETS:
-            raise ConfigError(f"reach.with_box must be one of {', '.join(BOX_FACETS)}, not {with_box!r}")
-        if self.with_box == "zonotope" and not self.zonotope_bounds:
-            raise ConfigError("reach.with_box=zonotope needs reach.zonotope_bounds=true (the zonotope it reads)")
-        if self.max_generators < 1:
-            raise ConfigError(f"reach.max_generators must be a positive integer, not {max_generators!r}")
-        if not self.max_condition >= 1.0:
-            raise ConfigError(f"reach.max_condition must be a number >= 1, not {max_condition!r}")
-        if input_pairs not in INPUT_PAIRS:
-            raise ConfigError(f"reach.input_pairs must be one of {', '.join(INPUT_PAIRS)}, not {input_pairs!r}")
-        self.input_pairs = str(input_pairs)
-        self.workers = solver_workers(workers)
+        self.workers = solver_workers(self.config.workers)
         self._networks: dict[tuple, LiftedNetwork] = {}
         self._problems: dict[tuple, StepSDP] = {}
-
-    def settings(self) -> dict:
-        return {
-            "solver": self.solver,
-            "solver_options": self.solver_options,
-            "solver_retries": self.solver_retries,
-            "output": self.output,
-            "directions": self.directions if isinstance(self.directions, str) else self.directions.tolist(),
-            "bounds": self.bounds,
-            "coupling": self.coupling,
-            "scaling": self.scaling,
-            "round_off_abs": self.round_off_abs,
-            "round_off_rel": self.round_off_rel,
-            "max_condition": self.max_condition,
-            "with_box": self.with_box,
-            "zonotope_bounds": self.zonotope_bounds,
-            "max_generators": self.max_generators,
-            "input_pairs": self.input_pairs,
-            "workers": self.workers,
-        }
 
     # ---- the step loop ----------------------------------------------------------------------
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
@@ -159,27 +69,27 @@ class SDPReach(ReachBackend):
         if key not in self._networks:
             self._networks[key] = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
         net = self._networks[key]
-        directions = None if self.output == "parallelotope" else self._directions(net.n)  # parallelotope: chosen per step
+        directions = None if self.config.output == "parallelotope" else self._directions(net.n)  # parallelotope: chosen per step
         current, t = initial_set, t0
-        if self.zonotope_bounds and self.max_generators < net.n:
-            raise ConfigError(f"reach.max_generators must be at least the state dimension {net.n}, not {self.max_generators}")
-        companion = self._companion(initial_set) if self.zonotope_bounds else None
+        if self.config.zonotope_bounds and self.config.max_generators < net.n:
+            raise ConfigError(f"reach.max_generators must be at least the state dimension {net.n}, not {self.config.max_generators}")
+        companion = self._companion(initial_set) if self.config.zonotope_bounds else None
         workers = FacetWorkers(self.workers)  # forked once for this pass, on the first step with SDPs
         try:
             while True:
                 facets, data = self._input(current)
                 A, B, c = system.matrices(t)
                 zonotopes = [] if companion is None else [(companion.c[0], companion.full_generators()[0])]
-                if self.output == "parallelotope":
+                if self.config.output == "parallelotope":
                     G, zonotope = self._shape(current, data)
                     directions = self._oriented_directions(controller, system, A, B, (data.lo + data.hi) / 2, G)
                     zonotopes += [] if zonotope is None else [zonotope]
-                p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.bounds, zonotopes)
+                p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.config.bounds, zonotopes)
                 if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
                     companion = reduce_order(
                         zonotope_step(companion, controller.affine_layers(), system, t, "parallel",
-                                      (self.round_off_abs, self.round_off_rel), known=current.bounding_box()),
-                        self.max_generators,
+                                      (self.config.round_off_abs, self.config.round_off_rel), known=current.bounding_box()),
+                        self.config.max_generators,
                     )
                 reduced = net.reduce(p_lo, p_hi)
                 T = B @ reduced.control  # x+ = T z
@@ -187,21 +97,21 @@ class SDPReach(ReachBackend):
                 T[:, -1] += c
                 require_finite(f"system matrices A, B, c at time {t}", T)
                 T_sdp = T
-                if self.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
+                if self.config.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
                     y_hi = reduced.coordinate_bounds(p_lo, p_hi)
                     S = scaling_matrix(data.lo, data.hi, y_hi)
                     facets, data = data.scaled(facets, S, y_hi)
                     reduced, T_sdp = reduced.transform(S), T @ S
-                    problem = StepSDP(reduced, facets, self.output, self.coupling, self.solver, self.solver_options,
-                                      self.solver_retries, self.input_pairs)
+                    problem = StepSDP(reduced, facets, self.config.output, self.config.coupling, self.config.solver, self.solver_options,
+                                      self.solver_retries, self.config.input_pairs)
                 else:
                     problem = self._problem(key, reduced, facets, p_lo >= 0)
                 problem.set_step(data, p_lo, p_hi, *chord(p_lo, p_hi))
-                if self.output == "ellipsoid":
+                if self.config.output == "ellipsoid":
                     current = self._ellipsoid(*problem.ellipsoid(T_sdp))
                 else:
                     solve = np.ones(len(directions), dtype=bool)
-                    if self.output == "parallelotope" and self.with_box == "zonotope":
+                    if self.config.output == "parallelotope" and self.config.with_box == "zonotope":
                         solve[2 * net.n :] = False  # the box facets: from the zonotope below
                     offsets = self._facet_bounds(workers, problem, current, T, T_sdp, directions, solve)
                     if companion is not None:  # the zonotope's support: it also holds for every successor of R_t
@@ -242,12 +152,12 @@ class SDPReach(ReachBackend):
         box (within U, so this lies in the controller-free bound A R (+) B U (+) c); each holds every successor."""
         lo, hi = current.bounds()
         x_lo, x_hi, u_lo, u_hi = interval_step(controller.affine_layers(), system, t, lo, hi, widen=True)
-        x_lo, x_hi = Box(x_lo, x_hi).inflate(self.round_off_abs, self.round_off_rel).bounds()
+        x_lo, x_hi = Box(x_lo, x_hi).inflate(self.config.round_off_abs, self.config.round_off_rel).bounds()
         box = directions @ ((x_lo + x_hi) / 2) + np.abs(directions) @ ((x_hi - x_lo) / 2)
         A, B, c = system.matrices(t)
         DB = directions @ B
         free = current.support(directions @ A) + np.maximum(DB * u_lo, DB * u_hi).sum(axis=1) + directions @ c
-        return np.minimum(box, free + self.round_off_abs + self.round_off_rel * np.abs(free))
+        return np.minimum(box, free + self.config.round_off_abs + self.config.round_off_rel * np.abs(free))
 
     @staticmethod
     def _companion(initial_set: ConvexSet) -> ZonotopeBatch:
@@ -281,14 +191,14 @@ class SDPReach(ReachBackend):
         G_next = A @ G + B @ ((bnd.lower_A[0] + bnd.upper_A[0]) / 2)
         norms = np.linalg.norm(G_next, axis=0)
         box = np.vstack([np.eye(n), -np.eye(n)])
-        if not (np.all(np.isfinite(G_next)) and np.all(norms > 0)) or np.linalg.cond(G_next / norms) > self.max_condition:
+        if not (np.all(np.isfinite(G_next)) and np.all(norms > 0)) or np.linalg.cond(G_next / norms) > self.config.max_condition:
             return box  # once: repeated facets would only make the next input QC degenerate
         W = np.linalg.inv(G_next / norms)
         W /= np.linalg.norm(W, axis=1, keepdims=True)
-        return np.vstack([W, -W] if self.with_box == "none" else [W, -W, box])
+        return np.vstack([W, -W] if self.config.with_box == "none" else [W, -W, box])
 
     def _directions(self, n: int) -> np.ndarray:
-        if self.output == "box":
+        if self.config.output == "box":
             return np.vstack([np.eye(n), -np.eye(n)])
         d = template_directions(n, self.directions) if isinstance(self.directions, str) else self.directions
         if d.shape[1] != n:
@@ -300,8 +210,8 @@ class SDPReach(ReachBackend):
         pattern = (net.free.tobytes(), net.flipped.tobytes(), active.tobytes())
         pkey = key + pattern + (None if facets is None else (facets.shape, facets.tobytes()),)
         if pkey not in self._problems:
-            self._problems[pkey] = StepSDP(net, facets, self.output, self.coupling, self.solver, self.solver_options, self.solver_retries,
-                                           self.input_pairs)
+            self._problems[pkey] = StepSDP(net, facets, self.config.output, self.config.coupling, self.config.solver, self.solver_options, self.solver_retries,
+                                           self.config.input_pairs)
         return self._problems[pkey]
 
     # ---- sets in and out --------------------------------------------------------------------
@@ -320,12 +230,12 @@ class SDPReach(ReachBackend):
         return None, InputData(lo, hi, ell_A=A, ell_b=-A @ s.center)
 
     def _facet_set(self, directions: np.ndarray, offsets: np.ndarray) -> ConvexSet:
-        offsets = offsets + self.round_off_abs + self.round_off_rel * np.abs(offsets)
+        offsets = offsets + self.config.round_off_abs + self.config.round_off_rel * np.abs(offsets)
         if not np.all(np.isfinite(offsets)):
             raise ReachFailure("SDP facet bounds are not finite")
         n = directions.shape[1]
         try:
-            return Box(-offsets[n:], offsets[:n]) if self.output == "box" else Polytope(directions, offsets)
+            return Box(-offsets[n:], offsets[:n]) if self.config.output == "box" else Polytope(directions, offsets)
         except SpecError as exc:
             raise ReachFailure(f"SDP facet bounds do not describe a bounded non-empty set: {exc}") from None
 
@@ -338,6 +248,6 @@ class SDPReach(ReachBackend):
         center = -A_inv @ b
         shape = rho * rho * (A_inv @ A_inv.T)
         eigval = np.linalg.eigvalsh(shape)
-        pad = self.round_off_abs + self.round_off_rel * (np.abs(center).max() + np.sqrt(eigval.max()))
+        pad = self.config.round_off_abs + self.config.round_off_rel * (np.abs(center).max() + np.sqrt(eigval.max()))
         grow = 1.0 + pad / np.sqrt(eigval.min()) + 10.0 * cond * np.finfo(float).eps
         return Ellipsoid(center, grow * grow * shape)

@@ -22,8 +22,8 @@ import scipy.sparse as sp
 
 from nnltl.errors import ConfigError
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
+from nnltl_plugins.reach.settings import INPUT_PAIRS
 
-INPUT_PAIRS = ("all", "opposite")  # which products of input facets are QCs (add_polytope_input_qcs)
 
 
 @dataclass

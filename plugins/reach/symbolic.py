@@ -102,9 +102,6 @@ class ZonotopeBatch:
         return ZonotopeBatch(*fields, np.concatenate(padded), hull)
 
 
-ALPHA_OBJECTIVES = ("width", "gap", "concrete", "none")
-
-
 def width_objective(A: np.ndarray, B: np.ndarray, G_in: np.ndarray, V: np.ndarray, kind: str):
     """alpha-CROWN's objective for the controller output's slopes (crown.optimise): "width", the next state's box
     widths sum_i w_i (|A G + B K|_1 + |B| e)_i, each dim weighted by 1 / its current width (scale-free); "gap",

@@ -94,17 +94,18 @@ def test_preload_imports_the_stages_and_what_they_declare_once():
 
 
 def test_a_constructor_that_fails_outside_nnltl_says_what_failed_in_one_line():
-    """A setting the backend cannot convert (int("abc")) is a ConfigError naming the target and the cause."""
+    """A value a constructor cannot convert (a class that is not nnltl's: no settings dataclass checks it) is a
+    ConfigError naming the target and the cause."""
     from omegaconf import OmegaConf
 
     from nnltl.errors import ConfigError
     from nnltl.config.stages import instantiate_stage
 
-    node = OmegaConf.create({"_target_": "nnltl_plugins.reach.lp.LPReach", "unroll_steps": "abc"})
+    node = OmegaConf.create({"_target_": "fractions.Fraction", "numerator": "abc"})
     with pytest.raises(ConfigError) as info:
         instantiate_stage(node, "reach")
     message = str(info.value)
-    assert "\n" not in message and "LPReach" in message and "ValueError: invalid literal for int()" in message
+    assert "\n" not in message and "Fraction" in message and "ValueError: Invalid literal for Fraction" in message
 
 
 def test_a_users_config_of_one_of_nnltls_names_is_reported_with_the_file_that_is_read(tmp_path):

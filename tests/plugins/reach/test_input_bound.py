@@ -10,7 +10,7 @@ from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
 from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.lp import LPReach
-from tests.helpers import random_controller
+from tests.helpers import published_sdp, random_controller
 
 STEPS = 6
 # max_generators "n": the state dimension (every generator boxed into the pad each step)
@@ -99,12 +99,11 @@ def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, set
 @pytest.mark.parametrize("seed", [0, 2, 3])
 def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_sound(seed):
     pytest.importorskip("cvxpy")
-    from nnltl_plugins.reach.sdp import SDPReach
 
     system, controller, x0 = _loop(seed)  # a box, an ellipsoid, a polytope
     steps = 3
     traj = system.simulate(controller, x0.sample(1000, np.random.default_rng(seed)), steps)
-    sdp = islice(SDPReach(output="box", solver="CLARABEL", zonotope_bounds=False).reach(system, controller, x0), steps)
+    sdp = islice(published_sdp(output="box", solver="CLARABEL", zonotope_bounds=False).reach(system, controller, x0), steps)
     interval = IntervalReach().reach(system, controller, x0.bounding_box())
     previous: ConvexSet = x0
     for t, (R, box) in enumerate(zip(sdp, interval)):

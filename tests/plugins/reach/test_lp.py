@@ -280,8 +280,8 @@ def test_the_budget_grid_of_an_ellipsoid_drops_the_cells_missing_it_and_stays_so
     assert len(sets[0]) < 512  # a grid of 512 cells of the principal-axes box has cells that miss the ellipsoid
 
 
-@pytest.mark.parametrize("setting, key", [({"budget": 1e9}, "reach.budget"), ({"time_budget": 1e9}, "reach.time_budget"),
-                                          ({"refine_max_budget": 1e12}, "reach.refine_max_budget"),
+@pytest.mark.parametrize("setting, key", [({"budget": 10**9}, "reach.budget"), ({"time_budget": 10**9}, "reach.time_budget"),
+                                          ({"refine_max_budget": 10**12}, "reach.refine_max_budget"),
                                           ({"cells": [100000, 100000]}, "the product of reach.cells")])
 def test_a_count_of_pieces_that_cannot_fit_in_memory_is_refused_before_any_step(rng, setting, key):
     """Before: numpy's MemoryError from the grid of X0 (exit 4); now a ConfigError naming the key and the limit."""

@@ -13,18 +13,17 @@ from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import Crown, controller_bounds
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.lp import LPReach
-from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, step
-from tests.helpers import random_controller
+from tests.helpers import published_sdp, random_controller
 
 BACKENDS = {
     "interval": IntervalReach,
     "lp": LPReach,
     "lp-adaptive-box": lambda: LPReach(partition="adaptive", output="box"),
-    "sdp": SDPReach,
-    "sdp-interval-unscaled": lambda: SDPReach(bounds="interval", scaling="none"),
-    "sdp-ellipsoid": lambda: SDPReach(output="ellipsoid"),
+    "sdp": published_sdp,
+    "sdp-interval-unscaled": lambda: published_sdp(bounds="interval", scaling="none"),
+    "sdp-ellipsoid": lambda: published_sdp(output="ellipsoid"),
 }
 X0 = Box([0.5, 0.5], [1.0, 1.0])
 

@@ -17,7 +17,7 @@ from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
-from tests.helpers import random_controller, random_system
+from tests.helpers import published_sdp, random_controller, random_system
 
 
 
@@ -197,7 +197,7 @@ def test_scaled_and_unscaled_sdps_give_sound_and_equal_sets_in_6d(kind):
     steps = 2
     traj = system.simulate(controller, x0set.sample(1500, rng), steps)
     options = {"CLARABEL": {"static_regularization_constant": 1e-7}}
-    runs = {s: list(islice(SDPReach(scaling=s, solver_options=options).reach(system, controller, x0set), steps)) for s in ("bounds", "none")}
+    runs = {s: list(islice(published_sdp(scaling=s, solver_options=options).reach(system, controller, x0set), steps)) for s in ("bounds", "none")}
     for sets in runs.values():
         for k, s in enumerate(sets):
             assert s.contains_points(traj[k + 1]).all()
@@ -231,7 +231,7 @@ def test_every_simulated_state_is_inside_every_set(case, seed):
     x0set = random_input_set(rng, n, kind)
     steps = 3
     traj = system.simulate(controller, x0set.sample(1500, rng), steps)
-    sets = list(islice(SDPReach(**settings).reach(system, controller, x0set), steps))
+    sets = list(islice(published_sdp(**settings).reach(system, controller, x0set), steps))
     for k, s in enumerate(sets):
         inside = s.contains_points(traj[k + 1])
         assert inside.all(), f"step {k + 1}: {np.sum(~inside)} simulated states outside {s}"
@@ -243,7 +243,7 @@ def test_time_varying_system_uses_absolute_time(rng):
     controller = random_controller(rng, 2, 1, hidden=(4,))
     x0set = Box([0, 0], [0.2, 0.2])
     traj = system.simulate(controller, x0set.sample(500, rng), 3, t0=4)
-    for t, s in enumerate(islice(SDPReach().reach(system, controller, x0set, t0=4), 3), start=1):
+    for t, s in enumerate(islice(published_sdp().reach(system, controller, x0set, t0=4), 3), start=1):
         assert s.contains_points(traj[t]).all()
 
 
@@ -255,7 +255,7 @@ def test_saturated_controller_gives_the_exact_translation():
         module[2].weight.fill_(5.0)
         module[2].bias.zero_()  # u = 5, clipped to 1
     system = LinearSystem.create(np.eye(2), 0.5 * np.eye(2), [-1, -1], [1, 1])
-    R1 = next(SDPReach().reach(system, NNController("xi1", module), Box([0, 0], [1, 1])))
+    R1 = next(published_sdp().reach(system, NNController("xi1", module), Box([0, 0], [1, 1])))
     assert np.allclose(R1.lo, [0.5, 0.5], atol=1e-6) and np.allclose(R1.hi, [1.5, 1.5], atol=1e-6)
     assert np.all(R1.lo <= 0.5) and np.all(R1.hi >= 1.5)
 
@@ -264,7 +264,7 @@ def test_double_integrator_is_as_tight_as_published_reach_sdp():
     """The benchmark's box-output sets score at most Reach-SDP's 154 (reference box) at t = 5."""
     system = LinearSystem.create([[1, 1], [0, 1]], [[0.5], [1]], [-1], [1])
     controller = NNController.load("di", PROJECT_ROOT / "experiments/benchmarks/double_integrator/controller.onnx")
-    sets = list(islice(SDPReach().reach(system, controller, Box([2.5, -0.25], [3.0, 0.25])), 5))
+    sets = list(islice(published_sdp().reach(system, controller, Box([2.5, -0.25], [3.0, 0.25])), 5))
     ref = json.loads((PROJECT_ROOT / "experiments/benchmarks/double_integrator/sampled_ranges.json").read_text())["steps"][4]
     area = np.prod(np.subtract(ref["hi"], ref["lo"]))
     assert (np.prod(sets[-1].hi - sets[-1].lo) - area) / area <= 154
@@ -278,7 +278,7 @@ def test_a_solve_that_is_not_optimal_raises_reach_failure(rng, solver, options):
     system = random_system(rng, 2, 1)
     controller = random_controller(rng, 2, 1, hidden=(6,))
     with pytest.raises(ReachFailure, match="status"):
-        next(SDPReach(solver=solver, solver_options=options).reach(system, controller, Box([0, 0], [0.5, 0.5])))
+        next(published_sdp(solver=solver, solver_options=options).reach(system, controller, Box([0, 0], [0.5, 0.5])))
 
 
 def test_retries_run_until_optimal_and_fail_when_none_is(rng):
@@ -286,8 +286,8 @@ def test_retries_run_until_optimal_and_fail_when_none_is(rng):
     controller = random_controller(rng, 2, 1, hidden=(6,))
     box = Box([0, 0], [0.5, 0.5])
     with pytest.raises(ReachFailure, match="2 retries"):
-        next(SDPReach(solver_options={"max_iter": 2}, solver_retries=[{"max_iter": 3}, {"max_iter": 4}]).reach(system, controller, box))
-    backend = SDPReach(solver_options={"CLARABEL": {"max_iter": 2}}, solver_retries={"CLARABEL": [{"max_iter": 3}, {"max_iter": 200}]})
+        next(published_sdp(solver_options={"max_iter": 2}, solver_retries=[{"max_iter": 3}, {"max_iter": 4}]).reach(system, controller, box))
+    backend = published_sdp(solver_options={"CLARABEL": {"max_iter": 2}}, solver_retries={"CLARABEL": [{"max_iter": 3}, {"max_iter": 200}]})
     R1 = next(backend.reach(system, controller, box))
     assert R1.contains_points(system.simulate(controller, box.sample(500, rng), 1)[1]).all()
 
@@ -297,7 +297,7 @@ def test_scs_gives_sound_sets(rng):
     controller = random_controller(rng, 2, 1, hidden=(4,))
     x0set = Box([0, 0], [0.3, 0.3])
     traj = system.simulate(controller, x0set.sample(1000, rng), 2)
-    for t, s in enumerate(islice(SDPReach(solver="SCS").reach(system, controller, x0set), 2), start=1):
+    for t, s in enumerate(islice(published_sdp(solver="SCS").reach(system, controller, x0set), 2), start=1):
         assert s.contains_points(traj[t]).all()
 
 
@@ -307,19 +307,21 @@ def test_scs_gives_sound_sets(rng):
 )
 def test_bad_settings_are_config_errors(kwargs):
     with pytest.raises(ConfigError):
-        SDPReach(**kwargs)
+        published_sdp(**kwargs)
 
 
-def test_yaml_instantiates_the_backend():
+def test_the_config_instantiates_the_backend():
     from hydra.utils import instantiate
-    from omegaconf import OmegaConf
 
-    backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"))
+    from tests.helpers import cfg_for
+
+    node = cfg_for("+experiment=paper_example", "reach=sdp").reach
+    backend = instantiate(node)
     assert isinstance(backend, SDPReach) and backend.settings()["solver"] == "LOWRANK"
     assert backend.solver_retries == [{"step_fraction": 0.7}]  # retries keyed by solver
-    clarabel = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), solver="CLARABEL")
+    clarabel = instantiate(node, solver="CLARABEL")
     assert "static_regularization_constant" in clarabel.solver_options  # options keyed by solver
-    scs = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), solver="SCS")
+    scs = instantiate(node, solver="SCS")
     assert scs.solver_options == {}
 
 
@@ -330,13 +332,10 @@ def test_an_almost_always_active_relu_is_flipped():
     """The paper example: xi1 for 3 steps from X0, then xi2 from that R_3 (about [2.8, 3]^2). At xi2's step 2 one
     clip ReLU has bounds [-1.2e-8, 0.2]. As a coordinate of its own, Clarabel ended OPTIMAL_INACCURATE with every
     retry; as y = p + e with the coordinate e in [0, 1.2e-8], the step solves and R_2 is the exact successor box."""
-    from hydra.utils import instantiate
-    from omegaconf import OmegaConf
-
     from nnltl.problem.plant import single_integrator
 
     system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
-    backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), output="box")  # the box step of that record
+    backend = SDPReach(output="box")  # the shipped settings (conf/reach/sdp), the box step of that record
     x0set = list(islice(backend.reach(system, paper_example_controller("xi1"), Ellipsoid([0, 0], 0.04 * np.eye(2))), 3))[-1]
     sets = list(islice(backend.reach(system, controller, x0set, t0=3), 2))
     traj = system.simulate(controller, x0set.sample(2000, np.random.default_rng(0)), 2, t0=3)
@@ -361,7 +360,7 @@ def test_flipped_neurons_give_sound_sets_with_every_output(output, scaling):
     x0set = Box([3.8, 1.8], [4.0, 2.0 + 1e-8])
     net = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
     assert net.reduce(*net.neuron_bounds(x0set.lo, x0set.hi, "lp")).flipped.any()
-    R1 = next(SDPReach(output=output, scaling=scaling, solver_options={"static_regularization_constant": 1e-7}).reach(system, controller, x0set))
+    R1 = next(published_sdp(output=output, scaling=scaling, solver_options={"static_regularization_constant": 1e-7}).reach(system, controller, x0set))
     x = np.vstack([x0set.sample(2000, np.random.default_rng(1)), x0set.lo, x0set.hi, [4.0, 2.0 + 1e-8]])
     assert R1.contains_points(system.simulate(controller, x, 1)[1]).all()
 
@@ -391,7 +390,7 @@ def test_workers_give_the_serial_sets(kind, settings):
     system = random_system(rng, 3, 2)
     controller = random_controller(rng, 3, 2, hidden=(5, 5))
     x0set = random_input_set(rng, 3, kind)
-    runs = {w: list(islice(SDPReach(workers=w, **settings).reach(system, controller, x0set), 2)) for w in (1, 2)}
+    runs = {w: list(islice(published_sdp(workers=w, **settings).reach(system, controller, x0set), 2)) for w in (1, 2)}
     for serial, forked in zip(runs[1], runs[2]):
         np.testing.assert_allclose(serial.bounds(), forked.bounds(), rtol=0, atol=0)
 
@@ -400,13 +399,13 @@ def test_a_failed_solve_in_a_worker_fails_the_step(rng):
     system = random_system(rng, 2, 1)
     controller = random_controller(rng, 2, 1, hidden=(6,))
     with pytest.raises(ReachFailure, match="LOWRANK returned status max_iterations"):
-        next(SDPReach(solver="LOWRANK", solver_options={"max_iters": 2}, workers=2).reach(system, controller, Box([0, 0], [0.5, 0.5])))
+        next(published_sdp(solver="LOWRANK", solver_options={"max_iters": 2}, workers=2).reach(system, controller, Box([0, 0], [0.5, 0.5])))
 
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, "many", True])
 def test_bad_workers_are_config_errors(workers):
     with pytest.raises(ConfigError, match="reach.workers"):
-        SDPReach(workers=workers)
+        published_sdp(workers=workers)
 
 
 def failing_lmi_solve(self, F0, c, **options):
@@ -420,7 +419,7 @@ def test_a_cholesky_failure_in_the_lowrank_solver_is_a_reach_failure_after_the_r
 
     monkeypatch.setattr(sdp_ipm.LMI, "solve", failing_lmi_solve)
     system, controller = random_system(rng, 2, 1), random_controller(rng, 2, 1, hidden=(6,))
-    backend = SDPReach(solver="LOWRANK", workers=1, solver_retries=[{"max_iters": 300}])
+    backend = published_sdp(solver="LOWRANK", workers=1, solver_retries=[{"max_iters": 300}])
     with pytest.raises(ReachFailure, match=r"^SDP solver LOWRANK failed: LinAlgError: Cholesky factorisation failed \(LAPACK info 3\) "
                                            r"\(and 1 retries: failed: LinAlgError: Cholesky"):
         next(backend.reach(system, controller, Box([0, 0], [0.5, 0.5])))
@@ -432,7 +431,7 @@ def test_a_numerical_error_elsewhere_in_a_step_is_a_reach_failure_naming_the_ste
         raise np.linalg.LinAlgError("Eigenvalues did not converge")
 
     system, controller = random_system(rng, 2, 1), random_controller(rng, 2, 1, hidden=(6,))
-    sets = SDPReach(workers=1).reach(system, controller, Box([0, 0], [0.5, 0.5]))
+    sets = published_sdp(workers=1).reach(system, controller, Box([0, 0], [0.5, 0.5]))
     next(sets)
     monkeypatch.setattr(np.linalg, "eigvalsh", no_convergence)
     with pytest.raises(ReachFailure, match="SDP certificate: the eigenvalues of its matrix did not converge"):

@@ -9,9 +9,8 @@ import pytest
 from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Polytope
-from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_ipm import LMI, solve_lmi
-from tests.helpers import random_controller, random_system
+from tests.helpers import published_sdp, random_controller, random_system
 
 
 def _product(rng: np.random.Generator, D: int) -> np.ndarray:
@@ -102,7 +101,7 @@ def test_lowrank_gives_clarabels_sets(output):
     x0set = Box(-0.2 * np.ones(3), 0.2 * np.ones(3))
     traj = system.simulate(controller, x0set.sample(1500, rng), 3)
     retries = {"LOWRANK": [{"step_fraction": 0.7}]}  # conf/reach/sdp.yaml's
-    sets = {solver: list(islice(SDPReach(solver=solver, output=output, coupling="none", solver_retries=retries)
+    sets = {solver: list(islice(published_sdp(solver=solver, output=output, coupling="none", solver_retries=retries)
                                 .reach(system, controller, x0set), 3)) for solver in ("LOWRANK", "CLARABEL")}
     for k, (ours, theirs) in enumerate(zip(*sets.values())):
         assert ours.contains_points(traj[k + 1]).all()
@@ -115,7 +114,7 @@ def test_a_lowrank_solve_short_of_its_tolerances_fails_the_step(rng):
     system = random_system(rng, 2, 1)
     controller = random_controller(rng, 2, 1, hidden=(6,))
     with pytest.raises(ReachFailure, match="LOWRANK returned status max_iterations after 2 iterations"):
-        next(SDPReach(solver="LOWRANK", solver_options={"max_iters": 2}).reach(system, controller, Box([0, 0], [0.5, 0.5])))
+        next(published_sdp(solver="LOWRANK", solver_options={"max_iters": 2}).reach(system, controller, Box([0, 0], [0.5, 0.5])))
 
 
 @pytest.mark.parametrize("settings", [{"solver": "LOWRANK", "output": "ellipsoid"},
@@ -124,7 +123,7 @@ def test_a_lowrank_solve_short_of_its_tolerances_fails_the_step(rng):
                                       {"input_pairs": "some"}])
 def test_bad_lowrank_and_input_pair_settings_are_config_errors(settings):
     with pytest.raises(ConfigError):
-        SDPReach(**settings)
+        published_sdp(**settings)
 
 
 def test_opposite_input_pairs_are_sound_and_never_tighter_than_all_pairs():
@@ -134,7 +133,7 @@ def test_opposite_input_pairs_are_sound_and_never_tighter_than_all_pairs():
     H = np.vstack([np.eye(3), -np.eye(3), [[1.0, 1.0, 0.0]], [[-1.0, -1.0, 0.0]]])
     x0set = Polytope(H, np.r_[0.3 * np.ones(6), 0.4, 0.4])
     traj = system.simulate(controller, x0set.sample(1500, rng), 2)
-    sets = {pairs: list(islice(SDPReach(input_pairs=pairs, output="box").reach(system, controller, x0set), 2))
+    sets = {pairs: list(islice(published_sdp(input_pairs=pairs, output="box").reach(system, controller, x0set), 2))
             for pairs in ("opposite", "all")}
     for k, (opposite, every) in enumerate(zip(sets["opposite"], sets["all"])):
         assert opposite.contains_points(traj[k + 1]).all()

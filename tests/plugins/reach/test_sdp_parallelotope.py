@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 
 from nnltl.errors import ConfigError
-from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, parallelotope_zonotope
-from tests.helpers import random_controller, random_system
+from tests.helpers import published_sdp, random_controller, random_system
 from tests.plugins.reach.test_sdp import random_input_set
 
 
@@ -70,7 +69,7 @@ def test_every_simulated_state_is_inside_every_set(case, seed):
     x0set = random_input_set(rng, n, kind)
     steps = 4
     traj = system.simulate(controller, x0set.sample(2000, rng), steps)
-    sets = list(islice(SDPReach(**settings).reach(system, controller, x0set), steps))
+    sets = list(islice(published_sdp(**settings).reach(system, controller, x0set), steps))
     for k, s in enumerate(sets):
         inside = s.contains_points(traj[k + 1])
         assert inside.all(), f"step {k + 1}: {np.sum(~inside)} simulated states outside {s}"
@@ -82,8 +81,8 @@ def test_parallelotope_with_box_is_within_the_box_output_on_a_random_loop():
     system = random_system(rng, 3, 1)
     controller = random_controller(rng, 3, 1, hidden=(5, 5))
     x0set = random_input_set(rng, 3, "box")
-    plain = list(islice(SDPReach(output="box", zonotope_bounds=False).reach(system, controller, x0set), 4))
-    oriented = list(islice(SDPReach(output="parallelotope").reach(system, controller, x0set), 4))
+    plain = list(islice(published_sdp(output="box", zonotope_bounds=False).reach(system, controller, x0set), 4))
+    oriented = list(islice(published_sdp(output="parallelotope").reach(system, controller, x0set), 4))
     for a, b in zip(plain, oriented):
         lo, hi = b.bounds()
         assert np.all(lo >= a.lo - 1e-7) and np.all(hi <= a.hi + 1e-7)
@@ -95,4 +94,4 @@ def test_parallelotope_with_box_is_within_the_box_output_on_a_random_loop():
 )
 def test_bad_parallelotope_settings_are_config_errors(kwargs):
     with pytest.raises(ConfigError):
-        SDPReach(**kwargs)
+        published_sdp(**kwargs)

@@ -11,7 +11,7 @@ import pytest
 
 from nnltl.errors import ConfigError
 from nnltl_plugins.reach import sdp_solvers
-from nnltl_plugins.reach.sdp import SDPReach
+from tests.helpers import published_sdp
 from nnltl_plugins.reach.sdp_solvers import HELD_SIGNALS, solve_with_clarabel, solve_with_cvxopt
 
 
@@ -75,7 +75,7 @@ def test_a_rank_deficient_problem_is_a_solver_error_for_every_kkt_solver(kktsolv
 
 def test_cvxopt_refuses_the_log_det_output():
     with pytest.raises(ConfigError, match="CVXOPT cannot solve reach.output=ellipsoid"):
-        SDPReach(solver="CVXOPT", output="ellipsoid")
+        published_sdp(solver="CVXOPT", output="ellipsoid")
 
 
 @pytest.mark.slow
@@ -131,4 +131,4 @@ def test_sigterm_during_a_long_solve_is_taken_at_the_next_iteration(monkeypatch)
                                       {"solver_retries": {"CVXOPT": [{"kktsolver": "cholesky"}]}}])
 def test_an_unknown_cvxopt_kkt_solver_is_a_config_error_not_a_silent_retry(settings):
     with pytest.raises(ConfigError, match="CVXOPT's kktsolver must be one of chol"):
-        SDPReach(solver="CVXOPT", **settings)
+        published_sdp(solver="CVXOPT", **settings)
