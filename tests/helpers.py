@@ -16,6 +16,7 @@ from omegaconf import DictConfig
 from nnltl.problem.automaton import DFA, PrunedDFA, build_dfa
 from nnltl.problem.network import NNController, relu_mlp
 from nnltl.config.paths import CONF_DIR
+from nnltl.config.settings import register_schemas
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
@@ -114,7 +115,9 @@ def published_sdp(**settings):
 
 
 def cfg_for(*overrides: str) -> DictConfig:
-    """conf/config.yaml composed with these command-line overrides, as `python -m nnltl` would."""
+    """conf/config.yaml composed with these command-line overrides, as `python -m nnltl` would (the stages' settings
+    schemas registered first, also in a subprocess that is not pytest's)."""
+    register_schemas()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=list(overrides))
 

@@ -60,10 +60,12 @@ def test_memory_bytes_is_at_most_the_physical_memory():
 
 @pytest.mark.parametrize("make", [lambda d: ReachDFS(max_depth=d), lambda d: BreadthFirst(max_depth=d)])
 def test_a_search_depth_cap_below_one_is_refused(make):
-    assert make(3).max_depth == 3
-    for bad in (-1, 0, "deep"):
+    assert make(3).config.max_depth == 3
+    for bad in (-1, 0):
         with pytest.raises(ConfigError, match=f"^search.max_depth must be an integer >= 1, got {bad!r}$"):
             make(bad)
+    with pytest.raises(ConfigError, match="^search.max_depth must be an integer, got 'deep'$"):
+        make("deep")
 
 
 def test_exhaustive_search_caps_are_checked_one_by_one():

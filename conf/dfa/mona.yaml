@@ -1,4 +1,5 @@
 # ltlf2dfa's LTLf grammar and encoding, translated by MONA on a private temporary file.
-_target_: nnltl_plugins.dfa.mona.MonaDFABuilder
-mona_binary: mona   # name on PATH, or an absolute path
-timeout_s: 60
+# Settings, types and defaults: plugins/dfa/settings.py (MonaSettings; the table in docs/dfa_builders.md).
+defaults:
+  - /schema/dfa/mona@_here_
+  - _self_

@@ -1,4 +1,5 @@
 # The paper's Reach_DFS (Alg. 2): depth-first over the unfolded DFA D', next state chosen at random.
-_target_: nnltl_plugins.search.dfs.ReachDFS
-seed: ${seed}       # the random choice of the next DFA state is seeded and reproducible
-max_depth: 20       # bound on the depth of D' where the DFA has cycles
+# Settings, types and defaults: plugins/search/settings.py (DFSSettings; the table in docs/configuration.md).
+defaults:
+  - /schema/search/dfs@_here_
+  - _self_

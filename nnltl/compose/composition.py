@@ -12,6 +12,8 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any
 
+from nnltl.compose.settings import TimeSettings
+from nnltl.config.settings import Configured
 from nnltl.problem.automaton import PrunedDFA
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
@@ -19,19 +21,18 @@ from nnltl.compose.tube import EventStrategy
 from nnltl.compose.verdict import Outcome
 
 
-class Composition(ABC):
-    """A composition stage; `kind` tells the orchestrator which pipeline to run."""
+class Composition(Configured, ABC):
+    """A composition stage; `kind` tells the orchestrator which pipeline to run. Its settings are its `Settings`
+    dataclass (nnltl.config.settings), in `self.config`; `settings()` is exactly them."""
 
     kind: str = "abstract"
-
-    def settings(self) -> dict[str, Any]:
-        return {}
 
 
 class TimeTriggered(Composition):
     """Marks the time-triggered composition: the `search` stage over DFA edges (nnltl.compose.search)."""
 
     kind = "time"
+    Settings = TimeSettings
 
 
 @dataclass

@@ -145,6 +145,8 @@ def markdown_table(settings: type[StageSettings]) -> str:
     rows = ["| key | default | what it does |", "|---|---|---|"]
     for f in dataclasses.fields(settings):
         rows.append(f"| `{f.name}` | {_default_text(f)} | {f.metadata.get('help', '')} |")
+    if not dataclasses.fields(settings):
+        rows.append("| (none) | | no settings of its own |")
     return "\n".join(rows)
 
 

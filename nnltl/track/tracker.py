@@ -5,6 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
+from nnltl.config.settings import Configured
+from nnltl.track.settings import NoOpSettings
+
 
 class Tracker:
     """Receives what a run produced. The base class records nothing (the no-op tracker)."""
@@ -45,5 +48,7 @@ class Tracker:
         """Close the run with status 'FINISHED', 'FAILED' or 'KILLED' (an interrupted sweep)."""
 
 
-class NoOpTracker(Tracker):
+class NoOpTracker(Configured, Tracker):
     """Tracks nothing; selected by `tracking=none` and used by tests."""
+
+    Settings = NoOpSettings

@@ -20,32 +20,18 @@ from typing import Any
 from nnltl.problem.automaton import PrunedDFA, state_text
 from nnltl.reach.cache import CachedReach
 from nnltl.compose.composition import EventComposition, EventSearchOutcome, ModeAttempt
-from nnltl.errors import ConfigError
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
 from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
 from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import default_controller_name
+from nnltl_plugins.composition.settings import EventSettings
 
 
 class EventTriggered(EventComposition):
     """Event-triggered composition: depth-first search over mode maps, backtracking on tube failures."""
 
-    def __init__(self, horizon_cap: int, max_pieces: int = 8, max_union_pieces: int = 256, max_reach_calls: int = 2000,
-                 refinements: int = 1):
-        values = {"horizon_cap": horizon_cap, "max_pieces": max_pieces, "max_union_pieces": max_union_pieces,
-                  "max_reach_calls": max_reach_calls}
-        for key, value in values.items():
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ConfigError(f"composition.{key} must be a positive integer, got {value!r}")
-        if isinstance(refinements, bool) or not isinstance(refinements, int) or refinements < 0:
-            raise ConfigError(f"composition.refinements must be a non-negative integer, got {refinements!r}")
-        self.horizon_cap, self.max_pieces = horizon_cap, max_pieces
-        self.max_union_pieces, self.max_reach_calls, self.refinements = max_union_pieces, max_reach_calls, refinements
-
-    def settings(self) -> dict[str, Any]:
-        return {"horizon_cap": self.horizon_cap, "max_pieces": self.max_pieces, "max_union_pieces": self.max_union_pieces,
-                "max_reach_calls": self.max_reach_calls, "refinements": self.refinements}
+    Settings = EventSettings
 
     def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
         """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's
@@ -57,13 +43,13 @@ class EventTriggered(EventComposition):
         rounds: list[dict[str, Any]] = []
         calls = hits = seconds = 0.0
         while True:
-            verifier = TubeVerifier(problem, pruned, backend, self.horizon_cap, self.max_pieces, self.max_union_pieces,
-                                    self.max_reach_calls)
+            verifier = TubeVerifier(problem, pruned, backend, self.config.horizon_cap, self.config.max_pieces, self.config.max_union_pieces,
+                                    self.config.max_reach_calls)
             result = self._explore(problem, pruned, verifier, {}, None, attempts)
             calls, hits, seconds = calls + verifier.reach_calls, hits + verifier.memo_hits, seconds + verifier.reach_seconds
             rounds.append({"backend": backend.settings(), "verified": isinstance(result, EventStrategy),
                            "reach_calls": verifier.reach_calls, "attempts": len(attempts)})
-            tighter = None if isinstance(result, EventStrategy) or verifier.cap_hit or len(rounds) > self.refinements \
+            tighter = None if isinstance(result, EventStrategy) or verifier.cap_hit or len(rounds) > self.config.refinements \
                 else backend.refined()
             if tighter is None:
                 break

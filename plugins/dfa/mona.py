@@ -18,11 +18,13 @@ import tempfile
 from collections.abc import Iterable
 from functools import lru_cache
 
+from nnltl.config.settings import Configured
 from nnltl.problem.automaton import DFA, DFABuilder, Guard
 from nnltl.errors import NNLTLError, ToolMissingError
 from nnltl.problem.regions import Symbol
 from nnltl_plugins.dfa.formula import checked_formula
 from nnltl_plugins.dfa.formula import preload as import_formula_parser
+from nnltl_plugins.dfa.settings import MonaSettings
 
 _TRANSITION = re.compile(r"^State (\d+): ([01X]*) -> state (\d+)$")
 
@@ -79,10 +81,11 @@ def _mona_version(binary: str) -> dict[str, str]:
     return {"mona": head[0] if head else "unknown"}
 
 
-class MonaDFABuilder(DFABuilder):
+class MonaDFABuilder(Configured, DFABuilder):
     """LTLf -> DFA with MONA (Debian package `mona`)."""
 
     name = "mona"
+    Settings = MonaSettings
     requires = ("ltlf2dfa", "lark")  # the LTLf parser and its MONA encoding
 
     @classmethod
@@ -96,19 +99,16 @@ class MonaDFABuilder(DFABuilder):
         import_formula_parser()
         importlib.import_module("ltlf2dfa.base")
 
-    def __init__(self, mona_binary: str = "mona", timeout_s: float = 60.0):
-        self.mona_binary = mona_binary
-        self.timeout_s = float(timeout_s)
 
     def build(self, formula: str, atoms: Iterable[str], alphabet: Iterable[Symbol] | None = None) -> DFA:
         """The DFA over every symbol of the formula's atoms (`alphabet` is not needed and ignored)."""
         from ltlf2dfa.base import MonaProgram
 
         parsed, used = checked_formula(formula, atoms)
-        binary = shutil.which(self.mona_binary)
+        binary = shutil.which(self.config.mona_binary)
         if binary is None:
             raise ToolMissingError(
-                f"MONA binary {self.mona_binary!r} not found: install it (Debian/Ubuntu: apt-get install -y mona) "
+                f"MONA binary {self.config.mona_binary!r} not found: install it (Debian/Ubuntu: apt-get install -y mona) "
                 "or point dfa.mona_binary at it, or use the pure-Python builder: dfa=progression"
             )
         program = MonaProgram(parsed).mona_program()
@@ -117,9 +117,9 @@ class MonaDFABuilder(DFABuilder):
             with open(path, "w", encoding="utf-8") as fh:
                 fh.write(program)
             try:
-                proc = subprocess.run([binary, "-q", "-u", "-w", path], capture_output=True, text=True, timeout=self.timeout_s)
+                proc = subprocess.run([binary, "-q", "-u", "-w", path], capture_output=True, text=True, timeout=self.config.timeout_s)
             except subprocess.TimeoutExpired:
-                raise NNLTLError(f"MONA did not finish within {self.timeout_s:g} s on {formula!r} (raise dfa.timeout_s)") from None
+                raise NNLTLError(f"MONA did not finish within {self.config.timeout_s:g} s on {formula!r} (raise dfa.timeout_s)") from None
         if proc.returncode != 0 and "Transitions:" not in proc.stdout:
             raise NNLTLError(f"MONA failed on {formula!r}: {(proc.stderr or proc.stdout).strip().splitlines()[:1]}")
         return parse_mona_output(proc.stdout, used)

@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Iterable
 
+from nnltl.config.settings import Configured
 from nnltl.problem.automaton import DFA, DFABuilder
 from nnltl.errors import NNLTLError
 from nnltl.problem.minimise import minimal_dfa, symbol_order
@@ -32,6 +33,7 @@ from nnltl.problem.regions import Symbol
 from nnltl_plugins.dfa.bdd import FALSE, TRUE, BDD
 from nnltl_plugins.dfa.formula import checked_formula, ltlf_module
 from nnltl_plugins.dfa.formula import preload as import_formula_parser
+from nnltl_plugins.dfa.settings import ProgressionSettings
 
 Formula = tuple  # ("true",) ("false",) ("ap", name) ("not", f) ("and", f, g) ("or", f, g) ("X", f) ("U", f, g)
 _TRUE: Formula = ("true",)
@@ -194,15 +196,13 @@ def explore(step: Callable[[int, Symbol], int], initial: int, symbols: list[Symb
     return order, succ
 
 
-class ProgressionDFABuilder(DFABuilder):
+class ProgressionDFABuilder(Configured, DFABuilder):
     """LTLf -> minimal DFA over the feasible alphabet by formula progression; no external tool."""
 
     name = "progression"
+    Settings = ProgressionSettings
     requires = ("ltlf2dfa", "lark")  # the LTLf parser (plugins/dfa/formula.py)
     preload = staticmethod(import_formula_parser)  # built before the run's clock starts
-
-    def __init__(self, max_states: int = 200_000):
-        self.max_states = int(max_states)
 
     def build(self, formula: str, atoms: Iterable[str], alphabet: Iterable[Symbol] | None = None) -> DFA:
         """Without `alphabet`, every symbol over the formula's atoms (at most 2^16 of them) is explored."""
@@ -217,7 +217,7 @@ class ProgressionDFABuilder(DFABuilder):
             raise NNLTLError("dfa=progression: the alphabet is empty")
         prog = Progression(desugar(parsed))
         try:
-            states, succ = explore(prog.step, prog.initial, symbols, self.max_states)
+            states, succ = explore(prog.step, prog.initial, symbols, self.config.max_states)
         except RecursionError:
             raise NNLTLError(f"dfa=progression: formula {formula!r} is too large (it exceeds Python's recursion limit)") from None
         accepting = [prog.accepts_empty(q) for q in states]

@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections import deque
 
 from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
-from nnltl.checks import integer
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import Attempt, SearchOutcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl_plugins.search.settings import BFSSettings
 
 
 class BreadthFirst(SearchStrategy):
@@ -17,22 +17,18 @@ class BreadthFirst(SearchStrategy):
 
     name = "bfs"
 
-    def __init__(self, max_depth: int = 20):
-        self.max_depth = integer("search.max_depth", max_depth, least=1)
-
-    def settings(self) -> dict:
-        return {"max_depth": self.max_depth}
+    Settings = BFSSettings
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
-        tree = UnfoldedTree(pruned, root, self.max_depth)
-        notes = {"tree_depth_cap": self.max_depth, "depth_cap_hit": False, "skipped_edges": []}
+        tree = UnfoldedTree(pruned, root, self.config.max_depth)
+        notes = {"tree_depth_cap": self.config.max_depth, "depth_cap_hit": False, "skipped_edges": []}
         if pruned.is_accepting(root):
             return SearchOutcome(True, [], notes)
         queue: deque[tuple] = deque([(tree.root, initial_set, 0, [])])
         while queue:
             node, x0, t0, strategy = queue.popleft()
             children = tree.children(node)
-            if not children and node.depth >= self.max_depth:
+            if not children and node.depth >= self.config.max_depth:
                 notes["depth_cap_hit"] = True
             for child in children:
                 if not verifier.candidates(node.state, child.state):

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.problem.automaton import PrunedDFA, TreeNode, UnfoldedTree
-from nnltl.checks import integer
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import Attempt, SearchOutcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl_plugins.search.settings import DFSSettings
 
 
 @dataclass
@@ -27,17 +27,12 @@ class ReachDFS(SearchStrategy):
 
     name = "dfs"
 
-    def __init__(self, seed: int = 0, max_depth: int = 20):
-        self.seed = integer("search.seed", seed)
-        self.max_depth = integer("search.max_depth", max_depth, least=1)
-
-    def settings(self) -> dict:
-        return {"seed": self.seed, "max_depth": self.max_depth}
+    Settings = DFSSettings
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
-        rng = np.random.default_rng(self.seed)
-        tree = UnfoldedTree(pruned, root, self.max_depth)
-        notes = {"tree_depth_cap": self.max_depth, "depth_cap_hit": False, "skipped_edges": []}
+        rng = np.random.default_rng(self.config.seed)
+        tree = UnfoldedTree(pruned, root, self.config.max_depth)
+        notes = {"tree_depth_cap": self.config.max_depth, "depth_cap_hit": False, "skipped_edges": []}
         if pruned.is_accepting(root):
             return SearchOutcome(True, [], notes)
         frames = [_Frame(tree.root, initial_set, 0, tree.children(tree.root))]
@@ -61,7 +56,7 @@ class ReachDFS(SearchStrategy):
             if pruned.is_accepting(dst):  # lines 10-11
                 return SearchOutcome(True, strategy, notes)
             children = tree.children(nxt)
-            if not children and nxt.depth >= self.max_depth:
+            if not children and nxt.depth >= self.config.max_depth:
                 notes["depth_cap_hit"] = True
             frames.append(_Frame(nxt, attempt.final_set, frame.t0 + attempt.horizon, children))
         return SearchOutcome(False, [], notes)

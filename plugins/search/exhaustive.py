@@ -13,12 +13,11 @@ import itertools
 from dataclasses import replace
 
 from nnltl.problem.automaton import PrunedDFA
-from nnltl.checks import integer
-from nnltl.errors import ConfigError
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import Attempt, SearchOutcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl_plugins.search.settings import ExhaustiveSettings
 
 
 class Exhaustive(SearchStrategy):
@@ -26,29 +25,17 @@ class Exhaustive(SearchStrategy):
 
     name = "exhaustive"
 
-    def __init__(self, objective: str = "first", max_dwell: int = 20, dwell_stride: int = 1,
-                 max_total_horizon: int = 200, max_reach_calls: int = 500, max_depth: int = 20):
-        if objective not in ("first", "shortest"):
-            raise ConfigError(f"search.objective must be 'first' or 'shortest', got {objective!r}")
-        self.objective = objective
-        self.max_dwell = integer("search.max_dwell", max_dwell)
-        self.dwell_stride = integer("search.dwell_stride", dwell_stride, least=1)
-        self.max_total_horizon = integer("search.max_total_horizon", max_total_horizon)
-        self.max_reach_calls = integer("search.max_reach_calls", max_reach_calls)
-        self.max_depth = integer("search.max_depth", max_depth)
-
-    def settings(self) -> dict:
-        return {k: getattr(self, k) for k in ("objective", "max_dwell", "dwell_stride", "max_total_horizon", "max_reach_calls", "max_depth")}
+    Settings = ExhaustiveSettings
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
         caps_hit: set[str] = set()
-        notes: dict = {"objective": self.objective, "caps_hit": [], "nodes_expanded": 0}
+        notes: dict = {"objective": self.config.objective, "caps_hit": [], "nodes_expanded": 0}
         order = itertools.count()
         heap: list[tuple] = []
 
         def push(state: str, x0: ConvexSet, t0: int, strategy: list[Attempt], depth: int, mode: str) -> None:
             """mode: 'leave' (try the edges out of state), 'dwell' (expand the stays in state), 'arrived' (no more dwelling)."""
-            key = t0 if self.objective == "shortest" else -next(order)  # LIFO: depth-first for "first"
+            key = t0 if self.config.objective == "shortest" else -next(order)  # LIFO: depth-first for "first"
             heapq.heappush(heap, (key, next(order), state, x0, t0, strategy, depth, mode))
 
         push(root, initial_set, 0, [], 0, "leave")
@@ -56,7 +43,7 @@ class Exhaustive(SearchStrategy):
             _, _, q, x0, t0, strategy, depth, mode = heapq.heappop(heap)
             if pruned.is_accepting(q):
                 return self._done(True, strategy, notes, caps_hit)
-            if depth >= self.max_depth:
+            if depth >= self.config.max_depth:
                 caps_hit.add("max_depth")
                 continue
             notes["nodes_expanded"] += 1
@@ -64,21 +51,21 @@ class Exhaustive(SearchStrategy):
                 if not self._expand_dwell(q, x0, t0, strategy, depth, verifier, push, caps_hit):
                     return self._done(False, [], notes, caps_hit)
                 continue
-            if mode == "leave" and pruned.has_self_loop(q) and self.max_dwell > 0:
+            if mode == "leave" and pruned.has_self_loop(q) and self.config.max_dwell > 0:
                 push(q, x0, t0, strategy, depth, "dwell")  # expanded after the edges out of q (LIFO)
             children = []
             for q2 in pruned.target_states(q):
                 for name in verifier.candidates(q, q2):
-                    if verifier.reach_calls >= self.max_reach_calls:
+                    if verifier.reach_calls >= self.config.max_reach_calls:
                         caps_hit.add("max_reach_calls")
                         return self._done(False, [], notes, caps_hit)
                     attempt = verifier.attempt(q, q2, name, x0, t0)
                     if not attempt.verified:
                         continue
-                    if t0 + attempt.horizon > self.max_total_horizon:
+                    if t0 + attempt.horizon > self.config.max_total_horizon:
                         caps_hit.add("max_total_horizon")
                         continue
-                    if pruned.is_accepting(q2) and self.objective == "first":
+                    if pruned.is_accepting(q2) and self.config.objective == "first":
                         return self._done(True, strategy + [attempt], notes, caps_hit)
                     children.append((q2, attempt.final_set, t0 + attempt.horizon, strategy + [attempt], depth + 1, "leave"))
             for child in reversed(children):  # LIFO: the first-listed controller and target are explored first
@@ -87,19 +74,19 @@ class Exhaustive(SearchStrategy):
 
     def _expand_dwell(self, q, x0, t0, strategy, depth, verifier: EdgeVerifier, push, caps_hit: set[str]) -> bool:
         """Push a node per stay of 1..max_dwell steps in q under each controller; False when out of reach calls."""
-        steps = min(self.max_dwell, self.max_total_horizon - t0 - 1)
+        steps = min(self.config.max_dwell, self.config.max_total_horizon - t0 - 1)
         children = []
         for name in verifier.controllers:
             if steps <= 0:
                 break
-            if verifier.reach_calls >= self.max_reach_calls:
+            if verifier.reach_calls >= self.config.max_reach_calls:
                 caps_hit.add("max_reach_calls")
                 return False
             stay = verifier.dwell(q, name, x0, t0, steps)
-            if len(stay.sets) == self.max_dwell:
+            if len(stay.sets) == self.config.max_dwell:
                 caps_hit.add("max_dwell")  # the closed loop stayed in q up to the cap: longer dwells untried
             for d, R in stay.sets.items():  # every kept stay (all of them unless the dwell outgrew verify.keep_sets)
-                if d % self.dwell_stride == 0:
+                if d % self.config.dwell_stride == 0:
                     part = replace(stay, step=d, sets=stay.sets.prefix(d), detail=f"dwell in {q} for {d} steps")
                     children.append((q, R, t0 + d, strategy + [part], depth, "arrived"))
         for child in reversed(children):  # LIFO: shorter stays under first-listed controllers first

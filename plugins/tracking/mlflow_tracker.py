@@ -18,9 +18,10 @@ from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping
 
 from nnltl.config.environment import scoped_environment
-from nnltl.errors import ConfigError
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.config.settings import Configured
 from nnltl.track.tracker import Tracker
+from nnltl_plugins.tracking.settings import MLflowSettings
 
 log = logging.getLogger("nnltl.track.tracker")
 BATCH = 100  # MLflow's limit of params (and tags) per log_batch request
@@ -36,7 +37,7 @@ VIEW = {"selectedColumns": ["params.`verdict`", "params.`why`", "params.`spec.fo
 EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development", "mlflow.sharedViewState.nnltl": json.dumps(VIEW)}
 
 
-class MLflowTracker(Tracker):
+class MLflowTracker(Configured, Tracker):
     """Params, metrics, tags and artifacts of one run in an MLflow tracking store."""
 
     name = "mlflow"
@@ -46,25 +47,26 @@ class MLflowTracker(Tracker):
     service_env = ("MLFLOW_", "DATABRICKS_", "AWS_", "AZURE_", "GOOGLE_", "HTTP_PROXY", "HTTPS_PROXY", "NO_PROXY",
                    "REQUESTS_CA_BUNDLE", "SSL_CERT_", "CURL_CA_BUNDLE")
 
-    def __init__(self, uri: str | None, experiment: str = "nnltl", artifact_location: str | None = None,
-                 parent_run_id: str | None = None, http_timeout: int = 10, http_retries: int = 0, worker: bool = True,
-                 service_idle_s: float = 900, service_dir: str | None = None) -> None:
-        if not isinstance(worker, bool):
-            raise ConfigError(f"tracking.worker must be true or false, got {worker!r}")
-        if isinstance(service_idle_s, bool) or not isinstance(service_idle_s, (int, float)) or not service_idle_s >= 0:
-            raise ConfigError(f"tracking.service_idle_s must be a number of seconds >= 0, got {service_idle_s!r}")
-        self.worker = worker  # run in another process where the app can (nnltl.run.app.tracker_in_worker)
-        self.service_idle_s = float(service_idle_s)  # > 0: that process is a tracking service, kept this long idle
-        self.service_dir = service_dir
-        if not uri:
-            raise ConfigError("tracking.uri is not set: give a store (sqlite:///DIR/mlflow.db; by default "
-                              "sqlite:///${paths.mlflow_db}) or a server (http://host:5000)")
-        self.uri = str(uri)
-        self.experiment = experiment
-        self.artifact_location = artifact_location or _default_artifacts(self.uri)
-        self.parent_run_id = parent_run_id or None
-        self.http_timeout = http_timeout
-        self.http_retries = http_retries
+    Settings = MLflowSettings
+
+    def __init__(self, *args: Any, **values: Any) -> None:
+        super().__init__(*args, **values)
+        self.artifact_location = self.config.artifact_location or _default_artifacts(self.config.uri)
+
+    @property
+    def worker(self) -> bool:
+        """tracking.worker: track in another process where the app can (nnltl.run.app.tracker_in_worker)."""
+        return self.config.worker
+
+    @property
+    def service_idle_s(self) -> float:
+        """tracking.service_idle_s: > 0, that process is a tracking service, kept this long idle (nnltl.track.worker)."""
+        return self.config.service_idle_s
+
+    @property
+    def service_dir(self) -> str | None:
+        """tracking.service_dir (nnltl.track.worker)."""
+        return self.config.service_dir
         self.run_id: str | None = None
         self._client = None
 
@@ -77,28 +79,28 @@ class MLflowTracker(Tracker):
         """An SQLite store's URI and its database file's (device, inode), None while the file does not exist: a
         tracking service has mlflow's connections open on the file it found, so it must not serve a run once the
         file was deleted or replaced (nnltl.track.service)."""
-        if not self.uri.startswith("sqlite:///"):
+        if not self.config.uri.startswith("sqlite:///"):
             return None
         try:
-            info = Path(self.uri.removeprefix("sqlite:///")).stat()
+            info = Path(self.config.uri.removeprefix("sqlite:///")).stat()
         except FileNotFoundError:
-            return self.uri, None
-        return self.uri, (info.st_dev, info.st_ino)
+            return self.config.uri, None
+        return self.config.uri, (info.st_dev, info.st_ino)
 
     def start(self, run_name: str, tags: Mapping[str, str]) -> None:
         try:
             from mlflow import MlflowClient
 
-            if self.uri.startswith("sqlite:///"):
-                Path(self.uri.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
-            client = MlflowClient(tracking_uri=self.uri)
+            if self.config.uri.startswith("sqlite:///"):
+                Path(self.config.uri.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+            client = MlflowClient(tracking_uri=self.config.uri)
             all_tags = {**tags, **_git_tags()}
-            if self.parent_run_id:
-                all_tags["mlflow.parentRunId"] = self.parent_run_id
+            if self.config.parent_run_id:
+                all_tags["mlflow.parentRunId"] = self.config.parent_run_id
             with self._http_settings():
-                found = client.get_experiment_by_name(self.experiment)
+                found = client.get_experiment_by_name(self.config.experiment)
                 experiment_id = found.experiment_id if found else client.create_experiment(
-                    self.experiment, artifact_location=self.artifact_location, tags=EXPERIMENT_TAGS)
+                    self.config.experiment, artifact_location=self.artifact_location, tags=EXPERIMENT_TAGS)
                 self.run_id = client.create_run(experiment_id, tags=all_tags, run_name=run_name).info.run_id
             self._client = client
         except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone
@@ -108,7 +110,7 @@ class MLflowTracker(Tracker):
         try:
             from mlflow import MlflowClient
 
-            client = MlflowClient(tracking_uri=self.uri)
+            client = MlflowClient(tracking_uri=self.config.uri)
             with self._http_settings():
                 self.run_id = client.get_run(run_id).info.run_id
             self._client = client
@@ -165,14 +167,14 @@ class MLflowTracker(Tracker):
         MLflow reads them from the environment at every request and has no per-client setting, so
         they are set for the duration of the call and the previous values are put back after it.
         """
-        with scoped_environment({"MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.http_timeout),
-                                 "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.http_retries)}):
+        with scoped_environment({"MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.config.http_timeout),
+                                 "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.config.http_retries)}):
             yield
 
     def _off(self, action: str, exc: Exception) -> None:
         """Report a tracking failure in one line and stop tracking this run."""
         lines = str(exc).strip().splitlines()
-        log.warning("MLflow tracking off: cannot %s at %s: %s: %s", action, self.uri, type(exc).__name__,
+        log.warning("MLflow tracking off: cannot %s at %s: %s: %s", action, self.config.uri, type(exc).__name__,
                     lines[0][:300] if lines else "")
         self._client = None
 

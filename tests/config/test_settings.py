@@ -8,11 +8,13 @@ import sys
 import pytest
 import yaml
 from hydra.utils import get_object
+from omegaconf import OmegaConf
 
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.config.settings import REGISTERED, StageSettings, markdown_table, setting
+from tests.helpers import cfg_for
 
-STAGE_GROUPS = ("reach",)
+STAGE_GROUPS = ("reach", "search", "composition", "dfa", "tracking")
 STAGE_YAMLS = sorted(p for group in STAGE_GROUPS for p in (CONF_DIR / group).glob("*.yaml"))
 
 
@@ -26,13 +28,18 @@ def test_a_stage_yaml_names_its_schema_and_sets_no_value(path):
     assert get_object(target).Settings is settings and settings.group == group
 
 
-@pytest.mark.parametrize("key", sorted(REGISTERED), ids="/".join)
+@pytest.mark.parametrize("key", sorted(k for k, (_, t) in REGISTERED.items() if t.startswith("nnltl")), ids="/".join)
 def test_every_field_has_a_help_text_and_a_type_hydra_checks(key):
-    settings, _ = REGISTERED[key]
+    settings, target = REGISTERED[key]
     assert dataclasses.is_dataclass(settings) and settings.__dataclass_params__.frozen
     for f in dataclasses.fields(settings):
         assert f.metadata.get("help"), f"{key}: {f.name} has no help text"
-    settings()  # the defaults pass the checks
+    group, name = key
+    node = cfg_for("+experiment=paper_example", f"{group}={name}", f"tracking.uri=sqlite:///{PROJECT_ROOT}/x.db"
+                   if key == ("tracking", "mlflow") else "seed=0")[group]
+    values = OmegaConf.to_container(node, resolve=True)
+    assert values.pop("_target_") == target
+    assert settings(**values).as_dict() == values  # what a run gets passes the checks, every field in the config
 
 
 def test_a_yaml_value_is_found():

@@ -218,19 +218,22 @@ def test_a_run_whose_tracking_service_is_killed_mid_run_still_closes_its_mlflow_
     assert {a.path for a in client.list_artifacts(run.info.run_id)} == {"result.json", "dfa.json"}
 
 
-@pytest.mark.parametrize("value", ["-1", "soon", "true"])
-def test_a_service_idle_time_that_is_not_seconds_is_a_one_line_error(tmp_path, value):
+def test_a_service_idle_time_below_zero_is_a_one_line_error(tmp_path):
     cfg = paper_example_cfg("tracking=mlflow", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
-                            f"tracking.service_idle_s={value}", "plots.enabled=false")
+                            "tracking.service_idle_s=-1", "plots.enabled=false")
     code, summary = execute(cfg, tmp_path)
-    assert code == 2 and summary["error"].startswith("tracking.service_idle_s must be a number of seconds >= 0, got ")
+    assert code == 2 and summary["error"] == "tracking.service_idle_s must be a number of seconds >= 0, got -1.0"
 
 
-def test_a_tracking_worker_that_is_not_a_boolean_is_a_one_line_error(tmp_path):
-    cfg = paper_example_cfg("tracking=mlflow", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", "tracking.worker=sometimes",
-                            "plots.enabled=false")
-    code, summary = execute(cfg, tmp_path)
-    assert code == 2 and summary["error"] == "tracking.worker must be true or false, got 'sometimes'"
+@pytest.mark.parametrize("override", ["tracking.service_idle_s=soon", "tracking.worker=sometimes"])
+def test_a_tracking_setting_of_the_wrong_type_is_refused_by_the_schema(tmp_path, override):
+    from hydra.errors import ConfigCompositionException
+
+    from nnltl.errors import config_error_line
+
+    with pytest.raises(ConfigCompositionException) as info:
+        paper_example_cfg("tracking=mlflow", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db", override, "plots.enabled=false")
+    assert config_error_line(info.value).startswith(f"cannot apply the override {override!r}: Value ")
 
 
 def test_the_git_tags_are_read_at_every_start(monkeypatch):

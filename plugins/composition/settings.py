@@ -1,0 +1,34 @@
+"""The event-triggered composition's settings (conf/composition/event.yaml), declared once; light (imported before a
+config is composed)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from nnltl.compose.settings import CompositionSettings
+from nnltl.config.settings import register, setting
+from nnltl.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class EventSettings(CompositionSettings):
+    """composition=event."""
+
+    horizon_cap: int = setting(link="${horizon_cap}", help="every trajectory must reach a good prefix of the task "
+                               "within this many steps in all (the run's `horizon_cap`)")
+    max_pieces: int = setting(8, help="above this many tube pieces in a step, the pieces of each DFA state are merged")
+    max_union_pieces: int = setting(256, help="a merged zonotope union with more pieces is box-reduced (groups -> "
+                                    "bounding boxes)")
+    max_reach_calls: int = setting(2000, help="stop the search after this many one-step reach computations (undecided)")
+    refinements: int = setting(1, help="a search that fails is run again with the backend's tighter copy (`refined()`, "
+                               "e.g. lp with `refine_factor` times the pieces), at most this many times")
+
+    def check(self) -> None:
+        for key in ("horizon_cap", "max_pieces", "max_union_pieces", "max_reach_calls"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"composition.{key} must be a positive integer, got {getattr(self, key)!r}")
+        if self.refinements < 0:
+            raise ConfigError(f"composition.refinements must be a non-negative integer, got {self.refinements!r}")
+
+
+register("event", EventSettings, "nnltl_plugins.composition.event.EventTriggered")
