@@ -1,4 +1,5 @@
-"""docs/extending.md's worked example: a reach backend written outside the project, sound and usable by the engine."""
+"""docs/extending.md's worked examples, written outside the project: a reach backend (sound, usable by the engine) and a
+composition (run by the engine, its verdicts validated)."""
 
 import sys
 
@@ -12,6 +13,7 @@ from tests.helpers import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))
 from input_box_reach import InputBoxReach  # noqa: E402
+from one_controller import OneController  # noqa: E402
 
 
 def test_the_example_backend_contains_every_simulated_state(rng):
@@ -33,3 +35,28 @@ def test_the_engine_runs_with_the_example_backend(tmp_path):
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] in ("verified", "not_verified") and summary["attempts"]
     assert all(np.isfinite(a["reach_seconds"]) for a in summary["attempts"])
+
+
+def one_controller_run(tmp_path, *overrides: str) -> tuple[int, dict]:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
+                                                       "validation.samples=2000", *overrides])
+    with open_dict(cfg):
+        cfg.composition = {"_target_": "one_controller.OneController", "controller": "xi1"}
+    return execute(cfg, tmp_path)
+
+
+def test_the_example_composition_verifies_a_task_its_controller_can_do(tmp_path):
+    code, summary = one_controller_run(tmp_path, 'spec.formula="F l1"')
+    assert code == 0 and summary["verdict"] == "verified" and summary["composition"] == OneController.kind
+    assert [s["controller"] for s in summary["strategy"]] == ["xi1"] and summary["search"]["controller"] == "xi1"
+    v = summary["validation"]
+    assert v["samples"] == 2000 and v["rejected_words"] == v["outside_reach_sets"] == v["left_workspace"] == 0
+
+
+def test_the_example_composition_fails_where_one_controller_is_not_enough(tmp_path):
+    code, summary = one_controller_run(tmp_path)  # F l2 & (!l2 U l1): xi1 reaches l1, then cannot reach l2
+    assert code == 0 and summary["verdict"] == "not_verified" and summary["strategy"] == []
+    assert {a["controller"] for a in summary["attempts"]} == {"xi1"}
+    assert any(a["outcome"] == "verified" for a in summary["attempts"])  # the first edge, into l1
+    assert any(a["outcome"] != "verified" for a in summary["attempts"])

@@ -19,7 +19,7 @@ def waypoint_oracle(formula: str, samples: int = 300):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+experiment=waypoint", f"spec.formula='{formula}'"])
     problem = build_problem(cfg)
-    automaton = task_automaton(instantiate_stage(cfg.dfa, "dfa"), problem, "event")
+    automaton = task_automaton(instantiate_stage(cfg.dfa, "dfa"), problem, instantiate_stage(cfg.composition, "composition"))
     x0 = problem.initial_set.sample(samples, np.random.default_rng(0))
     return simulation_oracle(problem, automaton.dfa, int(cfg.horizon_cap), x0)
 

@@ -1,37 +1,126 @@
-"""The composition stage (config group `composition`): how controllers are switched.
+"""The composition stage (config group `composition`): how controllers are switched, as a plugin contract.
 
-`time` (TimeTriggered): the existing time-triggered strategy, one controller per DFA edge for a
-fixed horizon, found by the `search` stage. `event` (an EventComposition, e.g.
-nnltl_plugins.composition.event.EventTriggered): a mode map DFA state -> controller, verified by
-the tube of nnltl.compose.tube and deployed by nnltl.compose.supervisor.Supervisor.
+A composition is given the problem, its task automaton, the reach backend and the run's context, and
+returns a CompositionOutcome: verified or not, its strategy, every attempt and its notes. It owns what
+depends on it: the first symbol its automaton starts after (`first_symbol`), the Monte-Carlo check of
+its strategy (`validate`), its result.json fields (the outcome's `edge_rule`, its `kind`) and its figures
+(`figures`). The orchestrator knows no composition by name. The built-in ones live in
+nnltl_plugins.composition (`time`: a controller per DFA edge for a fixed horizon, `event`: a controller
+per DFA state).
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any
+from pathlib import Path
+from typing import Any, Protocol
 
-from nnltl.problem.automaton import PrunedDFA
+import numpy as np
+
+from nnltl.problem.automaton import Symbol, TaskAutomaton
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
-from nnltl.compose.tube import EventStrategy
+from nnltl.reach.fixed_point import FixedPointSettings
 from nnltl.compose.verdict import Outcome
+
+# The consumers of a run's randomness, each with its own stream spawned from the one seed.
+RANDOM_STREAMS = ("counterexample", "validation", "plots", "refutation")
+
+
+def random_stream(seed: int, consumer: str) -> np.random.Generator:
+    """`consumer`'s generator: child RANDOM_STREAMS.index(consumer) of SeedSequence(seed) (independent of the others)."""
+    return np.random.default_rng(np.random.SeedSequence(seed).spawn(len(RANDOM_STREAMS))[RANDOM_STREAMS.index(consumer)])
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """The run-level settings a composition may use (config keys of the same names, checked before the run)."""
+
+    seed: int
+    horizon_cap: int
+    progress_s: float
+    keep_sets: int
+    fixed_point: FixedPointSettings
+    counterexample_samples: int  # initial states simulated per failed edge (0: off)
+    counterexample_first: int  # initial states simulated per edge before its reach sets (0: off)
+
+    def random(self, consumer: str) -> np.random.Generator:
+        """The seeded generator of one consumer of RANDOM_STREAMS."""
+        return random_stream(self.seed, consumer)
+
+
+class Strategy(Protocol):
+    """A verified strategy: `to_dict()` is result.json's `strategy`, `path` the DFA states it visits after the root."""
+
+    @property
+    def total_horizon(self) -> int: ...
+
+    @property
+    def path(self) -> list[str]: ...
+
+    def to_dict(self) -> Any: ...
+
+
+class Report(Protocol):
+    """A Monte-Carlo validation report: clean or not, and its counts (result.json's `validation`)."""
+
+    samples: int
+
+    @property
+    def clean(self) -> bool: ...
+
+    def to_dict(self) -> dict[str, Any]: ...
+
+
+@dataclass
+class CompositionOutcome:
+    """What a composition's run returns: the verified strategy (None if none), every attempt (each with
+    to_dict()), its notes (result.json's `search`), the seconds its reach computations took and the edge rule
+    it applied (result.json's `edge_rule`; None for a composition without one)."""
+
+    verified: bool
+    strategy: Strategy | None
+    attempts: list[Any]
+    notes: dict[str, Any] = field(default_factory=dict)
+    reach_seconds: float = 0.0
+    edge_rule: str | None = None
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM inside a composition's run, with the attempts done so far and their reach seconds."""
+
+    def __init__(self, attempts: list[Any], reach_seconds: float):
+        super().__init__("interrupted")
+        self.attempts, self.reach_seconds = attempts, reach_seconds
 
 
 class Composition(ABC):
-    """A composition stage; `kind` tells the orchestrator which pipeline to run."""
+    """A composition stage; `kind` is the name result.json records (`composition`)."""
 
     kind: str = "abstract"
 
     def settings(self) -> dict[str, Any]:
         return {}
 
+    def first_symbol(self, problem: Problem) -> Symbol | None:
+        """The symbol the automaton reads first, X0's (a one-line SpecError when X0 straddles label cells), or None
+        to start in the DFA's initial state itself."""
+        return problem.labeller.symbol_of_set(problem.initial_set)
 
-class TimeTriggered(Composition):
-    """Marks the time-triggered composition: the `search` stage over DFA edges (nnltl.compose.search)."""
+    @abstractmethod
+    def run(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> CompositionOutcome:
+        """Search for a verified strategy; a KeyboardInterrupt may carry what was done (Interrupted)."""
 
-    kind = "time"
+    @abstractmethod
+    def validate(self, problem: Problem, automaton: TaskAutomaton, strategy: Any, samples: int,
+                 rng: np.random.Generator) -> Report:
+        """The Monte-Carlo check of a verified strategy: `samples` simulated initial states."""
+
+    @abstractmethod
+    def figures(self, problem: Problem, automaton: TaskAutomaton, outcome: CompositionOutcome, out_dir: Path,
+                rng: np.random.Generator, style: Any, max_edges: int, trajectories: int) -> list[str]:
+        """Draw this composition's figures (nnltl.figures.plots) into out_dir; their file names."""
 
 
 @dataclass
@@ -58,30 +147,3 @@ class ModeAttempt:
         return {"state": self.state, "controller": self.controller, "from_step": self.from_step,
                 "outcome": self.outcome.value, "step": self.step, "detail": self.detail,
                 "seconds": round(self.seconds, 6), **({"undecided": True} if self.undecided else {})}
-
-
-@dataclass
-class EventSearchOutcome:
-    """What an event search returns: the verified strategy (or None), every attempt, and its notes."""
-
-    verified: bool
-    strategy: EventStrategy | None
-    attempts: list[ModeAttempt]
-    notes: dict[str, Any] = field(default_factory=dict)
-    seconds: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        return {"verified": self.verified, "strategy": self.strategy.to_dict() if self.strategy else None,
-                "attempts": [a.to_dict() for a in self.attempts], "search": dict(self.notes),
-                "seconds": round(self.seconds, 6)}
-
-
-class EventComposition(Composition):
-    """Searches mode maps DFA state -> controller whose tube verifies (nnltl.compose.tube)."""
-
-    kind = "event"
-
-    @abstractmethod
-    def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
-        """Find a verified mode map for `problem` (the tube starts from X0 at pruned.dfa.initial)."""
-

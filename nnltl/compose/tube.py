@@ -315,6 +315,11 @@ class EventStrategy:
     def total_horizon(self) -> int:
         return self.horizon
 
+    @property
+    def path(self) -> list[str]:
+        """No fixed DFA path: the mode follows whatever states the trajectories visit."""
+        return []
+
 
 @dataclass(frozen=True)
 class Snapshot:

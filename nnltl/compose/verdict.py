@@ -85,3 +85,22 @@ class SearchOutcome:
     verified: bool
     strategy: list[Attempt]
     notes: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class TimeStrategy:
+    """Time-triggered: controller k runs H_k steps, switched at fixed times (one verified edge per step)."""
+
+    steps: list[Attempt]
+
+    def to_dict(self) -> list[dict[str, Any]]:
+        return [{"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0,
+                 **({"refinement": a.refinement} if a.refinement else {})} for a in self.steps]
+
+    @property
+    def total_horizon(self) -> int:
+        return sum(a.horizon for a in self.steps)
+
+    @property
+    def path(self) -> list[str]:
+        return [a.dst for a in self.steps]

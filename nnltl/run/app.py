@@ -38,9 +38,9 @@ from nnltl.checks import flag
 from nnltl.config.environment import blas_threads, scoped_environment
 from nnltl.errors import ConfigError, NNLTLError, config_error_line, hydra_command, unwritable
 from nnltl.figures.worker import FigureWorker
-from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, random_stream, run, run_record
-from nnltl.run.record import RunRecord, TimeStrategy, Verdict
-from nnltl.compose.verdict import Attempt
+from nnltl.compose.composition import random_stream
+from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, run, run_record
+from nnltl.run.record import RunRecord, Verdict
 from nnltl.run.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.run.run_names import closing_params, closing_tags, run_name
 from nnltl.config.paths import CONF_DIR
@@ -161,31 +161,13 @@ def _open_run(cfg: DictConfig, tracker: Tracker) -> float:
 
 
 def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
-    """One figure per attempted edge (up to plots.max_edges), the tube of a verified event-triggered
-    strategy, and the DFA (with the mode map of an event-triggered one); paths relative to run_dir."""
-    from nnltl.figures.plots import plot_attempt, plot_dfa, plot_tube
-    from nnltl.compose.tube import EventStrategy
-
-    style = style_from_config(cfg.plots)
+    """The figures the run's composition draws (its attempts, its strategy, the DFA), up to plots.max_edges
+    attempts; paths relative to run_dir."""
     out_dir = run_dir / "plots"
     out_dir.mkdir(exist_ok=True)
-    rng = random_stream(int(cfg.seed), "plots")
-    names = []
-    edge_attempts = [a for a in result.attempts if isinstance(a, Attempt)]  # time-triggered edges (an event run has none)
-    for k, attempt in enumerate(edge_attempts[: int(cfg.plots.max_edges)]):
-        name = f"edge{k:02d}_{attempt.src}-{attempt.dst}_{attempt.controller}_{attempt.outcome.value}.png"
-        plot_attempt(out_dir / name, attempt, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories), style)
-        names.append(f"plots/{name}")
-    event = isinstance(result.strategy, EventStrategy)
-    if event:
-        plot_tube(out_dir / "tube.png", result.strategy, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories),
-                  style)
-        names.append("plots/tube.png")
-    steps = result.strategy.steps if isinstance(result.strategy, TimeStrategy) else []
-    plot_dfa(out_dir / "dfa.png", result.automaton.pruned, result.automaton.root, {(a.src, a.dst) for a in steps},
-             result.strategy.mode if event else None, style)
-    names.append("plots/dfa.png")
-    return names
+    return result.composition.figures(result.problem, result.automaton, result.outcome, out_dir,
+                                      random_stream(int(cfg.seed), "plots"), style_from_config(cfg.plots),
+                                      int(cfg.plots.max_edges), int(cfg.plots.trajectories))
 
 
 def _tags(cfg: DictConfig) -> dict[str, str]:

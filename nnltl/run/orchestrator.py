@@ -10,32 +10,25 @@ from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
-import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from nnltl.problem.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa, state_text, symbol_name
 from nnltl.reach.cache import CachedReach
-from nnltl.compose.composition import Composition, EventComposition, ModeAttempt, TimeTriggered
+from nnltl.compose.composition import (Composition, CompositionOutcome, Interrupted, Report, RunContext, Strategy,
+                                       random_stream)
 from nnltl.problem.network import NNController
-from nnltl.compose.counterexample import SubtaskSimulator
-from nnltl.compose.edge_rule import EdgeRule
 from nnltl.checks import fits_in_memory, flag, integer, integers, number
 from nnltl.errors import ConfigError, SpecError
 from nnltl.reach.fixed_point import FixedPointSettings
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
-from nnltl.run.record import DFAInfo, RunRecord, TimeStrategy, Verdict
+from nnltl.run.record import DFAInfo, RunRecord, Verdict
 from nnltl.problem.regions import make_labeller
 from nnltl.run.results import versions
-from nnltl.compose.search import SearchStrategy
 from nnltl.sets import make_set
 from nnltl.config.stages import instantiate_stage, load_controllers, resolve_path
 from nnltl.problem.plant import LinearSystem, check_compatible
-from nnltl.compose.event_validation import EventValidationReport, validate_strategy
-from nnltl.compose.tube import EventStrategy
-from nnltl.compose.validation import ValidationReport, validate
-from nnltl.compose.verdict import Attempt
-from nnltl.compose.verify import EdgeVerifier, describe
+from nnltl.compose.verify import describe
 
 log = logging.getLogger(__name__)
 
@@ -46,16 +39,24 @@ class RunResult:
 
     problem: Problem
     automaton: TaskAutomaton
-    verified: bool
-    strategy: TimeStrategy | EventStrategy | None
-    attempts: list[Attempt] | list[ModeAttempt]
-    search: dict[str, Any]
-    edge_rule: str | None
-    validation: ValidationReport | EventValidationReport | None
+    composition: Composition
+    outcome: CompositionOutcome
+    validation: Report | None = None
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     versions: dict[str, str] = field(default_factory=dict)  # Python, the core's packages and those the stages declare
-    composition: str = "time"  # the composition kind searched (result.json's `composition`, verified or not)
+
+    @property
+    def verified(self) -> bool:
+        return self.outcome.verified
+
+    @property
+    def strategy(self) -> Strategy | None:
+        return self.outcome.strategy
+
+    @property
+    def attempts(self) -> list[Any]:
+        return self.outcome.attempts
 
     @property
     def verdict(self) -> Verdict:
@@ -192,8 +193,7 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
     check_sample_counts(cfg, problem)
     builder: DFABuilder = instantiate_stage(cfg.dfa, "dfa")
     backend: ReachBackend = instantiate_stage(cfg.reach, "reach")
-    search: SearchStrategy = instantiate_stage(cfg.search, "search")
-    composition: Composition = instantiate_stage(cfg.composition, "composition") if "composition" in cfg else TimeTriggered()
+    composition: Composition = instantiate_stage(cfg.get("composition"), "composition")
     backend.check_input(problem.initial_set)
     if cfg.cache.enabled:
         backend = CachedReach(backend, resolve_path(str(cfg.cache.dir)) if cfg.cache.dir else None,
@@ -201,109 +201,29 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
     timings["setup"] = time.perf_counter() - tick
 
     tick = time.perf_counter()
-    automaton = task_automaton(builder, problem, composition.kind)
+    automaton = task_automaton(builder, problem, composition)
     timings["dfa"] = time.perf_counter() - tick
-    if composition.kind == "event":
-        return _run_event(cfg, problem, automaton, backend, composition, timings, on_search_done)
-    return _run_time(cfg, problem, automaton, backend, search, timings, on_search_done)
 
-
-# The consumers of a run's randomness, each with its own stream spawned from the one seed.
-RANDOM_STREAMS = ("counterexample", "validation", "plots", "refutation")
-
-
-def random_stream(seed: int, consumer: str) -> np.random.Generator:
-    """`consumer`'s generator: child RANDOM_STREAMS.index(consumer) of SeedSequence(seed) (independent of the others)."""
-    return np.random.default_rng(np.random.SeedSequence(seed).spawn(len(RANDOM_STREAMS))[RANDOM_STREAMS.index(consumer)])
-
-
-def task_automaton(builder: DFABuilder, problem: Problem, composition_kind: str) -> TaskAutomaton:
-    """The problem's DFA, pruned to its feasible symbols, and the state the composition starts in: the DFA's
-    initial state after X0's symbol, or the initial state itself for an event-triggered tube whose X0 straddles cells."""
-    dfa = build_dfa(builder, problem.formula, problem.labeller.names, problem.labeller.label_alphabet)
-    pruned = PrunedDFA(dfa, problem.labeller.feasible)
-    first_symbol = (None if composition_kind == "event" and straddles(problem)
-                    else problem.labeller.symbol_of_set(problem.initial_set))
-    root = dfa.initial if first_symbol is None else dfa.step(dfa.initial, first_symbol)
-    reads = "several symbols" if first_symbol is None else f"{symbol_name(first_symbol)} (symbol {describe([first_symbol])})"
-    log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
-             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges), reads, composition_kind,
-             state_text(root, pruned.state_names))
-    return TaskAutomaton(dfa, pruned, root)
-
-
-def straddles(problem: Problem) -> bool:
-    """True when X0 is not inside one label cell (an event-triggered tube may start from several symbols)."""
-    try:
-        problem.labeller.symbol_of_set(problem.initial_set)
-    except SpecError:
-        return True
-    return False
-
-
-def _run_time(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, search: SearchStrategy,
-              timings: dict[str, float], on_search_done: SearchDone) -> RunResult:
-    """Time-triggered: the search stage over DFA edges, each edge checked by the verifier's rule."""
-    rule = edge_rule(cfg)
-    samples, first = int(cfg.counterexample.samples), int(cfg.counterexample.first)
-    simulator = (SubtaskSimulator(problem, automaton.dfa, samples, random_stream(int(cfg.seed), "counterexample"), rule)
-                 if samples > 0 else None)
-    refuter = (SubtaskSimulator(problem, automaton.dfa, first, random_stream(int(cfg.seed), "refutation"), rule)
-               if first > 0 else None)
-    verifier = EdgeVerifier(problem, automaton.pruned, backend, int(cfg.horizon_cap), rule, simulator, float(cfg.progress_s),
-                            int(cfg.verify.keep_sets), fixed_point_settings(cfg), refuter)
-    for region, controller in uncontrolled_goals(verifier).items():
-        log.warning("goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
-                    "edges whose goal needs %s have no candidate", region, controller, region)
     tick = time.perf_counter()
     try:
-        outcome = search.search(automaton.root, problem.initial_set, automaton.pruned, verifier)
-    except KeyboardInterrupt:
+        outcome = composition.run(problem, automaton, backend, run_context(cfg))
+    except KeyboardInterrupt as exc:
         timings["search"] = time.perf_counter() - tick
-        timings["reach"] = verifier.reach_seconds
-        raise RunInterrupted(list(verifier.attempts), timings) from None
+        if isinstance(exc, Interrupted):
+            timings["reach"] = exc.reach_seconds
+        raise RunInterrupted(list(getattr(exc, "attempts", [])), timings) from None
     timings["search"] = time.perf_counter() - tick
-    timings["reach"] = verifier.reach_seconds
-    for skipped in outcome.notes.get("skipped_edges", []):
-        log.info("edge %s skipped: %s", automaton.pruned.describe_edge(skipped["from"], skipped["to"]), skipped["reason"])
-    if not outcome.verified and not verifier.attempts:
-        log.info("not verified: no edge was attempted (search notes: %s)", outcome.notes)
-    notes = {"reach_calls": verifier.reach_calls, **outcome.notes,
-             **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
-    result = RunResult(problem, automaton, outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
-                       list(verifier.attempts), notes, rule.value, None, timings)
-    return _validated(result, on_search_done, lambda: validate(
-        problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
-
-
-def _run_event(cfg: DictConfig, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend,
-               composition: EventComposition, timings: dict[str, float], on_search_done: SearchDone) -> RunResult:
-    """Event-triggered: a mode map DFA state -> controller, verified by the tube, validated by the supervisor."""
-    tick = time.perf_counter()
-    try:
-        outcome = composition.search(problem, automaton.pruned, backend)
-    except KeyboardInterrupt:
-        timings["search"] = time.perf_counter() - tick
-        raise RunInterrupted([], timings) from None
-    timings["search"] = time.perf_counter() - tick
-    timings["reach"] = float(outcome.notes.get("reach_seconds", 0.0))
-    notes = {**outcome.notes, **({"cache": backend.stats} if isinstance(backend, CachedReach) else {})}
-    result = RunResult(problem, automaton, outcome.verified, outcome.strategy, list(outcome.attempts), notes, None, None, timings,
-                       composition=composition.kind)
-    return _validated(result, on_search_done, lambda: validate_strategy(
-        problem, automaton.dfa, outcome.strategy, int(cfg.validation.samples), random_stream(int(cfg.seed), "validation")))
-
-
-def _validated(result: RunResult, on_search_done: SearchDone,
-               check: Callable[[], ValidationReport | EventValidationReport]) -> RunResult:
-    """Hand the searched result to on_search_done, then run the Monte-Carlo check of a verified strategy
-    (timed: timings['validation']); a contradiction is logged as the soundness bug it is."""
+    timings["reach"] = outcome.reach_seconds
+    if isinstance(backend, CachedReach):
+        outcome.notes["cache"] = backend.stats
+    result = RunResult(problem, automaton, composition, outcome, None, timings)
     on_search_done(result)
-    if not result.verified:
+    if not outcome.verified:
         return result
     tick = time.perf_counter()
     try:
-        report = check()
+        report = composition.validate(problem, automaton, outcome.strategy, int(cfg.validation.samples),
+                                      random_stream(int(cfg.seed), "validation"))
     except KeyboardInterrupt:
         raise RunInterrupted(list(result.attempts), result.timings) from None
     result.timings["validation"] = time.perf_counter() - tick
@@ -313,27 +233,30 @@ def _validated(result: RunResult, on_search_done: SearchDone,
     return result
 
 
-def uncontrolled_goals(verifier: EdgeVerifier) -> dict[str, str]:
-    """Regions in the goal of some edge worth verifying whose controller is not configured: region -> name."""
-    pruned = verifier.pruned
-    regions = {atom for (src, dst), edge in pruned.edges.items() if src != dst and not pruned.is_rejecting_sink(dst)
-               for symbol in edge.symbols for atom in symbol}
-    return {r: verifier.controller_of[r] for r in sorted(regions) if verifier.controller_of[r] not in verifier.controllers}
+def run_context(cfg: DictConfig) -> RunContext:
+    """The run-level settings a composition may use (already checked by check_numbers)."""
+    return RunContext(int(cfg.seed), int(cfg.horizon_cap), float(cfg.progress_s), int(cfg.verify.keep_sets),
+                      fixed_point_settings(cfg), int(cfg.counterexample.samples), int(cfg.counterexample.first))
+
+
+def task_automaton(builder: DFABuilder, problem: Problem, composition: Composition) -> TaskAutomaton:
+    """The problem's DFA, pruned to its feasible symbols, and the state the composition starts in: the DFA's
+    initial state after the composition's first symbol (X0's), or the initial state itself when it has none."""
+    dfa = build_dfa(builder, problem.formula, problem.labeller.names, problem.labeller.label_alphabet)
+    pruned = PrunedDFA(dfa, problem.labeller.feasible)
+    first_symbol = composition.first_symbol(problem)
+    root = dfa.initial if first_symbol is None else dfa.step(dfa.initial, first_symbol)
+    reads = "several symbols" if first_symbol is None else f"{symbol_name(first_symbol)} (symbol {describe([first_symbol])})"
+    log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
+             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges), reads, composition.kind,
+             state_text(root, pruned.state_names))
+    return TaskAutomaton(dfa, pruned, root)
 
 
 def fixed_point_settings(cfg: DictConfig) -> FixedPointSettings:
     """verify.fixed_point as settings (numbers already checked by check_numbers)."""
     node = cfg.verify.fixed_point
     return FixedPointSettings(int(node.every), float(node.margin), float(node.floor))
-
-
-def edge_rule(cfg: DictConfig) -> EdgeRule:
-    """verify.rule as an EdgeRule, else a one-line ConfigError."""
-    value = OmegaConf.select(cfg, "verify.rule", default=EdgeRule.SETTLE.value)
-    try:
-        return EdgeRule(value)
-    except ValueError:
-        raise ConfigError(f"verify.rule must be one of {', '.join(r.value for r in EdgeRule)}, got {value!r}") from None
 
 
 def controller_record(controller: NNController) -> dict[str, str | None]:
@@ -354,9 +277,9 @@ def run_record(result: RunResult, name: str | None = None, seed: int | None = No
         feasible_alphabet=sorted(sorted(s) for s in result.problem.labeller.feasible), state_names=dict(pruned.state_names))
     verdict = result.verdict
     return RunRecord(
-        verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.edge_rule, strategy=result.strategy,
+        verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.outcome.edge_rule, strategy=result.strategy,
         root=result.automaton.root, attempts=list(result.attempts), validation=result.validation, dfa=info,
-        search=dict(result.search), warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions),
+        search=dict(result.outcome.notes), warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions),
         controllers={n: controller_record(c) for n, c in result.problem.controllers.items()}, plots=list(plots or []),
-        composition=result.composition,
+        composition=result.composition.kind,
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)

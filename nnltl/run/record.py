@@ -9,43 +9,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any, Protocol
+from typing import Any
 
-from nnltl.compose.validation import ValidationReport
-from nnltl.compose.verdict import Attempt
+from nnltl.compose.composition import Report, Strategy
 
 
 class Verdict(str, Enum):
     VERIFIED = "verified"
     NOT_VERIFIED = "not_verified"
     ERROR = "error"
-
-
-class Strategy(Protocol):
-    """A verified strategy of some composition kind: `kind` names it, `to_dict()` is result.json's `strategy`."""
-
-    kind: str
-
-    @property
-    def total_horizon(self) -> int: ...
-
-    def to_dict(self) -> Any: ...
-
-
-@dataclass
-class TimeStrategy:
-    """Time-triggered: controller k runs H_k steps, switched at fixed times (one verified edge per step)."""
-
-    steps: list[Attempt]
-    kind: str = "time"
-
-    def to_dict(self) -> list[dict[str, Any]]:
-        return [{"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0,
-                 **({"refinement": a.refinement} if a.refinement else {})} for a in self.steps]
-
-    @property
-    def total_horizon(self) -> int:
-        return sum(a.horizon for a in self.steps)
 
 
 @dataclass
@@ -78,7 +50,7 @@ class RunRecord:
     strategy: Strategy | None = None
     root: str | None = None
     attempts: list[Any] = field(default_factory=list)  # Attempt (time) or ModeAttempt (event): each has to_dict()
-    validation: ValidationReport | None = None
+    validation: Report | None = None
     dfa: DFAInfo | None = None
     search: dict[str, Any] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
@@ -89,7 +61,7 @@ class RunRecord:
     error: str | None = None
     traceback: str | None = None
     reason: str | None = None  # why a run ended without a verdict: "interrupted" (Ctrl-C, SIGTERM)
-    composition: str = "time"  # the composition searched ("time" or "event"), with or without a strategy
+    composition: str | None = None  # the kind of the composition searched, with or without a strategy
 
     @classmethod
     def failed(cls, name: str | None, error: str, traceback: str | None = None) -> RunRecord:
@@ -112,15 +84,14 @@ class RunRecord:
                            timings={k: round(v, 6) for k, v in self.timings.items()})
             return out
         strategy = self.strategy.to_dict() if self.strategy is not None else []
-        steps = self.strategy.steps if isinstance(self.strategy, TimeStrategy) else []
         out = {
             "verdict": self.verdict.value,
             "formula": self.formula,
             "edge_rule": self.edge_rule,
             "composition": self.composition,
-            "strategy": self._named(strategy) if isinstance(self.strategy, TimeStrategy) else strategy,
+            "strategy": self._named(strategy) if isinstance(strategy, list) else strategy,
             "total_horizon": self.strategy.total_horizon if self.strategy is not None else 0,
-            "dfa_path": [self.root] + [a.dst for a in steps],
+            "dfa_path": [self.root] + (self.strategy.path if self.strategy is not None else []),
             "attempts": self._named([a.to_dict() for a in self.attempts]),
             "validation": self.validation.to_dict() if self.validation else None,
             "dfa": self.dfa.to_dict(),

@@ -15,12 +15,17 @@ tighter copy (`refined()`), up to `refinements` times; `notes["rounds"]` says wh
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
-from nnltl.problem.automaton import PrunedDFA, state_text
+import numpy as np
+
+from nnltl.problem.automaton import PrunedDFA, Symbol, TaskAutomaton, state_text
 from nnltl.reach.cache import CachedReach
-from nnltl.compose.composition import EventComposition, EventSearchOutcome, ModeAttempt
-from nnltl.errors import ConfigError
+from nnltl.compose.composition import Composition, CompositionOutcome, ModeAttempt, RunContext
+from nnltl.compose.event_validation import EventValidationReport, validate_strategy
+from nnltl.errors import ConfigError, SpecError
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
 from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
@@ -28,8 +33,21 @@ from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import default_controller_name
 
 
-class EventTriggered(EventComposition):
+@dataclass
+class EventSearchOutcome:
+    """What an event search returns: the verified strategy (or None), every attempt, and its notes."""
+
+    verified: bool
+    strategy: EventStrategy | None
+    attempts: list[ModeAttempt]
+    notes: dict[str, Any] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+class EventTriggered(Composition):
     """Event-triggered composition: depth-first search over mode maps, backtracking on tube failures."""
+
+    kind = "event"
 
     def __init__(self, horizon_cap: int, max_pieces: int = 8, max_union_pieces: int = 256, max_reach_calls: int = 2000,
                  refinements: int = 1):
@@ -46,6 +64,36 @@ class EventTriggered(EventComposition):
     def settings(self) -> dict[str, Any]:
         return {"horizon_cap": self.horizon_cap, "max_pieces": self.max_pieces, "max_union_pieces": self.max_union_pieces,
                 "max_reach_calls": self.max_reach_calls, "refinements": self.refinements}
+
+    def first_symbol(self, problem: Problem) -> Symbol | None:
+        """X0's symbol, or None when X0 straddles label cells: the tube then starts in the DFA's initial state and
+        reads each piece's own first symbol."""
+        try:
+            return problem.labeller.symbol_of_set(problem.initial_set)
+        except SpecError:
+            return None
+
+    def run(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> CompositionOutcome:
+        outcome = self.search(problem, automaton.pruned, backend)
+        return CompositionOutcome(outcome.verified, outcome.strategy, list(outcome.attempts), dict(outcome.notes),
+                                  float(outcome.notes.get("reach_seconds", 0.0)))
+
+    def validate(self, problem: Problem, automaton: TaskAutomaton, strategy: EventStrategy, samples: int,
+                 rng: np.random.Generator) -> EventValidationReport:
+        return validate_strategy(problem, automaton.dfa, strategy, samples, rng)
+
+    def figures(self, problem: Problem, automaton: TaskAutomaton, outcome: CompositionOutcome, out_dir: Path,
+                rng: np.random.Generator, style: Any, max_edges: int, trajectories: int) -> list[str]:
+        """The tube of a verified strategy, then the DFA with its mode map."""
+        from nnltl.figures.plots import plot_dfa, plot_tube
+
+        names = []
+        if outcome.strategy is not None:
+            plot_tube(out_dir / "tube.png", outcome.strategy, problem, automaton.pruned, rng, trajectories, style)
+            names.append("plots/tube.png")
+        plot_dfa(out_dir / "dfa.png", automaton.pruned, automaton.root, set(), outcome.strategy.mode if outcome.strategy else None,
+                 style)
+        return [*names, "plots/dfa.png"]
 
     def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
         """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's

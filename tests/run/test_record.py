@@ -5,9 +5,9 @@ import json
 import pytest
 
 from nnltl.compose.composition import ModeAttempt
-from nnltl.run.record import DFAInfo, RunRecord, TimeStrategy, Verdict
+from nnltl.run.record import DFAInfo, RunRecord, Verdict
 from nnltl.sets import Box
-from nnltl.compose.verdict import Attempt, Outcome
+from nnltl.compose.verdict import Attempt, Outcome, TimeStrategy
 from tests.helpers import event_run
 
 
@@ -16,7 +16,8 @@ def record() -> RunRecord:
     step = Attempt("1", "2", "xi1", Outcome.VERIFIED, 4, "", 0.1, 0.05, x0, 0, [x0] * 4, refinement={"level": 1, "settings": {"budget": 64}})
     dfa = DFAInfo(["1", "2"], "1", "1", ["2"], [], [["1", "2", [["l1"]]]], [], [[], ["l1"]])
     return RunRecord(Verdict.VERIFIED, name="demo", seed=0, formula="F l1", edge_rule="settle", strategy=TimeStrategy([step]),
-                     root="1", attempts=[step], dfa=dfa, search={"reach_calls": 2}, timings={"search": 0.5, "total": 1.0})
+                     root="1", attempts=[step], dfa=dfa, search={"reach_calls": 2}, timings={"search": 0.5, "total": 1.0},
+                     composition="time")
 
 
 def test_result_json_keeps_the_documented_keys():
