@@ -13,7 +13,7 @@ from nnltl.reach.backend import ReachBackend
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
 from nnltl.problem.plant import single_integrator
-from nnltl.compose.verdict import Outcome
+from nnltl.compose.verdict import Outcome, Refinement
 from nnltl.compose.verify import EdgeVerifier
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.reach.lp import LPReach
@@ -61,9 +61,9 @@ def verifier(backend: ReachBackend, velocity=(1.0, 1.0)) -> tuple[EdgeVerifier, 
 def test_a_backend_loose_at_first_and_tight_when_refined_verifies_on_the_retry():
     v, q0, q1 = verifier(Levels([LOOSE, TIGHT]))
     a = v.attempt(q0, q1, "xi1", X0)
-    assert a.verified and a.horizon == 4 and a.refinement == {"level": 1, "settings": {"levels_left": 1}}
+    assert a.verified and a.horizon == 4 and a.refinement == Refinement(1, {"levels_left": 1})
     first, retry = v.attempts
-    assert first.outcome is Outcome.ENTERS_FORBIDDEN and first.counterexample["explanation"] == "loose_sets"
+    assert first.outcome is Outcome.ENTERS_FORBIDDEN and first.counterexample.explanation == "loose_sets"
     assert retry is a and v.reach_calls == 2
 
 
@@ -71,13 +71,13 @@ def test_a_backend_with_nothing_tighter_stops_with_the_failure():
     v, q0, q1 = verifier(Levels([LOOSE]))
     a = v.attempt(q0, q1, "xi1", X0)
     assert a.outcome is Outcome.ENTERS_FORBIDDEN and len(v.attempts) == 1
-    assert "nothing tighter" in a.counterexample["refinement"]
+    assert "nothing tighter" in a.counterexample.refinement
 
 
 def test_a_real_failure_is_not_retried():
     v, q0, q1 = verifier(Levels([LOOSE, TIGHT]), velocity=(0.0, 1.0))  # straight up into l2
     a = v.attempt(q0, q1, "xi1", X0)
-    assert a.outcome is Outcome.ENTERS_FORBIDDEN and len(v.attempts) == 1 and a.counterexample["explanation"] == "real_failure"
+    assert a.outcome is Outcome.ENTERS_FORBIDDEN and len(v.attempts) == 1 and a.counterexample.explanation == "real_failure"
 
 
 def test_lp_refines_by_the_factor_up_to_the_maximum_budget():

@@ -33,7 +33,7 @@ def test_an_edge_a_simulated_trajectory_breaks_fails_without_reachability():
     a = v.attempt(q0, q1, "xi1", X0)
     assert v.reach_calls == 0 and len(a.sets) == 0 and a.reach_seconds == 0.0
     assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 4 and "refuted by simulation" in a.detail
-    cex = a.counterexample
+    cex = a.counterexample.to_dict()
     assert cex["found"] and cex["before_reach"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l2"]
     assert cex["enters_forbidden"] == cex["samples"] == 50 and v.attempts == [a]
 
@@ -42,7 +42,7 @@ def test_without_a_refuter_the_same_edge_is_decided_by_its_reach_sets():
     v, q0, q1 = verifier(Levels([UP]), (0.0, 1.0))
     a = v.attempt(q0, q1, "xi1", X0)
     assert v.reach_calls == 1 and a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 4 and len(a.sets) == 4
-    assert a.counterexample["found"] and "before_reach" not in a.counterexample
+    assert a.counterexample.found and a.counterexample.before_reach is None
 
 
 def test_an_edge_every_sample_keeps_is_left_to_reachability():
@@ -66,9 +66,9 @@ def test_the_refuter_stops_simulating_once_every_trajectory_has_arrived(monkeypa
     steps, step = [], type(v.problem.system).step
     monkeypatch.setattr(type(v.problem.system), "step", lambda self, x, u, t: (steps.append(t), step(self, x, u, t))[1])
     simulator = SubtaskSimulator(v.problem, v.pruned.dfa, 20, np.random.default_rng(0), EdgeRule.SETTLE)
-    assert not simulator.check(attempt, [], 10, arrivals_only=True)["found"] and len(steps) == 4
+    assert not simulator.check(attempt, [], 10, arrivals_only=True).found and len(steps) == 4
     steps.clear()
-    assert not simulator.check(attempt, [], 10)["found"] and len(steps) == 6  # until every window closes (all leave l1 by step 6)
+    assert not simulator.check(attempt, [], 10).found and len(steps) == 6  # until every window closes (all leave l1 by step 6)
 
 
 def no_self_loop_verifier(velocity, refuter: bool):
@@ -95,7 +95,7 @@ def test_without_a_self_loop_a_refuting_trajectory_in_an_obstacle_enters_forbidd
     v, q, qF = no_self_loop_verifier((1.0, 0.0), refuter=True)
     a = v.attempt(q, qF, "xi1", X0)
     assert v.reach_calls == 0 and a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1
-    cex = a.counterexample
+    cex = a.counterexample.to_dict()
     assert cex["before_reach"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l3"] and cex["dfa_state"] != q
     assert "reads {l3}" in a.detail and 0 < cex["enters_forbidden"] < cex["samples"]  # the others only miss l1
     assert cex["goal_not_reached"] == cex["samples"] - cex["enters_forbidden"]
@@ -106,7 +106,7 @@ def test_without_a_self_loop_a_trajectory_that_only_misses_the_goal_is_goal_not_
     v, q, qF = no_self_loop_verifier((0.0, 1.0), refuter)
     a = v.attempt(q, qF, "xi1", X0)
     assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step == 1 and v.reach_calls == (0 if refuter else 1)
-    cex = a.counterexample
+    cex = a.counterexample.to_dict()
     assert cex["kind"] == "goal_not_reached" and cex["step"] == 1 and cex["enters_forbidden"] == 0
     assert cex["goal_not_reached"] == cex["samples"]
     assert Box(X0.lo + [0, 1], X0.hi + [0, 1]).contains_points(np.array([cex["state"]])).all()  # its state at step 1

@@ -18,7 +18,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from nnltl.problem.automaton import Symbol, TaskAutomaton
+from nnltl.problem.automaton import Symbol, TaskAutomaton, state_text
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.fixed_point import FixedPointSettings
@@ -51,7 +51,8 @@ class RunContext:
 
 
 class Strategy(Protocol):
-    """A verified strategy: `to_dict()` is result.json's `strategy`, `path` the DFA states it visits after the root."""
+    """A verified strategy: `to_dict()` is result.json's `strategy` (read back by the type's `from_dict`), `path` the
+    DFA states it visits after the root, `summary(names)` its line of the printed summary, `brief()` a few words."""
 
     @property
     def total_horizon(self) -> int: ...
@@ -61,9 +62,14 @@ class Strategy(Protocol):
 
     def to_dict(self) -> Any: ...
 
+    def summary(self, names: dict[str, str]) -> str: ...
+
+    def brief(self) -> str: ...
+
 
 class Report(Protocol):
-    """A Monte-Carlo validation report: clean or not, and its counts (result.json's `validation`)."""
+    """A Monte-Carlo validation report (nnltl.compose.validation, nnltl.compose.event_validation): clean or not, its
+    counts (result.json's `validation`, read back by `from_dict`) and its line of the printed summary."""
 
     samples: int
 
@@ -71,6 +77,8 @@ class Report(Protocol):
     def clean(self) -> bool: ...
 
     def to_dict(self) -> dict[str, Any]: ...
+
+    def summary(self) -> str: ...
 
 
 @dataclass
@@ -147,3 +155,23 @@ class ModeAttempt:
         return {"state": self.state, "controller": self.controller, "from_step": self.from_step,
                 "outcome": self.outcome.value, "step": self.step, "detail": self.detail,
                 "seconds": round(self.seconds, 6), **({"undecided": True} if self.undecided else {})}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> ModeAttempt:
+        return cls(str(data["state"]), str(data["controller"]), int(data["from_step"]), Outcome(data["outcome"]),
+                   int(data["step"]), str(data["detail"]), float(data["seconds"]), bool(data.get("undecided", False)))
+
+    def where(self, names: dict[str, str]) -> str:
+        """Its DFA state: "in state 1 (start)"."""
+        return f"in state {state_text(self.state, names)}"
+
+    @property
+    def start_step(self) -> int:
+        return self.from_step
+
+    @property
+    def dwell(self) -> bool:
+        return False
+
+    counterexample = None  # an event search simulates no counterexample
+    refinement = None  # nor retries an attempt with a tighter backend

@@ -29,7 +29,7 @@ from nnltl.problem.problem import Problem
 from nnltl.problem.regions import Symbol
 from nnltl.sets import ConvexSet
 from nnltl.compose.validation import WordRunner, strategy_states
-from nnltl.compose.verdict import Attempt
+from nnltl.compose.verdict import Attempt, Counterexample
 
 REAL_FAILURE = "real_failure"
 NO_COMMON_SWITCHING_TIME = "no_common_switching_time"
@@ -59,7 +59,7 @@ class SubtaskSimulator:
         self.runner = WordRunner(dfa, problem.labeller.names)
 
     def check(self, failed: Attempt, prefix: Sequence[Attempt], cap: int, arrivals_only: bool = False,
-              goal: frozenset[Symbol] | None = None) -> dict:
+              goal: frozenset[Symbol] | None = None) -> Counterexample:
         """The simulation's answer for `failed` (reached through `prefix`), as recorded in result.json.
 
         Trajectories are simulated step by step up to `cap` (or until every one is decided), so memory
@@ -115,7 +115,7 @@ class SubtaskSimulator:
                 out.update(explanation=NO_COMMON_SWITCHING_TIME,
                            latest_arrival={"x0": x0[late].tolist(), "arrives": int(w.first[late])},
                            earliest_departure={"x0": x0[early].tolist(), "arrives": int(w.first[early]), "stays_until": int(w.last[early])})
-        return out
+        return Counterexample(**out)
 
     def _start(self, prefix: Sequence[Attempt], src: str) -> tuple[np.ndarray, np.ndarray, list[str]]:
         """Sampled X0 points that reach `src` through the prefix: (x0, state at the prefix's end, DFA states)."""

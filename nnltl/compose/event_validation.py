@@ -36,6 +36,15 @@ class EventValidationReport:
     def to_dict(self) -> dict[str, int]:
         return dict(self.__dict__)
 
+    @classmethod
+    def from_dict(cls, data: dict) -> EventValidationReport:
+        return cls(**{k: int(v) for k, v in data.items()})
+
+    def summary(self) -> str:
+        """Its line of the printed summary."""
+        return (f"validation (supervisor): {self.samples} samples, {self.done} reach a good prefix, {self.rejected} rejected, "
+                f"{self.left_workspace} outside the workspace, {self.horizon_cap} at the cap, {self.outside_tube} outside the tube")
+
 
 def validate_event(supervisor: Supervisor, initial_set: ConvexSet, strategy: EventStrategy, samples: int,
                    rng: np.random.Generator) -> EventValidationReport:

@@ -303,13 +303,35 @@ class EventStrategy:
     steps: dict[str, tuple[int, int]]
     horizon: int  # every trajectory reaches a good prefix by this step
     horizon_cap: int
-    tube: Tube = field(repr=False)
+    tube: Tube | None = field(repr=False)  # None in a strategy read back from result.json (its boxes are kept)
     kind: str = "event"
+    recorded_boxes: list[dict[str, dict[str, list[float]]]] | None = field(default=None, repr=False)
+
+    @property
+    def boxes(self) -> list[dict[str, dict[str, list[float]]]]:
+        """The tube's boxes per step and DFA state (Tube.boxes), as verified or as recorded."""
+        return self.tube.boxes if self.tube is not None else list(self.recorded_boxes or [])
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": "event", "mode": dict(self.mode),
+        return {"kind": self.kind, "mode": dict(self.mode),
                 "steps": {q: {"first": a, "last": b} for q, (a, b) in self.steps.items()},
-                "horizon": self.horizon, "horizon_cap": self.horizon_cap, "tube": self.tube.boxes}
+                "horizon": self.horizon, "horizon_cap": self.horizon_cap, "tube": self.boxes}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> EventStrategy:
+        """A strategy of result.json: the mode map, its steps and the tube's boxes (not its sets)."""
+        return cls({str(q): str(c) for q, c in data["mode"].items()},
+                   {str(q): (int(s["first"]), int(s["last"])) for q, s in data["steps"].items()},
+                   int(data["horizon"]), int(data["horizon_cap"]), None, recorded_boxes=list(data["tube"]))
+
+    def summary(self, names: dict[str, str]) -> str:
+        """Its line of the printed summary."""
+        mode = ", ".join(f"{state_text(q, names)}: {c}" for q, c in self.mode.items())
+        return f"strategy (event-triggered mode map): {mode}; every run done by step {self.total_horizon}"
+
+    def brief(self) -> str:
+        """In a few words: "mode 1: xi1, 2: xi2"."""
+        return "mode " + ", ".join(f"{q}: {c}" for q, c in self.mode.items())
 
     @property
     def total_horizon(self) -> int:

@@ -37,6 +37,15 @@ class ValidationReport:
             "unchecked_steps": self.unchecked_steps,
         }
 
+    @classmethod
+    def from_dict(cls, data: dict) -> ValidationReport:
+        return cls(**{k: int(v) for k, v in data.items()})
+
+    def summary(self) -> str:
+        """Its line of the printed summary."""
+        return (f"validation: {self.samples} samples, {self.rejected_words} rejected words, "
+                f"{self.outside_reach_sets} states outside reach sets, {self.left_workspace} outside the workspace")
+
 
 class WordRunner:
     """Runs the DFA over batches of label rows, caching (state, symbol) -> state."""

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from enum import Enum
 from typing import Any
 
+from nnltl.problem.automaton import edge_text
 from nnltl.sets import ConvexSet
+from nnltl.reach.fixed_point import InvariantBox
 from nnltl.reach.trace import SetTrace
 
 
@@ -15,6 +17,72 @@ class Outcome(str, Enum):
     ENTERS_FORBIDDEN = "enters_forbidden"
     GOAL_NOT_REACHED = "goal_not_reached"
     SOLVER_FAILED = "solver_failed"
+
+
+def _present(obj: Any) -> dict[str, Any]:
+    """A record dataclass as a dict of its fields that are set (None fields left out), in field order."""
+    return {f.name: getattr(obj, f.name) for f in fields(obj) if getattr(obj, f.name) is not None}
+
+
+def _known(cls: type, data: dict[str, Any]) -> dict[str, Any]:
+    """The keys of `data` that are fields of `cls` (a record read back ignores keys it does not know)."""
+    names = {f.name for f in fields(cls)}
+    return {k: v for k, v in data.items() if k in names}
+
+
+@dataclass
+class Counterexample:
+    """What simulating a failed edge found (nnltl.compose.counterexample.SubtaskSimulator.check): counts of the
+    simulated trajectories that break the edge rule and how; for a real failure the first one (`x0`, `kind`, `step`,
+    `state`, and for a forbidden move its `symbol` and `dfa_state`); without one, when the trajectories satisfy the
+    edge (`goal_steps`) and whether one switching time suits them all (`switching_steps`, else the latest arrival
+    and the earliest departure). `refinement`: why no tighter retry followed; `before_reach`: found before any reach set."""
+
+    found: bool
+    samples: int
+    non_finite: int = 0
+    enters_forbidden: int = 0
+    left_workspace: int = 0
+    goal_not_reached: int = 0
+    cap: int | None = None
+    rule: str | None = None
+    explanation: str | None = None  # real_failure | no_common_switching_time | loose_sets
+    kind: str | None = None  # the outcome the counterexample shows: enters_forbidden | goal_not_reached
+    x0: list[float] | None = None
+    step: int | None = None
+    state: list[float] | None = None
+    symbol: list[str] | None = None
+    dfa_state: str | None = None
+    outside_workspace: bool | None = None
+    goal_steps: dict[str, int] | None = None  # {first, last}: the earliest and latest first arrival
+    one_switching_time_possible: bool | None = None
+    switching_steps: dict[str, int] | None = None  # {first, last}: the switching times every trajectory allows
+    latest_arrival: dict[str, Any] | None = None  # {x0, arrives}
+    earliest_departure: dict[str, Any] | None = None  # {x0, arrives, stays_until}
+    refinement: str | None = None
+    before_reach: bool | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return _present(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Counterexample:
+        return cls(**_known(cls, data))
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """A retry with a tighter backend: its level (1 for the first) and the backend settings it changed."""
+
+    level: int
+    settings: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"level": self.level, "settings": dict(self.settings)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Refinement:
+        return cls(int(data["level"]), dict(data["settings"]))
 
 
 @dataclass
@@ -34,12 +102,12 @@ class Attempt:
     detail: str
     seconds: float
     reach_seconds: float
-    initial_set: ConvexSet
+    initial_set: ConvexSet | None  # None in an attempt read back from result.json
     t0: int
     sets: SetTrace = field(default_factory=SetTrace)
-    counterexample: dict[str, Any] | None = None
-    refinement: dict[str, Any] | None = None  # a retry with a tighter backend: {"level": k, "settings": the changed ones}
-    invariant: dict[str, Any] | None = None
+    counterexample: Counterexample | None = None
+    refinement: Refinement | None = None  # a retry with a tighter backend
+    invariant: InvariantBox | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.sets, SetTrace):
@@ -70,12 +138,64 @@ class Attempt:
             "t0": self.t0,
         }
         if self.refinement is not None:
-            out["refinement"] = self.refinement
+            out["refinement"] = self.refinement.to_dict()
         if self.invariant is not None:
-            out["invariant"] = self.invariant
+            out["invariant"] = self.invariant.to_dict()
         if self.counterexample is not None:
-            out["counterexample"] = self.counterexample
+            out["counterexample"] = self.counterexample.to_dict()
         return out
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Attempt:
+        """An attempt of result.json (no sets: those are not recorded)."""
+        return cls(str(data["from"]), str(data["to"]), str(data["controller"]), Outcome(data["outcome"]), int(data["step"]),
+                   str(data["detail"]), float(data["seconds"]), float(data["reach_seconds"]), None, int(data["t0"]),
+                   counterexample=Counterexample.from_dict(data["counterexample"]) if data.get("counterexample") else None,
+                   refinement=Refinement.from_dict(data["refinement"]) if data.get("refinement") else None,
+                   invariant=InvariantBox.from_dict(data["invariant"]) if data.get("invariant") else None)
+
+    def where(self, names: dict[str, str]) -> str:
+        """Its DFA edge: "1 start -> 2 after l1"."""
+        return edge_text(self.src, self.dst, names)
+
+    @property
+    def start_step(self) -> int:
+        return self.t0
+
+    @property
+    def dwell(self) -> bool:
+        """True for an attempt that stays in its DFA state (an exhaustive search's dwell)."""
+        return self.src == self.dst
+
+
+@dataclass(frozen=True)
+class SkippedEdge:
+    """A DFA edge a search did not attempt, and why."""
+
+    src: str
+    dst: str
+    reason: str
+
+    def to_dict(self) -> dict[str, str]:
+        return {"from": self.src, "to": self.dst, "reason": self.reason}
+
+
+@dataclass
+class SearchNotes:
+    """What a search says beside its strategy: the caps that stopped it (by their setting's name, e.g. max_depth,
+    max_reach_calls), the edges it skipped, and counts of its own (`details`, e.g. nodes_expanded)."""
+
+    caps_hit: list[str] = field(default_factory=list)
+    skipped_edges: list[SkippedEdge] = field(default_factory=list)
+    details: dict[str, Any] = field(default_factory=dict)
+
+    def hit(self, cap: str) -> None:
+        if cap not in self.caps_hit:
+            self.caps_hit.append(cap)
+            self.caps_hit.sort()
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**self.details, "caps_hit": list(self.caps_hit), "skipped_edges": [e.to_dict() for e in self.skipped_edges]}
 
 
 @dataclass
@@ -84,7 +204,7 @@ class SearchOutcome:
 
     verified: bool
     strategy: list[Attempt]
-    notes: dict[str, Any] = field(default_factory=dict)
+    notes: SearchNotes = field(default_factory=SearchNotes)
 
 
 @dataclass
@@ -95,7 +215,24 @@ class TimeStrategy:
 
     def to_dict(self) -> list[dict[str, Any]]:
         return [{"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0,
-                 **({"refinement": a.refinement} if a.refinement else {})} for a in self.steps]
+                 **({"refinement": a.refinement.to_dict()} if a.refinement else {})} for a in self.steps]
+
+    @classmethod
+    def from_dict(cls, data: list[dict[str, Any]]) -> TimeStrategy:
+        """A strategy of result.json: its steps as verified attempts without sets."""
+        return cls([Attempt(str(s["from"]), str(s["to"]), str(s["controller"]), Outcome.VERIFIED, int(s["horizon"]), "", 0.0, 0.0,
+                            None, int(s["t0"]), refinement=Refinement.from_dict(s["refinement"]) if s.get("refinement") else None)
+                    for s in data])
+
+    def summary(self, names: dict[str, str]) -> str:
+        """Its line of the printed summary."""
+        steps = ", ".join(f"{s.controller} x{s.horizon} ({s.where(names)})"
+                          + (f" with {s.refinement.settings}" if s.refinement else "") for s in self.steps)
+        return f"strategy: {steps}; total horizon {self.total_horizon}"
+
+    def brief(self) -> str:
+        """In a few words: "xi1 x3, xi2 x2"."""
+        return ", ".join(f"{s.controller} x{s.horizon}" for s in self.steps)
 
     @property
     def total_horizon(self) -> int:

@@ -30,7 +30,7 @@ from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.problem.regions import Relation, Symbol
 from nnltl.sets import ConvexSet
 from nnltl.reach.trace import SetTrace
-from nnltl.compose.verdict import Attempt, Outcome
+from nnltl.compose.verdict import Attempt, Outcome, Refinement
 
 log = logging.getLogger(__name__)
 
@@ -110,7 +110,7 @@ class EdgeVerifier:
         while True:
             attempt = self._check(backend, src, dst, controller, initial_set, t0)
             if level:
-                attempt.refinement = {"level": level, "settings": _changed(base, backend.settings())}
+                attempt.refinement = Refinement(level, _changed(base, backend.settings()))
             if attempt.verified or self.simulator is None:
                 return attempt
             prefix = verified_prefix(attempt, self.attempts, self.problem.initial_set)
@@ -119,11 +119,11 @@ class EdgeVerifier:
             # an attempt stopped by an invariant box cannot verify after its step: simulate up to it
             cap = attempt.step if attempt.invariant else self.cap(src)
             attempt.counterexample = self.simulator.check(attempt, prefix, cap, goal=self._goal_only(src, dst))
-            if attempt.counterexample.get("explanation") != LOOSE_SETS:
+            if attempt.counterexample.explanation != LOOSE_SETS:
                 return attempt
             tighter = backend.refined()
             if tighter is None:
-                attempt.counterexample["refinement"] = f"backend {backend.name} has nothing tighter"
+                attempt.counterexample.refinement = f"backend {backend.name} has nothing tighter"
                 return attempt
             base = base or backend.settings()
             backend, level = tighter, level + 1
@@ -141,16 +141,18 @@ class EdgeVerifier:
         if prefix is None:
             return None
         found = self.refuter.check(attempt, prefix, self.cap(src), arrivals_only=True, goal=self._goal_only(src, dst))
-        if not found["found"]:
+        if not found.found:
             return None
-        broke = "leaves the workspace" if found.get("outside_workspace") else (
-            f"reads {describe([frozenset(found['symbol'])])}, which moves the DFA to {self._named(found['dfa_state'])}"
-            if found["kind"] == "enters_forbidden" else f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
-        attempt.outcome = Outcome(found["kind"])
-        attempt.step = int(found["step"])
-        attempt.detail = (f"refuted by simulation before any reach set: a sampled trajectory {broke} at step {found['step']}, "
+        broke = "leaves the workspace" if found.outside_workspace else (
+            f"reads {describe([frozenset(found.symbol)])}, which moves the DFA to {self._named(found.dfa_state)}"
+            if found.kind == Outcome.ENTERS_FORBIDDEN.value else
+            f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
+        attempt.outcome = Outcome(found.kind)
+        attempt.step = int(found.step)
+        attempt.detail = (f"refuted by simulation before any reach set: a sampled trajectory {broke} at step {found.step}, "
                           "so no horizon can verify this edge")
-        attempt.counterexample = {**found, "before_reach": True}
+        found.before_reach = True
+        attempt.counterexample = found
         attempt.seconds = time.perf_counter() - start
         return self._record(attempt)
 
@@ -185,7 +187,7 @@ class EdgeVerifier:
                     clock[0] += time.perf_counter() - tick
                     if proof is None:
                         continue
-                    step, invariant = t, proof.to_dict()
+                    step, invariant = t, proof
                     detail = (f"R_{t} lies in the box {proof.box!r}, which the closed loop maps into itself and which reads "
                               f"no goal symbol {describe(sets_.goal)}: no horizon after {t} can verify the edge (stopped "
                               f"early; horizon cap {cap})")

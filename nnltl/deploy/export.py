@@ -31,8 +31,8 @@ it. Controllers configured as .onnx are copied byte for byte; others (.pt, .pth,
 ONNX with float64 weights, so the deployed network is the verified one (the same weights_sha256).
 Loading checks both hashes of every controller. The bundle is written into a temporary folder
 beside OUT, read back, then renamed to OUT: a failed export leaves nothing behind.
-A run directory is read from result.json (strategy of kind "event", the dfa section, the controllers'
-fingerprints) and .hydra/config.yaml (spec regions, workspace, region_dims, initial_set, controllers,
+A run directory is read from result.json (read back as a typed record: an event-triggered strategy, the dfa
+section, the controllers' fingerprints) and .hydra/config.yaml (spec regions, workspace, region_dims, initial_set, controllers,
 system, horizon_cap).
 """
 
@@ -51,8 +51,10 @@ import numpy as np
 from nnltl.problem.automaton import DFA, Guard
 from nnltl.problem.network import NNController, file_sha256
 from nnltl.errors import ConfigError, run_command, unwritable
-from nnltl.problem.regions import Labeller, Region, make_labeller
+from nnltl.problem.regions import Labeller, Region, spec_labeller
+from nnltl.compose.record import DFAInfo, RecordError, RunRecord, Verdict
 from nnltl.compose.supervisor import Supervisor
+from nnltl.compose.tube import EventStrategy
 from nnltl.sets import make_set
 from nnltl.problem.plant import LinearSystem
 
@@ -68,8 +70,10 @@ class FingerprintMismatch(BundleError):
     """A controller file is not the network that was verified (its SHA-256 or its weights' differ)."""
 
 
-def dfa_from_dict(d: dict[str, Any], atoms: tuple[str, ...]) -> DFA:
+def dfa_from_dict(d: dict[str, Any] | DFAInfo, atoms: tuple[str, ...]) -> DFA:
     """The DFA of result.json's dfa section (or a bundle's): one exact guard per listed symbol."""
+    if isinstance(d, DFAInfo):
+        d = d.to_dict()
     transitions: dict[str, list[tuple[Guard, str]]] = {}
     for src, dst, symbols in d["edges"]:
         for sym in symbols:
@@ -141,66 +145,61 @@ def check_fingerprint(controller: NNController, recorded: Any, what: str) -> Non
         raise FingerprintMismatch(f"controller {controller.name}: {what} does not hold the verified weights (weights SHA-256 differs)")
 
 
-def _check_verified(result: dict[str, Any], where: Path) -> None:
-    """BundleError unless result.json says verified and its validation, where one ran, is clean."""
-    verdict = result.get("verdict")
-    if verdict != "verified":
-        raise BundleError(f"{where} has verdict {verdict!r}: only a verified strategy is deployed")
-    validation = result.get("validation")
-    if isinstance(validation, dict) and validation.get("samples"):
-        clean = validation.get("done") == validation["samples"] and validation.get("outside_tube") == 0
-        if not clean:
-            raise BundleError(f"{where}: Monte-Carlo validation contradicts the verified verdict ({validation}): not deployed")
+def _check_verified(record: RunRecord, where: Path) -> None:
+    """BundleError unless the record says verified and its validation, where one ran, is clean."""
+    if record.verdict is not Verdict.VERIFIED:
+        raise BundleError(f"{where} has verdict {record.verdict.value!r}: only a verified strategy is deployed")
+    validation = record.validation
+    if validation is not None and validation.samples and not validation.clean:
+        raise BundleError(f"{where}: Monte-Carlo validation contradicts the verified verdict ({validation.to_dict()}): "
+                          "not deployed")
 
 
-def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str]]:
-    """The supervisor of a verified run, its result.json and its controller files (name -> path), every
+def _from_run_dir(path: Path) -> tuple[Supervisor, RunRecord, dict[str, str]]:
+    """The supervisor of a verified run, its record and its controller files (name -> path), every
     controller file checked against the fingerprints result.json recorded."""
     from omegaconf import OmegaConf
 
     from nnltl.config.stages import instantiate_stage, resolve_path
 
-    result = _json(path / "result.json")
-    strategy = result.get("strategy")
-    if not isinstance(strategy, dict) or strategy.get("kind") != "event":
-        raise BundleError(f"{path / 'result.json'} holds no event-triggered strategy (verdict {result.get('verdict')!r})")
-    _check_verified(result, path / "result.json")
+    try:
+        record = RunRecord.read(path / "result.json")
+    except RecordError as exc:
+        raise BundleError(str(exc)) from None
+    strategy = record.strategy
+    if not isinstance(strategy, EventStrategy):
+        raise BundleError(f"{path / 'result.json'} holds no event-triggered strategy (verdict {record.verdict.value!r})")
+    _check_verified(record, path / "result.json")
     config = path / ".hydra" / "config.yaml"
     if not config.is_file():
         raise BundleError(f"{config} is missing: the run's regions, controllers and system are read from it")
     cfg = OmegaConf.load(config)
     system = instantiate_stage(cfg.system, "system")
     spec = cfg.spec
-    regions = OmegaConf.to_container(spec.regions, resolve=True)
-    workspace = OmegaConf.to_container(spec.workspace, resolve=True) if spec.get("workspace") else None
-    dims = list(spec.get("region_dims", list(range(system.n_states))))
-    labeller = make_labeller(regions, workspace, dims, system.n_states)
+    labeller = spec_labeller(OmegaConf.to_container(spec, resolve=True), system.n_states)
     if spec.get("initial_set") is None:
         raise BundleError(f"{config} has no spec.initial_set: the bundle records X0")
     initial_set = make_set(OmegaConf.to_container(spec.initial_set, resolve=True))
     files = {str(k): str(v) for k, v in OmegaConf.to_container(cfg.controllers, resolve=True).items()}
-    mode = {str(q): str(c) for q, c in strategy["mode"].items()}
+    mode = dict(strategy.mode)
     missing = sorted(set(mode.values()) - set(files))
     if missing:
         raise BundleError(f"the mode map uses controller(s) {', '.join(missing)}, which the run's config does not list")
     used = {name: str(resolve_path(files[name])) for name in dict.fromkeys(mode.values())}
-    recorded = result.get("controllers") or {}
+    recorded = record.controllers
     controllers = {}
     for name, file in used.items():
         controllers[name] = NNController.load(name, file)
         check_fingerprint(controllers[name], recorded.get(name), file)
-    cap = strategy.get("horizon_cap", OmegaConf.select(cfg, "composition.horizon_cap", default=cfg.get("horizon_cap")))
-    if not isinstance(strategy.get("tube"), list):
-        raise BundleError(f"{path / 'result.json'} records no tube (written by an older nnltl?): run the verification again")
-    supervisor = Supervisor(dfa_from_dict(result["dfa"], labeller.names), labeller, controllers, mode, system, int(cap),
-                            initial_set, strategy["tube"])
-    return supervisor, result, used
+    supervisor = Supervisor(dfa_from_dict(record.dfa, labeller.names), labeller, controllers, mode, system,
+                            strategy.horizon_cap, initial_set, strategy.boxes)
+    return supervisor, record, used
 
 
 def export(run_dir: Path, out: Path) -> Path:
     """Write the bundle of the verified run in run_dir to out (a new or empty directory), atomically;
     returns supervisor.json's path."""
-    supervisor, result, files = _from_run_dir(run_dir)
+    supervisor, record, files = _from_run_dir(run_dir)
     _check_destination(out)
     try:
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
@@ -208,7 +207,7 @@ def export(run_dir: Path, out: Path) -> Path:
         raise BundleError(f"cannot write the bundle to {out}: {exc.strerror or exc}") from None
     try:
         tmp.chmod(0o755)
-        _write_bundle(tmp, run_dir, supervisor, result, files)
+        _write_bundle(tmp, run_dir, supervisor, record, files)
         load_supervisor(tmp)  # the bundle reads back (fingerprints checked)
         os.replace(tmp, out)  # atomic; onto an empty directory too
     except BaseException as exc:
@@ -232,7 +231,7 @@ def _check_destination(out: Path) -> None:
         raise BundleError(f"cannot write the bundle into {out.parent}: {reason}")
 
 
-def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, result: dict[str, Any], files: dict[str, str]) -> None:
+def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, record: RunRecord, files: dict[str, str]) -> None:
     """supervisor.json and controllers/ in the (empty) directory out."""
     (out / "controllers").mkdir()
     entries = {}
@@ -249,14 +248,15 @@ def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, result: dict
         entries[name] = {"file": f"controllers/{name}.onnx", "sha256": shipped,
                          "weights_sha256": controller.weights_sha256(),
                          "source": {"file": src, "sha256": controller.source.sha256}}
-    lab, s = supervisor.labeller, supervisor.system
+    lab, s, strategy = supervisor.labeller, supervisor.system, record.strategy.to_dict()
+    dfa = record.dfa.to_dict()
     doc = {
-        "format": FORMAT, "version": VERSION, "formula": result.get("formula"), "source": str(run_dir),
-        "mode": supervisor.mode, "steps": result["strategy"].get("steps", {}), "horizon_cap": supervisor.horizon_cap,
-        "dfa": {"atoms": list(lab.names), **{k: result["dfa"][k] for k in ("states", "initial", "accepting", "edges")}},
+        "format": FORMAT, "version": VERSION, "formula": record.formula, "source": str(run_dir),
+        "mode": supervisor.mode, "steps": strategy["steps"], "horizon_cap": supervisor.horizon_cap,
+        "dfa": {"atoms": list(lab.names), **{k: dfa[k] for k in ("states", "initial", "accepting", "edges")}},
         "regions": {r.name: _region(r) for r in lab.regions},
         "workspace": _region(lab.workspace) if lab.workspace else None,
-        "initial_set": supervisor.initial_set.to_dict(), "tube": result["strategy"]["tube"],
+        "initial_set": supervisor.initial_set.to_dict(), "tube": strategy["tube"],
         "system": {"A": s.A.tolist(), "B": s.B.tolist(), "c": s.c.tolist(), "u_lo": s.u_lo.tolist(), "u_hi": s.u_hi.tolist()},
         "controllers": entries,
     }

@@ -209,8 +209,8 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     kept = attempt.sets.items()  # every R_t unless the attempt outgrew verify.keep_sets
     scale = step_scale(len(attempt.sets), style.colour_map)
     failed = attempt.outcome.value != "verified" and bool(kept)  # outline the set that decided the failure
-    cex = attempt.counterexample if attempt.counterexample and attempt.counterexample.get("found") else None
-    broken = np.array([[cex["state"]]]) if cex else np.zeros((0, 1, problem.system.n_states))  # the counterexample's state where it broke the rule
+    cex = attempt.counterexample if attempt.counterexample and attempt.counterexample.found else None
+    broken = np.array([[cex.state]]) if cex else np.zeros((0, 1, problem.system.n_states))  # the counterexample's state where it broke the rule
     outside = leaves_workspace(labeller, [s for _, s in kept], traj) or leaves_workspace(labeller, [], broken)  # then every panel shows the whole workspace
     bounded = False
     for ax, view in views:
@@ -237,7 +237,7 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
                 Line2D([], [], color="black", lw=0.8, alpha=0.45, label=f"{trajectories} sampled trajectories of {attempt.controller}"),
                 *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
                 *([Line2D([], [], ls="", marker="X", markersize=8, color=DECIDING,
-                          label=f"a simulated state that breaks the edge rule (step {cex['step']}: {cex['kind']})")] if cex else [])]
+                          label=f"a simulated state that breaks the edge rule (step {cex.step}: {cex.kind})")] if cex else [])]
     if kept:
         ramp = tuple(Patch(facecolor=scale.to_rgba(t), alpha=0.5) for t in np.linspace(1, max(len(attempt.sets), 1), 4))
         handles.append((ramp, f"reach set R_t (colour: its step t, see the bar){'' if attempt.sets.complete else ', every kept step'}"))

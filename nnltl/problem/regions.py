@@ -195,6 +195,13 @@ class Labeller:
         return feasible, anywhere
 
 
+def spec_labeller(spec: Mapping[str, Any], n_states: int) -> Labeller:
+    """The labeller of a spec (plain containers): its `regions`, `workspace` and `region_dims` (default: every state),
+    as a run reads them and its export rebuilds them."""
+    dims = integers("spec.region_dims", spec.get("region_dims", list(range(n_states))), "state indices (integers)")
+    return make_labeller(spec.get("regions") or {}, spec.get("workspace") or None, dims, n_states)
+
+
 def make_labeller(regions_cfg: Mapping[str, Mapping[str, Any]], workspace_cfg: Mapping[str, Any] | None,
                   default_dims: Sequence[int], n_states: int) -> Labeller:
     if not regions_cfg:

@@ -55,6 +55,10 @@ class InvariantBox:
     def to_dict(self) -> dict:
         return {"step": self.step, "lo": self.box.lo.tolist(), "hi": self.box.hi.tolist()}
 
+    @classmethod
+    def from_dict(cls, data: dict) -> InvariantBox:
+        return cls(int(data["step"]), Box(data["lo"], data["hi"]))
+
 
 class FixedPointCheck:
     """Watches one attempt's R_1, R_2, ...; `offer(t, R)` returns the proof once it holds, else None."""

@@ -40,7 +40,7 @@ from nnltl.errors import ConfigError, NNLTLError, config_error_line, hydra_comma
 from nnltl.figures.worker import FigureWorker
 from nnltl.compose.composition import random_stream
 from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, run, run_record
-from nnltl.run.record import RunRecord, Verdict
+from nnltl.compose.record import RunRecord, Verdict
 from nnltl.run.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.run.run_names import closing_params, closing_tags, run_name
 from nnltl.config.paths import CONF_DIR
@@ -124,8 +124,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         summary["write_error"] = f"cannot write {path}: {exc.strerror or exc}"
         code, path = code or 2, None
     if tracker is not None:
-        tracker.set_tags(closing_tags(run_name(cfg), summary))  # the verdict: a tag, first in the run's name
-        tracker.log_params(closing_params(summary))  # ... and a param (verdict, why), a runs-table column
+        tracker.set_tags(closing_tags(run_name(cfg), record))  # the verdict: a tag, first in the run's name
+        tracker.log_params(closing_params(record))  # ... and a param (verdict, why), a runs-table column
         tracker.log_metrics(record.metrics())
         if path is not None:
             tracker.log_artifact(path)
@@ -197,7 +197,7 @@ def report(code: int, summary: dict, run_dir: Path) -> None:
     if failed:
         print(f"error: {summary['error']}", file=sys.stderr)
     else:
-        print(format_summary(summary))
+        print(format_summary(RunRecord.from_dict(summary)))
     if "write_error" in summary:
         sys.stdout.flush()
         print(f"error: {summary['write_error']}", file=sys.stderr)

@@ -17,13 +17,13 @@ from nnltl.reach.cache import CachedReach
 from nnltl.compose.composition import (Composition, CompositionOutcome, Interrupted, Report, RunContext, Strategy,
                                        random_stream)
 from nnltl.problem.network import NNController
-from nnltl.checks import fits_in_memory, flag, integer, integers, number
+from nnltl.checks import fits_in_memory, flag, integer, number
 from nnltl.errors import ConfigError, SpecError
 from nnltl.reach.fixed_point import FixedPointSettings
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
-from nnltl.run.record import DFAInfo, RunRecord, Verdict
-from nnltl.problem.regions import make_labeller
+from nnltl.compose.record import DFAInfo, RunRecord, Verdict
+from nnltl.problem.regions import spec_labeller
 from nnltl.run.results import versions
 from nnltl.sets import make_set
 from nnltl.config.stages import instantiate_stage, load_controllers, resolve_path
@@ -74,10 +74,7 @@ def build_problem(cfg: DictConfig) -> Problem:
     spec = cfg.spec
     if "formula" not in spec or spec.formula is None:
         raise SpecError("spec.formula is missing")
-    region_dims = integers("spec.region_dims", spec.get("region_dims", list(range(system.n_states))), "state indices (integers)")
-    regions = OmegaConf.to_container(spec.regions, resolve=True) if spec.get("regions") else {}
-    workspace = OmegaConf.to_container(spec.workspace, resolve=True) if spec.get("workspace") else None
-    labeller = make_labeller(regions, workspace, region_dims, system.n_states)
+    labeller = spec_labeller(OmegaConf.to_container(spec, resolve=True), system.n_states)
     if spec.get("initial_set") is None:
         raise SpecError("spec.initial_set is missing")
     try:

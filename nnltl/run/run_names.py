@@ -12,7 +12,9 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.run.results import format_summary, is_dwell
+from nnltl.compose.counterexample import LOOSE_SETS, NO_COMMON_SWITCHING_TIME, REAL_FAILURE
+from nnltl.compose.record import RunRecord, Verdict
+from nnltl.run.results import format_summary
 
 SEP = " \u00b7 "  # " · "
 # Overrides that say how a run runs, not which problem it solves: left out of its name (they are in its params).
@@ -54,37 +56,37 @@ def swept_name(name: str, verified: int, jobs: int) -> str:
     return _fit(SEP.join([f"{head}: {verified}/{jobs} verified", rest]))
 
 
-def closing_tags(name: str, summary: dict[str, Any]) -> dict[str, str]:
+def closing_tags(name: str, record: RunRecord) -> dict[str, str]:
     """Tags set at a run's end: the verdict, the name with the verdict first, and the run's description (the
     printed summary, shown on the run's page)."""
-    lead = verdict_label(summary)
-    return {"verdict": summary["verdict"], "mlflow.runName": _fit(SEP.join([lead, name])),
-            "mlflow.note.content": f"**{lead}** ({summary['verdict']})\n\n```\n{format_summary(summary)}\n```\n"}
+    lead = verdict_label(record)
+    return {"verdict": record.verdict.value, "mlflow.runName": _fit(SEP.join([lead, name])),
+            "mlflow.note.content": f"**{lead}** ({record.verdict.value})\n\n```\n{format_summary(record)}\n```\n"}
 
 
-def verdict_label(summary: dict[str, Any]) -> str:
+def verdict_label(record: RunRecord) -> str:
     """`✓` (verified), `✗ <why not>` (`✗ real failure`, `✗ conservatism`, ...: outcome) or `! error`: short, since
     a runs table shows only a name's first 25 or so characters."""
-    return {"verified": "\u2713", "error": "! error"}.get(summary["verdict"], f"\u2717 {outcome(summary)}")
+    return {Verdict.VERIFIED: "\u2713", Verdict.ERROR: "! error"}.get(record.verdict, f"\u2717 {outcome(record)}")
 
 
-def closing_params(summary: dict[str, Any]) -> dict[str, str]:
+def closing_params(record: RunRecord) -> dict[str, str]:
     """Params logged at a run's end: `verdict` and `why` (outcome), columns to show, sort and filter by."""
-    return {"verdict": summary["verdict"], "why": outcome(summary)}
+    return {"verdict": record.verdict.value, "why": outcome(record)}
 
 
-def outcome(result: dict[str, Any]) -> str:
+def outcome(record: RunRecord) -> str:
     """verified; for not_verified the weakest reason among the failed edges: conservatism (some edge
     failed only by the reach sets' looseness, even after refinement), no common H (every simulated
     trajectory satisfied an edge, but at no common switching step), real failure (every failed edge has a
     violating trajectory), undecided (no simulation answered: an event-triggered search simulates no
-    counterexample); else the verdict (error, missing)."""
-    if result["verdict"] != "not_verified":
-        return result["verdict"]
-    explanations = {(a.get("counterexample") or {}).get("explanation") for a in result.get("attempts", [])
-                    if a["outcome"] != "verified" and not is_dwell(a)}
-    for explanation, name in (("loose_sets", "conservatism"), ("no_common_switching_time", "no common H"),
-                              ("real_failure", "real failure")):
+    counterexample); else the verdict (error)."""
+    if record.verdict is not Verdict.NOT_VERIFIED:
+        return record.verdict.value
+    explanations = {a.counterexample.explanation for a in record.attempts
+                    if not a.verified and not a.dwell and a.counterexample is not None}
+    for explanation, name in ((LOOSE_SETS, "conservatism"), (NO_COMMON_SWITCHING_TIME, "no common H"),
+                              (REAL_FAILURE, "real failure")):
         if explanation in explanations:
             return name
     return "undecided"

@@ -56,12 +56,12 @@ class TimeTriggered(Composition):
             outcome = self.search.search(automaton.root, problem.initial_set, automaton.pruned, verifier)
         except KeyboardInterrupt:
             raise Interrupted(list(verifier.attempts), verifier.reach_seconds) from None
-        for skipped in outcome.notes.get("skipped_edges", []):
-            log.info("edge %s skipped: %s", automaton.pruned.describe_edge(skipped["from"], skipped["to"]), skipped["reason"])
+        for skipped in outcome.notes.skipped_edges:
+            log.info("edge %s skipped: %s", automaton.pruned.describe_edge(skipped.src, skipped.dst), skipped.reason)
         if not outcome.verified and not verifier.attempts:
-            log.info("not verified: no edge was attempted (search notes: %s)", outcome.notes)
+            log.info("not verified: no edge was attempted (search notes: %s)", outcome.notes.to_dict())
         return CompositionOutcome(outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
-                                  list(verifier.attempts), {"reach_calls": verifier.reach_calls, **outcome.notes},
+                                  list(verifier.attempts), {"reach_calls": verifier.reach_calls, **outcome.notes.to_dict()},
                                   verifier.reach_seconds, self.rule.value)
 
     def verifier(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> EdgeVerifier:

@@ -8,7 +8,7 @@ from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
 from nnltl.checks import integer
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
 
 
@@ -25,7 +25,7 @@ class BreadthFirst(SearchStrategy):
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
         tree = UnfoldedTree(pruned, root, self.max_depth)
-        notes = {"tree_depth_cap": self.max_depth, "depth_cap_hit": False, "skipped_edges": []}
+        notes = SearchNotes(details={"max_depth": self.max_depth})
         if pruned.is_accepting(root):
             return SearchOutcome(True, [], notes)
         queue: deque[tuple] = deque([(tree.root, initial_set, 0, [])])
@@ -33,10 +33,10 @@ class BreadthFirst(SearchStrategy):
             node, x0, t0, strategy = queue.popleft()
             children = tree.children(node)
             if not children and node.depth >= self.max_depth:
-                notes["depth_cap_hit"] = True
+                notes.hit("max_depth")
             for child in children:
                 if not verifier.candidates(node.state, child.state):
-                    notes["skipped_edges"].append({"from": node.state, "to": child.state, "reason": "no controller for any region of the goal"})
+                    notes.skipped_edges.append(SkippedEdge(node.state, child.state, "no controller for any region of the goal"))
                     continue
                 attempt = verifier.verify_edge(node.state, child.state, x0, t0)
                 if attempt is None:

@@ -10,7 +10,7 @@ from nnltl.problem.automaton import PrunedDFA, TreeNode, UnfoldedTree
 from nnltl.checks import integer
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
 
 
@@ -37,7 +37,7 @@ class ReachDFS(SearchStrategy):
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
         rng = np.random.default_rng(self.seed)
         tree = UnfoldedTree(pruned, root, self.max_depth)
-        notes = {"tree_depth_cap": self.max_depth, "depth_cap_hit": False, "skipped_edges": []}
+        notes = SearchNotes(details={"max_depth": self.max_depth})
         if pruned.is_accepting(root):
             return SearchOutcome(True, [], notes)
         frames = [_Frame(tree.root, initial_set, 0, tree.children(tree.root))]
@@ -52,7 +52,7 @@ class ReachDFS(SearchStrategy):
             nxt = frame.remaining.pop(int(rng.integers(len(frame.remaining))))  # line 5
             src, dst = frame.node.state, nxt.state
             if not verifier.candidates(src, dst):
-                notes["skipped_edges"].append({"from": src, "to": dst, "reason": "no controller for any region of the goal"})
+                notes.skipped_edges.append(SkippedEdge(src, dst, "no controller for any region of the goal"))
                 continue
             attempt = verifier.verify_edge(src, dst, frame.initial_set, frame.t0)  # lines 6-7
             if attempt is None:
@@ -62,6 +62,6 @@ class ReachDFS(SearchStrategy):
                 return SearchOutcome(True, strategy, notes)
             children = tree.children(nxt)
             if not children and nxt.depth >= self.max_depth:
-                notes["depth_cap_hit"] = True
+                notes.hit("max_depth")
             frames.append(_Frame(nxt, attempt.final_set, frame.t0 + attempt.horizon, children))
         return SearchOutcome(False, [], notes)

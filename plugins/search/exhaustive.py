@@ -17,7 +17,7 @@ from nnltl.checks import integer
 from nnltl.errors import ConfigError
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome
 from nnltl.compose.verify import EdgeVerifier
 
 
@@ -42,7 +42,7 @@ class Exhaustive(SearchStrategy):
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
         caps_hit: set[str] = set()
-        notes: dict = {"objective": self.objective, "caps_hit": [], "nodes_expanded": 0}
+        notes = SearchNotes(details={"objective": self.objective, "nodes_expanded": 0})
         order = itertools.count()
         heap: list[tuple] = []
 
@@ -59,7 +59,7 @@ class Exhaustive(SearchStrategy):
             if depth >= self.max_depth:
                 caps_hit.add("max_depth")
                 continue
-            notes["nodes_expanded"] += 1
+            notes.details["nodes_expanded"] += 1
             if mode == "dwell":
                 if not self._expand_dwell(q, x0, t0, strategy, depth, verifier, push, caps_hit):
                     return self._done(False, [], notes, caps_hit)
@@ -107,6 +107,6 @@ class Exhaustive(SearchStrategy):
         return True
 
     @staticmethod
-    def _done(verified: bool, strategy: list[Attempt], notes: dict, caps_hit: set[str]) -> SearchOutcome:
-        notes["caps_hit"] = sorted(caps_hit)
+    def _done(verified: bool, strategy: list[Attempt], notes: SearchNotes, caps_hit: set[str]) -> SearchOutcome:
+        notes.caps_hit = sorted(caps_hit)
         return SearchOutcome(verified, strategy, notes)

@@ -106,10 +106,10 @@ class SweepCallback(Callback):
             return "KILLED" if interrupted else "FAILED"
         files = sweep_summary.write_tables(jobs, self.sweep_dir, self.summary)
         files.append(sweep_summary.plot_map(jobs, self.sweep_dir / self.map_file))
-        counts = {v: sum(j.result["verdict"] == v for j in jobs) for v in sweep_summary.VERDICT_COLOURS}
+        counts = {v: sum(j.verdict == v for j in jobs) for v in sweep_summary.VERDICT_COLOURS}
         self.tracker.set_tags({"mlflow.runName": swept_name(self.name, counts["verified"], len(jobs))})
         self.tracker.log_metrics({"jobs": len(jobs), **{f"jobs_{v}": n for v, n in counts.items()},
-                                  "seconds_jobs_total": sum(j.result.get("timings", {}).get("total", 0.0) for j in jobs)})
+                                  "seconds_jobs_total": sum(j.timings.get("total", 0.0) for j in jobs)})
         for path in files:
             self.tracker.log_artifact(path)
         log.info("sweep: %s%d jobs (%s); summary %s", "interrupted after " if interrupted else "", len(jobs),

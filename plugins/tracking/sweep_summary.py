@@ -7,7 +7,6 @@ beside it), so the summary does not depend on where or in which process the jobs
 from __future__ import annotations
 
 import csv
-import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -15,8 +14,9 @@ from typing import TYPE_CHECKING, Any
 
 from omegaconf import OmegaConf
 
+from nnltl.compose.record import RecordError, RunRecord
 from nnltl.figures.style import DEFAULT_AXIS_NAMES
-from nnltl.run.results import state_names, strategy_brief, where
+from nnltl.run.results import state_names, strategy_brief
 from nnltl.run.run_names import outcome
 
 if TYPE_CHECKING:
@@ -40,13 +40,39 @@ class Job:
 
     dir: str                      # relative to the sweep dir
     overrides: dict[str, str]     # its command-line overrides (key -> value)
-    result: dict[str, Any]        # its result.json ({"verdict": "missing"} if it wrote none)
+    record: RunRecord | None      # its result.json read back; None when it wrote none or one that cannot be read
     center: list[float] | None    # centre of its initial set, if the config gives one
     regions: dict[str, Region] = field(default_factory=dict)  # its spec's regions, drawn under the map
     axis_names: list[str] = field(default_factory=lambda: list(DEFAULT_AXIS_NAMES))  # its plots.axis_names
+    unread: str | None = None     # why a result.json it wrote cannot be read
 
     def axis_name(self, d: int) -> str:
         return self.axis_names[d] if d < len(self.axis_names) else f"x{d}"
+
+    @property
+    def verdict(self) -> str:
+        """Its verdict, or "missing"."""
+        return self.record.verdict.value if self.record is not None else "missing"
+
+    @property
+    def outcome(self) -> str:
+        """Why it ended as it did (nnltl.run.run_names.outcome), or "missing"."""
+        return outcome(self.record) if self.record is not None else "missing"
+
+    @property
+    def timings(self) -> dict[str, float]:
+        return self.record.timings if self.record is not None else {}
+
+    @property
+    def error(self) -> str:
+        return (self.record.error if self.record is not None else self.unread) or ""
+
+    def attempt_lines(self, at: str = "at step") -> list[str]:
+        """Each attempt: its controller, where (as its own job's DFA names its states), outcome and step."""
+        if self.record is None:
+            return []
+        names = state_names(self.record)
+        return [f"{a.controller} {a.where(names)}: {a.outcome.value} {at} {a.step}" for a in self.record.attempts]
 
 
 @dataclass(frozen=True)
@@ -66,7 +92,7 @@ def collect(sweep_dir: Path) -> list[Job]:
 
 
 def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
-    result = _result(job_dir / "result.json")
+    record, unread = _record(job_dir / "result.json")
     overrides: dict[str, str] = {}
     if (job_dir / ".hydra" / "overrides.yaml").exists():
         for line in OmegaConf.to_container(OmegaConf.load(job_dir / ".hydra" / "overrides.yaml")):
@@ -75,21 +101,19 @@ def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
     config = _config(job_dir / ".hydra" / "config.yaml")
     spec = config.get("spec") or {}
     names = (config.get("plots") or {}).get("axis_names") or DEFAULT_AXIS_NAMES
-    return Job(str(job_dir.relative_to(sweep_dir)), overrides, result, _center(spec), _regions(spec), [str(n) for n in names])
+    return Job(str(job_dir.relative_to(sweep_dir)), overrides, record, _center(spec), _regions(spec), [str(n) for n in names],
+               unread)
 
 
-def _result(path: Path) -> dict[str, Any]:
-    """A job's result.json; {"verdict": "missing"} when it wrote none, or (with a warning) one that cannot be read."""
+def _record(path: Path) -> tuple[RunRecord | None, str | None]:
+    """A job's record; None when it wrote no result.json, or (with a warning and why) one that cannot be read back."""
     if not path.exists():
-        return {"verdict": "missing"}
+        return None, None
     try:
-        result = json.loads(path.read_text(encoding="utf-8"))
-        if not isinstance(result, dict) or result.get("verdict") not in VERDICT_COLOURS:
-            raise ValueError("no verdict in it")
-        return result
-    except (OSError, ValueError) as exc:  # a truncated or foreign file: the job counts as missing, the others are summarised
+        return RunRecord.read(path), None
+    except RecordError as exc:  # a truncated, foreign or older file: the job counts as missing, the others are summarised
         log.warning("sweep: %s cannot be read (%s): the job counts as missing", path, exc)
-        return {"verdict": "missing", "error": f"result.json cannot be read: {exc}"}
+        return None, f"result.json cannot be read: {exc}"
 
 
 def _config(config_path: Path) -> dict[str, Any]:
@@ -147,15 +171,13 @@ def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
     header = ["job", *keys, "verdict", "why", "strategy", "attempts", "reach_calls", *(f"{t}_s" for t in TIMES), "error"]
     body = []
     for job in jobs:
-        r = job.result
-        strategy = strategy_brief(r.get("strategy"))
-        times = r.get("timings", {})
+        strategy = strategy_brief(job.record) if job.record is not None else ""
+        times = job.timings
         # the jobs' formulas may differ: each attempt names its states as its own job's DFA means them
-        attempts = "; ".join(f"{a['controller']} {where(a, state_names(r))}: {a['outcome']} at {a['step']}"
-                             for a in r.get("attempts", []))
-        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r), strategy, attempts,
-                     str(r.get("search", {}).get("reach_calls", "")),
-                     *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), str(r.get("error", ""))])
+        attempts = "; ".join(job.attempt_lines(at="at"))
+        calls = job.record.search.get("reach_calls", "") if job.record is not None else ""
+        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), job.verdict, job.outcome, strategy, attempts,
+                     str(calls), *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), job.error])
     return header, body
 
 
@@ -165,28 +187,26 @@ def markdown(jobs: list[Job]) -> str:
     keys = swept_keys(jobs)
     lasts = [k.rpartition(".")[2] for k in keys]
     names = [last if lasts.count(last) == 1 else key for key, last in zip(keys, lasts)]
-    counts = {v: sum(j.result["verdict"] == v for j in jobs) for v in VERDICT_COLOURS}
+    counts = {v: sum(j.verdict == v for j in jobs) for v in VERDICT_COLOURS}
     lines = [f"# Sweep summary: {len(jobs)} jobs, " + ", ".join(f"{n} {v}" for v, n in counts.items() if n), "",
              _md_row(["job", *names, "verdict", "why", "strategy", "total s"]), "|" + "---|" * (len(names) + 5)]
     for job in jobs:
-        r = job.result
-        total = r.get("timings", {}).get("total")
-        lines.append(_md_row([job.dir, *(job.overrides.get(k, "") for k in keys), r["verdict"], outcome(r),
-                              strategy_brief(r.get("strategy")), f"{total:.2f}" if total is not None else ""]))
+        total = job.timings.get("total")
+        lines.append(_md_row([job.dir, *(job.overrides.get(k, "") for k in keys), job.verdict, job.outcome,
+                              strategy_brief(job.record) if job.record is not None else "",
+                              f"{total:.2f}" if total is not None else ""]))
     lines += ["", "Every stage's seconds, one column each: summary.csv.", ""]
     for job in jobs:
-        r = job.result
         swept = ", ".join(f"{n}={job.overrides.get(k, '')}" for n, k in zip(names, keys))
         lines += [f"## Job {job.dir}" + (f": {swept}" if swept else ""), ""]
-        lines += [f"- {a['controller']} {where(a, state_names(r))}: {a['outcome']} at step {a['step']}"
-                  for a in r.get("attempts", [])]
-        if "reach_calls" in r.get("search", {}):
-            lines.append(f"- reach calls: {r['search']['reach_calls']}")
-        times = r.get("timings", {})
+        lines += [f"- {line}" for line in job.attempt_lines()]
+        if job.record is not None and "reach_calls" in job.record.search:
+            lines.append(f"- reach calls: {job.record.search['reach_calls']}")
+        times = job.timings
         if times:
             lines.append("- seconds: " + ", ".join(f"{t} {times[t]:.3f}" for t in TIMES if t in times))
-        if r.get("error"):
-            lines.append(f"- error: {r['error']}")
+        if job.error:
+            lines.append(f"- error: {job.error}")
         lines.append("")
     return "\n".join(lines)
 
@@ -222,7 +242,7 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
         fig = _plot_times(jobs)
     else:
         fig = _plot_centres(centred, dims)
-    present = [v for v in OUTCOME_COLOURS if any(outcome(j.result) == v for j in jobs)]
+    present = [v for v in OUTCOME_COLOURS if any(j.outcome == v for j in jobs)]
     handles = [Patch(color=OUTCOME_COLOURS[v], label=f"{OUTCOME_MARKS[v]} {v}") for v in present]
     if dims and any(_drawn_regions(j, dims) for j in centred):
         handles.append(Patch(**REGION_STYLE, label="region (projected)"))
@@ -256,11 +276,11 @@ def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
         _draw_regions(ax, _drawn_regions(group[0], dims), dims)
         xs = [j.center[dims[0]] for j in group]
         ys = [j.center[dims[1]] if len(dims) > 1 else 0.0 for j in group]
-        ax.scatter(xs, ys, c=[OUTCOME_COLOURS[outcome(j.result)] for j in group], s=260, marker="s", edgecolors="k", zorder=3)
+        ax.scatter(xs, ys, c=[OUTCOME_COLOURS[j.outcome] for j in group], s=260, marker="s", edgecolors="k", zorder=3)
         for x, y, j in zip(xs, ys, group):
-            ax.text(x, y, OUTCOME_MARKS[outcome(j.result)], ha="center", va="center", fontsize=10, weight="bold",
+            ax.text(x, y, OUTCOME_MARKS[j.outcome], ha="center", va="center", fontsize=10, weight="bold",
                     color="white", zorder=4, gid="outcome mark")
-            total = j.result.get("timings", {}).get("total")
+            total = j.timings.get("total")
             ax.annotate(f"{total:.1f}s" if total is not None else "", (x, y), textcoords="offset points",
                         xytext=(0, -20), ha="center", fontsize=7, zorder=4)
         ax.set_xlabel(f"X0 centre: {group[0].axis_name(dims[0])}")  # the state names the edge figures use
@@ -301,10 +321,10 @@ def _plot_times(jobs: list[Job]) -> Figure:
     labels = [", ".join(j.overrides.get(k, "") for k in keys) or j.dir for j in jobs]
     fig = _figure((9, 0.45 * len(jobs) + 2.0))
     ax = fig.subplots()
-    totals = [j.result.get("timings", {}).get("total", 0.0) for j in jobs]
-    ax.barh(range(len(jobs)), totals, color=[OUTCOME_COLOURS[outcome(j.result)] for j in jobs])
+    totals = [j.timings.get("total", 0.0) for j in jobs]
+    ax.barh(range(len(jobs)), totals, color=[OUTCOME_COLOURS[j.outcome] for j in jobs])
     for k, (total, job) in enumerate(zip(totals, jobs)):
-        ax.text(total, k, f" {OUTCOME_MARKS[outcome(job.result)]} {outcome(job.result)}", va="center", fontsize=7, gid="outcome mark")
+        ax.text(total, k, f" {OUTCOME_MARKS[job.outcome]} {job.outcome}", va="center", fontsize=7, gid="outcome mark")
     ax.set_xlim(0, 1.35 * max(totals, default=0.0) or 1.0)  # room for the marks after the bars
     ax.set_yticks(range(len(jobs)), labels, fontsize=7)
     ax.invert_yaxis()

@@ -12,7 +12,7 @@ from nnltl.problem.regions import make_labeller
 from nnltl.run.results import no_counterexample_reason
 from nnltl.sets import Box
 from nnltl.problem.plant import single_integrator
-from nnltl.compose.verdict import Attempt, Outcome
+from nnltl.compose.verdict import Attempt, Counterexample, Outcome
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 
 # goal l1 is a vertical strip at x in [4, 5]; l2 is an obstacle strip at x in [8, 9]
@@ -31,7 +31,12 @@ def constant_velocity(vx: float) -> NNController:
     return NNController("xi1", module)
 
 
-def check(x0: Box, vx: float, rule: EdgeRule = EdgeRule.SETTLE, formula: str = REACH_L1_AVOIDING_L2, cap: int = 20) -> dict:
+def failed_with(cex: Counterexample) -> Attempt:
+    """A failed attempt whose simulation found `cex`."""
+    return Attempt("1", "2", "xi1", Outcome.ENTERS_FORBIDDEN, 3, "", 0.0, 0.0, None, 0, counterexample=cex)
+
+
+def check(x0: Box, vx: float, rule: EdgeRule = EdgeRule.SETTLE, formula: str = REACH_L1_AVOIDING_L2, cap: int = 20) -> Counterexample:
     lab = make_labeller(REGIONS, {"lo": [-20, -20], "hi": [20, 20]}, [0, 1], 2)
     dfa = MonaDFABuilder().build(formula, lab.names)
     q0 = dfa.initial
@@ -45,55 +50,55 @@ def check(x0: Box, vx: float, rule: EdgeRule = EdgeRule.SETTLE, formula: str = R
 def test_trajectories_in_lockstep_leave_looseness_as_the_explanation(rule):
     # x0 in [0.1, 0.4]: moving 1 per step, every trajectory enters [4, 5] at step 4
     cex = check(Box([0.1, -1], [0.4, 1]), vx=1.0, rule=rule)
-    assert not cex["found"] and cex["explanation"] == LOOSE_SETS
-    assert cex["goal_steps"] == {"first": 4, "last": 4} and cex["one_switching_time_possible"]
-    assert cex["switching_steps"]["first"] == 4
-    assert "too loose" in no_counterexample_reason({"outcome": "enters_forbidden", "counterexample": cex})
+    assert not cex.found and cex.explanation == LOOSE_SETS
+    assert cex.goal_steps == {"first": 4, "last": 4} and cex.one_switching_time_possible
+    assert cex.switching_steps["first"] == 4
+    assert "too loose" in no_counterexample_reason(failed_with(cex))
 
 
 def test_spread_arrivals_have_no_common_switching_time_under_strict():
     # x0 in [0, 3]: moving 1 per step, entries into [4, 5] spread over steps 1..4; none reaches l2 first
     cex = check(Box([0.0, -1], [3.0, 1]), vx=1.0, rule=EdgeRule.STRICT)
-    assert not cex["found"] and cex["enters_forbidden"] == 0 and cex["goal_not_reached"] == 0
-    assert cex["explanation"] == NO_COMMON_SWITCHING_TIME and not cex["one_switching_time_possible"]
-    assert cex["goal_steps"]["first"] < cex["goal_steps"]["last"]
-    reason = no_counterexample_reason({"outcome": "enters_forbidden", "counterexample": cex})
-    assert "no single switching time" in reason and f"arrives only at step {cex['goal_steps']['last']}" in reason
+    assert not cex.found and cex.enters_forbidden == 0 and cex.goal_not_reached == 0
+    assert cex.explanation == NO_COMMON_SWITCHING_TIME and not cex.one_switching_time_possible
+    assert cex.goal_steps["first"] < cex.goal_steps["last"]
+    reason = no_counterexample_reason(failed_with(cex))
+    assert "no single switching time" in reason and f"arrives only at step {cex.goal_steps['last']}" in reason
 
 
 def test_spread_arrivals_that_settle_in_the_target_share_a_switching_time_under_settle():
     # the same spread: once l1 is visited the task is done, so every symbol keeps the target state, until the
     # trajectory from x = 3 leaves the workspace (x <= 20) after step 17
     cex = check(Box([0.0, -1], [3.0, 1]), vx=1.0)
-    assert not cex["found"] and cex["explanation"] == LOOSE_SETS
-    assert cex["switching_steps"] == {"first": cex["goal_steps"]["last"], "last": 17}
+    assert not cex.found and cex.explanation == LOOSE_SETS
+    assert cex.switching_steps == {"first": cex.goal_steps["last"], "last": 17}
 
 
 def test_spread_arrivals_that_leave_the_target_have_no_common_switching_time_under_settle():
     # once in l1 the run must stay in l1; moving 1 per step through a strip 1 wide, each stays about one step
     cex = check(Box([0.0, -1], [3.0, 1]), vx=1.0, formula=STAY_IN_L1_UNTIL_L2)
-    assert not cex["found"] and cex["explanation"] == NO_COMMON_SWITCHING_TIME
-    late, early = cex["latest_arrival"], cex["earliest_departure"]
+    assert not cex.found and cex.explanation == NO_COMMON_SWITCHING_TIME
+    late, early = cex.latest_arrival, cex.earliest_departure
     assert early["stays_until"] < late["arrives"] and early["arrives"] <= early["stays_until"]
 
 
 def test_a_trajectory_that_breaks_the_sub_task_is_a_counterexample():
     # moving 3 per step from [2.2, 2.8]: x jumps over l1 to [5.2, 5.8], then into l2 at [8.2, 8.8]
     cex = check(Box([2.2, -1], [2.8, 1]), vx=3.0)
-    assert cex["found"] and cex["explanation"] == REAL_FAILURE and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l2"]
-    assert "goal_steps" not in cex
+    assert cex.found and cex.explanation == REAL_FAILURE and cex.kind == "enters_forbidden" and cex.symbol == ["l2"]
+    assert cex.goal_steps is None
 
 
 def test_leaving_the_workspace_breaks_the_sub_task():
     # moving -3 per step from [0, 1]: away from both strips, out of the workspace (x >= -20) at step 7
     cex = check(Box([0.0, -1], [1.0, 1]), vx=-3.0)
-    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["outside_workspace"]
-    assert cex["left_workspace"] == cex["enters_forbidden"] == cex["samples"] and cex["step"] == 7
+    assert cex.found and cex.kind == "enters_forbidden" and cex.outside_workspace
+    assert cex.left_workspace == cex.enters_forbidden == cex.samples and cex.step == 7
 
 
 def test_never_arriving_within_the_cap_is_goal_not_reached():
     cex = check(Box([0.0, -1], [1.0, 1]), vx=0.1, cap=5)
-    assert cex["found"] and cex["kind"] == "goal_not_reached" and cex["goal_not_reached"] == cex["samples"]
+    assert cex.found and cex.kind == "goal_not_reached" and cex.goal_not_reached == cex.samples
 
 
 def test_verified_prefix_follows_stays_cut_short():
@@ -121,4 +126,4 @@ def test_trajectories_that_blow_up_are_counted_never_reported():
     failed = Attempt(q0, dfa.step(q0, frozenset({"l1"})), "xi1", Outcome.ENTERS_FORBIDDEN, 3, "scripted", 0.0, 0.0, x0, 0)
     with np.errstate(over="ignore", invalid="ignore"):
         cex = SubtaskSimulator(problem, dfa, 200, np.random.default_rng(0), EdgeRule.SETTLE).check(failed, [], 5)
-    assert cex["non_finite"] == 200 and cex["samples"] == 0 and not cex["found"] and "x0" not in cex
+    assert cex.non_finite == 200 and cex.samples == 0 and not cex.found and cex.x0 is None

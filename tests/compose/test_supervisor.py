@@ -18,6 +18,7 @@ from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
 from nnltl.compose.event_validation import validate_event, validate_strategy
 from nnltl.deploy.export import export, save_onnx_float64
+from nnltl.compose.record import DFAInfo, RunRecord, Verdict
 from nnltl.run.orchestrator import controller_record
 from nnltl.config.paths import PROJECT_ROOT
 from nnltl.compose.supervisor import Status, Supervisor
@@ -96,11 +97,11 @@ def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges, suffix=".pt", *
            "spec": {"formula": problem.formula, "region_dims": [0, 1], "regions": GATE_REGIONS,
                     "workspace": {"lo": [-1, -1], "hi": [7, 5]}, "initial_set": problem.initial_set.to_dict()}}
     (run / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)))
-    result = {"verdict": "verified", "formula": problem.formula, "strategy": strategy.to_dict(),
-              "dfa": {"states": list(dfa.states), "initial": dfa.initial, "accepting": sorted(dfa.accepting),
-                      "edges": pruned_edges},
-              "controllers": {name: controller_record(NNController.load(name, f)) for name, f in files.items()},
-              **result_keys}
+    info = DFAInfo(list(dfa.states), dfa.initial, dfa.initial, sorted(dfa.accepting), [], pruned_edges, [], [])
+    record = RunRecord(Verdict.VERIFIED, formula=problem.formula, strategy=strategy, root=dfa.initial, dfa=info,
+                       composition="event",
+                       controllers={name: controller_record(NNController.load(name, f)) for name, f in files.items()})
+    result = {**record.to_dict(), **result_keys}
     (run / "result.json").write_text(json.dumps(result))
     return run
 

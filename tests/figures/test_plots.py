@@ -116,7 +116,7 @@ def test_an_edge_refuted_by_simulation_is_drawn_with_its_trajectories_and_the_br
                                                        "counterexample.samples=20", "counterexample.first=20"])
     result = run(cfg)
     (attempt,) = result.attempts
-    assert attempt.counterexample["before_reach"] and len(attempt.sets) == 0
+    assert attempt.counterexample.before_reach and len(attempt.sets) == 0
     saved = _captured(monkeypatch)
     plot_attempt(tmp_path / "edge.png", attempt, result.problem, result.automaton.pruned, np.random.default_rng(0), 5)
     fig = saved[-1]

@@ -6,24 +6,35 @@ import shutil
 import numpy as np
 import pytest
 
+from nnltl.compose.record import DFAInfo, RunRecord, Verdict
+from nnltl.compose.tube import EventStrategy
+from nnltl.compose.verdict import Attempt, Counterexample, Outcome, TimeStrategy
 from nnltl.run.app import execute
 from nnltl.problem.automaton import edge_text
 from nnltl.run.results import CORE_REQUIRES, format_summary, stage_versions, versions
 from tests.helpers import cfg_for, event_run
 
 
-def attempt(t0: int, detail: str = "R_3 may read {l3}, which moves the DFA out of 1: touches l3") -> dict:
-    return {"from": "1", "to": "2", "controller": "xi1", "outcome": "enters_forbidden", "step": 3, "detail": detail, "t0": t0}
+def attempt(t0: int, detail: str = "R_3 may read {l3}, which moves the DFA out of 1: touches l3", **kwargs) -> Attempt:
+    return Attempt("1", "2", "xi1", Outcome.ENTERS_FORBIDDEN, 3, detail, 0.0, 0.0, None, t0, **kwargs)
+
+
+def dfa_info(names: dict[str, str] | None = None) -> DFAInfo:
+    return DFAInfo(["1", "2"], "1", "1", [], [], [], [], [], state_names=names or {})
+
+
+def read(path) -> RunRecord:
+    return RunRecord.read(path / "result.json")
 
 
 def test_repeated_failures_are_printed_once_with_their_count_and_start_steps():
-    text = format_summary({"verdict": "not_verified", "formula": "F l1", "attempts": [attempt(t) for t in range(25)]})
+    text = format_summary(RunRecord(Verdict.NOT_VERIFIED, formula="F l1", attempts=[attempt(t) for t in range(25)]))
     lines = [line for line in text.splitlines() if "enters_forbidden" in line]
     assert len(lines) == 1 and "[25 times, from steps 0, 1, 2, 3, 4, 5, 6, 7, ...]" in lines[0]
 
 
 def test_different_failures_stay_apart():
-    text = format_summary({"verdict": "not_verified", "formula": "F l1", "attempts": [attempt(0), attempt(2, "R_3 leaves the workspace")]})
+    text = format_summary(RunRecord(Verdict.NOT_VERIFIED, formula="F l1", attempts=[attempt(0), attempt(2, "R_3 leaves the workspace")]))
     assert len([line for line in text.splitlines() if "enters_forbidden" in line]) == 2 and "times" not in text
 
 
@@ -75,7 +86,7 @@ def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
         code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false",
                                         'spec.formula="X(!l1 & !l2)"'), tmp_path)
     assert code == 0 and summary["verdict"] == "not_verified" and summary["attempts"] == []
-    lines = format_summary(summary).splitlines()
+    lines = format_summary(read(tmp_path)).splitlines()
     edge = "2 after any symbol -> 3 accepting for good"  # X(...): any first symbol, then the one the goal reads
     assert lines[1:3] == [f"  {edge}: skipped: no controller for any region of the goal", "  no edge was attempted"]
     assert f"edge {edge} skipped: no controller for any region of the goal" in caplog.text
@@ -84,17 +95,16 @@ def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
 def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
     from nnltl.run.results import not_verified_reasons
 
-    summary = {"verdict": "not_verified", "attempts": [], "dfa": {"search_root": "1"},
-               "search": {"tree_depth_cap": 1, "depth_cap_hit": True, "skipped_edges": []}}
-    assert not_verified_reasons(summary) == ["the search stopped at its depth cap 1", "no edge was attempted"]
-    summary["search"] = {"skipped_edges": []}
-    assert not_verified_reasons(summary) == ["no edge was attempted: the search found no DFA edge from state 1 worth verifying"]
+    record = RunRecord(Verdict.NOT_VERIFIED, dfa=dfa_info(), search={"max_depth": 1, "caps_hit": ["max_depth"], "skipped_edges": []})
+    assert not_verified_reasons(record) == ["the search stopped at its max_depth cap 1", "no edge was attempted"]
+    record.search = {"caps_hit": [], "skipped_edges": []}
+    assert not_verified_reasons(record) == ["no edge was attempted: the search found no DFA edge from state 1 worth verifying"]
 
 
 @pytest.mark.parametrize("verdict", ["verified", "not_verified"])
 def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, verdict):
     _, summary = event_run(tmp_path, verdict)
-    text = format_summary(json.loads((tmp_path / "result.json").read_text()))
+    text = format_summary(read(tmp_path))
     assert text.startswith(f"verdict: {verdict.upper()}")
     if verdict == "verified":
         assert "strategy (event-triggered mode map): 1 (start): xi1, 2 (after l1): xi2" in text and "validation (supervisor)" in text
@@ -106,18 +116,19 @@ NAMES = {"1": "start", "2": "after l1", "3": "rejecting sink", "4": "accepting f
 
 
 def test_the_summary_names_the_dfa_states_of_the_strategy_and_of_a_failure_into_the_rejecting_sink():
-    failed = {**attempt(0, "R_5 may read {l2}, which moves the DFA out of 1 (start) into 3 (rejecting sink): touches l2"),
-              "counterexample": {"found": True, "enters_forbidden": 20, "goal_not_reached": 0, "samples": 20, "x0": [0.0, 0.0],
-                                 "kind": "enters_forbidden", "step": 5, "symbol": ["l2"], "dfa_state": "3"}}
-    strategy = [{"controller": "xi1", "horizon": 3, "from": "1", "to": "2"}, {"controller": "xi2", "horizon": 2, "from": "2", "to": "4"}]
-    text = format_summary({"verdict": "verified", "formula": "F l2 & (!l2 U l1)", "strategy": strategy, "total_horizon": 5,
-                           "attempts": [failed], "dfa": {"state_names": NAMES}})
+    failed = attempt(0, "R_5 may read {l2}, which moves the DFA out of 1 (start) into 3 (rejecting sink): touches l2",
+                     counterexample=Counterexample(True, 20, enters_forbidden=20, x0=[0.0, 0.0], kind="enters_forbidden", step=5,
+                                                   symbol=["l2"], dfa_state="3"))
+    strategy = TimeStrategy.from_dict([{"controller": "xi1", "horizon": 3, "from": "1", "to": "2", "t0": 0},
+                                       {"controller": "xi2", "horizon": 2, "from": "2", "to": "4", "t0": 3}])
+    text = format_summary(RunRecord(Verdict.VERIFIED, formula="F l2 & (!l2 U l1)", strategy=strategy, attempts=[failed],
+                                    dfa=dfa_info(NAMES)))
     lines = text.splitlines()
     assert lines[1] == "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good); total horizon 5"
     assert lines[2].startswith("  1 start -> 2 after l1 with xi1: enters_forbidden at step 3: ")
     assert lines[3].endswith("(enters_forbidden at step 5, reading l2 -> 3 rejecting sink)")
-    event = format_summary({"verdict": "verified", "strategy": {"mode": {"1": "xi1", "2": "xi2"}}, "total_horizon": 5,
-                            "dfa": {"state_names": NAMES}})
+    event = format_summary(RunRecord(Verdict.VERIFIED, strategy=EventStrategy({"1": "xi1", "2": "xi2"}, {}, 5, 5, None),
+                                     dfa=dfa_info(NAMES)))
     assert "mode map): 1 (start): xi1, 2 (after l1): xi2;" in event
 
 
@@ -128,7 +139,7 @@ def test_a_run_names_its_dfa_states_in_result_json_and_the_summary(tmp_path):
     written = json.loads((tmp_path / "result.json").read_text())
     assert written["dfa"]["state_names"] == NAMES  # MONA's numbers for F l2 & (!l2 U l1)
     assert [(s["from_name"], s["to_name"]) for s in written["strategy"]] == [("start", "after l1"), ("after l1", "accepting for good")]
-    assert "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good)" in format_summary(written)
+    assert "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good)" in format_summary(read(tmp_path))
 
 
 def test_case1s_summary_names_the_regions_its_strategy_visits_and_the_accepting_state(tmp_path):
@@ -136,6 +147,6 @@ def test_case1s_summary_names_the_regions_its_strategy_visits_and_the_accepting_
     assert code == 0 and summary["verdict"] == "verified"
     names = summary["dfa"]["state_names"]
     assert sorted(names.values()) == ["accepting for good", "after l1", "after l2", "rejecting sink", "start"]
-    (line,) = [line for line in format_summary(summary).splitlines() if line.startswith("strategy:")]
+    (line,) = [line for line in format_summary(read(tmp_path)).splitlines() if line.startswith("strategy:")]
     steps = [f"({edge_text(s['from'], s['to'], names)})" for s in summary["strategy"]]
     assert all(step in line for step in steps) and steps[0].startswith("(1 start -> ") and steps[-1].endswith("accepting for good)")

@@ -5,6 +5,9 @@ from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 
 from nnltl.config.paths import CONF_DIR
+from nnltl.compose.composition import ModeAttempt
+from nnltl.compose.record import RunRecord, Verdict
+from nnltl.compose.verdict import Attempt, Counterexample, Outcome
 from nnltl.run.run_names import closing_params, closing_tags, outcome, run_name, sweep_name, swept_name
 
 FORMULA = "F l2 & (!l2 U l1)"
@@ -47,29 +50,30 @@ def test_a_long_name_is_cut_to_what_mlflows_database_stores(hydra_run):
     formula = " & ".join(f"F l{k}" for k in range(60))
     name = run_name(hydra_run("+experiment=paper_example", f"spec.formula='{formula}'"))
     assert len(name) == 250 and name.startswith("formula=F l0 & F l1") and name.endswith("\u2026")
-    assert len(closing_tags(name, {"verdict": "verified", "formula": formula})["mlflow.runName"]) == 250
+    assert len(closing_tags(name, RunRecord(Verdict.VERIFIED, formula=formula))["mlflow.runName"]) == 250
 
 
-def failed(explanation: str | None, **attempt) -> dict:
-    cex = {"counterexample": {"found": True, "samples": 100, "enters_forbidden": 0, "goal_not_reached": 100, "explanation":
-                              explanation, "kind": "goal_not_reached", "x0": [0.1, 0.0], "step": 2}} if explanation else {}
-    return {"verdict": "not_verified", "formula": FORMULA,
-            "attempts": [{"controller": "xi1", "outcome": "goal_not_reached", "step": 2, "detail": "d", **attempt, **cex}]}
+def failed(explanation: str | None, src: str = "1", dst: str = "2") -> RunRecord:
+    cex = Counterexample(True, 100, goal_not_reached=100, explanation=explanation, kind="goal_not_reached", x0=[0.1, 0.0],
+                         step=2) if explanation else None
+    return RunRecord(Verdict.NOT_VERIFIED, formula=FORMULA, attempts=[
+        Attempt(src, dst, "xi1", Outcome.GOAL_NOT_REACHED, 2, "d", 0.0, 0.0, None, 0, counterexample=cex)])
 
 
 def test_the_verdict_and_why_lead_the_name_and_are_params():
     name = f"horizon_cap=2 · {FORMULA} · time · lp · paper_example"
-    verified = {"verdict": "verified", "formula": FORMULA}
-    real = failed("real_failure", **{"from": "1", "to": "2"})
-    for summary, lead, why in ((verified, "✓", "verified"), (real, "✗ real failure", "real failure"),
-                               ({"verdict": "error", "error": "bad"}, "! error", "error")):
-        tags = closing_tags(name, summary)
-        assert tags["mlflow.runName"] == f"{lead} · {name}" and tags["verdict"] == summary["verdict"]
-        assert tags["mlflow.note.content"].startswith(f"**{lead}** ({summary['verdict']})\n\n```\nverdict: ")
-        assert closing_params(summary) == {"verdict": summary["verdict"], "why": why}
+    verified = RunRecord(Verdict.VERIFIED, formula=FORMULA)
+    real = failed("real_failure")
+    for record, lead, why in ((verified, "✓", "verified"), (real, "✗ real failure", "real failure"),
+                              (RunRecord.failed(None, "bad"), "! error", "error")):
+        tags = closing_tags(name, record)
+        assert tags["mlflow.runName"] == f"{lead} · {name}" and tags["verdict"] == record.verdict.value
+        assert tags["mlflow.note.content"].startswith(f"**{lead}** ({record.verdict.value})\n\n```\nverdict: ")
+        assert closing_params(record) == {"verdict": record.verdict.value, "why": why}
 
 
 def test_an_event_triggered_failure_has_a_why_too():
-    """Its attempts name a DFA state, not an edge (no from/to): undecided, not a KeyError at the run's end."""
-    assert outcome(failed(None, state="1", from_step=0)) == "undecided"
-    assert outcome(failed("real_failure", **{"from": "2", "to": "2"})) == "undecided"  # a self-loop is no reason
+    """Its attempts name a DFA state, not an edge: undecided (an event search simulates no counterexample)."""
+    event = RunRecord(Verdict.NOT_VERIFIED, attempts=[ModeAttempt("1", "xi1", 0, Outcome.GOAL_NOT_REACHED, 2, "d", 0.0)])
+    assert outcome(event) == "undecided"
+    assert outcome(failed("real_failure", "2", "2")) == "undecided"  # a self-loop is no reason

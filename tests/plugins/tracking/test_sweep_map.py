@@ -8,17 +8,20 @@ from matplotlib.collections import PathCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
+from nnltl.compose.record import DFAInfo, RunRecord, Verdict
+from nnltl.compose.verdict import Attempt, Counterexample, Outcome
 from nnltl_plugins.tracking.sweep_summary import OUTCOME_MARKS, collect, outcome, plot_map
 
 REGIONS = "regions:\n    l1: {lo: [0.2, 2.5, 0.5], hi: [1.2, 3.5, 1.5], dims: [0, 1, 2]}\n    l3: {lo: [1.8, 0.2, 0.0], hi: [2.0, 0.4, 1.8]}\n  region_dims: [0, 1, 2]\n"
 
 
 def failed(explanation: str) -> dict:
-    return {"verdict": "not_verified", "attempts": [{"from": "1", "to": "2", "controller": "xi1", "outcome": "enters_forbidden",
-                                                     "step": 3, "counterexample": {"explanation": explanation}}]}
+    cex = Counterexample(explanation == "real_failure", 10, explanation=explanation)
+    return RunRecord(Verdict.NOT_VERIFIED, formula="F l1", root="1", dfa=DFAInfo(["1", "2"], "1", "1", ["2"], [], [], [], []),
+                     attempts=[Attempt("1", "2", "xi1", Outcome.ENTERS_FORBIDDEN, 3, "", 0.0, 0.0, None, 0, counterexample=cex)]).to_dict()
 
 
-RESULTS = [{"verdict": "verified"}, failed("real_failure"), failed("loose_sets"), failed("no_common_switching_time")]
+RESULTS = [RunRecord(Verdict.VERIFIED).to_dict(), failed("real_failure"), failed("loose_sets"), failed("no_common_switching_time")]
 
 
 def write_sweep(root: Path, centres: list[tuple[float, float]], results: list[dict], formulas: list[str] | None = None) -> Path:
@@ -43,7 +46,7 @@ def saved(monkeypatch) -> list[Figure]:
 
 def test_each_cell_carries_its_reason_as_a_mark_and_the_legend_explains_the_marks(tmp_path, saved):
     jobs = collect(write_sweep(tmp_path, [(0.5, 0.5), (0.5, 1.5), (1.5, 0.5), (1.5, 1.5)], RESULTS))
-    assert [outcome(j.result) for j in jobs] == ["verified", "real failure", "conservatism", "no common H"]
+    assert [j.outcome for j in jobs] == ["verified", "real failure", "conservatism", "no common H"]
     plot_map(jobs, tmp_path / "map.png")
     ax = saved[-1].axes[0]
     marks = {tuple(t.get_position()): t.get_text() for t in ax.texts if t.get_gid() == "outcome mark"}

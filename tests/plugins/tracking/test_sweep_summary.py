@@ -9,7 +9,11 @@ from pathlib import Path
 
 import pytest
 
-from nnltl_plugins.tracking.sweep_summary import Job, collect, markdown, outcome, plot_map, rows, write_tables
+from nnltl.compose.composition import ModeAttempt
+from nnltl.compose.record import DFAInfo, RunRecord, Verdict
+from nnltl.compose.tube import EventStrategy
+from nnltl.compose.verdict import Attempt, Outcome, TimeStrategy
+from nnltl_plugins.tracking.sweep_summary import Job, collect, markdown, plot_map, rows, write_tables
 from tests.helpers import event_run
 
 
@@ -28,7 +32,7 @@ def event_sweep(tmp_path_factory) -> Path:
 def test_event_jobs_verified_or_not_are_rows_of_the_summary_and_cells_of_the_map(event_sweep, tmp_path):
     sweep = shutil.copytree(event_sweep, tmp_path / "sweep")
     jobs = collect(sweep)
-    assert [outcome(j.result) for j in jobs] == ["undecided", "verified"]  # an event search simulates no counterexample
+    assert [j.outcome for j in jobs] == ["undecided", "verified"]  # an event search simulates no counterexample
     header, body = rows(jobs)
     table = [dict(zip(header, row)) for row in body]
     assert [r["composition.horizon_cap"] for r in table] == ["2", "20"]
@@ -47,8 +51,8 @@ def test_a_result_json_that_cannot_be_read_is_a_missing_job_with_a_warning(event
     (sweep / "0" / "result.json").write_text(text)  # e.g. left empty by a disk that filled up
     with caplog.at_level(logging.WARNING, logger="nnltl.sweep"):
         jobs = collect(sweep)
-    assert [j.result["verdict"] for j in jobs] == ["missing", "verified"]
-    assert "result.json cannot be read" in jobs[0].result["error"]
+    assert [j.verdict for j in jobs] == ["missing", "verified"]
+    assert "result.json cannot be read" in jobs[0].error
     (message,) = [r.getMessage() for r in caplog.records if r.name == "nnltl.sweep"]
     assert "0/result.json cannot be read" in message and "counts as missing" in message
     header, body = rows(jobs)
@@ -58,20 +62,24 @@ def test_a_result_json_that_cannot_be_read_is_a_missing_job_with_a_warning(event
 
 def test_the_attempts_column_names_each_jobs_dfa_states():
     """Jobs of a formula sweep number their DFAs apart: each attempt names what its states mean in its job."""
-    attempt = {"from": "1", "to": "2", "controller": "xi1", "outcome": "verified", "step": 3}
-    named = {"verdict": "verified", "attempts": [attempt], "dfa": {"state_names": {"1": "start", "2": "accepting for good"}}}
-    jobs = [Job("0", {}, named, None), Job("1", {}, {"verdict": "not_verified", "attempts": [attempt]}, None)]
+    named = decided(None, [EDGE], names={"1": "start", "2": "accepting for good"})
+    jobs = [Job("0", {}, named, None), Job("1", {}, RunRecord(Verdict.NOT_VERIFIED, attempts=[EDGE]), None)]
     header, body = rows(jobs)
     column = header.index("attempts")
     assert [row[column] for row in body] == ["xi1 1 start -> 2 accepting for good: verified at 3", "xi1 1 -> 2: verified at 3"]
 
 
-TIME = {"verdict": "verified", "strategy": [{"controller": "xi1", "horizon": 3, "from": "1", "to": "2"}],
-        "attempts": [{"from": "1", "to": "2", "controller": "xi1", "outcome": "verified", "step": 3}],
-        "search": {"reach_calls": 1}, "timings": {"total": 0.5, "reach": 0.25}}
-EVENT = {"verdict": "verified", "strategy": {"mode": {"1": "xi1", "2": "xi2"}, "pieces": 4},
-         "attempts": [{"state": "1", "controller": "xi1", "from_step": 0, "outcome": "verified", "step": 5}],
-         "timings": {"total": 0.75}}
+def decided(strategy, attempts, names=None, **kwargs) -> RunRecord:
+    """A verified run's record over the two-state DFA of F l1."""
+    return RunRecord(Verdict.VERIFIED, formula="F l1", strategy=strategy, root="1", attempts=attempts,
+                     dfa=DFAInfo(["1", "2"], "1", "1", ["2"], [], [], [], [], state_names=names or {}), **kwargs)
+
+
+EDGE = Attempt("1", "2", "xi1", Outcome.VERIFIED, 3, "", 0.0, 0.0, None, 0)
+TIME = decided(TimeStrategy([EDGE]), [EDGE], search={"reach_calls": 1}, timings={"total": 0.5, "reach": 0.25},
+               composition="time").to_dict()
+EVENT = decided(EventStrategy({"1": "xi1", "2": "xi2"}, {}, 5, 5, None), [ModeAttempt("1", "xi1", 0, Outcome.VERIFIED, 5, "", 0.0)],
+                timings={"total": 0.75}, composition="event").to_dict()
 
 
 def write_sweep(root: Path) -> Path:
