@@ -137,15 +137,15 @@ class RunRecord:
         record of another version or one that is malformed."""
         version = data.get("record_version", 1) if isinstance(data, dict) else None
         if version not in READABLE_VERSIONS:
-            raise RecordError(f"{source}: record version {version!r} is not one this nnltl reads "
-                              f"({', '.join(map(str, READABLE_VERSIONS))}): run it again with this nnltl")
+            raise RecordError(f"{source} cannot be read: it has record version {version!r}, this nnltl reads version(s) "
+                              f"{', '.join(map(str, READABLE_VERSIONS))}: run the verification again with this nnltl")
         try:
             return cls._parse(data)
         except KeyError as exc:
-            raise RecordError(f"{source} is malformed: it has no key {exc.args[0]!r}") from None
+            raise RecordError(f"{source} cannot be read: it has no key {exc.args[0]!r}") from None
         except (TypeError, ValueError, AttributeError, IndexError) as exc:
             detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            raise RecordError(f"{source} is malformed: {detail}") from None
+            raise RecordError(f"{source} cannot be read: {detail}") from None
 
     @classmethod
     def read(cls, path: str | Path) -> RunRecord:
@@ -153,7 +153,7 @@ class RunRecord:
         try:
             data = json.loads(Path(path).read_text(encoding="utf-8"))
         except (OSError, ValueError) as exc:
-            raise RecordError(f"cannot read {path}: {exc}") from None
+            raise RecordError(f"{path} cannot be read: {exc.strerror if isinstance(exc, OSError) else exc}") from None
         return cls.from_dict(data, path)
 
     @classmethod

@@ -112,8 +112,8 @@ def _record(path: Path) -> tuple[RunRecord | None, str | None]:
     try:
         return RunRecord.read(path), None
     except RecordError as exc:  # a truncated, foreign or older file: the job counts as missing, the others are summarised
-        log.warning("sweep: %s cannot be read (%s): the job counts as missing", path, exc)
-        return None, f"result.json cannot be read: {exc}"
+        log.warning("sweep: %s: the job counts as missing", exc)
+        return None, str(exc)
 
 
 def _config(config_path: Path) -> dict[str, Any]:

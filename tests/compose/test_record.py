@@ -115,11 +115,11 @@ def test_a_record_of_another_version_is_refused_in_one_line(tmp_path, version):
         RunRecord.read(tmp_path / "result.json")
     message = str(exc.value)
     assert "\n" not in message and str(tmp_path / "result.json") in message and "record version" in message
-    assert f"({RECORD_VERSION})" in message
+    assert f"reads version(s) {RECORD_VERSION}" in message
 
 
 def test_a_malformed_record_is_refused_in_one_line(tmp_path):
     data = record().to_dict()
     del data["attempts"][0]["outcome"]
-    with pytest.raises(RecordError, match="is malformed: it has no key 'outcome'"):
+    with pytest.raises(RecordError, match="x/result.json cannot be read: it has no key 'outcome'"):
         RunRecord.from_dict(data, "x/result.json")

@@ -35,8 +35,8 @@ def setup(target, system=None, cap=400, **kw):
 def test_a_closed_loop_that_settles_away_from_the_goal_stops_early_with_an_invariant_box():
     v, problem, _, q0, q1 = setup([3.0, 3.0], fixed_point=FixedPointSettings(every=10))
     a = v.attempt(q0, q1, "xi2", X0)
-    assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step < 400 and a.invariant["step"] == a.step
-    box = Box(a.invariant["lo"], a.invariant["hi"])
+    assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step < 400 and a.invariant.step == a.step
+    box = a.invariant.box
     lo, hi = a.final_set.bounds()
     assert np.all(lo >= box.lo) and np.all(hi <= box.hi)  # R_step lies in the box
     points = box.sample(20_000, np.random.default_rng(0))  # and the true closed loop maps the box into itself

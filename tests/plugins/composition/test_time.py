@@ -40,3 +40,23 @@ def test_each_composition_declares_its_first_symbol():
     assert EventTriggered(horizon_cap=5).first_symbol(problem) is None
     inside = build_problem(cfg_for("+experiment=paper_example"))
     assert EventTriggered(horizon_cap=5).first_symbol(inside) == TimeTriggered(BreadthFirst()).first_symbol(inside)
+
+
+def test_the_core_dispatches_on_no_composition_kind():
+    """No comparison in nnltl/ against a built-in composition's kind, nor on any `.kind` of a composition: each
+    composition owns what depends on it (a strategy type may still write its own kind into its record)."""
+    import ast
+    from pathlib import Path
+
+    import nnltl
+
+    kinds = {TimeTriggered.kind, EventTriggered.kind}
+    found = []
+    for path in Path(nnltl.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Compare):
+                operands = [node.left, *node.comparators]
+                if any(isinstance(o, ast.Constant) and o.value in kinds for o in operands) or any(
+                        isinstance(o, ast.Attribute) and o.attr == "kind" and "composition" in ast.unparse(o) for o in operands):
+                    found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
+    assert found == []
