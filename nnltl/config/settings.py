@@ -46,6 +46,7 @@ class StageSettings:
     checks in a config); config containers are stored as plain lists and dicts; then `check()` runs."""
 
     group: ClassVar[str] = "stage"
+    recursive: ClassVar[bool] = True  # False: Hydra leaves the stage's nested nodes to the stage (`_recursive_: false`)
 
     def __post_init__(self) -> None:
         hints = _hints(type(self))
@@ -121,6 +122,8 @@ def register(name: str, settings: type[StageSettings], target: str) -> None:
             if "link" in f.metadata:
                 node[f.name] = f.metadata["link"]
         node["_target_"] = target
+        if not settings.recursive:
+            node["_recursive_"] = False
     ConfigStore.instance().store(group=f"{SCHEMA_GROUP}/{settings.group}", name=name, node=node, provider="nnltl")
     REGISTERED[(settings.group, name)] = (settings, target)
 

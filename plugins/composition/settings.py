@@ -1,13 +1,32 @@
-"""The event-triggered composition's settings (conf/composition/event.yaml), declared once; light (imported before a
-config is composed)."""
+"""The compositions' settings (conf/composition/time.yaml, event.yaml), declared once; light (imported before a config
+is composed)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, ClassVar
 
 from nnltl.compose.settings import CompositionSettings
 from nnltl.config.settings import register, setting
 from nnltl.errors import ConfigError
+
+RULES = ("settle", "strict")  # nnltl.compose.edge_rule.EdgeRule's values (checked against it by the tests)
+
+
+@dataclass(frozen=True)
+class TimeSettings(CompositionSettings):
+    """composition=time: the `search` stage (built by the composition, so only when it runs) and the edge rule."""
+
+    recursive: ClassVar[bool] = False  # the search node is built by the composition, with its own one-line errors
+
+    search: Any = setting(None, link="${search}", help="the search strategy over the unfolded DFA: search=dfs, bfs or exhaustive")
+    rule: str = setting("settle", link="${verify.rule}", help="the edge rule (the run's `verify.rule`): settle or strict")
+
+    def check(self) -> None:
+        if self.search is None:
+            raise ConfigError("composition=time needs a search stage: choose one with search=NAME")
+        if self.rule not in RULES:
+            raise ConfigError(f"verify.rule must be one of {', '.join(RULES)}, got {self.rule!r}")
 
 
 @dataclass(frozen=True)
@@ -31,4 +50,5 @@ class EventSettings(CompositionSettings):
             raise ConfigError(f"composition.refinements must be a non-negative integer, got {self.refinements!r}")
 
 
+register("time", TimeSettings, "nnltl_plugins.composition.time.TimeTriggered")
 register("event", EventSettings, "nnltl_plugins.composition.event.EventTriggered")

@@ -7,7 +7,7 @@ from collections import deque
 from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
 from nnltl_plugins.search.settings import BFSSettings
 
@@ -21,7 +21,7 @@ class BreadthFirst(SearchStrategy):
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
         tree = UnfoldedTree(pruned, root, self.config.max_depth)
-        notes = {"tree_depth_cap": self.config.max_depth, "depth_cap_hit": False, "skipped_edges": []}
+        notes = SearchNotes(details={"max_depth": self.config.max_depth})
         if pruned.is_accepting(root):
             return SearchOutcome(True, [], notes)
         queue: deque[tuple] = deque([(tree.root, initial_set, 0, [])])
@@ -29,10 +29,10 @@ class BreadthFirst(SearchStrategy):
             node, x0, t0, strategy = queue.popleft()
             children = tree.children(node)
             if not children and node.depth >= self.config.max_depth:
-                notes["depth_cap_hit"] = True
+                notes.hit("max_depth")
             for child in children:
                 if not verifier.candidates(node.state, child.state):
-                    notes["skipped_edges"].append({"from": node.state, "to": child.state, "reason": "no controller for any region of the goal"})
+                    notes.skipped_edges.append(SkippedEdge(node.state, child.state, "no controller for any region of the goal"))
                     continue
                 attempt = verifier.verify_edge(node.state, child.state, x0, t0)
                 if attempt is None:

@@ -39,6 +39,7 @@ def test_every_field_has_a_help_text_and_a_type_hydra_checks(key):
                    if key == ("tracking", "mlflow") else "seed=0")[group]
     values = OmegaConf.to_container(node, resolve=True)
     assert values.pop("_target_") == target
+    values.pop("_recursive_", None)  # an instantiation directive (settings.recursive), not a setting
     assert settings(**values).as_dict() == values  # what a run gets passes the checks, every field in the config
 
 
