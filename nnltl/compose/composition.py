@@ -17,9 +17,10 @@ from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
 from nnltl.compose.tube import EventStrategy
 from nnltl.compose.verdict import Outcome
+from nnltl.stage import Stage
 
 
-class Composition(ABC):
+class Composition(Stage, ABC):
     """A composition stage; `kind` tells the orchestrator which pipeline to run."""
 
     kind: str = "abstract"

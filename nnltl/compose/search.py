@@ -8,9 +8,10 @@ from nnltl.problem.automaton import PrunedDFA
 from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import SearchOutcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.stage import Stage
 
 
-class SearchStrategy(ABC):
+class SearchStrategy(Stage, ABC):
     """Searches the unfolded DFA for a sequence of verified edges from `root` to an accepting state.
 
     `root` is the DFA state after reading L(x_0); `initial_set` is X0. The verifier records every

@@ -10,6 +10,7 @@ from omegaconf import DictConfig, OmegaConf
 from nnltl.problem.network import READERS, NNController
 from nnltl.errors import ConfigError, NNLTLError
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.stage import stage_class
 
 
 def instantiate_stage(node: Any, what: str, **kwargs: Any) -> Any:
@@ -35,9 +36,9 @@ def instantiate_stage(node: Any, what: str, **kwargs: Any) -> Any:
 
 
 def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
-    """Import the classes the groups' `_target_`s name, what each declares in an optional static
-    `preload()` (a dependency it would otherwise import on first use) and the configured controllers'
-    file readers; returns the seconds it took.
+    """Import the classes the groups' `_target_`s name, what each stage class declares in its static
+    `preload()` (nnltl.stage.Stage: a dependency it would otherwise import on first use) and the configured
+    controllers' file readers; returns the seconds it took.
     Once per process: a sweep's later jobs find everything imported, so their timings do not carry it."""
     import importlib
     import time
@@ -53,9 +54,9 @@ def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
             stage = get_object(str(target))
         except Exception:  # noqa: BLE001 - reported with its one-line message where the stage is built
             continue
-        preload = getattr(stage, "preload", None)
-        if callable(preload):
-            preload()
+        declared = stage_class(stage)
+        if declared is not None:
+            declared.preload()
     files = OmegaConf.select(cfg, "controllers") or {}
     for module in sorted({READERS[Path(str(f)).suffix] for f in files.values() if Path(str(f)).suffix in READERS}):
         try:

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import inspect
+from abc import ABC, abstractmethod
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 
 from nnltl.problem.regions import Symbol
+from nnltl.stage import Stage
 
 
 @dataclass(frozen=True)
@@ -246,7 +248,7 @@ class UnfoldedTree:
             frontier = nxt
 
 
-class DFABuilder:
+class DFABuilder(Stage, ABC):
     """Stage interface: translate an LTLf formula over `atoms` (the region names) into a DFA.
 
     `alphabet`, when given, is every symbol the labelling can produce (Labeller.label_alphabet).
@@ -258,8 +260,9 @@ class DFABuilder:
 
     name = "abstract"
 
-    def build(self, formula: str, atoms: Iterable[str], alphabet: Iterable[Symbol] | None = None) -> DFA:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abstractmethod
+    def build(self, formula: str, atoms: Iterable[str], alphabet: Iterable[Symbol] | None = None) -> DFA:
+        """The DFA of `formula` over `atoms`, total on `alphabet` (None: every subset of the atoms)."""
 
 
 def build_dfa(builder: DFABuilder, formula: str, atoms: Iterable[str], alphabet: Iterable[Symbol]) -> DFA:

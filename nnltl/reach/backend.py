@@ -12,6 +12,7 @@ from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
 from nnltl.sets import ConvexSet
 from nnltl.problem.plant import LinearSystem
+from nnltl.stage import Stage
 
 
 class ReachFailure(Exception):
@@ -48,7 +49,7 @@ def numerical_failures(sets: Iterator[ConvexSet]) -> Iterator[ConvexSet]:
         sets.close()
 
 
-class ReachBackend(ABC):
+class ReachBackend(Stage, ABC):
     """Computes sound over-approximations R_1, R_2, ... of the closed loop's reachable sets.
 
     `reach` is lazy: the verifier pulls sets one step at a time and stops at its first decision.

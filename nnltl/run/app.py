@@ -143,9 +143,9 @@ def tracker_in_worker(tracker: Tracker) -> bool:
     open store), and this is a single run or a sweep's job with a tracking service to serve it
     (`service_idle_s` > 0): a sweep's jobs share their process, which then never imports the tracker's
     library; without a service they track in it (nnltl.track.worker, fork=False)."""
-    return (getattr(tracker, "worker", False) is True and "fork" in multiprocessing.get_all_start_methods()
-            and (not _multirun() or getattr(tracker, "service_idle_s", 0) > 0)
-            and not any(m in sys.modules for m in getattr(tracker, "requires", ())))
+    return (tracker.worker is True and "fork" in multiprocessing.get_all_start_methods()
+            and (not _multirun() or tracker.service_idle_s > 0)
+            and not any(m in sys.modules for m in tracker.requires))
 
 
 def _multirun() -> bool:

@@ -14,19 +14,19 @@ from omegaconf import DictConfig, OmegaConf
 
 from nnltl.config.environment import distribution_version
 from nnltl.problem.automaton import edge_text, state_label, state_text, symbol_name
+from nnltl.stage import stage_class
 
 CORE_REQUIRES = ("nnltl", "numpy", "scipy", "highspy", "cvxpy", "clarabel", "torch", "hydra-core", "omegaconf")
 STAGE_GROUPS = ("system", "dfa", "reach", "search", "composition", "tracking")  # config groups that name a _target_
 
 
 def stage_versions(stage: Any) -> dict[str, str]:
-    """What one stage class declares: each distribution in its `requires`, then its `tool_versions()`
-    (external programs, e.g. MONA) when it has one."""
-    out = {name: distribution_version(name) for name in getattr(stage, "requires", ())}
-    tools = getattr(stage, "tool_versions", None)
-    if callable(tools):
-        out.update(tools())
-    return out
+    """What one stage class declares (nnltl.stage.Stage): each distribution in its `requires`, then its
+    `tool_versions()` (external programs, e.g. MONA); nothing for a target that is no stage class (a system factory)."""
+    declared = stage_class(stage)
+    if declared is None:
+        return {}
+    return {**{name: distribution_version(name) for name in declared.requires}, **declared.tool_versions()}
 
 
 def versions(cfg: DictConfig | None = None) -> dict[str, str]:

@@ -188,9 +188,8 @@ class TrackerWorker(Tracker):
 
 def worker_for(tracker: Tracker, fork: bool = True) -> TrackerWorker:
     """A TrackerWorker around `tracker` with the tracker's own service settings (`service_idle_s`, `service_dir`)."""
-    folder = getattr(tracker, "service_dir", None)
-    return TrackerWorker(tracker, getattr(tracker, "service_idle_s", 0.0),
-                         Path(str(folder)).expanduser().absolute() if folder else None, fork)
+    folder = tracker.service_dir
+    return TrackerWorker(tracker, tracker.service_idle_s, Path(str(folder)).expanduser().absolute() if folder else None, fork)
 
 
 def _reply(conn: Connection) -> tuple[str | None, list[str] | None]:

@@ -8,6 +8,7 @@ import pytest
 
 from nnltl.run.app import execute
 from nnltl.problem.automaton import edge_text
+from nnltl.stage import Stage
 from nnltl.run.results import CORE_REQUIRES, format_summary, stage_versions, versions
 from tests.helpers import cfg_for, event_run
 
@@ -27,7 +28,7 @@ def test_different_failures_stay_apart():
     assert len([line for line in text.splitlines() if "enters_forbidden" in line]) == 2 and "times" not in text
 
 
-class _Stage:
+class _Stage(Stage):
     """A stage that declares one installed distribution, one that is not installed, and a tool."""
 
     requires = ("numpy", "no-such-distribution-nnltl")
@@ -39,7 +40,8 @@ class _Stage:
 
 def test_a_stage_reports_the_distributions_it_requires_and_its_tools():
     assert stage_versions(_Stage) == {"numpy": np.__version__, "no-such-distribution-nnltl": "not installed", "some-tool": "1.2"}
-    assert stage_versions(object) == {}  # a stage that declares nothing adds nothing
+    assert stage_versions(Stage) == {}  # a stage that declares nothing adds nothing
+    assert stage_versions(object) == stage_versions(len) == {}  # nor does a target that is no stage class
 
 
 def test_versions_are_the_core_packages_plus_those_of_the_configured_stages():

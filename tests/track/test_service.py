@@ -20,7 +20,7 @@ import pytest
 from nnltl.config.paths import PROJECT_ROOT
 from nnltl.track.service import main, private_dir, service_key, services, stop
 from nnltl.track.worker import TrackerWorker
-from nnltl.track.tracker import Tracker
+from nnltl.track.tracker import NoOpTracker
 from tests.track.test_worker import FileTracker, alive, calls, wait_for
 
 IDLE_S = 86400.0  # never reached in a test: a service ends when a test stops it
@@ -145,7 +145,7 @@ def test_a_store_file_deleted_under_the_service_retires_it_and_the_runs_still_tr
             "ended") in log_of(short_dir)
 
 
-class EnvTracker(Tracker):
+class EnvTracker(NoOpTracker):
     service_env = ("MLFLOW_",)
 
 
@@ -156,7 +156,7 @@ def test_the_key_separates_environments_folders_and_tracker_classes(tmp_path, mo
     monkeypatch.setenv("MLFLOW_TRACKING_TOKEN", "other")
     assert service_key(EnvTracker()) != base
     monkeypatch.delenv("MLFLOW_TRACKING_TOKEN")
-    assert service_key(Tracker()) != base
+    assert service_key(NoOpTracker()) != base
     monkeypatch.chdir(tmp_path)
     assert service_key(EnvTracker()) != base
 

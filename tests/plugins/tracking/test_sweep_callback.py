@@ -10,12 +10,12 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
-from nnltl.track.tracker import Tracker
+from nnltl.track.tracker import NoOpTracker
 from nnltl_plugins.tracking.sweep_callback import SweepCallback
 from tests.helpers import event_run
 
 
-class Closed(Tracker):
+class Closed(NoOpTracker):
     """Keeps the status the parent run was closed with."""
 
     status = None
