@@ -1,10 +1,18 @@
-"""An independent LTLf evaluator over finite words (test oracle for the DFA builders)."""
+"""An independent LTLf evaluator over finite words (test oracle for the DFA builders), and a DFA's acceptance of a word."""
 
 from __future__ import annotations
 
 from functools import lru_cache
 
 from ltlf2dfa import ltlf
+
+
+def accepts(dfa, word) -> bool:
+    """Whether `dfa` (nnltl.problem.automaton.DFA) ends in an accepting state after reading `word`."""
+    state = dfa.initial
+    for symbol in word:
+        state = dfa.step(state, symbol)
+    return state in dfa.accepting
 
 
 def holds(f, word: tuple[frozenset, ...], i: int = 0) -> bool:

@@ -459,15 +459,5 @@ class TubeVerifier:
         return [Piece(q, merge_sets(sets, self.max_union_pieces)) for q, sets in by_state.items()]
 
 
-def verify_mode(verifier: TubeVerifier, mode: Mapping[str, str]) -> EventStrategy | TubeFailure:
-    """The tube of a complete mode map: verified, or the failure (a state the map lacks is one)."""
-    result = verifier.run(mode)
-    if isinstance(result, NeedsMode):
-        named = state_text(result.state, verifier.pruned.state_names)
-        return TubeFailure(Outcome.GOAL_NOT_REACHED, result.snapshot.step, result.state, None, None,
-                           f"step {result.snapshot.step}: pieces reach DFA state {named}, which the mode map does not cover")
-    return result
-
-
 def _show(sym: Symbol) -> str:
     return "{" + ",".join(sorted(sym)) + "}"

@@ -43,15 +43,6 @@ class DFA:
             raise ValueError(f"DFA state {state} has {len(targets)} successors on symbol {sorted(symbol)}")
         return targets.pop()
 
-    def run(self, word: Iterable[Symbol]) -> str:
-        state = self.initial
-        for symbol in word:
-            state = self.step(state, symbol)
-        return state
-
-    def accepts(self, word: Iterable[Symbol]) -> bool:
-        return self.run(word) in self.accepting
-
 
 @dataclass(frozen=True)
 class Edge:

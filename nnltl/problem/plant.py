@@ -108,11 +108,6 @@ def make_system(A, B, u_lo, u_hi, c=None) -> LinearSystem:
     return LinearSystem.create(A, B, u_lo, u_hi, c)
 
 
-def double_integrator_matrices(dt: float) -> tuple[list, list]:
-    """Helper for configs: A, B of a 1-D double integrator with step dt (exact discretisation)."""
-    return [[1.0, dt], [0.0, 1.0]], [[0.5 * dt * dt], [dt]]
-
-
 def quadrotor(dt: float = 0.1, g: float = 9.8, tilt_max: float | None = None, thrust_max: float | None = None) -> LinearSystem:
     """The 6-D quadrotor of Reach-SDP: state [p, v], input [tan(theta), tan(phi), tau]."""
     dt, g = number("system.dt", dt, positive=True), number("system.g", g)

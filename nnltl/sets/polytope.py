@@ -51,12 +51,6 @@ class Polytope(ConvexSet):
         self._lo, self._hi = self._axis_bounds()
         self._center: np.ndarray | None = None  # the Chebyshev centre, found on first use
 
-    @classmethod
-    def from_support(cls, s: ConvexSet, directions: np.ndarray) -> "Polytope":
-        """The outer polytope {x : d.x <= h_s(d)} of a set over the rows d of `directions`."""
-        d = np.atleast_2d(np.asarray(directions, float))
-        return cls(d, s.support(d))
-
     def _axis_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         n = self.dim
         values, res = _maxima(np.vstack([np.eye(n), -np.eye(n)]), self.H, self.h)

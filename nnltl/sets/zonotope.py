@@ -139,12 +139,6 @@ class Zonotope(ConvexSet):
         xi[:n_ext] = np.where(d @ self.generators >= 0, 1.0, -1.0)
         return self._center + xi @ self.generators.T
 
-    def affine(self, M: np.ndarray, offset: np.ndarray | None = None) -> "Zonotope":
-        """The exact image {M x + offset : x in Z}."""
-        M = np.asarray(M, float)
-        c = M @ self._center + (0.0 if offset is None else np.asarray(offset, float))
-        return Zonotope(c, M @ self.generators)
-
     def __repr__(self) -> str:
         return f"Zonotope(center={np.round(self._center, 4).tolist()}, order={self.order})"
 

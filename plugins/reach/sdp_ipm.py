@@ -212,11 +212,6 @@ class LMI:
         return LMIResult("max_iterations", y, max_iters, float(c @ y), gap, residual)
 
 
-def solve_lmi(F0: np.ndarray, F: np.ndarray, c: np.ndarray, nonneg: np.ndarray, **options) -> LMIResult:
-    """min c^T y s.t. F0 + sum_i y_i F[i] <= 0 and y[nonneg] >= 0 (F0, F[i] symmetric D x D); options: LMI.solve's."""
-    return LMI(F, nonneg).solve(F0, c, **options)
-
-
 def _eigen_factors(F: np.ndarray, rel_tol: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Each symmetric F_i as sum_k lam_k u_k u_k^T: (owner i, lam, u as columns of U, slot k) per kept factor, eigenvalues
     below rel_tol times F_i's largest dropped. Forms of rank below _PROBES (the QCs': 2) from their range, sketched by

@@ -7,8 +7,8 @@ from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box, Ellipsoid, Zonotope, ZonotopeUnion
 from nnltl.problem.plant import single_integrator
-from nnltl.compose.tube import (NeedsMode, Piece, Tube, TubeFailure, TubeVerifier, box_reduce, good_prefix_states, merge_sets, split,
-                        verify_mode)
+from nnltl.compose.tube import (NeedsMode, Piece, Tube, TubeFailure, TubeVerifier, box_reduce, good_prefix_states,
+                                merge_sets, split)
 from nnltl.compose.verdict import Outcome
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from tests.helpers import affine_controller
@@ -135,7 +135,7 @@ def problem_with(lab, x0=Box([0.0, 0.0], [0.2, 0.2])):
 def test_a_rejecting_symbol_is_a_failure_with_step_state_and_symbol_on_record():
     lab, pruned = setup()
     backend = Scripted({"xi3": Box([2.5, 2.5], [2.8, 2.8])})  # inside l3 before l2, which !l3 U l2 forbids
-    result = verify_mode(TubeVerifier(problem_with(lab), pruned, backend, 10), {"1": "xi3", "2": "xi3"})
+    result = TubeVerifier(problem_with(lab), pruned, backend, 10).run({"1": "xi3", "2": "xi3"})
     q0 = pruned.dfa.step(pruned.dfa.initial, frozenset())
     assert isinstance(result, TubeFailure) and result.outcome is Outcome.ENTERS_FORBIDDEN
     assert (result.step, result.state, result.controller, result.symbol) == (1, q0, "xi3", frozenset({"l3"}))
@@ -147,11 +147,11 @@ def test_a_rejecting_symbol_is_a_failure_with_step_state_and_symbol_on_record():
 def test_leaving_the_workspace_and_the_cap_are_failures():
     lab, pruned = setup()
     q0 = pruned.dfa.step(pruned.dfa.initial, frozenset())
-    out = verify_mode(TubeVerifier(problem_with(lab), pruned, Scripted({"xi1": Box([6.5, 0], [7.5, 1])}), 10), {q0: "xi1"})
+    out = TubeVerifier(problem_with(lab), pruned, Scripted({"xi1": Box([6.5, 0], [7.5, 1])}), 10).run({q0: "xi1"})
     assert out.outcome is Outcome.ENTERS_FORBIDDEN and "leaves the workspace" in out.detail and out.step == 1
-    out = verify_mode(TubeVerifier(problem_with(lab), pruned, Scripted({"xi1": Box([0, 0], [0.5, 0.5])}), 5), {q0: "xi1"})
+    out = TubeVerifier(problem_with(lab), pruned, Scripted({"xi1": Box([0, 0], [0.5, 0.5])}), 5).run({q0: "xi1"})
     assert out.outcome is Outcome.GOAL_NOT_REACHED and out.step == 5 and "horizon cap" in out.detail
-    out = verify_mode(TubeVerifier(problem_with(lab, Box([6.5, 0], [7.5, 1])), pruned, Scripted({}), 5), {})
+    out = TubeVerifier(problem_with(lab, Box([6.5, 0], [7.5, 1])), pruned, Scripted({}), 5).run({})
     assert out.step == 0 and "leaves the workspace" in out.detail
 
 

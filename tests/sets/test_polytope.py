@@ -80,7 +80,8 @@ def test_box_containment_and_disjointness_match_brute_force(seed):
 def test_template_of_a_zonotope_contains_it():
     rng = np.random.default_rng(2)
     z = Zonotope(rng.normal(size=3), rng.normal(size=(3, 5)))
-    p = Polytope.from_support(z, template_directions(3, "octagon"))
+    d = template_directions(3, "octagon")
+    p = Polytope(d, z.support(d))
     assert len(p.h) == 6 + 12
     assert p.contains_points(z.sample(2000, rng)).all()
 

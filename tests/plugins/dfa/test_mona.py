@@ -9,7 +9,7 @@ from nnltl.problem.automaton import PrunedDFA
 from nnltl.errors import SpecError, ToolMissingError
 from nnltl_plugins.dfa.formula import non_cosafe_operators
 from nnltl_plugins.dfa.mona import MonaDFABuilder, parse_mona_output
-from tests.ltlf_reference import holds
+from tests.ltlf_reference import accepts, holds
 
 PAPER_EXAMPLE = "F l2 & (!l2 U l1)"
 CASE_I = "F l1 & F l2 & (!(l3 | l4) U l1) & (!(l3 | l4) U l2)"
@@ -29,7 +29,7 @@ def assert_matches_semantics(formula: str, dfa, rng) -> None:
     parsed = LTLfParser()(formula)
     atoms = sorted(set(parsed.find_labels()))
     for w in words(atoms, rng):
-        assert dfa.accepts(w) == holds(parsed, w), (formula, [sorted(s) for s in w])
+        assert accepts(dfa, w) == holds(parsed, w), (formula, [sorted(s) for s in w])
 
 
 @pytest.fixture(scope="module")
@@ -117,4 +117,4 @@ def test_dummy_state_is_dropped_and_unsatisfiable_formula_handled(builder):
     raw = "DFA for formula with free variables: A\nInitial state: 0\nAccepting states: 2\nTransitions:\nState 0: X -> state 1\nState 1: 0 -> state 1\nState 1: 1 -> state 2\nState 2: X -> state 2\n"
     dfa = parse_mona_output(raw, ("a",))
     assert dfa.states == ("1", "2") and dfa.initial == "1"
-    assert dfa.accepts([frozenset({"a"})]) and not dfa.accepts([frozenset()])
+    assert accepts(dfa, [frozenset({"a"})]) and not accepts(dfa, [frozenset()])

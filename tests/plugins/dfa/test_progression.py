@@ -12,7 +12,7 @@ from nnltl.problem.minimise import distinguishing_word, minimise
 from nnltl_plugins.dfa.formula import parse_formula
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
-from tests.ltlf_reference import holds
+from tests.ltlf_reference import accepts, holds
 
 ATOMS = ("a", "b", "c")
 REGIONS = ATOMS + ("d",)  # d names a region the formulas never use
@@ -83,7 +83,7 @@ def test_random_formulas_agree_with_the_reference_evaluator(formula, words):
     prog = ProgressionDFABuilder().build(formula, REGIONS, alphabet=FULL)
     parsed = parse_formula(formula)
     for w in words:
-        assert prog.accepts(w) == holds(parsed, tuple(w)), (formula, [sorted(s) for s in w])
+        assert accepts(prog, w) == holds(parsed, tuple(w)), (formula, [sorted(s) for s in w])
 
 
 @pytest.mark.parametrize("name", sorted(PAPER))
@@ -115,16 +115,16 @@ def test_x_is_strong_and_wx_weak_at_the_end_of_the_word():
     a = frozenset({"a"})
     strong = ProgressionDFABuilder().build("X a", REGIONS)
     weak = ProgressionDFABuilder().build("WX a", REGIONS)
-    assert not strong.accepts([a]) and strong.accepts([a, a]) and not strong.accepts([a, frozenset()])
-    assert weak.accepts([frozenset()]) and weak.accepts([a, a]) and not weak.accepts([a, frozenset()])
+    assert not accepts(strong, [a]) and accepts(strong, [a, a]) and not accepts(strong, [a, frozenset()])
+    assert accepts(weak, [frozenset()]) and accepts(weak, [a, a]) and not accepts(weak, [a, frozenset()])
 
 
 def test_chains_read_as_ltlf2dfa_reads_them():
     e = frozenset()
     imp = ProgressionDFABuilder().build("a -> b -> c", REGIONS)
-    assert not imp.accepts([e])  # (a -> b) -> c; a -> (b -> c) would accept
+    assert not accepts(imp, [e])  # (a -> b) -> c; a -> (b -> c) would accept
     eq = ProgressionDFABuilder().build("a <-> b <-> c", REGIONS)
-    assert eq.accepts([e]) and not eq.accepts([frozenset({"a", "b"})])  # all equal, not parity
+    assert accepts(eq, [e]) and not accepts(eq, [frozenset({"a", "b"})])  # all equal, not parity
 
 
 def test_unsatisfiable_and_valid_formulas_have_one_state():
@@ -192,7 +192,7 @@ def test_words_over_a_random_alphabet_match_mona(rng):
     mona = MonaDFABuilder().build(formula, regions)
     for _ in range(300):
         w = [alphabet[k] for k in rng.integers(0, len(alphabet), size=int(rng.integers(1, 12)))]
-        assert prog.accepts(w) == mona.accepts(w) == holds(parse_formula(formula), tuple(w))
+        assert accepts(prog, w) == accepts(mona, w) == holds(parse_formula(formula), tuple(w))
 
 
 # ---- the whole pipeline: either builder gives the same verdicts, strategies and attempts ----------

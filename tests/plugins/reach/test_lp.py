@@ -111,7 +111,9 @@ def test_linear_feedback_is_propagated_exactly(rng):
     x0 = Box([0.9, -0.1], [1.1, 0.1])
     z = next(LPReach(partition="none").reach(system, controller, x0))
     K = controller.affine_layers()[0][0][:1]
-    exact = Zonotope.from_set(x0).affine(np.array([[1, 1], [0, 1]]) + np.array([[0.5], [1]]) @ K)
+    closed = np.array([[1, 1], [0, 1]]) + np.array([[0.5], [1]]) @ K
+    z0 = Zonotope.from_set(x0)
+    exact = Zonotope(closed @ z0.center, closed @ z0.generators)  # the exact image of X0 under the closed loop
     d = rng.normal(size=(50, 2))
     np.testing.assert_allclose(z.support(d), exact.support(d), atol=1e-8)
 

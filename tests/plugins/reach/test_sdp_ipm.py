@@ -10,7 +10,7 @@ from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Polytope
 from nnltl_plugins.reach.sdp import SDPReach
-from nnltl_plugins.reach.sdp_ipm import LMI, solve_lmi
+from nnltl_plugins.reach.sdp_ipm import LMI
 from tests.helpers import random_controller, random_system
 
 
@@ -44,7 +44,7 @@ def _clarabel(F0: np.ndarray, F: np.ndarray, c: np.ndarray, nonneg: np.ndarray) 
 
 def test_the_largest_eigenvalue_is_found():
     C = np.diag([3.0, -1.0, 2.0, 0.5])
-    result = solve_lmi(C, -np.eye(4)[None], np.array([1.0]), np.array([False]))
+    result = LMI(-np.eye(4)[None], np.array([False])).solve(C, np.array([1.0]))
     assert result.status == "optimal"
     assert result.primal_objective == pytest.approx(3.0, abs=1e-6)
 
@@ -52,7 +52,7 @@ def test_the_largest_eigenvalue_is_found():
 @pytest.mark.parametrize("seed", range(4))
 def test_the_optimum_is_clarabels_and_the_multipliers_are_feasible(seed):
     F0, F, c, nonneg = _lambda_max_problem(seed)
-    result = solve_lmi(F0, F, c, nonneg)
+    result = LMI(F, nonneg).solve(F0, c)
     assert result.status == "optimal" and result.residual <= 1e-7 and result.gap <= 1e-7
     assert result.primal_objective == pytest.approx(_clarabel(F0, F, c, nonneg), abs=1e-5)
     y = result.y
@@ -85,7 +85,7 @@ def test_the_factored_schur_complement_is_the_dense_one(seed):
 @pytest.mark.parametrize("max_iters", [0, 2, 5])
 def test_a_solve_short_of_its_tolerances_says_so(max_iters):
     F0, F, c, nonneg = _lambda_max_problem(1)
-    result = solve_lmi(F0, F, c, nonneg, max_iters=max_iters)
+    result = LMI(F, nonneg).solve(F0, c, max_iters=max_iters)
     assert result.status == "max_iterations" and result.iterations == max_iters
     assert result.gap > 1e-7 or result.residual > 1e-7
 

@@ -23,26 +23,30 @@ def verdicts(tmp_path_factory):
     return {(e, s): run(e, s, tmp_path_factory.mktemp(f"{e}-{s}")) for e in SUITE for s in STRATEGIES}
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("experiment", ["paper_example", "case1", "case2"])
-def test_all_strategies_agree_on_the_paper_tasks(verdicts, experiment):
-    assert len({verdicts[(experiment, s)]["verdict"] for s in STRATEGIES}) == 1
+# Each strategy's verdict on each task: dfs and bfs keep the first controller that verifies an edge and never
+# dwell, so the gap and dwell tasks need the exhaustive search; case III fails for real (refuted by simulation).
+VERIFIED, NOT = "verified", "not_verified"
+EXPECTED = {"paper_example": (VERIFIED, VERIFIED, VERIFIED), "search_gap": (NOT, NOT, VERIFIED),
+            "search_dwell": (NOT, NOT, VERIFIED), "case1": (VERIFIED, VERIFIED, VERIFIED),
+            "case2": (VERIFIED, VERIFIED, VERIFIED), "case3": (NOT, NOT, NOT)}
+RUNS = [(e, s, verdict) for e in SUITE for s, verdict in zip(STRATEGIES, EXPECTED[e])]
+
+
+def test_the_expected_verdicts_cover_the_suite_and_exhaustive_verifies_whatever_dfs_does():
+    assert set(EXPECTED) == set(SUITE)
+    assert all(EXPECTED[e][2] == VERIFIED for e in SUITE if EXPECTED[e][0] == VERIFIED)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("experiment", SUITE)
-def test_whatever_dfs_verifies_exhaustive_verifies(verdicts, experiment):
-    if verdicts[(experiment, "dfs")]["verdict"] == "verified":
-        assert verdicts[(experiment, "exhaustive")]["verdict"] == "verified"
+@pytest.mark.parametrize("experiment, search, verdict", RUNS)
+def test_each_strategy_has_its_verdict_on_each_task(verdicts, experiment, search, verdict):
+    assert verdicts[(experiment, search)]["verdict"] == verdict
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("experiment", ["search_gap", "search_dwell"])
-def test_gap_tasks_need_the_exhaustive_search(verdicts, experiment):
-    assert verdicts[(experiment, "dfs")]["verdict"] == "not_verified"
-    ex = verdicts[(experiment, "exhaustive")]
-    assert ex["verdict"] == "verified"
-    v = ex["validation"]
+@pytest.mark.parametrize("experiment, search", [(e, s) for e, s, verdict in RUNS if verdict == VERIFIED])
+def test_every_verified_strategy_passes_validation(verdicts, experiment, search):
+    v = verdicts[(experiment, search)]["validation"]
     assert v["samples"] >= 10_000 and v["rejected_words"] == 0 and v["outside_reach_sets"] == 0 and v["left_workspace"] == 0
 
 
@@ -60,14 +64,6 @@ def test_search_dwell_dwells_before_leaving(verdicts):
     strategy = verdicts[("search_dwell", "exhaustive")]["strategy"]
     assert strategy[0]["from"] == strategy[0]["to"] and strategy[0]["controller"] == "xi1"
     assert strategy[-1]["controller"] == "xi2"
-
-
-@pytest.mark.slow
-def test_a_verified_case_iii_would_have_a_validated_strategy(verdicts):
-    for s in STRATEGIES:
-        summary = verdicts[("case3", s)]
-        if summary["verdict"] == "verified":
-            assert summary["validation"]["rejected_words"] == 0 and summary["validation"]["outside_reach_sets"] == 0
 
 
 @pytest.mark.slow
