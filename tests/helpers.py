@@ -19,7 +19,7 @@ from nnltl.problem.network import NNController, relu_mlp
 from nnltl.config.paths import CONF_DIR
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
+from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
 from nnltl.problem.plant import LinearSystem, single_integrator
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.interval import IntervalReach
@@ -83,6 +83,24 @@ def random_system(rng: np.random.Generator, n: int, m: int) -> LinearSystem:
     c = 0.1 * rng.standard_normal(n)
     u_max = rng.uniform(0.5, 2.0, size=m)
     return LinearSystem.create(A, B, -u_max, u_max, c)
+
+
+INITIAL_SET_TYPES = (Box, Zonotope, Ellipsoid, Polytope)  # the set types an initial set can have
+
+
+def initial_set(kind: type, rng: np.random.Generator, n: int) -> ConvexSet:
+    """A random set of type `kind` (one of INITIAL_SET_TYPES) in R^n, about unit size around a random centre."""
+    center = rng.normal(size=n)
+    if kind is Box:
+        return Box.from_center(center, rng.uniform(0.05, 0.5, size=n))
+    if kind is Zonotope:
+        return Zonotope(center, 0.3 * rng.normal(size=(n, n + 2)))
+    if kind is Ellipsoid:
+        M = 0.4 * rng.normal(size=(n, n))
+        return Ellipsoid(center, M @ M.T + 1e-3 * np.eye(n))
+    H = rng.normal(size=(n + 3, n))
+    box = np.vstack([np.eye(n), -np.eye(n)])
+    return Polytope(np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.4, size=n + 3), center + 0.5, 0.5 - center])
 
 
 def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: float = 0.0,

@@ -2,9 +2,30 @@
 
 from __future__ import annotations
 
+import itertools
 from functools import lru_cache
 
+from hypothesis import strategies as st
 from ltlf2dfa import ltlf
+
+ATOMS = ("a", "b", "c")
+REGIONS = ATOMS + ("d",)  # d names a region the formulas never use
+FULL = [frozenset(c) for r in range(len(REGIONS) + 1) for c in itertools.combinations(REGIONS, r)]
+DISJOINT = [frozenset()] + [frozenset({a}) for a in REGIONS]
+
+leaves = st.sampled_from(ATOMS * 3 + ("true", "false", "last"))  # atoms 3 times as likely as constants
+
+
+def _extend(children):
+    unary = st.tuples(st.sampled_from(["!", "X", "WX", "F", "G"]), children).map(lambda t: f"{t[0]}({t[1]})")
+    binary = st.tuples(children, st.sampled_from(["&", "|", "->", "<->", "U", "R"]), children).map(lambda t: f"({t[0]} {t[1]} {t[2]})")
+    chain = st.tuples(st.sampled_from(["->", "<->", "U", "R", "&"]), st.lists(children, min_size=3, max_size=3)).map(
+        lambda t: "(" + f" {t[0]} ".join(t[1]) + ")")  # n-ary chains, read as ltlf2dfa reads them
+    return st.one_of(unary, binary, chain)
+
+
+formulas = st.recursive(leaves, _extend, max_leaves=16)
+alphabets = st.one_of(st.just(FULL), st.just(DISJOINT), st.sets(st.sampled_from(FULL), min_size=1).map(sorted))
 
 
 def accepts(dfa, word) -> bool:

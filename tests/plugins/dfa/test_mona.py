@@ -6,7 +6,7 @@ import pytest
 from ltlf2dfa.parser.ltlf import LTLfParser
 
 from nnltl.problem.automaton import PrunedDFA
-from nnltl.errors import SpecError, ToolMissingError
+from nnltl.errors import ToolMissingError
 from nnltl_plugins.dfa.formula import non_cosafe_operators
 from nnltl_plugins.dfa.mona import MonaDFABuilder, parse_mona_output
 from tests.ltlf_reference import accepts, holds
@@ -84,18 +84,6 @@ def test_concurrent_builds_return_the_right_automata(builder):
     with ThreadPoolExecutor(max_workers=8) as pool:
         sizes = list(pool.map(build_and_check, range(8)))
     assert all(s >= 2 for s in sizes)
-
-
-def test_syntax_errors_report_their_position(builder):
-    with pytest.raises(SpecError, match="column 15: unexpected end"):
-        builder.build("F l2 & (!l2 U ", ["l1", "l2"])
-    with pytest.raises(SpecError, match="column 6"):
-        builder.build("F l1 ) ", ["l1"])
-
-
-def test_unknown_atom_is_an_error(builder):
-    with pytest.raises(SpecError, match="l7 name no region"):
-        builder.build("F l7", ["l1", "l2"])
 
 
 def test_missing_mona_binary_says_how_to_install():

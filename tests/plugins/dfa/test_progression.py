@@ -1,23 +1,19 @@
-"""dfa=progression against MONA (differential, product-automaton equivalence) and the reference evaluator."""
+"""dfa=progression against MONA: minimal, in the canonical form of MONA's DFA minimised, the same runs (their languages
+agree, and agree with the reference evaluator: tests/contract/test_dfa.py)."""
 
 import itertools
 import logging
 
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
-from nnltl.errors import NNLTLError, SpecError
+from nnltl.errors import NNLTLError
 from nnltl.problem.minimise import distinguishing_word, minimise
 from nnltl_plugins.dfa.formula import parse_formula
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
-from tests.ltlf_reference import accepts, holds
+from tests.ltlf_reference import DISJOINT, FULL, REGIONS, accepts, alphabets, formulas, holds
 
-ATOMS = ("a", "b", "c")
-REGIONS = ATOMS + ("d",)  # d names a region the formulas never use
-FULL = [frozenset(c) for r in range(len(REGIONS) + 1) for c in itertools.combinations(REGIONS, r)]
-DISJOINT = [frozenset()] + [frozenset({a}) for a in REGIONS]
 PAPER = {
     "paper_example": "F l2 & (!l2 U l1)",
     "case1": "F l1 & F l2 & (!(l3 | l4) U l1) & (!(l3 | l4) U l2)",
@@ -26,19 +22,6 @@ PAPER = {
     "search_dwell": "F l2 & (!l4 U l2)",
 }
 
-leaves = st.sampled_from(ATOMS * 3 + ("true", "false", "last"))  # atoms 3 times as likely as constants
-
-
-def _extend(children):
-    unary = st.tuples(st.sampled_from(["!", "X", "WX", "F", "G"]), children).map(lambda t: f"{t[0]}({t[1]})")
-    binary = st.tuples(children, st.sampled_from(["&", "|", "->", "<->", "U", "R"]), children).map(lambda t: f"({t[0]} {t[1]} {t[2]})")
-    chain = st.tuples(st.sampled_from(["->", "<->", "U", "R", "&"]), st.lists(children, min_size=3, max_size=3)).map(
-        lambda t: "(" + f" {t[0]} ".join(t[1]) + ")")  # n-ary chains, read as ltlf2dfa reads them
-    return st.one_of(unary, binary, chain)
-
-
-formulas = st.recursive(leaves, _extend, max_leaves=16)
-alphabets = st.one_of(st.just(FULL), st.just(DISJOINT), st.sets(st.sampled_from(FULL), min_size=1).map(sorted))
 SETTINGS = dict(deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
 
 
@@ -52,15 +35,13 @@ def mona_order(formula: str) -> list[str]:
     return list(dict.fromkeys(parse_formula(formula).find_labels()))
 
 
-def assert_same_as_mona(formula: str, alphabet) -> None:
+def assert_minimal_as_mona(formula: str, alphabet) -> None:
     mona = MonaDFABuilder().build(formula, REGIONS)
     prog = ProgressionDFABuilder().build(formula, REGIONS, alphabet=alphabet)
     assert prog.atoms == mona.atoms
     for q in prog.states:  # total and deterministic on the alphabet (step raises otherwise)
         for sym in alphabet:
             prog.step(q, sym)
-    witness = distinguishing_word(mona, prog, alphabet)
-    assert witness is None, f"{formula!r}: the builders disagree on {[sorted(s) for s in witness]}"
     reduced = minimise(mona, alphabet, mona_order(formula))
     assert len(reduced.states) == len(prog.states), formula
     assert minimise(prog, alphabet, mona_order(formula)) == prog  # progression's DFA is already minimal
@@ -73,17 +54,9 @@ def assert_same_as_mona(formula: str, alphabet) -> None:
 @pytest.mark.slow  # > 10 s: the full suite (make test) runs it
 @settings(max_examples=500, **SETTINGS)
 @given(formulas, alphabets)
-def test_random_formulas_same_language_and_size_as_mona(formula, alphabet):
-    assert_same_as_mona(formula, alphabet)
-
-
-@settings(max_examples=150, **SETTINGS)
-@given(formulas, st.lists(st.lists(st.sampled_from(FULL), min_size=1, max_size=6), min_size=5, max_size=5))
-def test_random_formulas_agree_with_the_reference_evaluator(formula, words):
-    prog = ProgressionDFABuilder().build(formula, REGIONS, alphabet=FULL)
-    parsed = parse_formula(formula)
-    for w in words:
-        assert accepts(prog, w) == holds(parsed, tuple(w)), (formula, [sorted(s) for s in w])
+def test_random_formulas_minimal_and_in_the_canonical_form_of_monas_minimised(formula, alphabet):
+    """(The builders' languages agree: tests/contract/test_dfa.py.)"""
+    assert_minimal_as_mona(formula, alphabet)
 
 
 @pytest.mark.parametrize("name", sorted(PAPER))
@@ -174,11 +147,7 @@ def test_state_limit_is_an_error():
         ProgressionDFABuilder(max_states=8).build("F a & F b & F c & F d", REGIONS, alphabet=DISJOINT)
 
 
-def test_bad_formulas_are_one_line_errors():
-    with pytest.raises(SpecError, match="column 15: unexpected end"):
-        ProgressionDFABuilder().build("F l2 & (!l2 U ", ["l1", "l2"])
-    with pytest.raises(SpecError, match="l7 name no region"):
-        ProgressionDFABuilder().build("F l7", ["l1", "l2"])
+def test_an_empty_alphabet_is_an_error():
     with pytest.raises(NNLTLError, match="alphabet is empty"):
         ProgressionDFABuilder().build("F l1", ["l1"], alphabet=[])
 

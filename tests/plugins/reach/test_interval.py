@@ -1,29 +1,11 @@
-import numpy as np
-import pytest
+"""The interval backend's own properties (its soundness against simulation: tests/contract/test_reach.py)."""
 
-from nnltl.sets import Box, Ellipsoid
+import numpy as np
+
+from nnltl.sets import Box
 from nnltl.problem.layers import interval_network
 from nnltl_plugins.reach.interval import IntervalReach
-from tests.helpers import random_controller, random_system
-
-
-@pytest.mark.parametrize("seed", range(12))
-def test_every_sampled_trajectory_stays_in_the_reach_sets(seed):
-    rng = np.random.default_rng(seed)
-    n, m = int(rng.integers(2, 5)), int(rng.integers(1, 3))
-    system = random_system(rng, n, m)
-    controller = random_controller(rng, n, m, hidden=(int(rng.integers(3, 10)),) * int(rng.integers(1, 3)))
-    center = rng.standard_normal(n)
-    if seed % 2:
-        L = rng.standard_normal((n, n)) * 0.3
-        x0_set = Ellipsoid(center, L @ L.T)
-    else:
-        x0_set = Box.from_center(center, rng.uniform(0.01, 0.5, size=n))
-    steps = 6
-    x0 = x0_set.sample(3000, rng)
-    traj = system.simulate(controller, x0, steps)
-    for t, R in zip(range(1, steps + 1), IntervalReach().reach(system, controller, x0_set)):
-        assert R.contains_points(traj[t]).all(), f"step {t}: a trajectory leaves the reach set"
+from tests.helpers import random_controller
 
 
 def test_network_bounds_contain_sampled_outputs(rng):

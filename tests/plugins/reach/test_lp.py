@@ -12,7 +12,7 @@ from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import controller_bounds
 from nnltl_plugins.reach.lp import LPReach
-from tests.helpers import random_controller, random_system
+from tests.helpers import INITIAL_SET_TYPES, initial_set, random_controller, random_system
 
 SETTINGS = [
     {"partition": "none"},
@@ -25,18 +25,7 @@ SETTINGS = [
 
 
 def random_initial_set(rng, n):
-    kind = rng.integers(4)
-    center = rng.normal(size=n)
-    if kind == 0:
-        return Box.from_center(center, rng.uniform(0.05, 0.5, size=n))
-    if kind == 1:
-        return Zonotope(center, 0.3 * rng.normal(size=(n, n + 2)))
-    if kind == 2:
-        M = 0.4 * rng.normal(size=(n, n))
-        return Ellipsoid(center, M @ M.T + 1e-3 * np.eye(n))
-    H = rng.normal(size=(n + 3, n))
-    box = np.vstack([np.eye(n), -np.eye(n)])
-    return Polytope(np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.4, size=n + 3), center + 0.5, 0.5 - center])
+    return initial_set(INITIAL_SET_TYPES[rng.integers(len(INITIAL_SET_TYPES))], rng, n)
 
 
 def assert_sound(backend, system, controller, x0set, steps, rng, t0=0):
