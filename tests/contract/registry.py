@@ -23,6 +23,10 @@ FIXTURES: dict[str, dict[str, Callable[[Path], list[str]]]] = {
 }
 
 
+# group -> the plugins whose checks take seconds each (marked slow: `make test` runs them, the fast tier does not)
+SLOW: dict[str, set[str]] = {"reach": {"sdp"}, "tracking": {"mlflow"}}
+
+
 def registered(group: str) -> list[str]:
     """The names of the plugins of a config group: its YAML files."""
     names = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
@@ -30,8 +34,9 @@ def registered(group: str) -> list[str]:
     return names
 
 
-def params(group: str, slow: set[str] = frozenset()) -> list[Any]:
-    """pytest parameters, one per plugin of the group; those named in `slow` marked slow."""
+def params(group: str, slow: set[str] | None = None) -> list[Any]:
+    """pytest parameters, one per plugin of the group; those in `slow` (by default the group's SLOW) marked slow."""
+    slow = SLOW.get(group, set()) if slow is None else slow
     return [pytest.param(name, id=name, marks=[pytest.mark.slow] if name in slow else []) for name in registered(group)]
 
 

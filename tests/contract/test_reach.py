@@ -23,8 +23,7 @@ from nnltl.sets import ConvexSet, ZonotopeUnion
 from tests.contract.registry import build, params, registered, target
 from tests.helpers import INITIAL_SET_TYPES, initial_set, random_controller, random_system
 
-SLOW = {"sdp"}  # an SDP per facet and step: seconds per loop
-BACKENDS = params("reach", SLOW)
+BACKENDS = params("reach")  # sdp slow (registry.SLOW): an SDP per facet and step, seconds per loop
 STEPS = 4
 
 
