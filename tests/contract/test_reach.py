@@ -14,13 +14,15 @@ from itertools import islice
 
 import numpy as np
 import pytest
+from omegaconf import OmegaConf
 
 from nnltl.compose.tube import merge_sets
+from nnltl.config.stages import instantiate_stage
 from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.cache import CachedReach
 from nnltl.sets import ConvexSet, ZonotopeUnion
-from tests.contract.registry import build, params, registered, target
+from tests.contract.registry import build, config, params, registered, target
 from tests.helpers import INITIAL_SET_TYPES, initial_set, random_controller, random_system
 
 BACKENDS = params("reach")  # sdp slow (registry.SLOW): an SDP per facet and step, seconds per loop
@@ -96,22 +98,16 @@ def test_its_sets_survive_a_pickle(name, tmp_path):
         assert np.array_equal(copy.contains_points(points), s.contains_points(points))
 
 
-def numeric_settings(name: str, tmp_path) -> dict[str, float]:
-    """The YAML's numeric settings (after interpolation), as the backend is built."""
-    from tests.contract.registry import config
-
-    node = config("reach", name, tmp_path)["reach"]
-    return {k: node[k] for k in node if k != "_target_" and type(node[k]) in (int, float)}
-
-
 @pytest.mark.parametrize("name", BACKENDS)
 def test_its_cache_key_is_deterministic_and_backends_with_other_sets_have_other_keys(name, tmp_path):
     rng, n, system, controller = closed_loop(5)
     x0 = initial_set(accepted_types(name)[0], rng, n)
 
-    def key_and_set(*overrides: str) -> tuple[str, ConvexSet] | None:
+    node = OmegaConf.to_container(config("reach", name, tmp_path)["reach"], resolve=True)  # the YAML's settings, resolved
+
+    def key_and_set(**changes: float) -> tuple[str, ConvexSet] | None:
         try:
-            backend = build("reach", name, tmp_path, *overrides)
+            backend = instantiate_stage(OmegaConf.create({**node, **changes}), "reach")
             return CachedReach(backend, tmp_path).key(system, controller, x0, 0), next(iter(backend.reach(system, controller, x0)))
         except ConfigError:
             return None  # a value the backend refuses
@@ -119,8 +115,9 @@ def test_its_cache_key_is_deterministic_and_backends_with_other_sets_have_other_
     default_key, default_set = key_and_set()
     assert key_and_set()[0] == default_key  # another backend built alike
     changed = 0
-    for setting, value in numeric_settings(name, tmp_path).items():
-        altered = key_and_set(f"{setting}={value * 2 if value else 1}")
+    numeric = {k: v for k, v in node.items() if type(v) in (int, float)}
+    for setting, value in numeric.items():
+        altered = key_and_set(**{setting: value * 2 if value else 1})
         if altered is None:
             continue
         key, s = altered
