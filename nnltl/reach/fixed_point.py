@@ -64,7 +64,7 @@ class FixedPointCheck:
         self.settings, self.backend, self.system, self.controller = settings, backend, system, controller
         self.labeller, self.goal, self.t0 = labeller, goal, t0
         self.active = (settings.every > 0 and system.steps_defined is None
-                       and Box in getattr(backend, "input_types", ()))  # a duck-typed backend may not say: no check
+                       and Box in backend.input_types)  # a backend that names Box among its initial sets
         self.lo: np.ndarray | None = None
         self.hi: np.ndarray | None = None
         self.checks = 0
