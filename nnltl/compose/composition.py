@@ -24,6 +24,7 @@ from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.fixed_point import FixedPointSettings
 from nnltl.compose.verdict import Outcome
+from nnltl.stage import Stage
 
 # The consumers of a run's randomness, each with its own stream spawned from the one seed.
 RANDOM_STREAMS = ("counterexample", "validation", "plots", "refutation")
@@ -104,7 +105,7 @@ class Interrupted(KeyboardInterrupt):
         self.attempts, self.reach_seconds = attempts, reach_seconds
 
 
-class Composition(Configured, ABC):
+class Composition(Stage, Configured, ABC):
     """A composition stage; `kind` is the name result.json records (`composition`). Its settings are its `Settings`
     dataclass (nnltl.config.settings), in `self.config`; `settings()` is exactly them."""
 

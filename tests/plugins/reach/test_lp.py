@@ -12,7 +12,7 @@ from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import controller_bounds
 from nnltl_plugins.reach.lp import LPReach
-from tests.helpers import random_controller, random_system
+from tests.helpers import INITIAL_SET_TYPES, initial_set, random_controller, random_system
 
 SETTINGS = [
     {"partition": "none"},
@@ -25,18 +25,7 @@ SETTINGS = [
 
 
 def random_initial_set(rng, n):
-    kind = rng.integers(4)
-    center = rng.normal(size=n)
-    if kind == 0:
-        return Box.from_center(center, rng.uniform(0.05, 0.5, size=n))
-    if kind == 1:
-        return Zonotope(center, 0.3 * rng.normal(size=(n, n + 2)))
-    if kind == 2:
-        M = 0.4 * rng.normal(size=(n, n))
-        return Ellipsoid(center, M @ M.T + 1e-3 * np.eye(n))
-    H = rng.normal(size=(n + 3, n))
-    box = np.vstack([np.eye(n), -np.eye(n)])
-    return Polytope(np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.4, size=n + 3), center + 0.5, 0.5 - center])
+    return initial_set(INITIAL_SET_TYPES[rng.integers(len(INITIAL_SET_TYPES))], rng, n)
 
 
 def assert_sound(backend, system, controller, x0set, steps, rng, t0=0):
@@ -111,7 +100,9 @@ def test_linear_feedback_is_propagated_exactly(rng):
     x0 = Box([0.9, -0.1], [1.1, 0.1])
     z = next(LPReach(partition="none").reach(system, controller, x0))
     K = controller.affine_layers()[0][0][:1]
-    exact = Zonotope.from_set(x0).affine(np.array([[1, 1], [0, 1]]) + np.array([[0.5], [1]]) @ K)
+    closed = np.array([[1, 1], [0, 1]]) + np.array([[0.5], [1]]) @ K
+    z0 = Zonotope.from_set(x0)
+    exact = Zonotope(closed @ z0.center, closed @ z0.generators)  # the exact image of X0 under the closed loop
     d = rng.normal(size=(50, 2))
     np.testing.assert_allclose(z.support(d), exact.support(d), atol=1e-8)
 
