@@ -160,7 +160,7 @@ def _finish(ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, 
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    ax.set_title(overlap_note(labeller, view, style), fontsize=7.5)
+    ax.set_title(overlap_note(labeller, view, style), fontsize=7.5, y=1.0)  # y given: not placed by measuring the ticks
     return bounded
 
 
@@ -485,7 +485,7 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     xs, ys = zip(*pos.values())
     ax.set_xlim(min(xs) - 1.4, max(xs) + 1.0)
     ax.set_ylim(min(ys) - 1.2, max(ys) + 1.2)
-    ax.set_title(title, fontsize=10)
+    ax.set_title(title, fontsize=10, y=1.0)  # y given: not placed by measuring the (hidden) axes
     _separate_labels(fig, ax, labels)
     _fit_texts(fig, ax)
     fig.savefig(path, dpi=fig.dpi, pil_kwargs=PNG)

@@ -15,6 +15,7 @@ fail are a warning: the run keeps its verdict and exit code. docs/bad_input.md l
 
 from __future__ import annotations
 
+import functools
 import importlib
 import logging
 import multiprocessing
@@ -46,6 +47,7 @@ from nnltl.run.run_names import closing_params, closing_tags, run_name
 from nnltl.config.paths import CONF_DIR
 from nnltl.figures.style import style_from_config
 from nnltl.config.stages import instantiate_stage, preload_stages, shadowed_configs
+from nnltl.track.service import figure_service
 from nnltl.track.worker import worker_for
 from nnltl.track.tracker import Tracker
 
@@ -58,21 +60,23 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
 
     The tracker runs in another process when it can (tracker_in_worker): the tracking service, or a forked
     child that imports its library and opens its run while this process imports the stages and runs. The
-    figures are drawn in another forked process beside validation (plots.worker); matplotlib is imported there."""
+    figures are drawn in another process beside validation (plots.worker): the tracking service when the
+    tracker runs there, else a forked child; matplotlib is imported there, never here."""
     start = time.perf_counter()
     tracker: Tracker | None = None
     blas = ExitStack()
     worker = cfg.plots.get("worker", True)
-    figures = FigureWorker(lambda result: write_plots(cfg, result, run_dir), worker is True)
+    figures = FigureWorker(functools.partial(draw_figures, figure_config(cfg), run_dir.absolute()), worker is True)
     try:
         flag("plots.worker", worker)
         check_numbers(cfg)  # before plots.enabled and the other settings are read here (run checks them again)
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
         blas.enter_context(blas_threads(cfg.get("blas_threads")))  # before the figure process forks: it inherits it
-        if cfg.plots.enabled:  # the figure process imports matplotlib while this one searches
-            figures.prepare(lambda: importlib.import_module("nnltl.figures.plots"))
         tracker = instantiate_stage(cfg.tracking, "tracking")
         in_worker = tracker_in_worker(tracker)
+        if cfg.plots.enabled:  # the figure process (or service) imports matplotlib while this one searches
+            figures.prepare(functools.partial(importlib.import_module, "nnltl.figures.plots"),
+                            figure_service(tracker) if in_worker else None)
         if in_worker:  # before the imports below, so that a forked tracker's own (mlflow) overlap them; a sweep's
             # jobs share their process: no tracker process forked per job
             tracker = worker_for(tracker, fork=not _multirun())
@@ -158,6 +162,19 @@ def _open_run(cfg: DictConfig, tracker: Tracker) -> float:
     tracker.start(run_name(cfg), _tags(cfg))
     tracker.log_params(_flat(OmegaConf.to_container(cfg, resolve=True)))
     return time.perf_counter() - tick
+
+
+def figure_config(cfg: DictConfig) -> DictConfig:
+    """What drawing a run's figures reads of its config (plots, seed, blas_threads), resolved: a figure service
+    gets it pickled, without the run's Hydra context."""
+    return OmegaConf.create({"plots": OmegaConf.to_container(cfg.plots, resolve=True), "seed": int(cfg.seed),
+                             "blas_threads": cfg.get("blas_threads")})
+
+
+def draw_figures(cfg: DictConfig, run_dir: Path, result) -> list[str]:
+    """write_plots with the run's BLAS threads (a figure service's process is not the run's)."""
+    with blas_threads(cfg.get("blas_threads")):
+        return write_plots(cfg, result, run_dir)
 
 
 def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:

@@ -1,13 +1,18 @@
 """A tracking service: one background process that serves the tracked runs of many single runs in turn,
-so that the tracker's import and store (mlflow: about 5 s of CPU) are paid once, not by every run.
+so that the tracker's import and store (mlflow: about 5 s of CPU) are paid once, not by every run; it draws
+their figures too (a figure session, nnltl.figures.worker), with matplotlib imported once.
 
 A run connects over a Unix socket in a private folder (`tracking.service_dir`, mode 0700), sends its
 tracker (pickled, not started) and then makes its calls as it would on the forked tracker of
 nnltl.track.worker, over the same connection and with the same endings: `finish` waits for the
 tracker's warnings; after an interrupt the run leaves at once; a run that vanishes is closed KILLED.
 
+A session whose first message is not a tracker is a job that serves itself (`job.serve(conn, lock)`, under a
+lock that lets one such job run at a time): a run's figures (nnltl.figures.worker.FigureRequest: its outcome
+comes next, the paths of the figures go back), drawn with matplotlib imported once for all runs.
+
 One service per *key*: the Python interpreter, its sys.path, the working directory, the tracker's
-class, the source of the modules involved, the installed versions of what the tracker requires and
+class, the source of nnltl and its plugins (and of the tracker's module), the installed versions of what the tracker requires and
 the environment variables it reads (`service_env` prefixes, e.g. MLFLOW_). A run whose key differs
 (other code, another folder, another token) starts its own. The first run of a key starts the service
 (`python -m nnltl.track.service serve`, a new session, its output in <service_dir>/tracker-KEY.log) and
@@ -29,6 +34,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import fcntl
+import functools
 import hashlib
 import inspect
 import json
@@ -44,6 +50,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -52,7 +59,7 @@ from nnltl.track.calls import collect_tracker_warnings, serve_calls
 from nnltl.track.tracker import Tracker
 
 log = logging.getLogger("nnltl.track.tracker")
-MODULES = ("nnltl.track.tracker", "nnltl.track.worker", "nnltl.track.service")  # their source is in the key
+PACKAGES = ("nnltl", "nnltl_plugins")  # the source of every module of these is in the key: the service runs their code
 POLL_S = 0.5  # how often an idle service looks at the clock
 REPLY_S = 10.0  # longest wait for a service to take a run (it answers in milliseconds)
 STOP_S = 60.0  # longest wait of the stop command for a service to end (it ends in well under a second)
@@ -78,7 +85,6 @@ def private_dir(folder: Path) -> Path:
 def service_key(tracker: Tracker) -> str:
     """The hex digest of what a service must share with a run to serve it (see the module docstring)."""
     cls = type(tracker)
-    sources = [inspect.getfile(sys.modules[name]) for name in (*MODULES, cls.__module__) if name in sys.modules]
     prefixes = tuple(tracker.service_env)
     from nnltl.config.environment import distribution_version
 
@@ -87,24 +93,51 @@ def service_key(tracker: Tracker) -> str:
         "python": sys.executable, "path": sys.path, "cwd": os.getcwd(), "class": f"{cls.__module__}.{cls.__qualname__}",
         "versions": versions, "env": sorted((k, v) for k, v in os.environ.items() if k.startswith(prefixes)),
     }).encode())
-    for source in sorted(set(sources)):
-        digest.update(Path(source).read_bytes())
+    digest.update(_source_digest())
+    digest.update(Path(inspect.getfile(sys.modules[cls.__module__])).read_bytes())
     return digest.hexdigest()[:20]
 
 
-def connect(tracker: Tracker, folder: Path, idle_s: float) -> Connection:
-    """A session with the service of the tracker's key in `folder` (started first if none listens), the
-    tracker already sent. OSError (or pickle's errors) when there can be none."""
+@functools.cache
+def _source_digest() -> bytes:
+    """The SHA-256 of the source of every module of PACKAGES (about a hundred files: milliseconds)."""
+    digest = hashlib.sha256()
+    for name in PACKAGES:
+        package = sys.modules.get(name) or __import__(name)
+        for source in sorted(Path(package.__file__).parent.rglob("*.py")):
+            digest.update(os.fsencode(source.name) + source.read_bytes())
+    return digest.digest()
+
+
+def figure_service(tracker: Tracker) -> Callable[[Any], Connection] | None:
+    """Opens figure sessions with the running service of the tracker's key (what FigureWorker.prepare takes),
+    never starting one (ConnectionError: none listens); None unless the tracker tracks through a service
+    (`service_idle_s` > 0). A service still starting imports the tracker's library: a run that finds none draws
+    its figures in a child of its own, beside that import, and the next run finds the service up."""
+    idle_s = float(getattr(tracker, "service_idle_s", 0.0))
+    if idle_s <= 0:
+        return None
+    folder = getattr(tracker, "service_dir", None)
+    return functools.partial(connect, tracker, Path(str(folder)).expanduser().absolute() if folder else default_dir(),
+                             idle_s, start=False)
+
+
+def connect(tracker: Tracker, folder: Path, idle_s: float, job: Any = None, start: bool = True) -> Connection:
+    """A session with the service of the tracker's key in `folder` (started first if none listens and `start`),
+    the tracker (or a `job` that serves itself, see the module docstring) already sent. OSError (or pickle's
+    errors) when there can be none."""
     folder = private_dir(folder)
     key = service_key(tracker)
     address = folder / f"tracker-{key}.sock"
     if len(os.fsencode(address)) > SOCKET_PATH_MAX:
         raise OSError(f"the socket path {address} is longer than a Unix socket allows ({SOCKET_PATH_MAX} bytes): "
                       "choose a shorter tracking.service_dir")
-    payload = pickle.dumps(tracker)
+    payload = pickle.dumps(tracker if job is None else job)
     with open(folder / f"tracker-{key}.lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one starter at a time; a service closing takes it too
         conn = _dial(address)
+        if conn is None and not start:
+            raise ConnectionError(f"no tracking service listens at {address}")
         if conn is None:
             address.unlink(missing_ok=True)  # a service that died without removing its socket
             _start(address, folder / f"tracker-{key}.log", idle_s)
@@ -156,6 +189,7 @@ class _Service:
     def __init__(self, address: Path, idle_s: float) -> None:
         self.address, self.idle_s = address, idle_s
         self.calls = threading.Lock()  # a tracker call at a time: trackers need not be thread-safe
+        self.jobs = threading.Lock()  # one job (a run's figures) at a time: matplotlib is not thread-safe
         self.sessions: dict[int, tuple[Tracker | None, bool]] = {}  # thread id -> (its tracker, finished)
         self.guard = threading.Lock()
         self.last_end = time.monotonic()
@@ -174,7 +208,8 @@ class _Service:
                 if payload == STOP:
                     self.stop_reason = "the stop command"
                 return
-            tracker = pickle.loads(payload)
+            job = pickle.loads(payload)
+            tracker = job if isinstance(job, Tracker) else None
             if not self._admit(tracker):
                 conn.send("stale")
                 return
@@ -182,7 +217,10 @@ class _Service:
             served = True
             with self.guard:
                 self.sessions[ident] = (tracker, False)
-            serve_calls(tracker, conn, self.calls, lambda: self._finished(ident))
+            if tracker is None:
+                job.serve(conn, self.jobs)
+            else:
+                serve_calls(tracker, conn, self.calls, lambda: self._finished(ident))
         except Exception as exc:  # noqa: BLE001 - one broken session must not end the others
             log.warning("tracking service: a session failed: %s: %s", type(exc).__name__, exc)
         finally:
@@ -199,10 +237,11 @@ class _Service:
             idle_for = None if runs else time.monotonic() - self.last_end
         return {"pid": os.getpid(), "runs": runs, "idle_for": idle_for, "idle_s": self.idle_s, "retired": self.retired}
 
-    def _admit(self, tracker: Tracker) -> bool:
-        """True unless the tracker's store is one this process opened and its identity has changed since (then
-        the service retires: it stops taking runs, so the next one starts a service that opens the store anew)."""
-        store = tracker.store_identity()
+    def _admit(self, tracker: Tracker | None) -> bool:
+        """True unless the service retires or the tracker's store is one this process opened and its identity has
+        changed since (then the service retires: it stops taking runs, so the next one starts a service that opens
+        the store anew). A job (no tracker) is taken unless the service retires."""
+        store = tracker.store_identity() if tracker is not None else None
         with self.guard:
             if self.retired:
                 return False

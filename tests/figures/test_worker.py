@@ -4,12 +4,13 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from nnltl.figures.worker import FigureWorker
+from nnltl.figures.worker import FigureRequest, FigureWorker, serve_figures
 from nnltl.config.paths import PROJECT_ROOT
 
 
@@ -173,3 +174,87 @@ def alive(pid: int) -> bool:
     except (FileNotFoundError, ProcessLookupError):
         return False
     return fields[0] not in ("Z", "X")
+
+
+def drawn_by(path: Path) -> tuple[str, int]:
+    """What a `writer` drawing wrote: the result's text and the pid of the process that drew it."""
+    text, pid = path.read_text().rsplit(" ", 1)
+    return text, int(pid)
+
+
+class ThreadService:
+    """A figure service in a thread of this process (as the tracking service serves a figure session): each
+    session's request is served by serve_figures on the other end of a pipe; `requests` keeps what came."""
+
+    def __init__(self, reply: bool = True) -> None:
+        self.reply, self.requests, self.threads = reply, [], []
+
+    def __call__(self, request: FigureRequest):
+        ours, theirs = multiprocessing.Pipe()
+        self.requests.append(request)
+        serve = (lambda: serve_figures(request.draw, request.preload, theirs)) if self.reply else (
+            lambda: (theirs.recv(), theirs.close()))  # it reads the outcome, then ends without the figures
+        thread = threading.Thread(target=serve, daemon=True)
+        thread.start()
+        self.threads.append(thread)
+        return ours
+
+
+def test_a_served_worker_sends_its_outcome_to_the_service_and_forks_no_child(tmp_path):
+    service = ThreadService()
+    worker = FigureWorker(writer(tmp_path), fork=True)
+    worker.prepare(lambda: (tmp_path / "preloaded.txt").write_text("yes"), service)
+    assert worker.served and worker._child is None
+    worker.start("served-result")
+    assert worker.finish()[0] == ["drawn.txt"]
+    assert drawn_by(tmp_path / "drawn.txt") == ("served-result", os.getpid())  # the service (a thread here) drew it
+    assert (tmp_path / "preloaded.txt").read_text() == "yes" and len(service.requests) == 1
+    assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]
+
+
+def test_no_service_to_be_had_means_a_forked_child_draws(tmp_path, caplog):
+    def unreachable(request):
+        raise ConnectionError("no tracking service listens")
+
+    worker = FigureWorker(writer(tmp_path), fork=True)
+    with caplog.at_level(logging.INFO, logger="nnltl.figures.worker"):
+        worker.prepare(lambda: None, unreachable)
+    assert not worker.served and worker._child is not None
+    worker.start("forked-result")
+    assert worker.finish()[0] == ["drawn.txt"]
+    text, pid = drawn_by(tmp_path / "drawn.txt")
+    assert text == "forked-result" and pid != os.getpid()
+    assert "figure service not used (ConnectionError: no tracking service listens)" in caplog.text
+
+
+def test_a_service_that_ends_before_sending_the_figures_leaves_the_run_to_draw_them_in_a_child(tmp_path, caplog):
+    service = ThreadService(reply=False)  # it takes the outcome, then ends (a service stopped or killed meanwhile)
+    worker = FigureWorker(writer(tmp_path), fork=True)
+    worker.prepare(lambda: None, service)
+    assert worker.served
+    worker.start("redrawn-result")
+    service.threads[0].join()
+    with caplog.at_level(logging.INFO, logger="nnltl.figures.worker"):
+        assert worker.finish()[0] == ["drawn.txt"]
+    text, pid = drawn_by(tmp_path / "drawn.txt")
+    assert text == "redrawn-result" and pid != os.getpid()  # drawn by a child the run forked with its outcome
+    assert "the figure service ended before sending the figures" in caplog.text
+    assert not [p for p in multiprocessing.active_children() if p.name == "nnltl-figures"]
+
+
+def test_a_served_drawing_that_fails_is_a_warning_and_stop_closes_an_unused_session(tmp_path, caplog):
+    def broken(result):
+        raise ValueError("no axes")
+
+    worker = FigureWorker(broken, fork=True)
+    worker.prepare(lambda: None, ThreadService())
+    worker.start("r")
+    with caplog.at_level(logging.WARNING, logger="nnltl.figures.worker"):
+        assert worker.finish()[0] == []
+    assert "figures not drawn: ValueError: no axes" in caplog.text
+    service = ThreadService()
+    waiting = FigureWorker(writer(tmp_path, "never.txt"), fork=True)
+    waiting.prepare(lambda: None, service)
+    waiting.stop()  # the run failed before its search ended: the session closes, the service draws nothing
+    service.threads[0].join(600)  # a bound against a hang: it ends as soon as the session closes
+    assert not service.threads[0].is_alive() and not (tmp_path / "never.txt").exists()

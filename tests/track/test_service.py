@@ -4,6 +4,8 @@ separates runs that must not share one, a run whose service is killed finishes i
 its command line lists and stops services. A service that must serve several runs has an idle time no test
 can reach; waits end on their condition (bounded only against a hang)."""
 
+import functools
+import importlib
 import logging
 import os
 import shutil
@@ -18,7 +20,8 @@ from pathlib import Path
 import pytest
 
 from nnltl.config.paths import PROJECT_ROOT
-from nnltl.track.service import main, private_dir, service_key, services, stop
+from nnltl.figures.worker import FigureWorker
+from nnltl.track.service import figure_service, main, private_dir, service_key, services, stop
 from nnltl.track.worker import TrackerWorker
 from nnltl.track.tracker import Tracker
 from tests.track.test_worker import FileTracker, alive, calls, wait_for
@@ -298,3 +301,40 @@ def test_status_lists_the_services_and_stop_ends_one_by_pid_or_key_saying_why_in
     assert main(["stop", b["key"][:8]]) == 0 and wait_for(lambda: not alive(b["pid"]))  # now one of a kind
     assert f"tracking service {b['pid']} stopped: the stop command" in log_of(second)
     shutil.rmtree(second)
+
+
+def figure_drawing(out: Path, result) -> list[str]:
+    """A figure session's drawing (pickled by reference into the service): the result and the drawing pid."""
+    (out / "figure.txt").write_text(f"{result} {os.getpid()}")
+    return ["figure.txt"]
+
+
+def figures(out: Path, tracker: Tracker, result: str) -> tuple[FigureWorker, int]:
+    """A run's figures as nnltl.app draws them (the session opened before the search, its outcome sent after
+    it): the worker and the pid that drew them."""
+    worker = FigureWorker(functools.partial(figure_drawing, out), fork=True)
+    worker.prepare(functools.partial(importlib.import_module, "json"), figure_service(tracker))
+    worker.start(result)
+    assert worker.finish()[0] == ["figure.txt"]
+    text, pid = (out / "figure.txt").read_text().rsplit(" ", 1)
+    assert text == result
+    return worker, int(pid)
+
+
+def test_the_service_draws_the_figures_of_later_runs_and_without_one_a_run_draws_its_own(tmp_path, short_dir):
+    tracker = FileTracker(tmp_path / "unused.jsonl")
+    assert figure_service(tracker) is None  # a tracker without a service: its runs fork their figure process
+    tracker.service_idle_s, tracker.service_dir = IDLE_S, str(short_dir)
+    worker, pid = figures(tmp_path, tracker, "before-any-service")
+    assert not worker.served and pid != os.getpid() and not sockets(short_dir)  # a figure session starts no service
+    record = tmp_path / "calls.jsonl"
+    session(record, short_dir)  # a tracked run starts the service (the same key: the same tracker class)
+    (service_pid,) = {c[0] for c in calls(record)}
+    worker, pid = figures(tmp_path, tracker, "served")
+    assert worker.served and pid == service_pid  # drawn in the service, with no process forked for it
+    worker, pid = figures(tmp_path, tracker, "served-again")
+    assert worker.served and pid == service_pid
+    (entry,) = [s for s in services() if s["folder"] == str(short_dir)]
+    assert entry["state"] in ("idle", "serving") and stop(entry)
+    worker, pid = figures(tmp_path, tracker, "after-the-stop")
+    assert not worker.served and pid not in (service_pid, os.getpid())  # stopped: the run draws its own again
