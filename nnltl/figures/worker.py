@@ -7,7 +7,7 @@ imports its plotting library (matplotlib: half a second and more) while the run 
 sends it the outcome (pickled) the moment the search ends, and `finish` waits for it after validation:
 on two cores the drawing then costs the run little wall time. A service that cannot be reached, or
 that ends before it has sent the figures, leaves the run to draw them itself, in a child forked with the
-outcome. Without a prepared child (or with an outcome that cannot be pickled) `start` forks one that
+outcome (in its own process with `fork` false: a sweep's verdict map). Without a prepared child (or with an outcome that cannot be pickled) `start` forks one that
 inherits it. Without fork (Windows) or with `plots.worker=false` the figures are drawn in the process,
 after the run. A child that fails sends its error back; the parent logs it and the run keeps its
 verdict, without figures. A child that dies (killed, out of memory) is logged the same way. The child
@@ -55,7 +55,8 @@ Service = Callable[[FigureRequest], Connection]  # opens a figure session (OSErr
 
 
 class FigureWorker:
-    """Draws a run's figures with `draw`, in a forked child when `fork` is true and the platform has fork."""
+    """Draws a run's figures with `draw`: in a service when prepare() got one that answers, else in a forked child
+    when `fork` is true and the platform has fork, else in this process at finish()."""
 
     def __init__(self, draw: Draw, fork: bool = True):
         self.draw = draw
@@ -67,32 +68,34 @@ class FigureWorker:
         self._prepared = False
 
     def prepare(self, preload: Callable[[], Any], service: Service | None = None) -> None:
-        """Open a figure session with `service`, else fork the child now; either runs `preload` (imports) and
-        waits for the search's outcome."""
-        if not self.fork:
-            return
+        """Open a figure session with `service`, else (with `fork`) fork the child now; either runs `preload`
+        (imports) and waits for the search's outcome."""
         if service is not None:
             try:
                 self._conn = service(FigureRequest(self.draw, preload))
                 self.served = self._prepared = True
                 return
-            except Exception as exc:  # noqa: BLE001 - no service: the figures are drawn in a child of this run
-                log.info("figure service not used (%s: %s): drawing in a forked process", type(exc).__name__, exc)
+            except Exception as exc:  # noqa: BLE001 - no service: the figures are drawn by this run
+                log.info("figure service not used (%s: %s): drawing in %s", type(exc).__name__, exc, self._where())
+        if not self.fork:
+            return
         self._fork(None, preload)
         self._prepared = True
 
     def start(self, result: Any) -> None:
         """The search has ended: begin drawing (in the child), or keep the result for finish()."""
         self._result = result
-        if not self.fork:
-            return
         if self._prepared:
             try:
                 self._conn.send(result)
                 return
             except (OSError, pickle.PicklingError, TypeError, AttributeError):  # died, or an outcome pickle cannot send
                 self.stop()
-        self._fork(result, None)
+        if self.fork:
+            self._fork(result, None)
+
+    def _where(self) -> str:
+        return "a forked process" if self.fork else "this process"
 
     def _fork(self, result: Any, preload: Callable[[], Any] | None) -> None:
         ours, theirs = multiprocessing.Pipe()
@@ -119,9 +122,10 @@ class FigureWorker:
                 status, value, seconds = self._conn.recv()
             except (EOFError, OSError):  # OSError: it died with the outcome unread (connection reset)
                 if self.served:  # the service ended (stopped, killed): this run draws its figures itself
-                    log.info("the figure service ended before sending the figures: drawing them in a forked process")
+                    log.info("the figure service ended before sending the figures: drawing them in %s", self._where())
                     self.stop()
-                    self._fork(self._result, None)
+                    if self.fork:
+                        self._fork(self._result, None)
                     return self.finish()
                 status, value, seconds = "error", f"the figure process died (exit code {self._wait()})", 0.0
         self._wait()

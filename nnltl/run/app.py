@@ -76,7 +76,7 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         in_worker = tracker_in_worker(tracker)
         if cfg.plots.enabled:  # the figure process (or service) imports matplotlib while this one searches
             figures.prepare(functools.partial(importlib.import_module, "nnltl.figures.plots"),
-                            figure_service(tracker) if in_worker else None)
+                            figure_service(tracker) if in_worker and worker is True else None)
         if in_worker:  # before the imports below, so that a forked tracker's own (mlflow) overlap them; a sweep's
             # jobs share their process: no tracker process forked per job
             tracker = worker_for(tracker, fork=not _multirun())

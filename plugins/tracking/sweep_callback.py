@@ -8,11 +8,16 @@ launcher runs it (this process, a subprocess, a cluster node); the tracker confi
 At the end it reads every job's result.json from the sweep dir, writes the summary table
 (markdown + CSV) and the verdict map there, and logs them to the parent run. The summary is
 written with or without tracking, and by a sweep stopped early (Ctrl-C, SIGTERM) for the jobs it ran.
+A sweep that tracks through the tracking service has the service draw the verdict map (a figure session
+opened at the start, so that the service imports matplotlib beside the jobs): this process never imports
+matplotlib then. Without a service, and for a sweep stopped early, the map is drawn here.
 """
 
 from __future__ import annotations
 
 import atexit
+import functools
+import importlib
 import logging
 import sys
 from pathlib import Path
@@ -25,6 +30,8 @@ from nnltl.run.app import tracker_in_worker
 from nnltl.errors import NNLTLError
 from nnltl.run.run_names import sweep_name, swept_name
 from nnltl.config.stages import instantiate_stage
+from nnltl.figures.worker import FigureWorker
+from nnltl.track.service import figure_service
 from nnltl.track.worker import worker_for
 from nnltl.track.tracker import NoOpTracker, Tracker
 from nnltl_plugins.tracking import sweep_summary
@@ -43,6 +50,7 @@ class SweepCallback(Callback):
         self.sweep_dir = Path(".")
         self.name = "sweep"  # the parent run's name (run_names.sweep_name)
         self.open = False
+        self.map_worker: FigureWorker | None = None  # the verdict map's figure session with the tracking service
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         self.sweep_dir = Path(config.hydra.sweep.dir)
@@ -54,6 +62,7 @@ class SweepCallback(Callback):
         except NNLTLError as exc:
             log.warning("sweep: no parent run: %s", exc)
             return
+        raw = self.tracker
         if tracker_in_worker(self.tracker):  # the tracking service opens it: this process never imports mlflow
             self.tracker = worker_for(self.tracker, fork=False)
         task = list(config.hydra.overrides.task)
@@ -66,11 +75,35 @@ class SweepCallback(Callback):
         if sweeper_params:
             params.update({f"sweep.params.{k}": str(v) for k, v in OmegaConf.to_container(sweeper_params).items()})
         self.tracker.log_params(params)
+        if getattr(self.tracker, "served", False):  # the service is up (the parent run's start started it if need be)
+            self._open_map_session(raw)
         if self.tracker.run_id:
             with read_write(config.hydra), open_dict(config.hydra):
                 config.hydra.overrides.hydra.append(f"++hydra.job.env_set.{PARENT_ENV}={self.tracker.run_id}")
         log.info("sweep: %scomposing and launching the jobs",
                  f"parent run {self.tracker.run_id} open; " if self.tracker.run_id else "")
+
+    def _open_map_session(self, tracker: Tracker) -> None:
+        """A figure session with the tracker's running service for the verdict map (none: drawn here)."""
+        service = figure_service(tracker)
+        if service is None:
+            return
+        worker = FigureWorker(functools.partial(sweep_summary.draw_map, (self.sweep_dir / self.map_file).absolute()), fork=False)
+        worker.prepare(functools.partial(importlib.import_module, "matplotlib.backends.backend_agg"), service)
+        self.map_worker = worker if worker.served else None
+
+    def _map(self, jobs: list[sweep_summary.Job], interrupted: bool) -> Path:
+        """The verdict map, drawn by the service's figure session if there is one (a failure there is drawn again
+        here, so that its error is the sweep's), else here."""
+        path = self.sweep_dir / self.map_file
+        worker, self.map_worker = self.map_worker, None
+        if worker is not None and not interrupted:
+            worker.start(jobs)
+            if worker.finish()[0]:
+                return path
+        elif worker is not None:
+            worker.stop()
+        return sweep_summary.plot_map(jobs, path)
 
     def _close_if_interrupted(self) -> None:
         """At interpreter exit: a sweep that never reached its end (Ctrl-C, SIGTERM, an exception) summarises
@@ -103,9 +136,11 @@ class SweepCallback(Callback):
         jobs = sweep_summary.collect(self.sweep_dir)
         if not jobs:
             log.warning("sweep: no job results under %s", self.sweep_dir)
+            if self.map_worker is not None:
+                self.map_worker.stop()
             return "KILLED" if interrupted else "FAILED"
         files = sweep_summary.write_tables(jobs, self.sweep_dir, self.summary)
-        files.append(sweep_summary.plot_map(jobs, self.sweep_dir / self.map_file))
+        files.append(self._map(jobs, interrupted))
         counts = {v: sum(j.result["verdict"] == v for j in jobs) for v in sweep_summary.VERDICT_COLOURS}
         self.tracker.set_tags({"mlflow.runName": swept_name(self.name, counts["verified"], len(jobs))})
         self.tracker.log_metrics({"jobs": len(jobs), **{f"jobs_{v}": n for v, n in counts.items()},

@@ -234,6 +234,11 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
     return path
 
 
+def draw_map(path: Path, jobs: list[Job]) -> list[str]:
+    """plot_map as a figure session draws it (nnltl.figures.worker): the path written, in a list."""
+    return [str(plot_map(jobs, path))]
+
+
 def _figure(figsize: tuple[float, float]) -> Figure:
     """A matplotlib Figure on its own Agg canvas: no pyplot, so the process's backend and figure registry are left alone."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg

@@ -250,14 +250,15 @@ def test_the_git_tags_are_read_at_every_start(monkeypatch):
 @pytest.mark.slow
 def test_a_sweep_tracks_through_the_tracking_service_and_never_imports_mlflow(tmp_path):
     """A sweep on Hydra's basic launcher (its jobs in one process): the parent run and the jobs' runs are opened
-    and logged by the tracking service, so the sweep's process never imports mlflow (3-5 s of CPU); the
-    records are those of in-process tracking: jobs nested under the parent, params, metrics, artifacts, FINISHED."""
+    and logged by the tracking service, and the service draws the verdict map, so the sweep's process never
+    imports mlflow (3-5 s of CPU) nor matplotlib; the records are those of in-process tracking: jobs nested under
+    the parent, params, metrics, artifacts, FINISHED."""
     from mlflow import MlflowClient
 
     uri = f"sqlite:///{tmp_path}/mlflow.db"
     assert libraries_after_a_command_line_run("horizon_cap=2,20", f"tracking.uri={uri}", "plots.enabled=false",
                                               "validation.samples=100", "counterexample.samples=0",
-                                              f"hydra.sweep.dir={tmp_path / 'sweep'}", "-m") == ["matplotlib"]  # the verdict map
+                                              f"hydra.sweep.dir={tmp_path / 'sweep'}", "-m") == []
     client = MlflowClient(uri)
     runs = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])
     (parent,) = [r for r in runs if "mlflow.parentRunId" not in r.data.tags]
