@@ -66,10 +66,12 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
     tracker: Tracker | None = None
     blas = ExitStack()
     worker = cfg.plots.get("worker", True)
-    figures = FigureWorker(functools.partial(draw_figures, figure_config(cfg), run_dir.absolute()), worker is True)
+    figures: FigureWorker | None = None
     try:
         flag("plots.worker", worker)
         check_numbers(cfg)  # before plots.enabled and the other settings are read here (run checks them again)
+        # resolved here: a broken interpolation in what the figures read is bad input
+        figures = FigureWorker(functools.partial(draw_figures, figure_config(cfg), run_dir.absolute()), worker is True)
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
         blas.enter_context(blas_threads(cfg.get("blas_threads")))  # before the figure process forks: it inherits it
         tracker = instantiate_stage(cfg.tracking, "tracking")
@@ -118,7 +120,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         record = RunRecord.failed(cfg.get("name"), f"internal error: {type(exc).__name__}: {exc}", traceback.format_exc())
         code = 4
     finally:
-        figures.stop()
+        if figures is not None:
+            figures.stop()
         blas.close()
     summary = record.to_dict()
     path: Path | None = run_dir / "result.json"
