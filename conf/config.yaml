@@ -38,7 +38,7 @@ plots:
   enabled: true      # reach sets per attempted edge and the DFA, under <run dir>/plots
   max_edges: 30      # plot at most this many attempts
   trajectories: 30   # sampled trajectories drawn over the reach sets
-  worker: true       # draw the figures in a forked process while validation runs (false: after the run, in this process)
+  worker: true       # draw the figures in another process while validation runs: the tracking service when it is up, else a fork (false: after the run, in this process)
   colour_map: viridis  # matplotlib colour map of the reach sets R_t, coloured by their step t (the colour bar gives the numbers)
   panel_size: [4.6, 5.2]  # inches (width, height) of one projection panel of the edge and tube figures
   dpi: 110           # pixels per inch of the PNGs

@@ -8,7 +8,9 @@ process in the project root; the MLflow store is a temporary SQLite file created
 run first, as a user's store exists after their first run, and that run starts the tracking service
 the later default runs use (in a folder of the benchmark's own, so it is never one already up; its
 wall time is reported as `first_default`, and the service is stopped at the end). Each repetition
-also times a default run that starts a service of its own (`default_cold`: a first run's cost). Printed: the medians and the two
+also times a default run that starts a service of its own (`default_cold`: a first run's cost; it draws its figures
+in a fork, since its service is not up when its figure session would open). The service also draws the figures of
+the default runs it serves, so its CPU seconds are reported with theirs. Printed: the medians and the two
 ratios of the run-time targets (default / bare, bare / (import + the bare run's timings.total)), and CPU
 seconds (user + system) of each run's process tree and of the tracking service meanwhile (wall time
 grows with the machine's load, CPU time much less).
