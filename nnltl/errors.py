@@ -81,7 +81,7 @@ def config_error_line(exc: Exception) -> str:
 
 def _override_parse_line(override: str, text: str) -> str:
     """An override Hydra's grammar rejects: where, and how to quote a value."""
-    lines = text.splitlines() + [""]
+    lines = [*text.splitlines(), ""]
     lexer = "LexerNoViableAltException: "  # Hydra's message: this prefix, the override, a caret under the bad character
     at = lines[1].find("^") - len(lexer)
     if lines[0].startswith(lexer) and 0 <= at < len(override):
@@ -103,7 +103,7 @@ def _override_parse_line(override: str, text: str) -> str:
 def _unknown_key_line(key: str, override: str, cause: Exception) -> str:
     """An override of a key the config does not have, or a dict merged into a node without one of its keys."""
     parent = getattr(cause, "parent_node", None)
-    known = [str(k) for k in parent.keys() if k != "hydra"] if hasattr(parent, "keys") else []
+    known = [str(k) for k in parent if k != "hydra"] if hasattr(parent, "keys") else []
     missing = getattr(cause, "full_key", None) or key
     if missing.startswith(key + "."):  # key={...} is merged into the current key: a whole replacement is delete, then add
         value = override.partition("=")[2]

@@ -22,7 +22,7 @@ def test_flag_takes_only_booleans():
 def test_integer_takes_whole_numbers_in_range():
     assert integer("k", 3) == 3 and integer("k", 1e3) == 1000 and integer("k", "12") == 12 and integer("k", 0) == 0
     for bad in (-1, 2.5, "x", math.nan, math.inf, True, None):
-        with pytest.raises(ConfigError, match="^k must be an integer >= 0, got "):
+        with pytest.raises(ConfigError, match=r"^k must be an integer >= 0, got "):
             integer("k", bad)
     with pytest.raises(ConfigError, match=r"^k must be an integer >= 1 and <= 5, got 6$"):
         integer("k", 6, least=1, most=5)
@@ -31,7 +31,7 @@ def test_integer_takes_whole_numbers_in_range():
 def test_number_takes_finite_numbers_in_range():
     assert number("k", 0.5) == 0.5 and number("k", "1e-3") == 1e-3 and number("k", 2, least=0.0, positive=True) == 2.0
     for bad in (math.nan, math.inf, -math.inf, "abc", None, True):
-        with pytest.raises(ConfigError, match="^k must be a finite number, got "):
+        with pytest.raises(ConfigError, match=r"^k must be a finite number, got "):
             number("k", bad)
     with pytest.raises(ConfigError, match=r"^k must be a finite number > 0, got 0$"):
         number("k", 0, positive=True)
@@ -67,7 +67,7 @@ def test_a_search_depth_cap_below_one_is_refused(make):
 
 
 def test_exhaustive_search_caps_are_checked_one_by_one():
-    with pytest.raises(ConfigError, match="^search.max_depth must be an integer >= 0, got -1$"):
+    with pytest.raises(ConfigError, match=r"^search\.max_depth must be an integer >= 0, got -1$"):
         Exhaustive(max_depth=-1)
-    with pytest.raises(ConfigError, match="^search.dwell_stride must be an integer >= 1, got 0$"):
+    with pytest.raises(ConfigError, match=r"^search\.dwell_stride must be an integer >= 1, got 0$"):
         Exhaustive(dwell_stride=0)

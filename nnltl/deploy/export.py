@@ -48,13 +48,13 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from nnltl.compose.supervisor import Supervisor
+from nnltl.errors import ConfigError, run_command, unwritable
 from nnltl.problem.automaton import DFA, Guard
 from nnltl.problem.network import NNController, file_sha256
-from nnltl.errors import ConfigError, run_command, unwritable
-from nnltl.problem.regions import Labeller, Region, make_labeller
-from nnltl.compose.supervisor import Supervisor
-from nnltl.sets import make_set
 from nnltl.problem.plant import LinearSystem
+from nnltl.problem.regions import Labeller, Region, make_labeller
+from nnltl.sets import make_set
 
 FORMAT, VERSION = "nnltl-event-supervisor", 2
 BUNDLE_FILE = "supervisor.json"

@@ -22,15 +22,15 @@ from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 from scipy.spatial import ConvexHull
 
-from nnltl.problem.automaton import PrunedDFA, state_label, state_text
-from nnltl.figures.regions import box_faces, draw_regions, name_regions, opaque, overlap_note
-from nnltl.figures.style import PlotStyle
-from nnltl.problem.regions import Labeller
-from nnltl.sets import ConvexSet
-from nnltl.problem.problem import Problem
 from nnltl.compose.supervisor import SupervisedRun, Supervisor
 from nnltl.compose.tube import EventStrategy
 from nnltl.compose.verdict import Attempt
+from nnltl.figures.regions import box_faces, draw_regions, name_regions, opaque, overlap_note
+from nnltl.figures.style import PlotStyle
+from nnltl.problem.automaton import PrunedDFA, state_label, state_text
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import Labeller
+from nnltl.sets import ConvexSet
 
 __all__ = ["PlotStyle", "plot_attempt", "plot_dfa", "plot_supervised", "plot_tube"]
 
@@ -70,7 +70,7 @@ class Shadows:
         out = []
         for piece in pieces(s):
             if id(piece) not in self._done:  # the piece is kept with its polygons: its id is not reused meanwhile
-                self._done[id(piece)] = (piece, dict(zip(self.views, tangent_polygons(piece, self.views))))
+                self._done[id(piece)] = (piece, dict(zip(self.views, tangent_polygons(piece, self.views), strict=True)))
             out.append(self._done[id(piece)][1][view])
         return out
 
@@ -103,7 +103,7 @@ def _panels(labeller: Labeller, style: PlotStyle) -> tuple[Figure, list[tuple[Ax
     size = (width + LEGEND_BESIDE, height - 0.6) if len(views) == 1 else (width * len(views), height)
     fig = FigureCanvasAgg(Figure(figsize=size, dpi=style.dpi)).figure  # no pyplot: no global backend or figure registry
     axes = [fig.add_subplot(1, len(views), k + 1, **({"projection": "3d"} if len(v) == 3 else {})) for k, v in enumerate(views)]
-    return fig, list(zip(axes, views))
+    return fig, list(zip(axes, views, strict=True))
 
 
 def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], shadows: Shadows, **style) -> None:
@@ -359,7 +359,7 @@ def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, titl
             ax.scatter(*(x[:1, d] for d in view), color="black", marker="o", s=14, zorder=3)
         bounded |= _finish(ax, view, labeller, "3-D view", outside, style)
     handles = [Line2D([], [], color=colours[q], lw=1.2, marker="o", markersize=4,
-                      label=f"DFA state {q}: " + (supervisor.mode[q] if q in supervisor.mode else "done"))
+                      label=f"DFA state {q}: " + supervisor.mode.get(q, "done"))
                for q in states if q in seen]
     handles += [Line2D([], [], color="black", marker="o", ls="none", markersize=4, label="x_0"),
                 Patch(**_legend_style(_light_region("")), label="region"),
@@ -482,7 +482,7 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     ax.set_position((0.02, bottom, 0.96, 1 - (0.3 + TITLE_LINE * len(title.splitlines())) / height - bottom))
     ax.set_aspect("equal")
     ax.axis("off")
-    xs, ys = zip(*pos.values())
+    xs, ys = zip(*pos.values(), strict=True)
     ax.set_xlim(min(xs) - 1.4, max(xs) + 1.0)
     ax.set_ylim(min(ys) - 1.2, max(ys) + 1.2)
     ax.set_title(title, fontsize=10)
@@ -501,7 +501,7 @@ def dfa_title(pruned: PrunedDFA, width: float) -> str:
             lines.append(line + ",")
             line = ""
         line = f"{line}, {item}" if line else item
-    return "\n".join(lines + [line])
+    return "\n".join([*lines, line])
 
 
 def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], np.ndarray] | None]]) -> None:

@@ -10,8 +10,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
-from matplotlib.patheffects import withStroke
 from matplotlib.patches import Rectangle
+from matplotlib.patheffects import withStroke
 from matplotlib.transforms import Bbox
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -88,7 +88,7 @@ def draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Cal
 
 def box_faces(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
     """The six faces of the 3-D box lo..hi."""
-    c = np.array(list(itertools.product(*zip(lo, hi))))
+    c = np.array(list(itertools.product(*zip(lo, hi, strict=True))))
     idx = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
     return [c[i] for i in idx]
 

@@ -14,6 +14,7 @@ kernel kills it when the run's process ends, however that ends (prctl PR_SET_PDE
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import logging
 import multiprocessing
@@ -114,10 +115,9 @@ def _die_with(parent: int) -> None:
     """Have the kernel kill this process when its parent ends (Linux), and end now if it already has. The kernel's
     parent is the thread that forked: the one that runs the run and waits for its figures."""
     if sys.platform.startswith("linux"):
-        try:
+        # no prctl in this libc: the pipe's end of file still ends a waiting child
+        with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-        except (OSError, AttributeError):  # no prctl in this libc: the pipe's end of file still ends a waiting child
-            pass
     if os.getppid() != parent:  # the parent ended before prctl took effect
         os._exit(0)
 

@@ -17,7 +17,7 @@ class Guard:
     pattern: str
 
     def matches(self, atoms: tuple[str, ...], symbol: Symbol) -> bool:
-        return all(p == "X" or (p == "1") == (a in symbol) for a, p in zip(atoms, self.pattern))
+        return all(p == "X" or (p == "1") == (a in symbol) for a, p in zip(atoms, self.pattern, strict=True))
 
 
 @dataclass
@@ -232,7 +232,7 @@ class UnfoldedTree:
     def children(self, node: TreeNode) -> list[TreeNode]:
         if node.depth >= self.max_depth or self.pruned.is_accepting(node.state):
             return []
-        return [TreeNode(node.path + (q,)) for q in self.pruned.target_states(node.state)]
+        return [TreeNode((*node.path, q)) for q in self.pruned.target_states(node.state)]
 
     def nodes(self, limit: int = 100_000) -> Iterator[TreeNode]:
         """Breadth-first enumeration (at most `limit` nodes)."""

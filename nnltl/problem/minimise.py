@@ -86,7 +86,7 @@ def minimal_dfa(atoms: Sequence[str], symbols: Sequence[Symbol], initial: int,
         if len(set(targets)) == 1:
             transitions[q] = [(Guard("X" * len(atoms)), targets[0])]
         else:
-            transitions[q] = [(Guard(cube(sym, atoms)), dst) for sym, dst in zip(symbols, targets)]
+            transitions[q] = [(Guard(cube(sym, atoms)), dst) for sym, dst in zip(symbols, targets, strict=True)]
     states = tuple(sorted(name.values(), key=int))
     accepted = frozenset(name[c] for c in name if accepting[rep[c]])
     return DFA(atoms, states, "1", accepted, transitions)

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -39,7 +40,7 @@ class LinearSystem:
     u_hi: np.ndarray
 
     @classmethod
-    def create(cls, A, B, u_lo, u_hi, c=None) -> "LinearSystem":
+    def create(cls, A, B, u_lo, u_hi, c=None) -> LinearSystem:
         a0 = np.asarray(A, dtype=float)
         n = a0.shape[-1]
         b0 = np.asarray(B, dtype=float)
@@ -94,7 +95,7 @@ class LinearSystem:
         A, B, c = self.matrices(t)
         return x @ A.T + self.clip(u) @ B.T + c
 
-    def simulate(self, controller: "NNController", x0: np.ndarray, steps: int, t0: int = 0) -> np.ndarray:
+    def simulate(self, controller: NNController, x0: np.ndarray, steps: int, t0: int = 0) -> np.ndarray:
         """Trajectories of the closed loop from a batch x0 (k, n): array (steps + 1, k, n)."""
         traj = np.empty((steps + 1, *np.atleast_2d(x0).shape))
         traj[0] = np.atleast_2d(x0)

@@ -5,9 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.problem.regions import Labeller
 from nnltl.sets import ConvexSet
-from nnltl.problem.plant import LinearSystem
 
 
 @dataclass

@@ -112,7 +112,7 @@ class Labeller:
         return np.stack([r.contains_points(pts) for r in self.regions], axis=1)
 
     def labels(self, points: np.ndarray) -> list[Symbol]:
-        return [frozenset(n for n, hit in zip(self.names, row) if hit) for row in self.label_matrix(points)]
+        return [frozenset(n for n, hit in zip(self.names, row, strict=True) if hit) for row in self.label_matrix(points)]
 
     def in_workspace(self, points: np.ndarray) -> np.ndarray:
         if self.workspace is None:
@@ -188,7 +188,7 @@ class Labeller:
             pts[:, dims] = np.asarray(chunk)
             inside = self.in_workspace(pts)
             for row in np.unique(np.column_stack([self.label_matrix(pts), inside]), axis=0):
-                symbol = frozenset(nm for nm, hit in zip(self.names, row[:-1]) if hit)
+                symbol = frozenset(nm for nm, hit in zip(self.names, row[:-1], strict=True) if hit)
                 anywhere.add(symbol)
                 if row[-1]:
                     feasible.add(symbol)

@@ -4,7 +4,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -109,7 +109,7 @@ class Box(ConvexSet):
         self.lo, self.hi = lo, hi
 
     @classmethod
-    def from_center(cls, center, radius) -> "Box":
+    def from_center(cls, center, radius) -> Box:
         center, radius = np.asarray(center, float), np.broadcast_to(np.asarray(radius, float), np.shape(center))
         if np.any(radius < 0):
             raise SpecError("box radius must be non-negative")
@@ -135,7 +135,7 @@ class Box(ConvexSet):
         idx = _dims(dims, self.dim)
         return self.lo[idx].copy(), self.hi[idx].copy()
 
-    def bounding_box(self) -> "Box":
+    def bounding_box(self) -> Box:
         return self
 
     def is_disjoint_from_box(self, lo, hi, dims: Dims = None) -> bool:
@@ -165,7 +165,7 @@ class Box(ConvexSet):
         inner = rng.uniform(self.lo, self.hi, size=(count - len(pts), n))
         return np.vstack([pts, inner])
 
-    def inflate(self, absolute: float, relative: float) -> "Box":
+    def inflate(self, absolute: float, relative: float) -> Box:
         """A box grown outward by absolute + relative*|bound| on every side (round-off cover)."""
         pad_lo = absolute + relative * np.abs(self.lo)
         pad_hi = absolute + relative * np.abs(self.hi)

@@ -23,7 +23,7 @@ def cut_zonotope(center: np.ndarray, generators: np.ndarray, normals: np.ndarray
     S, room = A @ G, b - A @ c  # constraint i: S[i] . xi <= room[i]
     lo, hi = -np.ones(G.shape[1]), np.ones(G.shape[1])
     for _ in range(sweeps):
-        for Si, ri in zip(S, room):
+        for Si, ri in zip(S, room, strict=True):
             mid, rad = (lo + hi) / 2, (hi - lo) / 2
             s = Si * rad  # the constraint in the coordinates of the current ranges, zeta in [-1, 1]
             slack = ri - Si @ mid + np.abs(s).sum() - np.abs(s)

@@ -8,7 +8,6 @@ from typing import Any
 
 from nnltl.errors import SpecError
 
-
 # The keys of each way to write a set, by type.
 FORMS: dict[str, tuple[tuple[str, ...], ...]] = {
     "box": (("lo", "hi"), ("center", "radius")),

@@ -52,7 +52,7 @@ class Polytope(ConvexSet):
         self._center: np.ndarray | None = None  # the Chebyshev centre, found on first use
 
     @classmethod
-    def from_support(cls, s: ConvexSet, directions: np.ndarray) -> "Polytope":
+    def from_support(cls, s: ConvexSet, directions: np.ndarray) -> Polytope:
         """The outer polytope {x : d.x <= h_s(d)} of a set over the rows d of `directions`."""
         d = np.atleast_2d(np.asarray(directions, float))
         return cls(d, s.support(d))

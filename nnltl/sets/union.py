@@ -40,7 +40,7 @@ class ZonotopeUnion(ConvexSet):
     @property
     def pieces(self) -> list[Zonotope]:
         if self._pieces is None:
-            self._pieces = [Zonotope(c, G) for c, G in zip(self.centers, self.generator_batch)]
+            self._pieces = [Zonotope(c, G) for c, G in zip(self.centers, self.generator_batch, strict=True)]
         return self._pieces
 
     def piece_bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:

@@ -33,12 +33,12 @@ class Zonotope(ConvexSet):
         self._facets: tuple[np.ndarray, np.ndarray] | None = None
 
     @classmethod
-    def from_box(cls, lo, hi) -> "Zonotope":
+    def from_box(cls, lo, hi) -> Zonotope:
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         return cls((lo + hi) / 2, np.diag((hi - lo) / 2))
 
     @classmethod
-    def from_set(cls, s: ConvexSet, ellipsoid_generators: int | None = None) -> "Zonotope":
+    def from_set(cls, s: ConvexSet, ellipsoid_generators: int | None = None) -> Zonotope:
         """The zonotope itself, a box's exact zonotope, or an ellipsoid's enclosing zonotope."""
         if isinstance(s, Zonotope):
             return s
@@ -70,7 +70,7 @@ class Zonotope(ConvexSet):
         rad = np.abs(self.generators[idx]).sum(axis=1)
         return self._center[idx] - rad, self._center[idx] + rad
 
-    def project(self, dims: Dims) -> "Zonotope":
+    def project(self, dims: Dims) -> Zonotope:
         idx = _dims(dims, self.dim)
         return Zonotope(self._center[idx], self.generators[idx])
 
@@ -139,7 +139,7 @@ class Zonotope(ConvexSet):
         xi[:n_ext] = np.where(d @ self.generators >= 0, 1.0, -1.0)
         return self._center + xi @ self.generators.T
 
-    def affine(self, M: np.ndarray, offset: np.ndarray | None = None) -> "Zonotope":
+    def affine(self, M: np.ndarray, offset: np.ndarray | None = None) -> Zonotope:
         """The exact image {M x + offset : x in Z}."""
         M = np.asarray(M, float)
         c = M @ self._center + (0.0 if offset is None else np.asarray(offset, float))

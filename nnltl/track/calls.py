@@ -65,7 +65,5 @@ def serve_calls(tracker: Tracker, conn: Connection, lock: AbstractContextManager
             tracker.finish("KILLED")
     except Exception as exc:  # noqa: BLE001 - a tracker that raises is off; the run goes on
         _COLLECT.lines.setdefault(threading.get_ident(), []).append(f"tracking off: {type(exc).__name__}: {exc}")
-    try:
+    with suppress(OSError):  # no one is waiting any more
         conn.send(_COLLECT.take())
-    except OSError:  # no one is waiting any more
-        pass

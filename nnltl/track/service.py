@@ -263,7 +263,7 @@ def serve(address: Path, idle_s: float, ready_fd: int) -> None:
                 reason = _close_if_idle(listener, service) or ""
     except _Stop as stop:
         reason = str(stop)
-    except Exception as exc:  # noqa: BLE001 - said in the log, which is all a user of a background process sees
+    except Exception as exc:  # said in the log, which is all a user of a background process sees
         reason, code = f"error: {type(exc).__name__}: {exc}", 1
         log.exception("tracking service failed")
     finally:
@@ -401,7 +401,7 @@ def stop(service: dict[str, Any]) -> bool:
     """Stop a service listed by services(): the stop command on its socket, else (retiring: no socket) SIGTERM;
     True once its process has ended (its entry's lock is free), within STOP_S."""
     try:
-        handle = open(registry_dir() / f"{service['pid']}.json")
+        handle = open(registry_dir() / f"{service['pid']}.json")  # noqa: SIM115 - the `with` below, once it exists
     except FileNotFoundError:  # it ended meanwhile
         return True
     with handle:
@@ -491,7 +491,7 @@ def _print_table(found: list[dict[str, Any]]) -> None:
         rows.append((str(s["pid"]), s["key"], s["state"], idle, str(s.get("runs", "?")), s["folder"], s["checkout"]))
     widths = [max(len(row[k]) for row in rows) for k in range(len(rows[0]) - 1)]
     for row in rows:
-        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)) + "  " + row[-1])
+        print("  ".join(cell.ljust(width) for cell, width in zip(row[:-1], widths, strict=True)) + "  " + row[-1])
 
 
 if __name__ == "__main__":

@@ -21,13 +21,15 @@ import the tracking library per job) no child is forked: without a service the c
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
 import signal
+from collections.abc import Mapping
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 from nnltl.track.calls import collect_tracker_warnings, serve_calls
 from nnltl.track.tracker import Tracker
@@ -180,10 +182,8 @@ class TrackerWorker(Tracker):
             return
         if self.served:
             self._sent.append((method, args))
-        try:
+        with contextlib.suppress(OSError):  # the other process died: finish() says so
             self._conn.send((method, args))
-        except OSError:  # the other process died: finish() says so
-            pass
 
 
 def worker_for(tracker: Tracker, fork: bool = True) -> TrackerWorker:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable, Mapping
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
@@ -17,7 +17,7 @@ def sample_ellipsoid(rng: np.random.Generator, centre, semi_axes, k: int, surfac
     c, a = np.asarray(centre, dtype=float), np.asarray(semi_axes, dtype=float)
     d = rng.standard_normal((k, c.size))
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    n_surface = int(round(surface_fraction * k))
+    n_surface = round(surface_fraction * k)
     radius = np.ones(k)
     radius[n_surface:] = rng.random(k - n_surface) ** (1.0 / c.size)
     return c + a * d * radius[:, None]

@@ -9,13 +9,13 @@ import hydra
 import numpy as np
 from omegaconf import DictConfig
 
-from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError, NNLTLError
 from nnltl.config.paths import CONF_DIR
+from nnltl.config.stages import resolve_path
+from nnltl.errors import ConfigError, NNLTLError
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import quadrotor
 from nnltl.training.closed_loop import rollout, sample_ellipsoid, summarise
 from nnltl.training.geometry import load_regions
-from nnltl.config.stages import resolve_path
 
 
 def evaluate(cfg: DictConfig) -> list[dict]:

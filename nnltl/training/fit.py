@@ -10,8 +10,8 @@ import torch
 from torch import nn
 from tqdm import tqdm
 
-from nnltl.problem.network import NNController, relu_mlp
 from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController, relu_mlp
 from nnltl.problem.plant import LinearSystem
 from nnltl.training.dataset import Dataset
 
@@ -86,5 +86,5 @@ def fit_metrics(controller: NNController, data: Dataset, system: LinearSystem) -
         "mse": (err**2).mean(0).tolist(),
         "mse_clipped": (err_c**2).mean(0).tolist(),
         "max_abs_err_clipped": np.abs(err_c).max(0).tolist(),
-        "r2_clipped": [float(1 - e / v) if v > 0 else None for e, v in zip((err_c**2).mean(0), var)],
+        "r2_clipped": [float(1 - e / v) if v > 0 else None for e, v in zip((err_c**2).mean(0), var, strict=True)],
     }

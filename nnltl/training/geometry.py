@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from nnltl.config.stages import resolve_path
 from nnltl.errors import ConfigError, SpecError
 from nnltl.problem.regions import Region, make_region
-from nnltl.config.stages import resolve_path
 
 
 def load_regions(path: str | Path, n_states: int = 6) -> tuple[dict[str, Region], Region | None]:

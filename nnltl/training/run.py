@@ -13,13 +13,13 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from nnltl.checks import fits_in_memory, flag, integer, integers, number, numbers
-from nnltl.problem.network import NNController
+from nnltl.config.stages import resolve_path
 from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem, quadrotor
 from nnltl.training.dataset import collect
 from nnltl.training.fit import FitSettings, fit, fit_metrics
 from nnltl.training.geometry import load_regions, rest_state_at
-from nnltl.config.stages import resolve_path
 from nnltl.training.mpc import MPCExpert, MPCSettings
 
 

@@ -8,8 +8,8 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
-from nnltl.errors import hydra_command, import_torch, run_command
 from nnltl.config.paths import CONF_DIR
+from nnltl.errors import hydra_command, import_torch, run_command
 
 
 @hydra.main(version_base="1.3", config_path=str(CONF_DIR), config_name="train")

@@ -5,9 +5,9 @@ import json
 import pytest
 from omegaconf import OmegaConf
 
-from nnltl.run.app import execute
-from nnltl.errors import ConfigError
 from nnltl.deploy.export import export
+from nnltl.errors import ConfigError
+from nnltl.run.app import execute
 from tests.helpers import EVENT_RUNS, event_run, paper_example_cfg
 
 

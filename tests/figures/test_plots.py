@@ -24,7 +24,7 @@ def test_every_attempt_and_the_dfa_get_a_figure(tmp_path, experiment, panels):
     assert code == 0
     figures = sorted(summary["plots"])
     expected = [f"plots/edge{k:02d}_{a['from']}-{a['to']}_{a['controller']}_{a['outcome']}.png" for k, a in enumerate(summary["attempts"])]
-    assert figures == sorted(expected + ["plots/dfa.png"])
+    assert figures == sorted([*expected, "plots/dfa.png"])
     for name in expected:
         width, height = png_size(tmp_path / name)
         assert width > panels * 400 and height > 400  # one panel per projection pair, plus the 3-D view
@@ -62,8 +62,8 @@ def test_an_event_run_gets_the_tube_figure_and_the_dfa(tmp_path):
 def test_the_dfa_figure_writes_the_mode_map_under_its_states(tmp_path, monkeypatch):
     from matplotlib.figure import Figure
 
-    from nnltl.problem.automaton import DFA, Guard, PrunedDFA
     from nnltl.figures.plots import plot_dfa
+    from nnltl.problem.automaton import DFA, Guard, PrunedDFA
 
     dfa = DFA(("w", "l2"), ("1", "2", "3"), "1", frozenset({"3"}),
               {"1": [(Guard("0X"), "1"), (Guard("1X"), "2")], "2": [(Guard("X0"), "2"), (Guard("X1"), "3")], "3": [(Guard("XX"), "3")]})
@@ -108,8 +108,8 @@ def test_an_edge_refuted_by_simulation_is_drawn_with_its_trajectories_and_the_br
     from matplotlib.collections import LineCollection, PathCollection, PolyCollection
     from matplotlib.colors import to_rgb
 
-    from nnltl.run.orchestrator import run
     from nnltl.figures.plots import DECIDING, plot_attempt
+    from nnltl.run.orchestrator import run
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+experiment=case3", "tracking=none", "validation.samples=0",
@@ -229,8 +229,8 @@ def test_regions_that_overlap_only_in_a_projection_are_drawn_front_over_back_and
 
 
 def test_dfa_labels_are_wrapped_never_cut_and_the_legend_draws_what_the_figure_does(tmp_path, monkeypatch):
-    from nnltl.problem.automaton import DFA, Guard, PrunedDFA
     from nnltl.figures.plots import edge_label, plot_dfa
+    from nnltl.problem.automaton import DFA, Guard, PrunedDFA
 
     atoms = ("a", "b", "c", "d", "e")
     symbols = [frozenset()] + [frozenset({x}) for x in atoms]
@@ -257,9 +257,8 @@ def test_dfa_labels_are_wrapped_never_cut_and_the_legend_draws_what_the_figure_d
 def test_the_workspace_is_drawn_whole_when_something_leaves_it_else_not_at_all(tmp_path):
     import numpy as np
     from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     from matplotlib.colors import to_rgb
+    from matplotlib.figure import Figure
 
     from nnltl.figures.plots import WORKSPACE_STYLE, _finish, leaves_workspace
     from nnltl.problem.regions import Labeller, Region
@@ -291,8 +290,8 @@ def test_an_edge_figure_and_the_dfa_are_rendered_once_in_the_configured_style(ca
     from matplotlib.collections import PolyCollection
     from matplotlib.figure import Figure
 
-    from nnltl.figures.style import PlotStyle
     from nnltl.figures.plots import plot_attempt, plot_dfa
+    from nnltl.figures.style import PlotStyle
 
     draws: list[Figure] = []
     draw = Figure.draw
@@ -316,8 +315,8 @@ def test_figure_titles_name_the_dfa_states(case3_run, tmp_path, monkeypatch):
     """The edge figure's title names its states' meanings; the DFA figure's title lists every state's, wrapped to its width."""
     import numpy as np
 
-    from nnltl.problem.automaton import DFA, Guard, PrunedDFA
     from nnltl.figures.plots import dfa_title, plot_attempt, plot_dfa
+    from nnltl.problem.automaton import DFA, Guard, PrunedDFA
 
     saved = _captured(monkeypatch)
     (attempt,) = case3_run.attempts  # F l2 & (!l2 U l1): start -> after l1, failed into the rejecting sink

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.figures.worker import FigureWorker
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.figures.worker import FigureWorker
 
 
 def writer(tmp_path: Path, pid_file: str = "drawn.txt"):

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController
 from tests.helpers import random_controller
 
 BENCH = Path(__file__).resolve().parents[2] / "experiments" / "paper_example" / "xi1.onnx"
@@ -184,7 +184,7 @@ def write_keras_h5(path: Path, layers: list[dict], weights: dict[str, dict[str, 
             g = group.create_group(layer)
             names = [f"{layer}/{w}{suffix}" for w in weights.get(layer, {})]
             g.attrs["weight_names"] = [n.encode("utf8") for n in names]
-            for n, w in zip(names, weights.get(layer, {}).values()):
+            for n, w in zip(names, weights.get(layer, {}).values(), strict=True):
                 g.create_dataset(n, data=w)
 
 

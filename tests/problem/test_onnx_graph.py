@@ -5,10 +5,10 @@ import onnx
 import pytest
 from onnx import TensorProto, helper, numpy_helper
 
-from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError
-from nnltl.problem.onnx_graph import OnnxDecodeError, read_graph
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController
+from nnltl.problem.onnx_graph import OnnxDecodeError, read_graph
 
 SHIPPED = sorted(p for p in PROJECT_ROOT.glob("experiments/**/*.onnx"))
 
@@ -32,7 +32,7 @@ def test_every_shipped_controller_reads_as_the_onnx_package_reads_it(path):
     for name, array in inits.items():
         assert graph.initializers[name].shape == array.shape and np.array_equal(graph.initializers[name], array)
     assert [(n.op_type, n.name, n.inputs, n.outputs) for n in graph.nodes] == [n[:4] for n in nodes]
-    for node, (*_, attributes) in zip(graph.nodes, nodes):
+    for node, (*_, attributes) in zip(graph.nodes, nodes, strict=True):
         assert node.attributes.keys() == attributes.keys()
         for key, value in attributes.items():
             assert node.attributes[key] == pytest.approx(value)

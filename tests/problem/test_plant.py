@@ -32,7 +32,7 @@ def test_mismatched_controller_is_rejected():
 
 
 def test_bad_system_shapes_are_rejected():
-    with pytest.raises(ConfigError, match="system.B"):
+    with pytest.raises(ConfigError, match=r"system\.B"):
         LinearSystem.create(np.eye(2), np.ones((3, 1)), [-1], [1])
     with pytest.raises(ConfigError, match="u_lo"):
         LinearSystem.create(np.eye(2), np.ones((2, 1)), [-1, -1], [1])

@@ -19,8 +19,8 @@ import pytest
 
 from nnltl.config.paths import PROJECT_ROOT
 from nnltl.track.service import main, private_dir, service_key, services, stop
-from nnltl.track.worker import TrackerWorker
 from nnltl.track.tracker import Tracker
+from nnltl.track.worker import TrackerWorker
 from tests.track.test_worker import FileTracker, alive, calls, wait_for
 
 IDLE_S = 86400.0  # never reached in a test: a service ends when a test stops it

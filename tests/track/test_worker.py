@@ -10,8 +10,8 @@ import signal
 import time
 from pathlib import Path
 
-from nnltl.track.worker import TrackerWorker
 from nnltl.track.tracker import Tracker
+from nnltl.track.worker import TrackerWorker
 
 log = logging.getLogger("nnltl.track.tracker")
 WAIT_S = 600.0  # a bound against a hang, not a deadline: the conditions waited for hold within seconds

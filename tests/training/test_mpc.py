@@ -32,7 +32,7 @@ def expert_and_paths():
 
 def test_inputs_stay_in_the_box(expert_and_paths):
     system, _, _, U = expert_and_paths
-    assert np.all(U >= system.u_lo) and np.all(U <= system.u_hi)
+    assert np.all(system.u_lo <= U) and np.all(system.u_hi >= U)
     assert np.isclose(U[:, :2].max(), np.tan(np.pi / 9))  # the tilt saturates on the way
 
 
@@ -58,7 +58,7 @@ def test_too_fast_initial_state_is_a_config_error(expert_and_paths):
 
 
 def test_malformed_settings_are_config_errors():
-    with pytest.raises(ConfigError, match="mpc.q"):
+    with pytest.raises(ConfigError, match=r"mpc\.q"):
         MPCExpert(quadrotor(), TARGET, MPCSettings(20, (1, 1, 1), (1, 1, 0.1), 1.0))
     with pytest.raises(ConfigError, match="outside the input box"):
         MPCExpert(quadrotor(thrust_max=5.0), TARGET, SETTINGS)

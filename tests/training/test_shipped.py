@@ -11,11 +11,11 @@ import onnx
 import pytest
 from onnx.reference import ReferenceEvaluator
 
+from nnltl.config.paths import PROJECT_ROOT
 from nnltl.problem.network import NNController
 from nnltl.problem.plant import quadrotor
 from nnltl.training.closed_loop import rollout, sample_ellipsoid, summarise
 from nnltl.training.geometry import load_regions
-from nnltl.config.paths import PROJECT_ROOT
 
 UAV = PROJECT_ROOT / "experiments" / "uav"
 NAMES = {"xi1": (16000, "l1"), "xi2": (16000, "l2"), "xi1_poor": (100, "l1")}

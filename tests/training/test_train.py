@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController
 from nnltl.training.run import train
 
 TINY = ["dataset.n_points=60", "dataset.rollout_steps=20", "dataset.n_val_points=20", "fit.epochs=3", "progress=false"]
@@ -49,14 +49,14 @@ def test_same_seed_same_weights_other_seed_other_weights(tmp_path):
 
 
 def test_unknown_region_is_a_config_error(tmp_path):
-    with pytest.raises(ConfigError, match="controller.region 'l9'"):
+    with pytest.raises(ConfigError, match=r"controller\.region 'l9'"):
         train(tiny_cfg(tmp_path, "controller.region=l9"))
 
 
 def test_existing_controllers_are_not_overwritten_unless_asked(tmp_path):
     shipped = tmp_path / "xi2.onnx"
     shipped.write_bytes(b"shipped")
-    with pytest.raises(ConfigError, match="already exist.*overwrite=true"):
+    with pytest.raises(ConfigError, match=r"already exist.*overwrite=true"):
         train(tiny_cfg(tmp_path))  # refused before any rollout
     assert shipped.read_bytes() == b"shipped"
     onnx_path, *_ = train(tiny_cfg(tmp_path, "overwrite=true"))
@@ -66,7 +66,7 @@ def test_existing_controllers_are_not_overwritten_unless_asked(tmp_path):
 def test_the_default_out_dir_holds_the_shipped_controllers_and_is_refused():
     with initialize_config_dir(config_dir=str(PROJECT_ROOT / "conf"), version_base="1.3"):
         cfg = compose("train", overrides=["train_controller=xi2", *TINY])
-    with pytest.raises(ConfigError, match="xi2.onnx"):
+    with pytest.raises(ConfigError, match=r"xi2\.onnx"):
         train(cfg)
 
 
