@@ -5,15 +5,17 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.errors import SpecError
 
-Dims = Sequence[int] | None
+Dims = Sequence[int] | npt.NDArray[np.intp] | None
 
 
-def _dims(dims: Dims, n: int) -> np.ndarray:
+def _dims(dims: Dims, n: int) -> npt.NDArray[np.intp]:
     return np.arange(n) if dims is None else np.asarray(list(dims), dtype=int)
 
 
@@ -31,27 +33,27 @@ class ConvexSet(ABC):
         """Dimension n of the ambient space."""
 
     @abstractmethod
-    def support(self, directions: np.ndarray) -> np.ndarray:
+    def support(self, directions: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """h(d) = max_{x in S} d.x for each row d of `directions` (shape (k, n)) -> (k,)."""
 
     @abstractmethod
-    def contains_points(self, points: np.ndarray) -> np.ndarray:
+    def contains_points(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """Boolean mask: which rows of `points` (shape (m, n)) lie in the set."""
 
     @abstractmethod
-    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+    def sample(self, count: int, rng: np.random.Generator) -> npt.NDArray[np.float64]:
         """`count` points of the set, boundary points included, shape (count, n)."""
 
     @property
     @abstractmethod
-    def center(self) -> np.ndarray:
+    def center(self) -> npt.NDArray[np.float64]:
         """A point of the set (its centre)."""
 
     @abstractmethod
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         """A JSON-able description that determines the set exactly (results, cache keys)."""
 
-    def bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, dims: Dims = None) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Exact lower and upper bounds of the set along the chosen coordinate axes."""
         idx = _dims(dims, self.dim)
         eye = np.eye(self.dim)[idx]
@@ -61,12 +63,12 @@ class ConvexSet(ABC):
         lo, hi = self.bounds()
         return Box(lo, hi)
 
-    def is_inside_box(self, lo: np.ndarray, hi: np.ndarray, dims: Dims = None) -> bool:
+    def is_inside_box(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], dims: Dims = None) -> bool:
         """Exact test: every point of the set, projected on `dims`, lies in [lo, hi]."""
         slo, shi = self.bounds(dims)
         return bool(np.all(slo >= lo) and np.all(shi <= hi))
 
-    def is_disjoint_from_box(self, lo: np.ndarray, hi: np.ndarray, dims: Dims = None) -> bool:
+    def is_disjoint_from_box(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], dims: Dims = None) -> bool:
         """True only when a separating hyperplane is found and checked exactly."""
         idx = _dims(dims, self.dim)
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
@@ -76,7 +78,8 @@ class ConvexSet(ABC):
         direction = self._separating_direction(lo, hi, idx)
         return direction is not None and separates(self, direction, lo, hi, idx)
 
-    def _separating_direction(self, lo: np.ndarray, hi: np.ndarray, idx: np.ndarray) -> np.ndarray | None:
+    def _separating_direction(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64],
+                              idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float64] | None:
         """A candidate direction d (over `idx`) with h_S(d) < min_{y in box} d.y, or None.
 
         Sets whose support function is not axis-aligned override this; the candidate is
@@ -85,7 +88,8 @@ class ConvexSet(ABC):
         return None
 
 
-def separates(s: ConvexSet, direction: np.ndarray, lo: np.ndarray, hi: np.ndarray, idx: np.ndarray) -> bool:
+def separates(s: ConvexSet, direction: npt.NDArray[np.float64], lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64],
+              idx: npt.NDArray[np.intp]) -> bool:
     """Exact check that the hyperplane with normal `direction` (over dims idx) separates s from the box."""
     full = np.zeros(s.dim)
     full[idx] = direction
@@ -97,60 +101,65 @@ def separates(s: ConvexSet, direction: np.ndarray, lo: np.ndarray, hi: np.ndarra
 class Box(ConvexSet):
     """{x : lo <= x <= hi}, closed."""
 
-    def __init__(self, lo, hi):
-        lo = np.atleast_1d(np.asarray(lo, dtype=float))
-        hi = np.atleast_1d(np.asarray(hi, dtype=float))
+    def __init__(self, lo: npt.ArrayLike, hi: npt.ArrayLike) -> None:
+        self.lo: npt.NDArray[np.float64] = np.atleast_1d(np.asarray(lo, dtype=float))
+        self.hi: npt.NDArray[np.float64] = np.atleast_1d(np.asarray(hi, dtype=float))
+        lo, hi = self.lo, self.hi
         if lo.shape != hi.shape or lo.ndim != 1:
             raise SpecError(f"box bounds must be two vectors of one length, got {lo.shape} and {hi.shape}")
         if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
             raise SpecError("box bounds must be finite numbers")
         if np.any(lo > hi):
             raise SpecError(f"empty box: lower bound {lo.tolist()} exceeds upper bound {hi.tolist()}")
-        self.lo, self.hi = lo, hi
 
     @classmethod
-    def from_center(cls, center, radius) -> Box:
-        center, radius = np.asarray(center, float), np.broadcast_to(np.asarray(radius, float), np.shape(center))
-        if np.any(radius < 0):
+    def from_center(cls, center: npt.ArrayLike, radius: npt.ArrayLike) -> Box:
+        c = np.asarray(center, float)
+        r = np.broadcast_to(np.asarray(radius, float), c.shape)
+        if np.any(r < 0):
             raise SpecError("box radius must be non-negative")
-        return cls(center - radius, center + radius)
+        return cls(c - r, c + r)
 
     @property
     def dim(self) -> int:
-        return self.lo.shape[0]
+        return self.lo.size
 
     @property
-    def center(self) -> np.ndarray:
-        return (self.lo + self.hi) / 2
+    def center(self) -> npt.NDArray[np.float64]:
+        center: npt.NDArray[np.float64] = (self.lo + self.hi) / 2
+        return center
 
     @property
-    def radius(self) -> np.ndarray:
-        return (self.hi - self.lo) / 2
+    def radius(self) -> npt.NDArray[np.float64]:
+        radius: npt.NDArray[np.float64] = (self.hi - self.lo) / 2
+        return radius
 
-    def support(self, directions: np.ndarray) -> np.ndarray:
+    def support(self, directions: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         d = np.atleast_2d(directions)
-        return np.maximum(d * self.lo, d * self.hi).sum(axis=1)
+        values: npt.NDArray[np.float64] = np.maximum(d * self.lo, d * self.hi).sum(axis=1)
+        return values
 
-    def bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, dims: Dims = None) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         idx = _dims(dims, self.dim)
         return self.lo[idx].copy(), self.hi[idx].copy()
 
     def bounding_box(self) -> Box:
         return self
 
-    def is_disjoint_from_box(self, lo, hi, dims: Dims = None) -> bool:
+    def is_disjoint_from_box(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], dims: Dims = None) -> bool:
         idx = _dims(dims, self.dim)
         return bool(np.any(self.hi[idx] < lo) or np.any(self.lo[idx] > hi))
 
-    def contains_points(self, points: np.ndarray) -> np.ndarray:
+    def contains_points(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         p = np.atleast_2d(points)
-        return np.all((p >= self.lo) & (p <= self.hi), axis=1)
+        inside: npt.NDArray[np.bool_] = np.all((p >= self.lo) & (p <= self.hi), axis=1)
+        return inside
 
-    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+    def sample(self, count: int, rng: np.random.Generator) -> npt.NDArray[np.float64]:
         """Uniform interior points plus vertices and points on faces (a quarter of the budget)."""
         n = self.dim
         width = self.hi - self.lo
-        boundary = []
+        boundary: list[npt.NDArray[np.float64]] = []
         if 2**n <= count // 4:
             corners = (np.arange(2**n)[:, None] >> np.arange(n)) & 1
             boundary.append(self.lo + corners * width)
@@ -174,5 +183,5 @@ class Box(ConvexSet):
     def __repr__(self) -> str:
         return f"Box(lo={np.round(self.lo, 4).tolist()}, hi={np.round(self.hi, 4).tolist()})"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"type": "box", "lo": self.lo.tolist(), "hi": self.hi.tolist()}

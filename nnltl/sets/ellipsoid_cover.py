@@ -13,13 +13,14 @@ from __future__ import annotations
 from itertools import combinations
 
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.errors import SpecError
 from nnltl.sets.ellipsoid import Ellipsoid
 from nnltl.sets.zonotope_facets import facets
 
 
-def directions(n: int, k: int) -> np.ndarray:
+def directions(n: int, k: int) -> npt.NDArray[np.float64]:
     """k unit directions in R^n (columns): in 2-D equally spaced angles, else the axes then (e_i +- e_j)/sqrt 2."""
     if n == 2:
         angles = np.pi * np.arange(k) / k
@@ -33,7 +34,7 @@ def directions(n: int, k: int) -> np.ndarray:
     return np.array(cols[:k]).T
 
 
-def enclosing_generators(e: Ellipsoid, generators: int | None = None) -> np.ndarray:
+def enclosing_generators(e: Ellipsoid, generators: int | None = None) -> npt.NDArray[np.float64]:
     """Generators G, at most `generators` columns (default 2n, at least n), of a zonotope {e.center + G xi} that
     contains e."""
     n = e.dim
@@ -50,10 +51,11 @@ def enclosing_generators(e: Ellipsoid, generators: int | None = None) -> np.ndar
         volume = _volume(scaled) / 2.0**n
         if volume < best_volume:
             best, best_volume = scaled, volume
-    return e.factor @ best * (1.0 + 1e-12)  # round-off: the ball lies strictly inside
+    enclosing: npt.NDArray[np.float64] = e.factor @ best * (1.0 + 1e-12)  # round-off: the ball lies strictly inside
+    return enclosing
 
 
-def _volume(G: np.ndarray) -> float:
+def _volume(G: npt.NDArray[np.float64]) -> float:
     """Volume of {G xi}: 2^n times the sum of |det| over the n-subsets of generators."""
     n, q = G.shape
     subsets = np.array(list(combinations(range(q), n)))

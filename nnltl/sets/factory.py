@@ -4,9 +4,12 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from nnltl.errors import SpecError
+
+if TYPE_CHECKING:
+    from nnltl.sets.base import ConvexSet
 
 # The keys of each way to write a set, by type.
 FORMS: dict[str, tuple[tuple[str, ...], ...]] = {
@@ -17,7 +20,7 @@ FORMS: dict[str, tuple[tuple[str, ...], ...]] = {
 }
 
 
-def make_set(spec: Mapping[str, Any]):
+def make_set(spec: Mapping[str, Any]) -> ConvexSet:
     from nnltl.sets.base import Box
     from nnltl.sets.ellipsoid import Ellipsoid
     from nnltl.sets.polytope import Polytope

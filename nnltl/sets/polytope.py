@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.errors import SpecError
 from nnltl.sets.base import ConvexSet, Dims, _dims
@@ -13,13 +16,15 @@ VERTEX_LIMIT = 200_000  # most n-subsets of facets tried when enumerating vertic
 SUBSETS_PER_LP = 2_000  # n-subsets tried in about the time of one support LP (support: vertices or LPs)
 
 
-def _linprog(cost: np.ndarray, H: np.ndarray, h: np.ndarray, **kw):
+def _linprog(cost: npt.NDArray[np.float64], H: Any, h: npt.NDArray[np.float64], **kw: Any) -> Any:
+    """scipy's linprog with HiGHS over free variables (H: a dense or sparse matrix); its OptimizeResult."""
     from scipy.optimize import linprog
 
     return linprog(cost, A_ub=H, b_ub=h, bounds=[(None, None)] * len(cost), method="highs", **kw)
 
 
-def _maxima(directions: np.ndarray, H: np.ndarray, h: np.ndarray):
+def _maxima(directions: npt.NDArray[np.float64], H: npt.NDArray[np.float64],
+            h: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64] | None, Any]:
     """max d.x over H x <= h for every row d, as one LP over a copy of x per direction (the copies are independent,
     so its optimum is each direction's optimum): one solver call instead of one per direction, whose set-up costs
     far more than these small LPs. (values or None, the LP's result: status 2 infeasible, 3 unbounded)."""
@@ -39,25 +44,25 @@ def _maxima(directions: np.ndarray, H: np.ndarray, h: np.ndarray):
 class Polytope(ConvexSet):
     """{x : H x <= h}, checked non-empty and bounded when built."""
 
-    def __init__(self, H, h):
-        H = np.atleast_2d(np.asarray(H, dtype=float))
-        h = np.atleast_1d(np.asarray(h, dtype=float))
+    def __init__(self, H: npt.ArrayLike, h: npt.ArrayLike) -> None:
+        self.H: npt.NDArray[np.float64] = np.atleast_2d(np.asarray(H, dtype=float))
+        self.h: npt.NDArray[np.float64] = np.atleast_1d(np.asarray(h, dtype=float))
+        H, h = self.H, self.h
         if H.ndim != 2 or h.shape != (H.shape[0],):
             raise SpecError(f"polytope needs H (k x n) and h (k,), got shapes {H.shape} and {h.shape}")
         if not (np.all(np.isfinite(H)) and np.all(np.isfinite(h))):
             raise SpecError("polytope H and h must be finite numbers")
-        self.H, self.h = H, h
-        self._vertices: np.ndarray | None = None
+        self._vertices: npt.NDArray[np.float64] | None = None
         self._lo, self._hi = self._axis_bounds()
-        self._center: np.ndarray | None = None  # the Chebyshev centre, found on first use
+        self._center: npt.NDArray[np.float64] | None = None  # the Chebyshev centre, found on first use
 
     @classmethod
-    def from_support(cls, s: ConvexSet, directions: np.ndarray) -> Polytope:
+    def from_support(cls, s: ConvexSet, directions: npt.NDArray[np.float64]) -> Polytope:
         """The outer polytope {x : d.x <= h_s(d)} of a set over the rows d of `directions`."""
         d = np.atleast_2d(np.asarray(directions, float))
         return cls(d, s.support(d))
 
-    def _axis_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+    def _axis_bounds(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         n = self.dim
         values, res = _maxima(np.vstack([np.eye(n), -np.eye(n)]), self.H, self.h)
         if values is None:
@@ -71,25 +76,26 @@ class Polytope(ConvexSet):
         pad = _LP_PAD * (1.0 + np.abs(lo) + np.abs(hi))
         return lo - pad, hi + pad
 
-    def _chebyshev_center(self) -> np.ndarray:
+    def _chebyshev_center(self) -> npt.NDArray[np.float64]:
         """The centre of the largest inscribed ball (the box centre if the polytope is flat)."""
         norms = np.linalg.norm(self.H, axis=1)
         res = _linprog(np.r_[np.zeros(self.dim), -1.0], np.c_[self.H, norms], self.h)
         if res.status != 0 or res.x[-1] <= 0:
-            return (self._lo + self._hi) / 2
-        return res.x[:-1]
+            middle: npt.NDArray[np.float64] = (self._lo + self._hi) / 2
+            return middle
+        return np.asarray(res.x[:-1], dtype=float)
 
     @property
     def dim(self) -> int:
-        return self.H.shape[1]
+        return int(self.H.shape[1])
 
     @property
-    def center(self) -> np.ndarray:
+    def center(self) -> npt.NDArray[np.float64]:
         if self._center is None:
             self._center = self._chebyshev_center()
         return self._center
 
-    def vertices(self) -> np.ndarray | None:
+    def vertices(self) -> npt.NDArray[np.float64] | None:
         """All vertices (exact enumeration over n-subsets of facets), or None when there are too many subsets."""
         from math import comb
 
@@ -97,32 +103,35 @@ class Polytope(ConvexSet):
             self._vertices = _enumerate_vertices(self.H, self.h)
         return self._vertices
 
-    def support(self, directions: np.ndarray) -> np.ndarray:
+    def support(self, directions: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """max d.x over the vertices when they are enumerated already or cost less to enumerate than one LP per
         direction, else by LP; padded outward by the round-off."""
         from math import comb
 
         d = np.atleast_2d(directions)
+        reach: npt.NDArray[np.float64] = np.abs(d) @ np.maximum(np.abs(self._lo), np.abs(self._hi))
         cheap = comb(len(self.h), self.dim) <= SUBSETS_PER_LP * len(d)
         V = self.vertices() if self._vertices is not None or cheap else None
         if V is not None:
-            values = d @ V.T
-            return values.max(axis=1) + _LP_PAD * (1.0 + np.abs(d) @ np.maximum(np.abs(self._lo), np.abs(self._hi)))
+            at_vertices: npt.NDArray[np.float64] = (d @ V.T).max(axis=1)
+            return at_vertices + _LP_PAD * (1.0 + reach)
         values, res = _maxima(d, self.H, self.h)
         if values is None:
             raise SpecError(f"polytope support: the LP solver failed ({res.message})")
-        return values + _LP_PAD * (1.0 + np.abs(values) + np.abs(d) @ np.maximum(np.abs(self._lo), np.abs(self._hi)))
+        return values + _LP_PAD * (1.0 + np.abs(values) + reach)
 
-    def bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, dims: Dims = None) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         idx = _dims(dims, self.dim)
         return self._lo[idx].copy(), self._hi[idx].copy()
 
-    def contains_points(self, points: np.ndarray) -> np.ndarray:
+    def contains_points(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         p = np.atleast_2d(np.asarray(points, dtype=float))
         scale = np.abs(p) @ np.abs(self.H).T + np.abs(self.h) + 1.0
-        return np.all(p @ self.H.T <= self.h + _REL_TOL * scale, axis=1)
+        inside: npt.NDArray[np.bool_] = np.all(p @ self.H.T <= self.h + _REL_TOL * scale, axis=1)
+        return inside
 
-    def _separating_direction(self, lo, hi, idx):
+    def _separating_direction(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64],
+                              idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float64] | None:
         """Farkas: y >= 0 with (H^T y) zero off idx and h.y < min over the box of (H^T y).x; d = (H^T y) on idx."""
         from scipy.optimize import linprog
 
@@ -138,9 +147,10 @@ class Polytope(ConvexSet):
                       bounds=[(0, None)] * (k + m), method="highs")
         if res.status != 0 or res.fun >= 0:
             return None
-        return Hi @ res.x[:k]
+        direction: npt.NDArray[np.float64] = Hi @ res.x[:k]
+        return direction
 
-    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+    def sample(self, count: int, rng: np.random.Generator) -> npt.NDArray[np.float64]:
         """Rays from the centre: their boundary points (a quarter of the budget) and points along them."""
         n = self.dim
         r = rng.standard_normal((count, n))
@@ -157,11 +167,11 @@ class Polytope(ConvexSet):
     def __repr__(self) -> str:
         return f"Polytope(facets={len(self.h)}, lo={np.round(self._lo, 4).tolist()}, hi={np.round(self._hi, 4).tolist()})"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"type": "polytope", "H": self.H.tolist(), "h": self.h.tolist()}
 
 
-def _enumerate_vertices(H: np.ndarray, h: np.ndarray) -> np.ndarray:
+def _enumerate_vertices(H: npt.NDArray[np.float64], h: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """Intersection points of n-subsets of facets that satisfy every inequality (deduplicated)."""
     from itertools import combinations
 
@@ -175,7 +185,7 @@ def _enumerate_vertices(H: np.ndarray, h: np.ndarray) -> np.ndarray:
     return np.unique(np.round(x[feasible], 12), axis=0)
 
 
-def template_directions(n: int, kind: str) -> np.ndarray:
+def template_directions(n: int, kind: str) -> npt.NDArray[np.float64]:
     """Facet directions of template polytopes: box (+-e_i) or octagon (also +-e_i +- e_j)."""
     eye = np.eye(n)
     rows = [eye, -eye]

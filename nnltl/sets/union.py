@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.errors import SpecError
 from nnltl.sets.base import ConvexSet, Dims, _dims
@@ -18,21 +21,23 @@ class ZonotopeUnion(ConvexSet):
     than the hull's: a point between pieces is outside).
     """
 
-    def __init__(self, centers, generators):
+    def __init__(self, centers: npt.ArrayLike, generators: npt.ArrayLike) -> None:
         c = np.asarray(centers, dtype=float)
         G = np.asarray(generators, dtype=float)
         if c.ndim != 2 or G.ndim != 3 or G.shape[:2] != c.shape or len(c) == 0:
             raise SpecError(f"a zonotope union needs centres (P, n) and generators (P, n, q), got {c.shape} and {G.shape}")
-        self.centers, self.generator_batch = c, G
+        self.centers: npt.NDArray[np.float64] = c
+        self.generator_batch: npt.NDArray[np.float64] = G
         self._pieces: list[Zonotope] | None = None
 
     @property
     def dim(self) -> int:
-        return self.centers.shape[1]
+        return int(self.centers.shape[1])
 
     @property
-    def center(self) -> np.ndarray:
-        return self.centers[0]
+    def center(self) -> npt.NDArray[np.float64]:
+        first: npt.NDArray[np.float64] = self.centers[0]
+        return first
 
     def __len__(self) -> int:
         return len(self.centers)
@@ -43,22 +48,23 @@ class ZonotopeUnion(ConvexSet):
             self._pieces = [Zonotope(c, G) for c, G in zip(self.centers, self.generator_batch, strict=True)]
         return self._pieces
 
-    def piece_bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:
+    def piece_bounds(self, dims: Dims = None) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Per-piece bounds, each (P, len(dims))."""
         idx = _dims(dims, self.dim)
-        rad = np.abs(self.generator_batch[:, idx]).sum(axis=2)
+        rad: npt.NDArray[np.float64] = np.abs(self.generator_batch[:, idx]).sum(axis=2)
         return self.centers[:, idx] - rad, self.centers[:, idx] + rad
 
-    def support(self, directions: np.ndarray) -> np.ndarray:
+    def support(self, directions: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         d = np.atleast_2d(directions)
-        per_piece = self.centers @ d.T + np.abs(np.einsum("kn,pnq->pkq", d, self.generator_batch)).sum(axis=2)
-        return per_piece.max(axis=0)
+        spread: npt.NDArray[np.float64] = np.abs(np.einsum("kn,pnq->pkq", d, self.generator_batch)).sum(axis=2)
+        per_piece_max: npt.NDArray[np.float64] = (self.centers @ d.T + spread).max(axis=0)
+        return per_piece_max
 
-    def bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, dims: Dims = None) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         lo, hi = self.piece_bounds(dims)
         return lo.min(axis=0), hi.max(axis=0)
 
-    def contains_points(self, points: np.ndarray) -> np.ndarray:
+    def contains_points(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """In some piece (exact per piece; pieces are only asked about points in their bounding box).
 
         The cheap certificates of every piece come first, so a point that one piece certifies costs
@@ -80,7 +86,7 @@ class ZonotopeUnion(ConvexSet):
                 inside[todo] = piece.contains_points(p[todo])
         return inside
 
-    def is_disjoint_from_box(self, lo, hi, dims: Dims = None) -> bool:
+    def is_disjoint_from_box(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], dims: Dims = None) -> bool:
         """Every piece is disjoint from the box (each proved by an axis or a checked hyperplane)."""
         idx = _dims(dims, self.dim)
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
@@ -88,7 +94,7 @@ class ZonotopeUnion(ConvexSet):
         apart = np.any((phi < lo) | (plo > hi), axis=1)
         return all(self.pieces[k].is_disjoint_from_box(lo, hi, idx) for k in np.flatnonzero(~apart))
 
-    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+    def sample(self, count: int, rng: np.random.Generator) -> npt.NDArray[np.float64]:
         """Points of randomly chosen pieces (boundary points of each piece included)."""
         which = rng.integers(0, len(self), size=count)
         out = np.empty((count, self.dim))
@@ -101,5 +107,5 @@ class ZonotopeUnion(ConvexSet):
         lo, hi = self.bounds()
         return f"ZonotopeUnion(pieces={len(self)}, lo={np.round(lo, 4).tolist()}, hi={np.round(hi, 4).tolist()})"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"type": "zonotope_union", "pieces": [z.to_dict() for z in self.pieces]}

@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.errors import SpecError
 from nnltl.sets.base import Box, ConvexSet, Dims, _dims
 from nnltl.sets.ellipsoid import Ellipsoid
 from nnltl.sets.ellipsoid_cover import enclosing_generators
 from nnltl.sets.zonotope_facets import facets
+
+if TYPE_CHECKING:
+    import highspy
 
 # Relative slack of the exact tests, a few hundred ulps of the numbers compared: points that
 # sample() puts on the boundary must test inside despite the round-off of c + G xi.
@@ -19,7 +25,7 @@ _REL_TOL = 1e-12
 class Zonotope(ConvexSet):
     """{c + G xi : |xi|_inf <= 1}; `generators` is the n x p matrix G (zero columns are dropped)."""
 
-    def __init__(self, center, generators):
+    def __init__(self, center: npt.ArrayLike, generators: npt.ArrayLike) -> None:
         c = np.atleast_1d(np.asarray(center, dtype=float))
         G = np.asarray(generators, dtype=float)
         if G.ndim == 1 and c.size == 1:
@@ -28,14 +34,14 @@ class Zonotope(ConvexSet):
             raise SpecError(f"zonotope generators must be a {c.size} x p matrix, got shape {G.shape}")
         if not (np.all(np.isfinite(c)) and np.all(np.isfinite(G))):
             raise SpecError("zonotope centre and generators must be finite numbers")
-        self._center = c
-        self.generators = G[:, np.any(G != 0.0, axis=0)]
-        self._facets: tuple[np.ndarray, np.ndarray] | None = None
+        self._center: npt.NDArray[np.float64] = c
+        self.generators: npt.NDArray[np.float64] = G[:, np.any(G != 0.0, axis=0)]
+        self._facets: tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None = None
 
     @classmethod
-    def from_box(cls, lo, hi) -> Zonotope:
-        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
-        return cls((lo + hi) / 2, np.diag((hi - lo) / 2))
+    def from_box(cls, lo: npt.ArrayLike, hi: npt.ArrayLike) -> Zonotope:
+        low, high = np.asarray(lo, float), np.asarray(hi, float)
+        return cls((low + high) / 2, np.diag((high - low) / 2))
 
     @classmethod
     def from_set(cls, s: ConvexSet, ellipsoid_generators: int | None = None) -> Zonotope:
@@ -53,21 +59,22 @@ class Zonotope(ConvexSet):
         return self._center.size
 
     @property
-    def center(self) -> np.ndarray:
+    def center(self) -> npt.NDArray[np.float64]:
         return self._center
 
     @property
     def order(self) -> int:
         """Number of generators p."""
-        return self.generators.shape[1]
+        return int(self.generators.shape[1])
 
-    def support(self, directions: np.ndarray) -> np.ndarray:
+    def support(self, directions: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         d = np.atleast_2d(directions)
-        return d @ self._center + np.abs(d @ self.generators).sum(axis=1)
+        spread: npt.NDArray[np.float64] = np.abs(d @ self.generators).sum(axis=1)
+        return d @ self._center + spread
 
-    def bounds(self, dims: Dims = None) -> tuple[np.ndarray, np.ndarray]:
+    def bounds(self, dims: Dims = None) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         idx = _dims(dims, self.dim)
-        rad = np.abs(self.generators[idx]).sum(axis=1)
+        rad: npt.NDArray[np.float64] = np.abs(self.generators[idx]).sum(axis=1)
         return self._center[idx] - rad, self._center[idx] + rad
 
     def project(self, dims: Dims) -> Zonotope:
@@ -75,18 +82,18 @@ class Zonotope(ConvexSet):
         return Zonotope(self._center[idx], self.generators[idx])
 
     # ---- exact membership ---------------------------------------------------------------------
-    def facets(self) -> tuple[np.ndarray, np.ndarray] | None:
+    def facets(self) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
         """H-representation (H, h) with Z = {x : H x <= h}, or None (flat zonotope or too many facets)."""
         if self._facets is None:
             self._facets = facets(self._center, self.generators)
         return self._facets if self._facets[0].size else None
 
-    def contains_points(self, points: np.ndarray) -> np.ndarray:
+    def contains_points(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """Exact membership: bounding-box rejection, cheap certificates, then facets (or _lp_contains)."""
         p = np.atleast_2d(np.asarray(points, dtype=float))
         lo, hi = self.bounds()
         slack = _REL_TOL * (np.abs(lo) + np.abs(hi) + 1.0)
-        inside = np.all((p >= lo - slack) & (p <= hi + slack), axis=1)
+        inside: npt.NDArray[np.bool_] = np.all((p >= lo - slack) & (p <= hi + slack), axis=1)
         todo = np.flatnonzero(inside)
         if todo.size == 0 or self.dim == 1:
             return inside  # in one dimension the interval test is exact
@@ -109,7 +116,7 @@ class Zonotope(ConvexSet):
         inside[todo] = _lp_contains(self, p[todo])
         return inside
 
-    def is_disjoint_from_box(self, lo, hi, dims: Dims = None) -> bool:
+    def is_disjoint_from_box(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], dims: Dims = None) -> bool:
         idx = _dims(dims, self.dim)
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         slo, shi = self.bounds(idx)
@@ -117,7 +124,7 @@ class Zonotope(ConvexSet):
             return True
         return super().is_disjoint_from_box(lo, hi, idx)
 
-    def _separating_direction(self, lo, hi, idx):
+    def _separating_direction(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float64] | None:
         """Z and the box are disjoint iff 0 is outside Z (+) (-box); a violated facet of that sum separates."""
         minkowski = Zonotope(self._center[idx] - (lo + hi) / 2, np.c_[self.generators[idx], np.diag((hi - lo) / 2)])
         hrep = minkowski.facets()
@@ -128,7 +135,7 @@ class Zonotope(ConvexSet):
         return _lp_separating_direction(minkowski)
 
     # ---- sampling, conversion -----------------------------------------------------------------
-    def sample(self, count: int, rng: np.random.Generator) -> np.ndarray:
+    def sample(self, count: int, rng: np.random.Generator) -> npt.NDArray[np.float64]:
         """Extreme points along random directions (a quarter of the budget) and random xi inside."""
         n, q = self.dim, self.order
         if q == 0:
@@ -139,7 +146,7 @@ class Zonotope(ConvexSet):
         xi[:n_ext] = np.where(d @ self.generators >= 0, 1.0, -1.0)
         return self._center + xi @ self.generators.T
 
-    def affine(self, M: np.ndarray, offset: np.ndarray | None = None) -> Zonotope:
+    def affine(self, M: npt.NDArray[np.float64], offset: npt.NDArray[np.float64] | None = None) -> Zonotope:
         """The exact image {M x + offset : x in Z}."""
         M = np.asarray(M, float)
         c = M @ self._center + (0.0 if offset is None else np.asarray(offset, float))
@@ -148,22 +155,24 @@ class Zonotope(ConvexSet):
     def __repr__(self) -> str:
         return f"Zonotope(center={np.round(self._center, 4).tolist()}, order={self.order})"
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"type": "zonotope", "center": self._center.tolist(), "generators": self.generators.tolist()}
 
 
-def _on_segment(z: Zonotope, p: np.ndarray) -> np.ndarray:
+def _on_segment(z: Zonotope, p: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
     """Membership in a zonotope of at most one generator (a point or a segment) in n >= 2 dims."""
     if z.order == 0:
-        return np.all(np.abs(p - z.center) <= _REL_TOL * (np.abs(z.center) + 1.0), axis=1)
+        at_center: npt.NDArray[np.bool_] = np.all(np.abs(p - z.center) <= _REL_TOL * (np.abs(z.center) + 1.0), axis=1)
+        return at_center
     g = z.generators[:, 0]
     t = (p - z.center) @ g / (g @ g)
     residual = p - z.center - np.outer(t, g)
     scale = np.abs(z.center) + np.abs(g) + 1.0
-    return (np.abs(t) <= 1.0 + _REL_TOL) & np.all(np.abs(residual) <= _REL_TOL * 10 * scale, axis=1)
+    on_line: npt.NDArray[np.bool_] = np.all(np.abs(residual) <= _REL_TOL * 10 * scale, axis=1)
+    return (np.abs(t) <= 1.0 + _REL_TOL) & on_line
 
 
-def cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def cheap_membership(z: Zonotope, p: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
     """Masks of points proved inside, and proved outside, without facets or LPs (the rest is undecided).
 
     Inside: the least-norm coordinates xi = G^+ (x - c) reproduce x and satisfy |xi|_inf <= 1.
@@ -171,21 +180,23 @@ def cheap_membership(z: Zonotope, p: np.ndarray) -> tuple[np.ndarray, np.ndarray
     """
     G, d = z.generators, p - z.center
     xi = d @ np.linalg.pinv(G).T
-    reproduces = np.all(np.abs(xi @ G.T - d) <= reproduction_tolerance(z), axis=1)
-    proved_in = reproduces & (np.abs(xi).max(axis=1, initial=0.0) <= 1.0)
-    along = np.einsum("ij,ij->i", d, d)
-    support = np.abs(d @ G).sum(axis=1)
+    reproduces: npt.NDArray[np.bool_] = np.all(np.abs(xi @ G.T - d) <= reproduction_tolerance(z), axis=1)
+    largest: npt.NDArray[np.float64] = np.abs(xi).max(axis=1, initial=0.0)
+    proved_in = reproduces & (largest <= 1.0)
+    along: npt.NDArray[np.float64] = np.einsum("ij,ij->i", d, d)
+    support: npt.NDArray[np.float64] = np.abs(d @ G).sum(axis=1)
     proved_out = along > support + _REL_TOL * (along + support + 1.0)
     return proved_in, proved_out & ~proved_in
 
 
-def reproduction_tolerance(z: Zonotope) -> np.ndarray:
+def reproduction_tolerance(z: Zonotope) -> npt.NDArray[np.float64]:
     """Per dimension, how far c + G xi may miss a point that counts as inside: a few hundred ulps of the
     numbers in that row (the round-off of computing c + G xi, as sample() does)."""
-    return _REL_TOL * 10 * (np.abs(z.center) + np.abs(z.generators).sum(axis=1) + 1.0)
+    row_sums: npt.NDArray[np.float64] = np.abs(z.generators).sum(axis=1)
+    return _REL_TOL * 10 * (np.abs(z.center) + row_sums + 1.0)
 
 
-def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
+def _lp_contains(z: Zonotope, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
     """Membership of each point, decided by a certificate checked in float64; the LP only proposes one.
 
     A point is inside when some xi in [-1, 1]^q has |c + G xi - x| <= reproduction_tolerance(z) in every
@@ -206,13 +217,13 @@ def _lp_contains(z: Zonotope, points: np.ndarray) -> np.ndarray:
 class _MembershipLP:
     """The HiGHS model of one zonotope's membership LP, each equality row divided by that dimension's radius."""
 
-    def __init__(self, z: Zonotope):
+    def __init__(self, z: Zonotope) -> None:
         import highspy
         import scipy.sparse as sp
 
         # the same constraints at a scale HiGHS's absolute tolerances fit whatever the set's size (a diverged
         # set of radius 1e16 made every point "outside")
-        radius = np.abs(z.generators).sum(axis=1)
+        radius: npt.NDArray[np.float64] = np.abs(z.generators).sum(axis=1)
         self.row_scale = np.where(radius > 0, radius, 1.0)
         self.center = z.center
         self.G = z.generators / self.row_scale[:, None]
@@ -234,9 +245,9 @@ class _MembershipLP:
         self.solver.passModel(lp)
         self.eq_rows = np.arange(n, dtype=np.int32)
 
-    def contains(self, point: np.ndarray) -> bool:
+    def contains(self, point: npt.NDArray[np.float64]) -> bool:
         d = (point - self.center) / self.row_scale
-        self.solver.changeRowsBounds(len(d), self.eq_rows, d, d)
+        self.solver.changeRowsBounds(len(d), self.eq_rows, d, d)  # type: ignore[attr-defined]  # in the binding, not in highspy's stubs
         self.solver.run()  # warm: from the last point's basis
         answer = self._certified(d)
         if answer is None:  # from scratch, with tight tolerances
@@ -257,7 +268,7 @@ class _MembershipLP:
             answer = _inside_witness(self.G, d, fit.x, self.tol)
         return bool(answer)
 
-    def _certified(self, d: np.ndarray) -> bool | None:
+    def _certified(self, d: npt.NDArray[np.float64]) -> bool | None:
         """True or False as the solver's solution certifies it, None when it certifies neither."""
         import highspy
 
@@ -269,7 +280,7 @@ class _MembershipLP:
                 return True
             y = np.asarray(solution.row_dual[: len(d)])
         elif status == highspy.HighsModelStatus.kInfeasible:  # x - c outside G's range: a Farkas ray separates
-            _, has_ray, ray = self.solver.getDualRay()
+            _, has_ray, ray = self.solver.getDualRay()  # type: ignore[attr-defined]  # in the binding, not in highspy's stubs
             if not has_ray:
                 return None
             y = np.asarray(ray[: len(d)])
@@ -278,7 +289,7 @@ class _MembershipLP:
         return False if _separates(self.G, d, y, self.tol) or _separates(self.G, d, -y, self.tol) else None
 
 
-def _inside_witness(G: np.ndarray, d: np.ndarray, xi: np.ndarray, tol: np.ndarray) -> bool:
+def _inside_witness(G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], xi: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]) -> bool:
     """xi clipped to [-1, 1] (where that misses, its entries strictly inside corrected by least squares and
     clipped again) reproduces d within tol in every row: a certificate that d lies within tol of {G xi : |xi| <= 1}."""
     xi = np.clip(xi, -1.0, 1.0)
@@ -291,16 +302,16 @@ def _inside_witness(G: np.ndarray, d: np.ndarray, xi: np.ndarray, tol: np.ndarra
     return bool(np.all(np.abs(G @ xi - d) <= tol))
 
 
-def _separates(G: np.ndarray, d: np.ndarray, y: np.ndarray, tol: np.ndarray) -> bool:
+def _separates(G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], y: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]) -> bool:
     """y.d > h(y) + |y|.tol for h(y) = |G^T y|_1 the support of {G xi}, with the float64 round-off of
     both sides bounded: d is farther than tol from the set along y (an exact separating certificate)."""
     n, q = G.shape
     along, support = float(y @ d), float(np.abs(G.T @ y).sum())
-    round_off = 4 * (n + q) * np.finfo(float).eps * float(np.abs(y) @ (np.abs(d) + np.abs(G).sum(axis=1)))
-    return along > support + float(np.abs(y) @ tol) + round_off
+    round_off = 4 * (n + q) * float(np.finfo(float).eps) * float(np.abs(y) @ (np.abs(d) + np.abs(G).sum(axis=1)))
+    return bool(along > support + float(np.abs(y) @ tol) + round_off)
 
 
-def _quiet_highs():
+def _quiet_highs() -> highspy.Highs:
     """A HiGHS instance with its output off from the start, through highspy's own option.
 
     `Highs.__init__` registers its callbacks (`enableCallbacks`), and that is where HiGHS prints
@@ -312,12 +323,12 @@ def _quiet_highs():
     class QuietHighs(highspy.Highs):
         def enableCallbacks(self) -> None:
             self.silent()
-            super().enableCallbacks()
+            super().enableCallbacks()  # type: ignore[no-untyped-call]  # highspy leaves it unannotated
 
-    return QuietHighs()
+    return QuietHighs()  # type: ignore[no-untyped-call]  # highspy's Highs.__init__ is unannotated
 
 
-def _lp_separating_direction(z: Zonotope) -> np.ndarray | None:
+def _lp_separating_direction(z: Zonotope) -> npt.NDArray[np.float64] | None:
     """argmin_{|d|_inf <= 1} h_Z(d) by LP; a direction with h_Z(d) < 0 shows 0 is outside Z."""
     from scipy.optimize import linprog
 
@@ -330,4 +341,4 @@ def _lp_separating_direction(z: Zonotope) -> np.ndarray | None:
     )
     if res.status != 0 or res.fun >= 0:
         return None
-    return res.x[:n]
+    return np.asarray(res.x[:n], dtype=float)

@@ -6,12 +6,13 @@ from __future__ import annotations
 from itertools import combinations
 
 import numpy as np
+import numpy.typing as npt
 
 # Beyond this many facet pairs the facets are not enumerated (the LP tests decide instead).
 FACET_LIMIT = 20000
 
 
-def facets(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def facets(c: npt.NDArray[np.float64], G: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Facets (H, h) of a full-dimensional zonotope, empty if it is flat or has too many facets.
 
     A zonotope whose generators split into groups acting on disjoint sets of coordinates is the
@@ -24,7 +25,7 @@ def facets(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     blocks = _blocks(G)
     if sum(_n_choose(len(gens), len(dims) - 1) for dims, gens in blocks) > FACET_LIMIT:
         return empty
-    rows = []
+    rows: list[npt.NDArray[np.float64]] = []
     for dims, gens in blocks:
         normals = _block_normals(G[np.ix_(dims, gens)])
         if normals is None:
@@ -34,23 +35,24 @@ def facets(c: np.ndarray, G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         rows.append(lifted)
     H = np.vstack(rows)
     H = np.vstack([H, -H])
-    return H, H @ c + np.abs(H @ G).sum(axis=1)
+    spread: npt.NDArray[np.float64] = np.abs(H @ G).sum(axis=1)
+    return H, H @ c + spread
 
 
-def _blocks(G: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+def _blocks(G: npt.NDArray[np.float64]) -> list[tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]]:
     """Groups (coordinates, generators) of the coupling graph of G."""
     from scipy.sparse.csgraph import connected_components
 
     nz = G != 0.0
     _, label = connected_components(nz.astype(float) @ nz.T.astype(float) > 0, directed=False)
-    out = []
+    out: list[tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]] = []
     for k in range(label.max() + 1):
         dims = np.flatnonzero(label == k)
         out.append((dims, np.flatnonzero(nz[dims].any(axis=0))))
     return out
 
 
-def _block_normals(G: np.ndarray) -> np.ndarray | None:
+def _block_normals(G: npt.NDArray[np.float64]) -> npt.NDArray[np.float64] | None:
     """Unit facet normals of {G xi} (one of each +- pair), or None when G (n >= 2 rows) has rank < n."""
     n, q = G.shape
     if n == 1:
