@@ -66,8 +66,8 @@ def number(key: str, value: Any, least: float | None = None, most: float | None 
 def integers(key: str, value: Any, what: str = "integers") -> list[int]:
     """A list of whole numbers ([0.5, 1] and [x, y] are not one)."""
     items = list(value) if isinstance(value, Sequence) and not isinstance(value, str) else None
-    out = None if items is None else [_integer(v) for v in items]
-    if out is None or any(v is None for v in out):
+    out = [] if items is None else [n for n in map(_integer, items) if n is not None]
+    if items is None or len(out) != len(items):
         raise ConfigError(f"{key} must be a list of {what}, got {_shown(value)}")
     return out
 
@@ -79,7 +79,7 @@ def numbers(key: str, value: Any) -> list[float]:
         out = None if items is None else [float(v) for v in items if not isinstance(v, bool)]
     except (TypeError, ValueError):
         out = None
-    if out is None or len(out) != len(items) or not all(math.isfinite(v) for v in out):
+    if items is None or out is None or len(out) != len(items) or not all(math.isfinite(v) for v in out):
         raise ConfigError(f"{key} must be a list of finite numbers, got {_shown(value)}")
     return out
 

@@ -7,6 +7,7 @@ import shlex
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 GRAMMAR = "https://hydra.cc/docs/advanced/override_grammar/basic/"
 
@@ -31,7 +32,7 @@ TORCH_INSTALL = ("pip install 'nnltl[torch]' (for the CPU build, first: "
                  "pip install torch --index-url https://download.pytorch.org/whl/cpu)")
 
 
-def import_torch(purpose: str):
+def import_torch(purpose: str) -> ModuleType:
     """The torch module, or a ToolMissingError saying how to install it: only torch controllers and training need it."""
     try:
         import torch
@@ -103,7 +104,7 @@ def _override_parse_line(override: str, text: str) -> str:
 def _unknown_key_line(key: str, override: str, cause: Exception) -> str:
     """An override of a key the config does not have, or a dict merged into a node without one of its keys."""
     parent = getattr(cause, "parent_node", None)
-    known = [str(k) for k in parent if k != "hydra"] if hasattr(parent, "keys") else []
+    known = [str(k) for k in parent if k != "hydra"] if parent is not None and hasattr(parent, "keys") else []
     missing = getattr(cause, "full_key", None) or key
     if missing.startswith(key + "."):  # key={...} is merged into the current key: a whole replacement is delete, then add
         value = override.partition("=")[2]

@@ -8,6 +8,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
@@ -47,7 +48,7 @@ _UNIT = np.stack([np.cos(_THETA), np.sin(_THETA)], axis=1)
 _CORNERS = np.linalg.inv(np.stack([_UNIT, np.roll(_UNIT, -1, axis=0)], axis=1))  # consecutive tangent lines meet at a vertex
 
 
-def tangent_polygons(s: ConvexSet, views: Sequence[tuple[int, int]]) -> list[np.ndarray]:
+def tangent_polygons(s: ConvexSet, views: Sequence[tuple[int, int]]) -> list[npt.NDArray[np.float64]]:
     """Vertices of the tangent polygon of s projected on each view (an outer approximation, exact for
     boxes), from one support-function call over the directions of all views."""
     full = np.zeros((len(views) * DIRECTIONS, s.dim))
@@ -63,9 +64,9 @@ class Shadows:
 
     def __init__(self, views: Sequence[tuple[int, ...]]):
         self.views = [v for v in views if len(v) == 2]
-        self._done: dict[int, tuple[ConvexSet, dict[tuple[int, ...], np.ndarray]]] = {}  # id -> (piece, view -> polygon)
+        self._done: dict[int, tuple[ConvexSet, dict[tuple[int, ...], npt.NDArray[np.float64]]]] = {}  # id -> (piece, view -> polygon)
 
-    def of(self, s: ConvexSet, view: tuple[int, ...]) -> list[np.ndarray]:
+    def of(self, s: ConvexSet, view: tuple[int, ...]) -> list[npt.NDArray[np.float64]]:
         """The polygons of s's pieces on the view."""
         out = []
         for piece in pieces(s):
@@ -74,7 +75,7 @@ class Shadows:
             out.append(self._done[id(piece)][1][view])
         return out
 
-    def hull(self, s: ConvexSet, view: tuple[int, ...]) -> np.ndarray:
+    def hull(self, s: ConvexSet, view: tuple[int, ...]) -> npt.NDArray[np.float64]:
         """The convex hull of s's pieces' polygons on the view: one outline for a union of pieces."""
         points = np.concatenate(self.of(s, view))
         return points[ConvexHull(points).vertices]
@@ -118,7 +119,7 @@ def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], shadows: Shadows, *
         ax.add_collection3d(Poly3DCollection(box_faces(lo, hi), **style))
 
 
-def _draw_trajectories(ax: Axes, traj: np.ndarray, view: tuple[int, ...], **style) -> None:
+def _draw_trajectories(ax: Axes, traj: npt.NDArray[np.float64], view: tuple[int, ...], **style) -> None:
     """Trajectories (T, k, n) on the view as one line collection (NaN rows, after a run's end, are not drawn)."""
     paths = [traj[:, p][~np.isnan(traj[:, p]).any(axis=1)][:, list(view)] for p in range(traj.shape[1])]
     paths = [path for path in paths if len(path)]
@@ -130,7 +131,7 @@ def _draw_trajectories(ax: Axes, traj: np.ndarray, view: tuple[int, ...], **styl
         ax.add_collection3d(Line3DCollection(paths, **style))
 
 
-def leaves_workspace(labeller: Labeller, sets: Iterable[ConvexSet], states: np.ndarray) -> bool:
+def leaves_workspace(labeller: Labeller, sets: Iterable[ConvexSet], states: npt.NDArray[np.float64]) -> bool:
     """True when a drawn set or state (T, k, n; NaN rows, after a run's end, skipped) is not inside the workspace."""
     if labeller.workspace is None:
         return False
@@ -265,7 +266,7 @@ def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ..
         steps += [t] * len(polygons)
     rgb = scale.to_rgba(np.array(steps, dtype=float))[:, :3]  # one colour-map call for every polygon
 
-    def alpha(a: float) -> np.ndarray:
+    def alpha(a: float) -> npt.NDArray[np.float64]:
         return np.column_stack([rgb, np.full(len(rgb), a)])
 
     if len(view) == 2:
@@ -504,7 +505,7 @@ def dfa_title(pruned: PrunedDFA, width: float) -> str:
     return "\n".join([*lines, line])
 
 
-def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], np.ndarray] | None]]) -> None:
+def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]]) -> None:
     """Move each edge label that meets an earlier one (or a state) along its edge to the first spot
     (LABEL_SPOTS) where it meets none; self-loop labels stay above their states."""
     renderer = fig.canvas.get_renderer()
@@ -578,7 +579,7 @@ def _bend(pos: Mapping[str, tuple[float, float]], looped: set[str], s: str, d: s
     return max((0.25, 0.45) if separate else (0.25, -0.25, 0.45, -0.45), key=clearance)
 
 
-def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> tuple[Text, Callable[[float], np.ndarray] | None]:
+def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]:
     """Edge a -> b (a self-loop above a when `loop`) with its label; returns the label and, for an
     edge between two states, the point at fraction t along it (to move the label)."""
     box = {"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.85}
@@ -595,7 +596,7 @@ def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> tuple[Te
     d = end - start  # matplotlib's arc3 control point, then the quadratic Bezier
     control = (start + end) / 2 + rad * np.array([d[1], -d[0]])
 
-    def along(t: float) -> np.ndarray:
+    def along(t: float) -> npt.NDArray[np.float64]:
         return (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
 
     return ax.text(*along(LABEL_AT), text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5), along

@@ -7,6 +7,7 @@ import itertools
 from collections.abc import Callable
 
 import numpy as np
+import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
@@ -39,7 +40,7 @@ def shown(labeller: Labeller, view: tuple[int, ...]) -> list[Region]:
     return sorted((r for r in labeller.regions if set(view) <= set(r.dims)), key=depth)
 
 
-def _span(r: Region, dims: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+def _span(r: Region, dims: tuple[int, ...]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     idx = [r.dims.index(d) for d in dims]
     return r.lo[idx], r.hi[idx]
 
@@ -86,7 +87,7 @@ def draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Cal
                     fontsize=8, weight="bold", zorder=NAME_ZORDER)
 
 
-def box_faces(lo: np.ndarray, hi: np.ndarray) -> list[np.ndarray]:
+def box_faces(lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> list[npt.NDArray[np.float64]]:
     """The six faces of the 3-D box lo..hi."""
     c = np.array(list(itertools.product(*zip(lo, hi, strict=True))))
     idx = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
@@ -124,7 +125,7 @@ def name_regions(fig: Figure, ax: Axes, labeller: Labeller, view: tuple[int, ...
         placed.append(label)
 
 
-def _outside_spot(box: Bbox, extent: Bbox, frame: Bbox, avoid: list[Bbox]) -> np.ndarray:
+def _outside_spot(box: Bbox, extent: Bbox, frame: Bbox, avoid: list[Bbox]) -> npt.NDArray[np.float64]:
     """Display centre for a name of size `extent` beside `box`: below, above, right, left, or diagonal,
     the first one inside `frame` that meets nothing in `avoid`; else the one that meets least."""
     w, h = extent.width / 2 + NAME_GAP, extent.height / 2 + NAME_GAP

@@ -50,7 +50,7 @@ def _moore(states: Sequence[int], succ: Sequence[Sequence[int]], accepting: Sequ
     count = len(set(cls.values()))
     while True:
         signature = {s: (cls[s], tuple(cls[t] for t in succ[s])) for s in states}
-        ids: dict[tuple, int] = {}
+        ids: dict[tuple[int, tuple[int, ...]], int] = {}
         new = {s: ids.setdefault(signature[s], len(ids)) for s in states}
         if len(ids) == count:
             return new
@@ -118,9 +118,11 @@ def distinguishing_word(a: DFA, b: DFA, alphabet: Iterable[Symbol]) -> list[Symb
         pair = queue.popleft()
         if (pair[0] in a.accepting) != (pair[1] in b.accepting):
             word: list[Symbol] = []
-            while parent[pair] is not None:
-                pair, sym = parent[pair]
+            step = parent[pair]
+            while step is not None:
+                pair, sym = step
                 word.append(sym)
+                step = parent[pair]
             return word[::-1]
         for sym in symbols:
             nxt = (a.step(pair[0], sym), b.step(pair[1], sym))

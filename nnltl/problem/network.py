@@ -17,13 +17,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.errors import ConfigError, import_torch
 
 if TYPE_CHECKING:
     from torch import nn
 
-Layer = tuple[np.ndarray, np.ndarray, bool]
+Layer = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]
 """(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
 
 SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
@@ -65,13 +66,13 @@ class NNController:
 
     @property
     def in_dim(self) -> int:
-        return self._layers[0][0].shape[1]
+        return int(self._layers[0][0].shape[1])
 
     @property
     def out_dim(self) -> int:
-        return self._layers[-1][0].shape[0]
+        return int(self._layers[-1][0].shape[0])
 
-    def affine_layers(self) -> list[tuple[np.ndarray, np.ndarray, bool]]:
+    def affine_layers(self) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]]:
         """[(W, b, relu_after)] in float64 (read-only arrays): x -> W_k (... relu(W_1 x + b_1) ...) + b_k."""
         return list(self._layers)
 
@@ -94,7 +95,7 @@ class NNController:
         """A short weights hash (the first 16 hex digits of weights_sha256), for caches and memos."""
         return self.weights_sha256()[:16]
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
+    def __call__(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """u for each row of x (a single state is taken as one row); always 2-D, float64."""
         h = np.atleast_2d(np.asarray(x, dtype=np.float64))
         for W, b, relu in self._layers:
@@ -186,7 +187,7 @@ class NNController:
         onnx.save(model, str(path))
 
 
-def nonfinite_summary(layers: list[tuple[np.ndarray, np.ndarray, bool]]) -> str:
+def nonfinite_summary(layers: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]]) -> str:
     """'' when every entry of every (W, b) is finite, else e.g. 'layer 1 (Linear 2 -> 8): 3 non-finite entries; ...'."""
     parts = []
     for k, (W, b, _) in enumerate(layers, start=1):
@@ -208,7 +209,7 @@ def relu_mlp(sizes: list[int]) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-def _frozen(a: Any) -> np.ndarray:
+def _frozen(a: Any) -> npt.NDArray[np.float64]:
     """A read-only C-contiguous float64 copy."""
     out = np.array(a, dtype=np.float64, order="C")
     out.flags.writeable = False
@@ -294,12 +295,12 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
         raise ConfigError(f"controller {name}: the ONNX graph in {path} has {len(data_inputs)} data inputs, not 1")
     current = data_inputs[0]
 
-    def weight(node: Any, k: int) -> np.ndarray:
+    def weight(node: Any, k: int) -> npt.NDArray[np.float64]:
         if len(node.inputs) <= k or node.inputs[k] not in inits:
             raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} has no constant weight input {k}")
         return inits[node.inputs[k]]
 
-    def bias(node: Any, b: np.ndarray, W: np.ndarray) -> np.ndarray:
+    def bias(node: Any, b: npt.NDArray[np.float64], W: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """A layer's bias: one entry per output of W (or one for all), else a ConfigError."""
         rows = W.shape[0] if W.ndim == 2 else -1
         if np.size(b) not in (1, rows):
@@ -314,8 +315,8 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
         if op == "Constant":
             continue
         attrs = node.attributes
-        data = [i for i in node.inputs if i not in inits]
-        if data != [current]:
+        fed = [i for i in node.inputs if i not in inits]
+        if fed != [current]:
             raise ConfigError(f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})")
         if op == "Gemm":
             if attrs.get("transA", 0):
@@ -407,14 +408,14 @@ def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
     return layers
 
 
-def _keras_activation(activation: Any, cfg: dict, name: str) -> bool:
+def _keras_activation(activation: Any, cfg: dict[str, Any], name: str) -> bool:
     """True for relu, False for linear; anything else is refused."""
     if activation not in ("relu", "linear"):
         raise ConfigError(f"controller {name}: Keras layer {cfg.get('name')!r} has activation {activation!r}; only relu and linear are supported")
-    return activation == "relu"
+    return bool(activation == "relu")
 
 
-def _keras_dense(weights: Any, cfg: dict, name: str, path: Path) -> Layer:
+def _keras_dense(weights: Any, cfg: dict[str, Any], name: str, path: Path) -> Layer:
     """(W, b, False) of a Dense layer from its model_weights group (W is the kernel transposed)."""
     layer = cfg.get("name")
     if not isinstance(layer, str) or layer not in weights:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 # TensorProto.DataType codes read here, with their little-endian dtypes
 _DTYPES = {1: "<f4", 11: "<f8", 10: "<f2", 7: "<i8", 6: "<i4"}
@@ -31,13 +32,13 @@ class Node:
     name: str
     inputs: list[str]
     outputs: list[str]
-    attributes: dict[str, Any] = field(default_factory=dict)  # float, int or np.ndarray (a tensor)
+    attributes: dict[str, Any] = field(default_factory=dict)  # float, int or an array (a tensor)
 
 
 @dataclass
 class Graph:
     nodes: list[Node]
-    initializers: dict[str, np.ndarray]
+    initializers: dict[str, npt.NDArray[np.float64]]
     inputs: list[str]
     outputs: list[str]
 
@@ -57,13 +58,18 @@ def _varint(data: bytes, pos: int) -> tuple[int, int]:
             raise OnnxDecodeError("varint longer than 10 bytes")
 
 
-def _fields(data: bytes) -> dict[int, list[tuple[int, Any]]]:
+# field number -> [(wire type, value)]: an int for varints, bytes for the rest
+Fields = dict[int, list[tuple[int, Any]]]
+
+
+def _fields(data: bytes) -> Fields:
     """field number -> [(wire type, value)]: an int for varints, bytes for the rest."""
-    out: dict[int, list[tuple[int, Any]]] = {}
+    out: Fields = {}
     pos = 0
     while pos < len(data):
         key, pos = _varint(data, pos)
         number, wire = key >> 3, key & 7
+        value: int | bytes
         if wire == 0:
             value, pos = _varint(data, pos)
         elif wire in (1, 5):
@@ -84,16 +90,16 @@ def _signed(value: int) -> int:
     return value - (1 << 64) if value >= 1 << 63 else value
 
 
-def _strings(fields: dict, number: int) -> list[str]:
+def _strings(fields: Fields, number: int) -> list[str]:
     return [value.decode("utf-8") for _, value in fields.get(number, [])]
 
 
-def _string(fields: dict, number: int) -> str:
+def _string(fields: Fields, number: int) -> str:
     values = _strings(fields, number)
     return values[-1] if values else ""
 
 
-def _ints(fields: dict, number: int) -> list[int]:
+def _ints(fields: Fields, number: int) -> list[int]:
     """A repeated int64 field, packed (wire type 2) or not."""
     values: list[int] = []
     for wire, value in fields.get(number, []):
@@ -107,12 +113,12 @@ def _ints(fields: dict, number: int) -> list[int]:
     return values
 
 
-def _floats(fields: dict, number: int, dtype: str) -> np.ndarray:
+def _floats(fields: Fields, number: int, dtype: str) -> npt.NDArray[np.floating[Any]]:
     """A repeated float or double field, packed or not."""
     return np.frombuffer(b"".join(value for _, value in fields.get(number, [])), dtype=dtype)
 
 
-def _tensor(data: bytes) -> tuple[str, np.ndarray]:
+def _tensor(data: bytes) -> tuple[str, npt.NDArray[np.float64]]:
     f = _fields(data)
     name = _string(f, 8)
     dims = _ints(f, 1)
@@ -155,7 +161,7 @@ def _node(data: bytes) -> Node:
     return Node(_string(f, 4), _string(f, 3), _strings(f, 1), _strings(f, 2), attributes)
 
 
-def _value_names(graph: dict, number: int) -> list[str]:
+def _value_names(graph: Fields, number: int) -> list[str]:
     """The names of a graph's ValueInfoProto list (its inputs or outputs)."""
     return [_string(_fields(value), 1) for _, value in graph.get(number, [])]
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.checks import integer, number
 from nnltl.errors import ConfigError
@@ -15,7 +16,7 @@ if TYPE_CHECKING:
     from nnltl.problem.network import NNController
 
 
-def _stack(value, shape: tuple[int, ...], name: str) -> np.ndarray:
+def _stack(value: npt.ArrayLike, shape: tuple[int, ...], name: str) -> npt.NDArray[np.float64]:
     """A constant matrix becomes a stack of one; a per-step list stays a stack."""
     arr = np.asarray(value, dtype=float)
     if arr.shape == shape:
@@ -33,14 +34,15 @@ class LinearSystem:
     is defined for T steps and asking for step t >= T is an error.
     """
 
-    A: np.ndarray
-    B: np.ndarray
-    c: np.ndarray
-    u_lo: np.ndarray
-    u_hi: np.ndarray
+    A: npt.NDArray[np.float64]
+    B: npt.NDArray[np.float64]
+    c: npt.NDArray[np.float64]
+    u_lo: npt.NDArray[np.float64]
+    u_hi: npt.NDArray[np.float64]
 
     @classmethod
-    def create(cls, A, B, u_lo, u_hi, c=None) -> LinearSystem:
+    def create(cls, A: npt.ArrayLike, B: npt.ArrayLike, u_lo: npt.ArrayLike, u_hi: npt.ArrayLike,
+               c: npt.ArrayLike | None = None) -> LinearSystem:
         a0 = np.asarray(A, dtype=float)
         n = a0.shape[-1]
         b0 = np.asarray(B, dtype=float)
@@ -67,11 +69,11 @@ class LinearSystem:
 
     @property
     def n_states(self) -> int:
-        return self.A.shape[-1]
+        return int(self.A.shape[-1])
 
     @property
     def n_inputs(self) -> int:
-        return self.B.shape[-1]
+        return int(self.B.shape[-1])
 
     @property
     def steps_defined(self) -> int | None:
@@ -79,23 +81,26 @@ class LinearSystem:
         lengths = [len(m) for m in (self.A, self.B, self.c) if len(m) > 1]
         return min(lengths) if lengths else None
 
-    def matrices(self, t: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def matrices(self, t: int) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """(A_t, B_t, c_t) at absolute time t."""
         limit = self.steps_defined
         if limit is not None and t >= limit:
             raise ConfigError(f"the time-varying system is defined for {limit} steps; step {t} was asked for")
-        pick = lambda m: m[0] if len(m) == 1 else m[t]  # noqa: E731
+        def pick(m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+            at_t: npt.NDArray[np.float64] = m[0] if len(m) == 1 else m[t]
+            return at_t
+
         return pick(self.A), pick(self.B), pick(self.c)
 
-    def clip(self, u: np.ndarray) -> np.ndarray:
+    def clip(self, u: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return np.clip(u, self.u_lo, self.u_hi)
 
-    def step(self, x: np.ndarray, u: np.ndarray, t: int) -> np.ndarray:
+    def step(self, x: npt.NDArray[np.float64], u: npt.NDArray[np.float64], t: int) -> npt.NDArray[np.float64]:
         """Next states of a batch x (k, n) under raw controller outputs u (k, m), clipped to U."""
         A, B, c = self.matrices(t)
         return x @ A.T + self.clip(u) @ B.T + c
 
-    def simulate(self, controller: NNController, x0: np.ndarray, steps: int, t0: int = 0) -> np.ndarray:
+    def simulate(self, controller: NNController, x0: npt.NDArray[np.float64], steps: int, t0: int = 0) -> npt.NDArray[np.float64]:
         """Trajectories of the closed loop from a batch x0 (k, n): array (steps + 1, k, n)."""
         traj = np.empty((steps + 1, *np.atleast_2d(x0).shape))
         traj[0] = np.atleast_2d(x0)
@@ -104,12 +109,13 @@ class LinearSystem:
         return traj
 
 
-def make_system(A, B, u_lo, u_hi, c=None) -> LinearSystem:
+def make_system(A: npt.ArrayLike, B: npt.ArrayLike, u_lo: npt.ArrayLike, u_hi: npt.ArrayLike,
+                c: npt.ArrayLike | None = None) -> LinearSystem:
     """Hydra entry point (conf/system/*.yaml): lists from YAML become arrays."""
     return LinearSystem.create(A, B, u_lo, u_hi, c)
 
 
-def double_integrator_matrices(dt: float) -> tuple[list, list]:
+def double_integrator_matrices(dt: float) -> tuple[list[list[float]], list[list[float]]]:
     """Helper for configs: A, B of a 1-D double integrator with step dt (exact discretisation)."""
     return [[1.0, dt], [0.0, 1.0]], [[0.5 * dt * dt], [dt]]
 

@@ -10,12 +10,13 @@ from enum import Enum
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.checks import integers
 from nnltl.errors import SpecError
 from nnltl.sets import ConvexSet
 
-Symbol = frozenset  # a symbol of 2^AP: the set of atom names that hold
+Symbol = frozenset[str]  # a symbol of 2^AP: the set of atom names that hold
 NAME = re.compile(r"^[a-z][a-z0-9_]*$")  # an atom of ltlf2dfa's grammar (SYMBOL_NAME)
 KEYWORDS = ("true", "false", "last")  # the grammar reads these as constants, also at the start of a longer name
 
@@ -25,22 +26,25 @@ class Region:
     """Closed box lo <= x[dims] <= hi; its atom has the same name."""
 
     name: str
-    lo: np.ndarray
-    hi: np.ndarray
+    lo: npt.NDArray[np.float64]
+    hi: npt.NDArray[np.float64]
     dims: tuple[int, ...]
 
     @property
-    def center(self) -> np.ndarray:
-        return (self.lo + self.hi) / 2
+    def center(self) -> npt.NDArray[np.float64]:
+        center: npt.NDArray[np.float64] = (self.lo + self.hi) / 2
+        return center
 
-    def contains_points(self, points: np.ndarray) -> np.ndarray:
+    def contains_points(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         p = np.atleast_2d(points)[:, list(self.dims)]
-        return np.all((p >= self.lo) & (p <= self.hi), axis=1)
+        inside: npt.NDArray[np.bool_] = np.all((p >= self.lo) & (p <= self.hi), axis=1)
+        return inside
 
-    def margin(self, points: np.ndarray) -> np.ndarray:
+    def margin(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """Signed distance (inf-norm) of each point to the boundary: > 0 strictly inside, < 0 outside."""
         p = np.atleast_2d(points)[:, list(self.dims)]
-        return np.minimum(p - self.lo, self.hi - p).min(axis=1)
+        margin: npt.NDArray[np.float64] = np.minimum(p - self.lo, self.hi - p).min(axis=1)
+        return margin
 
 
 class Relation(Enum):
@@ -104,17 +108,17 @@ class Labeller:
         return self._by_name[name]
 
     # ---- points -----------------------------------------------------------------------------
-    def label_matrix(self, points: np.ndarray) -> np.ndarray:
+    def label_matrix(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """Boolean (k, N): point k lies in region i."""
         pts = np.atleast_2d(points)
         if not self.regions:
             return np.zeros((len(pts), 0), dtype=bool)
         return np.stack([r.contains_points(pts) for r in self.regions], axis=1)
 
-    def labels(self, points: np.ndarray) -> list[Symbol]:
+    def labels(self, points: npt.NDArray[np.float64]) -> list[Symbol]:
         return [frozenset(n for n, hit in zip(self.names, row, strict=True) if hit) for row in self.label_matrix(points)]
 
-    def in_workspace(self, points: np.ndarray) -> np.ndarray:
+    def in_workspace(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         if self.workspace is None:
             return np.ones(len(np.atleast_2d(points)), dtype=bool)
         return self.workspace.contains_points(points)

@@ -22,7 +22,8 @@ class _Collect(logging.Handler):
         self.lines: dict[int, list[str]] = {}
 
     def emit(self, record: logging.LogRecord) -> None:
-        self.lines.setdefault(record.thread, []).append(record.getMessage())
+        if record.thread is not None:  # None only with logging.logThreads off: then no run could take it
+            self.lines.setdefault(record.thread, []).append(record.getMessage())
 
     def take(self) -> list[str]:
         return self.lines.pop(threading.get_ident(), [])
@@ -37,7 +38,7 @@ def collect_tracker_warnings() -> None:
         logger.handlers, logger.propagate = [_COLLECT], False
 
 
-def serve_calls(tracker: Tracker, conn: Connection, lock: AbstractContextManager = nullcontext(),
+def serve_calls(tracker: Tracker, conn: Connection, lock: AbstractContextManager[object] = nullcontext(),
                 finished: Callable[[], None] = lambda: None) -> None:
     """Make a run's calls as they come (each under `lock`), until finish (then `finished()`), or until the run's
     process is gone (then close its run KILLED); send back the id of the run start opened and, at the end,

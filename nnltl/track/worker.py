@@ -29,7 +29,8 @@ import signal
 from collections.abc import Mapping
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import Any
+from types import FrameType
+from typing import Any, NoReturn
 
 from nnltl.track.calls import collect_tracker_warnings, serve_calls
 from nnltl.track.tracker import Tracker
@@ -207,7 +208,7 @@ def _reply(conn: Connection) -> tuple[str | None, list[str] | None]:
         return run_id, None
 
 
-def _exit_on_sigterm(signum, frame):
+def _exit_on_sigterm(signum: int, frame: FrameType | None) -> NoReturn:
     raise SystemExit
 
 

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.problem.plant import LinearSystem
 from nnltl.problem.regions import Region
 
-Policy = Callable[[np.ndarray], np.ndarray]
+Policy = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]
 
 
-def sample_ellipsoid(rng: np.random.Generator, centre, semi_axes, k: int, surface_fraction: float = 0.5) -> np.ndarray:
+def sample_ellipsoid(rng: np.random.Generator, centre: npt.ArrayLike, semi_axes: npt.ArrayLike, k: int, surface_fraction: float = 0.5) -> npt.NDArray[np.float64]:
     """k points of the axis-aligned ellipsoid: a fraction on its surface (the extremes), the rest uniform inside."""
     c, a = np.asarray(centre, dtype=float), np.asarray(semi_axes, dtype=float)
     d = rng.standard_normal((k, c.size))
@@ -20,10 +22,11 @@ def sample_ellipsoid(rng: np.random.Generator, centre, semi_axes, k: int, surfac
     n_surface = round(surface_fraction * k)
     radius = np.ones(k)
     radius[n_surface:] = rng.random(k - n_surface) ** (1.0 / c.size)
-    return c + a * d * radius[:, None]
+    points: npt.NDArray[np.float64] = c + a * d * radius[:, None]
+    return points
 
 
-def rollout(system: LinearSystem, policy: Policy, x0: np.ndarray, steps: int) -> np.ndarray:
+def rollout(system: LinearSystem, policy: Policy, x0: npt.NDArray[np.float64], steps: int) -> npt.NDArray[np.float64]:
     """Trajectories (steps + 1, k, n) of u = Proj_U(policy(x)) from the batch x0."""
     traj = np.empty((steps + 1, *x0.shape))
     traj[0] = x0
@@ -32,13 +35,13 @@ def rollout(system: LinearSystem, policy: Policy, x0: np.ndarray, steps: int) ->
     return traj
 
 
-def first_true_step(mask: np.ndarray) -> np.ndarray:
+def first_true_step(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.intp]:
     """Per column, the first row index where mask is True (-1 if never)."""
     hit = mask.any(axis=0)
     return np.where(hit, mask.argmax(axis=0), -1)
 
 
-def summarise(traj: np.ndarray, goal: Region, others: Mapping[str, Region]) -> dict:
+def summarise(traj: npt.NDArray[np.float64], goal: Region, others: Mapping[str, Region]) -> dict[str, Any]:
     """Settling steps into goal (and into its inner half), contact with the other regions at steps
     1..H before each trajectory's entry, clearance (inf-norm; < 0: inside), spread of the final states."""
     T, k, _ = traj.shape
@@ -50,7 +53,7 @@ def summarise(traj: np.ndarray, goal: Region, others: Mapping[str, Region]) -> d
     half_width = (goal.hi - goal.lo).min() / 2
     deep = np.flatnonzero([goal.margin(x).min() >= half_width / 2 for x in traj])
     horizon = h_all if h_all is not None else T - 1
-    contacts = {}
+    contacts: dict[str, dict[str, Any]] = {}
     for name, region in others.items():
         hits = np.stack([region.contains_points(x) for x in traj[1 : horizon + 1]])  # x_0's symbol is already read
         before_entry = hits & (np.arange(1, horizon + 1)[:, None] < np.where(entry < 0, T, entry)[None, :])

@@ -6,6 +6,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from tqdm import tqdm
 
 from nnltl.errors import ConfigError
@@ -16,28 +17,29 @@ from nnltl.problem.plant import LinearSystem
 class Dataset:
     """States X (k, n), expert inputs U (k, m), and the rollout each pair came from."""
 
-    X: np.ndarray
-    U: np.ndarray
-    rollout: np.ndarray
+    X: npt.NDArray[np.float64]
+    U: npt.NDArray[np.float64]
+    rollout: npt.NDArray[np.int_]
 
     def __len__(self) -> int:
         return len(self.X)
 
 
-def sample_box(rng: np.random.Generator, lo, hi, k: int) -> np.ndarray:
+def sample_box(rng: np.random.Generator, lo: npt.ArrayLike, hi: npt.ArrayLike, k: int) -> npt.NDArray[np.float64]:
     """k states drawn uniformly from the box [lo, hi]."""
-    lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-    if lo.shape != hi.shape or lo.ndim != 1 or np.any(lo > hi):
-        raise ConfigError(f"dataset sampling box is malformed: lo {lo.tolist()} hi {hi.tolist()}")
-    return lo + (hi - lo) * rng.random((k, lo.size))
+    low, high = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+    if low.shape != high.shape or low.ndim != 1 or np.any(low > high):
+        raise ConfigError(f"dataset sampling box is malformed: lo {low.tolist()} hi {high.tolist()}")
+    states: npt.NDArray[np.float64] = low + (high - low) * rng.random((k, low.size))
+    return states
 
 
 def collect(
     system: LinearSystem,
-    expert: Callable[[np.ndarray], np.ndarray],
+    expert: Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]],
     rng: np.random.Generator,
-    lo,
-    hi,
+    lo: npt.ArrayLike,
+    hi: npt.ArrayLike,
     n_points: int,
     rollout_steps: int,
     progress: bool = True,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+from typing import Any
 
 import hydra
 import numpy as np
@@ -18,7 +19,7 @@ from nnltl.training.closed_loop import rollout, sample_ellipsoid, summarise
 from nnltl.training.geometry import load_regions
 
 
-def evaluate(cfg: DictConfig) -> list[dict]:
+def evaluate(cfg: DictConfig) -> list[dict[str, Any]]:
     """One record per run and leg: measured horizon, contacts with other regions, final spread."""
     system = quadrotor(dt=cfg.system.dt, g=cfg.system.g)
     regions, _ = load_regions(cfg.regions_file)
@@ -47,7 +48,7 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     return results
 
 
-def table(results: list[dict]) -> str:
+def table(results: list[dict[str, Any]]) -> str:
     """A markdown table of the results."""
     rows = ["| case | leg | H (all inside) | all in inner half | entry min/max | stays inside | clearance to other regions | final margin in goal | final max speed |",
             "|---|---|---|---|---|---|---|---|---|"]

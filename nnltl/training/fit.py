@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -28,7 +29,8 @@ class FitSettings:
     threads: int = 1
 
 
-def _fold_normalisation(module: nn.Sequential, x_mean, x_std, u_mean, u_std) -> nn.Sequential:
+def _fold_normalisation(module: nn.Sequential, x_mean: torch.Tensor, x_std: torch.Tensor, u_mean: torch.Tensor,
+                        u_std: torch.Tensor) -> nn.Sequential:
     """Absorb x -> (x - mean)/std into the first layer and u = std * y + mean into the last."""
     linears = [layer for layer in module if isinstance(layer, nn.Linear)]
     first, last = linears[0], linears[-1]
@@ -41,7 +43,8 @@ def _fold_normalisation(module: nn.Sequential, x_mean, x_std, u_mean, u_std) -> 
     return module
 
 
-def fit(data: Dataset, settings: FitSettings, seed: int, name: str, progress: bool = True) -> tuple[NNController, dict]:
+def fit(data: Dataset, settings: FitSettings, seed: int, name: str,
+        progress: bool = True) -> tuple[NNController, dict[str, float]]:
     """Train a [n, *hidden, m] ReLU network on MSE of normalised inputs; returns it and training stats."""
     if settings.epochs < 1 or settings.batch_size < 1 or settings.lr <= 0 or not settings.hidden:
         raise ConfigError("fit needs epochs >= 1, batch_size >= 1, lr > 0 and at least one hidden layer")
@@ -75,7 +78,7 @@ def fit(data: Dataset, settings: FitSettings, seed: int, name: str, progress: bo
     return NNController(name, module), {"final_normalised_train_loss": loss_value, "fit_seconds": time.perf_counter() - start}
 
 
-def fit_metrics(controller: NNController, data: Dataset, system: LinearSystem) -> dict:
+def fit_metrics(controller: NNController, data: Dataset, system: LinearSystem) -> dict[str, Any]:
     """Errors of the network against the expert on data, per input, raw and after clipping to U."""
     raw = controller(data.X)
     clipped = system.clip(raw)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import numpy.typing as npt
 import yaml
 
 from nnltl.config.stages import resolve_path
@@ -29,7 +30,7 @@ def load_regions(path: str | Path, n_states: int = 6) -> tuple[dict[str, Region]
     return regions, workspace
 
 
-def rest_state_at(region: Region, n_states: int) -> np.ndarray:
+def rest_state_at(region: Region, n_states: int) -> npt.NDArray[np.float64]:
     """The MPC target: the region's centre on its dims, every other state (velocity) zero."""
     if max(region.dims) >= n_states:
         raise ConfigError(f"region {region.name} uses dims {list(region.dims)}, the system has {n_states} states")

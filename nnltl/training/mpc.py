@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import osqp
 import scipy.linalg
 import scipy.sparse as sp
@@ -35,7 +36,7 @@ class MPCSettings:
     max_iter: int = 20000
 
 
-def equilibrium_input(system: LinearSystem, x_ref: np.ndarray) -> np.ndarray:
+def equilibrium_input(system: LinearSystem, x_ref: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
     """The input u_eq with A x_ref + B u_eq + c = x_ref (least squares; must be exact and inside U)."""
     A, B, c = system.matrices(0)
     rhs = x_ref - A @ x_ref - c
@@ -44,13 +45,13 @@ def equilibrium_input(system: LinearSystem, x_ref: np.ndarray) -> np.ndarray:
         raise ConfigError(f"the MPC target {x_ref.tolist()} is not an equilibrium of the system")
     if np.any(u_eq < system.u_lo - 1e-12) or np.any(u_eq > system.u_hi + 1e-12):
         raise ConfigError(f"holding the MPC target needs input {u_eq.tolist()}, outside the input box")
-    return u_eq
+    return np.asarray(u_eq, dtype=np.float64)
 
 
 class MPCExpert:
     """u = MPC(x): the first input of the QP solution that drives x to rest at x_ref."""
 
-    def __init__(self, system: LinearSystem, x_ref: np.ndarray, settings: MPCSettings):
+    def __init__(self, system: LinearSystem, x_ref: npt.NDArray[np.float64], settings: MPCSettings):
         if system.steps_defined is not None:
             raise ConfigError("the MPC expert needs a time-invariant system")
         n, m = system.n_states, system.n_inputs
@@ -68,7 +69,7 @@ class MPCExpert:
         self._A = A
         self._solver = self._build(A, B, Q, R)
 
-    def _build(self, A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray) -> osqp.OSQP:
+    def _build(self, A: npt.NDArray[np.float64], B: npt.NDArray[np.float64], Q: npt.NDArray[np.float64], R: npt.NDArray[np.float64]) -> osqp.OSQP:
         n, m, N, s = self._n, self._m, self._N, self.settings
         # variables z = [dx_1 .. dx_N, du_0 .. du_{N-1}]
         cost = sp.block_diag([sp.kron(sp.eye(N - 1), Q), self.P_terminal, sp.kron(sp.eye(N), R)], format="csc")
@@ -92,7 +93,7 @@ class MPCExpert:
         )
         return solver
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
+    def __call__(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """The MPC input at state x (n,), clipped to the input box against solver round-off."""
         dx0 = np.asarray(x, dtype=float).reshape(self._n) - self.x_ref
         v = np.abs(dx0[list(self.settings.velocity_dims)])

@@ -7,6 +7,7 @@ import json
 import platform
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -62,7 +63,7 @@ def train(cfg: DictConfig) -> tuple[Path, Path, Path]:
     for key, count in points.items():  # each point is a state and an input in float64
         fits_in_memory(f"dataset.{key}", count, 8 * (system.n_states + system.n_inputs + 1), "point")
     train_rng, val_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    common = dict(lo=numbers("dataset.sample_lo", d.sample_lo), hi=numbers("dataset.sample_hi", d.sample_hi),
+    common: dict[str, Any] = dict(lo=numbers("dataset.sample_lo", d.sample_lo), hi=numbers("dataset.sample_hi", d.sample_hi),
                   rollout_steps=integer("dataset.rollout_steps", d.rollout_steps, least=1), progress=progress)
     data = collect(system, expert, train_rng, n_points=points["n_points"], desc="train rollouts", **common)
     val = collect(system, expert, val_rng, n_points=points["n_val_points"], desc="val rollouts", **common)

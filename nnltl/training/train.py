@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import hydra
 from omegaconf import DictConfig
@@ -34,7 +35,7 @@ def report(paths: tuple[Path, ...]) -> None:
         print(f"wrote {path}")
 
 
-def fit_summary(record: dict) -> str:
+def fit_summary(record: dict[str, Any]) -> str:
     """The fit metrics of a training record, per network output: held-out MSE and R^2 after clipping to U."""
     val, train_ = record["metrics"]["val"], record["metrics"]["train"]
     r2 = ", ".join("-" if v is None else f"{v:.3f}" for v in val["r2_clipped"])
