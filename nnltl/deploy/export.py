@@ -156,7 +156,7 @@ def _check_verified(result: dict[str, Any], where: Path) -> None:
 def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str]]:
     """The supervisor of a verified run, its result.json and its controller files (name -> path), every
     controller file checked against the fingerprints result.json recorded."""
-    from omegaconf import OmegaConf
+    from omegaconf import DictConfig, OmegaConf
 
     from nnltl.config.stages import instantiate_stage, resolve_path
 
@@ -169,16 +169,18 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str
     if not config.is_file():
         raise BundleError(f"{config} is missing: the run's regions, controllers and system are read from it")
     cfg = OmegaConf.load(config)
+    if not isinstance(cfg, DictConfig):
+        raise BundleError(f"{config} is not a mapping of config groups")
     system = instantiate_stage(cfg.system, "system")
     spec = cfg.spec
-    regions = OmegaConf.to_container(spec.regions, resolve=True)
-    workspace = OmegaConf.to_container(spec.workspace, resolve=True) if spec.get("workspace") else None
+    regions = _mapping(spec.regions, f"{config}: spec.regions")
+    workspace = _mapping(spec.workspace, f"{config}: spec.workspace") if spec.get("workspace") else None
     dims = list(spec.get("region_dims", list(range(system.n_states))))
     labeller = make_labeller(regions, workspace, dims, system.n_states)
     if spec.get("initial_set") is None:
         raise BundleError(f"{config} has no spec.initial_set: the bundle records X0")
-    initial_set = make_set(OmegaConf.to_container(spec.initial_set, resolve=True))
-    files = {str(k): str(v) for k, v in OmegaConf.to_container(cfg.controllers, resolve=True).items()}
+    initial_set = make_set(_mapping(spec.initial_set, f"{config}: spec.initial_set"))
+    files = {str(k): str(v) for k, v in _mapping(cfg.controllers, f"{config}: controllers").items()}
     mode = {str(q): str(c) for q, c in strategy["mode"].items()}
     missing = sorted(set(mode.values()) - set(files))
     if missing:
@@ -190,6 +192,8 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, dict[str, Any], dict[str, str
         controllers[name] = NNController.load(name, file)
         check_fingerprint(controllers[name], recorded.get(name), file)
     cap = strategy.get("horizon_cap", OmegaConf.select(cfg, "composition.horizon_cap", default=cfg.get("horizon_cap")))
+    if cap is None:
+        raise BundleError(f"neither {path / 'result.json'} nor {config} records the horizon cap")
     if not isinstance(strategy.get("tube"), list):
         raise BundleError(f"{path / 'result.json'} records no tube (written by an older nnltl?): run the verification again")
     supervisor = Supervisor(dfa_from_dict(result["dfa"], labeller.names), labeller, controllers, mode, system, int(cap),
@@ -234,29 +238,32 @@ def _check_destination(out: Path) -> None:
 
 def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, result: dict[str, Any], files: dict[str, str]) -> None:
     """supervisor.json and controllers/ in the (empty) directory out."""
+    lab, s, initial_set = supervisor.labeller, supervisor.system, supervisor.initial_set
+    assert s is not None and initial_set is not None, "_from_run_dir builds the supervisor with both"
     (out / "controllers").mkdir()
     entries = {}
     for name, src in files.items():
         target = out / "controllers" / f"{name}.onnx"
         controller = supervisor.controllers[name]
+        source = controller.source
+        assert source is not None, "NNController.load records the file it read"
         if Path(src).suffix == ".onnx":
             shutil.copyfile(src, target)
         else:
             save_onnx_float64(controller, target)
         shipped = file_sha256(target)
-        if Path(src).suffix == ".onnx" and shipped != controller.source.sha256:
+        if Path(src).suffix == ".onnx" and shipped != source.sha256:
             raise FingerprintMismatch(f"controller {name}: {src} changed while it was exported")
         entries[name] = {"file": f"controllers/{name}.onnx", "sha256": shipped,
                          "weights_sha256": controller.weights_sha256(),
-                         "source": {"file": src, "sha256": controller.source.sha256}}
-    lab, s = supervisor.labeller, supervisor.system
+                         "source": {"file": src, "sha256": source.sha256}}
     doc = {
         "format": FORMAT, "version": VERSION, "formula": result.get("formula"), "source": str(run_dir),
         "mode": supervisor.mode, "steps": result["strategy"].get("steps", {}), "horizon_cap": supervisor.horizon_cap,
         "dfa": {"atoms": list(lab.names), **{k: result["dfa"][k] for k in ("states", "initial", "accepting", "edges")}},
         "regions": {r.name: _region(r) for r in lab.regions},
         "workspace": _region(lab.workspace) if lab.workspace else None,
-        "initial_set": supervisor.initial_set.to_dict(), "tube": result["strategy"]["tube"],
+        "initial_set": initial_set.to_dict(), "tube": result["strategy"]["tube"],
         "system": {"A": s.A.tolist(), "B": s.B.tolist(), "c": s.c.tolist(), "u_lo": s.u_lo.tolist(), "u_hi": s.u_hi.tolist()},
         "controllers": entries,
     }
@@ -287,15 +294,28 @@ def save_onnx_float64(controller: NNController, path: Path) -> None:
     onnx.save(model, str(path))
 
 
+def _mapping(node: Any, what: str) -> dict[str, Any]:
+    """A config node as a plain dict, resolved (a BundleError when it is not a mapping)."""
+    from omegaconf import DictConfig, OmegaConf
+
+    value = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else None
+    if not isinstance(value, dict):
+        raise BundleError(f"{what} is not a mapping")
+    return {str(k): v for k, v in value.items()}
+
+
 def _region(r: Region) -> dict[str, Any]:
     return {"lo": r.lo.tolist(), "hi": r.hi.tolist(), "dims": list(r.dims)}
 
 
 def _json(path: Path) -> dict[str, Any]:
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as exc:
         raise BundleError(f"cannot read {path}: {exc}") from None
+    if not isinstance(doc, dict):
+        raise BundleError(f"{path} is not a JSON object")
+    return doc
 
 
 class _Parser(argparse.ArgumentParser):
