@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import itertools
+import math
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from matplotlib.artist import Artist
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.cm import ScalarMappable
@@ -26,8 +29,8 @@ from scipy.spatial import ConvexHull
 from nnltl.compose.supervisor import SupervisedRun, Supervisor
 from nnltl.compose.tube import EventStrategy
 from nnltl.compose.verdict import Attempt
-from nnltl.figures.regions import box_faces, draw_regions, name_regions, opaque, overlap_note
-from nnltl.figures.style import PlotStyle
+from nnltl.figures.regions import axes_3d, box_faces, draw_regions, name_regions, opaque, overlap_note, renderer
+from nnltl.figures.style import ArtistStyle, PlotStyle
 from nnltl.problem.automaton import PrunedDFA, state_label, state_text
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import Labeller
@@ -37,7 +40,7 @@ __all__ = ["PlotStyle", "plot_attempt", "plot_dfa", "plot_supervised", "plot_tub
 
 DECIDING = "darkred"  # outline of the reach set that made a failed attempt fail
 INITIAL = "deeppink"  # outline of the initial set (apart from the step colours and DECIDING)
-WORKSPACE_STYLE = {"facecolor": "none", "edgecolor": "dimgrey", "linestyle": "--", "lw": 1.2}
+WORKSPACE_STYLE: ArtistStyle = {"facecolor": "none", "edgecolor": "dimgrey", "linestyle": "--", "lw": 1.2}
 ZORDER = {"sets": 2.0, "deciding": 2.5, "trajectories": 3.0, "initial": 3.5}  # regions are at 1 (nnltl.figures.regions)
 
 
@@ -78,7 +81,8 @@ class Shadows:
     def hull(self, s: ConvexSet, view: tuple[int, ...]) -> npt.NDArray[np.float64]:
         """The convex hull of s's pieces' polygons on the view: one outline for a union of pieces."""
         points = np.concatenate(self.of(s, view))
-        return points[ConvexHull(points).vertices]
+        outline: npt.NDArray[np.float64] = points[ConvexHull(points).vertices]
+        return outline
 
 
 def pieces(s: ConvexSet) -> list[ConvexSet]:
@@ -89,6 +93,9 @@ def region_dims(labeller: Labeller) -> list[int]:
     """The state dimensions the regions are over, in order."""
     return sorted({d for r in labeller.regions for d in r.dims})
 
+
+# A legend entry: an artist, or (artists, label) drawn side by side (a colour ramp).
+LegendEntry = Artist | tuple[tuple[Artist, ...], str]
 
 LEGEND_BESIDE = 5.0  # inches right of a single panel for its legend
 
@@ -107,7 +114,7 @@ def _panels(labeller: Labeller, style: PlotStyle) -> tuple[Figure, list[tuple[Ax
     return fig, list(zip(axes, views, strict=True))
 
 
-def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], shadows: Shadows, **style) -> None:
+def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], shadows: Shadows, **style: Any) -> None:
     """s on the view: the tangent polygons of its pieces as one collection (2-D; one artist, so a union
     of many pieces draws fast), its bounding box (3-D). `fill=False` draws outlines only."""
     if len(view) == 2:
@@ -116,10 +123,10 @@ def _draw_set(ax: Axes, s: ConvexSet, view: tuple[int, ...], shadows: Shadows, *
         ax.add_collection(PolyCollection(shadows.of(s, view), closed=True, **style))
     else:
         lo, hi = s.bounds(list(view))
-        ax.add_collection3d(Poly3DCollection(box_faces(lo, hi), **style))
+        axes_3d(ax).add_collection3d(Poly3DCollection(box_faces(lo, hi), **style))
 
 
-def _draw_trajectories(ax: Axes, traj: npt.NDArray[np.float64], view: tuple[int, ...], **style) -> None:
+def _draw_trajectories(ax: Axes, traj: npt.NDArray[np.float64], view: tuple[int, ...], **style: Any) -> None:
     """Trajectories (T, k, n) on the view as one line collection (NaN rows, after a run's end, are not drawn)."""
     paths = [traj[:, p][~np.isnan(traj[:, p]).any(axis=1)][:, list(view)] for p in range(traj.shape[1])]
     paths = [path for path in paths if len(path)]
@@ -128,7 +135,7 @@ def _draw_trajectories(ax: Axes, traj: npt.NDArray[np.float64], view: tuple[int,
     if len(view) == 2:
         ax.add_collection(LineCollection(paths, **style))
     else:
-        ax.add_collection3d(Line3DCollection(paths, **style))
+        axes_3d(ax).add_collection3d(Line3DCollection(paths, **style))
 
 
 def leaves_workspace(labeller: Labeller, sets: Iterable[ConvexSet], states: npt.NDArray[np.float64]) -> bool:
@@ -149,15 +156,15 @@ def _finish(ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, 
     ax.set_xlabel(style.axis_name(view[0]))
     ax.set_ylabel(style.axis_name(view[1]))
     if len(view) == 3:  # a close-up of the boxes: no workspace on its axes
-        ax.set_zlabel(style.axis_name(view[2]))
+        axes_3d(ax).set_zlabel(style.axis_name(view[2]))
         ax.set_title(title_3d, fontsize=9)
         return False
     ws = labeller.workspace
     bounded = workspace and ws is not None and set(view) <= set(ws.dims)
-    if bounded:
-        idx = [ws.dims.index(d) for d in view]
-        ax.update_datalim(np.stack([ws.lo[idx], ws.hi[idx]]))
-        ax.add_artist(Rectangle(ws.lo[idx], *(ws.hi[idx] - ws.lo[idx]), **WORKSPACE_STYLE))
+    if bounded and ws is not None:
+        (x0, y0), (x1, y1) = ws.lo[[ws.dims.index(d) for d in view]], ws.hi[[ws.dims.index(d) for d in view]]
+        ax.update_datalim([(x0, y0), (x1, y1)])
+        ax.add_artist(Rectangle((float(x0), float(y0)), float(x1 - x0), float(y1 - y0), **WORKSPACE_STYLE))
     ax.autoscale_view()
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
@@ -170,7 +177,7 @@ def mentions(formula: str, name: str) -> bool:
     return re.search(rf"(?<![\w]){re.escape(name)}(?![\w])", formula) is not None
 
 
-REGION_ROLES = {  # an edge figure's regions: legend text and style (nnltl.figures.regions.draw_regions)
+REGION_ROLES: dict[str, tuple[str, ArtistStyle]] = {  # an edge figure's regions: legend text and style (nnltl.figures.regions.draw_regions)
     "goal": ("region to reach", {"edgecolor": "tab:blue", "facecolor": "tab:blue", "alpha": 0.25}),
     "avoid": ("region to avoid", {"edgecolor": "black", "facecolor": "black", "alpha": 0.35}),
     "allowed": ("region this edge allows", {"edgecolor": "grey", "facecolor": "none", "linestyle": ":"}),
@@ -225,14 +232,14 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
             _draw_set(ax, attempt.sets.last, view, shadows, facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5)
         _draw_trajectories(ax, traj, view, color="black", lw=0.4, alpha=0.45, zorder=ZORDER["trajectories"])
         if cex:
-            ax.scatter(*broken[0, 0, list(view)], marker="X", s=60, color=DECIDING, zorder=ZORDER["initial"])
+            _panel(ax, view).scatter(*broken[0, 0, list(view)], marker="X", s=60, color=DECIDING, zorder=ZORDER["initial"])
         if len(view) == 2:
             ax.add_patch(Polygon(shadows.hull(attempt.initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
                                  zorder=ZORDER["initial"]))
         bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the reach sets)", outside, style)
     present = {role: sorted(n for n, r in roles.items() if r == role) for role in REGION_ROLES}
-    handles = [Patch(label=f"{text} ({', '.join(present[role])})", **_legend_style(style))
-               for role, (text, style) in REGION_ROLES.items() if present[role]]
+    handles: list[LegendEntry] = [Patch(label=f"{text} ({', '.join(present[role])})", **_legend_style(look))
+                                  for role, (text, look) in REGION_ROLES.items() if present[role]]
     n0 = len(pieces(attempt.initial_set))
     handles += [Patch(facecolor="none", edgecolor=INITIAL, lw=1.4, label="initial set" + (f": hull of its {n0} pieces" if n0 > 1 else "")),
                 Line2D([], [], color="black", lw=0.8, alpha=0.45, label=f"{trajectories} sampled trajectories of {attempt.controller}"),
@@ -240,7 +247,7 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
                 *([Line2D([], [], ls="", marker="X", markersize=8, color=DECIDING,
                           label=f"a simulated state that breaks the edge rule (step {cex['step']}: {cex['kind']})")] if cex else [])]
     if kept:
-        ramp = tuple(Patch(facecolor=scale.to_rgba(t), alpha=0.5) for t in np.linspace(1, max(len(attempt.sets), 1), 4))
+        ramp = tuple(Patch(facecolor=_rgba(scale, t), alpha=0.5) for t in np.linspace(1, max(len(attempt.sets), 1), 4))
         handles.append((ramp, f"reach set R_t (colour: its step t, see the bar){'' if attempt.sets.complete else ', every kept step'}"))
     if failed:
         n = len(pieces(attempt.sets.last))
@@ -256,7 +263,8 @@ def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ..
                 shadows: Shadows) -> None:
     """Every kept R_t as one collection (one artist draws fastest), in step order, in the colour of
     its step t: the tangent polygons of its pieces (2-D), its bounding box (3-D)."""
-    shapes, steps = [], []
+    shapes: list[npt.NDArray[np.float64]] = []
+    steps: list[int] = []
     for t, s in kept:
         if len(view) == 2:
             polygons = shadows.of(s, view)
@@ -267,15 +275,27 @@ def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ..
     rgb = scale.to_rgba(np.array(steps, dtype=float))[:, :3]  # one colour-map call for every polygon
 
     def alpha(a: float) -> npt.NDArray[np.float64]:
-        return np.column_stack([rgb, np.full(len(rgb), a)])
+        rgba: npt.NDArray[np.float64] = np.column_stack([rgb, np.full(len(rgb), a)])
+        return rgba
 
     if len(view) == 2:
         ax.add_collection(PolyCollection(shapes, closed=True, facecolors=alpha(0.35), edgecolors=alpha(1.0), lw=0.8, zorder=ZORDER["sets"]))
     else:
-        ax.add_collection3d(Poly3DCollection(shapes, facecolors=alpha(0.15), edgecolors=alpha(0.5), lw=0.5))
+        axes_3d(ax).add_collection3d(Poly3DCollection(shapes, facecolors=alpha(0.15), edgecolors=alpha(0.5), lw=0.5))
 
 
-def _legend_style(style: dict) -> dict:
+def _panel(ax: Axes, view: tuple[int, ...]) -> Any:
+    """Where points of the view are plotted: the Axes3D of a 3-D view (its plot and scatter take z too), else ax."""
+    return axes_3d(ax) if len(view) == 3 else ax
+
+
+def _rgba(scale: ScalarMappable, t: float) -> tuple[float, float, float, float]:
+    """The colour of step t on the scale."""
+    r, g, b, a = scale.to_rgba(np.array([t]))[0]
+    return float(r), float(g), float(b), float(a)
+
+
+def _legend_style(style: ArtistStyle) -> ArtistStyle:
     """A region style as a legend patch shows it (opaque, as drawn)."""
     out = {k: v for k, v in style.items() if k != "alpha"}
     if out["facecolor"] != "none":
@@ -288,7 +308,7 @@ def state_colours(states: Sequence[str]) -> dict[str, str]:
     return {q: f"C{k % 10}" for k, q in enumerate(states)}
 
 
-def _light_region(name: str) -> dict:
+def _light_region(name: str) -> ArtistStyle:
     return {"edgecolor": "black", "facecolor": "lightgrey", "alpha": 0.2}
 
 
@@ -318,7 +338,7 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
     bounded = False
     for ax, view in views:
         if len(view) == 3:
-            ax.computed_zorder = False  # drawn in the order added: later DFA states over earlier ones
+            axes_3d(ax).computed_zorder = False  # drawn in the order added: later DFA states over earlier ones
         draw_regions(ax, labeller, view, _light_region)
         for q in states:
             sets = [piece.set for layer in strategy.tube.layers for piece in layer if piece.state == q]
@@ -332,7 +352,8 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
         if len(view) == 2:
             _draw_set(ax, problem.initial_set, view, shadows, fill=False, edgecolor="black", lw=1.2, zorder=ZORDER["initial"])
         bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the pieces)", outside, style)
-    handles = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=legend_label(q)) for q in states if q in arrival]
+    handles: list[LegendEntry] = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=legend_label(q))
+                                  for q in states if q in arrival]
     handles += [Patch(**_legend_style(_light_region("")), label="region"),
                 Patch(facecolor="none", edgecolor="black", label="initial set"),
                 *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
@@ -354,12 +375,12 @@ def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, titl
         for k in range(run.states.shape[1]):
             x, q = run.states[: run.end_step[k] + 1, k], run.dfa_states[: run.end_step[k] + 1, k]
             for t in range(len(x) - 1):
-                ax.plot(*(x[t: t + 2, d] for d in view), color=colours[q[t]], lw=1.2)
+                _panel(ax, view).plot(*(x[t: t + 2, d] for d in view), color=colours[q[t]], lw=1.2)
             changes = [t for t in range(1, len(x)) if q[t] != q[t - 1]]
-            ax.scatter(*(x[changes, d] for d in view), c=[colours[q[t]] for t in changes], s=18, zorder=3)
-            ax.scatter(*(x[:1, d] for d in view), color="black", marker="o", s=14, zorder=3)
+            _panel(ax, view).scatter(*(x[changes, d] for d in view), c=[colours[q[t]] for t in changes], s=18, zorder=3)
+            _panel(ax, view).scatter(*(x[:1, d] for d in view), color="black", marker="o", s=14, zorder=3)
         bounded |= _finish(ax, view, labeller, "3-D view", outside, style)
-    handles = [Line2D([], [], color=colours[q], lw=1.2, marker="o", markersize=4,
+    handles: list[LegendEntry] = [Line2D([], [], color=colours[q], lw=1.2, marker="o", markersize=4,
                       label=f"DFA state {q}: " + supervisor.mode.get(q, "done"))
                for q in states if q in seen]
     handles += [Line2D([], [], color="black", marker="o", ls="none", markersize=4, label="x_0"),
@@ -387,23 +408,25 @@ def _place_panels(fig: Figure, views: list[tuple[Axes, tuple[int, ...]]], title:
                         top=1 - top / height, wspace=PANEL_GAP / panel)
 
 
-def _legend_and_save(fig: Figure, path: Path, handles: list, views: list[tuple[Axes, tuple[int, ...]]],
+def _legend_and_save(fig: Figure, path: Path, handles: list[LegendEntry], views: list[tuple[Axes, tuple[int, ...]]],
                      labeller: Labeller, title: str, steps: ScalarMappable | None = None) -> None:
     """The title, the legend (beside a single panel, below several), the step colour bar (with
     `steps`), the region names (placed once the layout is final) and the PNG, rendered once. A handle
     is an artist or (artists, label): a tuple drawn side by side, as a colour ramp."""
     fig.suptitle(title, fontsize=10)
     artists = [h[0] if isinstance(h, tuple) else h for h in handles]
-    labels = [h[1] if isinstance(h, tuple) else h.get_label() for h in handles]
-    tuples = {"handler_map": {tuple: HandlerTuple(ndivide=None, pad=0)}}
+    labels = [h[1] if isinstance(h, tuple) else str(h.get_label()) for h in handles]
+    tuples: ArtistStyle = {"handler_map": {tuple: HandlerTuple(ndivide=None, pad=0)}}
     width = fig.get_figwidth()
     bar = COLOUR_BAR_WIDTH if steps is not None else 0.0
     if len(views) == 1:  # a single panel is too narrow for a legend below it
         right = (width - LEGEND_BESIDE) / width
-        fig.legend(artists, labels, loc="center left", bbox_to_anchor=(right + bar / width, 0.5), fontsize=8, frameon=False, **tuples)
+        fig.legend(artists, labels, loc="center left", bbox_to_anchor=(right + bar / width, 0.5), fontsize=8, frameon=False,  # type: ignore[call-overload]  # HandlerTuple takes tuples of artists; FigureBase.legend's stub only Artists
+                   **tuples)
         _place_panels(fig, views, title, LEGEND_BESIDE + 0.2, 0.0)
     else:
-        fig.legend(artists, labels, loc="lower center", ncol=3, fontsize=8, frameon=False, **tuples)
+        fig.legend(artists, labels, loc="lower center", ncol=3, fontsize=8, frameon=False,  # type: ignore[call-overload]  # as above
+                   **tuples)
         beside_3d = 0.45 if len(views[-1][1]) == 3 else 0.0  # a 3-D view's z-axis name stands out of its box
         _place_panels(fig, views, title, bar + MARGIN_RIGHT + beside_3d, LEGEND_ROW * -(-len(handles) // 3) + 0.1)
         right = 1 - bar / width
@@ -451,8 +474,8 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     looped = {s for s, d in every_edge if s == d}
     labels = []
     for (s, d), edge in pruned.edges.items():
-        style = {"color": "tab:green", "lw": 2.4} if (s, d) in strategy_edges else {"color": "black", "lw": 1.0}
-        labels.append(_arrow(ax, pos[s], pos[d], s == d, edge_label(edge.symbols), style, _bend(pos, looped, s, d, (d, s) in every_edge)))
+        line = {"color": "tab:green", "lw": 2.4} if (s, d) in strategy_edges else {"color": "black", "lw": 1.0}
+        labels.append(_arrow(ax, pos[s], pos[d], s == d, edge_label(edge.symbols), line, _bend(pos, looped, s, d, (d, s) in every_edge)))
     for s, d in pruned.pruned_edges:
         labels.append(_arrow(ax, pos[s], pos[d], s == d, "pruned", {"color": "tab:red", "lw": 1.0, "linestyle": "--"},
                              _bend(pos, looped, s, d, (d, s) in every_edge)))
@@ -468,13 +491,13 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     ax.text(pos[root][0] - 1.1, pos[root][1] + 0.12, "X0", fontsize=8)
     strategy = ([Patch(facecolor=MODE_COLOUR, label="name under a state: its controller (mode map)")] if mode
                 else [Line2D([], [], color="tab:green", lw=2.4, label="strategy")] if strategy_edges else [])
-    ring = {"ls": "none", "marker": "o", "markeredgecolor": "black"}
+    ring: ArtistStyle = {"ls": "none", "marker": "o", "markeredgecolor": "black"}
     accepting = (Line2D([], [], markersize=12, markerfacecolor="white", **ring), Line2D([], [], markersize=8, markerfacecolor="none", **ring))
     handles = [Line2D([], [], color="black", label='feasible edge, labelled by its symbols ("none": in no region)'), *strategy,
                *([Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)")] if pruned.pruned_edges else []),
                *([Line2D([], [], markersize=12, markerfacecolor=SINK_COLOUR, label="rejecting sink", **ring)]
                  if any(pruned.is_rejecting_sink(q) for q in dfa.states) else [])]
-    ax.legend([*handles, accepting], [*(h.get_label() for h in handles), "accepting (double ring)"],
+    ax.legend([*handles, accepting], [*(str(h.get_label()) for h in handles), "accepting (double ring)"],
               handler_map={tuple: HandlerTuple(ndivide=1)}, loc="upper center", bbox_to_anchor=(0.5, -0.02),
               ncol=3, fontsize=8, frameon=False)
     width, height = fig.get_size_inches()  # a fixed layout: the title above, the legend's rows below
@@ -508,31 +531,31 @@ def dfa_title(pruned: PrunedDFA, width: float) -> str:
 def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]]) -> None:
     """Move each edge label that meets an earlier one (or a state) along its edge to the first spot
     (LABEL_SPOTS) where it meets none; self-loop labels stay above their states."""
-    renderer = fig.canvas.get_renderer()
+    measure = renderer(fig)
     ax.apply_aspect()
-    states = [p.get_window_extent(renderer) for p in ax.patches if isinstance(p, Circle)]
-    placed = [text.get_window_extent(renderer) for text, along in labels if along is None]
+    states = [p.get_window_extent(measure) for p in ax.patches if isinstance(p, Circle)]
+    placed = [text.get_window_extent(measure) for text, along in labels if along is None]
     for text, along in labels:
         if along is None:
             continue
         for t in LABEL_SPOTS:
-            text.set_position(along(t))
-            extent = text.get_window_extent(renderer)
+            text.set_position(tuple(along(t)))
+            extent = text.get_window_extent(measure)
             if not any(extent.overlaps(b) for b in placed + states):
                 break
         else:
-            text.set_position(along(LABEL_AT))
-            extent = text.get_window_extent(renderer)
+            text.set_position(tuple(along(LABEL_AT)))
+            extent = text.get_window_extent(measure)
         placed.append(extent)
 
 
 def _fit_texts(fig: Figure, ax: Axes) -> None:
     """Widen the view so that every text in it shows whole (tall wrapped labels above the self-loops)."""
-    renderer = fig.canvas.get_renderer()
+    measure = renderer(fig)
     for _ in range(2):  # the scale changes with the limits: once more to settle
         ax.apply_aspect()
         inverse = ax.transData.inverted()
-        corners = np.concatenate([inverse.transform(t.get_window_extent(renderer).corners()) for t in ax.texts])
+        corners = np.concatenate([inverse.transform(t.get_window_extent(measure).corners()) for t in ax.texts])
         (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
         ax.set_xlim(min(x0, corners[:, 0].min() - 0.1), max(x1, corners[:, 0].max() + 0.1))
         ax.set_ylim(min(y0, corners[:, 1].min() - 0.1), max(y1, corners[:, 1].max() + 0.1))
@@ -572,14 +595,14 @@ def _bend(pos: Mapping[str, tuple[float, float]], looped: set[str], s: str, d: s
     def clearance(rad: float) -> float:
         control = (a + b) / 2 + rad * np.array([seg[1], -seg[0]])
         curve = [(1 - t) ** 2 * a + 2 * (1 - t) * t * control + t ** 2 * b for t in np.linspace(0.15, 0.85, 15)]
-        return min((np.linalg.norm(p - o) for p in curve for o in obstacles), default=np.inf)
+        return min((float(np.linalg.norm(p - o)) for p in curve for o in obstacles), default=math.inf)
 
     if not separate and clearance(0.0) > NODE_RADIUS:
         return 0.0
     return max((0.25, 0.45) if separate else (0.25, -0.25, 0.45, -0.45), key=clearance)
 
 
-def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]:
+def _arrow(ax: Axes, a: tuple[float, float], b: tuple[float, float], loop: bool, text: str, style: ArtistStyle, rad: float) -> tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]:
     """Edge a -> b (a self-loop above a when `loop`) with its label; returns the label and, for an
     edge between two states, the point at fraction t along it (to move the label)."""
     box = {"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.85}
@@ -588,15 +611,17 @@ def _arrow(ax, a, b, loop: bool, text: str, style: dict, rad: float) -> tuple[Te
         ax.add_patch(FancyArrowPatch((x - 0.15, y + 0.32), (x + 0.15, y + 0.32), connectionstyle="arc3,rad=-2.2",
                                      arrowstyle="->", mutation_scale=10, **style))
         return ax.text(x, y + 0.78, text, ha="center", va="bottom", fontsize=7, color=style["color"], bbox=box), None
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    u = (b - a) / np.linalg.norm(b - a)
-    start, end = a + NODE_RADIUS * u, b - (NODE_RADIUS + 0.02) * u  # from circle to circle, so the head shows
+    pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    u = (pb - pa) / np.linalg.norm(pb - pa)
+    start, end = pa + NODE_RADIUS * u, pb - (NODE_RADIUS + 0.02) * u  # from circle to circle, so the head shows
     ax.add_patch(FancyArrowPatch(tuple(start), tuple(end), connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>",
                                  mutation_scale=12, shrinkA=0, shrinkB=0, zorder=2, **style))
     d = end - start  # matplotlib's arc3 control point, then the quadratic Bezier
     control = (start + end) / 2 + rad * np.array([d[1], -d[0]])
 
     def along(t: float) -> npt.NDArray[np.float64]:
-        return (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
+        point: npt.NDArray[np.float64] = (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
+        return point
 
-    return ax.text(*along(LABEL_AT), text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5), along
+    x, y = along(LABEL_AT)
+    return ax.text(float(x), float(y), text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5), along

@@ -5,31 +5,50 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import FigureCanvasAgg, RendererAgg
 from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 from matplotlib.patheffects import withStroke
 from matplotlib.transforms import Bbox
+from mpl_toolkits.mplot3d import Axes3D
 from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-from nnltl.figures.style import PlotStyle
+from nnltl.figures.style import ArtistStyle, PlotStyle
 from nnltl.problem.regions import Labeller, Region
 
 REGION_ZORDER = 1.0  # regions under everything else; a region nearer the viewer a little higher
 NAME_ZORDER = 6.0    # region names over the reach sets and trajectories
 NAME_GAP = 8.0       # pixels between a region and a name placed outside it
-NAME_STYLE = {"fontsize": 9, "weight": "bold", "zorder": NAME_ZORDER,
+NAME_STYLE: ArtistStyle = {"fontsize": 9, "weight": "bold", "zorder": NAME_ZORDER,
               "path_effects": [withStroke(linewidth=2.5, foreground="white")]}  # a halo: legible over sets and lines
 
 
 def opaque(colour: str, alpha: float) -> tuple[float, float, float]:
     """colour at `alpha` over white, as an opaque colour: a region in front hides the one behind
     instead of blending with it (which would read as the two overlapping)."""
-    return tuple(alpha * c + (1 - alpha) for c in to_rgb(colour))
+    r, g, b = to_rgb(colour)
+    return alpha * r + (1 - alpha), alpha * g + (1 - alpha), alpha * b + (1 - alpha)
+
+
+def axes_3d(ax: Axes) -> Any:
+    """A 3-D panel as the Axes3D it is (made with projection="3d"); mpl_toolkits ships no types."""
+    if not isinstance(ax, Axes3D):
+        raise TypeError(f"a 3-D view drawn on a {type(ax).__name__}, not an Axes3D")
+    return ax
+
+
+def renderer(fig: Figure) -> RendererAgg:
+    """The renderer of a figure drawn on an Agg canvas (every figure here is), to measure texts."""
+    if not isinstance(fig.canvas, FigureCanvasAgg):
+        raise TypeError(f"a figure on a {type(fig.canvas).__name__}, not on an Agg canvas")
+    agg: RendererAgg = fig.canvas.get_renderer()
+    return agg
 
 
 def shown(labeller: Labeller, view: tuple[int, ...]) -> list[Region]:
@@ -68,7 +87,7 @@ def overlap_note(labeller: Labeller, view: tuple[int, ...], style: PlotStyle = P
                      for f, b, d in projection_overlaps(labeller, view))
 
 
-def draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Callable[[str], dict]) -> None:
+def draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Callable[[str], ArtistStyle]) -> None:
     """Every region over the view's axes, back to front, as a rectangle (2-D) or a box (3-D) with
     its name above it (3-D; 2-D names are placed after the layout, `name_regions`). `style(name)`
     gives facecolor, edgecolor, alpha and optionally linestyle; a filled region is drawn opaque."""
@@ -79,11 +98,11 @@ def draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Cal
         face = "none" if st["facecolor"] == "none" else opaque(st["facecolor"], alpha)
         if len(view) == 2:
             st.update(facecolor=face, zorder=REGION_ZORDER + 0.01 * k)
-            ax.add_patch(Rectangle(lo, *(hi - lo), lw=1.0, **st))
+            ax.add_patch(Rectangle((float(lo[0]), float(lo[1])), float(hi[0] - lo[0]), float(hi[1] - lo[1]), lw=1.0, **st))
         else:
             faces = {"facecolor": face, "alpha": alpha} if face != "none" else {"facecolor": (0, 0, 0, 0)}
-            ax.add_collection3d(Poly3DCollection(box_faces(lo, hi), edgecolor=st["edgecolor"], **faces))
-            ax.text((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2], r.name, ha="center", va="bottom",
+            axes_3d(ax).add_collection3d(Poly3DCollection(box_faces(lo, hi), edgecolor=st["edgecolor"], **faces))
+            axes_3d(ax).text((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2], r.name, ha="center", va="bottom",
                     fontsize=8, weight="bold", zorder=NAME_ZORDER)
 
 
@@ -98,16 +117,18 @@ def name_regions(fig: Figure, ax: Axes, labeller: Labeller, view: tuple[int, ...
     """Each region's name on a 2-D panel, after the layout is final: at its centre when the name fits
     inside it, on no region drawn in front of it and no other name; else outside, on the side where it covers no
     other region and stays in the panel, with a leader line to the region."""
-    renderer = fig.canvas.get_renderer()
+    measure = renderer(fig)
     ax.apply_aspect()
     regions = shown(labeller, view)
     boxes = {r.name: Bbox(ax.transData.transform(np.stack(_span(r, view)))) for r in regions}
-    frame, placed = ax.bbox, []
+    frame = ax.bbox
+    placed: list[Bbox] = []
     for r in sorted(regions, key=lambda r: -boxes[r.name].width * boxes[r.name].height):  # large ones first
         box = boxes[r.name]
-        text = ax.text(*np.mean(_span(r, view), axis=0), r.name, ha="center",
+        cx, cy = np.mean(_span(r, view), axis=0)
+        text = ax.text(float(cx), float(cy), r.name, ha="center",
                        va="center", clip_on=True, **NAME_STYLE)
-        extent = text.get_window_extent(renderer)
+        extent = text.get_window_extent(measure)
         fits = extent.width + 4 <= box.width and extent.height + 2 <= box.height
         others = [b for n, b in boxes.items() if n != r.name]
         front = [boxes[q.name] for q in regions[regions.index(r) + 1:]]  # drawn over r: a name there would read as theirs
@@ -119,7 +140,7 @@ def name_regions(fig: Figure, ax: Axes, labeller: Labeller, view: tuple[int, ...
         label = Bbox.from_bounds(at[0] - extent.width / 2, at[1] - extent.height / 2, extent.width, extent.height)
         to = np.clip(at, box.min, box.max)  # the leader line ends on the region's nearest point
         inverse = ax.transData.inverted()
-        ax.annotate(r.name, inverse.transform(to), xytext=inverse.transform(at), ha="center", va="center",
+        ax.annotate(r.name, tuple(inverse.transform(to)), xytext=tuple(inverse.transform(at)), ha="center", va="center",
                     **NAME_STYLE, arrowprops={"arrowstyle": "-", "lw": 0.7, "color": "black",
                                                                    "shrinkA": 1, "shrinkB": 0})
         placed.append(label)

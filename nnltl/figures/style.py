@@ -9,6 +9,9 @@ from typing import Any
 
 from nnltl.errors import ConfigError
 
+# Keyword arguments of a matplotlib artist (facecolor, edgecolor, lw, ...), as the figures pass them on.
+ArtistStyle = dict[str, Any]
+
 DEFAULT_AXIS_NAMES = ("p_x", "p_y", "p_z", "v_x", "v_y", "v_z")
 
 

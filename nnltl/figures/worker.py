@@ -55,7 +55,7 @@ class FigureWorker:
         self._result = result
         if not self.fork:
             return
-        if self._prepared:
+        if self._prepared and self._conn is not None:
             try:
                 self._conn.send(result)
                 return
@@ -78,7 +78,8 @@ class FigureWorker:
         if self._result is None:
             return [], 0.0
         tick = time.perf_counter()
-        if self._child is None:
+        value: Any  # the figure paths, or what went wrong
+        if self._child is None or self._conn is None:
             try:
                 return self.draw(self._result), time.perf_counter() - tick
             except Exception as exc:  # noqa: BLE001 - figures failing never cost the run its verdict
@@ -141,7 +142,7 @@ def _draw_in_child(draw: Draw, preload: Callable[[], None], result: Any, conn: C
             except EOFError:  # the run ended before its search did
                 return
             tick = time.perf_counter()
-        message = ("ok", draw(result), time.perf_counter() - tick)
+        message: tuple[str, Any, float] = ("ok", draw(result), time.perf_counter() - tick)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which keeps the run's verdict
         message = ("error", f"{type(exc).__name__}: {exc}", time.perf_counter() - tick)
     try:
