@@ -266,10 +266,7 @@ def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ..
     shapes: list[npt.NDArray[np.float64]] = []
     steps: list[int] = []
     for t, s in kept:
-        if len(view) == 2:
-            polygons = shadows.of(s, view)
-        else:
-            polygons = box_faces(*s.bounds(list(view)))
+        polygons = shadows.of(s, view) if len(view) == 2 else box_faces(*s.bounds(list(view)))
         shapes += polygons
         steps += [t] * len(polygons)
     rgb = scale.to_rgba(np.array(steps, dtype=float))[:, :3]  # one colour-map call for every polygon
