@@ -34,3 +34,18 @@ def test_an_event_run_not_verified_or_a_time_run_has_nothing_to_export(tmp_path)
     assert execute(paper_example_cfg("tracking=none", "plots.enabled=false"), run)[1]["composition"] == "time"
     with pytest.raises(ConfigError, match="holds no event-triggered strategy \\(verdict 'verified'\\)"):
         export(run, tmp_path / "bundle")
+
+
+def test_a_result_that_is_no_json_object_or_regions_that_are_no_mapping_are_one_line_errors(tmp_path):
+    odd = tmp_path / "odd"
+    odd.mkdir()
+    (odd / "result.json").write_text("[]")
+    with pytest.raises(ConfigError, match=r"result\.json is not a JSON object"):
+        export(odd, tmp_path / "bundle")
+    run = with_config(tmp_path / "run", "composition=event", *EVENT_RUNS["verified"])
+    event_run(run, "verified")
+    cfg = OmegaConf.load(run / ".hydra" / "config.yaml")
+    cfg.spec.regions = [1, 2]
+    OmegaConf.save(cfg, run / ".hydra" / "config.yaml")
+    with pytest.raises(ConfigError, match=r"config\.yaml: spec\.regions is not a mapping"):
+        export(run, tmp_path / "bundle2")
