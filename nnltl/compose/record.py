@@ -135,7 +135,9 @@ class RunRecord:
     def from_dict(cls, data: Any, source: str | Path = "result.json") -> RunRecord:
         """The record of a result.json's contents (`source` names it in errors); a RecordError (one line) for a
         record of another version or one that is malformed."""
-        version = data.get("record_version", 1) if isinstance(data, dict) else None
+        if not isinstance(data, dict):
+            raise RecordError(f"{source} cannot be read: it is not a JSON object")
+        version = data.get("record_version", 1)
         if version not in READABLE_VERSIONS:
             raise RecordError(f"{source} cannot be read: it has record version {version!r}, this nnltl reads version(s) "
                               f"{', '.join(map(str, READABLE_VERSIONS))}: run the verification again with this nnltl")

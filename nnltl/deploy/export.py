@@ -48,15 +48,15 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from nnltl.problem.automaton import DFA, Guard
-from nnltl.problem.network import NNController, file_sha256
-from nnltl.errors import ConfigError, run_command, unwritable
-from nnltl.problem.regions import Labeller, Region, spec_labeller
 from nnltl.compose.record import DFAInfo, RecordError, RunRecord, Verdict
 from nnltl.compose.supervisor import Supervisor
 from nnltl.compose.tube import EventStrategy
-from nnltl.sets import make_set
+from nnltl.errors import ConfigError, run_command, unwritable
+from nnltl.problem.automaton import DFA, Guard
+from nnltl.problem.network import NNController, file_sha256
 from nnltl.problem.plant import LinearSystem
+from nnltl.problem.regions import Labeller, Region, spec_labeller
+from nnltl.sets import make_set
 
 FORMAT, VERSION = "nnltl-event-supervisor", 2
 BUNDLE_FILE = "supervisor.json"
@@ -158,7 +158,7 @@ def _check_verified(record: RunRecord, where: Path) -> None:
 def _from_run_dir(path: Path) -> tuple[Supervisor, RunRecord, dict[str, str]]:
     """The supervisor of a verified run, its record and its controller files (name -> path), every
     controller file checked against the fingerprints result.json recorded."""
-    from omegaconf import OmegaConf
+    from omegaconf import DictConfig, OmegaConf
 
     from nnltl.config.stages import instantiate_stage, resolve_path
 
@@ -174,13 +174,16 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, RunRecord, dict[str, str]]:
     if not config.is_file():
         raise BundleError(f"{config} is missing: the run's regions, controllers and system are read from it")
     cfg = OmegaConf.load(config)
+    if not isinstance(cfg, DictConfig):
+        raise BundleError(f"{config} is not a mapping of config groups")
     system = instantiate_stage(cfg.system, "system")
-    spec = cfg.spec
-    labeller = spec_labeller(OmegaConf.to_container(spec, resolve=True), system.n_states)
+    spec = _mapping(cfg.get("spec"), f"{config}: spec")
+    _mapping(cfg.spec.get("regions"), f"{config}: spec.regions")
+    labeller = spec_labeller(spec, system.n_states)
     if spec.get("initial_set") is None:
         raise BundleError(f"{config} has no spec.initial_set: the bundle records X0")
-    initial_set = make_set(OmegaConf.to_container(spec.initial_set, resolve=True))
-    files = {str(k): str(v) for k, v in OmegaConf.to_container(cfg.controllers, resolve=True).items()}
+    initial_set = make_set(_mapping(cfg.spec.initial_set, f"{config}: spec.initial_set"))
+    files = {str(k): str(v) for k, v in _mapping(cfg.get("controllers"), f"{config}: controllers").items()}
     mode = dict(strategy.mode)
     missing = sorted(set(mode.values()) - set(files))
     if missing:
@@ -233,17 +236,21 @@ def _check_destination(out: Path) -> None:
 
 def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, record: RunRecord, files: dict[str, str]) -> None:
     """supervisor.json and controllers/ in the (empty) directory out."""
+    lab, s, initial_set = supervisor.labeller, supervisor.system, supervisor.initial_set
+    assert s is not None and initial_set is not None, "_from_run_dir builds the supervisor with both"
     (out / "controllers").mkdir()
     entries = {}
     for name, src in files.items():
         target = out / "controllers" / f"{name}.onnx"
         controller = supervisor.controllers[name]
+        source = controller.source
+        assert source is not None, "NNController.load records the file it read"
         if Path(src).suffix == ".onnx":
             shutil.copyfile(src, target)
         else:
             save_onnx_float64(controller, target)
         shipped = file_sha256(target)
-        if Path(src).suffix == ".onnx" and shipped != controller.source.sha256:
+        if Path(src).suffix == ".onnx" and shipped != source.sha256:
             raise FingerprintMismatch(f"controller {name}: {src} changed while it was exported")
         entries[name] = {"file": f"controllers/{name}.onnx", "sha256": shipped,
                          "weights_sha256": controller.weights_sha256(),
@@ -287,15 +294,28 @@ def save_onnx_float64(controller: NNController, path: Path) -> None:
     onnx.save(model, str(path))
 
 
+def _mapping(node: Any, what: str) -> dict[str, Any]:
+    """A config node as a plain dict, resolved (a BundleError when it is not a mapping)."""
+    from omegaconf import DictConfig, OmegaConf
+
+    value = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else None
+    if not isinstance(value, dict):
+        raise BundleError(f"{what} is not a mapping")
+    return {str(k): v for k, v in value.items()}
+
+
 def _region(r: Region) -> dict[str, Any]:
     return {"lo": r.lo.tolist(), "hi": r.hi.tolist(), "dims": list(r.dims)}
 
 
 def _json(path: Path) -> dict[str, Any]:
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
+        doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, json.JSONDecodeError) as exc:
         raise BundleError(f"cannot read {path}: {exc}") from None
+    if not isinstance(doc, dict):
+        raise BundleError(f"{path} is not a JSON object")
+    return doc
 
 
 class _Parser(argparse.ArgumentParser):

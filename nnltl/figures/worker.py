@@ -18,6 +18,7 @@ PR_SET_PDEATHSIG). A service's figure session ends when its run's connection clo
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import logging
 import multiprocessing
@@ -158,10 +159,9 @@ def _die_with(parent: int) -> None:
     """Have the kernel kill this process when its parent ends (Linux), and end now if it already has. The kernel's
     parent is the thread that forked: the one that runs the run and waits for its figures."""
     if sys.platform.startswith("linux"):
-        try:
+        # no prctl in this libc: the pipe's end of file still ends a waiting child
+        with contextlib.suppress(OSError, AttributeError):
             ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
-        except (OSError, AttributeError):  # no prctl in this libc: the pipe's end of file still ends a waiting child
-            pass
     if os.getppid() != parent:  # the parent ended before prctl took effect
         os._exit(0)
 
@@ -194,7 +194,7 @@ def serve_figures(draw: Draw, preload: Callable[[], Any] | None, conn: Connectio
                 return
             tick = time.perf_counter()
         with lock:
-            message = ("ok", draw(result), time.perf_counter() - tick)
+            message: tuple[str, Any, float] = ("ok", draw(result), time.perf_counter() - tick)
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which keeps the run's verdict
         message = ("error", f"{type(exc).__name__}: {exc}", time.perf_counter() - tick)
     try:

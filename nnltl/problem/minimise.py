@@ -50,7 +50,7 @@ def _moore(states: Sequence[int], succ: Sequence[Sequence[int]], accepting: Sequ
     count = len(set(cls.values()))
     while True:
         signature = {s: (cls[s], tuple(cls[t] for t in succ[s])) for s in states}
-        ids: dict[tuple, int] = {}
+        ids: dict[tuple[int, tuple[int, ...]], int] = {}
         new = {s: ids.setdefault(signature[s], len(ids)) for s in states}
         if len(ids) == count:
             return new
@@ -86,7 +86,7 @@ def minimal_dfa(atoms: Sequence[str], symbols: Sequence[Symbol], initial: int,
         if len(set(targets)) == 1:
             transitions[q] = [(Guard("X" * len(atoms)), targets[0])]
         else:
-            transitions[q] = [(Guard(cube(sym, atoms)), dst) for sym, dst in zip(symbols, targets)]
+            transitions[q] = [(Guard(cube(sym, atoms)), dst) for sym, dst in zip(symbols, targets, strict=True)]
     states = tuple(sorted(name.values(), key=int))
     accepted = frozenset(name[c] for c in name if accepting[rep[c]])
     return DFA(atoms, states, "1", accepted, transitions)
@@ -118,9 +118,11 @@ def distinguishing_word(a: DFA, b: DFA, alphabet: Iterable[Symbol]) -> list[Symb
         pair = queue.popleft()
         if (pair[0] in a.accepting) != (pair[1] in b.accepting):
             word: list[Symbol] = []
-            while parent[pair] is not None:
-                pair, sym = parent[pair]
+            step = parent[pair]
+            while step is not None:
+                pair, sym = step
                 word.append(sym)
+                step = parent[pair]
             return word[::-1]
         for sym in symbols:
             nxt = (a.step(pair[0], sym), b.step(pair[1], sym))

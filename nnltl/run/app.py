@@ -27,7 +27,6 @@ import traceback
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
-from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -36,9 +35,9 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.checks import flag
-from nnltl.config.environment import blas_threads, scoped_environment
+from nnltl.config.environment import blas_threads
 from nnltl.config.settings import register_schemas
-from nnltl.errors import ConfigError, NNLTLError, config_error_line, hydra_command, unwritable
+from nnltl.errors import NNLTLError, config_error_line, hydra_command, unwritable
 from nnltl.figures.worker import FigureWorker
 from nnltl.compose.composition import random_stream
 from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, run, run_record

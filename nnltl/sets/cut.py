@@ -11,19 +11,20 @@ whole cut. An empty interval proves the cut empty. The shrunken ranges are widen
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 
 WIDEN = 1e-9
 
 
-def cut_zonotope(center: np.ndarray, generators: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
-                 sweeps: int = 2) -> tuple[np.ndarray, np.ndarray] | None:
+def cut_zonotope(center: npt.NDArray[np.float64], generators: npt.NDArray[np.float64], normals: npt.NDArray[np.float64], offsets: npt.NDArray[np.float64],
+                 sweeps: int = 2) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
     """A zonotope containing Z ∩ {x : normals @ x <= offsets}, or None when that cut is provably empty."""
     c, G = np.asarray(center, float), np.asarray(generators, float)
     A, b = np.atleast_2d(normals), np.atleast_1d(offsets)
     S, room = A @ G, b - A @ c  # constraint i: S[i] . xi <= room[i]
     lo, hi = -np.ones(G.shape[1]), np.ones(G.shape[1])
     for _ in range(sweeps):
-        for Si, ri in zip(S, room):
+        for Si, ri in zip(S, room, strict=True):
             mid, rad = (lo + hi) / 2, (hi - lo) / 2
             s = Si * rad  # the constraint in the coordinates of the current ranges, zeta in [-1, 1]
             slack = ri - Si @ mid + np.abs(s).sum() - np.abs(s)

@@ -4,21 +4,22 @@ from __future__ import annotations
 
 import json
 import sys
+from typing import Any
 
 import hydra
 import numpy as np
 from omegaconf import DictConfig
 
-from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError, NNLTLError
 from nnltl.config.paths import CONF_DIR
+from nnltl.config.stages import resolve_path
+from nnltl.errors import ConfigError, NNLTLError
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import quadrotor
 from nnltl.training.closed_loop import rollout, sample_ellipsoid, summarise
 from nnltl.training.geometry import load_regions
-from nnltl.config.stages import resolve_path
 
 
-def evaluate(cfg: DictConfig) -> list[dict]:
+def evaluate(cfg: DictConfig) -> list[dict[str, Any]]:
     """One record per run and leg: measured horizon, contacts with other regions, final spread."""
     system = quadrotor(dt=cfg.system.dt, g=cfg.system.g)
     regions, _ = load_regions(cfg.regions_file)
@@ -47,7 +48,7 @@ def evaluate(cfg: DictConfig) -> list[dict]:
     return results
 
 
-def table(results: list[dict]) -> str:
+def table(results: list[dict[str, Any]]) -> str:
     """A markdown table of the results."""
     rows = ["| case | leg | H (all inside) | all in inner half | entry min/max | stays inside | clearance to other regions | final margin in goal | final max speed |",
             "|---|---|---|---|---|---|---|---|---|"]

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.figures.worker import FigureRequest, FigureWorker, serve_figures
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.figures.worker import FigureRequest, FigureWorker, serve_figures
 
 
 def writer(tmp_path: Path, pid_file: str = "drawn.txt"):

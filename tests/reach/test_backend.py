@@ -75,7 +75,6 @@ def test_refined_defaults_to_nothing_tighter():
 @pytest.mark.parametrize("name", ["interval", "lp", "sdp"])
 def test_a_built_in_backends_cache_key_holds_exactly_its_settings_fields(name):
     import dataclasses
-    import json
 
     from hydra.utils import instantiate
 

@@ -22,8 +22,8 @@ import pytest
 from nnltl.config.paths import PROJECT_ROOT
 from nnltl.figures.worker import FigureWorker
 from nnltl.track.service import figure_service, main, private_dir, service_key, services, stop
-from nnltl.track.worker import TrackerWorker
 from nnltl.track.tracker import NoOpTracker, Tracker
+from nnltl.track.worker import TrackerWorker
 from tests.track.test_worker import FileTracker, alive, calls, wait_for
 
 IDLE_S = 86400.0  # never reached in a test: a service ends when a test stops it

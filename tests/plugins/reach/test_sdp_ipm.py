@@ -9,7 +9,6 @@ import pytest
 from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Polytope
-from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_ipm import LMI
 from tests.helpers import published_sdp, random_controller, random_system
 

@@ -10,7 +10,7 @@ from matplotlib.patches import Rectangle
 
 from nnltl.compose.record import DFAInfo, RunRecord, Verdict
 from nnltl.compose.verdict import Attempt, Counterexample, Outcome
-from nnltl_plugins.tracking.sweep_summary import OUTCOME_MARKS, collect, outcome, plot_map
+from nnltl_plugins.tracking.sweep_summary import OUTCOME_MARKS, collect, plot_map
 
 REGIONS = "regions:\n    l1: {lo: [0.2, 2.5, 0.5], hi: [1.2, 3.5, 1.5], dims: [0, 1, 2]}\n    l3: {lo: [1.8, 0.2, 0.0], hi: [2.0, 0.4, 1.8]}\n  region_dims: [0, 1, 2]\n"
 
