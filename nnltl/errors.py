@@ -7,6 +7,7 @@ import shlex
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from types import ModuleType
 
 GRAMMAR = "https://hydra.cc/docs/advanced/override_grammar/basic/"
 
@@ -31,7 +32,7 @@ TORCH_INSTALL = ("pip install 'nnltl[torch]' (for the CPU build, first: "
                  "pip install torch --index-url https://download.pytorch.org/whl/cpu)")
 
 
-def import_torch(purpose: str):
+def import_torch(purpose: str) -> ModuleType:
     """The torch module, or a ToolMissingError saying how to install it: only torch controllers and training need it."""
     try:
         import torch
@@ -53,7 +54,7 @@ def unwritable(directory: Path) -> str | None:
 def config_error_line(exc: Exception) -> str:
     """One line for a Hydra or OmegaConf error from composing or reading a config, saying what to type instead."""
     from hydra.errors import MissingConfigException, OverrideParseException
-    from omegaconf.errors import OmegaConfBaseException
+    from omegaconf.errors import OmegaConfBaseException, ValidationError
 
     text = str(exc)
     if isinstance(exc, MissingConfigException) and exc.options and exc.missing_cfg_file:
@@ -68,6 +69,9 @@ def config_error_line(exc: Exception) -> str:
         return f"{key.group(1)} is not in the defaults list: choose it with a +, as in {shlex.quote('+' + add.group(2))}"
     if add and key and isinstance(cause, OmegaConfBaseException):
         return _unknown_key_line(key.group(1), add.group(2), cause)
+    merging = re.match(r"Error merging override (.+)$", text.splitlines()[0] if text else "")
+    if merging and isinstance(cause, ValidationError):  # a value of the wrong type for a stage's settings schema
+        return f"cannot apply the override {merging.group(1)!r}: {str(cause).splitlines()[0]}"
     if isinstance(exc, OmegaConfBaseException):
         full_key = getattr(exc, "full_key", None)
         return text.splitlines()[0] + (f" (at {full_key})" if full_key else "")
@@ -81,7 +85,7 @@ def config_error_line(exc: Exception) -> str:
 
 def _override_parse_line(override: str, text: str) -> str:
     """An override Hydra's grammar rejects: where, and how to quote a value."""
-    lines = text.splitlines() + [""]
+    lines = [*text.splitlines(), ""]
     lexer = "LexerNoViableAltException: "  # Hydra's message: this prefix, the override, a caret under the bad character
     at = lines[1].find("^") - len(lexer)
     if lines[0].startswith(lexer) and 0 <= at < len(override):
@@ -103,15 +107,27 @@ def _override_parse_line(override: str, text: str) -> str:
 def _unknown_key_line(key: str, override: str, cause: Exception) -> str:
     """An override of a key the config does not have, or a dict merged into a node without one of its keys."""
     parent = getattr(cause, "parent_node", None)
-    known = [str(k) for k in parent.keys() if k != "hydra"] if hasattr(parent, "keys") else []
+    known = [str(k) for k in parent if k != "hydra"] if parent is not None and hasattr(parent, "keys") else []
     missing = getattr(cause, "full_key", None) or key
     if missing.startswith(key + "."):  # key={...} is merged into the current key: a whole replacement is delete, then add
         value = override.partition("=")[2]
         return (f"{key}={value} merges into the current {key}, which has no key {missing.rpartition('.')[2]!r} "
                 f"(it has {', '.join(known)}); replace {key} whole with {shlex.quote('~' + key)} {shlex.quote('+' + key + '=' + value)}")
     where = missing.rpartition(".")[0] or "the config"
+    known = [k for k in known if k != "_target_"]
     has = f"; {where} has {', '.join(known)}" if known else ""
+    if _is_schema(parent):  # a stage's settings: a new key would not be a setting of the stage
+        return f"unknown key {missing}{has}"
     return f"unknown key {missing}{has} (a new key takes a +: {shlex.quote('+' + override)})"
+
+
+def _is_schema(node: object) -> bool:
+    """Whether node is a config typed by a settings dataclass (a stage's schema, nnltl.config.settings)."""
+    import dataclasses
+
+    from omegaconf import DictConfig, OmegaConf
+
+    return isinstance(node, DictConfig) and dataclasses.is_dataclass(OmegaConf.get_type(node))
 
 
 def run_command(main: Callable[[], None]) -> None:

@@ -17,9 +17,10 @@ from nnltl.problem.automaton import DFA, PrunedDFA, build_dfa
 from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController, relu_mlp
 from nnltl.config.paths import CONF_DIR
+from nnltl.config.settings import register_schemas
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
+from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
 from nnltl.problem.plant import LinearSystem, single_integrator
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.interval import IntervalReach
@@ -85,6 +86,24 @@ def random_system(rng: np.random.Generator, n: int, m: int) -> LinearSystem:
     return LinearSystem.create(A, B, -u_max, u_max, c)
 
 
+INITIAL_SET_TYPES = (Box, Zonotope, Ellipsoid, Polytope)  # the set types an initial set can have
+
+
+def initial_set(kind: type, rng: np.random.Generator, n: int) -> ConvexSet:
+    """A random set of type `kind` (one of INITIAL_SET_TYPES) in R^n, about unit size around a random centre."""
+    center = rng.normal(size=n)
+    if kind is Box:
+        return Box.from_center(center, rng.uniform(0.05, 0.5, size=n))
+    if kind is Zonotope:
+        return Zonotope(center, 0.3 * rng.normal(size=(n, n + 2)))
+    if kind is Ellipsoid:
+        M = 0.4 * rng.normal(size=(n, n))
+        return Ellipsoid(center, M @ M.T + 1e-3 * np.eye(n))
+    H = rng.normal(size=(n + 3, n))
+    box = np.vstack([np.eye(n), -np.eye(n)])
+    return Polytope(np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.4, size=n + 3), center + 0.5, 0.5 - center])
+
+
 def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: float = 0.0,
                       rng: np.random.Generator | None = None, hidden: int = 0) -> NNController:
     """u = K (c - x) as an exact ReLU network (relu(z) - relu(-z)), plus `hidden` random ReLU neurons
@@ -106,8 +125,24 @@ def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: fl
     return NNController(name, module)
 
 
+# Reach-SDP as published (the sdp backend's constructor defaults before its settings were declared once, which now
+# match conf/reach/sdp's): CLARABEL with its own options, box facets, every ReLU pair and input pair, one process.
+# The tests of the method's sets were written against these.
+PUBLISHED_SDP = {"solver": "CLARABEL", "solver_options": {}, "solver_retries": [], "output": "box", "coupling": "all",
+                 "input_pairs": "all", "workers": 1}
+
+
+def published_sdp(**settings):
+    """An SDPReach with PUBLISHED_SDP's settings, updated by `settings`."""
+    from nnltl_plugins.reach.sdp import SDPReach
+
+    return SDPReach(**{**PUBLISHED_SDP, **settings})
+
+
 def cfg_for(*overrides: str) -> DictConfig:
-    """conf/config.yaml composed with these command-line overrides, as `python -m nnltl` would."""
+    """conf/config.yaml composed with these command-line overrides, as `python -m nnltl` would (the stages' settings
+    schemas registered first, also in a subprocess that is not pytest's)."""
+    register_schemas()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=list(overrides))
 

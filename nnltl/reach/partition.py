@@ -35,7 +35,8 @@ def scores(c: np.ndarray, G: np.ndarray, W1: np.ndarray, b1: np.ndarray, mask: n
     mid, rad = c @ W1.T + b1, moves.sum(axis=2)
     unstable = np.abs(mid) < rad
     weight = np.where(unstable.any(axis=1, keepdims=True), unstable, True)
-    return (moves * weight[:, :, None]).sum(axis=1) * mask
+    score: np.ndarray = (moves * weight[:, :, None]).sum(axis=1) * mask
+    return score
 
 
 def uniform_cells(score: np.ndarray, budget: int) -> np.ndarray:
@@ -86,7 +87,8 @@ def meets_ball(cells: np.ndarray, radius: float) -> np.ndarray:
     """Which cells of grid(c, G, cells) meet the ball |xi|_2 <= radius, (P,): the cell's nearest xi to 0 is in it."""
     cut, mesh = _mesh(cells)
     nearest = np.maximum(np.abs(mesh) - 1.0 / cells[cut], 0.0)  # per cut axis; a whole generator's range [-1, 1] holds 0
-    return (nearest ** 2).sum(axis=1) <= radius ** 2
+    meets: np.ndarray = (nearest ** 2).sum(axis=1) <= radius ** 2
+    return meets
 
 
 def bisect(c: np.ndarray, G: np.ndarray, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -2,109 +2,53 @@
 
 X0 is cut into pieces whose union contains X0 (nnltl.reach.partition: a grid within a budget along the generators
 the network is sensitive to, or adaptive bisection of the pieces whose sets stick out furthest beyond simulated
-states). `Partitioner.reach` runs any backend's unpartitioned reach on each piece and yields, per step, a set
-containing the union of the pieces' sets. reach=lp uses the same settings and cuts on its batch of pieces.
+states), by the settings every backend's settings extend (nnltl.reach.partition_settings). `Partitioner.reach` runs
+any backend's unpartitioned reach on each piece and yields, per step, a set containing the union of the pieces'
+sets. reach=lp uses the same settings and cuts on its batch of pieces.
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
-from nnltl.errors import ConfigError, SpecError
+from nnltl.config.settings import Configured
+from nnltl.errors import SpecError
 from nnltl.problem.layers import forward
 from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem
 from nnltl.reach import partition as part
 from nnltl.reach.backend import ReachFailure
+from nnltl.reach.partition_settings import PartitionSettings
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
 from nnltl.sets.polytope import template_directions
 
-PARTITIONS = ("none", "uniform", "adaptive")
 Pieces = tuple[np.ndarray, np.ndarray]  # zonotope cells of X0: centres (P, n), generators (P, n, q)
 Propagate = Callable[[ConvexSet], Iterator[ConvexSet]]  # a backend's unpartitioned R_1, R_2, ... from one piece
+How = tuple[Polytope | None, tuple[type, ...], Propagate]  # what _start needs besides the pieces
+P = TypeVar("P", bound="Partitioned")
 
 
-def _dims(value: Any) -> tuple[int, ...] | None:
-    return None if value is None else tuple(int(d) for d in value)
+class Partitioned(Configured):
+    """A backend's part of the partitioning: its `partitioner`, built from its settings (a PartitionSettings), and
+    `refined`, the same backend with refine_factor times as many pieces of X0."""
 
+    config: PartitionSettings
 
-@dataclass(frozen=True)
-class PartitionSettings:
-    """The partition settings (flat keys of every reach config: reach.partition, reach.budget, ...)."""
+    def __init__(self, *args: Any, **values: Any) -> None:
+        super().__init__(*args, **values)
+        self.partitioner = Partitioner(self.config)
 
-    partition: str = "uniform"  # none | uniform (a grid within the budget) | adaptive (bisect the loosest pieces)
-    budget: int = 16  # most pieces of the initial set
-    cells: tuple[int, ...] | None = None  # uniform: X0's grid as cells per state dim instead of the budget's choice
-    split_dims: tuple[int, ...] | None = None  # state dims along which X0 may be cut (None: any)
-    tolerance: float = 0.05  # adaptive: stop when no piece sticks out beyond the simulated states by more than this
-    refine_dims: tuple[int, ...] | None = None  # adaptive: dims on which that excess is measured (None: all)
-    guide_samples: int = 500  # adaptive: simulated initial states
-    seed: int = 0  # adaptive: their seed
-    refine_factor: int = 4  # a failed edge that is only loose is retried with this many times the budget ...
-    refine_max_budget: int = 256  # ... up to this many pieces
-
-    NAMES = ("partition", "budget", "cells", "split_dims", "tolerance", "refine_dims", "guide_samples", "seed",
-             "refine_factor", "refine_max_budget")
-
-    @classmethod
-    def of(cls, defaults: dict[str, Any] | None = None, **values: Any) -> PartitionSettings:
-        """The settings from config values (lists, numbers as strings), over a backend's `defaults`; one-line
-        ConfigError for an unknown name or a bad value."""
-        unknown = sorted(set(values) - set(cls.NAMES))
-        if unknown:
-            raise ConfigError(f"unknown reach setting(s): {', '.join(unknown)}")
-        v = {**(defaults or {}), **values}
-        budget, guide_samples = int(v.get("budget", cls.budget)), int(v.get("guide_samples", cls.guide_samples))
-        if budget < 1 or guide_samples < 1:
-            raise ConfigError("reach.budget and reach.guide_samples must be positive integers")
-        refine_factor, refine_max = int(v.get("refine_factor", cls.refine_factor)), int(v.get("refine_max_budget", cls.refine_max_budget))
-        if refine_factor < 2 or refine_max < 1:
-            raise ConfigError("reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer")
-        return cls(str(v.get("partition", cls.partition)), budget, _dims(v.get("cells")), _dims(v.get("split_dims")),
-                   float(v.get("tolerance", cls.tolerance)), _dims(v.get("refine_dims")), guide_samples,
-                   int(v.get("seed", cls.seed)), refine_factor, refine_max)
-
-    def __post_init__(self) -> None:
-        if self.partition not in PARTITIONS:
-            raise ConfigError(f"reach.partition must be one of {', '.join(PARTITIONS)}, got {self.partition!r}")
-        if not self.tolerance >= 0:
-            raise ConfigError(f"reach.tolerance must be a non-negative number, got {self.tolerance}")
-        if self.cells is not None and self.partition != "uniform":
-            raise ConfigError(f"reach.cells needs reach.partition uniform, got {self.partition}")
-        if self.cells is not None and min(self.cells, default=0) < 1:
-            raise ConfigError(f"reach.cells must be positive integers (cells per state dim), got {list(self.cells)}")
-
-    def refined(self) -> PartitionSettings | None:
-        """refine_factor times as many pieces, up to refine_max_budget (None past it, unpartitioned or a fixed grid)."""
-        if self.partition == "none" or self.cells is not None or self.budget >= self.refine_max_budget:
-            return None
-        return dataclasses.replace(self, budget=min(self.budget * self.refine_factor, self.refine_max_budget))
-
-    def as_dict(self) -> dict[str, Any]:
-        """The settings that determine the sets, as recorded in results and cache keys (lists for tuples; not the
-        refinement's, which only choose retries)."""
-        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in dataclasses.asdict(self).items()
-                if k not in ("refine_factor", "refine_max_budget")}
-
-
-class Partitioned:
-    """A backend's part of the partitioning: its settings (`partitioner`) and `refined`, the same backend with
-    refine_factor times as many pieces of X0."""
-
-    partitioner: Partitioner
-
-    def refined(self) -> Any:
-        tighter = self.partitioner.settings.refined()
+    def refined(self: P) -> P | None:
+        tighter = self.config.refined()
         if tighter is None:
             return None
         out = copy.copy(self)
-        out.partitioner = Partitioner(tighter)
+        out.config, out.partitioner = tighter, type(self.partitioner)(tighter)
         return out
 
 
@@ -156,7 +100,7 @@ class Partitioner:
             cells = part.cells_per_dim(base_G[0], list(s.cells))
         elif s.partition == "uniform":
             cells = part.uniform_cells(part.scores(base_c, base_G, *first, mask).sum(axis=0), max(1, s.budget // len(base_c)))
-        grids = [part.grid(c, G, cells) for c, G in zip(base_c, base_G)]
+        grids = [part.grid(c, G, cells) for c, G in zip(base_c, base_G, strict=True)]
         if radius is not None:  # drop the cells of the enclosing zonotope that miss the ellipsoid
             keep = part.meets_ball(cells, radius)
             grids = [(c[keep], G[keep]) for c, G in grids]
@@ -173,7 +117,8 @@ class Partitioner:
         than tolerance of its width), at most budget - P."""
         excess = np.maximum((hi - window.hi) / window.width, (window.lo - lo) / window.width).max(axis=1)
         worst = np.argsort(-excess)[: self.settings.budget - len(lo)]
-        return worst[excess[worst] > self.settings.tolerance]
+        chosen: np.ndarray = worst[excess[worst] > self.settings.tolerance]
+        return chosen
 
     def halves(self, pieces: Pieces, first: tuple[np.ndarray, np.ndarray], mask: np.ndarray) -> Pieces:
         """Each piece bisected along its generator of highest score: children (2P, n), (2P, n, q)."""
@@ -209,13 +154,14 @@ class Partitioner:
             for s in streams:
                 _close(s)
 
-    def _refine(self, pieces: Pieces, streams: list, sets: list[ConvexSet], samples: np.ndarray, k: int,
-                first: tuple[np.ndarray, np.ndarray], mask: np.ndarray, how: tuple) -> tuple[Pieces, list, list[ConvexSet]]:
+    def _refine(self, pieces: Pieces, streams: list[Iterator[ConvexSet]], sets: list[ConvexSet], samples: np.ndarray,
+                k: int, first: tuple[np.ndarray, np.ndarray], mask: np.ndarray, how: How
+                ) -> tuple[Pieces, list[Iterator[ConvexSet]], list[ConvexSet]]:
         """Bisect the pieces whose sets at step k stick out furthest beyond the simulated states; the children's
         streams start from X0 again and are advanced k steps."""
         window = self.window(samples)
         while len(sets) < self.settings.budget:
-            lo, hi = (np.stack(b) for b in zip(*(s.bounds(window.dims) for s in sets)))
+            lo, hi = (np.stack(b) for b in zip(*(s.bounds(window.dims) for s in sets), strict=True))
             worst = self.worst(lo, hi, window)
             if worst.size == 0:
                 break
@@ -264,9 +210,10 @@ def piece_set(c: np.ndarray, G: np.ndarray, polytope: Polytope | None, accepts: 
     return Box(lo, hi)
 
 
-def _start(pieces: Pieces, polytope: Polytope | None, accepts: tuple[type, ...], propagate: Propagate) -> tuple[Pieces, list]:
+def _start(pieces: Pieces, polytope: Polytope | None, accepts: tuple[type, ...],
+           propagate: Propagate) -> tuple[Pieces, list[Iterator[ConvexSet]]]:
     """The non-empty pieces and a reach stream from each."""
-    sets = [piece_set(c, G, polytope, accepts) for c, G in zip(*pieces)]
+    sets = [piece_set(c, G, polytope, accepts) for c, G in zip(*pieces, strict=True)]
     keep = np.array([s is not None for s in sets])
     if not keep.any():
         raise ReachFailure("no cell of the initial set's bounding box meets the initial set")
@@ -291,11 +238,14 @@ def union(sets: list[ConvexSet], accepts: tuple[type, ...], round_off: tuple[flo
         q = max(z.order for z in zs)
         G = np.stack([np.pad(z.generators, ((0, 0), (0, q - z.order))) for z in zs])
         return ZonotopeUnion(np.stack([z.center for z in zs]), G)
-    if all(isinstance(s, Box) for s in sets):
-        return Box(np.min([s.lo for s in sets], axis=0), np.max([s.hi for s in sets], axis=0))
+    boxes = [s for s in sets if isinstance(s, Box)]
+    if len(boxes) == len(sets):
+        return Box(np.min([s.lo for s in boxes], axis=0), np.max([s.hi for s in boxes], axis=0))
     first = sets[0]
-    if isinstance(first, Polytope) and all(isinstance(s, Polytope) and np.array_equal(s.H, first.H) for s in sets):
-        return Polytope(first.H, np.max([s.h for s in sets], axis=0))  # each piece's facets, pushed out to the furthest
+    if isinstance(first, Polytope):
+        same = [s for s in sets if isinstance(s, Polytope) and np.array_equal(s.H, first.H)]
+        if len(same) == len(sets):
+            return Polytope(first.H, np.max([s.h for s in same], axis=0))  # each piece's facets, pushed out to the furthest
     d = template_directions(first.dim, "octagon")  # a polytope's support by its box (its exact one: an LP per direction)
     h = np.max([(s.bounding_box() if isinstance(s, Polytope) else s).support(d) for s in sets], axis=0)
     return Polytope(d, h + round_off[0] + round_off[1] * np.abs(h))

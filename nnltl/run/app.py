@@ -15,6 +15,7 @@ fail are a warning: the run keeps its verdict and exit code. docs/bad_input.md l
 
 from __future__ import annotations
 
+import functools
 import importlib
 import logging
 import multiprocessing
@@ -26,7 +27,6 @@ import traceback
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
-from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -35,17 +35,19 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.checks import flag
-from nnltl.config.environment import blas_threads, scoped_environment
-from nnltl.errors import ConfigError, NNLTLError, config_error_line, hydra_command, unwritable
+from nnltl.config.environment import blas_threads
+from nnltl.config.settings import register_schemas
+from nnltl.errors import NNLTLError, config_error_line, hydra_command, unwritable
 from nnltl.figures.worker import FigureWorker
-from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, random_stream, run, run_record
-from nnltl.run.record import RunRecord, TimeStrategy, Verdict
-from nnltl.compose.verdict import Attempt
+from nnltl.compose.composition import random_stream
+from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, run, run_record
+from nnltl.compose.record import RunRecord, Verdict
 from nnltl.run.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.run.run_names import closing_params, closing_tags, run_name
 from nnltl.config.paths import CONF_DIR
 from nnltl.figures.style import style_from_config
 from nnltl.config.stages import instantiate_stage, preload_stages, shadowed_configs
+from nnltl.track.service import figure_service
 from nnltl.track.worker import worker_for
 from nnltl.track.tracker import Tracker
 
@@ -58,21 +60,25 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
 
     The tracker runs in another process when it can (tracker_in_worker): the tracking service, or a forked
     child that imports its library and opens its run while this process imports the stages and runs. The
-    figures are drawn in another forked process beside validation (plots.worker); matplotlib is imported there."""
+    figures are drawn in another process beside validation (plots.worker): the tracking service when the
+    tracker runs there, else a forked child; matplotlib is imported there, never here."""
     start = time.perf_counter()
     tracker: Tracker | None = None
     blas = ExitStack()
     worker = cfg.plots.get("worker", True)
-    figures = FigureWorker(lambda result: write_plots(cfg, result, run_dir), worker is True)
+    figures: FigureWorker | None = None
     try:
         flag("plots.worker", worker)
         check_numbers(cfg)  # before plots.enabled and the other settings are read here (run checks them again)
+        # resolved here: a broken interpolation in what the figures read is bad input
+        figures = FigureWorker(functools.partial(draw_figures, figure_config(cfg), run_dir.absolute()), worker is True)
         style_from_config(cfg.plots)  # a bad style setting is bad input now, not a figure failure later
         blas.enter_context(blas_threads(cfg.get("blas_threads")))  # before the figure process forks: it inherits it
-        if cfg.plots.enabled:  # the figure process imports matplotlib while this one searches
-            figures.prepare(lambda: importlib.import_module("nnltl.figures.plots"))
         tracker = instantiate_stage(cfg.tracking, "tracking")
         in_worker = tracker_in_worker(tracker)
+        if cfg.plots.enabled:  # the figure process (or service) imports matplotlib while this one searches
+            figures.prepare(functools.partial(importlib.import_module, "nnltl.figures.plots"),
+                            figure_service(tracker) if in_worker and worker is True else None)
         if in_worker:  # before the imports below, so that a forked tracker's own (mlflow) overlap them; a sweep's
             # jobs share their process: no tracker process forked per job
             tracker = worker_for(tracker, fork=not _multirun())
@@ -114,7 +120,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         record = RunRecord.failed(cfg.get("name"), f"internal error: {type(exc).__name__}: {exc}", traceback.format_exc())
         code = 4
     finally:
-        figures.stop()
+        if figures is not None:
+            figures.stop()
         blas.close()
     summary = record.to_dict()
     path: Path | None = run_dir / "result.json"
@@ -124,8 +131,8 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
         summary["write_error"] = f"cannot write {path}: {exc.strerror or exc}"
         code, path = code or 2, None
     if tracker is not None:
-        tracker.set_tags(closing_tags(run_name(cfg), summary))  # the verdict: a tag, first in the run's name
-        tracker.log_params(closing_params(summary))  # ... and a param (verdict, why), a runs-table column
+        tracker.set_tags(closing_tags(run_name(cfg), record))  # the verdict: a tag, first in the run's name
+        tracker.log_params(closing_params(record))  # ... and a param (verdict, why), a runs-table column
         tracker.log_metrics(record.metrics())
         if path is not None:
             tracker.log_artifact(path)
@@ -143,9 +150,9 @@ def tracker_in_worker(tracker: Tracker) -> bool:
     open store), and this is a single run or a sweep's job with a tracking service to serve it
     (`service_idle_s` > 0): a sweep's jobs share their process, which then never imports the tracker's
     library; without a service they track in it (nnltl.track.worker, fork=False)."""
-    return (getattr(tracker, "worker", False) is True and "fork" in multiprocessing.get_all_start_methods()
-            and (not _multirun() or getattr(tracker, "service_idle_s", 0) > 0)
-            and not any(m in sys.modules for m in getattr(tracker, "requires", ())))
+    return (tracker.worker is True and "fork" in multiprocessing.get_all_start_methods()
+            and (not _multirun() or tracker.service_idle_s > 0)
+            and not any(m in sys.modules for m in tracker.requires))
 
 
 def _multirun() -> bool:
@@ -160,32 +167,27 @@ def _open_run(cfg: DictConfig, tracker: Tracker) -> float:
     return time.perf_counter() - tick
 
 
-def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
-    """One figure per attempted edge (up to plots.max_edges), the tube of a verified event-triggered
-    strategy, and the DFA (with the mode map of an event-triggered one); paths relative to run_dir."""
-    from nnltl.figures.plots import plot_attempt, plot_dfa, plot_tube
-    from nnltl.compose.tube import EventStrategy
+def figure_config(cfg: DictConfig) -> DictConfig:
+    """What drawing a run's figures reads of its config (plots, seed, blas_threads), resolved: a figure service
+    gets it pickled, without the run's Hydra context."""
+    return OmegaConf.create({"plots": OmegaConf.to_container(cfg.plots, resolve=True), "seed": int(cfg.seed),
+                             "blas_threads": cfg.get("blas_threads")})
 
-    style = style_from_config(cfg.plots)
+
+def draw_figures(cfg: DictConfig, run_dir: Path, result) -> list[str]:
+    """write_plots with the run's BLAS threads (a figure service's process is not the run's)."""
+    with blas_threads(cfg.get("blas_threads")):
+        return write_plots(cfg, result, run_dir)
+
+
+def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
+    """The figures the run's composition draws (its attempts, its strategy, the DFA), up to plots.max_edges
+    attempts; paths relative to run_dir."""
     out_dir = run_dir / "plots"
     out_dir.mkdir(exist_ok=True)
-    rng = random_stream(int(cfg.seed), "plots")
-    names = []
-    edge_attempts = [a for a in result.attempts if isinstance(a, Attempt)]  # time-triggered edges (an event run has none)
-    for k, attempt in enumerate(edge_attempts[: int(cfg.plots.max_edges)]):
-        name = f"edge{k:02d}_{attempt.src}-{attempt.dst}_{attempt.controller}_{attempt.outcome.value}.png"
-        plot_attempt(out_dir / name, attempt, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories), style)
-        names.append(f"plots/{name}")
-    event = isinstance(result.strategy, EventStrategy)
-    if event:
-        plot_tube(out_dir / "tube.png", result.strategy, result.problem, result.automaton.pruned, rng, int(cfg.plots.trajectories),
-                  style)
-        names.append("plots/tube.png")
-    steps = result.strategy.steps if isinstance(result.strategy, TimeStrategy) else []
-    plot_dfa(out_dir / "dfa.png", result.automaton.pruned, result.automaton.root, {(a.src, a.dst) for a in steps},
-             result.strategy.mode if event else None, style)
-    names.append("plots/dfa.png")
-    return names
+    return result.composition.figures(result.problem, result.automaton, result.outcome, out_dir,
+                                      random_stream(int(cfg.seed), "plots"), style_from_config(cfg.plots),
+                                      int(cfg.plots.max_edges), int(cfg.plots.trajectories))
 
 
 def _tags(cfg: DictConfig) -> dict[str, str]:
@@ -215,7 +217,7 @@ def report(code: int, summary: dict, run_dir: Path) -> None:
     if failed:
         print(f"error: {summary['error']}", file=sys.stderr)
     else:
-        print(format_summary(summary))
+        print(format_summary(RunRecord.from_dict(summary)))
     if "write_error" in summary:
         sys.stdout.flush()
         print(f"error: {summary['write_error']}", file=sys.stderr)
@@ -305,6 +307,7 @@ def cli() -> None:
     if not any(arg.startswith(("+experiment=", "experiment=")) or arg.startswith("--") for arg in sys.argv[1:]):
         print("nnltl: no +experiment=NAME given, running the paper example (python -m nnltl --help lists the experiments)",
               file=sys.stderr)
+    register_schemas()
     try:
         with stop_on_sigterm():  # between a sweep's jobs too
             hydra_command(main)

@@ -21,13 +21,16 @@ import the tracking library per job) no child is forked: without a service the c
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
 import signal
+from collections.abc import Mapping
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import Any, Mapping
+from types import FrameType
+from typing import Any, NoReturn
 
 from nnltl.track.calls import collect_tracker_warnings, serve_calls
 from nnltl.track.tracker import Tracker
@@ -180,17 +183,14 @@ class TrackerWorker(Tracker):
             return
         if self.served:
             self._sent.append((method, args))
-        try:
+        with contextlib.suppress(OSError):  # the other process died: finish() says so
             self._conn.send((method, args))
-        except OSError:  # the other process died: finish() says so
-            pass
 
 
 def worker_for(tracker: Tracker, fork: bool = True) -> TrackerWorker:
     """A TrackerWorker around `tracker` with the tracker's own service settings (`service_idle_s`, `service_dir`)."""
-    folder = getattr(tracker, "service_dir", None)
-    return TrackerWorker(tracker, getattr(tracker, "service_idle_s", 0.0),
-                         Path(str(folder)).expanduser().absolute() if folder else None, fork)
+    folder = tracker.service_dir
+    return TrackerWorker(tracker, tracker.service_idle_s, Path(str(folder)).expanduser().absolute() if folder else None, fork)
 
 
 def _reply(conn: Connection) -> tuple[str | None, list[str] | None]:
@@ -207,7 +207,7 @@ def _reply(conn: Connection) -> tuple[str | None, list[str] | None]:
         return run_id, None
 
 
-def _exit_on_sigterm(signum, frame):
+def _exit_on_sigterm(signum: int, frame: FrameType | None) -> NoReturn:
     raise SystemExit
 
 

@@ -3,18 +3,18 @@
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 
 from nnltl.problem.layers import Dense, interval_network
 from nnltl.problem.network import NNController
 from nnltl.reach.backend import ReachBackend
-from nnltl.reach.partitioner import PartitionSettings, Partitioned, Partitioner
+from nnltl.reach.partitioner import Partitioned
 from nnltl.reach.plant_step import PlantStep
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope, ZonotopeUnion
 from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import require_finite, require_finite_controller
+from nnltl_plugins.reach.settings import IntervalSettings
 
 
 def interval_step(layers: list[Dense], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray, widen: bool = False):
@@ -39,20 +39,14 @@ class IntervalReach(Partitioned, ReachBackend):
     name = "interval"
     input_types = (Box, Ellipsoid, Zonotope, ZonotopeUnion)
 
-    def __init__(self, round_off_abs: float = 1e-9, round_off_rel: float = 1e-9, **partition: Any):
-        self.round_off_abs = float(round_off_abs)
-        self.round_off_rel = float(round_off_rel)
-        self.partitioner = Partitioner(PartitionSettings.of({"partition": "none"}, **partition))
-
-    def settings(self) -> dict:
-        return {"round_off_abs": self.round_off_abs, "round_off_rel": self.round_off_rel, **self.partitioner.settings.as_dict()}
+    Settings = IntervalSettings
 
     def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
         require_finite_controller(controller)
         if self.partitioner.active:
             yield from self.partitioner.reach(lambda piece: self._boxes(system, controller, piece, t0), self.input_types,
-                                              system, controller, initial_set, t0, (self.round_off_abs, self.round_off_rel))
+                                              system, controller, initial_set, t0, (self.config.round_off_abs, self.config.round_off_rel))
         else:
             yield from self._boxes(system, controller, initial_set, t0)
 
@@ -63,6 +57,6 @@ class IntervalReach(Partitioned, ReachBackend):
         t = t0
         while True:
             lo, hi, _, _ = interval_step(layers, system, t, box.lo, box.hi)
-            box = Box(lo, hi).inflate(self.round_off_abs, self.round_off_rel)
+            box = Box(lo, hi).inflate(self.config.round_off_abs, self.config.round_off_rel)
             t += 1
             yield box

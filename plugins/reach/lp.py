@@ -24,23 +24,14 @@ from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
 from nnltl.reach import partition as part
 from nnltl.reach.backend import ReachBackend, ReachFailure
-from nnltl.reach.partitioner import Guide, PartitionSettings, Partitioned, Partitioner, base_pieces
+from nnltl.reach.partitioner import Guide, Partitioned, base_pieces
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
 from nnltl.sets.polytope import _enumerate_vertices, template_directions
 from nnltl.problem.plant import LinearSystem
-from nnltl_plugins.reach.crown import ALPHA_LAYERS, Alpha, Layer, require_finite_controller
-from nnltl_plugins.reach.symbolic import ALPHA_OBJECTIVES, ZonotopeBatch, reduce_order, step
+from nnltl_plugins.reach.crown import Alpha, Layer, require_finite_controller
+from nnltl_plugins.reach.settings import LPSettings
+from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 from nnltl_plugins.reach.unrolled import UnrolledLoop
-
-SLOPES = ("parallel", "adaptive")
-INTERMEDIATE = ("adaptive", "best")
-OUTPUTS = ("zonotope", "box", "polytope")
-
-
-def _choice(name: str, value: str, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise ConfigError(f"reach.{name} must be one of {', '.join(allowed)}, got {value!r}")
-    return value
 
 
 class LPReach(Partitioned, ReachBackend):
@@ -49,88 +40,21 @@ class LPReach(Partitioned, ReachBackend):
     name = "lp"
     input_types = (Box, Zonotope, ZonotopeUnion, Ellipsoid, Polytope)
 
-    def __init__(
-        self,
-        partition: str = "uniform",
-        budget: int = 16,
-        split_dims: list[int] | None = None,
-        tolerance: float = 0.05,
-        refine_dims: list[int] | None = None,
-        guide_samples: int = 500,
-        seed: int = 0,
-        lower_slope: str = "parallel",
-        intermediate: str = "adaptive",
-        max_generators: int = 50,
-        output: str = "zonotope",
-        polytope_template: str = "octagon",
-        ellipsoid_generators: int | None = None,
-        round_off_abs: float = 1e-9,
-        round_off_rel: float = 1e-9,
-        refine_factor: int = 4,
-        refine_max_budget: int = 256,
-        alpha_steps: int = 0,
-        alpha_lr: float = 0.2,
-        alpha_layers: str = "clip",
-        alpha_objective: str = "width",
-        time_splits: int = 0,
-        time_budget: int = 0,
-        unroll_steps: int = 0,
-        cells: list[int] | None = None,
-        chunk: int = 64,
-    ):
-        self.partitioner = Partitioner(PartitionSettings.of(
-            partition=partition, budget=budget, cells=cells, split_dims=split_dims, tolerance=tolerance, refine_dims=refine_dims,
-            guide_samples=guide_samples, seed=seed, refine_factor=refine_factor, refine_max_budget=refine_max_budget))
-        self.lower_slope = _choice("lower_slope", lower_slope, SLOPES)
-        self.intermediate = _choice("intermediate", intermediate, INTERMEDIATE)
-        self.output = _choice("output", output, OUTPUTS)
-        self.polytope_template = _choice("polytope_template", polytope_template, ("box", "octagon"))
-        if int(max_generators) < 1:
-            raise ConfigError("reach.max_generators must be a positive integer")
-        self.max_generators = int(max_generators)
-        self.ellipsoid_generators = None if ellipsoid_generators is None else int(ellipsoid_generators)
-        self.round_off = (float(round_off_abs), float(round_off_rel))
-        if int(alpha_steps) < 0 or not float(alpha_lr) > 0:
-            raise ConfigError(f"reach.alpha_steps must be a non-negative integer and reach.alpha_lr positive, got {alpha_steps}, {alpha_lr}")
-        self.alpha = Alpha(int(alpha_steps), float(alpha_lr), _choice("alpha_layers", alpha_layers, ALPHA_LAYERS))
-        self.alpha_objective = _choice("alpha_objective", alpha_objective, ALPHA_OBJECTIVES)
-        if not 0 <= int(time_splits) <= 8:
-            raise ConfigError(f"reach.time_splits must be an integer in 0..8, got {time_splits}")
-        self.time_splits = int(time_splits)
-        if int(time_budget) < 0:
-            raise ConfigError(f"reach.time_budget must be a non-negative integer, got {time_budget}")
-        adaptive = self.partitioner.settings.partition == "adaptive"
-        if int(time_budget) > 0 and adaptive:
-            raise ConfigError("reach.time_budget needs reach.partition none or uniform (adaptive refinement re-runs pieces of X0)")
-        self.time_budget = int(time_budget)
-        if int(unroll_steps) < 0:
-            raise ConfigError(f"reach.unroll_steps must be a non-negative integer, got {unroll_steps}")
-        if int(unroll_steps) > 0 and (adaptive or self.time_budget or self.time_splits):
-            raise ConfigError("reach.unroll_steps needs reach.partition none or uniform, and time_splits and time_budget 0")
-        self.unroll_steps = int(unroll_steps)
-        if int(chunk) < 1:
-            raise ConfigError(f"reach.chunk must be a positive integer, got {chunk}")
-        self.chunk = int(chunk)
+    Settings = LPSettings
 
-    def settings(self) -> dict:
-        return {
-            **self.partitioner.settings.as_dict(), "lower_slope": self.lower_slope, "intermediate": self.intermediate, "max_generators": self.max_generators,
-            "output": self.output, "polytope_template": self.polytope_template, "ellipsoid_generators": self.ellipsoid_generators,
-            "round_off_abs": self.round_off[0], "round_off_rel": self.round_off[1],
-            "alpha_steps": self.alpha.steps, "alpha_lr": self.alpha.lr, "alpha_layers": self.alpha.layers,
-            "alpha_objective": self.alpha_objective, "time_splits": self.time_splits, "time_budget": self.time_budget,
-            "unroll_steps": self.unroll_steps, "chunk": self.chunk,
-        }
+    def __init__(self, **values: object):
+        super().__init__(**values)
+        self.alpha = Alpha(self.config.alpha_steps, self.config.alpha_lr, self.config.alpha_layers)
+        self.round_off = (self.config.round_off_abs, self.config.round_off_rel)
 
     def check_input(self, initial_set: ConvexSet) -> None:
         """The base check, and every count of pieces of X0 fits in memory: a step holds each piece's current and next
         zonotope, of up to max_generators generators each (nnltl.checks.fits_in_memory)."""
         super().check_input(initial_set)
         n = initial_set.dim
-        each = 2 * 8 * n * (self.max_generators + 1)
-        s = self.partitioner.settings
-        counts = {"reach.budget": s.budget, "reach.refine_max_budget": s.refine_max_budget, "reach.time_budget": self.time_budget,
-                  "the product of reach.cells": int(np.prod(s.cells, dtype=object)) if s.cells else 0}
+        each = 2 * 8 * n * (self.config.max_generators + 1)
+        counts = {"reach.budget": self.config.budget, "reach.refine_max_budget": self.config.refine_max_budget, "reach.time_budget": self.config.time_budget,
+                  "the product of reach.cells": int(np.prod(self.config.cells, dtype=object)) if self.config.cells else 0}
         for key, count in counts.items():
             fits_in_memory(key, count, each, "piece of X0")
 
@@ -139,10 +63,10 @@ class LPReach(Partitioned, ReachBackend):
         self.check_input(initial_set)
         require_finite_controller(controller)
         n = system.n_states
-        if self.max_generators < n:
-            raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.max_generators}")
+        if self.config.max_generators < n:
+            raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.config.max_generators}")
         polytope = initial_set if isinstance(initial_set, Polytope) else None
-        base = base_pieces(initial_set, self.ellipsoid_generators)
+        base = base_pieces(initial_set, self.config.ellipsoid_generators)
         layers = controller.layers()
         s = self.partitioner.settings
         mask = self.partitioner.mask(base[1][0])
@@ -151,14 +75,14 @@ class LPReach(Partitioned, ReachBackend):
         init, state = _start(self.partitioner.cut(base, first, mask, radius), polytope)
         guide = Guide(system, controller, initial_set, s.guide_samples, s.seed, t0) if s.partition == "adaptive" else None
         ctx = (layers, system, t0, polytope)
-        loop = UnrolledLoop(layers, system, self.unroll_steps, self.lower_slope, self.intermediate, self.round_off, self.alpha,
-                            self.chunk) if self.unroll_steps else None
+        loop = UnrolledLoop(layers, system, self.config.unroll_steps, self.config.lower_slope, self.config.intermediate, self.round_off, self.alpha,
+                            self.config.chunk) if self.config.unroll_steps else None
         known = [initial_set]  # known[k]: a set of every state at t0 + k (X0, then each set's box)
         k = 0
         while True:
             if loop is not None:
                 state = self._checked(loop.step(state, t0 + k, known[k]), t0 + k)
-            elif self.time_budget > len(state.c):
+            elif self.config.time_budget > len(state.c):
                 state = self._advance_split(state, layers, system, t0 + k, known[k])
             else:
                 state = self._advance(state, layers, system, t0 + k, known[k])
@@ -173,12 +97,12 @@ class LPReach(Partitioned, ReachBackend):
     def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
                  known: ConvexSet) -> ZonotopeBatch:
         """One step (symbolic.step; known: a set of every state at t)."""
-        return self._checked(step(z, layers, system, t, self.lower_slope, self.round_off, self.intermediate, self.alpha,
-                                  self.alpha_objective, self.time_splits, known), t)
+        return self._checked(step(z, layers, system, t, self.config.lower_slope, self.round_off, self.config.intermediate, self.alpha,
+                                  self.config.alpha_objective, self.config.time_splits, known), t)
 
     def _checked(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
         """The state at t + 1 after order reduction; ReachFailure if its bounds overflowed."""
-        z = reduce_order(z, self.max_generators)
+        z = reduce_order(z, self.config.max_generators)
         if not all(np.all(np.isfinite(a)) for a in (z.c, z.G, z.pad, z.M)):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")
         return z
@@ -193,7 +117,7 @@ class LPReach(Partitioned, ReachBackend):
         lo, hi = nxt.bounds()
         width = hi - lo
         score = (width / np.maximum(np.median(width, axis=0), 1e-12)).sum(axis=1)
-        worst = np.argsort(-score)[: max(0, min(P, self.time_budget - P))]
+        worst = np.argsort(-score)[: max(0, min(P, self.config.time_budget - P))]
         if worst.size == 0 or z.G.shape[2] == 0:  # the budget is spent, or the pieces have no generator to cut
             return nxt
         mask = np.ones(z.G.shape[2], dtype=bool)
@@ -225,11 +149,11 @@ class LPReach(Partitioned, ReachBackend):
     def _output(self, z: ZonotopeBatch, polytope_input: bool) -> ConvexSet:
         """The union of the pieces as zonotopes (a template polytope for polytope inputs), or a box / template."""
         n = z.c.shape[1]
-        if self.output == "box":
+        if self.config.output == "box":
             lo, hi = z.bounds()
             return Box(lo.min(axis=0), hi.max(axis=0)).inflate(*self.round_off)
-        if self.output == "polytope" or polytope_input:
-            d = template_directions(n, self.polytope_template)
+        if self.config.output == "polytope" or polytope_input:
+            d = template_directions(n, self.config.polytope_template)
             h = (z.c @ d.T + np.abs(np.einsum("kn,pnq->pkq", d, z.full_generators())).sum(-1) + z.polytope_support(d)).max(axis=0)
             return Polytope(d, h + self.round_off[0] + self.round_off[1] * np.abs(h))
         G = z.full_generators()

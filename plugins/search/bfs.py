@@ -5,11 +5,11 @@ from __future__ import annotations
 from collections import deque
 
 from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
-from nnltl.checks import integer
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
+from nnltl_plugins.search.settings import BFSSettings
 
 
 class BreadthFirst(SearchStrategy):
@@ -17,26 +17,22 @@ class BreadthFirst(SearchStrategy):
 
     name = "bfs"
 
-    def __init__(self, max_depth: int = 20):
-        self.max_depth = integer("search.max_depth", max_depth, least=1)
-
-    def settings(self) -> dict:
-        return {"max_depth": self.max_depth}
+    Settings = BFSSettings
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
-        tree = UnfoldedTree(pruned, root, self.max_depth)
-        notes = {"tree_depth_cap": self.max_depth, "depth_cap_hit": False, "skipped_edges": []}
+        tree = UnfoldedTree(pruned, root, self.config.max_depth)
+        notes = SearchNotes(details={"max_depth": self.config.max_depth})
         if pruned.is_accepting(root):
             return SearchOutcome(True, [], notes)
         queue: deque[tuple] = deque([(tree.root, initial_set, 0, [])])
         while queue:
             node, x0, t0, strategy = queue.popleft()
             children = tree.children(node)
-            if not children and node.depth >= self.max_depth:
-                notes["depth_cap_hit"] = True
+            if not children and node.depth >= self.config.max_depth:
+                notes.hit("max_depth")
             for child in children:
                 if not verifier.candidates(node.state, child.state):
-                    notes["skipped_edges"].append({"from": node.state, "to": child.state, "reason": "no controller for any region of the goal"})
+                    notes.skipped_edges.append(SkippedEdge(node.state, child.state, "no controller for any region of the goal"))
                     continue
                 attempt = verifier.verify_edge(node.state, child.state, x0, t0)
                 if attempt is None:

@@ -7,11 +7,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnltl.problem.automaton import PrunedDFA, TreeNode, UnfoldedTree
-from nnltl.checks import integer
 from nnltl.compose.search import SearchStrategy
 from nnltl.sets import ConvexSet
-from nnltl.compose.verdict import Attempt, SearchOutcome
+from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
+from nnltl_plugins.search.settings import DFSSettings
 
 
 @dataclass
@@ -27,17 +27,12 @@ class ReachDFS(SearchStrategy):
 
     name = "dfs"
 
-    def __init__(self, seed: int = 0, max_depth: int = 20):
-        self.seed = integer("search.seed", seed)
-        self.max_depth = integer("search.max_depth", max_depth, least=1)
-
-    def settings(self) -> dict:
-        return {"seed": self.seed, "max_depth": self.max_depth}
+    Settings = DFSSettings
 
     def search(self, root: str, initial_set: ConvexSet, pruned: PrunedDFA, verifier: EdgeVerifier) -> SearchOutcome:
-        rng = np.random.default_rng(self.seed)
-        tree = UnfoldedTree(pruned, root, self.max_depth)
-        notes = {"tree_depth_cap": self.max_depth, "depth_cap_hit": False, "skipped_edges": []}
+        rng = np.random.default_rng(self.config.seed)
+        tree = UnfoldedTree(pruned, root, self.config.max_depth)
+        notes = SearchNotes(details={"max_depth": self.config.max_depth})
         if pruned.is_accepting(root):
             return SearchOutcome(True, [], notes)
         frames = [_Frame(tree.root, initial_set, 0, tree.children(tree.root))]
@@ -52,7 +47,7 @@ class ReachDFS(SearchStrategy):
             nxt = frame.remaining.pop(int(rng.integers(len(frame.remaining))))  # line 5
             src, dst = frame.node.state, nxt.state
             if not verifier.candidates(src, dst):
-                notes["skipped_edges"].append({"from": src, "to": dst, "reason": "no controller for any region of the goal"})
+                notes.skipped_edges.append(SkippedEdge(src, dst, "no controller for any region of the goal"))
                 continue
             attempt = verifier.verify_edge(src, dst, frame.initial_set, frame.t0)  # lines 6-7
             if attempt is None:
@@ -61,7 +56,7 @@ class ReachDFS(SearchStrategy):
             if pruned.is_accepting(dst):  # lines 10-11
                 return SearchOutcome(True, strategy, notes)
             children = tree.children(nxt)
-            if not children and nxt.depth >= self.max_depth:
-                notes["depth_cap_hit"] = True
+            if not children and nxt.depth >= self.config.max_depth:
+                notes.hit("max_depth")
             frames.append(_Frame(nxt, attempt.final_set, frame.t0 + attempt.horizon, children))
         return SearchOutcome(False, [], notes)

@@ -7,11 +7,13 @@ import pytest
 
 from nnltl.errors import ConfigError
 from nnltl.problem.plant import LinearSystem
-from nnltl.reach.partitioner import PartitionSettings, Partitioner, Pieces, base_pieces
+from nnltl.reach.partition_settings import PartitionSettings
+from nnltl.reach.partitioner import Partitioner, Pieces, base_pieces
 from nnltl.sets import Box, Ellipsoid, Zonotope
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.reach.sdp import SDPReach
+from nnltl_plugins.reach.settings import IntervalSettings, LPSettings, SDPSettings
 from tests.helpers import random_controller, random_system
 
 
@@ -19,7 +21,7 @@ def escapes(backend, system, controller, x0_set, steps: int, rng: np.random.Gene
     """How many sampled states at steps 1..steps lie outside the backend's set of that step."""
     traj = system.simulate(controller, x0_set.sample(2000, rng), steps)
     out = 0
-    for t, R in zip(range(1, steps + 1), backend.reach(system, controller, x0_set)):
+    for t, R in zip(range(1, steps + 1), backend.reach(system, controller, x0_set), strict=False):
         out += int((~R.contains_points(traj[t])).sum())
     return out
 
@@ -29,7 +31,7 @@ def make(name: str, **partition):
         return IntervalReach(**partition)
     if name == "lp":
         return LPReach(**partition)
-    return SDPReach(solver="CLARABEL", output="box", **partition)
+    return SDPReach(solver="CLARABEL", output="box", workers=1, **partition)
 
 
 @pytest.mark.parametrize("name", ["interval", "lp", "sdp"])
@@ -91,10 +93,10 @@ def test_uniform_pieces_cover_x0_and_lie_in_it(rng):
     controller = random_controller(rng, 3, 1)
     x0_set = Box([0, 0, 0], [1, 2, 3])
     base = base_pieces(x0_set)
-    p = Partitioner(PartitionSettings(budget=8))
+    p = Partitioner(PartitionSettings(partition="uniform", budget=8))
     layer = controller.layers()[0]
     c, G = p.cut(base, (layer.W, layer.b), p.mask(base[1][0]))
-    pieces = [Zonotope(ci, Gi) for ci, Gi in zip(c, G)]
+    pieces = [Zonotope(ci, Gi) for ci, Gi in zip(c, G, strict=True)]
     assert 1 < len(pieces) <= 8
     pts = x0_set.sample(3000, rng)
     assert np.all(np.sum([z.contains_points(pts) for z in pieces], axis=0) >= 1)
@@ -102,28 +104,39 @@ def test_uniform_pieces_cover_x0_and_lie_in_it(rng):
 
 
 def test_settings_are_checked_and_refined():
-    with pytest.raises(ConfigError, match="reach.partition must be one of"):
-        PartitionSettings.of(partition="grid")
-    with pytest.raises(ConfigError, match="unknown reach setting"):
-        IntervalReach(budgett=4)
-    with pytest.raises(ConfigError, match="reach.cells needs reach.partition uniform"):
+    with pytest.raises(ConfigError, match=r"reach\.partition must be one of"):
+        PartitionSettings(partition="grid")
+    with pytest.raises(ConfigError, match=r"reach\.refine_factor must be an integer >= 2"):
+        IntervalReach(refine_factor=1)
+    with pytest.raises(ConfigError, match=r"reach\.cells needs reach\.partition uniform"):
         SDPReach(cells=[2, 2])
     assert IntervalReach().refined() is None and not IntervalReach().partitioner.active
     tighter = IntervalReach(partition="uniform", budget=16, refine_max_budget=32).refined()
-    assert tighter.partitioner.settings.budget == 32 and tighter.refined() is None
+    assert tighter.partitioner.settings is tighter.config and tighter.config.budget == 32 and tighter.refined() is None
 
 
-def test_every_reach_config_has_lps_partition_keys():
-    """The partition keys of conf/reach/*.yaml: the same names and values as lp's, X0 whole by default elsewhere."""
-    from omegaconf import OmegaConf
+def test_every_backends_settings_have_the_partition_fields_of_lps():
+    """The partition fields of every backend's settings: lp's names, types, defaults (but `partition`) and help
+    texts; lp partitions X0 by default, interval and sdp keep it whole; every seed is the run's."""
+    import dataclasses
 
-    from nnltl.config.paths import CONF_DIR
+    def fields(settings: type) -> dict[str, tuple]:
+        return {f.name: (f.type, f.default, dict(f.metadata)) for f in dataclasses.fields(settings)}
 
-    raw = {name: OmegaConf.to_container(OmegaConf.load(CONF_DIR / "reach" / f"{name}.yaml")) for name in ("lp", "interval", "sdp")}
-    lp = {k: raw["lp"][k] for k in PartitionSettings.NAMES}
-    assert lp["partition"] == "uniform" and lp["budget"] == 16
-    for name in ("interval", "sdp"):
-        mine = {k: raw[name][k] for k in PartitionSettings.NAMES}
-        assert mine["partition"] == "none" and mine["seed"] == 0 and lp["seed"] == "${seed}"
-        assert {k: v for k, v in mine.items() if k not in ("partition", "seed")} == \
-            {k: v for k, v in lp.items() if k not in ("partition", "seed")}
+    shared = fields(PartitionSettings)
+    lp = fields(LPSettings)
+    assert {k: lp[k] for k in shared if k != "partition"} == {k: v for k, v in shared.items() if k != "partition"}
+    assert lp["partition"][1] == "uniform" and shared["partition"][1] == "none"
+    assert lp["partition"][2] == shared["partition"][2] and shared["seed"][2]["link"] == "${seed}"
+    for settings in (IntervalSettings, SDPSettings):
+        assert {k: fields(settings)[k] for k in shared} == shared
+
+
+@pytest.mark.parametrize("name", ["interval", "lp", "sdp"])
+def test_the_runs_seed_reaches_every_backends_partitioner(name):
+    from nnltl.config.stages import instantiate_stage
+    from tests.helpers import cfg_for
+
+    backend = instantiate_stage(cfg_for("+experiment=paper_example", f"reach={name}", "seed=7")["reach"], "reach")
+    assert backend.config.seed == 7 and backend.partitioner.settings.seed == 7
+    assert backend.config.partition == ("uniform" if name == "lp" else "none")
