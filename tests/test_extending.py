@@ -16,6 +16,7 @@ from tests.helpers import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))
 from input_box_reach import InputBoxReach, InputBoxSettings  # noqa: E402
+from first_edge_search import FirstEdgeSearch  # noqa: E402
 from one_controller import OneController  # noqa: E402
 
 RECIPE = (PROJECT_ROOT / "docs" / "extending.md").read_text()
@@ -96,3 +97,28 @@ def test_the_example_composition_fails_where_one_controller_is_not_enough(tmp_pa
     assert {a["controller"] for a in summary["attempts"]} == {"xi1"}
     assert any(a["outcome"] == "verified" for a in summary["attempts"])  # the first edge, into l1
     assert any(a["outcome"] != "verified" for a in summary["attempts"])
+
+
+def first_edge_run(tmp_path, max_depth: int = 10) -> tuple[int, dict]:
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
+                                                       "validation.samples=2000"])
+    with open_dict(cfg):
+        cfg.search = {"_target_": "first_edge_search.FirstEdgeSearch", "max_depth": max_depth}
+    return execute(cfg, tmp_path)
+
+
+def test_the_example_search_verifies_the_paper_example_and_validation_agrees(tmp_path):
+    code, summary = first_edge_run(tmp_path)
+    assert code == 0 and summary["verdict"] == "verified" and summary["search"]["max_depth"] == 10
+    assert summary["composition"] == "time" and len(summary["strategy"]) >= 2
+    v = summary["validation"]
+    assert v["samples"] == 2000 and v["rejected_words"] == v["outside_reach_sets"] == v["left_workspace"] == 0
+
+
+def test_the_example_search_declares_its_settings_and_reports_its_cap(tmp_path):
+    code, summary = first_edge_run(tmp_path, max_depth=1)  # the paper task needs two edges
+    assert code == 0 and summary["verdict"] == "not_verified" and summary["search"]["caps_hit"] == ["max_depth"]
+    assert FirstEdgeSearch().settings() == {"max_depth": 10}
+    with pytest.raises(Exception, match=r"^search.max_depth must be a positive integer, got 0$"):
+        FirstEdgeSearch(max_depth=0)
