@@ -19,8 +19,8 @@ import statistics
 import time
 from collections.abc import Callable
 
-from nnltl.problem.automaton import DFA
 from nnltl.errors import NNLTLError
+from nnltl.problem.automaton import DFA
 from nnltl.problem.minimise import distinguishing_word, minimise
 from nnltl_plugins.dfa.formula import parse_formula
 from nnltl_plugins.dfa.mona import MonaDFABuilder

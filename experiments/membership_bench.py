@@ -19,10 +19,10 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 from scipy.optimize import linprog
 
+from nnltl.config.stages import instantiate_stage
 from nnltl.run.app import CONF_DIR
 from nnltl.run.orchestrator import build_problem
 from nnltl.sets import zonotope as zmod
-from nnltl.config.stages import instantiate_stage
 
 
 def fresh_lp(z: zmod.Zonotope, x: np.ndarray) -> bool:

@@ -15,9 +15,9 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
+from nnltl.config.paths import CONF_DIR
 from nnltl.run.app import write_plots
 from nnltl.run.orchestrator import run
-from nnltl.config.paths import CONF_DIR
 
 
 def main() -> None:

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.reach.bench import run
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.reach.bench import run
 
 BENCHMARKS = {"double_integrator": 2, "quadrotor_30": 6, "quadrotor_30_xi2": 6}  # name: state dimension
 BUDGETS = (1, 4, 16, 64)

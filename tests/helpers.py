@@ -6,22 +6,22 @@ event-triggered gate example, and a reach backend with a bug (a `_target_` for s
 
 from __future__ import annotations
 
-from typing import Mapping
+from collections.abc import Mapping
 
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
+from nnltl.config.paths import CONF_DIR
+from nnltl.config.settings import register_schemas
 from nnltl.problem.automaton import DFA, PrunedDFA, build_dfa
 from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController, relu_mlp
-from nnltl.config.paths import CONF_DIR
-from nnltl.config.settings import register_schemas
+from nnltl.problem.plant import LinearSystem, single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
-from nnltl.problem.plant import LinearSystem, single_integrator
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.interval import IntervalReach
 

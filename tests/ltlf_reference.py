@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import itertools
-from functools import lru_cache
+from functools import cache
 
 from hypothesis import strategies as st
 from ltlf2dfa import ltlf
@@ -39,7 +39,7 @@ def accepts(dfa, word) -> bool:
 def holds(f, word: tuple[frozenset, ...], i: int = 0) -> bool:
     n = len(word)
 
-    @lru_cache(maxsize=None)
+    @cache
     def ev(node_id: int, i: int) -> bool:
         node = nodes[node_id]
         kids = getattr(node, "formulas", None)

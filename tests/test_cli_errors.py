@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from nnltl.run.app import CONF_DIR, cli, execute, report
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.run.app import CONF_DIR, cli, execute, report
 from tests.helpers import cfg_for
 
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))

@@ -6,9 +6,9 @@ import sys
 import pytest
 
 from nnltl.deploy import export
+from nnltl.errors import hydra_command, run_command
 from nnltl.reach import bench
 from nnltl.training import train
-from nnltl.errors import hydra_command, run_command
 
 BENCH_FAST = ["memory=false", "samples=10", "runs=1"]
 

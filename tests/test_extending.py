@@ -10,13 +10,13 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from omegaconf import open_dict
 
-from nnltl.run.app import CONF_DIR, execute
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.run.app import CONF_DIR, execute
 from tests.helpers import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))
-from input_box_reach import InputBoxReach, InputBoxSettings  # noqa: E402
-from one_controller import OneController  # noqa: E402
+from input_box_reach import InputBoxReach, InputBoxSettings
+from one_controller import OneController
 
 RECIPE = (PROJECT_ROOT / "docs" / "extending.md").read_text()
 

@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
-from nnltl.run.app import execute
-from nnltl.problem.automaton import PrunedDFA
-from nnltl.problem.network import NNController
 from nnltl.compose.counterexample import SubtaskSimulator
 from nnltl.compose.edge_rule import EdgeRule
-from nnltl.problem.problem import Problem
-from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
 from nnltl.compose.verdict import Attempt, Outcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import single_integrator
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
+from nnltl.run.app import execute
+from nnltl.sets import Box
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from tests.helpers import affine_controller, cfg_for
 from tests.test_refinement import TIGHT, X0, Levels, verifier

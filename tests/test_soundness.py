@@ -5,15 +5,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nnltl.problem.automaton import PrunedDFA, build_dfa
 from nnltl.compose.counterexample import SubtaskSimulator
 from nnltl.compose.edge_rule import EdgeRule
+from nnltl.compose.validation import validate
+from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA, build_dfa
+from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
-from nnltl.compose.validation import validate
-from nnltl.compose.verify import EdgeVerifier
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.search.dfs import ReachDFS

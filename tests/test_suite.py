@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.run.orchestrator import build_problem, task_automaton
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.config.stages import instantiate_stage
+from nnltl.run.orchestrator import build_problem, task_automaton
 
 sys.path.insert(0, str(PROJECT_ROOT / "experiments" / "event"))
-from sim_oracle import simulation_oracle  # noqa: E402
-import suite  # noqa: E402
+import suite
+from sim_oracle import simulation_oracle
 
 
 def waypoint_oracle(formula: str, samples: int = 300):

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.run.app import CONF_DIR
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.run.app import CONF_DIR
 
 # 4 jobs of the paper example: two X0 centres x two horizon caps (only centre 0 with cap 20 verifies).
 SWEEP = ["+experiment=paper_example", "spec.initial_set.center=[0,0],[0.4,0.2]", "horizon_cap=2,20",

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
-from nnltl.errors import ConfigError, run_command
-from nnltl.figures.plots import plot_supervised
 from nnltl.compose.supervisor import Status, SupervisedRun, Supervisor
 from nnltl.deploy.export import load_supervisor
+from nnltl.errors import ConfigError, run_command
+from nnltl.figures.plots import plot_supervised
 
 
 def replay(supervisor: Supervisor, x0: np.ndarray) -> tuple[list[np.ndarray], list[str], Status]:

@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from nnltl.problem.automaton import DFA, PrunedDFA
-from nnltl.problem.problem import Problem
 from nnltl.compose.supervisor import Status, Supervisor
 from nnltl.compose.tube import good_prefix_states
+from nnltl.problem.automaton import DFA, PrunedDFA
+from nnltl.problem.problem import Problem
 
 
 @dataclass

@@ -29,13 +29,13 @@ from typing import Any
 
 import numpy as np
 from hydra import compose, initialize_config_dir
+from sim_oracle import simulation_oracle
 
-from nnltl.run.app import execute
-from nnltl.problem.automaton import DFABuilder
-from nnltl.run.orchestrator import build_problem, task_automaton
 from nnltl.config.paths import CONF_DIR
 from nnltl.config.stages import instantiate_stage
-from sim_oracle import simulation_oracle
+from nnltl.problem.automaton import DFABuilder
+from nnltl.run.app import execute
+from nnltl.run.orchestrator import build_problem, task_automaton
 
 HERE = Path(__file__).resolve().parent
 FORMULAS = {

@@ -13,8 +13,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from nnltl.problem.network import NNController
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.problem.network import NNController
 
 EXPERIMENTS = PROJECT_ROOT / "experiments"
 # Controller -> centre of its region, per experiment (conf/spec/<experiment>.yaml).

@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linprog
 
-from nnltl.problem.network import NNController
 from nnltl.config.paths import PROJECT_ROOT
-from nnltl.sets import Box, Ellipsoid
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import quadrotor
+from nnltl.sets import Box, Ellipsoid
 from nnltl_plugins.reach.crown import Crown
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 

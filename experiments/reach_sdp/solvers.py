@@ -24,10 +24,10 @@ from hydra.utils import instantiate
 from omegaconf import OmegaConf
 
 import nnltl_plugins.reach.sdp_problem as sdp_problem
-from nnltl.problem.network import NNController
 from nnltl.config.paths import PROJECT_ROOT
-from nnltl.sets import Box
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import quadrotor
+from nnltl.sets import Box
 from nnltl_plugins.reach import sdp_solvers
 
 HERE = Path(__file__).resolve().parent

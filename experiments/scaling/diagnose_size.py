@@ -28,8 +28,8 @@ import sys
 import numpy as np
 
 from nnltl.problem.network import NNController
-from nnltl.sets import Zonotope, make_set
 from nnltl.problem.plant import quadrotor
+from nnltl.sets import Zonotope, make_set
 from nnltl_plugins.reach import partition as part
 from nnltl_plugins.reach.crown import Crown, clipped_layers, controller_bounds
 

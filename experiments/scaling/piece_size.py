@@ -19,8 +19,8 @@ import numpy as np
 import yaml
 
 from nnltl.problem.network import NNController
-from nnltl.sets import Box, make_set
 from nnltl.problem.plant import quadrotor
+from nnltl.sets import Box, make_set
 from nnltl_plugins.reach.lp import LPReach
 
 X0 = {"type": "ellipsoid", "center": [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], "shape": [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}

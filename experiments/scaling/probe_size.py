@@ -6,8 +6,8 @@ import sys
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.reach.bench import run
 from nnltl.config.paths import CONF_DIR
+from nnltl.reach.bench import run
 
 with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
     cfg = compose(config_name="bench", overrides=["runs=1", *sys.argv[1:]])

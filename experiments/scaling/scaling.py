@@ -26,8 +26,8 @@ from typing import Any
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.reach.bench import run
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.reach.bench import run
 
 HERE = Path(__file__).resolve().parent
 SIZES = ["2x30", "3x64", "4x128"]  # 4x256 (trained later, conf/benchmark/size_xi2_4x256.yaml): only in `tighten`

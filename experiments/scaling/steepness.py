@@ -12,11 +12,11 @@ change sign among them at t = 0 / over all steps.
 from __future__ import annotations
 
 import numpy as np
-
 from piece_size import X0, simulate  # this folder is on sys.path when run as a script
+
 from nnltl.problem.network import NNController
-from nnltl.sets import make_set
 from nnltl.problem.plant import quadrotor
+from nnltl.sets import make_set
 
 CONTROLLERS = ["experiments/uav/controllers/xi2.onnx"] + [
     f"experiments/scaling/controllers/xi2_{size}.onnx" for size in ("3x64", "4x128", "4x256", "3x64_wd", "4x128_wd", "4x256_wd")

@@ -24,11 +24,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from nnltl.run.app import CONF_DIR
+from nnltl.config.stages import resolve_path
 from nnltl.errors import run_command
 from nnltl.problem.network import NNController
-from nnltl.config.stages import resolve_path
 from nnltl.problem.plant import quadrotor
+from nnltl.run.app import CONF_DIR
 from nnltl.training.closed_loop import first_true_step, rollout, sample_ellipsoid
 from nnltl.training.geometry import load_regions
 from nnltl.training.run import build_expert

@@ -18,12 +18,12 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from nnltl.compose.verdict import Outcome
 from nnltl.config.settings import Configured
 from nnltl.problem.automaton import Symbol, TaskAutomaton, state_text
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.fixed_point import FixedPointSettings
-from nnltl.compose.verdict import Outcome
 from nnltl.stage import Stage
 
 # The consumers of a run's randomness, each with its own stream spawned from the one seed.

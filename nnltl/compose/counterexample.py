@@ -23,13 +23,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from nnltl.problem.automaton import DFA
 from nnltl.compose.edge_rule import EdgeRule, Windows, WindowTracker, excluded
+from nnltl.compose.validation import WordRunner, strategy_states
+from nnltl.compose.verdict import Attempt, Counterexample
+from nnltl.problem.automaton import DFA
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import Symbol
 from nnltl.sets import ConvexSet
-from nnltl.compose.validation import WordRunner, strategy_states
-from nnltl.compose.verdict import Attempt, Counterexample
 
 REAL_FAILURE = "real_failure"
 NO_COMMON_SWITCHING_TIME = "no_common_switching_time"
@@ -91,9 +91,9 @@ class SubtaskSimulator:
         if goal is not None:
             moved &= w.outside | np.array([bool(excluded({s}, goal)) for s in lab.labels(broken_x)], dtype=bool)
         forbidden, never = np.flatnonzero(w.broken & moved), np.flatnonzero(w.broken & ~moved)
-        out: dict = {"found": bool(len(forbidden) or len(never)), "samples": int(len(x0)), "non_finite": int((~keep).sum()),
-                     "enters_forbidden": int(len(forbidden)), "left_workspace": int(w.outside.sum()),
-                     "goal_not_reached": int(len(never)), "cap": cap, "rule": self.rule.value}
+        out: dict = {"found": bool(len(forbidden) or len(never)), "samples": len(x0), "non_finite": int((~keep).sum()),
+                     "enters_forbidden": len(forbidden), "left_workspace": int(w.outside.sum()),
+                     "goal_not_reached": len(never), "cap": cap, "rule": self.rule.value}
         if len(forbidden):
             i = int(forbidden[np.argmin(w.broken_at[forbidden])])
             k, state = int(w.broken_at[i]), broken_x[i]

@@ -12,11 +12,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnltl.compose.supervisor import Status, Supervisor
+from nnltl.compose.tube import EventStrategy
 from nnltl.problem.automaton import DFA
 from nnltl.problem.problem import Problem
-from nnltl.compose.supervisor import Status, Supervisor
 from nnltl.sets import ConvexSet
-from nnltl.compose.tube import EventStrategy
 
 
 @dataclass

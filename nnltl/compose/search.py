@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 
+from nnltl.compose.verdict import SearchOutcome
+from nnltl.compose.verify import EdgeVerifier
 from nnltl.config.settings import Configured
 from nnltl.problem.automaton import PrunedDFA
 from nnltl.sets import ConvexSet
-from nnltl.compose.verdict import SearchOutcome
-from nnltl.compose.verify import EdgeVerifier
 from nnltl.stage import Stage
 
 

@@ -23,13 +23,13 @@ from enum import Enum
 
 import numpy as np
 
+from nnltl.compose.tube import good_prefix_states
+from nnltl.errors import ConfigError
 from nnltl.problem.automaton import DFA, PrunedDFA
 from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError
+from nnltl.problem.plant import LinearSystem
 from nnltl.problem.regions import Labeller
 from nnltl.sets import ConvexSet
-from nnltl.problem.plant import LinearSystem
-from nnltl.compose.tube import good_prefix_states
 
 
 class Status(str, Enum):

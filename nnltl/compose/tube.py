@@ -35,13 +35,13 @@ from typing import Any
 
 import numpy as np
 
+from nnltl.compose.verdict import Outcome
 from nnltl.problem.automaton import PrunedDFA, good_prefix_states, state_text
 from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.problem.regions import Labeller, Relation, Symbol
+from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.sets import Box, ConvexSet, Zonotope, ZonotopeUnion
 from nnltl.sets.cut import cut_zonotope
-from nnltl.compose.verdict import Outcome
 
 # Outward pad of a merged or box-reduced set (relative and absolute): covers the round-off of the
 # bounds it is computed from (a few ulps of the numbers summed).

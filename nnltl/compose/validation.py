@@ -7,11 +7,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnltl.compose.verdict import Attempt
 from nnltl.problem.automaton import DFA
 from nnltl.problem.network import NNController
-from nnltl.problem.problem import Problem
 from nnltl.problem.plant import LinearSystem
-from nnltl.compose.verdict import Attempt
+from nnltl.problem.problem import Problem
 
 
 @dataclass

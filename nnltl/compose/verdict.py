@@ -7,9 +7,9 @@ from enum import Enum
 from typing import Any
 
 from nnltl.problem.automaton import edge_text
-from nnltl.sets import ConvexSet
 from nnltl.reach.fixed_point import InvariantBox
 from nnltl.reach.trace import SetTrace
+from nnltl.sets import ConvexSet
 
 
 class Outcome(str, Enum):

@@ -20,17 +20,17 @@ import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
 
-from nnltl.problem.automaton import PrunedDFA, state_text
 from nnltl.compose.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
-from nnltl.reach.cache import uncached
 from nnltl.compose.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision, excluded
-from nnltl.reach.fixed_point import FixedPointCheck, FixedPointSettings
-from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend, ReachFailure
-from nnltl.problem.regions import Relation, Symbol
-from nnltl.sets import ConvexSet
-from nnltl.reach.trace import SetTrace
 from nnltl.compose.verdict import Attempt, Outcome, Refinement
+from nnltl.problem.automaton import PrunedDFA, state_text
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import Relation, Symbol
+from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.reach.cache import uncached
+from nnltl.reach.fixed_point import FixedPointCheck, FixedPointSettings
+from nnltl.reach.trace import SetTrace
+from nnltl.sets import ConvexSet
 
 log = logging.getLogger(__name__)
 

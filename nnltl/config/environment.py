@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterable, Iterator, Mapping
 from contextlib import contextmanager
-from functools import lru_cache
+from functools import cache
 from importlib import metadata
 from typing import Any
 
@@ -50,7 +50,7 @@ def blas_threads(threads: Any) -> Iterator[None]:
             yield
 
 
-@lru_cache(maxsize=None)
+@cache
 def distribution_version(name: str) -> str:
     """The installed version of a distribution (a pip package name), or "not installed"."""
     try:

@@ -7,9 +7,9 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.problem.network import READERS, NNController
-from nnltl.errors import ConfigError, NNLTLError
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.errors import ConfigError, NNLTLError
+from nnltl.problem.network import READERS, NNController
 from nnltl.stage import stage_class
 
 

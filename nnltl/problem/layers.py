@@ -19,7 +19,7 @@ class Dense:
     activation: Activation
 
     @classmethod
-    def of(cls, W: np.ndarray, b: np.ndarray, name: str = "identity") -> "Dense":
+    def of(cls, W: np.ndarray, b: np.ndarray, name: str = "identity") -> Dense:
         """The layer with the registered activation `name` (ConfigError if it is not registered)."""
         return cls(W, b, activation(name))
 
@@ -27,7 +27,7 @@ class Dense:
     def linear(self) -> bool:
         return self.activation.linear
 
-    def with_activation(self, name: str) -> "Dense":
+    def with_activation(self, name: str) -> Dense:
         return Dense(self.W, self.b, activation(name))
 
 

@@ -8,10 +8,10 @@ from collections.abc import Iterator
 import numpy as np
 
 from nnltl.config.settings import Configured
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
-from nnltl.sets import ConvexSet
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem
+from nnltl.sets import ConvexSet
 from nnltl.stage import Stage
 
 

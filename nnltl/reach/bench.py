@@ -34,15 +34,15 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from nnltl.checks import fits_in_memory, flag, integer, integers, number
-from nnltl.problem.network import NNController
 from nnltl.config.environment import blas_threads
-from nnltl.config.settings import register_schemas
-from nnltl.errors import ConfigError, hydra_command, run_command
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
+from nnltl.config.settings import register_schemas
+from nnltl.config.stages import instantiate_stage
+from nnltl.errors import ConfigError, hydra_command, run_command
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import check_compatible
 from nnltl.reach.backend import ReachFailure
 from nnltl.sets import ConvexSet, make_set
-from nnltl.config.stages import instantiate_stage
-from nnltl.problem.plant import check_compatible
 
 HEADER = "| benchmark | backend | seconds | error at T | max width ratio | sound |\n|---|---|---|---|---|---|"
 FAILED_EXIT = 5  # the exit status of a command in which a reach computation failed (bad input is 2)

@@ -23,16 +23,16 @@ import stat
 import sys
 import tempfile
 from collections.abc import Iterator
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
 
-from nnltl.problem.network import NNController
 from nnltl.errors import unwritable
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach.backend import ReachBackend
 from nnltl.sets import ConvexSet
-from nnltl.problem.plant import LinearSystem
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +54,7 @@ def system_fingerprint(system: LinearSystem) -> str:
 _SET_CODE = ("problem/plant.py", "problem/layers.py", "problem/activations.py", "reach/plant_step.py")
 
 
-@lru_cache(maxsize=None)
+@cache
 def code_fingerprint(module_name: str) -> str:
     """Hash of the backend's package sources, the core set types and the core modules that compute sets
     (_SET_CODE): new code never reads old sets."""

@@ -21,12 +21,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
-from nnltl.reach.backend import ReachBackend, ReachFailure
-from nnltl.problem.regions import Labeller, Symbol
-from nnltl.sets import Box, ConvexSet
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem
+from nnltl.problem.regions import Labeller, Symbol
+from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.sets import Box, ConvexSet
 
 log = logging.getLogger(__name__)
 

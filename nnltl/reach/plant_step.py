@@ -28,7 +28,7 @@ class PlantStep:
     c: np.ndarray
 
     @classmethod
-    def at(cls, system: LinearSystem, t: int) -> "PlantStep":
+    def at(cls, system: LinearSystem, t: int) -> PlantStep:
         """The plant at absolute time t; ReachFailure if a matrix entry is NaN or Inf."""
         A, B, c = system.matrices(t)
         require_finite(f"system matrices A, B, c at time {t}", A, B, c)

@@ -35,21 +35,21 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from nnltl.checks import flag
-from nnltl.config.environment import blas_threads
-from nnltl.config.settings import register_schemas
-from nnltl.errors import NNLTLError, config_error_line, hydra_command, unwritable
-from nnltl.figures.worker import FigureWorker
 from nnltl.compose.composition import random_stream
-from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, run, run_record
 from nnltl.compose.record import RunRecord, Verdict
+from nnltl.config.environment import blas_threads
+from nnltl.config.paths import CONF_DIR
+from nnltl.config.settings import register_schemas
+from nnltl.config.stages import instantiate_stage, preload_stages, shadowed_configs
+from nnltl.errors import NNLTLError, config_error_line, hydra_command, unwritable
+from nnltl.figures.style import style_from_config
+from nnltl.figures.worker import FigureWorker
+from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, run, run_record
 from nnltl.run.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.run.run_names import closing_params, closing_tags, run_name
-from nnltl.config.paths import CONF_DIR
-from nnltl.figures.style import style_from_config
-from nnltl.config.stages import instantiate_stage, preload_stages, shadowed_configs
 from nnltl.track.service import figure_service
-from nnltl.track.worker import worker_for
 from nnltl.track.tracker import Tracker
+from nnltl.track.worker import worker_for
 
 log = logging.getLogger("nnltl")
 INTERRUPTED = 130  # the exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it)
@@ -113,7 +113,7 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
             raise
         record = RunRecord.failed(cfg.get("name"), str(exc) if isinstance(exc, NNLTLError) else config_error_line(exc))
         code = 2
-    except Exception as exc:  # noqa: BLE001 - a bug: recorded as a failed run (a sweep goes on), then reported
+    except Exception as exc:  # a bug: recorded as a failed run (a sweep goes on), then reported
         if cfg.get("debug", False):
             raise
         log.exception("internal error")

@@ -5,30 +5,37 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable
-from pathlib import Path
 from dataclasses import dataclass, field
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.problem.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa, state_text, symbol_name
-from nnltl.reach.cache import CachedReach
-from nnltl.compose.composition import (Composition, CompositionOutcome, Interrupted, Report, RunContext, Strategy,
-                                       random_stream)
-from nnltl.problem.network import NNController
 from nnltl.checks import fits_in_memory, flag, integer, number
-from nnltl.errors import ConfigError, SpecError
-from nnltl.reach.fixed_point import FixedPointSettings
-from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend
+from nnltl.compose.composition import (
+    Composition,
+    CompositionOutcome,
+    Interrupted,
+    Report,
+    RunContext,
+    Strategy,
+    random_stream,
+)
 from nnltl.compose.record import DFAInfo, RunRecord, Verdict
+from nnltl.compose.verify import describe
+from nnltl.config.stages import instantiate_stage, load_controllers, resolve_path
+from nnltl.errors import ConfigError, SpecError
+from nnltl.problem.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa, state_text, symbol_name
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem, check_compatible
+from nnltl.problem.problem import Problem
 from nnltl.problem.regions import spec_labeller
+from nnltl.reach.backend import ReachBackend
+from nnltl.reach.cache import CachedReach
+from nnltl.reach.fixed_point import FixedPointSettings
 from nnltl.run.results import versions
 from nnltl.sets import make_set
-from nnltl.config.stages import instantiate_stage, load_controllers, resolve_path
-from nnltl.problem.plant import LinearSystem, check_compatible
-from nnltl.compose.verify import describe
 
 log = logging.getLogger(__name__)
 

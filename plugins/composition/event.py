@@ -21,16 +21,16 @@ from typing import Any
 
 import numpy as np
 
-from nnltl.problem.automaton import PrunedDFA, Symbol, TaskAutomaton, state_text
-from nnltl.reach.cache import CachedReach
 from nnltl.compose.composition import Composition, CompositionOutcome, ModeAttempt, RunContext
 from nnltl.compose.event_validation import EventValidationReport, validate_strategy
-from nnltl.errors import SpecError
-from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend
 from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
 from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import default_controller_name
+from nnltl.errors import SpecError
+from nnltl.problem.automaton import PrunedDFA, Symbol, TaskAutomaton, state_text
+from nnltl.problem.problem import Problem
+from nnltl.reach.backend import ReachBackend
+from nnltl.reach.cache import CachedReach
 from nnltl_plugins.composition.settings import EventSettings
 
 

@@ -16,11 +16,11 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Iterable
-from functools import lru_cache
+from functools import cache
 
 from nnltl.config.settings import Configured
-from nnltl.problem.automaton import DFA, DFABuilder, Guard
 from nnltl.errors import NNLTLError, ToolMissingError
+from nnltl.problem.automaton import DFA, DFABuilder, Guard
 from nnltl.problem.regions import Symbol
 from nnltl_plugins.dfa.formula import checked_formula
 from nnltl_plugins.dfa.formula import preload as import_formula_parser
@@ -69,7 +69,7 @@ def parse_mona_output(text: str, atoms: tuple[str, ...]) -> DFA:
     return DFA(atoms, ordered, starts.pop(), accepting & states, transitions)
 
 
-@lru_cache(maxsize=None)
+@cache
 def _mona_version(binary: str) -> dict[str, str]:
     path = shutil.which(binary)
     if path is None:

@@ -26,11 +26,11 @@ import itertools
 from collections.abc import Callable, Iterable
 
 from nnltl.config.settings import Configured
-from nnltl.problem.automaton import DFA, DFABuilder
 from nnltl.errors import NNLTLError
+from nnltl.problem.automaton import DFA, DFABuilder
 from nnltl.problem.minimise import minimal_dfa, symbol_order
 from nnltl.problem.regions import Symbol
-from nnltl_plugins.dfa.bdd import FALSE, TRUE, BDD
+from nnltl_plugins.dfa.bdd import BDD, FALSE, TRUE
 from nnltl_plugins.dfa.formula import checked_formula, ltlf_module
 from nnltl_plugins.dfa.formula import preload as import_formula_parser
 from nnltl_plugins.dfa.settings import ProgressionSettings

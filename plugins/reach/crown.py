@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnltl.errors import ConfigError
 from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController, nonfinite_summary
-from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachFailure, require_finite
 
 Layer = Dense
@@ -101,7 +101,7 @@ class Crown:
     """Bounds of every layer of `layers` over the input sets (c, G, M, V) of a batch of partitions."""
 
     def __init__(self, layers: list[Layer], c: np.ndarray, G: np.ndarray, M: np.ndarray, V: np.ndarray, intermediate: str = "adaptive",
-                 alpha: "Alpha | None" = None, alpha_from: int | None = None, skip_stable: bool = False):
+                 alpha: Alpha | None = None, alpha_from: int | None = None, skip_stable: bool = False):
         """alpha: alpha-CROWN settings (None or 0 steps: plain CROWN); the pre-activation bounds of layers alpha_from..
         (default: only the last layer's) are optimised. skip_stable: a hidden neuron that interval arithmetic from the
         layer below already shows stable on a piece keeps that interval bound (its relaxation is exact either way), so
@@ -155,7 +155,7 @@ class Crown:
         self.relax.append(_relaxation(lo, hi, self.layers[k], "adaptive"))
         return lo, hi
 
-    def _pieces(self, pieces: np.ndarray) -> "Crown":
+    def _pieces(self, pieces: np.ndarray) -> Crown:
         """The same bounds computation restricted to those pieces (the per-piece arrays sliced, the layers shared)."""
         part = copy.copy(self)
         part.first_A, part.first_Z, part.first_b, part.V = self.first_A[pieces], self.first_Z[pieces], self.first_b[pieces], self.V[pieces]
@@ -283,7 +283,7 @@ def concrete_objective(bnd: AffineBounds):
     return hi - lo, (np.sign(bnd.upper_A), one, np.sign(bnd.lower_A), -one)
 
 
-def _path(crown: "Crown", k: int, C: np.ndarray, relax, slopes, upper: bool):
+def _path(crown: Crown, k: int, C: np.ndarray, relax, slopes, upper: bool):
     """One direction of the back-substitution of C z_k with lower slopes `slopes` ((P, o, h) per layer):
     (coefficients on z_0, bias, the coefficients w_j on a_{j-1} of every layer j = k..1)."""
     v, bias, ws = C, np.zeros(C.shape[:2]), []
@@ -303,7 +303,7 @@ def _path(crown: "Crown", k: int, C: np.ndarray, relax, slopes, upper: bool):
     return v, bias, ws[::-1]  # ws[j - 1]: layer j
 
 
-def _path_gradient(crown: "Crown", k: int, relax, slopes, upper: bool, ws, gA: np.ndarray, gb: np.ndarray):
+def _path_gradient(crown: Crown, k: int, relax, slopes, upper: bool, ws, gA: np.ndarray, gb: np.ndarray):
     """Gradient of <gA, A> + <gb, b> (A = v_0 first_A, b = bias + v_0 first_b) with respect to every layer's slopes."""
     g_v = np.einsum("poq,phq->poh", gA, crown.first_A) + gb[:, :, None] * crown.first_b[:, None, :]
     grads = []
@@ -321,7 +321,7 @@ def _path_gradient(crown: "Crown", k: int, relax, slopes, upper: bool, ws, gA: n
     return grads
 
 
-def optimise(crown: "Crown", k: int, C: np.ndarray, relax, objective, alpha: Alpha) -> AffineBounds:
+def optimise(crown: Crown, k: int, C: np.ndarray, relax, objective, alpha: Alpha) -> AffineBounds:
     """Bounds of C z_k after alpha.steps projected Adam steps on the lower slopes of the unstable ReLUs, starting
     from relax's; the best iterate per piece and row (by objective's value, which may be (P, o) or (P, 1)) is kept,
     the start included, so the result is never worse than the start by that measure. objective(bnd) -> (value,

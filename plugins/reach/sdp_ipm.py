@@ -25,8 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as la
-from scipy.linalg.lapack import dpotrf as _dpotrf, dpotrs as _dpotrs, dsyevx as _dsyevx, dtrtri as _dtrtri
-
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dpotrs as _dpotrs
+from scipy.linalg.lapack import dsyevx as _dsyevx
+from scipy.linalg.lapack import dtrtri as _dtrtri
 
 # The Reach-SDP programs come scaled (coordinates in [-1, 1], unit-norm forms), and SDPT3's starting point sits
 # far out for them: scaled by 1/30 it took 18 % fewer iterations on 44 of case I's facet SDPs (694 against 850),
@@ -224,8 +226,8 @@ def _eigen_factors(F: np.ndarray, rel_tol: float) -> tuple[np.ndarray, np.ndarra
     error = np.linalg.norm(F - (vectors * w[:, None, :]) @ vectors.transpose(0, 2, 1), axis=(1, 2))
     full = np.flatnonzero(~(error <= 1e-10 * np.linalg.norm(F, axis=(1, 2))))
     if full.size:
-        w = np.concatenate([w, np.zeros((m, D - k))], axis=1) if D > k else w
-        vectors = np.concatenate([vectors, np.zeros((m, D, D - k))], axis=2) if D > k else vectors
+        w = np.concatenate([w, np.zeros((m, D - k))], axis=1) if k < D else w
+        vectors = np.concatenate([vectors, np.zeros((m, D, D - k))], axis=2) if k < D else vectors
         w[full], vectors[full] = np.linalg.eigh(F[full])
     order = np.argsort(-np.abs(w), axis=1, kind="stable")  # the kept factors of each form first
     w, vectors = np.take_along_axis(w, order, axis=1), np.take_along_axis(vectors, order[:, None, :], axis=2)

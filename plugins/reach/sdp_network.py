@@ -13,9 +13,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from nnltl.errors import ConfigError
 from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachFailure
 from nnltl_plugins.reach.crown import Crown, require_finite
 
@@ -73,7 +73,7 @@ class LiftedNetwork:
         return np.where(self.flipped, -p_lo, np.maximum(p_hi, 0.0))[self.coordinates]
 
     @classmethod
-    def build(cls, controller: NNController, u_lo: np.ndarray, u_hi: np.ndarray) -> "LiftedNetwork":
+    def build(cls, controller: NNController, u_lo: np.ndarray, u_hi: np.ndarray) -> LiftedNetwork:
         if np.any(np.isnan(u_lo)) or np.any(np.isnan(u_hi)):  # an infinite limit needs no ReLU; NaN is no such limit
             raise ReachFailure("the input limits u_lo, u_hi contain NaN")
         layers = merge_affine(controller.layers())
@@ -129,7 +129,7 @@ class LiftedNetwork:
         clip = (np.array(clip_input, dtype=int), np.array(clip_offset))
         return cls(layers, n, pre, post, control, layer_of, *clip, np.ones(N, dtype=bool), np.zeros(N, dtype=bool), post.copy())
 
-    def reduce(self, p_lo: np.ndarray, p_hi: np.ndarray) -> "LiftedNetwork":
+    def reduce(self, p_lo: np.ndarray, p_hi: np.ndarray) -> LiftedNetwork:
         """The same network in z' = [x; a coordinate per unstable ReLU; 1], given pre-activation bounds.
 
         An inactive ReLU (p_hi <= 0) outputs 0 and an active one (p_lo >= 0) outputs p: exactly,
@@ -164,7 +164,7 @@ class LiftedNetwork:
             self.clip_input, self.clip_offset, free, flipped, coord,
         )
 
-    def transform(self, S: np.ndarray) -> "LiftedNetwork":
+    def transform(self, S: np.ndarray) -> LiftedNetwork:
         """The same network in coordinates z' with z = S z' (every row r.z becomes (r S).z')."""
         return replace(self, pre=self.pre @ S, post=self.post @ S, control=self.control @ S, coord=self.coord @ S)
 

@@ -23,9 +23,9 @@ import scipy.sparse as sp
 from nnltl.reach.backend import NUMERICAL_ERRORS, ReachFailure
 from nnltl_plugins.reach.crown import require_finite
 from nnltl_plugins.reach.sdp_ipm import LMI
-from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
+from nnltl_plugins.reach.sdp_solvers import solve_with_clarabel, solve_with_cvxopt
 
 # Relative float error allowed for evaluating the certificate matrix and its eigenvalues
 # (D * eps * number of summed terms is far below this for the sizes handled here).
@@ -43,7 +43,7 @@ class InputData:
     ell_b: np.ndarray | None = None
     y_hi: np.ndarray | None = None  # upper bounds of the ReLU coordinates of z (None: LiftedNetwork.coordinate_bounds)
 
-    def scaled(self, facets: np.ndarray | None, S: np.ndarray, y_hi: np.ndarray) -> tuple[np.ndarray | None, "InputData"]:
+    def scaled(self, facets: np.ndarray | None, S: np.ndarray, y_hi: np.ndarray) -> tuple[np.ndarray | None, InputData]:
         """The same input set in coordinates z' with z = S z' (S from scaling_matrix: x = c + diag(r) x',
         y = diag(s) y'); y_hi bounds the ReLU coordinates y, so y' <= y_hi / s.
 

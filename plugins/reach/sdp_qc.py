@@ -14,8 +14,8 @@ the symmetric part, and the numerical certificate check symmetrises.
 from __future__ import annotations
 
 from collections import defaultdict
-from itertools import combinations
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 import scipy.sparse as sp
@@ -23,7 +23,6 @@ import scipy.sparse as sp
 from nnltl.errors import ConfigError
 from nnltl_plugins.reach.sdp_network import LiftedNetwork
 from nnltl_plugins.reach.settings import INPUT_PAIRS
-
 
 
 @dataclass

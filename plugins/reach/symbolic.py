@@ -16,10 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnltl.sets import Box, ConvexSet
 from nnltl.problem.layers import interval_network
 from nnltl.problem.plant import LinearSystem
 from nnltl.reach.plant_step import PlantStep
+from nnltl.sets import Box, ConvexSet
 from nnltl_plugins.reach.crown import Alpha, Layer, concrete_objective, controller_bounds, require_finite
 from nnltl_plugins.reach.timesplit import split_controller_bounds
 
@@ -38,7 +38,7 @@ class ZonotopeBatch:
     hull: np.ndarray | None = None
 
     @staticmethod
-    def zonotopes(c: np.ndarray, G: np.ndarray) -> "ZonotopeBatch":
+    def zonotopes(c: np.ndarray, G: np.ndarray) -> ZonotopeBatch:
         """Zonotope pieces {c_p + G_p xi} (no polytope part)."""
         P, n = c.shape
         return ZonotopeBatch(c, G, np.zeros_like(c), np.zeros((P, n, 0)), np.zeros((P, 1, 0)))
@@ -60,7 +60,7 @@ class ZonotopeBatch:
         """Generators with the pad box appended as n axis-aligned columns: (P, n, q + n)."""
         return np.concatenate([self.G, self.pad[:, :, None] * np.eye(self.c.shape[1])], axis=2)
 
-    def take(self, rows: np.ndarray) -> "ZonotopeBatch":
+    def take(self, rows: np.ndarray) -> ZonotopeBatch:
         return ZonotopeBatch(self.c[rows], self.G[rows], self.pad[rows], self.M[rows], self.V[rows],
                              None if self.hull is None else self.hull[rows])
 
@@ -69,7 +69,7 @@ class ZonotopeBatch:
         lo, hi = self.bounds()
         return (lo, hi) if self.hull is None else _meet(lo, hi, self.hull[:, 0], self.hull[:, 1])
 
-    def settled(self, round_off: tuple[float, float]) -> "ZonotopeBatch":
+    def settled(self, round_off: tuple[float, float]) -> ZonotopeBatch:
         """The pieces as sets: each zonotope whose box lies in its hull box (up to round-off: where the zonotope is the
         tightest bound, the hull box is its box, summed in another order after order reduction), the others replaced by
         the meet of both boxes (a box piece, padded for the round-off of its centre and half-widths)."""
@@ -93,7 +93,7 @@ class ZonotopeBatch:
                              pick(self.M, np.zeros_like(self.M)), self.V)
 
     @staticmethod
-    def concat(batches: list["ZonotopeBatch"]) -> "ZonotopeBatch":
+    def concat(batches: list[ZonotopeBatch]) -> ZonotopeBatch:
         nv = max(b.V.shape[1] for b in batches)
         padded = [np.concatenate([b.V, np.repeat(b.V[:, :1], nv - b.V.shape[1], axis=1)], axis=1) for b in batches]
         fields = [np.concatenate([getattr(b, f) for b in batches]) for f in ("c", "G", "pad", "M")]

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnltl.sets import ConvexSet
 from nnltl.errors import ConfigError
 from nnltl.problem.layers import Dense, interval_network
 from nnltl.problem.plant import LinearSystem
 from nnltl.reach.plant_step import PlantStep
+from nnltl.sets import ConvexSet
 from nnltl_plugins.reach.crown import Alpha, Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
 from nnltl_plugins.reach.symbolic import InputBox, ZonotopeBatch
 

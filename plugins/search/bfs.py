@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections import deque
 
-from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
 from nnltl.compose.search import SearchStrategy
-from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
+from nnltl.sets import ConvexSet
 from nnltl_plugins.search.settings import BFSSettings
 
 

@@ -6,11 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnltl.problem.automaton import PrunedDFA, TreeNode, UnfoldedTree
 from nnltl.compose.search import SearchStrategy
-from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA, TreeNode, UnfoldedTree
+from nnltl.sets import ConvexSet
 from nnltl_plugins.search.settings import DFSSettings
 
 

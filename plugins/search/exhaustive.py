@@ -12,11 +12,11 @@ import heapq
 import itertools
 from dataclasses import replace
 
-from nnltl.problem.automaton import PrunedDFA
 from nnltl.compose.search import SearchStrategy
-from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.sets import ConvexSet
 from nnltl_plugins.search.settings import ExhaustiveSettings
 
 

@@ -13,9 +13,10 @@ import json
 import logging
 import subprocess
 import time
+from collections.abc import Callable, Iterator, Mapping
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Callable, Iterator, Mapping
+from typing import Any
 
 from nnltl.config.environment import scoped_environment
 from nnltl.config.paths import PROJECT_ROOT

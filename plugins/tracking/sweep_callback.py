@@ -26,14 +26,14 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, open_dict, read_write
 
-from nnltl.run.app import tracker_in_worker
-from nnltl.errors import NNLTLError
-from nnltl.run.run_names import sweep_name, swept_name
 from nnltl.config.stages import instantiate_stage
+from nnltl.errors import NNLTLError
 from nnltl.figures.worker import FigureWorker
+from nnltl.run.app import tracker_in_worker
+from nnltl.run.run_names import sweep_name, swept_name
 from nnltl.track.service import figure_service
-from nnltl.track.worker import worker_for
 from nnltl.track.tracker import NoOpTracker, Tracker
+from nnltl.track.worker import worker_for
 from nnltl_plugins.tracking import sweep_summary
 
 log = logging.getLogger("nnltl.sweep")
@@ -125,7 +125,7 @@ class SweepCallback(Callback):
         atexit.unregister(self._close_if_interrupted)
         try:
             status = self._summarise(interrupted=False)
-        except Exception as exc:  # noqa: BLE001 - reported as the sweep's error, below
+        except Exception as exc:  # reported as the sweep's error, below
             self.tracker.finish("FAILED")
             print(f"error: the sweep summary was not written ({self.sweep_dir}): {type(exc).__name__}: {exc}", file=sys.stderr)
             raise SystemExit(2 if isinstance(exc, OSError) else 4) from exc

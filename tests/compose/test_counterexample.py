@@ -4,15 +4,21 @@ import numpy as np
 import pytest
 import torch
 
-from nnltl.problem.network import NNController, relu_mlp
-from nnltl.compose.counterexample import LOOSE_SETS, NO_COMMON_SWITCHING_TIME, REAL_FAILURE, SubtaskSimulator, verified_prefix
+from nnltl.compose.counterexample import (
+    LOOSE_SETS,
+    NO_COMMON_SWITCHING_TIME,
+    REAL_FAILURE,
+    SubtaskSimulator,
+    verified_prefix,
+)
 from nnltl.compose.edge_rule import EdgeRule
+from nnltl.compose.verdict import Attempt, Counterexample, Outcome
+from nnltl.problem.network import NNController, relu_mlp
+from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.run.results import no_counterexample_reason
 from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
-from nnltl.compose.verdict import Attempt, Counterexample, Outcome
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 
 # goal l1 is a vertical strip at x in [4, 5]; l2 is an obstacle strip at x in [8, 9]

@@ -2,8 +2,8 @@
 
 from hydra import compose, initialize_config_dir
 
-from nnltl.run.orchestrator import run
 from nnltl.config.paths import CONF_DIR
+from nnltl.run.orchestrator import run
 
 
 def test_zero_validation_samples_report_zero_runs():

@@ -6,8 +6,8 @@ import pytest
 
 from nnltl.compose.composition import ModeAttempt
 from nnltl.compose.record import RECORD_VERSION, DFAInfo, RecordError, RunRecord, Verdict
-from nnltl.sets import Box
 from nnltl.compose.verdict import Attempt, Outcome, Refinement, TimeStrategy
+from nnltl.sets import Box
 from tests.helpers import event_run
 
 

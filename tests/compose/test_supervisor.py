@@ -13,18 +13,17 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
+from nnltl.compose.event_validation import validate_event, validate_strategy
+from nnltl.compose.record import DFAInfo, RunRecord, Verdict
+from nnltl.compose.supervisor import Status, Supervisor
+from nnltl.compose.tube import Tube
+from nnltl.config.paths import PROJECT_ROOT
+from nnltl.deploy.export import BundleError, FingerprintMismatch, export, load_supervisor, save_onnx_float64
+from nnltl.errors import ConfigError
 from nnltl.problem.automaton import PrunedDFA
 from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError
-from nnltl.compose.event_validation import validate_event, validate_strategy
-from nnltl.deploy.export import export, save_onnx_float64
-from nnltl.compose.record import DFAInfo, RunRecord, Verdict
 from nnltl.run.orchestrator import controller_record
-from nnltl.config.paths import PROJECT_ROOT
-from nnltl.compose.supervisor import Status, Supervisor
-from nnltl.deploy.export import BundleError, FingerprintMismatch, load_supervisor
 from nnltl.sets import Box
-from nnltl.compose.tube import Tube
 from nnltl_plugins.composition.event import EventTriggered
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import GATE_REGIONS, gate_problem

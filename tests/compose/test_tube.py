@@ -2,14 +2,23 @@
 
 import numpy as np
 
+from nnltl.compose.tube import (
+    NeedsMode,
+    Piece,
+    Tube,
+    TubeFailure,
+    TubeVerifier,
+    box_reduce,
+    good_prefix_states,
+    merge_sets,
+    split,
+)
+from nnltl.compose.verdict import Outcome
 from nnltl.problem.automaton import PrunedDFA, build_dfa
+from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box, Ellipsoid, Zonotope, ZonotopeUnion
-from nnltl.problem.plant import single_integrator
-from nnltl.compose.tube import (NeedsMode, Piece, Tube, TubeFailure, TubeVerifier, box_reduce, good_prefix_states,
-                                merge_sets, split)
-from nnltl.compose.verdict import Outcome
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from tests.helpers import affine_controller
 

@@ -5,15 +5,15 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from nnltl.problem.automaton import PrunedDFA
 from nnltl.compose.edge_rule import EdgeRule
-from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend, ReachFailure
-from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
 from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.plant import single_integrator
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
+from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.sets import Box
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from tests.helpers import random_controller
 

@@ -83,8 +83,8 @@ def test_outside_hydra_relative_paths_are_the_working_directory_then_the_project
 def test_preload_imports_the_stages_and_what_they_declare_once():
     import sys
 
-    from nnltl.run.results import STAGE_GROUPS
     from nnltl.config.stages import preload_stages
+    from nnltl.run.results import STAGE_GROUPS
     from tests.helpers import cfg_for
 
     cfg = cfg_for("+experiment=paper_example", "tracking=mlflow")
@@ -98,8 +98,8 @@ def test_a_constructor_that_fails_outside_nnltl_says_what_failed_in_one_line():
     ConfigError naming the target and the cause."""
     from omegaconf import OmegaConf
 
-    from nnltl.errors import ConfigError
     from nnltl.config.stages import instantiate_stage
+    from nnltl.errors import ConfigError
 
     node = OmegaConf.create({"_target_": "fractions.Fraction", "numerator": "abc"})
     with pytest.raises(ConfigError) as info:

@@ -7,8 +7,9 @@ config does not give it in a test (a store in the test's temporary folder) adds 
 from __future__ import annotations
 
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import pytest
 from hydra.utils import get_object

@@ -12,8 +12,8 @@ import sys
 
 os.environ["KERAS_BACKEND"] = "torch"
 
-import keras  # noqa: E402
-import numpy as np  # noqa: E402
+import keras
+import numpy as np
 
 out = sys.argv[1]
 keras.utils.set_random_seed(0)

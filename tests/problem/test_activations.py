@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from nnltl.errors import ConfigError
-from nnltl.problem.activations import LOWER_SLOPES, REGISTRY, ReLU, Relaxation, activation
+from nnltl.problem.activations import LOWER_SLOPES, REGISTRY, Relaxation, ReLU, activation
 from nnltl.problem.layers import Dense, forward, interval_network
 
 

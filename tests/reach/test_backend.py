@@ -9,8 +9,8 @@ import pytest
 
 from nnltl.config.settings import StageSettings, setting
 from nnltl.errors import ConfigError
-from nnltl.reach.cache import CachedReach
 from nnltl.reach.backend import ReachBackend
+from nnltl.reach.cache import CachedReach
 from nnltl.sets import Box
 from tests.helpers import random_controller, random_system
 

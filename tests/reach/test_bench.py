@@ -9,10 +9,10 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.reach.bench import FAILED_EXIT, BenchFailure, cli, markdown_row, run
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.errors import ConfigError
 from nnltl.reach.backend import ReachFailure
+from nnltl.reach.bench import FAILED_EXIT, BenchFailure, cli, markdown_row, run
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.sdp import SDPReach
 

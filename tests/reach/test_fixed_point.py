@@ -3,16 +3,16 @@
 import numpy as np
 import pytest
 
-from nnltl.problem.automaton import PrunedDFA
-from nnltl.errors import ConfigError
-from nnltl.reach.fixed_point import FixedPointSettings
-from nnltl.problem.problem import Problem
-from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
-from nnltl.problem.plant import LinearSystem, single_integrator
 from nnltl.compose.validation import validate
 from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.errors import ConfigError
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.plant import LinearSystem, single_integrator
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
+from nnltl.reach.fixed_point import FixedPointSettings
+from nnltl.sets import Box
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import affine_controller

@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnltl.sets import Box
 from nnltl.reach.trace import SetTrace
+from nnltl.sets import Box
 
 
 def boxes(n: int) -> list[Box]:

@@ -7,8 +7,8 @@ import sys
 
 import pytest
 
-from nnltl.run.app import CONF_DIR, execute
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.run.app import CONF_DIR, execute
 from tests.helpers import cfg_for
 
 EXPERIMENTS = sorted(p.stem for p in (CONF_DIR / "experiment").glob("*.yaml"))

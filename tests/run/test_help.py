@@ -3,9 +3,9 @@
 import subprocess
 import sys
 
+from nnltl.config.paths import PROJECT_ROOT
 from nnltl.run.app import CONF_DIR
 from nnltl.run.help import help_text
-from nnltl.config.paths import PROJECT_ROOT
 
 
 def test_help_lists_every_experiment_and_stage_choice():

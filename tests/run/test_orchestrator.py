@@ -3,8 +3,8 @@
 import pytest
 from hydra import compose, initialize_config_dir
 
-from nnltl.run.app import CONF_DIR
 from nnltl.errors import SpecError
+from nnltl.run.app import CONF_DIR
 from nnltl.run.orchestrator import build_problem, run, run_record
 
 

@@ -9,10 +9,10 @@ import pytest
 from nnltl.compose.record import DFAInfo, RunRecord, Verdict
 from nnltl.compose.tube import EventStrategy
 from nnltl.compose.verdict import Attempt, Counterexample, Outcome, TimeStrategy
-from nnltl.run.app import execute
 from nnltl.problem.automaton import edge_text
-from nnltl.stage import Stage
+from nnltl.run.app import execute
 from nnltl.run.results import CORE_REQUIRES, format_summary, stage_versions, versions
+from nnltl.stage import Stage
 from tests.helpers import cfg_for, event_run
 
 

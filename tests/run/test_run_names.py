@@ -4,10 +4,10 @@ import pytest
 from hydra import compose, initialize_config_dir
 from hydra.core.hydra_config import HydraConfig
 
-from nnltl.config.paths import CONF_DIR
 from nnltl.compose.composition import ModeAttempt
 from nnltl.compose.record import RunRecord, Verdict
 from nnltl.compose.verdict import Attempt, Counterexample, Outcome
+from nnltl.config.paths import CONF_DIR
 from nnltl.run.run_names import closing_params, closing_tags, outcome, run_name, sweep_name, swept_name
 
 FORMULA = "F l2 & (!l2 U l1)"

@@ -5,14 +5,14 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from nnltl.problem.automaton import PrunedDFA, build_dfa
 from nnltl.compose.event_validation import validate_strategy
+from nnltl.compose.verdict import Outcome
+from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA, build_dfa
+from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
-from nnltl.compose.verdict import Outcome
-from nnltl.compose.verify import EdgeVerifier
 from nnltl_plugins.composition.event import EventTriggered, candidates
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.lp import LPReach

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from ltlf2dfa.parser.ltlf import LTLfParser
 
-from nnltl.problem.automaton import PrunedDFA
 from nnltl.errors import ToolMissingError
+from nnltl.problem.automaton import PrunedDFA
 from nnltl_plugins.dfa.formula import non_cosafe_operators
 from nnltl_plugins.dfa.mona import MonaDFABuilder, parse_mona_output
 from tests.ltlf_reference import accepts, holds

@@ -6,8 +6,8 @@ from itertools import islice
 import numpy as np
 import pytest
 
-from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
 from nnltl.problem.plant import LinearSystem
+from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import published_sdp, random_controller

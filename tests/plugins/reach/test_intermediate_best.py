@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from nnltl.problem.network import NNController, relu_mlp
 from nnltl.errors import ConfigError
-from nnltl.sets import Box
+from nnltl.problem.network import NNController, relu_mlp
 from nnltl.problem.plant import make_system
+from nnltl.sets import Box
 from nnltl_plugins.reach.crown import Crown
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import pre_activations, random_layers

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from nnltl.sets import Box
 from nnltl.problem.layers import interval_network
+from nnltl.sets import Box
 from nnltl_plugins.reach.interval import IntervalReach
 from tests.helpers import random_controller
 
@@ -17,9 +17,10 @@ def test_network_bounds_contain_sampled_outputs(rng):
 
 
 def test_reach_sets_of_a_saturated_controller_are_exact_translations():
-    from nnltl.problem.plant import single_integrator
-    from nnltl.problem.network import NNController, relu_mlp
     import torch
+
+    from nnltl.problem.network import NNController, relu_mlp
+    from nnltl.problem.plant import single_integrator
 
     module = relu_mlp([2, 1, 2])
     with torch.no_grad():

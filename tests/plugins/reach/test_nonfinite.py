@@ -5,11 +5,11 @@ import dataclasses
 import numpy as np
 import pytest
 
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Ellipsoid
-from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import Crown, controller_bounds
 from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.lp import LPReach

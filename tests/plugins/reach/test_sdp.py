@@ -7,18 +7,17 @@ import numpy as np
 import pytest
 import torch
 
-from nnltl.problem.network import NNController, relu_mlp
-from nnltl.errors import ConfigError
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController, relu_mlp
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Ellipsoid, Polytope
-from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
 from tests.helpers import published_sdp, random_controller, random_system
-
 
 
 def true_z(net: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.ndarray:

@@ -11,8 +11,8 @@ import pytest
 
 from nnltl.errors import ConfigError
 from nnltl_plugins.reach import sdp_solvers
-from tests.helpers import published_sdp
 from nnltl_plugins.reach.sdp_solvers import HELD_SIGNALS, solve_with_clarabel, solve_with_cvxopt
+from tests.helpers import published_sdp
 
 
 class Stop(Exception):

@@ -2,8 +2,8 @@
 
 import numpy as np
 
-from nnltl.problem.plant import LinearSystem
 from nnltl.problem.layers import Dense
+from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
 
 

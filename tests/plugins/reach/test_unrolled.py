@@ -5,10 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
-from nnltl.sets import Box, ZonotopeUnion
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem, quadrotor
+from nnltl.sets import Box, ZonotopeUnion
 from nnltl_plugins.reach.lp import LPReach
 from nnltl_plugins.reach.unrolled import step_layers
 from tests.helpers import forward, random_controller, random_layers, random_system

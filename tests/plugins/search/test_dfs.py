@@ -1,11 +1,11 @@
 import numpy as np
 
+from nnltl.compose.verify import EdgeVerifier
 from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
-from nnltl.compose.verify import EdgeVerifier
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.search.dfs import ReachDFS
 from tests.helpers import random_controller

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from nnltl.run.app import execute
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.run.app import execute
 from tests.helpers import paper_example_cfg
 
 
