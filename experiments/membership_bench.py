@@ -77,7 +77,7 @@ def main() -> None:
     tick = time.perf_counter()
     old = [np.array([fresh_lp(z, x) for x in p], dtype=bool) for z, p in pairs]
     fresh = time.perf_counter() - tick
-    same = all(np.array_equal(a, b) for a, b in zip(new, old))
+    same = all(np.array_equal(a, b) for a, b in zip(new, old, strict=True))
     orders = sorted({z.order for z, _ in pairs})
     print(f"{count} undecided point-piece pairs over {len(pairs)} zonotopes (orders {orders[0]}-{orders[-1]}), "
           f"{sum(int(a.sum()) for a in new)} inside")
@@ -89,7 +89,7 @@ def main() -> None:
     tick = time.perf_counter()
     by_piece = [pieces_one_after_another(s, traj[t]) for t, s in enumerate(sets, start=1)]
     one_by_one = time.perf_counter() - tick
-    same = all(np.array_equal(a, b) for a, b in zip(by_union, by_piece))
+    same = all(np.array_equal(a, b) for a, b in zip(by_union, by_piece, strict=True))
     print(f"union membership of {args.samples} x {args.steps} states (warm-started LPs in both): pieces one after another "
           f"{one_by_one:.2f} s; cheap certificates of every piece first {union:.2f} s; ratio {one_by_one / union:.1f}; "
           f"same answers: {same}; all inside: {all(a.all() for a in by_union)}")

@@ -52,8 +52,8 @@ def plot(rows: list[tuple[str, str, dict]], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, len(BENCHMARKS), figsize=(5 * len(BENCHMARKS), 4.2))
-    for ax, benchmark in zip(axes, BENCHMARKS):
-        for marker, order in zip("sod", ORDERS):
+    for ax, benchmark in zip(axes, BENCHMARKS, strict=True):
+        for marker, order in zip("sod", ORDERS, strict=True):
             tag = "box" if order == "box" else f"order {order}"
             pts = [(r["seconds"], max(r["width_ratio"]), name) for b, name, r in rows if b == benchmark and f", {tag}," in name]
             ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=marker,

@@ -7,6 +7,7 @@ event-triggered gate example, and a reach backend with a bug (a `_target_` for s
 from __future__ import annotations
 
 from collections.abc import Mapping
+from itertools import pairwise
 
 import numpy as np
 import torch
@@ -38,7 +39,7 @@ def random_controller(rng: np.random.Generator, n: int, m: int, hidden=(8, 8), n
 def random_layers(rng: np.random.Generator, widths: list[int]) -> list[Dense]:
     """Typed layers of a random ReLU network with these widths (input first, linear output)."""
     return [Dense.of(rng.normal(size=(o, i)), rng.normal(size=o), "relu" if k < len(widths) - 2 else "identity")
-            for k, (i, o) in enumerate(zip(widths, widths[1:]))]
+            for k, (i, o) in enumerate(pairwise(widths))]
 
 
 def _act(layer: Dense, p: np.ndarray) -> np.ndarray:

@@ -3,6 +3,7 @@ composition (run by the engine, its verdicts validated)."""
 
 import re
 import sys
+from itertools import islice
 
 import numpy as np
 import pytest
@@ -41,7 +42,7 @@ def test_the_example_backend_contains_every_simulated_state(rng):
     system, controller = random_system(rng, 3, 2), random_controller(rng, 3, 2, scale=3.0)
     x0 = Box([-0.5, -0.5, -0.5], [0.5, 0.5, 0.5])
     traj = system.simulate(controller, x0.sample(2000, rng), 8)
-    for k, R in zip(range(1, 9), InputBoxReach().reach(system, controller, x0)):
+    for k, R in enumerate(islice(InputBoxReach().reach(system, controller, x0), 8), start=1):
         assert R.contains_points(traj[k]).all()
 
 

@@ -33,7 +33,7 @@ def test_regions_are_disjoint_and_clear_of_x0():
     boxes = [(list(r.lo), list(r.hi)) for r in regions.values()]
     for i, (lo, hi) in enumerate(boxes):
         for lo2, hi2 in boxes[i + 1:]:
-            assert any(h < l2 or h2 < lo_ for lo_, h, l2, h2 in zip(lo, hi, lo2, hi2))  # separated along some axis
+            assert any(h < l2 or h2 < lo_ for lo_, h, l2, h2 in zip(lo, hi, lo2, hi2, strict=True))  # separated along some axis
     x0 = _cfg(1).spec.initial_set
     for lo, hi in boxes:  # X0's position ball (radius 0.5) is above every region's top
         assert x0.center[2] - 0.5 > hi[2]

@@ -80,7 +80,7 @@ def simulation_oracle(problem: Problem, dfa: DFA, horizon_cap: int, x0: np.ndarr
     states = mapped_states(PrunedDFA(dfa, problem.labeller.feasible))
     result = OracleResult(len(x0), states)
     for choice in itertools.product(problem.controllers, repeat=len(states)):
-        mode = dict(zip(states, choice))
+        mode = dict(zip(states, choice, strict=True))
         supervisor = Supervisor(dfa, problem.labeller, problem.controllers, mode, problem.system, horizon_cap)
         counts = Counter(s.value for s in supervisor.simulate(x0).status)
         result.maps.append(MapOutcome(mode, dict(sorted(counts.items()))))

@@ -82,8 +82,8 @@ def compare(path: str, rounds: int, versions: list[str]) -> None:
             line.append(f"v{k} {best[k, band]:.3f} s CPU, {its} iterations")
             if k:
                 ref = results[0, band]
-                same = all(a.status == b.status for a, b in zip(ref, results[k, band]))
-                diff = max(abs(a.primal_objective - b.primal_objective) for a, b in zip(ref, results[k, band]))
+                same = all(a.status == b.status for a, b in zip(ref, results[k, band], strict=True))
+                diff = max(abs(a.primal_objective - b.primal_objective) for a, b in zip(ref, results[k, band], strict=True))
                 line.append(f"(statuses {'the same' if same else 'DIFFERENT'}, optima within {diff:.1e})")
         print(" ".join(line))
     for k, version in enumerate(versions):

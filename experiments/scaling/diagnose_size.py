@@ -95,7 +95,7 @@ def main(paths):
             cr.bounds[n_hidden] = (cl1_lo, cl1_hi)
             cr.bounds[n_hidden + 1] = (cl2_lo, cl2_hi)
             from nnltl_plugins.reach.crown import _relaxation
-            relax = [_relaxation(lo, hi, layer[2], "parallel") for (lo, hi), layer in zip(cr.bounds, clayers)]
+            relax = [_relaxation(lo, hi, layer[2], "parallel") for (lo, hi), layer in zip(cr.bounds, clayers, strict=False)]  # the bounded layers: all but the last
             k = len(clayers) - 1
             si_lo, si_hi = cr.backward(k, np.broadcast_to(np.eye(3), (P, 3, 3)), relax).concrete()
             # the same but with CROWN's hidden bounds and sampled clip-layer bounds

@@ -14,6 +14,7 @@ unstable neurons, hence a wider gap, hence a wider next set); one whose ratio le
 from __future__ import annotations
 
 import sys
+from itertools import islice
 
 import numpy as np
 import yaml
@@ -47,7 +48,7 @@ def main(path: str, position_radius: float, velocity_radius: float, trials: int,
         piece = Box(x0 - radius, x0 + radius)
         states = simulate(controller, system, piece.sample(SAMPLES, rng), STEPS)
         ratios = []
-        for k, reach_set in zip(range(STEPS), LPReach(**{"partition": "none", **settings}).reach(system, controller, piece)):
+        for k, reach_set in enumerate(islice(LPReach(**{"partition": "none", **settings}).reach(system, controller, piece), STEPS)):
             lo, hi = reach_set.bounds()
             sampled = states[k + 1].max(axis=0) - states[k + 1].min(axis=0)
             ratios.append(float(((hi - lo) / sampled)[:3].max()))

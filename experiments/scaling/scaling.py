@@ -132,7 +132,7 @@ def horizon(runs: int) -> None:
     for steps in HORIZONS:
         r = _bench("benchmark=horizon_xi2", "reach=lp", f"benchmark.steps={steps}", f"runs={runs}")
         last = r["steps"][-1]["reach"]
-        width = max(h - lo for lo, h in zip(last["lo"][:3], last["hi"][:3]))
+        width = max(h - lo for lo, h in zip(last["lo"][:3], last["hi"][:3], strict=True))
         row = {"steps": steps, "seconds": r["seconds"], "step_seconds": r["step_seconds"], "peak_mib": r["peak_mib"],
                "width_at_T": width, "width_ratio": r["sampled_width_ratio"], "sound": r["sound"]}
         rows.append(row)
@@ -177,7 +177,7 @@ def plot() -> None:
     ax = [axes[0, 0], axes[0, 1], axes[0, 2], axes[1, 2], axes[1, 0], axes[1, 1]]
     size_rows = json.loads((HERE / "size.json").read_text())["rows"]
     for r in size_rows:
-        style = {label: ls for (label, _), ls in zip(SETTINGS, ("-", ":", "--"))}[r["setting"]]
+        style = {label: ls for (label, _), ls in zip(SETTINGS, ("-", ":", "--"), strict=True)}[r["setting"]]
         ax[0].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{SIZES.index(r['controller'])}",
                        label=f"{r['controller']}, {r['setting']}")
     ax[0].axhline(1.5, color="k", lw=0.8, label="target 1.5")

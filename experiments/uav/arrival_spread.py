@@ -90,7 +90,7 @@ def plot(results: list[dict], out: Path) -> None:
     """Fraction of trajectories inside the goal by step, one panel per case."""
     cases = sorted({r["case"] for r in results})
     fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4), squeeze=False)
-    for ax, case in zip(axes[0], cases):
+    for ax, case in zip(axes[0], cases, strict=True):
         for r in (r for r in results if r["case"] == case):
             ax.plot(r["fraction_inside_by_step"], label=f"{r['policy']} (spread {r['spread_steps']})",
                     linestyle="-" if r["policy"].startswith("network") else "--")

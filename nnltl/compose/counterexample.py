@@ -86,7 +86,7 @@ class SubtaskSimulator:
         keep = finite
         x0, x, broken_x = x0[keep], x[keep], broken_x[keep]
         w = Windows(w.first[keep], w.last[keep], w.broken[keep], w.broken_at[keep],
-                    [q for q, ok in zip(w.broken_state, keep) if ok], w.outside[keep])
+                    [q for q, ok in zip(w.broken_state, keep, strict=True) if ok], w.outside[keep])
         moved = np.array([q is not None for q in w.broken_state], dtype=bool)  # broke by a forbidden move, not a miss
         if goal is not None:
             moved &= w.outside | np.array([bool(excluded({s}, goal)) for s in lab.labels(broken_x)], dtype=bool)

@@ -151,7 +151,7 @@ class Supervisor:
         labels = self.labeller.label_matrix(x)
         names = self.labeller.names
         out_q, out_s = list(states), list(status)
-        for i, (q, row) in enumerate(zip(states, labels)):
+        for i, (q, row) in enumerate(zip(states, labels, strict=True)):
             if not finite[i]:
                 out_s[i] = Status.INVALID_STATE
                 continue
@@ -164,7 +164,7 @@ class Supervisor:
             key = (q, row.tobytes())
             nxt = self._next.get(key)
             if nxt is None:
-                nxt = self._next[key] = self.dfa.step(q, frozenset(n for n, hit in zip(names, row) if hit))
+                nxt = self._next[key] = self.dfa.step(q, frozenset(n for n, hit in zip(names, row, strict=True) if hit))
             out_q[i] = nxt
             if nxt in self.sinks:
                 out_s[i] = Status.REJECTED

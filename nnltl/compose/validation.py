@@ -57,11 +57,11 @@ class WordRunner:
 
     def step(self, states: list[str], label_rows: np.ndarray) -> list[str]:
         out = []
-        for q, row in zip(states, label_rows):
+        for q, row in zip(states, label_rows, strict=True):
             key = (q, row.tobytes())
             nxt = self._cache.get(key)
             if nxt is None:
-                nxt = self.dfa.step(q, frozenset(n for n, hit in zip(self.names, row) if hit))
+                nxt = self.dfa.step(q, frozenset(n for n, hit in zip(self.names, row, strict=True) if hit))
                 self._cache[key] = nxt
             out.append(nxt)
         return out

@@ -38,7 +38,7 @@ class SetTrace:
         self.sets.append(R)
         if self.limit is not None and len(self.steps) > self.limit:
             self.stride *= 2
-            kept = [(t, s) for t, s in zip(self.steps, self.sets) if t % self.stride == 0 or t == self._n]
+            kept = [(t, s) for t, s in zip(self.steps, self.sets, strict=True) if t % self.stride == 0 or t == self._n]
             self.steps, self.sets = [t for t, _ in kept], [s for _, s in kept]
 
     def __len__(self) -> int:
@@ -58,7 +58,7 @@ class SetTrace:
 
     def items(self) -> list[tuple[int, ConvexSet]]:
         """The kept (t, R_t), in step order."""
-        return list(zip(self.steps, self.sets))
+        return list(zip(self.steps, self.sets, strict=True))
 
     def at(self, t: int) -> ConvexSet | None:
         """R_t when it is kept, else None."""
@@ -71,7 +71,7 @@ class SetTrace:
             raise ValueError(f"R_{k} is not kept in this trace")
         out = SetTrace(limit=self.limit)
         out.stride = self.stride
-        kept = [(t, s) for t, s in zip(self.steps, self.sets) if t <= k]
+        kept = [(t, s) for t, s in zip(self.steps, self.sets, strict=True) if t <= k]
         out.steps, out.sets, out._n = [t for t, _ in kept], [s for _, s in kept], k
         return out
 

@@ -170,7 +170,7 @@ class Crown:
         lo, hi = self.backward(k, C, self.relax, rows).concrete()
         if self.intermediate == "best" and k > 0:
             for slope in _EXTRA_SLOPES:
-                relax = [_relaxation(l, u, layer, slope) for (l, u), layer in zip(self.bounds, self.layers)]
+                relax = [_relaxation(l, u, layer, slope) for (l, u), layer in zip(self.bounds, self.layers, strict=False)]  # the layers bounded so far: a prefix of the layers
                 other_lo, other_hi = self.backward(k, C, relax, rows).concrete()
                 lo, hi = np.maximum(lo, other_lo), np.minimum(hi, other_hi)
         if self.alpha is not None and k >= self.alpha_from:  # any slope in [0, 1] is valid: intersect
@@ -194,7 +194,7 @@ class Crown:
         start of the optimisation of `objective`, by default the concrete bounds' widths; see optimise)."""
         while len(self.bounds) < len(self.layers) - 1:
             self.add_layer_bounds()
-        relax = [_relaxation(lo, hi, layer, lower_slope) for (lo, hi), layer in zip(self.bounds, self.layers)]
+        relax = [_relaxation(lo, hi, layer, lower_slope) for (lo, hi), layer in zip(self.bounds, self.layers, strict=False)]  # every hidden layer is bounded: all layers but the last
         k = len(self.layers) - 1
         P, h = self.first_b.shape[0], self.layers[k].W.shape[0]
         C = np.broadcast_to(np.eye(h), (P, h, h))
@@ -328,7 +328,7 @@ def optimise(crown: Crown, k: int, C: np.ndarray, relax, objective, alpha: Alpha
     (gA_u, gb_u, gA_l, gb_l)): the value and its gradients with respect to the bounds' A and b."""
     P, o = C.shape[:2]
     free = [layer.activation.inexact(lo, hi)[:, None, :] & np.ones((1, o, 1), bool) if not layer.linear else np.zeros((P, o, lo.shape[1]), bool)
-            for (lo, hi), layer in zip(crown.bounds[:k], crown.layers[:k])]
+            for (lo, hi), layer in zip(crown.bounds[:k], crown.layers[:k], strict=True)]
     start = [np.broadcast_to(sl[:, None, :], (P, o, sl.shape[1])).copy() for _, _, sl, _ in relax]
     slopes = {True: [s.copy() for s in start], False: [s.copy() for s in start]}
     moments = {d: [(np.zeros_like(s), np.zeros_like(s)) for s in start] for d in (True, False)}

@@ -179,7 +179,7 @@ class LiftedNetwork:
             per_layer = _crown_layers(self.layers, (lo + hi) / 2, np.diag((hi - lo) / 2))
             for zonotope in zonotopes:
                 other = _crown_layers(self.layers, *zonotope)
-                per_layer = [(np.maximum(a, c), np.minimum(b, d)) for (a, b), (c, d) in zip(per_layer, other)]
+                per_layer = [(np.maximum(a, c), np.minimum(b, d)) for (a, b), (c, d) in zip(per_layer, other, strict=True)]
         else:
             raise ConfigError(f"reach.bounds must be interval or lp, not {method!r}")
         pieces = per_layer if not self.layers[-1].linear else per_layer[:-1]

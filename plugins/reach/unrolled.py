@@ -102,7 +102,7 @@ class UnrolledLoop:
                       skip_stable=True)
         for b in self.blocks:
             crown.bounds += [(l[rows], u[rows]) for l, u in b.bounds]
-        crown.relax = [_relaxation(l, u, layer, "adaptive") for (l, u), layer in zip(crown.bounds, net)]
+        crown.relax = [_relaxation(l, u, layer, "adaptive") for (l, u), layer in zip(crown.bounds, net, strict=False)]  # the earlier blocks' layers, bounded: a prefix of net
         if self.blocks:  # the newest step bounded over Z_t alone first: only the neurons that leaves unstable go deep
             shallow = Crown(layers, z.c, z.full_generators(), z.M, z.V, self.intermediate, skip_stable=True)
             offset = len(net) - len(layers)

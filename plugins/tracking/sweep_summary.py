@@ -146,7 +146,7 @@ def _center(spec: dict[str, Any]) -> list[float] | None:
         if "center" in node:
             return [float(v) for v in node["center"]]
         if "lo" in node and "hi" in node:
-            return [(float(a) + float(b)) / 2 for a, b in zip(node["lo"], node["hi"])]
+            return [(float(a) + float(b)) / 2 for a, b in zip(node["lo"], node["hi"], strict=True)]
     except Exception:  # noqa: BLE001 - a centre that cannot be read is just not drawn
         return None
     return None
@@ -186,7 +186,7 @@ def markdown(jobs: list[Job]) -> str:
     that a markdown preview shows at a readable width, then each job's attempts, reach calls, stage times, error."""
     keys = swept_keys(jobs)
     lasts = [k.rpartition(".")[2] for k in keys]
-    names = [last if lasts.count(last) == 1 else key for key, last in zip(keys, lasts)]
+    names = [last if lasts.count(last) == 1 else key for key, last in zip(keys, lasts, strict=True)]
     counts = {v: sum(j.verdict == v for j in jobs) for v in VERDICT_COLOURS}
     lines = [f"# Sweep summary: {len(jobs)} jobs, " + ", ".join(f"{n} {v}" for v, n in counts.items() if n), "",
              _md_row(["job", *names, "verdict", "why", "strategy", "total s"]), "|" + "---|" * (len(names) + 5)]
@@ -197,7 +197,7 @@ def markdown(jobs: list[Job]) -> str:
                               f"{total:.2f}" if total is not None else ""]))
     lines += ["", "Every stage's seconds, one column each: summary.csv.", ""]
     for job in jobs:
-        swept = ", ".join(f"{n}={job.overrides.get(k, '')}" for n, k in zip(names, keys))
+        swept = ", ".join(f"{n}={job.overrides.get(k, '')}" for n, k in zip(names, keys, strict=True))
         lines += [f"## Job {job.dir}" + (f": {swept}" if swept else ""), ""]
         lines += [f"- {line}" for line in job.attempt_lines()]
         if job.record is not None and "reach_calls" in job.record.search:
@@ -277,12 +277,12 @@ def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
     cols = min(n, 3)
     fig = _figure((max(6.0, 4.6 * cols), 4.2 * ((n + cols - 1) // cols) + 1.0))
     axes = fig.subplots((n + cols - 1) // cols, cols, squeeze=False)
-    for ax, (label, group) in zip(axes.flat, groups.items()):
+    for ax, (label, group) in zip(axes.flat, groups.items(), strict=False):  # the grid's last row may have spare panels
         _draw_regions(ax, _drawn_regions(group[0], dims), dims)
         xs = [j.center[dims[0]] for j in group]
         ys = [j.center[dims[1]] if len(dims) > 1 else 0.0 for j in group]
         ax.scatter(xs, ys, c=[OUTCOME_COLOURS[j.outcome] for j in group], s=260, marker="s", edgecolors="k", zorder=3)
-        for x, y, j in zip(xs, ys, group):
+        for x, y, j in zip(xs, ys, group, strict=True):
             ax.text(x, y, OUTCOME_MARKS[j.outcome], ha="center", va="center", fontsize=10, weight="bold",
                     color="white", zorder=4, gid="outcome mark")
             total = j.timings.get("total")
@@ -328,7 +328,7 @@ def _plot_times(jobs: list[Job]) -> Figure:
     ax = fig.subplots()
     totals = [j.timings.get("total", 0.0) for j in jobs]
     ax.barh(range(len(jobs)), totals, color=[OUTCOME_COLOURS[j.outcome] for j in jobs])
-    for k, (total, job) in enumerate(zip(totals, jobs)):
+    for k, (total, job) in enumerate(zip(totals, jobs, strict=True)):
         ax.text(total, k, f" {OUTCOME_MARKS[job.outcome]} {job.outcome}", va="center", fontsize=7, gid="outcome mark")
     ax.set_xlim(0, 1.35 * max(totals, default=0.0) or 1.0)  # room for the marks after the bars
     ax.set_yticks(range(len(jobs)), labels, fontsize=7)

@@ -36,7 +36,7 @@ def setup(formula=FORMULA):
 def check_sound(lab, pruned, q, R, branches, rng):
     """Every sampled point of R lies in the branch of the successor its label leads to."""
     pts = R.sample(4000, rng)
-    for p, sym in zip(pts, lab.labels(pts)):
+    for p, sym in zip(pts, lab.labels(pts), strict=True):
         dst = pruned.dfa.step(q, sym)
         assert dst in branches and sym in branches[dst].symbols
         assert branches[dst].set.contains_points(p[None])[0], (p, dst)

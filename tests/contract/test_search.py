@@ -6,6 +6,7 @@ survives a pickle (the figure process gets it so), and `max_depth` respected and
 from __future__ import annotations
 
 import pickle
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -59,7 +60,7 @@ def test_the_outcome_is_a_chain_of_verified_edges_to_acceptance_that_validates(n
     first, last = outcome.strategy[0], outcome.strategy[-1]
     assert first.src == root and first.t0 == 0 and first.initial_set is problem.initial_set
     assert pruned.is_accepting(last.dst)
-    for before, after in zip(outcome.strategy, outcome.strategy[1:]):
+    for before, after in pairwise(outcome.strategy):
         assert after.src == before.dst and after.t0 == before.t0 + before.horizon and after.initial_set is before.final_set
     assert all(a.verified for a in outcome.strategy)
     assert validate(problem, pruned.dfa, outcome.strategy, 2000, np.random.default_rng(0)).clean

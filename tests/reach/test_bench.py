@@ -74,10 +74,10 @@ def test_command_writes_bench_json(tmp_path: Path):
 def test_bench_json_carries_the_per_step_boxes():
     record = run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=4"))
     assert [s["t"] for s in record["steps"]] == [1, 2, 3, 4]
-    for step, ratio in zip(record["steps"], record["sampled_width_ratio"]):
+    for step, ratio in zip(record["steps"], record["sampled_width_ratio"], strict=True):
         reach, sampled = step["reach"], step["sampled"]
         assert len(reach["lo"]) == len(sampled["hi"]) == 6  # every state dim
-        assert all(rl <= sl <= sh <= rh for rl, sl, sh, rh in zip(reach["lo"], sampled["lo"], sampled["hi"], reach["hi"]))
+        assert all(rl <= sl <= sh <= rh for rl, sl, sh, rh in zip(reach["lo"], sampled["lo"], sampled["hi"], reach["hi"], strict=True))
         w = [(reach["hi"][d] - reach["lo"][d]) / (sampled["hi"][d] - sampled["lo"][d]) for d in (0, 1, 2)]
         assert max(w) == pytest.approx(ratio)
     assert record["reference"] is None and record["reference_excess"] is None

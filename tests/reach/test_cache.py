@@ -26,7 +26,7 @@ def problem(seed=0):
 
 
 def same(a, b):
-    return all(x.to_dict() == y.to_dict() for x, y in zip(a, b)) and len(a) == len(b)
+    return len(a) == len(b) and all(x.to_dict() == y.to_dict() for x, y in zip(a, b, strict=True))
 
 
 def test_hits_return_the_sets_of_a_recomputation():

@@ -15,7 +15,7 @@ def boxes(n: int) -> list[Box]:
 def test_up_to_the_limit_every_set_is_kept():
     sets = boxes(5)
     trace = SetTrace(sets, limit=5)
-    assert len(trace) == 5 and trace.complete and trace.items() == list(zip(range(1, 6), sets))
+    assert len(trace) == 5 and trace.complete and trace.items() == list(zip(range(1, 6), sets, strict=True))
     assert trace.at(3) is sets[2] and trace.last is sets[-1]
 
 

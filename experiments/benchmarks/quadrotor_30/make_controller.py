@@ -42,7 +42,7 @@ def saturated_feedback(K: np.ndarray, k0: np.ndarray, lo: np.ndarray, hi: np.nda
     W3 = np.kron(np.eye(m), np.ones((1, COPIES_2)))
     module = relu_mlp([n, 2 * m * COPIES_1, m * COPIES_2, m]).double()
     with torch.no_grad():
-        for layer, (W, b) in zip(module[::2], [(W1, b1), (W2, np.zeros(m * COPIES_2)), (W3, lo)]):
+        for layer, (W, b) in zip(module[::2], [(W1, b1), (W2, np.zeros(m * COPIES_2)), (W3, lo)], strict=True):
             layer.weight.copy_(torch.as_tensor(W))
             layer.bias.copy_(torch.as_tensor(b))
     return module

@@ -2,6 +2,8 @@
 valid relaxation, so each optimised bound must still enclose every sampled output; the analytic gradient matches
 finite differences; and the optimised bound is never looser (by its objective) than the start."""
 
+from itertools import islice
+
 import numpy as np
 import pytest
 
@@ -58,7 +60,7 @@ def test_path_gradient_matches_finite_differences():
     for _ in range(len(layers) - 1):
         crown.add_layer_bounds()
     k = len(layers) - 1
-    relax = [_relaxation(lo, hi, layer, "parallel") for (lo, hi), layer in zip(crown.bounds, crown.layers)]
+    relax = [_relaxation(lo, hi, layer, "parallel") for (lo, hi), layer in zip(crown.bounds, crown.layers, strict=False)]  # the bounded layers: all but the last
     C = np.broadcast_to(np.eye(2), (P, 2, 2))
     for upper in (True, False):
         slopes = [rng.uniform(0, 1, size=(P, 2, s.shape[1])) for _, _, s, _ in relax]
@@ -103,7 +105,7 @@ def test_alpha_is_tighter_on_a_deep_closed_loop():
     traj = system.simulate(controller, x0.sample(2000, np.random.default_rng(1)), 10)
     widths = {}
     for steps in (0, 20):
-        sets = [s for s, _ in zip(LPReach(partition="none", alpha_steps=steps).reach(system, controller, x0), range(10))]
+        sets = list(islice(LPReach(partition="none", alpha_steps=steps).reach(system, controller, x0), 10))
         for k, s in enumerate(sets):
             assert s.contains_points(traj[k + 1]).all()
         lo, hi = sets[-1].bounds()

@@ -49,7 +49,7 @@ def test_skip_stable_bounds_are_sound_at_every_layer(seed, scale):
     bounds = [crown.add_layer_bounds() for _ in layers]
     xi = rng.uniform(-1, 1, size=(3000, 3))
     for p in range(5):
-        for (lo, hi), pre in zip(bounds, pre_activations(layers, inputs[0][p] + xi @ inputs[1][p].T)):
+        for (lo, hi), pre in zip(bounds, pre_activations(layers, inputs[0][p] + xi @ inputs[1][p].T), strict=True):
             assert np.all(pre >= lo[p] - 1e-9) and np.all(pre <= hi[p] + 1e-9)
 
 
@@ -110,12 +110,12 @@ def test_pieces_bounded_in_groups_get_the_bounds_of_one_batch(monkeypatch):
     monkeypatch.setattr(crown_module, "_ROW_GROUPS", 1)
     crown = Crown(layers, *inputs, skip_stable=True)
     single = [crown.add_layer_bounds() for _ in layers]
-    for (g_lo, g_hi), (s_lo, s_hi) in zip(grouped, single):
+    for (g_lo, g_hi), (s_lo, s_hi) in zip(grouped, single, strict=True):
         np.testing.assert_allclose(g_lo, s_lo, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(g_hi, s_hi, rtol=1e-12, atol=1e-12)
     xi = rng.uniform(-1, 1, size=(500, 3))
     for p in range(64):
-        for (lo, hi), pre in zip(grouped, pre_activations(layers, c[p] + xi @ G[p].T)):
+        for (lo, hi), pre in zip(grouped, pre_activations(layers, c[p] + xi @ G[p].T), strict=True):
             assert np.all(pre >= lo[p] - 1e-9) and np.all(pre <= hi[p] + 1e-9)
 
 

@@ -85,7 +85,7 @@ def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, set
     lp = islice(_lp(settings, system.n_states, x0).reach(system, controller, x0), STEPS)
     interval = IntervalReach().reach(system, controller, x0.bounding_box())
     previous: ConvexSet = x0
-    for t, (R, box) in enumerate(zip(lp, interval)):
+    for t, (R, box) in enumerate(zip(lp, interval, strict=False)):  # interval's reach is endless: lp's steps set the length
         lo, hi = R.bounds()
         f_lo, f_hi = controller_free_box(system, t, previous)
         assert np.all(lo >= f_lo - _slack(f_lo)) and np.all(hi <= f_hi + _slack(f_hi)), \
@@ -106,7 +106,7 @@ def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_soun
     sdp = islice(published_sdp(output="box", solver="CLARABEL", zonotope_bounds=False).reach(system, controller, x0), steps)
     interval = IntervalReach().reach(system, controller, x0.bounding_box())
     previous: ConvexSet = x0
-    for t, (R, box) in enumerate(zip(sdp, interval)):
+    for t, (R, box) in enumerate(zip(sdp, interval, strict=False)):  # interval's reach is endless: sdp's steps set the length
         assert R.contains_points(traj[t + 1]).all(), f"step {t + 1}: a simulated state is outside sdp's set"
         f_lo, f_hi = controller_free_box(system, t, previous)
         assert np.all(R.lo >= f_lo - _slack(f_lo)) and np.all(R.hi <= f_hi + _slack(f_hi)), \

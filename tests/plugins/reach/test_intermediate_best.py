@@ -2,6 +2,8 @@
 Up to the second layer they are never looser than CROWN's; deeper, CROWN's 0/1 slope choice follows the
 (different) earlier bounds, so only soundness is guaranteed there."""
 
+from itertools import islice
+
 import numpy as np
 import pytest
 import torch
@@ -41,7 +43,7 @@ def test_lp_with_best_intermediate_is_sound_on_a_closed_loop():
     backend = LPReach(intermediate="best", budget=4)
     assert backend.settings()["intermediate"] == "best"
     traj = system.simulate(controller, x0.sample(2000, np.random.default_rng(1)), 20)
-    for k, s in zip(range(20), backend.reach(system, controller, x0)):
+    for k, s in enumerate(islice(backend.reach(system, controller, x0), 20)):
         assert s.contains_points(traj[k + 1]).all()
 
 

@@ -200,7 +200,7 @@ def test_scaled_and_unscaled_sdps_give_sound_and_equal_sets_in_6d(kind):
     for sets in runs.values():
         for k, s in enumerate(sets):
             assert s.contains_points(traj[k + 1]).all()
-    for a, b in zip(*runs.values()):
+    for a, b in zip(*runs.values(), strict=True):
         width = np.max(a.hi - a.lo)
         assert np.allclose(a.lo, b.lo, atol=1e-4 * width) and np.allclose(a.hi, b.hi, atol=1e-4 * width)
 
@@ -390,7 +390,7 @@ def test_workers_give_the_serial_sets(kind, settings):
     controller = random_controller(rng, 3, 2, hidden=(5, 5))
     x0set = random_input_set(rng, 3, kind)
     runs = {w: list(islice(published_sdp(workers=w, **settings).reach(system, controller, x0set), 2)) for w in (1, 2)}
-    for serial, forked in zip(runs[1], runs[2]):
+    for serial, forked in zip(runs[1], runs[2], strict=True):
         np.testing.assert_allclose(serial.bounds(), forked.bounds(), rtol=0, atol=0)
 
 

@@ -103,7 +103,7 @@ def test_lowrank_gives_clarabels_sets(output):
     retries = {"LOWRANK": [{"step_fraction": 0.7}]}  # conf/reach/sdp.yaml's
     sets = {solver: list(islice(published_sdp(solver=solver, output=output, coupling="none", solver_retries=retries)
                                 .reach(system, controller, x0set), 3)) for solver in ("LOWRANK", "CLARABEL")}
-    for k, (ours, theirs) in enumerate(zip(*sets.values())):
+    for k, (ours, theirs) in enumerate(zip(*sets.values(), strict=True)):
         assert ours.contains_points(traj[k + 1]).all()
         lo, hi = ours.bounds()
         lo_ref, hi_ref = theirs.bounds()
@@ -135,6 +135,6 @@ def test_opposite_input_pairs_are_sound_and_never_tighter_than_all_pairs():
     traj = system.simulate(controller, x0set.sample(1500, rng), 2)
     sets = {pairs: list(islice(published_sdp(input_pairs=pairs, output="box").reach(system, controller, x0set), 2))
             for pairs in ("opposite", "all")}
-    for k, (opposite, every) in enumerate(zip(sets["opposite"], sets["all"])):
+    for k, (opposite, every) in enumerate(zip(sets["opposite"], sets["all"], strict=True)):
         assert opposite.contains_points(traj[k + 1]).all()
         assert np.all(opposite.lo <= every.lo + 1e-6) and np.all(opposite.hi >= every.hi - 1e-6)

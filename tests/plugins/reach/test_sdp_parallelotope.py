@@ -20,7 +20,7 @@ def test_parallelotope_zonotope_contains_the_parallelotope(rng, condition):
     lo = rng.normal(size=n)
     hi = lo + rng.uniform(0.0, 2.0, size=n)
     c, G = parallelotope_zonotope(W, lo, hi)
-    corners = np.array(np.meshgrid(*zip(lo, hi), indexing="ij")).reshape(n, -1).T
+    corners = np.array(np.meshgrid(*zip(lo, hi, strict=True), indexing="ij")).reshape(n, -1).T
     vertices = np.linalg.solve(W, corners.T).T  # of {lo <= W x <= hi} (up to the solve's round-off)
     d = np.vstack([rng.normal(size=(50, n)), np.eye(n), -np.eye(n), W, -W])
     zonotope_support = d @ c + np.abs(d @ G).sum(axis=1)
@@ -83,7 +83,7 @@ def test_parallelotope_with_box_is_within_the_box_output_on_a_random_loop():
     x0set = random_input_set(rng, 3, "box")
     plain = list(islice(published_sdp(output="box", zonotope_bounds=False).reach(system, controller, x0set), 4))
     oriented = list(islice(published_sdp(output="parallelotope").reach(system, controller, x0set), 4))
-    for a, b in zip(plain, oriented):
+    for a, b in zip(plain, oriented, strict=True):
         lo, hi = b.bounds()
         assert np.all(lo >= a.lo - 1e-7) and np.all(hi <= a.hi + 1e-7)
     assert np.prod(oriented[-1].bounds()[1] - oriented[-1].bounds()[0]) < 0.9 * np.prod(plain[-1].hi - plain[-1].lo)

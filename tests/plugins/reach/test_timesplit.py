@@ -2,6 +2,8 @@
 and reach.time_budget (bisect the widest pieces before a step and keep both halves). Sound: every sampled output
 of the clipped network lies between the merged bounds, every simulated state in every set."""
 
+from itertools import islice
+
 import numpy as np
 import pytest
 
@@ -85,7 +87,7 @@ def test_time_budget_caps_the_pieces():
     controller = random_controller(rng, 2, 1, hidden=(6,))
     from nnltl.sets import Box
 
-    sets = [s for s, _ in zip(LPReach(partition="none", time_budget=5).reach(system, controller, Box([-1, -1], [1, 1])), range(6))]
+    sets = list(islice(LPReach(partition="none", time_budget=5).reach(system, controller, Box([-1, -1], [1, 1])), 6))
     pieces = [len(getattr(s, "centers", [None])) for s in sets]
     assert pieces[0] == 2 and max(pieces) == 5
 

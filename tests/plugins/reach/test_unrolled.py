@@ -1,5 +1,6 @@
 """lp's unroll_steps (plugins/reach/unrolled.py): one closed-loop step as layers, and sets bounded back through W steps."""
 
+from itertools import islice
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,7 @@ def _largest_ratio(backend: LPReach, controller: NNController, piece: Box, rng: 
     system = quadrotor(dt=0.1)
     x = piece.sample(2000, rng)
     ratios = []
-    for s, _ in zip(backend.reach(system, controller, piece), range(steps)):
+    for s in islice(backend.reach(system, controller, piece), steps):
         x = system.step(x, controller(x), len(ratios))
         lo, hi = s.bounds()
         assert np.all(lo <= x.min(axis=0)) and np.all(hi >= x.max(axis=0))
@@ -113,11 +114,11 @@ def test_an_unrolled_reach_set_chains_into_the_next_edge(rng):
     first, second = random_controller(rng, 2, 1), random_controller(rng, 2, 1)
     backend = LPReach(partition="uniform", budget=4, unroll_steps=5, lower_slope="adaptive")
     x0 = Box([0, 0], [0.5, 0.5])
-    r3 = [s for s, _ in zip(backend.reach(system, first, x0), range(3))][-1]
+    r3 = list(islice(backend.reach(system, first, x0), 3))[-1]
     assert isinstance(r3, ZonotopeUnion)
     states = system.simulate(first, x0.sample(1500, rng), 3)[-1]
     traj = system.simulate(second, states, 4, t0=3)
-    for k, s in enumerate(s for s, _ in zip(backend.reach(system, second, r3, t0=3), range(4))):
+    for k, s in enumerate(islice(backend.reach(system, second, r3, t0=3), 4)):
         assert s.contains_points(traj[k + 1]).all(), k
 
 
@@ -129,7 +130,7 @@ def test_pieces_bounded_in_chunks_give_the_sets_of_one_batch(rng, chunk):
     settings = {"partition": "uniform", "budget": 8, "unroll_steps": 4, "lower_slope": "adaptive"}
     chunked = LPReach(**settings, chunk=chunk).reach(system, controller, x0set)
     whole = LPReach(**settings, chunk=1000).reach(system, controller, x0set)
-    for _, a, b in zip(range(6), chunked, whole):
+    for _, a, b in zip(range(6), chunked, whole, strict=False):  # the first six steps of two endless reaches
         assert len(a) == len(b) == 8
         np.testing.assert_allclose(a.centers, b.centers, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(np.abs(a.generator_batch).sum(-1), np.abs(b.generator_batch).sum(-1), rtol=1e-12, atol=1e-12)

@@ -29,7 +29,7 @@ VERIFIED, NOT = "verified", "not_verified"
 EXPECTED = {"paper_example": (VERIFIED, VERIFIED, VERIFIED), "search_gap": (NOT, NOT, VERIFIED),
             "search_dwell": (NOT, NOT, VERIFIED), "case1": (VERIFIED, VERIFIED, VERIFIED),
             "case2": (VERIFIED, VERIFIED, VERIFIED), "case3": (NOT, NOT, NOT)}
-RUNS = [(e, s, verdict) for e in SUITE for s, verdict in zip(STRATEGIES, EXPECTED[e])]
+RUNS = [(e, s, verdict) for e in SUITE for s, verdict in zip(STRATEGIES, EXPECTED[e], strict=True)]
 
 
 def test_the_expected_verdicts_cover_the_suite_and_exhaustive_verifies_whatever_dfs_does():

@@ -25,7 +25,7 @@ RESULTS = [RunRecord(Verdict.VERIFIED).to_dict(), failed("real_failure"), failed
 
 
 def write_sweep(root: Path, centres: list[tuple[float, float]], results: list[dict], formulas: list[str] | None = None) -> Path:
-    for k, ((px, py), result) in enumerate(zip(centres, results)):
+    for k, ((px, py), result) in enumerate(zip(centres, results, strict=True)):
         job = root / str(k)
         (job / ".hydra").mkdir(parents=True)
         formula = formulas[k] if formulas else "F l1"

@@ -34,7 +34,7 @@ def test_event_jobs_verified_or_not_are_rows_of_the_summary_and_cells_of_the_map
     jobs = collect(sweep)
     assert [j.outcome for j in jobs] == ["undecided", "verified"]  # an event search simulates no counterexample
     header, body = rows(jobs)
-    table = [dict(zip(header, row)) for row in body]
+    table = [dict(zip(header, row, strict=True)) for row in body]
     assert [r["composition.horizon_cap"] for r in table] == ["2", "20"]
     assert table[1]["strategy"] == "mode 1: xi1, 2: xi2" and "xi2 in state 2 (after l1): verified at 5" in table[1]["attempts"]
     assert table[0]["strategy"] == "" and "xi1 in state 1 (start): goal_not_reached at 2" in table[0]["attempts"]
@@ -56,7 +56,7 @@ def test_a_result_json_that_cannot_be_read_is_a_missing_job_with_a_warning(event
     (message,) = [r.getMessage() for r in caplog.records if r.name == "nnltl.sweep"]
     assert "0/result.json cannot be read" in message and "counts as missing" in message
     header, body = rows(jobs)
-    assert dict(zip(header, body[0]))["verdict"] == "missing"
+    assert dict(zip(header, body[0], strict=True))["verdict"] == "missing"
     assert json.loads((sweep / "1" / "result.json").read_text())["verdict"] == "verified"
 
 
