@@ -1,1 +1,2 @@
-"""Reading the config: the project's paths and output folders, stage instantiation, the process environment."""
+"""Reading the config: the project's paths and output folders, stage instantiation, config nodes as plain values, the
+process environment."""

@@ -49,7 +49,8 @@ class StageSettings:
     recursive: ClassVar[bool] = True  # False: Hydra leaves the stage's nested nodes to the stage (`_recursive_: false`)
 
     def __post_init__(self) -> None:
-        hints = _hints(type(self))
+        cls: type = type(self)  # (as type[StageSettings], mypy takes the class for an unhashable instance)
+        hints = _hints(cls)
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
             if isinstance(value, (DictConfig, ListConfig)):
@@ -153,7 +154,7 @@ def markdown_table(settings: type[StageSettings]) -> str:
     return "\n".join(rows)
 
 
-def _default_text(f: dataclasses.Field) -> str:
+def _default_text(f: dataclasses.Field[Any]) -> str:
     """What a run's config gives the field: its link, else its default, as a user writes it (null, true, [1, 2])."""
     if "link" in f.metadata:
         return f"`{f.metadata['link']}`"

@@ -7,6 +7,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
+from nnltl.config.nodes import plain_dict
 from nnltl.config.paths import PROJECT_ROOT
 from nnltl.errors import ConfigError, NNLTLError
 from nnltl.problem.network import READERS, NNController
@@ -117,9 +118,9 @@ def resolve_path(path: str) -> Path:
     return PROJECT_ROOT / p
 
 
-def load_controllers(node: DictConfig | dict) -> dict[str, NNController]:
+def load_controllers(node: DictConfig | dict[str, Any]) -> dict[str, NNController]:
     """`controllers` maps controller names (xiN) to ONNX or torch files, in the order they are tried."""
-    mapping = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node)
+    mapping = plain_dict(node, "controllers")
     if not mapping:
         raise ConfigError("no controllers configured: set controllers=NAME or controllers.xi1=PATH")
     return {str(name): NNController.load(str(name), resolve_path(str(path))) for name, path in mapping.items()}

@@ -47,7 +47,7 @@ class FigureRequest:
     draw: Draw
     preload: Callable[[], Any]
 
-    def serve(self, conn: Connection, lock: AbstractContextManager) -> None:
+    def serve(self, conn: Connection, lock: AbstractContextManager[object]) -> None:
         """The service's side of the session (nnltl.track.service): serve_figures, drawing under `lock`."""
         serve_figures(self.draw, self.preload, conn, lock=lock)
 
@@ -86,7 +86,7 @@ class FigureWorker:
     def start(self, result: Any) -> None:
         """The search has ended: begin drawing (in the child), or keep the result for finish()."""
         self._result = result
-        if self._prepared:
+        if self._prepared and self._conn is not None:  # prepared: a session with the service or the child
             try:
                 self._conn.send(result)
                 return
@@ -113,6 +113,9 @@ class FigureWorker:
         if self._result is None:
             return [], 0.0
         tick = time.perf_counter()
+        status: str
+        value: Any  # the figure paths, or the error's message
+        seconds: float
         if self._conn is None:  # no child, no service: drawn here
             try:
                 return self.draw(self._result), time.perf_counter() - tick
@@ -179,7 +182,7 @@ def _draw_in_child(draw: Draw, preload: Callable[[], Any] | None, result: Any, c
 
 
 def serve_figures(draw: Draw, preload: Callable[[], Any] | None, conn: Connection, result: Any = None,
-                  lock: AbstractContextManager = nullcontext()) -> None:
+                  lock: AbstractContextManager[object] = nullcontext()) -> None:
     """Call `preload`, wait for the result unless given it, draw (under `lock`: a service draws one run's
     figures at a time), then send ("ok", paths, seconds) or ("error", message, seconds) and close `conn`.
     A run that closes its connection first (it ended before its search did, or stopped waiting) ends this."""

@@ -11,6 +11,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from nnltl.errors import ConfigError
 
@@ -22,10 +23,10 @@ class Relaxation:
     """lower_slope p + lower_intercept <= f(p) <= upper_slope p + upper_intercept for every p in [lo, hi]
     (elementwise); lower_intercept None stands for 0."""
 
-    upper_slope: np.ndarray
-    upper_intercept: np.ndarray
-    lower_slope: np.ndarray
-    lower_intercept: np.ndarray | None = None
+    upper_slope: npt.NDArray[np.float64]
+    upper_intercept: npt.NDArray[np.float64]
+    lower_slope: npt.NDArray[np.float64]
+    lower_intercept: npt.NDArray[np.float64] | None = None
 
 
 class Activation(ABC):
@@ -35,19 +36,19 @@ class Activation(ABC):
     linear: bool = False  # f(p) = p: no relaxation gap, nothing to bound
 
     @abstractmethod
-    def __call__(self, p: np.ndarray) -> np.ndarray:
+    def __call__(self, p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """f(p), elementwise."""
 
     @abstractmethod
-    def interval(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def interval(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Bounds of f(p) for p in [lo, hi]."""
 
     @abstractmethod
-    def relaxation(self, lo: np.ndarray, hi: np.ndarray, lower_slope: str) -> Relaxation:
+    def relaxation(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], lower_slope: str) -> Relaxation:
         """Linear bounds of f on [lo, hi]; lower_slope (LOWER_SLOPES): parallel (the upper bound's slope), adaptive
         (CROWN's choice per neuron), zero or one (that slope where the bounds are not exact)."""
 
-    def inexact(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    def inexact(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         """Where the relaxation on [lo, hi] is not exact (the neurons worth bounding tighter)."""
         return np.zeros(np.shape(lo), dtype=bool) if self.linear else np.ones(np.shape(lo), dtype=bool)
 
@@ -55,13 +56,13 @@ class Activation(ABC):
 class ReLU(Activation):
     name = "relu"
 
-    def __call__(self, p: np.ndarray) -> np.ndarray:
+    def __call__(self, p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return np.maximum(p, 0.0)
 
-    def interval(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def interval(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         return np.maximum(lo, 0.0), np.maximum(hi, 0.0)
 
-    def relaxation(self, lo: np.ndarray, hi: np.ndarray, lower_slope: str) -> Relaxation:
+    def relaxation(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], lower_slope: str) -> Relaxation:
         """Upper: the chord of an unstable neuron (lo < 0 < hi); lower: a line through 0 of slope in [0, 1]."""
         active, unstable = lo >= 0, (lo < 0) & (hi > 0)
         chord = np.where(unstable, hi / np.where(unstable, hi - lo, 1.0), active.astype(float))
@@ -74,7 +75,7 @@ class ReLU(Activation):
             lower = np.where(unstable, float(lower_slope == "one"), active.astype(float))
         return Relaxation(chord, intercept, lower)
 
-    def inexact(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    def inexact(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         return (lo < 0) & (hi > 0)
 
 
@@ -82,13 +83,13 @@ class Identity(Activation):
     name = "identity"
     linear = True
 
-    def __call__(self, p: np.ndarray) -> np.ndarray:
+    def __call__(self, p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return p
 
-    def interval(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def interval(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         return lo, hi
 
-    def relaxation(self, lo: np.ndarray, hi: np.ndarray, lower_slope: str) -> Relaxation:
+    def relaxation(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], lower_slope: str) -> Relaxation:
         one = np.ones_like(lo)
         return Relaxation(one, np.zeros_like(lo), one)
 

@@ -31,7 +31,7 @@ def require_finite(what: str, *arrays: np.ndarray) -> None:
 NUMERICAL_ERRORS: tuple[type[Exception], ...] = (np.linalg.LinAlgError, ArithmeticError)
 
 
-def numerical_failures(sets: Iterator[ConvexSet]) -> Iterator[ConvexSet]:
+def numerical_failures(sets: Generator[ConvexSet, None, None]) -> Iterator[ConvexSet]:
     """The sets of a backend's reach iterator; a numerical exception while one is computed is a ReachFailure naming
     the step and the exception, never a crash. Closing this closes `sets` (its workers, its solver state)."""
     step = 1

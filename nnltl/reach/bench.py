@@ -31,10 +31,11 @@ from typing import Any
 import hydra
 import numpy as np
 from hydra.core.hydra_config import HydraConfig
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from nnltl.checks import fits_in_memory, flag, integer, integers, number
 from nnltl.config.environment import blas_threads
+from nnltl.config.nodes import plain_dict
 from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.config.settings import register_schemas
 from nnltl.config.stages import instantiate_stage
@@ -55,7 +56,8 @@ class BenchFailure(ReachFailure):
 
     def __init__(self, failed: dict[str, Any]):
         super().__init__(f"reach failed in {failed['pass']} at step {failed['step']}: {failed['reason']}")
-        self.failed, self.record = failed, None
+        self.failed = failed
+        self.record: dict[str, Any] | None = None
 
 
 def _path(value: str) -> Path:
@@ -125,7 +127,7 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
     system = instantiate_stage(bench.system, "benchmark.system")
     controller = NNController.load(bench.name, _path(bench.controller))
     check_compatible(system, [(controller.name, controller.in_dim, controller.out_dim)])
-    x0 = make_set(OmegaConf.to_container(bench.initial_set, resolve=True))
+    x0 = make_set(plain_dict(bench.initial_set, "benchmark.initial_set"))
     backend = instantiate_stage(cfg.reach, "reach")
     dims = integers("benchmark.dims", bench.dims)
     if not dims or not all(0 <= d < system.n_states for d in dims):
@@ -134,10 +136,14 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
     fits_in_memory("samples", samples, 8 * (system.n_states * (steps + 1) + 2 * widest), "sampled trajectory")  # all steps kept
     reference = _reference_boxes(bench, system.n_states)
 
-    seconds, marks, sets, failure = [], [], [], None
+    seconds: list[float] = []
+    marks: list[list[float]] = []  # per run: the seconds until each set was produced
+    sets: list[ConvexSet] = []
+    failure: BenchFailure | None = None
     try:
         for run_index in range(runs):
-            start, sets, mark, shown = time.perf_counter(), [], [], 0.0
+            mark: list[float] = []
+            start, sets, shown = time.perf_counter(), [], 0.0
             marks.append(mark)
             for s in _sets(backend, system, controller, x0, steps, f"run {run_index + 1} of {runs}"):
                 sets.append(s)
@@ -216,6 +222,7 @@ def report(cfg: DictConfig) -> None:
     except BenchFailure as exc:
         print(f"bench: {exc}", file=sys.stderr, flush=True)
         _failures.append(str(exc))
+        assert exc.record is not None  # run sets it before it raises
         record = exc.record
     write_record(record)
 

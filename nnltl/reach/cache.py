@@ -59,6 +59,7 @@ def code_fingerprint(module_name: str) -> str:
     """Hash of the backend's package sources, the core set types and the core modules that compute sets
     (_SET_CODE): new code never reads old sets."""
     module = sys.modules[module_name]
+    assert module.__file__ is not None  # a backend's module, imported from its source file
     core = Path(__file__).resolve().parents[1]
     folders = {Path(module.__file__).resolve().parent, core / "sets"}
     paths = [path for folder in sorted(folders) for path in sorted(folder.glob("*.py"))] + [core / f for f in _SET_CODE]

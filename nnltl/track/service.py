@@ -104,6 +104,7 @@ def _source_digest() -> bytes:
     digest = hashlib.sha256()
     for name in PACKAGES:
         package = sys.modules.get(name) or __import__(name)
+        assert package.__file__ is not None  # a regular package, imported from its source files
         for source in sorted(Path(package.__file__).parent.rglob("*.py")):
             digest.update(os.fsencode(source.name) + source.read_bytes())
     return digest.digest()

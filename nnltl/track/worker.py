@@ -64,7 +64,7 @@ class TrackerWorker(Tracker):
             from nnltl.track.service import connect, default_dir
 
             try:
-                self._conn = connect(self.tracker, self.service_dir or default_dir(), self.service_idle_s)
+                self._conn = connect(self.tracker, Path(self.service_dir) if self.service_dir else default_dir(), self.service_idle_s)
                 self.served = True
             except Exception as exc:  # noqa: BLE001 - no service: a tracker process of this run's own
                 log.info("tracking service not used (%s: %s): tracking in a %s", type(exc).__name__, exc,
