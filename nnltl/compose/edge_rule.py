@@ -25,14 +25,14 @@ failed attempt is told apart as a real failure, a missing common switching time,
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
 from nnltl.problem.regions import Symbol
 
 
-class EdgeRule(str, Enum):
+class EdgeRule(StrEnum):
     SETTLE = "settle"
     STRICT = "strict"
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field, fields
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +34,7 @@ class RecordError(ConfigError):
     """A result.json that cannot be read back: malformed, or of a record version this nnltl does not understand."""
 
 
-class Verdict(str, Enum):
+class Verdict(StrEnum):
     VERIFIED = "verified"
     NOT_VERIFIED = "not_verified"
     ERROR = "error"

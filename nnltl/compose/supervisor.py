@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -32,7 +32,7 @@ from nnltl.problem.regions import Labeller
 from nnltl.sets import ConvexSet
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     RUNNING = "running"
     DONE = "done"
     REJECTED = "rejected"

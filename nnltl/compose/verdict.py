@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 from nnltl.problem.automaton import edge_text
@@ -12,7 +12,7 @@ from nnltl.reach.trace import SetTrace
 from nnltl.sets import ConvexSet
 
 
-class Outcome(str, Enum):
+class Outcome(StrEnum):
     VERIFIED = "verified"
     ENTERS_FORBIDDEN = "enters_forbidden"
     GOAL_NOT_REACHED = "goal_not_reached"

@@ -25,6 +25,7 @@ import tempfile
 from collections.abc import Iterator
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -92,7 +93,7 @@ class CachedReach(ReachBackend):
         self.memory: dict[str, list[ConvexSet]] = shared[0] if shared else {}
         self.stats = shared[1] if shared else {"hits": 0, "misses": 0, "disk_hits": 0, "corrupt": 0}
 
-    def settings(self) -> dict:
+    def settings(self) -> dict[str, Any]:
         return self.inner.settings()
 
     def refined(self) -> CachedReach | None:

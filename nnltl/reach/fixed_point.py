@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -52,11 +53,11 @@ class InvariantBox:
     step: int
     box: Box
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"step": self.step, "lo": self.box.lo.tolist(), "hi": self.box.hi.tolist()}
 
     @classmethod
-    def from_dict(cls, data: dict) -> InvariantBox:
+    def from_dict(cls, data: dict[str, Any]) -> InvariantBox:
         return cls(int(data["step"]), Box(data["lo"], data["hi"]))
 
 

@@ -24,6 +24,7 @@ from nnltl.compose.composition import (
 )
 from nnltl.compose.record import DFAInfo, RunRecord, Verdict
 from nnltl.compose.verify import describe
+from nnltl.config.nodes import plain_dict
 from nnltl.config.stages import instantiate_stage, load_controllers, resolve_path
 from nnltl.errors import ConfigError, SpecError
 from nnltl.problem.automaton import DFABuilder, PrunedDFA, TaskAutomaton, build_dfa, state_text, symbol_name
@@ -81,17 +82,19 @@ def build_problem(cfg: DictConfig) -> Problem:
     spec = cfg.spec
     if "formula" not in spec or spec.formula is None:
         raise SpecError("spec.formula is missing")
-    labeller = spec_labeller(OmegaConf.to_container(spec, resolve=True), system.n_states)
+    labeller = spec_labeller(plain_dict(spec, "spec", SpecError), system.n_states)
     if spec.get("initial_set") is None:
         raise SpecError("spec.initial_set is missing")
+    initial_spec = plain_dict(spec.initial_set, "spec.initial_set", SpecError)
     try:
-        initial_set = make_set(OmegaConf.to_container(spec.initial_set, resolve=True))
+        initial_set = make_set(initial_spec)
     except SpecError as exc:
         hint = "; to write a set in another form, replace it whole: '~spec.initial_set' '+spec.initial_set={...}'"
         raise SpecError(f"spec.initial_set: {exc}" + (hint if "has no key" in str(exc) else "")) from None
     if initial_set.dim != system.n_states:
         raise SpecError(f"spec.initial_set has dimension {initial_set.dim}, the system has {system.n_states} states")
-    controller_of = OmegaConf.to_container(spec.controller_of, resolve=True) if spec.get("controller_of") else {}
+    controller_of = {r: str(c) for r, c in plain_dict(spec.controller_of, "spec.controller_of", SpecError).items()} \
+        if spec.get("controller_of") else {}
     unknown = [r for r in controller_of if r not in labeller.names]
     if unknown:
         raise SpecError(f"spec.controller_of names unknown region(s) {unknown}")
@@ -128,7 +131,7 @@ def sample_bytes(problem: Problem) -> int:
     """Bytes that one simulated initial state needs at least while a batch is simulated: its state five times
     (start, current, next, where it broke the rule, the workspace test), the widest layer's activations twice
     (the product and its bias sum), its label row and a DFA state reference and window counters (8 bytes each)."""
-    widest = max(W.shape[0] for c in problem.controllers.values() for W, _, _ in c.affine_layers())
+    widest = max(int(W.shape[0]) for c in problem.controllers.values() for W, _, _ in c.affine_layers())
     return 8 * (5 * problem.system.n_states + 2 * widest + 6) + len(problem.labeller.names)
 
 
@@ -142,7 +145,7 @@ def check_sample_counts(cfg: DictConfig, problem: Problem) -> None:
 class RunInterrupted(Exception):
     """Ctrl-C or SIGTERM during a run: carries what was done so far (attempts, timings, warnings)."""
 
-    def __init__(self, attempts: list, timings: dict[str, float], warnings: list[str] | None = None):
+    def __init__(self, attempts: list[Any], timings: dict[str, float], warnings: list[str] | None = None):
         super().__init__("interrupted")
         self.attempts, self.timings, self.warnings = attempts, timings, warnings or []
 
