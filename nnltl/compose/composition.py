@@ -20,8 +20,9 @@ import numpy as np
 
 from nnltl.compose.verdict import Outcome
 from nnltl.config.settings import Configured
-from nnltl.problem.automaton import Symbol, TaskAutomaton, state_text
+from nnltl.problem.automaton import TaskAutomaton, state_text
 from nnltl.problem.problem import Problem
+from nnltl.problem.regions import Symbol
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.fixed_point import FixedPointSettings
 from nnltl.stage import Stage

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -91,7 +92,7 @@ class SubtaskSimulator:
         if goal is not None:
             moved &= w.outside | np.array([bool(excluded({s}, goal)) for s in lab.labels(broken_x)], dtype=bool)
         forbidden, never = np.flatnonzero(w.broken & moved), np.flatnonzero(w.broken & ~moved)
-        out: dict = {"found": bool(len(forbidden) or len(never)), "samples": len(x0), "non_finite": int((~keep).sum()),
+        out: dict[str, Any] = {"found": bool(len(forbidden) or len(never)), "samples": len(x0), "non_finite": int((~keep).sum()),
                      "enters_forbidden": len(forbidden), "left_workspace": int(w.outside.sum()),
                      "goal_not_reached": len(never), "cap": cap, "rule": self.rule.value}
         if len(forbidden):

@@ -8,7 +8,9 @@ x_t lies in the union of the tube's pieces for its DFA state at step t (membersh
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -37,7 +39,7 @@ class EventValidationReport:
         return dict(self.__dict__)
 
     @classmethod
-    def from_dict(cls, data: dict) -> EventValidationReport:
+    def from_dict(cls, data: Mapping[str, Any]) -> EventValidationReport:
         return cls(**{k: int(v) for k, v in data.items()})
 
     def summary(self) -> str:
@@ -49,6 +51,9 @@ class EventValidationReport:
 def validate_event(supervisor: Supervisor, initial_set: ConvexSet, strategy: EventStrategy, samples: int,
                    rng: np.random.Generator) -> EventValidationReport:
     """Simulate `samples` initial states under `supervisor` and check them against `strategy`'s tube."""
+    if strategy.tube is None:
+        raise ValueError("a strategy read back from result.json has no tube to validate against")
+    tube = strategy.tube
     if samples == 0:  # validation.samples=0: nothing simulated, nothing to report
         return EventValidationReport(0, 0, 0, 0, 0, 0, 0)
     run = supervisor.simulate(initial_set.sample(samples, rng))
@@ -58,7 +63,7 @@ def validate_event(supervisor: Supervisor, initial_set: ConvexSet, strategy: Eve
         for q in {s for s in at_t if s is not None}:
             pts = run.states[t, at_t == q]
             inside = np.zeros(len(pts), dtype=bool)
-            for R in strategy.tube.sets_at(t, q):
+            for R in tube.sets_at(t, q):
                 todo = ~inside
                 inside[todo] = R.contains_points(pts[todo])
             outside += int(np.count_nonzero(~inside))

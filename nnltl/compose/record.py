@@ -26,8 +26,8 @@ from nnltl.errors import ConfigError
 # list for every search (no `depth_cap_hit`), `record_version` itself.
 RECORD_VERSION = 2
 READABLE_VERSIONS = (2,)
-REPORT_TYPES: tuple[type, ...] = (ValidationReport, EventValidationReport)  # result.json's `validation`, by its keys
-STRATEGY_KINDS: dict[str, type] = {EventStrategy.kind: EventStrategy}  # a strategy written as a dict names its kind
+REPORT_TYPES: tuple[type[ValidationReport] | type[EventValidationReport], ...] = (ValidationReport, EventValidationReport)  # result.json's `validation`, by its keys
+STRATEGY_KINDS: dict[str, type[EventStrategy]] = {EventStrategy.kind: EventStrategy}  # a strategy written as a dict names its kind
 
 
 class RecordError(ConfigError):
@@ -99,7 +99,7 @@ class RunRecord:
 
     def to_dict(self) -> dict[str, Any]:
         """result.json."""
-        if not self.decided:
+        if self.dfa is None:  # not decided
             out: dict[str, Any] = {"verdict": self.verdict.value, "error": self.error, "name": self.name}
             if self.traceback:
                 out["traceback"] = self.traceback
@@ -176,14 +176,14 @@ class RunRecord:
     def _named(self, entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
         """Strategy steps or attempts with the meaning of each DFA state they name beside it: `from_name` and
         `to_name` next to `from` and `to`, `state_name` next to `state`."""
-        names = self.dfa.state_names
+        names = self.dfa.state_names if self.dfa is not None else {}  # an undecided run names no states
         return [{**e, **{f"{k}_name": names[e[k]] for k in ("from", "to", "state") if e.get(k) in names}} for e in entries]
 
     def metrics(self) -> dict[str, float]:
         """What a tracker logs: the verdict (1 verified, 0 otherwise), seconds per stage, search and DFA sizes."""
         out = {"verdict": 1.0 if self.verdict is Verdict.VERIFIED else 0.0}
         out.update({f"seconds_{k}": round(float(v), 6) for k, v in self.timings.items()})  # as in result.json
-        if self.decided:
+        if self.dfa is not None:  # decided
             out["reach_calls"] = float(self.search.get("reach_calls", 0))
             out.update(dfa_states=float(len(self.dfa.states)), dfa_edges=float(len(self.dfa.edges)),
                        dfa_pruned_edges=float(len(self.dfa.pruned_edges)))

@@ -23,9 +23,8 @@ from enum import StrEnum
 
 import numpy as np
 
-from nnltl.compose.tube import good_prefix_states
 from nnltl.errors import ConfigError
-from nnltl.problem.automaton import DFA, PrunedDFA
+from nnltl.problem.automaton import DFA, PrunedDFA, good_prefix_states
 from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem
 from nnltl.problem.regions import Labeller
@@ -97,13 +96,13 @@ class Supervisor:
         if self.status is not Status.RUNNING:
             return None
         self.t += 1
-        x = self._one_state(x)
-        if x is None:
+        row = self._one_state(x)
+        if row is None:
             self.status = Status.INVALID_STATE
             return None
-        states, status = self._read([self.state], [self.status], x, self.t)
+        states, status = self._read([self.state], [self.status], row, self.t)
         self.state, self.status = states[0], status[0]
-        return self._control(states, x)[0] if self.status is Status.RUNNING else None
+        return self._control(states, row)[0] if self.status is Status.RUNNING else None
 
     def _one_state(self, x: object) -> np.ndarray | None:
         """x as one row (1, n) of floats, or None when it is not one state of the system's dimension."""

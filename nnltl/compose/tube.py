@@ -207,9 +207,10 @@ def merge_sets(sets: Sequence[ConvexSet], max_union_pieces: int) -> ConvexSet:
     `max_union_pieces` zonotopes), any other set type merged into its bounding box."""
     if len(sets) == 1:
         return sets[0]
-    if all(isinstance(s, (Zonotope, ZonotopeUnion)) for s in sets):
+    zonotopes = [s for s in sets if isinstance(s, (Zonotope, ZonotopeUnion))]
+    if len(zonotopes) == len(sets):
         centers, gens = [], []
-        for s in sets:
+        for s in zonotopes:
             u = s if isinstance(s, ZonotopeUnion) else ZonotopeUnion(s.center[None], s.generators[None])
             centers.append(u.centers)
             gens.append(u.generator_batch)

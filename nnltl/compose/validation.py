@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,7 @@ class ValidationReport:
     def clean(self) -> bool:
         return self.rejected_words == 0 and self.outside_reach_sets == 0 and self.left_workspace == 0
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, int]:
         return {
             "samples": self.samples,
             "rejected_words": self.rejected_words,
@@ -38,7 +39,7 @@ class ValidationReport:
         }
 
     @classmethod
-    def from_dict(cls, data: dict) -> ValidationReport:
+    def from_dict(cls, data: Mapping[str, Any]) -> ValidationReport:
         return cls(**{k: int(v) for k, v in data.items()})
 
     def summary(self) -> str:

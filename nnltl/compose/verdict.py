@@ -110,8 +110,7 @@ class Attempt:
     invariant: InvariantBox | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.sets, SetTrace):
-            self.sets = SetTrace(self.sets)  # a plain sequence of sets R_1 .. R_n, every one kept
+        self.sets = SetTrace.of(self.sets)  # built from Python, a plain sequence of sets R_1 .. R_n is kept whole
 
     @property
     def verified(self) -> bool:
@@ -126,7 +125,7 @@ class Attempt:
         return self.sets.last
 
     def to_dict(self) -> dict[str, Any]:
-        out = {
+        out: dict[str, Any] = {
             "from": self.src,
             "to": self.dst,
             "controller": self.controller,

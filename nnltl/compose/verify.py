@@ -19,6 +19,7 @@ import re
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
+from typing import Any
 
 from nnltl.compose.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
 from nnltl.compose.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision, excluded
@@ -106,7 +107,8 @@ class EdgeVerifier:
         refuted = self._refute(src, dst, controller, initial_set, t0)
         if refuted is not None:
             return refuted
-        backend, level, base = self.backend, 0, {}
+        backend, level = self.backend, 0
+        base: dict[str, Any] = {}  # the settings before the first refinement
         while True:
             attempt = self._check(backend, src, dst, controller, initial_set, t0)
             if level:
@@ -143,8 +145,9 @@ class EdgeVerifier:
         found = self.refuter.check(attempt, prefix, self.cap(src), arrivals_only=True, goal=self._goal_only(src, dst))
         if not found.found:
             return None
+        assert found.kind is not None and found.step is not None  # a trajectory found: its outcome and step are set
         broke = "leaves the workspace" if found.outside_workspace else (
-            f"reads {describe([frozenset(found.symbol)])}, which moves the DFA to {self._named(found.dfa_state)}"
+            f"reads {describe([frozenset(found.symbol or ())])}, which moves the DFA to {self._named(found.dfa_state or '')}"
             if found.kind == Outcome.ENTERS_FORBIDDEN.value else
             f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
         attempt.outcome = Outcome(found.kind)

@@ -28,6 +28,11 @@ class SetTrace:
         for R in sets:
             self.append(R)
 
+    @classmethod
+    def of(cls, sets: SetTrace | Iterable[ConvexSet]) -> SetTrace:
+        """`sets` if it is a SetTrace, else a SetTrace keeping every one of them."""
+        return sets if isinstance(sets, SetTrace) else cls(sets)
+
     def append(self, R: ConvexSet) -> None:
         """Record R_{n+1}."""
         if self.steps and self.steps[-1] % self.stride:  # the previous latest set was kept only as the latest
