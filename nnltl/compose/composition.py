@@ -12,6 +12,7 @@ per DFA state).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
@@ -162,7 +163,7 @@ class ModeAttempt:
         return cls(str(data["state"]), str(data["controller"]), int(data["from_step"]), Outcome(data["outcome"]),
                    int(data["step"]), str(data["detail"]), float(data["seconds"]), bool(data.get("undecided", False)))
 
-    def where(self, names: dict[str, str]) -> str:
+    def where(self, names: Mapping[str, str]) -> str:
         """Its DFA state: "in state 1 (start)"."""
         return f"in state {state_text(self.state, names)}"
 

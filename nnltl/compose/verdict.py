@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from enum import StrEnum
 from typing import Any
@@ -153,7 +154,7 @@ class Attempt:
                    refinement=Refinement.from_dict(data["refinement"]) if data.get("refinement") else None,
                    invariant=InvariantBox.from_dict(data["invariant"]) if data.get("invariant") else None)
 
-    def where(self, names: dict[str, str]) -> str:
+    def where(self, names: Mapping[str, str]) -> str:
         """Its DFA edge: "1 start -> 2 after l1"."""
         return edge_text(self.src, self.dst, names)
 

@@ -207,11 +207,14 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     """The attempt's reach sets R_t, coloured by step t, over the regions (filled by their role on the
     edge), projected on every pair of region axes (and a 3-D view of their boxes), under sampled
     trajectories of its controller and the initial set; the set that decided a failure outlined."""
+    if attempt.initial_set is None:
+        raise ValueError("an attempt read back from result.json has no initial set to draw")
+    initial_set = attempt.initial_set
     labeller = problem.labeller
     roles = region_roles(attempt, problem, pruned)
     fig, views = _panels(labeller, style)
     shadows = Shadows([view for _, view in views])
-    x0 = attempt.initial_set.sample(trajectories, rng)
+    x0 = initial_set.sample(trajectories, rng)
     steps = len(attempt.sets) or attempt.step  # an attempt refuted by simulation has no reach set: up to its step
     traj = problem.system.simulate(problem.controllers[attempt.controller], x0, steps, attempt.t0)
     kept = attempt.sets.items()  # every R_t unless the attempt outgrew verify.keep_sets
@@ -234,13 +237,13 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
         if cex:
             _panel(ax, view).scatter(*broken[0, 0, list(view)], marker="X", s=60, color=DECIDING, zorder=ZORDER["initial"])
         if len(view) == 2:
-            ax.add_patch(Polygon(shadows.hull(attempt.initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
+            ax.add_patch(Polygon(shadows.hull(initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
                                  zorder=ZORDER["initial"]))
         bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the reach sets)", outside, style)
     present = {role: sorted(n for n, r in roles.items() if r == role) for role in REGION_ROLES}
     handles: list[LegendEntry] = [Patch(label=f"{text} ({', '.join(present[role])})", **_legend_style(look))
                                   for role, (text, look) in REGION_ROLES.items() if present[role]]
-    n0 = len(pieces(attempt.initial_set))
+    n0 = len(pieces(initial_set))
     handles += [Patch(facecolor="none", edgecolor=INITIAL, lw=1.4, label="initial set" + (f": hull of its {n0} pieces" if n0 > 1 else "")),
                 Line2D([], [], color="black", lw=0.8, alpha=0.45, label=f"{trajectories} sampled trajectories of {attempt.controller}"),
                 *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
@@ -314,12 +317,15 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
     """A verified event-triggered strategy's tube over the regions, one colour per DFA state, projected on
     every pair of region axes (and a 3-D view of the pieces' bounding boxes), with sampled runs of the
     supervisor (grey)."""
+    if strategy.tube is None:
+        raise ValueError("a strategy read back from result.json has no tube to draw")
+    tube = strategy.tube
     labeller, states = problem.labeller, pruned.dfa.states
     supervisor = Supervisor(pruned.dfa, labeller, problem.controllers, strategy.mode, problem.system, strategy.horizon_cap)
     runs = supervisor.simulate(problem.initial_set.sample(trajectories, rng))
     colours = state_colours(states)
     arrival: dict[str, int] = {}  # per tagged state: the first step of its pieces
-    for t, layer in enumerate(strategy.tube.layers):
+    for t, layer in enumerate(tube.layers):
         for piece in layer:
             arrival.setdefault(piece.state, t)
 
@@ -331,14 +337,14 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
 
     fig, views = _panels(labeller, style)
     shadows = Shadows([view for _, view in views])
-    outside = leaves_workspace(labeller, [p.set for layer in strategy.tube.layers for p in layer], runs.states)
+    outside = leaves_workspace(labeller, [p.set for layer in tube.layers for p in layer], runs.states)
     bounded = False
     for ax, view in views:
         if len(view) == 3:
             axes_3d(ax).computed_zorder = False  # drawn in the order added: later DFA states over earlier ones
         draw_regions(ax, labeller, view, _light_region)
         for q in states:
-            sets = [piece.set for layer in strategy.tube.layers for piece in layer if piece.state == q]
+            sets = [piece.set for layer in tube.layers for piece in layer if piece.state == q]
             if len(view) == 2 and sets:  # one collection per state: thousands of patches would take minutes
                 polygons = [polygon for s in sets for polygon in shadows.of(s, view)]
                 ax.add_collection(PolyCollection(polygons, facecolor=colours[q], edgecolor=colours[q], alpha=0.25, lw=0.5,

@@ -27,6 +27,8 @@ import traceback
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
+from types import FrameType
+from typing import Any
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
@@ -44,7 +46,7 @@ from nnltl.config.stages import instantiate_stage, preload_stages, shadowed_conf
 from nnltl.errors import NNLTLError, config_error_line, hydra_command, unwritable
 from nnltl.figures.style import style_from_config
 from nnltl.figures.worker import FigureWorker
-from nnltl.run.orchestrator import RunInterrupted, WarningRecorder, check_numbers, run, run_record
+from nnltl.run.orchestrator import RunInterrupted, RunResult, WarningRecorder, check_numbers, run, run_record
 from nnltl.run.results import STAGE_GROUPS, format_summary, write_result
 from nnltl.run.run_names import closing_params, closing_tags, run_name
 from nnltl.track.service import figure_service
@@ -55,7 +57,7 @@ log = logging.getLogger("nnltl")
 INTERRUPTED = 130  # the exit code of a run stopped by Ctrl-C or SIGTERM (128 + SIGINT, as shells report it)
 
 
-def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
+def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict[str, Any]]:
     """Run, write result.json into run_dir, report to the tracker; return (exit code, summary).
 
     The tracker runs in another process when it can (tracker_in_worker): the tracking service, or a forked
@@ -90,7 +92,7 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict]:
             tracking_seconds = _open_run(cfg, tracker)
         result = run(cfg, figures.start if cfg.plots.enabled else None)
         result.timings["tracking"] = tracking_seconds
-        summary_plots = []
+        summary_plots: list[str] = []
         if cfg.plots.enabled:
             tick = time.perf_counter()
             with WarningRecorder() as recorder:  # figures that failed: a warning in result.json, the verdict kept
@@ -174,13 +176,13 @@ def figure_config(cfg: DictConfig) -> DictConfig:
                              "blas_threads": cfg.get("blas_threads")})
 
 
-def draw_figures(cfg: DictConfig, run_dir: Path, result) -> list[str]:
+def draw_figures(cfg: DictConfig, run_dir: Path, result: RunResult) -> list[str]:
     """write_plots with the run's BLAS threads (a figure service's process is not the run's)."""
     with blas_threads(cfg.get("blas_threads")):
         return write_plots(cfg, result, run_dir)
 
 
-def write_plots(cfg: DictConfig, result, run_dir: Path) -> list[str]:
+def write_plots(cfg: DictConfig, result: RunResult, run_dir: Path) -> list[str]:
     """The figures the run's composition draws (its attempts, its strategy, the DFA), up to plots.max_edges
     attempts; paths relative to run_dir."""
     out_dir = run_dir / "plots"
@@ -199,8 +201,8 @@ def _tags(cfg: DictConfig) -> dict[str, str]:
     return tags
 
 
-def _flat(tree, prefix: str = "") -> dict:
-    out = {}
+def _flat(tree: object, prefix: str = "") -> dict[str, object]:
+    out: dict[str, object] = {}
     if isinstance(tree, dict):
         for k, v in tree.items():
             out.update(_flat(v, f"{prefix}{k}."))
@@ -209,7 +211,7 @@ def _flat(tree, prefix: str = "") -> dict:
     return out
 
 
-def report(code: int, summary: dict, run_dir: Path) -> None:
+def report(code: int, summary: dict[str, Any], run_dir: Path) -> None:
     """Print a run's outcome: its error line, or its summary; then where result.json is, or why it is not."""
     failed = code in (2, 4, INTERRUPTED) and summary["verdict"] == "error"
     for warning in summary.get("warnings", []):
@@ -285,7 +287,7 @@ def stop_on_sigterm() -> Iterator[None]:
         yield
         return
 
-    def interrupt(signum, frame):
+    def interrupt(signum: int, frame: FrameType | None) -> None:
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, interrupt)

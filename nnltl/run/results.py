@@ -72,11 +72,14 @@ def write_result(run_dir: Path, summary: dict[str, Any]) -> Path:
     return path
 
 
-def no_counterexample_reason(attempt: Attempt) -> str:
+def no_counterexample_reason(attempt: Attempt | ModeAttempt) -> str:
     """Why a failed attempt without a real counterexample failed: no common switching time, the solver or loose sets."""
     cex = attempt.counterexample
+    if cex is None:
+        raise ValueError(f"attempt {attempt.where({})} has no simulation to explain it")
     if cex.explanation == NO_COMMON_SWITCHING_TIME:
         late, early = cex.latest_arrival, cex.earliest_departure
+        assert late is not None and early is not None  # recorded with this explanation
         return (f"every one satisfies the sub-task at some step, but no single switching time H suits them all (rule "
                 f"{cex.rule}): x0 = {_rounded(late['x0'])} arrives only at step {late['arrives']}, while x0 = "
                 f"{_rounded(early['x0'])} arrives at step {early['arrives']} and stays only until step {early['stays_until']}; "
@@ -91,7 +94,7 @@ def no_counterexample_reason(attempt: Attempt) -> str:
 def _distinct_failures(attempts: list[Attempt | ModeAttempt], names: Mapping[str, str]) -> list[tuple[Attempt | ModeAttempt, list[int]]]:
     """Failed attempts, each distinct failure once (same edge, controller, outcome, step and detail),
     with the start steps of its repetitions (an exhaustive search retries an edge after each dwell)."""
-    groups: dict[tuple, tuple[Attempt | ModeAttempt, list[int]]] = {}
+    groups: dict[tuple[object, ...], tuple[Attempt | ModeAttempt, list[int]]] = {}
     for a in attempts:
         if not a.verified:
             key = (a.where(names), a.controller, a.outcome, a.step, a.detail, a.refinement is not None)
@@ -126,8 +129,8 @@ def not_verified_reasons(record: RunRecord) -> list[str]:
     caps = [f"{cap} cap" + (f" {search[cap]}" if cap in search else "") for cap in search.get("caps_hit", [])]
     if caps:
         lines.append(f"the search stopped at its {', '.join(caps)}")
-    if not record.attempts:
-        root = record.dfa.search_root if record.dfa is not None else None
+    if not record.attempts and record.dfa is not None:  # (a record without a verdict has no DFA, nor this reason)
+        root = record.dfa.search_root
         lines.append("no edge was attempted" + ("" if lines else f": the search found no DFA edge from state "
                                                                f"{state_text(root, names)} worth verifying"))
     return lines
@@ -149,8 +152,8 @@ def format_summary(record: RunRecord) -> str:
         cex = a.counterexample
         if cex and cex.found:
             lines.append(f"    real failure: {cex.enters_forbidden + cex.goal_not_reached} of {cex.samples} simulated "
-                         f"trajectories break it, e.g. from x0 = {_rounded(cex.x0)} ({cex.kind} at step {cex.step}"
-                         + (f", reading {symbol_name(cex.symbol)} -> {state_label(cex.dfa_state, names)}"
+                         f"trajectories break it, e.g. from x0 = {_rounded(cex.x0 or [])} ({cex.kind} at step {cex.step}"
+                         + (f", reading {symbol_name(frozenset(cex.symbol or ()))} -> {state_label(cex.dfa_state, names)}"
                             if cex.dfa_state is not None else "")
                          + (", outside the workspace)" if cex.outside_workspace else ")"))
         elif cex:
