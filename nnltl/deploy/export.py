@@ -194,6 +194,7 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, RunRecord, dict[str, str]]:
     for name, file in used.items():
         controllers[name] = NNController.load(name, file)
         check_fingerprint(controllers[name], recorded.get(name), file)
+    assert record.dfa is not None, "a verified record has its DFA"
     supervisor = Supervisor(dfa_from_dict(record.dfa, labeller.names), labeller, controllers, mode, system,
                             strategy.horizon_cap, initial_set, strategy.boxes)
     return supervisor, record, used
@@ -254,16 +255,16 @@ def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, record: RunR
             raise FingerprintMismatch(f"controller {name}: {src} changed while it was exported")
         entries[name] = {"file": f"controllers/{name}.onnx", "sha256": shipped,
                          "weights_sha256": controller.weights_sha256(),
-                         "source": {"file": src, "sha256": controller.source.sha256}}
-    lab, s, strategy = supervisor.labeller, supervisor.system, record.strategy.to_dict()
-    dfa = record.dfa.to_dict()
+                         "source": {"file": src, "sha256": source.sha256}}
+    assert record.strategy is not None and record.dfa is not None, "_from_run_dir reads a verified record"
+    strategy, dfa = record.strategy.to_dict(), record.dfa.to_dict()
     doc = {
         "format": FORMAT, "version": VERSION, "formula": record.formula, "source": str(run_dir),
         "mode": supervisor.mode, "steps": strategy["steps"], "horizon_cap": supervisor.horizon_cap,
         "dfa": {"atoms": list(lab.names), **{k: dfa[k] for k in ("states", "initial", "accepting", "edges")}},
         "regions": {r.name: _region(r) for r in lab.regions},
         "workspace": _region(lab.workspace) if lab.workspace else None,
-        "initial_set": supervisor.initial_set.to_dict(), "tube": strategy["tube"],
+        "initial_set": initial_set.to_dict(), "tube": strategy["tube"],
         "system": {"A": s.A.tolist(), "B": s.B.tolist(), "c": s.c.tolist(), "u_lo": s.u_lo.tolist(), "u_hi": s.u_hi.tolist()},
         "controllers": entries,
     }
