@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from ltlf2dfa import ltlf
 
 ATOMS = ("a", "b", "c")
-REGIONS = ATOMS + ("d",)  # d names a region the formulas never use
+REGIONS = (*ATOMS, "d")  # d names a region the formulas never use
 FULL = [frozenset(c) for r in range(len(REGIONS) + 1) for c in itertools.combinations(REGIONS, r)]
 DISJOINT = [frozenset()] + [frozenset({a}) for a in REGIONS]
 

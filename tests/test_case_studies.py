@@ -75,7 +75,7 @@ def test_case_i_under_the_strict_rule_has_no_common_switching_time(tmp_path):
     """The paper's rule needs every trajectory to enter l2 at one step; from case I's X0 they enter over several."""
     code, s = execute(case("case1", "verify.rule=strict"), tmp_path)
     assert code == 0 and s["verdict"] == "not_verified" and s["edge_rule"] == "strict"
-    edge = [a for a in s["attempts"] if a["controller"] == "xi2"][0]
+    edge = next(a for a in s["attempts"] if a["controller"] == "xi2")
     assert edge["outcome"] == "enters_forbidden" and "only partly inside the goal" in edge["detail"]
     cex = edge["counterexample"]
     assert not cex["found"] and cex["explanation"] == "no_common_switching_time"

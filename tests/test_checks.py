@@ -64,7 +64,7 @@ def test_a_search_depth_cap_below_one_is_refused(make):
     for bad in (-1, 0):
         with pytest.raises(ConfigError, match=f"^search.max_depth must be an integer >= 1, got {bad!r}$"):
             make(bad)
-    with pytest.raises(ConfigError, match="^search.max_depth must be an integer, got 'deep'$"):
+    with pytest.raises(ConfigError, match=r"^search\.max_depth must be an integer, got 'deep'$"):
         make("deep")
 
 

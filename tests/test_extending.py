@@ -59,7 +59,7 @@ def test_the_engine_runs_with_the_example_backend_and_its_schema(tmp_path):
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] in ("verified", "not_verified") and summary["attempts"]
     assert all(np.isfinite(a["reach_seconds"]) for a in summary["attempts"])
-    with pytest.raises(ConfigCompositionException, match="reach.round_off=abc"):  # the schema checks the type
+    with pytest.raises(ConfigCompositionException, match=re.escape("reach.round_off=abc")):  # the schema checks the type
         recipe_cfg(tmp_path / "conf", "reach.round_off=abc")
 
 

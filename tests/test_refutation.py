@@ -109,4 +109,4 @@ def test_without_a_self_loop_a_trajectory_that_only_misses_the_goal_is_goal_not_
     cex = a.counterexample.to_dict()
     assert cex["kind"] == "goal_not_reached" and cex["step"] == 1 and cex["enters_forbidden"] == 0
     assert cex["goal_not_reached"] == cex["samples"]
-    assert Box(X0.lo + [0, 1], X0.hi + [0, 1]).contains_points(np.array([cex["state"]])).all()  # its state at step 1
+    assert Box(X0.lo + np.array([0, 1]), X0.hi + np.array([0, 1])).contains_points(np.array([cex["state"]])).all()  # its state at step 1

@@ -35,7 +35,7 @@ def test_regions_are_disjoint_and_clear_of_x0():
         for lo2, hi2 in boxes[i + 1:]:
             assert any(h < l2 or h2 < lo_ for lo_, h, l2, h2 in zip(lo, hi, lo2, hi2, strict=True))  # separated along some axis
     x0 = _cfg(1).spec.initial_set
-    for lo, hi in boxes:  # X0's position ball (radius 0.5) is above every region's top
+    for _, hi in boxes:  # X0's position ball (radius 0.5) is above every region's top
         assert x0.center[2] - 0.5 > hi[2]
 
 

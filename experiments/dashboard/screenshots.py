@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import base64
+import contextlib
 import json
 import os
 import shutil
@@ -101,10 +102,10 @@ def find_runs(uri: str) -> dict[str, str]:
 
 
 def start_ui(uri: str, work: Path, port: int) -> subprocess.Popen:
-    out = open(work / "mlflow_ui.log", "w")
-    proc = subprocess.Popen([str(Path(sys.executable).parent / "mlflow"), "ui", "--backend-store-uri", uri,
-                             "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
-                            stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    with open(work / "mlflow_ui.log", "w") as out:  # the child writes to its own copy of the descriptor
+        proc = subprocess.Popen([str(Path(sys.executable).parent / "mlflow"), "ui", "--backend-store-uri", uri,
+                                 "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
+                                stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < 240:
         if proc.poll() is not None:
@@ -124,12 +125,13 @@ def start_ui(uri: str, work: Path, port: int) -> subprocess.Popen:
 def start_chromium(work: Path) -> tuple[subprocess.Popen, int]:
     profile = work / "chromium-profile"
     shutil.rmtree(profile, ignore_errors=True)
-    proc = subprocess.Popen(
-        [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-         "--disable-background-networking", "--disable-component-update", "--disable-sync",
-         "--disable-dev-shm-usage", f"--user-data-dir={profile}", f"--window-size={WIDTH},{HEIGHT}",
-         "--remote-debugging-port=0", "about:blank"],
-        stdout=subprocess.DEVNULL, stderr=open(work / "chromium.log", "w"), start_new_session=True)
+    with open(work / "chromium.log", "w") as log:  # the child writes to its own copy of the descriptor
+        proc = subprocess.Popen(
+            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             "--disable-dev-shm-usage", f"--user-data-dir={profile}", f"--window-size={WIDTH},{HEIGHT}",
+             "--remote-debugging-port=0", "about:blank"],
+            stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
     port_file = profile / "DevToolsActivePort"
     for _ in range(300):
         if port_file.exists() and port_file.read_text().strip():
@@ -148,10 +150,8 @@ def stop(proc: subprocess.Popen) -> None:
             os.killpg(proc.pid, signal.SIGTERM)
             proc.wait(timeout=15)
         except (ProcessLookupError, subprocess.TimeoutExpired):
-            try:
+            with contextlib.suppress(ProcessLookupError):
                 os.killpg(proc.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
 
 
 class Page:

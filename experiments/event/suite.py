@@ -66,7 +66,7 @@ def tasks() -> list[dict[str, Any]]:
 def overrides(task: dict[str, Any]) -> list[str]:
     r, centre = task["radius"], STARTS[task["start"]]
     shape = [r ** 2] * 3 + [(r / 10) ** 2] * 3
-    return ["+experiment=case1", f"spec.formula='{task['formula']}'", f"spec.initial_set.center={centre + [0.0, 0.0, 0.0]}",
+    return ["+experiment=case1", f"spec.formula='{task['formula']}'", f"spec.initial_set.center={[*centre, 0.0, 0.0, 0.0]}",
             f"spec.initial_set.shape={shape}", "tracking=none", "plots.enabled=false", f"validation.samples={VALIDATION}"]
 
 

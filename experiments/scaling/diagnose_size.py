@@ -116,9 +116,9 @@ def main(paths):
             for j in range(3):
                 sat_lo = np.mean(raw_ell[:, j] < u_lo[j])
                 sat_hi = np.mean(raw_ell[:, j] > u_hi[j])
-                def union(lo, hi):
+                def union(lo, hi, j=j):
                     return lo[:, j].min(), hi[:, j].max()
-                def pw(lo, hi):  # median per-piece width ratio against that piece's sampled clipped width
+                def pw(lo, hi, j=j, clip_piece=clip_piece):  # median per-piece width ratio against that piece's sampled clipped width
                     sw = np.maximum(clip_piece[:, :, j].max(1) - clip_piece[:, :, j].min(1), 1e-9)
                     return np.median((hi[:, j] - lo[:, j]) / sw)
                 rl, rh = union(r_lo, r_hi)
@@ -158,7 +158,7 @@ def later(path: str, alpha_steps: int, time_splits: int, steps: int = 9) -> None
     print(f"{path}: 16 pieces, alpha_steps {alpha_steps}, time_splits {time_splits}")
     for k in range(steps):
         Gf = state.full_generators()
-        P, n, q = Gf.shape
+        P, _n, q = Gf.shape
         xi = rng.uniform(-1, 1, size=(3000, q))
         xi[:700] = np.sign(xi[:700])
         Z = state.c[:, None, :] + np.einsum("pnq,sq->psn", Gf, xi)
@@ -166,7 +166,7 @@ def later(path: str, alpha_steps: int, time_splits: int, steps: int = 9) -> None
         A, B, _ = system.matrices(k)
         inputs = (state.c, Gf, state.M, state.V)
         if time_splits:
-            objective_for = (lambda G_, V_: width_objective(A, B, G_, V_, "width")) if alpha_steps else None
+            objective_for = (lambda G_, V_, A=A, B=B: width_objective(A, B, G_, V_, "width")) if alpha_steps else None
             bnd = split_controller_bounds(layers, system.u_lo, system.u_hi, inputs, "parallel", "adaptive", backend.alpha, objective_for, time_splits)
         else:
             objective = width_objective(A, B, Gf, state.V, "width") if alpha_steps else None

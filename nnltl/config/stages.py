@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -60,10 +61,9 @@ def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
             declared.preload()
     files = OmegaConf.select(cfg, "controllers") or {}
     for module in sorted({READERS[Path(str(f)).suffix] for f in files.values() if Path(str(f)).suffix in READERS}):
-        try:
+        # an optional reader (torch) that is not installed: its controller's load says how to install it
+        with contextlib.suppress(ModuleNotFoundError):
             importlib.import_module(module)  # the controllers' file readers (onnx, h5py, torch)
-        except ModuleNotFoundError:
-            pass  # an optional reader (torch) that is not installed: its controller's load says how to install it
     return time.perf_counter() - start
 
 

@@ -87,12 +87,13 @@ def _reference_boxes(bench: DictConfig, n: int) -> list[tuple[np.ndarray, np.nda
 
 def _sets(backend: Any, system: Any, controller: NNController, x0: Any, steps: int, where: str) -> Iterator[ConvexSet]:
     """R_1..R_steps of one reach pass; a ReachFailure is a BenchFailure naming the pass (`where`) and the step."""
-    t = 0
+    produced = 0
     try:
-        for t, s in enumerate(islice(backend.reach(system, controller, x0), steps), 1):
+        for s in islice(backend.reach(system, controller, x0), steps):
+            produced += 1
             yield s
     except ReachFailure as exc:
-        raise BenchFailure({"pass": where, "step": t + 1, "reason": str(exc).splitlines()[0]}) from exc
+        raise BenchFailure({"pass": where, "step": produced + 1, "reason": str(exc).splitlines()[0]}) from exc
 
 
 def _peak_mib(sets: Iterator[ConvexSet]) -> float:

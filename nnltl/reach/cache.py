@@ -162,7 +162,7 @@ class CachedReach(ReachBackend):
             return sets
         except FileNotFoundError:
             return None
-        except Exception as exc:  # any unreadable entry is recomputed, never trusted
+        except Exception as exc:  # noqa: BLE001 - any unreadable entry is recomputed, never trusted
             self.stats["corrupt"] += 1
             log.warning("reach cache entry %s is corrupt (%s): recomputing", path.name, exc)
             with contextlib.suppress(OSError):  # a directory in its place, or a read-only cache: left as it is

@@ -143,7 +143,7 @@ def non_cosafe_operators(node, negated: bool = False) -> list[str]:
         found.append(("!" if negated else "") + name.replace("LTLf", ""))
     children = getattr(node, "formulas", None) or ([node.f] if hasattr(node, "f") else [])
     flip = isinstance(node, (ltlf.LTLfImplies, ltlf.LTLfEquivalence))
-    for k, child in enumerate(children):
+    for child in children:
         if flip:  # a -> b and a <-> b put operands under both polarities
             found += non_cosafe_operators(child, not negated) + non_cosafe_operators(child, negated)
         else:

@@ -63,7 +63,7 @@ def clipped_layers(layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray) -> l
         out[-1] = Dense.of(last.W, last.b - u_lo, "relu")
     else:
         out.append(Dense.of(eye, -u_lo, "relu"))
-    return out + [Dense.of(-eye, u_hi - u_lo, "relu"), Dense.of(-eye, u_hi)]
+    return [*out, Dense.of(-eye, u_hi - u_lo, "relu"), Dense.of(-eye, u_hi)]
 
 
 def finite_clip(u_lo: np.ndarray, u_hi: np.ndarray, raw_lo: np.ndarray, raw_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

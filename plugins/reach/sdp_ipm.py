@@ -183,9 +183,11 @@ class LMI:
             solve_M = _solver(M)
             base = rp + self.apply(X @ Rd @ S_inv, x * rd / s)
 
-            def direction(RcS: np.ndarray, rcs: np.ndarray, applied: np.ndarray | None = None):
+            def direction(RcS: np.ndarray, rcs: np.ndarray, applied: np.ndarray | None = None, *, solve_M=solve_M,
+                          base=base, Rd=Rd, rd=rd, X=X, S_inv=S_inv, x=x, s=s):
                 """The HKM direction for the complementarity target Rc (X S -> X S + Rc), given as RcS = Rc S^-1 and,
-                for the sign block, rcs = rc / s; applied: apply(RcS, rcs), when known."""
+                for the sign block, rcs = rc / s; applied: apply(RcS, rcs), when known (the iterate bound as keywords:
+                the directions of this iteration)."""
                 dy = solve_M(base - (self.apply(RcS, rcs) if applied is None else applied))
                 dS = Rd - self.adjoint(dy)
                 ds = rd + dy[idx]

@@ -170,7 +170,7 @@ class StepSDP:
     def _solve(self) -> None:
         """Solve with the options, then with each retry's options until one ends OPTIMAL; else ReachFailure."""
         reasons = []
-        for extra in [{}] + self.retries:
+        for extra in [{}, *self.retries]:
             try:
                 with warnings.catch_warnings():  # cvxpy warns of inaccurate solutions: they are failures here
                     warnings.simplefilter("ignore", UserWarning)

@@ -69,7 +69,7 @@ def _serve(conn: Connection, inherited: list[Connection]) -> None:
             answer: Any = problem.facet_bound(T, C[body])
         except ReachFailure as exc:
             answer = exc
-        except Exception as exc:  # a bug: raised again in the parent, as a serial solve would
+        except Exception as exc:  # noqa: BLE001 - a bug: raised again in the parent, as a serial solve would
             answer = exc
         conn.send_bytes(pickle.dumps((body, answer), protocol=pickle.HIGHEST_PROTOCOL))
 

@@ -37,7 +37,7 @@ class BreadthFirst(SearchStrategy):
                 attempt = verifier.verify_edge(node.state, child.state, x0, t0)
                 if attempt is None:
                     continue
-                path: list[Attempt] = strategy + [attempt]
+                path: list[Attempt] = [*strategy, attempt]
                 if pruned.is_accepting(child.state):
                     return SearchOutcome(True, path, notes)
                 queue.append((child, attempt.final_set, t0 + attempt.horizon, path))

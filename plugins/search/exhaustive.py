@@ -66,8 +66,8 @@ class Exhaustive(SearchStrategy):
                         caps_hit.add("max_total_horizon")
                         continue
                     if pruned.is_accepting(q2) and self.config.objective == "first":
-                        return self._done(True, strategy + [attempt], notes, caps_hit)
-                    children.append((q2, attempt.final_set, t0 + attempt.horizon, strategy + [attempt], depth + 1, "leave"))
+                        return self._done(True, [*strategy, attempt], notes, caps_hit)
+                    children.append((q2, attempt.final_set, t0 + attempt.horizon, [*strategy, attempt], depth + 1, "leave"))
             for child in reversed(children):  # LIFO: the first-listed controller and target are explored first
                 push(*child)
         return self._done(False, [], notes, caps_hit)
@@ -88,7 +88,7 @@ class Exhaustive(SearchStrategy):
             for d, R in stay.sets.items():  # every kept stay (all of them unless the dwell outgrew verify.keep_sets)
                 if d % self.config.dwell_stride == 0:
                     part = replace(stay, step=d, sets=stay.sets.prefix(d), detail=f"dwell in {q} for {d} steps")
-                    children.append((q, R, t0 + d, strategy + [part], depth, "arrived"))
+                    children.append((q, R, t0 + d, [*strategy, part], depth, "arrived"))
         for child in reversed(children):  # LIFO: shorter stays under first-listed controllers first
             push(*child)
         return True

@@ -238,10 +238,7 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
     centred = [j for j in jobs if j.center is not None]
     dims = [d for d in range(min((len(j.center) for j in centred), default=0))
             if len({j.center[d] for j in centred}) > 1][:2]
-    if not dims:
-        fig = _plot_times(jobs)
-    else:
-        fig = _plot_centres(centred, dims)
+    fig = _plot_centres(centred, dims) if dims else _plot_times(jobs)
     present = [v for v in OUTCOME_COLOURS if any(j.outcome == v for j in jobs)]
     handles = [Patch(color=OUTCOME_COLOURS[v], label=f"{OUTCOME_MARKS[v]} {v}") for v in present]
     if dims and any(_drawn_regions(j, dims) for j in centred):

@@ -1,6 +1,7 @@
 """The typed run record: result.json keys, the failed-run form, and the metrics a tracker logs."""
 
 import json
+import re
 
 import pytest
 
@@ -70,7 +71,7 @@ def round_trip(data: dict) -> dict:
 
 @pytest.mark.parametrize("verdict", ["verified", "not_verified"])
 def test_an_event_record_reads_back_as_it_was_written(tmp_path, verdict):
-    _, summary = event_run(tmp_path, verdict)
+    _, _summary = event_run(tmp_path, verdict)
     written = json.loads((tmp_path / "result.json").read_text())
     assert round_trip(written) == written
     record = RunRecord.read(tmp_path / "result.json")
@@ -121,5 +122,5 @@ def test_a_record_of_another_version_is_refused_in_one_line(tmp_path, version):
 def test_a_malformed_record_is_refused_in_one_line(tmp_path):
     data = record().to_dict()
     del data["attempts"][0]["outcome"]
-    with pytest.raises(RecordError, match="x/result.json cannot be read: it has no key 'outcome'"):
+    with pytest.raises(RecordError, match=re.escape("x/result.json cannot be read: it has no key 'outcome'")):
         RunRecord.from_dict(data, "x/result.json")

@@ -5,6 +5,7 @@ import errno
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -166,7 +167,7 @@ def test_a_controller_file_replaced_after_the_run_is_neither_exported_nor_loaded
     problem, _, _ = gate
     run = run_dir()
     problem.controllers["xi1"].save_torch(tmp_path / "xi2.pt")  # another network in the verified file's place
-    with pytest.raises(FingerprintMismatch, match="xi2.pt is not the verified file"):
+    with pytest.raises(FingerprintMismatch, match=re.escape("xi2.pt is not the verified file")):
         export(run, tmp_path / "bundle")
     with pytest.raises(FingerprintMismatch):
         load_supervisor(run)
@@ -179,7 +180,7 @@ def test_a_bundle_whose_controller_was_replaced_is_refused(gate, run_dir, tmp_pa
     bundle = tmp_path / "bundle"
     export(run_dir(), bundle)
     save_onnx_float64(NNController("xi2", problem.controllers["xi1"].affine_layers()), bundle / "controllers" / "xi2.onnx")
-    with pytest.raises(FingerprintMismatch, match="controllers/xi2.onnx is not the verified file"):
+    with pytest.raises(FingerprintMismatch, match=re.escape("controllers/xi2.onnx is not the verified file")):
         load_supervisor(bundle)
     assert "is not the verified file" in one_line_error(str(REPLAY), str(bundle), "--runs", "1")
 
@@ -282,7 +283,7 @@ def test_export_on_a_full_disk_leaves_nothing_behind(run_dir, tmp_path, monkeypa
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
 
     monkeypatch.setattr(Path, "write_text", full)  # supervisor.json is written after the controllers
-    with pytest.raises(BundleError, match="cannot write the bundle to .*: No space left on device"):
+    with pytest.raises(BundleError, match=r"cannot write the bundle to .*: No space left on device"):
         export(run, out / "bundle")
     assert list(out.iterdir()) == []  # no bundle, no partial folder
 

@@ -136,7 +136,8 @@ class Scripted:
         yield self.sets[controller.name]
 
 
-def problem_with(lab, x0=Box([0.0, 0.0], [0.2, 0.2])):
+def problem_with(lab, x0=None):
+    x0 = Box([0.0, 0.0], [0.2, 0.2]) if x0 is None else x0
     ctrls = {n: affine_controller(np.eye(2), [0.0, 0.0], name=n) for n in ("xi1", "xi2", "xi3")}
     return Problem(single_integrator(2, 1.0, 1.0), ctrls, lab, x0, FORMULA, {})
 

@@ -62,7 +62,7 @@ def verifier(setup, boxes, cap=10, rule=EdgeRule.SETTLE, **kw):
 
 
 def test_candidates_are_the_controllers_of_the_goal_regions(setup):
-    lab, pruned, q0, q1 = setup
+    _lab, pruned, q0, q1 = setup
     v = verifier(setup, [box(0, 0)])
     assert v.candidates(q0, q1) == ["xi1"]
     qF = pruned.target_states(q1)[0]

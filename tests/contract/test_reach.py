@@ -72,7 +72,7 @@ def test_it_goes_on_soundly_from_its_own_sets_and_from_those_the_event_tube_make
     traj = system.simulate(controller, x0.sample(1500, rng), 2 + STEPS)
     first, second = islice(backend.reach(system, controller, x0), 2)
     merged = merge_sets([first, second], 256)  # a Box, or a ZonotopeUnion of the zonotope pieces (the tube's merge)
-    assert isinstance(merged, tuple(INITIAL_SET_TYPES) + (ZonotopeUnion,))
+    assert isinstance(merged, (*tuple(INITIAL_SET_TYPES), ZonotopeUnion))
     for start in (second, merged):
         assert start.contains_points(traj[2]).all()
         assert_contains(list(islice(backend.reach(system, controller, start, 2), STEPS)), traj[2:])

@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -102,7 +103,7 @@ def test_reference_file_sets_the_width_ratio(tmp_path: Path):
 def test_malformed_reference_is_a_config_error(tmp_path: Path, bad):
     ref = tmp_path / "ref.json"
     ref.write_text(json.dumps(bad))
-    with pytest.raises(ConfigError, match="benchmark.reference"):
+    with pytest.raises(ConfigError, match=re.escape("benchmark.reference")):
         run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=3", f"benchmark.reference={ref}"))
 
 
@@ -210,7 +211,7 @@ def test_a_failed_reach_computation_is_one_line_a_record_and_its_own_exit_code(m
 
 def test_run_raises_the_failure_with_the_record_up_to_it(monkeypatch):
     fail_at_step_2(monkeypatch, IntervalReach, from_call=3)  # the two timed runs complete, the memory pass fails
-    with pytest.raises(BenchFailure, match="^reach failed in the memory pass at step 2: ") as failure:
+    with pytest.raises(BenchFailure, match=r"^reach failed in the memory pass at step 2: ") as failure:
         run(bench_cfg("benchmark=double_integrator", "reach=interval", "runs=2"))
     record = failure.value.record
     assert record["failed"]["pass"] == "the memory pass" and record["peak_mib"] is None
@@ -220,7 +221,7 @@ def test_run_raises_the_failure_with_the_record_up_to_it(monkeypatch):
 
 def test_a_sweep_runs_every_job_and_exits_with_the_failure(monkeypatch, capsys, tmp_path):
     fail_at_step_2(monkeypatch, IntervalReach)
-    code, out, err = run_cli(monkeypatch, capsys, "-m", "benchmark=double_integrator", "reach=interval,lp", "runs=1",
+    code, _out, err = run_cli(monkeypatch, capsys, "-m", "benchmark=double_integrator", "reach=interval,lp", "runs=1",
                              "samples=50", "memory=false", f"hydra.sweep.dir={tmp_path}")
     assert code == FAILED_EXIT and err.count("bench: reach failed in run 1 of 1 at step 2") == 1
     first, second = (json.loads((tmp_path / str(k) / "bench.json").read_text()) for k in (0, 1))

@@ -156,6 +156,6 @@ def test_code_fingerprint_covers_the_core_modules_that_compute_sets(monkeypatch)
     full = cache.code_fingerprint.__wrapped__("nnltl_plugins.reach.interval")
     for name in cache._SET_CODE:
         assert (cache.Path(cache.__file__).resolve().parents[1] / name).is_file()
-        monkeypatch.setattr(cache, "_SET_CODE", tuple(f for f in cache._SET_CODE if f != name) + ("sets/base.py",))
+        monkeypatch.setattr(cache, "_SET_CODE", (*tuple(f for f in cache._SET_CODE if f != name), "sets/base.py"))
         assert cache.code_fingerprint.__wrapped__("nnltl_plugins.reach.interval") != full, name
         monkeypatch.undo()

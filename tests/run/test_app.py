@@ -186,7 +186,7 @@ def test_a_figure_process_killed_while_drawing_costs_the_figures_not_the_verdict
     import nnltl.run.app as app
 
     monkeypatch.setattr(app, "write_plots", lambda cfg, result, run_dir: os.kill(os.getpid(), signal.SIGKILL))  # in the child
-    code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "validation.samples=500"), tmp_path)
+    code, _summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "validation.samples=500"), tmp_path)
     written = json.loads((tmp_path / "result.json").read_text())
     assert code == 0 and written["verdict"] == "verified" and written["plots"] == []
     assert "figures not drawn: the figure process died (exit code -9)" in written["warnings"]

@@ -105,7 +105,7 @@ def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
 
 @pytest.mark.parametrize("verdict", ["verified", "not_verified"])
 def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, verdict):
-    _, summary = event_run(tmp_path, verdict)
+    _, _summary = event_run(tmp_path, verdict)
     text = format_summary(read(tmp_path))
     assert text.startswith(f"verdict: {verdict.upper()}")
     if verdict == "verified":
@@ -135,7 +135,7 @@ def test_the_summary_names_the_dfa_states_of_the_strategy_and_of_a_failure_into_
 
 
 def test_a_run_names_its_dfa_states_in_result_json_and_the_summary(tmp_path):
-    code, summary = execute(cfg_for("+experiment=paper_example", "reach=interval", "tracking=none", "plots.enabled=false",
+    code, _summary = execute(cfg_for("+experiment=paper_example", "reach=interval", "tracking=none", "plots.enabled=false",
                                     "validation.samples=200"), tmp_path)
     assert code == 0
     written = json.loads((tmp_path / "result.json").read_text())

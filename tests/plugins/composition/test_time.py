@@ -1,6 +1,8 @@
 """The time-triggered composition as a plugin: its search stage built with it (and only with it), its edge rule checked,
 and the first symbol each composition declares."""
 
+import re
+
 import pytest
 
 from nnltl.compose.edge_rule import EdgeRule
@@ -28,7 +30,7 @@ def test_a_broken_search_stage_is_an_error_of_the_time_composition_only():
 
 
 def test_an_unknown_edge_rule_is_one_line():
-    with pytest.raises(ConfigError, match="verify.rule must be one of settle, strict, got 'loose'"):
+    with pytest.raises(ConfigError, match=re.escape("verify.rule must be one of settle, strict, got 'loose'")):
         instantiate_stage(cfg_for("verify.rule=loose").composition, "composition")
 
 

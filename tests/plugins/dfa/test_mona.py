@@ -87,7 +87,7 @@ def test_concurrent_builds_return_the_right_automata(builder):
 
 
 def test_missing_mona_binary_says_how_to_install():
-    with pytest.raises(ToolMissingError, match="apt-get install -y mona.*dfa=progression"):
+    with pytest.raises(ToolMissingError, match=r"apt-get install -y mona.*dfa=progression"):
         MonaDFABuilder(mona_binary="definitely-not-mona").build("F l1", ["l1"])
 
 

@@ -66,7 +66,7 @@ def test_path_gradient_matches_finite_differences():
         slopes = [rng.uniform(0, 1, size=(P, 2, s.shape[1])) for _, _, s, _ in relax]
         gA, gb = rng.normal(size=(P, 2, 4)), rng.normal(size=(P, 2))
 
-        def value(sl):
+        def value(sl, upper=upper, gA=gA, gb=gb):
             v, bias, ws = _path(crown, k, C, relax, sl, upper)
             return (gA * (v @ crown.first_A)).sum() + (gb * (bias + np.einsum("poh,ph->po", v, crown.first_b))).sum(), ws
 

@@ -2,6 +2,7 @@
 Up to the second layer they are never looser than CROWN's; deeper, CROWN's 0/1 slope choice follows the
 (different) earlier bounds, so only soundness is guaranteed there."""
 
+import re
 from itertools import islice
 
 import numpy as np
@@ -48,5 +49,5 @@ def test_lp_with_best_intermediate_is_sound_on_a_closed_loop():
 
 
 def test_unknown_intermediate_is_a_config_error():
-    with pytest.raises(ConfigError, match="reach.intermediate"):
+    with pytest.raises(ConfigError, match=re.escape("reach.intermediate")):
         LPReach(intermediate="alpha")

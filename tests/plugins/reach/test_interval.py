@@ -24,8 +24,10 @@ def test_reach_sets_of_a_saturated_controller_are_exact_translations():
 
     module = relu_mlp([2, 1, 2])
     with torch.no_grad():
-        module[0].weight.zero_(); module[0].bias.fill_(1.0)
-        module[2].weight.fill_(5.0); module[2].bias.zero_()  # u = 5 -> clipped to 1
+        module[0].weight.zero_()
+        module[0].bias.fill_(1.0)
+        module[2].weight.fill_(5.0)
+        module[2].bias.zero_()  # u = 5 -> clipped to 1
     system = single_integrator(2, 0.5, 1.0)
     sets = IntervalReach(0.0, 0.0).reach(system, NNController("xi1", module), Box([0, 0], [1, 1]))
     R1, R2 = next(sets), next(sets)

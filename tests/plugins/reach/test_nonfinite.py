@@ -70,7 +70,7 @@ def test_nan_in_the_dynamics_gives_reach_failure(rng, name):
 @pytest.mark.parametrize("name", BACKENDS)
 def test_a_nan_input_limit_is_not_taken_for_no_limit(rng, name):
     system = bypassing_checks(u_lo=[-1, np.nan])
-    with pytest.raises(ReachFailure, match="NaN|not finite"):
+    with pytest.raises(ReachFailure, match=r"NaN|not finite"):
         next(BACKENDS[name]().reach(system, random_controller(rng, 2, 2), X0))
 
 

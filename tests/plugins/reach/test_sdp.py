@@ -1,6 +1,7 @@
 """The Reach-SDP backend: lifted coordinates, QC validity, certificate soundness, sets against simulation."""
 
 import json
+import re
 from itertools import islice
 
 import numpy as np
@@ -403,7 +404,7 @@ def test_a_failed_solve_in_a_worker_fails_the_step(rng):
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, "many", True])
 def test_bad_workers_are_config_errors(workers):
-    with pytest.raises(ConfigError, match="reach.workers"):
+    with pytest.raises(ConfigError, match=re.escape("reach.workers")):
         published_sdp(workers=workers)
 
 

@@ -1,8 +1,10 @@
 """The SDP solves of reach=sdp: the same answers as cvxpy's Clarabel solve; Clarabel stops at the next iteration on a signal."""
 
+import re
 import signal
 import threading
 from types import SimpleNamespace
+from typing import ClassVar
 
 import clarabel
 import cvxpy as cp
@@ -74,7 +76,7 @@ def test_a_rank_deficient_problem_is_a_solver_error_for_every_kkt_solver(kktsolv
 
 
 def test_cvxopt_refuses_the_log_det_output():
-    with pytest.raises(ConfigError, match="CVXOPT cannot solve reach.output=ellipsoid"):
+    with pytest.raises(ConfigError, match=re.escape("CVXOPT cannot solve reach.output=ellipsoid")):
         published_sdp(solver="CVXOPT", output="ellipsoid")
 
 
@@ -83,8 +85,8 @@ class _CountingSolver:
     """clarabel.DefaultSolver, its termination callback's iterations counted; SIGTERM sent at iteration `signal_at`
     (from that callback, on the main thread, as a signal arriving mid-solve)."""
 
-    iterations: list[int] = []
-    signal_at: int | None = None
+    iterations: ClassVar[list[int]] = []  # shared by the instances a solve creates
+    signal_at: ClassVar[int | None] = None
 
     def __init__(self, *args) -> None:
         self.solver = clarabel.DefaultSolver(*args)

@@ -60,7 +60,7 @@ def test_a_run_with_a_parent_id_is_nested_and_a_failure_is_logged_failed(tmp_pat
     parent = client.create_run(experiment, run_name="p").info.run_id
     cfg = paper_example_cfg("tracking=mlflow", f"tracking.uri={uri}", f"tracking.parent_run_id={parent}",
                             "tracking.experiment=parent", "plots.enabled=false", "spec.formula='F l9'")
-    code, summary = execute(cfg, tmp_path)
+    code, _summary = execute(cfg, tmp_path)
     assert code == 2
     (child,) = [r for r in client.search_runs([client.get_experiment_by_name("parent").experiment_id]) if r.info.run_id != parent]
     assert child.data.tags["mlflow.parentRunId"] == parent
