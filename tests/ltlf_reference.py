@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import itertools
-from functools import lru_cache
+from functools import cache
 
 from hypothesis import strategies as st
 from ltlf2dfa import ltlf
 
 ATOMS = ("a", "b", "c")
-REGIONS = ATOMS + ("d",)  # d names a region the formulas never use
+REGIONS = (*ATOMS, "d")  # d names a region the formulas never use
 FULL = [frozenset(c) for r in range(len(REGIONS) + 1) for c in itertools.combinations(REGIONS, r)]
 DISJOINT = [frozenset()] + [frozenset({a}) for a in REGIONS]
 
@@ -39,7 +39,7 @@ def accepts(dfa, word) -> bool:
 def holds(f, word: tuple[frozenset, ...], i: int = 0) -> bool:
     n = len(word)
 
-    @lru_cache(maxsize=None)
+    @cache
     def ev(node_id: int, i: int) -> bool:
         node = nodes[node_id]
         kids = getattr(node, "formulas", None)

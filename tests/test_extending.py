@@ -3,6 +3,7 @@ composition (run by the engine, its verdicts validated)."""
 
 import re
 import sys
+from itertools import islice
 
 import numpy as np
 import pytest
@@ -10,14 +11,14 @@ from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from omegaconf import open_dict
 
-from nnltl.run.app import CONF_DIR, execute
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.run.app import CONF_DIR, execute
 from tests.helpers import random_controller, random_system
 
 sys.path.insert(0, str(PROJECT_ROOT / "docs" / "examples"))
-from input_box_reach import InputBoxReach, InputBoxSettings  # noqa: E402
-from first_edge_search import FirstEdgeSearch  # noqa: E402
-from one_controller import OneController  # noqa: E402
+from first_edge_search import FirstEdgeSearch
+from input_box_reach import InputBoxReach, InputBoxSettings
+from one_controller import OneController
 
 RECIPE = (PROJECT_ROOT / "docs" / "extending.md").read_text()
 
@@ -42,7 +43,7 @@ def test_the_example_backend_contains_every_simulated_state(rng):
     system, controller = random_system(rng, 3, 2), random_controller(rng, 3, 2, scale=3.0)
     x0 = Box([-0.5, -0.5, -0.5], [0.5, 0.5, 0.5])
     traj = system.simulate(controller, x0.sample(2000, rng), 8)
-    for k, R in zip(range(1, 9), InputBoxReach().reach(system, controller, x0)):
+    for k, R in enumerate(islice(InputBoxReach().reach(system, controller, x0), 8), start=1):
         assert R.contains_points(traj[k]).all()
 
 
@@ -59,7 +60,7 @@ def test_the_engine_runs_with_the_example_backend_and_its_schema(tmp_path):
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] in ("verified", "not_verified") and summary["attempts"]
     assert all(np.isfinite(a["reach_seconds"]) for a in summary["attempts"])
-    with pytest.raises(ConfigCompositionException, match="reach.round_off=abc"):  # the schema checks the type
+    with pytest.raises(ConfigCompositionException, match=re.escape("reach.round_off=abc")):  # the schema checks the type
         recipe_cfg(tmp_path / "conf", "reach.round_off=abc")
 
 

@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
-from nnltl.run.app import execute
-from nnltl.problem.automaton import PrunedDFA
-from nnltl.problem.network import NNController
 from nnltl.compose.counterexample import SubtaskSimulator
 from nnltl.compose.edge_rule import EdgeRule
-from nnltl.problem.problem import Problem
-from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
 from nnltl.compose.verdict import Attempt, Outcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import single_integrator
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
+from nnltl.run.app import execute
+from nnltl.sets import Box
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from tests.helpers import affine_controller, cfg_for
 from tests.test_refinement import TIGHT, X0, Levels, verifier
@@ -109,4 +109,4 @@ def test_without_a_self_loop_a_trajectory_that_only_misses_the_goal_is_goal_not_
     cex = a.counterexample.to_dict()
     assert cex["kind"] == "goal_not_reached" and cex["step"] == 1 and cex["enters_forbidden"] == 0
     assert cex["goal_not_reached"] == cex["samples"]
-    assert Box(X0.lo + [0, 1], X0.hi + [0, 1]).contains_points(np.array([cex["state"]])).all()  # its state at step 1
+    assert Box(X0.lo + np.array([0, 1]), X0.hi + np.array([0, 1])).contains_points(np.array([cex["state"]])).all()  # its state at step 1

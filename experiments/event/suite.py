@@ -29,13 +29,13 @@ from typing import Any
 
 import numpy as np
 from hydra import compose, initialize_config_dir
+from sim_oracle import simulation_oracle
 
-from nnltl.run.app import execute
-from nnltl.problem.automaton import DFABuilder
-from nnltl.run.orchestrator import build_problem, task_automaton
 from nnltl.config.paths import CONF_DIR
 from nnltl.config.stages import instantiate_stage
-from sim_oracle import simulation_oracle
+from nnltl.problem.automaton import DFABuilder
+from nnltl.run.app import execute
+from nnltl.run.orchestrator import build_problem, task_automaton
 
 HERE = Path(__file__).resolve().parent
 FORMULAS = {
@@ -66,7 +66,7 @@ def tasks() -> list[dict[str, Any]]:
 def overrides(task: dict[str, Any]) -> list[str]:
     r, centre = task["radius"], STARTS[task["start"]]
     shape = [r ** 2] * 3 + [(r / 10) ** 2] * 3
-    return ["+experiment=case1", f"spec.formula='{task['formula']}'", f"spec.initial_set.center={centre + [0.0, 0.0, 0.0]}",
+    return ["+experiment=case1", f"spec.formula='{task['formula']}'", f"spec.initial_set.center={[*centre, 0.0, 0.0, 0.0]}",
             f"spec.initial_set.shape={shape}", "tracking=none", "plots.enabled=false", f"validation.samples={VALIDATION}"]
 
 

@@ -24,11 +24,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from nnltl.run.app import CONF_DIR
+from nnltl.config.stages import resolve_path
 from nnltl.errors import run_command
 from nnltl.problem.network import NNController
-from nnltl.config.stages import resolve_path
 from nnltl.problem.plant import quadrotor
+from nnltl.run.app import CONF_DIR
 from nnltl.training.closed_loop import first_true_step, rollout, sample_ellipsoid
 from nnltl.training.geometry import load_regions
 from nnltl.training.run import build_expert
@@ -90,7 +90,7 @@ def plot(results: list[dict], out: Path) -> None:
     """Fraction of trajectories inside the goal by step, one panel per case."""
     cases = sorted({r["case"] for r in results})
     fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4), squeeze=False)
-    for ax, case in zip(axes[0], cases):
+    for ax, case in zip(axes[0], cases, strict=True):
         for r in (r for r in results if r["case"] == case):
             ax.plot(r["fraction_inside_by_step"], label=f"{r['policy']} (spread {r['spread_steps']})",
                     linestyle="-" if r["policy"].startswith("network") else "--")

@@ -12,18 +12,20 @@ per DFA state).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
+from nnltl.compose.verdict import Outcome
 from nnltl.config.settings import Configured
-from nnltl.problem.automaton import Symbol, TaskAutomaton, state_text
+from nnltl.problem.automaton import TaskAutomaton, state_text
 from nnltl.problem.problem import Problem
+from nnltl.problem.regions import Symbol
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.fixed_point import FixedPointSettings
-from nnltl.compose.verdict import Outcome
 from nnltl.stage import Stage
 
 # The consumers of a run's randomness, each with its own stream spawned from the one seed.
@@ -161,7 +163,7 @@ class ModeAttempt:
         return cls(str(data["state"]), str(data["controller"]), int(data["from_step"]), Outcome(data["outcome"]),
                    int(data["step"]), str(data["detail"]), float(data["seconds"]), bool(data.get("undecided", False)))
 
-    def where(self, names: dict[str, str]) -> str:
+    def where(self, names: Mapping[str, str]) -> str:
         """Its DFA state: "in state 1 (start)"."""
         return f"in state {state_text(self.state, names)}"
 

@@ -19,20 +19,19 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
-from nnltl.problem.automaton import DFA, PrunedDFA
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
+from nnltl.problem.automaton import DFA, PrunedDFA, good_prefix_states
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.problem.regions import Labeller
 from nnltl.sets import ConvexSet
-from nnltl.problem.plant import LinearSystem
-from nnltl.compose.tube import good_prefix_states
 
 
-class Status(str, Enum):
+class Status(StrEnum):
     RUNNING = "running"
     DONE = "done"
     REJECTED = "rejected"
@@ -97,13 +96,13 @@ class Supervisor:
         if self.status is not Status.RUNNING:
             return None
         self.t += 1
-        x = self._one_state(x)
-        if x is None:
+        row = self._one_state(x)
+        if row is None:
             self.status = Status.INVALID_STATE
             return None
-        states, status = self._read([self.state], [self.status], x, self.t)
+        states, status = self._read([self.state], [self.status], row, self.t)
         self.state, self.status = states[0], status[0]
-        return self._control(states, x)[0] if self.status is Status.RUNNING else None
+        return self._control(states, row)[0] if self.status is Status.RUNNING else None
 
     def _one_state(self, x: object) -> np.ndarray | None:
         """x as one row (1, n) of floats, or None when it is not one state of the system's dimension."""
@@ -151,7 +150,7 @@ class Supervisor:
         labels = self.labeller.label_matrix(x)
         names = self.labeller.names
         out_q, out_s = list(states), list(status)
-        for i, (q, row) in enumerate(zip(states, labels)):
+        for i, (q, row) in enumerate(zip(states, labels, strict=True)):
             if not finite[i]:
                 out_s[i] = Status.INVALID_STATE
                 continue
@@ -164,7 +163,7 @@ class Supervisor:
             key = (q, row.tobytes())
             nxt = self._next.get(key)
             if nxt is None:
-                nxt = self._next[key] = self.dfa.step(q, frozenset(n for n, hit in zip(names, row) if hit))
+                nxt = self._next[key] = self.dfa.step(q, frozenset(n for n, hit in zip(names, row, strict=True) if hit))
             out_q[i] = nxt
             if nxt in self.sinks:
                 out_s[i] = Status.REJECTED

@@ -35,13 +35,13 @@ from typing import Any
 
 import numpy as np
 
+from nnltl.compose.verdict import Outcome
 from nnltl.problem.automaton import PrunedDFA, good_prefix_states, state_text
 from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.problem.regions import Labeller, Relation, Symbol
+from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.sets import Box, ConvexSet, Zonotope, ZonotopeUnion
 from nnltl.sets.cut import cut_zonotope
-from nnltl.compose.verdict import Outcome
 
 # Outward pad of a merged or box-reduced set (relative and absolute): covers the round-off of the
 # bounds it is computed from (a few ulps of the numbers summed).
@@ -207,9 +207,10 @@ def merge_sets(sets: Sequence[ConvexSet], max_union_pieces: int) -> ConvexSet:
     `max_union_pieces` zonotopes), any other set type merged into its bounding box."""
     if len(sets) == 1:
         return sets[0]
-    if all(isinstance(s, (Zonotope, ZonotopeUnion)) for s in sets):
+    zonotopes = [s for s in sets if isinstance(s, (Zonotope, ZonotopeUnion))]
+    if len(zonotopes) == len(sets):
         centers, gens = [], []
-        for s in sets:
+        for s in zonotopes:
             u = s if isinstance(s, ZonotopeUnion) else ZonotopeUnion(s.center[None], s.generators[None])
             centers.append(u.centers)
             gens.append(u.generator_batch)

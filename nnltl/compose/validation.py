@@ -4,14 +4,15 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
+from nnltl.compose.verdict import Attempt
 from nnltl.problem.automaton import DFA
 from nnltl.problem.network import NNController
-from nnltl.problem.problem import Problem
 from nnltl.problem.plant import LinearSystem
-from nnltl.compose.verdict import Attempt
+from nnltl.problem.problem import Problem
 
 
 @dataclass
@@ -27,7 +28,7 @@ class ValidationReport:
     def clean(self) -> bool:
         return self.rejected_words == 0 and self.outside_reach_sets == 0 and self.left_workspace == 0
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, int]:
         return {
             "samples": self.samples,
             "rejected_words": self.rejected_words,
@@ -38,7 +39,7 @@ class ValidationReport:
         }
 
     @classmethod
-    def from_dict(cls, data: dict) -> ValidationReport:
+    def from_dict(cls, data: Mapping[str, Any]) -> ValidationReport:
         return cls(**{k: int(v) for k, v in data.items()})
 
     def summary(self) -> str:
@@ -57,11 +58,11 @@ class WordRunner:
 
     def step(self, states: list[str], label_rows: np.ndarray) -> list[str]:
         out = []
-        for q, row in zip(states, label_rows):
+        for q, row in zip(states, label_rows, strict=True):
             key = (q, row.tobytes())
             nxt = self._cache.get(key)
             if nxt is None:
-                nxt = self.dfa.step(q, frozenset(n for n, hit in zip(self.names, row) if hit))
+                nxt = self.dfa.step(q, frozenset(n for n, hit in zip(self.names, row, strict=True) if hit))
                 self._cache[key] = nxt
             out.append(nxt)
         return out

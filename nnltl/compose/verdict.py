@@ -2,17 +2,18 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
-from enum import Enum
+from enum import StrEnum
 from typing import Any
 
 from nnltl.problem.automaton import edge_text
-from nnltl.sets import ConvexSet
 from nnltl.reach.fixed_point import InvariantBox
 from nnltl.reach.trace import SetTrace
+from nnltl.sets import ConvexSet
 
 
-class Outcome(str, Enum):
+class Outcome(StrEnum):
     VERIFIED = "verified"
     ENTERS_FORBIDDEN = "enters_forbidden"
     GOAL_NOT_REACHED = "goal_not_reached"
@@ -110,8 +111,7 @@ class Attempt:
     invariant: InvariantBox | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.sets, SetTrace):
-            self.sets = SetTrace(self.sets)  # a plain sequence of sets R_1 .. R_n, every one kept
+        self.sets = SetTrace.of(self.sets)  # built from Python, a plain sequence of sets R_1 .. R_n is kept whole
 
     @property
     def verified(self) -> bool:
@@ -126,7 +126,7 @@ class Attempt:
         return self.sets.last
 
     def to_dict(self) -> dict[str, Any]:
-        out = {
+        out: dict[str, Any] = {
             "from": self.src,
             "to": self.dst,
             "controller": self.controller,
@@ -154,7 +154,7 @@ class Attempt:
                    refinement=Refinement.from_dict(data["refinement"]) if data.get("refinement") else None,
                    invariant=InvariantBox.from_dict(data["invariant"]) if data.get("invariant") else None)
 
-    def where(self, names: dict[str, str]) -> str:
+    def where(self, names: Mapping[str, str]) -> str:
         """Its DFA edge: "1 start -> 2 after l1"."""
         return edge_text(self.src, self.dst, names)
 

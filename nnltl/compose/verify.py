@@ -19,18 +19,19 @@ import re
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
+from typing import Any
 
-from nnltl.problem.automaton import PrunedDFA, state_text
 from nnltl.compose.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
-from nnltl.reach.cache import uncached
 from nnltl.compose.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision, excluded
-from nnltl.reach.fixed_point import FixedPointCheck, FixedPointSettings
-from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend, ReachFailure
-from nnltl.problem.regions import Relation, Symbol
-from nnltl.sets import ConvexSet
-from nnltl.reach.trace import SetTrace
 from nnltl.compose.verdict import Attempt, Outcome, Refinement
+from nnltl.problem.automaton import PrunedDFA, state_text
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import Relation, Symbol
+from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.reach.cache import uncached
+from nnltl.reach.fixed_point import FixedPointCheck, FixedPointSettings
+from nnltl.reach.trace import SetTrace
+from nnltl.sets import ConvexSet
 
 log = logging.getLogger(__name__)
 
@@ -106,7 +107,8 @@ class EdgeVerifier:
         refuted = self._refute(src, dst, controller, initial_set, t0)
         if refuted is not None:
             return refuted
-        backend, level, base = self.backend, 0, {}
+        backend, level = self.backend, 0
+        base: dict[str, Any] = {}  # the settings before the first refinement
         while True:
             attempt = self._check(backend, src, dst, controller, initial_set, t0)
             if level:
@@ -143,8 +145,9 @@ class EdgeVerifier:
         found = self.refuter.check(attempt, prefix, self.cap(src), arrivals_only=True, goal=self._goal_only(src, dst))
         if not found.found:
             return None
+        assert found.kind is not None and found.step is not None  # a trajectory found: its outcome and step are set
         broke = "leaves the workspace" if found.outside_workspace else (
-            f"reads {describe([frozenset(found.symbol)])}, which moves the DFA to {self._named(found.dfa_state)}"
+            f"reads {describe([frozenset(found.symbol or ())])}, which moves the DFA to {self._named(found.dfa_state or '')}"
             if found.kind == Outcome.ENTERS_FORBIDDEN.value else
             f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
         attempt.outcome = Outcome(found.kind)

@@ -2,14 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from nnltl.problem.network import READERS, NNController
-from nnltl.errors import ConfigError, NNLTLError
+from nnltl.config.nodes import plain_dict
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.errors import ConfigError, NNLTLError
+from nnltl.problem.network import READERS, NNController
 from nnltl.stage import stage_class
 
 
@@ -59,10 +61,9 @@ def preload_stages(cfg: DictConfig, groups: tuple[str, ...]) -> float:
             declared.preload()
     files = OmegaConf.select(cfg, "controllers") or {}
     for module in sorted({READERS[Path(str(f)).suffix] for f in files.values() if Path(str(f)).suffix in READERS}):
-        try:
+        # an optional reader (torch) that is not installed: its controller's load says how to install it
+        with contextlib.suppress(ModuleNotFoundError):
             importlib.import_module(module)  # the controllers' file readers (onnx, h5py, torch)
-        except ModuleNotFoundError:
-            pass  # an optional reader (torch) that is not installed: its controller's load says how to install it
     return time.perf_counter() - start
 
 
@@ -117,9 +118,9 @@ def resolve_path(path: str) -> Path:
     return PROJECT_ROOT / p
 
 
-def load_controllers(node: DictConfig | dict) -> dict[str, NNController]:
+def load_controllers(node: DictConfig | dict[str, Any]) -> dict[str, NNController]:
     """`controllers` maps controller names (xiN) to ONNX or torch files, in the order they are tried."""
-    mapping = OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else dict(node)
+    mapping = plain_dict(node, "controllers")
     if not mapping:
         raise ConfigError("no controllers configured: set controllers=NAME or controllers.xi1=PATH")
     return {str(name): NNController.load(str(name), resolve_path(str(path))) for name, path in mapping.items()}

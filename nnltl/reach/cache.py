@@ -23,16 +23,17 @@ import stat
 import sys
 import tempfile
 from collections.abc import Iterator
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from nnltl.problem.network import NNController
 from nnltl.errors import unwritable
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach.backend import ReachBackend
 from nnltl.sets import ConvexSet
-from nnltl.problem.plant import LinearSystem
 
 log = logging.getLogger(__name__)
 
@@ -54,11 +55,12 @@ def system_fingerprint(system: LinearSystem) -> str:
 _SET_CODE = ("problem/plant.py", "problem/layers.py", "problem/activations.py", "reach/plant_step.py")
 
 
-@lru_cache(maxsize=None)
+@cache
 def code_fingerprint(module_name: str) -> str:
     """Hash of the backend's package sources, the core set types and the core modules that compute sets
     (_SET_CODE): new code never reads old sets."""
     module = sys.modules[module_name]
+    assert module.__file__ is not None  # a backend's module, imported from its source file
     core = Path(__file__).resolve().parents[1]
     folders = {Path(module.__file__).resolve().parent, core / "sets"}
     paths = [path for folder in sorted(folders) for path in sorted(folder.glob("*.py"))] + [core / f for f in _SET_CODE]
@@ -91,7 +93,7 @@ class CachedReach(ReachBackend):
         self.memory: dict[str, list[ConvexSet]] = shared[0] if shared else {}
         self.stats = shared[1] if shared else {"hits": 0, "misses": 0, "disk_hits": 0, "corrupt": 0}
 
-    def settings(self) -> dict:
+    def settings(self) -> dict[str, Any]:
         return self.inner.settings()
 
     def refined(self) -> CachedReach | None:
@@ -160,7 +162,7 @@ class CachedReach(ReachBackend):
             return sets
         except FileNotFoundError:
             return None
-        except Exception as exc:  # any unreadable entry is recomputed, never trusted
+        except Exception as exc:  # noqa: BLE001 - any unreadable entry is recomputed, never trusted
             self.stats["corrupt"] += 1
             log.warning("reach cache entry %s is corrupt (%s): recomputing", path.name, exc)
             with contextlib.suppress(OSError):  # a directory in its place, or a read-only cache: left as it is

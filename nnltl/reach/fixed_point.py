@@ -18,15 +18,16 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
-from nnltl.reach.backend import ReachBackend, ReachFailure
-from nnltl.problem.regions import Labeller, Symbol
-from nnltl.sets import Box, ConvexSet
+from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem
+from nnltl.problem.regions import Labeller, Symbol
+from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.sets import Box, ConvexSet
 
 log = logging.getLogger(__name__)
 
@@ -52,11 +53,11 @@ class InvariantBox:
     step: int
     box: Box
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"step": self.step, "lo": self.box.lo.tolist(), "hi": self.box.hi.tolist()}
 
     @classmethod
-    def from_dict(cls, data: dict) -> InvariantBox:
+    def from_dict(cls, data: dict[str, Any]) -> InvariantBox:
         return cls(int(data["step"]), Box(data["lo"], data["hi"]))
 
 

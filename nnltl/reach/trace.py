@@ -28,6 +28,11 @@ class SetTrace:
         for R in sets:
             self.append(R)
 
+    @classmethod
+    def of(cls, sets: SetTrace | Iterable[ConvexSet]) -> SetTrace:
+        """`sets` if it is a SetTrace, else a SetTrace keeping every one of them."""
+        return sets if isinstance(sets, SetTrace) else cls(sets)
+
     def append(self, R: ConvexSet) -> None:
         """Record R_{n+1}."""
         if self.steps and self.steps[-1] % self.stride:  # the previous latest set was kept only as the latest
@@ -38,7 +43,7 @@ class SetTrace:
         self.sets.append(R)
         if self.limit is not None and len(self.steps) > self.limit:
             self.stride *= 2
-            kept = [(t, s) for t, s in zip(self.steps, self.sets) if t % self.stride == 0 or t == self._n]
+            kept = [(t, s) for t, s in zip(self.steps, self.sets, strict=True) if t % self.stride == 0 or t == self._n]
             self.steps, self.sets = [t for t, _ in kept], [s for _, s in kept]
 
     def __len__(self) -> int:
@@ -58,7 +63,7 @@ class SetTrace:
 
     def items(self) -> list[tuple[int, ConvexSet]]:
         """The kept (t, R_t), in step order."""
-        return list(zip(self.steps, self.sets))
+        return list(zip(self.steps, self.sets, strict=True))
 
     def at(self, t: int) -> ConvexSet | None:
         """R_t when it is kept, else None."""
@@ -71,7 +76,7 @@ class SetTrace:
             raise ValueError(f"R_{k} is not kept in this trace")
         out = SetTrace(limit=self.limit)
         out.stride = self.stride
-        kept = [(t, s) for t, s in zip(self.steps, self.sets) if t <= k]
+        kept = [(t, s) for t, s in zip(self.steps, self.sets, strict=True) if t <= k]
         out.steps, out.sets, out._n = [t for t, _ in kept], [s for _, s in kept], k
         return out
 

@@ -25,8 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as la
-from scipy.linalg.lapack import dpotrf as _dpotrf, dpotrs as _dpotrs, dsyevx as _dsyevx, dtrtri as _dtrtri
-
+from scipy.linalg.lapack import dpotrf as _dpotrf
+from scipy.linalg.lapack import dpotrs as _dpotrs
+from scipy.linalg.lapack import dsyevx as _dsyevx
+from scipy.linalg.lapack import dtrtri as _dtrtri
 
 # The Reach-SDP programs come scaled (coordinates in [-1, 1], unit-norm forms), and SDPT3's starting point sits
 # far out for them: scaled by 1/30 it took 18 % fewer iterations on 44 of case I's facet SDPs (694 against 850),
@@ -181,9 +183,11 @@ class LMI:
             solve_M = _solver(M)
             base = rp + self.apply(X @ Rd @ S_inv, x * rd / s)
 
-            def direction(RcS: np.ndarray, rcs: np.ndarray, applied: np.ndarray | None = None):
+            def direction(RcS: np.ndarray, rcs: np.ndarray, applied: np.ndarray | None = None, *, solve_M=solve_M,
+                          base=base, Rd=Rd, rd=rd, X=X, S_inv=S_inv, x=x, s=s):
                 """The HKM direction for the complementarity target Rc (X S -> X S + Rc), given as RcS = Rc S^-1 and,
-                for the sign block, rcs = rc / s; applied: apply(RcS, rcs), when known."""
+                for the sign block, rcs = rc / s; applied: apply(RcS, rcs), when known (the iterate bound as keywords:
+                the directions of this iteration)."""
                 dy = solve_M(base - (self.apply(RcS, rcs) if applied is None else applied))
                 dS = Rd - self.adjoint(dy)
                 ds = rd + dy[idx]
@@ -224,8 +228,8 @@ def _eigen_factors(F: np.ndarray, rel_tol: float) -> tuple[np.ndarray, np.ndarra
     error = np.linalg.norm(F - (vectors * w[:, None, :]) @ vectors.transpose(0, 2, 1), axis=(1, 2))
     full = np.flatnonzero(~(error <= 1e-10 * np.linalg.norm(F, axis=(1, 2))))
     if full.size:
-        w = np.concatenate([w, np.zeros((m, D - k))], axis=1) if D > k else w
-        vectors = np.concatenate([vectors, np.zeros((m, D, D - k))], axis=2) if D > k else vectors
+        w = np.concatenate([w, np.zeros((m, D - k))], axis=1) if k < D else w
+        vectors = np.concatenate([vectors, np.zeros((m, D, D - k))], axis=2) if k < D else vectors
         w[full], vectors[full] = np.linalg.eigh(F[full])
     order = np.argsort(-np.abs(w), axis=1, kind="stable")  # the kept factors of each form first
     w, vectors = np.take_along_axis(w, order, axis=1), np.take_along_axis(vectors, order[:, None, :], axis=2)

@@ -19,11 +19,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnltl.sets import ConvexSet
 from nnltl.errors import ConfigError
 from nnltl.problem.layers import Dense, interval_network
 from nnltl.problem.plant import LinearSystem
 from nnltl.reach.plant_step import PlantStep
+from nnltl.sets import ConvexSet
 from nnltl_plugins.reach.crown import Alpha, Crown, Layer, _relaxation, clipped_layers, finite_clip, require_finite
 from nnltl_plugins.reach.symbolic import InputBox, ZonotopeBatch
 
@@ -102,7 +102,7 @@ class UnrolledLoop:
                       skip_stable=True)
         for b in self.blocks:
             crown.bounds += [(l[rows], u[rows]) for l, u in b.bounds]
-        crown.relax = [_relaxation(l, u, layer, "adaptive") for (l, u), layer in zip(crown.bounds, net)]
+        crown.relax = [_relaxation(l, u, layer, "adaptive") for (l, u), layer in zip(crown.bounds, net, strict=False)]  # the earlier blocks' layers, bounded: a prefix of net
         if self.blocks:  # the newest step bounded over Z_t alone first: only the neurons that leaves unstable go deep
             shallow = Crown(layers, z.c, z.full_generators(), z.M, z.V, self.intermediate, skip_stable=True)
             offset = len(net) - len(layers)

@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from collections import deque
 
-from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
 from nnltl.compose.search import SearchStrategy
-from nnltl.sets import ConvexSet
 from nnltl.compose.verdict import Attempt, SearchNotes, SearchOutcome, SkippedEdge
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA, UnfoldedTree
+from nnltl.sets import ConvexSet
 from nnltl_plugins.search.settings import BFSSettings
 
 
@@ -37,7 +37,7 @@ class BreadthFirst(SearchStrategy):
                 attempt = verifier.verify_edge(node.state, child.state, x0, t0)
                 if attempt is None:
                     continue
-                path: list[Attempt] = strategy + [attempt]
+                path: list[Attempt] = [*strategy, attempt]
                 if pruned.is_accepting(child.state):
                     return SearchOutcome(True, path, notes)
                 queue.append((child, attempt.final_set, t0 + attempt.horizon, path))

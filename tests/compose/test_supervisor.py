@@ -5,6 +5,7 @@ import errno
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,18 +14,17 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
+from nnltl.compose.event_validation import validate_event, validate_strategy
+from nnltl.compose.record import DFAInfo, RunRecord, Verdict
+from nnltl.compose.supervisor import Status, Supervisor
+from nnltl.compose.tube import Tube
+from nnltl.config.paths import PROJECT_ROOT
+from nnltl.deploy.export import BundleError, FingerprintMismatch, export, load_supervisor, save_onnx_float64
+from nnltl.errors import ConfigError
 from nnltl.problem.automaton import PrunedDFA
 from nnltl.problem.network import NNController
-from nnltl.errors import ConfigError
-from nnltl.compose.event_validation import validate_event, validate_strategy
-from nnltl.deploy.export import export, save_onnx_float64
-from nnltl.compose.record import DFAInfo, RunRecord, Verdict
 from nnltl.run.orchestrator import controller_record
-from nnltl.config.paths import PROJECT_ROOT
-from nnltl.compose.supervisor import Status, Supervisor
-from nnltl.deploy.export import BundleError, FingerprintMismatch, load_supervisor
 from nnltl.sets import Box
-from nnltl.compose.tube import Tube
 from nnltl_plugins.composition.event import EventTriggered
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import GATE_REGIONS, gate_problem
@@ -167,7 +167,7 @@ def test_a_controller_file_replaced_after_the_run_is_neither_exported_nor_loaded
     problem, _, _ = gate
     run = run_dir()
     problem.controllers["xi1"].save_torch(tmp_path / "xi2.pt")  # another network in the verified file's place
-    with pytest.raises(FingerprintMismatch, match="xi2.pt is not the verified file"):
+    with pytest.raises(FingerprintMismatch, match=re.escape("xi2.pt is not the verified file")):
         export(run, tmp_path / "bundle")
     with pytest.raises(FingerprintMismatch):
         load_supervisor(run)
@@ -180,7 +180,7 @@ def test_a_bundle_whose_controller_was_replaced_is_refused(gate, run_dir, tmp_pa
     bundle = tmp_path / "bundle"
     export(run_dir(), bundle)
     save_onnx_float64(NNController("xi2", problem.controllers["xi1"].affine_layers()), bundle / "controllers" / "xi2.onnx")
-    with pytest.raises(FingerprintMismatch, match="controllers/xi2.onnx is not the verified file"):
+    with pytest.raises(FingerprintMismatch, match=re.escape("controllers/xi2.onnx is not the verified file")):
         load_supervisor(bundle)
     assert "is not the verified file" in one_line_error(str(REPLAY), str(bundle), "--runs", "1")
 
@@ -283,7 +283,7 @@ def test_export_on_a_full_disk_leaves_nothing_behind(run_dir, tmp_path, monkeypa
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(self))
 
     monkeypatch.setattr(Path, "write_text", full)  # supervisor.json is written after the controllers
-    with pytest.raises(BundleError, match="cannot write the bundle to .*: No space left on device"):
+    with pytest.raises(BundleError, match=r"cannot write the bundle to .*: No space left on device"):
         export(run, out / "bundle")
     assert list(out.iterdir()) == []  # no bundle, no partial folder
 

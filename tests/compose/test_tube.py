@@ -2,14 +2,23 @@
 
 import numpy as np
 
+from nnltl.compose.tube import (
+    NeedsMode,
+    Piece,
+    Tube,
+    TubeFailure,
+    TubeVerifier,
+    box_reduce,
+    good_prefix_states,
+    merge_sets,
+    split,
+)
+from nnltl.compose.verdict import Outcome
 from nnltl.problem.automaton import PrunedDFA, build_dfa
+from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
 from nnltl.sets import Box, Ellipsoid, Zonotope, ZonotopeUnion
-from nnltl.problem.plant import single_integrator
-from nnltl.compose.tube import (NeedsMode, Piece, Tube, TubeFailure, TubeVerifier, box_reduce, good_prefix_states,
-                                merge_sets, split)
-from nnltl.compose.verdict import Outcome
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from tests.helpers import affine_controller
 
@@ -27,7 +36,7 @@ def setup(formula=FORMULA):
 def check_sound(lab, pruned, q, R, branches, rng):
     """Every sampled point of R lies in the branch of the successor its label leads to."""
     pts = R.sample(4000, rng)
-    for p, sym in zip(pts, lab.labels(pts)):
+    for p, sym in zip(pts, lab.labels(pts), strict=True):
         dst = pruned.dfa.step(q, sym)
         assert dst in branches and sym in branches[dst].symbols
         assert branches[dst].set.contains_points(p[None])[0], (p, dst)
@@ -127,7 +136,8 @@ class Scripted:
         yield self.sets[controller.name]
 
 
-def problem_with(lab, x0=Box([0.0, 0.0], [0.2, 0.2])):
+def problem_with(lab, x0=None):
+    x0 = Box([0.0, 0.0], [0.2, 0.2]) if x0 is None else x0
     ctrls = {n: affine_controller(np.eye(2), [0.0, 0.0], name=n) for n in ("xi1", "xi2", "xi3")}
     return Problem(single_integrator(2, 1.0, 1.0), ctrls, lab, x0, FORMULA, {})
 

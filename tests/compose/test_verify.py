@@ -5,15 +5,15 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from nnltl.problem.automaton import PrunedDFA
 from nnltl.compose.edge_rule import EdgeRule
-from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend, ReachFailure
-from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
 from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.plant import single_integrator
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
+from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.sets import Box
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from tests.helpers import random_controller
 
@@ -62,7 +62,7 @@ def verifier(setup, boxes, cap=10, rule=EdgeRule.SETTLE, **kw):
 
 
 def test_candidates_are_the_controllers_of_the_goal_regions(setup):
-    lab, pruned, q0, q1 = setup
+    _lab, pruned, q0, q1 = setup
     v = verifier(setup, [box(0, 0)])
     assert v.candidates(q0, q1) == ["xi1"]
     qF = pruned.target_states(q1)[0]

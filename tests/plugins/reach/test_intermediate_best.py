@@ -2,14 +2,17 @@
 Up to the second layer they are never looser than CROWN's; deeper, CROWN's 0/1 slope choice follows the
 (different) earlier bounds, so only soundness is guaranteed there."""
 
+import re
+from itertools import islice
+
 import numpy as np
 import pytest
 import torch
 
-from nnltl.problem.network import NNController, relu_mlp
 from nnltl.errors import ConfigError
-from nnltl.sets import Box
+from nnltl.problem.network import NNController, relu_mlp
 from nnltl.problem.plant import make_system
+from nnltl.sets import Box
 from nnltl_plugins.reach.crown import Crown
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import pre_activations, random_layers
@@ -41,10 +44,10 @@ def test_lp_with_best_intermediate_is_sound_on_a_closed_loop():
     backend = LPReach(intermediate="best", budget=4)
     assert backend.settings()["intermediate"] == "best"
     traj = system.simulate(controller, x0.sample(2000, np.random.default_rng(1)), 20)
-    for k, s in zip(range(20), backend.reach(system, controller, x0)):
+    for k, s in enumerate(islice(backend.reach(system, controller, x0), 20)):
         assert s.contains_points(traj[k + 1]).all()
 
 
 def test_unknown_intermediate_is_a_config_error():
-    with pytest.raises(ConfigError, match="reach.intermediate"):
+    with pytest.raises(ConfigError, match=re.escape("reach.intermediate")):
         LPReach(intermediate="alpha")

@@ -1,24 +1,24 @@
 """The Reach-SDP backend: lifted coordinates, QC validity, certificate soundness, sets against simulation."""
 
 import json
+import re
 from itertools import islice
 
 import numpy as np
 import pytest
 import torch
 
-from nnltl.problem.network import NNController, relu_mlp
-from nnltl.errors import ConfigError
 from nnltl.config.paths import PROJECT_ROOT
+from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController, relu_mlp
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach.backend import ReachFailure
 from nnltl.sets import Box, Ellipsoid, Polytope
-from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.sdp import SDPReach
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
 from nnltl_plugins.reach.sdp_qc import QCBuilder, add_network_qcs, add_polytope_input_qcs, network_sources
 from tests.helpers import published_sdp, random_controller, random_system
-
 
 
 def true_z(net: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.ndarray:
@@ -201,7 +201,7 @@ def test_scaled_and_unscaled_sdps_give_sound_and_equal_sets_in_6d(kind):
     for sets in runs.values():
         for k, s in enumerate(sets):
             assert s.contains_points(traj[k + 1]).all()
-    for a, b in zip(*runs.values()):
+    for a, b in zip(*runs.values(), strict=True):
         width = np.max(a.hi - a.lo)
         assert np.allclose(a.lo, b.lo, atol=1e-4 * width) and np.allclose(a.hi, b.hi, atol=1e-4 * width)
 
@@ -391,7 +391,7 @@ def test_workers_give_the_serial_sets(kind, settings):
     controller = random_controller(rng, 3, 2, hidden=(5, 5))
     x0set = random_input_set(rng, 3, kind)
     runs = {w: list(islice(published_sdp(workers=w, **settings).reach(system, controller, x0set), 2)) for w in (1, 2)}
-    for serial, forked in zip(runs[1], runs[2]):
+    for serial, forked in zip(runs[1], runs[2], strict=True):
         np.testing.assert_allclose(serial.bounds(), forked.bounds(), rtol=0, atol=0)
 
 
@@ -404,7 +404,7 @@ def test_a_failed_solve_in_a_worker_fails_the_step(rng):
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, "many", True])
 def test_bad_workers_are_config_errors(workers):
-    with pytest.raises(ConfigError, match="reach.workers"):
+    with pytest.raises(ConfigError, match=re.escape("reach.workers")):
         published_sdp(workers=workers)
 
 
