@@ -1,4 +1,5 @@
-# The two commands of the README: `make run` (the main job) and `make test` (the whole test suite, as CI runs it).
+# The two commands of the README: `make run` (the main job) and `make test` (the linters, then the whole test suite,
+# as CI runs it).
 # `make test-fast` is the developer's tier after every change (slow-marked tests left out, two pytest-xdist workers).
 # `make lint` runs the linters configured in pyproject.toml: ruff (rules, then formatting) and mypy (strict, nnltl/).
 # Each sets the machine up first when needed: `make run` installs what runs need (no PyTorch); the test
@@ -21,7 +22,7 @@ run: setup
 	$(PY) -m nnltl +experiment=$(EXPERIMENT)
 
 # pytest exits 5 when it collects no tests; any non-zero code fails the target.
-test: setup-dev
+test: setup-dev lint
 	$(PY) -m pytest -m "slow or not slow"
 
 test-fast: setup-dev

@@ -50,7 +50,11 @@ def avoid_until(k: int) -> str:
     return " & ".join(f"(!o U l{i})" for i in range(1, k + 1))
 
 
-FAMILIES: list[tuple[str, Callable[[int], str]]] = [("sequential", sequential), ("unordered", unordered), ("avoid-until", avoid_until)]
+FAMILIES: list[tuple[str, Callable[[int], str]]] = [
+    ("sequential", sequential),
+    ("unordered", unordered),
+    ("avoid-until", avoid_until),
+]
 
 
 def timed(build: Callable[[], DFA], runs: int) -> tuple[DFA, float]:
@@ -77,8 +81,10 @@ def row(label: str, formula: str, runs: int, timeout: float, full_atoms: int) ->
     order = list(dict.fromkeys(parse_formula(formula).find_labels()))
     reduced = len(minimise(mona, alphabet, order).states)
     same = distinguishing_word(mona, prog, alphabet) is None and reduced == len(prog.states)
-    return (f"| {label} | {len(regions)} | {len(mona.states)} | {reduced} | {len(prog.states)} "
-            f"| {t_mona:.4f} | {t_prog:.4f} | {t_full} | {'yes' if same else 'NO'} |")
+    return (
+        f"| {label} | {len(regions)} | {len(mona.states)} | {reduced} | {len(prog.states)} "
+        f"| {t_mona:.4f} | {t_prog:.4f} | {t_full} | {'yes' if same else 'NO'} |"
+    )
 
 
 def main() -> None:
@@ -89,8 +95,10 @@ def main() -> None:
     parser.add_argument("--full-atoms", type=int, default=8, help="time progression over 2^AP up to this many atoms")
     args = parser.parse_args()
     logging.disable(logging.WARNING)
-    print("| formula | atoms | MONA states | MONA states, minimised over the alphabet | progression states "
-          "| MONA s | progression s | progression over 2^AP s | same language and size |")
+    print(
+        "| formula | atoms | MONA states | MONA states, minimised over the alphabet | progression states "
+        "| MONA s | progression s | progression over 2^AP s | same language and size |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for label, formula in PAPER:
         print(row(label, formula, args.runs, args.timeout, args.full_atoms), flush=True)

@@ -15,8 +15,13 @@ import sys
 import tempfile
 from pathlib import Path
 
-BASE = ["+experiment=paper_example", "spec.formula=\"F l2\"", "+spec.controller_of={l2: xi1}", "tracking=none",
-        "plots.enabled=false"]
+BASE = [
+    "+experiment=paper_example",
+    'spec.formula="F l2"',
+    "+spec.controller_of={l2: xi1}",
+    "tracking=none",
+    "plots.enabled=false",
+]
 CONFIGS = {  # name -> overrides
     "keep all sets, no early stop": ["verify.keep_sets=100000", "verify.fixed_point.every=0"],
     "keep_sets=200, no early stop": ["verify.fixed_point.every=0"],
@@ -25,13 +30,28 @@ CONFIGS = {  # name -> overrides
 
 
 def measure(cap: int, overrides: list[str], out: Path) -> dict:
-    cmd = ["/usr/bin/time", "-f", "%M %e", sys.executable, "-m", "nnltl", *BASE, f"horizon_cap={cap}", *overrides,
-           f"hydra.run.dir={out}"]
+    cmd = [
+        "/usr/bin/time",
+        "-f",
+        "%M %e",
+        sys.executable,
+        "-m",
+        "nnltl",
+        *BASE,
+        f"horizon_cap={cap}",
+        *overrides,
+        f"hydra.run.dir={out}",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     rss_kb, wall = proc.stderr.strip().splitlines()[-1].split()
     attempt = json.loads((out / "result.json").read_text())["attempts"][0]
-    return {"rss_mb": int(rss_kb) / 1024, "wall_s": float(wall), "step": attempt["step"], "outcome": attempt["outcome"],
-            "reach_s": attempt["reach_seconds"]}
+    return {
+        "rss_mb": int(rss_kb) / 1024,
+        "wall_s": float(wall),
+        "step": attempt["step"],
+        "outcome": attempt["outcome"],
+        "reach_s": attempt["reach_seconds"],
+    }
 
 
 def main() -> None:
@@ -44,8 +64,10 @@ def main() -> None:
         for cap in args.caps:  # configurations side by side for each cap
             for k, (name, overrides) in enumerate(CONFIGS.items()):
                 r = measure(cap, overrides, Path(tmp) / f"{cap}_{k}")
-                print(f"| {name} | {cap} | {r['step']} ({r['outcome']}) | {r['rss_mb']:.0f} | {r['wall_s']:.1f} | {r['reach_s']:.1f} |",
-                      flush=True)
+                print(
+                    f"| {name} | {cap} | {r['step']} ({r['outcome']}) | {r['rss_mb']:.0f} | {r['wall_s']:.1f} | {r['reach_s']:.1f} |",
+                    flush=True,
+                )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,15 @@ def fresh_lp(z: zmod.Zonotope, x: np.ndarray) -> bool:
     G = z.generators
     n, q = G.shape
     A_ub = np.block([[np.eye(q), -np.ones((q, 1))], [-np.eye(q), -np.ones((q, 1))]])
-    res = linprog(np.r_[np.zeros(q), 1.0], A_ub=A_ub, b_ub=np.zeros(2 * q), A_eq=np.c_[G, np.zeros(n)], b_eq=x - z.center,
-                  bounds=[(None, None)] * q + [(0, None)], method="highs")
+    res = linprog(
+        np.r_[np.zeros(q), 1.0],
+        A_ub=A_ub,
+        b_ub=np.zeros(2 * q),
+        A_eq=np.c_[G, np.zeros(n)],
+        b_eq=x - z.center,
+        bounds=[(None, None)] * q + [(0, None)],
+        method="highs",
+    )
     return bool(res.status == 0 and res.x[-1] <= 1.0 + 1e-9)
 
 
@@ -59,7 +66,9 @@ def main() -> None:
     backend = instantiate_stage(cfg.reach, "reach")
     stream = backend.reach(problem.system, problem.controllers["xi2"], problem.initial_set)
     sets = [next(stream) for _ in range(args.steps)]
-    traj = problem.system.simulate(problem.controllers["xi2"], problem.initial_set.sample(args.samples, np.random.default_rng(0)), args.steps)
+    traj = problem.system.simulate(
+        problem.controllers["xi2"], problem.initial_set.sample(args.samples, np.random.default_rng(0)), args.steps
+    )
     pairs = []  # (piece, undecided points in it)
     for t, s in enumerate(sets, start=1):
         for piece in getattr(s, "pieces", [s]):
@@ -79,10 +88,14 @@ def main() -> None:
     fresh = time.perf_counter() - tick
     same = all(np.array_equal(a, b) for a, b in zip(new, old, strict=True))
     orders = sorted({z.order for z, _ in pairs})
-    print(f"{count} undecided point-piece pairs over {len(pairs)} zonotopes (orders {orders[0]}-{orders[-1]}), "
-          f"{sum(int(a.sum()) for a in new)} inside")
-    print(f"fresh LP per point: {fresh:.2f} s ({1e3 * fresh / count:.2f} ms each); warm-started model: {warm:.2f} s "
-          f"({1e3 * warm / count:.2f} ms each); ratio {fresh / warm:.1f}; same answers: {same}")
+    print(
+        f"{count} undecided point-piece pairs over {len(pairs)} zonotopes (orders {orders[0]}-{orders[-1]}), "
+        f"{sum(int(a.sum()) for a in new)} inside"
+    )
+    print(
+        f"fresh LP per point: {fresh:.2f} s ({1e3 * fresh / count:.2f} ms each); warm-started model: {warm:.2f} s "
+        f"({1e3 * warm / count:.2f} ms each); ratio {fresh / warm:.1f}; same answers: {same}"
+    )
     tick = time.perf_counter()
     by_union = [s.contains_points(traj[t]) for t, s in enumerate(sets, start=1)]
     union = time.perf_counter() - tick
@@ -90,9 +103,11 @@ def main() -> None:
     by_piece = [pieces_one_after_another(s, traj[t]) for t, s in enumerate(sets, start=1)]
     one_by_one = time.perf_counter() - tick
     same = all(np.array_equal(a, b) for a, b in zip(by_union, by_piece, strict=True))
-    print(f"union membership of {args.samples} x {args.steps} states (warm-started LPs in both): pieces one after another "
-          f"{one_by_one:.2f} s; cheap certificates of every piece first {union:.2f} s; ratio {one_by_one / union:.1f}; "
-          f"same answers: {same}; all inside: {all(a.all() for a in by_union)}")
+    print(
+        f"union membership of {args.samples} x {args.steps} states (warm-started LPs in both): pieces one after another "
+        f"{one_by_one:.2f} s; cheap certificates of every piece first {union:.2f} s; ratio {one_by_one / union:.1f}; "
+        f"same answers: {same}; all inside: {all(a.all() for a in by_union)}"
+    )
 
 
 if __name__ == "__main__":

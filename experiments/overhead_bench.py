@@ -93,24 +93,38 @@ def runs(tmp: Path, repeat: int) -> dict:
         row["default_service_cpu"] = CPU["service"]
         row["default_total"] = total(tmp / f"default{k}")
         cold = tmp / f"service-cold{k}"  # a service folder of its own: this run starts its service, as a first run does
-        row["default_cold"] = timed([*CASE, store[0], f"tracking.service_dir={cold}", f"hydra.run.dir={tmp / f'cold{k}'}"])
+        row["default_cold"] = timed(
+            [*CASE, store[0], f"tracking.service_dir={cold}", f"hydra.run.dir={tmp / f'cold{k}'}"]
+        )
         row["default_cold_cpu"] = CPU["cpu"]
-        row["default_cold_service_cpu"] = sum(process_cpu(pid) for pid in service_pids(cold))  # the service's start and this run
+        row["default_cold_service_cpu"] = sum(
+            process_cpu(pid) for pid in service_pids(cold)
+        )  # the service's start and this run
         stop_services(cold)
         rows.append(row)
-        print(f"repetition {k + 1}/{repeat}: " + ", ".join(f"{key} {value:.2f} s" for key, value in row.items()), flush=True)
+        print(
+            f"repetition {k + 1}/{repeat}: " + ", ".join(f"{key} {value:.2f} s" for key, value in row.items()),
+            flush=True,
+        )
     median = {key: statistics.median(r[key] for r in rows) for key in rows[0]}
-    return {"first_default": first, "repetitions": rows, "median": median,
-            "default_over_bare": median["default"] / median["bare"],
-            "default_cold_over_bare": median["default_cold"] / median["bare"],
-            "default_cpu_over_bare_cpu": (median["default_cpu"] + median["default_service_cpu"]) / median["bare_cpu"],
-            "bare_over_import_plus_total": median["bare"] / (median["import"] + median["bare_total"])}
+    return {
+        "first_default": first,
+        "repetitions": rows,
+        "median": median,
+        "default_over_bare": median["default"] / median["bare"],
+        "default_cold_over_bare": median["default_cold"] / median["bare"],
+        "default_cpu_over_bare_cpu": (median["default_cpu"] + median["default_service_cpu"]) / median["bare_cpu"],
+        "bare_over_import_plus_total": median["bare"] / (median["import"] + median["bare_total"]),
+    }
 
 
 def service_pids(folder: Path) -> list[int]:
     """The pids of the tracking services started in this benchmark's own service folder (their logs name them)."""
-    return [int(pid) for log in folder.glob("tracker-*.log")
-            for pid in re.findall(r"tracking service (\d+) listening", log.read_text())]
+    return [
+        int(pid)
+        for log in folder.glob("tracker-*.log")
+        for pid in re.findall(r"tracking service (\d+) listening", log.read_text())
+    ]
 
 
 def stop_services(folder: Path) -> None:
@@ -122,9 +136,19 @@ def stop_services(folder: Path) -> None:
 
 def sweep(tmp: Path) -> dict:
     sweep_dir = tmp / "sweep"
-    wall = timed([*CASE[:2], "-m", "+experiment=case1", "+sweep=case1_grid", "hydra/launcher=joblib",
-                  "hydra.launcher.n_jobs=2", f"hydra.sweep.dir={sweep_dir}", f"cache.dir={tmp / 'cache'}",
-                  f"tracking.uri=sqlite:///{tmp / 'sweep.db'}"])
+    wall = timed(
+        [
+            *CASE[:2],
+            "-m",
+            "+experiment=case1",
+            "+sweep=case1_grid",
+            "hydra/launcher=joblib",
+            "hydra.launcher.n_jobs=2",
+            f"hydra.sweep.dir={sweep_dir}",
+            f"cache.dir={tmp / 'cache'}",
+            f"tracking.uri=sqlite:///{tmp / 'sweep.db'}",
+        ]
+    )
     totals = [total(d) for d in sorted(sweep_dir.iterdir()) if (d / "result.json").is_file()]
     print(f"sweep: {len(totals)} jobs, wall {wall:.2f} s, sum of timings.total {sum(totals):.2f} s", flush=True)
     return {"jobs": len(totals), "wall": wall, "sum_of_totals": sum(totals), "wall_over_sum": wall / sum(totals)}
@@ -137,22 +161,42 @@ def formulas(tmp: Path) -> dict:
     (`cold`: its CPU seconds are added), and with tracking=none."""
     out = {}
     store = f"tracking.uri=sqlite:///{tmp / 'mlflow.db'}"
-    variants = {"warm": ([store, f"tracking.service_dir={tmp / 'service'}"], tmp / "service"),
-                "cold": ([store, f"tracking.service_dir={tmp / 'service-formulas'}"], tmp / "service-formulas"),
-                "none": (["tracking=none"], None)}
+    variants = {
+        "warm": ([store, f"tracking.service_dir={tmp / 'service'}"], tmp / "service"),
+        "cold": ([store, f"tracking.service_dir={tmp / 'service-formulas'}"], tmp / "service-formulas"),
+        "none": (["tracking=none"], None),
+    }
     for label, (tracking, service) in variants.items():
         sweep_dir = tmp / f"formulas-{label}"
-        wall = timed([*CASE[:2], "-m", "+experiment=case1", "+sweep=case1_formulas", f"hydra.sweep.dir={sweep_dir}",
-                      f"cache.dir={tmp / f'formulas-cache-{label}'}", *tracking], service if label == "warm" else None)
+        wall = timed(
+            [
+                *CASE[:2],
+                "-m",
+                "+experiment=case1",
+                "+sweep=case1_formulas",
+                f"hydra.sweep.dir={sweep_dir}",
+                f"cache.dir={tmp / f'formulas-cache-{label}'}",
+                *tracking,
+            ],
+            service if label == "warm" else None,
+        )
         cpu = CPU["cpu"] + (CPU["service"] if label == "warm" else 0.0)
         if label == "cold":
             cpu += sum(process_cpu(pid) for pid in service_pids(service))
             stop_services(service)
         totals = [total(d) for d in sorted(sweep_dir.iterdir()) if (d / "result.json").is_file()]
-        out[label] = {"jobs": len(totals), "wall": wall, "cpu": cpu, "sum_of_totals": sum(totals),
-                      "wall_over_sum": wall / sum(totals)}
-        print(f"formula sweep ({label}): {len(totals)} jobs, wall {wall:.2f} s (CPU {cpu:.2f} s with the service's), "
-              f"sum of timings.total {sum(totals):.2f} s, wall / sum {wall / sum(totals):.2f}", flush=True)
+        out[label] = {
+            "jobs": len(totals),
+            "wall": wall,
+            "cpu": cpu,
+            "sum_of_totals": sum(totals),
+            "wall_over_sum": wall / sum(totals),
+        }
+        print(
+            f"formula sweep ({label}): {len(totals)} jobs, wall {wall:.2f} s (CPU {cpu:.2f} s with the service's), "
+            f"sum of timings.total {sum(totals):.2f} s, wall / sum {wall / sum(totals):.2f}",
+            flush=True,
+        )
     return out
 
 
@@ -160,7 +204,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--sweep", action="store_true", help="also the 16-job joblib sweep")
-    parser.add_argument("--formulas", action="store_true", help="also the 8-job formula sweep, with and without tracking")
+    parser.add_argument(
+        "--formulas", action="store_true", help="also the 8-job formula sweep, with and without tracking"
+    )
     parser.add_argument("--out", type=Path, default=ROOT / "experiments" / "overhead.json")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as name:
@@ -174,21 +220,29 @@ def main() -> None:
         result["load_after"] = os.getloadavg()
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     m = result["median"]
-    print(f"medians: import {m['import']:.2f} s, bare {m['bare']:.2f} s (timings.total {m['bare_total']:.2f} s), "
-          f"default {m['default']:.2f} s")
-    print(f"CPU medians: bare {m['bare_cpu']:.2f} s, default {m['default_cpu']:.2f} s + its tracking service "
-          f"{m['default_service_cpu']:.2f} s (/ bare = {result['default_cpu_over_bare_cpu']:.2f}), a default run that "
-          f"starts its service {m['default_cold_cpu']:.2f} s + the service {m['default_cold_service_cpu']:.2f} s")
-    print(f"default / bare = {result['default_over_bare']:.2f} (target <= 1.5); bare / (import + total) = "
-          f"{result['bare_over_import_plus_total']:.2f} (target <= 1.5); a default run that starts its tracking "
-          f"service / bare = {result['default_cold_over_bare']:.2f}")
+    print(
+        f"medians: import {m['import']:.2f} s, bare {m['bare']:.2f} s (timings.total {m['bare_total']:.2f} s), "
+        f"default {m['default']:.2f} s"
+    )
+    print(
+        f"CPU medians: bare {m['bare_cpu']:.2f} s, default {m['default_cpu']:.2f} s + its tracking service "
+        f"{m['default_service_cpu']:.2f} s (/ bare = {result['default_cpu_over_bare_cpu']:.2f}), a default run that "
+        f"starts its service {m['default_cold_cpu']:.2f} s + the service {m['default_cold_service_cpu']:.2f} s"
+    )
+    print(
+        f"default / bare = {result['default_over_bare']:.2f} (target <= 1.5); bare / (import + total) = "
+        f"{result['bare_over_import_plus_total']:.2f} (target <= 1.5); a default run that starts its tracking "
+        f"service / bare = {result['default_cold_over_bare']:.2f}"
+    )
     if "sweep" in result:
         print(f"sweep wall / sum of job totals = {result['sweep']['wall_over_sum']:.2f} (target <= 2)")
     if "formulas" in result:
         f = result["formulas"]
-        print(f"formula sweep wall / sum of job totals = {f['warm']['wall_over_sum']:.2f} tracked through a running "
-              f"service, {f['cold']['wall_over_sum']:.2f} through one it starts (target <= 2), "
-              f"{f['none']['wall_over_sum']:.2f} without tracking")
+        print(
+            f"formula sweep wall / sum of job totals = {f['warm']['wall_over_sum']:.2f} tracked through a running "
+            f"service, {f['cold']['wall_over_sum']:.2f} through one it starts (target <= 2), "
+            f"{f['none']['wall_over_sum']:.2f} without tracking"
+        )
     print(f"wrote {args.out}")
 
 

@@ -22,7 +22,17 @@ from pathlib import Path
 from typing import Any
 
 HERE = Path(__file__).resolve().parents[1]
-EXPERIMENTS = ["paper_example", "case1", "case2", "case3", "gate", "waypoint", "search_dwell", "search_gap", "scaling_seq1"]
+EXPERIMENTS = [
+    "paper_example",
+    "case1",
+    "case2",
+    "case3",
+    "gate",
+    "waypoint",
+    "search_dwell",
+    "search_gap",
+    "scaling_seq1",
+]
 BENCHMARKS = ["double_integrator", "quadrotor_30"]
 BACKENDS = ["interval", "lp", "sdp"]
 
@@ -39,21 +49,43 @@ def bench_module(root: Path) -> str:
 
 
 def run_experiment(root: Path, name: str, out: Path) -> dict[str, Any]:
-    cmd = [sys.executable, "-m", "nnltl", f"+experiment={name}", "tracking=none", "plots.enabled=false", f"hydra.run.dir={out}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "nnltl",
+        f"+experiment={name}",
+        "tracking=none",
+        "plots.enabled=false",
+        f"hydra.run.dir={out}",
+    ]
     subprocess.run(cmd, cwd=root, env=env_for(root), capture_output=True, text=True)
     return json.loads((out / "result.json").read_text())
 
 
 def essence(result: dict[str, Any]) -> dict[str, Any]:
-    attempts = [(a.get("from"), a.get("to"), a.get("controller"), a.get("outcome"), a.get("horizon"))
-                for a in result.get("attempts", [])]
-    return {"verdict": result["verdict"], "strategy": result.get("strategy"), "dfa_path": result.get("dfa_path"),
-            "attempts": attempts}
+    attempts = [
+        (a.get("from"), a.get("to"), a.get("controller"), a.get("outcome"), a.get("horizon"))
+        for a in result.get("attempts", [])
+    ]
+    return {
+        "verdict": result["verdict"],
+        "strategy": result.get("strategy"),
+        "dfa_path": result.get("dfa_path"),
+        "attempts": attempts,
+    }
 
 
 def run_bench(root: Path, benchmark: str, backend: str, out: Path) -> dict[str, Any]:
-    cmd = [sys.executable, "-m", bench_module(root), f"benchmark={benchmark}", f"reach={backend}", "runs=3", "memory=false",
-           f"hydra.run.dir={out}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        bench_module(root),
+        f"benchmark={benchmark}",
+        f"reach={backend}",
+        "runs=3",
+        "memory=false",
+        f"hydra.run.dir={out}",
+    ]
     subprocess.run(cmd, cwd=root, env=env_for(root), capture_output=True, text=True)
     return json.loads((out / "bench.json").read_text())
 
@@ -75,18 +107,30 @@ def main() -> int:
             new = run_experiment(HERE, name, Path(tmp) / f"new-{name}")
             same = essence(old) == essence(new)
             differ |= not same
-            print(f"experiment {name}: {old['verdict']} / {new['verdict']}, same verdict, strategy and attempts: "
-                  f"{'yes' if same else 'NO'}; timings.total {old['timings']['total']:.2f} s / {new['timings']['total']:.2f} s",
-                  flush=True)
+            print(
+                f"experiment {name}: {old['verdict']} / {new['verdict']}, same verdict, strategy and attempts: "
+                f"{'yes' if same else 'NO'}; timings.total {old['timings']['total']:.2f} s / {new['timings']['total']:.2f} s",
+                flush=True,
+            )
         for benchmark in args.benchmarks:
             for backend in BACKENDS:
                 old = run_bench(base, benchmark, backend, Path(tmp) / f"old-{benchmark}-{backend}")
                 new = run_bench(HERE, benchmark, backend, Path(tmp) / f"new-{benchmark}-{backend}")
                 a, b = boxes(old), boxes(new)
-                gap = max((abs(x - y) for ra, rb in zip(a, b) for x, y in zip(ra, rb)), default=0.0) if len(a) == len(b) else float("inf")
+                gap = (
+                    max(
+                        (abs(x - y) for ra, rb in zip(a, b, strict=True) for x, y in zip(ra, rb, strict=True)),
+                        default=0.0,
+                    )
+                    if len(a) == len(b)
+                    else float("inf")
+                )
                 differ |= gap > 0
-                print(f"bench {benchmark} {backend}: {len(a)} / {len(b)} steps, largest box difference {gap:.3g}; "
-                      f"reach time (median of 3) {old['seconds']:.4f} s / {new['seconds']:.4f} s", flush=True)
+                print(
+                    f"bench {benchmark} {backend}: {len(a)} / {len(b)} steps, largest box difference {gap:.3g}; "
+                    f"reach time (median of 3) {old['seconds']:.4f} s / {new['seconds']:.4f} s",
+                    flush=True,
+                )
     return 1 if differ else 0
 
 

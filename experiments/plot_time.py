@@ -25,7 +25,9 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=1)
     args, overrides = parser.parse_known_args()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose("config", overrides=[*(overrides or ["+experiment=case1"]), "tracking=none", "validation.samples=0"])
+        cfg = compose(
+            "config", overrides=[*(overrides or ["+experiment=case1"]), "tracking=none", "validation.samples=0"]
+        )
     result = run(cfg)
     tick = time.perf_counter()
     importlib.import_module("nnltl.figures.plots")

@@ -24,16 +24,25 @@ ORDERS = ("box", 20, 50)  # zonotope generators carried per piece; "box": the st
 def settings(n_states: int) -> list[tuple[str, list[str]]]:
     """interval, then lp over partition budgets and zonotope orders."""
     return [("interval", [])] + [
-        ("lp", [f"reach.partition={'none' if budget == 1 else 'uniform'}", f"reach.budget={budget}",
-                f"reach.max_generators={n_states if order == 'box' else order}"])
-        for order in ORDERS for budget in BUDGETS
+        (
+            "lp",
+            [
+                f"reach.partition={'none' if budget == 1 else 'uniform'}",
+                f"reach.budget={budget}",
+                f"reach.max_generators={n_states if order == 'box' else order}",
+            ],
+        )
+        for order in ORDERS
+        for budget in BUDGETS
     ]
 
 
 def measure(benchmark: str, backend: str, overrides: list[str], runs: int, samples: int) -> dict:
     with initialize_config_dir(version_base="1.3", config_dir=str(CONF_DIR)):
-        cfg = compose(config_name="bench", overrides=[f"benchmark={benchmark}", f"reach={backend}", f"runs={runs}",
-                                                      f"samples={samples}", *overrides])
+        cfg = compose(
+            config_name="bench",
+            overrides=[f"benchmark={benchmark}", f"reach={backend}", f"runs={runs}", f"samples={samples}", *overrides],
+        )
     return run(cfg)
 
 
@@ -55,16 +64,31 @@ def plot(rows: list[tuple[str, str, dict]], path: Path) -> None:
     for ax, benchmark in zip(axes, BENCHMARKS, strict=True):
         for marker, order in zip("sod", ORDERS, strict=True):
             tag = "box" if order == "box" else f"order {order}"
-            pts = [(r["seconds"], max(r["width_ratio"]), name) for b, name, r in rows if b == benchmark and f", {tag}," in name]
-            ax.plot([p[0] for p in pts], [p[1] for p in pts], marker=marker,
-                    label="lp, re-boxed every step" if order == "box" else f"lp, zonotope of {order} generators")
+            pts = [
+                (r["seconds"], max(r["width_ratio"]), name)
+                for b, name, r in rows
+                if b == benchmark and f", {tag}," in name
+            ]
+            ax.plot(
+                [p[0] for p in pts],
+                [p[1] for p in pts],
+                marker=marker,
+                label="lp, re-boxed every step" if order == "box" else f"lp, zonotope of {order} generators",
+            )
             for x, y, name in pts:
-                ax.annotate(name.rsplit(", ", 1)[1].split()[0], (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+                ax.annotate(
+                    name.rsplit(", ", 1)[1].split()[0], (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8
+                )
         interval = [r for b, name, r in rows if b == benchmark and name == "interval"]
         if interval:
             ax.plot(interval[0]["seconds"], max(interval[0]["width_ratio"]), "kx", markersize=9, label="interval")
-        ax.set(xscale="log", yscale="log", title=benchmark, xlabel="reach seconds (median)",
-               ylabel="worst width ratio (computed / sampled)")
+        ax.set(
+            xscale="log",
+            yscale="log",
+            title=benchmark,
+            xlabel="reach seconds (median)",
+            ylabel="worst width ratio (computed / sampled)",
+        )
         ax.axhline(1.0, color="grey", lw=0.8, ls=":")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
@@ -87,8 +111,11 @@ def main() -> None:
             record = measure(benchmark, backend, overrides, args.runs, args.samples)
             name = label(backend, overrides, n_states)
             rows.append((benchmark, name, record))
-            print(f"| {benchmark} | {name} | {record['seconds']:.4f} | {record['error'][-1]:.4g} | "
-                  f"{max(record['width_ratio']):.4g} | {'yes' if record['sound'] else 'NO'} |", flush=True)
+            print(
+                f"| {benchmark} | {name} | {record['seconds']:.4f} | {record['error'][-1]:.4g} | "
+                f"{max(record['width_ratio']):.4g} | {'yes' if record['sound'] else 'NO'} |",
+                flush=True,
+            )
     plot(rows, args.plot)
     print(f"plot: {args.plot}")
 

@@ -24,13 +24,30 @@ def main() -> None:
         for search in STRATEGIES:
             name, *extra = search.split()
             with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-                cfg = compose(config_name="config", overrides=[f"+experiment={experiment}", f"search={name}", *extra,
-                                                               "tracking=none", "plots.enabled=false", "counterexample.samples=0"])
+                cfg = compose(
+                    config_name="config",
+                    overrides=[
+                        f"+experiment={experiment}",
+                        f"search={name}",
+                        *extra,
+                        "tracking=none",
+                        "plots.enabled=false",
+                        "counterexample.samples=0",
+                    ],
+                )
             with tempfile.TemporaryDirectory() as tmp:
                 _, s = execute(cfg, Path(tmp))
-            steps = ", ".join(f"{p['controller']} x{p['horizon']}" + (" (dwell)" if p["from"] == p["to"] else "") for p in s["strategy"]) or "-"
+            steps = (
+                ", ".join(
+                    f"{p['controller']} x{p['horizon']}" + (" (dwell)" if p["from"] == p["to"] else "")
+                    for p in s["strategy"]
+                )
+                or "-"
+            )
             t = s["timings"]
-            print(f"| {experiment} | {search} | {s['verdict']} | {steps} | {s['search']['reach_calls']} | {t['search']:.3f} | {t['reach']:.3f} |")
+            print(
+                f"| {experiment} | {search} | {s['verdict']} | {steps} | {s['search']['reach_calls']} | {t['search']:.3f} | {t['reach']:.3f} |"
+            )
 
 
 if __name__ == "__main__":

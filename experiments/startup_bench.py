@@ -53,7 +53,10 @@ def main() -> None:
     print("| checkout | torch imported | import nnltl.run.app (s) | bare case1 run (s) | its timings.total (s) |")
     print("|---|---|---|---|---|")
     for c, r in rows.items():
-        cells = [f"{statistics.median(r[key]):.2f} ({', '.join(f'{v:.2f}' for v in r[key])})" for key in ("import", "run", "total")]
+        cells = [
+            f"{statistics.median(r[key]):.2f} ({', '.join(f'{v:.2f}' for v in r[key])})"
+            for key in ("import", "run", "total")
+        ]
         print(f"| {c} | {torch_loaded[c]} | " + " | ".join(cells) + " |")
 
 

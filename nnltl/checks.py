@@ -51,15 +51,24 @@ def integer(key: str, value: Any, least: int | None = 0, most: int | None = None
     return number
 
 
-def number(key: str, value: Any, least: float | None = None, most: float | None = None, positive: bool = False) -> float:
+def number(
+    key: str, value: Any, least: float | None = None, most: float | None = None, positive: bool = False
+) -> float:
     """A finite number in [least, most] (> 0 when positive); nan and inf are not numbers here."""
     try:
         out = float(value) if not isinstance(value, bool) else math.nan
     except (TypeError, ValueError):
         out = math.nan
-    ok = math.isfinite(out) and (least is None or out >= least) and (most is None or out <= most) and (not positive or out > 0)
+    ok = (
+        math.isfinite(out)
+        and (least is None or out >= least)
+        and (most is None or out <= most)
+        and (not positive or out > 0)
+    )
     if not ok:
-        raise ConfigError(f"{key} must be a finite number{' > 0' if positive else ''}{_bounds(least, most)}, got {value!r}")
+        raise ConfigError(
+            f"{key} must be a finite number{' > 0' if positive else ''}{_bounds(least, most)}, got {value!r}"
+        )
     return out
 
 
@@ -112,5 +121,7 @@ def fits_in_memory(key: str, count: int, bytes_each: int, each: str) -> None:
     """A ConfigError when `count` items of `bytes_each` bytes (what each needs, estimated) exceed memory_bytes()."""
     limit = memory_bytes()
     if count * bytes_each > limit:
-        raise ConfigError(f"{key}={count} needs about {_size(count * bytes_each)} of memory ({bytes_each} bytes per {each}), "
-                          f"more than the {_size(limit)} this machine allows: at most {limit // bytes_each}")
+        raise ConfigError(
+            f"{key}={count} needs about {_size(count * bytes_each)} of memory ({bytes_each} bytes per {each}), "
+            f"more than the {_size(limit)} this machine allows: at most {limit // bytes_each}"
+        )

@@ -28,8 +28,10 @@ class ToolMissingError(NNLTLError):
     """An external program the chosen stage needs is not installed."""
 
 
-TORCH_INSTALL = ("pip install 'nnltl[torch]' (for the CPU build, first: "
-                 "pip install torch --index-url https://download.pytorch.org/whl/cpu)")
+TORCH_INSTALL = (
+    "pip install 'nnltl[torch]' (for the CPU build, first: "
+    "pip install torch --index-url https://download.pytorch.org/whl/cpu)"
+)
 
 
 def import_torch(purpose: str) -> ModuleType:
@@ -66,7 +68,9 @@ def config_error_line(exc: Exception) -> str:
     key = re.match(r"Could not override '([^']+)'", text)
     cause = exc.__cause__
     if add and key and add.group(1) == "default list":
-        return f"{key.group(1)} is not in the defaults list: choose it with a +, as in {shlex.quote('+' + add.group(2))}"
+        return (
+            f"{key.group(1)} is not in the defaults list: choose it with a +, as in {shlex.quote('+' + add.group(2))}"
+        )
     if add and key and isinstance(cause, OmegaConfBaseException):
         return _unknown_key_line(key.group(1), add.group(2), cause)
     merging = re.match(r"Error merging override (.+)$", text.splitlines()[0] if text else "")
@@ -109,10 +113,14 @@ def _unknown_key_line(key: str, override: str, cause: Exception) -> str:
     parent = getattr(cause, "parent_node", None)
     known = [str(k) for k in parent if k != "hydra"] if parent is not None and hasattr(parent, "keys") else []
     missing = getattr(cause, "full_key", None) or key
-    if missing.startswith(key + "."):  # key={...} is merged into the current key: a whole replacement is delete, then add
+    if missing.startswith(
+        key + "."
+    ):  # key={...} is merged into the current key: a whole replacement is delete, then add
         value = override.partition("=")[2]
-        return (f"{key}={value} merges into the current {key}, which has no key {missing.rpartition('.')[2]!r} "
-                f"(it has {', '.join(known)}); replace {key} whole with {shlex.quote('~' + key)} {shlex.quote('+' + key + '=' + value)}")
+        return (
+            f"{key}={value} merges into the current {key}, which has no key {missing.rpartition('.')[2]!r} "
+            f"(it has {', '.join(known)}); replace {key} whole with {shlex.quote('~' + key)} {shlex.quote('+' + key + '=' + value)}"
+        )
     where = missing.rpartition(".")[0] or "the config"
     known = [k for k in known if k != "_target_"]
     has = f"; {where} has {', '.join(known)}" if known else ""
@@ -179,8 +187,10 @@ def failed_override(exc: BaseException) -> str | None:
             hint = ""
             if "int()" in str(exc):
                 key = text.partition("=")[0].lstrip("+~")
-                hint = (f" ({key.rpartition('.')[0]} is a list: index it by position, e.g. "
-                        f"{key.rpartition('.')[0]}.0=..., or give the whole list)")
+                hint = (
+                    f" ({key.rpartition('.')[0]} is a list: index it by position, e.g. "
+                    f"{key.rpartition('.')[0]}.0=..., or give the whole list)"
+                )
             return f"cannot apply the override {text!r}: {str(exc).splitlines()[0]}{hint}"
         tb = tb.tb_next
     return None

@@ -10,7 +10,9 @@ class Stage:
     """The class-level declarations of a stage; read from the class a config group's `_target_` names, so
     nothing is instantiated for them (nnltl.run.results.versions, nnltl.config.stages.preload_stages)."""
 
-    requires: tuple[str, ...] = ()  # the distributions it needs beyond the core, by pip name (their versions are recorded)
+    requires: tuple[
+        str, ...
+    ] = ()  # the distributions it needs beyond the core, by pip name (their versions are recorded)
 
     @classmethod
     def tool_versions(cls) -> dict[str, str]:

@@ -27,7 +27,9 @@ from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.interval import IntervalReach
 
 
-def random_controller(rng: np.random.Generator, n: int, m: int, hidden=(8, 8), name: str = "xi1", scale: float = 1.0) -> NNController:
+def random_controller(
+    rng: np.random.Generator, n: int, m: int, hidden=(8, 8), name: str = "xi1", scale: float = 1.0
+) -> NNController:
     torch.manual_seed(int(rng.integers(1 << 31)))
     module = relu_mlp([n, *hidden, m])
     with torch.no_grad():
@@ -38,8 +40,10 @@ def random_controller(rng: np.random.Generator, n: int, m: int, hidden=(8, 8), n
 
 def random_layers(rng: np.random.Generator, widths: list[int]) -> list[Dense]:
     """Typed layers of a random ReLU network with these widths (input first, linear output)."""
-    return [Dense.of(rng.normal(size=(o, i)), rng.normal(size=o), "relu" if k < len(widths) - 2 else "identity")
-            for k, (i, o) in enumerate(pairwise(widths))]
+    return [
+        Dense.of(rng.normal(size=(o, i)), rng.normal(size=o), "relu" if k < len(widths) - 2 else "identity")
+        for k, (i, o) in enumerate(pairwise(widths))
+    ]
 
 
 def _act(layer: Dense, p: np.ndarray) -> np.ndarray:
@@ -64,7 +68,9 @@ def forward(layers: list[Dense], x: np.ndarray) -> np.ndarray:
     return x
 
 
-def assert_clipped_bounds_enclose(layers, bnd, inputs, u_lo: np.ndarray, u_hi: np.ndarray, rng: np.random.Generator) -> None:
+def assert_clipped_bounds_enclose(
+    layers, bnd, inputs, u_lo: np.ndarray, u_hi: np.ndarray, rng: np.random.Generator
+) -> None:
     """Every clipped output of the network on x = c_p + G_p xi + M_p z (3000 samples per piece, 800 of them at
     box corners, z in conv(V_p)) lies between the affine bounds `bnd` of that piece."""
     c, G, M, V = inputs
@@ -102,11 +108,19 @@ def initial_set(kind: type, rng: np.random.Generator, n: int) -> ConvexSet:
         return Ellipsoid(center, M @ M.T + 1e-3 * np.eye(n))
     H = rng.normal(size=(n + 3, n))
     box = np.vstack([np.eye(n), -np.eye(n)])
-    return Polytope(np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.4, size=n + 3), center + 0.5, 0.5 - center])
+    return Polytope(
+        np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.4, size=n + 3), center + 0.5, 0.5 - center]
+    )
 
 
-def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: float = 0.0,
-                      rng: np.random.Generator | None = None, hidden: int = 0) -> NNController:
+def affine_controller(
+    K: np.ndarray,
+    c: np.ndarray,
+    name: str = "xi1",
+    noise: float = 0.0,
+    rng: np.random.Generator | None = None,
+    hidden: int = 0,
+) -> NNController:
     """u = K (c - x) as an exact ReLU network (relu(z) - relu(-z)), plus `hidden` random ReLU neurons
     whose outputs are added with weight `noise` (a goal-directed but nonlinear controller)."""
     K, c = np.atleast_2d(np.asarray(K, float)), np.asarray(c, float)
@@ -129,8 +143,15 @@ def affine_controller(K: np.ndarray, c: np.ndarray, name: str = "xi1", noise: fl
 # Reach-SDP as published (the sdp backend's constructor defaults before its settings were declared once, which now
 # match conf/reach/sdp's): CLARABEL with its own options, box facets, every ReLU pair and input pair, one process.
 # The tests of the method's sets were written against these.
-PUBLISHED_SDP = {"solver": "CLARABEL", "solver_options": {}, "solver_retries": [], "output": "box", "coupling": "all",
-                 "input_pairs": "all", "workers": 1}
+PUBLISHED_SDP = {
+    "solver": "CLARABEL",
+    "solver_options": {},
+    "solver_retries": [],
+    "output": "box",
+    "coupling": "all",
+    "input_pairs": "all",
+    "workers": 1,
+}
 
 
 def published_sdp(**settings):
@@ -153,9 +174,11 @@ def paper_example_cfg(*overrides: str) -> DictConfig:
     return cfg_for("+experiment=paper_example", "validation.samples=200", *overrides)
 
 
-GATE_REGIONS = {"gate": {"lo": [3.0, -1.0], "hi": [3.55, 5.0]},  # a wall-wide strip, thinner than X0 is wide
-                "l1": {"lo": [0.0, 3.5], "hi": [1.0, 4.5]},
-                "l2": {"lo": [5.0, 3.0], "hi": [6.0, 4.0]}}
+GATE_REGIONS = {
+    "gate": {"lo": [3.0, -1.0], "hi": [3.55, 5.0]},  # a wall-wide strip, thinner than X0 is wide
+    "l1": {"lo": [0.0, 3.5], "hi": [1.0, 4.5]},
+    "l2": {"lo": [5.0, 3.0], "hi": [6.0, 4.0]},
+}
 GATE_FORMULA = "F(gate & F l2)"
 
 
@@ -164,12 +187,13 @@ def gate_problem(controller_of: Mapping[str, str] | None = None) -> tuple[Proble
     flies to l2 straight through the gate. The gate is thinner than the set is wide, so no set is ever inside it."""
     lab = make_labeller(GATE_REGIONS, {"lo": [-1, -1], "hi": [7, 5]}, [0, 1], 2)
     system = single_integrator(2, 0.5, 0.4)
-    ctrls = {"xi1": affine_controller(np.diag([0.0, 1.0]), [0.5, 4.0], name="xi1"),
-             "xi2": affine_controller(np.eye(2), [5.5, 3.5], name="xi2")}
+    ctrls = {
+        "xi1": affine_controller(np.diag([0.0, 1.0]), [0.5, 4.0], name="xi1"),
+        "xi2": affine_controller(np.eye(2), [5.5, 3.5], name="xi2"),
+    }
     problem = Problem(system, ctrls, lab, Box([0.0, 1.5], [0.6, 2.5]), GATE_FORMULA, dict(controller_of or {}))
     dfa = build_dfa(ProgressionDFABuilder(), GATE_FORMULA, lab.names, lab.label_alphabet)
     return problem, dfa, PrunedDFA(dfa, lab.feasible)
-
 
 
 class CrashingReach(IntervalReach):

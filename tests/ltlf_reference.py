@@ -18,9 +18,12 @@ leaves = st.sampled_from(ATOMS * 3 + ("true", "false", "last"))  # atoms 3 times
 
 def _extend(children):
     unary = st.tuples(st.sampled_from(["!", "X", "WX", "F", "G"]), children).map(lambda t: f"{t[0]}({t[1]})")
-    binary = st.tuples(children, st.sampled_from(["&", "|", "->", "<->", "U", "R"]), children).map(lambda t: f"({t[0]} {t[1]} {t[2]})")
+    binary = st.tuples(children, st.sampled_from(["&", "|", "->", "<->", "U", "R"]), children).map(
+        lambda t: f"({t[0]} {t[1]} {t[2]})"
+    )
     chain = st.tuples(st.sampled_from(["->", "<->", "U", "R", "&"]), st.lists(children, min_size=3, max_size=3)).map(
-        lambda t: "(" + f" {t[0]} ".join(t[1]) + ")")  # n-ary chains, read as ltlf2dfa reads them
+        lambda t: "(" + f" {t[0]} ".join(t[1]) + ")"
+    )  # n-ary chains, read as ltlf2dfa reads them
     return st.one_of(unary, binary, chain)
 
 
@@ -84,6 +87,7 @@ def holds(f, word: tuple[frozenset, ...], i: int = 0) -> bool:
                 return any(u(k + 1, j) and all(left(m) for m in range(i, j)) for j in range(i, n))
             # f R g = !(!f U !g)
             return not any((not u(k + 1, j)) and all(not left(m) for m in range(i, j)) for j in range(i, n))
+
         return u(0, i)
 
     def left_fold(kids, i, op):

@@ -100,8 +100,11 @@ def test_no_import_cycle_in_the_core():
 
 
 def test_the_core_never_imports_a_plugin():
-    assert {m: sorted(t for t in ts if t.startswith("nnltl_plugins")) for m, ts in GRAPH.items()
-            if any(t.startswith("nnltl_plugins") for t in ts)} == {}
+    assert {
+        m: sorted(t for t in ts if t.startswith("nnltl_plugins"))
+        for m, ts in GRAPH.items()
+        if any(t.startswith("nnltl_plugins") for t in ts)
+    } == {}
 
 
 @pytest.mark.parametrize("module", sorted(MODULES))

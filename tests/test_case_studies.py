@@ -3,6 +3,7 @@
 import pytest
 from hydra import compose, initialize_config_dir
 
+from nnltl.reach.backend import ReachBackend
 from nnltl.run.app import CONF_DIR, execute
 
 pytestmark = pytest.mark.slow  # each case runs the whole engine on the 6-D quadrotor (with 10,000-sample validation)
@@ -10,8 +11,16 @@ pytestmark = pytest.mark.slow  # each case runs the whole engine on the 6-D quad
 
 def case(name: str, *overrides: str):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=[f"+experiment={name}", "plots.enabled=false", "tracking=none",
-                                                        "counterexample.samples=500", *overrides])
+        return compose(
+            config_name="config",
+            overrides=[
+                f"+experiment={name}",
+                "plots.enabled=false",
+                "tracking=none",
+                "counterexample.samples=500",
+                *overrides,
+            ],
+        )
 
 
 @pytest.fixture(scope="module")
@@ -25,14 +34,19 @@ def results(tmp_path_factory):
 
 
 def clean(validation: dict) -> bool:
-    return validation["samples"] == 10_000 and validation["rejected_words"] == validation["outside_reach_sets"] == validation["left_workspace"] == 0
+    return (
+        validation["samples"] == 10_000
+        and validation["rejected_words"] == validation["outside_reach_sets"] == validation["left_workspace"] == 0
+    )
 
 
 def test_case_i_is_verified_with_xi2_then_xi1_and_validated(results):
     s = results["case1"]
     assert s["verdict"] == "verified" and s["edge_rule"] == "settle"
     assert [step["controller"] for step in s["strategy"]] == ["xi2", "xi1"]
-    assert all(step["horizon"] >= 1 for step in s["strategy"]) and s["total_horizon"] == sum(step["horizon"] for step in s["strategy"])
+    assert all(step["horizon"] >= 1 for step in s["strategy"]) and s["total_horizon"] == sum(
+        step["horizon"] for step in s["strategy"]
+    )
     assert clean(s["validation"])
 
 
@@ -47,7 +61,12 @@ def test_case_ii_tries_the_poor_xi1_first_then_verifies_with_xi2(results):
     first = s["attempts"][0]
     assert first["controller"] == "xi1" and first["outcome"] != "verified"
     cex = first["counterexample"]  # it flies down through the workspace's floor (z = -1) without reaching l1
-    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["outside_workspace"] and cex["left_workspace"] == cex["samples"]
+    assert (
+        cex["found"]
+        and cex["kind"] == "enters_forbidden"
+        and cex["outside_workspace"]
+        and cex["left_workspace"] == cex["samples"]
+    )
     assert s["verdict"] == "verified" and [step["controller"] for step in s["strategy"]] == ["xi2"]
     assert clean(s["validation"])
 
@@ -68,7 +87,12 @@ def test_case_iii_enters_l2_before_l1_with_a_real_counterexample(results):
     first = s["attempts"][0]
     assert first["controller"] == "xi1" and first["outcome"] == "enters_forbidden" and "l2" in first["detail"]
     cex = first["counterexample"]
-    assert cex["found"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l2"] and cex["explanation"] == "real_failure"
+    assert (
+        cex["found"]
+        and cex["kind"] == "enters_forbidden"
+        and cex["symbol"] == ["l2"]
+        and cex["explanation"] == "real_failure"
+    )
 
 
 def test_case_i_under_the_strict_rule_has_no_common_switching_time(tmp_path):
@@ -82,7 +106,7 @@ def test_case_i_under_the_strict_rule_has_no_common_switching_time(tmp_path):
     assert cex["goal_steps"]["last"] - cex["goal_steps"]["first"] >= 3
 
 
-class GivesUpReach:
+class GivesUpReach(ReachBackend):
     """A backend whose solver fails at step 2 (what Reach-SDP reports when a solve is not OPTIMAL)."""
 
     name = "gives_up"
@@ -91,6 +115,7 @@ class GivesUpReach:
         from nnltl_plugins.reach.lp import LPReach
 
         self.inner = LPReach()
+        self.input_types = self.inner.input_types
 
     def settings(self) -> dict:
         return {}
@@ -109,9 +134,18 @@ class GivesUpReach:
 
 
 def test_a_solver_failure_is_still_searched_for_a_counterexample(tmp_path):
-    code, s = execute(case("case3", "cache.enabled=false", "counterexample.first=0",  # else simulation refutes the edge first
-                           "reach._target_=tests.test_case_studies.GivesUpReach"), tmp_path)
+    code, s = execute(
+        case(
+            "case3",
+            "cache.enabled=false",
+            "counterexample.first=0",  # else simulation refutes the edge first
+            "reach._target_=tests.test_case_studies.GivesUpReach",
+        ),
+        tmp_path,
+    )
     assert code == 0 and s["verdict"] == "not_verified"
     (attempt,) = s["attempts"]
     assert attempt["outcome"] == "solver_failed" and attempt["step"] == 2 and "optimal_inaccurate" in attempt["detail"]
-    assert attempt["counterexample"]["found"] and attempt["counterexample"]["kind"] == "enters_forbidden"  # xi1 really hits l2
+    assert (
+        attempt["counterexample"]["found"] and attempt["counterexample"]["kind"] == "enters_forbidden"
+    )  # xi1 really hits l2

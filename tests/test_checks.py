@@ -47,8 +47,11 @@ def test_integers_takes_lists_of_whole_numbers():
 def test_a_count_that_cannot_fit_in_memory_is_refused_naming_the_key_and_the_limit(monkeypatch):
     monkeypatch.setattr(checks, "memory_bytes", lambda: 1000 * 2**20)
     fits_in_memory("k", 1000, 2**20, "thing")  # exactly the memory: allowed
-    with pytest.raises(ConfigError, match=r"^k=1001 needs about 1001 MiB of memory \(1048576 bytes per thing\), "
-                                          r"more than the 1000 MiB this machine allows: at most 1000$"):
+    with pytest.raises(
+        ConfigError,
+        match=r"^k=1001 needs about 1001 MiB of memory \(1048576 bytes per thing\), "
+        r"more than the 1000 MiB this machine allows: at most 1000$",
+    ):
         fits_in_memory("k", 1001, 2**20, "thing")
 
 

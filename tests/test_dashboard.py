@@ -17,23 +17,44 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CHROMIUM = Path("/usr/bin/chromium")
-SHOTS = ["runs_table.png", "runs_view.png", "runs_filtered.png", "child_run.png", "parent_summary.png", "parent_verdict_map.png",
-         "run_plot.png"]
+SHOTS = [
+    "runs_table.png",
+    "runs_view.png",
+    "runs_filtered.png",
+    "child_run.png",
+    "parent_summary.png",
+    "parent_verdict_map.png",
+    "run_plot.png",
+]
 # Distinct colours: a blank page has 1, MLflow's sidebar over an empty page about 480 (measured), the
 # six pages 1200-3100 (measured at 1400x900).
 MIN_COLOURS = 900
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not CHROMIUM.exists(), reason="no /usr/bin/chromium (Debian: apt-get install chromium); "
-                    "the dashboard screenshots need a real headless browser")
+@pytest.mark.skipif(
+    not CHROMIUM.exists(),
+    reason="no /usr/bin/chromium (Debian: apt-get install chromium); "
+    "the dashboard screenshots need a real headless browser",
+)
 def test_dashboard_screenshots(tmp_path: Path) -> None:
     from PIL import Image
 
     out = tmp_path / "images"
-    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "dashboard" / "screenshots.py"),
-                           "--out", str(out), "--work", str(tmp_path / "work")],
-                          cwd=ROOT, capture_output=True, text=True, timeout=1800)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "experiments" / "dashboard" / "screenshots.py"),
+            "--out",
+            str(out),
+            "--work",
+            str(tmp_path / "work"),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     for name in SHOTS:
         path = out / name

@@ -35,8 +35,14 @@ MACHINE_PATHS = {
 }
 DOCS = ["README.md", "docs/**/*.md", "conf/**/*.yaml", "experiments/README.md", "experiments/**/README.md"]
 SOURCES = ["nnltl/**/*.py", "plugins/**/*.py", "experiments/**/*.py", "scripts/*"]
-ENTRY_POINTS = ["nnltl", "nnltl.training.train", "nnltl.reach.bench", "nnltl.deploy.export", "nnltl.track.service",
-                "nnltl.training.evaluate"]
+ENTRY_POINTS = [
+    "nnltl",
+    "nnltl.training.train",
+    "nnltl.reach.bench",
+    "nnltl.deploy.export",
+    "nnltl.track.service",
+    "nnltl.training.evaluate",
+]
 
 
 def files(patterns: list[str]) -> list[Path]:
@@ -45,44 +51,58 @@ def files(patterns: list[str]) -> list[Path]:
 
 def findings(text: str, patterns: dict[str, str]) -> list[str]:
     """Every line of `text` that matches a pattern, with what it names."""
-    return [f"{n}: {what}: {line.strip()}" for n, line in enumerate(text.splitlines(), 1)
-            for what, pattern in patterns.items() if re.search(pattern, line, re.IGNORECASE)]
+    return [
+        f"{n}: {what}: {line.strip()}"
+        for n, line in enumerate(text.splitlines(), 1)
+        for what, pattern in patterns.items()
+        if re.search(pattern, line, re.IGNORECASE)
+    ]
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("see issue 17, item 2", ["an issue number"]),
-    ("fixed in #12", ["a #N reference"]),
-    ("colour #1f77b4 and [#3](x)", []),
-    ("## Deep formulas (item 6)", ["an item number"]),
-    ("file not found: /work/main/no/such.onnx", ["a machine path"]),
-    ("`--config-dir /home/me/my_conf`, `/tmp/nnltl-<uid>`", []),
-    ("out_dir=/tmp/try", ["a machine path"]),
-    ("while three other engineers' jobs ran", ["who did the work"]),
-    ("copied from the team's shared benchmark folder", ["the shared folder"]),
-    ("the previous commit in a `/tmp` worktree", ["a machine path"]),
-    ("run this session at load 5", ["a working session"]),
-    ("in its own session, so Ctrl-C", []),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("see issue 17, item 2", ["an issue number"]),
+        ("fixed in #12", ["a #N reference"]),
+        ("colour #1f77b4 and [#3](x)", []),
+        ("## Deep formulas (item 6)", ["an item number"]),
+        ("file not found: /work/main/no/such.onnx", ["a machine path"]),
+        ("`--config-dir /home/me/my_conf`, `/tmp/nnltl-<uid>`", []),
+        ("out_dir=/tmp/try", ["a machine path"]),
+        ("while three other engineers' jobs ran", ["who did the work"]),
+        ("copied from the team's shared benchmark folder", ["the shared folder"]),
+        ("the previous commit in a `/tmp` worktree", ["a machine path"]),
+        ("run this session at load 5", ["a working session"]),
+        ("in its own session, so Ctrl-C", []),
+    ],
+)
 def test_the_patterns_catch_what_they_name(text, expected):
     assert [f.split(": ")[1] for f in findings(text, REFERENCES | MACHINE_PATHS)] == expected
 
 
 def test_the_docs_stand_alone():
-    found = [f"{p.relative_to(PROJECT_ROOT)}:{f}" for p in files(DOCS)
-             for f in findings(p.read_text(encoding="utf-8"), REFERENCES | MACHINE_PATHS)]
+    found = [
+        f"{p.relative_to(PROJECT_ROOT)}:{f}"
+        for p in files(DOCS)
+        for f in findings(p.read_text(encoding="utf-8"), REFERENCES | MACHINE_PATHS)
+    ]
     assert not found, "\n".join(found)
 
 
 def test_the_sources_docstrings_and_comments_stand_alone():
-    found = [f"{p.relative_to(PROJECT_ROOT)}:{f}" for p in files(SOURCES)
-             for f in findings(p.read_text(encoding="utf-8", errors="replace"), REFERENCES)]
+    found = [
+        f"{p.relative_to(PROJECT_ROOT)}:{f}"
+        for p in files(SOURCES)
+        for f in findings(p.read_text(encoding="utf-8", errors="replace"), REFERENCES)
+    ]
     assert not found, "\n".join(found)
 
 
 @pytest.mark.parametrize("module", ENTRY_POINTS)
 def test_the_help_stands_alone(module):
-    out = subprocess.run([sys.executable, "-m", module, "--help"], cwd=PROJECT_ROOT, capture_output=True, text=True,
-                         timeout=300)
+    out = subprocess.run(
+        [sys.executable, "-m", module, "--help"], cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=300
+    )
     assert out.returncode == 0 and out.stdout.strip(), out.stderr
     found = findings(out.stdout, REFERENCES | MACHINE_PATHS)
     assert not found, "\n".join(found)

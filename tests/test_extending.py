@@ -32,9 +32,19 @@ def recipe_cfg(tmp_path, *overrides: str):
     (tmp_path / "reach").mkdir(parents=True, exist_ok=True)
     (tmp_path / "reach" / "input_box.yaml").write_text(recipe_yaml())
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
-                                                       "counterexample.samples=100", "horizon_cap=10", "reach=input_box",
-                                                       f"hydra.searchpath=[file://{tmp_path}]", *overrides])
+        return compose(
+            config_name="config",
+            overrides=[
+                "+experiment=paper_example",
+                "tracking=none",
+                "plots.enabled=false",
+                "counterexample.samples=100",
+                "horizon_cap=10",
+                "reach=input_box",
+                f"hydra.searchpath=[file://{tmp_path}]",
+                *overrides,
+            ],
+        )
 
 
 def test_the_example_backend_contains_every_simulated_state(rng):
@@ -60,14 +70,24 @@ def test_the_engine_runs_with_the_example_backend_and_its_schema(tmp_path):
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] in ("verified", "not_verified") and summary["attempts"]
     assert all(np.isfinite(a["reach_seconds"]) for a in summary["attempts"])
-    with pytest.raises(ConfigCompositionException, match=re.escape("reach.round_off=abc")):  # the schema checks the type
+    with pytest.raises(
+        ConfigCompositionException, match=re.escape("reach.round_off=abc")
+    ):  # the schema checks the type
         recipe_cfg(tmp_path / "conf", "reach.round_off=abc")
 
 
 def test_the_engine_runs_with_the_example_backend_without_a_schema(tmp_path):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
-                                                       "counterexample.samples=100", "horizon_cap=10"])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "+experiment=paper_example",
+                "tracking=none",
+                "plots.enabled=false",
+                "counterexample.samples=100",
+                "horizon_cap=10",
+            ],
+        )
     with open_dict(cfg):
         cfg.reach = {"_target_": "input_box_reach.InputBoxReach", "round_off": 1e-9}
     code, summary = execute(cfg, tmp_path)
@@ -77,8 +97,16 @@ def test_the_engine_runs_with_the_example_backend_without_a_schema(tmp_path):
 
 def one_controller_run(tmp_path, *overrides: str) -> tuple[int, dict]:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
-                                                       "validation.samples=2000", *overrides])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "+experiment=paper_example",
+                "tracking=none",
+                "plots.enabled=false",
+                "validation.samples=2000",
+                *overrides,
+            ],
+        )
     with open_dict(cfg):
         cfg.composition = {"_target_": "one_controller.OneController", "controller": "xi1"}
     return execute(cfg, tmp_path)
@@ -102,8 +130,10 @@ def test_the_example_composition_fails_where_one_controller_is_not_enough(tmp_pa
 
 def first_edge_run(tmp_path, max_depth: int = 10) -> tuple[int, dict]:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
-                                                       "validation.samples=2000"])
+        cfg = compose(
+            config_name="config",
+            overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false", "validation.samples=2000"],
+        )
     with open_dict(cfg):
         cfg.search = {"_target_": "first_edge_search.FirstEdgeSearch", "max_depth": max_depth}
     return execute(cfg, tmp_path)

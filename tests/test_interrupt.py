@@ -20,12 +20,27 @@ def test_a_signal_ends_the_run_as_interrupted_with_what_was_done(tmp_path, sig):
     run_dir, db = tmp_path / "run", tmp_path / "mlflow.db"
     # the planar example with a validation of 3 million samples: the signal arrives after the first attempts,
     # during the search or the (long) validation, on a fast machine as on a slow one
-    cmd = [sys.executable, "-m", "nnltl", "+experiment=paper_example", "validation.samples=3000000", "plots.enabled=false",
-           "cache.enabled=false", f"tracking.uri=sqlite:///{db}", f"hydra.run.dir={run_dir}"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "nnltl",
+        "+experiment=paper_example",
+        "validation.samples=3000000",
+        "plots.enabled=false",
+        "cache.enabled=false",
+        f"tracking.uri=sqlite:///{db}",
+        f"hydra.run.dir={run_dir}",
+    ]
     # SIGINT's default restored in the child: a suite started in the background (`cmd &` in a script) has SIGINT
     # ignored, the child would inherit that, and Python then installs no KeyboardInterrupt handler
-    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        cmd,
+        cwd=PROJECT_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     # the bounds are against a hang, not deadlines: how soon the run stops is measured, not tested
     # (1.6-3.0 s at load 3, docs/tracking.md)
     deadline = time.monotonic() + 1800
@@ -68,10 +83,27 @@ def _log(run_dir: Path) -> str:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_the_whole_sweep_with_its_summary_and_its_parent_run_killed(tmp_path, sig):
     sweep, db = tmp_path / "sweep", tmp_path / "mlflow.db"
-    cmd = [sys.executable, "-m", "nnltl", "-m", "+experiment=paper_example", "seed=0,1,2", "validation.samples=3000000",
-           "plots.enabled=false", "cache.enabled=false", f"tracking.uri=sqlite:///{db}", f"hydra.sweep.dir={sweep}"]
-    proc = subprocess.Popen(cmd, cwd=PROJECT_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    cmd = [
+        sys.executable,
+        "-m",
+        "nnltl",
+        "-m",
+        "+experiment=paper_example",
+        "seed=0,1,2",
+        "validation.samples=3000000",
+        "plots.enabled=false",
+        "cache.enabled=false",
+        f"tracking.uri=sqlite:///{db}",
+        f"hydra.sweep.dir={sweep}",
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=PROJECT_ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     deadline = time.time() + 120
     while time.time() < deadline and "edge " not in _log(sweep / "0"):  # the first job's search has made attempts
         time.sleep(0.5)

@@ -4,17 +4,17 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from nnltl.problem.automaton import PrunedDFA
-from nnltl.problem.network import NNController
 from nnltl.compose.counterexample import SubtaskSimulator
 from nnltl.compose.edge_rule import EdgeRule
-from nnltl.problem.problem import Problem
-from nnltl.reach.backend import ReachBackend
-from nnltl.problem.regions import make_labeller
-from nnltl.sets import Box
-from nnltl.problem.plant import single_integrator
 from nnltl.compose.verdict import Outcome, Refinement
 from nnltl.compose.verify import EdgeVerifier
+from nnltl.problem.automaton import PrunedDFA
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import single_integrator
+from nnltl.problem.problem import Problem
+from nnltl.problem.regions import make_labeller
+from nnltl.reach.backend import ReachBackend
+from nnltl.sets import Box
 from nnltl_plugins.dfa.mona import MonaDFABuilder
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import affine_controller
@@ -77,7 +77,11 @@ def test_a_backend_with_nothing_tighter_stops_with_the_failure():
 def test_a_real_failure_is_not_retried():
     v, q0, q1 = verifier(Levels([LOOSE, TIGHT]), velocity=(0.0, 1.0))  # straight up into l2
     a = v.attempt(q0, q1, "xi1", X0)
-    assert a.outcome is Outcome.ENTERS_FORBIDDEN and len(v.attempts) == 1 and a.counterexample.explanation == "real_failure"
+    assert (
+        a.outcome is Outcome.ENTERS_FORBIDDEN
+        and len(v.attempts) == 1
+        and a.counterexample.explanation == "real_failure"
+    )
 
 
 def test_lp_refines_by_the_factor_up_to_the_maximum_budget():

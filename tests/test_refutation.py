@@ -18,7 +18,9 @@ from nnltl_plugins.dfa.mona import MonaDFABuilder
 from tests.helpers import affine_controller, cfg_for
 from tests.test_refinement import TIGHT, X0, Levels, verifier
 
-UP = [Box([0.1, 0.1 + k], [0.3, 0.3 + k]) for k in range(1, 5)]  # the true sets under velocity (0, 1): inside l2 at step 4
+UP = [
+    Box([0.1, 0.1 + k], [0.3, 0.3 + k]) for k in range(1, 5)
+]  # the true sets under velocity (0, 1): inside l2 at step 4
 
 
 def with_refuter(backend, velocity, samples=50):
@@ -53,30 +55,40 @@ def test_an_edge_every_sample_keeps_is_left_to_reachability():
 
 @pytest.mark.parametrize("value", ["-1", "many", "2.5"])
 def test_a_bad_refuter_sample_count_is_a_one_line_error(tmp_path, value):
-    code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false",
-                                    f"counterexample.first={value}"), tmp_path)
+    code, summary = execute(
+        cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false", f"counterexample.first={value}"),
+        tmp_path,
+    )
     shown = {"-1": "-1", "many": "'many'", "2.5": "2.5"}[value]
     assert code == 2 and summary["error"] == f"counterexample.first must be an integer >= 0, got {shown}"
     assert not summary.get("attempts")
 
 
 def test_the_refuter_stops_simulating_once_every_trajectory_has_arrived(monkeypatch):
-    v, q0, q1 = verifier(Levels([TIGHT]), (1.0, 1.0))  # every trajectory arrives in l1 at step 4 (and passes through it)
+    v, q0, q1 = verifier(
+        Levels([TIGHT]), (1.0, 1.0)
+    )  # every trajectory arrives in l1 at step 4 (and passes through it)
     attempt = Attempt(q0, q1, "xi1", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, X0, 0)
     steps, step = [], type(v.problem.system).step
     monkeypatch.setattr(type(v.problem.system), "step", lambda self, x, u, t: (steps.append(t), step(self, x, u, t))[1])
     simulator = SubtaskSimulator(v.problem, v.pruned.dfa, 20, np.random.default_rng(0), EdgeRule.SETTLE)
     assert not simulator.check(attempt, [], 10, arrivals_only=True).found and len(steps) == 4
     steps.clear()
-    assert not simulator.check(attempt, [], 10).found and len(steps) == 6  # until every window closes (all leave l1 by step 6)
+    assert (
+        not simulator.check(attempt, [], 10).found and len(steps) == 6
+    )  # until every window closes (all leave l1 by step 6)
 
 
 def no_self_loop_verifier(velocity, refuter: bool):
     """`X l1 & G !l3` from X0 (symbol {}): the state it starts in has no self-loop, so R_1 must be inside l1.
 
     Under velocity (1, 0) X0 lands half in the obstacle l3 and half in free space at step 1; under (0, 1) in free space."""
-    lab = make_labeller({"l1": {"lo": [4, 4], "hi": [5, 5]}, "l3": {"lo": [1.2, 0], "hi": [2, 1]}},
-                        {"lo": [-1, -1], "hi": [6, 6]}, [0, 1], 2)
+    lab = make_labeller(
+        {"l1": {"lo": [4, 4], "hi": [5, 5]}, "l3": {"lo": [1.2, 0], "hi": [2, 1]}},
+        {"lo": [-1, -1], "hi": [6, 6]},
+        [0, 1],
+        2,
+    )
     dfa = MonaDFABuilder().build("X l1 & G !l3", lab.names)
     pruned = PrunedDFA(dfa, lab.feasible)
     (W1, b1, _), (W2, _, _) = affine_controller(np.zeros((2, 2)), np.zeros(2)).affine_layers()
@@ -84,8 +96,15 @@ def no_self_loop_verifier(velocity, refuter: bool):
     problem = Problem(single_integrator(2, 1.0, 3.0), {"xi1": controller}, lab, X0, "X l1 & G !l3", {})
     simulator = SubtaskSimulator(problem, dfa, 50, np.random.default_rng(1), EdgeRule.SETTLE)
     true_R1 = X0.lo + velocity, X0.hi + velocity
-    v = EdgeVerifier(problem, pruned, Levels([[Box(*true_R1)]]), 10, EdgeRule.SETTLE, simulator,
-                     refuter=simulator if refuter else None)
+    v = EdgeVerifier(
+        problem,
+        pruned,
+        Levels([[Box(*true_R1)]]),
+        10,
+        EdgeRule.SETTLE,
+        simulator,
+        refuter=simulator if refuter else None,
+    )
     q = dfa.step(dfa.initial, frozenset())
     assert not pruned.has_self_loop(q)
     return v, q, pruned.target_states(q)[0]
@@ -96,7 +115,9 @@ def test_without_a_self_loop_a_refuting_trajectory_in_an_obstacle_enters_forbidd
     a = v.attempt(q, qF, "xi1", X0)
     assert v.reach_calls == 0 and a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1
     cex = a.counterexample.to_dict()
-    assert cex["before_reach"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l3"] and cex["dfa_state"] != q
+    assert (
+        cex["before_reach"] and cex["kind"] == "enters_forbidden" and cex["symbol"] == ["l3"] and cex["dfa_state"] != q
+    )
     assert "reads {l3}" in a.detail and 0 < cex["enters_forbidden"] < cex["samples"]  # the others only miss l1
     assert cex["goal_not_reached"] == cex["samples"] - cex["enters_forbidden"]
 
@@ -109,4 +130,6 @@ def test_without_a_self_loop_a_trajectory_that_only_misses_the_goal_is_goal_not_
     cex = a.counterexample.to_dict()
     assert cex["kind"] == "goal_not_reached" and cex["step"] == 1 and cex["enters_forbidden"] == 0
     assert cex["goal_not_reached"] == cex["samples"]
-    assert Box(X0.lo + np.array([0, 1]), X0.hi + np.array([0, 1])).contains_points(np.array([cex["state"]])).all()  # its state at step 1
+    assert (
+        Box(X0.lo + np.array([0, 1]), X0.hi + np.array([0, 1])).contains_points(np.array([cex["state"]])).all()
+    )  # its state at step 1

@@ -17,14 +17,27 @@ def command(*args: str) -> str:
     return out.stdout
 
 
-@pytest.mark.parametrize("experiment,changes", [
-    ("waypoint", ["1 -> 2 (xi2)", "2 -> 3 (done: a good prefix)"]),
-    pytest.param("gate", ["1 -> 2 (xi2)", "2 -> 3 (done: a good prefix)"], marks=pytest.mark.slow),  # about a minute
-])
+@pytest.mark.parametrize(
+    "experiment,changes",
+    [
+        ("waypoint", ["1 -> 2 (xi2)", "2 -> 3 (done: a good prefix)"]),
+        pytest.param(
+            "gate", ["1 -> 2 (xi2)", "2 -> 3 (done: a good prefix)"], marks=pytest.mark.slow
+        ),  # about a minute
+    ],
+)
 def test_replay_prints_the_dfa_changes_and_plots_the_runs(tmp_path, experiment, changes):
     run_dir, bundle = tmp_path / "run", tmp_path / "bundle"
-    command("-m", "nnltl", f"+experiment={experiment}", "composition=event", "tracking=none", "plots.enabled=false",
-            "validation.samples=100", f"hydra.run.dir={run_dir}")
+    command(
+        "-m",
+        "nnltl",
+        f"+experiment={experiment}",
+        "composition=event",
+        "tracking=none",
+        "plots.enabled=false",
+        "validation.samples=100",
+        f"hydra.run.dir={run_dir}",
+    )
     out = command(str(REPLAY), str(run_dir), "--runs", "3")
     assert out.count("done after reading") == 3  # every run reaches a good prefix, as verified
     for change in changes:

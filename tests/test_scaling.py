@@ -32,8 +32,10 @@ def test_regions_are_disjoint_and_clear_of_x0():
     regions = _cfg(8).spec.regions
     boxes = [(list(r.lo), list(r.hi)) for r in regions.values()]
     for i, (lo, hi) in enumerate(boxes):
-        for lo2, hi2 in boxes[i + 1:]:
-            assert any(h < l2 or h2 < lo_ for lo_, h, l2, h2 in zip(lo, hi, lo2, hi2, strict=True))  # separated along some axis
+        for lo2, hi2 in boxes[i + 1 :]:
+            assert any(
+                h < l2 or h2 < lo_ for lo_, h, l2, h2 in zip(lo, hi, lo2, hi2, strict=True)
+            )  # separated along some axis
     x0 = _cfg(1).spec.initial_set
     for _, hi in boxes:  # X0's position ball (radius 0.5) is above every region's top
         assert x0.center[2] - 0.5 > hi[2]
@@ -41,8 +43,21 @@ def test_regions_are_disjoint_and_clear_of_x0():
 
 @pytest.mark.slow
 def test_sequence_task_2_is_verified(tmp_path: Path):
-    subprocess.run([sys.executable, "-m", "nnltl", "+experiment=scaling_seq2", "tracking=none", "validation.samples=2000",
-                    f"hydra.run.dir={tmp_path}"], cwd=PROJECT_ROOT, capture_output=True, text=True, check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nnltl",
+            "+experiment=scaling_seq2",
+            "tracking=none",
+            "validation.samples=2000",
+            f"hydra.run.dir={tmp_path}",
+        ],
+        cwd=PROJECT_ROOT,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["verdict"] == "verified"
     assert [s["controller"] for s in result["strategy"]] == ["xi1", "xi2"]

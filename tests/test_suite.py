@@ -19,7 +19,9 @@ def waypoint_oracle(formula: str, samples: int = 300):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+experiment=waypoint", f"spec.formula='{formula}'"])
     problem = build_problem(cfg)
-    automaton = task_automaton(instantiate_stage(cfg.dfa, "dfa"), problem, instantiate_stage(cfg.composition, "composition"))
+    automaton = task_automaton(
+        instantiate_stage(cfg.dfa, "dfa"), problem, instantiate_stage(cfg.composition, "composition")
+    )
     x0 = problem.initial_set.sample(samples, np.random.default_rng(0))
     return simulation_oracle(problem, automaton.dfa, int(cfg.horizon_cap), x0)
 
@@ -46,7 +48,10 @@ def test_the_suite_has_twenty_tasks_or_more_and_counts_false_verified_verdicts()
     assert min(radii) == 0.05 and max(radii) == 0.5
     clean_event = {"verdict": "verified", "validation": {"samples": 10, "done": 10, "outside_tube": 0}}
     dirty_event = {"verdict": "verified", "validation": {"samples": 10, "done": 9, "outside_tube": 0}}
-    clean_time = {"verdict": "verified", "validation": {"rejected_words": 0, "outside_reach_sets": 0, "left_workspace": 0}}
+    clean_time = {
+        "verdict": "verified",
+        "validation": {"rejected_words": 0, "outside_reach_sets": 0, "left_workspace": 0},
+    }
     feasible, infeasible = {"feasible": True}, {"feasible": False}
     assert not suite.false_verified({"event": clean_event, "oracle": feasible}, "event")
     assert suite.false_verified({"event": clean_event, "oracle": infeasible}, "event")
@@ -61,5 +66,5 @@ def test_a_task_overrides_the_formula_and_the_initial_ellipsoid(task):
     cfg = suite.config(task)
     assert cfg.spec.formula == task["formula"]
     r = task["radius"]
-    assert list(cfg.spec.initial_set.shape) == pytest.approx([r ** 2] * 3 + [(r / 10) ** 2] * 3)
+    assert list(cfg.spec.initial_set.shape) == pytest.approx([r**2] * 3 + [(r / 10) ** 2] * 3)
     assert list(cfg.spec.initial_set.center)[:3] == suite.STARTS[task["start"]]

@@ -32,31 +32,52 @@ class OneController(Composition):
     kind = "one_controller"
     Settings = OneControllerSettings
 
-    def run(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> CompositionOutcome:
+    def run(
+        self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
+    ) -> CompositionOutcome:
         if self.config.controller not in problem.controllers:
             raise ConfigError(f"composition.controller: no controller {self.config.controller!r} is configured")
         pruned = automaton.pruned
-        verifier = EdgeVerifier(problem, pruned, backend, context.horizon_cap, progress_s=context.progress_s,
-                                keep_sets=context.keep_sets)
+        verifier = EdgeVerifier(
+            problem, pruned, backend, context.horizon_cap, progress_s=context.progress_s, keep_sets=context.keep_sets
+        )
         q, x, t0, steps = automaton.root, problem.initial_set, 0, []
         while not pruned.is_accepting(q) and len(steps) < self.config.max_edges:
             targets = [d for d in pruned.target_states(q) if d != q and not pruned.is_rejecting_sink(d)]
-            verified = next((a for a in (verifier.attempt(q, d, self.config.controller, x, t0) for d in targets) if a.verified), None)
+            verified = next(
+                (a for a in (verifier.attempt(q, d, self.config.controller, x, t0) for d in targets) if a.verified),
+                None,
+            )
             if verified is None:
                 break
             steps.append(verified)
             q, x, t0 = verified.dst, verified.final_set, t0 + verified.horizon
         done = pruned.is_accepting(q)
-        return CompositionOutcome(done, TimeStrategy(steps) if done else None, list(verifier.attempts),
-                                  {"reach_calls": verifier.reach_calls, "controller": self.config.controller},
-                                  verifier.reach_seconds, verifier.rule.value)
+        return CompositionOutcome(
+            done,
+            TimeStrategy(steps) if done else None,
+            list(verifier.attempts),
+            {"reach_calls": verifier.reach_calls, "controller": self.config.controller},
+            verifier.reach_seconds,
+            verifier.rule.value,
+        )
 
-    def validate(self, problem: Problem, automaton: TaskAutomaton, strategy: TimeStrategy, samples: int,
-                 rng: np.random.Generator) -> ValidationReport:
+    def validate(
+        self, problem: Problem, automaton: TaskAutomaton, strategy: TimeStrategy, samples: int, rng: np.random.Generator
+    ) -> ValidationReport:
         return validate(problem, automaton.dfa, strategy.steps, samples, rng)
 
-    def figures(self, problem: Problem, automaton: TaskAutomaton, outcome: CompositionOutcome, out_dir: Path,
-                rng: np.random.Generator, style: Any, max_edges: int, trajectories: int) -> list[str]:
+    def figures(
+        self,
+        problem: Problem,
+        automaton: TaskAutomaton,
+        outcome: CompositionOutcome,
+        out_dir: Path,
+        rng: np.random.Generator,
+        style: Any,
+        max_edges: int,
+        trajectories: int,
+    ) -> list[str]:
         from nnltl.figures.plots import plot_dfa
 
         steps = outcome.strategy.steps if outcome.strategy is not None else []

@@ -42,7 +42,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
 WIDTH, HEIGHT = 1400, 900
 EXPERIMENT = "paper_example"
-VIEW_KEY = "nnltl"             # the shared view the tracker adds to every experiment it creates
+VIEW_KEY = "nnltl"  # the shared view the tracker adds to every experiment it creates
 FAILING_KEY = "not_verified"
 ML = "workflowType=machine_learning"
 
@@ -68,12 +68,29 @@ def run_nnltl(args: list[str], logfile: Path) -> None:
 
 
 def make_runs(work: Path, uri: str) -> None:
-    run_nnltl(["-m", f"+experiment={EXPERIMENT}", "spec.initial_set.center=[0,0],[0.4,0.2]", "horizon_cap=2,20",
-               "plots.enabled=false", "validation.samples=200", f"tracking.uri={uri}",
-               f"hydra.sweep.dir={work / 'sweep'}"], work / "sweep.log")
+    run_nnltl(
+        [
+            "-m",
+            f"+experiment={EXPERIMENT}",
+            "spec.initial_set.center=[0,0],[0.4,0.2]",
+            "horizon_cap=2,20",
+            "plots.enabled=false",
+            "validation.samples=200",
+            f"tracking.uri={uri}",
+            f"hydra.sweep.dir={work / 'sweep'}",
+        ],
+        work / "sweep.log",
+    )
     for composition in ("event", "time"):  # the time-triggered one (the default) last: the newest, at the table's top
-        run_nnltl([f"+experiment={EXPERIMENT}", *(["composition=event"] if composition == "event" else []),
-                   f"tracking.uri={uri}", f"hydra.run.dir={work / composition}"], work / f"{composition}.log")
+        run_nnltl(
+            [
+                f"+experiment={EXPERIMENT}",
+                *(["composition=event"] if composition == "event" else []),
+                f"tracking.uri={uri}",
+                f"hydra.run.dir={work / composition}",
+            ],
+            work / f"{composition}.log",
+        )
 
 
 def find_runs(uri: str) -> dict[str, str]:
@@ -85,16 +102,28 @@ def find_runs(uri: str) -> dict[str, str]:
     exp = client.get_experiment_by_name(EXPERIMENT)
     runs = client.search_runs([exp.experiment_id], max_results=100)
     parent = next(r for r in runs if r.data.tags.get("sweep") == "parent")
-    children = sorted((r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id),
-                      key=lambda r: r.info.run_name)
+    children = sorted(
+        (r for r in runs if r.data.tags.get("mlflow.parentRunId") == parent.info.run_id), key=lambda r: r.info.run_name
+    )
     child = next((r for r in children if r.data.params.get("verdict") == "not_verified"), children[0])
-    single = next(r for r in runs if r.data.tags.get("sweep") != "parent" and "mlflow.parentRunId" not in r.data.tags
-                  and r.data.params.get("composition._target_", "").endswith("TimeTriggered"))
+    single = next(
+        r
+        for r in runs
+        if r.data.tags.get("sweep") != "parent"
+        and "mlflow.parentRunId" not in r.data.tags
+        and r.data.params.get("composition._target_", "").endswith("TimeTriggered")
+    )
     plots = [f.path for f in client.list_artifacts(single.info.run_id, "plots") if f.path.endswith(".png")]
     edge_plots = [p for p in plots if "/edge" in p]
-    ids = {"experiment": exp.experiment_id, "parent": parent.info.run_id, "parent_name": parent.info.run_name,
-           "child": child.info.run_id, "child_name": child.info.run_name, "single": single.info.run_id,
-           "plot": (edge_plots or plots)[0]}
+    ids = {
+        "experiment": exp.experiment_id,
+        "parent": parent.info.run_id,
+        "parent_name": parent.info.run_name,
+        "child": child.info.run_id,
+        "child_name": child.info.run_name,
+        "single": single.info.run_id,
+        "plot": (edge_plots or plots)[0],
+    }
     view = json.loads(exp.tags[f"mlflow.sharedViewState.{VIEW_KEY}"])  # URL filters would switch a shared view off
     failing = {**view, "searchFilter": "params.verdict = 'not_verified'"}
     client.set_experiment_tag(exp.experiment_id, f"mlflow.sharedViewState.{FAILING_KEY}", json.dumps(failing))
@@ -103,9 +132,23 @@ def find_runs(uri: str) -> dict[str, str]:
 
 def start_ui(uri: str, work: Path, port: int) -> subprocess.Popen:
     with open(work / "mlflow_ui.log", "w") as out:  # the child writes to its own copy of the descriptor
-        proc = subprocess.Popen([str(Path(sys.executable).parent / "mlflow"), "ui", "--backend-store-uri", uri,
-                                 "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
-                                stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(
+            [
+                str(Path(sys.executable).parent / "mlflow"),
+                "ui",
+                "--backend-store-uri",
+                uri,
+                "--host",
+                "127.0.0.1",
+                "--port",
+                str(port),
+                "--workers",
+                "1",
+            ],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
     t0 = time.perf_counter()
     while time.perf_counter() - t0 < 240:
         if proc.poll() is not None:
@@ -127,11 +170,26 @@ def start_chromium(work: Path) -> tuple[subprocess.Popen, int]:
     shutil.rmtree(profile, ignore_errors=True)
     with open(work / "chromium.log", "w") as log:  # the child writes to its own copy of the descriptor
         proc = subprocess.Popen(
-            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-             "--disable-background-networking", "--disable-component-update", "--disable-sync",
-             "--disable-dev-shm-usage", f"--user-data-dir={profile}", f"--window-size={WIDTH},{HEIGHT}",
-             "--remote-debugging-port=0", "about:blank"],
-            stdout=subprocess.DEVNULL, stderr=log, start_new_session=True)
+            [
+                CHROMIUM,
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-quic",
+                "--no-first-run",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--disable-dev-shm-usage",
+                f"--user-data-dir={profile}",
+                f"--window-size={WIDTH},{HEIGHT}",
+                "--remote-debugging-port=0",
+                "about:blank",
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=log,
+            start_new_session=True,
+        )
     port_file = profile / "DevToolsActivePort"
     for _ in range(300):
         if port_file.exists() and port_file.read_text().strip():
@@ -188,7 +246,7 @@ def text_has(*words: str) -> str:
     return " && ".join(f"document.body.innerText.includes({json.dumps(w)})" for w in words)
 
 
-IMAGE_LOADED = "[...document.images].some(i => i.complete && i.naturalWidth > 300)"   # the artifact, not an icon
+IMAGE_LOADED = "[...document.images].some(i => i.complete && i.naturalWidth > 300)"  # the artifact, not an icon
 # The runs table: expand the sweep's parent row (the "+" expander beside its name) to show its jobs.
 EXPAND_PARENT = """(() => {
   const row = [...document.querySelectorAll('[role="row"]')].find(r => r.innerText.includes('sweep'));
@@ -202,24 +260,50 @@ CLOSE_ASSISTANT = """(() => {
 def shots(base: str, ids: dict[str, str]) -> list[dict]:
     exp = f"{base}/#/experiments/{ids['experiment']}"
     return [
-        {"file": "runs_table.png", "url": f"{exp}/runs?{ML}",
-         "ready": text_has(ids["parent_name"], "\u2713 \u00b7 F l2", "\u2713 \u00b7 event"), "action": EXPAND_PARENT,
-         "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7")},
-        {"file": "runs_view.png", "url": f"{exp}/runs?{ML}&viewStateShareKey={VIEW_KEY}",
-         "ready": text_has(ids["parent_name"], "spec.formula", "F l2 & (!l2 U l1)"), "action": EXPAND_PARENT,
-         "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7", "real failure")},
-        {"file": "runs_filtered.png", "url": f"{exp}/runs?{ML}&viewStateShareKey={FAILING_KEY}",
-         "ready": text_has(ids["parent_name"], "matching runs"), "action": EXPAND_PARENT,
-         "after": text_has("center=[0,0] \u00b7 horizon_cap=2 \u00b7", "center=[0.4,0.2] \u00b7 horizon_cap=2 \u00b7")
-         + " && !document.body.innerText.includes('horizon_cap=20')"},
-        {"file": "child_run.png", "url": f"{exp}/runs/{ids['child']}?{ML}",
-         "ready": text_has(ids["child_name"], "Parameters", "Metrics", "not_verified", "real failure")},
-        {"file": "parent_summary.png", "url": f"{exp}/runs/{ids['parent']}/artifacts/summary.md?{ML}",
-         "ready": text_has("summary.md", "verdict_map.png", "not_verified")},
-        {"file": "parent_verdict_map.png", "url": f"{exp}/runs/{ids['parent']}/artifacts/verdict_map.png?{ML}",
-         "ready": IMAGE_LOADED},
-        {"file": "run_plot.png", "url": f"{exp}/runs/{ids['single']}/artifacts/{ids['plot']}?{ML}",
-         "ready": IMAGE_LOADED},
+        {
+            "file": "runs_table.png",
+            "url": f"{exp}/runs?{ML}",
+            "ready": text_has(ids["parent_name"], "\u2713 \u00b7 F l2", "\u2713 \u00b7 event"),
+            "action": EXPAND_PARENT,
+            "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7"),
+        },
+        {
+            "file": "runs_view.png",
+            "url": f"{exp}/runs?{ML}&viewStateShareKey={VIEW_KEY}",
+            "ready": text_has(ids["parent_name"], "spec.formula", "F l2 & (!l2 U l1)"),
+            "action": EXPAND_PARENT,
+            "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7", "real failure"),
+        },
+        {
+            "file": "runs_filtered.png",
+            "url": f"{exp}/runs?{ML}&viewStateShareKey={FAILING_KEY}",
+            "ready": text_has(ids["parent_name"], "matching runs"),
+            "action": EXPAND_PARENT,
+            "after": text_has(
+                "center=[0,0] \u00b7 horizon_cap=2 \u00b7", "center=[0.4,0.2] \u00b7 horizon_cap=2 \u00b7"
+            )
+            + " && !document.body.innerText.includes('horizon_cap=20')",
+        },
+        {
+            "file": "child_run.png",
+            "url": f"{exp}/runs/{ids['child']}?{ML}",
+            "ready": text_has(ids["child_name"], "Parameters", "Metrics", "not_verified", "real failure"),
+        },
+        {
+            "file": "parent_summary.png",
+            "url": f"{exp}/runs/{ids['parent']}/artifacts/summary.md?{ML}",
+            "ready": text_has("summary.md", "verdict_map.png", "not_verified"),
+        },
+        {
+            "file": "parent_verdict_map.png",
+            "url": f"{exp}/runs/{ids['parent']}/artifacts/verdict_map.png?{ML}",
+            "ready": IMAGE_LOADED,
+        },
+        {
+            "file": "run_plot.png",
+            "url": f"{exp}/runs/{ids['single']}/artifacts/{ids['plot']}?{ML}",
+            "ready": IMAGE_LOADED,
+        },
     ]
 
 
@@ -232,12 +316,16 @@ async def take(devtools_port: int, base: str, ids: dict[str, str], out: Path, ti
             target = next(t for t in await r.json() if t["type"] == "page")
         async with http.ws_connect(target["webSocketDebuggerUrl"], max_msg_size=0) as ws:
             page = Page(ws)
-            await page.call("Emulation.setDeviceMetricsOverride", width=WIDTH, height=HEIGHT, deviceScaleFactor=1,
-                            mobile=False)
+            await page.call(
+                "Emulation.setDeviceMetricsOverride", width=WIDTH, height=HEIGHT, deviceScaleFactor=1, mobile=False
+            )
             # The assistant panel closed, as a user would leave it (the pages' kind is the URL's workflowType).
-            await page.call("Page.addScriptToEvaluateOnNewDocument", source="""
+            await page.call(
+                "Page.addScriptToEvaluateOnNewDocument",
+                source="""
                 localStorage.setItem('mlflow.assistant.panelOpen_v1', 'false');
-                localStorage.setItem('mlflow.assistant.fab.autoOpenedOnFirstLoad_v1', 'true');""")
+                localStorage.setItem('mlflow.assistant.fab.autoOpenedOnFirstLoad_v1', 'true');""",
+            )
             for shot in shots(base, ids):
                 t0 = time.perf_counter()
                 await page.call("Page.navigate", url="about:blank")
@@ -248,11 +336,13 @@ async def take(devtools_port: int, base: str, ids: dict[str, str], out: Path, ti
                     clicked = await page.js(shot["action"])
                     ok = bool(clicked) and await page.wait_for(shot["after"], timeout)
                 await page.js(CLOSE_ASSISTANT)
-                await asyncio.sleep(1.5)   # let the last requests paint (charts, fonts)
+                await asyncio.sleep(1.5)  # let the last requests paint (charts, fonts)
                 png = base64.b64decode((await page.call("Page.captureScreenshot", format="png"))["data"])
                 (out / shot["file"]).write_bytes(png)
-                log(f"{shot['file']}: {'ok' if ok else 'CONTENT NOT SHOWN'} in {time.perf_counter() - t0:.1f} s, "
-                    f"{len(png) // 1024} KB  ({shot['url']})")
+                log(
+                    f"{shot['file']}: {'ok' if ok else 'CONTENT NOT SHOWN'} in {time.perf_counter() - t0:.1f} s, "
+                    f"{len(png) // 1024} KB  ({shot['url']})"
+                )
                 if not ok:
                     failed.append(shot["file"])
     return failed

@@ -38,12 +38,16 @@ def replay(supervisor: Supervisor, x0: np.ndarray) -> tuple[list[np.ndarray], li
 
 def changes(supervisor: Supervisor, xs: list[np.ndarray], qs: list[str], status: Status) -> list[str]:
     """The lines printed for one run: its start, every DFA state change, its end."""
+
     def mode(q: str) -> str:
         return supervisor.mode.get(q, "done: a good prefix" if q in supervisor.good else "no controller")
 
     lines = [f"  t=0: DFA state {qs[0]} ({mode(qs[0])}) at x = {np.round(xs[0], 3).tolist()}"]
-    lines += [f"  t={t}: DFA state {qs[t - 1]} -> {qs[t]} ({mode(qs[t])}) at x = {np.round(xs[t], 3).tolist()}"
-              for t in range(1, len(qs)) if qs[t] != qs[t - 1]]
+    lines += [
+        f"  t={t}: DFA state {qs[t - 1]} -> {qs[t]} ({mode(qs[t])}) at x = {np.round(xs[t], 3).tolist()}"
+        for t in range(1, len(qs))
+        if qs[t] != qs[t - 1]
+    ]
     lines.append(f"  {status.value} after reading x_{len(qs) - 1}")
     return lines
 
@@ -78,7 +82,9 @@ def main(argv: list[str] | None = None) -> None:
     dfa_states = np.full((length, len(runs)), None, dtype=object)
     for k, (xs, qs, _) in enumerate(runs):
         states[: len(xs), k], dfa_states[: len(qs), k] = xs, qs
-    record = SupervisedRun(states, dfa_states, [status for _, _, status in runs], np.array([len(xs) - 1 for xs, _, _ in runs]))
+    record = SupervisedRun(
+        states, dfa_states, [status for _, _, status in runs], np.array([len(xs) - 1 for xs, _, _ in runs])
+    )
     png = args.png or args.path / "replay.png"
     plot_supervised(png, supervisor, record, f"{len(runs)} closed-loop runs of the supervisor of {args.path.name}")
     print(f"figure: {png}")

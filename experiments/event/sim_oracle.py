@@ -55,8 +55,14 @@ class OracleResult:
         return [m.mode for m in self.maps if m.all_done]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"feasible": self.feasible, "samples": self.samples, "states": self.states, "good_maps": self.good_maps,
-                "maps": [m.to_dict() for m in self.maps], "seconds": round(self.seconds, 3)}
+        return {
+            "feasible": self.feasible,
+            "samples": self.samples,
+            "states": self.states,
+            "good_maps": self.good_maps,
+            "maps": [m.to_dict() for m in self.maps],
+            "seconds": round(self.seconds, 3),
+        }
 
 
 def mapped_states(pruned: PrunedDFA) -> list[str]:

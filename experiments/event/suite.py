@@ -40,8 +40,8 @@ from nnltl.run.orchestrator import build_problem, task_automaton
 HERE = Path(__file__).resolve().parent
 FORMULAS = {
     "I": "F l1 & F l2 & (!(l3 | l4) U l1) & (!(l3 | l4) U l2)",  # case I
-    "II": "F (l1 | l2) & (!(l3 | l4) U (l1 | l2))",               # case II
-    "III": "F l2 & (!l2 U l1)",                                    # case III
+    "II": "F (l1 | l2) & (!(l3 | l4) U (l1 | l2))",  # case II
+    "III": "F l2 & (!l2 U l1)",  # case III
     "F1": "F l1",
     "F2": "F l2",
     "F12": "F (l1 & F l2)",
@@ -58,16 +58,26 @@ ORACLE_SAMPLES = 2000
 
 def tasks() -> list[dict[str, Any]]:
     """Every task, cheapest radius first (a partial run has the small ones)."""
-    out = [{"name": f"{key}-{start}-{radius}", "formula": formula, "start": start, "radius": radius}
-           for start, radius in sorted(PLACES, key=lambda p: p[1]) for key, formula in FORMULAS.items()]
+    out = [
+        {"name": f"{key}-{start}-{radius}", "formula": formula, "start": start, "radius": radius}
+        for start, radius in sorted(PLACES, key=lambda p: p[1])
+        for key, formula in FORMULAS.items()
+    ]
     return out
 
 
 def overrides(task: dict[str, Any]) -> list[str]:
     r, centre = task["radius"], STARTS[task["start"]]
-    shape = [r ** 2] * 3 + [(r / 10) ** 2] * 3
-    return ["+experiment=case1", f"spec.formula='{task['formula']}'", f"spec.initial_set.center={[*centre, 0.0, 0.0, 0.0]}",
-            f"spec.initial_set.shape={shape}", "tracking=none", "plots.enabled=false", f"validation.samples={VALIDATION}"]
+    shape = [r**2] * 3 + [(r / 10) ** 2] * 3
+    return [
+        "+experiment=case1",
+        f"spec.formula='{task['formula']}'",
+        f"spec.initial_set.center={[*centre, 0.0, 0.0, 0.0]}",
+        f"spec.initial_set.shape={shape}",
+        "tracking=none",
+        "plots.enabled=false",
+        f"validation.samples={VALIDATION}",
+    ]
 
 
 def config(task: dict[str, Any], *extra: str):
@@ -80,15 +90,28 @@ def engine(task: dict[str, Any], composition: str) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         code, s = execute(config(task, f"composition={composition}"), Path(tmp))
     t = s.get("timings", {})
-    row = {"verdict": s["verdict"], "code": code, "strategy": s.get("strategy"), "validation": s.get("validation"),
-           "search_s": t.get("search"), "reach_s": t.get("reach"), "validation_s": t.get("validation"),
-           "total_s": t.get("total"), "reason": s.get("reason")}
+    row = {
+        "verdict": s["verdict"],
+        "code": code,
+        "strategy": s.get("strategy"),
+        "validation": s.get("validation"),
+        "search_s": t.get("search"),
+        "reach_s": t.get("reach"),
+        "validation_s": t.get("validation"),
+        "total_s": t.get("total"),
+        "reason": s.get("reason"),
+    }
     if composition == "event":
         row["failure"] = (s.get("search") or {}).get("failure")
         row["reach_calls"] = (s.get("search") or {}).get("reach_calls")
     else:
-        row["attempts"] = [{**{k: a.get(k) for k in ("from", "to", "controller", "outcome", "step", "detail")},
-                            "explanation": (a.get("counterexample") or {}).get("explanation")} for a in s.get("attempts", [])]
+        row["attempts"] = [
+            {
+                **{k: a.get(k) for k in ("from", "to", "controller", "outcome", "step", "detail")},
+                "explanation": (a.get("counterexample") or {}).get("explanation"),
+            }
+            for a in s.get("attempts", [])
+        ]
     return row
 
 
@@ -111,7 +134,9 @@ def clean(run: dict[str, Any]) -> bool:
 
 def false_verified(row: dict[str, Any], composition: str) -> bool:
     run = row[composition]
-    return run["verdict"] != "not_verified" and (not row["oracle"]["feasible"] or not clean(run) or run["verdict"] != "verified")
+    return run["verdict"] != "not_verified" and (
+        not row["oracle"]["feasible"] or not clean(run) or run["verdict"] != "verified"
+    )
 
 
 def load() -> list[float]:
@@ -144,16 +169,20 @@ def describe(run: dict[str, Any], composition: str) -> str:
 
 
 def table(rows: list[dict[str, Any]]) -> str:
-    lines = ["| task | formula | X0 centre, r | sim-feasible (good maps) | time-triggered | event-triggered | time s | event s | oracle s | load |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| task | formula | X0 centre, r | sim-feasible (good maps) | time-triggered | event-triggered | time s | event s | oracle s | load |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         o = r["oracle"]
         maps = "; ".join(", ".join(f"{q}: {c}" for q, c in m.items()) for m in o["good_maps"])
         formula = r["formula"].replace("|", "\\|")  # a bar inside a table cell
-        lines.append(f"| {r['name']} | `{formula}` | {STARTS[r['start']]}, {r['radius']} | "
-                     f"{'yes (' + maps + ')' if o['feasible'] else 'no'} | {describe(r['time'], 'time')} | "
-                     f"{describe(r['event'], 'event')} | {r['time']['total_s']:.1f} | {r['event']['total_s']:.1f} | "
-                     f"{o['seconds']:.1f} | {r['load_before'][0]}-{r['load_after'][0]} |")
+        lines.append(
+            f"| {r['name']} | `{formula}` | {STARTS[r['start']]}, {r['radius']} | "
+            f"{'yes (' + maps + ')' if o['feasible'] else 'no'} | {describe(r['time'], 'time')} | "
+            f"{describe(r['event'], 'event')} | {r['time']['total_s']:.1f} | {r['event']['total_s']:.1f} | "
+            f"{o['seconds']:.1f} | {r['load_before'][0]}-{r['load_after'][0]} |"
+        )
     feasible = [r for r in rows if r["oracle"]["feasible"]]
     lines.append("")
     lines.append(f"{len(rows)} tasks, {len(feasible)} simulation-feasible ({ORACLE_SAMPLES} runs per mode map).")
@@ -161,17 +190,21 @@ def table(rows: list[dict[str, Any]]) -> str:
         hit = sum(r[comp]["verdict"] == "verified" for r in feasible)
         share = f"{100 * hit / len(feasible):.0f} %" if feasible else "-"
         secs = [r[comp]["total_s"] for r in rows]
-        lines.append(f"- {comp}-triggered: verifies {hit} of {len(feasible)} simulation-feasible tasks ({share}); false "
-                     f"verified {sum(false_verified(r, comp) for r in rows)}; run time per task {min(secs):.1f}-{max(secs):.1f} s, "
-                     f"{sum(secs):.0f} s in all.")
+        lines.append(
+            f"- {comp}-triggered: verifies {hit} of {len(feasible)} simulation-feasible tasks ({share}); false "
+            f"verified {sum(false_verified(r, comp) for r in rows)}; run time per task {min(secs):.1f}-{max(secs):.1f} s, "
+            f"{sum(secs):.0f} s in all."
+        )
     return "\n".join(lines) + "\n"
 
 
 def matrix(rows: list[dict[str, Any]]) -> str:
     """Formulas x places: which composition verifies (T time, E event), '-' neither, 'infeasible' in simulation."""
     places = [p for p in PLACES if any((r["start"], r["radius"]) == p for r in rows)]
-    lines = ["| formula | " + " | ".join(f"{s} {STARTS[s]}, r {radius}" for s, radius in places) + " |",
-             "|---|" + "---|" * len(places)]
+    lines = [
+        "| formula | " + " | ".join(f"{s} {STARTS[s]}, r {radius}" for s, radius in places) + " |",
+        "|---|" + "---|" * len(places),
+    ]
     for key, formula in FORMULAS.items():
         cells = []
         for start, radius in places:
@@ -179,9 +212,14 @@ def matrix(rows: list[dict[str, Any]]) -> str:
             if r is None:
                 cells.append("")
             elif not r["oracle"]["feasible"]:
-                cells.append("infeasible" + ("" if r["time"]["verdict"] == r["event"]["verdict"] == "not_verified" else " (!)"))
+                cells.append(
+                    "infeasible" + ("" if r["time"]["verdict"] == r["event"]["verdict"] == "not_verified" else " (!)")
+                )
             else:
-                cells.append(" ".join(c for c, comp in (("T", "time"), ("E", "event")) if r[comp]["verdict"] == "verified") or "-")
+                cells.append(
+                    " ".join(c for c, comp in (("T", "time"), ("E", "event")) if r[comp]["verdict"] == "verified")
+                    or "-"
+                )
         lines.append(f"| {key}: `{formula.replace('|', chr(92) + '|')}` | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -190,30 +228,45 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help=f"only {', '.join(QUICK)}")
     parser.add_argument("--only", nargs="*", default=None, help="run only these task names")
-    parser.add_argument("--fresh", action="store_true", help="run the selected tasks again (others stay in the json file)")
+    parser.add_argument(
+        "--fresh", action="store_true", help="run the selected tasks again (others stay in the json file)"
+    )
     args = parser.parse_args()
     stem = "suite_quick" if args.quick else "suite"
     out = HERE / f"{stem}.json"
-    todo = [t for t in tasks() if (not args.quick or t["name"] in QUICK) and (args.only is None or t["name"] in args.only)]
+    todo = [
+        t for t in tasks() if (not args.quick or t["name"] in QUICK) and (args.only is None or t["name"] in args.only)
+    ]
     done = {r["name"]: r for r in json.loads(out.read_text())["rows"]} if out.is_file() else {}
     if args.fresh:
         done = {name: r for name, r in done.items() if name not in {t["name"] for t in todo}}
     for i, task in enumerate(todo, 1):
         if task["name"] in done:
             continue
-        print(f"[{i}/{len(todo)}] {task['name']}: {task['formula']} from {STARTS[task['start']]}, r = {task['radius']} "
-              f"(load {load()[0]})", flush=True)
+        print(
+            f"[{i}/{len(todo)}] {task['name']}: {task['formula']} from {STARTS[task['start']]}, r = {task['radius']} "
+            f"(load {load()[0]})",
+            flush=True,
+        )
         row = run_task(task)
         done[task["name"]] = row
-        print(f"    sim-feasible: {row['oracle']['feasible']}; time: {describe(row['time'], 'time')} "
-              f"({row['time']['total_s']:.1f} s); event: {describe(row['event'], 'event')} ({row['event']['total_s']:.1f} s)",
-              flush=True)
+        print(
+            f"    sim-feasible: {row['oracle']['feasible']}; time: {describe(row['time'], 'time')} "
+            f"({row['time']['total_s']:.1f} s); event: {describe(row['event'], 'event')} ({row['event']['total_s']:.1f} s)",
+            flush=True,
+        )
         for comp in ("time", "event"):
             if false_verified(row, comp):
-                print(f"    FALSE VERIFIED ({comp}-triggered): {row[comp]['validation']}, oracle feasible "
-                      f"{row['oracle']['feasible']}", flush=True)
+                print(
+                    f"    FALSE VERIFIED ({comp}-triggered): {row[comp]['validation']}, oracle feasible "
+                    f"{row['oracle']['feasible']}",
+                    flush=True,
+                )
         rows = [done[t["name"]] for t in tasks() if t["name"] in done]
-        out.write_text(json.dumps({"validation_samples": VALIDATION, "oracle_samples": ORACLE_SAMPLES, "rows": rows}, indent=1) + "\n")
+        out.write_text(
+            json.dumps({"validation_samples": VALIDATION, "oracle_samples": ORACLE_SAMPLES, "rows": rows}, indent=1)
+            + "\n"
+        )
     rows = [done[t["name"]] for t in tasks() if t["name"] in done]
     text = matrix(rows) + "\n" + table(rows)
     (HERE / f"{stem}.md").write_text(text)

@@ -45,7 +45,12 @@ def main() -> None:
         out.mkdir(exist_ok=True)
         for name, goal in goals.items():
             NNController(name, proportional_relu_network(np.asarray(goal), GAIN)).save_onnx(out / f"{name}.onnx")
-        record = {"goals": goals, "gain": GAIN, "form": "K (g - x) as relu(.) - relu(-.)", "made_by": "experiments/planar/make_controllers.py"}
+        record = {
+            "goals": goals,
+            "gain": GAIN,
+            "form": "K (g - x) as relu(.) - relu(-.)",
+            "made_by": "experiments/planar/make_controllers.py",
+        }
         (out / "controllers.json").write_text(json.dumps(record, indent=2) + "\n")
 
 

@@ -36,7 +36,9 @@ def trajectories(steps: int) -> np.ndarray:
 
 
 def crown_layers(lo: np.ndarray, hi: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    crown = Crown(NET.layers, ((lo + hi) / 2)[None], np.diag((hi - lo) / 2)[None], np.zeros((1, 6, 0)), np.zeros((1, 1, 0)))
+    crown = Crown(
+        NET.layers, ((lo + hi) / 2)[None], np.diag((hi - lo) / 2)[None], np.zeros((1, 6, 0)), np.zeros((1, 1, 0))
+    )
     return [tuple(a[0] for a in crown.add_layer_bounds()) for _ in NET.layers]
 
 
@@ -59,8 +61,10 @@ def unstable() -> None:
                 (l if c else u)[i] = mid[i]
             a, b = NET.neuron_bounds(l, u, "lp")
             pieces.append(int(((a < 0) & (b > 0)).sum()))
-        print(f"step {t}: per layer CROWN {crown}, samples {sampled}; lifted (hidden + clip) unstable {int(((p_lo < 0) & (p_hi > 0)).sum())}, "
-              f"per 1/8 piece {pieces}")
+        print(
+            f"step {t}: per layer CROWN {crown}, samples {sampled}; lifted (hidden + clip) unstable {int(((p_lo < 0) & (p_hi > 0)).sum())}, "
+            f"per 1/8 piece {pieces}"
+        )
 
 
 def lp() -> None:
@@ -89,10 +93,19 @@ def lp() -> None:
         new_lo, new_hi = l2.copy(), h2.copy()
         for k in np.flatnonzero((l2 < 0) & (h2 > 0)):
             c = np.r_[np.zeros(6), W2[k]]
-            kw = dict(A_ub=np.array(A), b_ub=rhs, A_eq=np.array(Aeq) if Aeq else None, b_eq=beq or None, bounds=bounds, method="highs")
+            kw = dict(
+                A_ub=np.array(A),
+                b_ub=rhs,
+                A_eq=np.array(Aeq) if Aeq else None,
+                b_eq=beq or None,
+                bounds=bounds,
+                method="highs",
+            )
             new_lo[k] = max(new_lo[k], linprog(c, **kw).fun + b2[k])
             new_hi[k] = min(new_hi[k], -linprog(-c, **kw).fun + b2[k])
-        print(f"step {t}: second layer unstable, CROWN {int(((l2 < 0) & (h2 > 0)).sum())}, LP {int(((new_lo < 0) & (new_hi > 0)).sum())}")
+        print(
+            f"step {t}: second layer unstable, CROWN {int(((l2 < 0) & (h2 > 0)).sum())}, LP {int(((new_lo < 0) & (new_hi > 0)).sum())}"
+        )
 
 
 def coupling() -> None:
@@ -101,7 +114,9 @@ def coupling() -> None:
 
     R1 = json.loads((HERE / "case1_xi2_sdp.json").read_text())["steps"][0]["reach"]
     for mode in ("all", "layer", "none"):
-        backend = instantiate(OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), output="box", zonotope_bounds=False, coupling=mode)
+        backend = instantiate(
+            OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml"), output="box", zonotope_bounds=False, coupling=mode
+        )
         start = time.perf_counter()
         s = next(backend.reach(SYSTEM, CONTROLLER, Box(R1["lo"], R1["hi"])))
         print(f"coupling={mode}: {time.perf_counter() - start:.1f} s, widths {np.round(s.hi - s.lo, 4).tolist()}")

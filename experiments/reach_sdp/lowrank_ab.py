@@ -83,7 +83,9 @@ def compare(path: str, rounds: int, versions: list[str]) -> None:
             if k:
                 ref = results[0, band]
                 same = all(a.status == b.status for a, b in zip(ref, results[k, band], strict=True))
-                diff = max(abs(a.primal_objective - b.primal_objective) for a, b in zip(ref, results[k, band], strict=True))
+                diff = max(
+                    abs(a.primal_objective - b.primal_objective) for a, b in zip(ref, results[k, band], strict=True)
+                )
                 line.append(f"(statuses {'the same' if same else 'DIFFERENT'}, optima within {diff:.1e})")
         print(" ".join(line))
     for k, version in enumerate(versions):

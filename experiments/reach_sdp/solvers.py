@@ -35,8 +35,10 @@ SYSTEM = quadrotor(0.1)
 CONTROLLER = NNController.load("xi2", PROJECT_ROOT / "experiments/uav/controllers/xi2.onnx")
 BOXES = json.loads((HERE / "case1_xi2_sdp_parallelotope.json").read_text())["steps"]
 CONFIG = OmegaConf.load(PROJECT_ROOT / "conf/reach/sdp.yaml")
-SOLVES = {"CLARABEL": (sdp_solvers.solve_with_clarabel, dict(CONFIG.solver_options.CLARABEL)),
-          "CVXOPT": (sdp_solvers.solve_with_cvxopt, dict(CONFIG.solver_options.CVXOPT))}
+SOLVES = {
+    "CLARABEL": (sdp_solvers.solve_with_clarabel, dict(CONFIG.solver_options.CLARABEL)),
+    "CVXOPT": (sdp_solvers.solve_with_cvxopt, dict(CONFIG.solver_options.CVXOPT)),
+}
 
 
 class FirstSDP(Exception):
@@ -74,25 +76,43 @@ def sdp(steps: list[int]) -> None:
                 cpu = time.process_time()
                 solve(problem, options)
                 times.append(f"{name} {time.process_time() - cpu:.2f} s ({problem.status}, {problem.value:.6f})")
-            print(f"step {k}, coupling {coupling}: D = {data['dims'].psd[0]}, {data['c'].size} variables; " + "; ".join(times), flush=True)
+            print(
+                f"step {k}, coupling {coupling}: D = {data['dims'].psd[0]}, {data['c'].size} variables; "
+                + "; ".join(times),
+                flush=True,
+            )
 
 
 def timers(k: int) -> None:
     problem = _first_sdp(k, "none")
     data, chain, _ = problem.get_problem_data(cp.CLARABEL)
     c = data["c"]
-    solver = clarabel.DefaultSolver(sp.csc_array((c.size, c.size)), c, data["A"], data["b"], dims_to_solver_cones(data["dims"]),
-                                    chain.solver.parse_solver_opts(False, SOLVES["CLARABEL"][1]))
+    solver = clarabel.DefaultSolver(
+        sp.csc_array((c.size, c.size)),
+        c,
+        data["A"],
+        data["b"],
+        dims_to_solver_cones(data["dims"]),
+        chain.solver.parse_solver_opts(False, SOLVES["CLARABEL"][1]),
+    )
     solver.solve()
     solver.print_timers()
 
 
 def step(k: int) -> None:
-    for coupling, solver in (("all", "CLARABEL"), ("all", "CVXOPT"), ("layer", "CVXOPT"), ("none", "CLARABEL"), ("none", "CVXOPT")):
+    for coupling, solver in (
+        ("all", "CLARABEL"),
+        ("all", "CVXOPT"),
+        ("layer", "CVXOPT"),
+        ("none", "CLARABEL"),
+        ("none", "CVXOPT"),
+    ):
         cpu = time.process_time()
         box = _step(k, coupling=coupling, solver=solver)
-        print(f"coupling {coupling}, {solver}: {time.process_time() - cpu:.1f} s of CPU, widths {np.round(box.hi - box.lo, 5).tolist()}",
-              flush=True)
+        print(
+            f"coupling {coupling}, {solver}: {time.process_time() - cpu:.1f} s of CPU, widths {np.round(box.hi - box.lo, 5).tolist()}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

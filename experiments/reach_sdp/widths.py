@@ -33,8 +33,20 @@ def main() -> None:
     fig = FigureCanvasAgg(Figure(figsize=(11, 5.6))).figure
     axes = fig.subplots(2, 3, sharex=True)
     for k, ax in enumerate(axes.flat):
-        ax.plot(steps, widths(runs["sdp"], "reach")[:, k], "o-", color="tab:red", label="Reach-SDP, box output (old defaults)")
-        ax.plot(steps, widths(runs["sdp_parallelotope"], "reach")[:, k], "^-", color="tab:green", label="Reach-SDP, parallelotope output")
+        ax.plot(
+            steps,
+            widths(runs["sdp"], "reach")[:, k],
+            "o-",
+            color="tab:red",
+            label="Reach-SDP, box output (old defaults)",
+        )
+        ax.plot(
+            steps,
+            widths(runs["sdp_parallelotope"], "reach")[:, k],
+            "^-",
+            color="tab:green",
+            label="Reach-SDP, parallelotope output",
+        )
         ax.plot(steps, widths(runs["lp"], "reach")[:, k], "s-", color="tab:blue", label="lp zonotopes (bounding box)")
         ax.plot(steps, widths(runs["sdp"], "sampled")[:, k], "k--", label="sampled states (10,000)")
         ax.set_title(NAMES[k], fontsize=10)

@@ -33,7 +33,11 @@ from nnltl.reach import partition as part
 from nnltl.sets import Zonotope, make_set
 from nnltl_plugins.reach.crown import Crown, clipped_layers, controller_bounds
 
-X0 = {"type": "ellipsoid", "center": [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], "shape": [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}
+X0 = {
+    "type": "ellipsoid",
+    "center": [3.5, 3.5, 2.9, 0.0, 0.0, 0.0],
+    "shape": [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025],
+}
 NAMES = ("tan_theta", "tan_phi", "tau")
 
 
@@ -86,7 +90,10 @@ def main(paths):
             for _ in range(len(clayers) - 1):
                 cr.add_layer_bounds()
             n_hidden = len(layers) - 1
-            cr.bounds = [(np.stack([pp[k].min(0) for pp in pre_piece]), np.stack([pp[k].max(0) for pp in pre_piece])) for k in range(n_hidden)] + cr.bounds[n_hidden:]
+            cr.bounds = [
+                (np.stack([pp[k].min(0) for pp in pre_piece]), np.stack([pp[k].max(0) for pp in pre_piece]))
+                for k in range(n_hidden)
+            ] + cr.bounds[n_hidden:]
             # (the clip layers' bounds are kept from CROWN so the relaxation is defined; replace them too)
             raw_s_lo, raw_s_hi = raw_piece.min(1), raw_piece.max(1)
             cl1_lo, cl1_hi = raw_s_lo - u_lo, raw_s_hi - u_lo
@@ -95,7 +102,10 @@ def main(paths):
             cr.bounds[n_hidden] = (cl1_lo, cl1_hi)
             cr.bounds[n_hidden + 1] = (cl2_lo, cl2_hi)
             from nnltl_plugins.reach.crown import _relaxation
-            relax = [_relaxation(lo, hi, layer[2], "parallel") for (lo, hi), layer in zip(cr.bounds, clayers, strict=False)]  # the bounded layers: all but the last
+
+            relax = [
+                _relaxation(lo, hi, layer[2], "parallel") for (lo, hi), layer in zip(cr.bounds, clayers, strict=False)
+            ]  # the bounded layers: all but the last
             k = len(clayers) - 1
             si_lo, si_hi = cr.backward(k, np.broadcast_to(np.eye(3), (P, 3, 3)), relax).concrete()
             # the same but with CROWN's hidden bounds and sampled clip-layer bounds
@@ -110,17 +120,24 @@ def main(paths):
                 unst = ((lo < 0) & (hi > 0)).sum(1).mean()
                 s_unst = ((s_lo < 0) & (s_hi > 0)).sum(1).mean()
                 ratio = np.median((hi - lo) / np.maximum(s_hi - s_lo, 1e-12))
-                print(f"  layer {k2 + 1}: unstable per piece CROWN {unst:.1f}, sampled {s_unst:.1f} of {lo.shape[1]}; median CROWN/sampled width {ratio:.2f}")
+                print(
+                    f"  layer {k2 + 1}: unstable per piece CROWN {unst:.1f}, sampled {s_unst:.1f} of {lo.shape[1]}; median CROWN/sampled width {ratio:.2f}"
+                )
             s_ell = np.clip(forward(layers, xs_ell)[-1], u_lo, u_hi)
             raw_ell = forward(layers, xs_ell)[-1]
             for j in range(3):
                 sat_lo = np.mean(raw_ell[:, j] < u_lo[j])
                 sat_hi = np.mean(raw_ell[:, j] > u_hi[j])
+
                 def union(lo, hi, j=j):
                     return lo[:, j].min(), hi[:, j].max()
-                def pw(lo, hi, j=j, clip_piece=clip_piece):  # median per-piece width ratio against that piece's sampled clipped width
+
+                def pw(
+                    lo, hi, j=j, clip_piece=clip_piece
+                ):  # median per-piece width ratio against that piece's sampled clipped width
                     sw = np.maximum(clip_piece[:, :, j].max(1) - clip_piece[:, :, j].min(1), 1e-9)
                     return np.median((hi[:, j] - lo[:, j]) / sw)
+
                 rl, rh = union(r_lo, r_hi)
                 pl, ph = union(*out["parallel"])
                 al, ah = union(*out["adaptive"])
@@ -167,16 +184,30 @@ def later(path: str, alpha_steps: int, time_splits: int, steps: int = 9) -> None
         inputs = (state.c, Gf, state.M, state.V)
         if time_splits:
             objective_for = (lambda G_, V_, A=A, B=B: width_objective(A, B, G_, V_, "width")) if alpha_steps else None
-            bnd = split_controller_bounds(layers, system.u_lo, system.u_hi, inputs, "parallel", "adaptive", backend.alpha, objective_for, time_splits)
+            bnd = split_controller_bounds(
+                layers,
+                system.u_lo,
+                system.u_hi,
+                inputs,
+                "parallel",
+                "adaptive",
+                backend.alpha,
+                objective_for,
+                time_splits,
+            )
         else:
             objective = width_objective(A, B, Gf, state.V, "width") if alpha_steps else None
-            bnd = controller_bounds(layers, system.u_lo, system.u_hi, inputs, "parallel", "adaptive", backend.alpha, objective)
+            bnd = controller_bounds(
+                layers, system.u_lo, system.u_hi, inputs, "parallel", "adaptive", backend.alpha, objective
+            )
         lo, hi = bnd.concrete()
         e = (bnd.upper_b - bnd.lower_b + np.abs(bnd.upper_A - bnd.lower_A).sum(-1)) / 2
         ratio = np.median(2 * np.abs(Gf).sum(-1) / np.ptp(X, axis=1), axis=0)
-        print(f"step {k}: piece width / true width per dim {np.round(ratio, 2)} (generators {q})\n"
-              f"   output range: true {np.round(np.median(np.ptp(ut, 1), 0), 4)}, over the zonotope {np.round(np.median(np.ptp(uz, 1), 0), 4)},"
-              f" CROWN {np.round(np.median(hi - lo, 0), 4)}, gap 2e {np.round(np.median(2 * e, 0), 4)}")
+        print(
+            f"step {k}: piece width / true width per dim {np.round(ratio, 2)} (generators {q})\n"
+            f"   output range: true {np.round(np.median(np.ptp(ut, 1), 0), 4)}, over the zonotope {np.round(np.median(np.ptp(uz, 1), 0), 4)},"
+            f" CROWN {np.round(np.median(hi - lo, 0), 4)}, gap 2e {np.round(np.median(2 * e, 0), 4)}"
+        )
         state = backend._advance(state, layers, system, k)
         X = np.stack([system.step(X[p], clip(X[p]), k) for p in range(len(X))])
 

@@ -24,7 +24,11 @@ from nnltl.problem.plant import quadrotor
 from nnltl.sets import Box, make_set
 from nnltl_plugins.reach.lp import LPReach
 
-X0 = {"type": "ellipsoid", "center": [3.5, 3.5, 2.9, 0.0, 0.0, 0.0], "shape": [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025]}
+X0 = {
+    "type": "ellipsoid",
+    "center": [3.5, 3.5, 2.9, 0.0, 0.0, 0.0],
+    "shape": [0.25, 0.25, 0.25, 0.0025, 0.0025, 0.0025],
+}
 STEPS, SAMPLES = 30, 3000
 
 
@@ -41,14 +45,18 @@ def main(path: str, position_radius: float, velocity_radius: float, trials: int,
     system, controller = quadrotor(dt=0.1), NNController.load(path, path)
     rng = np.random.default_rng(1)
     radius = np.r_[np.full(3, position_radius), np.full(3, velocity_radius)]
-    print(f"{path}: pieces of position radius {position_radius}, velocity radius {velocity_radius}; "
-          f"lp settings {settings or 'default'}; reach / sampled width per step (max over the positions)")
+    print(
+        f"{path}: pieces of position radius {position_radius}, velocity radius {velocity_radius}; "
+        f"lp settings {settings or 'default'}; reach / sampled width per step (max over the positions)"
+    )
     for trial in range(trials):
         x0 = make_set(X0).sample(1, rng)[0]
         piece = Box(x0 - radius, x0 + radius)
         states = simulate(controller, system, piece.sample(SAMPLES, rng), STEPS)
         ratios = []
-        for k, reach_set in enumerate(islice(LPReach(**{"partition": "none", **settings}).reach(system, controller, piece), STEPS)):
+        for k, reach_set in enumerate(
+            islice(LPReach(**{"partition": "none", **settings}).reach(system, controller, piece), STEPS)
+        ):
             lo, hi = reach_set.bounds()
             sampled = states[k + 1].max(axis=0) - states[k + 1].min(axis=0)
             ratios.append(float(((hi - lo) / sampled)[:3].max()))
@@ -59,5 +67,10 @@ if __name__ == "__main__":
     if len(sys.argv) < 4 or any("=" not in arg for arg in sys.argv[5:]):
         sys.exit("usage: piece_size.py CONTROLLER.onnx R V [TRIALS [SETTING=VALUE ...]]")
     overrides = dict(arg.split("=", 1) for arg in sys.argv[5:])
-    main(sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4]) if len(sys.argv) > 4 else 3,
-         {key: yaml.safe_load(value) for key, value in overrides.items()})
+    main(
+        sys.argv[1],
+        float(sys.argv[2]),
+        float(sys.argv[3]),
+        int(sys.argv[4]) if len(sys.argv) > 4 else 3,
+        {key: yaml.safe_load(value) for key, value in overrides.items()},
+    )

@@ -13,5 +13,8 @@ with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
     cfg = compose(config_name="bench", overrides=["runs=1", *sys.argv[1:]])
 r = run(cfg)
 ratios = r["sampled_width_ratio"]
-print(" ".join(sys.argv[1:]), f"| {r['seconds']:.2f} s | max {max(ratios):.4g} (step {ratios.index(max(ratios)) + 1}) | sound {r['sound']}")
+print(
+    " ".join(sys.argv[1:]),
+    f"| {r['seconds']:.2f} s | max {max(ratios):.4g} (step {ratios.index(max(ratios)) + 1}) | sound {r['sound']}",
+)
 print("  ratios:", " ".join(f"{x:.3g}" for x in ratios))

@@ -77,7 +77,9 @@ def _bench(*overrides: str) -> dict[str, Any]:
 
 
 def _write(part: str, rows: list[dict[str, Any]], load_before: list[float]) -> None:
-    (HERE / f"{part}.json").write_text(json.dumps({"load_before": load_before, "load_after": _load(), "rows": rows}, indent=1) + "\n")
+    (HERE / f"{part}.json").write_text(
+        json.dumps({"load_before": load_before, "load_after": _load(), "rows": rows}, indent=1) + "\n"
+    )
 
 
 def size(runs: int, sizes: list[str]) -> None:
@@ -88,27 +90,46 @@ def size(runs: int, sizes: list[str]) -> None:
         for label, overrides in SETTINGS:
             r = _bench(f"benchmark=size_xi2_{name}", "reach=lp", f"runs={runs}", "memory=false", *overrides)
             w = r["sampled_width_ratio"]
-            row = {"controller": name, "neurons": sum(r["controller"]["hidden"]), "setting": label,
-                   "overrides": overrides, "runs": runs, "seconds": r["seconds"], "step_seconds": r["step_seconds"],
-                   "width_ratio": w, "sound": r["sound"], "load_before": load, "load_after": _load()}
+            row = {
+                "controller": name,
+                "neurons": sum(r["controller"]["hidden"]),
+                "setting": label,
+                "overrides": overrides,
+                "runs": runs,
+                "seconds": r["seconds"],
+                "step_seconds": r["step_seconds"],
+                "width_ratio": w,
+                "sound": r["sound"],
+                "load_before": load,
+                "load_after": _load(),
+            }
             rows.append(row)
-            print(f"| {name} | {row['neurons']} | {label} | {r['seconds']:.3f} | {max(w):.4g} ({w.index(max(w)) + 1}) | "
-                  f"{'yes' if r['sound'] else 'NO'} |", flush=True)
+            print(
+                f"| {name} | {row['neurons']} | {label} | {r['seconds']:.3f} | {max(w):.4g} ({w.index(max(w)) + 1}) | "
+                f"{'yes' if r['sound'] else 'NO'} |",
+                flush=True,
+            )
             load = _load()
     old = json.loads((HERE / "size.json").read_text())["rows"] if (HERE / "size.json").is_file() else []
     kept = [r for r in old if r["controller"] not in sizes]
-    (HERE / "size.json").write_text(json.dumps({"rows": sorted(kept + rows, key=lambda r: SIZES.index(r["controller"]))}, indent=1) + "\n")
+    (HERE / "size.json").write_text(
+        json.dumps({"rows": sorted(kept + rows, key=lambda r: SIZES.index(r["controller"]))}, indent=1) + "\n"
+    )
 
 
 def tighten(runs: int, sizes: list[str], skip: list[str]) -> None:
     """The TIGHTER settings side by side per size (one process, one after another); rows appended to size_tighten.json.
     skip: labels not run (e.g. the slowest on 4x128), or "+LABEL" entries: only those run."""
-    rows = json.loads((HERE / "size_tighten.json").read_text())["rows"] if (HERE / "size_tighten.json").is_file() else []
+    rows = (
+        json.loads((HERE / "size_tighten.json").read_text())["rows"] if (HERE / "size_tighten.json").is_file() else []
+    )
     only = [label[1:] for label in skip if label.startswith("+")]
     unknown = sorted({label.lstrip("+") for label in skip} - {label for label, _ in TIGHTER})
     if unknown:
         sys.exit(f"tighten: unknown setting label(s) {unknown}; known: {[label for label, _ in TIGHTER]}")
-    print("| controller | neurons | setting | seconds | ratio at 10 / 20 | max width ratio (step) | sound | load |\n|---|---|---|---|---|---|---|---|")
+    print(
+        "| controller | neurons | setting | seconds | ratio at 10 / 20 | max width ratio (step) | sound | load |\n|---|---|---|---|---|---|---|---|"
+    )
     for name in sizes:
         for label, overrides in TIGHTER:
             if label in skip or (only and label not in only):
@@ -116,12 +137,27 @@ def tighten(runs: int, sizes: list[str], skip: list[str]) -> None:
             load = _load()
             r = _bench(f"benchmark=size_xi2_{name}", "reach=lp", f"runs={runs}", "memory=false", *overrides)
             w = r["sampled_width_ratio"]
-            row = {"controller": name, "neurons": sum(r["controller"]["hidden"]), "setting": label, "round": ROUND,
-                   "overrides": overrides, "runs": runs, "seconds": r["seconds"], "step_seconds": r["step_seconds"],
-                   "width_ratio": w, "sound": r["sound"], "settings": r["settings"], "load_before": load, "load_after": _load()}
+            row = {
+                "controller": name,
+                "neurons": sum(r["controller"]["hidden"]),
+                "setting": label,
+                "round": ROUND,
+                "overrides": overrides,
+                "runs": runs,
+                "seconds": r["seconds"],
+                "step_seconds": r["step_seconds"],
+                "width_ratio": w,
+                "sound": r["sound"],
+                "settings": r["settings"],
+                "load_before": load,
+                "load_after": _load(),
+            }
             rows.append(row)
-            print(f"| {name} | {row['neurons']} | {label} | {r['seconds']:.3g} | {w[9]:.3g} / {w[19]:.3g} | {max(w):.4g} ({w.index(max(w)) + 1}) | "
-                  f"{'yes' if r['sound'] else 'NO'} | {load[0]}-{row['load_after'][0]} |", flush=True)
+            print(
+                f"| {name} | {row['neurons']} | {label} | {r['seconds']:.3g} | {w[9]:.3g} / {w[19]:.3g} | {max(w):.4g} ({w.index(max(w)) + 1}) | "
+                f"{'yes' if r['sound'] else 'NO'} | {load[0]}-{row['load_after'][0]} |",
+                flush=True,
+            )
             (HERE / "size_tighten.json").write_text(json.dumps({"rows": rows}, indent=1) + "\n")
 
 
@@ -133,33 +169,62 @@ def horizon(runs: int) -> None:
         r = _bench("benchmark=horizon_xi2", "reach=lp", f"benchmark.steps={steps}", f"runs={runs}")
         last = r["steps"][-1]["reach"]
         width = max(h - lo for lo, h in zip(last["lo"][:3], last["hi"][:3], strict=True))
-        row = {"steps": steps, "seconds": r["seconds"], "step_seconds": r["step_seconds"], "peak_mib": r["peak_mib"],
-               "width_at_T": width, "width_ratio": r["sampled_width_ratio"], "sound": r["sound"]}
+        row = {
+            "steps": steps,
+            "seconds": r["seconds"],
+            "step_seconds": r["step_seconds"],
+            "peak_mib": r["peak_mib"],
+            "width_at_T": width,
+            "width_ratio": r["sampled_width_ratio"],
+            "sound": r["sound"],
+        }
         rows.append(row)
-        print(f"| {steps} | {r['seconds']:.3f} | {r['seconds'] / steps:.4f} | {r['peak_mib']:.2f} | {width:.3g} | "
-              f"{'yes' if r['sound'] else 'NO'} |", flush=True)
+        print(
+            f"| {steps} | {r['seconds']:.3f} | {r['seconds'] / steps:.4f} | {r['peak_mib']:.2f} | {width:.3g} | "
+            f"{'yes' if r['sound'] else 'NO'} |",
+            flush=True,
+        )
     _write("horizon", rows, load)
 
 
 def mission() -> None:
     """The engine end to end on the sequence tasks k = 1..8 (tracking off); timings from result.json."""
     load, rows = _load(), []
-    print("| k | verdict | strategy | total horizon | search s | reach s | validation s | total s | validation |\n"
-          "|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| k | verdict | strategy | total horizon | search s | reach s | validation s | total s | validation |\n"
+        "|---|---|---|---|---|---|---|---|---|"
+    )
     for k in MISSIONS:
         with tempfile.TemporaryDirectory() as tmp:
-            cmd = [sys.executable, "-m", "nnltl", f"+experiment=scaling_seq{k}", "tracking=none", f"hydra.run.dir={tmp}"]
+            cmd = [
+                sys.executable,
+                "-m",
+                "nnltl",
+                f"+experiment=scaling_seq{k}",
+                "tracking=none",
+                f"hydra.run.dir={tmp}",
+            ]
             subprocess.run(cmd, cwd=PROJECT_ROOT, capture_output=True, text=True)
             result = json.loads((Path(tmp) / "result.json").read_text())
         t, val = result["timings"], result.get("validation") or {}
         strategy = [(s["controller"], s["horizon"]) for s in result.get("strategy") or []]
-        row = {"k": k, "verdict": result["verdict"], "strategy": strategy, "total_horizon": sum(h for _, h in strategy),
-               "timings": t, "validation": val, "attempts": [(a["controller"], a["outcome"], a.get("step")) for a in result["attempts"]]}
+        row = {
+            "k": k,
+            "verdict": result["verdict"],
+            "strategy": strategy,
+            "total_horizon": sum(h for _, h in strategy),
+            "timings": t,
+            "validation": val,
+            "attempts": [(a["controller"], a["outcome"], a.get("step")) for a in result["attempts"]],
+        }
         rows.append(row)
         bad = sum(val.get(key, 0) for key in ("rejected_words", "outside_reach_sets", "left_workspace"))
-        print(f"| {k} | {result['verdict']} | {' '.join(f'{c}x{h}' for c, h in strategy)} | {row['total_horizon']} | "
-              f"{t.get('search', 0):.2f} | {t.get('reach', 0):.2f} | {t.get('validation', 0):.2f} | {t['total']:.2f} | "
-              f"{val.get('samples', 0)} samples, {bad} violations |", flush=True)
+        print(
+            f"| {k} | {result['verdict']} | {' '.join(f'{c}x{h}' for c, h in strategy)} | {row['total_horizon']} | "
+            f"{t.get('search', 0):.2f} | {t.get('reach', 0):.2f} | {t.get('validation', 0):.2f} | {t['total']:.2f} | "
+            f"{val.get('samples', 0)} samples, {bad} violations |",
+            flush=True,
+        )
     _write("mission", rows, load)
 
 
@@ -178,15 +243,26 @@ def plot() -> None:
     size_rows = json.loads((HERE / "size.json").read_text())["rows"]
     for r in size_rows:
         style = {label: ls for (label, _), ls in zip(SETTINGS, ("-", ":", "--"), strict=True)}[r["setting"]]
-        ax[0].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{SIZES.index(r['controller'])}",
-                       label=f"{r['controller']}, {r['setting']}")
+        ax[0].semilogy(
+            range(1, len(r["width_ratio"]) + 1),
+            r["width_ratio"],
+            style,
+            color=f"C{SIZES.index(r['controller'])}",
+            label=f"{r['controller']}, {r['setting']}",
+        )
     ax[0].axhline(1.5, color="k", lw=0.8, label="target 1.5")
-    ax[0].set(xlabel="step", ylabel="reach / sampled width (max over positions)", title="controller size, round 1: width ratio")
+    ax[0].set(
+        xlabel="step",
+        ylabel="reach / sampled width (max over positions)",
+        title="controller size, round 1: width ratio",
+    )
     ax[0].legend(fontsize=6)
     for label, _ in SETTINGS:
         rows = [r for r in size_rows if r["setting"] == label]
         ax[1].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-", label=label)
-    ax[1].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size, round 1: time", yscale="log")
+    ax[1].set(
+        xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size, round 1: time", yscale="log"
+    )
     ax[1].legend(fontsize=7)
     mission_rows = json.loads((HERE / "mission.json").read_text())["rows"]
     ks = [r["k"] for r in mission_rows]
@@ -196,11 +272,15 @@ def plot() -> None:
     ax[2].legend(fontsize=7)
     horizon_rows = json.loads((HERE / "horizon.json").read_text())["rows"]
     longest = max(horizon_rows, key=lambda r: r["steps"])
-    ax[3].plot(range(1, longest["steps"] + 1), longest["step_seconds"], label=f"cumulative, one {longest['steps']}-step run")
+    ax[3].plot(
+        range(1, longest["steps"] + 1), longest["step_seconds"], label=f"cumulative, one {longest['steps']}-step run"
+    )
     ax[3].plot([r["steps"] for r in horizon_rows], [r["seconds"] for r in horizon_rows], "o", label="separate runs")
     ax[3].set(xlabel="steps", ylabel="seconds", title="horizon: time (peak MiB on the right)")
     twin = ax[3].twinx()
-    twin.plot([r["steps"] for r in horizon_rows], [r["peak_mib"] for r in horizon_rows], "s--", color="gray", label="peak MiB")
+    twin.plot(
+        [r["steps"] for r in horizon_rows], [r["peak_mib"] for r in horizon_rows], "s--", color="gray", label="peak MiB"
+    )
     twin.set_ylim(0, 1.2 * max(r["peak_mib"] for r in horizon_rows))
     twin.set_ylabel("peak traced MiB")
     ax[3].legend(fontsize=7, loc="upper left")
@@ -214,20 +294,45 @@ def plot() -> None:
         rows = [r for r in tighten_rows if r["controller"] == size_name]
         best = min(rows, key=lambda r: max(r["width_ratio"]))
         for r, style in ((latest_rows[(size_name, "default")], ":"), (best, "-")):
-            ax[4].semilogy(range(1, len(r["width_ratio"]) + 1), r["width_ratio"], style, color=f"C{k}",
-                           label=f"{size_name}, {r['setting']} (round {r['round']})")
+            ax[4].semilogy(
+                range(1, len(r["width_ratio"]) + 1),
+                r["width_ratio"],
+                style,
+                color=f"C{k}",
+                label=f"{size_name}, {r['setting']} (round {r['round']})",
+            )
     ax[4].axhline(1.5, color="k", lw=0.8, label="target 1.5")
-    ax[4].set(xlabel="step", ylabel="reach / sampled width (max over positions)", ylim=(0.9, 1e4),
-              title="controller size: default (dotted) and best setting (cut at 10^4)")
+    ax[4].set(
+        xlabel="step",
+        ylabel="reach / sampled width (max over positions)",
+        ylim=(0.9, 1e4),
+        title="controller size: default (dotted) and best setting (cut at 10^4)",
+    )
     ax[4].legend(fontsize=6, ncol=2)
-    for setting, weight_decay in (("default", False), ("unroll 30", False), ("unroll 30, budget 256", False), ("default", True),
-                                  ("unroll 30", True)):
-        rows = sorted((r for r in tighten_rows if r["setting"] == setting and r["controller"].endswith("_wd") == weight_decay),
-                      key=lambda r: r["neurons"])
-        ax[5].plot([r["neurons"] for r in rows], [r["seconds"] for r in rows], "o-" if not weight_decay else "s--",
-                   label=setting + (", trained with weight decay" if weight_decay else ""))
-    ax[5].set(xlabel="hidden neurons", ylabel="seconds (30 steps)", title="controller size: time (latest measurement of each)",
-              xscale="log", yscale="log")
+    for setting, weight_decay in (
+        ("default", False),
+        ("unroll 30", False),
+        ("unroll 30, budget 256", False),
+        ("default", True),
+        ("unroll 30", True),
+    ):
+        rows = sorted(
+            (r for r in tighten_rows if r["setting"] == setting and r["controller"].endswith("_wd") == weight_decay),
+            key=lambda r: r["neurons"],
+        )
+        ax[5].plot(
+            [r["neurons"] for r in rows],
+            [r["seconds"] for r in rows],
+            "o-" if not weight_decay else "s--",
+            label=setting + (", trained with weight decay" if weight_decay else ""),
+        )
+    ax[5].set(
+        xlabel="hidden neurons",
+        ylabel="seconds (30 steps)",
+        title="controller size: time (latest measurement of each)",
+        xscale="log",
+        yscale="log",
+    )
     ax[5].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(HERE / "scaling.png", dpi=110)

@@ -19,7 +19,8 @@ from nnltl.problem.plant import quadrotor
 from nnltl.sets import make_set
 
 CONTROLLERS = ["experiments/uav/controllers/xi2.onnx"] + [
-    f"experiments/scaling/controllers/xi2_{size}.onnx" for size in ("3x64", "4x128", "4x256", "3x64_wd", "4x128_wd", "4x256_wd")
+    f"experiments/scaling/controllers/xi2_{size}.onnx"
+    for size in ("3x64", "4x128", "4x256", "3x64_wd", "4x128_wd", "4x256_wd")
 ]
 
 
@@ -55,8 +56,10 @@ def switching(active: np.ndarray) -> np.ndarray:
 def main() -> None:
     system = quadrotor(dt=0.1)
     x0 = make_set(X0).sample(2000, np.random.default_rng(0))
-    print("| controller | product of spectral norms | Jacobian norm: median | largest (step) | activation patterns at t = 0 "
-          "| neurons switching at t = 0 / any step |\n|---|---|---|---|---|---|")
+    print(
+        "| controller | product of spectral norms | Jacobian norm: median | largest (step) | activation patterns at t = 0 "
+        "| neurons switching at t = 0 / any step |\n|---|---|---|---|---|---|"
+    )
     for path in CONTROLLERS:
         controller = NNController.load(path, path)
         layers = controller.affine_layers()
@@ -67,8 +70,10 @@ def main() -> None:
         active = [activations(layers, x) for x in states]
         patterns = len({row.tobytes() for row in np.packbits(active[0], axis=1)})
         anywhere = np.any([switching(a) for a in active], axis=0)
-        print(f"| {path.split('/')[-1]} | {bound:.3g} | {np.median(norms):.2f} | {norms.max():.2f} ({step}) | {patterns} "
-              f"| {switching(active[0]).sum()} / {anywhere.sum()} of {active[0].shape[1]} |")
+        print(
+            f"| {path.split('/')[-1]} | {bound:.3g} | {np.median(norms):.2f} | {norms.max():.2f} ({step}) | {patterns} "
+            f"| {switching(active[0]).sum()} / {anywhere.sum()} of {active[0].shape[1]} |"
+        )
 
 
 if __name__ == "__main__":

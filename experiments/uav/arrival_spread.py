@@ -46,27 +46,39 @@ def record(label: str, case: str, entry: np.ndarray, steps: int) -> dict:
     entered = entry[entry >= 0]
     fraction = [float((entered <= t).sum() / entry.size) for t in range(steps + 1)]
     first, last = (int(entered.min()), int(entry.max())) if entered.size == entry.size else (None, None)
-    return {"policy": label, "case": case, "first_entry": first, "last_entry": last,
-            "spread_steps": None if first is None else last - first, "never": int((entry < 0).sum()),
-            "fraction_inside_by_step": fraction}
+    return {
+        "policy": label,
+        "case": case,
+        "first_entry": first,
+        "last_entry": last,
+        "spread_steps": None if first is None else last - first,
+        "never": int((entry < 0).sum()),
+        "fraction_inside_by_step": fraction,
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=1000, help="samples of each X0 (half on its surface)")
     parser.add_argument("--steps", type=int, default=60, help="simulated steps")
-    parser.add_argument("--v-max", type=float, nargs="+", default=[1.0, 2.0, 4.0, 8.0], help="velocity bounds of the MPC expert")
+    parser.add_argument(
+        "--v-max", type=float, nargs="+", default=[1.0, 2.0, 4.0, 8.0], help="velocity bounds of the MPC expert"
+    )
     args = parser.parse_args()
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         evaluation = compose(config_name="train_eval")
-        experts = {v: compose(config_name="train", overrides=["train_controller=xi2", f"mpc.v_max={v}"]) for v in args.v_max}
+        experts = {
+            v: compose(config_name="train", overrides=["train_controller=xi2", f"mpc.v_max={v}"]) for v in args.v_max
+        }
     regions, _ = load_regions(evaluation.regions_file)
     system = quadrotor(dt=float(evaluation.system.dt), g=float(evaluation.system.g))
     results = []
     for case, name in LEGS:
         spec = evaluation.cases[case]
         rng = np.random.default_rng(int(evaluation.seed))
-        x0 = sample_ellipsoid(rng, list(spec.centre), list(spec.semi_axes), args.samples, float(evaluation.surface_fraction))
+        x0 = sample_ellipsoid(
+            rng, list(spec.centre), list(spec.semi_axes), args.samples, float(evaluation.surface_fraction)
+        )
         goal = regions[evaluation.goals[name]]
         network = NNController.load(name, resolve_path(evaluation.controllers_dir) / f"{name}.onnx")
         policies = {f"network {name}": network}
@@ -77,9 +89,14 @@ def main() -> None:
             traj = rollout(system, policy, x0, args.steps)
             results.append(record(label, case, entry_steps(traj, goal), args.steps))
             r = results[-1]
-            print(f"case {case} -> {goal.name}, {label}: entry steps {r['first_entry']}..{r['last_entry']} "
-                  f"(spread {r['spread_steps']}, never {r['never']})", flush=True)
-    (HERE / "arrival_spread.json").write_text(json.dumps({"samples": args.samples, "seed": int(evaluation.seed), "results": results}, indent=2) + "\n")
+            print(
+                f"case {case} -> {goal.name}, {label}: entry steps {r['first_entry']}..{r['last_entry']} "
+                f"(spread {r['spread_steps']}, never {r['never']})",
+                flush=True,
+            )
+    (HERE / "arrival_spread.json").write_text(
+        json.dumps({"samples": args.samples, "seed": int(evaluation.seed), "results": results}, indent=2) + "\n"
+    )
     plot(results, HERE / "arrival_spread.png")
     print("\n| case | policy | first entry | last entry | spread (steps) |\n|---|---|---|---|---|")
     for r in results:
@@ -92,8 +109,11 @@ def plot(results: list[dict], out: Path) -> None:
     fig, axes = plt.subplots(1, len(cases), figsize=(6 * len(cases), 4), squeeze=False)
     for ax, case in zip(axes[0], cases, strict=True):
         for r in (r for r in results if r["case"] == case):
-            ax.plot(r["fraction_inside_by_step"], label=f"{r['policy']} (spread {r['spread_steps']})",
-                    linestyle="-" if r["policy"].startswith("network") else "--")
+            ax.plot(
+                r["fraction_inside_by_step"],
+                label=f"{r['policy']} (spread {r['spread_steps']})",
+                linestyle="-" if r["policy"].startswith("network") else "--",
+            )
         last = max((r["last_entry"] or len(r["fraction_inside_by_step"])) for r in results if r["case"] == case)
         ax.set_xlim(0, min(last + 8, len(results[0]["fraction_inside_by_step"]) - 1))
         ax.set_title(f"case {case}: trajectories from X0 inside l2 (first entry)")

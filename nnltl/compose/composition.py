@@ -34,7 +34,9 @@ RANDOM_STREAMS = ("counterexample", "validation", "plots", "refutation")
 
 def random_stream(seed: int, consumer: str) -> np.random.Generator:
     """`consumer`'s generator: child RANDOM_STREAMS.index(consumer) of SeedSequence(seed) (independent of the others)."""
-    return np.random.default_rng(np.random.SeedSequence(seed).spawn(len(RANDOM_STREAMS))[RANDOM_STREAMS.index(consumer)])
+    return np.random.default_rng(
+        np.random.SeedSequence(seed).spawn(len(RANDOM_STREAMS))[RANDOM_STREAMS.index(consumer)]
+    )
 
 
 @dataclass(frozen=True)
@@ -119,17 +121,29 @@ class Composition(Stage, Configured, ABC):
         return problem.labeller.symbol_of_set(problem.initial_set)
 
     @abstractmethod
-    def run(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> CompositionOutcome:
+    def run(
+        self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
+    ) -> CompositionOutcome:
         """Search for a verified strategy; a KeyboardInterrupt may carry what was done (Interrupted)."""
 
     @abstractmethod
-    def validate(self, problem: Problem, automaton: TaskAutomaton, strategy: Any, samples: int,
-                 rng: np.random.Generator) -> Report:
+    def validate(
+        self, problem: Problem, automaton: TaskAutomaton, strategy: Any, samples: int, rng: np.random.Generator
+    ) -> Report:
         """The Monte-Carlo check of a verified strategy: `samples` simulated initial states."""
 
     @abstractmethod
-    def figures(self, problem: Problem, automaton: TaskAutomaton, outcome: CompositionOutcome, out_dir: Path,
-                rng: np.random.Generator, style: Any, max_edges: int, trajectories: int) -> list[str]:
+    def figures(
+        self,
+        problem: Problem,
+        automaton: TaskAutomaton,
+        outcome: CompositionOutcome,
+        out_dir: Path,
+        rng: np.random.Generator,
+        style: Any,
+        max_edges: int,
+        trajectories: int,
+    ) -> list[str]:
         """Draw this composition's figures (nnltl.figures.plots) into out_dir; their file names."""
 
 
@@ -154,14 +168,29 @@ class ModeAttempt:
         return self.outcome is Outcome.VERIFIED
 
     def to_dict(self) -> dict[str, Any]:
-        return {"state": self.state, "controller": self.controller, "from_step": self.from_step,
-                "outcome": self.outcome.value, "step": self.step, "detail": self.detail,
-                "seconds": round(self.seconds, 6), **({"undecided": True} if self.undecided else {})}
+        return {
+            "state": self.state,
+            "controller": self.controller,
+            "from_step": self.from_step,
+            "outcome": self.outcome.value,
+            "step": self.step,
+            "detail": self.detail,
+            "seconds": round(self.seconds, 6),
+            **({"undecided": True} if self.undecided else {}),
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ModeAttempt:
-        return cls(str(data["state"]), str(data["controller"]), int(data["from_step"]), Outcome(data["outcome"]),
-                   int(data["step"]), str(data["detail"]), float(data["seconds"]), bool(data.get("undecided", False)))
+        return cls(
+            str(data["state"]),
+            str(data["controller"]),
+            int(data["from_step"]),
+            Outcome(data["outcome"]),
+            int(data["step"]),
+            str(data["detail"]),
+            float(data["seconds"]),
+            bool(data.get("undecided", False)),
+        )
 
     def where(self, names: Mapping[str, str]) -> str:
         """Its DFA state: "in state 1 (start)"."""

@@ -59,8 +59,14 @@ class SubtaskSimulator:
         self.problem, self.dfa, self.samples, self.rng, self.rule = problem, dfa, int(samples), rng, rule
         self.runner = WordRunner(dfa, problem.labeller.names)
 
-    def check(self, failed: Attempt, prefix: Sequence[Attempt], cap: int, arrivals_only: bool = False,
-              goal: frozenset[Symbol] | None = None) -> Counterexample:
+    def check(
+        self,
+        failed: Attempt,
+        prefix: Sequence[Attempt],
+        cap: int,
+        arrivals_only: bool = False,
+        goal: frozenset[Symbol] | None = None,
+    ) -> Counterexample:
         """The simulation's answer for `failed` (reached through `prefix`), as recorded in result.json.
 
         Trajectories are simulated step by step up to `cap` (or until every one is decided), so memory
@@ -86,36 +92,70 @@ class SubtaskSimulator:
         w = tracker.windows()
         keep = finite
         x0, x, broken_x = x0[keep], x[keep], broken_x[keep]
-        w = Windows(w.first[keep], w.last[keep], w.broken[keep], w.broken_at[keep],
-                    [q for q, ok in zip(w.broken_state, keep, strict=True) if ok], w.outside[keep])
+        w = Windows(
+            w.first[keep],
+            w.last[keep],
+            w.broken[keep],
+            w.broken_at[keep],
+            [q for q, ok in zip(w.broken_state, keep, strict=True) if ok],
+            w.outside[keep],
+        )
         moved = np.array([q is not None for q in w.broken_state], dtype=bool)  # broke by a forbidden move, not a miss
         if goal is not None:
             moved &= w.outside | np.array([bool(excluded({s}, goal)) for s in lab.labels(broken_x)], dtype=bool)
         forbidden, never = np.flatnonzero(w.broken & moved), np.flatnonzero(w.broken & ~moved)
-        out: dict[str, Any] = {"found": bool(len(forbidden) or len(never)), "samples": len(x0), "non_finite": int((~keep).sum()),
-                     "enters_forbidden": len(forbidden), "left_workspace": int(w.outside.sum()),
-                     "goal_not_reached": len(never), "cap": cap, "rule": self.rule.value}
+        out: dict[str, Any] = {
+            "found": bool(len(forbidden) or len(never)),
+            "samples": len(x0),
+            "non_finite": int((~keep).sum()),
+            "enters_forbidden": len(forbidden),
+            "left_workspace": int(w.outside.sum()),
+            "goal_not_reached": len(never),
+            "cap": cap,
+            "rule": self.rule.value,
+        }
         if len(forbidden):
             i = int(forbidden[np.argmin(w.broken_at[forbidden])])
             k, state = int(w.broken_at[i]), broken_x[i]
-            out.update(explanation=REAL_FAILURE, kind="enters_forbidden", x0=x0[i].tolist(), step=k, state=state.tolist(),
-                       symbol=sorted(lab.labels(state)[0]), dfa_state=w.broken_state[i], outside_workspace=bool(w.outside[i]))
+            out.update(
+                explanation=REAL_FAILURE,
+                kind="enters_forbidden",
+                x0=x0[i].tolist(),
+                step=k,
+                state=state.tolist(),
+                symbol=sorted(lab.labels(state)[0]),
+                dfa_state=w.broken_state[i],
+                outside_workspace=bool(w.outside[i]),
+            )
         elif len(never):
             i = int(never[0])
             state = x[i] if w.broken_state[i] is None else broken_x[i]
-            out.update(explanation=REAL_FAILURE, kind="goal_not_reached", x0=x0[i].tolist(), step=int(w.broken_at[i]),
-                       state=state.tolist())
+            out.update(
+                explanation=REAL_FAILURE,
+                kind="goal_not_reached",
+                x0=x0[i].tolist(),
+                step=int(w.broken_at[i]),
+                state=state.tolist(),
+            )
         elif len(x0):
             common = w.common()
-            out.update(goal_steps={"first": int(w.first.min()), "last": int(w.first.max())},
-                       one_switching_time_possible=common is not None)
+            out.update(
+                goal_steps={"first": int(w.first.min()), "last": int(w.first.max())},
+                one_switching_time_possible=common is not None,
+            )
             if common is not None:
                 out.update(explanation=LOOSE_SETS, switching_steps={"first": common[0], "last": common[1]})
             else:
                 late, early = int(np.argmax(w.first)), int(np.argmin(w.last))
-                out.update(explanation=NO_COMMON_SWITCHING_TIME,
-                           latest_arrival={"x0": x0[late].tolist(), "arrives": int(w.first[late])},
-                           earliest_departure={"x0": x0[early].tolist(), "arrives": int(w.first[early]), "stays_until": int(w.last[early])})
+                out.update(
+                    explanation=NO_COMMON_SWITCHING_TIME,
+                    latest_arrival={"x0": x0[late].tolist(), "arrives": int(w.first[late])},
+                    earliest_departure={
+                        "x0": x0[early].tolist(),
+                        "arrives": int(w.first[early]),
+                        "stays_until": int(w.last[early]),
+                    },
+                )
         return Counterexample(**out)
 
     def _start(self, prefix: Sequence[Attempt], src: str) -> tuple[np.ndarray, np.ndarray, list[str]]:

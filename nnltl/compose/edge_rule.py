@@ -87,14 +87,19 @@ class EdgeRuleCheck:
                 return StepDecision(verified=True)
             if symbols <= stay:
                 return CONTINUE
-            return StepDecision(forbidden=True, leaves_source=frozenset(symbols - stay - goal),
-                                partly_in_goal=bool(symbols & goal))
+            return StepDecision(
+                forbidden=True, leaves_source=frozenset(symbols - stay - goal), partly_in_goal=bool(symbols & goal)
+            )
         allowed = stay | goal
         leaves_source = frozenset(symbols - allowed)
         leaves_target = frozenset(symbols - keep) if entered else frozenset()
         if leaves_source or leaves_target:
-            return StepDecision(forbidden=True, leaves_source=leaves_source, leaves_target=leaves_target,
-                                partly_in_goal=bool(symbols & goal))
+            return StepDecision(
+                forbidden=True,
+                leaves_source=leaves_source,
+                leaves_target=leaves_target,
+                partly_in_goal=bool(symbols & goal),
+            )
         if symbols <= goal:
             return StepDecision(verified=True)
         if symbols & goal and not entered:
@@ -170,4 +175,6 @@ class WindowTracker:
         broken, broken_at = self.broken.copy(), self.broken_at.copy()
         never = (self.first == 0) & ~broken
         broken[never], broken_at[never] = True, self.t
-        return Windows(self.first.copy(), self.last.copy(), broken, broken_at, list(self.broken_state), self.outside.copy())
+        return Windows(
+            self.first.copy(), self.last.copy(), broken, broken_at, list(self.broken_state), self.outside.copy()
+        )

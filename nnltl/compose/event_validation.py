@@ -44,12 +44,15 @@ class EventValidationReport:
 
     def summary(self) -> str:
         """Its line of the printed summary."""
-        return (f"validation (supervisor): {self.samples} samples, {self.done} reach a good prefix, {self.rejected} rejected, "
-                f"{self.left_workspace} outside the workspace, {self.horizon_cap} at the cap, {self.outside_tube} outside the tube")
+        return (
+            f"validation (supervisor): {self.samples} samples, {self.done} reach a good prefix, {self.rejected} rejected, "
+            f"{self.left_workspace} outside the workspace, {self.horizon_cap} at the cap, {self.outside_tube} outside the tube"
+        )
 
 
-def validate_event(supervisor: Supervisor, initial_set: ConvexSet, strategy: EventStrategy, samples: int,
-                   rng: np.random.Generator) -> EventValidationReport:
+def validate_event(
+    supervisor: Supervisor, initial_set: ConvexSet, strategy: EventStrategy, samples: int, rng: np.random.Generator
+) -> EventValidationReport:
     """Simulate `samples` initial states under `supervisor` and check them against `strategy`'s tube."""
     if strategy.tube is None:
         raise ValueError("a strategy read back from result.json has no tube to validate against")
@@ -68,12 +71,22 @@ def validate_event(supervisor: Supervisor, initial_set: ConvexSet, strategy: Eve
                 inside[todo] = R.contains_points(pts[todo])
             outside += int(np.count_nonzero(~inside))
     counts = Counter(run.status)
-    return EventValidationReport(samples, counts[Status.DONE], counts[Status.REJECTED], counts[Status.LEFT_WORKSPACE],
-                                 counts[Status.HORIZON_CAP], counts[Status.NO_MODE], outside)
+    return EventValidationReport(
+        samples,
+        counts[Status.DONE],
+        counts[Status.REJECTED],
+        counts[Status.LEFT_WORKSPACE],
+        counts[Status.HORIZON_CAP],
+        counts[Status.NO_MODE],
+        outside,
+    )
 
 
-def validate_strategy(problem: Problem, dfa: DFA, strategy: EventStrategy, samples: int,
-                      rng: np.random.Generator) -> EventValidationReport:
+def validate_strategy(
+    problem: Problem, dfa: DFA, strategy: EventStrategy, samples: int, rng: np.random.Generator
+) -> EventValidationReport:
     """validate_event with the supervisor the run would deploy (the problem's controllers, system and labelling)."""
-    supervisor = Supervisor(dfa, problem.labeller, problem.controllers, strategy.mode, problem.system, strategy.horizon_cap)
+    supervisor = Supervisor(
+        dfa, problem.labeller, problem.controllers, strategy.mode, problem.system, strategy.horizon_cap
+    )
     return validate_event(supervisor, problem.initial_set, strategy, samples, rng)

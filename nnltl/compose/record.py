@@ -26,8 +26,13 @@ from nnltl.errors import ConfigError
 # list for every search (no `depth_cap_hit`), `record_version` itself.
 RECORD_VERSION = 2
 READABLE_VERSIONS = (2,)
-REPORT_TYPES: tuple[type[ValidationReport] | type[EventValidationReport], ...] = (ValidationReport, EventValidationReport)  # result.json's `validation`, by its keys
-STRATEGY_KINDS: dict[str, type[EventStrategy]] = {EventStrategy.kind: EventStrategy}  # a strategy written as a dict names its kind
+REPORT_TYPES: tuple[type[ValidationReport] | type[EventValidationReport], ...] = (
+    ValidationReport,
+    EventValidationReport,
+)  # result.json's `validation`, by its keys
+STRATEGY_KINDS: dict[str, type[EventStrategy]] = {
+    EventStrategy.kind: EventStrategy
+}  # a strategy written as a dict names its kind
 
 
 class RecordError(ConfigError):
@@ -104,8 +109,12 @@ class RunRecord:
             if self.traceback:
                 out["traceback"] = self.traceback
             if self.reason:  # an interrupted run keeps what it had done
-                out.update(reason=self.reason, attempts=[a.to_dict() for a in self.attempts], warnings=self.warnings,
-                           timings={k: round(v, 6) for k, v in self.timings.items()})
+                out.update(
+                    reason=self.reason,
+                    attempts=[a.to_dict() for a in self.attempts],
+                    warnings=self.warnings,
+                    timings={k: round(v, 6) for k, v in self.timings.items()},
+                )
             out["record_version"] = RECORD_VERSION
             return out
         strategy = self.strategy.to_dict() if self.strategy is not None else []
@@ -139,8 +148,10 @@ class RunRecord:
             raise RecordError(f"{source} cannot be read: it is not a JSON object")
         version = data.get("record_version", 1)
         if version not in READABLE_VERSIONS:
-            raise RecordError(f"{source} cannot be read: it has record version {version!r}, this nnltl reads version(s) "
-                              f"{', '.join(map(str, READABLE_VERSIONS))}: run the verification again with this nnltl")
+            raise RecordError(
+                f"{source} cannot be read: it has record version {version!r}, this nnltl reads version(s) "
+                f"{', '.join(map(str, READABLE_VERSIONS))}: run the verification again with this nnltl"
+            )
         try:
             return cls._parse(data)
         except KeyError as exc:
@@ -160,16 +171,27 @@ class RunRecord:
 
     @classmethod
     def _parse(cls, data: dict[str, Any]) -> RunRecord:
-        out = cls(Verdict(data["verdict"]), name=data.get("name"), error=data.get("error"), traceback=data.get("traceback"),
-                  reason=data.get("reason"), attempts=[attempt_from_dict(a) for a in data.get("attempts", [])],
-                  warnings=list(data.get("warnings", [])), timings={k: float(v) for k, v in data.get("timings", {}).items()})
+        out = cls(
+            Verdict(data["verdict"]),
+            name=data.get("name"),
+            error=data.get("error"),
+            traceback=data.get("traceback"),
+            reason=data.get("reason"),
+            attempts=[attempt_from_dict(a) for a in data.get("attempts", [])],
+            warnings=list(data.get("warnings", [])),
+            timings={k: float(v) for k, v in data.get("timings", {}).items()},
+        )
         if data.get("dfa") is None:
             return out
         out.formula, out.edge_rule, out.composition = data["formula"], data["edge_rule"], data["composition"]
         out.seed, out.root, out.dfa = data["seed"], data["dfa_path"][0], DFAInfo.from_dict(data["dfa"])
         out.strategy = strategy_from_dict(data["strategy"])
         out.validation = report_from_dict(data["validation"]) if data["validation"] is not None else None
-        out.search, out.versions, out.controllers = dict(data["search"]), dict(data["versions"]), dict(data["controllers"])
+        out.search, out.versions, out.controllers = (
+            dict(data["search"]),
+            dict(data["versions"]),
+            dict(data["controllers"]),
+        )
         out.plots = list(data["plots"])
         return out
 
@@ -177,7 +199,9 @@ class RunRecord:
         """Strategy steps or attempts with the meaning of each DFA state they name beside it: `from_name` and
         `to_name` next to `from` and `to`, `state_name` next to `state`."""
         names = self.dfa.state_names if self.dfa is not None else {}  # an undecided run names no states
-        return [{**e, **{f"{k}_name": names[e[k]] for k in ("from", "to", "state") if e.get(k) in names}} for e in entries]
+        return [
+            {**e, **{f"{k}_name": names[e[k]] for k in ("from", "to", "state") if e.get(k) in names}} for e in entries
+        ]
 
     def metrics(self) -> dict[str, float]:
         """What a tracker logs: the verdict (1 verified, 0 otherwise), seconds per stage, search and DFA sizes."""
@@ -185,8 +209,11 @@ class RunRecord:
         out.update({f"seconds_{k}": round(float(v), 6) for k, v in self.timings.items()})  # as in result.json
         if self.dfa is not None:  # decided
             out["reach_calls"] = float(self.search.get("reach_calls", 0))
-            out.update(dfa_states=float(len(self.dfa.states)), dfa_edges=float(len(self.dfa.edges)),
-                       dfa_pruned_edges=float(len(self.dfa.pruned_edges)))
+            out.update(
+                dfa_states=float(len(self.dfa.states)),
+                dfa_edges=float(len(self.dfa.edges)),
+                dfa_pruned_edges=float(len(self.dfa.pruned_edges)),
+            )
         return out
 
 

@@ -61,9 +61,17 @@ class Supervisor:
     (nnltl.compose.tube.Tube.boxes: per step, per DFA state, a box {lo, hi} containing the tube's pieces), a run
     whose state leaves its step's box ends with status `outside_tube`."""
 
-    def __init__(self, dfa: DFA, labeller: Labeller, controllers: Mapping[str, NNController], mode: Mapping[str, str],
-                 system: LinearSystem | None = None, horizon_cap: int | None = None, initial_set: ConvexSet | None = None,
-                 tube: Sequence[Mapping[str, Mapping[str, Sequence[float]]]] | None = None):
+    def __init__(
+        self,
+        dfa: DFA,
+        labeller: Labeller,
+        controllers: Mapping[str, NNController],
+        mode: Mapping[str, str],
+        system: LinearSystem | None = None,
+        horizon_cap: int | None = None,
+        initial_set: ConvexSet | None = None,
+        tube: Sequence[Mapping[str, Mapping[str, Sequence[float]]]] | None = None,
+    ):
         unknown = sorted({c for c in mode.values() if c not in controllers})
         if unknown:
             raise ConfigError(f"the mode map uses controller(s) {', '.join(unknown)}, which are not given")
@@ -71,8 +79,14 @@ class Supervisor:
         self.controllers, self.mode = dict(controllers), dict(mode)
         self.horizon_cap = None if horizon_cap is None else int(horizon_cap)
         self.initial_set = initial_set
-        self.tube = None if tube is None else [{str(q): (np.asarray(b["lo"], float), np.asarray(b["hi"], float)) for q, b in layer.items()}
-                                               for layer in tube]
+        self.tube = (
+            None
+            if tube is None
+            else [
+                {str(q): (np.asarray(b["lo"], float), np.asarray(b["hi"], float)) for q, b in layer.items()}
+                for layer in tube
+            ]
+        )
         first = next(iter(self.controllers.values()), None)
         self.n_states = system.n_states if system is not None else (first.in_dim if first is not None else None)
         pruned = PrunedDFA(dfa, labeller.feasible)
@@ -144,8 +158,11 @@ class Supervisor:
     def _read(self, states: list[str], status: list[Status], x: np.ndarray, t: int) -> tuple[list[str], list[Status]]:
         """The DFA states and statuses after reading x (one row per run) at step t (t = 0: the starts)."""
         finite = np.isfinite(x).all(axis=1)
-        in_x0 = (self.initial_set.contains_points(x) if t == 0 and self.initial_set is not None
-                 else np.ones(len(x), dtype=bool))
+        in_x0 = (
+            self.initial_set.contains_points(x)
+            if t == 0 and self.initial_set is not None
+            else np.ones(len(x), dtype=bool)
+        )
         inside = self.labeller.in_workspace(x)
         labels = self.labeller.label_matrix(x)
         names = self.labeller.names

@@ -79,7 +79,9 @@ def split(labeller: Labeller, pruned: PrunedDFA, state: str, R: ConvexSet) -> di
     return {q: Branch(R, frozenset(syms)) for q, syms in out.items()}
 
 
-def _split_zonotopes(labeller: Labeller, pruned: PrunedDFA, state: str, R: ZonotopeUnion | Zonotope) -> dict[str, Branch]:
+def _split_zonotopes(
+    labeller: Labeller, pruned: PrunedDFA, state: str, R: ZonotopeUnion | Zonotope
+) -> dict[str, Branch]:
     union = R if isinstance(R, ZonotopeUnion) else ZonotopeUnion(R.center[None], R.generators[None])
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
     symbols: dict[str, set[Symbol]] = {}
@@ -110,8 +112,15 @@ def _split_zonotopes(labeller: Labeller, pruned: PrunedDFA, state: str, R: Zonot
     return out
 
 
-def _cut_to_cell(labeller: Labeller, relations: Mapping[str, Relation], sym: Symbol, c: np.ndarray, G: np.ndarray,
-                 lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def _cut_to_cell(
+    labeller: Labeller,
+    relations: Mapping[str, Relation],
+    sym: Symbol,
+    c: np.ndarray,
+    G: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray] | None:
     """A zonotope piece cut to the points that may carry `sym` (nnltl.sets.cut): inside each region of sym
     it may leave (that region's facets), and outside each region it straddles but sym excludes, where only
     one facet of that region crosses the piece (the complement of a box is convex only there)."""
@@ -124,7 +133,7 @@ def _cut_to_cell(labeller: Labeller, relations: Mapping[str, Relation], sym: Sym
         for i, d in enumerate(region.dims):
             e = np.zeros(n)
             e[d] = 1.0
-            facets.append((e, float(region.hi[i]), bool(hi[d] > region.hi[i])))    # is the piece partly beyond it?
+            facets.append((e, float(region.hi[i]), bool(hi[d] > region.hi[i])))  # is the piece partly beyond it?
             facets.append((-e, -float(region.lo[i]), bool(lo[d] < region.lo[i])))
         if region.name in sym:
             normals += [a for a, _, _ in facets]
@@ -197,8 +206,10 @@ def _split_box(labeller: Labeller, pruned: PrunedDFA, state: str, R: Box) -> dic
             lo, hi = np.minimum(boxes[q][0], lo), np.maximum(boxes[q][1], hi)
         boxes[q] = (lo, hi)
         symbols.setdefault(q, set()).add(sym)
-    return {q: Branch(R if np.array_equal(lo, R.lo) and np.array_equal(hi, R.hi) else Box(lo, hi), frozenset(symbols[q]))
-            for q, (lo, hi) in boxes.items()}
+    return {
+        q: Branch(R if np.array_equal(lo, R.lo) and np.array_equal(hi, R.hi) else Box(lo, hi), frozenset(symbols[q]))
+        for q, (lo, hi) in boxes.items()
+    }
 
 
 # ---- merging -------------------------------------------------------------------------------------
@@ -237,7 +248,7 @@ def box_reduce(union: ZonotopeUnion, limit: int) -> ZonotopeUnion:
             break
         axis = int(np.argmax(np.ptp(union.centers[g], axis=0)))
         order = g[np.argsort(union.centers[g, axis], kind="stable")]
-        groups[k:k + 1] = [order[: len(g) // 2], order[len(g) // 2:]]
+        groups[k : k + 1] = [order[: len(g) // 2], order[len(g) // 2 :]]
     lo, hi = union.piece_bounds()
     pieces = []
     for g in groups:
@@ -263,9 +274,15 @@ class TubeFailure:
     undecided: bool = False  # the reach-call cap stopped the computation: neither verified nor refuted
 
     def to_dict(self) -> dict[str, Any]:
-        return {"outcome": self.outcome.value, "step": self.step, "state": self.state, "controller": self.controller,
-                "symbol": None if self.symbol is None else sorted(self.symbol), "detail": self.detail,
-                **({"undecided": True} if self.undecided else {})}
+        return {
+            "outcome": self.outcome.value,
+            "step": self.step,
+            "state": self.state,
+            "controller": self.controller,
+            "symbol": None if self.symbol is None else sorted(self.symbol),
+            "detail": self.detail,
+            **({"undecided": True} if self.undecided else {}),
+        }
 
 
 @dataclass
@@ -288,8 +305,15 @@ class Tube:
                 lo, hi = p.set.bounds()
                 old = per.get(p.state)
                 per[p.state] = (lo, hi) if old is None else (np.minimum(old[0], lo), np.maximum(old[1], hi))
-            out.append({q: {"lo": (lo - TUBE_BOX_PAD * (1 + np.abs(lo))).tolist(), "hi": (hi + TUBE_BOX_PAD * (1 + np.abs(hi))).tolist()}
-                        for q, (lo, hi) in sorted(per.items())})
+            out.append(
+                {
+                    q: {
+                        "lo": (lo - TUBE_BOX_PAD * (1 + np.abs(lo))).tolist(),
+                        "hi": (hi + TUBE_BOX_PAD * (1 + np.abs(hi))).tolist(),
+                    }
+                    for q, (lo, hi) in sorted(per.items())
+                }
+            )
         return out
 
 
@@ -314,16 +338,26 @@ class EventStrategy:
         return self.tube.boxes if self.tube is not None else list(self.recorded_boxes or [])
 
     def to_dict(self) -> dict[str, Any]:
-        return {"kind": self.kind, "mode": dict(self.mode),
-                "steps": {q: {"first": a, "last": b} for q, (a, b) in self.steps.items()},
-                "horizon": self.horizon, "horizon_cap": self.horizon_cap, "tube": self.boxes}
+        return {
+            "kind": self.kind,
+            "mode": dict(self.mode),
+            "steps": {q: {"first": a, "last": b} for q, (a, b) in self.steps.items()},
+            "horizon": self.horizon,
+            "horizon_cap": self.horizon_cap,
+            "tube": self.boxes,
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> EventStrategy:
         """A strategy of result.json: the mode map, its steps and the tube's boxes (not its sets)."""
-        return cls({str(q): str(c) for q, c in data["mode"].items()},
-                   {str(q): (int(s["first"]), int(s["last"])) for q, s in data["steps"].items()},
-                   int(data["horizon"]), int(data["horizon_cap"]), None, recorded_boxes=list(data["tube"]))
+        return cls(
+            {str(q): str(c) for q, c in data["mode"].items()},
+            {str(q): (int(s["first"]), int(s["last"])) for q, s in data["steps"].items()},
+            int(data["horizon"]),
+            int(data["horizon_cap"]),
+            None,
+            recorded_boxes=list(data["tube"]),
+        )
 
     def summary(self, names: dict[str, str]) -> str:
         """Its line of the printed summary."""
@@ -374,10 +408,22 @@ class TubeVerifier:
     a state the map lacks (the search then extends the map and resumes from the snapshot).
     """
 
-    def __init__(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend, horizon_cap: int,
-                 max_pieces: int = 8, max_union_pieces: int = 256, max_reach_calls: int | None = None):
+    def __init__(
+        self,
+        problem: Problem,
+        pruned: PrunedDFA,
+        backend: ReachBackend,
+        horizon_cap: int,
+        max_pieces: int = 8,
+        max_union_pieces: int = 256,
+        max_reach_calls: int | None = None,
+    ):
         self.problem, self.pruned, self.backend = problem, pruned, backend
-        self.horizon_cap, self.max_pieces, self.max_union_pieces = int(horizon_cap), int(max_pieces), int(max_union_pieces)
+        self.horizon_cap, self.max_pieces, self.max_union_pieces = (
+            int(horizon_cap),
+            int(max_pieces),
+            int(max_union_pieces),
+        )
         self.max_reach_calls = None if max_reach_calls is None else int(max_reach_calls)
         self.good = good_prefix_states(pruned)
         self._memo: dict[tuple[str, int, int], tuple[ConvexSet, ConvexSet]] = {}
@@ -392,20 +438,28 @@ class TubeVerifier:
             first = self._receive(0, [(self.pruned.dfa.initial, None, self.problem.initial_set)])
             if isinstance(first, TubeFailure):
                 return first
-            snapshot = Snapshot(0, tuple(self._merge([p for p in first if p.state not in self.good])), (tuple(first),), ())
+            snapshot = Snapshot(
+                0, tuple(self._merge([p for p in first if p.state not in self.good])), (tuple(first),), ()
+            )
         t, live, layers = snapshot.step, list(snapshot.live), list(snapshot.layers)
         steps = {q: (a, b) for q, a, b in snapshot.steps}
         while live:
             if t >= self.horizon_cap:
                 left = sorted({p.state for p in live}, key=self.pruned.dfa.states.index)
                 named = ", ".join(map(self._named, left))
-                return TubeFailure(Outcome.GOAL_NOT_REACHED, t, left[0], mode.get(left[0]), None,
-                                   f"step {t} (the horizon cap): pieces are left in DFA state(s) {named}, "
-                                   "not a good prefix")
+                return TubeFailure(
+                    Outcome.GOAL_NOT_REACHED,
+                    t,
+                    left[0],
+                    mode.get(left[0]),
+                    None,
+                    f"step {t} (the horizon cap): pieces are left in DFA state(s) {named}, not a good prefix",
+                )
             missing = [q for q in self.pruned.dfa.states if q not in mode and any(p.state == q for p in live)]
             if missing:
-                return NeedsMode(missing[0], Snapshot(t, tuple(live), tuple(layers),
-                                                      tuple((q, a, b) for q, (a, b) in steps.items())))
+                return NeedsMode(
+                    missing[0], Snapshot(t, tuple(live), tuple(layers), tuple((q, a, b) for q, (a, b) in steps.items()))
+                )
             for q in {p.state for p in live}:
                 steps[q] = (steps[q][0] if q in steps else t, t)
             advanced = []
@@ -414,21 +468,39 @@ class TubeVerifier:
                 try:
                     advanced.append((piece.state, controller, self.one_step(controller, piece.set, t)))
                 except ReachFailure as exc:
-                    return TubeFailure(Outcome.SOLVER_FAILED, t + 1, piece.state, controller, None,
-                                       f"step {t + 1}: backend {self.backend.name} failed on a piece in DFA state "
-                                       f"{self._named(piece.state)} under {controller}: {exc}")
+                    return TubeFailure(
+                        Outcome.SOLVER_FAILED,
+                        t + 1,
+                        piece.state,
+                        controller,
+                        None,
+                        f"step {t + 1}: backend {self.backend.name} failed on a piece in DFA state "
+                        f"{self._named(piece.state)} under {controller}: {exc}",
+                    )
                 except _ReachCapHit:
-                    return TubeFailure(Outcome.GOAL_NOT_REACHED, t + 1, piece.state, controller, None,
-                                       f"undecided at step {t + 1}: the search's cap of {self.max_reach_calls} reach "
-                                       "calls was reached", undecided=True)
+                    return TubeFailure(
+                        Outcome.GOAL_NOT_REACHED,
+                        t + 1,
+                        piece.state,
+                        controller,
+                        None,
+                        f"undecided at step {t + 1}: the search's cap of {self.max_reach_calls} reach "
+                        "calls was reached",
+                        undecided=True,
+                    )
             layer = self._receive(t + 1, advanced)
             if isinstance(layer, TubeFailure):
                 return layer
             layers.append(tuple(layer))
             live = self._merge([p for p in layer if p.state not in self.good])
             t += 1
-        return EventStrategy(dict(mode), {q: steps[q] for q in self.pruned.dfa.states if q in steps}, t, self.horizon_cap,
-                             Tube([list(layer) for layer in layers]))
+        return EventStrategy(
+            dict(mode),
+            {q: steps[q] for q in self.pruned.dfa.states if q in steps},
+            t,
+            self.horizon_cap,
+            Tube([list(layer) for layer in layers]),
+        )
 
     def one_step(self, controller: str, R: ConvexSet, t: int) -> ConvexSet:
         """R_1 of `controller` from R at absolute time t (memoised per controller, set object and time)."""
@@ -459,18 +531,31 @@ class TubeVerifier:
         """Split each new set (its source state and controller) over its successors; check workspace and sinks."""
         lab, out = self.problem.labeller, []
         for q, controller, R in items:
-            who = (f"X0 (read from the initial state {q})" if controller is None
-                   else f"the set of a piece in DFA state {self._named(q)} under {controller}")
+            who = (
+                f"X0 (read from the initial state {q})"
+                if controller is None
+                else f"the set of a piece in DFA state {self._named(q)} under {controller}"
+            )
             if not lab.inside_workspace(R):
-                return TubeFailure(Outcome.ENTERS_FORBIDDEN, t, q, controller, None, f"step {t}: {who} leaves the workspace")
+                return TubeFailure(
+                    Outcome.ENTERS_FORBIDDEN, t, q, controller, None, f"step {t}: {who} leaves the workspace"
+                )
             branches = split(lab, self.pruned, q, R)
             if not branches:
-                return TubeFailure(Outcome.ENTERS_FORBIDDEN, t, q, controller, None, f"step {t}: {who} has no feasible symbol")
+                return TubeFailure(
+                    Outcome.ENTERS_FORBIDDEN, t, q, controller, None, f"step {t}: {who} has no feasible symbol"
+                )
             for dst, branch in branches.items():
                 if self.pruned.is_rejecting_sink(dst):
                     sym = min(branch.symbols, key=lambda s: sorted(s))
-                    return TubeFailure(Outcome.ENTERS_FORBIDDEN, t, q, controller, sym,
-                                       f"step {t}: {who} may read {_show(sym)}, which moves the DFA to {self._named(dst)}")
+                    return TubeFailure(
+                        Outcome.ENTERS_FORBIDDEN,
+                        t,
+                        q,
+                        controller,
+                        sym,
+                        f"step {t}: {who} may read {_show(sym)}, which moves the DFA to {self._named(dst)}",
+                    )
                 out.append(Piece(dst, branch.set))
         return out
 

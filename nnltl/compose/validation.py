@@ -44,8 +44,10 @@ class ValidationReport:
 
     def summary(self) -> str:
         """Its line of the printed summary."""
-        return (f"validation: {self.samples} samples, {self.rejected_words} rejected words, "
-                f"{self.outside_reach_sets} states outside reach sets, {self.left_workspace} outside the workspace")
+        return (
+            f"validation: {self.samples} samples, {self.rejected_words} rejected words, "
+            f"{self.outside_reach_sets} states outside reach sets, {self.left_workspace} outside the workspace"
+        )
 
 
 class WordRunner:
@@ -68,8 +70,9 @@ class WordRunner:
         return out
 
 
-def strategy_states(system: LinearSystem, controllers: Mapping[str, NNController], strategy: Sequence[Attempt],
-                    x0: np.ndarray) -> Iterator[tuple[Attempt, int, np.ndarray]]:
+def strategy_states(
+    system: LinearSystem, controllers: Mapping[str, NNController], strategy: Sequence[Attempt], x0: np.ndarray
+) -> Iterator[tuple[Attempt, int, np.ndarray]]:
     """(attempt, k, the batch's states after its k-th step) for k = 1..H of each attempt in turn,
     chained end to start; one step of states in memory at a time."""
     x, t = x0, 0
@@ -81,7 +84,9 @@ def strategy_states(system: LinearSystem, controllers: Mapping[str, NNController
             yield step, k, x
 
 
-def validate(problem: Problem, dfa: DFA, strategy: Sequence[Attempt], samples: int, rng: np.random.Generator) -> ValidationReport:
+def validate(
+    problem: Problem, dfa: DFA, strategy: Sequence[Attempt], samples: int, rng: np.random.Generator
+) -> ValidationReport:
     """Simulate `samples` initial states (boundary points included) through the strategy: every word
     accepted, every state inside its kept reach set and the workspace."""
     labeller = problem.labeller

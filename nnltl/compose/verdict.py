@@ -148,11 +148,21 @@ class Attempt:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Attempt:
         """An attempt of result.json (no sets: those are not recorded)."""
-        return cls(str(data["from"]), str(data["to"]), str(data["controller"]), Outcome(data["outcome"]), int(data["step"]),
-                   str(data["detail"]), float(data["seconds"]), float(data["reach_seconds"]), None, int(data["t0"]),
-                   counterexample=Counterexample.from_dict(data["counterexample"]) if data.get("counterexample") else None,
-                   refinement=Refinement.from_dict(data["refinement"]) if data.get("refinement") else None,
-                   invariant=InvariantBox.from_dict(data["invariant"]) if data.get("invariant") else None)
+        return cls(
+            str(data["from"]),
+            str(data["to"]),
+            str(data["controller"]),
+            Outcome(data["outcome"]),
+            int(data["step"]),
+            str(data["detail"]),
+            float(data["seconds"]),
+            float(data["reach_seconds"]),
+            None,
+            int(data["t0"]),
+            counterexample=Counterexample.from_dict(data["counterexample"]) if data.get("counterexample") else None,
+            refinement=Refinement.from_dict(data["refinement"]) if data.get("refinement") else None,
+            invariant=InvariantBox.from_dict(data["invariant"]) if data.get("invariant") else None,
+        )
 
     def where(self, names: Mapping[str, str]) -> str:
         """Its DFA edge: "1 start -> 2 after l1"."""
@@ -195,7 +205,11 @@ class SearchNotes:
             self.caps_hit.sort()
 
     def to_dict(self) -> dict[str, Any]:
-        return {**self.details, "caps_hit": list(self.caps_hit), "skipped_edges": [e.to_dict() for e in self.skipped_edges]}
+        return {
+            **self.details,
+            "caps_hit": list(self.caps_hit),
+            "skipped_edges": [e.to_dict() for e in self.skipped_edges],
+        }
 
 
 @dataclass
@@ -214,20 +228,47 @@ class TimeStrategy:
     steps: list[Attempt]
 
     def to_dict(self) -> list[dict[str, Any]]:
-        return [{"controller": a.controller, "horizon": a.horizon, "from": a.src, "to": a.dst, "t0": a.t0,
-                 **({"refinement": a.refinement.to_dict()} if a.refinement else {})} for a in self.steps]
+        return [
+            {
+                "controller": a.controller,
+                "horizon": a.horizon,
+                "from": a.src,
+                "to": a.dst,
+                "t0": a.t0,
+                **({"refinement": a.refinement.to_dict()} if a.refinement else {}),
+            }
+            for a in self.steps
+        ]
 
     @classmethod
     def from_dict(cls, data: list[dict[str, Any]]) -> TimeStrategy:
         """A strategy of result.json: its steps as verified attempts without sets."""
-        return cls([Attempt(str(s["from"]), str(s["to"]), str(s["controller"]), Outcome.VERIFIED, int(s["horizon"]), "", 0.0, 0.0,
-                            None, int(s["t0"]), refinement=Refinement.from_dict(s["refinement"]) if s.get("refinement") else None)
-                    for s in data])
+        return cls(
+            [
+                Attempt(
+                    str(s["from"]),
+                    str(s["to"]),
+                    str(s["controller"]),
+                    Outcome.VERIFIED,
+                    int(s["horizon"]),
+                    "",
+                    0.0,
+                    0.0,
+                    None,
+                    int(s["t0"]),
+                    refinement=Refinement.from_dict(s["refinement"]) if s.get("refinement") else None,
+                )
+                for s in data
+            ]
+        )
 
     def summary(self, names: dict[str, str]) -> str:
         """Its line of the printed summary."""
-        steps = ", ".join(f"{s.controller} x{s.horizon} ({s.where(names)})"
-                          + (f" with {s.refinement.settings}" if s.refinement else "") for s in self.steps)
+        steps = ", ".join(
+            f"{s.controller} x{s.horizon} ({s.where(names)})"
+            + (f" with {s.refinement.settings}" if s.refinement else "")
+            for s in self.steps
+        )
         return f"strategy: {steps}; total horizon {self.total_horizon}"
 
     def brief(self) -> str:

@@ -129,8 +129,13 @@ class EdgeVerifier:
                 return attempt
             base = base or backend.settings()
             backend, level = tighter, level + 1
-            log.info("edge %s -> %s with %s: every simulated trajectory satisfies it, so the sets are loose: retrying with %s",
-                     src, dst, controller, _changed(base, backend.settings()))
+            log.info(
+                "edge %s -> %s with %s: every simulated trajectory satisfies it, so the sets are loose: retrying with %s",
+                src,
+                dst,
+                controller,
+                _changed(base, backend.settings()),
+            )
 
     def _refute(self, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int) -> Attempt | None:
         """The edge failed by a simulated trajectory that breaks the rule (then no horizon can verify it: every reach
@@ -146,20 +151,29 @@ class EdgeVerifier:
         if not found.found:
             return None
         assert found.kind is not None and found.step is not None  # a trajectory found: its outcome and step are set
-        broke = "leaves the workspace" if found.outside_workspace else (
-            f"reads {describe([frozenset(found.symbol or ())])}, which moves the DFA to {self._named(found.dfa_state or '')}"
-            if found.kind == Outcome.ENTERS_FORBIDDEN.value else
-            f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap")
+        broke = (
+            "leaves the workspace"
+            if found.outside_workspace
+            else (
+                f"reads {describe([frozenset(found.symbol or ())])}, which moves the DFA to {self._named(found.dfa_state or '')}"
+                if found.kind == Outcome.ENTERS_FORBIDDEN.value
+                else f"is not inside the goal {describe(self.pruned.guard(src, dst))} by the cap"
+            )
+        )
         attempt.outcome = Outcome(found.kind)
         attempt.step = int(found.step)
-        attempt.detail = (f"refuted by simulation before any reach set: a sampled trajectory {broke} at step {found.step}, "
-                          "so no horizon can verify this edge")
+        attempt.detail = (
+            f"refuted by simulation before any reach set: a sampled trajectory {broke} at step {found.step}, "
+            "so no horizon can verify this edge"
+        )
         found.before_reach = True
         attempt.counterexample = found
         attempt.seconds = time.perf_counter() - start
         return self._record(attempt)
 
-    def _check(self, backend: ReachBackend, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int) -> Attempt:
+    def _check(
+        self, backend: ReachBackend, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int
+    ) -> Attempt:
         """One reach computation checked by the edge rule."""
         start = time.perf_counter()
         sets_ = EdgeSets(self.pruned.guard(src, src), self.pruned.guard(src, dst), self.pruned.guard(dst, dst))
@@ -168,11 +182,25 @@ class EdgeVerifier:
         sets = SetTrace(limit=self.keep_sets)
         clock = [0.0]
         outcome, step, detail, invariant = Outcome.GOAL_NOT_REACHED, cap, "", None
-        watch = FixedPointCheck(self.fixed_point, uncached(backend), self.problem.system, self.controllers[controller],
-                                self.labeller, sets_.goal, t0)
+        watch = FixedPointCheck(
+            self.fixed_point,
+            uncached(backend),
+            self.problem.system,
+            self.controllers[controller],
+            self.labeller,
+            sets_.goal,
+            t0,
+        )
         try:
-            for t, R in self._stream(backend, controller, initial_set, t0, cap, clock,
-                                      f"edge {self.pruned.describe_edge(src, dst)} with {controller}"):
+            for t, R in self._stream(
+                backend,
+                controller,
+                initial_set,
+                t0,
+                cap,
+                clock,
+                f"edge {self.pruned.describe_edge(src, dst)} with {controller}",
+            ):
                 sets.append(R)
                 relations = self.labeller.relations(R)
                 symbols = self.labeller.possible_symbols(R, relations)
@@ -182,7 +210,8 @@ class EdgeVerifier:
                     entered = rule.first_goal_step
                     outcome, step = Outcome.VERIFIED, t
                     detail = f"R_{t} inside the goal {describe(sets_.goal)}" + (
-                        f" (R_{entered} first may enter it; settled by step {t})" if entered is not None else "")
+                        f" (R_{entered} first may enter it; settled by step {t})" if entered is not None else ""
+                    )
                     break
                 if not decision.forbidden:
                     tick = time.perf_counter()
@@ -191,9 +220,11 @@ class EdgeVerifier:
                     if proof is None:
                         continue
                     step, invariant = t, proof
-                    detail = (f"R_{t} lies in the box {proof.box!r}, which the closed loop maps into itself and which reads "
-                              f"no goal symbol {describe(sets_.goal)}: no horizon after {t} can verify the edge (stopped "
-                              f"early; horizon cap {cap})")
+                    detail = (
+                        f"R_{t} lies in the box {proof.box!r}, which the closed loop maps into itself and which reads "
+                        f"no goal symbol {describe(sets_.goal)}: no horizon after {t} can verify the edge (stopped "
+                        f"early; horizon cap {cap})"
+                    )
                     break
                 step, outcome = t, Outcome.ENTERS_FORBIDDEN
                 if sets_.stay:
@@ -204,17 +235,39 @@ class EdgeVerifier:
                 detail = f"no self-loop at {self._named(src)}: R_1 must lie inside the goal {describe(sets_.goal)}; "
                 if in_ws and symbols and not bad:
                     outcome = Outcome.GOAL_NOT_REACHED
-                    detail += (f"R_1 may read {describe(decision.leaves_source)}, which lacks a region the goal needs "
-                               "(it touches none the goal excludes)")
+                    detail += (
+                        f"R_1 may read {describe(decision.leaves_source)}, which lacks a region the goal needs "
+                        "(it touches none the goal excludes)"
+                    )
                 else:
-                    detail += self._forbidden(t, replace(decision, leaves_source=bad), relations, in_ws, symbols, src, dst)
+                    detail += self._forbidden(
+                        t, replace(decision, leaves_source=bad), relations, in_ws, symbols, src, dst
+                    )
                 break
             else:
                 detail = f"no R_t (t <= {cap}) inside the goal {describe(sets_.goal)}; R_{cap} = {sets.last!r}"
         except ReachFailure as exc:
-            outcome, step, detail = Outcome.SOLVER_FAILED, len(sets) + 1, f"backend {backend.name} failed at step {len(sets) + 1}: {exc}"
-        return self._record(Attempt(src, dst, controller, outcome, step, detail, time.perf_counter() - start, clock[0],
-                                    initial_set, t0, sets, invariant=invariant))
+            outcome, step, detail = (
+                Outcome.SOLVER_FAILED,
+                len(sets) + 1,
+                f"backend {backend.name} failed at step {len(sets) + 1}: {exc}",
+            )
+        return self._record(
+            Attempt(
+                src,
+                dst,
+                controller,
+                outcome,
+                step,
+                detail,
+                time.perf_counter() - start,
+                clock[0],
+                initial_set,
+                t0,
+                sets,
+                invariant=invariant,
+            )
+        )
 
     def dwell(self, state: str, controller: str, initial_set: ConvexSet, t0: int, max_steps: int) -> Attempt:
         """Stay in `state` under `controller`: R_1..R_k, the longest run (k <= max_steps) inside X_{q->q}.
@@ -227,8 +280,15 @@ class EdgeVerifier:
         clock = [0.0]
         outcome, detail = Outcome.VERIFIED, ""
         try:
-            for t, R in self._stream(self.backend, controller, initial_set, t0, max_steps if stay else 0, clock,
-                                     f"dwell in {state} with {controller}"):
+            for t, R in self._stream(
+                self.backend,
+                controller,
+                initial_set,
+                t0,
+                max_steps if stay else 0,
+                clock,
+                f"dwell in {state} with {controller}",
+            ):
                 relations = self.labeller.relations(R)
                 symbols = self.labeller.possible_symbols(R, relations)
                 in_ws = self.labeller.inside_workspace(R)
@@ -238,16 +298,44 @@ class EdgeVerifier:
                 detail = f"leaves the stay set at step {t}: " + self._touches(relations, in_ws, symbols - stay)
                 break
         except ReachFailure as exc:
-            outcome, detail = Outcome.SOLVER_FAILED, f"backend {self.backend.name} failed at step {len(sets) + 1}: {exc}"
+            outcome, detail = (
+                Outcome.SOLVER_FAILED,
+                f"backend {self.backend.name} failed at step {len(sets) + 1}: {exc}",
+            )
         if outcome is Outcome.VERIFIED and not sets:
             outcome = Outcome.ENTERS_FORBIDDEN
-        kept = f"R_1..R_{len(sets)} inside the stay set {describe(stay)}" if sets else f"no R_t inside the stay set {describe(stay)}"
+        kept = (
+            f"R_1..R_{len(sets)} inside the stay set {describe(stay)}"
+            if sets
+            else f"no R_t inside the stay set {describe(stay)}"
+        )
         detail = kept + (f"; {detail}" if detail else "")
-        return self._record(Attempt(state, state, controller, outcome, len(sets) if sets else 1, detail,
-                                    time.perf_counter() - start, clock[0], initial_set, t0, sets))
+        return self._record(
+            Attempt(
+                state,
+                state,
+                controller,
+                outcome,
+                len(sets) if sets else 1,
+                detail,
+                time.perf_counter() - start,
+                clock[0],
+                initial_set,
+                t0,
+                sets,
+            )
+        )
 
-    def _stream(self, backend: ReachBackend, controller: str, initial_set: ConvexSet, t0: int, cap: int, clock: list[float],
-                what: str) -> Iterator[tuple[int, ConvexSet]]:
+    def _stream(
+        self,
+        backend: ReachBackend,
+        controller: str,
+        initial_set: ConvexSet,
+        t0: int,
+        cap: int,
+        clock: list[float],
+        what: str,
+    ) -> Iterator[tuple[int, ConvexSet]]:
         """(t, R_t) for t = 1..cap from the backend; reach time accumulates in clock[0]; slow runs log progress."""
         self.reach_calls += 1
         iterator = backend.reach(self.problem.system, self.controllers[controller], initial_set, t0)
@@ -275,21 +363,39 @@ class EdgeVerifier:
         """Keep a finished attempt: its reach time joins the run's total, and the log says how it ended."""
         self.reach_seconds += attempt.reach_seconds
         self.attempts.append(attempt)
-        log.info("%s %s with %s: %s at step %d (%.2f s)", "dwell" if attempt.src == attempt.dst else "edge",
-                 self.pruned.describe_edge(attempt.src, attempt.dst), attempt.controller, attempt.outcome.value, attempt.step,
-                 attempt.seconds)
+        log.info(
+            "%s %s with %s: %s at step %d (%.2f s)",
+            "dwell" if attempt.src == attempt.dst else "edge",
+            self.pruned.describe_edge(attempt.src, attempt.dst),
+            attempt.controller,
+            attempt.outcome.value,
+            attempt.step,
+            attempt.seconds,
+        )
         return attempt
 
-    def _forbidden(self, t: int, decision: StepDecision, relations: Mapping[str, Relation], in_ws: bool,
-                   symbols: set[Symbol], src: str, dst: str) -> str:
+    def _forbidden(
+        self,
+        t: int,
+        decision: StepDecision,
+        relations: Mapping[str, Relation],
+        in_ws: bool,
+        symbols: set[Symbol],
+        src: str,
+        dst: str,
+    ) -> str:
         """Why R_t breaks the rule: the symbols it may read, the step and the DFA state each would leave."""
         parts = []
         if decision.leaves_source:
-            parts.append(f"R_{t} may read {describe(decision.leaves_source)}, which moves the DFA out of {self._named(src)}"
-                         f"{self._into(src, decision.leaves_source)}: " + self._touches(relations, True, decision.leaves_source))
+            parts.append(
+                f"R_{t} may read {describe(decision.leaves_source)}, which moves the DFA out of {self._named(src)}"
+                f"{self._into(src, decision.leaves_source)}: " + self._touches(relations, True, decision.leaves_source)
+            )
         if decision.leaves_target:
-            parts.append(f"R_{t} may read {describe(decision.leaves_target)} after an early entry into {self._named(dst)}, "
-                         f"which moves the DFA out of it{self._into(dst, decision.leaves_target)}")
+            parts.append(
+                f"R_{t} may read {describe(decision.leaves_target)} after an early entry into {self._named(dst)}, "
+                f"which moves the DFA out of it{self._into(dst, decision.leaves_target)}"
+            )
         if decision.partly_in_goal and self.rule is EdgeRule.STRICT:
             parts.append(f"R_{t} is only partly inside the goal")
         if not in_ws:
@@ -313,7 +419,9 @@ class EdgeVerifier:
         touched = sorted({a for s in bad for a in s})
         parts = []
         if touched:
-            parts.append("touches " + ", ".join(f"{a} (inside)" if relations[a] is Relation.INSIDE else a for a in touched))
+            parts.append(
+                "touches " + ", ".join(f"{a} (inside)" if relations[a] is Relation.INSIDE else a for a in touched)
+            )
         if frozenset() in bad:
             parts.append("may be outside every region, which this edge forbids")
         if not in_ws:

@@ -42,8 +42,9 @@ def blas_threads(threads: Any) -> Iterator[None]:
     if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
         raise ConfigError(f"blas_threads must be an integer >= 1 or null, got {threads!r}")
     # the environment for a BLAS loaded later (scipy's own OpenBLAS); threadpoolctl's import sets KMP_DUPLICATE_LIB_OK
-    with scoped_environment({"OPENBLAS_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)},
-                            restore=("KMP_DUPLICATE_LIB_OK",)):
+    with scoped_environment(
+        {"OPENBLAS_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}, restore=("KMP_DUPLICATE_LIB_OK",)
+    ):
         from threadpoolctl import threadpool_limits
 
         with threadpool_limits(threads, user_api="blas"):  # the libraries loaded so far (numpy's OpenBLAS)

@@ -28,8 +28,9 @@ SCHEMA_GROUP = "schema"
 REGISTERED: dict[tuple[str, str], tuple[type[StageSettings], str]] = {}
 
 
-def setting(default: Any = dataclasses.MISSING, *, help: str, factory: Callable[[], Any] | None = None,
-            link: str | None = None) -> Any:
+def setting(
+    default: Any = dataclasses.MISSING, *, help: str, factory: Callable[[], Any] | None = None, link: str | None = None
+) -> Any:
     """A settings field: its default (or a factory for a list or dict default), its help text (the docs tables show
     it) and optionally its `link`, the interpolation a run's config gives it instead of the default (`${seed}`: the
     run's seed; the default is then what a stage built in Python gets)."""
@@ -86,8 +87,12 @@ class StageSettings:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
 
 
-_WORDS: dict[type, tuple[str, str]] = {int: ("an integer", "integers"), float: ("a number", "numbers"),
-                                       bool: ("true or false", "true or false values"), str: ("a string", "strings")}
+_WORDS: dict[type, tuple[str, str]] = {
+    int: ("an integer", "integers"),
+    float: ("a number", "numbers"),
+    bool: ("true or false", "true or false values"),
+    str: ("a string", "strings"),
+}
 
 
 @functools.cache
@@ -171,6 +176,7 @@ TABLE = re.compile(r"(<!-- settings: (\w+)/(\w+) -->\n)((?:\|.*\n)*)(<!-- end se
 def fill_tables(text: str) -> str:
     """text (a docs page) with the table between each `<!-- settings: GROUP/NAME -->` and `<!-- end settings -->`
     made from that stage's registered settings (register_schemas first)."""
+
     def table(match: re.Match[str]) -> str:
         settings, _ = REGISTERED[(match.group(2), match.group(3))]
         return match.group(1) + markdown_table(settings) + "\n" + match.group(5)

@@ -96,9 +96,11 @@ def shadowed_configs() -> list[str]:
         holders = [(folder, is_own) for folder, is_own in folders if (folder / name).is_file()]
         (read, read_own), *lost = holders
         for folder, is_own in lost:
-            lines.append(f"config {name.with_suffix('')}: {_whose(is_own)} {folder / name} is not read, "
-                         f"{_whose(read_own)} {read / name} of the same name is (the first config folder that has it wins)"
-                         + ("" if is_own else "; give yours another name"))
+            lines.append(
+                f"config {name.with_suffix('')}: {_whose(is_own)} {folder / name} is not read, "
+                f"{_whose(read_own)} {read / name} of the same name is (the first config folder that has it wins)"
+                + ("" if is_own else "; give yours another name")
+            )
     return lines
 
 

@@ -80,9 +80,16 @@ def dfa_from_dict(d: dict[str, Any] | DFAInfo, atoms: tuple[str, ...]) -> DFA:
             unknown = set(sym) - set(atoms)
             if unknown:
                 raise BundleError(f"the DFA's symbol {sorted(sym)} names atoms {sorted(unknown)} that are not regions")
-            transitions.setdefault(str(src), []).append((Guard("".join("1" if a in sym else "0" for a in atoms)), str(dst)))
-    return DFA(tuple(atoms), tuple(str(q) for q in d["states"]), str(d["initial"]), frozenset(str(q) for q in d["accepting"]),
-               transitions)
+            transitions.setdefault(str(src), []).append(
+                (Guard("".join("1" if a in sym else "0" for a in atoms)), str(dst))
+            )
+    return DFA(
+        tuple(atoms),
+        tuple(str(q) for q in d["states"]),
+        str(d["initial"]),
+        frozenset(str(q) for q in d["accepting"]),
+        transitions,
+    )
 
 
 def load_supervisor(path: str | Path) -> Supervisor:
@@ -99,50 +106,80 @@ def _from_bundle(path: Path) -> Supervisor:
     file = path / BUNDLE_FILE
     doc = _json(file)
     if doc.get("format") != FORMAT or doc.get("version") != VERSION:
-        raise BundleError(f"{file} is not a {FORMAT} bundle of version {VERSION} (format {doc.get('format')!r}, "
-                          f"version {doc.get('version')!r}): export the run again")
+        raise BundleError(
+            f"{file} is not a {FORMAT} bundle of version {VERSION} (format {doc.get('format')!r}, "
+            f"version {doc.get('version')!r}): export the run again"
+        )
     try:
         return _bundle_supervisor(path, doc)
     except KeyError as exc:
         raise BundleError(f"{file} is malformed: it has no key {exc.args[0]!r}") from None
     except (TypeError, ValueError, IndexError, AttributeError) as exc:
-        raise BundleError(f"{file} is malformed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+        raise BundleError(
+            f"{file} is malformed: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+        ) from None
 
 
 def _bundle_supervisor(path: Path, doc: dict[str, Any]) -> Supervisor:
     """The supervisor a parsed supervisor.json describes, every controller checked by both its hashes."""
     system = doc["system"]
     n = len(system["A"][0])
-    regions = [Region(name, np.asarray(r["lo"], float), np.asarray(r["hi"], float), tuple(r["dims"])) for name, r in doc["regions"].items()]
+    regions = [
+        Region(name, np.asarray(r["lo"], float), np.asarray(r["hi"], float), tuple(r["dims"]))
+        for name, r in doc["regions"].items()
+    ]
     ws = doc["workspace"]
-    labeller = Labeller(regions, Region("workspace", np.asarray(ws["lo"], float), np.asarray(ws["hi"], float), tuple(ws["dims"])) if ws else None)
+    labeller = Labeller(
+        regions,
+        Region("workspace", np.asarray(ws["lo"], float), np.asarray(ws["hi"], float), tuple(ws["dims"]))
+        if ws
+        else None,
+    )
     if tuple(doc["dfa"]["atoms"]) != labeller.names:
-        raise BundleError(f"the bundle's DFA atoms {doc['dfa']['atoms']} differ from its regions {list(labeller.names)}")
+        raise BundleError(
+            f"the bundle's DFA atoms {doc['dfa']['atoms']} differ from its regions {list(labeller.names)}"
+        )
     controllers = {}
     for name, entry in doc["controllers"].items():
         controllers[name] = NNController.load(name, path / entry["file"])
         check_fingerprint(controllers[name], entry, f"the bundle's {entry['file']}")
     if controllers and next(iter(controllers.values())).in_dim != n:
-        raise BundleError(f"the bundle's controllers take {next(iter(controllers.values())).in_dim} states, its system has {n}")
+        raise BundleError(
+            f"the bundle's controllers take {next(iter(controllers.values())).in_dim} states, its system has {n}"
+        )
     initial_set = make_set(doc["initial_set"])
     if initial_set.dim != n:
         raise BundleError(f"the bundle's initial_set has dimension {initial_set.dim}, its system has {n} states")
     sys_ = LinearSystem.create(system["A"], system["B"], system["u_lo"], system["u_hi"], system["c"])
-    return Supervisor(dfa_from_dict(doc["dfa"], labeller.names), labeller, controllers, doc["mode"], sys_, int(doc["horizon_cap"]),
-                      initial_set, doc["tube"])
+    return Supervisor(
+        dfa_from_dict(doc["dfa"], labeller.names),
+        labeller,
+        controllers,
+        doc["mode"],
+        sys_,
+        int(doc["horizon_cap"]),
+        initial_set,
+        doc["tube"],
+    )
 
 
 def check_fingerprint(controller: NNController, recorded: Any, what: str) -> None:
     """FingerprintMismatch unless the bytes controller was read from and its weights have the recorded SHA-256s."""
     if not isinstance(recorded, dict) or not recorded.get("sha256") or not recorded.get("weights_sha256"):
-        raise BundleError(f"controller {controller.name}: no fingerprint of the verified network is recorded for {what} "
-                          "(written by an older nnltl?): run the verification again")
+        raise BundleError(
+            f"controller {controller.name}: no fingerprint of the verified network is recorded for {what} "
+            "(written by an older nnltl?): run the verification again"
+        )
     source = controller.source
     if source is None or source.sha256 != recorded["sha256"]:
-        raise FingerprintMismatch(f"controller {controller.name}: {what} is not the verified file (SHA-256 "
-                                  f"{source.sha256[:12] if source else '?'}... differs from the recorded {recorded['sha256'][:12]}...)")
+        raise FingerprintMismatch(
+            f"controller {controller.name}: {what} is not the verified file (SHA-256 "
+            f"{source.sha256[:12] if source else '?'}... differs from the recorded {recorded['sha256'][:12]}...)"
+        )
     if controller.weights_sha256() != recorded["weights_sha256"]:
-        raise FingerprintMismatch(f"controller {controller.name}: {what} does not hold the verified weights (weights SHA-256 differs)")
+        raise FingerprintMismatch(
+            f"controller {controller.name}: {what} does not hold the verified weights (weights SHA-256 differs)"
+        )
 
 
 def _check_verified(record: RunRecord, where: Path) -> None:
@@ -151,8 +188,9 @@ def _check_verified(record: RunRecord, where: Path) -> None:
         raise BundleError(f"{where} has verdict {record.verdict.value!r}: only a verified strategy is deployed")
     validation = record.validation
     if validation is not None and validation.samples and not validation.clean:
-        raise BundleError(f"{where}: Monte-Carlo validation contradicts the verified verdict ({validation.to_dict()}): "
-                          "not deployed")
+        raise BundleError(
+            f"{where}: Monte-Carlo validation contradicts the verified verdict ({validation.to_dict()}): not deployed"
+        )
 
 
 def _from_run_dir(path: Path) -> tuple[Supervisor, RunRecord, dict[str, str]]:
@@ -168,7 +206,9 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, RunRecord, dict[str, str]]:
         raise BundleError(str(exc)) from None
     strategy = record.strategy
     if not isinstance(strategy, EventStrategy):
-        raise BundleError(f"{path / 'result.json'} holds no event-triggered strategy (verdict {record.verdict.value!r})")
+        raise BundleError(
+            f"{path / 'result.json'} holds no event-triggered strategy (verdict {record.verdict.value!r})"
+        )
     _check_verified(record, path / "result.json")
     config = path / ".hydra" / "config.yaml"
     if not config.is_file():
@@ -195,8 +235,16 @@ def _from_run_dir(path: Path) -> tuple[Supervisor, RunRecord, dict[str, str]]:
         controllers[name] = NNController.load(name, file)
         check_fingerprint(controllers[name], recorded.get(name), file)
     assert record.dfa is not None, "a verified record has its DFA"
-    supervisor = Supervisor(dfa_from_dict(record.dfa, labeller.names), labeller, controllers, mode, system,
-                            strategy.horizon_cap, initial_set, strategy.boxes)
+    supervisor = Supervisor(
+        dfa_from_dict(record.dfa, labeller.names),
+        labeller,
+        controllers,
+        mode,
+        system,
+        strategy.horizon_cap,
+        initial_set,
+        strategy.boxes,
+    )
     return supervisor, record, used
 
 
@@ -253,19 +301,34 @@ def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, record: RunR
         shipped = file_sha256(target)
         if Path(src).suffix == ".onnx" and shipped != source.sha256:
             raise FingerprintMismatch(f"controller {name}: {src} changed while it was exported")
-        entries[name] = {"file": f"controllers/{name}.onnx", "sha256": shipped,
-                         "weights_sha256": controller.weights_sha256(),
-                         "source": {"file": src, "sha256": source.sha256}}
+        entries[name] = {
+            "file": f"controllers/{name}.onnx",
+            "sha256": shipped,
+            "weights_sha256": controller.weights_sha256(),
+            "source": {"file": src, "sha256": source.sha256},
+        }
     assert record.strategy is not None and record.dfa is not None, "_from_run_dir reads a verified record"
     strategy, dfa = record.strategy.to_dict(), record.dfa.to_dict()
     doc = {
-        "format": FORMAT, "version": VERSION, "formula": record.formula, "source": str(run_dir),
-        "mode": supervisor.mode, "steps": strategy["steps"], "horizon_cap": supervisor.horizon_cap,
+        "format": FORMAT,
+        "version": VERSION,
+        "formula": record.formula,
+        "source": str(run_dir),
+        "mode": supervisor.mode,
+        "steps": strategy["steps"],
+        "horizon_cap": supervisor.horizon_cap,
         "dfa": {"atoms": list(lab.names), **{k: dfa[k] for k in ("states", "initial", "accepting", "edges")}},
         "regions": {r.name: _region(r) for r in lab.regions},
         "workspace": _region(lab.workspace) if lab.workspace else None,
-        "initial_set": initial_set.to_dict(), "tube": strategy["tube"],
-        "system": {"A": s.A.tolist(), "B": s.B.tolist(), "c": s.c.tolist(), "u_lo": s.u_lo.tolist(), "u_hi": s.u_hi.tolist()},
+        "initial_set": initial_set.to_dict(),
+        "tube": strategy["tube"],
+        "system": {
+            "A": s.A.tolist(),
+            "B": s.B.tolist(),
+            "c": s.c.tolist(),
+            "u_lo": s.u_lo.tolist(),
+            "u_hi": s.u_hi.tolist(),
+        },
         "controllers": entries,
     }
     (out / BUNDLE_FILE).write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
@@ -287,9 +350,13 @@ def save_onnx_float64(controller: NNController, path: Path) -> None:
         if relu:
             current = "u" if last else f"r{k}"
             nodes.append(helper.make_node("Relu", [out], [current]))
-    graph = helper.make_graph(nodes, controller.name,
-                              [helper.make_tensor_value_info("x", TensorProto.DOUBLE, ["batch", controller.in_dim])],
-                              [helper.make_tensor_value_info("u", TensorProto.DOUBLE, ["batch", controller.out_dim])], inits)
+    graph = helper.make_graph(
+        nodes,
+        controller.name,
+        [helper.make_tensor_value_info("x", TensorProto.DOUBLE, ["batch", controller.in_dim])],
+        [helper.make_tensor_value_info("u", TensorProto.DOUBLE, ["batch", controller.out_dim])],
+        inits,
+    )
     model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)], producer_name="nnltl")
     onnx.checker.check_model(model)
     onnx.save(model, str(path))

@@ -48,7 +48,9 @@ PNG = {"compress_level": 1}  # zlib's fastest level: a third less encoding CPU t
 DIRECTIONS = 48  # tangent lines per projected set
 _THETA = np.linspace(0, 2 * np.pi, DIRECTIONS, endpoint=False)
 _UNIT = np.stack([np.cos(_THETA), np.sin(_THETA)], axis=1)
-_CORNERS = np.linalg.inv(np.stack([_UNIT, np.roll(_UNIT, -1, axis=0)], axis=1))  # consecutive tangent lines meet at a vertex
+_CORNERS = np.linalg.inv(
+    np.stack([_UNIT, np.roll(_UNIT, -1, axis=0)], axis=1)
+)  # consecutive tangent lines meet at a vertex
 
 
 def tangent_polygons(s: ConvexSet, views: Sequence[tuple[int, int]]) -> list[npt.NDArray[np.float64]]:
@@ -56,7 +58,7 @@ def tangent_polygons(s: ConvexSet, views: Sequence[tuple[int, int]]) -> list[npt
     boxes), from one support-function call over the directions of all views."""
     full = np.zeros((len(views) * DIRECTIONS, s.dim))
     for k, dims in enumerate(views):
-        full[k * DIRECTIONS:(k + 1) * DIRECTIONS, list(dims)] = _UNIT
+        full[k * DIRECTIONS : (k + 1) * DIRECTIONS, list(dims)] = _UNIT
     h = s.support(full).reshape(len(views), DIRECTIONS)
     rhs = np.stack([h, np.roll(h, -1, axis=1)], axis=2)  # (views, directions, 2)
     return list(np.einsum("dij,vdj->vdi", _CORNERS, rhs))
@@ -67,7 +69,9 @@ class Shadows:
 
     def __init__(self, views: Sequence[tuple[int, ...]]):
         self.views = [v for v in views if len(v) == 2]
-        self._done: dict[int, tuple[ConvexSet, dict[tuple[int, ...], npt.NDArray[np.float64]]]] = {}  # id -> (piece, view -> polygon)
+        self._done: dict[
+            int, tuple[ConvexSet, dict[tuple[int, ...], npt.NDArray[np.float64]]]
+        ] = {}  # id -> (piece, view -> polygon)
 
     def of(self, s: ConvexSet, view: tuple[int, ...]) -> list[npt.NDArray[np.float64]]:
         """The polygons of s's pieces on the view."""
@@ -110,7 +114,10 @@ def _panels(labeller: Labeller, style: PlotStyle) -> tuple[Figure, list[tuple[Ax
     width, height = style.panel_size
     size = (width + LEGEND_BESIDE, height - 0.6) if len(views) == 1 else (width * len(views), height)
     fig = FigureCanvasAgg(Figure(figsize=size, dpi=style.dpi)).figure  # no pyplot: no global backend or figure registry
-    axes = [fig.add_subplot(1, len(views), k + 1, **({"projection": "3d"} if len(v) == 3 else {})) for k, v in enumerate(views)]
+    axes = [
+        fig.add_subplot(1, len(views), k + 1, **({"projection": "3d"} if len(v) == 3 else {}))
+        for k, v in enumerate(views)
+    ]
     return fig, list(zip(axes, views, strict=True))
 
 
@@ -147,8 +154,9 @@ def leaves_workspace(labeller: Labeller, sets: Iterable[ConvexSet], states: npt.
     return not labeller.in_workspace(points).all() or not all(labeller.inside_workspace(s) for s in sets)
 
 
-def _finish(ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, workspace: bool,
-            style: PlotStyle = PlotStyle()) -> bool:
+def _finish(
+    ax: Axes, view: tuple[int, ...], labeller: Labeller, title_3d: str, workspace: bool, style: PlotStyle = PlotStyle()
+) -> bool:
     """Axis names; a 2-D panel is fitted to what it shows (with `workspace`, the whole workspace on
     the axes it bounds, else none of it), equal-scaled and gridded, titled with the regions that
     overlap only in its projection; the 3-D view is fitted to its boxes. True when the workspace
@@ -177,11 +185,16 @@ def mentions(formula: str, name: str) -> bool:
     return re.search(rf"(?<![\w]){re.escape(name)}(?![\w])", formula) is not None
 
 
-REGION_ROLES: dict[str, tuple[str, ArtistStyle]] = {  # an edge figure's regions: legend text and style (nnltl.figures.regions.draw_regions)
+REGION_ROLES: dict[
+    str, tuple[str, ArtistStyle]
+] = {  # an edge figure's regions: legend text and style (nnltl.figures.regions.draw_regions)
     "goal": ("region to reach", {"edgecolor": "tab:blue", "facecolor": "tab:blue", "alpha": 0.25}),
     "avoid": ("region to avoid", {"edgecolor": "black", "facecolor": "black", "alpha": 0.35}),
     "allowed": ("region this edge allows", {"edgecolor": "grey", "facecolor": "none", "linestyle": ":"}),
-    "unused": ("region not in the formula", {"edgecolor": "grey", "facecolor": "lightgrey", "alpha": 0.5, "linestyle": "--"}),
+    "unused": (
+        "region not in the formula",
+        {"edgecolor": "grey", "facecolor": "lightgrey", "alpha": 0.5, "linestyle": "--"},
+    ),
 }
 
 
@@ -193,8 +206,16 @@ def region_roles(attempt: Attempt, problem: Problem, pruned: PrunedDFA) -> dict[
     stay = pruned.guard(attempt.src, attempt.src)
     goal_regions = {a for s in goal for a in s}
     forbidden = {a for s in labeller.feasible if s not in goal and s not in stay for a in s}
-    return {r.name: "goal" if r.name in goal_regions else "avoid" if r.name in forbidden
-            else "allowed" if mentions(problem.formula, r.name) else "unused" for r in labeller.regions}
+    return {
+        r.name: "goal"
+        if r.name in goal_regions
+        else "avoid"
+        if r.name in forbidden
+        else "allowed"
+        if mentions(problem.formula, r.name)
+        else "unused"
+        for r in labeller.regions
+    }
 
 
 def step_scale(steps: int, colour_map: str = PlotStyle.colour_map) -> ScalarMappable:
@@ -202,8 +223,15 @@ def step_scale(steps: int, colour_map: str = PlotStyle.colour_map) -> ScalarMapp
     return ScalarMappable(Normalize(1, steps) if steps > 1 else Normalize(0.5, 1.5), colour_map)
 
 
-def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
-                 trajectories: int = 30, style: PlotStyle = PlotStyle()) -> None:
+def plot_attempt(
+    path: Path,
+    attempt: Attempt,
+    problem: Problem,
+    pruned: PrunedDFA,
+    rng: np.random.Generator,
+    trajectories: int = 30,
+    style: PlotStyle = PlotStyle(),
+) -> None:
     """The attempt's reach sets R_t, coloured by step t, over the regions (filled by their role on the
     edge), projected on every pair of region axes (and a 3-D view of their boxes), under sampled
     trajectories of its controller and the initial set; the set that decided a failure outlined."""
@@ -221,49 +249,118 @@ def plot_attempt(path: Path, attempt: Attempt, problem: Problem, pruned: PrunedD
     scale = step_scale(len(attempt.sets), style.colour_map)
     failed = attempt.outcome.value != "verified" and bool(kept)  # outline the set that decided the failure
     cex = attempt.counterexample if attempt.counterexample and attempt.counterexample.found else None
-    broken = np.array([[cex.state]]) if cex else np.zeros((0, 1, problem.system.n_states))  # the counterexample's state where it broke the rule
-    outside = leaves_workspace(labeller, [s for _, s in kept], traj) or leaves_workspace(labeller, [], broken)  # then every panel shows the whole workspace
+    broken = (
+        np.array([[cex.state]]) if cex else np.zeros((0, 1, problem.system.n_states))
+    )  # the counterexample's state where it broke the rule
+    outside = leaves_workspace(labeller, [s for _, s in kept], traj) or leaves_workspace(
+        labeller, [], broken
+    )  # then every panel shows the whole workspace
     bounded = False
     for ax, view in views:
         draw_regions(ax, labeller, view, lambda name: REGION_ROLES[roles[name]][1])
         if kept:
             _draw_steps(ax, kept, view, scale, shadows)
         if failed and len(view) == 2:
-            ax.add_patch(Polygon(shadows.hull(attempt.sets.last, view), facecolor="none", edgecolor=DECIDING, lw=1.6,
-                                 zorder=ZORDER["deciding"]))
+            ax.add_patch(
+                Polygon(
+                    shadows.hull(attempt.sets.last, view),
+                    facecolor="none",
+                    edgecolor=DECIDING,
+                    lw=1.6,
+                    zorder=ZORDER["deciding"],
+                )
+            )
         elif failed:
             _draw_set(ax, attempt.sets.last, view, shadows, facecolor=(0, 0, 0, 0), edgecolor=DECIDING, lw=1.5)
         _draw_trajectories(ax, traj, view, color="black", lw=0.4, alpha=0.45, zorder=ZORDER["trajectories"])
         if cex:
-            _panel(ax, view).scatter(*broken[0, 0, list(view)], marker="X", s=60, color=DECIDING, zorder=ZORDER["initial"])
+            _panel(ax, view).scatter(
+                *broken[0, 0, list(view)], marker="X", s=60, color=DECIDING, zorder=ZORDER["initial"]
+            )
         if len(view) == 2:
-            ax.add_patch(Polygon(shadows.hull(initial_set, view), facecolor="none", edgecolor=INITIAL, lw=1.4,
-                                 zorder=ZORDER["initial"]))
+            ax.add_patch(
+                Polygon(
+                    shadows.hull(initial_set, view),
+                    facecolor="none",
+                    edgecolor=INITIAL,
+                    lw=1.4,
+                    zorder=ZORDER["initial"],
+                )
+            )
         bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the reach sets)", outside, style)
     present = {role: sorted(n for n, r in roles.items() if r == role) for role in REGION_ROLES}
-    handles: list[LegendEntry] = [Patch(label=f"{text} ({', '.join(present[role])})", **_legend_style(look))
-                                  for role, (text, look) in REGION_ROLES.items() if present[role]]
+    handles: list[LegendEntry] = [
+        Patch(label=f"{text} ({', '.join(present[role])})", **_legend_style(look))
+        for role, (text, look) in REGION_ROLES.items()
+        if present[role]
+    ]
     n0 = len(pieces(initial_set))
-    handles += [Patch(facecolor="none", edgecolor=INITIAL, lw=1.4, label="initial set" + (f": hull of its {n0} pieces" if n0 > 1 else "")),
-                Line2D([], [], color="black", lw=0.8, alpha=0.45, label=f"{trajectories} sampled trajectories of {attempt.controller}"),
-                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
-                *([Line2D([], [], ls="", marker="X", markersize=8, color=DECIDING,
-                          label=f"a simulated state that breaks the edge rule (step {cex.step}: {cex.kind})")] if cex else [])]
+    handles += [
+        Patch(
+            facecolor="none",
+            edgecolor=INITIAL,
+            lw=1.4,
+            label="initial set" + (f": hull of its {n0} pieces" if n0 > 1 else ""),
+        ),
+        Line2D(
+            [],
+            [],
+            color="black",
+            lw=0.8,
+            alpha=0.45,
+            label=f"{trajectories} sampled trajectories of {attempt.controller}",
+        ),
+        *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
+        *(
+            [
+                Line2D(
+                    [],
+                    [],
+                    ls="",
+                    marker="X",
+                    markersize=8,
+                    color=DECIDING,
+                    label=f"a simulated state that breaks the edge rule (step {cex.step}: {cex.kind})",
+                )
+            ]
+            if cex
+            else []
+        ),
+    ]
     if kept:
         ramp = tuple(Patch(facecolor=_rgba(scale, t), alpha=0.5) for t in np.linspace(1, max(len(attempt.sets), 1), 4))
-        handles.append((ramp, f"reach set R_t (colour: its step t, see the bar){'' if attempt.sets.complete else ', every kept step'}"))
+        handles.append(
+            (
+                ramp,
+                f"reach set R_t (colour: its step t, see the bar){'' if attempt.sets.complete else ', every kept step'}",
+            )
+        )
     if failed:
         n = len(pieces(attempt.sets.last))
-        handles.append(Patch(facecolor="none", edgecolor=DECIDING, lw=1.6, label=f"R_{len(attempt.sets)}, the set that fails "
-                             f"({attempt.outcome.value}){f': hull of its {n} pieces' if n > 1 else ''}"))
-    _legend_and_save(fig, path, handles, views, labeller,
-                     f"edge {pruned.describe_edge(attempt.src, attempt.dst)} with {attempt.controller}: "
-                     f"{attempt.outcome.value} at step {attempt.step}",
-                     scale if kept else None)
+        handles.append(
+            Patch(
+                facecolor="none",
+                edgecolor=DECIDING,
+                lw=1.6,
+                label=f"R_{len(attempt.sets)}, the set that fails "
+                f"({attempt.outcome.value}){f': hull of its {n} pieces' if n > 1 else ''}",
+            )
+        )
+    _legend_and_save(
+        fig,
+        path,
+        handles,
+        views,
+        labeller,
+        f"edge {pruned.describe_edge(attempt.src, attempt.dst)} with {attempt.controller}: "
+        f"{attempt.outcome.value} at step {attempt.step}",
+        scale if kept else None,
+    )
 
 
-def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ...], scale: ScalarMappable,
-                shadows: Shadows) -> None:
+def _draw_steps(
+    ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ...], scale: ScalarMappable, shadows: Shadows
+) -> None:
     """Every kept R_t as one collection (one artist draws fastest), in step order, in the colour of
     its step t: the tangent polygons of its pieces (2-D), its bounding box (3-D)."""
     shapes: list[npt.NDArray[np.float64]] = []
@@ -279,7 +376,11 @@ def _draw_steps(ax: Axes, kept: list[tuple[int, ConvexSet]], view: tuple[int, ..
         return rgba
 
     if len(view) == 2:
-        ax.add_collection(PolyCollection(shapes, closed=True, facecolors=alpha(0.35), edgecolors=alpha(1.0), lw=0.8, zorder=ZORDER["sets"]))
+        ax.add_collection(
+            PolyCollection(
+                shapes, closed=True, facecolors=alpha(0.35), edgecolors=alpha(1.0), lw=0.8, zorder=ZORDER["sets"]
+            )
+        )
     else:
         axes_3d(ax).add_collection3d(Poly3DCollection(shapes, facecolors=alpha(0.15), edgecolors=alpha(0.5), lw=0.5))
 
@@ -312,8 +413,15 @@ def _light_region(name: str) -> ArtistStyle:
     return {"edgecolor": "black", "facecolor": "lightgrey", "alpha": 0.2}
 
 
-def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: PrunedDFA, rng: np.random.Generator,
-              trajectories: int = 30, style: PlotStyle = PlotStyle()) -> None:
+def plot_tube(
+    path: Path,
+    strategy: EventStrategy,
+    problem: Problem,
+    pruned: PrunedDFA,
+    rng: np.random.Generator,
+    trajectories: int = 30,
+    style: PlotStyle = PlotStyle(),
+) -> None:
     """A verified event-triggered strategy's tube over the regions, one colour per DFA state, projected on
     every pair of region axes (and a 3-D view of the pieces' bounding boxes), with sampled runs of the
     supervisor (grey)."""
@@ -321,7 +429,9 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
         raise ValueError("a strategy read back from result.json has no tube to draw")
     tube = strategy.tube
     labeller, states = problem.labeller, pruned.dfa.states
-    supervisor = Supervisor(pruned.dfa, labeller, problem.controllers, strategy.mode, problem.system, strategy.horizon_cap)
+    supervisor = Supervisor(
+        pruned.dfa, labeller, problem.controllers, strategy.mode, problem.system, strategy.horizon_cap
+    )
     runs = supervisor.simulate(problem.initial_set.sample(trajectories, rng))
     colours = state_colours(states)
     arrival: dict[str, int] = {}  # per tagged state: the first step of its pieces
@@ -347,24 +457,43 @@ def plot_tube(path: Path, strategy: EventStrategy, problem: Problem, pruned: Pru
             sets = [piece.set for layer in tube.layers for piece in layer if piece.state == q]
             if len(view) == 2 and sets:  # one collection per state: thousands of patches would take minutes
                 polygons = [polygon for s in sets for polygon in shadows.of(s, view)]
-                ax.add_collection(PolyCollection(polygons, facecolor=colours[q], edgecolor=colours[q], alpha=0.25, lw=0.5,
-                                                 zorder=ZORDER["sets"]))
+                ax.add_collection(
+                    PolyCollection(
+                        polygons, facecolor=colours[q], edgecolor=colours[q], alpha=0.25, lw=0.5, zorder=ZORDER["sets"]
+                    )
+                )
             for s in sets if len(view) == 3 else []:
                 _draw_set(ax, s, view, shadows, facecolor=colours[q], edgecolor=colours[q], alpha=0.15, lw=0.3)
         _draw_trajectories(ax, runs.states, view, color="dimgrey", lw=0.4, alpha=0.8, zorder=ZORDER["trajectories"])
         if len(view) == 2:
-            _draw_set(ax, problem.initial_set, view, shadows, fill=False, edgecolor="black", lw=1.2, zorder=ZORDER["initial"])
+            _draw_set(
+                ax, problem.initial_set, view, shadows, fill=False, edgecolor="black", lw=1.2, zorder=ZORDER["initial"]
+            )
         bounded |= _finish(ax, view, labeller, "3-D view (bounding boxes of the pieces)", outside, style)
-    handles: list[LegendEntry] = [Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=legend_label(q))
-                                  for q in states if q in arrival]
-    handles += [Patch(**_legend_style(_light_region("")), label="region"),
-                Patch(facecolor="none", edgecolor="black", label="initial set"),
-                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
-                Line2D([], [], color="dimgrey", lw=0.8, label=f"{len(runs.status)} runs of the supervisor")]
-    _legend_and_save(fig, path, handles, views, labeller, f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}")
+    handles: list[LegendEntry] = [
+        Patch(facecolor=colours[q], edgecolor=colours[q], alpha=0.5, label=legend_label(q))
+        for q in states
+        if q in arrival
+    ]
+    handles += [
+        Patch(**_legend_style(_light_region("")), label="region"),
+        Patch(facecolor="none", edgecolor="black", label="initial set"),
+        *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
+        Line2D([], [], color="dimgrey", lw=0.8, label=f"{len(runs.status)} runs of the supervisor"),
+    ]
+    _legend_and_save(
+        fig,
+        path,
+        handles,
+        views,
+        labeller,
+        f"event-triggered tube of {problem.formula}\nevery piece done by step {strategy.horizon}",
+    )
 
 
-def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, title: str, style: PlotStyle = PlotStyle()) -> None:
+def plot_supervised(
+    path: Path, supervisor: Supervisor, run: SupervisedRun, title: str, style: PlotStyle = PlotStyle()
+) -> None:
     """Runs of `supervisor` over its regions, each step x_t -> x_{t+1} coloured by the DFA state q_t
     whose controller made it, a dot where the DFA state changes; 2-D projections and a 3-D view."""
     labeller, states = supervisor.labeller, supervisor.dfa.states
@@ -378,17 +507,29 @@ def plot_supervised(path: Path, supervisor: Supervisor, run: SupervisedRun, titl
         for k in range(run.states.shape[1]):
             x, q = run.states[: run.end_step[k] + 1, k], run.dfa_states[: run.end_step[k] + 1, k]
             for t in range(len(x) - 1):
-                _panel(ax, view).plot(*(x[t: t + 2, d] for d in view), color=colours[q[t]], lw=1.2)
+                _panel(ax, view).plot(*(x[t : t + 2, d] for d in view), color=colours[q[t]], lw=1.2)
             changes = [t for t in range(1, len(x)) if q[t] != q[t - 1]]
             _panel(ax, view).scatter(*(x[changes, d] for d in view), c=[colours[q[t]] for t in changes], s=18, zorder=3)
             _panel(ax, view).scatter(*(x[:1, d] for d in view), color="black", marker="o", s=14, zorder=3)
         bounded |= _finish(ax, view, labeller, "3-D view", outside, style)
-    handles: list[LegendEntry] = [Line2D([], [], color=colours[q], lw=1.2, marker="o", markersize=4,
-                      label=f"DFA state {q}: " + supervisor.mode.get(q, "done"))
-               for q in states if q in seen]
-    handles += [Line2D([], [], color="black", marker="o", ls="none", markersize=4, label="x_0"),
-                Patch(**_legend_style(_light_region("")), label="region"),
-                *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else [])]
+    handles: list[LegendEntry] = [
+        Line2D(
+            [],
+            [],
+            color=colours[q],
+            lw=1.2,
+            marker="o",
+            markersize=4,
+            label=f"DFA state {q}: " + supervisor.mode.get(q, "done"),
+        )
+        for q in states
+        if q in seen
+    ]
+    handles += [
+        Line2D([], [], color="black", marker="o", ls="none", markersize=4, label="x_0"),
+        Patch(**_legend_style(_light_region("")), label="region"),
+        *([Patch(label="workspace boundary", **WORKSPACE_STYLE)] if bounded else []),
+    ]
     _legend_and_save(fig, path, handles, views, labeller, title)
 
 
@@ -396,10 +537,16 @@ COLOUR_BAR_WIDTH = 0.9  # inches at the right of a figure for the step colour ba
 # The fixed layout (inches), computed once instead of by tight_layout (which draws every panel's ticks
 # to measure them): room for tick labels of up to five characters and the axis names.
 MARGIN_LEFT, PANEL_GAP, MARGIN_RIGHT, MARGIN_BOTTOM = 0.75, 0.85, 0.25, 0.6
-TITLE_LINE, NOTE_LINE, LEGEND_ROW = 0.2, 0.14, 0.2  # a suptitle line (10 pt), a panel-title line (7.5-9 pt), a legend row (8 pt)
+TITLE_LINE, NOTE_LINE, LEGEND_ROW = (
+    0.2,
+    0.14,
+    0.2,
+)  # a suptitle line (10 pt), a panel-title line (7.5-9 pt), a legend row (8 pt)
 
 
-def _place_panels(fig: Figure, views: list[tuple[Axes, tuple[int, ...]]], title: str, right: float, bottom: float) -> None:
+def _place_panels(
+    fig: Figure, views: list[tuple[Axes, tuple[int, ...]]], title: str, right: float, bottom: float
+) -> None:
     """The panels in a row at fixed margins: the suptitle and the panels' titles above them, `right`
     inches at the right (a legend, the colour bar), `bottom` inches below the axis names (a legend)."""
     width, height = fig.get_size_inches()
@@ -407,12 +554,24 @@ def _place_panels(fig: Figure, views: list[tuple[Axes, tuple[int, ...]]], title:
     top = 0.15 + TITLE_LINE * len(title.splitlines()) + NOTE_LINE * notes + 0.1
     n = len(views)
     panel = (width - MARGIN_LEFT - right - PANEL_GAP * (n - 1)) / n
-    fig.subplots_adjust(left=MARGIN_LEFT / width, right=1 - right / width, bottom=(bottom + MARGIN_BOTTOM) / height,
-                        top=1 - top / height, wspace=PANEL_GAP / panel)
+    fig.subplots_adjust(
+        left=MARGIN_LEFT / width,
+        right=1 - right / width,
+        bottom=(bottom + MARGIN_BOTTOM) / height,
+        top=1 - top / height,
+        wspace=PANEL_GAP / panel,
+    )
 
 
-def _legend_and_save(fig: Figure, path: Path, handles: list[LegendEntry], views: list[tuple[Axes, tuple[int, ...]]],
-                     labeller: Labeller, title: str, steps: ScalarMappable | None = None) -> None:
+def _legend_and_save(
+    fig: Figure,
+    path: Path,
+    handles: list[LegendEntry],
+    views: list[tuple[Axes, tuple[int, ...]]],
+    labeller: Labeller,
+    title: str,
+    steps: ScalarMappable | None = None,
+) -> None:
     """The title, the legend (beside a single panel, below several), the step colour bar (with
     `steps`), the region names (placed once the layout is final) and the PNG, rendered once. A handle
     is an artist or (artists, label): a tuple drawn side by side, as a colour ramp."""
@@ -424,12 +583,26 @@ def _legend_and_save(fig: Figure, path: Path, handles: list[LegendEntry], views:
     bar = COLOUR_BAR_WIDTH if steps is not None else 0.0
     if len(views) == 1:  # a single panel is too narrow for a legend below it
         right = (width - LEGEND_BESIDE) / width
-        fig.legend(artists, labels, loc="center left", bbox_to_anchor=(right + bar / width, 0.5), fontsize=8, frameon=False,  # type: ignore[call-overload]  # HandlerTuple takes tuples of artists; FigureBase.legend's stub only Artists
-                   **tuples)
+        fig.legend(
+            artists,
+            labels,
+            loc="center left",
+            bbox_to_anchor=(right + bar / width, 0.5),
+            fontsize=8,
+            frameon=False,  # type: ignore[call-overload]  # HandlerTuple takes tuples of artists; FigureBase.legend's stub only Artists
+            **tuples,
+        )
         _place_panels(fig, views, title, LEGEND_BESIDE + 0.2, 0.0)
     else:
-        fig.legend(artists, labels, loc="lower center", ncol=3, fontsize=8, frameon=False,  # type: ignore[call-overload]  # as above
-                   **tuples)
+        fig.legend(
+            artists,
+            labels,
+            loc="lower center",
+            ncol=3,
+            fontsize=8,
+            frameon=False,  # type: ignore[call-overload]  # as above
+            **tuples,
+        )
         beside_3d = 0.45 if len(views[-1][1]) == 3 else 0.0  # a 3-D view's z-axis name stands out of its box
         _place_panels(fig, views, title, bar + MARGIN_RIGHT + beside_3d, LEGEND_ROW * -(-len(handles) // 3) + 0.1)
         right = 1 - bar / width
@@ -456,11 +629,17 @@ SYMBOLS_PER_LINE = 3  # an edge label wraps after this many symbols: never cut
 def edge_label(symbols: Iterable[frozenset[str]]) -> str:
     """The symbols that enable an edge, SYMBOLS_PER_LINE to a line; the empty symbol (no region) written as "none"."""
     names = sorted("{" + ",".join(sorted(s)) + "}" if s else "none" for s in symbols)
-    return " |\n".join(" | ".join(names[k: k + SYMBOLS_PER_LINE]) for k in range(0, len(names), SYMBOLS_PER_LINE))
+    return " |\n".join(" | ".join(names[k : k + SYMBOLS_PER_LINE]) for k in range(0, len(names), SYMBOLS_PER_LINE))
 
 
-def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple[str, str]],
-             mode: Mapping[str, str] | None = None, style: PlotStyle = PlotStyle()) -> None:
+def plot_dfa(
+    path: Path,
+    pruned: PrunedDFA,
+    root: str,
+    strategy_edges: set[tuple[str, str]],
+    mode: Mapping[str, str] | None = None,
+    style: PlotStyle = PlotStyle(),
+) -> None:
     """States in layers by distance from the search root; pruned edges dashed red; the strategy bold;
     an event-triggered mode map's controller written under each state that has one. Edge labels are
     wrapped, not cut, moved along their edges off each other, and the view is widened to show them."""
@@ -470,39 +649,101 @@ def plot_dfa(path: Path, pruned: PrunedDFA, root: str, strategy_edges: set[tuple
     for q in dfa.states:
         layers.setdefault(depth[q], []).append(q)
     pos = {q: (d * 2.8, -(k - (len(qs) - 1) / 2) * 2.2) for d, qs in layers.items() for k, q in enumerate(qs)}
-    fig = FigureCanvasAgg(Figure(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)),
-                                 dpi=style.dpi)).figure
+    fig = FigureCanvasAgg(
+        Figure(figsize=(2.8 * (len(layers) + 1), 1.9 * (max(len(v) for v in layers.values()) + 1.5)), dpi=style.dpi)
+    ).figure
     ax = fig.subplots()
     every_edge = set(pruned.edges) | set(pruned.pruned_edges)
     looped = {s for s, d in every_edge if s == d}
     labels = []
     for (s, d), edge in pruned.edges.items():
         line = {"color": "tab:green", "lw": 2.4} if (s, d) in strategy_edges else {"color": "black", "lw": 1.0}
-        labels.append(_arrow(ax, pos[s], pos[d], s == d, edge_label(edge.symbols), line, _bend(pos, looped, s, d, (d, s) in every_edge)))
+        labels.append(
+            _arrow(
+                ax,
+                pos[s],
+                pos[d],
+                s == d,
+                edge_label(edge.symbols),
+                line,
+                _bend(pos, looped, s, d, (d, s) in every_edge),
+            )
+        )
     for s, d in pruned.pruned_edges:
-        labels.append(_arrow(ax, pos[s], pos[d], s == d, "pruned", {"color": "tab:red", "lw": 1.0, "linestyle": "--"},
-                             _bend(pos, looped, s, d, (d, s) in every_edge)))
+        labels.append(
+            _arrow(
+                ax,
+                pos[s],
+                pos[d],
+                s == d,
+                "pruned",
+                {"color": "tab:red", "lw": 1.0, "linestyle": "--"},
+                _bend(pos, looped, s, d, (d, s) in every_edge),
+            )
+        )
     for q, (x, y) in pos.items():
         sink = pruned.is_rejecting_sink(q)
-        ax.add_patch(Circle((x, y), NODE_RADIUS, facecolor=SINK_COLOUR if sink else "white", edgecolor="black", lw=1.2, zorder=3))
+        ax.add_patch(
+            Circle((x, y), NODE_RADIUS, facecolor=SINK_COLOUR if sink else "white", edgecolor="black", lw=1.2, zorder=3)
+        )
         if q in dfa.accepting:
             ax.add_patch(Circle((x, y), 0.27, facecolor="none", edgecolor="black", lw=1.0, zorder=4))
         ax.text(x, y, q, ha="center", va="center", zorder=5, fontsize=10)
         if mode and q in mode:
-            ax.text(x, y - NODE_RADIUS - 0.08, mode[q], ha="center", va="top", zorder=5, fontsize=9, color=MODE_COLOUR, weight="bold")
-    ax.annotate("", xy=(pos[root][0] - 0.36, pos[root][1]), xytext=(pos[root][0] - 1.1, pos[root][1]), arrowprops={"arrowstyle": "->"})
+            ax.text(
+                x,
+                y - NODE_RADIUS - 0.08,
+                mode[q],
+                ha="center",
+                va="top",
+                zorder=5,
+                fontsize=9,
+                color=MODE_COLOUR,
+                weight="bold",
+            )
+    ax.annotate(
+        "",
+        xy=(pos[root][0] - 0.36, pos[root][1]),
+        xytext=(pos[root][0] - 1.1, pos[root][1]),
+        arrowprops={"arrowstyle": "->"},
+    )
     ax.text(pos[root][0] - 1.1, pos[root][1] + 0.12, "X0", fontsize=8)
-    strategy = ([Patch(facecolor=MODE_COLOUR, label="name under a state: its controller (mode map)")] if mode
-                else [Line2D([], [], color="tab:green", lw=2.4, label="strategy")] if strategy_edges else [])
+    strategy = (
+        [Patch(facecolor=MODE_COLOUR, label="name under a state: its controller (mode map)")]
+        if mode
+        else [Line2D([], [], color="tab:green", lw=2.4, label="strategy")]
+        if strategy_edges
+        else []
+    )
     ring: ArtistStyle = {"ls": "none", "marker": "o", "markeredgecolor": "black"}
-    accepting = (Line2D([], [], markersize=12, markerfacecolor="white", **ring), Line2D([], [], markersize=8, markerfacecolor="none", **ring))
-    handles = [Line2D([], [], color="black", label='feasible edge, labelled by its symbols ("none": in no region)'), *strategy,
-               *([Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)")] if pruned.pruned_edges else []),
-               *([Line2D([], [], markersize=12, markerfacecolor=SINK_COLOUR, label="rejecting sink", **ring)]
-                 if any(pruned.is_rejecting_sink(q) for q in dfa.states) else [])]
-    ax.legend([*handles, accepting], [*(str(h.get_label()) for h in handles), "accepting (double ring)"],
-              handler_map={tuple: HandlerTuple(ndivide=1)}, loc="upper center", bbox_to_anchor=(0.5, -0.02),
-              ncol=3, fontsize=8, frameon=False)
+    accepting = (
+        Line2D([], [], markersize=12, markerfacecolor="white", **ring),
+        Line2D([], [], markersize=8, markerfacecolor="none", **ring),
+    )
+    handles = [
+        Line2D([], [], color="black", label='feasible edge, labelled by its symbols ("none": in no region)'),
+        *strategy,
+        *(
+            [Line2D([], [], color="tab:red", ls="--", label="pruned (infeasible symbols)")]
+            if pruned.pruned_edges
+            else []
+        ),
+        *(
+            [Line2D([], [], markersize=12, markerfacecolor=SINK_COLOUR, label="rejecting sink", **ring)]
+            if any(pruned.is_rejecting_sink(q) for q in dfa.states)
+            else []
+        ),
+    ]
+    ax.legend(
+        [*handles, accepting],
+        [*(str(h.get_label()) for h in handles), "accepting (double ring)"],
+        handler_map={tuple: HandlerTuple(ndivide=1)},
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.02),
+        ncol=3,
+        fontsize=8,
+        frameon=False,
+    )
     width, height = fig.get_size_inches()  # a fixed layout: the title above, the legend's rows below
     title = dfa_title(pruned, width)
     bottom = (LEGEND_ROW * -(-(len(handles) + 1) // 3) + 0.25) / height
@@ -531,7 +772,9 @@ def dfa_title(pruned: PrunedDFA, width: float) -> str:
     return "\n".join([*lines, line])
 
 
-def _separate_labels(fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]]) -> None:
+def _separate_labels(
+    fig: Figure, ax: Axes, labels: list[tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]]
+) -> None:
     """Move each edge label that meets an earlier one (or a state) along its edge to the first spot
     (LABEL_SPOTS) where it meets none; self-loop labels stay above their states."""
     measure = renderer(fig)
@@ -570,7 +813,13 @@ def longest_path_layers(pruned: PrunedDFA, root: str) -> dict[str, int]:
     depth = {root: 0}
     for _ in range(len(dfa.states)):
         for s, d in pruned.edges:
-            if s != d and s in depth and depth[s] + 1 < len(dfa.states) and depth.get(d, -1) < depth[s] + 1 and d != root:
+            if (
+                s != d
+                and s in depth
+                and depth[s] + 1 < len(dfa.states)
+                and depth.get(d, -1) < depth[s] + 1
+                and d != root
+            ):
                 depth[d] = depth[s] + 1
     last = max(depth.values()) + 1
     for q in dfa.states:
@@ -592,12 +841,16 @@ def _bend(pos: Mapping[str, tuple[float, float]], looped: set[str], s: str, d: s
         return 0.0
     a, b = np.asarray(pos[s], dtype=float), np.asarray(pos[d], dtype=float)
     obstacles = [np.asarray(p, dtype=float) for q, p in pos.items() if q not in (s, d)]
-    obstacles += [np.asarray(pos[q], dtype=float) + off for q in looped for off in ((0, 0.6), (-0.4, 0.85), (0, 0.85), (0.4, 0.85))]
+    obstacles += [
+        np.asarray(pos[q], dtype=float) + off
+        for q in looped
+        for off in ((0, 0.6), (-0.4, 0.85), (0, 0.85), (0.4, 0.85))
+    ]
     seg = b - a
 
     def clearance(rad: float) -> float:
         control = (a + b) / 2 + rad * np.array([seg[1], -seg[0]])
-        curve = [(1 - t) ** 2 * a + 2 * (1 - t) * t * control + t ** 2 * b for t in np.linspace(0.15, 0.85, 15)]
+        curve = [(1 - t) ** 2 * a + 2 * (1 - t) * t * control + t**2 * b for t in np.linspace(0.15, 0.85, 15)]
         return min((float(np.linalg.norm(p - o)) for p in curve for o in obstacles), default=math.inf)
 
     if not separate and clearance(0.0) > NODE_RADIUS:
@@ -605,26 +858,49 @@ def _bend(pos: Mapping[str, tuple[float, float]], looped: set[str], s: str, d: s
     return max((0.25, 0.45) if separate else (0.25, -0.25, 0.45, -0.45), key=clearance)
 
 
-def _arrow(ax: Axes, a: tuple[float, float], b: tuple[float, float], loop: bool, text: str, style: ArtistStyle, rad: float) -> tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]:
+def _arrow(
+    ax: Axes, a: tuple[float, float], b: tuple[float, float], loop: bool, text: str, style: ArtistStyle, rad: float
+) -> tuple[Text, Callable[[float], npt.NDArray[np.float64]] | None]:
     """Edge a -> b (a self-loop above a when `loop`) with its label; returns the label and, for an
     edge between two states, the point at fraction t along it (to move the label)."""
     box = {"boxstyle": "round,pad=0.15", "facecolor": "white", "edgecolor": "none", "alpha": 0.85}
     if loop:
         x, y = a
-        ax.add_patch(FancyArrowPatch((x - 0.15, y + 0.32), (x + 0.15, y + 0.32), connectionstyle="arc3,rad=-2.2",
-                                     arrowstyle="->", mutation_scale=10, **style))
+        ax.add_patch(
+            FancyArrowPatch(
+                (x - 0.15, y + 0.32),
+                (x + 0.15, y + 0.32),
+                connectionstyle="arc3,rad=-2.2",
+                arrowstyle="->",
+                mutation_scale=10,
+                **style,
+            )
+        )
         return ax.text(x, y + 0.78, text, ha="center", va="bottom", fontsize=7, color=style["color"], bbox=box), None
     pa, pb = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     u = (pb - pa) / np.linalg.norm(pb - pa)
     start, end = pa + NODE_RADIUS * u, pb - (NODE_RADIUS + 0.02) * u  # from circle to circle, so the head shows
-    ax.add_patch(FancyArrowPatch(tuple(start), tuple(end), connectionstyle=f"arc3,rad={rad}", arrowstyle="-|>",
-                                 mutation_scale=12, shrinkA=0, shrinkB=0, zorder=2, **style))
+    ax.add_patch(
+        FancyArrowPatch(
+            tuple(start),
+            tuple(end),
+            connectionstyle=f"arc3,rad={rad}",
+            arrowstyle="-|>",
+            mutation_scale=12,
+            shrinkA=0,
+            shrinkB=0,
+            zorder=2,
+            **style,
+        )
+    )
     d = end - start  # matplotlib's arc3 control point, then the quadratic Bezier
     control = (start + end) / 2 + rad * np.array([d[1], -d[0]])
 
     def along(t: float) -> npt.NDArray[np.float64]:
-        point: npt.NDArray[np.float64] = (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t ** 2 * end
+        point: npt.NDArray[np.float64] = (1 - t) ** 2 * start + 2 * (1 - t) * t * control + t**2 * end
         return point
 
     x, y = along(LABEL_AT)
-    return ax.text(float(x), float(y), text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5), along
+    return ax.text(
+        float(x), float(y), text, ha="center", va="center", fontsize=7, color=style["color"], bbox=box, zorder=2.5
+    ), along

@@ -23,10 +23,14 @@ from nnltl.figures.style import ArtistStyle, PlotStyle
 from nnltl.problem.regions import Labeller, Region
 
 REGION_ZORDER = 1.0  # regions under everything else; a region nearer the viewer a little higher
-NAME_ZORDER = 6.0    # region names over the reach sets and trajectories
-NAME_GAP = 8.0       # pixels between a region and a name placed outside it
-NAME_STYLE: ArtistStyle = {"fontsize": 9, "weight": "bold", "zorder": NAME_ZORDER,
-              "path_effects": [withStroke(linewidth=2.5, foreground="white")]}  # a halo: legible over sets and lines
+NAME_ZORDER = 6.0  # region names over the reach sets and trajectories
+NAME_GAP = 8.0  # pixels between a region and a name placed outside it
+NAME_STYLE: ArtistStyle = {
+    "fontsize": 9,
+    "weight": "bold",
+    "zorder": NAME_ZORDER,
+    "path_effects": [withStroke(linewidth=2.5, foreground="white")],
+}  # a halo: legible over sets and lines
 
 
 def opaque(colour: str, alpha: float) -> tuple[float, float, float]:
@@ -54,8 +58,10 @@ def renderer(fig: Figure) -> RendererAgg:
 def shown(labeller: Labeller, view: tuple[int, ...]) -> list[Region]:
     """The regions over the view's axes, back to front: by their centres along the axes the view
     hides, the larger coordinate nearer the viewer (the top-down view shows the higher region in front)."""
+
     def depth(r: Region) -> tuple[float, ...]:
         return tuple(r.center[r.dims.index(d)] for d in r.dims if d not in view)
+
     return sorted((r for r in labeller.regions if set(view) <= set(r.dims)), key=depth)
 
 
@@ -83,8 +89,10 @@ def projection_overlaps(labeller: Labeller, view: tuple[int, ...]) -> list[tuple
 
 def overlap_note(labeller: Labeller, view: tuple[int, ...], style: PlotStyle = PlotStyle()) -> str:
     """One line per pair that overlaps only in this view, saying which is drawn in front (axes named by `style`)."""
-    return "\n".join(f"{f.name} in front of {b.name}: apart in {style.axis_name(d)}, they do not meet"
-                     for f, b, d in projection_overlaps(labeller, view))
+    return "\n".join(
+        f"{f.name} in front of {b.name}: apart in {style.axis_name(d)}, they do not meet"
+        for f, b, d in projection_overlaps(labeller, view)
+    )
 
 
 def draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Callable[[str], ArtistStyle]) -> None:
@@ -98,12 +106,23 @@ def draw_regions(ax: Axes, labeller: Labeller, view: tuple[int, ...], style: Cal
         face = "none" if st["facecolor"] == "none" else opaque(st["facecolor"], alpha)
         if len(view) == 2:
             st.update(facecolor=face, zorder=REGION_ZORDER + 0.01 * k)
-            ax.add_patch(Rectangle((float(lo[0]), float(lo[1])), float(hi[0] - lo[0]), float(hi[1] - lo[1]), lw=1.0, **st))
+            ax.add_patch(
+                Rectangle((float(lo[0]), float(lo[1])), float(hi[0] - lo[0]), float(hi[1] - lo[1]), lw=1.0, **st)
+            )
         else:
             faces = {"facecolor": face, "alpha": alpha} if face != "none" else {"facecolor": (0, 0, 0, 0)}
             axes_3d(ax).add_collection3d(Poly3DCollection(box_faces(lo, hi), edgecolor=st["edgecolor"], **faces))
-            axes_3d(ax).text((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2], r.name, ha="center", va="bottom",
-                    fontsize=8, weight="bold", zorder=NAME_ZORDER)
+            axes_3d(ax).text(
+                (lo[0] + hi[0]) / 2,
+                (lo[1] + hi[1]) / 2,
+                hi[2],
+                r.name,
+                ha="center",
+                va="bottom",
+                fontsize=8,
+                weight="bold",
+                zorder=NAME_ZORDER,
+            )
 
 
 def box_faces(lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> list[npt.NDArray[np.float64]]:
@@ -126,12 +145,13 @@ def name_regions(fig: Figure, ax: Axes, labeller: Labeller, view: tuple[int, ...
     for r in sorted(regions, key=lambda r: -boxes[r.name].width * boxes[r.name].height):  # large ones first
         box = boxes[r.name]
         cx, cy = np.mean(_span(r, view), axis=0)
-        text = ax.text(float(cx), float(cy), r.name, ha="center",
-                       va="center", clip_on=True, **NAME_STYLE)
+        text = ax.text(float(cx), float(cy), r.name, ha="center", va="center", clip_on=True, **NAME_STYLE)
         extent = text.get_window_extent(measure)
         fits = extent.width + 4 <= box.width and extent.height + 2 <= box.height
         others = [b for n, b in boxes.items() if n != r.name]
-        front = [boxes[q.name] for q in regions[regions.index(r) + 1:]]  # drawn over r: a name there would read as theirs
+        front = [
+            boxes[q.name] for q in regions[regions.index(r) + 1 :]
+        ]  # drawn over r: a name there would read as theirs
         if fits and not any(extent.overlaps(b) for b in front + placed):
             placed.append(extent)
             continue
@@ -140,9 +160,15 @@ def name_regions(fig: Figure, ax: Axes, labeller: Labeller, view: tuple[int, ...
         label = Bbox.from_bounds(at[0] - extent.width / 2, at[1] - extent.height / 2, extent.width, extent.height)
         to = np.clip(at, box.min, box.max)  # the leader line ends on the region's nearest point
         inverse = ax.transData.inverted()
-        ax.annotate(r.name, tuple(inverse.transform(to)), xytext=tuple(inverse.transform(at)), ha="center", va="center",
-                    **NAME_STYLE, arrowprops={"arrowstyle": "-", "lw": 0.7, "color": "black",
-                                                                   "shrinkA": 1, "shrinkB": 0})
+        ax.annotate(
+            r.name,
+            tuple(inverse.transform(to)),
+            xytext=tuple(inverse.transform(at)),
+            ha="center",
+            va="center",
+            **NAME_STYLE,
+            arrowprops={"arrowstyle": "-", "lw": 0.7, "color": "black", "shrinkA": 1, "shrinkB": 0},
+        )
         placed.append(label)
 
 
@@ -151,12 +177,25 @@ def _outside_spot(box: Bbox, extent: Bbox, frame: Bbox, avoid: list[Bbox]) -> np
     the first one inside `frame` that meets nothing in `avoid`; else the one that meets least."""
     w, h = extent.width / 2 + NAME_GAP, extent.height / 2 + NAME_GAP
     cx, cy = box.corners().mean(axis=0)
-    spots = [(cx, box.y0 - h), (cx, box.y1 + h), (box.x1 + w, cy), (box.x0 - w, cy),
-             (box.x1 + w, box.y0 - h), (box.x0 - w, box.y0 - h), (box.x1 + w, box.y1 + h), (box.x0 - w, box.y1 + h)]
+    spots = [
+        (cx, box.y0 - h),
+        (cx, box.y1 + h),
+        (box.x1 + w, cy),
+        (box.x0 - w, cy),
+        (box.x1 + w, box.y0 - h),
+        (box.x0 - w, box.y0 - h),
+        (box.x1 + w, box.y1 + h),
+        (box.x0 - w, box.y1 + h),
+    ]
 
     def cost(spot: tuple[float, float]) -> tuple[int, int]:
         label = Bbox.from_bounds(spot[0] - extent.width / 2, spot[1] - extent.height / 2, extent.width, extent.height)
-        inside = frame.containsx(label.x0) and frame.containsx(label.x1) and frame.containsy(label.y0) and frame.containsy(label.y1)
+        inside = (
+            frame.containsx(label.x0)
+            and frame.containsx(label.x1)
+            and frame.containsy(label.y0)
+            and frame.containsy(label.y1)
+        )
         return (0 if inside else 1, sum(label.overlaps(b) for b in avoid))
 
     return np.array(min(spots, key=cost))

@@ -35,16 +35,22 @@ def style_from_config(plots: Mapping[str, Any]) -> PlotStyle:
     default = PlotStyle()
     colour_map = plots.get("colour_map", default.colour_map)
     if not isinstance(colour_map, str) or (colour_map != default.colour_map and not _known_colour_map(colour_map)):
-        raise ConfigError(f"plots.colour_map must be a matplotlib colour map name (e.g. viridis, plasma, cividis), got {colour_map!r}")
+        raise ConfigError(
+            f"plots.colour_map must be a matplotlib colour map name (e.g. viridis, plasma, cividis), got {colour_map!r}"
+        )
     size = plots.get("panel_size", default.panel_size)
     if not (_sequence(size) and len(size) == 2 and all(_number(v) and 1 <= v <= 40 for v in size)):
-        raise ConfigError(f"plots.panel_size must be [width, height] in inches, each >= 1 and <= 40, got {_shown(size)}")
+        raise ConfigError(
+            f"plots.panel_size must be [width, height] in inches, each >= 1 and <= 40, got {_shown(size)}"
+        )
     dpi = plots.get("dpi", default.dpi)
     if not (_number(dpi) and float(dpi).is_integer() and 20 <= dpi <= 600):
         raise ConfigError(f"plots.dpi must be an integer >= 20 and <= 600, got {dpi!r}")
     names = plots.get("axis_names", default.axis_names)
     if not (_sequence(names) and all(isinstance(n, str) and n.strip() for n in names)):
-        raise ConfigError(f"plots.axis_names must be a list of names of the state dimensions (e.g. [p_x, p_y]), got {_shown(names)}")
+        raise ConfigError(
+            f"plots.axis_names must be a list of names of the state dimensions (e.g. [p_x, p_y]), got {_shown(names)}"
+        )
     return PlotStyle(colour_map, (float(size[0]), float(size[1])), int(dpi), tuple(names))
 
 

@@ -101,8 +101,11 @@ class FigureWorker:
     def _fork(self, result: Any, preload: Callable[[], Any] | None) -> None:
         ours, theirs = multiprocessing.Pipe()
         self._child = multiprocessing.get_context("fork").Process(
-            target=_draw_in_child, args=(self.draw, preload, result, theirs, ours, os.getpid()), name="nnltl-figures",
-            daemon=True)
+            target=_draw_in_child,
+            args=(self.draw, preload, result, theirs, ours, os.getpid()),
+            name="nnltl-figures",
+            daemon=True,
+        )
         self._child.start()
         theirs.close()
         self._conn = ours
@@ -169,8 +172,9 @@ def _die_with(parent: int) -> None:
         os._exit(0)
 
 
-def _draw_in_child(draw: Draw, preload: Callable[[], Any] | None, result: Any, conn: Connection, parents: Connection,
-                   parent: int) -> None:
+def _draw_in_child(
+    draw: Draw, preload: Callable[[], Any] | None, result: Any, conn: Connection, parents: Connection, parent: int
+) -> None:
     """The child's work (serve_figures). Ctrl-C is the parent's to handle (it ends the child), and so is SIGTERM:
     here it ends the process silently, whatever handler the run set. `parents` is the parent's end of the
     pipe, closed here so that the parent's end alone keeps the pipe open."""
@@ -181,8 +185,13 @@ def _draw_in_child(draw: Draw, preload: Callable[[], Any] | None, result: Any, c
     serve_figures(draw, preload, conn, result)
 
 
-def serve_figures(draw: Draw, preload: Callable[[], Any] | None, conn: Connection, result: Any = None,
-                  lock: AbstractContextManager[object] = nullcontext()) -> None:
+def serve_figures(
+    draw: Draw,
+    preload: Callable[[], Any] | None,
+    conn: Connection,
+    result: Any = None,
+    lock: AbstractContextManager[object] = nullcontext(),
+) -> None:
     """Call `preload`, wait for the result unless given it, draw (under `lock`: a service draws one run's
     figures at a time), then send ("ok", paths, seconds) or ("error", message, seconds) and close `conn`.
     A run that closes its connection first (it ended before its search did, or stopped waiting) ends this."""

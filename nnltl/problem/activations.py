@@ -40,7 +40,9 @@ class Activation(ABC):
         """f(p), elementwise."""
 
     @abstractmethod
-    def interval(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    def interval(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """Bounds of f(p) for p in [lo, hi]."""
 
     @abstractmethod
@@ -59,7 +61,9 @@ class ReLU(Activation):
     def __call__(self, p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return np.maximum(p, 0.0)
 
-    def interval(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    def interval(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         return np.maximum(lo, 0.0), np.maximum(hi, 0.0)
 
     def relaxation(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], lower_slope: str) -> Relaxation:
@@ -86,7 +90,9 @@ class Identity(Activation):
     def __call__(self, p: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         return p
 
-    def interval(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    def interval(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64]
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         return lo, hi
 
     def relaxation(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], lower_slope: str) -> Relaxation:
@@ -102,4 +108,6 @@ def activation(name: str) -> Activation:
     try:
         return REGISTRY[name]
     except KeyError:
-        raise ConfigError(f"activation {name!r} is not registered (registered: {', '.join(sorted(REGISTRY))})") from None
+        raise ConfigError(
+            f"activation {name!r} is not registered (registered: {', '.join(sorted(REGISTRY))})"
+        ) from None

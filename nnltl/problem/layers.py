@@ -38,7 +38,9 @@ def forward(layers: list[Dense], x: np.ndarray) -> np.ndarray:
     return x
 
 
-def interval_network(layers: list[Dense], lo: np.ndarray, hi: np.ndarray, widen: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def interval_network(
+    layers: list[Dense], lo: np.ndarray, hi: np.ndarray, widen: bool = False
+) -> tuple[np.ndarray, np.ndarray]:
     """Sound output bounds of the network over the box [lo, hi] (centre/radius form; a batch (P, n) gives (P, o));
     widen: each layer's bounds also widened by a bound on its products' float round-off (2 h eps of the magnitudes
     summed), so they hold in exact arithmetic."""

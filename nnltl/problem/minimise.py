@@ -57,8 +57,13 @@ def _moore(states: Sequence[int], succ: Sequence[Sequence[int]], accepting: Sequ
         cls, count = new, len(ids)
 
 
-def minimal_dfa(atoms: Sequence[str], symbols: Sequence[Symbol], initial: int,
-                succ: Sequence[Sequence[int]], accepting: Sequence[bool]) -> DFA:
+def minimal_dfa(
+    atoms: Sequence[str],
+    symbols: Sequence[Symbol],
+    initial: int,
+    succ: Sequence[Sequence[int]],
+    accepting: Sequence[bool],
+) -> DFA:
     """The minimal DFA of a table: `succ[s][k]` is the successor of state s on `symbols[k]`.
 
     Only the states reachable from `initial` are kept. Each state's guards are the minterm cubes

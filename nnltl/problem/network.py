@@ -29,7 +29,12 @@ Layer = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]
 """(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
 
 SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
-READERS = {".onnx": "nnltl.problem.onnx_graph", ".h5": "h5py", ".pt": "torch", ".pth": "torch"}  # the module each file type is read with
+READERS = {
+    ".onnx": "nnltl.problem.onnx_graph",
+    ".h5": "h5py",
+    ".pt": "torch",
+    ".pth": "torch",
+}  # the module each file type is read with
 
 
 @dataclass(frozen=True)
@@ -61,7 +66,9 @@ class NNController:
             if W.ndim != 2 or b.shape != (W.shape[0],):
                 raise ConfigError(f"controller {name}: layer {k} has weight shape {W.shape} and bias shape {b.shape}")
             if layers and W.shape[1] != layers[-1][0].shape[0]:
-                raise ConfigError(f"controller {name}: layer {k} takes {W.shape[1]} inputs but layer {k - 1} gives {layers[-1][0].shape[0]}")
+                raise ConfigError(
+                    f"controller {name}: layer {k} takes {W.shape[1]} inputs but layer {k - 1} gives {layers[-1][0].shape[0]}"
+                )
             layers.append((W, b, bool(relu)))
         self.name = name
         self._layers = tuple(layers)
@@ -174,7 +181,10 @@ class NNController:
         current = "x"
         layers = self.affine_layers()
         for k, (W, b, relu) in enumerate(layers):
-            inits += [numpy_helper.from_array(W.astype(np.float32), f"W{k}"), numpy_helper.from_array(b.astype(np.float32), f"b{k}")]
+            inits += [
+                numpy_helper.from_array(W.astype(np.float32), f"W{k}"),
+                numpy_helper.from_array(b.astype(np.float32), f"b{k}"),
+            ]
             out = "u" if (k == len(layers) - 1 and not relu) else f"h{k}"
             nodes.append(helper.make_node("Gemm", [current, f"W{k}", f"b{k}"], [out], transB=1))
             current = out
@@ -200,14 +210,18 @@ def nonfinite_summary(layers: list[tuple[npt.NDArray[np.float64], npt.NDArray[np
     for k, (W, b, _) in enumerate(layers, start=1):
         count = int(np.size(W) - np.isfinite(W).sum() + np.size(b) - np.isfinite(b).sum())
         if count:
-            parts.append(f"layer {k} (Linear {W.shape[1]} -> {W.shape[0]}): {count} non-finite entr{'y' if count == 1 else 'ies'}")
+            parts.append(
+                f"layer {k} (Linear {W.shape[1]} -> {W.shape[0]}): {count} non-finite entr{'y' if count == 1 else 'ies'}"
+            )
     return "; ".join(parts)
 
 
 def _untyped(name: str, layer: Dense) -> Layer:
     """(W, b, relu_after) of a typed layer; a controller holds ReLU (or no) activations only."""
     if layer.activation.name not in ("relu", "identity"):
-        raise ConfigError(f"controller {name}: activation {layer.activation.name} is not supported by controllers (relu or none)")
+        raise ConfigError(
+            f"controller {name}: activation {layer.activation.name} is not supported by controllers (relu or none)"
+        )
     return layer.W, layer.b, layer.activation.name == "relu"
 
 
@@ -243,7 +257,9 @@ def _layers_from_torch(name: str, module: Any) -> list[Layer]:
     from torch import nn
 
     if not isinstance(module, nn.Sequential):
-        raise ConfigError(f"controller {name}: expected a list of (W, b, relu) layers or an nn.Sequential, got {type(module).__name__}")
+        raise ConfigError(
+            f"controller {name}: expected a list of (W, b, relu) layers or an nn.Sequential, got {type(module).__name__}"
+        )
     layers: list[Layer] = []
     for layer in module:
         if isinstance(layer, nn.Linear):
@@ -253,7 +269,9 @@ def _layers_from_torch(name: str, module: Any) -> list[Layer]:
         elif isinstance(layer, nn.ReLU):
             _add_relu(layers, name, "torch")
         else:
-            raise ConfigError(f"controller {name}: only Linear and ReLU layers are supported, found {type(layer).__name__}")
+            raise ConfigError(
+                f"controller {name}: only Linear and ReLU layers are supported, found {type(layer).__name__}"
+            )
     return layers
 
 
@@ -267,7 +285,9 @@ def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
     torch = import_torch(f"controller {name} ({path.name}, a torch file)")
     from torch import nn
 
-    advice = "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and ReLU layers"
+    advice = (
+        "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and ReLU layers"
+    )
     try:
         with torch.serialization.safe_globals([nn.Sequential, nn.Linear, nn.ReLU]), warnings.catch_warnings():
             warnings.simplefilter("ignore")  # torch warns about TorchScript archives before refusing them
@@ -279,7 +299,9 @@ def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
     except Exception as exc:  # noqa: BLE001 - zip and format errors of every kind
         if "TorchScript" in str(exc):
             raise ConfigError(f"controller {name}: {path} is a TorchScript archive (it holds code): {advice}") from None
-        raise ConfigError(f"controller {name}: cannot read torch file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
+        raise ConfigError(
+            f"controller {name}: cannot read torch file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+        ) from None
     if isinstance(obj, nn.Sequential):
         return _layers_from_torch(name, obj)
     if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
@@ -318,8 +340,10 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
         """A layer's bias: one entry per output of W (or one for all), else a ConfigError."""
         rows = W.shape[0] if W.ndim == 2 else -1
         if np.size(b) not in (1, rows):
-            raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} in {path} has a bias of shape "
-                              f"{list(np.shape(b))} for a weight of shape {list(W.shape)} (one entry per output expected)")
+            raise ConfigError(
+                f"controller {name}: {node.op_type} node {node.name!r} in {path} has a bias of shape "
+                f"{list(np.shape(b))} for a weight of shape {list(W.shape)} (one entry per output expected)"
+            )
         return np.broadcast_to(np.reshape(b, -1), (rows,)).copy()
 
     layers: list[Layer] = []
@@ -331,7 +355,9 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
         attrs = node.attributes
         fed = [i for i in node.inputs if i not in inits]
         if fed != [current]:
-            raise ConfigError(f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})")
+            raise ConfigError(
+                f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})"
+            )
         if op == "Gemm":
             if attrs.get("transA", 0):
                 raise ConfigError(f"controller {name}: Gemm with transA is not supported")
@@ -358,7 +384,9 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
         raise ConfigError(f"controller {name}: the ONNX graph in {path} has no layers")
     outputs = graph.outputs
     if outputs != [current]:
-        raise ConfigError(f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}")
+        raise ConfigError(
+            f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}"
+        )
     return layers
 
 
@@ -390,11 +418,15 @@ def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
     with f:
         raw = f.attrs.get("model_config")
         if raw is None or "model_weights" not in f:
-            raise ConfigError(f"controller {name}: {path} has no model_config and model_weights "
-                              "(a weights-only file?): save the whole model with Keras model.save('....h5')")
+            raise ConfigError(
+                f"controller {name}: {path} has no model_config and model_weights "
+                "(a weights-only file?): save the whole model with Keras model.save('....h5')"
+            )
         config = json.loads(raw.decode("utf8") if isinstance(raw, bytes) else str(raw))
         if config.get("class_name") != "Sequential":
-            raise ConfigError(f"controller {name}: {path} holds a Keras {config.get('class_name')} model; only Sequential is supported")
+            raise ConfigError(
+                f"controller {name}: {path} holds a Keras {config.get('class_name')} model; only Sequential is supported"
+            )
         inner = config.get("config")
         specs = inner if isinstance(inner, list) else (inner or {}).get("layers", [])
         weights = f["model_weights"]
@@ -411,12 +443,16 @@ def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
             elif kind == "ReLU":
                 plain = cfg.get("max_value") is None and not cfg.get("negative_slope") and not cfg.get("threshold")
                 if not plain:
-                    raise ConfigError(f"controller {name}: Keras ReLU layer {cfg.get('name')!r} with max_value, "
-                                      "negative_slope or threshold is not supported")
+                    raise ConfigError(
+                        f"controller {name}: Keras ReLU layer {cfg.get('name')!r} with max_value, "
+                        "negative_slope or threshold is not supported"
+                    )
                 relu = True
             else:
-                raise ConfigError(f"controller {name}: Keras layer {kind} ({cfg.get('name')!r}) is not supported "
-                                  "(only Dense, Activation and ReLU, with relu or linear activations)")
+                raise ConfigError(
+                    f"controller {name}: Keras layer {kind} ({cfg.get('name')!r}) is not supported "
+                    "(only Dense, Activation and ReLU, with relu or linear activations)"
+                )
             if relu:
                 _add_relu(layers, name, f"Keras layer {cfg.get('name')!r}")
     return layers
@@ -425,7 +461,9 @@ def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
 def _keras_activation(activation: Any, cfg: dict[str, Any], name: str) -> bool:
     """True for relu, False for linear; anything else is refused."""
     if activation not in ("relu", "linear"):
-        raise ConfigError(f"controller {name}: Keras layer {cfg.get('name')!r} has activation {activation!r}; only relu and linear are supported")
+        raise ConfigError(
+            f"controller {name}: Keras layer {cfg.get('name')!r} has activation {activation!r}; only relu and linear are supported"
+        )
     return bool(activation == "relu")
 
 

@@ -74,10 +74,10 @@ def _fields(data: bytes) -> Fields:
             value, pos = _varint(data, pos)
         elif wire in (1, 5):
             size = 8 if wire == 1 else 4
-            value, pos = data[pos:pos + size], pos + size
+            value, pos = data[pos : pos + size], pos + size
         elif wire == 2:
             size, pos = _varint(data, pos)
-            value, pos = data[pos:pos + size], pos + size
+            value, pos = data[pos : pos + size], pos + size
         else:
             raise OnnxDecodeError(f"unsupported protobuf wire type {wire}")
         if pos > len(data):
@@ -174,7 +174,9 @@ def read_graph(data: bytes) -> Graph:
             raise OnnxDecodeError("no graph in the file (not an ONNX model)")
         g = _fields(model[7][-1][1])
         initializers = dict(_tensor(value) for _, value in g.get(5, []))
-        return Graph([_node(value) for _, value in g.get(1, [])], initializers, _value_names(g, 11), _value_names(g, 12))
+        return Graph(
+            [_node(value) for _, value in g.get(1, [])], initializers, _value_names(g, 11), _value_names(g, 12)
+        )
     except (AttributeError, TypeError, UnicodeDecodeError, ValueError) as exc:  # a field of the wrong wire type
         if isinstance(exc, OnnxDecodeError):
             raise

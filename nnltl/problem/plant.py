@@ -41,8 +41,14 @@ class LinearSystem:
     u_hi: npt.NDArray[np.float64]
 
     @classmethod
-    def create(cls, A: npt.ArrayLike, B: npt.ArrayLike, u_lo: npt.ArrayLike, u_hi: npt.ArrayLike,
-               c: npt.ArrayLike | None = None) -> LinearSystem:
+    def create(
+        cls,
+        A: npt.ArrayLike,
+        B: npt.ArrayLike,
+        u_lo: npt.ArrayLike,
+        u_hi: npt.ArrayLike,
+        c: npt.ArrayLike | None = None,
+    ) -> LinearSystem:
         a0 = np.asarray(A, dtype=float)
         n = a0.shape[-1]
         b0 = np.asarray(B, dtype=float)
@@ -62,7 +68,9 @@ class LinearSystem:
         # an input limit may be infinite (that input is not clipped on that side), never NaN or the wrong infinity
         for key, arr, wrong in (("u_lo", lo, np.inf), ("u_hi", hi, -np.inf)):
             if np.any(np.isnan(arr)) or np.any(arr == wrong):
-                raise ConfigError(f"system.{key} must be a number or {'-' if wrong > 0 else '+'}inf (no NaN), got {arr.tolist()}")
+                raise ConfigError(
+                    f"system.{key} must be a number or {'-' if wrong > 0 else '+'}inf (no NaN), got {arr.tolist()}"
+                )
         if np.any(lo > hi):
             raise ConfigError("system input box is empty: u_lo exceeds u_hi")
         return cls(A_, B_, c_, lo, hi)
@@ -86,6 +94,7 @@ class LinearSystem:
         limit = self.steps_defined
         if limit is not None and t >= limit:
             raise ConfigError(f"the time-varying system is defined for {limit} steps; step {t} was asked for")
+
         def pick(m: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
             at_t: npt.NDArray[np.float64] = m[0] if len(m) == 1 else m[t]
             return at_t
@@ -100,7 +109,9 @@ class LinearSystem:
         A, B, c = self.matrices(t)
         return x @ A.T + self.clip(u) @ B.T + c
 
-    def simulate(self, controller: NNController, x0: npt.NDArray[np.float64], steps: int, t0: int = 0) -> npt.NDArray[np.float64]:
+    def simulate(
+        self, controller: NNController, x0: npt.NDArray[np.float64], steps: int, t0: int = 0
+    ) -> npt.NDArray[np.float64]:
         """Trajectories of the closed loop from a batch x0 (k, n): array (steps + 1, k, n)."""
         traj = np.empty((steps + 1, *np.atleast_2d(x0).shape))
         traj[0] = np.atleast_2d(x0)
@@ -109,13 +120,16 @@ class LinearSystem:
         return traj
 
 
-def make_system(A: npt.ArrayLike, B: npt.ArrayLike, u_lo: npt.ArrayLike, u_hi: npt.ArrayLike,
-                c: npt.ArrayLike | None = None) -> LinearSystem:
+def make_system(
+    A: npt.ArrayLike, B: npt.ArrayLike, u_lo: npt.ArrayLike, u_hi: npt.ArrayLike, c: npt.ArrayLike | None = None
+) -> LinearSystem:
     """Hydra entry point (conf/system/*.yaml): lists from YAML become arrays."""
     return LinearSystem.create(A, B, u_lo, u_hi, c)
 
 
-def quadrotor(dt: float = 0.1, g: float = 9.8, tilt_max: float | None = None, thrust_max: float | None = None) -> LinearSystem:
+def quadrotor(
+    dt: float = 0.1, g: float = 9.8, tilt_max: float | None = None, thrust_max: float | None = None
+) -> LinearSystem:
     """The 6-D quadrotor of Reach-SDP: state [p, v], input [tan(theta), tan(phi), tau]."""
     dt, g = number("system.dt", dt, positive=True), number("system.g", g)
     tilt_max = None if tilt_max is None else number("system.tilt_max", tilt_max, least=0.0)
@@ -142,5 +156,9 @@ def check_compatible(system: LinearSystem, names_and_shapes: Sequence[tuple[str,
 
 def single_integrator(n: int, dt: float, u_max: float) -> LinearSystem:
     """x_{t+1} = x_t + dt * u_t in R^n with |u_i| <= u_max (velocity-controlled point)."""
-    n, dt, u_max = integer("system.n", n, least=1), number("system.dt", dt, positive=True), number("system.u_max", u_max, least=0.0)
+    n, dt, u_max = (
+        integer("system.n", n, least=1),
+        number("system.dt", dt, positive=True),
+        number("system.u_max", u_max, least=0.0),
+    )
     return LinearSystem.create(np.eye(n), dt * np.eye(n), [-u_max] * n, [u_max] * n)

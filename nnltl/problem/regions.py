@@ -56,14 +56,20 @@ class Relation(Enum):
 def _check_name(name: Any) -> None:
     """A region name is its atom's name: a SpecError unless the formula can use it as an atom."""
     if not isinstance(name, str):
-        raise SpecError(f"region name {name!r} is a {type(name).__name__}, not a name: YAML reads an unquoted true, false, "
-                        "yes, no, on, off or number as a value; name regions like l1, l2")
+        raise SpecError(
+            f"region name {name!r} is a {type(name).__name__}, not a name: YAML reads an unquoted true, false, "
+            "yes, no, on, off or number as a value; name regions like l1, l2"
+        )
     if not NAME.match(name):
-        raise SpecError(f"region name {name!r} must be lowercase letters, digits and _ starting with a letter (it is also the atom's name)")
+        raise SpecError(
+            f"region name {name!r} must be lowercase letters, digits and _ starting with a letter (it is also the atom's name)"
+        )
     keyword = next((k for k in KEYWORDS if name.startswith(k)), None)
     if keyword is not None:
-        raise SpecError(f"region name {name!r} cannot be an atom: the formula grammar reads {keyword!r} in it as the keyword "
-                        "(no name may start with true, false or last); rename the region")
+        raise SpecError(
+            f"region name {name!r} cannot be an atom: the formula grammar reads {keyword!r} in it as the keyword "
+            "(no name may start with true, false or last); rename the region"
+        )
 
 
 def make_region(name: str, spec: Mapping[str, Any], default_dims: Sequence[int], n_states: int) -> Region:
@@ -75,7 +81,9 @@ def make_region(name: str, spec: Mapping[str, Any], default_dims: Sequence[int],
         raise SpecError(f"region {name} needs numeric lists lo and hi, got {dict(spec)}") from None
     dims = tuple(integers(f"region {name}: dims", spec.get("dims", default_dims), "state indices (integers)"))
     if len(dims) == 0 or lo.shape != (len(dims),) or hi.shape != (len(dims),):
-        raise SpecError(f"region {name}: lo and hi must have one entry per dimension in dims={list(dims)}, got {lo.tolist()} and {hi.tolist()}")
+        raise SpecError(
+            f"region {name}: lo and hi must have one entry per dimension in dims={list(dims)}, got {lo.tolist()} and {hi.tolist()}"
+        )
     if any(d < 0 or d >= n_states for d in dims) or len(set(dims)) != len(dims):
         raise SpecError(f"region {name}: dims {list(dims)} must be distinct state indices in 0..{n_states - 1}")
     if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
@@ -116,7 +124,9 @@ class Labeller:
         return np.stack([r.contains_points(pts) for r in self.regions], axis=1)
 
     def labels(self, points: npt.NDArray[np.float64]) -> list[Symbol]:
-        return [frozenset(n for n, hit in zip(self.names, row, strict=True) if hit) for row in self.label_matrix(points)]
+        return [
+            frozenset(n for n, hit in zip(self.names, row, strict=True) if hit) for row in self.label_matrix(points)
+        ]
 
     def in_workspace(self, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
         if self.workspace is None:
@@ -168,7 +178,9 @@ class Labeller:
         """
         if not self.regions:
             return {frozenset()}, {frozenset()}
-        dims = sorted({d for r in self.regions for d in r.dims} | (set(self.workspace.dims) if self.workspace else set()))
+        dims = sorted(
+            {d for r in self.regions for d in r.dims} | (set(self.workspace.dims) if self.workspace else set())
+        )
         axes = []
         for d in dims:
             cuts = set()
@@ -206,8 +218,12 @@ def spec_labeller(spec: Mapping[str, Any], n_states: int) -> Labeller:
     return make_labeller(spec.get("regions") or {}, spec.get("workspace") or None, dims, n_states)
 
 
-def make_labeller(regions_cfg: Mapping[str, Mapping[str, Any]], workspace_cfg: Mapping[str, Any] | None,
-                  default_dims: Sequence[int], n_states: int) -> Labeller:
+def make_labeller(
+    regions_cfg: Mapping[str, Mapping[str, Any]],
+    workspace_cfg: Mapping[str, Any] | None,
+    default_dims: Sequence[int],
+    n_states: int,
+) -> Labeller:
     if not regions_cfg:
         raise SpecError("spec.regions is empty: name at least one region")
     regions = [make_region(name, spec, default_dims, n_states) for name, spec in regions_cfg.items()]

@@ -63,7 +63,9 @@ class ReachBackend(Stage, Configured, ABC):
     input_types: tuple[type, ...] = (ConvexSet,)
 
     @abstractmethod
-    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
+    def reach(
+        self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0
+    ) -> Iterator[ConvexSet]:
         """Yield R_1, R_2, ... for the closed loop started at absolute time t0."""
 
     def refined(self) -> ReachBackend | None:

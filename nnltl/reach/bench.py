@@ -74,7 +74,9 @@ def _reference_boxes(bench: DictConfig, n: int) -> list[tuple[np.ndarray, np.nda
         raise ConfigError(f"benchmark.reference: file not found: {path}")
     steps = json.loads(path.read_text()).get("steps")
     if not isinstance(steps, list) or len(steps) < bench.steps:
-        raise ConfigError(f"benchmark.reference {path} has {len(steps or [])} steps, the benchmark asks for {bench.steps}")
+        raise ConfigError(
+            f"benchmark.reference {path} has {len(steps or [])} steps, the benchmark asks for {bench.steps}"
+        )
     boxes = []
     for k, entry in enumerate(steps[: bench.steps]):
         box = entry.get("sampled", entry) if isinstance(entry, dict) else {}
@@ -134,7 +136,9 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
     if not dims or not all(0 <= d < system.n_states for d in dims):
         raise ConfigError(f"benchmark.dims must be state indices in 0..{system.n_states - 1}, got {dims}")
     widest = max(W.shape[0] for W, _, _ in controller.affine_layers())
-    fits_in_memory("samples", samples, 8 * (system.n_states * (steps + 1) + 2 * widest), "sampled trajectory")  # all steps kept
+    fits_in_memory(
+        "samples", samples, 8 * (system.n_states * (steps + 1) + 2 * widest), "sampled trajectory"
+    )  # all steps kept
     reference = _reference_boxes(bench, system.n_states)
 
     seconds: list[float] = []
@@ -151,7 +155,11 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
                 mark.append(time.perf_counter() - start)  # seconds until R_t was produced
                 if mark[-1] - shown >= progress_every:  # long runs show where they are (stderr, not timed)
                     shown = mark[-1]
-                    print(f"bench: run {run_index + 1}/{runs}, step {len(sets)}/{steps}, {shown:.1f} s", file=sys.stderr, flush=True)
+                    print(
+                        f"bench: run {run_index + 1}/{runs}, step {len(sets)}/{steps}, {shown:.1f} s",
+                        file=sys.stderr,
+                        flush=True,
+                    )
             seconds.append(mark[-1])
         peak = _peak_mib(_sets(backend, system, controller, x0, steps, "the memory pass")) if memory else None
     except BenchFailure as exc:
@@ -180,7 +188,10 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
         "backend": backend.name,
         "settings": backend.settings(),
         "blas_threads": cfg.get("blas_threads"),  # BLAS threads while measured (null: the library's default)
-        "controller": {"file": str(bench.controller), "hidden": [W.shape[0] for W, _, _ in controller.affine_layers()[:-1]]},
+        "controller": {
+            "file": str(bench.controller),
+            "hidden": [W.shape[0] for W, _, _ in controller.affine_layers()[:-1]],
+        },
         "reference": None if reference is None else str(bench.reference),
         "seconds": statistics.median(seconds) if seconds else None,
         "step_seconds": [statistics.median(m[k] for m in marks) for k in range(len(sets))],  # cumulative, per step

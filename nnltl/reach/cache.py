@@ -83,8 +83,13 @@ def _usable_directory(directory: Path) -> Path | None:
 class CachedReach(ReachBackend):
     """Wraps a backend; yields cached sets first and computes only the steps not cached yet."""
 
-    def __init__(self, inner: ReachBackend, directory: str | Path | None = None,
-                 shared: tuple[dict[str, list[ConvexSet]], dict[str, int]] | None = None, max_sets: int | None = None):
+    def __init__(
+        self,
+        inner: ReachBackend,
+        directory: str | Path | None = None,
+        shared: tuple[dict[str, list[ConvexSet]], dict[str, int]] | None = None,
+        max_sets: int | None = None,
+    ):
         self.inner = inner
         self.max_sets = max_sets  # sets cached per computation (its first steps); None: all
         self.name = inner.name
@@ -99,7 +104,9 @@ class CachedReach(ReachBackend):
     def refined(self) -> CachedReach | None:
         """The inner backend's tighter copy, cached in the same memory, directory and counters."""
         tighter = self.inner.refined()
-        return None if tighter is None else CachedReach(tighter, self.directory, (self.memory, self.stats), self.max_sets)
+        return (
+            None if tighter is None else CachedReach(tighter, self.directory, (self.memory, self.stats), self.max_sets)
+        )
 
     def check_input(self, initial_set: ConvexSet) -> None:
         self.inner.check_input(initial_set)
@@ -117,7 +124,9 @@ class CachedReach(ReachBackend):
         }
         return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
 
-    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
+    def reach(
+        self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0
+    ) -> Iterator[ConvexSet]:
         key = self.key(system, controller, initial_set, t0)
         sets = self.memory.get(key)
         if sets is None:

@@ -42,8 +42,10 @@ class FixedPointSettings:
 
     def __post_init__(self) -> None:
         if self.every < 0 or self.margin < 0 or self.floor <= 0:
-            raise ConfigError("verify.fixed_point needs every >= 0, margin >= 0 and floor > 0, got "
-                              f"every={self.every}, margin={self.margin}, floor={self.floor}")
+            raise ConfigError(
+                "verify.fixed_point needs every >= 0, margin >= 0 and floor > 0, got "
+                f"every={self.every}, margin={self.margin}, floor={self.floor}"
+            )
 
 
 @dataclass(frozen=True)
@@ -64,12 +66,21 @@ class InvariantBox:
 class FixedPointCheck:
     """Watches one attempt's R_1, R_2, ...; `offer(t, R)` returns the proof once it holds, else None."""
 
-    def __init__(self, settings: FixedPointSettings, backend: ReachBackend, system: LinearSystem, controller: NNController,
-                 labeller: Labeller, goal: frozenset[Symbol], t0: int):
+    def __init__(
+        self,
+        settings: FixedPointSettings,
+        backend: ReachBackend,
+        system: LinearSystem,
+        controller: NNController,
+        labeller: Labeller,
+        goal: frozenset[Symbol],
+        t0: int,
+    ):
         self.settings, self.backend, self.system, self.controller = settings, backend, system, controller
         self.labeller, self.goal, self.t0 = labeller, goal, t0
-        self.active = (settings.every > 0 and system.steps_defined is None
-                       and Box in backend.input_types)  # a backend that names Box among its initial sets
+        self.active = (
+            settings.every > 0 and system.steps_defined is None and Box in backend.input_types
+        )  # a backend that names Box among its initial sets
         self.lo: np.ndarray | None = None
         self.hi: np.ndarray | None = None
         self.checks = 0

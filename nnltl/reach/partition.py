@@ -69,7 +69,9 @@ def cells_per_dim(G0: np.ndarray, cells: list[int]) -> np.ndarray:
 
 def _mesh(cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The generators that are cut (k,) and the cell centres in their xi coordinates (P, k)."""
-    cut = np.flatnonzero(cells > 1)  # generators kept whole contribute centre 0 (a mesh over all exceeds numpy's 32 axes)
+    cut = np.flatnonzero(
+        cells > 1
+    )  # generators kept whole contribute centre 0 (a mesh over all exceeds numpy's 32 axes)
     axes = [(-1.0 + (2.0 * np.arange(cells[j]) + 1.0) / cells[j]) for j in cut]  # cell centres in xi_j
     mesh = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(cut)) if cut.size else np.zeros((1, 0))
     return cut, mesh
@@ -86,8 +88,10 @@ def grid(c: np.ndarray, G: np.ndarray, cells: np.ndarray) -> tuple[np.ndarray, n
 def meets_ball(cells: np.ndarray, radius: float) -> np.ndarray:
     """Which cells of grid(c, G, cells) meet the ball |xi|_2 <= radius, (P,): the cell's nearest xi to 0 is in it."""
     cut, mesh = _mesh(cells)
-    nearest = np.maximum(np.abs(mesh) - 1.0 / cells[cut], 0.0)  # per cut axis; a whole generator's range [-1, 1] holds 0
-    meets: np.ndarray = (nearest ** 2).sum(axis=1) <= radius ** 2
+    nearest = np.maximum(
+        np.abs(mesh) - 1.0 / cells[cut], 0.0
+    )  # per cut axis; a whole generator's range [-1, 1] holds 0
+    meets: np.ndarray = (nearest**2).sum(axis=1) <= radius**2
     return meets
 
 

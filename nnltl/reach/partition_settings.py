@@ -12,8 +12,10 @@ from nnltl.config.settings import StageSettings, setting
 from nnltl.errors import ConfigError
 
 PARTITIONS = ("none", "uniform", "adaptive")
-PARTITION_HELP = ("`none` (X0 whole), `uniform` (a grid within the budget), `adaptive` (bisect the pieces whose sets "
-                  "stick out furthest beyond simulated states)")
+PARTITION_HELP = (
+    "`none` (X0 whole), `uniform` (a grid within the budget), `adaptive` (bisect the pieces whose sets "
+    "stick out furthest beyond simulated states)"
+)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -25,22 +27,35 @@ class PartitionSettings(StageSettings):
 
     partition: str = setting("none", help=PARTITION_HELP)
     budget: int = setting(16, help="most pieces of X0")
-    cells: list[int] | None = setting(None, help="`uniform`: X0's grid given as cells per state dimension instead of "
-                                      "chosen within the budget, e.g. `[10,10,10,2,2,2]`: per dimension, X0's longest "
-                                      "generator in it (of those whose largest component lies there) is cut into that "
-                                      "many slabs, so at most their product in pieces; counts need not be powers of 2. "
-                                      "An edge that starts from an earlier edge's set (a union of pieces) is still cut "
-                                      "within `budget`; no refinement retries")
-    split_dims: list[int] | None = setting(None, help="state dimensions along which X0 may be cut (`null`: any; only "
-                                           "directions the network is sensitive to are cut)")
-    tolerance: float = setting(0.05, help="`adaptive`: stop when no piece sticks out beyond the simulated states by more "
-                               "than this fraction of their width")
-    refine_dims: list[int] | None = setting(None, help="`adaptive`: the dimensions on which that excess is measured "
-                                            "(`null`: all)")
+    cells: list[int] | None = setting(
+        None,
+        help="`uniform`: X0's grid given as cells per state dimension instead of "
+        "chosen within the budget, e.g. `[10,10,10,2,2,2]`: per dimension, X0's longest "
+        "generator in it (of those whose largest component lies there) is cut into that "
+        "many slabs, so at most their product in pieces; counts need not be powers of 2. "
+        "An edge that starts from an earlier edge's set (a union of pieces) is still cut "
+        "within `budget`; no refinement retries",
+    )
+    split_dims: list[int] | None = setting(
+        None,
+        help="state dimensions along which X0 may be cut (`null`: any; only "
+        "directions the network is sensitive to are cut)",
+    )
+    tolerance: float = setting(
+        0.05,
+        help="`adaptive`: stop when no piece sticks out beyond the simulated states by more "
+        "than this fraction of their width",
+    )
+    refine_dims: list[int] | None = setting(
+        None, help="`adaptive`: the dimensions on which that excess is measured (`null`: all)"
+    )
     guide_samples: int = setting(500, help="`adaptive`: number of simulated initial states that guide the cuts")
     seed: int = setting(0, link="${seed}", help="`adaptive`: seed of those samples (the run's seed)")
-    refine_factor: int = setting(4, help="a failed edge that simulation shows is only loose is retried with this many "
-                                 "times the budget (Refinement, in the `lp` section) ...")
+    refine_factor: int = setting(
+        4,
+        help="a failed edge that simulation shows is only loose is retried with this many "
+        "times the budget (Refinement, in the `lp` section) ...",
+    )
     refine_max_budget: int = setting(256, help="... up to this many pieces (then the failure stands)")
 
     def check(self) -> None:
@@ -51,7 +66,9 @@ class PartitionSettings(StageSettings):
         if not self.tolerance >= 0:
             raise ConfigError(f"reach.tolerance must be a non-negative number, got {self.tolerance}")
         if self.refine_factor < 2 or self.refine_max_budget < 1:
-            raise ConfigError("reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer")
+            raise ConfigError(
+                "reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer"
+            )
         if self.cells is not None and self.partition != "uniform":
             raise ConfigError(f"reach.cells needs reach.partition uniform, got {self.partition}")
         if self.cells is not None and min(self.cells, default=0) < 1:

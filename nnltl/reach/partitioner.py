@@ -55,7 +55,9 @@ class Partitioned(Configured):
 class Guide:
     """Simulated states of sampled initial points, extended lazily one step at a time (numpy forward pass)."""
 
-    def __init__(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, count: int, seed: int, t0: int):
+    def __init__(
+        self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, count: int, seed: int, t0: int
+    ):
         self.system, self.layers, self.t0 = system, controller.layers(), t0
         self.trajectory = [initial_set.sample(count, np.random.default_rng(seed))]
 
@@ -90,16 +92,22 @@ class Partitioner:
         """The generators of X0's zonotope (n, q) that may be cut (split_dims)."""
         return part.eligible(G0, None if self.settings.split_dims is None else list(self.settings.split_dims))
 
-    def cut(self, base: Pieces, first: tuple[np.ndarray, np.ndarray], mask: np.ndarray, radius: float | None = None) -> Pieces:
+    def cut(
+        self, base: Pieces, first: tuple[np.ndarray, np.ndarray], mask: np.ndarray, radius: float | None = None
+    ) -> Pieces:
         """The pieces of the base cells (X0's zonotope, or the pieces of a union: an earlier edge's set): X0's grid
         of `cells`, or each base cell cut uniformly within its share of the budget by the first layer's (W, b)
         scores; with `radius` (an ellipsoid in its enclosing zonotope) the cells that miss the ball are dropped."""
         s, (base_c, base_G) = self.settings, base
         cells = np.ones(base_G.shape[2], dtype=int)
-        if s.cells is not None and len(base_c) == 1:  # the grid of X0; a union (an earlier edge's set) is cut within the budget
+        if (
+            s.cells is not None and len(base_c) == 1
+        ):  # the grid of X0; a union (an earlier edge's set) is cut within the budget
             cells = part.cells_per_dim(base_G[0], list(s.cells))
         elif s.partition == "uniform":
-            cells = part.uniform_cells(part.scores(base_c, base_G, *first, mask).sum(axis=0), max(1, s.budget // len(base_c)))
+            cells = part.uniform_cells(
+                part.scores(base_c, base_G, *first, mask).sum(axis=0), max(1, s.budget // len(base_c))
+            )
         grids = [part.grid(c, G, cells) for c, G in zip(base_c, base_G, strict=True)]
         if radius is not None:  # drop the cells of the enclosing zonotope that miss the ellipsoid
             keep = part.meets_ball(cells, radius)
@@ -108,7 +116,9 @@ class Partitioner:
 
     def window(self, samples: np.ndarray) -> Window:
         """The box of the simulated states on refine_dims (its width floored against zero-width dims)."""
-        dims = np.arange(samples.shape[1]) if self.settings.refine_dims is None else np.asarray(self.settings.refine_dims)
+        dims = (
+            np.arange(samples.shape[1]) if self.settings.refine_dims is None else np.asarray(self.settings.refine_dims)
+        )
         s_lo, s_hi = samples[:, dims].min(axis=0), samples[:, dims].max(axis=0)
         return Window(dims, s_lo, s_hi, np.maximum(s_hi - s_lo, 1e-6 * (1.0 + np.abs(s_lo) + np.abs(s_hi))))
 
@@ -126,8 +136,16 @@ class Partitioner:
         return part.bisect(c, G, np.argmax(part.scores(c, G, *first, mask), axis=1))
 
     # ---- any backend over the pieces -------------------------------------------------------------------
-    def reach(self, propagate: Propagate, accepts: tuple[type, ...], system: LinearSystem, controller: NNController,
-              initial_set: ConvexSet, t0: int, round_off: tuple[float, float]) -> Iterator[ConvexSet]:
+    def reach(
+        self,
+        propagate: Propagate,
+        accepts: tuple[type, ...],
+        system: LinearSystem,
+        controller: NNController,
+        initial_set: ConvexSet,
+        t0: int,
+        round_off: tuple[float, float],
+    ) -> Iterator[ConvexSet]:
         """R_1, R_2, ...: per step a set containing the union of `propagate`'s sets from each piece of X0 (pieces
         handed over as the sets `accepts` names; see piece_set and union). Closing this closes every piece's stream."""
         layers = controller.layers()
@@ -137,8 +155,11 @@ class Partitioner:
         radius = part.ball_radius(initial_set, base[1][0]) if isinstance(initial_set, Ellipsoid) else None
         pieces = self.cut(base, first, mask, radius)
         polytope = initial_set if isinstance(initial_set, Polytope) else None
-        guide = Guide(system, controller, initial_set, self.settings.guide_samples, self.settings.seed, t0) \
-            if self.settings.partition == "adaptive" else None
+        guide = (
+            Guide(system, controller, initial_set, self.settings.guide_samples, self.settings.seed, t0)
+            if self.settings.partition == "adaptive"
+            else None
+        )
         streams: list[Iterator[ConvexSet]] = []
         try:
             pieces, streams = _start(pieces, polytope, accepts, propagate)
@@ -147,16 +168,25 @@ class Partitioner:
                 sets = [next(s) for s in streams]
                 k += 1
                 if guide is not None:
-                    pieces, streams, sets = self._refine(pieces, streams, sets, guide.states(k), k, first, mask,
-                                                         (polytope, accepts, propagate))
+                    pieces, streams, sets = self._refine(
+                        pieces, streams, sets, guide.states(k), k, first, mask, (polytope, accepts, propagate)
+                    )
                 yield union(sets, accepts, round_off)
         finally:
             for s in streams:
                 _close(s)
 
-    def _refine(self, pieces: Pieces, streams: list[Iterator[ConvexSet]], sets: list[ConvexSet], samples: np.ndarray,
-                k: int, first: tuple[np.ndarray, np.ndarray], mask: np.ndarray, how: How
-                ) -> tuple[Pieces, list[Iterator[ConvexSet]], list[ConvexSet]]:
+    def _refine(
+        self,
+        pieces: Pieces,
+        streams: list[Iterator[ConvexSet]],
+        sets: list[ConvexSet],
+        samples: np.ndarray,
+        k: int,
+        first: tuple[np.ndarray, np.ndarray],
+        mask: np.ndarray,
+        how: How,
+    ) -> tuple[Pieces, list[Iterator[ConvexSet]], list[ConvexSet]]:
         """Bisect the pieces whose sets at step k stick out furthest beyond the simulated states; the children's
         streams start from X0 again and are advanced k steps."""
         window = self.window(samples)
@@ -210,8 +240,9 @@ def piece_set(c: np.ndarray, G: np.ndarray, polytope: Polytope | None, accepts: 
     return Box(lo, hi)
 
 
-def _start(pieces: Pieces, polytope: Polytope | None, accepts: tuple[type, ...],
-           propagate: Propagate) -> tuple[Pieces, list[Iterator[ConvexSet]]]:
+def _start(
+    pieces: Pieces, polytope: Polytope | None, accepts: tuple[type, ...], propagate: Propagate
+) -> tuple[Pieces, list[Iterator[ConvexSet]]]:
     """The non-empty pieces and a reach stream from each."""
     sets = [piece_set(c, G, polytope, accepts) for c, G in zip(*pieces, strict=True)]
     keep = np.array([s is not None for s in sets])
@@ -245,7 +276,11 @@ def union(sets: list[ConvexSet], accepts: tuple[type, ...], round_off: tuple[flo
     if isinstance(first, Polytope):
         same = [s for s in sets if isinstance(s, Polytope) and np.array_equal(s.H, first.H)]
         if len(same) == len(sets):
-            return Polytope(first.H, np.max([s.h for s in same], axis=0))  # each piece's facets, pushed out to the furthest
-    d = template_directions(first.dim, "octagon")  # a polytope's support by its box (its exact one: an LP per direction)
+            return Polytope(
+                first.H, np.max([s.h for s in same], axis=0)
+            )  # each piece's facets, pushed out to the furthest
+    d = template_directions(
+        first.dim, "octagon"
+    )  # a polytope's support by its box (its exact one: an LP per direction)
     h = np.max([(s.bounding_box() if isinstance(s, Polytope) else s).support(d) for s in sets], axis=0)
     return Polytope(d, h + round_off[0] + round_off[1] * np.abs(h))

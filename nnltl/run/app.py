@@ -79,8 +79,10 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict[str, Any]]:
         tracker = instantiate_stage(cfg.tracking, "tracking")
         in_worker = tracker_in_worker(tracker)
         if cfg.plots.enabled:  # the figure process (or service) imports matplotlib while this one searches
-            figures.prepare(functools.partial(importlib.import_module, "nnltl.figures.plots"),
-                            figure_service(tracker) if in_worker and worker is True else None)
+            figures.prepare(
+                functools.partial(importlib.import_module, "nnltl.figures.plots"),
+                figure_service(tracker) if in_worker and worker is True else None,
+            )
         if in_worker:  # before the imports below, so that a forked tracker's own (mlflow) overlap them; a sweep's
             # jobs share their process: no tracker process forked per job
             tracker = worker_for(tracker, fork=not _multirun())
@@ -119,7 +121,9 @@ def execute(cfg: DictConfig, run_dir: Path) -> tuple[int, dict[str, Any]]:
         if cfg.get("debug", False):
             raise
         log.exception("internal error")
-        record = RunRecord.failed(cfg.get("name"), f"internal error: {type(exc).__name__}: {exc}", traceback.format_exc())
+        record = RunRecord.failed(
+            cfg.get("name"), f"internal error: {type(exc).__name__}: {exc}", traceback.format_exc()
+        )
         code = 4
     finally:
         if figures is not None:
@@ -152,9 +156,12 @@ def tracker_in_worker(tracker: Tracker) -> bool:
     open store), and this is a single run or a sweep's job with a tracking service to serve it
     (`service_idle_s` > 0): a sweep's jobs share their process, which then never imports the tracker's
     library; without a service they track in it (nnltl.track.worker, fork=False)."""
-    return (tracker.worker is True and "fork" in multiprocessing.get_all_start_methods()
-            and (not _multirun() or tracker.service_idle_s > 0)
-            and not any(m in sys.modules for m in tracker.requires))
+    return (
+        tracker.worker is True
+        and "fork" in multiprocessing.get_all_start_methods()
+        and (not _multirun() or tracker.service_idle_s > 0)
+        and not any(m in sys.modules for m in tracker.requires)
+    )
 
 
 def _multirun() -> bool:
@@ -172,8 +179,13 @@ def _open_run(cfg: DictConfig, tracker: Tracker) -> float:
 def figure_config(cfg: DictConfig) -> DictConfig:
     """What drawing a run's figures reads of its config (plots, seed, blas_threads), resolved: a figure service
     gets it pickled, without the run's Hydra context."""
-    return OmegaConf.create({"plots": OmegaConf.to_container(cfg.plots, resolve=True), "seed": int(cfg.seed),
-                             "blas_threads": cfg.get("blas_threads")})
+    return OmegaConf.create(
+        {
+            "plots": OmegaConf.to_container(cfg.plots, resolve=True),
+            "seed": int(cfg.seed),
+            "blas_threads": cfg.get("blas_threads"),
+        }
+    )
 
 
 def draw_figures(cfg: DictConfig, run_dir: Path, result: RunResult) -> list[str]:
@@ -187,9 +199,16 @@ def write_plots(cfg: DictConfig, result: RunResult, run_dir: Path) -> list[str]:
     attempts; paths relative to run_dir."""
     out_dir = run_dir / "plots"
     out_dir.mkdir(exist_ok=True)
-    return result.composition.figures(result.problem, result.automaton, result.outcome, out_dir,
-                                      random_stream(int(cfg.seed), "plots"), style_from_config(cfg.plots),
-                                      int(cfg.plots.max_edges), int(cfg.plots.trajectories))
+    return result.composition.figures(
+        result.problem,
+        result.automaton,
+        result.outcome,
+        out_dir,
+        random_stream(int(cfg.seed), "plots"),
+        style_from_config(cfg.plots),
+        int(cfg.plots.max_edges),
+        int(cfg.plots.trajectories),
+    )
 
 
 def _tags(cfg: DictConfig) -> dict[str, str]:
@@ -276,8 +295,11 @@ class RunLogFile(logging.FileHandler):
             super().handleError(record)
             return
         self.failed = True
-        print(f"warning: cannot write the log file {self.baseFilename} ({exc.strerror or exc}): "
-              "the run logs to the console only", file=sys.stderr)
+        print(
+            f"warning: cannot write the log file {self.baseFilename} ({exc.strerror or exc}): "
+            "the run logs to the console only",
+            file=sys.stderr,
+        )
 
 
 @contextmanager
@@ -307,8 +329,10 @@ def cli() -> None:
         print(help_text(CONF_DIR))
         return
     if not any(arg.startswith(("+experiment=", "experiment=")) or arg.startswith("--") for arg in sys.argv[1:]):
-        print("nnltl: no +experiment=NAME given, running the paper example (python -m nnltl --help lists the experiments)",
-              file=sys.stderr)
+        print(
+            "nnltl: no +experiment=NAME given, running the paper example (python -m nnltl --help lists the experiments)",
+            file=sys.stderr,
+        )
     register_schemas()
     try:
         with stop_on_sigterm():  # between a sweep's jobs too
@@ -317,10 +341,16 @@ def cli() -> None:
         if not isinstance(exc, SweepStopped):
             print("error: interrupted", file=sys.stderr)
         sys.exit(INTERRUPTED)
-    except (OSError, ValueError) as exc:  # Hydra could not make or write the run directory (the run answers its own errors)
+    except (
+        OSError,
+        ValueError,
+    ) as exc:  # Hydra could not make or write the run directory (the run answers its own errors)
         cause = exc if isinstance(exc, OSError) else exc.__cause__  # ValueError: logging could not open the log file
         if not isinstance(cause, OSError):
             raise
-        print(f"error: cannot write {cause.filename} ({cause.strerror}): set hydra.run.dir (with -m: hydra.sweep.dir) "
-              "to a writable directory", file=sys.stderr)
+        print(
+            f"error: cannot write {cause.filename} ({cause.strerror}): set hydra.run.dir (with -m: hydra.sweep.dir) "
+            "to a writable directory",
+            file=sys.stderr,
+        )
         sys.exit(2)

@@ -7,7 +7,10 @@ from pathlib import Path
 STAGES = ("reach", "search", "composition", "dfa", "tracking")
 KEYS = [
     ("spec.formula", "the task: an LTLf formula over the region names, e.g. 'spec.formula=\"F l1 & (!l2 U l1)\"'"),
-    ("spec.initial_set", "X0; replace it whole with '~spec.initial_set' '+spec.initial_set={type: box, lo: [..], hi: [..]}'"),
+    (
+        "spec.initial_set",
+        "X0; replace it whole with '~spec.initial_set' '+spec.initial_set={type: box, lo: [..], hi: [..]}'",
+    ),
     ("spec.regions.NAME", "{lo: [..], hi: [..]} boxes over spec.region_dims"),
     ("controllers.xiN", "a controller's ONNX or .pt file (region lN uses xiN)"),
     ("verify.rule", "edge rule: settle (default) or strict (the paper's)"),
@@ -15,10 +18,19 @@ KEYS = [
     ("seed", "seeds the search and the simulations"),
     ("validation.samples", "Monte-Carlo samples after a verified verdict (default 10000)"),
     ("counterexample.samples", "simulated trajectories per failed edge (0: off; refinement needs them)"),
-    ("counterexample.first", "trajectories simulated per edge before its reach sets: one that breaks the edge fails it (0: off)"),
+    (
+        "counterexample.first",
+        "trajectories simulated per edge before its reach sets: one that breaks the edge fails it (0: off)",
+    ),
     ("plots.enabled", "figures under <run dir>/plots"),
-    ("plots.axis_names", "the figures' names of the state dimensions, e.g. 'plots.axis_names=[x,y]' (also colour_map, dpi, panel_size)"),
-    ("tracking.service_idle_s", "seconds the background MLflow tracking service that later runs share stays up idle (0: none)"),
+    (
+        "plots.axis_names",
+        "the figures' names of the state dimensions, e.g. 'plots.axis_names=[x,y]' (also colour_map, dpi, panel_size)",
+    ),
+    (
+        "tracking.service_idle_s",
+        "seconds the background MLflow tracking service that later runs share stays up idle (0: none)",
+    ),
 ]
 
 
@@ -51,7 +63,12 @@ def help_text(conf_dir: Path) -> str:
         for path in sorted((conf_dir / stage).glob("*.yaml")):
             lines.append(f"  {stage + '=' + path.stem:<22} {_summary(path).rstrip(',')}")
     lines += ["", "common keys:"] + [f"  {key:<24} {text}" for key, text in KEYS]
-    lines += ["", "example:", "  python -m nnltl +experiment=case1 reach=lp search=exhaustive tracking=none",
-              "", "Results: <run dir>/result.json (docs/results.md); semantics: docs/semantics.md;",
-              "Hydra's own help: --hydra-help; the whole composed config: --cfg job."]
+    lines += [
+        "",
+        "example:",
+        "  python -m nnltl +experiment=case1 reach=lp search=exhaustive tracking=none",
+        "",
+        "Results: <run dir>/result.json (docs/results.md); semantics: docs/semantics.md;",
+        "Hydra's own help: --hydra-help; the whole composed config: --cfg job.",
+    ]
     return "\n".join(lines)

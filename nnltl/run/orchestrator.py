@@ -93,15 +93,21 @@ def build_problem(cfg: DictConfig) -> Problem:
         raise SpecError(f"spec.initial_set: {exc}" + (hint if "has no key" in str(exc) else "")) from None
     if initial_set.dim != system.n_states:
         raise SpecError(f"spec.initial_set has dimension {initial_set.dim}, the system has {system.n_states} states")
-    controller_of = {r: str(c) for r, c in plain_dict(spec.controller_of, "spec.controller_of", SpecError).items()} \
-        if spec.get("controller_of") else {}
+    controller_of = (
+        {r: str(c) for r, c in plain_dict(spec.controller_of, "spec.controller_of", SpecError).items()}
+        if spec.get("controller_of")
+        else {}
+    )
     unknown = [r for r in controller_of if r not in labeller.names]
     if unknown:
         raise SpecError(f"spec.controller_of names unknown region(s) {unknown}")
     missing = {r: c for r, c in controller_of.items() if c not in controllers}
     if missing:
-        raise SpecError("spec.controller_of maps " + ", ".join(f"{r} to {c}" for r, c in missing.items())
-                        + f", but no such controller is configured (controllers: {', '.join(controllers)})")
+        raise SpecError(
+            "spec.controller_of maps "
+            + ", ".join(f"{r} to {c}" for r, c in missing.items())
+            + f", but no such controller is configured (controllers: {', '.join(controllers)})"
+        )
     return Problem(system, controllers, labeller, initial_set, str(spec.formula), dict(controller_of))
 
 
@@ -111,11 +117,21 @@ HORIZON_CAP_LIMIT = 10_000
 
 # Run-level settings: key -> its check (nnltl.checks), which names the key and what it must be.
 _SETTINGS: dict[str, Callable[[str, Any], Any]] = {
-    "seed": integer, "horizon_cap": partial(integer, least=1, most=HORIZON_CAP_LIMIT), "progress_s": partial(number, least=0.0),
-    "validation.samples": integer, "counterexample.samples": integer, "counterexample.first": integer,
-    "verify.keep_sets": partial(integer, least=1), "verify.fixed_point.every": integer,
-    "verify.fixed_point.margin": partial(number, least=0.0), "verify.fixed_point.floor": partial(number, least=0.0),
-    "cache.enabled": flag, "plots.enabled": flag, "plots.max_edges": integer, "plots.trajectories": integer}
+    "seed": integer,
+    "horizon_cap": partial(integer, least=1, most=HORIZON_CAP_LIMIT),
+    "progress_s": partial(number, least=0.0),
+    "validation.samples": integer,
+    "counterexample.samples": integer,
+    "counterexample.first": integer,
+    "verify.keep_sets": partial(integer, least=1),
+    "verify.fixed_point.every": integer,
+    "verify.fixed_point.margin": partial(number, least=0.0),
+    "verify.fixed_point.floor": partial(number, least=0.0),
+    "cache.enabled": flag,
+    "plots.enabled": flag,
+    "plots.max_edges": integer,
+    "plots.trajectories": integer,
+}
 
 # The counts of simulated initial states, each held in memory at once (nnltl.compose.validation, nnltl.compose.counterexample).
 SAMPLE_COUNTS = ("validation.samples", "counterexample.samples", "counterexample.first")
@@ -203,8 +219,9 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
     composition: Composition = instantiate_stage(cfg.get("composition"), "composition")
     backend.check_input(problem.initial_set)
     if cfg.cache.enabled:
-        backend = CachedReach(backend, resolve_path(str(cfg.cache.dir)) if cfg.cache.dir else None,
-                              max_sets=int(cfg.verify.keep_sets))
+        backend = CachedReach(
+            backend, resolve_path(str(cfg.cache.dir)) if cfg.cache.dir else None, max_sets=int(cfg.verify.keep_sets)
+        )
     timings["setup"] = time.perf_counter() - tick
 
     tick = time.perf_counter()
@@ -229,8 +246,13 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
         return result
     tick = time.perf_counter()
     try:
-        report = composition.validate(problem, automaton, outcome.strategy, int(cfg.validation.samples),
-                                      random_stream(int(cfg.seed), "validation"))
+        report = composition.validate(
+            problem,
+            automaton,
+            outcome.strategy,
+            int(cfg.validation.samples),
+            random_stream(int(cfg.seed), "validation"),
+        )
     except KeyboardInterrupt:
         raise RunInterrupted(list(result.attempts), result.timings) from None
     result.timings["validation"] = time.perf_counter() - tick
@@ -242,8 +264,15 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
 
 def run_context(cfg: DictConfig) -> RunContext:
     """The run-level settings a composition may use (already checked by check_numbers)."""
-    return RunContext(int(cfg.seed), int(cfg.horizon_cap), float(cfg.progress_s), int(cfg.verify.keep_sets),
-                      fixed_point_settings(cfg), int(cfg.counterexample.samples), int(cfg.counterexample.first))
+    return RunContext(
+        int(cfg.seed),
+        int(cfg.horizon_cap),
+        float(cfg.progress_s),
+        int(cfg.verify.keep_sets),
+        fixed_point_settings(cfg),
+        int(cfg.counterexample.samples),
+        int(cfg.counterexample.first),
+    )
 
 
 def task_automaton(builder: DFABuilder, problem: Problem, composition: Composition) -> TaskAutomaton:
@@ -253,10 +282,20 @@ def task_automaton(builder: DFABuilder, problem: Problem, composition: Compositi
     pruned = PrunedDFA(dfa, problem.labeller.feasible)
     first_symbol = composition.first_symbol(problem)
     root = dfa.initial if first_symbol is None else dfa.step(dfa.initial, first_symbol)
-    reads = "several symbols" if first_symbol is None else f"{symbol_name(first_symbol)} (symbol {describe([first_symbol])})"
-    log.info("DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
-             len(dfa.states), len(pruned.edges), len(pruned.pruned_edges), reads, composition.kind,
-             state_text(root, pruned.state_names))
+    reads = (
+        "several symbols"
+        if first_symbol is None
+        else f"{symbol_name(first_symbol)} (symbol {describe([first_symbol])})"
+    )
+    log.info(
+        "DFA: %d states, %d feasible edges, %d pruned; X0 reads %s, the %s composition starts in state %s",
+        len(dfa.states),
+        len(pruned.edges),
+        len(pruned.pruned_edges),
+        reads,
+        composition.kind,
+        state_text(root, pruned.state_names),
+    )
     return TaskAutomaton(dfa, pruned, root)
 
 
@@ -269,24 +308,49 @@ def fixed_point_settings(cfg: DictConfig) -> FixedPointSettings:
 def controller_record(controller: NNController) -> dict[str, str | None]:
     """result.json's entry of a verified network: its file, the SHA-256 of the bytes read and of its weights."""
     source = controller.source
-    return {"file": str(Path(source.path).resolve()) if source else None, "sha256": source.sha256 if source else None,
-            "weights_sha256": controller.weights_sha256()}
+    return {
+        "file": str(Path(source.path).resolve()) if source else None,
+        "sha256": source.sha256 if source else None,
+        "weights_sha256": controller.weights_sha256(),
+    }
 
 
-def run_record(result: RunResult, name: str | None = None, seed: int | None = None, plots: list[str] | None = None) -> RunRecord:
+def run_record(
+    result: RunResult, name: str | None = None, seed: int | None = None, plots: list[str] | None = None
+) -> RunRecord:
     """The typed record of a finished run (result.json is its to_dict())."""
     pruned, dfa = result.automaton.pruned, result.automaton.dfa
     info = DFAInfo(
-        states=list(dfa.states), initial=dfa.initial, search_root=result.automaton.root, accepting=sorted(dfa.accepting),
+        states=list(dfa.states),
+        initial=dfa.initial,
+        search_root=result.automaton.root,
+        accepting=sorted(dfa.accepting),
         rejecting_sinks=[q for q in dfa.states if pruned.is_rejecting_sink(q)],
         edges=[[s, d, sorted(sorted(sym) for sym in e.symbols)] for (s, d), e in sorted(pruned.edges.items())],
         pruned_edges=[list(e) for e in pruned.pruned_edges],
-        feasible_alphabet=sorted(sorted(s) for s in result.problem.labeller.feasible), state_names=dict(pruned.state_names))
+        feasible_alphabet=sorted(sorted(s) for s in result.problem.labeller.feasible),
+        state_names=dict(pruned.state_names),
+    )
     verdict = result.verdict
     return RunRecord(
-        verdict, name=name, seed=seed, formula=result.problem.formula, edge_rule=result.outcome.edge_rule, strategy=result.strategy,
-        root=result.automaton.root, attempts=list(result.attempts), validation=result.validation, dfa=info,
-        search=dict(result.outcome.notes), warnings=list(result.warnings), timings=dict(result.timings), versions=dict(result.versions),
-        controllers={n: controller_record(c) for n, c in result.problem.controllers.items()}, plots=list(plots or []),
+        verdict,
+        name=name,
+        seed=seed,
+        formula=result.problem.formula,
+        edge_rule=result.outcome.edge_rule,
+        strategy=result.strategy,
+        root=result.automaton.root,
+        attempts=list(result.attempts),
+        validation=result.validation,
+        dfa=info,
+        search=dict(result.outcome.notes),
+        warnings=list(result.warnings),
+        timings=dict(result.timings),
+        versions=dict(result.versions),
+        controllers={n: controller_record(c) for n, c in result.problem.controllers.items()},
+        plots=list(plots or []),
         composition=result.composition.kind,
-        error="Monte-Carlo validation contradicts the verified verdict (soundness bug)" if verdict is Verdict.ERROR else None)
+        error="Monte-Carlo validation contradicts the verified verdict (soundness bug)"
+        if verdict is Verdict.ERROR
+        else None,
+    )

@@ -80,10 +80,12 @@ def no_counterexample_reason(attempt: Attempt | ModeAttempt) -> str:
     if cex.explanation == NO_COMMON_SWITCHING_TIME:
         late, early = cex.latest_arrival, cex.earliest_departure
         assert late is not None and early is not None  # recorded with this explanation
-        return (f"every one satisfies the sub-task at some step, but no single switching time H suits them all (rule "
-                f"{cex.rule}): x0 = {_rounded(late['x0'])} arrives only at step {late['arrives']}, while x0 = "
-                f"{_rounded(early['x0'])} arrives at step {early['arrives']} and stays only until step {early['stays_until']}; "
-                "not even the exact reach sets can verify this edge")
+        return (
+            f"every one satisfies the sub-task at some step, but no single switching time H suits them all (rule "
+            f"{cex.rule}): x0 = {_rounded(late['x0'])} arrives only at step {late['arrives']}, while x0 = "
+            f"{_rounded(early['x0'])} arrives at step {early['arrives']} and stays only until step {early['stays_until']}; "
+            "not even the exact reach sets can verify this edge"
+        )
     if attempt.outcome is Outcome.SOLVER_FAILED:
         return "the backend could not decide"
     steps = cex.switching_steps
@@ -91,7 +93,9 @@ def no_counterexample_reason(attempt: Attempt | ModeAttempt) -> str:
     return f"the reach sets are too loose{where}" + (f"; {cex.refinement}" if cex.refinement else "")
 
 
-def _distinct_failures(attempts: list[Attempt | ModeAttempt], names: Mapping[str, str]) -> list[tuple[Attempt | ModeAttempt, list[int]]]:
+def _distinct_failures(
+    attempts: list[Attempt | ModeAttempt], names: Mapping[str, str]
+) -> list[tuple[Attempt | ModeAttempt, list[int]]]:
     """Failed attempts, each distinct failure once (same edge, controller, outcome, step and detail),
     with the start steps of its repetitions (an exhaustive search retries an edge after each dwell)."""
     groups: dict[tuple[object, ...], tuple[Attempt | ModeAttempt, list[int]]] = {}
@@ -131,8 +135,10 @@ def not_verified_reasons(record: RunRecord) -> list[str]:
         lines.append(f"the search stopped at its {', '.join(caps)}")
     if not record.attempts and record.dfa is not None:  # (a record without a verdict has no DFA, nor this reason)
         root = record.dfa.search_root
-        lines.append("no edge was attempted" + ("" if lines else f": the search found no DFA edge from state "
-                                                               f"{state_text(root, names)} worth verifying"))
+        lines.append(
+            "no edge was attempted"
+            + ("" if lines else f": the search found no DFA edge from state {state_text(root, names)} worth verifying")
+        )
     return lines
 
 
@@ -148,16 +154,25 @@ def format_summary(record: RunRecord) -> str:
     for a, starts in _distinct_failures(record.attempts, names):
         retry = f" (refined: {a.refinement.settings})" if a.refinement else ""
         times = f" [{len(starts)} times, from steps {_steps(starts)}]" if len(starts) > 1 else ""
-        lines.append(f"  {a.where(names)} with {a.controller}{retry}: {a.outcome.value} at step {a.step}{times}: {a.detail}")
+        lines.append(
+            f"  {a.where(names)} with {a.controller}{retry}: {a.outcome.value} at step {a.step}{times}: {a.detail}"
+        )
         cex = a.counterexample
         if cex and cex.found:
-            lines.append(f"    real failure: {cex.enters_forbidden + cex.goal_not_reached} of {cex.samples} simulated "
-                         f"trajectories break it, e.g. from x0 = {_rounded(cex.x0 or [])} ({cex.kind} at step {cex.step}"
-                         + (f", reading {symbol_name(frozenset(cex.symbol or ()))} -> {state_label(cex.dfa_state, names)}"
-                            if cex.dfa_state is not None else "")
-                         + (", outside the workspace)" if cex.outside_workspace else ")"))
+            lines.append(
+                f"    real failure: {cex.enters_forbidden + cex.goal_not_reached} of {cex.samples} simulated "
+                f"trajectories break it, e.g. from x0 = {_rounded(cex.x0 or [])} ({cex.kind} at step {cex.step}"
+                + (
+                    f", reading {symbol_name(frozenset(cex.symbol or ()))} -> {state_label(cex.dfa_state, names)}"
+                    if cex.dfa_state is not None
+                    else ""
+                )
+                + (", outside the workspace)" if cex.outside_workspace else ")")
+            )
         elif cex:
-            lines.append(f"    no counterexample among {cex.samples} simulated trajectories: {no_counterexample_reason(a)}")
+            lines.append(
+                f"    no counterexample among {cex.samples} simulated trajectories: {no_counterexample_reason(a)}"
+            )
     if record.verdict is Verdict.NOT_VERIFIED:
         lines += [f"  {line}" for line in not_verified_reasons(record)]
     if record.validation is not None:

@@ -18,8 +18,20 @@ from nnltl.run.results import format_summary
 
 SEP = " \u00b7 "  # " · "
 # Overrides that say how a run runs, not which problem it solves: left out of its name (they are in its params).
-NOT_IN_RUN_NAME = ("experiment", "sweep", "hydra", "tracking", "plots", "validation", "counterexample", "cache", "blas_threads",
-                   "progress_s", "debug", "paths")
+NOT_IN_RUN_NAME = (
+    "experiment",
+    "sweep",
+    "hydra",
+    "tracking",
+    "plots",
+    "validation",
+    "counterexample",
+    "cache",
+    "blas_threads",
+    "progress_s",
+    "debug",
+    "paths",
+)
 CHOICES = ("composition", "reach")  # the config groups a name always shows (their value: "time", "lp")
 MAX_NAME = 250  # characters of a run name that MLflow's database stores (runs.name: String(250))
 
@@ -60,8 +72,11 @@ def closing_tags(name: str, record: RunRecord) -> dict[str, str]:
     """Tags set at a run's end: the verdict, the name with the verdict first, and the run's description (the
     printed summary, shown on the run's page)."""
     lead = verdict_label(record)
-    return {"verdict": record.verdict.value, "mlflow.runName": _fit(SEP.join([lead, name])),
-            "mlflow.note.content": f"**{lead}** ({record.verdict.value})\n\n```\n{format_summary(record)}\n```\n"}
+    return {
+        "verdict": record.verdict.value,
+        "mlflow.runName": _fit(SEP.join([lead, name])),
+        "mlflow.note.content": f"**{lead}** ({record.verdict.value})\n\n```\n{format_summary(record)}\n```\n",
+    }
 
 
 def verdict_label(record: RunRecord) -> str:
@@ -83,10 +98,16 @@ def outcome(record: RunRecord) -> str:
     counterexample); else the verdict (error)."""
     if record.verdict is not Verdict.NOT_VERIFIED:
         return record.verdict.value
-    explanations = {a.counterexample.explanation for a in record.attempts
-                    if not a.verified and not a.dwell and a.counterexample is not None}
-    for explanation, name in ((LOOSE_SETS, "conservatism"), (NO_COMMON_SWITCHING_TIME, "no common H"),
-                              (REAL_FAILURE, "real failure")):
+    explanations = {
+        a.counterexample.explanation
+        for a in record.attempts
+        if not a.verified and not a.dwell and a.counterexample is not None
+    }
+    for explanation, name in (
+        (LOOSE_SETS, "conservatism"),
+        (NO_COMMON_SWITCHING_TIME, "no common H"),
+        (REAL_FAILURE, "real failure"),
+    ):
         if explanation in explanations:
             return name
     return "undecided"
@@ -119,7 +140,7 @@ def _choices() -> dict[str, Any]:
 
 def _fit(name: str) -> str:
     """The name, cut to MAX_NAME characters (its end replaced by "…") when longer."""
-    return name if len(name) <= MAX_NAME else name[:MAX_NAME - 1] + "\u2026"
+    return name if len(name) <= MAX_NAME else name[: MAX_NAME - 1] + "\u2026"
 
 
 def _unquote(value: str) -> str:

@@ -78,8 +78,9 @@ class ConvexSet(ABC):
         direction = self._separating_direction(lo, hi, idx)
         return direction is not None and separates(self, direction, lo, hi, idx)
 
-    def _separating_direction(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64],
-                              idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float64] | None:
+    def _separating_direction(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], idx: npt.NDArray[np.intp]
+    ) -> npt.NDArray[np.float64] | None:
         """A candidate direction d (over `idx`) with h_S(d) < min_{y in box} d.y, or None.
 
         Sets whose support function is not axis-aligned override this; the candidate is
@@ -88,8 +89,13 @@ class ConvexSet(ABC):
         return None
 
 
-def separates(s: ConvexSet, direction: npt.NDArray[np.float64], lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64],
-              idx: npt.NDArray[np.intp]) -> bool:
+def separates(
+    s: ConvexSet,
+    direction: npt.NDArray[np.float64],
+    lo: npt.NDArray[np.float64],
+    hi: npt.NDArray[np.float64],
+    idx: npt.NDArray[np.intp],
+) -> bool:
     """Exact check that the hyperplane with normal `direction` (over dims idx) separates s from the box."""
     full = np.zeros(s.dim)
     full[idx] = direction

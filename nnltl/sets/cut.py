@@ -16,8 +16,13 @@ import numpy.typing as npt
 WIDEN = 1e-9
 
 
-def cut_zonotope(center: npt.NDArray[np.float64], generators: npt.NDArray[np.float64], normals: npt.NDArray[np.float64], offsets: npt.NDArray[np.float64],
-                 sweeps: int = 2) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
+def cut_zonotope(
+    center: npt.NDArray[np.float64],
+    generators: npt.NDArray[np.float64],
+    normals: npt.NDArray[np.float64],
+    offsets: npt.NDArray[np.float64],
+    sweeps: int = 2,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]] | None:
     """A zonotope containing Z ∩ {x : normals @ x <= offsets}, or None when that cut is provably empty."""
     c, G = np.asarray(center, float), np.asarray(generators, float)
     A, b = np.atleast_2d(normals), np.atleast_1d(offsets)

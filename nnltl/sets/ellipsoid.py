@@ -20,14 +20,18 @@ class Ellipsoid(ConvexSet):
         if q.ndim == 1:
             q = np.diag(q)  # a vector is read as the diagonal of Q
         if c.ndim != 1 or q.shape != (c.size, c.size):
-            raise SpecError(f"ellipsoid shape must be a {c.size}x{c.size} matrix (or its diagonal), got shape {q.shape}")
+            raise SpecError(
+                f"ellipsoid shape must be a {c.size}x{c.size} matrix (or its diagonal), got shape {q.shape}"
+            )
         if not np.all(np.isfinite(q)) or not np.all(np.isfinite(c)):
             raise SpecError("ellipsoid centre and shape must be finite numbers")
         if not np.allclose(q, q.T, rtol=1e-9, atol=1e-12):
             raise SpecError("ellipsoid shape matrix is not symmetric")
         eigval, eigvec = np.linalg.eigh((q + q.T) / 2)
         if eigval.min() < -1e-12 * max(1.0, abs(eigval.max())):
-            raise SpecError(f"ellipsoid shape matrix is not positive semidefinite (smallest eigenvalue {eigval.min():.3g})")
+            raise SpecError(
+                f"ellipsoid shape matrix is not positive semidefinite (smallest eigenvalue {eigval.min():.3g})"
+            )
         eigval = np.clip(eigval, 0.0, None)
         self._center: npt.NDArray[np.float64] = c
         self.shape: npt.NDArray[np.float64] = (q + q.T) / 2
@@ -57,7 +61,9 @@ class Ellipsoid(ConvexSet):
         coords = p @ self._eigvec  # coordinates along the principal axes
         scale = np.sqrt(self._eigval)
         flat = scale <= 1e-300
-        inside_flat: npt.NDArray[np.bool_] = np.all(np.abs(coords[:, flat]) <= self.GAUGE_ROUND_OFF * (1 + np.abs(p).max(axis=1, keepdims=True)), axis=1)
+        inside_flat: npt.NDArray[np.bool_] = np.all(
+            np.abs(coords[:, flat]) <= self.GAUGE_ROUND_OFF * (1 + np.abs(p).max(axis=1, keepdims=True)), axis=1
+        )
         gauge: npt.NDArray[np.float64] = np.sum((coords[:, ~flat] / scale[~flat]) ** 2, axis=1)
         return inside_flat & (gauge <= 1.0 + self.GAUGE_ROUND_OFF)
 
@@ -72,13 +78,19 @@ class Ellipsoid(ConvexSet):
         points: npt.NDArray[np.float64] = self._center + (u * radii[:, None]) @ self.factor.T
         return points
 
-    def _separating_direction(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float64] | None:
+    def _separating_direction(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], idx: npt.NDArray[np.intp]
+    ) -> npt.NDArray[np.float64] | None:
         """Minimise h_E(d) - min_{y in box} d.y over |d|_inf <= 1 (negative iff disjoint)."""
         import cvxpy as cp
 
         d = cp.Variable(idx.size)
         factor = self.factor[idx]
-        objective = d @ self._center[idx] + cp.norm(factor.T @ d, 2) - cp.sum(cp.minimum(cp.multiply(d, lo), cp.multiply(d, hi)))
+        objective = (
+            d @ self._center[idx]
+            + cp.norm(factor.T @ d, 2)
+            - cp.sum(cp.minimum(cp.multiply(d, lo), cp.multiply(d, hi)))
+        )
         problem = cp.Problem(cp.Minimize(objective), [cp.norm(d, "inf") <= 1])
         try:
             problem.solve(solver=cp.CLARABEL)

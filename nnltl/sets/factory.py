@@ -30,8 +30,10 @@ def make_set(spec: Mapping[str, Any]) -> ConvexSet:
     keys = set(spec.keys()) - {"type"}
     for form in FORMS.get(kind, ()):
         if set(form) <= keys and keys - set(form):
-            raise SpecError(f"set {dict(spec)}: {'an' if kind[0] in 'aeiou' else 'a'} {kind} given by {'/'.join(form)} has no key(s) "
-                            f"{', '.join(sorted(map(str, keys - set(form))))}")
+            raise SpecError(
+                f"set {dict(spec)}: {'an' if kind[0] in 'aeiou' else 'a'} {kind} given by {'/'.join(form)} has no key(s) "
+                f"{', '.join(sorted(map(str, keys - set(form))))}"
+            )
     try:
         if kind == "box" and {"lo", "hi"} <= keys:
             return Box(list(spec["lo"]), list(spec["hi"]))

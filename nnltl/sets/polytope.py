@@ -23,8 +23,9 @@ def _linprog(cost: npt.NDArray[np.float64], H: Any, h: npt.NDArray[np.float64], 
     return linprog(cost, A_ub=H, b_ub=h, bounds=[(None, None)] * len(cost), method="highs", **kw)
 
 
-def _maxima(directions: npt.NDArray[np.float64], H: npt.NDArray[np.float64],
-            h: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64] | None, Any]:
+def _maxima(
+    directions: npt.NDArray[np.float64], H: npt.NDArray[np.float64], h: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64] | None, Any]:
     """max d.x over H x <= h for every row d, as one LP over a copy of x per direction (the copies are independent,
     so its optimum is each direction's optimum): one solver call instead of one per direction, whose set-up costs
     far more than these small LPs. (values or None, the LP's result: status 2 infeasible, 3 unbounded)."""
@@ -32,9 +33,13 @@ def _maxima(directions: npt.NDArray[np.float64], H: npt.NDArray[np.float64],
 
     k, n = directions.shape
     rows = len(h)
-    cols = np.arange(n)[None, None, :] + n * np.arange(k)[:, None, None]  # copy j's variables: columns j n .. j n + n - 1
-    blocks = sp.csr_matrix((np.tile(H.ravel(), k), np.broadcast_to(cols, (k, rows, n)).ravel(), np.arange(k * rows + 1) * n),
-                           shape=(k * rows, k * n))
+    cols = (
+        np.arange(n)[None, None, :] + n * np.arange(k)[:, None, None]
+    )  # copy j's variables: columns j n .. j n + n - 1
+    blocks = sp.csr_matrix(
+        (np.tile(H.ravel(), k), np.broadcast_to(cols, (k, rows, n)).ravel(), np.arange(k * rows + 1) * n),
+        shape=(k * rows, k * n),
+    )
     res = _linprog(-directions.ravel(), blocks, np.tile(h, k))
     if res.status != 0:
         return None, res
@@ -63,7 +68,12 @@ class Polytope(ConvexSet):
             if res.status == 2:
                 raise SpecError("empty polytope: the inequalities H x <= h have no solution")
             if res.status == 3:
-                unbounded = [i for i in range(n) for sign in (1.0, -1.0) if _linprog(-sign * np.eye(n)[i], self.H, self.h).status == 3]
+                unbounded = [
+                    i
+                    for i in range(n)
+                    for sign in (1.0, -1.0)
+                    if _linprog(-sign * np.eye(n)[i], self.H, self.h).status == 3
+                ]
                 raise SpecError(f"unbounded polytope: no bound along coordinate {unbounded[0] if unbounded else '?'}")
             raise SpecError(f"polytope bounds: the LP solver failed ({res.message})")
         hi, lo = values[:n], -values[n:]
@@ -124,8 +134,9 @@ class Polytope(ConvexSet):
         inside: npt.NDArray[np.bool_] = np.all(p @ self.H.T <= self.h + _REL_TOL * scale, axis=1)
         return inside
 
-    def _separating_direction(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64],
-                              idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float64] | None:
+    def _separating_direction(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], idx: npt.NDArray[np.intp]
+    ) -> npt.NDArray[np.float64] | None:
         """Farkas: y >= 0 with (H^T y) zero off idx and h.y < min over the box of (H^T y).x; d = (H^T y) on idx."""
         from scipy.optimize import linprog
 
@@ -137,8 +148,15 @@ class Polytope(ConvexSet):
         cost = np.r_[self.h - Hi.T @ mid, rad]
         A_ub = np.block([[Hi, -np.eye(m)], [-Hi, -np.eye(m)], [np.ones((1, k)), np.zeros((1, m))]])
         A_eq = np.c_[self.H[:, off].T, np.zeros((len(off), m))] if len(off) else None
-        res = linprog(cost, A_ub=A_ub, b_ub=np.r_[np.zeros(2 * m), 1.0], A_eq=A_eq, b_eq=np.zeros(len(off)) if len(off) else None,
-                      bounds=[(0, None)] * (k + m), method="highs")
+        res = linprog(
+            cost,
+            A_ub=A_ub,
+            b_ub=np.r_[np.zeros(2 * m), 1.0],
+            A_eq=A_eq,
+            b_eq=np.zeros(len(off)) if len(off) else None,
+            bounds=[(0, None)] * (k + m),
+            method="highs",
+        )
         if res.status != 0 or res.fun >= 0:
             return None
         direction: npt.NDArray[np.float64] = Hi @ res.x[:k]
@@ -159,7 +177,9 @@ class Polytope(ConvexSet):
         return self.center + r * (t * scale)[:, None]
 
     def __repr__(self) -> str:
-        return f"Polytope(facets={len(self.h)}, lo={np.round(self._lo, 4).tolist()}, hi={np.round(self._hi, 4).tolist()})"
+        return (
+            f"Polytope(facets={len(self.h)}, lo={np.round(self._lo, 4).tolist()}, hi={np.round(self._hi, 4).tolist()})"
+        )
 
     def to_dict(self) -> dict[str, Any]:
         return {"type": "polytope", "H": self.H.tolist(), "h": self.h.tolist()}

@@ -25,7 +25,9 @@ class ZonotopeUnion(ConvexSet):
         c = np.asarray(centers, dtype=float)
         G = np.asarray(generators, dtype=float)
         if c.ndim != 2 or G.ndim != 3 or G.shape[:2] != c.shape or len(c) == 0:
-            raise SpecError(f"a zonotope union needs centres (P, n) and generators (P, n, q), got {c.shape} and {G.shape}")
+            raise SpecError(
+                f"a zonotope union needs centres (P, n) and generators (P, n, q), got {c.shape} and {G.shape}"
+            )
         self.centers: npt.NDArray[np.float64] = c
         self.generator_batch: npt.NDArray[np.float64] = G
         self._pieces: list[Zonotope] | None = None
@@ -73,7 +75,9 @@ class ZonotopeUnion(ConvexSet):
         inside = np.zeros(len(p), dtype=bool)
         lo, hi = self.piece_bounds()
         slack = 1e-12 * (np.abs(lo) + np.abs(hi) + 1.0)
-        candidates = [np.flatnonzero(np.all((p >= lo[k] - slack[k]) & (p <= hi[k] + slack[k]), axis=1)) for k in range(len(self))]
+        candidates = [
+            np.flatnonzero(np.all((p >= lo[k] - slack[k]) & (p <= hi[k] + slack[k]), axis=1)) for k in range(len(self))
+        ]
         for k, piece in enumerate(self.pieces):
             todo = candidates[k][~inside[candidates[k]]]
             if todo.size:

@@ -124,7 +124,9 @@ class Zonotope(ConvexSet):
             return True
         return super().is_disjoint_from_box(lo, hi, idx)
 
-    def _separating_direction(self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], idx: npt.NDArray[np.intp]) -> npt.NDArray[np.float64] | None:
+    def _separating_direction(
+        self, lo: npt.NDArray[np.float64], hi: npt.NDArray[np.float64], idx: npt.NDArray[np.intp]
+    ) -> npt.NDArray[np.float64] | None:
         """Z and the box are disjoint iff 0 is outside Z (+) (-box); a violated facet of that sum separates."""
         minkowski = Zonotope(self._center[idx] - (lo + hi) / 2, np.c_[self.generators[idx], np.diag((hi - lo) / 2)])
         hrep = minkowski.facets()
@@ -224,9 +226,14 @@ class _MembershipLP:
         self.tol = reproduction_tolerance(z) / self.row_scale
         n, q = self.G.shape
         inf = highspy.kHighsInf
-        rows = sp.vstack([sp.hstack([sp.csr_matrix(self.G), sp.csr_matrix((n, 1))]),  # G xi = x - c
-                          sp.hstack([sp.eye(q), -np.ones((q, 1))]),                    # xi_j - t <= 0
-                          sp.hstack([-sp.eye(q), -np.ones((q, 1))])], format="csc")    # -xi_j - t <= 0
+        rows = sp.vstack(
+            [
+                sp.hstack([sp.csr_matrix(self.G), sp.csr_matrix((n, 1))]),  # G xi = x - c
+                sp.hstack([sp.eye(q), -np.ones((q, 1))]),  # xi_j - t <= 0
+                sp.hstack([-sp.eye(q), -np.ones((q, 1))]),
+            ],
+            format="csc",
+        )  # -xi_j - t <= 0
         lp = highspy.HighsLp()
         lp.num_col_, lp.num_row_ = q + 1, n + 2 * q
         lp.col_cost_ = np.r_[np.zeros(q), 1.0]
@@ -283,7 +290,9 @@ class _MembershipLP:
         return False if _separates(self.G, d, y, self.tol) or _separates(self.G, d, -y, self.tol) else None
 
 
-def _inside_witness(G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], xi: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]) -> bool:
+def _inside_witness(
+    G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], xi: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]
+) -> bool:
     """xi clipped to [-1, 1] (where that misses, its entries strictly inside corrected by least squares and
     clipped again) reproduces d within tol in every row: a certificate that d lies within tol of {G xi : |xi| <= 1}."""
     xi = np.clip(xi, -1.0, 1.0)
@@ -296,7 +305,9 @@ def _inside_witness(G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], xi: 
     return bool(np.all(np.abs(G @ xi - d) <= tol))
 
 
-def _separates(G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], y: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]) -> bool:
+def _separates(
+    G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], y: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]
+) -> bool:
     """y.d > h(y) + |y|.tol for h(y) = |G^T y|_1 the support of {G xi}, with the float64 round-off of
     both sides bounded: d is farther than tol from the set along y (an exact separating certificate)."""
     n, q = G.shape
@@ -331,7 +342,11 @@ def _lp_separating_direction(z: Zonotope) -> npt.NDArray[np.float64] | None:
     # variables [d (n), s (q)] with s_j >= |d.g_j|; minimise d.c + sum s
     A_ub = np.block([[G.T, -np.eye(q)], [-G.T, -np.eye(q)]])
     res = linprog(
-        np.r_[z.center, np.ones(q)], A_ub=A_ub, b_ub=np.zeros(2 * q), bounds=[(-1, 1)] * n + [(0, None)] * q, method="highs"
+        np.r_[z.center, np.ones(q)],
+        A_ub=A_ub,
+        b_ub=np.zeros(2 * q),
+        bounds=[(-1, 1)] * n + [(0, None)] * q,
+        method="highs",
     )
     if res.status != 0 or res.fun >= 0:
         return None

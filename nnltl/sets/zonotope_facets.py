@@ -12,7 +12,9 @@ import numpy.typing as npt
 FACET_LIMIT = 20000
 
 
-def facets(c: npt.NDArray[np.float64], G: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+def facets(
+    c: npt.NDArray[np.float64], G: npt.NDArray[np.float64]
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Facets (H, h) of a full-dimensional zonotope, empty if it is flat or has too many facets.
 
     A zonotope whose generators split into groups acting on disjoint sets of coordinates is the

@@ -38,8 +38,12 @@ def collect_tracker_warnings() -> None:
         logger.handlers, logger.propagate = [_COLLECT], False
 
 
-def serve_calls(tracker: Tracker, conn: Connection, lock: AbstractContextManager[object] = nullcontext(),
-                finished: Callable[[], None] = lambda: None) -> None:
+def serve_calls(
+    tracker: Tracker,
+    conn: Connection,
+    lock: AbstractContextManager[object] = nullcontext(),
+    finished: Callable[[], None] = lambda: None,
+) -> None:
     """Make a run's calls as they come (each under `lock`), until finish (then `finished()`), or until the run's
     process is gone (then close its run KILLED); send back the id of the run start opened and, at the end,
     the tracker's warnings."""

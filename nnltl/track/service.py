@@ -89,10 +89,18 @@ def service_key(tracker: Tracker) -> str:
     from nnltl.config.environment import distribution_version
 
     versions = {name: distribution_version(name) for name in tracker.requires}
-    digest = hashlib.sha256(json.dumps({
-        "python": sys.executable, "path": sys.path, "cwd": os.getcwd(), "class": f"{cls.__module__}.{cls.__qualname__}",
-        "versions": versions, "env": sorted((k, v) for k, v in os.environ.items() if k.startswith(prefixes)),
-    }).encode())
+    digest = hashlib.sha256(
+        json.dumps(
+            {
+                "python": sys.executable,
+                "path": sys.path,
+                "cwd": os.getcwd(),
+                "class": f"{cls.__module__}.{cls.__qualname__}",
+                "versions": versions,
+                "env": sorted((k, v) for k, v in os.environ.items() if k.startswith(prefixes)),
+            }
+        ).encode()
+    )
     digest.update(_source_digest())
     digest.update(Path(inspect.getfile(sys.modules[cls.__module__])).read_bytes())
     return digest.hexdigest()[:20]
@@ -119,8 +127,9 @@ def figure_service(tracker: Tracker) -> Callable[[Any], Connection] | None:
     if idle_s <= 0:
         return None
     folder = getattr(tracker, "service_dir", None)
-    return functools.partial(connect, tracker, Path(str(folder)).expanduser().absolute() if folder else default_dir(),
-                             idle_s, start=False)
+    return functools.partial(
+        connect, tracker, Path(str(folder)).expanduser().absolute() if folder else default_dir(), idle_s, start=False
+    )
 
 
 def connect(tracker: Tracker, folder: Path, idle_s: float, job: Any = None, start: bool = True) -> Connection:
@@ -131,8 +140,10 @@ def connect(tracker: Tracker, folder: Path, idle_s: float, job: Any = None, star
     key = service_key(tracker)
     address = folder / f"tracker-{key}.sock"
     if len(os.fsencode(address)) > SOCKET_PATH_MAX:
-        raise OSError(f"the socket path {address} is longer than a Unix socket allows ({SOCKET_PATH_MAX} bytes): "
-                      "choose a shorter tracking.service_dir")
+        raise OSError(
+            f"the socket path {address} is longer than a Unix socket allows ({SOCKET_PATH_MAX} bytes): "
+            "choose a shorter tracking.service_dir"
+        )
     payload = pickle.dumps(tracker if job is None else job)
     with open(folder / f"tracker-{key}.lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one starter at a time; a service closing takes it too
@@ -151,8 +162,10 @@ def connect(tracker: Tracker, folder: Path, idle_s: float, job: Any = None, star
         raise ConnectionError(f"the tracking service at {address} did not answer within {REPLY_S:g} s")
     if conn.recv() != "ok":  # the store's file changed under the service: it retires, this run tracks alone
         conn.close()
-        raise ConnectionError(f"the tracking service at {address} has another store file open at this path "
-                              "(deleted or replaced since); a new service starts with the next run")
+        raise ConnectionError(
+            f"the tracking service at {address} has another store file open at this path "
+            "(deleted or replaced since); a new service starts with the next run"
+        )
     return conn
 
 
@@ -171,9 +184,27 @@ def _start(address: Path, log_file: Path, idle_s: float) -> None:
     do not reach it) and return once it listens."""
     ready_r, ready_w = os.pipe()
     with open(log_file, "ab") as out:
-        subprocess.Popen([sys.executable, "-m", "nnltl.track.service", "serve", str(address), "--idle-s", repr(float(idle_s)),
-                          "--ready-fd", str(ready_w), "--sys-path", json.dumps(sys.path)], stdin=subprocess.DEVNULL, stdout=out, stderr=subprocess.STDOUT,
-                         pass_fds=(ready_w,), start_new_session=True, close_fds=True)
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "nnltl.track.service",
+                "serve",
+                str(address),
+                "--idle-s",
+                repr(float(idle_s)),
+                "--ready-fd",
+                str(ready_w),
+                "--sys-path",
+                json.dumps(sys.path),
+            ],
+            stdin=subprocess.DEVNULL,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            pass_fds=(ready_w,),
+            start_new_session=True,
+            close_fds=True,
+        )
     os.close(ready_w)
     with os.fdopen(ready_r, "rb") as ready:
         if ready.read(1) != b"1":
@@ -269,7 +300,9 @@ class _Service:
         """The runs still open when the service is stopped: closed KILLED (a run that goes on finishes its tracked
         run itself, nnltl.track.worker); how many."""
         with self.guard:
-            open_runs = [tracker for tracker, finished in self.sessions.values() if tracker is not None and not finished]
+            open_runs = [
+                tracker for tracker, finished in self.sessions.values() if tracker is not None and not finished
+            ]
         for tracker in open_runs:
             with self.calls:
                 tracker.finish("KILLED")
@@ -380,9 +413,16 @@ def _register(address: Path, idle_s: float) -> Path | None:
     open (and locked) until the process ends."""
     from nnltl.config.paths import PROJECT_ROOT
 
-    entry = {"pid": os.getpid(), "key": address.stem.removeprefix("tracker-"), "address": str(address),
-             "folder": str(address.parent), "checkout": str(PROJECT_ROOT), "cwd": os.getcwd(), "idle_s": idle_s,
-             "started": time.strftime("%Y-%m-%d %H:%M:%S")}
+    entry = {
+        "pid": os.getpid(),
+        "key": address.stem.removeprefix("tracker-"),
+        "address": str(address),
+        "folder": str(address.parent),
+        "checkout": str(PROJECT_ROOT),
+        "cwd": os.getcwd(),
+        "idle_s": idle_s,
+        "started": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
     try:
         private_dir(default_dir())  # first: made as a parent of the registry, the default service folder would be
         # left open to others (0755), and every later run with it refused by private_dir (a fork of its own instead)
@@ -472,20 +512,34 @@ def main(argv: list[str] | None = None) -> int:
     """`python -m nnltl.track.service status|stop|serve`."""
     from nnltl.config.paths import PROJECT_ROOT
 
-    parser = _Parser(prog="python -m nnltl.track.service", description=(
-        "The tracking service: a background process that the first tracked run starts and later runs of the "
-        "same checkout reuse (mlflow imported and its store opened once); it ends after tracking.service_idle_s "
-        "seconds without a run. Its log: tracker-KEY.log in its folder (tracking.service_dir)."))
+    parser = _Parser(
+        prog="python -m nnltl.track.service",
+        description=(
+            "The tracking service: a background process that the first tracked run starts and later runs of the "
+            "same checkout reuse (mlflow imported and its store opened once); it ends after tracking.service_idle_s "
+            "seconds without a run. Its log: tracker-KEY.log in its folder (tracking.service_dir)."
+        ),
+    )
     commands = parser.add_subparsers(dest="command", required=True, metavar="{status,stop,serve}")
-    commands.add_parser("status", help="list this user's tracking services: PID, key, state, idle time, folder, checkout",
-                        description="List this user's tracking services (of every checkout and folder).")
-    stopping = commands.add_parser("stop", help="stop this checkout's tracking services, or the one named by key or PID",
-                                   description="Stop tracking services: by default those of this checkout "
-                                               f"({PROJECT_ROOT}). A run a service was serving goes on and finishes "
-                                               "its tracked run itself.")
+    commands.add_parser(
+        "status",
+        help="list this user's tracking services: PID, key, state, idle time, folder, checkout",
+        description="List this user's tracking services (of every checkout and folder).",
+    )
+    stopping = commands.add_parser(
+        "stop",
+        help="stop this checkout's tracking services, or the one named by key or PID",
+        description="Stop tracking services: by default those of this checkout "
+        f"({PROJECT_ROOT}). A run a service was serving goes on and finishes "
+        "its tracked run itself.",
+    )
     which = stopping.add_mutually_exclusive_group()
-    which.add_argument("service", nargs="?", metavar="KEY|PID", help="the service's key (or its start) or its PID, "
-                                                                     "as `status` shows them")
+    which.add_argument(
+        "service",
+        nargs="?",
+        metavar="KEY|PID",
+        help="the service's key (or its start) or its PID, as `status` shows them",
+    )
     which.add_argument("--all", action="store_true", help="every tracking service of this user")
     serving = commands.add_parser("serve", help="run a service (what a tracked run starts; not for direct use)")
     serving.add_argument("address", type=Path)
@@ -508,16 +562,21 @@ def main(argv: list[str] | None = None) -> int:
     else:
         chosen = [s for s in found if str(s["pid"]) == args.service or s["key"].startswith(args.service)]
         if len(chosen) != 1:
-            parser.exit(2, f"error: {'no' if not chosen else 'more than one'} tracking service of this user has the "
-                           f"{'PID' if args.service.isdigit() else 'key'} {args.service} (`status` lists them)\n")
+            parser.exit(
+                2,
+                f"error: {'no' if not chosen else 'more than one'} tracking service of this user has the "
+                f"{'PID' if args.service.isdigit() else 'key'} {args.service} (`status` lists them)\n",
+            )
     if not chosen:
         print(f"no tracking service of this checkout ({PROJECT_ROOT}) is running")
     code = 0
     for service in chosen:
         ended = stop(service)
         code = code or (0 if ended else 1)
-        print(f"{'stopped' if ended else 'still ending after the stop command:'} tracking service {service['pid']} "
-              f"(key {service['key']}, folder {service['folder']})")
+        print(
+            f"{'stopped' if ended else 'still ending after the stop command:'} tracking service {service['pid']} "
+            f"(key {service['key']}, folder {service['folder']})"
+        )
     return code
 
 

@@ -20,9 +20,13 @@ class Tracker(Stage, ABC):
     name = "abstract"
     run_id: str | None = None  # the open run's id, when the tracker has one (a sweep's parent run)
     service_env: tuple[str, ...] = ()  # prefixes of the environment variables it reads (in a tracking service's key)
-    worker: bool = False  # track in another process beside the run where the command can (nnltl.run.app.tracker_in_worker)
+    worker: bool = (
+        False  # track in another process beside the run where the command can (nnltl.run.app.tracker_in_worker)
+    )
     service_idle_s: float = 0.0  # > 0: that process is a tracking service shared by later runs, ending this long idle
-    service_dir: str | Path | None = None  # the tracking service's folder (None: the default, nnltl.track.service.default_dir)
+    service_dir: str | Path | None = (
+        None  # the tracking service's folder (None: the default, nnltl.track.service.default_dir)
+    )
 
     def store_identity(self) -> tuple[str, Any] | None:
         """(store name, what identifies its current content) for a store that a long-lived process keeps open,

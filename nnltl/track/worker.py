@@ -43,8 +43,9 @@ class TrackerWorker(Tracker):
     service of nnltl.track.service when `service_idle_s` > 0 and one can be reached, else a forked child
     (`fork`), else this process."""
 
-    def __init__(self, tracker: Tracker, service_idle_s: float = 0.0, service_dir: Path | None = None,
-                 fork: bool = True) -> None:
+    def __init__(
+        self, tracker: Tracker, service_idle_s: float = 0.0, service_dir: Path | None = None, fork: bool = True
+    ) -> None:
         self.tracker = tracker
         self.fork = fork
         self.local = False  # True: no other process; the calls are made here, on `tracker`
@@ -64,11 +65,17 @@ class TrackerWorker(Tracker):
             from nnltl.track.service import connect, default_dir
 
             try:
-                self._conn = connect(self.tracker, Path(self.service_dir) if self.service_dir else default_dir(), self.service_idle_s)
+                self._conn = connect(
+                    self.tracker, Path(self.service_dir) if self.service_dir else default_dir(), self.service_idle_s
+                )
                 self.served = True
             except Exception as exc:  # noqa: BLE001 - no service: a tracker process of this run's own
-                log.info("tracking service not used (%s: %s): tracking in a %s", type(exc).__name__, exc,
-                         "forked process" if self.fork else "this process")
+                log.info(
+                    "tracking service not used (%s: %s): tracking in a %s",
+                    type(exc).__name__,
+                    exc,
+                    "forked process" if self.fork else "this process",
+                )
         if self._conn is None:
             self._alone()
         self._send("start", run_name, dict(tags))
@@ -105,7 +112,9 @@ class TrackerWorker(Tracker):
             try:
                 self._conn.close()  # the fork's copy of the run's end: the pipe must close when the run's process does
                 _detach_output()
-                signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole process group: the run answers it
+                signal.signal(
+                    signal.SIGINT, signal.SIG_IGN
+                )  # Ctrl-C reaches the whole process group: the run answers it
                 signal.signal(signal.SIGTERM, _exit_on_sigterm)  # sent to the whole process group (a scheduler's stop)
                 collect_tracker_warnings()
                 serve_calls(self.tracker, conn)
@@ -149,8 +158,11 @@ class TrackerWorker(Tracker):
         code = self._exit_code()
         self.pid = None
         if warnings is None and self.served:
-            log.warning("tracking: the tracking service ended before this run did (its log: tracker-*.log in %s): "
-                        "the run's tracking is finished by a process of its own", self.service_dir or "the service folder")
+            log.warning(
+                "tracking: the tracking service ended before this run did (its log: tracker-*.log in %s): "
+                "the run's tracking is finished by a process of its own",
+                self.service_dir or "the service folder",
+            )
             self._make_again(run_id)
             self.finish(status)
             return
@@ -190,7 +202,9 @@ class TrackerWorker(Tracker):
 def worker_for(tracker: Tracker, fork: bool = True) -> TrackerWorker:
     """A TrackerWorker around `tracker` with the tracker's own service settings (`service_idle_s`, `service_dir`)."""
     folder = tracker.service_dir
-    return TrackerWorker(tracker, tracker.service_idle_s, Path(str(folder)).expanduser().absolute() if folder else None, fork)
+    return TrackerWorker(
+        tracker, tracker.service_idle_s, Path(str(folder)).expanduser().absolute() if folder else None, fork
+    )
 
 
 def _reply(conn: Connection) -> tuple[str | None, list[str] | None]:

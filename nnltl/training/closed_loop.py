@@ -14,7 +14,9 @@ from nnltl.problem.regions import Region
 Policy = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.float64]]
 
 
-def sample_ellipsoid(rng: np.random.Generator, centre: npt.ArrayLike, semi_axes: npt.ArrayLike, k: int, surface_fraction: float = 0.5) -> npt.NDArray[np.float64]:
+def sample_ellipsoid(
+    rng: np.random.Generator, centre: npt.ArrayLike, semi_axes: npt.ArrayLike, k: int, surface_fraction: float = 0.5
+) -> npt.NDArray[np.float64]:
     """k points of the axis-aligned ellipsoid: a fraction on its surface (the extremes), the rest uniform inside."""
     c, a = np.asarray(centre, dtype=float), np.asarray(semi_axes, dtype=float)
     d = rng.standard_normal((k, c.size))
@@ -58,16 +60,21 @@ def summarise(traj: npt.NDArray[np.float64], goal: Region, others: Mapping[str, 
         hits = np.stack([region.contains_points(x) for x in traj[1 : horizon + 1]])  # x_0's symbol is already read
         before_entry = hits & (np.arange(1, horizon + 1)[:, None] < np.where(entry < 0, T, entry)[None, :])
         margins = np.stack([region.margin(x) for x in traj[1 : horizon + 1]])
-        contacts[name] = {"trajectories_touching_before_entry": int(before_entry.any(axis=0).sum()), "clearance": float(-margins.max())}
+        contacts[name] = {
+            "trajectories_touching_before_entry": int(before_entry.any(axis=0).sum()),
+            "clearance": float(-margins.max()),
+        }
     final = traj[-1]
     return {
         "samples": k,
         "steps_simulated": T - 1,
         "steps_until_all_inside": h_all,
         "all_stay_inside_after": stays,
-        "entry_step": {"min": int(entry[entry >= 0].min()) if (entry >= 0).any() else None,
-                       "max": int(entry.max()) if (entry >= 0).all() else None,
-                       "never": int((entry < 0).sum())},
+        "entry_step": {
+            "min": int(entry[entry >= 0].min()) if (entry >= 0).any() else None,
+            "max": int(entry.max()) if (entry >= 0).all() else None,
+            "never": int((entry < 0).sum()),
+        },
         "steps_until_all_in_inner_half": int(deep[0]) if deep.size else None,
         "goal_margin_at_all_inside": float(goal.margin(traj[h_all]).min()) if h_all is not None else None,
         "contacts": contacts,

@@ -30,11 +30,15 @@ def evaluate(cfg: DictConfig) -> list[dict[str, Any]]:
         if run.case not in cfg.cases:
             raise ConfigError(f"run refers to unknown case {run.case!r}")
         case = cfg.cases[run.case]
-        x = sample_ellipsoid(rng, list(case.centre), list(case.semi_axes), int(cfg.samples), float(cfg.surface_fraction))
+        x = sample_ellipsoid(
+            rng, list(case.centre), list(case.semi_axes), int(cfg.samples), float(cfg.surface_fraction)
+        )
         legs = []
         for name in run.sequence:
             if name not in cfg.goals or cfg.goals[name] not in regions:
-                raise ConfigError(f"controller {name!r} needs a goal region in train_eval.goals that exists in {cfg.regions_file}")
+                raise ConfigError(
+                    f"controller {name!r} needs a goal region in train_eval.goals that exists in {cfg.regions_file}"
+                )
             if name not in controllers:
                 controllers[name] = NNController.load(name, resolve_path(cfg.controllers_dir) / f"{name}.onnx")
             goal = regions[cfg.goals[name]]
@@ -50,18 +54,29 @@ def evaluate(cfg: DictConfig) -> list[dict[str, Any]]:
 
 def table(results: list[dict[str, Any]]) -> str:
     """A markdown table of the results."""
-    rows = ["| case | leg | H (all inside) | all in inner half | entry min/max | stays inside | clearance to other regions | final margin in goal | final max speed |",
-            "|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| case | leg | H (all inside) | all in inner half | entry min/max | stays inside | clearance to other regions | final margin in goal | final max speed |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in results:
         for leg in r["legs"]:
             e = leg["entry_step"]
-            clear = ", ".join(f"{n}: {c['clearance']:.2f}" + (f" ({c['trajectories_touching_before_entry']} touch)" if c["trajectories_touching_before_entry"] else "")
-                              for n, c in leg["contacts"].items())
+            clear = ", ".join(
+                f"{n}: {c['clearance']:.2f}"
+                + (
+                    f" ({c['trajectories_touching_before_entry']} touch)"
+                    if c["trajectories_touching_before_entry"]
+                    else ""
+                )
+                for n, c in leg["contacts"].items()
+            )
             h = leg["steps_until_all_inside"]
             h_text = str(h) if h is not None else f"> {leg['steps_simulated']}"
             last = str(e["max"]) if e["max"] is not None else f"never for {e['never']}"
-            rows.append(f"| {r['case']} | {leg['controller']} -> {leg['goal']} | {h_text} | {leg['steps_until_all_in_inner_half']} | {e['min']}/{last} | "
-                        f"{leg['all_stay_inside_after']} | {clear} | {leg['final_goal_margin_min']:.3f} | {leg['final_speed_max']:.3f} |")
+            rows.append(
+                f"| {r['case']} | {leg['controller']} -> {leg['goal']} | {h_text} | {leg['steps_until_all_in_inner_half']} | {e['min']}/{last} | "
+                f"{leg['all_stay_inside_after']} | {clear} | {leg['final_goal_margin_min']:.3f} | {leg['final_speed_max']:.3f} |"
+            )
     return "\n".join(rows)
 
 

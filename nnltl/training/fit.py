@@ -29,8 +29,9 @@ class FitSettings:
     threads: int = 1
 
 
-def _fold_normalisation(module: nn.Sequential, x_mean: torch.Tensor, x_std: torch.Tensor, u_mean: torch.Tensor,
-                        u_std: torch.Tensor) -> nn.Sequential:
+def _fold_normalisation(
+    module: nn.Sequential, x_mean: torch.Tensor, x_std: torch.Tensor, u_mean: torch.Tensor, u_std: torch.Tensor
+) -> nn.Sequential:
     """Absorb x -> (x - mean)/std into the first layer and u = std * y + mean into the last."""
     linears = [layer for layer in module if isinstance(layer, nn.Linear)]
     first, last = linears[0], linears[-1]
@@ -43,8 +44,9 @@ def _fold_normalisation(module: nn.Sequential, x_mean: torch.Tensor, x_std: torc
     return module
 
 
-def fit(data: Dataset, settings: FitSettings, seed: int, name: str,
-        progress: bool = True) -> tuple[NNController, dict[str, float]]:
+def fit(
+    data: Dataset, settings: FitSettings, seed: int, name: str, progress: bool = True
+) -> tuple[NNController, dict[str, float]]:
     """Train a [n, *hidden, m] ReLU network on MSE of normalised inputs; returns it and training stats."""
     if settings.epochs < 1 or settings.batch_size < 1 or settings.lr <= 0 or not settings.hidden:
         raise ConfigError("fit needs epochs >= 1, batch_size >= 1, lr > 0 and at least one hidden layer")
@@ -75,7 +77,10 @@ def fit(data: Dataset, settings: FitSettings, seed: int, name: str,
         loss_value = total / len(Xn)
         bar.set_postfix(loss=f"{loss_value:.2e}")
     module = _fold_normalisation(module.double(), x_mean, x_std, u_mean, u_std)
-    return NNController(name, module), {"final_normalised_train_loss": loss_value, "fit_seconds": time.perf_counter() - start}
+    return NNController(name, module), {
+        "final_normalised_train_loss": loss_value,
+        "fit_seconds": time.perf_counter() - start,
+    }
 
 
 def fit_metrics(controller: NNController, data: Dataset, system: LinearSystem) -> dict[str, Any]:

@@ -69,7 +69,13 @@ class MPCExpert:
         self._A = A
         self._solver = self._build(A, B, Q, R)
 
-    def _build(self, A: npt.NDArray[np.float64], B: npt.NDArray[np.float64], Q: npt.NDArray[np.float64], R: npt.NDArray[np.float64]) -> osqp.OSQP:
+    def _build(
+        self,
+        A: npt.NDArray[np.float64],
+        B: npt.NDArray[np.float64],
+        Q: npt.NDArray[np.float64],
+        R: npt.NDArray[np.float64],
+    ) -> osqp.OSQP:
         n, m, N, s = self._n, self._m, self._N, self.settings
         # variables z = [dx_1 .. dx_N, du_0 .. du_{N-1}]
         cost = sp.block_diag([sp.kron(sp.eye(N - 1), Q), self.P_terminal, sp.kron(sp.eye(N), R)], format="csc")
@@ -87,9 +93,17 @@ class MPCExpert:
         leq = np.zeros(N * n)
         solver = osqp.OSQP()
         solver.setup(
-            2 * cost, np.zeros(cost.shape[0]), constraints,
-            np.concatenate([leq, self._lo_fixed]), np.concatenate([leq, self._hi_fixed]),
-            eps_abs=s.eps_abs, eps_rel=s.eps_rel, max_iter=s.max_iter, polishing=True, verbose=False, warm_starting=True,
+            2 * cost,
+            np.zeros(cost.shape[0]),
+            constraints,
+            np.concatenate([leq, self._lo_fixed]),
+            np.concatenate([leq, self._hi_fixed]),
+            eps_abs=s.eps_abs,
+            eps_rel=s.eps_rel,
+            max_iter=s.max_iter,
+            polishing=True,
+            verbose=False,
+            warm_starting=True,
         )
         return solver
 
@@ -98,7 +112,9 @@ class MPCExpert:
         dx0 = np.asarray(x, dtype=float).reshape(self._n) - self.x_ref
         v = np.abs(dx0[list(self.settings.velocity_dims)])
         if np.any(v > self.settings.v_max + 1e-9):
-            raise ConfigError(f"initial velocity {v.max():.3f} exceeds mpc.v_max = {self.settings.v_max}: the QP is infeasible")
+            raise ConfigError(
+                f"initial velocity {v.max():.3f} exceeds mpc.v_max = {self.settings.v_max}: the QP is infeasible"
+            )
         beq = np.zeros(self._N * self._n)
         beq[: self._n] = -self._A @ dx0
         self._solver.update(l=np.concatenate([beq, self._lo_fixed]), u=np.concatenate([beq, self._hi_fixed]))

@@ -29,11 +29,18 @@ def build_expert(cfg: DictConfig) -> tuple[LinearSystem, MPCExpert]:
     system = quadrotor(dt=cfg.system.dt, g=cfg.system.g)
     regions, _ = load_regions(cfg.regions_file)
     if cfg.controller.region not in regions:
-        raise ConfigError(f"controller.region {cfg.controller.region!r} is not in {cfg.regions_file} (has {sorted(regions)})")
+        raise ConfigError(
+            f"controller.region {cfg.controller.region!r} is not in {cfg.regions_file} (has {sorted(regions)})"
+        )
     m = cfg.mpc
-    settings = MPCSettings(integer("mpc.horizon", m.horizon, least=1), tuple(numbers("mpc.q", m.q)), tuple(numbers("mpc.r", m.r)),
-                           number("mpc.v_max", m.v_max, positive=True), eps_abs=number("mpc.eps_abs", m.eps_abs, positive=True),
-                           eps_rel=number("mpc.eps_rel", m.eps_rel, positive=True))
+    settings = MPCSettings(
+        integer("mpc.horizon", m.horizon, least=1),
+        tuple(numbers("mpc.q", m.q)),
+        tuple(numbers("mpc.r", m.r)),
+        number("mpc.v_max", m.v_max, positive=True),
+        eps_abs=number("mpc.eps_abs", m.eps_abs, positive=True),
+        eps_rel=number("mpc.eps_rel", m.eps_rel, positive=True),
+    )
     return system, MPCExpert(system, rest_state_at(regions[cfg.controller.region], system.n_states), settings)
 
 
@@ -44,8 +51,10 @@ def output_paths(cfg: DictConfig) -> tuple[Path, Path, Path]:
     paths = tuple(out / f"{cfg.controller.name}{ext}" for ext in (".onnx", ".pt", ".json"))
     existing = [str(p) for p in paths if p.exists()]
     if existing and not flag("overwrite", cfg.get("overwrite", False)):
-        raise ConfigError(f"{', '.join(existing)} already exist(s) (shipped controllers live in the default out_dir): "
-                          "write elsewhere with out_dir=DIR, or replace them with overwrite=true")
+        raise ConfigError(
+            f"{', '.join(existing)} already exist(s) (shipped controllers live in the default out_dir): "
+            "write elsewhere with out_dir=DIR, or replace them with overwrite=true"
+        )
     return paths  # type: ignore[return-value]
 
 
@@ -56,15 +65,24 @@ def train(cfg: DictConfig) -> tuple[Path, Path, Path]:
     system, expert = build_expert(cfg)
     d, f = cfg.dataset, cfg.fit
     seed, progress = integer("seed", cfg.seed), flag("progress", cfg.progress)
-    settings = FitSettings(tuple(integers("fit.hidden", f.hidden)), integer("fit.epochs", f.epochs, least=1),
-                           integer("fit.batch_size", f.batch_size, least=1), number("fit.lr", f.lr, positive=True),
-                           number("fit.weight_decay", f.weight_decay, least=0.0), integer("fit.threads", f.threads, least=1))
+    settings = FitSettings(
+        tuple(integers("fit.hidden", f.hidden)),
+        integer("fit.epochs", f.epochs, least=1),
+        integer("fit.batch_size", f.batch_size, least=1),
+        number("fit.lr", f.lr, positive=True),
+        number("fit.weight_decay", f.weight_decay, least=0.0),
+        integer("fit.threads", f.threads, least=1),
+    )
     points = {key: integer(f"dataset.{key}", d[key], least=1) for key in ("n_points", "n_val_points")}
     for key, count in points.items():  # each point is a state and an input in float64
         fits_in_memory(f"dataset.{key}", count, 8 * (system.n_states + system.n_inputs + 1), "point")
     train_rng, val_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
-    common: dict[str, Any] = dict(lo=numbers("dataset.sample_lo", d.sample_lo), hi=numbers("dataset.sample_hi", d.sample_hi),
-                  rollout_steps=integer("dataset.rollout_steps", d.rollout_steps, least=1), progress=progress)
+    common: dict[str, Any] = dict(
+        lo=numbers("dataset.sample_lo", d.sample_lo),
+        hi=numbers("dataset.sample_hi", d.sample_hi),
+        rollout_steps=integer("dataset.rollout_steps", d.rollout_steps, least=1),
+        progress=progress,
+    )
     data = collect(system, expert, train_rng, n_points=points["n_points"], desc="train rollouts", **common)
     val = collect(system, expert, val_rng, n_points=points["n_val_points"], desc="val rollouts", **common)
     controller, stats = fit(data, settings, seed, cfg.controller.name, progress=progress)

@@ -40,9 +40,11 @@ def fit_summary(record: dict[str, Any]) -> str:
     val, train_ = record["metrics"]["val"], record["metrics"]["train"]
     r2 = ", ".join("-" if v is None else f"{v:.3f}" for v in val["r2_clipped"])
     mse = ", ".join(f"{v:.2e}" for v in val["mse_clipped"])
-    return (f"{record['controller']} (goal {record['goal_region']}): {record['dataset']['points']} training points, "
-            f"{record['seconds']:.0f} s; per output, held-out ({val['points']} points) R^2 {r2}, MSE {mse} "
-            f"(training MSE {', '.join(f'{v:.2e}' for v in train_['mse_clipped'])})")
+    return (
+        f"{record['controller']} (goal {record['goal_region']}): {record['dataset']['points']} training points, "
+        f"{record['seconds']:.0f} s; per output, held-out ({val['points']} points) R^2 {r2}, MSE {mse} "
+        f"(training MSE {', '.join(f'{v:.2e}' for v in train_['mse_clipped'])})"
+    )
 
 
 if __name__ == "__main__":

@@ -59,17 +59,39 @@ class EventTriggered(Composition):
         except SpecError:
             return None
 
-    def run(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> CompositionOutcome:
+    def run(
+        self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
+    ) -> CompositionOutcome:
         outcome = self.search(problem, automaton.pruned, backend)
-        return CompositionOutcome(outcome.verified, outcome.strategy, list(outcome.attempts), dict(outcome.notes),
-                                  float(outcome.notes.get("reach_seconds", 0.0)))
+        return CompositionOutcome(
+            outcome.verified,
+            outcome.strategy,
+            list(outcome.attempts),
+            dict(outcome.notes),
+            float(outcome.notes.get("reach_seconds", 0.0)),
+        )
 
-    def validate(self, problem: Problem, automaton: TaskAutomaton, strategy: EventStrategy, samples: int,
-                 rng: np.random.Generator) -> EventValidationReport:
+    def validate(
+        self,
+        problem: Problem,
+        automaton: TaskAutomaton,
+        strategy: EventStrategy,
+        samples: int,
+        rng: np.random.Generator,
+    ) -> EventValidationReport:
         return validate_strategy(problem, automaton.dfa, strategy, samples, rng)
 
-    def figures(self, problem: Problem, automaton: TaskAutomaton, outcome: CompositionOutcome, out_dir: Path,
-                rng: np.random.Generator, style: Any, max_edges: int, trajectories: int) -> list[str]:
+    def figures(
+        self,
+        problem: Problem,
+        automaton: TaskAutomaton,
+        outcome: CompositionOutcome,
+        out_dir: Path,
+        rng: np.random.Generator,
+        style: Any,
+        max_edges: int,
+        trajectories: int,
+    ) -> list[str]:
         """The tube of a verified strategy, then the DFA with its mode map."""
         from nnltl.figures.plots import plot_dfa, plot_tube
 
@@ -77,8 +99,14 @@ class EventTriggered(Composition):
         if outcome.strategy is not None:
             plot_tube(out_dir / "tube.png", outcome.strategy, problem, automaton.pruned, rng, trajectories, style)
             names.append("plots/tube.png")
-        plot_dfa(out_dir / "dfa.png", automaton.pruned, automaton.root, set(), outcome.strategy.mode if outcome.strategy else None,
-                 style)
+        plot_dfa(
+            out_dir / "dfa.png",
+            automaton.pruned,
+            automaton.root,
+            set(),
+            outcome.strategy.mode if outcome.strategy else None,
+            style,
+        )
         return [*names, "plots/dfa.png"]
 
     def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
@@ -86,48 +114,107 @@ class EventTriggered(Composition):
         tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times."""
         start = time.perf_counter()
         if isinstance(backend, CachedReach) and backend.directory is None:
-            backend = backend.inner  # the tube's own memo covers a run; fingerprinting every piece costs more than it saves
+            backend = (
+                backend.inner
+            )  # the tube's own memo covers a run; fingerprinting every piece costs more than it saves
         attempts: list[ModeAttempt] = []
         rounds: list[dict[str, Any]] = []
         calls = hits = seconds = 0.0
         while True:
-            verifier = TubeVerifier(problem, pruned, backend, self.config.horizon_cap, self.config.max_pieces, self.config.max_union_pieces,
-                                    self.config.max_reach_calls)
+            verifier = TubeVerifier(
+                problem,
+                pruned,
+                backend,
+                self.config.horizon_cap,
+                self.config.max_pieces,
+                self.config.max_union_pieces,
+                self.config.max_reach_calls,
+            )
             result = self._explore(problem, pruned, verifier, {}, None, attempts)
-            calls, hits, seconds = calls + verifier.reach_calls, hits + verifier.memo_hits, seconds + verifier.reach_seconds
-            rounds.append({"backend": backend.settings(), "verified": isinstance(result, EventStrategy),
-                           "reach_calls": verifier.reach_calls, "attempts": len(attempts)})
-            tighter = None if isinstance(result, EventStrategy) or verifier.cap_hit or len(rounds) > self.config.refinements \
+            calls, hits, seconds = (
+                calls + verifier.reach_calls,
+                hits + verifier.memo_hits,
+                seconds + verifier.reach_seconds,
+            )
+            rounds.append(
+                {
+                    "backend": backend.settings(),
+                    "verified": isinstance(result, EventStrategy),
+                    "reach_calls": verifier.reach_calls,
+                    "attempts": len(attempts),
+                }
+            )
+            tighter = (
+                None
+                if isinstance(result, EventStrategy) or verifier.cap_hit or len(rounds) > self.config.refinements
                 else backend.refined()
+            )
             if tighter is None:
                 break
             backend = tighter
-        notes = {"reach_calls": int(calls), "memo_hits": int(hits), "reach_seconds": round(seconds, 6),
-                 "caps_hit": ["max_reach_calls"] if verifier.cap_hit else [], "rounds": rounds, **self.settings()}
+        notes = {
+            "reach_calls": int(calls),
+            "memo_hits": int(hits),
+            "reach_seconds": round(seconds, 6),
+            "caps_hit": ["max_reach_calls"] if verifier.cap_hit else [],
+            "rounds": rounds,
+            **self.settings(),
+        }
         if isinstance(result, TubeFailure):
             notes["failure"] = result.to_dict()
         strategy = result if isinstance(result, EventStrategy) else None
         return EventSearchOutcome(strategy is not None, strategy, attempts, notes, time.perf_counter() - start)
 
-    def _explore(self, problem: Problem, pruned: PrunedDFA, verifier: TubeVerifier, mode: dict[str, str], snapshot,
-                 attempts: list[ModeAttempt]) -> EventStrategy | TubeFailure:
+    def _explore(
+        self,
+        problem: Problem,
+        pruned: PrunedDFA,
+        verifier: TubeVerifier,
+        mode: dict[str, str],
+        snapshot,
+        attempts: list[ModeAttempt],
+    ) -> EventStrategy | TubeFailure:
         result = verifier.run(mode, snapshot)
         if not isinstance(result, NeedsMode):
             return result
         q, snap = result.state, result.snapshot
         named = state_text(q, pruned.state_names)
-        last = TubeFailure(Outcome.GOAL_NOT_REACHED, snap.step, q, None, None,
-                           f"step {snap.step}: pieces reach DFA state {named} and no controller is configured")
+        last = TubeFailure(
+            Outcome.GOAL_NOT_REACHED,
+            snap.step,
+            q,
+            None,
+            None,
+            f"step {snap.step}: pieces reach DFA state {named} and no controller is configured",
+        )
         for controller in candidates(problem, pruned, q):
             tick = time.perf_counter()
             below = self._explore(problem, pruned, verifier, {**mode, q: controller}, snap, attempts)
             if isinstance(below, EventStrategy):
-                attempts.append(ModeAttempt(q, controller, snap.step, Outcome.VERIFIED, below.horizon,
-                                            f"every piece reaches a good prefix by step {below.horizon}",
-                                            time.perf_counter() - tick))
+                attempts.append(
+                    ModeAttempt(
+                        q,
+                        controller,
+                        snap.step,
+                        Outcome.VERIFIED,
+                        below.horizon,
+                        f"every piece reaches a good prefix by step {below.horizon}",
+                        time.perf_counter() - tick,
+                    )
+                )
                 return below
-            attempts.append(ModeAttempt(q, controller, snap.step, below.outcome, below.step, below.detail,
-                                        time.perf_counter() - tick, below.undecided))
+            attempts.append(
+                ModeAttempt(
+                    q,
+                    controller,
+                    snap.step,
+                    below.outcome,
+                    below.step,
+                    below.detail,
+                    time.perf_counter() - tick,
+                    below.undecided,
+                )
+            )
             last = below
             if below.undecided:
                 break
@@ -137,6 +224,8 @@ class EventTriggered(Composition):
 def candidates(problem: Problem, pruned: PrunedDFA, state: str) -> list[str]:
     """Every configured controller; first those of the regions in the guards of state's edges worth verifying."""
     controller_of = {r: problem.controller_of.get(r, default_controller_name(r)) for r in problem.labeller.names}
-    wanted = {controller_of[atom] for dst in pruned.target_states(state) for sym in pruned.guard(state, dst) for atom in sym}
+    wanted = {
+        controller_of[atom] for dst in pruned.target_states(state) for sym in pruned.guard(state, dst) for atom in sym
+    }
     names = list(problem.controllers)
     return [n for n in names if n in wanted] + [n for n in names if n not in wanted]

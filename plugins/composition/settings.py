@@ -19,8 +19,12 @@ class TimeSettings(CompositionSettings):
 
     recursive: ClassVar[bool] = False  # the search node is built by the composition, with its own one-line errors
 
-    search: Any = setting(None, link="${search}", help="the search strategy over the unfolded DFA: search=dfs, bfs or exhaustive")
-    rule: str = setting("settle", link="${verify.rule}", help="the edge rule (the run's `verify.rule`): settle or strict")
+    search: Any = setting(
+        None, link="${search}", help="the search strategy over the unfolded DFA: search=dfs, bfs or exhaustive"
+    )
+    rule: str = setting(
+        "settle", link="${verify.rule}", help="the edge rule (the run's `verify.rule`): settle or strict"
+    )
 
     def check(self) -> None:
         if self.search is None:
@@ -33,14 +37,21 @@ class TimeSettings(CompositionSettings):
 class EventSettings(CompositionSettings):
     """composition=event."""
 
-    horizon_cap: int = setting(link="${horizon_cap}", help="every trajectory must reach a good prefix of the task "
-                               "within this many steps in all (the run's `horizon_cap`)")
+    horizon_cap: int = setting(
+        link="${horizon_cap}",
+        help="every trajectory must reach a good prefix of the task "
+        "within this many steps in all (the run's `horizon_cap`)",
+    )
     max_pieces: int = setting(8, help="above this many tube pieces in a step, the pieces of each DFA state are merged")
-    max_union_pieces: int = setting(256, help="a merged zonotope union with more pieces is box-reduced (groups -> "
-                                    "bounding boxes)")
+    max_union_pieces: int = setting(
+        256, help="a merged zonotope union with more pieces is box-reduced (groups -> bounding boxes)"
+    )
     max_reach_calls: int = setting(2000, help="stop the search after this many one-step reach computations (undecided)")
-    refinements: int = setting(1, help="a search that fails is run again with the backend's tighter copy (`refined()`, "
-                               "e.g. lp with `refine_factor` times the pieces), at most this many times")
+    refinements: int = setting(
+        1,
+        help="a search that fails is run again with the backend's tighter copy (`refined()`, "
+        "e.g. lp with `refine_factor` times the pieces), at most this many times",
+    )
 
     def check(self) -> None:
         for key in ("horizon_cap", "max_pieces", "max_union_pieces", "max_reach_calls"):

@@ -47,11 +47,18 @@ class TimeTriggered(Composition):
         """Its fields, the search as the built stage's own settings (not its config node)."""
         return {"rule": self.rule.value, "search": self.search.settings()}
 
-    def run(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> CompositionOutcome:
+    def run(
+        self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
+    ) -> CompositionOutcome:
         verifier = self.verifier(problem, automaton, backend, context)
         for region, controller in uncontrolled_goals(verifier).items():
-            log.warning("goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
-                        "edges whose goal needs %s have no candidate", region, controller, region)
+            log.warning(
+                "goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
+                "edges whose goal needs %s have no candidate",
+                region,
+                controller,
+                region,
+            )
         try:
             outcome = self.search.search(automaton.root, problem.initial_set, automaton.pruned, verifier)
         except KeyboardInterrupt:
@@ -60,26 +67,59 @@ class TimeTriggered(Composition):
             log.info("edge %s skipped: %s", automaton.pruned.describe_edge(skipped.src, skipped.dst), skipped.reason)
         if not outcome.verified and not verifier.attempts:
             log.info("not verified: no edge was attempted (search notes: %s)", outcome.notes.to_dict())
-        return CompositionOutcome(outcome.verified, TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
-                                  list(verifier.attempts), {"reach_calls": verifier.reach_calls, **outcome.notes.to_dict()},
-                                  verifier.reach_seconds, self.rule.value)
+        return CompositionOutcome(
+            outcome.verified,
+            TimeStrategy(list(outcome.strategy)) if outcome.verified else None,
+            list(verifier.attempts),
+            {"reach_calls": verifier.reach_calls, **outcome.notes.to_dict()},
+            verifier.reach_seconds,
+            self.rule.value,
+        )
 
-    def verifier(self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext) -> EdgeVerifier:
+    def verifier(
+        self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
+    ) -> EdgeVerifier:
         """The edge verifier of this run: the rule, the counterexample and refutation simulators, the caps."""
         samples, first = context.counterexample_samples, context.counterexample_first
-        simulator = (SubtaskSimulator(problem, automaton.dfa, samples, context.random("counterexample"), self.rule)
-                     if samples > 0 else None)
-        refuter = (SubtaskSimulator(problem, automaton.dfa, first, context.random("refutation"), self.rule)
-                   if first > 0 else None)
-        return EdgeVerifier(problem, automaton.pruned, backend, context.horizon_cap, self.rule, simulator, context.progress_s,
-                            context.keep_sets, context.fixed_point, refuter)
+        simulator = (
+            SubtaskSimulator(problem, automaton.dfa, samples, context.random("counterexample"), self.rule)
+            if samples > 0
+            else None
+        )
+        refuter = (
+            SubtaskSimulator(problem, automaton.dfa, first, context.random("refutation"), self.rule)
+            if first > 0
+            else None
+        )
+        return EdgeVerifier(
+            problem,
+            automaton.pruned,
+            backend,
+            context.horizon_cap,
+            self.rule,
+            simulator,
+            context.progress_s,
+            context.keep_sets,
+            context.fixed_point,
+            refuter,
+        )
 
-    def validate(self, problem: Problem, automaton: TaskAutomaton, strategy: TimeStrategy, samples: int,
-                 rng: np.random.Generator) -> ValidationReport:
+    def validate(
+        self, problem: Problem, automaton: TaskAutomaton, strategy: TimeStrategy, samples: int, rng: np.random.Generator
+    ) -> ValidationReport:
         return validate(problem, automaton.dfa, strategy.steps, samples, rng)
 
-    def figures(self, problem: Problem, automaton: TaskAutomaton, outcome: CompositionOutcome, out_dir: Path,
-                rng: np.random.Generator, style: Any, max_edges: int, trajectories: int) -> list[str]:
+    def figures(
+        self,
+        problem: Problem,
+        automaton: TaskAutomaton,
+        outcome: CompositionOutcome,
+        out_dir: Path,
+        rng: np.random.Generator,
+        style: Any,
+        max_edges: int,
+        trajectories: int,
+    ) -> list[str]:
         """One figure per attempted edge (up to max_edges), then the DFA with the strategy's edges marked."""
         from nnltl.figures.plots import plot_attempt, plot_dfa
 
@@ -96,6 +136,13 @@ class TimeTriggered(Composition):
 def uncontrolled_goals(verifier: EdgeVerifier) -> dict[str, str]:
     """Regions in the goal of some edge worth verifying whose controller is not configured: region -> name."""
     pruned = verifier.pruned
-    regions = {atom for (src, dst), edge in pruned.edges.items() if src != dst and not pruned.is_rejecting_sink(dst)
-               for symbol in edge.symbols for atom in symbol}
-    return {r: verifier.controller_of[r] for r in sorted(regions) if verifier.controller_of[r] not in verifier.controllers}
+    regions = {
+        atom
+        for (src, dst), edge in pruned.edges.items()
+        if src != dst and not pruned.is_rejecting_sink(dst)
+        for symbol in edge.symbols
+        for atom in symbol
+    }
+    return {
+        r: verifier.controller_of[r] for r in sorted(regions) if verifier.controller_of[r] not in verifier.controllers
+    }

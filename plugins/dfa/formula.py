@@ -20,15 +20,16 @@ from nnltl.errors import SpecError
 log = logging.getLogger(__name__)
 _local = threading.local()
 _building = threading.Lock()  # lark compiles a grammar with ast.literal_eval, which CPython 3.11 cannot run in two
-                              # threads at once ("AST constructor recursion depth mismatch")
+# threads at once ("AST constructor recursion depth mismatch")
 
 
 # Nesting levels a formula may have: ltlf2dfa's tree transformer, its MONA encoding and the progression
 # builder recurse about twice per level, so about 400 levels exhaust Python's default recursion limit.
 MAX_NESTING = 200
 _CHAINS = frozenset({"ltlf_until", "ltlf_release", "ltlf_implication", "ltlf_equivalence"})  # nested pairwise
-_LEVELS = frozenset({"ltlf_always", "ltlf_eventually", "ltlf_next", "ltlf_weak_next", "ltlf_not", "ltlf_wrapped",
-                     "ltlf_and", "ltlf_or"})  # one level each (&, | chains stay flat)
+_LEVELS = frozenset(
+    {"ltlf_always", "ltlf_eventually", "ltlf_next", "ltlf_weak_next", "ltlf_not", "ltlf_wrapped", "ltlf_and", "ltlf_or"}
+)  # one level each (&, | chains stay flat)
 
 
 def ltlf_module() -> types.ModuleType:
@@ -72,8 +73,10 @@ def _parser():
         from ltlf2dfa.parser.ltlf import LTLfTransformer
 
         with _building:
-            _local.parser = (Lark(LTLF_GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY]),
-                             LTLfTransformer())
+            _local.parser = (
+                Lark(LTLF_GRAMMAR_FILE.read_text(), parser="lalr", import_paths=[PARSERS_DIRECTORY]),
+                LTLfTransformer(),
+            )
     return _local.parser
 
 
@@ -111,17 +114,25 @@ def parse_formula(formula: str):
         tree = parser.parse(formula)  # iterative: the depth is checked before the recursive transformer runs
         depth = nesting_depth(tree)
         if depth > MAX_NESTING:
-            raise SpecError(f"formula too deeply nested ({depth} levels, limit {MAX_NESTING}): each unary operator, "
-                            "parenthesis and &/| chain is a level, and so is each operator of a U, R, -> or <-> chain")
+            raise SpecError(
+                f"formula too deeply nested ({depth} levels, limit {MAX_NESTING}): each unary operator, "
+                "parenthesis and &/| chain is a level, and so is each operator of a U, R, -> or <-> chain"
+            )
         return transformer.transform(tree)
     except UnexpectedInput as exc:
         column = getattr(exc, "column", None)
         token = getattr(exc, "token", None)
-        if isinstance(exc, UnexpectedEOF) or (isinstance(exc, UnexpectedToken) and getattr(token, "type", "") == "$END"):
+        if isinstance(exc, UnexpectedEOF) or (
+            isinstance(exc, UnexpectedToken) and getattr(token, "type", "") == "$END"
+        ):
             what = "unexpected end of formula"
             column = len(formula) + 1
         elif isinstance(exc, UnexpectedCharacters):
-            what = f"unexpected character {formula[exc.pos_in_stream]!r}" if exc.pos_in_stream < len(formula) else "unexpected character"
+            what = (
+                f"unexpected character {formula[exc.pos_in_stream]!r}"
+                if exc.pos_in_stream < len(formula)
+                else "unexpected character"
+            )
         else:
             what = f"unexpected token {str(token)!r}"
         raise SpecError(f"formula syntax error at column {column}: {what} in {formula!r}") from None
@@ -165,7 +176,11 @@ def checked_formula(formula: str, atoms: Iterable[str]):
         raise SpecError(f"formula atom(s) {', '.join(unknown)} name no region (regions: {', '.join(known)})")
     bad = non_cosafe_operators(parsed)
     if bad:
-        log.warning("formula %r is not syntactically co-safe (%s): it is read as LTLf over the finite word of the run, "
-                    "so it holds as soon as the strategy's word satisfies it (e.g. G !l2 holds on the empty strategy, "
-                    "with no controller run at all)", formula, ", ".join(dict.fromkeys(bad)))
+        log.warning(
+            "formula %r is not syntactically co-safe (%s): it is read as LTLf over the finite word of the run, "
+            "so it holds as soon as the strategy's word satisfies it (e.g. G !l2 holds on the empty strategy, "
+            "with no controller run at all)",
+            formula,
+            ", ".join(dict.fromkeys(bad)),
+        )
     return parsed, used

@@ -61,8 +61,13 @@ def parse_mona_output(text: str, atoms: tuple[str, ...]) -> DFA:
         states |= {src, dst}
     accepting = frozenset(acc.group(1).split())
     if starts == {"0"}:
-        return DFA(atoms, ("1",), "1", frozenset({"1"}) if "0" in accepting else frozenset(),
-                   {"1": [(Guard("X" * len(atoms)), "1")]})
+        return DFA(
+            atoms,
+            ("1",),
+            "1",
+            frozenset({"1"}) if "0" in accepting else frozenset(),
+            {"1": [(Guard("X" * len(atoms)), "1")]},
+        )
     if len(starts) != 1 or "0" in states:
         raise NNLTLError(f"cannot read MONA's output: its start state 0 leads to {sorted(starts)}")
     ordered = tuple(sorted(states, key=int))
@@ -99,7 +104,6 @@ class MonaDFABuilder(Configured, DFABuilder):
         import_formula_parser()
         importlib.import_module("ltlf2dfa.base")
 
-
     def build(self, formula: str, atoms: Iterable[str], alphabet: Iterable[Symbol] | None = None) -> DFA:
         """The DFA over every symbol of the formula's atoms (`alphabet` is not needed and ignored)."""
         from ltlf2dfa.base import MonaProgram
@@ -117,9 +121,13 @@ class MonaDFABuilder(Configured, DFABuilder):
             with open(path, "w", encoding="utf-8") as fh:
                 fh.write(program)
             try:
-                proc = subprocess.run([binary, "-q", "-u", "-w", path], capture_output=True, text=True, timeout=self.config.timeout_s)
+                proc = subprocess.run(
+                    [binary, "-q", "-u", "-w", path], capture_output=True, text=True, timeout=self.config.timeout_s
+                )
             except subprocess.TimeoutExpired:
-                raise NNLTLError(f"MONA did not finish within {self.config.timeout_s:g} s on {formula!r} (raise dfa.timeout_s)") from None
+                raise NNLTLError(
+                    f"MONA did not finish within {self.config.timeout_s:g} s on {formula!r} (raise dfa.timeout_s)"
+                ) from None
         if proc.returncode != 0 and "Transitions:" not in proc.stdout:
             raise NNLTLError(f"MONA failed on {formula!r}: {(proc.stderr or proc.stdout).strip().splitlines()[:1]}")
         return parse_mona_output(proc.stdout, used)

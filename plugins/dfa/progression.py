@@ -50,7 +50,7 @@ def _not(f: Formula) -> Formula:
 def _fold(op: str, parts: list[Formula]) -> Formula:
     """parts joined by the associative op as a balanced tree: a long & or | chain nests log2(len) deep, not len."""
     while len(parts) > 1:
-        parts = [(op, *parts[k:k + 2]) if k + 1 < len(parts) else parts[k] for k in range(0, len(parts), 2)]
+        parts = [(op, *parts[k : k + 2]) if k + 1 < len(parts) else parts[k] for k in range(0, len(parts), 2)]
     return parts[0]
 
 
@@ -154,7 +154,9 @@ class Progression:
         r = self._prog.get(key)
         if r is None:
             v, low, high = self.bdd.node(state)
-            r = self._prog[key] = self.bdd.ite(self._step_var(v, symbol), self.step(high, symbol), self.step(low, symbol))
+            r = self._prog[key] = self.bdd.ite(
+                self._step_var(v, symbol), self.step(high, symbol), self.step(low, symbol)
+            )
         return r
 
     def _step_var(self, v: int, symbol: Symbol) -> int:
@@ -178,7 +180,9 @@ class Progression:
         return self.bdd.all_false(state)
 
 
-def explore(step: Callable[[int, Symbol], int], initial: int, symbols: list[Symbol], max_states: int) -> tuple[list[int], list[list[int]]]:
+def explore(
+    step: Callable[[int, Symbol], int], initial: int, symbols: list[Symbol], max_states: int
+) -> tuple[list[int], list[list[int]]]:
     """Breadth-first: the states reachable from `initial` on `symbols` and their successor rows."""
     index = {initial: 0}
     order, succ = [initial], []
@@ -209,8 +213,10 @@ class ProgressionDFABuilder(Configured, DFABuilder):
         parsed, used = checked_formula(formula, atoms)
         if alphabet is None:
             if len(used) > MAX_FULL_ALPHABET_ATOMS:
-                raise NNLTLError(f"dfa=progression needs the feasible alphabet for a formula over {len(used)} atoms "
-                                 f"(2^{len(used)} symbols otherwise)")
+                raise NNLTLError(
+                    f"dfa=progression needs the feasible alphabet for a formula over {len(used)} atoms "
+                    f"(2^{len(used)} symbols otherwise)"
+                )
             alphabet = [frozenset(c) for r in range(len(used) + 1) for c in itertools.combinations(used, r)]
         symbols = symbol_order(alphabet, tuple(dict.fromkeys(parsed.find_labels())))  # MONA's numbering order
         if not symbols:
@@ -219,6 +225,8 @@ class ProgressionDFABuilder(Configured, DFABuilder):
         try:
             states, succ = explore(prog.step, prog.initial, symbols, self.config.max_states)
         except RecursionError:
-            raise NNLTLError(f"dfa=progression: formula {formula!r} is too large (it exceeds Python's recursion limit)") from None
+            raise NNLTLError(
+                f"dfa=progression: formula {formula!r} is too large (it exceeds Python's recursion limit)"
+            ) from None
         accepting = [prog.accepts_empty(q) for q in states]
         return minimal_dfa(used, symbols, 0, succ, accepting)

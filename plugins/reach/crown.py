@@ -66,7 +66,9 @@ def clipped_layers(layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray) -> l
     return [*out, Dense.of(-eye, u_hi - u_lo, "relu"), Dense.of(-eye, u_hi)]
 
 
-def finite_clip(u_lo: np.ndarray, u_hi: np.ndarray, raw_lo: np.ndarray, raw_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def finite_clip(
+    u_lo: np.ndarray, u_hi: np.ndarray, raw_lo: np.ndarray, raw_hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Replace infinite input limits by finite ones beyond the raw output bounds (clipping there is the identity)."""
     span = np.abs(raw_lo) + np.abs(raw_hi) + 1.0
     return np.where(np.isfinite(u_lo), u_lo, raw_lo - span), np.where(np.isfinite(u_hi), u_hi, raw_hi + span)
@@ -100,8 +102,18 @@ _EXTRA_SLOPES = ("parallel", "zero", "one")
 class Crown:
     """Bounds of every layer of `layers` over the input sets (c, G, M, V) of a batch of partitions."""
 
-    def __init__(self, layers: list[Layer], c: np.ndarray, G: np.ndarray, M: np.ndarray, V: np.ndarray, intermediate: str = "adaptive",
-                 alpha: Alpha | None = None, alpha_from: int | None = None, skip_stable: bool = False):
+    def __init__(
+        self,
+        layers: list[Layer],
+        c: np.ndarray,
+        G: np.ndarray,
+        M: np.ndarray,
+        V: np.ndarray,
+        intermediate: str = "adaptive",
+        alpha: Alpha | None = None,
+        alpha_from: int | None = None,
+        skip_stable: bool = False,
+    ):
         """alpha: alpha-CROWN settings (None or 0 steps: plain CROWN); the pre-activation bounds of layers alpha_from..
         (default: only the last layer's) are optimised. skip_stable: a hidden neuron that interval arithmetic from the
         layer below already shows stable on a piece keeps that interval bound (its relaxation is exact either way), so
@@ -158,7 +170,12 @@ class Crown:
     def _pieces(self, pieces: np.ndarray) -> Crown:
         """The same bounds computation restricted to those pieces (the per-piece arrays sliced, the layers shared)."""
         part = copy.copy(self)
-        part.first_A, part.first_Z, part.first_b, part.V = self.first_A[pieces], self.first_Z[pieces], self.first_b[pieces], self.V[pieces]
+        part.first_A, part.first_Z, part.first_b, part.V = (
+            self.first_A[pieces],
+            self.first_Z[pieces],
+            self.first_b[pieces],
+            self.V[pieces],
+        )
         part.relax = [tuple(None if a is None else a[pieces] for a in r) for r in self.relax]
         part.bounds = [(lo[pieces], hi[pieces]) for lo, hi in self.bounds]
         return part
@@ -170,7 +187,9 @@ class Crown:
         lo, hi = self.backward(k, C, self.relax, rows).concrete()
         if self.intermediate == "best" and k > 0:
             for slope in _EXTRA_SLOPES:
-                relax = [_relaxation(l, u, layer, slope) for (l, u), layer in zip(self.bounds, self.layers, strict=False)]  # the layers bounded so far: a prefix of the layers
+                relax = [
+                    _relaxation(l, u, layer, slope) for (l, u), layer in zip(self.bounds, self.layers, strict=False)
+                ]  # the layers bounded so far: a prefix of the layers
                 other_lo, other_hi = self.backward(k, C, relax, rows).concrete()
                 lo, hi = np.maximum(lo, other_lo), np.minimum(hi, other_hi)
         if self.alpha is not None and k >= self.alpha_from:  # any slope in [0, 1] is valid: intersect
@@ -194,11 +213,15 @@ class Crown:
         start of the optimisation of `objective`, by default the concrete bounds' widths; see optimise)."""
         while len(self.bounds) < len(self.layers) - 1:
             self.add_layer_bounds()
-        relax = [_relaxation(lo, hi, layer, lower_slope) for (lo, hi), layer in zip(self.bounds, self.layers, strict=False)]  # every hidden layer is bounded: all layers but the last
+        relax = [
+            _relaxation(lo, hi, layer, lower_slope) for (lo, hi), layer in zip(self.bounds, self.layers, strict=False)
+        ]  # every hidden layer is bounded: all layers but the last
         k = len(self.layers) - 1
         P, h = self.first_b.shape[0], self.layers[k].W.shape[0]
         C = np.broadcast_to(np.eye(h), (P, h, h))
-        if self.alpha is not None and not (isinstance(objective, str) and objective == "none"):  # "none": only the intermediate bounds
+        if self.alpha is not None and not (
+            isinstance(objective, str) and objective == "none"
+        ):  # "none": only the intermediate bounds
             return optimise(self, k, C, relax, objective or concrete_objective, self.alpha)
         return self.backward(k, C, relax)
 
@@ -231,12 +254,20 @@ class Crown:
             up_b = lw_b = np.zeros(C.shape[:2])
         up_b = up_b + np.einsum("poh,ph->po", up, self.first_b)
         lw_b = lw_b + np.einsum("poh,ph->po", lw, self.first_b)
-        return AffineBounds(lw @ self.first_A, lw @ self.first_Z, lw_b, up @ self.first_A, up @ self.first_Z, up_b, self.V)
+        return AffineBounds(
+            lw @ self.first_A, lw @ self.first_Z, lw_b, up @ self.first_A, up @ self.first_Z, up_b, self.V
+        )
 
 
 def controller_bounds(
-    layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray, inputs: tuple[np.ndarray, ...], lower_slope: str,
-    intermediate: str = "adaptive", alpha: Alpha | None = None, objective=None,
+    layers: list[Layer],
+    u_lo: np.ndarray,
+    u_hi: np.ndarray,
+    inputs: tuple[np.ndarray, ...],
+    lower_slope: str,
+    intermediate: str = "adaptive",
+    alpha: Alpha | None = None,
+    objective=None,
 ) -> AffineBounds:
     """Affine bounds, in (xi, z), of clip(net(c + G xi + M z), u_lo, u_hi); inputs = (c, G, M, V); intermediate:
     "adaptive" (CROWN's pre-activation bounds) or "best" (intersected over several lower slopes, see Crown);
@@ -327,16 +358,27 @@ def optimise(crown: Crown, k: int, C: np.ndarray, relax, objective, alpha: Alpha
     the start included, so the result is never worse than the start by that measure. objective(bnd) -> (value,
     (gA_u, gb_u, gA_l, gb_l)): the value and its gradients with respect to the bounds' A and b."""
     P, o = C.shape[:2]
-    free = [layer.activation.inexact(lo, hi)[:, None, :] & np.ones((1, o, 1), bool) if not layer.linear else np.zeros((P, o, lo.shape[1]), bool)
-            for (lo, hi), layer in zip(crown.bounds[:k], crown.layers[:k], strict=True)]
+    free = [
+        layer.activation.inexact(lo, hi)[:, None, :] & np.ones((1, o, 1), bool)
+        if not layer.linear
+        else np.zeros((P, o, lo.shape[1]), bool)
+        for (lo, hi), layer in zip(crown.bounds[:k], crown.layers[:k], strict=True)
+    ]
     start = [np.broadcast_to(sl[:, None, :], (P, o, sl.shape[1])).copy() for _, _, sl, _ in relax]
     slopes = {True: [s.copy() for s in start], False: [s.copy() for s in start]}
     moments = {d: [(np.zeros_like(s), np.zeros_like(s)) for s in start] for d in (True, False)}
     best, best_val = None, None
     for it in range(alpha.steps + 1):
         (vu, bu, wu), (vl, bl, wl) = (_path(crown, k, C, relax, slopes[d], d) for d in (True, False))
-        bnd = AffineBounds(vl @ crown.first_A, vl @ crown.first_Z, bl + np.einsum("poh,ph->po", vl, crown.first_b),
-                           vu @ crown.first_A, vu @ crown.first_Z, bu + np.einsum("poh,ph->po", vu, crown.first_b), crown.V)
+        bnd = AffineBounds(
+            vl @ crown.first_A,
+            vl @ crown.first_Z,
+            bl + np.einsum("poh,ph->po", vl, crown.first_b),
+            vu @ crown.first_A,
+            vu @ crown.first_Z,
+            bu + np.einsum("poh,ph->po", vu, crown.first_b),
+            crown.V,
+        )
         val, (gAu, gbu, gAl, gbl) = objective(bnd)
         val = np.broadcast_to(val, (P, o)) if val.ndim == 2 else np.broadcast_to(val[:, None], (P, o))
         if best is None:
@@ -344,12 +386,19 @@ def optimise(crown: Crown, k: int, C: np.ndarray, relax, objective, alpha: Alpha
         else:
             better = val < best_val
             best_val = np.where(better, val, best_val)
-            best = AffineBounds(*(np.where(better[..., None], new, old) for new, old in
-                                  ((bnd.lower_A, best.lower_A), (bnd.lower_Z, best.lower_Z))),
-                                np.where(better, bnd.lower_b, best.lower_b),
-                                *(np.where(better[..., None], new, old) for new, old in
-                                  ((bnd.upper_A, best.upper_A), (bnd.upper_Z, best.upper_Z))),
-                                np.where(better, bnd.upper_b, best.upper_b), crown.V)
+            best = AffineBounds(
+                *(
+                    np.where(better[..., None], new, old)
+                    for new, old in ((bnd.lower_A, best.lower_A), (bnd.lower_Z, best.lower_Z))
+                ),
+                np.where(better, bnd.lower_b, best.lower_b),
+                *(
+                    np.where(better[..., None], new, old)
+                    for new, old in ((bnd.upper_A, best.upper_A), (bnd.upper_Z, best.upper_Z))
+                ),
+                np.where(better, bnd.upper_b, best.upper_b),
+                crown.V,
+            )
         if it == alpha.steps:
             break
         for d, ws, gA, gb in ((True, wu, gAu, gbu), (False, wl, gAl, gbl)):

@@ -8,16 +8,18 @@ import numpy as np
 
 from nnltl.problem.layers import Dense, interval_network
 from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.partitioner import Partitioned
 from nnltl.reach.plant_step import PlantStep
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope, ZonotopeUnion
-from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import require_finite, require_finite_controller
 from nnltl_plugins.reach.settings import IntervalSettings
 
 
-def interval_step(layers: list[Dense], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray, widen: bool = False):
+def interval_step(
+    layers: list[Dense], system: LinearSystem, t: int, lo: np.ndarray, hi: np.ndarray, widen: bool = False
+):
     """One step of interval arithmetic from the boxes [lo, hi] ((n,) or a batch (P, n)): (x_lo, x_hi, u_lo, u_hi),
     the next state's box (not padded for round-off) and the clipped controller output's (widen: see interval_network)."""
     u_lo, u_hi = interval_network(layers, lo, hi, widen)
@@ -41,12 +43,21 @@ class IntervalReach(Partitioned, ReachBackend):
 
     Settings = IntervalSettings
 
-    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
+    def reach(
+        self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0
+    ) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
         require_finite_controller(controller)
         if self.partitioner.active:
-            yield from self.partitioner.reach(lambda piece: self._boxes(system, controller, piece, t0), self.input_types,
-                                              system, controller, initial_set, t0, (self.config.round_off_abs, self.config.round_off_rel))
+            yield from self.partitioner.reach(
+                lambda piece: self._boxes(system, controller, piece, t0),
+                self.input_types,
+                system,
+                controller,
+                initial_set,
+                t0,
+                (self.config.round_off_abs, self.config.round_off_rel),
+            )
         else:
             yield from self._boxes(system, controller, initial_set, t0)
 

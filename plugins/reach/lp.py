@@ -20,14 +20,14 @@ from collections.abc import Iterator
 import numpy as np
 
 from nnltl.checks import fits_in_memory
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach import partition as part
 from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.reach.partitioner import Guide, Partitioned, base_pieces
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
 from nnltl.sets.polytope import _enumerate_vertices, template_directions
-from nnltl.problem.plant import LinearSystem
 from nnltl_plugins.reach.crown import Alpha, Layer, require_finite_controller
 from nnltl_plugins.reach.settings import LPSettings
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order, step
@@ -53,18 +53,26 @@ class LPReach(Partitioned, ReachBackend):
         super().check_input(initial_set)
         n = initial_set.dim
         each = 2 * 8 * n * (self.config.max_generators + 1)
-        counts = {"reach.budget": self.config.budget, "reach.refine_max_budget": self.config.refine_max_budget, "reach.time_budget": self.config.time_budget,
-                  "the product of reach.cells": int(np.prod(self.config.cells, dtype=object)) if self.config.cells else 0}
+        counts = {
+            "reach.budget": self.config.budget,
+            "reach.refine_max_budget": self.config.refine_max_budget,
+            "reach.time_budget": self.config.time_budget,
+            "the product of reach.cells": int(np.prod(self.config.cells, dtype=object)) if self.config.cells else 0,
+        }
         for key, count in counts.items():
             fits_in_memory(key, count, each, "piece of X0")
 
     # ---- the lazy sequence of sets ------------------------------------------------------------
-    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
+    def reach(
+        self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0
+    ) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
         require_finite_controller(controller)
         n = system.n_states
         if self.config.max_generators < n:
-            raise ConfigError(f"reach.max_generators must be at least the state dimension {n}, got {self.config.max_generators}")
+            raise ConfigError(
+                f"reach.max_generators must be at least the state dimension {n}, got {self.config.max_generators}"
+            )
         polytope = initial_set if isinstance(initial_set, Polytope) else None
         base = base_pieces(initial_set, self.config.ellipsoid_generators)
         layers = controller.layers()
@@ -73,10 +81,24 @@ class LPReach(Partitioned, ReachBackend):
         first = layers[0].W, layers[0].b
         radius = part.ball_radius(initial_set, base[1][0]) if isinstance(initial_set, Ellipsoid) else None
         init, state = _start(self.partitioner.cut(base, first, mask, radius), polytope)
-        guide = Guide(system, controller, initial_set, s.guide_samples, s.seed, t0) if s.partition == "adaptive" else None
+        guide = (
+            Guide(system, controller, initial_set, s.guide_samples, s.seed, t0) if s.partition == "adaptive" else None
+        )
         ctx = (layers, system, t0, polytope)
-        loop = UnrolledLoop(layers, system, self.config.unroll_steps, self.config.lower_slope, self.config.intermediate, self.round_off, self.alpha,
-                            self.config.chunk) if self.config.unroll_steps else None
+        loop = (
+            UnrolledLoop(
+                layers,
+                system,
+                self.config.unroll_steps,
+                self.config.lower_slope,
+                self.config.intermediate,
+                self.round_off,
+                self.alpha,
+                self.config.chunk,
+            )
+            if self.config.unroll_steps
+            else None
+        )
         known = [initial_set]  # known[k]: a set of every state at t0 + k (X0, then each set's box)
         k = 0
         while True:
@@ -94,11 +116,26 @@ class LPReach(Partitioned, ReachBackend):
             known.append(Box(lo.min(axis=0), hi.max(axis=0)))
             yield self._output(settled, polytope is not None)
 
-    def _advance(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
-                 known: ConvexSet) -> ZonotopeBatch:
+    def _advance(
+        self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, known: ConvexSet
+    ) -> ZonotopeBatch:
         """One step (symbolic.step; known: a set of every state at t)."""
-        return self._checked(step(z, layers, system, t, self.config.lower_slope, self.round_off, self.config.intermediate, self.alpha,
-                                  self.config.alpha_objective, self.config.time_splits, known), t)
+        return self._checked(
+            step(
+                z,
+                layers,
+                system,
+                t,
+                self.config.lower_slope,
+                self.round_off,
+                self.config.intermediate,
+                self.alpha,
+                self.config.alpha_objective,
+                self.config.time_splits,
+                known,
+            ),
+            t,
+        )
 
     def _checked(self, z: ZonotopeBatch, t: int) -> ZonotopeBatch:
         """The state at t + 1 after order reduction; ReachFailure if its bounds overflowed."""
@@ -107,8 +144,9 @@ class LPReach(Partitioned, ReachBackend):
             raise ReachFailure(f"zonotope bounds overflowed at time {t + 1}")
         return z
 
-    def _advance_split(self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int,
-                       known: ConvexSet) -> ZonotopeBatch:
+    def _advance_split(
+        self, z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, known: ConvexSet
+    ) -> ZonotopeBatch:
         """One step, after bisecting (in time) the pieces whose next sets are widest, up to time_budget pieces: each
         is cut in two along its generator of highest partition score (the children's union is the piece exactly), so
         the children are bounded on half the set."""
@@ -138,7 +176,9 @@ class LPReach(Partitioned, ReachBackend):
             worst = self.partitioner.worst(*state.bounds(window.dims), window)
             if worst.size == 0:
                 break
-            children, child_state = _start(self.partitioner.halves((init[0][worst], init[1][worst]), first, mask), polytope)
+            children, child_state = _start(
+                self.partitioner.halves((init[0][worst], init[1][worst]), first, mask), polytope
+            )
             for j in range(k):
                 child_state = self._advance(child_state, layers, system, t0 + j, known[j])
             rest = np.setdiff1d(np.arange(len(state.c)), worst)
@@ -154,7 +194,9 @@ class LPReach(Partitioned, ReachBackend):
             return Box(lo.min(axis=0), hi.max(axis=0)).inflate(*self.round_off)
         if self.config.output == "polytope" or polytope_input:
             d = template_directions(n, self.config.polytope_template)
-            h = (z.c @ d.T + np.abs(np.einsum("kn,pnq->pkq", d, z.full_generators())).sum(-1) + z.polytope_support(d)).max(axis=0)
+            h = (
+                z.c @ d.T + np.abs(np.einsum("kn,pnq->pkq", d, z.full_generators())).sum(-1) + z.polytope_support(d)
+            ).max(axis=0)
             return Polytope(d, h + self.round_off[0] + self.round_off[1] * np.abs(h))
         G = z.full_generators()
         return Zonotope(z.c[0], G[0]) if len(z.c) == 1 else ZonotopeUnion(z.c, G)
@@ -168,12 +210,14 @@ def _start(cells: tuple[np.ndarray, np.ndarray], polytope: Polytope | None):
     n = c.shape[1]
     rad = np.abs(G).sum(axis=2)
     H = np.vstack([polytope.H, np.eye(n), -np.eye(n)])
-    vertices = [_enumerate_vertices(H, np.r_[polytope.h, ci + ri, ri - ci]) for ci, ri in zip(c, rad)]
+    vertices = [_enumerate_vertices(H, np.r_[polytope.h, ci + ri, ri - ci]) for ci, ri in zip(c, rad, strict=True)]
     keep = np.array([len(v) > 0 for v in vertices])
     if not keep.any():
         raise ReachFailure("no cell of the polytope's bounding box meets the polytope (vertex enumeration failed)")
     nv = max(len(v) for v in vertices)
     V = np.stack([np.concatenate([v, np.repeat(v[:1], nv - len(v), axis=0)]) for v in vertices if len(v)])
     P = int(keep.sum())
-    state = ZonotopeBatch(np.zeros((P, n)), np.zeros((P, n, 0)), np.zeros((P, n)), np.broadcast_to(np.eye(n), (P, n, n)).copy(), V)
+    state = ZonotopeBatch(
+        np.zeros((P, n)), np.zeros((P, n, 0)), np.zeros((P, n)), np.broadcast_to(np.eye(n), (P, n, n)).copy(), V
+    )
     return (c[keep], G[keep]), state

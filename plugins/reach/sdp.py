@@ -19,22 +19,23 @@ from typing import Any
 
 import numpy as np
 
-from nnltl.problem.network import NNController
 from nnltl.errors import ConfigError, SpecError
+from nnltl.problem.network import NNController
+from nnltl.problem.plant import LinearSystem
 from nnltl.reach.backend import ReachBackend, ReachFailure, numerical_failures
 from nnltl.reach.partitioner import Partitioned
+from nnltl.reach.plant_step import PlantStep
 from nnltl.sets import Box, ConvexSet, Ellipsoid, Zonotope
 from nnltl.sets.polytope import Polytope, template_directions
-from nnltl.problem.plant import LinearSystem
-from nnltl.reach.plant_step import PlantStep
-from nnltl_plugins.reach.crown import controller_bounds, require_finite, require_finite_controller
+from nnltl_plugins.reach.crown import controller_bounds, require_finite_controller
 from nnltl_plugins.reach.interval import interval_step
 from nnltl_plugins.reach.sdp_network import LiftedNetwork, chord, parallelotope_zonotope, scaling_matrix
 from nnltl_plugins.reach.sdp_problem import InputData, StepSDP
-from nnltl_plugins.reach.settings import SDPSettings
 from nnltl_plugins.reach.sdp_workers import FacetWorkers, solver_workers
+from nnltl_plugins.reach.settings import SDPSettings
 from nnltl_plugins.reach.symbolic import ZonotopeBatch, reduce_order
 from nnltl_plugins.reach.symbolic import step as zonotope_step
+
 
 class SDPReach(Partitioned, ReachBackend):
     """Step-wise Reach-SDP with box, polytope, parallelotope or ellipsoid outputs; with partitioning
@@ -56,31 +57,50 @@ class SDPReach(Partitioned, ReachBackend):
         else:
             self.directions = np.asarray(self.config.directions, dtype=float)
             if self.directions.ndim != 2 or not np.all(np.isfinite(self.directions)):
-                raise ConfigError("reach.directions must be box, octagon or a list of facet normals (rows of one length)")
+                raise ConfigError(
+                    "reach.directions must be box, octagon or a list of facet normals (rows of one length)"
+                )
         self.workers = solver_workers(self.config.workers)
         self._networks: dict[tuple, LiftedNetwork] = {}
         self._problems: dict[tuple, StepSDP] = {}
 
     # ---- the step loop ----------------------------------------------------------------------
-    def reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0) -> Iterator[ConvexSet]:
+    def reach(
+        self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0
+    ) -> Iterator[ConvexSet]:
         """The sets of _reach (or the union of each piece's with partitioning); a numerical exception in a step is a
         ReachFailure with its reason (numerical_failures)."""
         if not self.partitioner.active:
             return numerical_failures(self._reach(system, controller, initial_set, t0))
         return numerical_failures(self._pieces(system, controller, initial_set, t0))
 
-    def _pieces(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int) -> Iterator[ConvexSet]:
+    def _pieces(
+        self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int
+    ) -> Iterator[ConvexSet]:
         """The union of _reach's sets from each piece of X0, every piece's SDPs solved by one set of workers."""
         self.check_input(initial_set)
         workers = FacetWorkers(self.workers)
         try:
-            yield from self.partitioner.reach(lambda piece: self._reach(system, controller, piece, t0, workers), self.input_types,
-                                              system, controller, initial_set, t0, (self.config.round_off_abs, self.config.round_off_rel))
+            yield from self.partitioner.reach(
+                lambda piece: self._reach(system, controller, piece, t0, workers),
+                self.input_types,
+                system,
+                controller,
+                initial_set,
+                t0,
+                (self.config.round_off_abs, self.config.round_off_rel),
+            )
         finally:
             workers.close()
 
-    def _reach(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int,
-               shared: FacetWorkers | None = None) -> Iterator[ConvexSet]:
+    def _reach(
+        self,
+        system: LinearSystem,
+        controller: NNController,
+        initial_set: ConvexSet,
+        t0: int,
+        shared: FacetWorkers | None = None,
+    ) -> Iterator[ConvexSet]:
         """The sets from X0; the facet SDPs solved by `shared` workers, or by this pass's own."""
         self.check_input(initial_set)
         require_finite_controller(controller)
@@ -88,10 +108,14 @@ class SDPReach(Partitioned, ReachBackend):
         if key not in self._networks:
             self._networks[key] = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
         net = self._networks[key]
-        directions = None if self.config.output == "parallelotope" else self._directions(net.n)  # parallelotope: chosen per step
+        directions = (
+            None if self.config.output == "parallelotope" else self._directions(net.n)
+        )  # parallelotope: chosen per step
         current, t = initial_set, t0
         if self.config.zonotope_bounds and self.config.max_generators < net.n:
-            raise ConfigError(f"reach.max_generators must be at least the state dimension {net.n}, not {self.config.max_generators}")
+            raise ConfigError(
+                f"reach.max_generators must be at least the state dimension {net.n}, not {self.config.max_generators}"
+            )
         companion = self._companion(initial_set) if self.config.zonotope_bounds else None
         workers = shared or FacetWorkers(self.workers)  # forked once for this pass, on the first step with SDPs
         try:
@@ -105,22 +129,41 @@ class SDPReach(Partitioned, ReachBackend):
                     directions = self._oriented_directions(controller, system, A, B, (data.lo + data.hi) / 2, G)
                     zonotopes += [] if zonotope is None else [zonotope]
                 p_lo, p_hi = net.neuron_bounds(data.lo, data.hi, self.config.bounds, zonotopes)
-                if companion is not None:  # the lp backend's zonotope of the next step (it contains every successor of R_t)
+                if (
+                    companion is not None
+                ):  # the lp backend's zonotope of the next step (it contains every successor of R_t)
                     companion = reduce_order(
-                        zonotope_step(companion, controller.layers(), system, t, "parallel",
-                                      (self.config.round_off_abs, self.config.round_off_rel), known=current.bounding_box()),
+                        zonotope_step(
+                            companion,
+                            controller.layers(),
+                            system,
+                            t,
+                            "parallel",
+                            (self.config.round_off_abs, self.config.round_off_rel),
+                            known=current.bounding_box(),
+                        ),
                         self.config.max_generators,
                     )
                 reduced = net.reduce(p_lo, p_hi)
                 T = plant.lifted(reduced.control, net.n)  # x+ = T z
                 T_sdp = T
-                if self.config.scaling == "bounds":  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
+                if (
+                    self.config.scaling == "bounds"
+                ):  # the SDP in z = S z' (O(1) entries); the problem is rebuilt per step
                     y_hi = reduced.coordinate_bounds(p_lo, p_hi)
                     S = scaling_matrix(data.lo, data.hi, y_hi)
                     facets, data = data.scaled(facets, S, y_hi)
                     reduced, T_sdp = reduced.transform(S), T @ S
-                    problem = StepSDP(reduced, facets, self.config.output, self.config.coupling, self.config.solver, self.solver_options,
-                                      self.solver_retries, self.config.input_pairs)
+                    problem = StepSDP(
+                        reduced,
+                        facets,
+                        self.config.output,
+                        self.config.coupling,
+                        self.config.solver,
+                        self.solver_options,
+                        self.solver_retries,
+                        self.config.input_pairs,
+                    )
                 else:
                     problem = self._problem(key, reduced, facets, p_lo >= 0)
                 problem.set_step(data, p_lo, p_hi, *chord(p_lo, p_hi))
@@ -135,7 +178,9 @@ class SDPReach(Partitioned, ReachBackend):
                         G = companion.full_generators()[0]
                         offsets = np.minimum(offsets, directions @ companion.c[0] + np.abs(directions @ G).sum(axis=1))
                         h_lo, h_hi = (b[0] for b in companion.hull_bounds())  # and its hull box's
-                        offsets = np.minimum(offsets, directions @ ((h_lo + h_hi) / 2) + np.abs(directions) @ ((h_hi - h_lo) / 2))
+                        offsets = np.minimum(
+                            offsets, directions @ ((h_lo + h_hi) / 2) + np.abs(directions) @ ((h_hi - h_lo) / 2)
+                        )
                     offsets = np.minimum(offsets, self._input_box_support(controller, system, t, current, directions))
                     current = self._facet_set(directions, offsets)
                 t += 1
@@ -145,8 +190,14 @@ class SDPReach(Partitioned, ReachBackend):
                 workers.close()
 
     def _facet_bounds(
-        self, workers: FacetWorkers, problem: StepSDP, current: ConvexSet, T: np.ndarray, T_sdp: np.ndarray,
-        directions: np.ndarray, solve: np.ndarray,
+        self,
+        workers: FacetWorkers,
+        problem: StepSDP,
+        current: ConvexSet,
+        T: np.ndarray,
+        T_sdp: np.ndarray,
+        directions: np.ndarray,
+        solve: np.ndarray,
     ) -> np.ndarray:
         """max d.x+ over the successors for each facet normal d: by the SDP (x+ = T_sdp z' in the SDP's coordinates;
         inf where `solve` is false), or exactly by the input set's support function when d.x+ = d.T z does not
@@ -163,8 +214,9 @@ class SDPReach(Partitioned, ReachBackend):
         offsets[sdp] = workers.bounds(problem, T_sdp, directions[sdp])
         return offsets
 
-    def _input_box_support(self, controller: NNController, system: LinearSystem, t: int, current: ConvexSet,
-                           directions: np.ndarray) -> np.ndarray:
+    def _input_box_support(
+        self, controller: NNController, system: LinearSystem, t: int, current: ConvexSet, directions: np.ndarray
+    ) -> np.ndarray:
         """Support, in each direction d, of what the input box allows the successors of the current set R: the
         smaller of interval arithmetic's box and of A R (+) B I (+) c, I the clipped controller's interval over R's
         box (within U, so this lies in the controller-free bound A R (+) B U (+) c); each holds every successor."""
@@ -178,7 +230,11 @@ class SDPReach(Partitioned, ReachBackend):
     @staticmethod
     def _companion(initial_set: ConvexSet) -> ZonotopeBatch:
         """The initial set as the lp backend's one-piece zonotope state (a polytope: its bounding box)."""
-        z = Zonotope.from_box(*initial_set.bounds()) if isinstance(initial_set, Polytope) else Zonotope.from_set(initial_set)
+        z = (
+            Zonotope.from_box(*initial_set.bounds())
+            if isinstance(initial_set, Polytope)
+            else Zonotope.from_set(initial_set)
+        )
         return ZonotopeBatch.zonotopes(z.center[None], z.generators[None])
 
     @staticmethod
@@ -195,7 +251,13 @@ class SDPReach(Partitioned, ReachBackend):
         return np.diag(np.where(r > 0, r, 1.0)), None
 
     def _oriented_directions(
-        self, controller: NNController, system: LinearSystem, A: np.ndarray, B: np.ndarray, center: np.ndarray, G: np.ndarray
+        self,
+        controller: NNController,
+        system: LinearSystem,
+        A: np.ndarray,
+        B: np.ndarray,
+        center: np.ndarray,
+        G: np.ndarray,
     ) -> np.ndarray:
         """Facet normals +-W of the next parallelotope: W = (A G + B K)^-1 (rows normalised), K the mean CROWN slope of
         the clipped controller over {center + G xi}, i.e. the current template mapped by the linearised closed loop
@@ -203,11 +265,16 @@ class SDPReach(Partitioned, ReachBackend):
         when that matrix's condition number (columns normalised) exceeds max_condition. Any W is sound."""
         n = G.shape[0]
         empty = (np.zeros((1, n, 0)), np.zeros((1, 1, 0)))
-        bnd = controller_bounds(controller.layers(), system.u_lo, system.u_hi, (center[None], G[None], *empty), "parallel")
+        bnd = controller_bounds(
+            controller.layers(), system.u_lo, system.u_hi, (center[None], G[None], *empty), "parallel"
+        )
         G_next = A @ G + B @ ((bnd.lower_A[0] + bnd.upper_A[0]) / 2)
         norms = np.linalg.norm(G_next, axis=0)
         box = np.vstack([np.eye(n), -np.eye(n)])
-        if not (np.all(np.isfinite(G_next)) and np.all(norms > 0)) or np.linalg.cond(G_next / norms) > self.config.max_condition:
+        if (
+            not (np.all(np.isfinite(G_next)) and np.all(norms > 0))
+            or np.linalg.cond(G_next / norms) > self.config.max_condition
+        ):
             return box  # once: repeated facets would only make the next input QC degenerate
         W = np.linalg.inv(G_next / norms)
         W /= np.linalg.norm(W, axis=1, keepdims=True)
@@ -226,8 +293,16 @@ class SDPReach(Partitioned, ReachBackend):
         pattern = (net.free.tobytes(), net.flipped.tobytes(), active.tobytes())
         pkey = key + pattern + (None if facets is None else (facets.shape, facets.tobytes()),)
         if pkey not in self._problems:
-            self._problems[pkey] = StepSDP(net, facets, self.config.output, self.config.coupling, self.config.solver, self.solver_options, self.solver_retries,
-                                           self.config.input_pairs)
+            self._problems[pkey] = StepSDP(
+                net,
+                facets,
+                self.config.output,
+                self.config.coupling,
+                self.config.solver,
+                self.solver_options,
+                self.solver_retries,
+                self.config.input_pairs,
+            )
         return self._problems[pkey]
 
     # ---- sets in and out --------------------------------------------------------------------
@@ -241,7 +316,9 @@ class SDPReach(Partitioned, ReachBackend):
             return s.H, InputData(*s.bounds(), offsets=s.h)
         lo, hi = s.bounds()
         eigval, eigvec = np.linalg.eigh(s.shape)
-        floor = max(1e-9 * float(eigval.max()), 1e-300)  # a flat ellipsoid is replaced by a slightly fat one (a superset)
+        floor = max(
+            1e-9 * float(eigval.max()), 1e-300
+        )  # a flat ellipsoid is replaced by a slightly fat one (a superset)
         A = eigvec @ np.diag(1.0 / np.sqrt(np.maximum(eigval, floor))) @ eigvec.T
         return None, InputData(lo, hi, ell_A=A, ell_b=-A @ s.center)
 

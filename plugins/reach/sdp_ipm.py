@@ -160,7 +160,9 @@ class LMI:
             rd = y[idx] - s
             dual_res = (np.linalg.norm(Rd) + np.linalg.norm(rd)) / (1.0 + norm_C)
             rp, primal_res, gap = measures(X, x)
-            if dual_res <= feastol and gap <= gaptol < primal_res:  # X's round-off drift: its projection, if still interior
+            if (
+                dual_res <= feastol and gap <= gaptol < primal_res
+            ):  # X's round-off drift: its projection, if still interior
                 Xp, xp = self.project(X, x, rp)
                 if np.all(xp > 0) and _is_pd(Xp):
                     _, primal_p, gap_p = measures(Xp, xp)
@@ -183,8 +185,20 @@ class LMI:
             solve_M = _solver(M)
             base = rp + self.apply(X @ Rd @ S_inv, x * rd / s)
 
-            def direction(RcS: np.ndarray, rcs: np.ndarray, applied: np.ndarray | None = None, *, solve_M=solve_M,
-                          base=base, Rd=Rd, rd=rd, X=X, S_inv=S_inv, x=x, s=s):
+            def direction(
+                RcS: np.ndarray,
+                rcs: np.ndarray,
+                applied: np.ndarray | None = None,
+                *,
+                solve_M=solve_M,
+                base=base,
+                Rd=Rd,
+                rd=rd,
+                X=X,
+                S_inv=S_inv,
+                x=x,
+                s=s,
+            ):
                 """The HKM direction for the complementarity target Rc (X S -> X S + Rc), given as RcS = Rc S^-1 and,
                 for the sign block, rcs = rc / s; applied: apply(RcS, rcs), when known (the iterate bound as keywords:
                 the directions of this iteration)."""
@@ -198,9 +212,13 @@ class LMI:
             ap, ad = min(1.0, _max_step(X_root, dX, x, dx)), min(1.0, _max_step(S_root, dS, s, ds))
             mu_aff = (float(np.sum((X + ap * dX) * (S + ad * dS))) + float((x + ap * dx) @ (s + ad * ds))) / n_cone
             sigma = min(1.0, (mu_aff / mu) ** 3) if mu > 0 else 0.0
-            fraction = step_fraction + (1.0 - step_fraction) * 0.9 * min(ap, ad)  # SDPT3's: bolder as the predictor's steps grow
-            targets = [(sigma * mu * S_inv - X - dX @ dS @ S_inv, (sigma * mu - dx * ds) / s - x),  # Mehrotra's corrector
-                       (mu * S_inv - X, mu / s - x)]  # if its steps collapse: a centring step
+            fraction = step_fraction + (1.0 - step_fraction) * 0.9 * min(
+                ap, ad
+            )  # SDPT3's: bolder as the predictor's steps grow
+            targets = [
+                (sigma * mu * S_inv - X - dX @ dS @ S_inv, (sigma * mu - dx * ds) / s - x),  # Mehrotra's corrector
+                (mu * S_inv - X, mu / s - x),
+            ]  # if its steps collapse: a centring step
             for Rc, rc in targets:
                 dy, dX, dx, dS, ds = direction(Rc, rc)
                 ap = min(1.0, fraction * _max_step(X_root, dX, x, dx))
@@ -222,7 +240,9 @@ def _eigen_factors(F: np.ndarray, rel_tol: float) -> tuple[np.ndarray, np.ndarra
     random probes (O(D^2) per form; the result checked), the others by a full eigendecomposition."""
     m, D = F.shape[:2]
     k = min(_PROBES, D)
-    basis = np.linalg.qr(F @ np.random.default_rng(0).standard_normal((D, k)))[0]  # (m, D, k): F_i's range if its rank <= k
+    basis = np.linalg.qr(F @ np.random.default_rng(0).standard_normal((D, k)))[
+        0
+    ]  # (m, D, k): F_i's range if its rank <= k
     w, V = np.linalg.eigh(basis.transpose(0, 2, 1) @ F @ basis)
     vectors = basis @ V
     error = np.linalg.norm(F - (vectors * w[:, None, :]) @ vectors.transpose(0, 2, 1), axis=(1, 2))
@@ -240,6 +260,7 @@ def _eigen_factors(F: np.ndarray, rel_tol: float) -> tuple[np.ndarray, np.ndarra
 
 # LAPACK is called directly below: at these sizes (D and m up to a few hundred) scipy.linalg's argument checks and
 # array-API dispatch cost about as much as the factorisations themselves.
+
 
 def _cholesky(X: np.ndarray, lower: bool) -> np.ndarray:
     """X's Cholesky factor, the other triangle zero (lower: X = L L^T, else X = R^T R); LinAlgError if X is not

@@ -127,7 +127,9 @@ class LiftedNetwork:
             row += 1
         layer_of[n_hidden:] = len(relu_layers)
         clip = (np.array(clip_input, dtype=int), np.array(clip_offset))
-        return cls(layers, n, pre, post, control, layer_of, *clip, np.ones(N, dtype=bool), np.zeros(N, dtype=bool), post.copy())
+        return cls(
+            layers, n, pre, post, control, layer_of, *clip, np.ones(N, dtype=bool), np.zeros(N, dtype=bool), post.copy()
+        )
 
     def reduce(self, p_lo: np.ndarray, p_hi: np.ndarray) -> LiftedNetwork:
         """The same network in z' = [x; a coordinate per unstable ReLU; 1], given pre-activation bounds.
@@ -160,8 +162,17 @@ class LiftedNetwork:
                 col += 1
         coord = np.eye(D_red)[n:-1]
         return LiftedNetwork(
-            self.layers, n, self.pre @ phi, self.post @ phi, self.control @ phi, self.layer_of,
-            self.clip_input, self.clip_offset, free, flipped, coord,
+            self.layers,
+            n,
+            self.pre @ phi,
+            self.post @ phi,
+            self.control @ phi,
+            self.layer_of,
+            self.clip_input,
+            self.clip_offset,
+            free,
+            flipped,
+            coord,
         )
 
     def transform(self, S: np.ndarray) -> LiftedNetwork:
@@ -179,7 +190,9 @@ class LiftedNetwork:
             per_layer = _crown_layers(self.layers, (lo + hi) / 2, np.diag((hi - lo) / 2))
             for zonotope in zonotopes:
                 other = _crown_layers(self.layers, *zonotope)
-                per_layer = [(np.maximum(a, c), np.minimum(b, d)) for (a, b), (c, d) in zip(per_layer, other, strict=True)]
+                per_layer = [
+                    (np.maximum(a, c), np.minimum(b, d)) for (a, b), (c, d) in zip(per_layer, other, strict=True)
+                ]
         else:
             raise ConfigError(f"reach.bounds must be interval or lp, not {method!r}")
         pieces = per_layer if not self.layers[-1].linear else per_layer[:-1]

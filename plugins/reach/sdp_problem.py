@@ -65,8 +65,15 @@ class StepSDP:
     """min b (per facet) or max log det A_E, subject to the Reach-SDP LMI for one step."""
 
     def __init__(
-        self, net: LiftedNetwork, facets: np.ndarray | None, output: str, coupling: str, solver: str, options: dict[str, Any],
-        retries: list[dict[str, Any]] | tuple = (), input_pairs: str = "all",
+        self,
+        net: LiftedNetwork,
+        facets: np.ndarray | None,
+        output: str,
+        coupling: str,
+        solver: str,
+        options: dict[str, Any],
+        retries: list[dict[str, Any]] | tuple = (),
+        input_pairs: str = "all",
     ):
         self.net, self.facets, self.output = net, facets, output
         self.solver, self.options = solver, dict(options)
@@ -175,8 +182,15 @@ class StepSDP:
                 with warnings.catch_warnings():  # cvxpy warns of inaccurate solutions: they are failures here
                     warnings.simplefilter("ignore", UserWarning)
                     status, iterations = self._solve_once({**self.options, **extra})
-            except (cp.error.SolverError, *NUMERICAL_ERRORS) as exc:  # e.g. LOWRANK's Cholesky of an iterate off the cone
-                reasons.append(f"failed: {exc}" if isinstance(exc, cp.error.SolverError) else f"failed: {type(exc).__name__}: {exc}")
+            except (
+                cp.error.SolverError,
+                *NUMERICAL_ERRORS,
+            ) as exc:  # e.g. LOWRANK's Cholesky of an iterate off the cone
+                reasons.append(
+                    f"failed: {exc}"
+                    if isinstance(exc, cp.error.SolverError)
+                    else f"failed: {type(exc).__name__}: {exc}"
+                )
                 continue
             if status == cp.OPTIMAL:
                 break

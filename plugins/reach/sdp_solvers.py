@@ -47,8 +47,14 @@ def solve_with_clarabel(problem: cp.Problem, options: dict[str, Any]) -> None:
     c = data[names.C]
     quadratic = data[names.P] if names.P in data else sp.csc_array((c.size, c.size))
     settings = chain.solver.parse_solver_opts(False, options)
-    solver = clarabel.DefaultSolver(sp.triu(quadratic).tocsc(), c, data[names.A], data[names.B],
-                                    dims_to_solver_cones(data[ConicSolver.DIMS]), settings)
+    solver = clarabel.DefaultSolver(
+        sp.triu(quadratic).tocsc(),
+        c,
+        data[names.A],
+        data[names.B],
+        dims_to_solver_cones(data[ConicSolver.DIMS]),
+        settings,
+    )
     with _signals_held() as caught:
         solver.set_termination_callback(lambda info: bool(caught))
         solution = solver.solve()
@@ -65,8 +71,8 @@ def solve_with_cvxopt(problem: cp.Problem, options: dict[str, Any]) -> None:
         raise ValueError("the CVXOPT path takes linear objectives over zero, nonnegative and PSD cones only")
     A, b = sp.csr_matrix(data[names.A]), np.asarray(data[names.B], dtype=float)
     zero, nonneg = dims.zero, dims.nonneg
-    G_psd, h_psd = _full_psd_rows(A[zero + nonneg:], b[zero + nonneg:], list(dims.psd))
-    G, h = sp.vstack([A[zero:zero + nonneg], G_psd]).tocoo(), np.r_[b[zero:zero + nonneg], h_psd]
+    G_psd, h_psd = _full_psd_rows(A[zero + nonneg :], b[zero + nonneg :], list(dims.psd))
+    G, h = sp.vstack([A[zero : zero + nonneg], G_psd]).tocoo(), np.r_[b[zero : zero + nonneg], h_psd]
 
     def sparse(M: sp.coo_matrix) -> spmatrix:
         return spmatrix(M.data.tolist(), M.row.tolist(), M.col.tolist(), size=M.shape)
@@ -76,18 +82,31 @@ def solve_with_cvxopt(problem: cp.Problem, options: dict[str, Any]) -> None:
     kktsolver = options.pop("kktsolver", None)  # conelp's argument, not one of its options
     start = time.perf_counter()
     try:
-        result = solvers.conelp(matrix(np.asarray(data[names.C], dtype=float)), sparse(G), matrix(h),
-                                dims={"l": nonneg, "q": [], "s": list(dims.psd)}, kktsolver=kktsolver,
-                                options={"show_progress": False, **options}, **equalities)
+        result = solvers.conelp(
+            matrix(np.asarray(data[names.C], dtype=float)),
+            sparse(G),
+            matrix(h),
+            dims={"l": nonneg, "q": [], "s": list(dims.psd)},
+            kktsolver=kktsolver,
+            options={"show_progress": False, **options},
+            **equalities,
+        )
     except (ValueError, ArithmeticError) as exc:  # a rank-deficient or singular KKT system (kktsolver chol)
         raise cp.error.SolverError(f"CVXOPT: {exc}") from exc
     if result["status"] not in CVXOPT_STATUS or result["status"] == "unknown":
-        raise cp.error.SolverError(f"CVXOPT stopped short of its tolerances (status {result['status']}) "
-                                   f"after {result['iterations']} iterations")
+        raise cp.error.SolverError(
+            f"CVXOPT stopped short of its tolerances (status {result['status']}) "
+            f"after {result['iterations']} iterations"
+        )
     x = None if result["x"] is None else np.asarray(result["x"]).ravel()
-    solution = SimpleNamespace(status=CVXOPT_STATUS[result["status"]], x=x, z=None,
-                               obj_val=result["primal objective"], iterations=result["iterations"],
-                               solve_time=time.perf_counter() - start)
+    solution = SimpleNamespace(
+        status=CVXOPT_STATUS[result["status"]],
+        x=x,
+        z=None,
+        obj_val=result["primal objective"],
+        iterations=result["iterations"],
+        solve_time=time.perf_counter() - start,
+    )
     problem.unpack_results(solution, chain, inverse)
 
 

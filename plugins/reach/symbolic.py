@@ -61,8 +61,14 @@ class ZonotopeBatch:
         return np.concatenate([self.G, self.pad[:, :, None] * np.eye(self.c.shape[1])], axis=2)
 
     def take(self, rows: np.ndarray) -> ZonotopeBatch:
-        return ZonotopeBatch(self.c[rows], self.G[rows], self.pad[rows], self.M[rows], self.V[rows],
-                             None if self.hull is None else self.hull[rows])
+        return ZonotopeBatch(
+            self.c[rows],
+            self.G[rows],
+            self.pad[rows],
+            self.M[rows],
+            self.V[rows],
+            None if self.hull is None else self.hull[rows],
+        )
 
     def hull_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-piece bounds of what the piece holds: its zonotope's box met with its hull box, each (P, n)."""
@@ -89,8 +95,13 @@ class ZonotopeBatch:
         box_G[:, :, :n] = ((h_hi - h_lo) / 2)[:, :, None] * np.eye(n)
         box_pad = tol
         pick = lambda a, b: np.where(out.reshape(-1, *([1] * (a.ndim - 1))), b, a)  # noqa: E731
-        return ZonotopeBatch(pick(self.c, (h_lo + h_hi) / 2), pick(G, box_G), pick(self.pad, box_pad),
-                             pick(self.M, np.zeros_like(self.M)), self.V)
+        return ZonotopeBatch(
+            pick(self.c, (h_lo + h_hi) / 2),
+            pick(G, box_G),
+            pick(self.pad, box_pad),
+            pick(self.M, np.zeros_like(self.M)),
+            self.V,
+        )
 
     @staticmethod
     def concat(batches: list[ZonotopeBatch]) -> ZonotopeBatch:
@@ -108,7 +119,10 @@ def width_objective(A: np.ndarray, B: np.ndarray, G_in: np.ndarray, V: np.ndarra
     widths sum_i w_i (|A G + B K|_1 + |B| e)_i, each dim weighted by 1 / its current width (scale-free); "gap",
     only the relaxation-gap part sum_i w_i (|B| e)_i; "concrete", the concrete output bounds' widths; "none", no
     optimisation of the output's slopes (crown.Crown.output)."""
-    if kind in ("concrete", "none"):  # "none": the output keeps lower_slope's slopes (only intermediate bounds optimised)
+    if kind in (
+        "concrete",
+        "none",
+    ):  # "none": the output keeps lower_slope's slopes (only intermediate bounds optimised)
         return concrete_objective if kind == "concrete" else "none"
     width = 2.0 * np.abs(G_in).sum(-1)  # (P, n)
     w = 1.0 / (width + 1e-9 * (1.0 + width.max(axis=1, keepdims=True)))
@@ -131,8 +145,16 @@ def width_objective(A: np.ndarray, B: np.ndarray, G_in: np.ndarray, V: np.ndarra
 
 
 def step(
-    z: ZonotopeBatch, layers: list[Layer], system: LinearSystem, t: int, lower_slope: str, round_off: tuple[float, float],
-    intermediate: str = "adaptive", alpha: Alpha | None = None, alpha_objective: str = "width", time_splits: int = 0,
+    z: ZonotopeBatch,
+    layers: list[Layer],
+    system: LinearSystem,
+    t: int,
+    lower_slope: str,
+    round_off: tuple[float, float],
+    intermediate: str = "adaptive",
+    alpha: Alpha | None = None,
+    alpha_objective: str = "width",
+    time_splits: int = 0,
     known: ConvexSet | None = None,
 ) -> ZonotopeBatch:
     """The batch one step later (sound: every successor of every point of Z_p lies in the new Z_p); intermediate:
@@ -146,11 +168,22 @@ def step(
     optimised = alpha is not None and alpha.steps > 0
     if time_splits > 0:
         objective_for = (lambda G, V: width_objective(A, B, G, V, alpha_objective)) if optimised else None
-        bnd = split_controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope, intermediate, alpha,
-                                      objective_for, time_splits)
+        bnd = split_controller_bounds(
+            layers,
+            system.u_lo,
+            system.u_hi,
+            (z.c, G_in, z.M, z.V),
+            lower_slope,
+            intermediate,
+            alpha,
+            objective_for,
+            time_splits,
+        )
     else:
         objective = width_objective(A, B, G_in, z.V, alpha_objective) if optimised else None
-        bnd = controller_bounds(layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope, intermediate, alpha, objective)
+        bnd = controller_bounds(
+            layers, system.u_lo, system.u_hi, (z.c, G_in, z.M, z.V), lower_slope, intermediate, alpha, objective
+        )
     K, L = (bnd.lower_A + bnd.upper_A) / 2, (bnd.lower_Z + bnd.upper_Z) / 2
     k = (bnd.lower_b + bnd.upper_b) / 2
     gap_z = np.einsum("pon,pvn->pov", bnd.upper_Z - bnd.lower_Z, z.V).max(-1)
@@ -162,8 +195,16 @@ def step(
     return nxt
 
 
-def successor(z: ZonotopeBatch, plant: PlantStep, K: np.ndarray, L: np.ndarray, k: np.ndarray,
-              e: np.ndarray, round_off: tuple[float, float], t: int) -> ZonotopeBatch:
+def successor(
+    z: ZonotopeBatch,
+    plant: PlantStep,
+    K: np.ndarray,
+    L: np.ndarray,
+    k: np.ndarray,
+    e: np.ndarray,
+    round_off: tuple[float, float],
+    t: int,
+) -> ZonotopeBatch:
     """The image of the batch under the plant for the relaxed input u = K xi + L z + k + diag(e) eta,
     padded outward for round-off (the relaxation gap e becomes m new generators along B's columns)."""
     q = z.G.shape[2]
@@ -174,8 +215,11 @@ def successor(z: ZonotopeBatch, plant: PlantStep, K: np.ndarray, L: np.ndarray, 
     r_abs, r_rel = round_off
     v_abs = np.abs(z.V).max(axis=1)[:, :, None]  # (P, n0, 1)
     magnitude = (
-        np.abs(z.c) @ np.abs(A).T + np.abs(k) @ np.abs(B).T + np.abs(c_sys)
-        + (np.abs(A) @ np.abs(G_in) + np.abs(B) @ np.abs(K)).sum(-1) + e @ np.abs(B).T
+        np.abs(z.c) @ np.abs(A).T
+        + np.abs(k) @ np.abs(B).T
+        + np.abs(c_sys)
+        + (np.abs(A) @ np.abs(G_in) + np.abs(B) @ np.abs(K)).sum(-1)
+        + e @ np.abs(B).T
         + ((np.abs(A) @ np.abs(z.M) + np.abs(B) @ np.abs(L)) @ v_abs)[..., 0]
     )
     pad = r_abs + r_rel * magnitude  # round-off; the old pad's exact image becomes n generators (not re-boxed)
@@ -191,8 +235,15 @@ class InputBox:
     A Z (+) B I (+) c (within the controller-free bound A Z (+) B U (+) c) and, for a `known` other than a box (X0 at
     the first step, which an ellipsoid's pieces only enclose), in A known (+) B I (+) c. `hull` meets these boxes."""
 
-    def __init__(self, layers: list[Layer], system: LinearSystem, t: int, z: ZonotopeBatch,
-                 known: ConvexSet | None, round_off: tuple[float, float]):
+    def __init__(
+        self,
+        layers: list[Layer],
+        system: LinearSystem,
+        t: int,
+        z: ZonotopeBatch,
+        known: ConvexSet | None,
+        round_off: tuple[float, float],
+    ):
         lo, hi = z.hull_bounds()
         if known is not None:  # both hold every state of the piece: so does their meet (empty only by round-off)
             lo, hi = _meet(lo, hi, *known.bounds())
@@ -221,8 +272,11 @@ class InputBox:
             lo, hi = _meet(lo, hi, k_lo - r_abs - r_rel * np.abs(k_lo), k_hi + r_abs + r_rel * np.abs(k_hi))
         G_in = z.full_generators()
         v_abs = np.abs(z.V).max(axis=1)[:, :, None]
-        magnitude = (np.abs(z.c) + np.abs(G_in).sum(-1) + (np.abs(z.M) @ v_abs)[..., 0]) @ np.abs(A).T \
-            + (np.abs(mid_u) + rad_u) @ np.abs(B).T + np.abs(c)
+        magnitude = (
+            (np.abs(z.c) + np.abs(G_in).sum(-1) + (np.abs(z.M) @ v_abs)[..., 0]) @ np.abs(A).T
+            + (np.abs(mid_u) + rad_u) @ np.abs(B).T
+            + np.abs(c)
+        )
         pad = plant.input_radius(rad_u) + r_abs + r_rel * magnitude  # B I's radius as an axis-aligned pad
         f_c, f_G, f_M, _ = plant.affine((z.c, G_in, z.M), (mid_u, None, None))
         free = ZonotopeBatch(f_c, f_G, pad, f_M, z.V)  # A Z (+) B I (+) c

@@ -36,13 +36,15 @@ def children(c: np.ndarray, G: np.ndarray, splits: int, W1: np.ndarray, b1: np.n
     return cc.reshape(-1, n), np.broadcast_to(Gh, (len(signs), P, n, q)).reshape(-1, n, q), which, signs
 
 
-def merge(bnd: AffineBounds, P: int, which: np.ndarray, signs: np.ndarray, V: np.ndarray, plain: AffineBounds | None = None) -> AffineBounds:
+def merge(
+    bnd: AffineBounds, P: int, which: np.ndarray, signs: np.ndarray, V: np.ndarray, plain: AffineBounds | None = None
+) -> AffineBounds:
     """One affine bound per parent from its children's (rows h * P + p, in the child's xi). Candidate slopes for the
     merged upper and lower forms: the children's mean, each child's own and the unsplit bound `plain`; each candidate
     is shifted by the most any child's bound exceeds it on that child's cell (so each is sound; `plain`, valid by
     itself, only when that shift tightens it), and per row the pair of smallest gap (ub - lb + |uA - lA|_1 + the
     polytope part) is kept: never above plain's."""
-    H, s = signs.shape
+    H, _ = signs.shape
     rows = np.arange(P)[:, None]
 
     def parent(A, b):
@@ -69,9 +71,18 @@ def merge(bnd: AffineBounds, P: int, which: np.ndarray, signs: np.ndarray, V: np
         Z = Z.reshape(H, P, *Z.shape[1:])
         cands = [(A.mean(0), Z.mean(0), b.mean(0), False)] + [(A[h], Z[h], b[h], False) for h in range(H)]
         if plain is not None:  # valid on the whole parent by itself: shifted only inwards
-            cands.append((plain.upper_A, plain.upper_Z, plain.upper_b, True) if sign > 0 else (plain.lower_A, plain.lower_Z, plain.lower_b, True))
+            cands.append(
+                (plain.upper_A, plain.upper_Z, plain.upper_b, True)
+                if sign > 0
+                else (plain.lower_A, plain.lower_Z, plain.lower_b, True)
+            )
         merged = []
-        for A0, Z0, b0, valid in cands:  # upper: cand + max_h max_cell (U_h - cand); lower: cand - max_h max_cell (cand - L_h)
+        for (
+            A0,
+            Z0,
+            b0,
+            valid,
+        ) in cands:  # upper: cand + max_h max_cell (U_h - cand); lower: cand - max_h max_cell (cand - L_h)
             shift = excess(sign * A, sign * Z, sign * b, sign * A0, sign * Z0, sign * b0).max(0)
             merged.append((A0, Z0, b0 + sign * (np.minimum(shift, 0.0) if valid else shift)))
         sides.append(merged)
@@ -84,14 +95,23 @@ def merge(bnd: AffineBounds, P: int, which: np.ndarray, signs: np.ndarray, V: np
                 continue
             take = gap < best_gap
             best_gap = np.where(take, gap, best_gap)
-            best = [np.where(take[..., None], new, old) if new.ndim == 3 else np.where(take, new, old)
-                    for new, old in zip((lA, lZ, lb, uA, uZ, ub), best)]
+            best = [
+                np.where(take[..., None], new, old) if new.ndim == 3 else np.where(take, new, old)
+                for new, old in zip((lA, lZ, lb, uA, uZ, ub), best, strict=True)
+            ]
     return AffineBounds(*best, V)
 
 
 def split_controller_bounds(
-    layers: list[Layer], u_lo: np.ndarray, u_hi: np.ndarray, inputs: tuple[np.ndarray, ...], lower_slope: str,
-    intermediate: str, alpha, objective_for, splits: int,
+    layers: list[Layer],
+    u_lo: np.ndarray,
+    u_hi: np.ndarray,
+    inputs: tuple[np.ndarray, ...],
+    lower_slope: str,
+    intermediate: str,
+    alpha,
+    objective_for,
+    splits: int,
 ) -> AffineBounds:
     """crown.controller_bounds of each piece from its 2^splits children, merged (see the module). objective_for(G)
     builds the alpha objective of a batch with generators G (or None)."""
@@ -101,8 +121,24 @@ def split_controller_bounds(
     H = len(signs)
     rep = lambda a: np.broadcast_to(a, (H, *a.shape)).reshape(H * P, *a.shape[1:])  # noqa: E731
     child_inputs = (cc, Gc, rep(M), rep(V))
-    bnd = controller_bounds(layers, u_lo, u_hi, child_inputs, lower_slope, intermediate, alpha,
-                            None if objective_for is None else objective_for(Gc, rep(V)))
-    plain = controller_bounds(layers, u_lo, u_hi, inputs, lower_slope, intermediate, alpha,
-                              None if objective_for is None else objective_for(G, V))
+    bnd = controller_bounds(
+        layers,
+        u_lo,
+        u_hi,
+        child_inputs,
+        lower_slope,
+        intermediate,
+        alpha,
+        None if objective_for is None else objective_for(Gc, rep(V)),
+    )
+    plain = controller_bounds(
+        layers,
+        u_lo,
+        u_hi,
+        inputs,
+        lower_slope,
+        intermediate,
+        alpha,
+        None if objective_for is None else objective_for(G, V),
+    )
     return merge(bnd, P, which, signs, V, plain)

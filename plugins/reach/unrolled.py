@@ -46,7 +46,9 @@ def step_layers(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarra
     plant = PlantStep.at(system, t)
     n = plant.A.shape[0]
     u_lo, u_hi = system.u_lo, system.u_hi
-    if not (np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi))):  # beyond the raw outputs' bounds, clipping is the identity
+    if not (
+        np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi))
+    ):  # beyond the raw outputs' bounds, clipping is the identity
         raw_lo, raw_hi = interval_network(layers, lo.min(axis=0), hi.max(axis=0))
         u_lo, u_hi = finite_clip(u_lo, u_hi, raw_lo, raw_hi)
     net = clipped_layers(layers, u_lo, u_hi)
@@ -61,7 +63,9 @@ def step_layers(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarra
             out.append(Dense(np.vstack([W, np.eye(n)]), np.r_[b, -shift], f))
         else:
             h, w = W.shape
-            out.append(Dense(np.block([[W, np.zeros((h, n))], [np.zeros((n, w)), np.eye(n)]]), np.r_[b, np.zeros(n)], f))
+            out.append(
+                Dense(np.block([[W, np.zeros((h, n))], [np.zeros((n, w)), np.eye(n)]]), np.r_[b, np.zeros(n)], f)
+            )
     out.append(Dense.of(*plant.layer(net[-1].W, net[-1].b, shift)))  # u = W_u v + b_u
     return out
 
@@ -69,8 +73,17 @@ def step_layers(layers: list[Layer], system: LinearSystem, t: int, lo: np.ndarra
 class UnrolledLoop:
     """The zonotopes of the closed loop, each bounded through the last `window` steps (see the module docstring)."""
 
-    def __init__(self, layers: list[Layer], system: LinearSystem, window: int, lower_slope: str, intermediate: str,
-                 round_off: tuple[float, float], alpha: Alpha | None = None, chunk: int = 64):
+    def __init__(
+        self,
+        layers: list[Layer],
+        system: LinearSystem,
+        window: int,
+        lower_slope: str,
+        intermediate: str,
+        round_off: tuple[float, float],
+        alpha: Alpha | None = None,
+        chunk: int = 64,
+    ):
         self.layers, self.system, self.window, self.alpha, self.chunk = layers, system, window, alpha, chunk
         self.lower_slope, self.intermediate, self.round_off = lower_slope, intermediate, round_off
         self.states: deque[ZonotopeBatch] = deque(maxlen=window)  # Z_{t+1-W} .. Z_t
@@ -85,31 +98,51 @@ class UnrolledLoop:
         self.states.append(z)
         lo, hi = z.bounds()
         layers = step_layers(self.layers, self.system, t, lo, hi)
-        parts = [self._bound(layers, np.arange(first, min(first + self.chunk, len(z.c))), t, known)
-                 for first in range(0, len(z.c), self.chunk)]
-        bounds = [tuple(np.concatenate([b[k][side] for _, b in parts]) for side in (0, 1)) for k in range(len(parts[0][1]))]
+        parts = [
+            self._bound(layers, np.arange(first, min(first + self.chunk, len(z.c))), t, known)
+            for first in range(0, len(z.c), self.chunk)
+        ]
+        bounds = [
+            tuple(np.concatenate([b[k][side] for _, b in parts]) for side in (0, 1)) for k in range(len(parts[0][1]))
+        ]
         self.blocks.append(_Block(layers, bounds))
         return ZonotopeBatch.concat([nxt for nxt, _ in parts])
 
-    def _bound(self, layers: list[Layer], rows: np.ndarray, t: int, known: ConvexSet | None,
-               ) -> tuple[ZonotopeBatch, list[tuple[np.ndarray, np.ndarray]]]:
+    def _bound(
+        self,
+        layers: list[Layer],
+        rows: np.ndarray,
+        t: int,
+        known: ConvexSet | None,
+    ) -> tuple[ZonotopeBatch, list[tuple[np.ndarray, np.ndarray]]]:
         """Z_{t+1} of the pieces `rows` (with its hull box, symbolic.InputBox), and the pre-activation bounds of their
         newest block (with the next state's box)."""
         start, z = self.states[0].take(rows), self.states[-1].take(rows)
         net = [layer for b in self.blocks for layer in b.layers] + layers
         optimised = {"output": 1, "clip": 3, "all": len(layers)}[self.alpha.layers] if self.alpha is not None else 1
-        crown = Crown(net, start.c, start.full_generators(), start.M, start.V, self.intermediate, self.alpha, len(net) - optimised,
-                      skip_stable=True)
+        crown = Crown(
+            net,
+            start.c,
+            start.full_generators(),
+            start.M,
+            start.V,
+            self.intermediate,
+            self.alpha,
+            len(net) - optimised,
+            skip_stable=True,
+        )
         for b in self.blocks:
             crown.bounds += [(l[rows], u[rows]) for l, u in b.bounds]
-        crown.relax = [_relaxation(l, u, layer, "adaptive") for (l, u), layer in zip(crown.bounds, net, strict=False)]  # the earlier blocks' layers, bounded: a prefix of net
+        crown.relax = [
+            _relaxation(l, u, layer, "adaptive") for (l, u), layer in zip(crown.bounds, net, strict=False)
+        ]  # the earlier blocks' layers, bounded: a prefix of net
         if self.blocks:  # the newest step bounded over Z_t alone first: only the neurons that leaves unstable go deep
             shallow = Crown(layers, z.c, z.full_generators(), z.M, z.V, self.intermediate, skip_stable=True)
             offset = len(net) - len(layers)
             for j in range(len(layers) - 1):
                 crown.prior[offset + j] = shallow.add_layer_bounds()
         bnd = crown.output(self.lower_slope)
-        bounds = crown.bounds[len(crown.bounds) - len(layers) + 1:]
+        bounds = crown.bounds[len(crown.bounds) - len(layers) + 1 :]
         K, L = (bnd.lower_A + bnd.upper_A) / 2, (bnd.lower_Z + bnd.upper_Z) / 2
         k = (bnd.lower_b + bnd.upper_b) / 2
         gap_z = np.einsum("pon,pvn->pov", bnd.upper_Z - bnd.lower_Z, start.V).max(-1)

@@ -67,7 +67,9 @@ class Exhaustive(SearchStrategy):
                         continue
                     if pruned.is_accepting(q2) and self.config.objective == "first":
                         return self._done(True, [*strategy, attempt], notes, caps_hit)
-                    children.append((q2, attempt.final_set, t0 + attempt.horizon, [*strategy, attempt], depth + 1, "leave"))
+                    children.append(
+                        (q2, attempt.final_set, t0 + attempt.horizon, [*strategy, attempt], depth + 1, "leave")
+                    )
             for child in reversed(children):  # LIFO: the first-listed controller and target are explored first
                 push(*child)
         return self._done(False, [], notes, caps_hit)

@@ -23,8 +23,9 @@ class SearchSettings(StageSettings):
 class DFSSettings(SearchSettings):
     """search=dfs."""
 
-    seed: int = setting(0, link="${seed}", help="the random choice of the next DFA state is seeded and reproducible "
-                        "(the run's seed)")
+    seed: int = setting(
+        0, link="${seed}", help="the random choice of the next DFA state is seeded and reproducible (the run's seed)"
+    )
     max_depth: int = setting(20, help=MAX_DEPTH)
 
     def check(self) -> None:
@@ -46,8 +47,9 @@ class BFSSettings(SearchSettings):
 class ExhaustiveSettings(SearchSettings):
     """search=exhaustive."""
 
-    objective: str = setting("first", help="`first`: return the first strategy found (depth-first); `shortest`: the "
-                             "least total horizon")
+    objective: str = setting(
+        "first", help="`first`: return the first strategy found (depth-first); `shortest`: the least total horizon"
+    )
     max_dwell: int = setting(20, help="longest stay in one DFA state before leaving it (steps)")
     dwell_stride: int = setting(1, help="dwell lengths tried: stride, 2*stride, ... up to `max_dwell`")
     max_total_horizon: int = setting(200, help="no strategy longer than this (steps)")

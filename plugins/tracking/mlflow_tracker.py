@@ -30,12 +30,26 @@ BATCH = 100  # MLflow's limit of params (and tags) per log_batch request
 # runs pages, not its GenAI pages; MLflow 3.18's UI chooses those by its sidebar switch or the URL: docs/dashboard.md)
 # and a shared view of its runs table with the verdict, why and formula columns: the runs page's URL with
 # `viewStateShareKey=nnltl` opens it (MLflow's UI takes a table's columns from no other setting)
-VIEW = {"selectedColumns": ["params.`verdict`", "params.`why`", "params.`spec.formula`", "metrics.`seconds_total`"],
-        "columnOrder": ["0", "attributes.`Run Name`", "params.`verdict`", "params.`why`", "params.`spec.formula`",
-                        "metrics.`seconds_total`", "runDateAndNestInfo", "duration"],
-        "columnWidths": {"attributes.`Run Name`": 420, "params.`spec.formula`": 220},
-        "orderByKey": "attributes.start_time", "orderByAsc": False}
-EXPERIMENT_TAGS = {"mlflow.experimentKind": "custom_model_development", "mlflow.sharedViewState.nnltl": json.dumps(VIEW)}
+VIEW = {
+    "selectedColumns": ["params.`verdict`", "params.`why`", "params.`spec.formula`", "metrics.`seconds_total`"],
+    "columnOrder": [
+        "0",
+        "attributes.`Run Name`",
+        "params.`verdict`",
+        "params.`why`",
+        "params.`spec.formula`",
+        "metrics.`seconds_total`",
+        "runDateAndNestInfo",
+        "duration",
+    ],
+    "columnWidths": {"attributes.`Run Name`": 420, "params.`spec.formula`": 220},
+    "orderByKey": "attributes.start_time",
+    "orderByAsc": False,
+}
+EXPERIMENT_TAGS = {
+    "mlflow.experimentKind": "custom_model_development",
+    "mlflow.sharedViewState.nnltl": json.dumps(VIEW),
+}
 
 
 class MLflowTracker(Configured, Tracker):
@@ -45,8 +59,19 @@ class MLflowTracker(Configured, Tracker):
     requires = ("mlflow",)
     # environment variables mlflow reads (credentials, its settings, artifact stores, proxies): a tracking
     # service serves only runs that set them alike (nnltl.track.service)
-    service_env = ("MLFLOW_", "DATABRICKS_", "AWS_", "AZURE_", "GOOGLE_", "HTTP_PROXY", "HTTPS_PROXY", "NO_PROXY",
-                   "REQUESTS_CA_BUNDLE", "SSL_CERT_", "CURL_CA_BUNDLE")
+    service_env = (
+        "MLFLOW_",
+        "DATABRICKS_",
+        "AWS_",
+        "AZURE_",
+        "GOOGLE_",
+        "HTTP_PROXY",
+        "HTTPS_PROXY",
+        "NO_PROXY",
+        "REQUESTS_CA_BUNDLE",
+        "SSL_CERT_",
+        "CURL_CA_BUNDLE",
+    )
 
     Settings = MLflowSettings
 
@@ -100,8 +125,13 @@ class MLflowTracker(Configured, Tracker):
                 all_tags["mlflow.parentRunId"] = self.config.parent_run_id
             with self._http_settings():
                 found = client.get_experiment_by_name(self.config.experiment)
-                experiment_id = found.experiment_id if found else client.create_experiment(
-                    self.config.experiment, artifact_location=self.artifact_location, tags=EXPERIMENT_TAGS)
+                experiment_id = (
+                    found.experiment_id
+                    if found
+                    else client.create_experiment(
+                        self.config.experiment, artifact_location=self.artifact_location, tags=EXPERIMENT_TAGS
+                    )
+                )
                 self.run_id = client.create_run(experiment_id, tags=all_tags, run_name=run_name).info.run_id
             self._client = client
         except Exception as exc:  # noqa: BLE001 - any tracking failure must leave the run alone
@@ -124,7 +154,8 @@ class MLflowTracker(Configured, Tracker):
 
             items = [Param(str(k), json.dumps(v) if isinstance(v, (list, dict)) else str(v)) for k, v in params.items()]
             for i in range(0, len(items), BATCH):
-                client.log_batch(self.run_id, params=items[i:i + BATCH])
+                client.log_batch(self.run_id, params=items[i : i + BATCH])
+
         self._call("log params", send)
 
     def log_metrics(self, metrics: Mapping[str, float]) -> None:
@@ -133,6 +164,7 @@ class MLflowTracker(Configured, Tracker):
 
             stamp = int(time.time() * 1000)
             client.log_batch(self.run_id, metrics=[Metric(str(k), float(v), stamp, 0) for k, v in metrics.items()])
+
         self._call("log metrics", send)
 
     def set_tags(self, tags: Mapping[str, str]) -> None:
@@ -140,6 +172,7 @@ class MLflowTracker(Configured, Tracker):
             from mlflow.entities import RunTag
 
             client.log_batch(self.run_id, tags=[RunTag(str(k), str(v)) for k, v in tags.items()])
+
         self._call("set tags", send)
 
     def log_artifact(self, path: Path, folder: str | None = None) -> None:
@@ -168,15 +201,24 @@ class MLflowTracker(Configured, Tracker):
         MLflow reads them from the environment at every request and has no per-client setting, so
         they are set for the duration of the call and the previous values are put back after it.
         """
-        with scoped_environment({"MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.config.http_timeout),
-                                 "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.config.http_retries)}):
+        with scoped_environment(
+            {
+                "MLFLOW_HTTP_REQUEST_TIMEOUT": str(self.config.http_timeout),
+                "MLFLOW_HTTP_REQUEST_MAX_RETRIES": str(self.config.http_retries),
+            }
+        ):
             yield
 
     def _off(self, action: str, exc: Exception) -> None:
         """Report a tracking failure in one line and stop tracking this run."""
         lines = str(exc).strip().splitlines()
-        log.warning("MLflow tracking off: cannot %s at %s: %s: %s", action, self.config.uri, type(exc).__name__,
-                    lines[0][:300] if lines else "")
+        log.warning(
+            "MLflow tracking off: cannot %s at %s: %s: %s",
+            action,
+            self.config.uri,
+            type(exc).__name__,
+            lines[0][:300] if lines else "",
+        )
         self._client = None
 
 
@@ -190,9 +232,12 @@ def _default_artifacts(uri: str) -> str | None:
 def _git_tags() -> dict[str, str]:
     """The project's git commit (and whether the checkout had uncommitted changes), read at every run's start:
     a process that outlives a commit (the tracking service, a long sweep) must not tag later runs with the old one."""
+
     def git(*args: str) -> str:
-        return subprocess.run(["git", "-C", str(PROJECT_ROOT), *args], capture_output=True, text=True,
-                              timeout=10, check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "-C", str(PROJECT_ROOT), *args], capture_output=True, text=True, timeout=10, check=True
+        ).stdout.strip()
+
     try:
         commit = git("rev-parse", "HEAD")
         dirty = bool(git("status", "--porcelain", "--untracked-files=no"))

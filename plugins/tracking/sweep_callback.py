@@ -37,7 +37,7 @@ from nnltl.track.worker import worker_for
 from nnltl_plugins.tracking import sweep_summary
 
 log = logging.getLogger("nnltl.sweep")
-PARENT_ENV = "NNLTL_PARENT_RUN_ID"   # read by conf/tracking/mlflow.yaml: parent_run_id
+PARENT_ENV = "NNLTL_PARENT_RUN_ID"  # read by conf/tracking/mlflow.yaml: parent_run_id
 
 
 class SweepCallback(Callback):
@@ -67,9 +67,15 @@ class SweepCallback(Callback):
             self.tracker = worker_for(self.tracker, fork=False)
         task = list(config.hydra.overrides.task)
         self.name = sweep_name(config)
-        self.tracker.start(self.name, {
-            "experiment": str(config.get("name", "")), "sweep": "parent",
-            "sweep.dir": str(self.sweep_dir.resolve()), "sweep.overrides": " ".join(task)})
+        self.tracker.start(
+            self.name,
+            {
+                "experiment": str(config.get("name", "")),
+                "sweep": "parent",
+                "sweep.dir": str(self.sweep_dir.resolve()),
+                "sweep.overrides": " ".join(task),
+            },
+        )
         params = {"sweep.overrides": " ".join(task)}
         sweeper_params = config.hydra.sweeper.get("params")
         if sweeper_params:
@@ -80,15 +86,19 @@ class SweepCallback(Callback):
         if self.tracker.run_id:
             with read_write(config.hydra), open_dict(config.hydra):
                 config.hydra.overrides.hydra.append(f"++hydra.job.env_set.{PARENT_ENV}={self.tracker.run_id}")
-        log.info("sweep: %scomposing and launching the jobs",
-                 f"parent run {self.tracker.run_id} open; " if self.tracker.run_id else "")
+        log.info(
+            "sweep: %scomposing and launching the jobs",
+            f"parent run {self.tracker.run_id} open; " if self.tracker.run_id else "",
+        )
 
     def _open_map_session(self, tracker: Tracker) -> None:
         """A figure session with the tracker's running service for the verdict map (none: drawn here)."""
         service = figure_service(tracker)
         if service is None:
             return
-        worker = FigureWorker(functools.partial(sweep_summary.draw_map, (self.sweep_dir / self.map_file).absolute()), fork=False)
+        worker = FigureWorker(
+            functools.partial(sweep_summary.draw_map, (self.sweep_dir / self.map_file).absolute()), fork=False
+        )
         worker.prepare(functools.partial(importlib.import_module, "matplotlib.backends.backend_agg"), service)
         self.map_worker = worker if worker.served else None
 
@@ -127,7 +137,10 @@ class SweepCallback(Callback):
             status = self._summarise(interrupted=False)
         except Exception as exc:  # reported as the sweep's error, below
             self.tracker.finish("FAILED")
-            print(f"error: the sweep summary was not written ({self.sweep_dir}): {type(exc).__name__}: {exc}", file=sys.stderr)
+            print(
+                f"error: the sweep summary was not written ({self.sweep_dir}): {type(exc).__name__}: {exc}",
+                file=sys.stderr,
+            )
             raise SystemExit(2 if isinstance(exc, OSError) else 4) from exc
         self.tracker.finish(status)
 
@@ -143,10 +156,20 @@ class SweepCallback(Callback):
         files.append(self._map(jobs, interrupted))
         counts = {v: sum(j.verdict == v for j in jobs) for v in sweep_summary.VERDICT_COLOURS}
         self.tracker.set_tags({"mlflow.runName": swept_name(self.name, counts["verified"], len(jobs))})
-        self.tracker.log_metrics({"jobs": len(jobs), **{f"jobs_{v}": n for v, n in counts.items()},
-                                  "seconds_jobs_total": sum(j.timings.get("total", 0.0) for j in jobs)})
+        self.tracker.log_metrics(
+            {
+                "jobs": len(jobs),
+                **{f"jobs_{v}": n for v, n in counts.items()},
+                "seconds_jobs_total": sum(j.timings.get("total", 0.0) for j in jobs),
+            }
+        )
         for path in files:
             self.tracker.log_artifact(path)
-        log.info("sweep: %s%d jobs (%s); summary %s", "interrupted after " if interrupted else "", len(jobs),
-                 ", ".join(f"{n} {v}" for v, n in counts.items() if n), ", ".join(str(p) for p in files))
+        log.info(
+            "sweep: %s%d jobs (%s); summary %s",
+            "interrupted after " if interrupted else "",
+            len(jobs),
+            ", ".join(f"{n} {v}" for v, n in counts.items() if n),
+            ", ".join(str(p) for p in files),
+        )
         return "KILLED" if interrupted else "FAILED" if counts["missing"] else "FINISHED"

@@ -25,26 +25,55 @@ if TYPE_CHECKING:
 log = logging.getLogger("nnltl.sweep")
 VERDICT_COLOURS = {"verified": "tab:green", "not_verified": "tab:red", "error": "tab:gray", "missing": "black"}
 # Why a job ended as it did (its verdict, or for not_verified what the simulations of its failed edges said).
-OUTCOME_COLOURS = {"verified": "tab:green", "real failure": "tab:red", "no common H": "tab:orange",
-                   "conservatism": "tab:purple", "undecided": "tab:olive", "error": "tab:gray", "missing": "black"}
+OUTCOME_COLOURS = {
+    "verified": "tab:green",
+    "real failure": "tab:red",
+    "no common H": "tab:orange",
+    "conservatism": "tab:purple",
+    "undecided": "tab:olive",
+    "error": "tab:gray",
+    "missing": "black",
+}
 # The same reasons as a mark in each map cell, so the map reads without colour (in print, for colour-blind readers).
-OUTCOME_MARKS = {"verified": "\u2713", "real failure": "\u2717", "no common H": "H", "conservatism": "C",
-                 "undecided": "?", "error": "!", "missing": "\u2013"}
-REGION_STYLE = {"facecolor": "lightsteelblue", "edgecolor": "steelblue", "alpha": 0.35, "lw": 1.0}  # regions under the map's cells
-TIMES = ("total", "setup", "dfa", "search", "reach", "validation", "plots", "tracking", "startup")  # startup: one-time imports, not in total
+OUTCOME_MARKS = {
+    "verified": "\u2713",
+    "real failure": "\u2717",
+    "no common H": "H",
+    "conservatism": "C",
+    "undecided": "?",
+    "error": "!",
+    "missing": "\u2013",
+}
+REGION_STYLE = {
+    "facecolor": "lightsteelblue",
+    "edgecolor": "steelblue",
+    "alpha": 0.35,
+    "lw": 1.0,
+}  # regions under the map's cells
+TIMES = (
+    "total",
+    "setup",
+    "dfa",
+    "search",
+    "reach",
+    "validation",
+    "plots",
+    "tracking",
+    "startup",
+)  # startup: one-time imports, not in total
 
 
 @dataclass
 class Job:
     """One sweep job as read back from its run dir."""
 
-    dir: str                      # relative to the sweep dir
-    overrides: dict[str, str]     # its command-line overrides (key -> value)
-    record: RunRecord | None      # its result.json read back; None when it wrote none or one that cannot be read
-    center: list[float] | None    # centre of its initial set, if the config gives one
+    dir: str  # relative to the sweep dir
+    overrides: dict[str, str]  # its command-line overrides (key -> value)
+    record: RunRecord | None  # its result.json read back; None when it wrote none or one that cannot be read
+    center: list[float] | None  # centre of its initial set, if the config gives one
     regions: dict[str, Region] = field(default_factory=dict)  # its spec's regions, drawn under the map
     axis_names: list[str] = field(default_factory=lambda: list(DEFAULT_AXIS_NAMES))  # its plots.axis_names
-    unread: str | None = None     # why a result.json it wrote cannot be read
+    unread: str | None = None  # why a result.json it wrote cannot be read
 
     def axis_name(self, d: int) -> str:
         return self.axis_names[d] if d < len(self.axis_names) else f"x{d}"
@@ -86,7 +115,9 @@ class Region:
 
 def collect(sweep_dir: Path) -> list[Job]:
     """Every job dir under sweep_dir (one with a .hydra/ or a result.json), in job order."""
-    dirs = {p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")} | {p.parent for p in sweep_dir.rglob("result.json")}
+    dirs = {p.parent.parent for p in sweep_dir.rglob(".hydra/overrides.yaml")} | {
+        p.parent for p in sweep_dir.rglob("result.json")
+    }
     jobs = [_read_job(sweep_dir, d) for d in dirs if d != sweep_dir]
     return sorted(jobs, key=lambda j: [int(p) if p.isdigit() else p for p in Path(j.dir).parts])
 
@@ -101,8 +132,15 @@ def _read_job(sweep_dir: Path, job_dir: Path) -> Job:
     config = _config(job_dir / ".hydra" / "config.yaml")
     spec = config.get("spec") or {}
     names = (config.get("plots") or {}).get("axis_names") or DEFAULT_AXIS_NAMES
-    return Job(str(job_dir.relative_to(sweep_dir)), overrides, record, _center(spec), _regions(spec), [str(n) for n in names],
-               unread)
+    return Job(
+        str(job_dir.relative_to(sweep_dir)),
+        overrides,
+        record,
+        _center(spec),
+        _regions(spec),
+        [str(n) for n in names],
+        unread,
+    )
 
 
 def _record(path: Path) -> tuple[RunRecord | None, str | None]:
@@ -111,7 +149,9 @@ def _record(path: Path) -> tuple[RunRecord | None, str | None]:
         return None, None
     try:
         return RunRecord.read(path), None
-    except RecordError as exc:  # a truncated, foreign or older file: the job counts as missing, the others are summarised
+    except (
+        RecordError
+    ) as exc:  # a truncated, foreign or older file: the job counts as missing, the others are summarised
         log.warning("sweep: %s: the job counts as missing", exc)
         return None, str(exc)
 
@@ -168,7 +208,17 @@ def swept_keys(jobs: list[Job]) -> list[str]:
 def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
     """The summary table: header and one row per job."""
     keys = swept_keys(jobs)
-    header = ["job", *keys, "verdict", "why", "strategy", "attempts", "reach_calls", *(f"{t}_s" for t in TIMES), "error"]
+    header = [
+        "job",
+        *keys,
+        "verdict",
+        "why",
+        "strategy",
+        "attempts",
+        "reach_calls",
+        *(f"{t}_s" for t in TIMES),
+        "error",
+    ]
     body = []
     for job in jobs:
         strategy = strategy_brief(job.record) if job.record is not None else ""
@@ -176,8 +226,19 @@ def rows(jobs: list[Job]) -> tuple[list[str], list[list[str]]]:
         # the jobs' formulas may differ: each attempt names its states as its own job's DFA means them
         attempts = "; ".join(job.attempt_lines(at="at"))
         calls = job.record.search.get("reach_calls", "") if job.record is not None else ""
-        body.append([job.dir, *(job.overrides.get(k, "") for k in keys), job.verdict, job.outcome, strategy, attempts,
-                     str(calls), *(f"{times[t]:.3f}" if t in times else "" for t in TIMES), job.error])
+        body.append(
+            [
+                job.dir,
+                *(job.overrides.get(k, "") for k in keys),
+                job.verdict,
+                job.outcome,
+                strategy,
+                attempts,
+                str(calls),
+                *(f"{times[t]:.3f}" if t in times else "" for t in TIMES),
+                job.error,
+            ]
+        )
     return header, body
 
 
@@ -188,13 +249,26 @@ def markdown(jobs: list[Job]) -> str:
     lasts = [k.rpartition(".")[2] for k in keys]
     names = [last if lasts.count(last) == 1 else key for key, last in zip(keys, lasts, strict=True)]
     counts = {v: sum(j.verdict == v for j in jobs) for v in VERDICT_COLOURS}
-    lines = [f"# Sweep summary: {len(jobs)} jobs, " + ", ".join(f"{n} {v}" for v, n in counts.items() if n), "",
-             _md_row(["job", *names, "verdict", "why", "strategy", "total s"]), "|" + "---|" * (len(names) + 5)]
+    lines = [
+        f"# Sweep summary: {len(jobs)} jobs, " + ", ".join(f"{n} {v}" for v, n in counts.items() if n),
+        "",
+        _md_row(["job", *names, "verdict", "why", "strategy", "total s"]),
+        "|" + "---|" * (len(names) + 5),
+    ]
     for job in jobs:
         total = job.timings.get("total")
-        lines.append(_md_row([job.dir, *(job.overrides.get(k, "") for k in keys), job.verdict, job.outcome,
-                              strategy_brief(job.record) if job.record is not None else "",
-                              f"{total:.2f}" if total is not None else ""]))
+        lines.append(
+            _md_row(
+                [
+                    job.dir,
+                    *(job.overrides.get(k, "") for k in keys),
+                    job.verdict,
+                    job.outcome,
+                    strategy_brief(job.record) if job.record is not None else "",
+                    f"{total:.2f}" if total is not None else "",
+                ]
+            )
+        )
     lines += ["", "Every stage's seconds, one column each: summary.csv.", ""]
     for job in jobs:
         swept = ", ".join(f"{n}={job.overrides.get(k, '')}" for n, k in zip(names, keys, strict=True))
@@ -236,8 +310,9 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
     from matplotlib.patches import Patch
 
     centred = [j for j in jobs if j.center is not None]
-    dims = [d for d in range(min((len(j.center) for j in centred), default=0))
-            if len({j.center[d] for j in centred}) > 1][:2]
+    dims = [
+        d for d in range(min((len(j.center) for j in centred), default=0)) if len({j.center[d] for j in centred}) > 1
+    ][:2]
     fig = _plot_centres(centred, dims) if dims else _plot_times(jobs)
     present = [v for v in OUTCOME_COLOURS if any(j.outcome == v for j in jobs)]
     handles = [Patch(color=OUTCOME_COLOURS[v], label=f"{OUTCOME_MARKS[v]} {v}") for v in present]
@@ -246,7 +321,9 @@ def plot_map(jobs: list[Job], path: Path) -> Path:
     ncol = min(len(handles), 3)
     fig.legend(handles=handles, loc="lower center", ncol=ncol, frameon=False)
     legend_rows = -(-len(handles) // ncol) if handles else 0
-    fig.tight_layout(rect=(0, (0.3 * legend_rows + 0.1) / fig.get_figheight(), 1, 0.95))  # the legend below, inside the figure
+    fig.tight_layout(
+        rect=(0, (0.3 * legend_rows + 0.1) / fig.get_figheight(), 1, 0.95)
+    )  # the legend below, inside the figure
     fig.savefig(path, dpi=110)
     return path
 
@@ -280,11 +357,28 @@ def _plot_centres(jobs: list[Job], dims: list[int]) -> Figure:
         ys = [j.center[dims[1]] if len(dims) > 1 else 0.0 for j in group]
         ax.scatter(xs, ys, c=[OUTCOME_COLOURS[j.outcome] for j in group], s=260, marker="s", edgecolors="k", zorder=3)
         for x, y, j in zip(xs, ys, group, strict=True):
-            ax.text(x, y, OUTCOME_MARKS[j.outcome], ha="center", va="center", fontsize=10, weight="bold",
-                    color="white", zorder=4, gid="outcome mark")
+            ax.text(
+                x,
+                y,
+                OUTCOME_MARKS[j.outcome],
+                ha="center",
+                va="center",
+                fontsize=10,
+                weight="bold",
+                color="white",
+                zorder=4,
+                gid="outcome mark",
+            )
             total = j.timings.get("total")
-            ax.annotate(f"{total:.1f}s" if total is not None else "", (x, y), textcoords="offset points",
-                        xytext=(0, -20), ha="center", fontsize=7, zorder=4)
+            ax.annotate(
+                f"{total:.1f}s" if total is not None else "",
+                (x, y),
+                textcoords="offset points",
+                xytext=(0, -20),
+                ha="center",
+                fontsize=7,
+                zorder=4,
+            )
         ax.set_xlabel(f"X0 centre: {group[0].axis_name(dims[0])}")  # the state names the edge figures use
         ax.set_ylabel(f"X0 centre: {group[0].axis_name(dims[1])}" if len(dims) > 1 else "")
         ax.set_title(label or "verdict per X0 centre", fontsize=8)
@@ -310,11 +404,21 @@ def _draw_regions(ax: Any, regions: dict[str, Region], dims: list[int]) -> None:
         hi = [r.hi[r.dims.index(d)] for d in dims]
         if len(dims) == 1:  # one swept coordinate: the map's y is 0, the region a band across it
             ax.axvspan(lo[0], hi[0], zorder=1, **REGION_STYLE)
-            ax.text((lo[0] + hi[0]) / 2, 1.0, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=8)
+            ax.text(
+                (lo[0] + hi[0]) / 2, 1.0, name, transform=ax.get_xaxis_transform(), ha="center", va="bottom", fontsize=8
+            )
             continue
         ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], zorder=1, **REGION_STYLE))
-        ax.annotate(name, (hi[0], hi[1]), textcoords="offset points", xytext=(2, 2), fontsize=8, color="steelblue",
-                    weight="bold", zorder=2)
+        ax.annotate(
+            name,
+            (hi[0], hi[1]),
+            textcoords="offset points",
+            xytext=(2, 2),
+            fontsize=8,
+            color="steelblue",
+            weight="bold",
+            zorder=2,
+        )
 
 
 def _plot_times(jobs: list[Job]) -> Figure:

@@ -42,7 +42,9 @@ def failed_with(cex: Counterexample) -> Attempt:
     return Attempt("1", "2", "xi1", Outcome.ENTERS_FORBIDDEN, 3, "", 0.0, 0.0, None, 0, counterexample=cex)
 
 
-def check(x0: Box, vx: float, rule: EdgeRule = EdgeRule.SETTLE, formula: str = REACH_L1_AVOIDING_L2, cap: int = 20) -> Counterexample:
+def check(
+    x0: Box, vx: float, rule: EdgeRule = EdgeRule.SETTLE, formula: str = REACH_L1_AVOIDING_L2, cap: int = 20
+) -> Counterexample:
     lab = make_labeller(REGIONS, {"lo": [-20, -20], "hi": [20, 20]}, [0, 1], 2)
     dfa = MonaDFABuilder().build(formula, lab.names)
     q0 = dfa.initial
@@ -114,8 +116,12 @@ def test_verified_prefix_follows_stays_cut_short():
     edge = Attempt("q", "r", "xi2", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, a, 1)
     (prefix,) = verified_prefix(edge, [stay, edge], x0)
     assert prefix.horizon == 1 and prefix.sets.items() == [(1, a)] and prefix.controller == "xi1"
-    assert verified_prefix(Attempt("q", "r", "xi2", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, Box([5, 5], [6, 6]), 0),
-                           [stay], x0) is None
+    assert (
+        verified_prefix(
+            Attempt("q", "r", "xi2", Outcome.ENTERS_FORBIDDEN, 1, "", 0.0, 0.0, Box([5, 5], [6, 6]), 0), [stay], x0
+        )
+        is None
+    )
 
 
 def test_trajectories_that_blow_up_are_counted_never_reported():
@@ -129,7 +135,9 @@ def test_trajectories_that_blow_up_are_counted_never_reported():
     x0 = Box([0.1, -1], [0.4, 1])
     exploding = LinearSystem.create(1e200 * np.eye(2), np.eye(2), [-1, -1], [1, 1])  # x overflows to inf in two steps
     problem = Problem(exploding, {"xi1": constant_velocity(1.0)}, lab, x0, REACH_L1_AVOIDING_L2, {})
-    failed = Attempt(q0, dfa.step(q0, frozenset({"l1"})), "xi1", Outcome.ENTERS_FORBIDDEN, 3, "scripted", 0.0, 0.0, x0, 0)
+    failed = Attempt(
+        q0, dfa.step(q0, frozenset({"l1"})), "xi1", Outcome.ENTERS_FORBIDDEN, 3, "scripted", 0.0, 0.0, x0, 0
+    )
     with np.errstate(over="ignore", invalid="ignore"):
         cex = SubtaskSimulator(problem, dfa, 200, np.random.default_rng(0), EdgeRule.SETTLE).check(failed, [], 5)
     assert cex.non_finite == 200 and cex.samples == 0 and not cex.found and cex.x0 is None

@@ -14,19 +14,40 @@ from tests.helpers import event_run
 
 def record() -> RunRecord:
     x0 = Box([0, 0], [1, 1])
-    step = Attempt("1", "2", "xi1", Outcome.VERIFIED, 4, "", 0.1, 0.05, x0, 0, [x0] * 4, refinement=Refinement(1, {"budget": 64}))
+    step = Attempt(
+        "1", "2", "xi1", Outcome.VERIFIED, 4, "", 0.1, 0.05, x0, 0, [x0] * 4, refinement=Refinement(1, {"budget": 64})
+    )
     dfa = DFAInfo(["1", "2"], "1", "1", ["2"], [], [["1", "2", [["l1"]]]], [], [[], ["l1"]])
-    return RunRecord(Verdict.VERIFIED, name="demo", seed=0, formula="F l1", edge_rule="settle", strategy=TimeStrategy([step]),
-                     root="1", attempts=[step], dfa=dfa, search={"reach_calls": 2}, timings={"search": 0.5, "total": 1.0},
-                     composition="time")
+    return RunRecord(
+        Verdict.VERIFIED,
+        name="demo",
+        seed=0,
+        formula="F l1",
+        edge_rule="settle",
+        strategy=TimeStrategy([step]),
+        root="1",
+        attempts=[step],
+        dfa=dfa,
+        search={"reach_calls": 2},
+        timings={"search": 0.5, "total": 1.0},
+        composition="time",
+    )
 
 
 def test_result_json_keeps_the_documented_keys():
     out = record().to_dict()
     assert list(out)[:4] == ["verdict", "formula", "edge_rule", "composition"]
     assert out["verdict"] == "verified" and out["composition"] == "time" and out["total_horizon"] == 4
-    assert out["strategy"] == [{"controller": "xi1", "horizon": 4, "from": "1", "to": "2", "t0": 0,
-                                "refinement": {"level": 1, "settings": {"budget": 64}}}]
+    assert out["strategy"] == [
+        {
+            "controller": "xi1",
+            "horizon": 4,
+            "from": "1",
+            "to": "2",
+            "t0": 0,
+            "refinement": {"level": 1, "settings": {"budget": 64}},
+        }
+    ]
     assert out["dfa_path"] == ["1", "2"] and out["attempts"][0]["refinement"]["level"] == 1
     for key in ("validation", "dfa", "search", "warnings", "timings", "versions", "name", "seed", "plots"):
         assert key in out
@@ -38,15 +59,29 @@ def test_dfa_states_are_named_in_result_json_beside_every_state_a_step_or_attemp
     out = r.to_dict()
     assert out["dfa"]["state_names"] == {"1": "start", "2": "accepting for good"} and out["dfa"]["states"] == ["1", "2"]
     for entry in (out["strategy"][0], out["attempts"][0]):
-        assert (entry["from"], entry["from_name"], entry["to"], entry["to_name"]) == ("1", "start", "2", "accepting for good")
-    r.attempts = [ModeAttempt("1", "xi1", 0, Outcome.VERIFIED, 4, "", 0.1)]  # an event-triggered attempt names one state
+        assert (entry["from"], entry["from_name"], entry["to"], entry["to_name"]) == (
+            "1",
+            "start",
+            "2",
+            "accepting for good",
+        )
+    r.attempts = [
+        ModeAttempt("1", "xi1", 0, Outcome.VERIFIED, 4, "", 0.1)
+    ]  # an event-triggered attempt names one state
     assert r.to_dict()["attempts"][0]["state_name"] == "start"
 
 
 def test_metrics_are_numbers_with_the_verdict_as_one_or_zero():
     m = record().metrics()
-    assert m == {"verdict": 1.0, "seconds_search": 0.5, "seconds_total": 1.0, "reach_calls": 2.0,
-                 "dfa_states": 2.0, "dfa_edges": 1.0, "dfa_pruned_edges": 0.0}
+    assert m == {
+        "verdict": 1.0,
+        "seconds_search": 0.5,
+        "seconds_total": 1.0,
+        "reach_calls": 2.0,
+        "dfa_states": 2.0,
+        "dfa_edges": 1.0,
+        "dfa_pruned_edges": 0.0,
+    }
 
 
 def test_a_failed_run_records_only_its_error():
@@ -84,15 +119,23 @@ def test_time_records_verified_or_not_read_back_as_they_were_written(tmp_path):
     from nnltl.run.app import execute
     from tests.helpers import cfg_for
 
-    for k, overrides in enumerate([("+experiment=paper_example",), ("+experiment=case3",),
-                                   ("+experiment=paper_example", "spec.initial_set.center=[2.4,2.4]")]):
+    for k, overrides in enumerate(
+        [
+            ("+experiment=paper_example",),
+            ("+experiment=case3",),
+            ("+experiment=paper_example", "spec.initial_set.center=[2.4,2.4]"),
+        ]
+    ):
         run = tmp_path / str(k)
         run.mkdir()
         execute(cfg_for(*overrides, "tracking=none", "plots.enabled=false", "validation.samples=200"), run)
         written = json.loads((run / "result.json").read_text())
         assert round_trip(written) == written
-    assert [json.loads((tmp_path / str(k) / "result.json").read_text())["verdict"] for k in range(3)] == \
-        ["verified", "not_verified", "error"]
+    assert [json.loads((tmp_path / str(k) / "result.json").read_text())["verdict"] for k in range(3)] == [
+        "verified",
+        "not_verified",
+        "error",
+    ]
     failed = RunRecord.read(tmp_path / "1" / "result.json")
     assert any(a.counterexample is not None and a.counterexample.found for a in failed.attempts)
 

@@ -77,9 +77,16 @@ def test_statuses_left_workspace_and_horizon_cap(gate):
 def test_the_verified_gate_strategy_validates_and_a_shrunk_tube_is_caught(gate, rng):
     problem, dfa, strategy = gate
     assert validate_strategy(problem, dfa, strategy, 10_000, rng).clean
-    shrunk = Tube([[type(p)(p.state, Box.from_center(p.set.center, 1e-3)) for p in layer] for layer in strategy.tube.layers])
-    bad = validate_event(supervisor_of(problem, dfa, strategy), problem.initial_set,
-                         type(strategy)(strategy.mode, strategy.steps, strategy.horizon, strategy.horizon_cap, shrunk), 500, rng)
+    shrunk = Tube(
+        [[type(p)(p.state, Box.from_center(p.set.center, 1e-3)) for p in layer] for layer in strategy.tube.layers]
+    )
+    bad = validate_event(
+        supervisor_of(problem, dfa, strategy),
+        problem.initial_set,
+        type(strategy)(strategy.mode, strategy.steps, strategy.horizon, strategy.horizon_cap, shrunk),
+        500,
+        rng,
+    )
     assert not bad.clean and bad.outside_tube > 0 and bad.done == 500
 
 
@@ -92,15 +99,29 @@ def fake_run_dir(tmp_path, problem, dfa, strategy, pruned_edges, suffix=".pt", *
     for name, c in problem.controllers.items():
         files[name] = str(tmp_path / f"{name}{suffix}")
         c.save_torch(files[name]) if suffix == ".pt" else save_onnx_float64(c, Path(files[name]))
-    cfg = {"horizon_cap": strategy.horizon_cap, "controllers": files,
-           "system": {"_target_": "nnltl.problem.plant.single_integrator", "n": 2, "dt": 0.5, "u_max": 0.4},
-           "spec": {"formula": problem.formula, "region_dims": [0, 1], "regions": GATE_REGIONS,
-                    "workspace": {"lo": [-1, -1], "hi": [7, 5]}, "initial_set": problem.initial_set.to_dict()}}
+    cfg = {
+        "horizon_cap": strategy.horizon_cap,
+        "controllers": files,
+        "system": {"_target_": "nnltl.problem.plant.single_integrator", "n": 2, "dt": 0.5, "u_max": 0.4},
+        "spec": {
+            "formula": problem.formula,
+            "region_dims": [0, 1],
+            "regions": GATE_REGIONS,
+            "workspace": {"lo": [-1, -1], "hi": [7, 5]},
+            "initial_set": problem.initial_set.to_dict(),
+        },
+    }
     (run / ".hydra" / "config.yaml").write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)))
     info = DFAInfo(list(dfa.states), dfa.initial, dfa.initial, sorted(dfa.accepting), [], pruned_edges, [], [])
-    record = RunRecord(Verdict.VERIFIED, formula=problem.formula, strategy=strategy, root=dfa.initial, dfa=info,
-                       composition="event",
-                       controllers={name: controller_record(NNController.load(name, f)) for name, f in files.items()})
+    record = RunRecord(
+        Verdict.VERIFIED,
+        formula=problem.formula,
+        strategy=strategy,
+        root=dfa.initial,
+        dfa=info,
+        composition="event",
+        controllers={name: controller_record(NNController.load(name, f)) for name, f in files.items()},
+    )
     result = {**record.to_dict(), **result_keys}
     (run / "result.json").write_text(json.dumps(result))
     return run
@@ -118,7 +139,9 @@ def run_dir(gate, tmp_path):
 def one_line_error(*args: str) -> str:
     """Run a command that must fail on bad input: exit 2 and one line `error: ...` on stderr; that line."""
     proc = subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=PROJECT_ROOT, timeout=600)
-    assert proc.returncode == 2 and proc.stderr.startswith("error: ") and len(proc.stderr.splitlines()) == 1, proc.stderr
+    assert proc.returncode == 2 and proc.stderr.startswith("error: ") and len(proc.stderr.splitlines()) == 1, (
+        proc.stderr
+    )
     return proc.stderr
 
 
@@ -139,7 +162,9 @@ def test_export_bundle_round_trip_runs_exactly_the_verified_supervisor(gate, run
     assert doc["initial_set"] == problem.initial_set.to_dict()
     entry = doc["controllers"]["xi2"]
     assert entry["sha256"] == hashlib.sha256((bundle / entry["file"]).read_bytes()).hexdigest()
-    assert entry["weights_sha256"] == problem.controllers["xi2"].weights_sha256()  # .pt -> float64 ONNX: the same weights
+    assert (
+        entry["weights_sha256"] == problem.controllers["xi2"].weights_sha256()
+    )  # .pt -> float64 ONNX: the same weights
     assert entry["source"]["sha256"] == json.loads((run / "result.json").read_text())["controllers"]["xi2"]["sha256"]
     with pytest.raises(ConfigError, match="not empty"):
         export(run, bundle)
@@ -179,7 +204,9 @@ def test_a_bundle_whose_controller_was_replaced_is_refused(gate, run_dir, tmp_pa
     problem, _, _ = gate
     bundle = tmp_path / "bundle"
     export(run_dir(), bundle)
-    save_onnx_float64(NNController("xi2", problem.controllers["xi1"].affine_layers()), bundle / "controllers" / "xi2.onnx")
+    save_onnx_float64(
+        NNController("xi2", problem.controllers["xi1"].affine_layers()), bundle / "controllers" / "xi2.onnx"
+    )
     with pytest.raises(FingerprintMismatch, match=re.escape("controllers/xi2.onnx is not the verified file")):
         load_supervisor(bundle)
     assert "is not the verified file" in one_line_error(str(REPLAY), str(bundle), "--runs", "1")
@@ -189,8 +216,18 @@ def test_only_a_verified_and_cleanly_validated_run_is_exported(run_dir, tmp_path
     refuted = run_dir(tmp_path / "a", verdict="error")  # validation refuted it, the strategy is still recorded
     with pytest.raises(BundleError, match="verdict 'error'"):
         export(refuted, tmp_path / "a" / "bundle")
-    dirty = run_dir(tmp_path / "b", validation={"samples": 100, "done": 99, "rejected": 1, "left_workspace": 0,
-                                                "horizon_cap": 0, "no_mode": 0, "outside_tube": 0})
+    dirty = run_dir(
+        tmp_path / "b",
+        validation={
+            "samples": 100,
+            "done": 99,
+            "rejected": 1,
+            "left_workspace": 0,
+            "horizon_cap": 0,
+            "no_mode": 0,
+            "outside_tube": 0,
+        },
+    )
     with pytest.raises(BundleError, match="validation contradicts"):
         export(dirty, tmp_path / "b" / "bundle")
     unrecorded = run_dir(tmp_path / "c", controllers={})  # a run that recorded no fingerprints
@@ -269,7 +306,9 @@ def test_export_into_a_read_only_folder_fails_in_one_line(run_dir, tmp_path):
     locked.mkdir()
     locked.chmod(0o500)
     try:
-        assert "cannot write the bundle into" in one_line_error("-m", "nnltl.deploy.export", str(run), str(locked / "bundle"))
+        assert "cannot write the bundle into" in one_line_error(
+            "-m", "nnltl.deploy.export", str(run), str(locked / "bundle")
+        )
     finally:
         locked.chmod(0o700)
 

@@ -22,8 +22,11 @@ from nnltl.sets import Box, Ellipsoid, Zonotope, ZonotopeUnion
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from tests.helpers import affine_controller
 
-REGIONS = {"l1": {"lo": [2.0, 0.0], "hi": [3.0, 1.0]}, "l2": {"lo": [5.0, 0.0], "hi": [6.0, 1.0]},
-           "l3": {"lo": [2.0, 2.0], "hi": [3.0, 3.0]}}
+REGIONS = {
+    "l1": {"lo": [2.0, 0.0], "hi": [3.0, 1.0]},
+    "l2": {"lo": [5.0, 0.0], "hi": [6.0, 1.0]},
+    "l3": {"lo": [2.0, 2.0], "hi": [3.0, 3.0]},
+}
 FORMULA = "F l2 & (!l2 U l1) & (!l3 U l2)"
 
 
@@ -53,7 +56,9 @@ def test_a_zonotope_union_straddling_a_boundary_splits_per_piece(rng):
     # the inside piece exactly; the straddler (x in [1.8, 2.2]) cut at l1's edge x = 2 into its two halves
     assert np.allclose(branches[into_l1].set.centers, [[2.5, 0.5], [2.1, 0.5]])
     assert np.allclose(branches[q].set.centers, [[1.0, 0.5], [1.9, 0.5]])
-    assert np.allclose(branches[q].set.piece_bounds([0])[1][1], 2.0) and np.allclose(branches[into_l1].set.piece_bounds([0])[0][1], 2.0)
+    assert np.allclose(branches[q].set.piece_bounds([0])[1][1], 2.0) and np.allclose(
+        branches[into_l1].set.piece_bounds([0])[0][1], 2.0
+    )
     assert branches[into_l1].symbols == {frozenset({"l1"})} and branches[q].symbols == {frozenset()}
     check_sound(lab, pruned, q, R, branches, rng)
 
@@ -190,7 +195,11 @@ def test_pieces_above_max_pieces_are_merged_per_state():
     v = TubeVerifier(problem_with(lab), pruned, Scripted({}), 10, max_pieces=2)
     from nnltl.compose.tube import Piece
 
-    pieces = [Piece(q, Zonotope([0, 0], np.eye(2) * 0.1)), Piece(q, Zonotope([1, 0], np.eye(2) * 0.1)), Piece("x", Box([0, 0], [1, 1]))]
+    pieces = [
+        Piece(q, Zonotope([0, 0], np.eye(2) * 0.1)),
+        Piece(q, Zonotope([1, 0], np.eye(2) * 0.1)),
+        Piece("x", Box([0, 0], [1, 1])),
+    ]
     merged = v._merge(pieces)
     assert [p.state for p in merged] == [q, "x"] and len(merged[0].set) == 2
     assert v._merge(pieces[:2]) == pieces[:2]
@@ -237,8 +246,12 @@ def test_a_witness_point_is_found_only_in_a_zonotope_that_meets_the_box():
 
 def test_tube_boxes_contain_every_piece_of_their_step_and_state(rng):
     zono = Zonotope([1.0, 2.0], [[0.5, 0.1], [0.0, 0.3]])  # bounds [0.4, 1.6] x [1.7, 2.3]
-    tube = Tube([[Piece("1", Box([0.0, 0.0], [1.0, 1.0])), Piece("1", zono), Piece("2", Box([-3.0, 5.0], [-2.0, 6.0]))],
-                 [Piece("2", ZonotopeUnion([[1.0, 2.0], [4.0, 4.0]], [zono.generators, zono.generators]))]])
+    tube = Tube(
+        [
+            [Piece("1", Box([0.0, 0.0], [1.0, 1.0])), Piece("1", zono), Piece("2", Box([-3.0, 5.0], [-2.0, 6.0]))],
+            [Piece("2", ZonotopeUnion([[1.0, 2.0], [4.0, 4.0]], [zono.generators, zono.generators]))],
+        ]
+    )
     boxes = tube.boxes
     assert [sorted(layer) for layer in boxes] == [["1", "2"], ["2"]]
     for t, layer in enumerate(tube.layers):
@@ -249,4 +262,6 @@ def test_tube_boxes_contain_every_piece_of_their_step_and_state(rng):
             plo, phi = p.set.bounds()
             assert np.all(lo < plo) and np.all(phi < hi)  # grown outward
     for state, (lo, hi) in {"1": ([0.0, 0.0], [1.6, 2.3]), "2": ([-3.0, 5.0], [-2.0, 6.0])}.items():
-        assert np.allclose(boxes[0][state]["lo"], lo, rtol=0, atol=1e-8) and np.allclose(boxes[0][state]["hi"], hi, rtol=0, atol=1e-8)
+        assert np.allclose(boxes[0][state]["lo"], lo, rtol=0, atol=1e-8) and np.allclose(
+            boxes[0][state]["hi"], hi, rtol=0, atol=1e-8
+        )

@@ -7,12 +7,15 @@ from nnltl.run.app import CONF_DIR, execute
 
 def test_an_unsound_backend_is_caught_loudly(tmp_path):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[
-            "+experiment=paper_example",
-            "tracking=none",
-            "reach=interval",
-            "reach._target_=tests.compose.test_validation.ShrunkIntervalReach",
-        ])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "+experiment=paper_example",
+                "tracking=none",
+                "reach=interval",
+                "reach._target_=tests.compose.test_validation.ShrunkIntervalReach",
+            ],
+        )
     code, summary = execute(cfg, tmp_path)
     assert code == 3 and summary["verdict"] == "error"
     assert summary["validation"]["outside_reach_sets"] > 0

@@ -52,7 +52,10 @@ def setup():
 
 def problem(lab, controllers=None) -> Problem:
     rng = np.random.default_rng(0)
-    controllers = controllers or {"xi1": random_controller(rng, 2, 2, name="xi1"), "xi2": random_controller(rng, 2, 2, name="xi2")}
+    controllers = controllers or {
+        "xi1": random_controller(rng, 2, 2, name="xi1"),
+        "xi2": random_controller(rng, 2, 2, name="xi2"),
+    }
     return Problem(single_integrator(2, 1.0, 1.0), controllers, lab, box(0, 0), "unused", {})
 
 
@@ -134,7 +137,10 @@ def test_after_an_early_entry_a_symbol_outside_the_keep_set_is_forbidden():
     a = v.attempt(q0, q1, "xi1", box(0, 0))
     assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 2
     sink = dfa.step(q1, frozenset())
-    assert f"may read {{}} after an early entry into {q1} (after l1), which moves the DFA out of it into {sink} (rejecting sink)" in a.detail
+    assert (
+        f"may read {{}} after an early entry into {q1} (after l1), which moves the DFA out of it into {sink} (rejecting sink)"
+        in a.detail
+    )
 
 
 def test_leaving_the_workspace_is_forbidden(setup):
@@ -179,7 +185,9 @@ def test_attempts_log_their_progress_and_outcome(setup, caplog):
         v.attempt(q0, q1, "xi1", box(0, 0))
     lines = [r.getMessage() for r in caplog.records]
     edge = f"{q0} start -> {q1} after l1"  # the states with their meanings
-    assert [m for m in lines if "R_" in m] == [f"edge {edge} with xi1: R_{t} of at most 10 after 0 s (scripted)" for t in (1, 2, 3)]
+    assert [m for m in lines if "R_" in m] == [
+        f"edge {edge} with xi1: R_{t} of at most 10 after 0 s (scripted)" for t in (1, 2, 3)
+    ]
     assert lines[-1].startswith(f"edge {edge} with xi1: verified at step 3 (")
     caplog.clear()
     v.progress_s = 3600.0  # a fast attempt logs only its outcome
@@ -204,8 +212,10 @@ def test_without_a_self_loop_meeting_an_obstacle_enters_forbidden(formula):
         a = EdgeVerifier(problem(lab), pruned, Scripted([R1]), 10).attempt(q, qF, "xi1", box(0, 0))
         assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1
         sink = dfa.step(q, frozenset({"l3"}))
-        assert (f"R_1 may read {{l3}}, which moves the DFA out of {q} (after anything but l3) into {sink} (rejecting sink): "
-                "touches l3") in a.detail
+        assert (
+            f"R_1 may read {{l3}}, which moves the DFA out of {q} (after anything but l3) into {sink} (rejecting sink): "
+            "touches l3"
+        ) in a.detail
 
 
 def test_without_a_self_loop_missing_the_goal_region_is_goal_not_reached():
@@ -217,7 +227,9 @@ def test_without_a_self_loop_missing_the_goal_region_is_goal_not_reached():
     for R1 in (box(2, 2), box(4, 4, 0.5)):  # in free space; partly in l1
         a = EdgeVerifier(problem(lab), pruned, Scripted([R1]), 10).attempt(q, qF, "xi1", box(0, 0))
         assert a.outcome is Outcome.GOAL_NOT_REACHED and a.step == 1
-        reason = a.detail.split("; ", 1)[1]  # after "no self-loop at <q> (<its meaning>): R_1 must lie inside the goal ..."
+        reason = a.detail.split("; ", 1)[
+            1
+        ]  # after "no self-loop at <q> (<its meaning>): R_1 must lie inside the goal ..."
         assert "may read {}, which lacks a region the goal needs" in reason and "l3" not in reason
 
 
@@ -226,5 +238,7 @@ def test_without_a_self_loop_leaving_the_workspace_enters_forbidden():
     dfa = MonaDFABuilder().build("X l1 & G !l3", lab.names)
     pruned = PrunedDFA(dfa, lab.feasible)
     q = dfa.step(dfa.initial, frozenset())
-    a = EdgeVerifier(problem(lab), pruned, Scripted([box(-1, 2)]), 10).attempt(q, pruned.target_states(q)[0], "xi1", box(0, 0))
+    a = EdgeVerifier(problem(lab), pruned, Scripted([box(-1, 2)]), 10).attempt(
+        q, pruned.target_states(q)[0], "xi1", box(0, 0)
+    )
     assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1 and "R_1 leaves the workspace" in a.detail

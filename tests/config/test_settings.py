@@ -22,7 +22,9 @@ STAGE_YAMLS = sorted(p for group in STAGE_GROUPS for p in (CONF_DIR / group).glo
 def test_a_stage_yaml_names_its_schema_and_sets_no_value(path):
     group, name = path.parent.name, path.stem
     content = yaml.safe_load(path.read_text())
-    assert list(content) == ["defaults"], f"{group}/{name}.yaml sets {sorted(set(content) - {'defaults'})}: declare them in the dataclass"
+    assert list(content) == ["defaults"], (
+        f"{group}/{name}.yaml sets {sorted(set(content) - {'defaults'})}: declare them in the dataclass"
+    )
     assert content["defaults"] == [f"/schema/{group}/{name}@_here_", "_self_"]
     settings, target = REGISTERED[(group, name)]
     assert get_object(target).Settings is settings and settings.group == group
@@ -35,8 +37,11 @@ def test_every_field_has_a_help_text_and_a_type_hydra_checks(key):
     for f in dataclasses.fields(settings):
         assert f.metadata.get("help"), f"{key}: {f.name} has no help text"
     group, name = key
-    node = cfg_for("+experiment=paper_example", f"{group}={name}", f"tracking.uri=sqlite:///{PROJECT_ROOT}/x.db"
-                   if key == ("tracking", "mlflow") else "seed=0")[group]
+    node = cfg_for(
+        "+experiment=paper_example",
+        f"{group}={name}",
+        f"tracking.uri=sqlite:///{PROJECT_ROOT}/x.db" if key == ("tracking", "mlflow") else "seed=0",
+    )[group]
     values = OmegaConf.to_container(node, resolve=True)
     assert values.pop("_target_") == target
     values.pop("_recursive_", None)  # an instantiation directive (settings.recursive), not a setting
@@ -50,9 +55,13 @@ def test_a_yaml_value_is_found():
 
 
 def test_registering_the_schemas_imports_no_solver_torch_or_mlflow():
-    code = ("import sys; from nnltl.config.settings import register_schemas; register_schemas(); "
-            "print(' '.join(m for m in ('cvxpy', 'clarabel', 'torch', 'mlflow', 'scipy', 'matplotlib') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=PROJECT_ROOT, check=True).stdout
+    code = (
+        "import sys; from nnltl.config.settings import register_schemas; register_schemas(); "
+        "print(' '.join(m for m in ('cvxpy', 'clarabel', 'torch', 'mlflow', 'scipy', 'matplotlib') if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=PROJECT_ROOT, check=True
+    ).stdout
     assert out.strip() == ""
 
 
@@ -62,5 +71,7 @@ def test_a_table_is_made_from_the_fields():
         depth: int = setting(3, help="how deep")
         names: list[str] | None = setting(None, help="which ones")
 
-    assert markdown_table(Demo) == ("| key | default | what it does |\n|---|---|---|\n"
-                                    "| `depth` | `3` | how deep |\n| `names` | `null` | which ones |")
+    assert markdown_table(Demo) == (
+        "| key | default | what it does |\n|---|---|---|\n"
+        "| `depth` | `3` | how deep |\n| `names` | `null` | which ones |"
+    )

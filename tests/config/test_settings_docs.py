@@ -12,7 +12,9 @@ DOCS = sorted((Path(__file__).resolve().parents[2] / "docs").glob("*.md"))
 @pytest.mark.parametrize("page", DOCS, ids=lambda p: p.name)
 def test_every_settings_table_matches_its_dataclass(page):
     text = page.read_text()
-    assert fill_tables(text) == text, f"{page.name}: a settings table differs from its dataclass; run python scripts/settings_tables.py"
+    assert fill_tables(text) == text, (
+        f"{page.name}: a settings table differs from its dataclass; run python scripts/settings_tables.py"
+    )
 
 
 def test_every_registered_stage_has_a_table():

@@ -25,8 +25,13 @@ def doc_files() -> dict[str, str]:
 
 def run(cwd: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict]:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    proc = subprocess.run([sys.executable, "-m", "nnltl", *args, *FAST, "hydra.run.dir=run"], cwd=cwd,
-                          capture_output=True, text=True, env=env)
+    proc = subprocess.run(
+        [sys.executable, "-m", "nnltl", *args, *FAST, "hydra.run.dir=run"],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     result = cwd / "run" / "result.json"
     return proc, json.loads(result.read_text()) if result.exists() else {}
 
@@ -41,7 +46,9 @@ def make_project(tmp_path: Path) -> Path:
         (project / name).write_text(text)
     (project / "my_conf" / "nets").mkdir()
     for src, dst in (("xi1", "to_l1"), ("xi2", "to_l2")):
-        shutil.copy(PROJECT_ROOT / "experiments" / "paper_example" / f"{src}.onnx", project / "my_conf" / "nets" / f"{dst}.onnx")
+        shutil.copy(
+            PROJECT_ROOT / "experiments" / "paper_example" / f"{src}.onnx", project / "my_conf" / "nets" / f"{dst}.onnx"
+        )
     return project
 
 
@@ -58,9 +65,17 @@ def test_the_working_directory_comes_first_and_holds_the_users_code(tmp_path):
     (project / "local").mkdir()
     shutil.copy(project / "my_conf" / "nets" / "to_l2.onnx", project / "local" / "mine.onnx")
     (project / "my_conf" / "local").mkdir()
-    (project / "my_conf" / "local" / "mine.onnx").write_bytes(b"not onnx")  # would fail if read before the working directory
-    proc, result = run(project, "--config-dir", str(project / "my_conf"), "+experiment=reach_avoid",
-                       "system=planar_point_code", "controllers.xi2=local/mine.onnx")
+    (project / "my_conf" / "local" / "mine.onnx").write_bytes(
+        b"not onnx"
+    )  # would fail if read before the working directory
+    proc, result = run(
+        project,
+        "--config-dir",
+        str(project / "my_conf"),
+        "+experiment=reach_avoid",
+        "system=planar_point_code",
+        "controllers.xi2=local/mine.onnx",
+    )
     assert proc.returncode == 0, proc.stderr
     assert result["verdict"] == "verified"
 
@@ -77,7 +92,10 @@ def test_outside_hydra_relative_paths_are_the_working_directory_then_the_project
     monkeypatch.chdir(tmp_path)
     (tmp_path / "here.onnx").write_bytes(b"")
     assert resolve_path("here.onnx") == Path("here.onnx")
-    assert resolve_path("experiments/paper_example/xi1.onnx") == PROJECT_ROOT / "experiments" / "paper_example" / "xi1.onnx"
+    assert (
+        resolve_path("experiments/paper_example/xi1.onnx")
+        == PROJECT_ROOT / "experiments" / "paper_example" / "xi1.onnx"
+    )
 
 
 def test_preload_imports_the_stages_and_what_they_declare_once():
@@ -89,7 +107,9 @@ def test_preload_imports_the_stages_and_what_they_declare_once():
 
     cfg = cfg_for("+experiment=paper_example", "tracking=mlflow")
     preload_stages(cfg, STAGE_GROUPS)
-    assert "mlflow" in sys.modules and "nnltl_plugins.reach.lp" in sys.modules  # the tracker's preload(), the backend's module
+    assert (
+        "mlflow" in sys.modules and "nnltl_plugins.reach.lp" in sys.modules
+    )  # the tracker's preload(), the backend's module
     assert preload_stages(cfg, STAGE_GROUPS) < 0.5  # imported once: a sweep's later jobs pay (almost) nothing
 
 
@@ -112,13 +132,19 @@ def test_a_users_config_of_one_of_nnltls_names_is_reported_with_the_file_that_is
     project = make_project(tmp_path)
     proc, _ = run(project, "--config-dir", "my_conf", "+experiment=reach_avoid")
     assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr  # names of its own: nothing to report
-    (project / "my_conf" / "system" / "integrator2d.yaml").write_text((project / "my_conf" / "system" / "planar_point.yaml").read_text())
+    (project / "my_conf" / "system" / "integrator2d.yaml").write_text(
+        (project / "my_conf" / "system" / "planar_point.yaml").read_text()
+    )
     proc, result = run(project, "--config-dir", "my_conf", "+experiment=reach_avoid")
     assert proc.returncode == 0 and result["verdict"] == "verified", proc.stderr
-    mine, own = project / "my_conf" / "system" / "integrator2d.yaml", PROJECT_ROOT / "conf" / "system" / "integrator2d.yaml"
+    mine, own = (
+        project / "my_conf" / "system" / "integrator2d.yaml",
+        PROJECT_ROOT / "conf" / "system" / "integrator2d.yaml",
+    )
     assert [line for line in proc.stderr.splitlines() if line.startswith("warning")] == [
         f"warning: config system/integrator2d: yours {mine} is not read, nnltl's own {own} of the same name is "
-        "(the first config folder that has it wins); give yours another name"]
+        "(the first config folder that has it wins); give yours another name"
+    ]
 
 
 @pytest.mark.slow
@@ -137,17 +163,33 @@ def test_a_run_from_the_users_folder_tracks_into_that_folders_outputs(tmp_path):
         if not db.exists():
             return 0
         with sqlite3.connect(db) as con:
-            return con.execute("SELECT COUNT(*) FROM runs JOIN experiments USING (experiment_id) "
-                               "WHERE experiments.name = 'reach_avoid'").fetchone()[0]
+            return con.execute(
+                "SELECT COUNT(*) FROM runs JOIN experiments USING (experiment_id) "
+                "WHERE experiments.name = 'reach_avoid'"
+            ).fetchone()[0]
 
     project = make_project(tmp_path)
     before = runs_in_checkout()
     service_dir = Path(tempfile.mkdtemp(prefix="nnltl-test-"))  # a socket's path has at most 107 bytes
     try:
         env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-        proc = subprocess.run([sys.executable, "-m", "nnltl", "--config-dir", "my_conf", "+experiment=reach_avoid",
-                               "plots.enabled=false", "validation.samples=200", f"tracking.service_dir={service_dir}"],
-                              cwd=project, capture_output=True, text=True, env=env)
+        proc = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "nnltl",
+                "--config-dir",
+                "my_conf",
+                "+experiment=reach_avoid",
+                "plots.enabled=false",
+                "validation.samples=200",
+                f"tracking.service_dir={service_dir}",
+            ],
+            cwd=project,
+            capture_output=True,
+            text=True,
+            env=env,
+        )
         assert proc.returncode == 0, proc.stderr
         assert [s["cwd"] for s in services() if s["folder"] == str(service_dir)] == [str(project)]
     finally:

@@ -13,8 +13,11 @@ from nnltl.run.app import execute
 from tests.contract.registry import SLOW, build, config, params, registered, target
 
 COMPOSITIONS = params("composition")
-RUNS = [pytest.param(c, r, id=f"{c}-{r}", marks=[pytest.mark.slow] if r in SLOW["reach"] else [])
-        for c in registered("composition") for r in registered("reach")]
+RUNS = [
+    pytest.param(c, r, id=f"{c}-{r}", marks=[pytest.mark.slow] if r in SLOW["reach"] else [])
+    for c in registered("composition")
+    for r in registered("reach")
+]
 
 
 @pytest.mark.parametrize("name", COMPOSITIONS)

@@ -21,10 +21,18 @@ from tests.ltlf_reference import FULL, REGIONS, accepts, alphabets, formulas, ho
 BUILDERS = params("dfa")
 SLOW = {"mona"}  # a MONA process per formula: ~8 s for the 150 formulas of the reference check
 PAIRS = [pytest.param(a, b, id=f"{a}-{b}") for a, b in itertools.combinations(registered("dfa"), 2)]
-SETTINGS = dict(deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow,
-                                                                                         HealthCheck.function_scoped_fixture])
-BAD = [("F l2 & (!l2 U ", "column 15: unexpected end"), ("F l1 ) ", "column 6"), ("F l7", "l7 name no region"),
-       ("F (l1 & ", "unexpected end")]
+SETTINGS = dict(
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+BAD = [
+    ("F l2 & (!l2 U ", "column 15: unexpected end"),
+    ("F l1 ) ", "column 6"),
+    ("F l7", "l7 name no region"),
+    ("F (l1 & ", "unexpected end"),
+]
 
 
 @pytest.fixture(autouse=True)
@@ -75,5 +83,7 @@ def test_every_two_builders_build_the_same_language_over_any_alphabet(first, sec
 @pytest.mark.parametrize("name", BUILDERS)
 def test_a_bad_formula_is_a_one_line_spec_error(name, formula, match, tmp_path):
     with pytest.raises(SpecError, match=match) as error:
-        build_dfa(build("dfa", name, tmp_path), formula, ["l1", "l2"], [frozenset(), frozenset({"l1"}), frozenset({"l2"})])
+        build_dfa(
+            build("dfa", name, tmp_path), formula, ["l1", "l2"], [frozenset(), frozenset({"l1"}), frozenset({"l2"})]
+        )
     assert "\n" not in str(error.value)

@@ -33,7 +33,12 @@ def closed_loop(seed: int):
     """A random linear system with a random ReLU controller (2-3 states, 1-2 inputs)."""
     rng = np.random.default_rng(seed)
     n, m = int(rng.integers(2, 4)), int(rng.integers(1, 3))
-    return rng, n, random_system(rng, n, m), random_controller(rng, n, m, hidden=(int(rng.integers(3, 8)),) * int(rng.integers(1, 3)))
+    return (
+        rng,
+        n,
+        random_system(rng, n, m),
+        random_controller(rng, n, m, hidden=(int(rng.integers(3, 8)),) * int(rng.integers(1, 3))),
+    )
 
 
 def assert_contains(sets: list[ConvexSet], states: np.ndarray) -> None:
@@ -78,8 +83,15 @@ def test_it_goes_on_soundly_from_its_own_sets_and_from_those_the_event_tube_make
         assert_contains(list(islice(backend.reach(system, controller, start, 2), STEPS)), traj[2:])
 
 
-@pytest.mark.parametrize("name, kind", [pytest.param(name, kind, id=f"{name}-{kind.__name__}") for name in registered("reach")
-                                        for kind in INITIAL_SET_TYPES if kind not in accepted_types(name)])
+@pytest.mark.parametrize(
+    "name, kind",
+    [
+        pytest.param(name, kind, id=f"{name}-{kind.__name__}")
+        for name in registered("reach")
+        for kind in INITIAL_SET_TYPES
+        if kind not in accepted_types(name)
+    ],
+)
 def test_an_initial_set_it_does_not_take_is_a_one_line_error(name, kind, tmp_path):
     rng, n, system, controller = closed_loop(7)
     with pytest.raises(ConfigError) as error:
@@ -94,7 +106,11 @@ def test_its_sets_survive_a_pickle(name, tmp_path):
     points = x0.sample(500, rng)
     for s in islice(build("reach", name, tmp_path).reach(system, controller, x0), 2):
         copy = pickle.loads(pickle.dumps(s))
-        assert type(copy) is type(s) and np.array_equal(copy.bounds()[0], s.bounds()[0]) and np.array_equal(copy.bounds()[1], s.bounds()[1])
+        assert (
+            type(copy) is type(s)
+            and np.array_equal(copy.bounds()[0], s.bounds()[0])
+            and np.array_equal(copy.bounds()[1], s.bounds()[1])
+        )
         assert np.array_equal(copy.contains_points(points), s.contains_points(points))
 
 
@@ -103,12 +119,16 @@ def test_its_cache_key_is_deterministic_and_backends_with_other_sets_have_other_
     rng, n, system, controller = closed_loop(5)
     x0 = initial_set(accepted_types(name)[0], rng, n)
 
-    node = OmegaConf.to_container(config("reach", name, tmp_path)["reach"], resolve=True)  # the YAML's settings, resolved
+    node = OmegaConf.to_container(
+        config("reach", name, tmp_path)["reach"], resolve=True
+    )  # the YAML's settings, resolved
 
     def key_and_set(**changes: float) -> tuple[str, ConvexSet] | None:
         try:
             backend = instantiate_stage(OmegaConf.create({**node, **changes}), "reach")
-            return CachedReach(backend, tmp_path).key(system, controller, x0, 0), next(iter(backend.reach(system, controller, x0)))
+            return CachedReach(backend, tmp_path).key(system, controller, x0, 0), next(
+                iter(backend.reach(system, controller, x0))
+            )
         except ConfigError:
             return None  # a value the backend refuses
 
@@ -121,8 +141,10 @@ def test_its_cache_key_is_deterministic_and_backends_with_other_sets_have_other_
         if altered is None:
             continue
         key, s = altered
-        other = type(s) is not type(default_set) or not (np.allclose(s.bounds()[0], default_set.bounds()[0], rtol=0, atol=0)
-                                                         and np.allclose(s.bounds()[1], default_set.bounds()[1], rtol=0, atol=0))
+        other = type(s) is not type(default_set) or not (
+            np.allclose(s.bounds()[0], default_set.bounds()[0], rtol=0, atol=0)
+            and np.allclose(s.bounds()[1], default_set.bounds()[1], rtol=0, atol=0)
+        )
         if other:
             changed += 1
             assert key != default_key, f"{setting}={value} and twice that give other sets under one cache key"

@@ -33,8 +33,10 @@ FORMULA = "F (l1 & F l2)"  # two edges: no strategy of one
 def tiny_task() -> tuple[Problem, PrunedDFA, str, EdgeVerifier]:
     """The planar task, its pruned DFA, the search's root and a fresh edge verifier (lp sets, exact for these affine controllers)."""
     lab = make_labeller(REGIONS, {"lo": [-1, -1], "hi": [7, 2]}, [0, 1], 2)
-    controllers = {f"xi{k}": affine_controller(np.eye(2), np.add(r["lo"], r["hi"]) / 2, name=f"xi{k}")
-                   for k, r in enumerate(REGIONS.values(), start=1)}
+    controllers = {
+        f"xi{k}": affine_controller(np.eye(2), np.add(r["lo"], r["hi"]) / 2, name=f"xi{k}")
+        for k, r in enumerate(REGIONS.values(), start=1)
+    }
     x0 = Box([0.0, 0.3], [0.4, 0.7])
     problem = Problem(single_integrator(2, 0.5, 1.5), controllers, lab, x0, FORMULA, {})
     dfa = build_dfa(ProgressionDFABuilder(), FORMULA, lab.names, lab.label_alphabet)
@@ -45,7 +47,12 @@ def tiny_task() -> tuple[Problem, PrunedDFA, str, EdgeVerifier]:
 
 def search(name: str, tmp_path, *overrides: str) -> tuple[SearchOutcome, Problem, PrunedDFA, str]:
     problem, pruned, root, verifier = tiny_task()
-    return build("search", name, tmp_path, *overrides).search(root, problem.initial_set, pruned, verifier), problem, pruned, root
+    return (
+        build("search", name, tmp_path, *overrides).search(root, problem.initial_set, pruned, verifier),
+        problem,
+        pruned,
+        root,
+    )
 
 
 @pytest.mark.parametrize("name", STRATEGIES)
@@ -61,7 +68,9 @@ def test_the_outcome_is_a_chain_of_verified_edges_to_acceptance_that_validates(n
     assert first.src == root and first.t0 == 0 and first.initial_set is problem.initial_set
     assert pruned.is_accepting(last.dst)
     for before, after in pairwise(outcome.strategy):
-        assert after.src == before.dst and after.t0 == before.t0 + before.horizon and after.initial_set is before.final_set
+        assert (
+            after.src == before.dst and after.t0 == before.t0 + before.horizon and after.initial_set is before.final_set
+        )
     assert all(a.verified for a in outcome.strategy)
     assert validate(problem, pruned.dfa, outcome.strategy, 2000, np.random.default_rng(0)).clean
 
@@ -73,8 +82,9 @@ def test_the_same_task_gives_the_same_outcome_and_it_survives_a_pickle(name, tmp
     copy = pickle.loads(pickle.dumps(first))
     for other in (again, copy):
         assert other.verified == first.verified and other.notes == first.notes
-        assert [a.to_dict() | {"seconds": 0, "reach_seconds": 0} for a in other.strategy] == \
-               [a.to_dict() | {"seconds": 0, "reach_seconds": 0} for a in first.strategy]
+        assert [a.to_dict() | {"seconds": 0, "reach_seconds": 0} for a in other.strategy] == [
+            a.to_dict() | {"seconds": 0, "reach_seconds": 0} for a in first.strategy
+        ]
     assert build("search", name, tmp_path).settings() == build("search", name, tmp_path).settings()
 
 

@@ -17,8 +17,15 @@ import numpy as np
 
 out = sys.argv[1]
 keras.utils.set_random_seed(0)
-model = keras.Sequential([keras.Input((6,)), keras.layers.Dense(16, activation="relu"), keras.layers.Dense(8),
-                          keras.layers.ReLU(), keras.layers.Dense(3, activation="linear")])
+model = keras.Sequential(
+    [
+        keras.Input((6,)),
+        keras.layers.Dense(16, activation="relu"),
+        keras.layers.Dense(8),
+        keras.layers.ReLU(),
+        keras.layers.Dense(3, activation="linear"),
+    ]
+)
 model.save(out)
 x = np.random.default_rng(0).standard_normal((20, 6))
 np.save(out.replace(".h5", "_inputs.npy"), x)

@@ -14,16 +14,29 @@ def png_size(path: Path) -> tuple[int, int]:
     return int.from_bytes(data[16:20], "big"), int.from_bytes(data[20:24], "big")
 
 
-@pytest.mark.filterwarnings("error::UserWarning")  # e.g. matplotlib's "Ignoring fixed x limits" (the workspace drawn as a patch)
+@pytest.mark.filterwarnings(
+    "error::UserWarning"
+)  # e.g. matplotlib's "Ignoring fixed x limits" (the workspace drawn as a patch)
 @pytest.mark.parametrize("experiment,panels", [("paper_example", 1), ("case3", 4)])  # 2-D regions; 3 projections + 3-D
 def test_every_attempt_and_the_dfa_get_a_figure(tmp_path, experiment, panels):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"+experiment={experiment}", "tracking=none", "plots.trajectories=3",
-                                                       "validation.samples=200", "counterexample.samples=50"])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                f"+experiment={experiment}",
+                "tracking=none",
+                "plots.trajectories=3",
+                "validation.samples=200",
+                "counterexample.samples=50",
+            ],
+        )
     code, summary = execute(cfg, tmp_path)
     assert code == 0
     figures = sorted(summary["plots"])
-    expected = [f"plots/edge{k:02d}_{a['from']}-{a['to']}_{a['controller']}_{a['outcome']}.png" for k, a in enumerate(summary["attempts"])]
+    expected = [
+        f"plots/edge{k:02d}_{a['from']}-{a['to']}_{a['controller']}_{a['outcome']}.png"
+        for k, a in enumerate(summary["attempts"])
+    ]
     assert figures == sorted([*expected, "plots/dfa.png"])
     for name in expected:
         width, height = png_size(tmp_path / name)
@@ -50,8 +63,16 @@ def test_a_dfa_edge_that_would_cross_a_state_is_bent_around_it():
 @pytest.mark.filterwarnings("error::UserWarning")  # matplotlib's layout and aspect complaints fail the test
 def test_an_event_run_gets_the_tube_figure_and_the_dfa(tmp_path):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=waypoint", "composition=event", "tracking=none",
-                                                       "plots.trajectories=3", "validation.samples=200"])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "+experiment=waypoint",
+                "composition=event",
+                "tracking=none",
+                "plots.trajectories=3",
+                "validation.samples=200",
+            ],
+        )
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] == "verified"
     assert summary["plots"] == ["plots/tube.png", "plots/dfa.png"]  # an event run has no edge attempts to draw
@@ -65,16 +86,29 @@ def test_the_dfa_figure_writes_the_mode_map_under_its_states(tmp_path, monkeypat
     from nnltl.figures.plots import plot_dfa
     from nnltl.problem.automaton import DFA, Guard, PrunedDFA
 
-    dfa = DFA(("w", "l2"), ("1", "2", "3"), "1", frozenset({"3"}),
-              {"1": [(Guard("0X"), "1"), (Guard("1X"), "2")], "2": [(Guard("X0"), "2"), (Guard("X1"), "3")], "3": [(Guard("XX"), "3")]})
+    dfa = DFA(
+        ("w", "l2"),
+        ("1", "2", "3"),
+        "1",
+        frozenset({"3"}),
+        {
+            "1": [(Guard("0X"), "1"), (Guard("1X"), "2")],
+            "2": [(Guard("X0"), "2"), (Guard("X1"), "3")],
+            "3": [(Guard("XX"), "3")],
+        },
+    )
     pruned = PrunedDFA(dfa, [frozenset(), frozenset({"w"}), frozenset({"l2"})])
     saved: list[Figure] = []
     monkeypatch.setattr(Figure, "savefig", lambda fig, *args, **kwargs: saved.append(fig))
 
     def texts_under(q: str) -> list[str]:  # the texts just below state q's label
         fig = saved[-1]
-        (x, y), = [t.get_position() for t in fig.axes[0].texts if t.get_text() == q]
-        return [t.get_text() for t in fig.axes[0].texts if abs(t.get_position()[0] - x) < 1e-9 and y - 1 < t.get_position()[1] < y]
+        ((x, y),) = [t.get_position() for t in fig.axes[0].texts if t.get_text() == q]
+        return [
+            t.get_text()
+            for t in fig.axes[0].texts
+            if abs(t.get_position()[0] - x) < 1e-9 and y - 1 < t.get_position()[1] < y
+        ]
 
     plot_dfa(tmp_path / "dfa.png", pruned, "1", set(), {"1": "xi1", "2": "xi2"})
     assert texts_under("1") == ["xi1"] and texts_under("2") == ["xi2"] and texts_under("3") == []
@@ -96,8 +130,16 @@ def case3_run():
     from nnltl.run.orchestrator import run
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=case3", "tracking=none", "validation.samples=0",
-                                                       "counterexample.samples=20", "counterexample.first=0"])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "+experiment=case3",
+                "tracking=none",
+                "validation.samples=0",
+                "counterexample.samples=20",
+                "counterexample.first=0",
+            ],
+        )
     return run(cfg)
 
 
@@ -112,8 +154,16 @@ def test_an_edge_refuted_by_simulation_is_drawn_with_its_trajectories_and_the_br
     from nnltl.run.orchestrator import run
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=case3", "tracking=none", "validation.samples=0",
-                                                       "counterexample.samples=20", "counterexample.first=20"])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "+experiment=case3",
+                "tracking=none",
+                "validation.samples=0",
+                "counterexample.samples=20",
+                "counterexample.first=20",
+            ],
+        )
     result = run(cfg)
     (attempt,) = result.attempts
     assert attempt.counterexample.before_reach and len(attempt.sets) == 0
@@ -128,7 +178,9 @@ def test_an_edge_refuted_by_simulation_is_drawn_with_its_trajectories_and_the_br
         (marker,) = [c for c in ax.collections if isinstance(c, PathCollection)]
         assert tuple(marker.get_facecolor()[0][:3]) == to_rgb(DECIDING)
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert any(label.startswith(f"a simulated state that breaks the edge rule (step {attempt.step}") for label in labels)
+    assert any(
+        label.startswith(f"a simulated state that breaks the edge rule (step {attempt.step}") for label in labels
+    )
 
 
 @pytest.mark.filterwarnings("error::UserWarning")
@@ -141,7 +193,9 @@ def test_an_edge_figure_colours_the_sets_by_step_under_the_trajectories_and_x0(c
 
     saved = _captured(monkeypatch)
     (attempt,) = case3_run.attempts
-    plot_attempt(tmp_path / "edge.png", attempt, case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 5)
+    plot_attempt(
+        tmp_path / "edge.png", attempt, case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 5
+    )
     fig = saved[-1]
     (bar,) = [ax for ax in fig.axes if ax.get_ylabel() == "step t of R_t"]
     lo, hi = bar.get_ylim()
@@ -154,6 +208,7 @@ def test_an_edge_figure_colours_the_sets_by_step_under_the_trajectories_and_x0(c
         assert len(trajectories.get_segments()) == 5
         outlines = {p.get_edgecolor()[:3]: p.get_zorder() for p in ax.patches if isinstance(p, Polygon)}
         from matplotlib.colors import to_rgb
+
         assert sets and lines and max(sets) < min(lines) < outlines[to_rgb(INITIAL)]
         assert to_rgb(DECIDING) in outlines  # the failing set outlined
         (steps,) = [c for c in ax.collections if isinstance(c, PolyCollection)]  # every R_t: one artist
@@ -169,7 +224,14 @@ def test_an_edge_figure_legend_fits_and_lists_only_what_is_drawn(case3_run, tmp_
     from nnltl.figures.plots import WORKSPACE_STYLE, plot_attempt
 
     saved = _captured(monkeypatch)
-    plot_attempt(tmp_path / "edge.png", case3_run.attempts[0], case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 5)
+    plot_attempt(
+        tmp_path / "edge.png",
+        case3_run.attempts[0],
+        case3_run.problem,
+        case3_run.automaton.pruned,
+        np.random.default_rng(0),
+        5,
+    )
     fig = saved[-1]
     (legend,) = fig.legends
     box, frame = legend.get_window_extent(fig.canvas.get_renderer()), fig.bbox
@@ -177,7 +239,9 @@ def test_an_edge_figure_legend_fits_and_lists_only_what_is_drawn(case3_run, tmp_
     texts = [t.get_text() for t in legend.get_texts()]
     assert "region not in the formula (l3, l4)" in texts and "region this edge allows" not in " ".join(texts)
     assert "workspace boundary" not in texts  # every set and trajectory stays inside it: not drawn
-    assert not [p for ax in fig.axes[:3] for p in ax.patches if p.get_edgecolor()[:3] == to_rgb(WORKSPACE_STYLE["edgecolor"])]  # none drawn
+    assert not [
+        p for ax in fig.axes[:3] for p in ax.patches if p.get_edgecolor()[:3] == to_rgb(WORKSPACE_STYLE["edgecolor"])
+    ]  # none drawn
 
 
 def _labeller(*boxes):
@@ -185,7 +249,9 @@ def _labeller(*boxes):
 
     from nnltl.problem.regions import Labeller, Region
 
-    return Labeller([Region(name, np.array(lo, float), np.array(hi, float), tuple(range(len(lo)))) for name, lo, hi in boxes])
+    return Labeller(
+        [Region(name, np.array(lo, float), np.array(hi, float), tuple(range(len(lo)))) for name, lo, hi in boxes]
+    )
 
 
 def test_a_thin_region_is_named_outside_it_with_a_leader_line_and_a_large_one_inside():
@@ -217,7 +283,7 @@ def test_regions_that_overlap_only_in_a_projection_are_drawn_front_over_back_and
     from nnltl.figures.regions import draw_regions, overlap_note, projection_overlaps
 
     labeller = _labeller(("low", [0, 0, 0], [2, 2, 1]), ("high", [1, 1, 2], [3, 3, 3]), ("aside", [5, 5, 0], [6, 6, 3]))
-    (front, back, d), = projection_overlaps(labeller, (0, 1))  # the top-down view: they overlap there only
+    ((front, back, d),) = projection_overlaps(labeller, (0, 1))  # the top-down view: they overlap there only
     assert (front.name, back.name, d) == ("high", "low", 2)
     assert overlap_note(labeller, (0, 1)) == "high in front of low: apart in p_z, they do not meet"
     assert projection_overlaps(labeller, (0, 2)) == []  # side by side in p_x-p_z: nothing to say
@@ -236,8 +302,13 @@ def test_dfa_labels_are_wrapped_never_cut_and_the_legend_draws_what_the_figure_d
     symbols = [frozenset()] + [frozenset({x}) for x in atoms]
     text = edge_label(symbols)
     assert text == "none | {a} | {b} |\n{c} | {d} | {e}"
-    dfa = DFA(atoms, ("1", "2"), "1", frozenset({"2"}),
-              {"1": [(Guard("XXXX0"), "1"), (Guard("XXXX1"), "2")], "2": [(Guard("XXXXX"), "2")]})
+    dfa = DFA(
+        atoms,
+        ("1", "2"),
+        "1",
+        frozenset({"2"}),
+        {"1": [(Guard("XXXX0"), "1"), (Guard("XXXX1"), "2")], "2": [(Guard("XXXXX"), "2")]},
+    )
     saved = _captured(monkeypatch)
     plot_dfa(tmp_path / "dfa.png", PrunedDFA(dfa, symbols), "1", set())
     fig = saved[-1]
@@ -296,10 +367,20 @@ def test_an_edge_figure_and_the_dfa_are_rendered_once_in_the_configured_style(ca
     draws: list[Figure] = []
     draw = Figure.draw
     monkeypatch.setattr(Figure, "draw", lambda fig, renderer: (draws.append(fig), draw(fig, renderer))[1])
-    monkeypatch.setattr(Figure, "tight_layout", lambda fig, *a, **k: pytest.fail("tight_layout draws the figure to measure it"))
+    monkeypatch.setattr(
+        Figure, "tight_layout", lambda fig, *a, **k: pytest.fail("tight_layout draws the figure to measure it")
+    )
     style = PlotStyle(colour_map="plasma", dpi=60, axis_names=("east", "north", "up"))
     (attempt,) = case3_run.attempts
-    plot_attempt(tmp_path / "edge.png", attempt, case3_run.problem, case3_run.automaton.pruned, np.random.default_rng(0), 3, style)
+    plot_attempt(
+        tmp_path / "edge.png",
+        attempt,
+        case3_run.problem,
+        case3_run.automaton.pruned,
+        np.random.default_rng(0),
+        3,
+        style,
+    )
     assert len(draws) == 1
     fig = draws[0]
     assert [ax.get_xlabel() for ax in fig.axes[:3]] == ["east", "east", "north"] and fig.axes[3].get_zlabel() == "up"
@@ -322,16 +403,30 @@ def test_figure_titles_name_the_dfa_states(case3_run, tmp_path, monkeypatch):
     (attempt,) = case3_run.attempts  # F l2 & (!l2 U l1): start -> after l1, failed into the rejecting sink
     pruned = case3_run.automaton.pruned
     plot_attempt(tmp_path / "edge.png", attempt, case3_run.problem, pruned, np.random.default_rng(0), 3)
-    assert saved[-1]._suptitle.get_text() == (f"edge {attempt.src} start -> {attempt.dst} after l1 with {attempt.controller}: "
-                                               f"enters_forbidden at step {attempt.step}")
+    assert saved[-1]._suptitle.get_text() == (
+        f"edge {attempt.src} start -> {attempt.dst} after l1 with {attempt.controller}: "
+        f"enters_forbidden at step {attempt.step}"
+    )
     plot_dfa(tmp_path / "dfa.png", pruned, case3_run.automaton.root, set())
     title = saved[-1].axes[0].get_title().splitlines()
     sink = pruned.dfa.step(pruned.dfa.initial, frozenset({"l2"}))
     assert title[0] == "DFA (MONA states; search starts at the arrow)"
-    assert f"{pruned.dfa.initial} start" in title[1] and f"{sink} rejecting sink" in title[1] and "accepting for good" in title[1]
+    assert (
+        f"{pruned.dfa.initial} start" in title[1]
+        and f"{sink} rejecting sink" in title[1]
+        and "accepting for good" in title[1]
+    )
     atoms = tuple(f"l{k}" for k in range(12))  # one layer of 12 states after the start: a narrow figure, several lines
-    dfa = DFA(atoms, ("s", *atoms), "s", frozenset(atoms), {"s": [(Guard("".join("1" if j == k else "X" for j in range(12))), a)
-                                                                      for k, a in enumerate(atoms)], **{a: [(Guard("X" * 12), a)] for a in atoms}})
+    dfa = DFA(
+        atoms,
+        ("s", *atoms),
+        "s",
+        frozenset(atoms),
+        {
+            "s": [(Guard("".join("1" if j == k else "X" for j in range(12))), a) for k, a in enumerate(atoms)],
+            **{a: [(Guard("X" * 12), a)] for a in atoms},
+        },
+    )
     wide = PrunedDFA(dfa, [frozenset({a}) for a in atoms])
     lines = dfa_title(wide, 5.0).splitlines()[1:]
     assert len(lines) > 1 and all(len(line) <= 60 for line in lines)

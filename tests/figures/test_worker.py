@@ -151,9 +151,11 @@ def test_a_drawing_in_the_process_that_fails_is_a_warning_and_no_paths(tmp_path,
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the kernel's parent-death signal is Linux's")
 def test_the_figure_process_dies_with_its_run_even_a_killed_one(tmp_path):
     pid_file = tmp_path / "child.pid"
-    script = ("import os, signal, sys\nfrom pathlib import Path\nfrom nnltl.figures.worker import FigureWorker\n"
-              "worker = FigureWorker(lambda result: [], fork=True)\nworker.prepare(lambda: None)\n"
-              f"Path({str(pid_file)!r}).write_text(str(worker._child.pid))\nos.kill(os.getpid(), signal.SIGKILL)\n")
+    script = (
+        "import os, signal, sys\nfrom pathlib import Path\nfrom nnltl.figures.worker import FigureWorker\n"
+        "worker = FigureWorker(lambda result: [], fork=True)\nworker.prepare(lambda: None)\n"
+        f"Path({str(pid_file)!r}).write_text(str(worker._child.pid))\nos.kill(os.getpid(), signal.SIGKILL)\n"
+    )
     with (tmp_path / "out.txt").open("w") as out:  # a file, not a pipe: an orphan holding it open cannot hang the test
         proc = subprocess.run([sys.executable, "-c", script], stdout=out, stderr=out, cwd=PROJECT_ROOT)
     assert proc.returncode == -signal.SIGKILL, (tmp_path / "out.txt").read_text()
@@ -192,8 +194,11 @@ class ThreadService:
     def __call__(self, request: FigureRequest):
         ours, theirs = multiprocessing.Pipe()
         self.requests.append(request)
-        serve = (lambda: serve_figures(request.draw, request.preload, theirs)) if self.reply else (
-            lambda: (theirs.recv(), theirs.close()))  # it reads the outcome, then ends without the figures
+        serve = (
+            (lambda: serve_figures(request.draw, request.preload, theirs))
+            if self.reply
+            else (lambda: (theirs.recv(), theirs.close()))
+        )  # it reads the outcome, then ends without the figures
         thread = threading.Thread(target=serve, daemon=True)
         thread.start()
         self.threads.append(thread)

@@ -56,14 +56,19 @@ def test_a_broken_relaxation_is_caught():
 
 
 def test_an_unregistered_activation_is_a_one_line_error_naming_it():
-    with pytest.raises(ConfigError, match=r"activation 'tanh' is not registered \(registered: identity, relu\)") as info:
+    with pytest.raises(
+        ConfigError, match=r"activation 'tanh' is not registered \(registered: identity, relu\)"
+    ) as info:
         Dense.of(np.eye(2), np.zeros(2), "tanh")
     assert "\n" not in str(info.value)
 
 
 def test_interval_network_holds_the_forward_pass():
     rng = np.random.default_rng(1)
-    layers = [Dense.of(rng.normal(size=(8, 3)), rng.normal(size=8), "relu"), Dense.of(rng.normal(size=(2, 8)), rng.normal(size=2))]
+    layers = [
+        Dense.of(rng.normal(size=(8, 3)), rng.normal(size=8), "relu"),
+        Dense.of(rng.normal(size=(2, 8)), rng.normal(size=2)),
+    ]
     lo, hi = -np.ones(3), np.ones(3)
     u_lo, u_hi = interval_network(layers, lo, hi)
     u = forward(layers, rng.uniform(lo, hi, size=(5000, 3)))

@@ -8,12 +8,19 @@ EMPTY, L1, L2 = frozenset(), frozenset({"l1"}), frozenset({"l2"})
 def pruned() -> PrunedDFA:
     """F l2 & (!l2 U l1), then l1 again undoes acceptance until l2: 1 start, 2 after l1, 3 the rejecting sink (l2 before
     l1), 4 accepting but left on l1, 5 its non-accepting twin (back to 4 on l2)."""
-    dfa = DFA(("l1", "l2"), ("1", "2", "3", "4", "5"), "1", frozenset({"4"}), {
-        "1": [(Guard("00"), "1"), (Guard("10"), "2"), (Guard("X1"), "3")],
-        "2": [(Guard("X0"), "2"), (Guard("X1"), "4")],
-        "3": [(Guard("XX"), "3")],
-        "4": [(Guard("0X"), "4"), (Guard("1X"), "5")],
-        "5": [(Guard("X0"), "5"), (Guard("X1"), "4")]})
+    dfa = DFA(
+        ("l1", "l2"),
+        ("1", "2", "3", "4", "5"),
+        "1",
+        frozenset({"4"}),
+        {
+            "1": [(Guard("00"), "1"), (Guard("10"), "2"), (Guard("X1"), "3")],
+            "2": [(Guard("X0"), "2"), (Guard("X1"), "4")],
+            "3": [(Guard("XX"), "3")],
+            "4": [(Guard("0X"), "4"), (Guard("1X"), "5")],
+            "5": [(Guard("X0"), "5"), (Guard("X1"), "4")],
+        },
+    )
     return PrunedDFA(dfa, [EMPTY, L1, L2])
 
 
@@ -24,14 +31,30 @@ def test_states_are_named_start_after_their_regions_rejecting_sink_and_accepting
 
 
 def test_an_accepting_state_no_feasible_word_leaves_is_accepting_for_good():
-    dfa = DFA(("l1",), ("1", "2"), "1", frozenset({"2"}), {"1": [(Guard("0"), "1"), (Guard("1"), "2")], "2": [(Guard("X"), "2")]})
+    dfa = DFA(
+        ("l1",),
+        ("1", "2"),
+        "1",
+        frozenset({"2"}),
+        {"1": [(Guard("0"), "1"), (Guard("1"), "2")], "2": [(Guard("X"), "2")]},
+    )
     assert PrunedDFA(dfa, [EMPTY, L1]).state_names == {"1": "start", "2": "accepting for good"}
 
 
 def test_a_state_entered_on_most_symbols_is_named_by_the_few_it_is_not():
     """X(...) states: entered on every symbol, or on every one but an obstacle's."""
-    dfa = DFA(("l1", "l3"), ("1", "2", "3", "4"), "1", frozenset({"4"}), {
-        "1": [(Guard("X0"), "2"), (Guard("X1"), "3")], "2": [(Guard("XX"), "4")], "3": [(Guard("XX"), "3")], "4": [(Guard("XX"), "4")]})
+    dfa = DFA(
+        ("l1", "l3"),
+        ("1", "2", "3", "4"),
+        "1",
+        frozenset({"4"}),
+        {
+            "1": [(Guard("X0"), "2"), (Guard("X1"), "3")],
+            "2": [(Guard("XX"), "4")],
+            "3": [(Guard("XX"), "3")],
+            "4": [(Guard("XX"), "4")],
+        },
+    )
     p = PrunedDFA(dfa, [EMPTY, L1, frozenset({"l3"})])
     assert p.describe_state("2") == "after anything but l3" and p.describe_state("3") == "rejecting sink"
     dfa.transitions["1"] = [(Guard("XX"), "2")]

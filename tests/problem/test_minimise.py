@@ -10,18 +10,27 @@ E, A, B, AB = frozenset(), frozenset({"a"}), frozenset({"b"}), frozenset({"a", "
 
 def dfa(states, accepting, rows, atoms=("a", "b")):
     """rows: state -> [(pattern, dst), ...]."""
-    return DFA(atoms, tuple(states), states[0], frozenset(accepting),
-               {q: [(Guard(p), d) for p, d in r] for q, r in rows.items()})
+    return DFA(
+        atoms,
+        tuple(states),
+        states[0],
+        frozenset(accepting),
+        {q: [(Guard(p), d) for p, d in r] for q, r in rows.items()},
+    )
 
 
 # "some a, then b" with a redundant copy of the waiting state and a state only {a, b} reaches
-REDUNDANT = dfa(["s", "w1", "w2", "x", "ok"], ["ok"], {
-    "s": [("00", "s"), ("01", "s"), ("10", "w1"), ("11", "x")],
-    "w1": [("00", "w2"), ("10", "w2"), ("01", "ok"), ("11", "ok")],
-    "w2": [("00", "w1"), ("10", "w1"), ("01", "ok"), ("11", "ok")],
-    "x": [("XX", "x")],
-    "ok": [("XX", "ok")],
-})
+REDUNDANT = dfa(
+    ["s", "w1", "w2", "x", "ok"],
+    ["ok"],
+    {
+        "s": [("00", "s"), ("01", "s"), ("10", "w1"), ("11", "x")],
+        "w1": [("00", "w2"), ("10", "w2"), ("01", "ok"), ("11", "ok")],
+        "w2": [("00", "w1"), ("10", "w1"), ("01", "ok"), ("11", "ok")],
+        "x": [("XX", "x")],
+        "ok": [("XX", "ok")],
+    },
+)
 
 
 def test_minimise_merges_equivalent_states_and_drops_unreachable_ones():
@@ -37,7 +46,9 @@ def test_minimise_merges_equivalent_states_and_drops_unreachable_ones():
 
 
 def test_minimal_dfas_of_one_language_are_equal():
-    other = dfa(["p", "q", "r"], ["r"], {"p": [("1X", "q"), ("0X", "p")], "q": [("X1", "r"), ("X0", "q")], "r": [("XX", "r")]})
+    other = dfa(
+        ["p", "q", "r"], ["r"], {"p": [("1X", "q"), ("0X", "p")], "q": [("X1", "r"), ("X0", "q")], "r": [("XX", "r")]}
+    )
     alphabet = [E, A, B, AB]
     assert minimise(other, alphabet) == minimise(minimise(other, alphabet), alphabet)
     assert minimise(other, [E, A, B]) == minimise(REDUNDANT, [E, A, B])
@@ -45,7 +56,9 @@ def test_minimal_dfas_of_one_language_are_equal():
 
 def test_distinguishing_word_is_a_shortest_witness():
     alphabet = [E, A, B]
-    two_bs = dfa(["1", "2", "3"], ["3"], {"1": [("X0", "1"), ("X1", "2")], "2": [("X0", "2"), ("X1", "3")], "3": [("XX", "3")]})
+    two_bs = dfa(
+        ["1", "2", "3"], ["3"], {"1": [("X0", "1"), ("X1", "2")], "2": [("X0", "2"), ("X1", "3")], "3": [("XX", "3")]}
+    )
     one_b = dfa(["1", "2"], ["2"], {"1": [("X0", "1"), ("X1", "2")], "2": [("XX", "2")]})
     assert distinguishing_word(two_bs, one_b, alphabet) == [B]
     assert distinguishing_word(two_bs, two_bs, alphabet) is None

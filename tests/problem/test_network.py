@@ -75,7 +75,9 @@ def test_non_finite_weights_are_rejected_on_load(tmp_path, rng, value, suffix):
         NNController.load("xi1", path)
     message = str(err.value)
     assert "\n" not in message and message.startswith(f"controller xi1: {path} has non-finite")
-    assert message.endswith("layer 1 (Linear 2 -> 4): 1 non-finite entry; layer 2 (Linear 4 -> 2): 3 non-finite entries")
+    assert message.endswith(
+        "layer 1 (Linear 2 -> 4): 1 non-finite entry; layer 2 (Linear 4 -> 2): 3 non-finite entries"
+    )
 
 
 def test_a_saved_nn_sequential_with_nan_is_rejected(tmp_path, rng):
@@ -98,9 +100,20 @@ def test_command_line_refuses_a_nan_controller_with_one_line(tmp_path, rng):
     path = tmp_path / "nan.onnx"
     nonfinite_controller(rng, np.nan).save_onnx(path)
     proc = subprocess.run(
-        [sys.executable, "-m", "nnltl", "+experiment=paper_example", f"controllers.xi1={path}", "tracking=none",
-         "plots.enabled=false", f"hydra.run.dir={tmp_path / 'run'}"],
-        capture_output=True, text=True, cwd=BENCH.parents[2], env={**os.environ, "HYDRA_FULL_ERROR": "0"},
+        [
+            sys.executable,
+            "-m",
+            "nnltl",
+            "+experiment=paper_example",
+            f"controllers.xi1={path}",
+            "tracking=none",
+            "plots.enabled=false",
+            f"hydra.run.dir={tmp_path / 'run'}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=BENCH.parents[2],
+        env={**os.environ, "HYDRA_FULL_ERROR": "0"},
     )
     assert proc.returncode == 2
     assert proc.stderr.splitlines() == [
@@ -112,10 +125,15 @@ def test_evaluating_an_onnx_controller_never_imports_torch():
     import subprocess
     import sys
 
-    code = (f"import sys, numpy as np; from nnltl.problem.network import NNController; "
-            f"c = NNController.load('xi1', {str(BENCH)!r}); c(np.zeros((3, 2))); c.fingerprint(); "
-            f"print('torch' in sys.modules)")
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+    code = (
+        f"import sys, numpy as np; from nnltl.problem.network import NNController; "
+        f"c = NNController.load('xi1', {str(BENCH)!r}); c(np.zeros((3, 2))); c.fingerprint(); "
+        f"print('torch' in sys.modules)"
+    )
+    assert (
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+        == "False"
+    )
 
 
 def test_to_torch_computes_the_same_network(rng):
@@ -147,26 +165,50 @@ def test_onnx_graphs_that_are_not_a_chain_or_start_with_relu_are_refused(tmp_pat
     from onnx import TensorProto, helper, numpy_helper
 
     def save(nodes, output: str, path) -> None:
-        inits = [numpy_helper.from_array(np.eye(2, dtype=np.float32), "W"), numpy_helper.from_array(np.zeros(2, np.float32), "b")]
-        graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 2])],
-                                  [helper.make_tensor_value_info(output, TensorProto.FLOAT, [1, 2])], inits)
+        inits = [
+            numpy_helper.from_array(np.eye(2, dtype=np.float32), "W"),
+            numpy_helper.from_array(np.zeros(2, np.float32), "b"),
+        ]
+        graph = helper.make_graph(
+            nodes,
+            "g",
+            [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 2])],
+            [helper.make_tensor_value_info(output, TensorProto.FLOAT, [1, 2])],
+            inits,
+        )
         onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), str(path))
 
-    save([helper.make_node("Gemm", ["x", "W", "b"], ["h"]), helper.make_node("Relu", ["x"], ["u"])], "u", tmp_path / "fork.onnx")
+    save(
+        [helper.make_node("Gemm", ["x", "W", "b"], ["h"]), helper.make_node("Relu", ["x"], ["u"])],
+        "u",
+        tmp_path / "fork.onnx",
+    )
     with pytest.raises(ConfigError, match="is not a chain"):
         NNController.load("xi1", tmp_path / "fork.onnx")
-    save([helper.make_node("Relu", ["x"], ["h"]), helper.make_node("Gemm", ["h", "W", "b"], ["u"])], "u", tmp_path / "relu.onnx")
+    save(
+        [helper.make_node("Relu", ["x"], ["h"]), helper.make_node("Gemm", ["h", "W", "b"], ["u"])],
+        "u",
+        tmp_path / "relu.onnx",
+    )
     with pytest.raises(ConfigError, match="a ReLU before the first affine layer"):
         NNController.load("xi1", tmp_path / "relu.onnx")
-    save([helper.make_node("MatMul", ["x", "W"], ["h"]), helper.make_node("Relu", ["h"], ["r"]),
-          helper.make_node("Add", ["r", "b"], ["u"])], "u", tmp_path / "add.onnx")
+    save(
+        [
+            helper.make_node("MatMul", ["x", "W"], ["h"]),
+            helper.make_node("Relu", ["h"], ["r"]),
+            helper.make_node("Add", ["r", "b"], ["u"]),
+        ],
+        "u",
+        tmp_path / "add.onnx",
+    )
     with pytest.raises(ConfigError, match="not a bias after MatMul"):
         NNController.load("xi1", tmp_path / "add.onnx")
 
 
 # ---- Keras .h5 --------------------------------------------------------------------------------
-def write_keras_h5(path: Path, layers: list[dict], weights: dict[str, dict[str, np.ndarray]], listed: bool = False,
-                   suffix: str = ":0") -> None:
+def write_keras_h5(
+    path: Path, layers: list[dict], weights: dict[str, dict[str, np.ndarray]], listed: bool = False, suffix: str = ":0"
+) -> None:
     """An .h5 file in Keras' model.save layout, written with h5py: model_config (JSON) and
     model_weights/<layer>/<layer>/<weight><suffix>. listed: older Keras 2's {"config": [layers]}."""
     import json
@@ -189,7 +231,10 @@ def write_keras_h5(path: Path, layers: list[dict], weights: dict[str, dict[str, 
 
 
 def dense(name: str, units: int, activation: str = "relu", use_bias: bool = True) -> dict:
-    return {"class_name": "Dense", "config": {"name": name, "units": units, "activation": activation, "use_bias": use_bias}}
+    return {
+        "class_name": "Dense",
+        "config": {"name": name, "units": units, "activation": activation, "use_bias": use_bias},
+    }
 
 
 def test_a_file_saved_by_keras_itself_computes_what_keras_computed():
@@ -205,10 +250,13 @@ def test_a_keras_h5_controller_loads_and_matches_a_numpy_forward_pass(tmp_path, 
     K1, c1 = rng.standard_normal((3, 8)).astype(np.float32), rng.standard_normal(8).astype(np.float32)
     K2 = rng.standard_normal((8, 6)).astype(np.float32)
     K3, c3 = rng.standard_normal((6, 2)).astype(np.float32), rng.standard_normal(2).astype(np.float32)
-    layers = [{"class_name": "InputLayer", "config": {"name": "input_1", "batch_input_shape": [None, 3]}},
-              dense("dense", 8), dense("dense_1", 6, "linear", use_bias=False),
-              {"class_name": "Activation", "config": {"name": "activation", "activation": "relu"}},
-              dense("dense_2", 2, "linear")]
+    layers = [
+        {"class_name": "InputLayer", "config": {"name": "input_1", "batch_input_shape": [None, 3]}},
+        dense("dense", 8),
+        dense("dense_1", 6, "linear", use_bias=False),
+        {"class_name": "Activation", "config": {"name": "activation", "activation": "relu"}},
+        dense("dense_2", 2, "linear"),
+    ]
     weights = {"dense": {"kernel": K1, "bias": c1}, "dense_1": {"kernel": K2}, "dense_2": {"kernel": K3, "bias": c3}}
     write_keras_h5(tmp_path / "c.h5", layers, weights, listed, suffix)
     c = NNController.load("xi1", tmp_path / "c.h5")
@@ -219,15 +267,26 @@ def test_a_keras_h5_controller_loads_and_matches_a_numpy_forward_pass(tmp_path, 
     assert np.allclose(c(x), expected, rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize("spec, match", [
-    (dense("dense", 2, "tanh"), r"Keras layer 'dense' has activation 'tanh'; only relu and linear are supported"),
-    ({"class_name": "Dropout", "config": {"name": "dropout", "rate": 0.5}}, r"Keras layer Dropout \('dropout'\) is not supported"),
-    ({"class_name": "ReLU", "config": {"name": "re_lu", "max_value": 6.0}}, r"Keras ReLU layer 're_lu' with max_value"),
-])
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        (dense("dense", 2, "tanh"), r"Keras layer 'dense' has activation 'tanh'; only relu and linear are supported"),
+        (
+            {"class_name": "Dropout", "config": {"name": "dropout", "rate": 0.5}},
+            r"Keras layer Dropout \('dropout'\) is not supported",
+        ),
+        (
+            {"class_name": "ReLU", "config": {"name": "re_lu", "max_value": 6.0}},
+            r"Keras ReLU layer 're_lu' with max_value",
+        ),
+    ],
+)
 def test_unsupported_keras_layers_are_refused_with_one_line(tmp_path, rng, spec, match):
     first = dense("dense_0", 2, "linear")
-    weights = {"dense_0": {"kernel": np.eye(2, dtype=np.float32), "bias": np.zeros(2, np.float32)},
-               "dense": {"kernel": np.eye(2, dtype=np.float32), "bias": np.zeros(2, np.float32)}}
+    weights = {
+        "dense_0": {"kernel": np.eye(2, dtype=np.float32), "bias": np.zeros(2, np.float32)},
+        "dense": {"kernel": np.eye(2, dtype=np.float32), "bias": np.zeros(2, np.float32)},
+    }
     write_keras_h5(tmp_path / "c.h5", [first, spec], weights)
     with pytest.raises(ConfigError, match=match) as err:
         NNController.load("xi1", tmp_path / "c.h5")
@@ -252,15 +311,28 @@ def test_an_onnx_bias_of_the_wrong_shape_is_bad_input(tmp_path, op):
     import onnx
     from onnx import TensorProto, helper, numpy_helper
 
-    inits = [numpy_helper.from_array(np.eye(2, dtype=np.float32), "W"), numpy_helper.from_array(np.zeros(3, np.float32), "b")]
-    nodes = ([helper.make_node("Gemm", ["x", "W", "b"], ["u"])] if op == "Gemm" else
-             [helper.make_node("MatMul", ["x", "W"], ["h"]), helper.make_node("Add", ["h", "b"], ["u"])])
-    graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 2])],
-                              [helper.make_tensor_value_info("u", TensorProto.FLOAT, [1, 2])], inits)
+    inits = [
+        numpy_helper.from_array(np.eye(2, dtype=np.float32), "W"),
+        numpy_helper.from_array(np.zeros(3, np.float32), "b"),
+    ]
+    nodes = (
+        [helper.make_node("Gemm", ["x", "W", "b"], ["u"])]
+        if op == "Gemm"
+        else [helper.make_node("MatMul", ["x", "W"], ["h"]), helper.make_node("Add", ["h", "b"], ["u"])]
+    )
+    graph = helper.make_graph(
+        nodes,
+        "g",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 2])],
+        [helper.make_tensor_value_info("u", TensorProto.FLOAT, [1, 2])],
+        inits,
+    )
     path = tmp_path / "bias.onnx"
     onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), str(path))
     node = "Gemm" if op == "Gemm" else "Add"
-    with pytest.raises(ConfigError, match=rf"{node} node '.*' in .* has a bias of shape \[3\] for a weight of shape \[2, 2\]"):
+    with pytest.raises(
+        ConfigError, match=rf"{node} node '.*' in .* has a bias of shape \[3\] for a weight of shape \[2, 2\]"
+    ):
         NNController.load("xi1", path)
 
 
@@ -292,7 +364,9 @@ def test_a_torch_file_that_would_run_code_is_refused_and_runs_nothing(tmp_path, 
     except ConfigError as exc:
         message = str(exc)
     assert not marker.exists()  # nothing ran
-    assert "\n" not in message and message.startswith(f"controller xi1: {tmp_path / 'evil.pt'} is not a weights-only torch file")
+    assert "\n" not in message and message.startswith(
+        f"controller xi1: {tmp_path / 'evil.pt'} is not a weights-only torch file"
+    )
 
 
 def test_a_torchscript_archive_is_refused_in_one_line(tmp_path, rng):
@@ -320,5 +394,7 @@ def test_load_records_the_sha256_of_the_bytes_it_read_and_the_weights_hash_is_fo
     assert pt.source.path == str(tmp_path / "c.pt") and pt.source.sha256 != onnx.source.sha256
     assert pt.weights_sha256() == onnx.weights_sha256() == c.weights_sha256()
     assert c.fingerprint() == c.weights_sha256()[:16] and c.source is None
-    other = NNController("xi1", [(W.copy(), b + (k == 1) * 1e-12, relu) for k, (W, b, relu) in enumerate(c.affine_layers())])
+    other = NNController(
+        "xi1", [(W.copy(), b + (k == 1) * 1e-12, relu) for k, (W, b, relu) in enumerate(c.affine_layers())]
+    )
     assert other.weights_sha256() != c.weights_sha256()

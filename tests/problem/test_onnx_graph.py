@@ -18,8 +18,10 @@ def reference_graph(path):
     model = onnx.load(str(path))
     g = model.graph
     inits = {t.name: numpy_helper.to_array(t).astype(np.float64) for t in g.initializer}
-    nodes = [(n.op_type, n.name, list(n.input), list(n.output),
-              {a.name: helper.get_attribute_value(a) for a in n.attribute}) for n in g.node]
+    nodes = [
+        (n.op_type, n.name, list(n.input), list(n.output), {a.name: helper.get_attribute_value(a) for a in n.attribute})
+        for n in g.node
+    ]
     return inits, nodes, [i.name for i in g.input], [o.name for o in g.output]
 
 
@@ -40,8 +42,13 @@ def test_every_shipped_controller_reads_as_the_onnx_package_reads_it(path):
 
 
 def save(path, nodes, inits, output="u"):
-    graph = helper.make_graph(nodes, "g", [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 3])],
-                              [helper.make_tensor_value_info(output, TensorProto.FLOAT, [1, 2])], inits)
+    graph = helper.make_graph(
+        nodes,
+        "g",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 3])],
+        [helper.make_tensor_value_info(output, TensorProto.FLOAT, [1, 2])],
+        inits,
+    )
     onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), str(path))
 
 
@@ -53,15 +60,20 @@ def test_every_tensor_encoding_and_gemm_attribute_gives_the_same_network(tmp_pat
     encodings = {
         "raw float": lambda a, n: numpy_helper.from_array(a.astype(np.float32), n),
         "raw double": lambda a, n: numpy_helper.from_array(a.astype(np.float64), n),
-        "float_data": lambda a, n: helper.make_tensor(n, TensorProto.FLOAT, a.shape, a.astype(np.float32).ravel().tolist()),
+        "float_data": lambda a, n: helper.make_tensor(
+            n, TensorProto.FLOAT, a.shape, a.astype(np.float32).ravel().tolist()
+        ),
         "double_data": lambda a, n: helper.make_tensor(n, TensorProto.DOUBLE, a.shape, a.ravel().tolist()),
     }
     for label, tensor in encodings.items():
         path = tmp_path / f"{label.replace(' ', '_')}.onnx"
-        nodes = [helper.make_node("Constant", [], ["W1"], value=tensor(W1, "W1")),
-                 helper.make_node("MatMul", ["x", "W1"], ["m"]), helper.make_node("Add", ["m", "b1"], ["h"]),
-                 helper.make_node("Relu", ["h"], ["r"]),
-                 helper.make_node("Gemm", ["r", "W2", "b2"], ["u"], transB=1, alpha=0.5, beta=2.0)]
+        nodes = [
+            helper.make_node("Constant", [], ["W1"], value=tensor(W1, "W1")),
+            helper.make_node("MatMul", ["x", "W1"], ["m"]),
+            helper.make_node("Add", ["m", "b1"], ["h"]),
+            helper.make_node("Relu", ["h"], ["r"]),
+            helper.make_node("Gemm", ["r", "W2", "b2"], ["u"], transB=1, alpha=0.5, beta=2.0),
+        ]
         save(path, nodes, [tensor(b1, "b1"), tensor(W2, "W2"), tensor(b2, "b2")])
         tol = 1e-5 if "float" in label and "double" not in label else 1e-12
         assert np.allclose(NNController.load("c", path)(x), expected, rtol=tol, atol=tol), label
@@ -86,4 +98,7 @@ def test_reading_an_onnx_controller_never_imports_the_onnx_package():
 
     path = PROJECT_ROOT / "experiments" / "uav" / "controllers" / "xi2.onnx"
     code = f"import sys; from nnltl.problem.network import NNController; NNController.load('xi2', {str(path)!r}); print('onnx' in sys.modules)"
-    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip() == "False"
+    assert (
+        subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
+        == "False"
+    )

@@ -23,7 +23,9 @@ def test_feasible_alphabet_disjoint_regions():
 
 
 def test_feasible_alphabet_overlapping_and_touching_regions():
-    over = labeller({"l1": {"lo": [0, 0], "hi": [2, 2]}, "l2": {"lo": [1, 1], "hi": [3, 3]}, "l3": {"lo": [2, 2], "hi": [4, 4]}})
+    over = labeller(
+        {"l1": {"lo": [0, 0], "hi": [2, 2]}, "l2": {"lo": [1, 1], "hi": [3, 3]}, "l3": {"lo": [2, 2], "hi": [4, 4]}}
+    )
     assert frozenset({"l1", "l2"}) in over.feasible and frozenset({"l2", "l3"}) in over.feasible
     assert frozenset({"l1", "l2", "l3"}) in over.feasible  # the single point (2, 2) is in all three
     nested = labeller({"l1": {"lo": [0, 0], "hi": [4, 4]}, "l2": {"lo": [1, 1], "hi": [2, 2]}})
@@ -91,8 +93,29 @@ def test_label_alphabet_also_has_the_symbols_of_points_outside_the_workspace():
     assert labeller().label_alphabet == labeller().feasible  # no workspace: the same
 
 
-NAMES = ["l1", "goal_2", "truth", "x", "u", "not", "l1_last", "true", "false", "last", "lastx", "last_goal", "truex",
-         "falsey", "Last", "L1", "l-1", "1a", "_a", "a b", ""]
+NAMES = [
+    "l1",
+    "goal_2",
+    "truth",
+    "x",
+    "u",
+    "not",
+    "l1_last",
+    "true",
+    "false",
+    "last",
+    "lastx",
+    "last_goal",
+    "truex",
+    "falsey",
+    "Last",
+    "L1",
+    "l-1",
+    "1a",
+    "_a",
+    "a b",
+    "",
+]
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -88,8 +88,13 @@ def test_a_built_in_backends_cache_key_holds_exactly_its_settings_fields(name):
     key = cached.key(system, controller, x0, 0)
     for f in dataclasses.fields(backend.Settings):  # every field is in the key: changing it changes the key
         value = backend.settings()[f.name]
-        other = {"x": 1} if isinstance(value, dict) else ([1] if isinstance(value, list) or value is None else
-                                                            (not value if isinstance(value, bool) else "other"))
+        other = (
+            {"x": 1}
+            if isinstance(value, dict)
+            else (
+                [1] if isinstance(value, list) or value is None else (not value if isinstance(value, bool) else "other")
+            )
+        )
         object.__setattr__(backend.config, f.name, other)  # bypasses the checks: only the key is looked at
         assert cached.key(system, controller, x0, 0) != key, f.name
         object.__setattr__(backend.config, f.name, value)

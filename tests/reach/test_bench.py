@@ -18,7 +18,9 @@ from nnltl_plugins.reach.interval import IntervalReach
 from nnltl_plugins.reach.sdp import SDPReach
 
 ALL_BENCHMARKS = sorted(p.stem for p in (CONF_DIR / "benchmark").glob("*.yaml"))
-SCALING = [b for b in ALL_BENCHMARKS if b.startswith(("size_", "horizon_"))]  # the scaling benchmarks: slow, tested below
+SCALING = [
+    b for b in ALL_BENCHMARKS if b.startswith(("size_", "horizon_"))
+]  # the scaling benchmarks: slow, tested below
 BENCHMARKS = [b for b in ALL_BENCHMARKS if b not in SCALING]
 BACKENDS = ["interval", "lp"]  # the fast backends; slower ones are run by the bench command itself
 
@@ -62,9 +64,20 @@ def test_missing_controller_file_is_a_config_error():
 
 def test_command_writes_bench_json(tmp_path: Path):
     out = subprocess.run(
-        [sys.executable, "-m", "nnltl.reach.bench", "benchmark=double_integrator", "reach=lp", "runs=3", "samples=300",
-         f"hydra.run.dir={tmp_path}"],
-        capture_output=True, text=True, check=True, cwd=tmp_path,
+        [
+            sys.executable,
+            "-m",
+            "nnltl.reach.bench",
+            "benchmark=double_integrator",
+            "reach=lp",
+            "runs=3",
+            "samples=300",
+            f"hydra.run.dir={tmp_path}",
+        ],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tmp_path,
     )
     record = json.loads((tmp_path / "bench.json").read_text())
     assert set(record) >= {"backend", "settings", "seconds", "error", "sound", "width_ratio", "steps", "peak_mib"}
@@ -78,7 +91,10 @@ def test_bench_json_carries_the_per_step_boxes():
     for step, ratio in zip(record["steps"], record["sampled_width_ratio"], strict=True):
         reach, sampled = step["reach"], step["sampled"]
         assert len(reach["lo"]) == len(sampled["hi"]) == 6  # every state dim
-        assert all(rl <= sl <= sh <= rh for rl, sl, sh, rh in zip(reach["lo"], sampled["lo"], sampled["hi"], reach["hi"], strict=True))
+        assert all(
+            rl <= sl <= sh <= rh
+            for rl, sl, sh, rh in zip(reach["lo"], sampled["lo"], sampled["hi"], reach["hi"], strict=True)
+        )
         w = [(reach["hi"][d] - reach["lo"][d]) / (sampled["hi"][d] - sampled["lo"][d]) for d in (0, 1, 2)]
         assert max(w) == pytest.approx(ratio)
     assert record["reference"] is None and record["reference_excess"] is None
@@ -93,7 +109,12 @@ def test_reference_file_sets_the_width_ratio(tmp_path: Path):
     assert again["width_ratio"] == pytest.approx(first["sampled_width_ratio"])  # same samples, same seed
     assert again["reference_excess"] <= 0  # sampled states lie inside the sound sets
     assert "reference" in again["steps"][0]
-    wide = {"steps": [{"lo": [x - 1 for x in s["sampled"]["lo"]], "hi": [x + 1 for x in s["sampled"]["hi"]]} for s in first["steps"]]}
+    wide = {
+        "steps": [
+            {"lo": [x - 1 for x in s["sampled"]["lo"]], "hi": [x + 1 for x in s["sampled"]["hi"]]}
+            for s in first["steps"]
+        ]
+    }
     ref.write_text(json.dumps(wide))
     loose = run(bench_cfg("benchmark=quadrotor_30", "reach=lp", "benchmark.steps=3", f"benchmark.reference={ref}"))
     assert max(loose["width_ratio"]) < 1 and loose["reference_excess"] > 0  # the reference is no inner estimate
@@ -151,9 +172,16 @@ print(json.dumps([during, after, record.get("blas_threads")]))
 def test_the_bench_runs_with_the_blas_threads_of_a_run_and_puts_them_back():
     """The bench applies blas_threads as python -m nnltl does (it ran with one thread per core, 4-6x slower on
     the 4x256 weight-decay benchmark of a loaded 2-core machine); the caller's limit is back after it."""
+
     def probe(*overrides: str) -> list:
-        proc = subprocess.run([sys.executable, "-c", PROBE_BLAS, *overrides], capture_output=True, text=True,
-                              cwd=PROJECT_ROOT, env={**os.environ, "OPENBLAS_NUM_THREADS": "2"}, check=True)
+        proc = subprocess.run(
+            [sys.executable, "-c", PROBE_BLAS, *overrides],
+            capture_output=True,
+            text=True,
+            cwd=PROJECT_ROOT,
+            env={**os.environ, "OPENBLAS_NUM_THREADS": "2"},
+            check=True,
+        )
         return json.loads(proc.stdout.strip().splitlines()[-1])
 
     (during,), after, setting = probe()
@@ -198,8 +226,16 @@ def test_a_failed_reach_computation_is_one_line_a_record_and_its_own_exit_code(m
     """reach=sdp whose solver gives up at step 2. Before: the ReachFailure left the command (a traceback, exit 1,
     no bench.json)."""
     fail_at_step_2(monkeypatch, SDPReach)
-    code, out, err = run_cli(monkeypatch, capsys, "benchmark=double_integrator", "reach=sdp", "reach.workers=1", "runs=2",
-                             "samples=50", f"hydra.run.dir={tmp_path}")
+    code, out, err = run_cli(
+        monkeypatch,
+        capsys,
+        "benchmark=double_integrator",
+        "reach=sdp",
+        "reach.workers=1",
+        "runs=2",
+        "samples=50",
+        f"hydra.run.dir={tmp_path}",
+    )
     assert code == FAILED_EXIT != 2
     assert err.strip().splitlines() == [f"bench: reach failed in run 1 of 2 at step 2: {SOLVER_GAVE_UP}"]
     record = json.loads((tmp_path / "bench.json").read_text())
@@ -221,8 +257,17 @@ def test_run_raises_the_failure_with_the_record_up_to_it(monkeypatch):
 
 def test_a_sweep_runs_every_job_and_exits_with_the_failure(monkeypatch, capsys, tmp_path):
     fail_at_step_2(monkeypatch, IntervalReach)
-    code, _out, err = run_cli(monkeypatch, capsys, "-m", "benchmark=double_integrator", "reach=interval,lp", "runs=1",
-                             "samples=50", "memory=false", f"hydra.sweep.dir={tmp_path}")
+    code, _out, err = run_cli(
+        monkeypatch,
+        capsys,
+        "-m",
+        "benchmark=double_integrator",
+        "reach=interval,lp",
+        "runs=1",
+        "samples=50",
+        "memory=false",
+        f"hydra.sweep.dir={tmp_path}",
+    )
     assert code == FAILED_EXIT and err.count("bench: reach failed in run 1 of 1 at step 2") == 1
     first, second = (json.loads((tmp_path / str(k) / "bench.json").read_text()) for k in (0, 1))
     assert first["backend"] == "interval" and first["failed"]["step"] == 2

@@ -52,8 +52,12 @@ def test_key_separates_settings_controllers_and_sets():
     system, ctrl, x0 = problem()
     other_ctrl = problem(1)[1]
     a, b = CachedReach(IntervalReach()), CachedReach(IntervalReach(round_off_abs=1e-6))
-    keys = {a.key(system, ctrl, x0, 0), b.key(system, ctrl, x0, 0), a.key(system, other_ctrl, x0, 0),
-            a.key(system, ctrl, Box([0, 0, 0], [0.3, 0.2, 0.2]), 0)}
+    keys = {
+        a.key(system, ctrl, x0, 0),
+        b.key(system, ctrl, x0, 0),
+        a.key(system, other_ctrl, x0, 0),
+        a.key(system, ctrl, Box([0, 0, 0], [0.3, 0.2, 0.2]), 0),
+    }
     assert len(keys) == 4
 
 

@@ -35,10 +35,22 @@ def test_paper_example_is_verified_with_the_two_controller_strategy(tmp_path):
 
 @pytest.mark.parametrize("worker", ["true", "false"])
 def test_figures_drawn_beside_validation_or_after_it_are_the_same(tmp_path, worker):
-    code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", f"plots.worker={worker}",
-                                    "plots.trajectories=3", "validation.samples=500"), tmp_path)
+    code, summary = execute(
+        cfg_for(
+            "+experiment=paper_example",
+            "tracking=none",
+            f"plots.worker={worker}",
+            "plots.trajectories=3",
+            "validation.samples=500",
+        ),
+        tmp_path,
+    )
     assert code == 0 and summary["verdict"] == "verified"
-    assert summary["plots"] == ["plots/edge00_1-2_xi1_verified.png", "plots/edge01_2-4_xi2_verified.png", "plots/dfa.png"]
+    assert summary["plots"] == [
+        "plots/edge00_1-2_xi1_verified.png",
+        "plots/edge01_2-4_xi2_verified.png",
+        "plots/dfa.png",
+    ]
     assert all((tmp_path / p).stat().st_size > 10_000 for p in summary["plots"])
     t = summary["timings"]
     assert t["plots"] > 0 and 0 <= t["plots_wait"] <= t["total"]
@@ -68,8 +80,14 @@ print(json.dumps([code, during, numpy_blas, os.environ.get("OPENBLAS_NUM_THREADS
 
 def test_a_run_sets_its_blas_threads_and_puts_them_back_and_a_bad_count_is_a_one_line_error(tmp_path):
     def probe(*overrides: str) -> list:
-        proc = subprocess.run([sys.executable, "-c", PROBE_BLAS, str(tmp_path), *overrides], capture_output=True, text=True,
-                              cwd=PROJECT_ROOT, env={**os.environ, "OPENBLAS_NUM_THREADS": "2"}, check=True)
+        proc = subprocess.run(
+            [sys.executable, "-c", PROBE_BLAS, str(tmp_path), *overrides],
+            capture_output=True,
+            text=True,
+            cwd=PROJECT_ROOT,
+            env={**os.environ, "OPENBLAS_NUM_THREADS": "2"},
+            check=True,
+        )
         return json.loads(proc.stdout.strip().splitlines()[-1])
 
     code, (during,), numpy_after, variable = probe("plots.enabled=false")
@@ -90,10 +108,16 @@ def test_a_plots_worker_that_is_not_a_boolean_is_a_one_line_error(tmp_path):
 @pytest.mark.parametrize(
     "override,message",
     [
-        ("plots.colour_map=rainbowz", "plots.colour_map must be a matplotlib colour map name (e.g. viridis, plasma, cividis), got 'rainbowz'"),
+        (
+            "plots.colour_map=rainbowz",
+            "plots.colour_map must be a matplotlib colour map name (e.g. viridis, plasma, cividis), got 'rainbowz'",
+        ),
         ("plots.dpi=0", "plots.dpi must be an integer >= 20 and <= 600, got 0"),
         ("plots.panel_size=[4]", "plots.panel_size must be [width, height] in inches, each >= 1 and <= 40, got [4]"),
-        ("plots.axis_names=p_x", "plots.axis_names must be a list of names of the state dimensions (e.g. [p_x, p_y]), got 'p_x'"),
+        (
+            "plots.axis_names=p_x",
+            "plots.axis_names must be a list of names of the state dimensions (e.g. [p_x, p_y]), got 'p_x'",
+        ),
     ],
 )
 def test_a_bad_figure_style_is_a_one_line_error_before_the_run(tmp_path, override, message):
@@ -102,8 +126,16 @@ def test_a_bad_figure_style_is_a_one_line_error_before_the_run(tmp_path, overrid
 
 
 def test_stable_command_line_keys(tmp_path):
-    cfg = cfg_for("+experiment=paper_example", "tracking=none", "spec.formula=F l1", "seed=3",
-                  "spec.initial_set.center=[0.1,0.1]", "search=dfs", "reach=interval", "dfa=mona")
+    cfg = cfg_for(
+        "+experiment=paper_example",
+        "tracking=none",
+        "spec.formula=F l1",
+        "seed=3",
+        "spec.initial_set.center=[0.1,0.1]",
+        "search=dfs",
+        "reach=interval",
+        "dfa=mona",
+    )
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] == "verified" and summary["seed"] == 3
     assert [s["controller"] for s in summary["strategy"]] == ["xi1"]
@@ -132,7 +164,10 @@ def test_unreachable_goal_is_not_verified_with_a_reason(tmp_path):
         ("progress_s=-1", "progress_s must be a finite number >= 0"),
         ("validation.samples=2.5", "validation.samples must be an integer >= 0"),
         ("verify.keep_sets=0", "verify.keep_sets must be an integer >= 1"),
-        ("++spec.initial_set={type: box, lo: [0,0], hi: [0.1,0.1]}", "a box given by lo/hi has no key(s) center, shape"),
+        (
+            "++spec.initial_set={type: box, lo: [0,0], hi: [0.1,0.1]}",
+            "a box given by lo/hi has no key(s) center, shape",
+        ),
         ("+spec.initial_set.lo=[0,0]", "an ellipsoid given by center/shape has no key(s) lo"),
         ("verify.fixed_point.every=-2", "verify.fixed_point.every must be an integer >= 0"),
         ("verify.fixed_point.floor=0", "verify.fixed_point needs every >= 0, margin >= 0 and floor > 0"),
@@ -146,7 +181,10 @@ def test_unreachable_goal_is_not_verified_with_a_reason(tmp_path):
         ("plots.max_edges=-1", "plots.max_edges must be an integer >= 0, got -1"),
         ("plots.trajectories=-1", "plots.trajectories must be an integer >= 0, got -1"),
         ("search.max_depth=-1", "search.max_depth must be an integer >= 1, got -1"),
-        ("validation.samples=1e11", "validation.samples=100000000000 needs about 17.64 TiB of memory (194 bytes per sampled state)"),
+        (
+            "validation.samples=1e11",
+            "validation.samples=100000000000 needs about 17.64 TiB of memory (194 bytes per sampled state)",
+        ),
         ("counterexample.first=1e10", "counterexample.first=10000000000 needs about 1.764 TiB of memory"),
         ("counterexample.samples=1e10", "counterexample.samples=10000000000 needs about 1.764 TiB of memory"),
     ],
@@ -160,8 +198,19 @@ def test_bad_input_is_a_one_line_error(tmp_path, override, message):
 
 def test_command_line_exit_code_and_message(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "nnltl", "+experiment=paper_example", "spec.formula=F l9", "tracking=none", f"hydra.run.dir={tmp_path}"],
-        capture_output=True, text=True, cwd=PROJECT_ROOT, env={**os.environ, "HYDRA_FULL_ERROR": "0"},
+        [
+            sys.executable,
+            "-m",
+            "nnltl",
+            "+experiment=paper_example",
+            "spec.formula=F l9",
+            "tracking=none",
+            f"hydra.run.dir={tmp_path}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=PROJECT_ROOT,
+        env={**os.environ, "HYDRA_FULL_ERROR": "0"},
     )
     assert proc.returncode == 2
     assert proc.stderr.strip().splitlines()[-1] == "error: formula atom(s) l9 name no region (regions: l1, l2)"
@@ -170,9 +219,21 @@ def test_command_line_exit_code_and_message(tmp_path):
 
 def test_an_internal_error_is_exit_code_4_with_the_traceback_in_result_json(tmp_path):
     proc = subprocess.run(
-        [sys.executable, "-m", "nnltl", "+experiment=paper_example", "reach=interval", "cache.enabled=false",
-         "reach._target_=tests.helpers.CrashingReach", "tracking=none", "plots.enabled=false", f"hydra.run.dir={tmp_path}"],
-        capture_output=True, text=True, cwd=PROJECT_ROOT,
+        [
+            sys.executable,
+            "-m",
+            "nnltl",
+            "+experiment=paper_example",
+            "reach=interval",
+            "cache.enabled=false",
+            "reach._target_=tests.helpers.CrashingReach",
+            "tracking=none",
+            "plots.enabled=false",
+            f"hydra.run.dir={tmp_path}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=PROJECT_ROOT,
     )
     assert proc.returncode == 4
     assert proc.stderr.strip().splitlines()[-1] == "error: internal error: ZeroDivisionError: a bug in a backend"
@@ -185,7 +246,9 @@ def test_a_figure_process_killed_while_drawing_costs_the_figures_not_the_verdict
 
     import nnltl.run.app as app
 
-    monkeypatch.setattr(app, "write_plots", lambda cfg, result, run_dir: os.kill(os.getpid(), signal.SIGKILL))  # in the child
+    monkeypatch.setattr(
+        app, "write_plots", lambda cfg, result, run_dir: os.kill(os.getpid(), signal.SIGKILL)
+    )  # in the child
     code, _summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "validation.samples=500"), tmp_path)
     written = json.loads((tmp_path / "result.json").read_text())
     assert code == 0 and written["verdict"] == "verified" and written["plots"] == []
@@ -214,15 +277,28 @@ def test_a_disk_that_fills_during_the_run_leaves_no_partial_result_json_and_no_l
     run.mkdir()
     (run / "result.json").write_text('{"verdict": "verified"}')  # an earlier run's, in the same folder
     (run / "app.log").symlink_to("/dev/full")  # the log file: every write fails with ENOSPC
-    proc = subprocess.run([sys.executable, "-c", FULL_DISK_RUN.format(limit=1000), "+experiment=paper_example", "tracking=none",
-                           "plots.enabled=false", "validation.samples=200", f"hydra.run.dir={run}"],
-                          capture_output=True, text=True, cwd=PROJECT_ROOT)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            FULL_DISK_RUN.format(limit=1000),
+            "+experiment=paper_example",
+            "tracking=none",
+            "plots.enabled=false",
+            "validation.samples=200",
+            f"hydra.run.dir={run}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=PROJECT_ROOT,
+    )
     assert proc.returncode == 2, proc.stderr
     assert "Traceback" not in proc.stderr and "Logging error" not in proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert lines[-1] == f"error: cannot write {run / 'result.json'}: File too large"
     assert [line for line in lines if "log file" in line] == [
-        f"warning: cannot write the log file {run / 'app.log'} (No space left on device): the run logs to the console only"]
+        f"warning: cannot write the log file {run / 'app.log'} (No space left on device): the run logs to the console only"
+    ]
     assert "verdict: VERIFIED" in proc.stdout  # the verdict is printed, then why result.json is not there
     assert sorted(p.name for p in run.iterdir()) == [".hydra", "app.log"]  # no partial, temporary or stale result.json
 
@@ -230,8 +306,13 @@ def test_a_disk_that_fills_during_the_run_leaves_no_partial_result_json_and_no_l
 def test_a_run_folder_whose_log_file_cannot_be_written_is_one_line_and_exit_2(tmp_path):
     run = tmp_path / "run"
     (run / "app.log").mkdir(parents=True)  # in the log file's place: Hydra cannot open it
-    proc = subprocess.run([sys.executable, "-m", "nnltl", "+experiment=paper_example", "tracking=none", f"hydra.run.dir={run}"],
-                          capture_output=True, text=True, cwd=PROJECT_ROOT)
+    proc = subprocess.run(
+        [sys.executable, "-m", "nnltl", "+experiment=paper_example", "tracking=none", f"hydra.run.dir={run}"],
+        capture_output=True,
+        text=True,
+        cwd=PROJECT_ROOT,
+    )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert proc.stderr.strip().splitlines() == [
-        f"error: cannot write {run / 'app.log'} (Is a directory): set hydra.run.dir (with -m: hydra.sweep.dir) to a writable directory"]
+        f"error: cannot write {run / 'app.log'} (Is a directory): set hydra.run.dir (with -m: hydra.sweep.dir) to a writable directory"
+    ]

@@ -19,5 +19,11 @@ def test_help_lists_every_experiment_and_stage_choice():
 
 
 def test_the_command_prints_it_and_exits_0():
-    out = subprocess.run([sys.executable, "-m", "nnltl", "--help"], cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=1800)
-    assert out.returncode == 0 and out.stdout.startswith("nnltl: verified compositions") and "powered by Hydra" not in out.stdout
+    out = subprocess.run(
+        [sys.executable, "-m", "nnltl", "--help"], cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=1800
+    )
+    assert (
+        out.returncode == 0
+        and out.stdout.startswith("nnltl: verified compositions")
+        and "powered by Hydra" not in out.stdout
+    )

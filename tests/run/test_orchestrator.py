@@ -10,8 +10,17 @@ from nnltl.run.orchestrator import build_problem, run, run_record
 
 def config(*overrides: str):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false",
-                                                        "validation.samples=200", "counterexample.samples=100", *overrides])
+        return compose(
+            config_name="config",
+            overrides=[
+                "+experiment=paper_example",
+                "tracking=none",
+                "plots.enabled=false",
+                "validation.samples=200",
+                "counterexample.samples=100",
+                *overrides,
+            ],
+        )
 
 
 def test_a_controller_mapping_to_an_unknown_controller_is_an_error():
@@ -61,8 +70,11 @@ def test_the_record_fingerprints_every_controller_as_the_run_read_it():
     assert set(summary["controllers"]) == set(problem.controllers)
     for name, entry in summary["controllers"].items():
         path = resolve_path(str(cfg.controllers[name])).resolve()
-        assert entry == {"file": str(path), "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
-                         "weights_sha256": problem.controllers[name].weights_sha256()}
+        assert entry == {
+            "file": str(path),
+            "sha256": hashlib.sha256(path.read_bytes()).hexdigest(),
+            "weights_sha256": problem.controllers[name].weights_sha256(),
+        }
 
 
 def test_the_log_says_which_region_x0_reads_and_names_the_state_the_search_starts_in(caplog):

@@ -35,7 +35,9 @@ def test_repeated_failures_are_printed_once_with_their_count_and_start_steps():
 
 
 def test_different_failures_stay_apart():
-    text = format_summary(RunRecord(Verdict.NOT_VERIFIED, formula="F l1", attempts=[attempt(0), attempt(2, "R_3 leaves the workspace")]))
+    text = format_summary(
+        RunRecord(Verdict.NOT_VERIFIED, formula="F l1", attempts=[attempt(0), attempt(2, "R_3 leaves the workspace")])
+    )
     assert len([line for line in text.splitlines() if "enters_forbidden" in line]) == 2 and "times" not in text
 
 
@@ -50,7 +52,11 @@ class _Stage(Stage):
 
 
 def test_a_stage_reports_the_distributions_it_requires_and_its_tools():
-    assert stage_versions(_Stage) == {"numpy": np.__version__, "no-such-distribution-nnltl": "not installed", "some-tool": "1.2"}
+    assert stage_versions(_Stage) == {
+        "numpy": np.__version__,
+        "no-such-distribution-nnltl": "not installed",
+        "some-tool": "1.2",
+    }
     assert stage_versions(Stage) == {}  # a stage that declares nothing adds nothing
     assert stage_versions(object) == stage_versions(len) == {}  # nor does a target that is no stage class
 
@@ -66,13 +72,21 @@ def test_versions_are_the_core_packages_plus_those_of_the_configured_stages():
 
 
 def test_result_json_records_the_versions_of_the_stages_the_run_used(tmp_path):
-    cfg = cfg_for("+experiment=paper_example", "reach=interval", "dfa=mona", "tracking=none", "plots.enabled=false",
-                  "validation.samples=200")
+    cfg = cfg_for(
+        "+experiment=paper_example",
+        "reach=interval",
+        "dfa=mona",
+        "tracking=none",
+        "plots.enabled=false",
+        "validation.samples=200",
+    )
     code, summary = execute(cfg, tmp_path)
     assert code == 0
     written = json.loads((tmp_path / "result.json").read_text())["versions"]
     assert written == summary["versions"] and {"python", "nnltl", "ltlf2dfa"} <= set(written)
-    assert ("mona" in written) == (shutil.which("mona") is not None) and "scs" not in written and "mlflow" not in written
+    assert (
+        ("mona" in written) == (shutil.which("mona") is not None) and "scs" not in written and "mlflow" not in written
+    )
 
 
 def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
@@ -85,8 +99,10 @@ def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
     from tests.helpers import cfg_for
 
     with caplog.at_level(logging.INFO, logger="nnltl"):
-        code, summary = execute(cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false",
-                                        'spec.formula="X(!l1 & !l2)"'), tmp_path)
+        code, summary = execute(
+            cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false", 'spec.formula="X(!l1 & !l2)"'),
+            tmp_path,
+        )
     assert code == 0 and summary["verdict"] == "not_verified" and summary["attempts"] == []
     lines = format_summary(read(tmp_path)).splitlines()
     edge = "2 after any symbol -> 3 accepting for good"  # X(...): any first symbol, then the one the goal reads
@@ -97,10 +113,14 @@ def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
 def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
     from nnltl.run.results import not_verified_reasons
 
-    record = RunRecord(Verdict.NOT_VERIFIED, dfa=dfa_info(), search={"max_depth": 1, "caps_hit": ["max_depth"], "skipped_edges": []})
+    record = RunRecord(
+        Verdict.NOT_VERIFIED, dfa=dfa_info(), search={"max_depth": 1, "caps_hit": ["max_depth"], "skipped_edges": []}
+    )
     assert not_verified_reasons(record) == ["the search stopped at its max_depth cap 1", "no edge was attempted"]
     record.search = {"caps_hit": [], "skipped_edges": []}
-    assert not_verified_reasons(record) == ["no edge was attempted: the search found no DFA edge from state 1 worth verifying"]
+    assert not_verified_reasons(record) == [
+        "no edge was attempted: the search found no DFA edge from state 1 worth verifying"
+    ]
 
 
 @pytest.mark.parametrize("verdict", ["verified", "not_verified"])
@@ -109,7 +129,10 @@ def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, ver
     text = format_summary(read(tmp_path))
     assert text.startswith(f"verdict: {verdict.upper()}")
     if verdict == "verified":
-        assert "strategy (event-triggered mode map): 1 (start): xi1, 2 (after l1): xi2" in text and "validation (supervisor)" in text
+        assert (
+            "strategy (event-triggered mode map): 1 (start): xi1, 2 (after l1): xi2" in text
+            and "validation (supervisor)" in text
+        )
     else:
         assert "in state 1 (start) with xi1: goal_not_reached at step 2" in text and "strategy" not in text
 
@@ -118,37 +141,73 @@ NAMES = {"1": "start", "2": "after l1", "3": "rejecting sink", "4": "accepting f
 
 
 def test_the_summary_names_the_dfa_states_of_the_strategy_and_of_a_failure_into_the_rejecting_sink():
-    failed = attempt(0, "R_5 may read {l2}, which moves the DFA out of 1 (start) into 3 (rejecting sink): touches l2",
-                     counterexample=Counterexample(True, 20, enters_forbidden=20, x0=[0.0, 0.0], kind="enters_forbidden", step=5,
-                                                   symbol=["l2"], dfa_state="3"))
-    strategy = TimeStrategy.from_dict([{"controller": "xi1", "horizon": 3, "from": "1", "to": "2", "t0": 0},
-                                       {"controller": "xi2", "horizon": 2, "from": "2", "to": "4", "t0": 3}])
-    text = format_summary(RunRecord(Verdict.VERIFIED, formula="F l2 & (!l2 U l1)", strategy=strategy, attempts=[failed],
-                                    dfa=dfa_info(NAMES)))
+    failed = attempt(
+        0,
+        "R_5 may read {l2}, which moves the DFA out of 1 (start) into 3 (rejecting sink): touches l2",
+        counterexample=Counterexample(
+            True, 20, enters_forbidden=20, x0=[0.0, 0.0], kind="enters_forbidden", step=5, symbol=["l2"], dfa_state="3"
+        ),
+    )
+    strategy = TimeStrategy.from_dict(
+        [
+            {"controller": "xi1", "horizon": 3, "from": "1", "to": "2", "t0": 0},
+            {"controller": "xi2", "horizon": 2, "from": "2", "to": "4", "t0": 3},
+        ]
+    )
+    text = format_summary(
+        RunRecord(
+            Verdict.VERIFIED, formula="F l2 & (!l2 U l1)", strategy=strategy, attempts=[failed], dfa=dfa_info(NAMES)
+        )
+    )
     lines = text.splitlines()
-    assert lines[1] == "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good); total horizon 5"
+    assert (
+        lines[1]
+        == "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good); total horizon 5"
+    )
     assert lines[2].startswith("  1 start -> 2 after l1 with xi1: enters_forbidden at step 3: ")
     assert lines[3].endswith("(enters_forbidden at step 5, reading l2 -> 3 rejecting sink)")
-    event = format_summary(RunRecord(Verdict.VERIFIED, strategy=EventStrategy({"1": "xi1", "2": "xi2"}, {}, 5, 5, None),
-                                     dfa=dfa_info(NAMES)))
+    event = format_summary(
+        RunRecord(
+            Verdict.VERIFIED, strategy=EventStrategy({"1": "xi1", "2": "xi2"}, {}, 5, 5, None), dfa=dfa_info(NAMES)
+        )
+    )
     assert "mode map): 1 (start): xi1, 2 (after l1): xi2;" in event
 
 
 def test_a_run_names_its_dfa_states_in_result_json_and_the_summary(tmp_path):
-    code, _summary = execute(cfg_for("+experiment=paper_example", "reach=interval", "tracking=none", "plots.enabled=false",
-                                    "validation.samples=200"), tmp_path)
+    code, _summary = execute(
+        cfg_for(
+            "+experiment=paper_example",
+            "reach=interval",
+            "tracking=none",
+            "plots.enabled=false",
+            "validation.samples=200",
+        ),
+        tmp_path,
+    )
     assert code == 0
     written = json.loads((tmp_path / "result.json").read_text())
     assert written["dfa"]["state_names"] == NAMES  # MONA's numbers for F l2 & (!l2 U l1)
-    assert [(s["from_name"], s["to_name"]) for s in written["strategy"]] == [("start", "after l1"), ("after l1", "accepting for good")]
-    assert "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good)" in format_summary(read(tmp_path))
+    assert [(s["from_name"], s["to_name"]) for s in written["strategy"]] == [
+        ("start", "after l1"),
+        ("after l1", "accepting for good"),
+    ]
+    assert "strategy: xi1 x3 (1 start -> 2 after l1), xi2 x2 (2 after l1 -> 4 accepting for good)" in format_summary(
+        read(tmp_path)
+    )
 
 
 def test_case1s_summary_names_the_regions_its_strategy_visits_and_the_accepting_state(tmp_path):
-    code, summary = execute(cfg_for("+experiment=case1", "tracking=none", "plots.enabled=false", "validation.samples=200"), tmp_path)
+    code, summary = execute(
+        cfg_for("+experiment=case1", "tracking=none", "plots.enabled=false", "validation.samples=200"), tmp_path
+    )
     assert code == 0 and summary["verdict"] == "verified"
     names = summary["dfa"]["state_names"]
     assert sorted(names.values()) == ["accepting for good", "after l1", "after l2", "rejecting sink", "start"]
     (line,) = [line for line in format_summary(read(tmp_path)).splitlines() if line.startswith("strategy:")]
     steps = [f"({edge_text(s['from'], s['to'], names)})" for s in summary["strategy"]]
-    assert all(step in line for step in steps) and steps[0].startswith("(1 start -> ") and steps[-1].endswith("accepting for good)")
+    assert (
+        all(step in line for step in steps)
+        and steps[0].startswith("(1 start -> ")
+        and steps[-1].endswith("accepting for good)")
+    )

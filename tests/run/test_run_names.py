@@ -16,11 +16,13 @@ FORMULA = "F l2 & (!l2 U l1)"
 @pytest.fixture
 def hydra_run():
     """compose(overrides) as a Hydra run sees it: HydraConfig set (its choices, its task overrides)."""
+
     def make(*overrides: str):
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
             cfg = compose(config_name="config", overrides=list(overrides), return_hydra_config=True)
         HydraConfig.instance().set_config(cfg)
         return cfg
+
     yield make
     HydraConfig.instance().cfg = None
 
@@ -33,8 +35,15 @@ def test_single_runs_of_different_compositions_differ_in_their_first_words(hydra
 
 
 def test_a_jobs_overrides_come_first_by_their_last_key_part(hydra_run):
-    name = run_name(hydra_run("+experiment=paper_example", "spec.initial_set.center=[0.4,0.2]", "horizon_cap=2",
-                              "reach=interval", "tracking=none"))
+    name = run_name(
+        hydra_run(
+            "+experiment=paper_example",
+            "spec.initial_set.center=[0.4,0.2]",
+            "horizon_cap=2",
+            "reach=interval",
+            "tracking=none",
+        )
+    )
     assert name == f"center=[0.4,0.2] · horizon_cap=2 · interval · {FORMULA} · time · paper_example"
     swept = run_name(hydra_run("+experiment=paper_example", "spec.formula='F l1'"))
     assert swept == "formula=F l1 · time · lp · paper_example"  # the formula once, where the override puts it
@@ -54,18 +63,29 @@ def test_a_long_name_is_cut_to_what_mlflows_database_stores(hydra_run):
 
 
 def failed(explanation: str | None, src: str = "1", dst: str = "2") -> RunRecord:
-    cex = Counterexample(True, 100, goal_not_reached=100, explanation=explanation, kind="goal_not_reached", x0=[0.1, 0.0],
-                         step=2) if explanation else None
-    return RunRecord(Verdict.NOT_VERIFIED, formula=FORMULA, attempts=[
-        Attempt(src, dst, "xi1", Outcome.GOAL_NOT_REACHED, 2, "d", 0.0, 0.0, None, 0, counterexample=cex)])
+    cex = (
+        Counterexample(
+            True, 100, goal_not_reached=100, explanation=explanation, kind="goal_not_reached", x0=[0.1, 0.0], step=2
+        )
+        if explanation
+        else None
+    )
+    return RunRecord(
+        Verdict.NOT_VERIFIED,
+        formula=FORMULA,
+        attempts=[Attempt(src, dst, "xi1", Outcome.GOAL_NOT_REACHED, 2, "d", 0.0, 0.0, None, 0, counterexample=cex)],
+    )
 
 
 def test_the_verdict_and_why_lead_the_name_and_are_params():
     name = f"horizon_cap=2 · {FORMULA} · time · lp · paper_example"
     verified = RunRecord(Verdict.VERIFIED, formula=FORMULA)
     real = failed("real_failure")
-    for record, lead, why in ((verified, "✓", "verified"), (real, "✗ real failure", "real failure"),
-                              (RunRecord.failed(None, "bad"), "! error", "error")):
+    for record, lead, why in (
+        (verified, "✓", "verified"),
+        (real, "✗ real failure", "real failure"),
+        (RunRecord.failed(None, "bad"), "! error", "error"),
+    ):
         tags = closing_tags(name, record)
         assert tags["mlflow.runName"] == f"{lead} · {name}" and tags["verdict"] == record.verdict.value
         assert tags["mlflow.note.content"].startswith(f"**{lead}** ({record.verdict.value})\n\n```\nverdict: ")
@@ -74,6 +94,8 @@ def test_the_verdict_and_why_lead_the_name_and_are_params():
 
 def test_an_event_triggered_failure_has_a_why_too():
     """Its attempts name a DFA state, not an edge: undecided (an event search simulates no counterexample)."""
-    event = RunRecord(Verdict.NOT_VERIFIED, attempts=[ModeAttempt("1", "xi1", 0, Outcome.GOAL_NOT_REACHED, 2, "d", 0.0)])
+    event = RunRecord(
+        Verdict.NOT_VERIFIED, attempts=[ModeAttempt("1", "xi1", 0, Outcome.GOAL_NOT_REACHED, 2, "d", 0.0)]
+    )
     assert outcome(event) == "undecided"
     assert outcome(failed("real_failure", "2", "2")) == "undecided"  # a self-loop is no reason

@@ -71,7 +71,10 @@ def test_box_containment_and_disjointness_match_brute_force(seed):
             continue  # a vertex on the box's face: the LP pad decides, not geometry
         assert p.is_inside_box(lo, hi, dims) == bool(np.all((V[:, dims] >= lo) & (V[:, dims] <= hi)))
         A = np.vstack([p.H, np.eye(n)[dims], -np.eye(n)[dims]])
-        meets = linprog(np.zeros(n), A_ub=A, b_ub=np.r_[p.h, hi, -lo], bounds=[(None, None)] * n, method="highs").status == 0
+        meets = (
+            linprog(np.zeros(n), A_ub=A, b_ub=np.r_[p.h, hi, -lo], bounds=[(None, None)] * n, method="highs").status
+            == 0
+        )
         assert p.is_disjoint_from_box(lo, hi, dims) == (not meets)
         answers.add(meets)
     assert answers == {True, False}

@@ -27,7 +27,13 @@ def lp_member(z: Zonotope, x: np.ndarray) -> bool:
 def lp_meets_box(z: Zonotope, lo, hi, dims) -> bool:
     """Brute force: is there xi in [-1, 1]^q with lo <= (c + G xi)[dims] <= hi?"""
     G, c = z.generators[dims], z.center[dims]
-    res = linprog(np.zeros(z.order), A_ub=np.vstack([G, -G]), b_ub=np.r_[hi - c, c - lo], bounds=[(-1, 1)] * z.order, method="highs")
+    res = linprog(
+        np.zeros(z.order),
+        A_ub=np.vstack([G, -G]),
+        b_ub=np.r_[hi - c, c - lo],
+        bounds=[(-1, 1)] * z.order,
+        method="highs",
+    )
     return res.status == 0
 
 
@@ -215,9 +221,11 @@ def test_lp_membership_prints_nothing_and_leaves_stdout_alone():
     import subprocess
     import sys
 
-    code = ("import numpy as np; from nnltl.sets.zonotope import Zonotope, _lp_contains; "
-            "z = Zonotope(np.zeros(2), np.array([[1.0, 0.5], [0.0, 1.0]])); "
-            "print(_lp_contains(z, np.array([[0.1, 0.1], [3.0, 3.0]])).tolist())")
+    code = (
+        "import numpy as np; from nnltl.sets.zonotope import Zonotope, _lp_contains; "
+        "z = Zonotope(np.zeros(2), np.array([[1.0, 0.5], [0.0, 1.0]])); "
+        "print(_lp_contains(z, np.array([[0.1, 0.1], [3.0, 3.0]])).tolist())"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout == "[True, False]\n"
 
@@ -258,9 +266,13 @@ def boundary_batch(z: Zonotope, box_images: np.ndarray, rng: np.random.Generator
     corners = np.array(list(product([-1.0, 1.0], repeat=z.dim)))
     a = rng.standard_normal((60, z.dim))
     vertex = z.center + np.where(a @ z.generators >= 0, 1.0, -1.0) @ z.generators.T
-    groups = [(z.center + corners @ box_images.T, True), (vertex, True),
-              (z.center + (1 - 1e-6) * (vertex - z.center), True), (z.center + (1 + 1e-6) * (vertex - z.center), False),
-              (z.center + rng.uniform(-1, 1, (60, z.order)) @ z.generators.T, True)]
+    groups = [
+        (z.center + corners @ box_images.T, True),
+        (vertex, True),
+        (z.center + (1 - 1e-6) * (vertex - z.center), True),
+        (z.center + (1 + 1e-6) * (vertex - z.center), False),
+        (z.center + rng.uniform(-1, 1, (60, z.order)) @ z.generators.T, True),
+    ]
     points = np.vstack([p for p, _ in groups])
     truth = np.concatenate([np.full(len(p), inside) for p, inside in groups])
     order = rng.permutation(len(points))

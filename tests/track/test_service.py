@@ -144,8 +144,9 @@ def test_a_store_file_deleted_under_the_service_retires_it_and_the_runs_still_tr
     anew, anew_pid = run("anew")
     assert anew.served and anew_pid not in (first_pid, alone_pid)  # a new service opened the new file
     assert wait_for(lambda: not alive(first_pid))  # the retired one ended
-    assert (f"tracking service {first_pid} stopped: retired (its store file was deleted or replaced) and its last run "
-            "ended") in log_of(short_dir)
+    assert (
+        f"tracking service {first_pid} stopped: retired (its store file was deleted or replaced) and its last run ended"
+    ) in log_of(short_dir)
 
 
 class EnvTracker(NoOpTracker):
@@ -214,15 +215,20 @@ def test_a_run_whose_service_is_killed_finishes_its_tracked_run_itself(tmp_path,
         worker.finish("FINISHED")
     served, alone = calls(record)[:2], calls(record)[2:]
     assert [c[1] for c in served] == ["start", "log_params"]
-    assert [c[1:] for c in alone] == [["resume", f"run-{pid}"], ["log_params", {"seed": 0}],
-                                      ["log_metrics", {"verdict": 1.0}], ["finish", "FINISHED"]]
+    assert [c[1:] for c in alone] == [
+        ["resume", f"run-{pid}"],
+        ["log_params", {"seed": 0}],
+        ["log_metrics", {"verdict": 1.0}],
+        ["finish", "FINISHED"],
+    ]
     assert {c[0] for c in alone} not in ({pid}, {os.getpid()})  # in a fork of the run's own
     assert "the tracking service ended before this run did" in caplog.text
     assert not any(s["pid"] == pid for s in services())  # its registry entry, left behind, is removed
 
 
-def test_a_served_run_says_its_id_before_finish_and_a_killed_service_is_made_up_for_in_this_process(tmp_path, short_dir,
-                                                                                                     caplog):
+def test_a_served_run_says_its_id_before_finish_and_a_killed_service_is_made_up_for_in_this_process(
+    tmp_path, short_dir, caplog
+):
     """A sweep's parent run (fork=False): its id, which the sweep hands to its jobs, is the one the service's
     tracker opened; if the service is killed, the run's calls are made again in the sweep's own process."""
     record = tmp_path / "calls.jsonl"
@@ -260,8 +266,9 @@ def test_a_first_service_in_a_folder_of_its_own_leaves_the_default_folder_privat
 
 
 def cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "nnltl.track.service", *args], capture_output=True, text=True,
-                          cwd=PROJECT_ROOT)
+    return subprocess.run(
+        [sys.executable, "-m", "nnltl.track.service", *args], capture_output=True, text=True, cwd=PROJECT_ROOT
+    )
 
 
 def test_the_command_line_explains_itself_and_bad_usage_is_one_line_exit_2():
@@ -279,6 +286,7 @@ def test_status_lists_the_services_and_stop_ends_one_by_pid_or_key_saying_why_in
     first, second = short_dir, short_dir.with_name("other")
     session(tmp_path / "a.jsonl", first)
     session(tmp_path / "b.jsonl", second, 3600)
+
     def listed() -> dict:
         return {s["folder"]: s for s in services()}
 

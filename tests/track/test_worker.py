@@ -161,4 +161,5 @@ def test_without_fork_and_without_a_service_every_call_is_made_in_this_process(t
     assert [c[1] for c in made] == ["start", "log_params", "log_metrics", "finish"]
     assert {c[0] for c in made} == {os.getpid()}
     assert [r.getMessage() for r in caplog.records if r.name == "nnltl.track.tracker"] == [
-        "MLflow tracking off: cannot log metrics at nowhere: OSError: full"]
+        "MLflow tracking off: cannot log metrics at nowhere: OSError: full"
+    ]

@@ -49,7 +49,10 @@ def test_regions_are_pairwise_disjoint_and_miss_every_initial_set():
         for box in boxes:  # the X0 ball (radius 0.5 in position) vs the box: closest point
             closest = np.clip(centre, box.lo, box.hi)
             assert np.linalg.norm(closest - centre) > 0.5, f"X0 of case {case} meets {box.name}"
-        assert WORKSPACE.contains_points(np.array(centre) + 0.5).all() and WORKSPACE.contains_points(np.array(centre) - 0.5).all()
+        assert (
+            WORKSPACE.contains_points(np.array(centre) + 0.5).all()
+            and WORKSPACE.contains_points(np.array(centre) - 0.5).all()
+        )
 
 
 def _summary(name: str, x0: np.ndarray, steps: int = 80) -> dict:

@@ -72,20 +72,37 @@ def test_the_default_out_dir_holds_the_shipped_controllers_and_is_refused():
 
 @pytest.mark.slow
 def test_command_line_entry(tmp_path):
-    cmd = [sys.executable, "-m", "nnltl.training.train", "train_controller=xi1_poor", f"out_dir={tmp_path}", f"hydra.run.dir={tmp_path / 'run'}", *TINY]
+    cmd = [
+        sys.executable,
+        "-m",
+        "nnltl.training.train",
+        "train_controller=xi1_poor",
+        f"out_dir={tmp_path}",
+        f"hydra.run.dir={tmp_path / 'run'}",
+        *TINY,
+    ]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=1800)
     assert done.returncode == 0, done.stderr
     assert (tmp_path / "xi1_poor.onnx").is_file() and (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
     out = done.stdout
-    assert "held-out" in out and "R^2" in out and all(f"wrote {tmp_path / ('xi1_poor' + e)}" in out for e in (".onnx", ".pt", ".json"))
+    assert (
+        "held-out" in out
+        and "R^2" in out
+        and all(f"wrote {tmp_path / ('xi1_poor' + e)}" in out for e in (".onnx", ".pt", ".json"))
+    )
     bad = subprocess.run([*cmd, "controller.region=l9", "overwrite=true"], capture_output=True, text=True, timeout=1800)
     assert bad.returncode == 2 and bad.stderr.strip().splitlines()[-1].startswith("error: controller.region")
 
 
 @pytest.mark.parametrize(
     "override, message",
-    [("dataset.n_points=0", "n_points"), ("regions_file=/nonexistent.yaml", "regions file not found"), ("fit.epochs=0", "epochs"),
-     ("mpc.q=[1,1,1]", "mpc.q"), ("dataset.sample_lo=[0,0]", "sampling box")],
+    [
+        ("dataset.n_points=0", "n_points"),
+        ("regions_file=/nonexistent.yaml", "regions file not found"),
+        ("fit.epochs=0", "epochs"),
+        ("mpc.q=[1,1,1]", "mpc.q"),
+        ("dataset.sample_lo=[0,0]", "sampling box"),
+    ],
 )
 def test_bad_settings_are_one_line_config_errors(tmp_path, override, message):
     with pytest.raises(ConfigError, match=message):

@@ -29,7 +29,9 @@ def test_gate_is_verified_event_triggered_after_backtracking_and_validates():
     assert (first.state, first.controller, first.outcome) == ("1", "xi1", Outcome.GOAL_NOT_REACHED)
     assert "step 40" in first.detail and "DFA state(s) 1" in first.detail
     steps = out.strategy.to_dict()["steps"]
-    assert steps["1"]["first"] == 0 and steps["2"]["first"] <= steps["1"]["last"]  # both modes run at once, per trajectory
+    assert (
+        steps["1"]["first"] == 0 and steps["2"]["first"] <= steps["1"]["last"]
+    )  # both modes run at once, per trajectory
     assert out.notes["caps_hit"] == []
     report = validate_strategy(problem, dfa, out.strategy, 10_000, np.random.default_rng(0))
     assert report.clean, report
@@ -97,8 +99,14 @@ def test_a_failed_search_is_run_again_with_the_refined_backend():
     assert len(out.notes["rounds"]) == 1
 
 
-FORMULAS = ["F l1", "F l1 & (!l3 U l1)", "F (l1 & F l2)", "F l1 & F l2 & (!l3 U l1) & (!l3 U l2)",
-            "F l2 & (!l2 U l1)", "F (l1 | l2) & (!l3 U (l1 | l2))"]
+FORMULAS = [
+    "F l1",
+    "F l1 & (!l3 U l1)",
+    "F (l1 & F l2)",
+    "F l1 & F l2 & (!l3 U l1) & (!l3 U l2)",
+    "F l2 & (!l2 U l1)",
+    "F (l1 | l2) & (!l3 U (l1 | l2))",
+]
 CELLS = [(x, y) for x in (0, 3, 6) for y in (0, 3, 6)]
 
 
@@ -106,12 +114,21 @@ CELLS = [(x, y) for x in (0, 3, 6) for y in (0, 3, 6)]
 def tasks(draw):
     slots = draw(st.permutations(range(len(CELLS))))
     sizes = draw(st.lists(st.floats(0.6, 1.5), min_size=4, max_size=4))
-    regions = {f"l{k + 1}": {"lo": list(CELLS[slots[k]]), "hi": [CELLS[slots[k]][0] + sizes[k], CELLS[slots[k]][1] + sizes[k]]}
-               for k in range(3)}
-    return dict(regions=regions, start=np.array(CELLS[slots[3]]) + sizes[3] / 2, radius=draw(st.floats(0.02, 0.6)),
-                formula=draw(st.sampled_from(FORMULAS)), gain=draw(st.floats(0.2, 0.9)), noise=draw(st.floats(0.0, 0.3)),
-                seed=draw(st.integers(0, 2**16)), max_pieces=draw(st.sampled_from([1, 4, 8])),
-                output=draw(st.sampled_from(["zonotope", "zonotope", "box"])))
+    regions = {
+        f"l{k + 1}": {"lo": list(CELLS[slots[k]]), "hi": [CELLS[slots[k]][0] + sizes[k], CELLS[slots[k]][1] + sizes[k]]}
+        for k in range(3)
+    }
+    return dict(
+        regions=regions,
+        start=np.array(CELLS[slots[3]]) + sizes[3] / 2,
+        radius=draw(st.floats(0.02, 0.6)),
+        formula=draw(st.sampled_from(FORMULAS)),
+        gain=draw(st.floats(0.2, 0.9)),
+        noise=draw(st.floats(0.0, 0.3)),
+        seed=draw(st.integers(0, 2**16)),
+        max_pieces=draw(st.sampled_from([1, 4, 8])),
+        output=draw(st.sampled_from(["zonotope", "zonotope", "box"])),
+    )
 
 
 @pytest.mark.slow
@@ -122,9 +139,17 @@ def test_every_event_verified_strategy_passes_monte_carlo_validation(task):
     rng = np.random.default_rng(task["seed"])
     lab = make_labeller(task["regions"], {"lo": [-2, -2], "hi": [10, 10]}, [0, 1], 2)
     x0 = Box(task["start"] - task["radius"], task["start"] + task["radius"])
-    controllers = {f"xi{name[1:]}": affine_controller(task["gain"] * np.eye(2) / 0.5, np.add(r["lo"], r["hi"]) / 2,
-                                                      name=f"xi{name[1:]}", noise=task["noise"], rng=rng, hidden=6)
-                   for name, r in task["regions"].items()}
+    controllers = {
+        f"xi{name[1:]}": affine_controller(
+            task["gain"] * np.eye(2) / 0.5,
+            np.add(r["lo"], r["hi"]) / 2,
+            name=f"xi{name[1:]}",
+            noise=task["noise"],
+            rng=rng,
+            hidden=6,
+        )
+        for name, r in task["regions"].items()
+    }
     problem = Problem(single_integrator(2, 0.5, 1.5), controllers, lab, x0, task["formula"], {})
     dfa = build_dfa(ProgressionDFABuilder(), task["formula"], lab.names, lab.label_alphabet)
     pruned = PrunedDFA(dfa, lab.feasible)

@@ -18,7 +18,9 @@ BROKEN_SEARCH = "search._target_=no.such.Search"
 
 
 def test_the_time_composition_builds_the_configured_search_and_rule():
-    composition = instantiate_stage(cfg_for("search=bfs", "search.max_depth=7", "verify.rule=strict").composition, "composition")
+    composition = instantiate_stage(
+        cfg_for("search=bfs", "search.max_depth=7", "verify.rule=strict").composition, "composition"
+    )
     assert isinstance(composition, TimeTriggered) and isinstance(composition.search, BreadthFirst)
     assert composition.search.config.max_depth == 7 and composition.rule is EdgeRule.STRICT
 
@@ -26,7 +28,9 @@ def test_the_time_composition_builds_the_configured_search_and_rule():
 def test_a_broken_search_stage_is_an_error_of_the_time_composition_only():
     with pytest.raises(ConfigError, match="cannot build the search stage"):
         instantiate_stage(cfg_for(BROKEN_SEARCH).composition, "composition")
-    assert isinstance(instantiate_stage(cfg_for(BROKEN_SEARCH, "composition=event").composition, "composition"), EventTriggered)
+    assert isinstance(
+        instantiate_stage(cfg_for(BROKEN_SEARCH, "composition=event").composition, "composition"), EventTriggered
+    )
 
 
 def test_an_unknown_edge_rule_is_one_line():
@@ -59,6 +63,8 @@ def test_the_core_dispatches_on_no_composition_kind():
             if isinstance(node, ast.Compare):
                 operands = [node.left, *node.comparators]
                 if any(isinstance(o, ast.Constant) and o.value in kinds for o in operands) or any(
-                        isinstance(o, ast.Attribute) and o.attr == "kind" and "composition" in ast.unparse(o) for o in operands):
+                    isinstance(o, ast.Attribute) and o.attr == "kind" and "composition" in ast.unparse(o)
+                    for o in operands
+                ):
                     found.append(f"{path.name}:{node.lineno}: {ast.unparse(node)}")
     assert found == []

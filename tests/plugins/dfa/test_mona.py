@@ -55,7 +55,11 @@ def test_paper_example_states_accepting_and_pruned_edges(builder, rng):
 
 
 def test_case_formulas_match_ltlf_semantics(builder, rng):
-    for formula, atoms in [(CASE_I, ["l1", "l2", "l3", "l4"]), (CASE_II, ["l1", "l2", "l3", "l4"]), (EX1_II, ["l1", "l2", "l3", "l4"])]:
+    for formula, atoms in [
+        (CASE_I, ["l1", "l2", "l3", "l4"]),
+        (CASE_II, ["l1", "l2", "l3", "l4"]),
+        (EX1_II, ["l1", "l2", "l3", "l4"]),
+    ]:
         dfa = builder.build(formula, atoms)
         assert_matches_semantics(formula, dfa, rng)
 

@@ -60,8 +60,10 @@ def test_at_the_limit_both_builders_build(builder, name):
     assert builder().build(AT_LIMIT[name], ATOMS).states
 
 
-@pytest.mark.parametrize("formula", ["F " * MAX_NESTING + "l1", "X " * MAX_NESTING + "l1", chain("U", MAX_NESTING + 1),
-                                     chain("R", MAX_NESTING + 1)])
+@pytest.mark.parametrize(
+    "formula",
+    ["F " * MAX_NESTING + "l1", "X " * MAX_NESTING + "l1", chain("U", MAX_NESTING + 1), chain("R", MAX_NESTING + 1)],
+)
 def test_at_the_limit_progression_builds_unary_and_until_chains(formula):
     assert ProgressionDFABuilder().build(formula, ATOMS).states  # MONA takes seconds on these: covered by the mixed one
 

@@ -63,8 +63,11 @@ def test_random_formulas_minimal_and_in_the_canonical_form_of_monas_minimised(fo
 @pytest.mark.parametrize("alphabet", ["disjoint", "full"])
 def test_paper_formulas_same_as_mona(name, alphabet):
     regions = ("l1", "l2", "l3", "l4")
-    alph = [frozenset()] + [frozenset({r}) for r in regions] if alphabet == "disjoint" else \
-        [frozenset(c) for k in range(5) for c in itertools.combinations(regions, k)]
+    alph = (
+        [frozenset()] + [frozenset({r}) for r in regions]
+        if alphabet == "disjoint"
+        else [frozenset(c) for k in range(5) for c in itertools.combinations(regions, k)]
+    )
     mona = MonaDFABuilder().build(PAPER[name], regions)
     prog = ProgressionDFABuilder().build(PAPER[name], regions, alphabet=alph)
     assert distinguishing_word(mona, prog, alph) is None
@@ -73,11 +76,25 @@ def test_paper_formulas_same_as_mona(name, alphabet):
         assert len(prog.states) == len(mona.states)  # MONA's DFA is minimal over 2^AP
 
 
-@pytest.mark.parametrize("formula, initial_accepts", [
-    ("a", False), ("!a", True), ("X a", False), ("WX a", True), ("F a", False), ("G a", True),
-    ("a U b", False), ("a R b", True), ("last", True), ("!last", False), ("true", True), ("false", False),
-    ("last -> false", True), ("last <-> true", False),  # inside -> and <->, ltlf2dfa reads last as WX false & F true
-])
+@pytest.mark.parametrize(
+    "formula, initial_accepts",
+    [
+        ("a", False),
+        ("!a", True),
+        ("X a", False),
+        ("WX a", True),
+        ("F a", False),
+        ("G a", True),
+        ("a U b", False),
+        ("a R b", True),
+        ("last", True),
+        ("!last", False),
+        ("true", True),
+        ("false", False),
+        ("last -> false", True),
+        ("last <-> true", False),  # inside -> and <->, ltlf2dfa reads last as WX false & F true
+    ],
+)
 def test_the_empty_word_as_mona_reads_it(formula, initial_accepts):
     prog = ProgressionDFABuilder().build(formula, REGIONS)
     mona = MonaDFABuilder().build(formula, REGIONS)
@@ -101,14 +118,22 @@ def test_chains_read_as_ltlf2dfa_reads_them():
 
 
 def test_unsatisfiable_and_valid_formulas_have_one_state():
-    for formula, accepting in [("a & !a", False), ("F a & G !a", False), ("false", False), ("a | !a", True), ("true", True)]:
+    for formula, accepting in [
+        ("a & !a", False),
+        ("F a & G !a", False),
+        ("false", False),
+        ("a | !a", True),
+        ("true", True),
+    ]:
         for dfa in (ProgressionDFABuilder().build(formula, REGIONS), MonaDFABuilder().build(formula, REGIONS)):
             assert dfa.states == ("1",) and (dfa.accepting == {"1"}) == accepting, formula
             assert dfa.step("1", frozenset({"a"})) == "1"
 
 
 def test_symbols_outside_the_alphabet_are_unspecified():
-    dfa = ProgressionDFABuilder().build("F l2 & (!l2 U l1)", ["l1", "l2"], alphabet=[frozenset(), frozenset({"l1"}), frozenset({"l2"})])
+    dfa = ProgressionDFABuilder().build(
+        "F l2 & (!l2 U l1)", ["l1", "l2"], alphabet=[frozenset(), frozenset({"l1"}), frozenset({"l2"})]
+    )
     assert dfa.step("1", frozenset({"l1"})) == "2"
     with pytest.raises(ValueError, match="0 successors"):
         dfa.step("1", frozenset({"l1", "l2"}))
@@ -131,7 +156,7 @@ def test_many_regions_stay_cheap():
     seq = ProgressionDFABuilder().build(sequential, regions, alphabet=alphabet)
     av = ProgressionDFABuilder().build(avoid, regions, alphabet=alphabet)
     assert len(seq.states) == len(regions) + 1
-    assert len(av.states) == 2 ** 6 + 1  # which l1..l6 are still to visit, and the sink
+    assert len(av.states) == 2**6 + 1  # which l1..l6 are still to visit, and the sink
 
 
 def test_without_an_alphabet_every_symbol_is_explored_up_to_a_limit():
@@ -156,7 +181,14 @@ def test_words_over_a_random_alphabet_match_mona(rng):
     # a cross-check by sampling too, on longer words than the equivalence search needs
     formula = PAPER["search_gap"]
     regions = ["l1", "l2", "l3", "l4"]
-    alphabet = [frozenset(), frozenset({"l1"}), frozenset({"l2"}), frozenset({"l3"}), frozenset({"l4"}), frozenset({"l1", "l3"})]
+    alphabet = [
+        frozenset(),
+        frozenset({"l1"}),
+        frozenset({"l2"}),
+        frozenset({"l3"}),
+        frozenset({"l4"}),
+        frozenset({"l1", "l3"}),
+    ]
     prog = ProgressionDFABuilder().build(formula, regions, alphabet=alphabet)
     mona = MonaDFABuilder().build(formula, regions)
     for _ in range(300):
@@ -166,19 +198,24 @@ def test_words_over_a_random_alphabet_match_mona(rng):
 
 # ---- the whole pipeline: either builder gives the same verdicts, strategies and attempts ----------
 
+
 def run_app(tmp_path, experiment: str, dfa: str, *overrides: str) -> tuple[int, dict]:
     from nnltl.run.app import execute
     from tests.helpers import cfg_for
 
     out = tmp_path / f"{experiment}-{dfa}-{len(overrides)}"
     out.mkdir()
-    return execute(cfg_for(f"+experiment={experiment}", "tracking=none", "plots.enabled=false", f"dfa={dfa}", *overrides), out)
+    return execute(
+        cfg_for(f"+experiment={experiment}", "tracking=none", "plots.enabled=false", f"dfa={dfa}", *overrides), out
+    )
 
 
 def comparable(summary: dict) -> dict:
     """result.json without times and versions; MONA's DFA alone lists edges pruned by the alphabet."""
     keep = {k: v for k, v in summary.items() if k not in ("timings", "versions")}
-    keep["attempts"] = [{k: v for k, v in a.items() if k not in ("seconds", "reach_seconds")} for a in summary["attempts"]]
+    keep["attempts"] = [
+        {k: v for k, v in a.items() if k not in ("seconds", "reach_seconds")} for a in summary["attempts"]
+    ]
     keep["dfa"] = {k: v for k, v in summary["dfa"].items() if k != "pruned_edges"}
     return keep
 
@@ -192,10 +229,15 @@ def assert_same_run(tmp_path, experiment: str, *overrides: str) -> dict:
     return prog
 
 
-@pytest.mark.parametrize("experiment, search, verdict", [
-    ("paper_example", "dfs", "verified"), ("search_gap", "dfs", "not_verified"), ("search_gap", "exhaustive", "verified"),
-    ("search_dwell", "exhaustive", "verified"),
-])
+@pytest.mark.parametrize(
+    "experiment, search, verdict",
+    [
+        ("paper_example", "dfs", "verified"),
+        ("search_gap", "dfs", "not_verified"),
+        ("search_gap", "exhaustive", "verified"),
+        ("search_dwell", "exhaustive", "verified"),
+    ],
+)
 def test_planar_experiments_same_with_either_builder(tmp_path, experiment, search, verdict):
     prog = assert_same_run(tmp_path, experiment, f"search={search}", "counterexample.samples=200")
     assert prog["verdict"] == verdict

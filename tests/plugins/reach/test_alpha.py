@@ -27,7 +27,9 @@ def test_alpha_bounds_enclose_the_clipped_network(layers_opt, seed):
     u_lo, u_hi = np.array([-1.0, -np.inf]), np.array([1.5, np.inf])
     A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 2))
     for objective in (None, width_objective(A, B, G, V, "width"), width_objective(A, B, G, V, "gap")):
-        bnd = controller_bounds(layers, u_lo, u_hi, (c, G, M, V), "parallel", alpha=Alpha(15, 0.3, layers_opt), objective=objective)
+        bnd = controller_bounds(
+            layers, u_lo, u_hi, (c, G, M, V), "parallel", alpha=Alpha(15, 0.3, layers_opt), objective=objective
+        )
         assert_clipped_bounds_enclose(layers, bnd, (c, G, M, V), u_lo, u_hi, rng)
 
 
@@ -60,7 +62,9 @@ def test_path_gradient_matches_finite_differences():
     for _ in range(len(layers) - 1):
         crown.add_layer_bounds()
     k = len(layers) - 1
-    relax = [_relaxation(lo, hi, layer, "parallel") for (lo, hi), layer in zip(crown.bounds, crown.layers, strict=False)]  # the bounded layers: all but the last
+    relax = [
+        _relaxation(lo, hi, layer, "parallel") for (lo, hi), layer in zip(crown.bounds, crown.layers, strict=False)
+    ]  # the bounded layers: all but the last
     C = np.broadcast_to(np.eye(2), (P, 2, 2))
     for upper in (True, False):
         slopes = [rng.uniform(0, 1, size=(P, 2, s.shape[1])) for _, _, s, _ in relax]
@@ -68,7 +72,9 @@ def test_path_gradient_matches_finite_differences():
 
         def value(sl, upper=upper, gA=gA, gb=gb):
             v, bias, ws = _path(crown, k, C, relax, sl, upper)
-            return (gA * (v @ crown.first_A)).sum() + (gb * (bias + np.einsum("poh,ph->po", v, crown.first_b))).sum(), ws
+            return (gA * (v @ crown.first_A)).sum() + (
+                gb * (bias + np.einsum("poh,ph->po", v, crown.first_b))
+            ).sum(), ws
 
         base, ws = value(slopes)
         grads = _path_gradient(crown, k, relax, slopes, upper, ws, gA, gb)

@@ -78,12 +78,19 @@ def test_only_interval_unstable_rows_are_back_substituted_and_none_is_looser(see
 def test_a_network_stable_by_intervals_back_substitutes_nothing(monkeypatch):
     """Positive weights and biases on a positive input box: every hidden neuron is active, intervals show it."""
     rng = np.random.default_rng(0)
-    layers = [Dense.of(rng.uniform(0.1, 1, (8, 3)), np.ones(8), "relu"), Dense.of(rng.uniform(0.1, 1, (8, 8)), np.ones(8), "relu"),
-              Dense.of(rng.normal(size=(2, 8)), np.zeros(2))]
+    layers = [
+        Dense.of(rng.uniform(0.1, 1, (8, 3)), np.ones(8), "relu"),
+        Dense.of(rng.uniform(0.1, 1, (8, 8)), np.ones(8), "relu"),
+        Dense.of(rng.normal(size=(2, 8)), np.zeros(2)),
+    ]
     c, G = np.full((2, 3), 2.0), 0.5 * np.broadcast_to(np.eye(3), (2, 3, 3)).copy()
     calls = []
     backward = Crown.backward
-    monkeypatch.setattr(crown_module.Crown, "backward", lambda self, k, C, relax, rows=None: calls.append(k) or backward(self, k, C, relax, rows))
+    monkeypatch.setattr(
+        crown_module.Crown,
+        "backward",
+        lambda self, k, C, relax, rows=None: calls.append(k) or backward(self, k, C, relax, rows),
+    )
     crown = Crown(layers, c, G, np.zeros((2, 3, 0)), np.zeros((2, 1, 0)), skip_stable=True)
     first, second = crown.add_layer_bounds(), crown.add_layer_bounds()
     assert calls == [0]  # the first layer's exact bounds; the second layer's rows all skipped

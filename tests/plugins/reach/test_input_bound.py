@@ -14,8 +14,14 @@ from tests.helpers import published_sdp, random_controller
 
 STEPS = 6
 # max_generators "n": the state dimension (every generator boxed into the pad each step)
-SETTINGS = [dict(partition="none"), dict(budget=4), dict(budget=4, unroll_steps=2, lower_slope="adaptive"),
-            dict(budget=2, time_splits=1), dict(budget=2, max_generators="n"), dict(budget=2, time_budget=4)]
+SETTINGS = [
+    dict(partition="none"),
+    dict(budget=4),
+    dict(budget=4, unroll_steps=2, lower_slope="adaptive"),
+    dict(budget=2, time_splits=1),
+    dict(budget=2, max_generators="n"),
+    dict(budget=2, time_budget=4),
+]
 
 
 def _lp(settings: dict, n: int, x0: ConvexSet) -> LPReach:
@@ -33,7 +39,9 @@ def _loop(seed: int):
     B = rng.standard_normal((steps, n, m))
     c = 0.1 * rng.standard_normal((steps, n))
     u_max = rng.uniform(2.0, 8.0, size=m)
-    system = LinearSystem.create(A[0] if steps == 1 else A, B[0] if steps == 1 else B, -u_max, u_max, c[0] if steps == 1 else c)
+    system = LinearSystem.create(
+        A[0] if steps == 1 else A, B[0] if steps == 1 else B, -u_max, u_max, c[0] if steps == 1 else c
+    )
     if seed % 3 == 0:  # no lower limit on input 0 (configs refuse it; a system built in memory may have it)
         system = dataclasses.replace(system, u_lo=np.r_[-np.inf, system.u_lo[1:]])
     controller = random_controller(rng, n, m, hidden=(8, 8), scale=3.0)
@@ -85,13 +93,17 @@ def test_lp_box_never_wider_than_interval_or_the_controller_free_bound(seed, set
     lp = islice(_lp(settings, system.n_states, x0).reach(system, controller, x0), STEPS)
     interval = IntervalReach().reach(system, controller, x0.bounding_box())
     previous: ConvexSet = x0
-    for t, (R, box) in enumerate(zip(lp, interval, strict=False)):  # interval's reach is endless: lp's steps set the length
+    for t, (R, box) in enumerate(
+        zip(lp, interval, strict=False)
+    ):  # interval's reach is endless: lp's steps set the length
         lo, hi = R.bounds()
         f_lo, f_hi = controller_free_box(system, t, previous)
-        assert np.all(lo >= f_lo - _slack(f_lo)) and np.all(hi <= f_hi + _slack(f_hi)), \
+        assert np.all(lo >= f_lo - _slack(f_lo)) and np.all(hi <= f_hi + _slack(f_hi)), (
             f"step {t + 1}: lp's box [{lo}, {hi}] sticks out of the controller-free bound's [{f_lo}, {f_hi}]"
-        assert np.all(lo >= box.lo - _slack(box.lo)) and np.all(hi <= box.hi + _slack(box.hi)), \
+        )
+        assert np.all(lo >= box.lo - _slack(box.lo)) and np.all(hi <= box.hi + _slack(box.hi)), (
             f"step {t + 1}: lp's box [{lo}, {hi}] sticks out of interval's [{box.lo}, {box.hi}]"
+        )
         previous = R
 
 
@@ -103,16 +115,22 @@ def test_sdp_box_never_wider_than_interval_or_the_controller_free_bound_and_soun
     system, controller, x0 = _loop(seed)  # a box, an ellipsoid, a polytope
     steps = 3
     traj = system.simulate(controller, x0.sample(1000, np.random.default_rng(seed)), steps)
-    sdp = islice(published_sdp(output="box", solver="CLARABEL", zonotope_bounds=False).reach(system, controller, x0), steps)
+    sdp = islice(
+        published_sdp(output="box", solver="CLARABEL", zonotope_bounds=False).reach(system, controller, x0), steps
+    )
     interval = IntervalReach().reach(system, controller, x0.bounding_box())
     previous: ConvexSet = x0
-    for t, (R, box) in enumerate(zip(sdp, interval, strict=False)):  # interval's reach is endless: sdp's steps set the length
+    for t, (R, box) in enumerate(
+        zip(sdp, interval, strict=False)
+    ):  # interval's reach is endless: sdp's steps set the length
         assert R.contains_points(traj[t + 1]).all(), f"step {t + 1}: a simulated state is outside sdp's set"
         f_lo, f_hi = controller_free_box(system, t, previous)
-        assert np.all(R.lo >= f_lo - _slack(f_lo)) and np.all(R.hi <= f_hi + _slack(f_hi)), \
+        assert np.all(R.lo >= f_lo - _slack(f_lo)) and np.all(R.hi <= f_hi + _slack(f_hi)), (
             f"step {t + 1}: sdp sticks out of the controller-free bound"
-        assert np.all(R.lo >= box.lo - _slack(box.lo)) and np.all(R.hi <= box.hi + _slack(box.hi)), \
+        )
+        assert np.all(R.lo >= box.lo - _slack(box.lo)) and np.all(R.hi <= box.hi + _slack(box.hi)), (
             f"step {t + 1}: sdp sticks out of interval's box"
+        )
         previous = R
 
 

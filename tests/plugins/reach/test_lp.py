@@ -1,15 +1,17 @@
 """The CROWN/zonotope backend against simulation: random networks, systems and initial sets."""
 
+from itertools import islice
+
 import numpy as np
 import pytest
 import torch
 
-from nnltl.problem.network import NNController, relu_mlp
 from nnltl.errors import ConfigError
-from nnltl.sets import Box, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
-from nnltl.sets.polytope import template_directions
+from nnltl.problem.network import NNController, relu_mlp
 from nnltl.problem.plant import LinearSystem
 from nnltl.reach import partition as part
+from nnltl.sets import Box, Ellipsoid, Polytope, Zonotope, ZonotopeUnion
+from nnltl.sets.polytope import template_directions
 from nnltl_plugins.reach.crown import controller_bounds
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import INITIAL_SET_TYPES, initial_set, random_controller, random_system
@@ -31,7 +33,7 @@ def random_initial_set(rng, n):
 def assert_sound(backend, system, controller, x0set, steps, rng, t0=0):
     x0 = x0set.sample(1500, rng)
     traj = system.simulate(controller, x0, steps, t0)
-    sets = [s for s, _ in zip(backend.reach(system, controller, x0set, t0), range(steps))]
+    sets = list(islice(backend.reach(system, controller, x0set, t0), steps))
     for k, s in enumerate(sets):
         inside = s.contains_points(traj[k + 1])
         assert inside.all(), f"step {k + 1}: {np.sum(~inside)} simulated states outside {s}"
@@ -80,7 +82,9 @@ def test_sets_are_tight_enough_that_a_shrunk_set_fails(rng):
     """The soundness check has teeth: the sets touch the simulated states, so shrinking them by 2% loses some."""
     system = random_system(rng, 2, 1)
     controller = random_controller(rng, 2, 1, hidden=(6,))
-    sets, traj = assert_sound(LPReach(partition="uniform", budget=16), system, controller, Box([0, 0], [0.4, 0.4]), 4, rng)
+    sets, traj = assert_sound(
+        LPReach(partition="uniform", budget=16), system, controller, Box([0, 0], [0.4, 0.4]), 4, rng
+    )
     lo, hi = sets[-1].bounds()
     mid, rad = (lo + hi) / 2, (hi - lo) / 2
     shrunk = Box(mid - 0.98 * rad, mid + 0.98 * rad)
@@ -118,8 +122,8 @@ def test_partitions_yield_a_union_and_tighten_the_sets(rng):
     system = random_system(rng, 2, 1)
     controller = random_controller(rng, 2, 1, hidden=(8, 8), scale=2.0)
     x0 = Box([-1, -1], [1, 1])
-    one = [s for s, _ in zip(LPReach(partition="none").reach(system, controller, x0), range(4))]
-    many = [s for s, _ in zip(LPReach(partition="uniform", budget=32).reach(system, controller, x0), range(4))]
+    one = list(islice(LPReach(partition="none").reach(system, controller, x0), 4))
+    many = list(islice(LPReach(partition="uniform", budget=32).reach(system, controller, x0), 4))
     assert isinstance(many[-1], ZonotopeUnion) and len(many[-1]) == 32
     widths = lambda s: np.subtract(*s.bounds()[::-1])  # noqa: E731
     assert np.all(widths(many[-1]) <= widths(one[-1]) + 1e-9) and np.any(widths(many[-1]) < widths(one[-1]))
@@ -132,7 +136,7 @@ def test_split_dims_restrict_the_cuts_and_pieces_tile_the_parent(rng):
     cells = part.uniform_cells(part.scores(np.zeros((1, 3)), G0[None], W1, b1, mask)[0], 8)
     assert cells.tolist() == [1, 1, 8]
     centers, Gs = part.grid(np.zeros(3), G0, cells)
-    pieces = [Zonotope(c, G) for c, G in zip(centers, Gs)]
+    pieces = [Zonotope(c, G) for c, G in zip(centers, Gs, strict=True)]
     parent = Zonotope(np.zeros(3), G0)
     pts = parent.sample(3000, rng)
     assert np.all(np.sum([p.contains_points(pts) for p in pieces], axis=0) >= 1)  # the pieces cover the parent
@@ -172,7 +176,7 @@ def test_polytope_input_is_bounded_exactly_and_beats_its_bounding_box(rng, parti
     sets, _ = assert_sound(backend, system, controller, triangle, 4, rng)
     assert all(isinstance(s, Polytope) for s in sets)
     as_box = LPReach(partition=partition, budget=8, tolerance=0.0, guide_samples=100, output="polytope")
-    from_box = [s for s, _ in zip(as_box.reach(system, controller, triangle.bounding_box()), range(4))]
+    from_box = list(islice(as_box.reach(system, controller, triangle.bounding_box()), 4))
     d = template_directions(2, "octagon")  # the facets of both templates
     assert np.all(sets[-1].support(d) <= from_box[-1].support(d) + 1e-6)
     assert np.any(sets[-1].support(d) < from_box[-1].support(d) - 1e-3)
@@ -185,11 +189,11 @@ def test_a_reach_set_is_a_valid_initial_set_for_the_next_edge(rng, partition):
     first, second = random_controller(rng, 2, 1), random_controller(rng, 2, 1)
     backend = LPReach(partition=partition, budget=8, guide_samples=100)
     x0 = Box([0, 0], [0.5, 0.5])
-    r3 = [s for s, _ in zip(LPReach(partition="uniform", budget=4).reach(system, first, x0), range(3))][-1]
+    r3 = list(islice(LPReach(partition="uniform", budget=4).reach(system, first, x0), 3))[-1]
     assert isinstance(r3, ZonotopeUnion)
     states = system.simulate(first, x0.sample(1500, rng), 3)[-1]
     traj = system.simulate(second, states, 4, t0=3)
-    sets = [s for s, _ in zip(backend.reach(system, second, r3, t0=3), range(4))]
+    sets = list(islice(backend.reach(system, second, r3, t0=3), 4))
     for k, s in enumerate(sets):
         assert s.contains_points(traj[k + 1]).all()
 
@@ -206,7 +210,7 @@ def test_cells_per_dim_give_each_generator_its_dims_count():
     G0 = np.array([[0.0, 0.3, 0.0], [0.1, 0.0, 0.0], [0.0, 0.0, 0.2]])  # generators along dims 1, 0, 2
     assert part.cells_per_dim(G0, [5, 2, 3]).tolist() == [2, 5, 3]
     for bad in ([5, 2], [5, 0, 3], [1, 1, -2]):
-        with pytest.raises(ConfigError, match="reach.cells must be 3 positive integers"):
+        with pytest.raises(ConfigError, match=r"reach\.cells must be 3 positive integers"):
             part.cells_per_dim(G0, bad)
 
 
@@ -226,10 +230,12 @@ def test_cells_missing_an_ellipsoid_are_dropped_and_the_rest_cover_it(rng, squar
     assert 0 < keep.sum() < keep.size  # some cells miss the ellipsoid, not all
     centers, Gs = part.grid(e.center, G, cells)
     surface = rng.normal(size=(4000, 3))
-    points = np.vstack([e.sample(4000, rng), e.center + (surface / np.linalg.norm(surface, axis=1, keepdims=True)) @ e.factor.T])
-    kept = [Zonotope(c, g) for c, g in zip(centers[keep], Gs[keep])]
+    points = np.vstack(
+        [e.sample(4000, rng), e.center + (surface / np.linalg.norm(surface, axis=1, keepdims=True)) @ e.factor.T]
+    )
+    kept = [Zonotope(c, g) for c, g in zip(centers[keep], Gs[keep], strict=True)]
     assert np.all(np.any([z.contains_points(points) for z in kept], axis=0))  # the kept cells cover the ellipsoid
-    for c, g in zip(centers[~keep], Gs[~keep]):  # and a dropped cell holds none of its points
+    for c, g in zip(centers[~keep], Gs[~keep], strict=True):  # and a dropped cell holds none of its points
         assert not np.any(e.contains_points(Zonotope(c, g).sample(300, rng)))
     assert part.ball_radius(e, np.hstack([G, G[:, :1]])) is None  # more generators than dims: no ball in xi
 
@@ -249,7 +255,7 @@ def test_lp_cells_fix_the_grid_drop_cells_outside_an_ellipsoid_and_stay_sound(rn
 
 
 def test_cells_need_the_uniform_partition():
-    with pytest.raises(ConfigError, match="reach.cells needs reach.partition uniform"):
+    with pytest.raises(ConfigError, match=r"reach\.cells needs reach\.partition uniform"):
         LPReach(partition="none", cells=[2, 2])
 
 
@@ -269,14 +275,23 @@ def test_the_budget_grid_of_an_ellipsoid_drops_the_cells_missing_it_and_stays_so
     assert len(sets[0]) < 512  # a grid of 512 cells of the principal-axes box has cells that miss the ellipsoid
 
 
-@pytest.mark.parametrize("setting, key", [({"budget": 10**9}, "reach.budget"), ({"time_budget": 10**9}, "reach.time_budget"),
-                                          ({"refine_max_budget": 10**12}, "reach.refine_max_budget"),
-                                          ({"cells": [100000, 100000]}, "the product of reach.cells")])
+@pytest.mark.parametrize(
+    "setting, key",
+    [
+        ({"budget": 10**9}, "reach.budget"),
+        ({"time_budget": 10**9}, "reach.time_budget"),
+        ({"refine_max_budget": 10**12}, "reach.refine_max_budget"),
+        ({"cells": [100000, 100000]}, "the product of reach.cells"),
+    ],
+)
 def test_a_count_of_pieces_that_cannot_fit_in_memory_is_refused_before_any_step(rng, setting, key):
     """Before: numpy's MemoryError from the grid of X0 (exit 4); now a ConfigError naming the key and the limit."""
     system = random_system(rng, 2, 1)
     backend = LPReach(**setting)
-    with pytest.raises(ConfigError, match=rf"^{key}=\d+ needs about .* \(1632 bytes per piece of X0\), more than the .* this "
-                                          r"machine allows: at most \d+$"):
+    with pytest.raises(
+        ConfigError,
+        match=rf"^{key}=\d+ needs about .* \(1632 bytes per piece of X0\), more than the .* this "
+        r"machine allows: at most \d+$",
+    ):
         next(backend.reach(system, random_controller(rng, 2, 1), Box([0, 0], [1, 1])))
     LPReach(budget=16).check_input(Box([0, 0], [1, 1]))  # the default fits

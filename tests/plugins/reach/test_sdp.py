@@ -38,7 +38,7 @@ def true_z(net: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.nd
 def reduced_z(red: LiftedNetwork, full: LiftedNetwork, controller: NNController, x: np.ndarray) -> np.ndarray:
     """z' = [x; y of free neurons, relu(-p) of flipped neurons; 1] of the reduced network at true points."""
     z = true_z(full, controller, x)
-    y, p = z[:, full.n:-1], z @ full.pre.T
+    y, p = z[:, full.n : -1], z @ full.pre.T
     coords = np.where(red.flipped, y - p, y)[:, red.coordinates]
     return np.hstack([x, coords, np.ones((len(x), 1))])
 
@@ -52,7 +52,9 @@ def random_input_set(rng, n, kind):
         return Ellipsoid(center, M @ M.T + 1e-3 * np.eye(n))
     H = rng.normal(size=(n + 2, n))
     box = np.vstack([np.eye(n), -np.eye(n)])
-    return Polytope(np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.3, size=n + 2), center + 0.4, 0.4 - center])
+    return Polytope(
+        np.vstack([H, box]), np.r_[H @ center + rng.uniform(0.05, 0.3, size=n + 2), center + 0.4, 0.4 - center]
+    )
 
 
 def paper_example_controller(name: str) -> NNController:
@@ -184,7 +186,9 @@ def test_scaled_coordinates_give_the_same_rows_and_input_set(rng):
     ell = Ellipsoid(box.center, np.diag((box.hi - box.lo) ** 2 / 4))
     A = np.diag(2 / (box.hi - box.lo))
     _, data = InputData(box.lo, box.hi, ell_A=A, ell_b=-A @ ell.center).scaled(None, S, y_hi)
-    assert np.allclose(np.linalg.norm(x @ A.T - A @ ell.center, axis=1), np.linalg.norm(z_s[:, :6] @ data.ell_A.T + data.ell_b, axis=1))
+    assert np.allclose(
+        np.linalg.norm(x @ A.T - A @ ell.center, axis=1), np.linalg.norm(z_s[:, :6] @ data.ell_A.T + data.ell_b, axis=1)
+    )
 
 
 @pytest.mark.parametrize("kind", ["box", "ellipsoid"])
@@ -197,7 +201,10 @@ def test_scaled_and_unscaled_sdps_give_sound_and_equal_sets_in_6d(kind):
     steps = 2
     traj = system.simulate(controller, x0set.sample(1500, rng), steps)
     options = {"CLARABEL": {"static_regularization_constant": 1e-7}}
-    runs = {s: list(islice(published_sdp(scaling=s, solver_options=options).reach(system, controller, x0set), steps)) for s in ("bounds", "none")}
+    runs = {
+        s: list(islice(published_sdp(scaling=s, solver_options=options).reach(system, controller, x0set), steps))
+        for s in ("bounds", "none")
+    }
     for sets in runs.values():
         for k, s in enumerate(sets):
             assert s.contains_points(traj[k + 1]).all()
@@ -265,7 +272,9 @@ def test_double_integrator_is_as_tight_as_published_reach_sdp():
     system = LinearSystem.create([[1, 1], [0, 1]], [[0.5], [1]], [-1], [1])
     controller = NNController.load("di", PROJECT_ROOT / "experiments/benchmarks/double_integrator/controller.onnx")
     sets = list(islice(published_sdp().reach(system, controller, Box([2.5, -0.25], [3.0, 0.25])), 5))
-    ref = json.loads((PROJECT_ROOT / "experiments/benchmarks/double_integrator/sampled_ranges.json").read_text())["steps"][4]
+    ref = json.loads((PROJECT_ROOT / "experiments/benchmarks/double_integrator/sampled_ranges.json").read_text())[
+        "steps"
+    ][4]
     area = np.prod(np.subtract(ref["hi"], ref["lo"]))
     assert (np.prod(sets[-1].hi - sets[-1].lo) - area) / area <= 154
 
@@ -286,8 +295,14 @@ def test_retries_run_until_optimal_and_fail_when_none_is(rng):
     controller = random_controller(rng, 2, 1, hidden=(6,))
     box = Box([0, 0], [0.5, 0.5])
     with pytest.raises(ReachFailure, match="2 retries"):
-        next(published_sdp(solver_options={"max_iter": 2}, solver_retries=[{"max_iter": 3}, {"max_iter": 4}]).reach(system, controller, box))
-    backend = published_sdp(solver_options={"CLARABEL": {"max_iter": 2}}, solver_retries={"CLARABEL": [{"max_iter": 3}, {"max_iter": 200}]})
+        next(
+            published_sdp(solver_options={"max_iter": 2}, solver_retries=[{"max_iter": 3}, {"max_iter": 4}]).reach(
+                system, controller, box
+            )
+        )
+    backend = published_sdp(
+        solver_options={"CLARABEL": {"max_iter": 2}}, solver_retries={"CLARABEL": [{"max_iter": 3}, {"max_iter": 200}]}
+    )
     R1 = next(backend.reach(system, controller, box))
     assert R1.contains_points(system.simulate(controller, box.sample(500, rng), 1)[1]).all()
 
@@ -303,7 +318,14 @@ def test_scs_gives_sound_sets(rng):
 
 @pytest.mark.parametrize(
     "kwargs",
-    [{"solver": "MOSEK"}, {"output": "zonotope"}, {"bounds": "crown"}, {"coupling": "some"}, {"directions": "hexagon"}, {"scaling": "diag"}],
+    [
+        {"solver": "MOSEK"},
+        {"output": "zonotope"},
+        {"bounds": "crown"},
+        {"coupling": "some"},
+        {"directions": "hexagon"},
+        {"scaling": "diag"},
+    ],
 )
 def test_bad_settings_are_config_errors(kwargs):
     with pytest.raises(ConfigError):
@@ -336,7 +358,9 @@ def test_an_almost_always_active_relu_is_flipped():
 
     system, controller = single_integrator(2, 1.0, 1.0), paper_example_controller("xi2")
     backend = SDPReach(output="box")  # the shipped settings (conf/reach/sdp), the box step of that record
-    x0set = list(islice(backend.reach(system, paper_example_controller("xi1"), Ellipsoid([0, 0], 0.04 * np.eye(2))), 3))[-1]
+    x0set = list(
+        islice(backend.reach(system, paper_example_controller("xi1"), Ellipsoid([0, 0], 0.04 * np.eye(2))), 3)
+    )[-1]
     sets = list(islice(backend.reach(system, controller, x0set, t0=3), 2))
     traj = system.simulate(controller, x0set.sample(2000, np.random.default_rng(0)), 2, t0=3)
     for k, s in enumerate(sets):
@@ -360,7 +384,11 @@ def test_flipped_neurons_give_sound_sets_with_every_output(output, scaling):
     x0set = Box([3.8, 1.8], [4.0, 2.0 + 1e-8])
     net = LiftedNetwork.build(controller, system.u_lo, system.u_hi)
     assert net.reduce(*net.neuron_bounds(x0set.lo, x0set.hi, "lp")).flipped.any()
-    R1 = next(published_sdp(output=output, scaling=scaling, solver_options={"static_regularization_constant": 1e-7}).reach(system, controller, x0set))
+    R1 = next(
+        published_sdp(output=output, scaling=scaling, solver_options={"static_regularization_constant": 1e-7}).reach(
+            system, controller, x0set
+        )
+    )
     x = np.vstack([x0set.sample(2000, np.random.default_rng(1)), x0set.lo, x0set.hi, [4.0, 2.0 + 1e-8]])
     assert R1.contains_points(system.simulate(controller, x, 1)[1]).all()
 
@@ -372,8 +400,16 @@ def test_the_paper_example_is_verified_with_sdp(tmp_path, solver):
     from nnltl.run.app import CONF_DIR, execute
 
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "reach=sdp", f"reach.solver={solver}",
-                                                       "tracking=none", "plots.enabled=false"])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                "+experiment=paper_example",
+                "reach=sdp",
+                f"reach.solver={solver}",
+                "tracking=none",
+                "plots.enabled=false",
+            ],
+        )
     code, summary = execute(cfg, tmp_path)
     assert code == 0 and summary["verdict"] == "verified", summary
     assert [(s["controller"], s["horizon"]) for s in summary["strategy"]] == [("xi1", 3), ("xi2", 2)]
@@ -383,8 +419,10 @@ def test_the_paper_example_is_verified_with_sdp(tmp_path, solver):
 # ---- facet SDPs in forked workers ------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("kind, settings", [("ellipsoid", {"output": "parallelotope", "solver": "LOWRANK", "coupling": "none"}),
-                                            ("box", {"output": "box"})])
+@pytest.mark.parametrize(
+    "kind, settings",
+    [("ellipsoid", {"output": "parallelotope", "solver": "LOWRANK", "coupling": "none"}), ("box", {"output": "box"})],
+)
 def test_workers_give_the_serial_sets(kind, settings):
     rng = np.random.default_rng(21)
     system = random_system(rng, 3, 2)
@@ -399,7 +437,11 @@ def test_a_failed_solve_in_a_worker_fails_the_step(rng):
     system = random_system(rng, 2, 1)
     controller = random_controller(rng, 2, 1, hidden=(6,))
     with pytest.raises(ReachFailure, match="LOWRANK returned status max_iterations"):
-        next(published_sdp(solver="LOWRANK", solver_options={"max_iters": 2}, workers=2).reach(system, controller, Box([0, 0], [0.5, 0.5])))
+        next(
+            published_sdp(solver="LOWRANK", solver_options={"max_iters": 2}, workers=2).reach(
+                system, controller, Box([0, 0], [0.5, 0.5])
+            )
+        )
 
 
 @pytest.mark.parametrize("workers", [0, -1, 1.5, "many", True])
@@ -420,13 +462,17 @@ def test_a_cholesky_failure_in_the_lowrank_solver_is_a_reach_failure_after_the_r
     monkeypatch.setattr(sdp_ipm.LMI, "solve", failing_lmi_solve)
     system, controller = random_system(rng, 2, 1), random_controller(rng, 2, 1, hidden=(6,))
     backend = published_sdp(solver="LOWRANK", workers=1, solver_retries=[{"max_iters": 300}])
-    with pytest.raises(ReachFailure, match=r"^SDP solver LOWRANK failed: LinAlgError: Cholesky factorisation failed \(LAPACK info 3\) "
-                                           r"\(and 1 retries: failed: LinAlgError: Cholesky"):
+    with pytest.raises(
+        ReachFailure,
+        match=r"^SDP solver LOWRANK failed: LinAlgError: Cholesky factorisation failed \(LAPACK info 3\) "
+        r"\(and 1 retries: failed: LinAlgError: Cholesky",
+    ):
         next(backend.reach(system, controller, Box([0, 0], [0.5, 0.5])))
 
 
 def test_a_numerical_error_elsewhere_in_a_step_is_a_reach_failure_naming_the_step(rng, monkeypatch):
     """An eigendecomposition that does not converge outside the solve (here: the certificate's): a ReachFailure, not a crash."""
+
     def no_convergence(M):
         raise np.linalg.LinAlgError("Eigenvalues did not converge")
 
@@ -444,8 +490,20 @@ def test_a_run_whose_sdp_solver_fails_reports_solver_failed_with_the_reason(tmp_
     from tests.helpers import cfg_for
 
     monkeypatch.setattr(sdp_ipm.LMI, "solve", failing_lmi_solve)
-    code, summary = execute(cfg_for("+experiment=paper_example", "reach=sdp", "reach.workers=1", "tracking=none",
-                                    "plots.enabled=false", "counterexample.first=0"), tmp_path)
+    code, summary = execute(
+        cfg_for(
+            "+experiment=paper_example",
+            "reach=sdp",
+            "reach.workers=1",
+            "tracking=none",
+            "plots.enabled=false",
+            "counterexample.first=0",
+        ),
+        tmp_path,
+    )
     assert code == 0 and summary["verdict"] == "not_verified"
     first = summary["attempts"][0]
-    assert first["outcome"] == "solver_failed" and "LOWRANK failed: LinAlgError: Cholesky factorisation failed" in first["detail"]
+    assert (
+        first["outcome"] == "solver_failed"
+        and "LOWRANK failed: LinAlgError: Cholesky factorisation failed" in first["detail"]
+    )

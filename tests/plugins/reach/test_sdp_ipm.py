@@ -18,7 +18,9 @@ def _product(rng: np.random.Generator, D: int) -> np.ndarray:
     return (np.outer(a, b) + np.outer(b, a)) / 2
 
 
-def _lambda_max_problem(seed: int, D: int = 10, free: int = 6, signed: int = 12) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _lambda_max_problem(
+    seed: int, D: int = 10, free: int = 6, signed: int = 12
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """min t s.t. C + sum_i y_i G_i + sum_j z_j u_j u_j^T - t I <= 0, z >= 0: free rank-2 products, signed rank-1 forms,
     one with a duplicate (dependent multipliers, a singular Schur complement)."""
     rng = np.random.default_rng(seed)
@@ -64,7 +66,8 @@ def test_one_preparation_serves_several_objectives():
     lmi = LMI(F, nonneg)
     for shift in (0.0, 1.5, -2.0):
         assert lmi.solve(F0 + shift * np.eye(len(F0)), c).primal_objective == pytest.approx(
-            _clarabel(F0 + shift * np.eye(len(F0)), F, c, nonneg), abs=1e-5)
+            _clarabel(F0 + shift * np.eye(len(F0)), F, c, nonneg), abs=1e-5
+        )
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -101,26 +104,46 @@ def test_lowrank_gives_clarabels_sets(output):
     x0set = Box(-0.2 * np.ones(3), 0.2 * np.ones(3))
     traj = system.simulate(controller, x0set.sample(1500, rng), 3)
     retries = {"LOWRANK": [{"step_fraction": 0.7}]}  # conf/reach/sdp.yaml's
-    sets = {solver: list(islice(published_sdp(solver=solver, output=output, coupling="none", solver_retries=retries)
-                                .reach(system, controller, x0set), 3)) for solver in ("LOWRANK", "CLARABEL")}
+    sets = {
+        solver: list(
+            islice(
+                published_sdp(solver=solver, output=output, coupling="none", solver_retries=retries).reach(
+                    system, controller, x0set
+                ),
+                3,
+            )
+        )
+        for solver in ("LOWRANK", "CLARABEL")
+    }
     for k, (ours, theirs) in enumerate(zip(*sets.values(), strict=True)):
         assert ours.contains_points(traj[k + 1]).all()
         lo, hi = ours.bounds()
         lo_ref, hi_ref = theirs.bounds()
-        assert np.allclose(lo, lo_ref, atol=1e-4 * np.max(hi_ref - lo_ref)) and np.allclose(hi, hi_ref, atol=1e-4 * np.max(hi_ref - lo_ref))
+        assert np.allclose(lo, lo_ref, atol=1e-4 * np.max(hi_ref - lo_ref)) and np.allclose(
+            hi, hi_ref, atol=1e-4 * np.max(hi_ref - lo_ref)
+        )
 
 
 def test_a_lowrank_solve_short_of_its_tolerances_fails_the_step(rng):
     system = random_system(rng, 2, 1)
     controller = random_controller(rng, 2, 1, hidden=(6,))
     with pytest.raises(ReachFailure, match="LOWRANK returned status max_iterations after 2 iterations"):
-        next(published_sdp(solver="LOWRANK", solver_options={"max_iters": 2}).reach(system, controller, Box([0, 0], [0.5, 0.5])))
+        next(
+            published_sdp(solver="LOWRANK", solver_options={"max_iters": 2}).reach(
+                system, controller, Box([0, 0], [0.5, 0.5])
+            )
+        )
 
 
-@pytest.mark.parametrize("settings", [{"solver": "LOWRANK", "output": "ellipsoid"},
-                                      {"solver": "LOWRANK", "solver_options": {"LOWRANK": {"kktsolver": "chol"}}},
-                                      {"solver": "LOWRANK", "solver_retries": {"LOWRANK": [{"max_iter": 3}]}},
-                                      {"input_pairs": "some"}])
+@pytest.mark.parametrize(
+    "settings",
+    [
+        {"solver": "LOWRANK", "output": "ellipsoid"},
+        {"solver": "LOWRANK", "solver_options": {"LOWRANK": {"kktsolver": "chol"}}},
+        {"solver": "LOWRANK", "solver_retries": {"LOWRANK": [{"max_iter": 3}]}},
+        {"input_pairs": "some"},
+    ],
+)
 def test_bad_lowrank_and_input_pair_settings_are_config_errors(settings):
     with pytest.raises(ConfigError):
         published_sdp(**settings)
@@ -133,8 +156,10 @@ def test_opposite_input_pairs_are_sound_and_never_tighter_than_all_pairs():
     H = np.vstack([np.eye(3), -np.eye(3), [[1.0, 1.0, 0.0]], [[-1.0, -1.0, 0.0]]])
     x0set = Polytope(H, np.r_[0.3 * np.ones(6), 0.4, 0.4])
     traj = system.simulate(controller, x0set.sample(1500, rng), 2)
-    sets = {pairs: list(islice(published_sdp(input_pairs=pairs, output="box").reach(system, controller, x0set), 2))
-            for pairs in ("opposite", "all")}
+    sets = {
+        pairs: list(islice(published_sdp(input_pairs=pairs, output="box").reach(system, controller, x0set), 2))
+        for pairs in ("opposite", "all")
+    }
     for k, (opposite, every) in enumerate(zip(sets["opposite"], sets["all"], strict=True)):
         assert opposite.contains_points(traj[k + 1]).all()
         assert np.all(opposite.lo <= every.lo + 1e-6) and np.all(opposite.hi >= every.hi - 1e-6)

@@ -90,7 +90,13 @@ def test_parallelotope_with_box_is_within_the_box_output_on_a_random_loop():
 
 
 @pytest.mark.parametrize(
-    "kwargs", [{"max_condition": 0.5}, {"max_generators": 0}, {"with_box": "yes"}, {"with_box": "zonotope", "zonotope_bounds": False}]
+    "kwargs",
+    [
+        {"max_condition": 0.5},
+        {"max_generators": 0},
+        {"with_box": "yes"},
+        {"with_box": "zonotope", "zonotope_bounds": False},
+    ],
 )
 def test_bad_parallelotope_settings_are_config_errors(kwargs):
     with pytest.raises(ConfigError):

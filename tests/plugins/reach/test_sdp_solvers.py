@@ -97,6 +97,7 @@ class _CountingSolver:
             if info.iterations == _CountingSolver.signal_at:
                 signal.pthread_kill(threading.main_thread().ident, signal.SIGTERM)
             return callback(info)
+
         self.solver.set_termination_callback(counted)
 
     def solve(self):
@@ -129,8 +130,10 @@ def test_sigterm_during_a_long_solve_is_taken_at_the_next_iteration(monkeypatch)
     assert stopped_at <= 3 < _CountingSolver.iterations[-1], (stopped_at, _CountingSolver.iterations[-1])
 
 
-@pytest.mark.parametrize("settings", [{"solver_options": {"CVXOPT": {"kktsolver": "foo"}}},
-                                      {"solver_retries": {"CVXOPT": [{"kktsolver": "cholesky"}]}}])
+@pytest.mark.parametrize(
+    "settings",
+    [{"solver_options": {"CVXOPT": {"kktsolver": "foo"}}}, {"solver_retries": {"CVXOPT": [{"kktsolver": "cholesky"}]}}],
+)
 def test_an_unknown_cvxopt_kkt_solver_is_a_config_error_not_a_silent_retry(settings):
     with pytest.raises(ConfigError, match="CVXOPT's kktsolver must be one of chol"):
         published_sdp(solver="CVXOPT", **settings)

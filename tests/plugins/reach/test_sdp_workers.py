@@ -60,7 +60,9 @@ class SignalProbe(FakeProblem):
     """facet_bound reports the worker's dispositions: 1 if SIGINT is ignored, + 2 if SIGTERM has its default action."""
 
     def facet_bound(self, T: np.ndarray, c: np.ndarray) -> float:
-        return float(signal.getsignal(signal.SIGINT) == signal.SIG_IGN) + 2.0 * float(signal.getsignal(signal.SIGTERM) == signal.SIG_DFL)
+        return float(signal.getsignal(signal.SIGINT) == signal.SIG_IGN) + 2.0 * float(
+            signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+        )
 
 
 def _facets(count: int) -> np.ndarray:
@@ -92,7 +94,9 @@ def test_a_worker_that_dies_is_dropped_and_its_facet_solved_again(tmp_path):
     try:
         np.testing.assert_array_equal(workers.bounds(FakeProblem(kill=4, marker=str(tmp_path / "a")), T, C), C @ T)
         assert len(workers._workers) == 1
-        np.testing.assert_array_equal(workers.bounds(FakeProblem(kill=0, marker=str(tmp_path / "b")), T, C), C @ T)  # in this process
+        np.testing.assert_array_equal(
+            workers.bounds(FakeProblem(kill=0, marker=str(tmp_path / "b")), T, C), C @ T
+        )  # in this process
         assert workers._workers == []
         np.testing.assert_array_equal(workers.bounds(FakeProblem(), T, C), C @ T)
     finally:

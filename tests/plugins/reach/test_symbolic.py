@@ -14,7 +14,9 @@ def test_a_boxed_remainder_is_rotated_not_re_boxed_each_step():
     A = shrink * np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
     system = LinearSystem.create(A, np.zeros((2, 1)), [-1.0], [1.0])
     layers = [Dense.of(np.zeros((1, 2)), np.zeros(1))]  # u = 0
-    z = ZonotopeBatch(np.zeros((1, 2)), np.zeros((1, 2, 0)), np.array([[1.0, 0.5]]), np.zeros((1, 2, 0)), np.zeros((1, 1, 0)))
+    z = ZonotopeBatch(
+        np.zeros((1, 2)), np.zeros((1, 2, 0)), np.array([[1.0, 0.5]]), np.zeros((1, 2, 0)), np.zeros((1, 1, 0))
+    )
     round_off = (1e-12, 1e-12)
     for t in range(8):
         z = reduce_order(step(z, layers, system, t, "parallel", round_off), max_generators=6)

@@ -45,8 +45,13 @@ def test_merged_bounds_enclose_the_clipped_network(splits, seed):
     M, V = 0.5 * rng.normal(size=(P, 3, 2)), rng.normal(size=(P, 3, 2))
     u_lo, u_hi = np.array([-1.0, -np.inf]), np.array([1.5, np.inf])
     A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 2))
-    for alpha, objective_for in ((None, None), (Alpha(8, 0.3, "clip"), lambda G_, V_: width_objective(A, B, G_, V_, "width"))):
-        bnd = split_controller_bounds(layers, u_lo, u_hi, (c, G, M, V), "parallel", "adaptive", alpha, objective_for, splits)
+    for alpha, objective_for in (
+        (None, None),
+        (Alpha(8, 0.3, "clip"), lambda G_, V_: width_objective(A, B, G_, V_, "width")),
+    ):
+        bnd = split_controller_bounds(
+            layers, u_lo, u_hi, (c, G, M, V), "parallel", "adaptive", alpha, objective_for, splits
+        )
         assert_clipped_bounds_enclose(layers, bnd, (c, G, M, V), u_lo, u_hi, rng)
 
 

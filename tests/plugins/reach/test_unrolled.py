@@ -65,10 +65,14 @@ def test_time_varying_system_and_unlimited_inputs_from_t0(rng):
     B = np.stack([0.3 * rng.normal(size=(n, m)) for _ in range(10)])
     system = LinearSystem.create(A, B, [-np.inf], [np.inf])
     controller = random_controller(rng, n, m, hidden=(6, 6))
-    assert_sound(LPReach(partition="none", unroll_steps=4), system, controller, Box([0.0, 0.0], [0.4, 0.3]), 6, rng, t0=3)
+    assert_sound(
+        LPReach(partition="none", unroll_steps=4), system, controller, Box([0.0, 0.0], [0.4, 0.3]), 6, rng, t0=3
+    )
 
 
-def _largest_ratio(backend: LPReach, controller: NNController, piece: Box, rng: np.random.Generator, steps: int) -> float:
+def _largest_ratio(
+    backend: LPReach, controller: NNController, piece: Box, rng: np.random.Generator, steps: int
+) -> float:
     system = quadrotor(dt=0.1)
     x = piece.sample(2000, rng)
     ratios = []
@@ -90,7 +94,9 @@ def test_unrolling_keeps_a_steep_controller_bounded(rng):
     radius = np.r_[np.full(3, 0.05), np.full(3, 0.01)]
     piece = Box(centre - radius, centre + radius)
     one_step = _largest_ratio(LPReach(partition="none"), controller, piece, rng, 24)
-    unrolled = _largest_ratio(LPReach(partition="none", unroll_steps=3, lower_slope="adaptive"), controller, piece, rng, 24)
+    unrolled = _largest_ratio(
+        LPReach(partition="none", unroll_steps=3, lower_slope="adaptive"), controller, piece, rng, 24
+    )
     assert one_step > 100 and unrolled < 5, (one_step, unrolled)
 
 
@@ -133,4 +139,6 @@ def test_pieces_bounded_in_chunks_give_the_sets_of_one_batch(rng, chunk):
     for _, a, b in zip(range(6), chunked, whole, strict=False):  # the first six steps of two endless reaches
         assert len(a) == len(b) == 8
         np.testing.assert_allclose(a.centers, b.centers, rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(np.abs(a.generator_batch).sum(-1), np.abs(b.generator_batch).sum(-1), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            np.abs(a.generator_batch).sum(-1), np.abs(b.generator_batch).sum(-1), rtol=1e-12, atol=1e-12
+        )

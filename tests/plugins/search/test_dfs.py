@@ -37,7 +37,9 @@ def make(formula, bad=(), seed=0):
     rng = np.random.default_rng(0)
     ctrls = {f"xi{k}": random_controller(rng, 2, 2, name=f"xi{k}") for k in (1, 2, 3)}
     x0 = Box([0, 0], [0.1, 0.1])
-    v = EdgeVerifier(Problem(single_integrator(2, 1.0, 1.0), ctrls, lab, x0, formula, {}), pruned, PerController(bad), 5)
+    v = EdgeVerifier(
+        Problem(single_integrator(2, 1.0, 1.0), ctrls, lab, x0, formula, {}), pruned, PerController(bad), 5
+    )
     root = dfa.step(dfa.initial, frozenset())
     return ReachDFS(seed=seed), root, pruned, v
 

@@ -11,8 +11,17 @@ STRATEGIES = ["dfs", "bfs", "exhaustive"]
 
 def run(experiment: str, search: str, tmp_path, *extra: str) -> dict:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"+experiment={experiment}", f"search={search}", "tracking=none",
-                                                       "plots.enabled=false", "counterexample.samples=0", *extra])
+        cfg = compose(
+            config_name="config",
+            overrides=[
+                f"+experiment={experiment}",
+                f"search={search}",
+                "tracking=none",
+                "plots.enabled=false",
+                "counterexample.samples=0",
+                *extra,
+            ],
+        )
     code, summary = execute(cfg, tmp_path)
     assert code == 0, summary.get("error")
     return summary
@@ -26,9 +35,14 @@ def verdicts(tmp_path_factory):
 # Each strategy's verdict on each task: dfs and bfs keep the first controller that verifies an edge and never
 # dwell, so the gap and dwell tasks need the exhaustive search; case III fails for real (refuted by simulation).
 VERIFIED, NOT = "verified", "not_verified"
-EXPECTED = {"paper_example": (VERIFIED, VERIFIED, VERIFIED), "search_gap": (NOT, NOT, VERIFIED),
-            "search_dwell": (NOT, NOT, VERIFIED), "case1": (VERIFIED, VERIFIED, VERIFIED),
-            "case2": (VERIFIED, VERIFIED, VERIFIED), "case3": (NOT, NOT, NOT)}
+EXPECTED = {
+    "paper_example": (VERIFIED, VERIFIED, VERIFIED),
+    "search_gap": (NOT, NOT, VERIFIED),
+    "search_dwell": (NOT, NOT, VERIFIED),
+    "case1": (VERIFIED, VERIFIED, VERIFIED),
+    "case2": (VERIFIED, VERIFIED, VERIFIED),
+    "case3": (NOT, NOT, NOT),
+}
 RUNS = [(e, s, verdict) for e in SUITE for s, verdict in zip(STRATEGIES, EXPECTED[e], strict=True)]
 
 
@@ -47,7 +61,12 @@ def test_each_strategy_has_its_verdict_on_each_task(verdicts, experiment, search
 @pytest.mark.parametrize("experiment, search", [(e, s) for e, s, verdict in RUNS if verdict == VERIFIED])
 def test_every_verified_strategy_passes_validation(verdicts, experiment, search):
     v = verdicts[(experiment, search)]["validation"]
-    assert v["samples"] >= 10_000 and v["rejected_words"] == 0 and v["outside_reach_sets"] == 0 and v["left_workspace"] == 0
+    assert (
+        v["samples"] >= 10_000
+        and v["rejected_words"] == 0
+        and v["outside_reach_sets"] == 0
+        and v["left_workspace"] == 0
+    )
 
 
 @pytest.mark.slow

@@ -32,9 +32,26 @@ def mlflow_server(tmp_path: Path):
     port = free_port()
     log = (tmp_path / "server.log").open("w")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "mlflow", "server", "--host", "127.0.0.1", "--port", str(port), "--workers", "1",
-         "--backend-store-uri", f"sqlite:///{tmp_path}/server.db", "--artifacts-destination", str(tmp_path / "artifacts")],
-        stdout=log, stderr=subprocess.STDOUT, cwd=tmp_path)
+        [
+            sys.executable,
+            "-m",
+            "mlflow",
+            "server",
+            "--host",
+            "127.0.0.1",
+            "--port",
+            str(port),
+            "--workers",
+            "1",
+            "--backend-store-uri",
+            f"sqlite:///{tmp_path}/server.db",
+            "--artifacts-destination",
+            str(tmp_path / "artifacts"),
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        cwd=tmp_path,
+    )
     url = f"http://127.0.0.1:{port}"
     try:
         # up when its health endpoint answers: minutes on a loaded machine (about 100 s at load 11), so the bound is
@@ -58,8 +75,16 @@ def test_a_tracking_server_receives_the_run(mlflow_server, tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     # a request's timeout no loaded machine reaches (the default, 10 s, is for a server that may be down)
-    code, summary = execute(paper_example_cfg("tracking=mlflow", f"tracking.uri={mlflow_server}", "tracking.http_timeout=600",
-                                              "plots.max_edges=1", "plots.trajectories=2"), run_dir)
+    code, summary = execute(
+        paper_example_cfg(
+            "tracking=mlflow",
+            f"tracking.uri={mlflow_server}",
+            "tracking.http_timeout=600",
+            "plots.max_edges=1",
+            "plots.trajectories=2",
+        ),
+        run_dir,
+    )
     assert code == 0 and summary["verdict"] == "verified"
     client = MlflowClient(mlflow_server)
     (run,) = client.search_runs([client.get_experiment_by_name("paper_example").experiment_id])

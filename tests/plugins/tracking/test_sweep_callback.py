@@ -31,8 +31,11 @@ class Closed(NoOpTracker):
 
 def callback_of(sweep_dir: Path) -> tuple[SweepCallback, object]:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=["+experiment=paper_example", "tracking=none",
-                                                       f"hydra.sweep.dir={sweep_dir}"], return_hydra_config=True)
+        cfg = compose(
+            config_name="config",
+            overrides=["+experiment=paper_example", "tracking=none", f"hydra.sweep.dir={sweep_dir}"],
+            return_hydra_config=True,
+        )
     callback = SweepCallback()
     callback.on_multirun_start(cfg)
     callback.tracker = Closed()
@@ -56,8 +59,9 @@ def test_the_summary_of_event_jobs_is_written_and_the_parent_run_finished(event_
     assert (sweep / "verdict_map.png").read_bytes()[:4] == b"\x89PNG"
 
 
-def test_the_verdict_map_is_drawn_by_the_figure_session_and_one_it_could_not_draw_is_drawn_here(event_jobs, tmp_path,
-                                                                                                 caplog):
+def test_the_verdict_map_is_drawn_by_the_figure_session_and_one_it_could_not_draw_is_drawn_here(
+    event_jobs, tmp_path, caplog
+):
     sweep = shutil.copytree(event_jobs, tmp_path / "sweep")
     callback, cfg = callback_of(sweep)
     service = ThreadService()
@@ -94,10 +98,26 @@ def test_a_summary_that_cannot_be_written_is_one_error_line_and_a_failed_exit(ev
 
 def test_an_event_sweep_ends_with_its_summary_and_exit_0(tmp_path):
     sweep = tmp_path / "sweep"
-    proc = subprocess.run([sys.executable, "-m", "nnltl", "-m", "+experiment=paper_example", "composition=event",
-                           "composition.horizon_cap=2,20", "seed=0", "tracking=none", "plots.enabled=false",
-                           "validation.samples=200", f"hydra.sweep.dir={sweep}"],
-                          capture_output=True, text=True, cwd=PROJECT_ROOT, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nnltl",
+            "-m",
+            "+experiment=paper_example",
+            "composition=event",
+            "composition.horizon_cap=2,20",
+            "seed=0",
+            "tracking=none",
+            "plots.enabled=false",
+            "validation.samples=200",
+            f"hydra.sweep.dir={sweep}",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=PROJECT_ROOT,
+        env={**os.environ, "HYDRA_FULL_ERROR": "1"},
+    )
     assert proc.returncode == 0, proc.stderr
     assert "Callback SweepCallback" not in proc.stderr, proc.stderr
     assert "2 jobs, 1 verified, 1 not_verified" in (sweep / "summary.md").read_text()

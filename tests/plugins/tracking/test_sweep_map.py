@@ -17,20 +17,33 @@ REGIONS = "regions:\n    l1: {lo: [0.2, 2.5, 0.5], hi: [1.2, 3.5, 1.5], dims: [0
 
 def failed(explanation: str) -> dict:
     cex = Counterexample(explanation == "real_failure", 10, explanation=explanation)
-    return RunRecord(Verdict.NOT_VERIFIED, formula="F l1", root="1", dfa=DFAInfo(["1", "2"], "1", "1", ["2"], [], [], [], []),
-                     attempts=[Attempt("1", "2", "xi1", Outcome.ENTERS_FORBIDDEN, 3, "", 0.0, 0.0, None, 0, counterexample=cex)]).to_dict()
+    return RunRecord(
+        Verdict.NOT_VERIFIED,
+        formula="F l1",
+        root="1",
+        dfa=DFAInfo(["1", "2"], "1", "1", ["2"], [], [], [], []),
+        attempts=[Attempt("1", "2", "xi1", Outcome.ENTERS_FORBIDDEN, 3, "", 0.0, 0.0, None, 0, counterexample=cex)],
+    ).to_dict()
 
 
-RESULTS = [RunRecord(Verdict.VERIFIED).to_dict(), failed("real_failure"), failed("loose_sets"), failed("no_common_switching_time")]
+RESULTS = [
+    RunRecord(Verdict.VERIFIED).to_dict(),
+    failed("real_failure"),
+    failed("loose_sets"),
+    failed("no_common_switching_time"),
+]
 
 
-def write_sweep(root: Path, centres: list[tuple[float, float]], results: list[dict], formulas: list[str] | None = None) -> Path:
+def write_sweep(
+    root: Path, centres: list[tuple[float, float]], results: list[dict], formulas: list[str] | None = None
+) -> Path:
     for k, ((px, py), result) in enumerate(zip(centres, results, strict=True)):
         job = root / str(k)
         (job / ".hydra").mkdir(parents=True)
         formula = formulas[k] if formulas else "F l1"
         (job / ".hydra" / "config.yaml").write_text(
-            f"spec:\n  formula: {formula}\n  initial_set: {{center: [{px}, {py}, 2.9]}}\n  " + REGIONS)
+            f"spec:\n  formula: {formula}\n  initial_set: {{center: [{px}, {py}, 2.9]}}\n  " + REGIONS
+        )
         overrides = [f"x0_center.px={px}", f"x0_center.py={py}"] + ([f"spec.formula='{formula}'"] if formulas else [])
         (job / ".hydra" / "overrides.yaml").write_text("".join(f"- {o}\n" for o in overrides))
         (job / "result.json").write_text(json.dumps({**result, "timings": {"total": 1.0 + k}}))
@@ -50,11 +63,17 @@ def test_each_cell_carries_its_reason_as_a_mark_and_the_legend_explains_the_mark
     plot_map(jobs, tmp_path / "map.png")
     ax = saved[-1].axes[0]
     marks = {tuple(t.get_position()): t.get_text() for t in ax.texts if t.get_gid() == "outcome mark"}
-    assert marks == {(0.5, 0.5): OUTCOME_MARKS["verified"], (0.5, 1.5): OUTCOME_MARKS["real failure"],
-                     (1.5, 0.5): OUTCOME_MARKS["conservatism"], (1.5, 1.5): OUTCOME_MARKS["no common H"]}
+    assert marks == {
+        (0.5, 0.5): OUTCOME_MARKS["verified"],
+        (0.5, 1.5): OUTCOME_MARKS["real failure"],
+        (1.5, 0.5): OUTCOME_MARKS["conservatism"],
+        (1.5, 1.5): OUTCOME_MARKS["no common H"],
+    }
     assert len(set(OUTCOME_MARKS.values())) == len(OUTCOME_MARKS)  # a mark tells its reason apart
     legend = [t.get_text() for t in saved[-1].legends[0].get_texts()]
-    assert {f"{OUTCOME_MARKS[v]} {v}" for v in ("verified", "real failure", "conservatism", "no common H")} <= set(legend)
+    assert {f"{OUTCOME_MARKS[v]} {v}" for v in ("verified", "real failure", "conservatism", "no common H")} <= set(
+        legend
+    )
 
 
 def test_the_regions_lie_under_the_cells_named_outside_thin_ones(tmp_path, saved):
