@@ -2,7 +2,7 @@
 
     python experiments/parity.py BASE_CHECKOUT [--experiments case1 gate ...] [--benchmarks quadrotor_30 ...]
 
-BASE_CHECKOUT is another copy of the project (e.g. `git archive <commit> | tar -x -C /tmp/base`); each run is a fresh
+BASE_CHECKOUT is another copy of the project (e.g. `git archive <commit> | tar -x -C BASE`); each run is a fresh
 process with that copy first on PYTHONPATH (its plugins/ folder reached as `nnltl_plugins` through a symlink the
 script makes), interleaved with this checkout's. For every experiment it compares the verdict, the strategy, the DFA
 path and each attempt's (edge, controller, outcome, horizon), and prints both runs' `timings.total`; for every
