@@ -77,7 +77,7 @@ class FigureWorker:
                 self.served = self._prepared = True
                 return
             except Exception as exc:  # noqa: BLE001 - no service: the figures are drawn by this run
-                log.info("figure service not used (%s: %s): drawing in %s", type(exc).__name__, exc, self._where())
+                log.debug("figure service not used (%s: %s): drawing in %s", type(exc).__name__, exc, self._where())
         if not self.fork:
             return
         self._fork(None, preload)

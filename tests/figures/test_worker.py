@@ -222,7 +222,7 @@ def test_no_service_to_be_had_means_a_forked_child_draws(tmp_path, caplog):
         raise ConnectionError("no tracking service listens")
 
     worker = FigureWorker(writer(tmp_path), fork=True)
-    with caplog.at_level(logging.INFO, logger="nnltl.figures.worker"):
+    with caplog.at_level(logging.DEBUG, logger="nnltl.figures.worker"):
         worker.prepare(lambda: None, unreachable)
     assert not worker.served and worker._child is not None
     worker.start("forked-result")
