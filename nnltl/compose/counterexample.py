@@ -66,6 +66,7 @@ class SubtaskSimulator:
         cap: int,
         arrivals_only: bool = False,
         goal: frozenset[Symbol] | None = None,
+        spread: list[np.ndarray] | None = None,
     ) -> Counterexample:
         """The simulation's answer for `failed` (reached through `prefix`), as recorded in result.json.
 
@@ -74,7 +75,9 @@ class SubtaskSimulator:
         the rule (no later step can break it); whether a counterexample is `found` is then final, the windows
         (for the explanation of no counterexample) are not. goal: the edge's goal symbols when its source has no
         self-loop; a trajectory that leaves the source on a symbol some goal symbol contains then only missed the
-        goal (goal_not_reached), as the edge rule's reach sets are judged (nnltl.compose.edge_rule.excluded)."""
+        goal (goal_not_reached), as the edge rule's reach sets are judged (nnltl.compose.edge_rule.excluded).
+        spread: a list that gets, per simulated step k = 1, 2, ..., the box of the finite sampled states, (2, n) rows
+        lo and hi (what nnltl.reach.repartition measures a loose reach set against)."""
         lab, system = self.problem.labeller, self.problem.system
         controller = self.problem.controllers[failed.controller]
         x0, x, states = self._start(prefix, failed.src)
@@ -84,6 +87,8 @@ class SubtaskSimulator:
         for k in range(1, cap + 1):
             x = system.step(x, controller(x), failed.t0 + k - 1)
             finite &= np.isfinite(x).all(axis=1)
+            if spread is not None and len(spread) == k - 1 and finite.any():  # up to the first step with none
+                spread.append(np.stack([x[finite].min(axis=0), x[finite].max(axis=0)]))
             states = self.runner.step(states, lab.label_matrix(x))
             broke = tracker.update(states, lab.in_workspace(x) & finite)
             broken_x[broke] = x[broke]

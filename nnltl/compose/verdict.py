@@ -73,17 +73,42 @@ class Counterexample:
 
 @dataclass(frozen=True)
 class Refinement:
-    """A retry with a tighter backend: its level (1 for the first) and the backend settings it changed."""
+    """A retry with a tighter backend: its level (1 for the first) and the backend settings it changed; a retry that
+    continued the failed attempt from its own R_k (nnltl.reach.repartition) names that step k (`restart_step`) and
+    how many pieces R_k was cut into (`pieces`, when the backend's sets say)."""
 
     level: int
     settings: dict[str, Any]
+    restart_step: int | None = None
+    pieces: int | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"level": self.level, "settings": dict(self.settings)}
+        out: dict[str, Any] = {"level": self.level, "settings": dict(self.settings)}
+        if self.restart_step is not None:
+            out["restart_step"] = self.restart_step
+        if self.pieces is not None:
+            out["pieces"] = self.pieces
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Refinement:
-        return cls(int(data["level"]), dict(data["settings"]))
+        step, pieces = data.get("restart_step"), data.get("pieces")
+        return cls(
+            int(data["level"]),
+            dict(data["settings"]),
+            None if step is None else int(step),
+            None if pieces is None else int(pieces),
+        )
+
+    def text(self) -> str:
+        """In a summary: the settings changed, and where the attempt was re-partitioned."""
+        where = (
+            f", re-partitioned at R_{self.restart_step}"
+            + (f" into {self.pieces} pieces" if self.pieces is not None else "")
+            if self.restart_step is not None
+            else ""
+        )
+        return f"{self.settings}{where}"
 
 
 @dataclass
@@ -265,8 +290,7 @@ class TimeStrategy:
     def summary(self, names: dict[str, str]) -> str:
         """Its line of the printed summary."""
         steps = ", ".join(
-            f"{s.controller} x{s.horizon} ({s.where(names)})"
-            + (f" with {s.refinement.settings}" if s.refinement else "")
+            f"{s.controller} x{s.horizon} ({s.where(names)})" + (f" with {s.refinement.text()}" if s.refinement else "")
             for s in self.steps
         )
         return f"strategy: {steps}; total horizon {self.total_horizon}"

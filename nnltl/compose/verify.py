@@ -18,8 +18,10 @@ import logging
 import re
 import time
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from typing import Any
+
+import numpy as np
 
 from nnltl.compose.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
 from nnltl.compose.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision, excluded
@@ -30,6 +32,7 @@ from nnltl.problem.regions import Relation, Symbol
 from nnltl.reach.backend import ReachBackend, ReachFailure
 from nnltl.reach.cache import uncached
 from nnltl.reach.fixed_point import FixedPointCheck, FixedPointSettings
+from nnltl.reach.repartition import cut_step, pieces
 from nnltl.reach.trace import SetTrace
 from nnltl.sets import ConvexSet
 
@@ -107,12 +110,16 @@ class EdgeVerifier:
         refuted = self._refute(src, dst, controller, initial_set, t0)
         if refuted is not None:
             return refuted
-        backend, level = self.backend, 0
+        backend, level, resume = self.backend, 0, None
         base: dict[str, Any] = {}  # the settings before the first refinement
         while True:
-            attempt = self._check(backend, src, dst, controller, initial_set, t0)
+            attempt = self._check(backend, src, dst, controller, initial_set, t0, resume)
             if level:
-                attempt.refinement = Refinement(level, _changed(base, backend.settings()))
+                attempt.refinement = Refinement(
+                    level,
+                    _changed(base, backend.settings()),
+                    *(() if resume is None else (resume.step, _pieces_after(attempt.sets, resume.step))),
+                )
             if attempt.verified or self.simulator is None:
                 return attempt
             prefix = verified_prefix(attempt, self.attempts, self.problem.initial_set)
@@ -120,7 +127,10 @@ class EdgeVerifier:
                 return attempt
             # an attempt stopped by an invariant box cannot verify after its step: simulate up to it
             cap = attempt.step if attempt.invariant else self.cap(src)
-            attempt.counterexample = self.simulator.check(attempt, prefix, cap, goal=self._goal_only(src, dst))
+            spread: list[np.ndarray] = []
+            attempt.counterexample = self.simulator.check(
+                attempt, prefix, cap, goal=self._goal_only(src, dst), spread=spread
+            )
             if attempt.counterexample.explanation != LOOSE_SETS:
                 return attempt
             tighter = backend.refined()
@@ -128,13 +138,19 @@ class EdgeVerifier:
                 attempt.counterexample.refinement = f"backend {backend.name} has nothing tighter"
                 return attempt
             base = base or backend.settings()
+            factor = tighter.repartition_looseness()
+            after = 0 if resume is None else resume.step
+            k = cut_step(attempt.sets, spread, factor, attempt.step, after) if factor > 0 else None
+            resume = None if k is None else Resume(k, attempt.sets.prefix(k))
             backend, level = tighter, level + 1
             log.info(
-                "edge %s -> %s with %s: every simulated trajectory satisfies it, so the sets are loose: retrying with %s",
+                "edge %s -> %s with %s: every simulated trajectory satisfies it, so the sets are loose: retrying with "
+                "%s%s",
                 src,
                 dst,
                 controller,
                 _changed(base, backend.settings()),
+                "" if k is None else f" from R_{k} (the first set {factor} times wider than the simulated states)",
             )
 
     def _refute(self, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int) -> Attempt | None:
@@ -172,9 +188,17 @@ class EdgeVerifier:
         return self._record(attempt)
 
     def _check(
-        self, backend: ReachBackend, src: str, dst: str, controller: str, initial_set: ConvexSet, t0: int
+        self,
+        backend: ReachBackend,
+        src: str,
+        dst: str,
+        controller: str,
+        initial_set: ConvexSet,
+        t0: int,
+        resume: Resume | None = None,
     ) -> Attempt:
-        """One reach computation checked by the edge rule."""
+        """One reach computation checked by the edge rule (with `resume`: its first sets replayed, the rest computed
+        from the last of them)."""
         start = time.perf_counter()
         sets_ = EdgeSets(self.pruned.guard(src, src), self.pruned.guard(src, dst), self.pruned.guard(dst, dst))
         rule = EdgeRuleCheck(self.rule, sets_)
@@ -200,6 +224,7 @@ class EdgeVerifier:
                 cap,
                 clock,
                 f"edge {self.pruned.describe_edge(src, dst)} with {controller}",
+                resume,
             ):
                 sets.append(R)
                 relations = self.labeller.relations(R)
@@ -335,13 +360,22 @@ class EdgeVerifier:
         cap: int,
         clock: list[float],
         what: str,
+        resume: Resume | None = None,
     ) -> Iterator[tuple[int, ConvexSet]]:
-        """(t, R_t) for t = 1..cap from the backend; reach time accumulates in clock[0]; slow runs log progress."""
+        """(t, R_t) for t = 1..cap from the backend; reach time accumulates in clock[0]; slow runs log progress.
+        With `resume`, R_1..R_k are its sets and R_{k+1}, ... the backend's from R_k at time t0 + k."""
+        done = 0
+        if resume is not None:
+            for done, R in resume.sets.items():
+                if done > cap:
+                    return
+                yield done, R
+            initial_set, t0 = resume.sets.last, t0 + done
         self.reach_calls += 1
         iterator = backend.reach(self.problem.system, self.controllers[controller], initial_set, t0)
         start = last_report = time.perf_counter()
         try:
-            for t in range(1, cap + 1):
+            for t in range(done + 1, cap + 1):
                 tick = time.perf_counter()
                 try:
                     R = next(iterator)
@@ -427,6 +461,20 @@ class EdgeVerifier:
         if not in_ws:
             parts.append("leaves the workspace")
         return "; ".join(parts) or "no feasible symbol"
+
+
+@dataclass(frozen=True)
+class Resume:
+    """Where a refined attempt continues a loose one: R_1..R_step of it (a complete trace), the rest from R_step."""
+
+    step: int
+    sets: SetTrace
+
+
+def _pieces_after(sets: SetTrace, k: int) -> int | None:
+    """How many pieces the backend cut R_k into: those of R_{k+1}, when the attempt got that far and kept it."""
+    R = sets.at(k + 1)
+    return None if R is None else pieces(R)
 
 
 def _changed(base: Mapping[str, object], now: Mapping[str, object]) -> dict[str, object]:

@@ -74,6 +74,11 @@ class ReachBackend(Stage, Configured, ABC):
         is the sets' looseness."""
         return None
 
+    def repartition_looseness(self) -> float:
+        """When the verifier continues a loose attempt from its own R_k instead of from X0 (nnltl.reach.repartition):
+        the setting `repartition_looseness`; 0 (never) for a backend without it."""
+        return float(self.settings().get("repartition_looseness", 0.0))
+
     def check_input(self, initial_set: ConvexSet) -> None:
         if not isinstance(initial_set, self.input_types):
             names = ", ".join(t.__name__ for t in self.input_types)

@@ -57,6 +57,13 @@ class PartitionSettings(StageSettings):
         "times the budget (Refinement, in the `lp` section) ...",
     )
     refine_max_budget: int = setting(256, help="... up to this many pieces (then the failure stands)")
+    repartition_looseness: float = setting(
+        1.75,
+        help="such a retry continues the failed attempt from its own reach set R_k, cut again within the tighter "
+        "budget, instead of starting over from X0: k is the first step at which R_k is this many times wider than "
+        "the simulated states (geometric mean over the dims); the attempt starts over from X0 when no step before "
+        "the failure is that loose (0: always start over)",
+    )
 
     def check(self) -> None:
         if self.partition not in PARTITIONS:
@@ -68,6 +75,10 @@ class PartitionSettings(StageSettings):
         if self.refine_factor < 2 or self.refine_max_budget < 1:
             raise ConfigError(
                 "reach.refine_factor must be an integer >= 2 and reach.refine_max_budget a positive integer"
+            )
+        if not self.repartition_looseness >= 0:
+            raise ConfigError(
+                f"reach.repartition_looseness must be a non-negative number, got {self.repartition_looseness}"
             )
         if self.cells is not None and self.partition != "uniform":
             raise ConfigError(f"reach.cells needs reach.partition uniform, got {self.partition}")

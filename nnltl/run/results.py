@@ -152,7 +152,7 @@ def format_summary(record: RunRecord) -> str:
     if record.strategy is not None:
         lines.append(record.strategy.summary(names))
     for a, starts in _distinct_failures(record.attempts, names):
-        retry = f" (refined: {a.refinement.settings})" if a.refinement else ""
+        retry = f" (refined: {a.refinement.text()})" if a.refinement else ""
         times = f" [{len(starts)} times, from steps {_steps(starts)}]" if len(starts) > 1 else ""
         lines.append(
             f"  {a.where(names)} with {a.controller}{retry}: {a.outcome.value} at step {a.step}{times}: {a.detail}"
