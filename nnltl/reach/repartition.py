@@ -28,9 +28,7 @@ def looseness(R: ConvexSet, spread: np.ndarray) -> float:
     return float(np.exp(np.mean(np.log(width / sampled))))
 
 
-def cut_step(
-    sets: SetTrace, spread: Sequence[np.ndarray], factor: float, before: int, after: int = 0
-) -> int | None:
+def cut_step(sets: SetTrace, spread: Sequence[np.ndarray], factor: float, before: int, after: int = 0) -> int | None:
     """The step k (after < k < before, R_1..R_k all kept in `sets`, a sampled box known at k) at which to re-partition:
     the first whose set is looser than `factor` (looseness); None when no such step is. `after`: the step an earlier
     re-partitioning of the same attempt cut at (the sets up to it are that attempt's, already cut there)."""
