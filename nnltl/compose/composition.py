@@ -25,7 +25,7 @@ from nnltl.problem.automaton import TaskAutomaton, state_text
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import Symbol
 from nnltl.reach.backend import ReachBackend
-from nnltl.reach.fixed_point import FixedPointSettings
+from nnltl.reach.fixed_point import FixedPointSettings, InvariantBox
 from nnltl.stage import Stage
 
 # The consumers of a run's randomness, each with its own stream spawned from the one seed.
@@ -151,8 +151,9 @@ class Composition(Stage, Configured, ABC):
 class ModeAttempt:
     """One (DFA state, controller) tried by an event search, judged by the tube it leads to.
 
-    `outcome` and `detail` are those of the search below this choice: verified, or the failure that
-    ended its last alternative (the detail names the step, the failing piece's DFA state and symbol)."""
+    `outcome` and `detail` are those of the search below this choice: verified, or its most informative failure
+    (nnltl.compose.tube.TubeFailure.informativeness; the detail names the step, the failing piece's DFA state and
+    symbol); `invariant` is the box that proved a tube's pieces can never finish, when that stopped it."""
 
     state: str
     controller: str
@@ -162,6 +163,7 @@ class ModeAttempt:
     detail: str
     seconds: float
     undecided: bool = False
+    invariant: InvariantBox | None = None
 
     @property
     def verified(self) -> bool:
@@ -177,6 +179,7 @@ class ModeAttempt:
             "detail": self.detail,
             "seconds": round(self.seconds, 6),
             **({"undecided": True} if self.undecided else {}),
+            **({"invariant": self.invariant.to_dict()} if self.invariant is not None else {}),
         }
 
     @classmethod
@@ -190,6 +193,7 @@ class ModeAttempt:
             str(data["detail"]),
             float(data["seconds"]),
             bool(data.get("undecided", False)),
+            InvariantBox.from_dict(data["invariant"]) if "invariant" in data else None,
         )
 
     def where(self, names: Mapping[str, str]) -> str:

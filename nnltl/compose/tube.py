@@ -17,7 +17,9 @@ q' = delta(q, symbol) getting a sound over-approximation of the part of R' whose
 - Polytope, Ellipsoid (lp with output=polytope, sdp): the whole set to every possible successor.
 
 A successor that is a rejecting sink, a set outside the workspace, or pieces left at step
-`horizon_cap` are failures (step, piece state, controller, symbol on record). Pieces in a
+`horizon_cap` are failures (step, piece state, controller, symbol on record); so are the pieces of a DFA state
+that lie in an invariant box reading no symbol that moves the DFA on (nnltl.reach.fixed_point: they can never
+finish, docs/semantics.md), found every `verify.fixed_point.every` steps. Pieces in a
 good-prefix state (accepting, and every feasible word from it stays accepting) are done. When a
 layer has more than `max_pieces` pieces, the pieces of each DFA state are merged: zonotope pieces
 by concatenation into one ZonotopeUnion (exact), any other set type by its bounding box (sound,
@@ -40,6 +42,8 @@ from nnltl.problem.automaton import PrunedDFA, good_prefix_states, state_text
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import Labeller, Relation, Symbol
 from nnltl.reach.backend import ReachBackend, ReachFailure
+from nnltl.reach.cache import uncached
+from nnltl.reach.fixed_point import FixedPointCheck, FixedPointSettings, InvariantBox
 from nnltl.sets import Box, ConvexSet, Zonotope, ZonotopeUnion
 from nnltl.sets.cut import cut_zonotope
 
@@ -272,6 +276,7 @@ class TubeFailure:
     symbol: Symbol | None
     detail: str
     undecided: bool = False  # the reach-call cap stopped the computation: neither verified nor refuted
+    invariant: InvariantBox | None = None  # the proof that the state's pieces can never finish (an early stop)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -282,7 +287,27 @@ class TubeFailure:
             "symbol": None if self.symbol is None else sorted(self.symbol),
             "detail": self.detail,
             **({"undecided": True} if self.undecided else {}),
+            **({"invariant": self.invariant.to_dict()} if self.invariant is not None else {}),
         }
+
+    @property
+    def informativeness(self) -> tuple[int, int]:
+        """How much the failure says about the mode map, then how far its tube got (its step); more is larger.
+
+        A concrete violation (a rejecting sink, the workspace left, no feasible symbol) says most; then pieces proved
+        never to finish (an invariant box); then a backend failure; then pieces merely left at the horizon cap."""
+        if self.outcome is Outcome.ENTERS_FORBIDDEN:
+            kind = 3
+        elif self.invariant is not None:
+            kind = 2
+        else:
+            kind = 1 if self.outcome is Outcome.SOLVER_FAILED else 0
+        return kind, self.step
+
+
+def most_informative(failures: Sequence[TubeFailure]) -> TubeFailure:
+    """The failure with the largest `informativeness`; among equals the first."""
+    return max(failures, key=lambda f: f.informativeness)
 
 
 @dataclass
@@ -417,8 +442,10 @@ class TubeVerifier:
         max_pieces: int = 8,
         max_union_pieces: int = 256,
         max_reach_calls: int | None = None,
+        fixed_point: FixedPointSettings = FixedPointSettings(),
     ):
         self.problem, self.pruned, self.backend = problem, pruned, backend
+        self.fixed_point = fixed_point
         self.horizon_cap, self.max_pieces, self.max_union_pieces = (
             int(horizon_cap),
             int(max_pieces),
@@ -431,6 +458,7 @@ class TubeVerifier:
         self.memo_hits = 0
         self.reach_seconds = 0.0
         self.cap_hit = False
+        self.fixed_point_checks = 0  # one-step images of candidate invariant boxes the backend computed
 
     def run(self, mode: Mapping[str, str], snapshot: Snapshot | None = None) -> EventStrategy | TubeFailure | NeedsMode:
         """The tube under `mode` from X0 (or from `snapshot`), until verified, failed or an unmapped state."""
@@ -443,6 +471,7 @@ class TubeVerifier:
             )
         t, live, layers = snapshot.step, list(snapshot.live), list(snapshot.layers)
         steps = {q: (a, b) for q, a, b in snapshot.steps}
+        watches: dict[str, FixedPointCheck] = {}
         while live:
             if t >= self.horizon_cap:
                 left = sorted({p.state for p in live}, key=self.pruned.dfa.states.index)
@@ -460,6 +489,9 @@ class TubeVerifier:
                 return NeedsMode(
                     missing[0], Snapshot(t, tuple(live), tuple(layers), tuple((q, a, b) for q, (a, b) in steps.items()))
                 )
+            stuck = self._never_done(mode, live, t, watches)
+            if stuck is not None:
+                return stuck
             for q in {p.state for p in live}:
                 steps[q] = (steps[q][0] if q in steps else t, t)
             advanced = []
@@ -558,6 +590,47 @@ class TubeVerifier:
                     )
                 out.append(Piece(dst, branch.set))
         return out
+
+    def _never_done(
+        self, mode: Mapping[str, str], live: Sequence[Piece], t: int, watches: dict[str, FixedPointCheck]
+    ) -> TubeFailure | None:
+        """The failure of a live DFA state q whose pieces at step t lie in an invariant box of mode[q]'s closed loop
+        that reads no symbol moving the DFA out of q (nnltl.reach.fixed_point; soundness: docs/semantics.md)."""
+        if t == 0:
+            return None
+        for q in sorted({p.state for p in live}, key=self.pruned.dfa.states.index):
+            watch = watches.get(q)
+            if watch is None:
+                moving = frozenset(s for s in self.pruned.feasible if self.pruned.dfa.step(q, s) != q)
+                watch = watches[q] = FixedPointCheck(
+                    self.fixed_point,
+                    uncached(self.backend),
+                    self.problem.system,
+                    self.problem.controllers[mode[q]],
+                    self.problem.labeller,
+                    moving,
+                    0,
+                )
+            bounds = [p.set.bounds() for p in live if p.state == q]
+            hull = Box(np.min([lo for lo, _ in bounds], axis=0), np.max([hi for _, hi in bounds], axis=0))
+            checks, tick = watch.checks, time.perf_counter()
+            proof = watch.offer(t, hull)
+            self.fixed_point_checks += watch.checks - checks
+            self.reach_seconds += time.perf_counter() - tick
+            if proof is not None:
+                return TubeFailure(
+                    Outcome.GOAL_NOT_REACHED,
+                    t,
+                    q,
+                    mode[q],
+                    None,
+                    f"step {t}: the pieces in DFA state {self._named(q)} lie in the box {proof.box!r}, which the "
+                    f"closed loop under {mode[q]} maps into itself and which reads no symbol that moves the DFA out "
+                    f"of {self._named(q)}: they can never reach a good prefix (stopped early; horizon cap "
+                    f"{self.horizon_cap})",
+                    invariant=proof,
+                )
+        return None
 
     def _named(self, q: str) -> str:
         return state_text(q, self.pruned.state_names)

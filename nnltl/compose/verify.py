@@ -15,12 +15,12 @@ verify the edge, and the attempt fails on it without any reachability.
 from __future__ import annotations
 
 import logging
-import re
 import time
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
+from nnltl.compose.candidates import candidate_controllers, controller_map
 from nnltl.compose.counterexample import LOOSE_SETS, SubtaskSimulator, verified_prefix
 from nnltl.compose.edge_rule import EdgeRule, EdgeRuleCheck, EdgeSets, StepDecision, excluded
 from nnltl.compose.verdict import Attempt, Outcome, Refinement
@@ -34,12 +34,6 @@ from nnltl.reach.trace import SetTrace
 from nnltl.sets import ConvexSet
 
 log = logging.getLogger(__name__)
-
-
-def default_controller_name(region: str) -> str:
-    """The controller of region lN is xiN; of any other region name r, xi_r."""
-    m = re.fullmatch(r"l(\d+)", region)
-    return f"xi{m.group(1)}" if m else f"xi_{region}"
 
 
 class EdgeVerifier:
@@ -66,7 +60,7 @@ class EdgeVerifier:
         self.horizon_cap = int(horizon_cap)
         self.rule = EdgeRule(rule)
         self.simulator = simulator
-        self.controller_of = {r: problem.controller_of.get(r, default_controller_name(r)) for r in self.labeller.names}
+        self.controller_of = controller_map(problem)
         self.progress_s = float(progress_s)  # an attempt still running logs its step this often
         self.keep_sets = keep_sets  # reach sets kept per attempt (nnltl.reach.trace); None: all
         self.fixed_point = fixed_point
@@ -77,11 +71,10 @@ class EdgeVerifier:
 
     # ---- candidates -------------------------------------------------------------------------
     def candidates(self, src: str, dst: str) -> list[str]:
-        """Xi_{src->dst}: controllers of the regions inside the goal, in the order the config lists them."""
-        goal = self.pruned.guard(src, dst)
-        regions = {atom for sym in goal for atom in sym}
-        wanted = {self.controller_of[r] for r in regions}
-        return [name for name in self.controllers if name in wanted]
+        """Xi_{src->dst}: the controllers of the regions in the goal, in config order; when a goal region has no
+        configured controller of its own or the goal needs no region, then every other configured controller
+        (nnltl.compose.candidates)."""
+        return candidate_controllers(self.problem, {atom for sym in self.pruned.guard(src, dst) for atom in sym})
 
     def cap(self, src: str) -> int:
         """The largest horizon tried on an edge out of src: 1 without a self-loop (R_1 must be in the goal)."""

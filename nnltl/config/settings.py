@@ -160,17 +160,41 @@ def markdown_table(settings: type[StageSettings]) -> str:
 
 
 def _default_text(f: dataclasses.Field[Any]) -> str:
-    """What a run's config gives the field: its link, else its default, as a user writes it (null, true, [1, 2])."""
+    """The field's default in a docs table: `value` (code), or (required)."""
+    value = _default_value(f)
+    return "(required)" if value is None else f"`{value}`"
+
+
+def _default_value(f: dataclasses.Field[Any]) -> str | None:
+    """What a run's config gives the field: its link, else its default, as a user writes it (null, true, [1, 2]);
+    None when it has none."""
     if "link" in f.metadata:
-        return f"`{f.metadata['link']}`"
+        return str(f.metadata["link"])
     if f.default_factory is not dataclasses.MISSING:
-        return f"`{json.dumps(f.default_factory())}`"
+        return json.dumps(f.default_factory())
     if f.default is dataclasses.MISSING:
-        return "(required)"
-    return f"`{json.dumps(f.default) if isinstance(f.default, (bool, type(None))) else f.default}`"
+        return None
+    return json.dumps(f.default) if isinstance(f.default, (bool, type(None))) else str(f.default)
 
 
 TABLE = re.compile(r"(<!-- settings: (\w+)/(\w+) -->\n)((?:\|.*\n)*)(<!-- end settings -->)")
+KEY_LIST = re.compile(r"(# settings: (\w+)/(\w+)\b.*\n)((?:#   .*\n)*)(# end settings)")
+
+
+def yaml_key_list(settings: type[StageSettings]) -> str:
+    """The comment lines of a stage YAML listing its settings: `#   key: default` per field, in declaration order."""
+    return "\n".join(f"#   {f.name}: {_default_value(f) or '(required)'}" for f in dataclasses.fields(settings))
+
+
+def fill_key_lists(text: str) -> str:
+    """text (a stage YAML) with the comment lines between each `# settings: GROUP/NAME ...` and `# end settings`
+    made from that stage's registered settings (register_schemas first)."""
+
+    def keys(match: re.Match[str]) -> str:
+        settings, _ = REGISTERED[(match.group(2), match.group(3))]
+        return match.group(1) + yaml_key_list(settings) + "\n" + match.group(5)
+
+    return KEY_LIST.sub(keys, text)
 
 
 def fill_tables(text: str) -> str:

@@ -127,9 +127,13 @@ def _rounded(x: list[float]) -> list[float]:
 
 def not_verified_reasons(record: RunRecord) -> list[str]:
     """Why a not-verified search found no strategy beyond its failed attempts: the edges it skipped, each with its
-    reason, the caps it hit, and when it attempted no edge at all, that it did not."""
+    reason, its most informative failure (an event search's `failure`), the caps it hit, and when it attempted no
+    edge at all, that it did not."""
     search, names = record.search, state_names(record)
     lines = [f"{edge_text(e['from'], e['to'], names)}: skipped: {e['reason']}" for e in search.get("skipped_edges", [])]
+    failure = search.get("failure")
+    if failure:  # an event search's most informative failure (docs/event.md)
+        lines.append(f"failure: {failure['detail']}")
     caps = [f"{cap} cap" + (f" {search[cap]}" if cap in search else "") for cap in search.get("caps_hit", [])]
     if caps:
         lines.append(f"the search stopped at its {', '.join(caps)}")

@@ -8,8 +8,13 @@ from the tube's snapshot at the choice and memoising one-step reach per (control
 step) shares every computation the alternatives have in common (so an in-memory reach cache is
 bypassed: within a run it only repeats the memo, at the price of fingerprinting every set; a cache
 with a directory is kept, for later runs). `max_reach_calls` caps the backend calls; an attempt
-cut short by it is recorded as undecided. A search that fails is run again with the backend's
-tighter copy (`refined()`), up to `refinements` times; `notes["rounds"]` says what each round used.
+cut short by it is recorded as undecided. A tube whose pieces of a DFA state lie in an invariant box
+reading no symbol that moves the DFA on fails at once (`verify.fixed_point`, nnltl.compose.tube). Of a
+choice's alternatives that all fail, the most informative failure (TubeFailure.informativeness: a
+concrete violation before a proof of never finishing, before a backend failure, before pieces left at
+the horizon cap; then the furthest step) stands for the choice. A search that fails is run again with
+the backend's tighter copy (`refined()`), up to `refinements` times; `notes["rounds"]` says what each
+round used and how it failed, `notes["failure"]` the last round's failure.
 """
 
 from __future__ import annotations
@@ -21,16 +26,17 @@ from typing import Any
 
 import numpy as np
 
+from nnltl.compose.candidates import candidate_controllers
 from nnltl.compose.composition import Composition, CompositionOutcome, ModeAttempt, RunContext
 from nnltl.compose.event_validation import EventValidationReport, validate_strategy
-from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
+from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier, most_informative
 from nnltl.compose.verdict import Outcome
-from nnltl.compose.verify import default_controller_name
 from nnltl.errors import SpecError
 from nnltl.problem.automaton import PrunedDFA, Symbol, TaskAutomaton, state_text
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
 from nnltl.reach.cache import CachedReach
+from nnltl.reach.fixed_point import FixedPointSettings
 from nnltl_plugins.composition.settings import EventSettings
 
 
@@ -62,7 +68,7 @@ class EventTriggered(Composition):
     def run(
         self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
     ) -> CompositionOutcome:
-        outcome = self.search(problem, automaton.pruned, backend)
+        outcome = self.search(problem, automaton.pruned, backend, context.fixed_point)
         return CompositionOutcome(
             outcome.verified,
             outcome.strategy,
@@ -109,9 +115,16 @@ class EventTriggered(Composition):
         )
         return [*names, "plots/dfa.png"]
 
-    def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
+    def search(
+        self,
+        problem: Problem,
+        pruned: PrunedDFA,
+        backend: ReachBackend,
+        fixed_point: FixedPointSettings = FixedPointSettings(),
+    ) -> EventSearchOutcome:
         """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's
-        tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times."""
+        tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times.
+        `fixed_point` (the run's `verify.fixed_point`; default: never) looks for invariant boxes that stop a tube."""
         start = time.perf_counter()
         if isinstance(backend, CachedReach) and backend.directory is None:
             backend = (
@@ -119,7 +132,7 @@ class EventTriggered(Composition):
             )  # the tube's own memo covers a run; fingerprinting every piece costs more than it saves
         attempts: list[ModeAttempt] = []
         rounds: list[dict[str, Any]] = []
-        calls = hits = seconds = 0.0
+        calls = hits = seconds = checks = 0.0
         while True:
             verifier = TubeVerifier(
                 problem,
@@ -129,12 +142,14 @@ class EventTriggered(Composition):
                 self.config.max_pieces,
                 self.config.max_union_pieces,
                 self.config.max_reach_calls,
+                fixed_point,
             )
             result = self._explore(problem, pruned, verifier, {}, None, attempts)
-            calls, hits, seconds = (
+            calls, hits, seconds, checks = (
                 calls + verifier.reach_calls,
                 hits + verifier.memo_hits,
                 seconds + verifier.reach_seconds,
+                checks + verifier.fixed_point_checks,
             )
             rounds.append(
                 {
@@ -142,6 +157,7 @@ class EventTriggered(Composition):
                     "verified": isinstance(result, EventStrategy),
                     "reach_calls": verifier.reach_calls,
                     "attempts": len(attempts),
+                    **({"failure": result.to_dict()} if isinstance(result, TubeFailure) else {}),
                 }
             )
             tighter = (
@@ -155,6 +171,7 @@ class EventTriggered(Composition):
         notes = {
             "reach_calls": int(calls),
             "memo_hits": int(hits),
+            "fixed_point_checks": int(checks),
             "reach_seconds": round(seconds, 6),
             "caps_hit": ["max_reach_calls"] if verifier.cap_hit else [],
             "rounds": rounds,
@@ -178,15 +195,7 @@ class EventTriggered(Composition):
         if not isinstance(result, NeedsMode):
             return result
         q, snap = result.state, result.snapshot
-        named = state_text(q, pruned.state_names)
-        last = TubeFailure(
-            Outcome.GOAL_NOT_REACHED,
-            snap.step,
-            q,
-            None,
-            None,
-            f"step {snap.step}: pieces reach DFA state {named} and no controller is configured",
-        )
+        failures: list[TubeFailure] = []
         for controller in candidates(problem, pruned, q):
             tick = time.perf_counter()
             below = self._explore(problem, pruned, verifier, {**mode, q: controller}, snap, attempts)
@@ -213,19 +222,26 @@ class EventTriggered(Composition):
                     below.detail,
                     time.perf_counter() - tick,
                     below.undecided,
+                    below.invariant,
                 )
             )
-            last = below
             if below.undecided:
-                break
-        return last
+                return below  # cut short: this choice is neither verified nor refuted
+            failures.append(below)
+        if not failures:
+            named = state_text(q, pruned.state_names)
+            return TubeFailure(
+                Outcome.GOAL_NOT_REACHED,
+                snap.step,
+                q,
+                None,
+                None,
+                f"step {snap.step}: pieces reach DFA state {named} and no controller is configured",
+            )
+        return most_informative(failures)
 
 
 def candidates(problem: Problem, pruned: PrunedDFA, state: str) -> list[str]:
     """Every configured controller; first those of the regions in the guards of state's edges worth verifying."""
-    controller_of = {r: problem.controller_of.get(r, default_controller_name(r)) for r in problem.labeller.names}
-    wanted = {
-        controller_of[atom] for dst in pruned.target_states(state) for sym in pruned.guard(state, dst) for atom in sym
-    }
-    names = list(problem.controllers)
-    return [n for n in names if n in wanted] + [n for n in names if n not in wanted]
+    regions = {atom for dst in pruned.target_states(state) for sym in pruned.guard(state, dst) for atom in sym}
+    return candidate_controllers(problem, regions, every=True)

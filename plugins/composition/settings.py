@@ -48,9 +48,10 @@ class EventSettings(CompositionSettings):
     )
     max_reach_calls: int = setting(2000, help="stop the search after this many one-step reach computations (undecided)")
     refinements: int = setting(
-        1,
+        2,
         help="a search that fails is run again with the backend's tighter copy (`refined()`, "
-        "e.g. lp with `refine_factor` times the pieces), at most this many times",
+        "e.g. lp with `refine_factor` times the pieces), at most this many times; 2 is the time composition's "
+        "depth, which refines an edge until the backend has nothing tighter (lp's defaults: 16 -> 64 -> 256 pieces)",
     )
 
     def check(self) -> None:

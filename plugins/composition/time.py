@@ -53,8 +53,8 @@ class TimeTriggered(Composition):
         verifier = self.verifier(problem, automaton, backend, context)
         for region, controller in uncontrolled_goals(verifier).items():
             log.warning(
-                "goal region %s has no controller (%s is not configured; map it with spec.controller_of): "
-                "edges whose goal needs %s have no candidate",
+                "goal region %s has no dedicated controller (%s is not configured; map it with spec.controller_of): "
+                "edges whose goal needs %s try every configured controller",
                 region,
                 controller,
                 region,

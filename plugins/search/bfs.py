@@ -32,9 +32,7 @@ class BreadthFirst(SearchStrategy):
                 notes.hit("max_depth")
             for child in children:
                 if not verifier.candidates(node.state, child.state):
-                    notes.skipped_edges.append(
-                        SkippedEdge(node.state, child.state, "no controller for any region of the goal")
-                    )
+                    notes.skipped_edges.append(SkippedEdge(node.state, child.state, "no controller configured"))
                     continue
                 attempt = verifier.verify_edge(node.state, child.state, x0, t0)
                 if attempt is None:

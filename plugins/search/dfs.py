@@ -47,7 +47,7 @@ class ReachDFS(SearchStrategy):
             nxt = frame.remaining.pop(int(rng.integers(len(frame.remaining))))  # line 5
             src, dst = frame.node.state, nxt.state
             if not verifier.candidates(src, dst):
-                notes.skipped_edges.append(SkippedEdge(src, dst, "no controller for any region of the goal"))
+                notes.skipped_edges.append(SkippedEdge(src, dst, "no controller configured"))
                 continue
             attempt = verifier.verify_edge(src, dst, frame.initial_set, frame.t0)  # lines 6-7
             if attempt is None:

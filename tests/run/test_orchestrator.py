@@ -31,7 +31,11 @@ def test_a_controller_mapping_to_an_unknown_controller_is_an_error():
 def test_a_goal_region_without_a_controller_is_a_warning_in_the_result():
     summary = run_record(run(config("~controllers.xi2"))).to_dict()
     assert summary["verdict"] == "not_verified"
-    assert any("goal region l2 has no controller (xi2 is not configured" in w for w in summary["warnings"])
+    warning = "goal region l2 has no dedicated controller (xi2 is not configured; map it with spec.controller_of): "
+    assert any(
+        w.startswith(warning + "edges whose goal needs l2 try every configured controller") for w in summary["warnings"]
+    )
+    assert {a["controller"] for a in summary["attempts"] if a["to"] == "2"} == {"xi1"}  # the only one there is
 
 
 def test_a_run_without_trouble_records_no_warnings():

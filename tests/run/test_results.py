@@ -89,25 +89,35 @@ def test_result_json_records_the_versions_of_the_stages_the_run_used(tmp_path):
     )
 
 
-def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
-    """A safety-only task whose only edge has no controller for its goal: the summary and the log say so (before: the
-    verdict alone, the reason only in result.json's search.skipped_edges)."""
+def test_a_safety_goal_without_a_region_is_attempted_with_every_controller(tmp_path, caplog):
+    """X(!l1 & !l2): the goal of its only edge needs no region, so no controller is its own; every configured one is
+    tried (before: the edge was skipped and the run not verified without an attempt)."""
     import logging
-
-    from nnltl.run.app import execute
-    from nnltl.run.results import format_summary
-    from tests.helpers import cfg_for
 
     with caplog.at_level(logging.INFO, logger="nnltl"):
         code, summary = execute(
             cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false", 'spec.formula="X(!l1 & !l2)"'),
             tmp_path,
         )
-    assert code == 0 and summary["verdict"] == "not_verified" and summary["attempts"] == []
-    lines = format_summary(read(tmp_path)).splitlines()
-    edge = "2 after any symbol -> 3 accepting for good"  # X(...): any first symbol, then the one the goal reads
-    assert lines[1:3] == [f"  {edge}: skipped: no controller for any region of the goal", "  no edge was attempted"]
-    assert f"edge {edge} skipped: no controller for any region of the goal" in caplog.text
+    assert code == 0 and summary["verdict"] == "verified" and summary["search"]["skipped_edges"] == []
+    assert [(a["from"], a["to"], a["controller"], a["outcome"]) for a in summary["attempts"]] == [
+        ("2", "3", "xi1", "verified")
+    ]
+    assert summary["validation"]["rejected_words"] == 0 and "skipped" not in caplog.text
+
+
+def test_a_not_verified_verdict_without_attempts_prints_why():
+    """A search that skipped its only edge: the summary says so, and that no edge was attempted."""
+    names = {"1": "start", "2": "accepting for good"}
+    reason = "no controller configured"
+    record = RunRecord(
+        Verdict.NOT_VERIFIED,
+        formula="X true",
+        dfa=dfa_info(names),
+        search={"caps_hit": [], "skipped_edges": [{"from": "1", "to": "2", "reason": reason}]},
+    )
+    lines = format_summary(record).splitlines()
+    assert lines[1:3] == [f"  {edge_text('1', '2', names)}: skipped: {reason}", "  no edge was attempted"]
 
 
 def test_not_verified_reasons_name_a_depth_cap_and_an_empty_search():
@@ -135,6 +145,8 @@ def test_the_summary_of_an_event_run_names_its_states_and_mode_map(tmp_path, ver
         )
     else:
         assert "in state 1 (start) with xi1: goal_not_reached at step 2" in text and "strategy" not in text
+        failure = _summary["search"]["failure"]  # the search's most informative failure, its detail printed
+        assert failure["outcome"] == "goal_not_reached" and f"  failure: {failure['detail']}" in text.splitlines()
 
 
 NAMES = {"1": "start", "2": "after l1", "3": "rejecting sink", "4": "accepting for good"}

@@ -6,16 +6,19 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from nnltl.compose.event_validation import validate_strategy
+from nnltl.compose.tube import TubeFailure, most_informative
 from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import EdgeVerifier
 from nnltl.problem.automaton import PrunedDFA, build_dfa
 from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
+from nnltl.reach.fixed_point import InvariantBox
 from nnltl.sets import Box
 from nnltl_plugins.composition.event import EventTriggered, candidates
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
 from nnltl_plugins.reach.lp import LPReach
+from nnltl_plugins.search.dfs import ReachDFS
 from nnltl_plugins.search.exhaustive import Exhaustive
 from tests.helpers import affine_controller, gate_problem
 
@@ -89,14 +92,58 @@ class Loose:
 
 
 def test_a_failed_search_is_run_again_with_the_refined_backend():
-    problem, _, pruned = gate_problem()  # both stubs keep X0 where it is: the cap is reached in each round
-    tight = Loose({"xi1": problem.initial_set, "xi2": problem.initial_set}, level=1)
-    loose = Loose({"xi1": problem.initial_set, "xi2": problem.initial_set}, tighter=tight)
+    problem, _, pruned = gate_problem()  # every stub keeps X0 where it is: the cap is reached in each round
+    stay = {"xi1": problem.initial_set, "xi2": problem.initial_set}
+    loose = Loose(stay, tighter=Loose(stay, tighter=Loose(stay, tighter=Loose(stay, level=3), level=2), level=1))
     out = EventTriggered(horizon_cap=3).search(problem, pruned, loose)
-    assert [r["backend"] for r in out.notes["rounds"]] == [{"level": 0}, {"level": 1}]  # refined once, then stopped
-    assert not out.verified and out.notes["refinements"] == 1
+    levels = [r["backend"] for r in out.notes["rounds"]]
+    assert levels == [
+        {"level": 0},
+        {"level": 1},
+        {"level": 2},
+    ]  # refined twice by default (the time composition's depth)
+    assert not out.verified and out.notes["refinements"] == 2
+    assert all(r["failure"]["outcome"] == "goal_not_reached" and r["failure"]["step"] == 3 for r in out.notes["rounds"])
     out = EventTriggered(horizon_cap=3, refinements=0).search(problem, pruned, loose)
     assert len(out.notes["rounds"]) == 1
+
+
+def test_the_most_informative_failure_stands_not_the_last_one_tried():
+    """xi1 (tried first) leaves the workspace; xi2 (tried last) only keeps X0 where it is until the cap."""
+    problem, _, pruned = gate_problem()
+    stub = Loose({"xi1": Box([10.0, 10.0], [11.0, 11.0]), "xi2": problem.initial_set})
+    out = EventTriggered(horizon_cap=3, refinements=0).search(problem, pruned, stub)
+    tried = [(a.controller, a.outcome, a.step) for a in out.attempts]
+    assert tried == [("xi1", Outcome.ENTERS_FORBIDDEN, 1), ("xi2", Outcome.GOAL_NOT_REACHED, 3)]
+    failure = out.notes["failure"]
+    assert (failure["controller"], failure["outcome"], failure["step"]) == ("xi1", "enters_forbidden", 1)
+    assert "leaves the workspace" in failure["detail"] and out.notes["rounds"][0]["failure"] == failure
+
+
+def test_failures_rank_by_what_they_say_then_by_how_far_the_tube_got():
+    def failure(outcome, step, **kw):
+        return TubeFailure(outcome, step, "1", "xi1", None, f"{outcome.value} {step}", **kw)
+
+    at_cap, solver = failure(Outcome.GOAL_NOT_REACHED, 40), failure(Outcome.SOLVER_FAILED, 2)
+    stuck = failure(Outcome.GOAL_NOT_REACHED, 5, invariant=InvariantBox(5, Box([0, 0], [1, 1])))
+    forbidden, later = failure(Outcome.ENTERS_FORBIDDEN, 1), failure(Outcome.ENTERS_FORBIDDEN, 7)
+    assert most_informative([at_cap, solver, stuck, forbidden]) is forbidden
+    assert most_informative([at_cap, solver, stuck]) is stuck
+    assert most_informative([at_cap, solver]) is solver
+    assert most_informative([forbidden, later, failure(Outcome.ENTERS_FORBIDDEN, 7)]) is later  # furthest, then first
+    assert most_informative([at_cap, failure(Outcome.GOAL_NOT_REACHED, 40)]) is at_cap
+
+
+def test_the_time_composition_attempts_the_gate_edge_with_every_controller():
+    """No controller targets the gate: its edge is tried with each configured one, not skipped (it still fails:
+    the gate is thinner than the set)."""
+    problem, dfa, pruned = gate_problem()
+    verifier = EdgeVerifier(problem, pruned, LPReach(budget=4), 40)
+    root = dfa.step(dfa.initial, problem.labeller.symbol_of_set(problem.initial_set))
+    assert verifier.candidates(root, "2") == ["xi1", "xi2"]
+    outcome = ReachDFS().search(root, problem.initial_set, pruned, verifier)
+    assert not outcome.verified and outcome.notes.skipped_edges == []
+    assert {a.controller for a in verifier.attempts if (a.src, a.dst) == (root, "2")} == {"xi1", "xi2"}
 
 
 FORMULAS = [
