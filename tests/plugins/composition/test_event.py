@@ -5,6 +5,7 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
+from nnltl.compose.composition import ModeAttempt
 from nnltl.compose.event_validation import validate_strategy
 from nnltl.compose.tube import TubeFailure, most_informative
 from nnltl.compose.verdict import Outcome
@@ -13,7 +14,7 @@ from nnltl.problem.automaton import PrunedDFA, build_dfa
 from nnltl.problem.plant import single_integrator
 from nnltl.problem.problem import Problem
 from nnltl.problem.regions import make_labeller
-from nnltl.reach.fixed_point import InvariantBox
+from nnltl.reach.fixed_point import FixedPointSettings, InvariantBox
 from nnltl.sets import Box
 from nnltl_plugins.composition.event import EventTriggered, candidates
 from nnltl_plugins.dfa.progression import ProgressionDFABuilder
@@ -118,6 +119,35 @@ def test_the_most_informative_failure_stands_not_the_last_one_tried():
     failure = out.notes["failure"]
     assert (failure["controller"], failure["outcome"], failure["step"]) == ("xi1", "enters_forbidden", 1)
     assert "leaves the workspace" in failure["detail"] and out.notes["rounds"][0]["failure"] == failure
+
+
+def test_a_stuck_tube_ends_its_alternative_early_with_the_proof_on_record():
+    """F l2: xi2 (l2's own controller, tried first) settles beside l2, xi1 flies into it. With fixed-point checks
+    xi2's alternative stops long before the cap, the box on record in its attempt (as result.json reads it back);
+    the verdict and the strategy stay those of the search without the checks."""
+    lab = make_labeller({"l2": {"lo": [3.0, 2.0], "hi": [4.0, 4.0]}}, {"lo": [-2, -2], "hi": [7, 7]}, [0, 1], 2)
+    controllers = {
+        "xi1": affine_controller(0.8 * np.eye(2), [3.5, 3.0], name="xi1"),
+        "xi2": affine_controller(0.8 * np.eye(2), [1.5, 3.0], name="xi2"),
+    }
+    problem = Problem(single_integrator(2, 1.0, 1.0), controllers, lab, Box([-0.4, 2.6], [0.4, 3.4]), "F l2", {})
+    dfa = build_dfa(ProgressionDFABuilder(), "F l2", lab.names, lab.label_alphabet)
+    pruned = PrunedDFA(dfa, lab.feasible)
+    runs = {
+        every: EventTriggered(horizon_cap=200, refinements=0).search(
+            problem, pruned, LPReach(budget=4), FixedPointSettings(every=every)
+        )
+        for every in (5, 0)
+    }
+    on, off = runs[5], runs[0]
+    stuck = on.attempts[0]
+    assert (stuck.controller, stuck.outcome) == ("xi2", Outcome.GOAL_NOT_REACHED)
+    assert stuck.invariant is not None and stuck.step == stuck.invariant.step < 200
+    assert ModeAttempt.from_dict(stuck.to_dict()).to_dict() == stuck.to_dict()
+    assert on.notes["fixed_point_checks"] >= 1 and off.notes["fixed_point_checks"] == 0
+    assert off.attempts[0].step == 200 and off.attempts[0].invariant is None
+    assert on.verified and off.verified and on.strategy.mode == off.strategy.mode
+    assert on.notes["reach_calls"] < off.notes["reach_calls"]
 
 
 def test_failures_rank_by_what_they_say_then_by_how_far_the_tube_got():
