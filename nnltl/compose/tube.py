@@ -596,7 +596,7 @@ class TubeVerifier:
     ) -> TubeFailure | None:
         """The failure of a live DFA state q whose pieces at step t lie in an invariant box of mode[q]'s closed loop
         that reads no symbol moving the DFA out of q (nnltl.reach.fixed_point; soundness: docs/semantics.md)."""
-        if t == 0:
+        if t == 0 or self.fixed_point.every == 0:
             return None
         for q in sorted({p.state for p in live}, key=self.pruned.dfa.states.index):
             watch = watches.get(q)
@@ -611,6 +611,8 @@ class TubeVerifier:
                     moving,
                     0,
                 )
+            if not watch.active:
+                continue  # a time-varying system, or a backend that takes no box: no proof possible
             bounds = [p.set.bounds() for p in live if p.state == q]
             hull = Box(np.min([lo for lo, _ in bounds], axis=0), np.max([hi for _, hi in bounds], axis=0))
             checks, tick = watch.checks, time.perf_counter()
