@@ -335,31 +335,10 @@ def _write_bundle(out: Path, run_dir: Path, supervisor: Supervisor, record: RunR
 
 
 def save_onnx_float64(controller: NNController, path: Path) -> None:
-    """A Gemm/Relu ONNX graph with float64 weights, input `x` [batch, n], output `u` [batch, m]."""
+    """The controller's ONNX graph with float64 weights, input `x` [batch, n], output `u` [batch, m]."""
     import onnx
-    from onnx import TensorProto, helper, numpy_helper
 
-    nodes, inits, current = [], [], "x"
-    layers = controller.affine_layers()
-    for k, (W, b, relu) in enumerate(layers):
-        inits += [numpy_helper.from_array(W, f"W{k}"), numpy_helper.from_array(b, f"b{k}")]
-        last = k == len(layers) - 1
-        out = "u" if last and not relu else f"h{k}"
-        nodes.append(helper.make_node("Gemm", [current, f"W{k}", f"b{k}"], [out], transB=1))
-        current = out
-        if relu:
-            current = "u" if last else f"r{k}"
-            nodes.append(helper.make_node("Relu", [out], [current]))
-    graph = helper.make_graph(
-        nodes,
-        controller.name,
-        [helper.make_tensor_value_info("x", TensorProto.DOUBLE, ["batch", controller.in_dim])],
-        [helper.make_tensor_value_info("u", TensorProto.DOUBLE, ["batch", controller.out_dim])],
-        inits,
-    )
-    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)], producer_name="nnltl")
-    onnx.checker.check_model(model)
-    onnx.save(model, str(path))
+    onnx.save(controller.onnx_model(np.float64), str(path))
 
 
 def _mapping(node: Any, what: str) -> dict[str, Any]:

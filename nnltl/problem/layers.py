@@ -19,16 +19,17 @@ class Dense:
     activation: Activation
 
     @classmethod
-    def of(cls, W: np.ndarray, b: np.ndarray, name: str = "identity") -> Dense:
-        """The layer with the registered activation `name` (ConfigError if it is not registered)."""
-        return cls(W, b, activation(name))
+    def of(cls, W: np.ndarray, b: np.ndarray, name: str = "identity", **params: float) -> Dense:
+        """The layer with the registered activation `name` and its parameters (ConfigError if it is not
+        registered or they do not fit)."""
+        return cls(W, b, activation(name, **params))
 
     @property
     def linear(self) -> bool:
         return self.activation.linear
 
-    def with_activation(self, name: str) -> Dense:
-        return Dense(self.W, self.b, activation(name))
+    def with_activation(self, name: str, **params: float) -> Dense:
+        return Dense(self.W, self.b, activation(name, **params))
 
 
 def forward(layers: list[Dense], x: np.ndarray) -> np.ndarray:

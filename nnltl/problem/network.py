@@ -1,4 +1,5 @@
-"""Feed-forward ReLU controllers held as float64 numpy affine layers; read from ONNX, Keras .h5 or torch files.
+"""Feed-forward controllers held as float64 numpy typed layers (affine map + registered activation); read from
+ONNX, Keras .h5 or torch files.
 
 Evaluation and the ONNX / Keras readers use numpy only: torch is imported only to read or write
 .pt/.pth files, to convert from or to an nn.Sequential, and in training.
@@ -20,13 +21,23 @@ import numpy as np
 import numpy.typing as npt
 
 from nnltl.errors import ConfigError, import_torch
+from nnltl.problem.activations import Activation, activation
 from nnltl.problem.layers import Dense
 
 if TYPE_CHECKING:
     from torch import nn
 
 Layer = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]
-"""(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
+"""(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after (the ReLU-only form)."""
+
+# torch module class name -> (activation name, {activation parameter: module attribute})
+TORCH_ACTIVATIONS: dict[str, tuple[str, dict[str, str]]] = {
+    "ReLU": ("relu", {}),
+    "LeakyReLU": ("leaky_relu", {"alpha": "negative_slope"}),
+    "Tanh": ("tanh", {}),
+    "Sigmoid": ("sigmoid", {}),
+    "Hardtanh": ("hardtanh", {"lo": "min_val", "hi": "max_val"}),
+}
 
 SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
 READERS = {
@@ -51,58 +62,69 @@ def file_sha256(path: str | Path) -> str:
 
 
 class NNController:
-    """A named ReLU network x -> u: alternating affine layers and ReLUs, evaluated with numpy in float64."""
+    """A named feed-forward network x -> u: affine layers, each followed by a registered activation (identity: none),
+    evaluated with numpy in float64."""
 
-    def __init__(self, name: str, network: Sequence[Layer] | nn.Sequential):
-        """network: a list of (W, b, relu_after) layers or of typed layers (Dense, relu or identity), or a torch
-        nn.Sequential of Linear and ReLU layers."""
+    def __init__(self, name: str, network: Sequence[Dense | Layer] | nn.Sequential):
+        """network: a list of typed layers (Dense, any registered activation; consecutive affine layers allowed) or
+        of (W, b, relu_after) tuples, or a torch nn.Sequential of Linear and ReLU / LeakyReLU / Tanh / Sigmoid /
+        Hardtanh modules."""
         raw = list(network) if isinstance(network, (list, tuple)) else _layers_from_torch(name, network)
-        raw = [_untyped(name, layer) if isinstance(layer, Dense) else layer for layer in raw]
         if not raw:
             raise ConfigError(f"controller {name} has no Linear layer")
-        layers: list[Layer] = []
-        for k, (W, b, relu) in enumerate(raw, start=1):
+        layers: list[Dense] = []
+        for k, layer in enumerate(raw, start=1):
+            W, b, act = _typed(name, k, layer)
             W, b = _frozen(W), _frozen(b)
             if W.ndim != 2 or b.shape != (W.shape[0],):
                 raise ConfigError(f"controller {name}: layer {k} has weight shape {W.shape} and bias shape {b.shape}")
-            if layers and W.shape[1] != layers[-1][0].shape[0]:
+            if layers and W.shape[1] != layers[-1].W.shape[0]:
                 raise ConfigError(
-                    f"controller {name}: layer {k} takes {W.shape[1]} inputs but layer {k - 1} gives {layers[-1][0].shape[0]}"
+                    f"controller {name}: layer {k} takes {W.shape[1]} inputs but layer {k - 1} gives {layers[-1].W.shape[0]}"
                 )
-            layers.append((W, b, bool(relu)))
+            layers.append(Dense(W, b, act))
         self.name = name
         self._layers = tuple(layers)
         self.source: SourceFile | None = None  # set by load()
 
     @property
     def in_dim(self) -> int:
-        return int(self._layers[0][0].shape[1])
+        return int(self._layers[0].W.shape[1])
 
     @property
     def out_dim(self) -> int:
-        return int(self._layers[-1][0].shape[0])
+        return int(self._layers[-1].W.shape[0])
 
     def affine_layers(self) -> list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]]:
-        """[(W, b, relu_after)] in float64 (read-only arrays): x -> W_k (... relu(W_1 x + b_1) ...) + b_k."""
-        return list(self._layers)
+        """[(W, b, relu_after)] in float64 (read-only arrays) of a network of ReLU (or no) activations; ConfigError
+        naming the activation otherwise (layers() holds every network)."""
+        other = sorted({repr(layer.activation) for layer in self._layers} - {"relu()", "identity()"})
+        if other:
+            raise ConfigError(f"controller {self.name}: activation {', '.join(other)} has no (W, b, relu) form")
+        return [(layer.W, layer.b, layer.activation.name == "relu") for layer in self._layers]
 
     def layers(self) -> list[Dense]:
-        """The network as typed layers (nnltl.problem.layers): each affine layer with its activation (relu or identity)."""
-        return [Dense.of(W, b, "relu" if relu else "identity") for W, b, relu in self._layers]
+        """The network as typed layers (nnltl.problem.layers): each affine layer with its activation."""
+        return list(self._layers)
+
+    def activations(self) -> list[str]:
+        """The distinct non-identity activations of the network, by name (e.g. ['relu'], ['tanh'])."""
+        return sorted({layer.activation.name for layer in self._layers if not layer.linear})
 
     def nonfinite(self) -> str:
         """'' when every weight and bias is finite, else which Linear layers hold NaN/Inf and how many."""
-        return nonfinite_summary(self.affine_layers())
+        return nonfinite_summary(self.layers())
 
     def weights_sha256(self) -> str:
         """SHA-256 (hex) of the network in a canonical form, the same whatever file format it was read from:
-        per layer its shape, W and b as little-endian float64 in C order, and whether a ReLU follows."""
+        per layer its shape, W and b as little-endian float64 in C order, and its activation (`r` for a ReLU, `l`
+        for none, else `a` and its spec as sorted JSON)."""
         h = hashlib.sha256(b"nnltl-relu-net-v1")
-        for W, b, relu in self._layers:
-            h.update(np.asarray(W.shape, dtype="<i8").tobytes())
-            h.update(np.ascontiguousarray(W, dtype="<f8").tobytes())
-            h.update(np.ascontiguousarray(b, dtype="<f8").tobytes())
-            h.update(b"r" if relu else b"l")
+        for layer in self._layers:
+            h.update(np.asarray(layer.W.shape, dtype="<i8").tobytes())
+            h.update(np.ascontiguousarray(layer.W, dtype="<f8").tobytes())
+            h.update(np.ascontiguousarray(layer.b, dtype="<f8").tobytes())
+            h.update(_activation_tag(layer.activation))
         return h.hexdigest()
 
     def fingerprint(self) -> str:
@@ -112,26 +134,25 @@ class NNController:
     def __call__(self, x: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         """u for each row of x (a single state is taken as one row); always 2-D, float64."""
         h = np.atleast_2d(np.asarray(x, dtype=np.float64))
-        for W, b, relu in self._layers:
-            h = h @ W.T + b
-            if relu:
-                np.maximum(h, 0.0, out=h)
+        for layer in self._layers:
+            h = layer.activation(h @ layer.W.T + layer.b)
         return h
 
     def to_torch(self) -> nn.Sequential:
-        """The same network as a float64 torch nn.Sequential of Linear and ReLU layers (imports torch)."""
+        """The same network as a float64 torch nn.Sequential of Linear and activation modules (imports torch)."""
         import torch
         from torch import nn
 
         modules: list[nn.Module] = []
-        for W, b, relu in self._layers:
+        for layer in self._layers:
+            W, b = layer.W, layer.b
             linear = nn.Linear(W.shape[1], W.shape[0]).double()
             with torch.no_grad():
                 linear.weight.copy_(torch.from_numpy(W.copy()))
                 linear.bias.copy_(torch.from_numpy(b.copy()))
             modules.append(linear)
-            if relu:
-                modules.append(nn.ReLU())
+            if not layer.linear:
+                modules.append(torch_activation(layer.activation))
         return nn.Sequential(*modules).eval()
 
     # ---- persistence -------------------------------------------------------------------------
@@ -165,49 +186,96 @@ class NNController:
         import torch
 
         module = self.to_torch()
-        relus = [relu for _, _, relu in self._layers]
-        if relus == [True] * (len(relus) - 1) + [False]:
-            sizes = [self.in_dim] + [W.shape[0] for W, _, _ in self._layers]
+        names = [layer.activation.name for layer in self._layers]
+        if names == ["relu"] * (len(names) - 1) + ["identity"]:
+            sizes = [self.in_dim] + [layer.W.shape[0] for layer in self._layers]
             torch.save({"sizes": sizes, "state_dict": module.state_dict()}, Path(path))
         else:
             torch.save(module, Path(path))
 
     def save_onnx(self, path: str | Path) -> None:
-        """Write a Gemm/Relu ONNX graph (opset 13), input `x` [batch, n], output `u` [batch, m]."""
+        """Write an ONNX graph (opset 13) with float32 weights, input `x` [batch, n], output `u` [batch, m]."""
+        import onnx
+
+        onnx.save(self.onnx_model(np.float32), str(path))
+
+    def onnx_model(self, dtype: type[np.floating[Any]]) -> Any:
+        """The network as a checked ONNX model (opset 13) of Gemm and Relu / LeakyRelu / Tanh / Sigmoid / Clip
+        nodes with weights of that dtype (float32 or float64), input `x` [batch, n], output `u` [batch, m]."""
         import onnx
         from onnx import TensorProto, helper, numpy_helper
 
-        nodes, inits = [], []
-        current = "x"
-        layers = self.affine_layers()
-        for k, (W, b, relu) in enumerate(layers):
+        nodes, inits, current = [], [], "x"
+        for k, layer in enumerate(self._layers):
+            last = k == len(self._layers) - 1
             inits += [
-                numpy_helper.from_array(W.astype(np.float32), f"W{k}"),
-                numpy_helper.from_array(b.astype(np.float32), f"b{k}"),
+                numpy_helper.from_array(layer.W.astype(dtype), f"W{k}"),
+                numpy_helper.from_array(layer.b.astype(dtype), f"b{k}"),
             ]
-            out = "u" if (k == len(layers) - 1 and not relu) else f"h{k}"
+            out = "u" if last and layer.linear else f"h{k}"
             nodes.append(helper.make_node("Gemm", [current, f"W{k}", f"b{k}"], [out], transB=1))
             current = out
-            if relu:
-                out = "u" if k == len(layers) - 1 else f"r{k}"
-                nodes.append(helper.make_node("Relu", [current], [out]))
+            if not layer.linear:
+                out = "u" if last else f"a{k}"
+                node, extra = _onnx_activation(layer.activation, current, out, f"clip{k}", dtype)
+                nodes.append(node)
+                inits += extra
                 current = out
+        elem = TensorProto.DOUBLE if dtype == np.float64 else TensorProto.FLOAT
         graph = helper.make_graph(
             nodes,
             self.name,
-            [helper.make_tensor_value_info("x", TensorProto.FLOAT, ["batch", self.in_dim])],
-            [helper.make_tensor_value_info("u", TensorProto.FLOAT, ["batch", self.out_dim])],
+            [helper.make_tensor_value_info("x", elem, ["batch", self.in_dim])],
+            [helper.make_tensor_value_info("u", elem, ["batch", self.out_dim])],
             inits,
         )
         model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)], producer_name="nnltl")
         onnx.checker.check_model(model)
-        onnx.save(model, str(path))
+        return model
 
 
-def nonfinite_summary(layers: list[tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]]) -> str:
+def _activation_tag(act: Activation) -> bytes:
+    """What weights_sha256 records of a layer's activation (ReLU and none as before other activations existed)."""
+    if act.name in ("relu", "identity"):
+        return b"r" if act.name == "relu" else b"l"
+    return b"a" + json.dumps(act.spec(), sort_keys=True).encode()
+
+
+def torch_activation(act: Activation) -> nn.Module:
+    """The torch module of a registered activation (ConfigError for one torch has no module for here)."""
+    from torch import nn
+
+    for cls_name, (name, attrs) in TORCH_ACTIVATIONS.items():
+        if name == act.name:
+            module: nn.Module = getattr(nn, cls_name)(**{attrs[k]: v for k, v in act.params.items()})
+            return module
+    raise ConfigError(f"activation {act.name} has no torch module")
+
+
+def _onnx_activation(
+    act: Activation, x: str, out: str, prefix: str, dtype: type[np.floating[Any]]
+) -> tuple[Any, list[Any]]:
+    """The ONNX node computing act(x) into out, and the initializers it needs (Clip's limits)."""
+    from onnx import helper, numpy_helper
+
+    if act.name == "leaky_relu":
+        return helper.make_node("LeakyRelu", [x], [out], alpha=act.params["alpha"]), []
+    if act.name == "hardtanh":
+        limits = [
+            numpy_helper.from_array(np.asarray(act.params[k], dtype=dtype), f"{prefix}_{k}") for k in ("lo", "hi")
+        ]
+        return helper.make_node("Clip", [x, f"{prefix}_lo", f"{prefix}_hi"], [out]), limits
+    ops = {"relu": "Relu", "tanh": "Tanh", "sigmoid": "Sigmoid"}
+    if act.name not in ops:
+        raise ConfigError(f"activation {act.name} has no ONNX operator here")
+    return helper.make_node(ops[act.name], [x], [out]), []
+
+
+def nonfinite_summary(layers: Sequence[Dense]) -> str:
     """'' when every entry of every (W, b) is finite, else e.g. 'layer 1 (Linear 2 -> 8): 3 non-finite entries; ...'."""
     parts = []
-    for k, (W, b, _) in enumerate(layers, start=1):
+    for k, layer in enumerate(layers, start=1):
+        W, b = layer.W, layer.b
         count = int(np.size(W) - np.isfinite(W).sum() + np.size(b) - np.isfinite(b).sum())
         if count:
             parts.append(
@@ -216,13 +284,15 @@ def nonfinite_summary(layers: list[tuple[npt.NDArray[np.float64], npt.NDArray[np
     return "; ".join(parts)
 
 
-def _untyped(name: str, layer: Dense) -> Layer:
-    """(W, b, relu_after) of a typed layer; a controller holds ReLU (or no) activations only."""
-    if layer.activation.name not in ("relu", "identity"):
-        raise ConfigError(
-            f"controller {name}: activation {layer.activation.name} is not supported by controllers (relu or none)"
-        )
-    return layer.W, layer.b, layer.activation.name == "relu"
+def _typed(name: str, k: int, layer: Any) -> tuple[Any, Any, Activation]:
+    """(W, b, activation) of a Dense layer or a (W, b, relu_after) tuple (ConfigError for anything else)."""
+    if isinstance(layer, Dense):
+        if not isinstance(layer.activation, Activation):
+            raise ConfigError(f"controller {name}: layer {k} has activation {layer.activation!r}, not a registered one")
+        return layer.W, layer.b, layer.activation
+    if isinstance(layer, tuple) and len(layer) == 3:
+        return layer[0], layer[1], activation("relu" if layer[2] else "identity")
+    raise ConfigError(f"controller {name}: layer {k} is a {type(layer).__name__}, not a Dense or (W, b, relu) layer")
 
 
 def relu_mlp(sizes: list[int]) -> nn.Sequential:
@@ -244,52 +314,63 @@ def _frozen(a: Any) -> npt.NDArray[np.float64]:
     return out
 
 
-def _add_relu(layers: list[Layer], name: str, where: str) -> None:
-    """Mark a ReLU after the last affine layer (a second ReLU in a row changes nothing)."""
+def add_activation(layers: list[Dense], act: Activation, name: str, where: str) -> None:
+    """Put act after the last layer: as its activation when it has none, nothing when it is the same idempotent
+    one (a second ReLU in a row changes nothing), else after an identity affine layer."""
     if not layers:
-        raise ConfigError(f"controller {name}: a ReLU before the first affine layer is not supported ({where})")
-    W, b, _ = layers[-1]
-    layers[-1] = (W, b, True)
+        raise ConfigError(
+            f"controller {name}: an activation ({act.name}) before the first affine layer is not supported ({where})"
+        )
+    last = layers[-1]
+    if last.linear:
+        layers[-1] = Dense(last.W, last.b, act)
+    elif not (last.activation == act and act.idempotent):
+        h = last.W.shape[0]
+        layers.append(Dense(np.eye(h), np.zeros(h), act))
 
 
-def _layers_from_torch(name: str, module: Any) -> list[Layer]:
-    """The affine layers of an nn.Sequential of Linear and ReLU layers."""
+def _layers_from_torch(name: str, module: Any) -> list[Dense]:
+    """The typed layers of an nn.Sequential of Linear and activation (TORCH_ACTIVATIONS) modules."""
     from torch import nn
 
     if not isinstance(module, nn.Sequential):
         raise ConfigError(
-            f"controller {name}: expected a list of (W, b, relu) layers or an nn.Sequential, got {type(module).__name__}"
+            f"controller {name}: expected a list of Dense or (W, b, relu) layers or an nn.Sequential, got {type(module).__name__}"
         )
-    layers: list[Layer] = []
+    layers: list[Dense] = []
     for layer in module:
+        kind = type(layer).__name__
         if isinstance(layer, nn.Linear):
             W = layer.weight.detach().cpu().double().numpy()
             b = layer.bias.detach().cpu().double().numpy() if layer.bias is not None else np.zeros(W.shape[0])
-            layers.append((W, b, False))
-        elif isinstance(layer, nn.ReLU):
-            _add_relu(layers, name, "torch")
+            layers.append(Dense(W, b, activation("identity")))
+        elif kind in TORCH_ACTIVATIONS and type(layer) is getattr(nn, kind):
+            act_name, attrs = TORCH_ACTIVATIONS[kind]
+            act = activation(act_name, **{k: float(getattr(layer, attr)) for k, attr in attrs.items()})
+            add_activation(layers, act, name, "torch")
         else:
             raise ConfigError(
-                f"controller {name}: only Linear and ReLU layers are supported, found {type(layer).__name__}"
+                f"controller {name}: only Linear and {', '.join(TORCH_ACTIVATIONS)} layers are supported, found {kind}"
             )
     return layers
 
 
-def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
-    """The layers of a .pt/.pth file: a saved nn.Sequential of Linear/ReLU layers or {'sizes', 'state_dict'}.
+def _read_torch(data: bytes, path: Path, name: str) -> list[Dense]:
+    """The layers of a .pt/.pth file: a saved nn.Sequential of Linear and activation layers or {'sizes', 'state_dict'}.
 
     Read with torch's weights-only unpickler (tensors, containers and, allowed here, the Sequential,
-    Linear and ReLU classes): a file that would call any other code while unpickled is refused."""
+    Linear and TORCH_ACTIVATIONS classes): a file that would call any other code while unpickled is refused."""
     import pickle
 
     torch = import_torch(f"controller {name} ({path.name}, a torch file)")
     from torch import nn
 
-    advice = (
-        "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and ReLU layers"
-    )
+    advice = "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and activation layers"
     try:
-        with torch.serialization.safe_globals([nn.Sequential, nn.Linear, nn.ReLU]), warnings.catch_warnings():
+        with (
+            torch.serialization.safe_globals([nn.Sequential, nn.Linear, *(getattr(nn, k) for k in TORCH_ACTIVATIONS)]),
+            warnings.catch_warnings(),
+        ):
             warnings.simplefilter("ignore")  # torch warns about TorchScript archives before refusing them
             obj = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
@@ -311,7 +392,7 @@ def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
     raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
 
 
-def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
+def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Dense]:
     """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes, each fed by the one before."""
     from nnltl.problem.onnx_graph import OnnxDecodeError, read_graph
 
@@ -346,7 +427,8 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
             )
         return np.broadcast_to(np.reshape(b, -1), (rows,)).copy()
 
-    layers: list[Layer] = []
+    identity, relu = activation("identity"), activation("relu")
+    layers: list[Dense] = []
     after_matmul = False
     for node in graph.nodes:
         op = node.op_type
@@ -365,17 +447,17 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
             W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> the layer's W is its transpose
             W = W * attrs.get("alpha", 1.0)
             b = weight(node, 2) * attrs.get("beta", 1.0) if len(node.inputs) > 2 else np.zeros(W.shape[0])
-            layers.append((W, bias(node, b, W), False))
+            layers.append(Dense(W, bias(node, b, W), identity))
         elif op == "MatMul":
             W = weight(node, 1).T
-            layers.append((W, np.zeros(W.shape[0]), False))
+            layers.append(Dense(W, np.zeros(W.shape[0]), identity))
         elif op == "Add":
             if not after_matmul:
                 raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
-            W, _, _ = layers[-1]
-            layers[-1] = (W, bias(node, inits[next(i for i in node.inputs if i in inits)], W), False)
+            W = layers[-1].W
+            layers[-1] = Dense(W, bias(node, inits[next(i for i in node.inputs if i in inits)], W), identity)
         elif op == "Relu":
-            _add_relu(layers, name, f"ONNX node {node.name!r}")
+            add_activation(layers, relu, name, f"ONNX node {node.name!r}")
         elif op not in ("Identity", "Flatten"):
             raise ConfigError(f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, Relu)")
         after_matmul = op == "MatMul"
@@ -402,7 +484,7 @@ def _h5_strings(group: Any, key: str) -> list[str]:
     return [s.decode("utf8") if isinstance(s, bytes) else str(s) for chunk in chunks for s in np.atleast_1d(chunk)]
 
 
-def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
+def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Dense]:
     """Read a Keras model.save(...) .h5 file: a Sequential of Dense / Activation / ReLU layers, relu or linear.
 
     The layer order and activations come from the `model_config` JSON attribute (Keras 2's
@@ -430,7 +512,7 @@ def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
         inner = config.get("config")
         specs = inner if isinstance(inner, list) else (inner or {}).get("layers", [])
         weights = f["model_weights"]
-        layers: list[Layer] = []
+        layers: list[Dense] = []
         for spec in specs:
             kind, cfg = spec.get("class_name"), spec.get("config", {})
             if kind == "InputLayer":
@@ -454,7 +536,7 @@ def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
                     "(only Dense, Activation and ReLU, with relu or linear activations)"
                 )
             if relu:
-                _add_relu(layers, name, f"Keras layer {cfg.get('name')!r}")
+                add_activation(layers, activation("relu"), name, f"Keras layer {cfg.get('name')!r}")
     return layers
 
 
@@ -467,8 +549,8 @@ def _keras_activation(activation: Any, cfg: dict[str, Any], name: str) -> bool:
     return bool(activation == "relu")
 
 
-def _keras_dense(weights: Any, cfg: dict[str, Any], name: str, path: Path) -> Layer:
-    """(W, b, False) of a Dense layer from its model_weights group (W is the kernel transposed)."""
+def _keras_dense(weights: Any, cfg: dict[str, Any], name: str, path: Path) -> Dense:
+    """The affine layer of a Keras Dense layer from its model_weights group (W is the kernel transposed)."""
     layer = cfg.get("name")
     if not isinstance(layer, str) or layer not in weights:
         raise ConfigError(f"controller {name}: {path} has no weights for Dense layer {layer!r}")
@@ -480,4 +562,4 @@ def _keras_dense(weights: Any, cfg: dict[str, Any], name: str, path: Path) -> La
     if kernel is None or kernel.ndim != 2 or set(found) != ({"kernel", "bias"} if use_bias else {"kernel"}):
         expected = "a 2-D kernel and a bias" if use_bias else "a 2-D kernel"
         raise ConfigError(f"controller {name}: Dense layer {layer!r} in {path} should hold {expected}, holds {names}")
-    return kernel.T, (bias if bias is not None else np.zeros(kernel.shape[1])), False
+    return Dense(kernel.T, (bias if bias is not None else np.zeros(kernel.shape[1])), activation("identity"))

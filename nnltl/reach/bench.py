@@ -135,7 +135,7 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
     dims = integers("benchmark.dims", bench.dims)
     if not dims or not all(0 <= d < system.n_states for d in dims):
         raise ConfigError(f"benchmark.dims must be state indices in 0..{system.n_states - 1}, got {dims}")
-    widest = max(W.shape[0] for W, _, _ in controller.affine_layers())
+    widest = max(layer.W.shape[0] for layer in controller.layers())
     fits_in_memory(
         "samples", samples, 8 * (system.n_states * (steps + 1) + 2 * widest), "sampled trajectory"
     )  # all steps kept
@@ -190,7 +190,7 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
         "blas_threads": cfg.get("blas_threads"),  # BLAS threads while measured (null: the library's default)
         "controller": {
             "file": str(bench.controller),
-            "hidden": [W.shape[0] for W, _, _ in controller.affine_layers()[:-1]],
+            "hidden": [layer.W.shape[0] for layer in controller.layers()[:-1]],
         },
         "reference": None if reference is None else str(bench.reference),
         "seconds": statistics.median(seconds) if seconds else None,

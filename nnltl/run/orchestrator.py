@@ -147,7 +147,7 @@ def sample_bytes(problem: Problem) -> int:
     """Bytes that one simulated initial state needs at least while a batch is simulated: its state five times
     (start, current, next, where it broke the rule, the workspace test), the widest layer's activations twice
     (the product and its bias sum), its label row and a DFA state reference and window counters (8 bytes each)."""
-    widest = max(int(W.shape[0]) for c in problem.controllers.values() for W, _, _ in c.affine_layers())
+    widest = max(int(layer.W.shape[0]) for c in problem.controllers.values() for layer in c.layers())
     return 8 * (5 * problem.system.n_states + 2 * widest + 6) + len(problem.labeller.names)
 
 

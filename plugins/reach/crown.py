@@ -48,7 +48,7 @@ class AffineBounds:
 def require_finite_controller(controller: NNController) -> None:
     """ReachFailure if a weight or bias of the controller is NaN or Inf (the loader refuses such files;
     this covers controllers built in memory)."""
-    bad = nonfinite_summary(controller.affine_layers())
+    bad = nonfinite_summary(controller.layers())
     if bad:
         raise ReachFailure(f"controller {controller.name} has non-finite weights or biases: {bad}")
 

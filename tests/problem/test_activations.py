@@ -56,10 +56,8 @@ def test_a_broken_relaxation_is_caught():
 
 
 def test_an_unregistered_activation_is_a_one_line_error_naming_it():
-    with pytest.raises(
-        ConfigError, match=r"activation 'tanh' is not registered \(registered: identity, relu\)"
-    ) as info:
-        Dense.of(np.eye(2), np.zeros(2), "tanh")
+    with pytest.raises(ConfigError, match=r"activation 'swish' is not registered \(registered: hardtanh, ") as info:
+        Dense.of(np.eye(2), np.zeros(2), "swish")
     assert "\n" not in str(info.value)
 
 

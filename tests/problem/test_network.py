@@ -45,8 +45,10 @@ def test_shipped_paper_example_controller_loads():
 
 
 def test_bad_controllers_are_rejected(tmp_path):
-    with pytest.raises(ConfigError, match="only Linear and ReLU"):
-        NNController("xi1", torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.Tanh()))
+    with pytest.raises(
+        ConfigError, match=r"only Linear and ReLU, LeakyReLU, Tanh, Sigmoid, Hardtanh layers .* found ELU"
+    ):
+        NNController("xi1", torch.nn.Sequential(torch.nn.Linear(2, 2), torch.nn.ELU()))
     with pytest.raises(ConfigError, match="file not found"):
         NNController.load("xi1", tmp_path / "missing.onnx")
     (tmp_path / "junk.onnx").write_bytes(b"not onnx")
@@ -190,7 +192,7 @@ def test_onnx_graphs_that_are_not_a_chain_or_start_with_relu_are_refused(tmp_pat
         "u",
         tmp_path / "relu.onnx",
     )
-    with pytest.raises(ConfigError, match="a ReLU before the first affine layer"):
+    with pytest.raises(ConfigError, match=r"an activation \(relu\) before the first affine layer"):
         NNController.load("xi1", tmp_path / "relu.onnx")
     save(
         [
