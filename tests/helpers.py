@@ -16,6 +16,7 @@ from omegaconf import DictConfig
 
 from nnltl.config.paths import CONF_DIR
 from nnltl.config.settings import register_schemas
+from nnltl.problem.activations import activation
 from nnltl.problem.automaton import DFA, PrunedDFA, build_dfa
 from nnltl.problem.layers import Dense
 from nnltl.problem.network import NNController, relu_mlp
@@ -38,18 +39,29 @@ def random_controller(
     return NNController(name, module)
 
 
-def random_layers(rng: np.random.Generator, widths: list[int]) -> list[Dense]:
-    """Typed layers of a random ReLU network with these widths (input first, linear output)."""
+def random_layers(rng: np.random.Generator, widths: list[int], name: str = "relu", **params: float) -> list[Dense]:
+    """Typed layers of a random network with these widths (input first, linear output) and that hidden activation."""
+    hidden, output = activation(name, **params), activation("identity")
     return [
-        Dense.of(rng.normal(size=(o, i)), rng.normal(size=o), "relu" if k < len(widths) - 2 else "identity")
+        Dense(rng.normal(size=(o, i)), rng.normal(size=o), hidden if k < len(widths) - 2 else output)
         for k, (i, o) in enumerate(pairwise(widths))
     ]
 
 
+# every registered activation written out with torch's functions, independently of the registry
+_TORCH_ACTS = {
+    "identity": lambda p: p,
+    "relu": torch.relu,
+    "leaky_relu": lambda p, alpha: torch.nn.functional.leaky_relu(p, alpha),
+    "tanh": torch.tanh,
+    "sigmoid": torch.sigmoid,
+    "hardtanh": lambda p, lo, hi: torch.nn.functional.hardtanh(p, lo, hi),
+}
+
+
 def _act(layer: Dense, p: np.ndarray) -> np.ndarray:
-    """The layer's activation, written out here (relu or identity) independently of the registry."""
-    assert layer.activation.name in ("relu", "identity"), layer.activation.name
-    return np.maximum(p, 0.0) if layer.activation.name == "relu" else p
+    """The layer's activation, evaluated by torch (not the registry)."""
+    return _TORCH_ACTS[layer.activation.name](torch.from_numpy(np.asarray(p, float)), **layer.activation.params).numpy()
 
 
 def pre_activations(layers: list[Dense], x: np.ndarray) -> list[np.ndarray]:

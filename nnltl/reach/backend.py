@@ -74,6 +74,22 @@ class ReachBackend(Stage, Configured, ABC):
         is the sets' looseness."""
         return None
 
+    def activation_limit(self) -> tuple[tuple[str, ...], str] | None:
+        """None when this backend, as configured, bounds every registered activation; else the activations it
+        takes and why only those."""
+        return None
+
+    def check_controller(self, controller: NNController) -> None:
+        """ConfigError, one line naming the activation, the controller and the backend, when the controller has an
+        activation this backend (as configured) cannot bound."""
+        limit = self.activation_limit()
+        other = [] if limit is None else [a for a in controller.activations() if a not in limit[0]]
+        if limit is not None and other:
+            raise ConfigError(
+                f"reach backend {self.name} cannot bound activation {', '.join(other)} of controller "
+                f"{controller.name}: {limit[1]} (it takes {', '.join(limit[0])})"
+            )
+
     def check_input(self, initial_set: ConvexSet) -> None:
         if not isinstance(initial_set, self.input_types):
             names = ", ".join(t.__name__ for t in self.input_types)

@@ -132,6 +132,7 @@ def _record(cfg: DictConfig) -> dict[str, Any]:
     check_compatible(system, [(controller.name, controller.in_dim, controller.out_dim)])
     x0 = make_set(plain_dict(bench.initial_set, "benchmark.initial_set"))
     backend = instantiate_stage(cfg.reach, "reach")
+    backend.check_controller(controller)
     dims = integers("benchmark.dims", bench.dims)
     if not dims or not all(0 <= d < system.n_states for d in dims):
         raise ConfigError(f"benchmark.dims must be state indices in 0..{system.n_states - 1}, got {dims}")

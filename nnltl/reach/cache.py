@@ -111,6 +111,9 @@ class CachedReach(ReachBackend):
     def check_input(self, initial_set: ConvexSet) -> None:
         self.inner.check_input(initial_set)
 
+    def check_controller(self, controller: NNController) -> None:
+        self.inner.check_controller(controller)
+
     def key(self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int) -> str:
         cls = type(self.inner)
         parts = {

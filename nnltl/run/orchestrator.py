@@ -218,6 +218,8 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
     backend: ReachBackend = instantiate_stage(cfg.reach, "reach")
     composition: Composition = instantiate_stage(cfg.get("composition"), "composition")
     backend.check_input(problem.initial_set)
+    for controller in problem.controllers.values():
+        backend.check_controller(controller)
     if cfg.cache.enabled:
         backend = CachedReach(
             backend, resolve_path(str(cfg.cache.dir)) if cfg.cache.dir else None, max_sets=int(cfg.verify.keep_sets)

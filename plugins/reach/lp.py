@@ -47,6 +47,15 @@ class LPReach(Partitioned, ReachBackend):
         self.alpha = Alpha(self.config.alpha_steps, self.config.alpha_lr, self.config.alpha_layers)
         self.round_off = (self.config.round_off_abs, self.config.round_off_rel)
 
+    def activation_limit(self) -> tuple[tuple[str, ...], str] | None:
+        """Every activation, but alpha-CROWN optimises ReLU lower slopes and the unrolled loop carries the state
+        through ReLU layers only."""
+        if self.config.alpha_steps > 0:
+            return ("relu",), "reach.alpha_steps > 0 optimises ReLU lower slopes only"
+        if self.config.unroll_steps > 0:
+            return ("relu",), "reach.unroll_steps > 0 carries the state through ReLU layers only"
+        return None
+
     def check_input(self, initial_set: ConvexSet) -> None:
         """The base check, and every count of pieces of X0 fits in memory: a step holds each piece's current and next
         zonotope, of up to max_generators generators each (nnltl.checks.fits_in_memory)."""
@@ -67,6 +76,7 @@ class LPReach(Partitioned, ReachBackend):
         self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0
     ) -> Iterator[ConvexSet]:
         self.check_input(initial_set)
+        self.check_controller(controller)
         require_finite_controller(controller)
         n = system.n_states
         if self.config.max_generators < n:

@@ -64,12 +64,16 @@ class SDPReach(Partitioned, ReachBackend):
         self._networks: dict[tuple, LiftedNetwork] = {}
         self._problems: dict[tuple, StepSDP] = {}
 
+    def activation_limit(self) -> tuple[tuple[str, ...], str] | None:
+        return ("relu",), "its quadratic constraints model ReLU layers only"
+
     # ---- the step loop ----------------------------------------------------------------------
     def reach(
         self, system: LinearSystem, controller: NNController, initial_set: ConvexSet, t0: int = 0
     ) -> Iterator[ConvexSet]:
         """The sets of _reach (or the union of each piece's with partitioning); a numerical exception in a step is a
         ReachFailure with its reason (numerical_failures)."""
+        self.check_controller(controller)
         if not self.partitioner.active:
             return numerical_failures(self._reach(system, controller, initial_set, t0))
         return numerical_failures(self._pieces(system, controller, initial_set, t0))
