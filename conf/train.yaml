@@ -31,8 +31,10 @@ dataset:              # rollouts of the expert from states uniform in [sample_lo
   sample_hi: [4.5, 4.5, 4.0, 0.3, 0.3, 0.3]
   n_val_points: 2000  # a separate held-out set, same distribution, for the fit metrics
 
-fit:                  # ReLU MLP [6, *hidden, 3], Adam + cosine schedule, MSE on normalised data
+fit:                  # MLP [6, *hidden, 3], Adam + cosine schedule, MSE on normalised data
   hidden: [30, 30]
+  activation: relu    # after each hidden layer: relu, tanh, sigmoid, leaky_relu, hardtanh (default parameters)
+  output_scaling: false  # true: u = a tanh(z) + b onto the input bounds [u_lo, u_hi] (a Tanh + a fixed Linear)
   epochs: 300
   batch_size: 256
   lr: 3.0e-3

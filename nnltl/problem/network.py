@@ -39,6 +39,8 @@ TORCH_ACTIVATIONS: dict[str, tuple[str, dict[str, str]]] = {
     "Hardtanh": ("hardtanh", {"lo": "min_val", "hi": "max_val"}),
 }
 
+# ONNX activation operator -> registered activation (Clip: hardtanh with its limits)
+ONNX_ACTIVATIONS = {"Relu": "relu", "LeakyRelu": "leaky_relu", "Tanh": "tanh", "Sigmoid": "sigmoid", "Clip": "hardtanh"}
 SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
 READERS = {
     ".onnx": "nnltl.problem.onnx_graph",
@@ -265,7 +267,7 @@ def _onnx_activation(
             numpy_helper.from_array(np.asarray(act.params[k], dtype=dtype), f"{prefix}_{k}") for k in ("lo", "hi")
         ]
         return helper.make_node("Clip", [x, f"{prefix}_lo", f"{prefix}_hi"], [out]), limits
-    ops = {"relu": "Relu", "tanh": "Tanh", "sigmoid": "Sigmoid"}
+    ops = {a: op for op, a in ONNX_ACTIVATIONS.items()}
     if act.name not in ops:
         raise ConfigError(f"activation {act.name} has no ONNX operator here")
     return helper.make_node(ops[act.name], [x], [out]), []
@@ -427,7 +429,7 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Dense]:
             )
         return np.broadcast_to(np.reshape(b, -1), (rows,)).copy()
 
-    identity, relu = activation("identity"), activation("relu")
+    identity = activation("identity")
     layers: list[Dense] = []
     after_matmul = False
     for node in graph.nodes:
@@ -456,10 +458,12 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Dense]:
                 raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
             W = layers[-1].W
             layers[-1] = Dense(W, bias(node, inits[next(i for i in node.inputs if i in inits)], W), identity)
-        elif op == "Relu":
-            add_activation(layers, relu, name, f"ONNX node {node.name!r}")
+        elif op in ONNX_ACTIVATIONS:
+            add_activation(layers, _onnx_read_activation(node, inits, name, path), name, f"ONNX node {node.name!r}")
         elif op not in ("Identity", "Flatten"):
-            raise ConfigError(f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, Relu)")
+            raise ConfigError(
+                f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, {', '.join(ONNX_ACTIVATIONS)})"
+            )
         after_matmul = op == "MatMul"
         current = node.outputs[0]
     if not layers:
@@ -470,6 +474,22 @@ def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Dense]:
             f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}"
         )
     return layers
+
+
+def _onnx_read_activation(node: Any, inits: dict[str, Any], name: str, path: Path) -> Activation:
+    """The activation of an ONNX activation node (Clip: its limits from constant inputs or, before opset 11,
+    attributes; a missing limit is refused, clip with one side is no registered activation)."""
+    act = ONNX_ACTIVATIONS[node.op_type]
+    if node.op_type == "LeakyRelu":
+        return activation(act, alpha=float(node.attributes.get("alpha", 0.01)))
+    if node.op_type != "Clip":
+        return activation(act)
+    given = [i for i in node.inputs[1:] if i]
+    limits = [inits.get(i) for i in given] if given else [node.attributes.get(k) for k in ("min", "max")]
+    values = [np.reshape(np.asarray(v, dtype=float), -1) for v in limits if v is not None]
+    if len(values) != 2 or any(v.size != 1 for v in values):
+        raise ConfigError(f"controller {name}: Clip node {node.name!r} in {path} needs constant min and max limits")
+    return activation(act, lo=float(values[0][0]), hi=float(values[1][0]))
 
 
 def _h5_strings(group: Any, key: str) -> list[str]:

@@ -1,4 +1,5 @@
-"""Fitting a ReLU MLP to (state, input) pairs with torch: seeded, normalised, exported as plain Linear/ReLU."""
+"""Fitting an MLP (ReLU, tanh, sigmoid, ... hidden layers) to (state, input) pairs with torch: seeded, normalised,
+exported as plain Linear and activation layers; optionally with a tanh output scaled to the input bounds."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from torch import nn
 from tqdm import tqdm
 
 from nnltl.errors import ConfigError
-from nnltl.problem.network import NNController, relu_mlp
+from nnltl.problem.activations import activation
+from nnltl.problem.network import NNController, torch_activation
 from nnltl.problem.plant import LinearSystem
 from nnltl.training.dataset import Dataset
 
@@ -27,6 +29,30 @@ class FitSettings:
     lr: float
     weight_decay: float = 0.0
     threads: int = 1
+    activation: str = "relu"  # the hidden layers' registered activation (default parameters)
+    output_scaling: bool = False  # u = a tanh(z) + b with [b - a, b + a] the input bounds
+
+
+def mlp(sizes: list[int], act: str) -> nn.Sequential:
+    """Linear layers of these sizes [in, hidden..., out] with that activation after each but the last."""
+    layers: list[nn.Module] = []
+    for k in range(len(sizes) - 1):
+        layers.append(nn.Linear(sizes[k], sizes[k + 1]))
+        if k < len(sizes) - 2:
+            layers.append(torch_activation(activation(act)))
+    return nn.Sequential(*layers)
+
+
+def scaled_tanh(u_lo: np.ndarray, u_hi: np.ndarray) -> list[nn.Module]:
+    """u = a tanh(z) + b onto [u_lo, u_hi]: a Tanh and a fixed diagonal Linear layer (no gradient)."""
+    if not (np.all(np.isfinite(u_lo)) and np.all(np.isfinite(u_hi))):
+        raise ConfigError(f"fit.output_scaling needs finite input bounds, the system has u_lo {u_lo}, u_hi {u_hi}")
+    scale = nn.Linear(len(u_lo), len(u_lo)).double()
+    with torch.no_grad():
+        scale.weight.copy_(torch.diag(torch.as_tensor((u_hi - u_lo) / 2)))
+        scale.bias.copy_(torch.as_tensor((u_hi + u_lo) / 2))
+    scale.requires_grad_(False)
+    return [nn.Tanh(), scale]
 
 
 def _fold_normalisation(
@@ -45,9 +71,16 @@ def _fold_normalisation(
 
 
 def fit(
-    data: Dataset, settings: FitSettings, seed: int, name: str, progress: bool = True
+    data: Dataset,
+    settings: FitSettings,
+    seed: int,
+    name: str,
+    progress: bool = True,
+    u_bounds: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[NNController, dict[str, float]]:
-    """Train a [n, *hidden, m] ReLU network on MSE of normalised inputs; returns it and training stats."""
+    """Train a [n, *hidden, m] network (settings.activation after each hidden layer) on MSE of normalised inputs;
+    with settings.output_scaling its output is u_bounds' scaled tanh and the loss is on u normalised the same way.
+    Returns it and training stats."""
     if settings.epochs < 1 or settings.batch_size < 1 or settings.lr <= 0 or not settings.hidden:
         raise ConfigError("fit needs epochs >= 1, batch_size >= 1, lr > 0 and at least one hidden layer")
     torch.manual_seed(seed)
@@ -58,7 +91,17 @@ def fit(
     x_std = X.std(0).clamp_min(1e-6) if len(X) > 1 else torch.ones(X.shape[1], dtype=torch.float64)
     u_std = U.std(0).clamp_min(1e-6) if len(U) > 1 else torch.ones(U.shape[1], dtype=torch.float64)
     Xn, Un = ((X - x_mean) / x_std).float(), ((U - u_mean) / u_std).float()
-    module = relu_mlp([X.shape[1], *settings.hidden, U.shape[1]])
+    module = mlp([X.shape[1], *settings.hidden, U.shape[1]], settings.activation)
+    if settings.output_scaling:
+        if u_bounds is None:
+            raise ConfigError("fit.output_scaling needs the system's input bounds")
+        module = nn.Sequential(*module, *scaled_tanh(*u_bounds)).float()
+    shift, spread = u_mean.float(), u_std.float()  # with scaling, the loss on (u - mean) / std, as without
+
+    def forward(x: torch.Tensor) -> torch.Tensor:
+        y: torch.Tensor = module(x)
+        return (y - shift) / spread if settings.output_scaling else y
+
     opt = torch.optim.Adam(module.parameters(), lr=settings.lr, weight_decay=settings.weight_decay)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, T_max=settings.epochs)
     gen = torch.Generator().manual_seed(seed)
@@ -69,14 +112,19 @@ def fit(
         total = 0.0
         for idx in perm.split(settings.batch_size):
             opt.zero_grad()
-            loss = nn.functional.mse_loss(module(Xn[idx]), Un[idx])
+            loss = nn.functional.mse_loss(forward(Xn[idx]), Un[idx])
             loss.backward()
             opt.step()
             total += loss.item() * len(idx)
         sched.step()
         loss_value = total / len(Xn)
         bar.set_postfix(loss=f"{loss_value:.2e}")
-    module = _fold_normalisation(module.double(), x_mean, x_std, u_mean, u_std)
+    if settings.output_scaling and u_bounds is not None:  # the input normalisation folds into the first layer,
+        ones, zeros = torch.ones_like(u_mean), torch.zeros_like(u_mean)  # the scaling is rebuilt in float64
+        body = _fold_normalisation(nn.Sequential(*list(module)[:-2]).double(), x_mean, x_std, zeros, ones)
+        module = nn.Sequential(*body, *scaled_tanh(*u_bounds))
+    else:
+        module = _fold_normalisation(module.double(), x_mean, x_std, u_mean, u_std)
     return NNController(name, module), {
         "final_normalised_train_loss": loss_value,
         "fit_seconds": time.perf_counter() - start,

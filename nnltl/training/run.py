@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 from nnltl.checks import fits_in_memory, flag, integer, integers, number, numbers
 from nnltl.config.stages import resolve_path
 from nnltl.errors import ConfigError
+from nnltl.problem.activations import activation
 from nnltl.problem.network import NNController
 from nnltl.problem.plant import LinearSystem, quadrotor
 from nnltl.training.dataset import collect
@@ -72,6 +73,8 @@ def train(cfg: DictConfig) -> tuple[Path, Path, Path]:
         number("fit.lr", f.lr, positive=True),
         number("fit.weight_decay", f.weight_decay, least=0.0),
         integer("fit.threads", f.threads, least=1),
+        activation(str(f.get("activation", "relu"))).name,
+        flag("fit.output_scaling", f.get("output_scaling", False)),
     )
     points = {key: integer(f"dataset.{key}", d[key], least=1) for key in ("n_points", "n_val_points")}
     for key, count in points.items():  # each point is a state and an input in float64
@@ -85,7 +88,7 @@ def train(cfg: DictConfig) -> tuple[Path, Path, Path]:
     )
     data = collect(system, expert, train_rng, n_points=points["n_points"], desc="train rollouts", **common)
     val = collect(system, expert, val_rng, n_points=points["n_val_points"], desc="val rollouts", **common)
-    controller, stats = fit(data, settings, seed, cfg.controller.name, progress=progress)
+    controller, stats = fit(data, settings, seed, cfg.controller.name, progress, (system.u_lo, system.u_hi))
     onnx_path.parent.mkdir(parents=True, exist_ok=True)
     controller.save_onnx(onnx_path)
     controller.save_torch(torch_path)

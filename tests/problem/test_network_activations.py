@@ -80,6 +80,12 @@ def test_save_onnx_writes_the_activation_nodes_with_their_parameters(tmp_path, r
     if name == "hardtanh":
         lo, hi = (float(inits[i]) for i in nodes["Clip"].input[1:])
         assert (lo, hi) == (params.get("lo", -1.0), params.get("hi", 1.0))
+    back = NNController.load("xi1", tmp_path / "c.onnx")
+    for got, want in zip(back.layers(), c.layers(), strict=True):  # ONNX attributes are float32
+        assert got.activation.name == want.activation.name
+        assert got.activation.params == pytest.approx(want.activation.params, rel=1e-7)
+    x = rng.normal(size=(100, 3))
+    assert np.allclose(back(x), c(x), atol=1e-5)  # float32 weights
 
 
 def test_an_activation_after_an_activation_gets_its_own_identity_layer(rng):

@@ -107,3 +107,26 @@ def test_command_line_entry(tmp_path):
 def test_bad_settings_are_one_line_config_errors(tmp_path, override, message):
     with pytest.raises(ConfigError, match=message):
         train(tiny_cfg(tmp_path, override))
+
+
+@pytest.mark.parametrize(("act", "scaling"), [("tanh", True), ("sigmoid", False), ("leaky_relu", True)])
+def test_the_activation_and_the_tanh_output_scaling_are_settings(tmp_path, act, scaling):
+    onnx_path, torch_path, _ = train(tiny_cfg(tmp_path, f"fit.activation={act}", f"fit.output_scaling={scaling}"))
+    ctrl, torch_ctrl = NNController.load("xi2", onnx_path), NNController.load("xi2", torch_path)
+    expected = [act, act, "tanh", "identity"] if scaling else [act, act, "identity"]
+    assert [layer.activation.name for layer in torch_ctrl.layers()] == expected
+    x = np.random.default_rng(0).uniform(-1, 4, (200, 6))
+    np.testing.assert_allclose(ctrl(x), torch_ctrl(x), atol=1e-4)
+    if scaling:  # u = a tanh(z) + b never leaves the input bounds, whatever x
+        from nnltl.problem.plant import quadrotor
+
+        system = quadrotor(dt=0.1, g=9.8)
+        last = torch_ctrl.layers()[-1]
+        np.testing.assert_allclose(np.diag(last.W), (system.u_hi - system.u_lo) / 2)
+        u, ulp = torch_ctrl(100 * x), 4 * np.finfo(float).eps * np.abs(system.u_hi)  # a tanh + b rounds
+        assert np.all(u >= system.u_lo - ulp) and np.all(u <= system.u_hi + ulp)
+
+
+def test_an_unknown_activation_is_a_config_error_before_any_rollout(tmp_path):
+    with pytest.raises(ConfigError, match="activation 'swish' is not registered"):
+        train(tiny_cfg(tmp_path, "fit.activation=swish"))
