@@ -49,6 +49,9 @@ class Activation(ABC):
     name: str = "abstract"
     linear: bool = False  # f(p) = p: no relaxation gap, nothing to bound
     idempotent: bool = False  # f(f(p)) = f(p)
+    # every lower line k p through the kink at 0 with k in this range is valid on any interval (alpha-CROWN's
+    # slopes); None: the lower bound is not such a line
+    lower_slopes: tuple[float, float] | None = None
 
     def __init__(self, **params: float) -> None:
         self._params = tuple(sorted(params.items()))
@@ -123,6 +126,7 @@ def _kink_intercept(f: Activation, lo: Array, hi: Array, k: Array, kinks: tuple[
 class ReLU(Activation):
     name = "relu"
     idempotent = True
+    lower_slopes = (0.0, 1.0)
 
     def __call__(self, p: Array) -> Array:
         return np.maximum(p, 0.0)
@@ -150,6 +154,7 @@ class LeakyReLU(Activation):
     def __init__(self, alpha: float = 0.01) -> None:
         super().__init__(alpha=alpha)
         self.alpha = alpha
+        self.lower_slopes = (alpha, 1.0)
 
     def __call__(self, p: Array) -> Array:
         return np.where(p >= 0, p, self.alpha * p)

@@ -124,9 +124,13 @@ class Crown:
         W0, b0 = layers[0].W, layers[0].b
         self.layers, self.V, self.intermediate, self.skip_stable = layers, V, intermediate, skip_stable
         self.alpha = alpha if alpha is not None and alpha.steps > 0 else None
-        other = sorted({layer.activation.name for layer in layers if not layer.linear} - {"relu"})
-        if self.alpha is not None and other:  # its slopes range over [0, 1], the lower relaxations of a ReLU
-            raise ConfigError(f"alpha-CROWN (reach.alpha_steps > 0) optimises ReLU slopes only, not {', '.join(other)}")
+        other = sorted(
+            {layer.activation.name for layer in layers if not layer.linear and not layer.activation.lower_slopes}
+        )
+        if self.alpha is not None and other:  # it optimises lower lines through a kink (relu: slopes in [0, 1])
+            raise ConfigError(
+                f"alpha-CROWN (reach.alpha_steps > 0) optimises relu and leaky_relu slopes only, not {', '.join(other)}"
+            )
         self.alpha_from = len(layers) - 1 if alpha_from is None else max(1, alpha_from)
         self.first_A = np.einsum("hn,pnq->phq", W0, G)  # z_0 = first_A xi + first_Z z + first_b
         self.first_Z = np.einsum("hn,pnq->phq", W0, M)
@@ -290,7 +294,7 @@ def controller_bounds(
 
 
 # ---- alpha-CROWN: lower slopes optimised by projected gradient (numpy, analytic gradient) ---------------------
-# Any lower slope in [0, 1] of an unstable ReLU gives a valid lower relaxation, so every iterate is a sound bound
+# Any lower slope in [0, 1] of an unstable ReLU (in [alpha, 1] of a leaky ReLU) gives a valid lower relaxation, so every iterate is a sound bound
 # and the optimisation only decides which sound bound is kept. Slopes are per piece, per bounded row (output or
 # neuron) and per bound direction (upper / lower path), as in alpha-CROWN (Xu et al. 2021); the gradient is that
 # of the affine bounds' closed-form objective with the ReLU sign patterns held fixed (exact almost everywhere).
@@ -364,6 +368,7 @@ def optimise(crown: Crown, k: int, C: np.ndarray, relax, objective, alpha: Alpha
         else np.zeros((P, o, lo.shape[1]), bool)
         for (lo, hi), layer in zip(crown.bounds[:k], crown.layers[:k], strict=True)
     ]
+    ranges = [layer.activation.lower_slopes or (1.0, 1.0) for layer in crown.layers[:k]]  # (1, 1): not free
     start = [np.broadcast_to(sl[:, None, :], (P, o, sl.shape[1])).copy() for _, _, sl, _ in relax]
     slopes = {True: [s.copy() for s in start], False: [s.copy() for s in start]}
     moments = {d: [(np.zeros_like(s), np.zeros_like(s)) for s in start] for d in (True, False)}
@@ -410,5 +415,5 @@ def optimise(crown: Crown, k: int, C: np.ndarray, relax, objective, alpha: Alpha
                 v2 += 0.001 * g * g
                 m_hat, v_hat = m / (1 - 0.9 ** (it + 1)), v2 / (1 - 0.999 ** (it + 1))
                 step_ = alpha.lr * m_hat / (np.sqrt(v_hat) + 1e-12)
-                slopes[d][j] = np.where(free[j], np.clip(slopes[d][j] - step_, 0.0, 1.0), slopes[d][j])
+                slopes[d][j] = np.where(free[j], np.clip(slopes[d][j] - step_, *ranges[j]), slopes[d][j])
     return best

@@ -51,7 +51,7 @@ class LPReach(Partitioned, ReachBackend):
         """Every activation, but alpha-CROWN optimises ReLU lower slopes and the unrolled loop carries the state
         through ReLU layers only."""
         if self.config.alpha_steps > 0:
-            return ("relu",), "reach.alpha_steps > 0 optimises ReLU lower slopes only"
+            return ("relu", "leaky_relu"), "reach.alpha_steps > 0 optimises the lower slopes of (leaky) ReLUs only"
         if self.config.unroll_steps > 0:
             return ("relu",), "reach.unroll_steps > 0 carries the state through ReLU layers only"
         return None

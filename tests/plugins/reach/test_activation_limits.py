@@ -35,7 +35,7 @@ def tanh_controller(rng, n: int = 2, m: int = 2, name: str = "pi") -> NNControll
         (
             LPReach(alpha_steps=2),
             "reach backend lp cannot bound activation tanh of controller pi: "
-            "reach.alpha_steps > 0 optimises ReLU lower slopes only (it takes relu)",
+            "reach.alpha_steps > 0 optimises the lower slopes of (leaky) ReLUs only (it takes relu, leaky_relu)",
         ),
         (
             LPReach(unroll_steps=2),

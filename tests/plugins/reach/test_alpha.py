@@ -17,10 +17,12 @@ from tests.helpers import assert_clipped_bounds_enclose, forward, random_control
 
 @pytest.mark.parametrize("layers_opt", ["output", "clip", "all"])
 @pytest.mark.parametrize("seed", range(6))
-def test_alpha_bounds_enclose_the_clipped_network(layers_opt, seed):
-    """x = c + G xi + M z over a zonotope-and-polytope input: every clipped output between the optimised affine bounds."""
+@pytest.mark.parametrize("hidden", [{"name": "relu"}, {"name": "leaky_relu", "alpha": 0.2}])
+def test_alpha_bounds_enclose_the_clipped_network(layers_opt, seed, hidden):
+    """x = c + G xi + M z over a zonotope-and-polytope input: every clipped output between the optimised affine bounds
+    (leaky ReLUs: slopes kept in [alpha, 1])."""
     rng = np.random.default_rng(seed)
-    layers = random_layers(rng, [3, 12, 12, 10, 2])
+    layers = random_layers(rng, [3, 12, 12, 10, 2], **hidden)
     P, q = 3, 4
     c, G = rng.normal(size=(P, 3)), rng.normal(size=(P, 3, q))
     M, V = 0.5 * rng.normal(size=(P, 3, 2)), rng.normal(size=(P, 3, 2))
@@ -128,3 +130,29 @@ def test_bad_alpha_settings_are_config_errors():
         LPReach(alpha_objective="volume")
     with pytest.raises(ConfigError, match="alpha_steps"):
         LPReach(alpha_steps=-1)
+
+
+def test_leaky_slopes_below_alpha_would_be_unsound_and_are_never_taken(monkeypatch):
+    """The projection keeps a leaky ReLU's slopes in [alpha, 1]: projected onto [0, 1] instead (as for a ReLU),
+    the optimised bounds of a leaky network miss sampled outputs."""
+    from nnltl.problem.activations import LeakyReLU
+
+    def run():
+        rng = np.random.default_rng(3)
+        layers = random_layers(rng, [3, 12, 12, 10, 2], "leaky_relu", alpha=0.5)
+        c, G = rng.normal(size=(3, 3)), rng.normal(size=(3, 3, 4))
+        inputs = (c, G, np.zeros((3, 3, 0)), np.zeros((3, 1, 0)))
+        u_lo, u_hi = np.full(2, -np.inf), np.full(2, np.inf)
+        bnd = controller_bounds(layers, u_lo, u_hi, inputs, "parallel", alpha=Alpha(30, 0.5, "all"))
+        assert_clipped_bounds_enclose(layers, bnd, inputs, u_lo, u_hi, rng)
+
+    run()
+    original = LeakyReLU.__init__
+
+    def broken(self, alpha=0.01):
+        original(self, alpha)
+        self.lower_slopes = (0.0, 1.0)
+
+    monkeypatch.setattr(LeakyReLU, "__init__", broken)
+    with pytest.raises(AssertionError):
+        run()
