@@ -263,7 +263,8 @@ class SShaped(Activation):
         tangent at the midpoint; lo < 0 < hi: the chord where it stays above f (its slope at most f'(hi)), else the
         tangent at a d in [0, hi] through a point above (lo, f(lo)), d found by TANGENT_STEPS bisection steps on
         that condition keeping the end where it holds. The intercept is the max of f(q) - k q over q in {lo, d, hi}
-        (for k = f'(d), d >= 0, or any k on a convex piece, the max over [lo, hi]), padded by _pad."""
+        (for k = f'(d), d >= 0, or any k on a convex piece, the max over [lo, hi]: sound for any d in [0, hi], the
+        bisection only makes it tight), padded by _pad."""
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
         w = hi - lo
         chord = np.where(w > 0, (self(hi) - self(lo)) / np.where(w > 0, w, 1.0), self.slope(lo))
