@@ -11,7 +11,8 @@ from omegaconf import DictConfig, OmegaConf
 from nnltl.config.nodes import plain_dict
 from nnltl.config.paths import PROJECT_ROOT
 from nnltl.errors import ConfigError, NNLTLError
-from nnltl.problem.network import READERS, NNController
+from nnltl.problem.model_files import READERS
+from nnltl.problem.network import NNController
 from nnltl.stage import stage_class
 
 

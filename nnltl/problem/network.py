@@ -1,4 +1,5 @@
-"""Feed-forward ReLU controllers held as float64 numpy affine layers; read from ONNX, Keras .h5 or torch files.
+"""Feed-forward ReLU controllers held as float64 numpy affine layers; read from model files by
+nnltl.problem.model_files.
 
 Evaluation and the ONNX / Keras readers use numpy only: torch is imported only to read or write
 .pt/.pth files, to convert from or to an nn.Sequential, and in training.
@@ -27,15 +28,6 @@ if TYPE_CHECKING:
 
 Layer = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]
 """(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
-
-SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
-READERS = {
-    ".onnx": "nnltl.problem.onnx_graph",
-    ".h5": "h5py",
-    ".pt": "torch",
-    ".pth": "torch",
-}  # the module each file type is read with
-
 
 @dataclass(frozen=True)
 class SourceFile:
@@ -137,27 +129,16 @@ class NNController:
     # ---- persistence -------------------------------------------------------------------------
     @classmethod
     def load(cls, name: str, path: str | Path) -> NNController:
-        """Load from .onnx, Keras .h5 (Sequential of Dense/ReLU) or torch weights (.pt/.pth: an nn.Sequential or
-        {'sizes', 'state_dict'})."""
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"controller {name}: file not found: {path}")
-        if path.suffix not in SUFFIXES:
-            raise ConfigError(f"controller {name}: unknown file type {path.suffix!r} (use {', '.join(SUFFIXES)})")
-        try:
-            data = path.read_bytes()  # read once: the hash is of exactly the bytes parsed
-        except OSError as exc:
-            raise ConfigError(f"controller {name}: cannot read {path}: {exc.strerror or exc}") from None
-        if path.suffix == ".onnx":
-            controller = cls(name, _layers_from_onnx(data, path, name))
-        elif path.suffix == ".h5":
-            controller = cls(name, _layers_from_keras(data, path, name))
-        else:
-            controller = cls(name, _read_torch(data, path, name))
+        """Load from a controller model file: ONNX, Keras (.h5, .keras, or an architecture .json with its weights
+        beside it) or torch (.pt/.pth) (nnltl.problem.model_files, docs/controller_files.md)."""
+        from nnltl.problem.model_files import read_model_file
+
+        layers, sha256 = read_model_file(name, Path(path))
+        controller = cls(name, layers)
         bad = controller.nonfinite()
         if bad:
             raise ConfigError(f"controller {name}: {path} has non-finite weights or biases (NaN or Inf): {bad}")
-        controller.source = SourceFile(str(path), hashlib.sha256(data).hexdigest())
+        controller.source = SourceFile(str(path), sha256)
         return controller
 
     def save_torch(self, path: str | Path) -> None:
@@ -273,211 +254,3 @@ def _layers_from_torch(name: str, module: Any) -> list[Layer]:
                 f"controller {name}: only Linear and ReLU layers are supported, found {type(layer).__name__}"
             )
     return layers
-
-
-def _read_torch(data: bytes, path: Path, name: str) -> list[Layer]:
-    """The layers of a .pt/.pth file: a saved nn.Sequential of Linear/ReLU layers or {'sizes', 'state_dict'}.
-
-    Read with torch's weights-only unpickler (tensors, containers and, allowed here, the Sequential,
-    Linear and ReLU classes): a file that would call any other code while unpickled is refused."""
-    import pickle
-
-    torch = import_torch(f"controller {name} ({path.name}, a torch file)")
-    from torch import nn
-
-    advice = (
-        "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and ReLU layers"
-    )
-    try:
-        with torch.serialization.safe_globals([nn.Sequential, nn.Linear, nn.ReLU]), warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # torch warns about TorchScript archives before refusing them
-            obj = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:
-        found = re.search(r"GLOBAL (\S+)", str(exc))
-        calls = f" (it calls {found.group(1)})" if found else ""
-        raise ConfigError(f"controller {name}: {path} is not a weights-only torch file{calls}: {advice}") from None
-    except Exception as exc:  # noqa: BLE001 - zip and format errors of every kind
-        if "TorchScript" in str(exc):
-            raise ConfigError(f"controller {name}: {path} is a TorchScript archive (it holds code): {advice}") from None
-        raise ConfigError(
-            f"controller {name}: cannot read torch file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
-        ) from None
-    if isinstance(obj, nn.Sequential):
-        return _layers_from_torch(name, obj)
-    if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
-        module = relu_mlp(obj["sizes"])
-        module.load_state_dict(obj["state_dict"])
-        return _layers_from_torch(name, module)
-    raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
-
-
-def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Layer]:
-    """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes, each fed by the one before."""
-    from nnltl.problem.onnx_graph import OnnxDecodeError, read_graph
-
-    try:
-        graph = read_graph(data)
-    except OnnxDecodeError as exc:
-        raise ConfigError(f"controller {name}: cannot read ONNX file {path}: {exc}") from None
-    inits = dict(graph.initializers)
-    for node in graph.nodes:
-        if node.op_type == "Constant":
-            value = node.attributes.get("value")
-            if not isinstance(value, np.ndarray):
-                raise ConfigError(f"controller {name}: Constant node {node.name!r} in {path} has no tensor value")
-            inits[node.outputs[0]] = value
-    data_inputs = [i for i in graph.inputs if i not in inits]
-    if len(data_inputs) != 1:
-        raise ConfigError(f"controller {name}: the ONNX graph in {path} has {len(data_inputs)} data inputs, not 1")
-    current = data_inputs[0]
-
-    def weight(node: Any, k: int) -> npt.NDArray[np.float64]:
-        if len(node.inputs) <= k or node.inputs[k] not in inits:
-            raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} has no constant weight input {k}")
-        return inits[node.inputs[k]]
-
-    def bias(node: Any, b: npt.NDArray[np.float64], W: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """A layer's bias: one entry per output of W (or one for all), else a ConfigError."""
-        rows = W.shape[0] if W.ndim == 2 else -1
-        if np.size(b) not in (1, rows):
-            raise ConfigError(
-                f"controller {name}: {node.op_type} node {node.name!r} in {path} has a bias of shape "
-                f"{list(np.shape(b))} for a weight of shape {list(W.shape)} (one entry per output expected)"
-            )
-        return np.broadcast_to(np.reshape(b, -1), (rows,)).copy()
-
-    layers: list[Layer] = []
-    after_matmul = False
-    for node in graph.nodes:
-        op = node.op_type
-        if op == "Constant":
-            continue
-        attrs = node.attributes
-        fed = [i for i in node.inputs if i not in inits]
-        if fed != [current]:
-            raise ConfigError(
-                f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})"
-            )
-        if op == "Gemm":
-            if attrs.get("transA", 0):
-                raise ConfigError(f"controller {name}: Gemm with transA is not supported")
-            W = weight(node, 1)
-            W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> the layer's W is its transpose
-            W = W * attrs.get("alpha", 1.0)
-            b = weight(node, 2) * attrs.get("beta", 1.0) if len(node.inputs) > 2 else np.zeros(W.shape[0])
-            layers.append((W, bias(node, b, W), False))
-        elif op == "MatMul":
-            W = weight(node, 1).T
-            layers.append((W, np.zeros(W.shape[0]), False))
-        elif op == "Add":
-            if not after_matmul:
-                raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
-            W, _, _ = layers[-1]
-            layers[-1] = (W, bias(node, inits[next(i for i in node.inputs if i in inits)], W), False)
-        elif op == "Relu":
-            _add_relu(layers, name, f"ONNX node {node.name!r}")
-        elif op not in ("Identity", "Flatten"):
-            raise ConfigError(f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, Relu)")
-        after_matmul = op == "MatMul"
-        current = node.outputs[0]
-    if not layers:
-        raise ConfigError(f"controller {name}: the ONNX graph in {path} has no layers")
-    outputs = graph.outputs
-    if outputs != [current]:
-        raise ConfigError(
-            f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}"
-        )
-    return layers
-
-
-def _h5_strings(group: Any, key: str) -> list[str]:
-    """A Keras string-list attribute, also when Keras split it into key0, key1, ... (large models)."""
-    if key in group.attrs:
-        chunks = [group.attrs[key]]
-    else:
-        chunks, k = [], 0
-        while f"{key}{k}" in group.attrs:
-            chunks.append(group.attrs[f"{key}{k}"])
-            k += 1
-    return [s.decode("utf8") if isinstance(s, bytes) else str(s) for chunk in chunks for s in np.atleast_1d(chunk)]
-
-
-def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Layer]:
-    """Read a Keras model.save(...) .h5 file: a Sequential of Dense / Activation / ReLU layers, relu or linear.
-
-    The layer order and activations come from the `model_config` JSON attribute (Keras 2's
-    {"config": {"layers": [...]}} and older Keras 2's {"config": [...]}), the weights from
-    model_weights/<layer>/ named by the layer group's `weight_names` (kernel [in, out], bias [out]).
-    """
-    import h5py
-
-    try:
-        f = h5py.File(io.BytesIO(data), "r")
-    except OSError as exc:
-        raise ConfigError(f"controller {name}: cannot read HDF5 file {path}: {exc}") from None
-    with f:
-        raw = f.attrs.get("model_config")
-        if raw is None or "model_weights" not in f:
-            raise ConfigError(
-                f"controller {name}: {path} has no model_config and model_weights "
-                "(a weights-only file?): save the whole model with Keras model.save('....h5')"
-            )
-        config = json.loads(raw.decode("utf8") if isinstance(raw, bytes) else str(raw))
-        if config.get("class_name") != "Sequential":
-            raise ConfigError(
-                f"controller {name}: {path} holds a Keras {config.get('class_name')} model; only Sequential is supported"
-            )
-        inner = config.get("config")
-        specs = inner if isinstance(inner, list) else (inner or {}).get("layers", [])
-        weights = f["model_weights"]
-        layers: list[Layer] = []
-        for spec in specs:
-            kind, cfg = spec.get("class_name"), spec.get("config", {})
-            if kind == "InputLayer":
-                continue
-            if kind == "Dense":
-                layers.append(_keras_dense(weights, cfg, name, path))
-                relu = _keras_activation(cfg.get("activation", "linear"), cfg, name)
-            elif kind == "Activation":
-                relu = _keras_activation(cfg.get("activation"), cfg, name)
-            elif kind == "ReLU":
-                plain = cfg.get("max_value") is None and not cfg.get("negative_slope") and not cfg.get("threshold")
-                if not plain:
-                    raise ConfigError(
-                        f"controller {name}: Keras ReLU layer {cfg.get('name')!r} with max_value, "
-                        "negative_slope or threshold is not supported"
-                    )
-                relu = True
-            else:
-                raise ConfigError(
-                    f"controller {name}: Keras layer {kind} ({cfg.get('name')!r}) is not supported "
-                    "(only Dense, Activation and ReLU, with relu or linear activations)"
-                )
-            if relu:
-                _add_relu(layers, name, f"Keras layer {cfg.get('name')!r}")
-    return layers
-
-
-def _keras_activation(activation: Any, cfg: dict[str, Any], name: str) -> bool:
-    """True for relu, False for linear; anything else is refused."""
-    if activation not in ("relu", "linear"):
-        raise ConfigError(
-            f"controller {name}: Keras layer {cfg.get('name')!r} has activation {activation!r}; only relu and linear are supported"
-        )
-    return bool(activation == "relu")
-
-
-def _keras_dense(weights: Any, cfg: dict[str, Any], name: str, path: Path) -> Layer:
-    """(W, b, False) of a Dense layer from its model_weights group (W is the kernel transposed)."""
-    layer = cfg.get("name")
-    if not isinstance(layer, str) or layer not in weights:
-        raise ConfigError(f"controller {name}: {path} has no weights for Dense layer {layer!r}")
-    group = weights[layer]
-    names = _h5_strings(group, "weight_names")
-    found = {n.split("/")[-1].split(":")[0]: np.asarray(group[n], dtype=np.float64) for n in names}
-    kernel, bias = found.get("kernel"), found.get("bias")
-    use_bias = bool(cfg.get("use_bias", True))
-    if kernel is None or kernel.ndim != 2 or set(found) != ({"kernel", "bias"} if use_bias else {"kernel"}):
-        expected = "a 2-D kernel and a bias" if use_bias else "a 2-D kernel"
-        raise ConfigError(f"controller {name}: Dense layer {layer!r} in {path} should hold {expected}, holds {names}")
-    return kernel.T, (bias if bias is not None else np.zeros(kernel.shape[1])), False

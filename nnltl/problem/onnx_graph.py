@@ -4,9 +4,10 @@ Importing the `onnx` package costs about 2 s (it loads ml_dtypes and its helpers
 whole small verification run, while a controller file needs only the graph's nodes, constant
 tensors and input/output names. This module decodes those fields of onnx.proto (ModelProto 7 =
 graph; GraphProto 1 node, 5 initializer, 11 input, 12 output; NodeProto 1 input, 2 output,
-3 name, 4 op_type, 5 attribute; AttributeProto 1 name, 2 f, 3 i, 5 t; TensorProto 1 dims,
-2 data_type, 4 float_data, 7 int64_data, 8 name, 9 raw_data, 10 double_data, 14 data_location)
-and nothing else. Writing ONNX (training) still uses the onnx package.
+3 name, 4 op_type, 5 attribute; AttributeProto 1 name, 2 f, 3 i, 4 s, 5 t, 7 floats, 8 ints;
+TensorProto 1 dims, 2 data_type, 4 float_data, 7 int64_data, 8 name, 9 raw_data, 10 double_data,
+14 data_location; ValueInfoProto 1 name, 2 type -> TypeProto 1 tensor_type -> 2 shape -> 1 dim ->
+1 dim_value) and nothing else. Writing ONNX (training) still uses the onnx package.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ class Node:
     name: str
     inputs: list[str]
     outputs: list[str]
-    attributes: dict[str, Any] = field(default_factory=dict)  # float, int or an array (a tensor)
+    attributes: dict[str, Any] = field(default_factory=dict)  # float, int, str, list or an array (a tensor)
 
 
 @dataclass
@@ -41,6 +42,7 @@ class Graph:
     initializers: dict[str, npt.NDArray[np.float64]]
     inputs: list[str]
     outputs: list[str]
+    input_shapes: dict[str, list[int | None]] = field(default_factory=dict)  # None: a symbolic or unknown dim
 
 
 def _varint(data: bytes, pos: int) -> tuple[int, int]:
@@ -152,7 +154,13 @@ def _attribute(data: bytes) -> tuple[str, Any]:
         return name, float(np.frombuffer(f[2][-1][1], dtype="<f4")[0])
     if 3 in f:
         return name, _signed(f[3][-1][1])
-    return name, None  # strings, graphs and lists: not used by the operators read here
+    if 4 in f:
+        return name, f[4][-1][1].decode("utf-8")
+    if 7 in f:
+        return name, [float(v) for v in _floats(f, 7, "<f4")]
+    if 8 in f:
+        return name, _ints(f, 8)
+    return name, None  # graphs, string and tensor lists: not used by the operators read here
 
 
 def _node(data: bytes) -> Node:
@@ -166,6 +174,17 @@ def _value_names(graph: Fields, number: int) -> list[str]:
     return [_string(_fields(value), 1) for _, value in graph.get(number, [])]
 
 
+def _shape(value: bytes) -> list[int | None] | None:
+    """The dims of a ValueInfoProto's tensor type (None for a symbolic dim), None when it has no shape."""
+    tensor = _fields(value).get(2)
+    tensor = _fields(tensor[-1][1]).get(1) if tensor else None
+    shape = _fields(tensor[-1][1]).get(2) if tensor else None
+    if not shape:
+        return None
+    dims = [_fields(dim) for _, dim in _fields(shape[-1][1]).get(1, [])]
+    return [_signed(d[1][-1][1]) if 1 in d else None for d in dims]
+
+
 def read_graph(data: bytes) -> Graph:
     """The graph of a serialized ModelProto (raises OnnxDecodeError on bytes that are not one)."""
     try:
@@ -174,8 +193,13 @@ def read_graph(data: bytes) -> Graph:
             raise OnnxDecodeError("no graph in the file (not an ONNX model)")
         g = _fields(model[7][-1][1])
         initializers = dict(_tensor(value) for _, value in g.get(5, []))
+        shapes = {_string(_fields(value), 1): _shape(value) for _, value in g.get(11, [])}
         return Graph(
-            [_node(value) for _, value in g.get(1, [])], initializers, _value_names(g, 11), _value_names(g, 12)
+            [_node(value) for _, value in g.get(1, [])],
+            initializers,
+            _value_names(g, 11),
+            _value_names(g, 12),
+            {name: shape for name, shape in shapes.items() if shape is not None},
         )
     except (AttributeError, TypeError, UnicodeDecodeError, ValueError) as exc:  # a field of the wrong wire type
         if isinstance(exc, OnnxDecodeError):
