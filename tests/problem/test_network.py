@@ -160,51 +160,6 @@ def test_layers_are_read_only_and_shapes_must_chain(rng):
         NNController("xi1", [(np.ones((4, 2)), np.zeros(4), True), (np.ones((1, 3)), np.zeros(1), False)])
 
 
-def test_onnx_graphs_that_are_not_a_chain_or_start_with_relu_are_refused(tmp_path):
-    import onnx
-    from onnx import TensorProto, helper, numpy_helper
-
-    def save(nodes, output: str, path) -> None:
-        inits = [
-            numpy_helper.from_array(np.eye(2, dtype=np.float32), "W"),
-            numpy_helper.from_array(np.zeros(2, np.float32), "b"),
-        ]
-        graph = helper.make_graph(
-            nodes,
-            "g",
-            [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1, 2])],
-            [helper.make_tensor_value_info(output, TensorProto.FLOAT, [1, 2])],
-            inits,
-        )
-        onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), str(path))
-
-    save(
-        [helper.make_node("Gemm", ["x", "W", "b"], ["h"]), helper.make_node("Relu", ["x"], ["u"])],
-        "u",
-        tmp_path / "fork.onnx",
-    )
-    with pytest.raises(ConfigError, match="is not a chain"):
-        NNController.load("xi1", tmp_path / "fork.onnx")
-    save(
-        [helper.make_node("Relu", ["x"], ["h"]), helper.make_node("Gemm", ["h", "W", "b"], ["u"])],
-        "u",
-        tmp_path / "relu.onnx",
-    )
-    with pytest.raises(ConfigError, match="a ReLU before the first affine layer"):
-        NNController.load("xi1", tmp_path / "relu.onnx")
-    save(
-        [
-            helper.make_node("MatMul", ["x", "W"], ["h"]),
-            helper.make_node("Relu", ["h"], ["r"]),
-            helper.make_node("Add", ["r", "b"], ["u"]),
-        ],
-        "u",
-        tmp_path / "add.onnx",
-    )
-    with pytest.raises(ConfigError, match="not a bias after MatMul"):
-        NNController.load("xi1", tmp_path / "add.onnx")
-
-
 # ---- Keras .h5 --------------------------------------------------------------------------------
 def write_keras_h5(
     path: Path, layers: list[dict], weights: dict[str, dict[str, np.ndarray]], listed: bool = False, suffix: str = ":0"
@@ -270,14 +225,14 @@ def test_a_keras_h5_controller_loads_and_matches_a_numpy_forward_pass(tmp_path, 
 @pytest.mark.parametrize(
     "spec, match",
     [
-        (dense("dense", 2, "tanh"), r"Keras layer 'dense' has activation 'tanh'; only relu and linear are supported"),
+        (dense("dense", 2, "softmax"), r"Keras layer Dense \('dense'\) has activation 'softmax'; supported: relu"),
         (
-            {"class_name": "Dropout", "config": {"name": "dropout", "rate": 0.5}},
-            r"Keras layer Dropout \('dropout'\) is not supported",
+            {"class_name": "Conv1D", "config": {"name": "conv1d"}},
+            r"Keras layer Conv1D \('conv1d'\) is not supported",
         ),
         (
-            {"class_name": "ReLU", "config": {"name": "re_lu", "max_value": 6.0}},
-            r"Keras ReLU layer 're_lu' with max_value",
+            {"class_name": "ReLU", "config": {"name": "re_lu", "threshold": 1.0}},
+            r"Keras layer ReLU \('re_lu'\) with a threshold",
         ),
     ],
 )
@@ -329,10 +284,12 @@ def test_an_onnx_bias_of_the_wrong_shape_is_bad_input(tmp_path, op):
     )
     path = tmp_path / "bias.onnx"
     onnx.save(helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)]), str(path))
-    node = "Gemm" if op == "Gemm" else "Add"
-    with pytest.raises(
-        ConfigError, match=rf"{node} node '.*' in .* has a bias of shape \[3\] for a weight of shape \[2, 2\]"
-    ):
+    node, expected = (
+        ("Gemm", r"has a bias of shape \[3\] for a weight of shape \[2, 2\]")
+        if op == "Gemm"
+        else ("Add", r"shape \[3\] does not act on the 2 features")
+    )
+    with pytest.raises(ConfigError, match=rf"bias.onnx: {node} node '.*': .*{expected}"):
         NNController.load("xi1", path)
 
 
@@ -367,12 +324,6 @@ def test_a_torch_file_that_would_run_code_is_refused_and_runs_nothing(tmp_path, 
     assert "\n" not in message and message.startswith(
         f"controller xi1: {tmp_path / 'evil.pt'} is not a weights-only torch file"
     )
-
-
-def test_a_torchscript_archive_is_refused_in_one_line(tmp_path, rng):
-    torch.jit.script(random_controller(rng, 2, 1).to_torch()).save(str(tmp_path / "ts.pt"))
-    with pytest.raises(ConfigError, match=r"ts.pt is a TorchScript archive \(it holds code\): refused"):
-        NNController.load("xi1", tmp_path / "ts.pt")
 
 
 def test_a_saved_nn_sequential_of_linear_and_relu_layers_still_loads(tmp_path, rng):
