@@ -102,7 +102,7 @@ def _major(version: Any) -> int:
 
 
 class _Weights:
-    def dense(self, layer: str, use_bias: bool, where: str) -> tuple[np.ndarray, np.ndarray | None]:
+    def dense(self, layer: str, index: int, use_bias: bool, where: str) -> tuple[np.ndarray, np.ndarray | None]:
         """(kernel [in, out], bias or None) of a Dense layer."""
         raise NotImplementedError
 
@@ -113,7 +113,7 @@ class _Keras2Weights(_Weights):
     def __init__(self, root: Any):
         self.root = root
 
-    def dense(self, layer: str, use_bias: bool, where: str) -> tuple[np.ndarray, np.ndarray | None]:
+    def dense(self, layer: str, index: int, use_bias: bool, where: str) -> tuple[np.ndarray, np.ndarray | None]:
         if layer not in self.root:
             raise ConfigError(f"{where} has no weights for Dense layer {layer!r}")
         group = self.root[layer]
@@ -123,13 +123,14 @@ class _Keras2Weights(_Weights):
 
 
 class _Keras3Weights(_Weights):
-    """Keras 3 layout: layers/<layer>/vars/0 (kernel), vars/1 (bias)."""
+    """Keras 3 layout: layers/<name>/vars/0 (kernel), vars/1 (bias), the k-th Dense layer (from 0) named dense_k
+    (dense for the first) whatever its configured name (Keras 3 names a model's layers by class and count)."""
 
     def __init__(self, root: Any):
         self.root = root
 
-    def dense(self, layer: str, use_bias: bool, where: str) -> tuple[np.ndarray, np.ndarray | None]:
-        key = f"layers/{layer}/vars"
+    def dense(self, layer: str, index: int, use_bias: bool, where: str) -> tuple[np.ndarray, np.ndarray | None]:
+        key = f"layers/{'dense' if index == 0 else f'dense_{index}'}/vars"
         if key not in self.root:
             raise ConfigError(f"{where} has no weights for Dense layer {layer!r}")
         group = self.root[key]
@@ -169,6 +170,7 @@ def _layers(config: dict[str, Any], weights: _Weights, major: int, where: str) -
     inner = config.get("config")
     specs = inner if isinstance(inner, list) else (inner or {}).get("layers", [])
     layers: list[Dense] = []
+    dense_count = 0
     pending: tuple[np.ndarray, np.ndarray] | None = None  # the affine map of a Dense whose activation is not known yet
     for spec in specs:
         kind, cfg = spec.get("class_name"), spec.get("config", {})
@@ -178,7 +180,8 @@ def _layers(config: dict[str, Any], weights: _Weights, major: int, where: str) -
         if kind == "Dense":
             if pending is not None:
                 layers.append(Dense(*pending, activation("identity")))
-            kernel, bias = weights.dense(str(cfg.get("name")), bool(cfg.get("use_bias", True)), where)
+            kernel, bias = weights.dense(str(cfg.get("name")), dense_count, bool(cfg.get("use_bias", True)), where)
+            dense_count += 1
             pending = (kernel.T, bias if bias is not None else np.zeros(kernel.shape[1]))
             act = _activation(_name(cfg.get("activation", "linear")), {}, major, label, where)
         elif kind == "Activation":
