@@ -8,10 +8,6 @@ Evaluation and the ONNX / Keras readers use numpy only: torch is imported only t
 from __future__ import annotations
 
 import hashlib
-import io
-import json
-import re
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from nnltl.errors import ConfigError, import_torch
+from nnltl.errors import ConfigError
 from nnltl.problem.layers import Dense
 
 if TYPE_CHECKING:
@@ -28,6 +24,7 @@ if TYPE_CHECKING:
 
 Layer = tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], bool]
 """(W, b, relu_after): one affine layer x -> W x + b, followed by a ReLU when relu_after."""
+
 
 @dataclass(frozen=True)
 class SourceFile:

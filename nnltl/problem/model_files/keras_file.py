@@ -83,7 +83,11 @@ def read_keras_json(data: bytes, weights: bytes, path: Path, name: str) -> list[
         raise ConfigError(f"{where}: not a Keras model JSON (model.to_json()): no class_name")
     with _h5(weights, where) as f:
         store: _Weights = _Keras3Weights(f) if "layers" in f and "layer_names" not in f.attrs else _Keras2Weights(f)
-        version = config.get("keras_version") or f.attrs.get("keras_version") or ("3" if isinstance(store, _Keras3Weights) else "2")
+        version = (
+            config.get("keras_version")
+            or f.attrs.get("keras_version")
+            or ("3" if isinstance(store, _Keras3Weights) else "2")
+        )
         return _layers(config, store, _major(version), where)
 
 
@@ -237,7 +241,11 @@ def _relu_layer(kind: str, cfg: dict[str, Any], label: str, where: str) -> tuple
     negative_slope, default 0.3)."""
     if kind == "LeakyReLU":
         return "leaky_relu", {"alpha": float(cfg.get("negative_slope", cfg.get("alpha", 0.3)))}
-    top, slope, threshold = cfg.get("max_value"), float(cfg.get("negative_slope") or 0.0), float(cfg.get("threshold") or 0.0)
+    top, slope, threshold = (
+        cfg.get("max_value"),
+        float(cfg.get("negative_slope") or 0.0),
+        float(cfg.get("threshold") or 0.0),
+    )
     if threshold != 0.0 or (top is not None and slope != 0.0):
         raise ConfigError(f"{where}: {label} with a threshold, or max_value with negative_slope, is not supported")
     if top is not None:

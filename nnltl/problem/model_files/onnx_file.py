@@ -58,7 +58,9 @@ class Net:
 
     def features(self, where: str) -> int:
         if self.dim is None:
-            raise ConfigError(f"{where}: the number of input features is not known (the graph input has no fixed shape)")
+            raise ConfigError(
+                f"{where}: the number of input features is not known (the graph input has no fixed shape)"
+            )
         return self.dim
 
 
@@ -96,14 +98,18 @@ class _Reader:
         while pending:
             ready = [n for n in pending if all(i in self.values for i in n.inputs if i)]
             if not ready:
-                missing = sorted({i for n in pending for i in n.inputs if i and i not in self.values and i not in produced})
+                missing = sorted(
+                    {i for n in pending for i in n.inputs if i and i not in self.values and i not in produced}
+                )
                 raise ConfigError(f"{self.where}: the ONNX graph uses values nothing produces: {missing}")
             for node in ready:
                 self._evaluate(node)
             pending = [n for n in pending if all(id(n) != id(r) for r in ready)]
         out = self.values.get(graph.outputs[0])
         if not isinstance(out, Net):
-            raise ConfigError(f"{self.where}: the ONNX graph's output {graph.outputs[0]!r} does not depend on its input")
+            raise ConfigError(
+                f"{self.where}: the ONNX graph's output {graph.outputs[0]!r} does not depend on its input"
+            )
         if out.A is not None:
             out = out.closed(activation("identity"), self.where)
         if not out.layers:
@@ -142,7 +148,9 @@ class _Reader:
             result = self._shape(node, nets[0], args)
         self.values[node.outputs[0]] = result
         if op == "BatchNormalization" and len(node.outputs) > 1 and any(node.outputs[1:]):
-            raise self.fail(node, "a BatchNormalization in training mode (running statistics as outputs) is not supported")
+            raise self.fail(
+                node, "a BatchNormalization in training mode (running statistics as outputs) is not supported"
+            )
 
     def _constant(self, node: Node) -> Array:
         attrs = node.attributes
@@ -161,7 +169,9 @@ class _Reader:
             "Transpose": lambda: np.transpose(x, attrs.get("perm")),
             "Reshape": lambda: np.reshape(x, [int(s) if s else x.shape[k] for k, s in enumerate(args[1])]),
             "Flatten": lambda: np.reshape(x, (int(np.prod(x.shape[: attrs.get("axis", 1)])), -1)),
-            "Squeeze": lambda: np.squeeze(x, tuple(self._axes(node, args))) if self._axes(node, args) else np.squeeze(x),
+            "Squeeze": lambda: (
+                np.squeeze(x, tuple(self._axes(node, args))) if self._axes(node, args) else np.squeeze(x)
+            ),
             "Unsqueeze": lambda: np.expand_dims(x, tuple(self._axes(node, args))),
             "Add": lambda: x + args[1],
             "Sub": lambda: x - args[1],
@@ -192,17 +202,21 @@ class _Reader:
             return np.full(n, float(value.ravel()[0]))
         n = net.dim if net.A is None else net.A.shape[0]
         if value.shape[-1] != (n if n is not None else value.shape[-1]) or value.size != value.shape[-1]:
-            raise self.fail(node, f"its {what} of shape {list(value.shape)} does not act on the {n} features one by one")
-        return value.reshape(-1)
+            raise self.fail(
+                node, f"its {what} of shape {list(value.shape)} does not act on the {n} features one by one"
+            )
+        return np.asarray(value.reshape(-1), dtype=np.float64)
 
     def _affine(self, node: Node, args: list[Any]) -> Net:
         op, attrs = node.op_type, node.attributes
         net_first = isinstance(args[0], Net)
-        net = args[0] if net_first else args[1]
+        net: Net = args[0] if net_first else args[1]
         other = args[1] if net_first else args[0]
         if op == "Gemm":
             if not net_first or attrs.get("transA", 0):
-                raise self.fail(node, "only a Gemm of the network value (not transposed) by constant weights is supported")
+                raise self.fail(
+                    node, "only a Gemm of the network value (not transposed) by constant weights is supported"
+                )
             B = self._const(node, other, "weight")
             W = (B if attrs.get("transB", 0) else B.T) * attrs.get("alpha", 1.0)
             if len(args) > 2 and args[2] is not None:
@@ -236,7 +250,8 @@ class _Reader:
 
     def _bad_bias(self, node: Node, b: Array, W: Array) -> Array:
         raise self.fail(
-            node, f"has a bias of shape {list(b.shape)} for a weight of shape {list(W.shape)} (one entry per output expected)"
+            node,
+            f"has a bias of shape {list(b.shape)} for a weight of shape {list(W.shape)} (one entry per output expected)",
         )
 
     def _checked(self, node: Node, net: Net, W: Array) -> Net:
@@ -288,7 +303,9 @@ class _Reader:
         if op == "Flatten":
             axis = int(attrs.get("axis", 1))
             if rank != 2 or axis not in (1, -1):
-                raise self.fail(node, f"a Flatten (axis {axis}) of a value of rank {rank} is supported only as rank 2, axis 1")
+                raise self.fail(
+                    node, f"a Flatten (axis {axis}) of a value of rank {rank} is supported only as rank 2, axis 1"
+                )
             return net
         if op == "Reshape":
             shape = [int(s) for s in np.ravel(self._const(node, args[1], "shape"))]

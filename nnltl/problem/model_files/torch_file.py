@@ -58,7 +58,9 @@ def read_torch(data: bytes, path: Path, name: str) -> list[Dense]:
     if isinstance(obj, Mapping) and "state_dict" in obj:
         return _from_state_dict(obj, where)
     if isinstance(obj, Mapping) and all(isinstance(k, str) for k in obj):
-        raise ConfigError(f"{where} is a bare state dict, which does not name its activation: save it as {STATE_DICT_HINT}")
+        raise ConfigError(
+            f"{where} is a bare state dict, which does not name its activation: save it as {STATE_DICT_HINT}"
+        )
     raise ConfigError(f"{where} holds a {type(obj).__name__}, not an nn.Sequential or {{'state_dict', 'activation'}}")
 
 

@@ -81,7 +81,7 @@ def test_a_keras_file_computes_what_keras_computes(tmp_path, act, kind):
 def test_the_json_pair_needs_exactly_one_weights_file(tmp_path):
     m = model("relu")
     (tmp_path / "model.json").write_text(m.to_json())
-    with pytest.raises(ConfigError, match="model.h5 or model.weights.h5 beside it; neither found"):
+    with pytest.raises(ConfigError, match=r"model\.h5 or model\.weights\.h5 beside it; neither found"):
         read_model_file("c", tmp_path / "model.json")
 
 
@@ -107,9 +107,13 @@ def test_a_controller_of_nfl_veripy_computes_what_keras_computes():
     folder = Path(__file__).parents[2] / "data" / "nfl_veripy"
     layers, _ = read_model_file("c", folder / "model.json")
     assert [(layer.W.shape, layer.activation.name) for layer in layers] == [
-        ((20, 6), "relu"), ((20, 20), "relu"), ((3, 20), "identity")
+        ((20, 6), "relu"),
+        ((20, 20), "relu"),
+        ((3, 20), "identity"),
     ]
-    m = keras.models.model_from_json((folder / "model.json").read_text(), custom_objects={"Sequential": keras.Sequential})
+    m = keras.models.model_from_json(
+        (folder / "model.json").read_text(), custom_objects={"Sequential": keras.Sequential}
+    )
     m.load_weights(folder / "model.h5")
     x = np.random.default_rng(0).standard_normal((50, 6))
     diff = np.abs(forward(layers, x) - keras_out(m, x))

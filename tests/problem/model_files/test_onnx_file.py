@@ -38,7 +38,12 @@ def module(act: str) -> nn.Module:
         def __init__(self):
             super().__init__()
             self.body = nn.Sequential(
-                nn.Linear(3, 6), ACTIVATIONS[act](), nn.Linear(6, 5), nn.BatchNorm1d(5), ACTIVATIONS[act](), nn.Linear(5, 2)
+                nn.Linear(3, 6),
+                ACTIVATIONS[act](),
+                nn.Linear(6, 5),
+                nn.BatchNorm1d(5),
+                ACTIVATIONS[act](),
+                nn.Linear(5, 2),
             )
 
         def forward(self, x):
@@ -116,7 +121,9 @@ def test_a_tf2onnx_shaped_graph_computes_its_dense_layers_in_any_node_order(tmp_
     onnx.save(model, str(tmp_path / "tf.onnx"))
     layers, _ = read_model_file("c", tmp_path / "tf.onnx")
     x = rng.standard_normal((50, 3))
-    np.testing.assert_allclose(forward(layers, x), np.tanh(np.maximum(x @ K1 + c1, 0) @ K2 + c2), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(
+        forward(layers, x), np.tanh(np.maximum(x @ K1 + c1, 0) @ K2 + c2), rtol=1e-13, atol=1e-13
+    )
 
 
 def graph_file(path, nodes, inits, opset=13, dims=(1, 2)):
@@ -137,8 +144,11 @@ def test_clip_bounds_as_attributes_and_as_inputs_fork_and_activation_first(tmp_p
     W32 = W.astype(np.float32).astype(np.float64)
     old = graph_file(  # opset 6: Clip's bounds are attributes; a Relu straight on the input
         tmp_path / "old.onnx",
-        [helper.make_node("Relu", ["x"], ["r"]), helper.make_node("Gemm", ["r", "W"], ["g"], transB=1),
-         helper.make_node("Clip", ["g"], ["u"], min=-0.5, max=0.25)],
+        [
+            helper.make_node("Relu", ["x"], ["r"]),
+            helper.make_node("Gemm", ["r", "W"], ["g"], transB=1),
+            helper.make_node("Clip", ["g"], ["u"], min=-0.5, max=0.25),
+        ],
         {"W": W},
         opset=6,
     )
@@ -146,11 +156,16 @@ def test_clip_bounds_as_attributes_and_as_inputs_fork_and_activation_first(tmp_p
     np.testing.assert_allclose(forward(read_model_file("c", old)[0], x), expected, rtol=1e-13, atol=1e-13)
     new = graph_file(  # opset 13: as inputs, max left out ("" input); a dead branch off the input is ignored
         tmp_path / "new.onnx",
-        [helper.make_node("Gemm", ["x", "W"], ["g"], transB=1), helper.make_node("Clip", ["g", "lo", ""], ["u"]),
-         helper.make_node("Tanh", ["x"], ["dead"])],
+        [
+            helper.make_node("Gemm", ["x", "W"], ["g"], transB=1),
+            helper.make_node("Clip", ["g", "lo", ""], ["u"]),
+            helper.make_node("Tanh", ["x"], ["dead"]),
+        ],
         {"W": W, "lo": np.float32(0.0)},
     )
-    np.testing.assert_allclose(forward(read_model_file("c", new)[0], x), np.maximum(x @ W32.T, 0), rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(
+        forward(read_model_file("c", new)[0], x), np.maximum(x @ W32.T, 0), rtol=1e-13, atol=1e-13
+    )
     residual = graph_file(
         tmp_path / "res.onnx",
         [helper.make_node("Gemm", ["x", "W"], ["g"], transB=1), helper.make_node("Add", ["g", "x"], ["u"])],
@@ -167,14 +182,27 @@ def test_an_unsupported_operator_is_one_line_naming_it_and_its_node_and_exit_2(t
         {"W": np.eye(2)},
     )
     proc = subprocess.run(
-        [sys.executable, "-m", "nnltl", "+experiment=paper_example", "tracking=none", "plots.enabled=false",
-         f"controllers.xi1={path}", f"hydra.run.dir={tmp_path / 'run'}"],
-        cwd=PROJECT_ROOT, capture_output=True, text=True, timeout=600,
+        [
+            sys.executable,
+            "-m",
+            "nnltl",
+            "+experiment=paper_example",
+            "tracking=none",
+            "plots.enabled=false",
+            f"controllers.xi1={path}",
+            f"hydra.run.dir={tmp_path / 'run'}",
+        ],
+        cwd=PROJECT_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr
-    assert lines[0].startswith(f"error: controller xi1: {path}: Softmax node 'head': ONNX operator Softmax is not supported")
+    assert lines[0].startswith(
+        f"error: controller xi1: {path}: Softmax node 'head': ONNX operator Softmax is not supported"
+    )
 
 
 def test_the_reader_is_checked_by_a_wrong_fold(tmp_path, rng, monkeypatch):
