@@ -3,6 +3,7 @@ torch.onnx.export and dynamo=True), compared with the torch module they were exp
 tf2onnx-shaped graphs built by hand (tf2onnx needs TensorFlow, too heavy to install for tests): MatMul by a
 transposed initializer, Add, Identity, Cast, Reshape, nodes out of order, as tf2onnx writes a Keras Dense model."""
 
+import copy
 import subprocess
 import sys
 import warnings
@@ -60,6 +61,52 @@ def module(act: str) -> nn.Module:
     return net.eval()
 
 
+class HardSigmoid32(nn.Module):
+    """ONNX HardSigmoid clip(alpha x + 1/2, 0, 1) with alpha the float32 attribute torch writes for 1/6."""
+
+    def forward(self, x):
+        return torch.clamp(x * float(np.float32(1 / 6)) + 0.5, 0.0, 1.0)
+
+
+def as_written(net: nn.Module, act: str) -> nn.Module:
+    """The float64 network an ONNX file of net holds: ONNX keeps activation parameters as float32 (LeakyRelu's
+    alpha and HardSigmoid's attributes, Clip's limits as float32 tensors), so 0.07, 0.8 and 1/6 become their float32
+    roundings; the weights are float32 already."""
+    ref = copy.deepcopy(net).double()
+    f32 = lambda v: float(np.float32(v))  # noqa: E731
+    for k, layer in enumerate(ref.body):
+        if isinstance(layer, nn.LeakyReLU):
+            ref.body[k] = nn.LeakyReLU(f32(layer.negative_slope))
+        elif isinstance(layer, nn.Hardtanh) and not isinstance(layer, nn.ReLU6):
+            ref.body[k] = nn.Hardtanh(f32(layer.min_val), f32(layer.max_val))
+        elif isinstance(layer, nn.Hardsigmoid):
+            ref.body[k] = HardSigmoid32()
+    return ref
+
+
+def with_folded_batchnorm(ref: nn.Module, model: onnx.ModelProto) -> nn.Module:
+    """ref with its BatchNorm replaced by the fold the dynamo exporter's optimiser wrote into the Linear before it,
+    after checking that fold is the float32 rounding of the exact one: W' = g W, b' = g (b - mean) + beta with
+    g = gamma / sqrt(var + eps), each entry a few float32 operations (sqrt, divide, multiply, add: at most 5
+    roundings of relative size 2^-24, the subtraction's scaled by |b - mean|, which the bound below covers)."""
+    linear, bn = ref.body[2], ref.body[3]
+    inits = {i.name: numpy_helper.to_array(i).astype(np.float64) for i in model.graph.initializer}
+    gemm = next(n for n in model.graph.node if n.op_type == "Gemm" and inits[n.input[1]].shape == (5, 6))
+    W_file, b_file = inits[gemm.input[1]], inits[gemm.input[2]]
+    g = (bn.weight / torch.sqrt(bn.running_var + bn.eps)).detach().numpy()
+    W, b = linear.weight.detach().numpy(), linear.bias.detach().numpy()
+    mean, beta = bn.running_mean.detach().numpy(), bn.bias.detach().numpy()
+    u = 2.0**-24
+    np.testing.assert_array_less(np.abs(W_file - g[:, None] * W), 5 * u * np.abs(g[:, None] * W) + 1e-300)
+    exact_b = g * (b - mean) + beta
+    np.testing.assert_array_less(np.abs(b_file - exact_b), 5 * u * (np.abs(g * (b - mean)) + np.abs(beta)) + 1e-300)
+    with torch.no_grad():
+        linear.weight.copy_(torch.from_numpy(W_file))
+        linear.bias.copy_(torch.from_numpy(b_file))
+    ref.body[3] = nn.Identity()
+    return ref
+
+
 @pytest.mark.parametrize("dynamo", [False, True], ids=["torchscript-exporter", "dynamo-exporter"])
 @pytest.mark.parametrize("act", list(ACTIVATIONS))
 def test_a_torch_export_computes_what_the_torch_module_computes(tmp_path, act, dynamo):
@@ -71,13 +118,14 @@ def test_a_torch_export_computes_what_the_torch_module_computes(tmp_path, act, d
         torch.onnx.export(net, (torch.zeros(1, 3),), str(path), input_names=["x"], output_names=["u"], **kwargs)
     layers, _ = read_model_file("c", path)
     x = np.random.default_rng(1).standard_normal((200, 3)) * 3
-    expected = net.double()(torch.from_numpy(x)).detach().numpy()  # torch in float64 on the same float32 weights
-    # The TorchScript exporter keeps the BatchNormalization node: the same float64 computation, to round-off.
-    # The dynamo exporter's optimiser folds it into the Linear before it in float32, so the file holds the float32
-    # rounding of gain * W and gain * (b - mean) + beta (relative error 2 * 2^-24 per entry); on outputs of size
-    # about 1 made of at most 6 such terms of size <= 5 that is below 6 * 5 * 1.2e-7 = 4e-6.
-    tol = 4e-6 if dynamo else 1e-11
-    np.testing.assert_allclose(forward(layers, x), expected, rtol=tol, atol=tol)
+    # torch in float64 on the network the file holds: the float32 weights and activation parameters; the
+    # TorchScript exporter keeps the BatchNormalization node, the dynamo exporter's optimiser folds it into the
+    # Linear before it in float32 (checked to be that fold, then taken from the file). Equal to float64 round-off.
+    ref = as_written(net, act)
+    if dynamo:
+        ref = with_folded_batchnorm(ref, onnx.load(str(path)))
+    expected = ref(torch.from_numpy(x)).detach().numpy()
+    np.testing.assert_allclose(forward(layers, x), expected, rtol=1e-11, atol=1e-11)
 
 
 def tf2onnx_dense_graph(rng, order):
