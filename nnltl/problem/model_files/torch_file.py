@@ -29,7 +29,8 @@ from nnltl.problem.layers import Dense
 MODULES = ("Linear", "ReLU", "LeakyReLU", "Tanh", "Sigmoid", "Hardtanh", "Identity")
 STATE_DICT_HINT = "torch.save({'state_dict': model.state_dict(), 'activation': 'relu'}, path)"
 _STORAGES = {"FloatStorage": "<f4", "DoubleStorage": "<f8", "HalfStorage": "<f2"}
-_SCRIPT_CALL = re.compile(r"(?:leaky_relu|hardtanh)\(\w+, ([-+0-9.e]+)(?:, ([-+0-9.e]+))?")
+_NUMBER = r"([-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:e[-+]?[0-9]+)?)"
+_MANGLE = re.compile(r"\.___torch_mangle_\d+")
 
 
 def read_torch(data: bytes, path: Path, name: str) -> list[Dense]:
@@ -193,8 +194,9 @@ def _from_torchscript(data: bytes, where: str) -> list[Dense]:
             code = {n: archive.read(n).decode("utf8") for n in archive.namelist() if n.endswith(".py")}
     except (pickle.UnpicklingError, KeyError, ValueError, TypeError) as exc:
         raise ConfigError(f"{where}: cannot read the TorchScript archive ({exc})") from None
-    if not isinstance(top, _Module) or top.qualified != "__torch__.torch.nn.modules.container.Sequential":
-        kind = top.qualified.removeprefix("__torch__.") if isinstance(top, _Module) else type(top).__name__
+    top_class = _MANGLE.sub("", top.qualified) if isinstance(top, _Module) else ""
+    if top_class != "__torch__.torch.nn.modules.container.Sequential":
+        kind = top_class.removeprefix("__torch__.") if isinstance(top, _Module) else type(top).__name__
         raise ConfigError(f"{where}: the TorchScript module is a {kind}; only a torch.nn.Sequential is supported")
     children = [v for k, v in top.state.items() if isinstance(v, _Module)]
     modules = []
@@ -214,12 +216,20 @@ def _from_torchscript(data: bytes, where: str) -> list[Dense]:
 
 
 def _script_params(kind: str, code: dict[str, str], module_path: str, root: str, where: str) -> dict[str, float]:
-    """negative_slope or (min_val, max_val) of a LeakyReLU/Hardtanh, from the one call in its class's forward."""
+    """negative_slope or (min_val, max_val) of a LeakyReLU/Hardtanh, from the one call in its class's forward:
+    `torch.leaky_relu(x, a)` as traced, or `_0(x, a, False, )` with `_0 = __torch__.torch.nn.functional.leaky_relu`
+    as scripted (likewise hardtanh with two numbers)."""
     source = code.get(f"{root}/code/{module_path.replace('.', '/')}.py", "")
     block = re.search(rf"^class {kind}\(Module\):\n((?:  .*\n?)*)", source, re.MULTILINE)
-    calls = _SCRIPT_CALL.findall(block.group(1)) if block else []
-    if len(calls) != 1 or (kind == "Hardtanh") != bool(calls[0][1]):
+    body = block.group(1) if block else ""
+    function = "leaky_relu" if kind == "LeakyReLU" else "hardtanh"
+    aliases = re.findall(rf"(\w+) = __torch__\.torch\.nn\.functional\.{function}$", body, re.MULTILINE)
+    callee = "|".join([rf"torch\.{function}", *map(re.escape, aliases)])
+    numbers = 1 if kind == "LeakyReLU" else 2
+    calls = re.findall(rf"(?<![\w.])(?:{callee})\(\w+, {', '.join([_NUMBER] * numbers)}[,)]", body)
+    if len(calls) != 1:
         raise ConfigError(f"{where}: cannot read the parameters of TorchScript layer {kind} from its code")
+    values = [float(v) for v in np.atleast_1d(calls[0])]
     if kind == "LeakyReLU":
-        return {"negative_slope": float(calls[0][0])}
-    return {"min_val": float(calls[0][0]), "max_val": float(calls[0][1])}
+        return {"negative_slope": values[0]}
+    return {"min_val": values[0], "max_val": values[1]}
