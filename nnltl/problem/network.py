@@ -36,6 +36,8 @@ TORCH_ACTIVATIONS: dict[str, tuple[str, dict[str, str]]] = {
     "Hardtanh": ("hardtanh", {"lo": "min_val", "hi": "max_val"}),
 }
 
+# ONNX activation operator -> registered activation (Clip: hardtanh with its limits), as written by save_onnx
+ONNX_ACTIVATIONS = {"Relu": "relu", "LeakyRelu": "leaky_relu", "Tanh": "tanh", "Sigmoid": "sigmoid", "Clip": "hardtanh"}
 
 @dataclass(frozen=True)
 class SourceFile:
@@ -243,7 +245,7 @@ def _onnx_activation(
             numpy_helper.from_array(np.asarray(act.params[k], dtype=dtype), f"{prefix}_{k}") for k in ("lo", "hi")
         ]
         return helper.make_node("Clip", [x, f"{prefix}_lo", f"{prefix}_hi"], [out]), limits
-    ops = {"relu": "Relu", "tanh": "Tanh", "sigmoid": "Sigmoid"}
+    ops = {a: op for op, a in ONNX_ACTIVATIONS.items()}
     if act.name not in ops:
         raise ConfigError(f"activation {act.name} has no ONNX operator here")
     return helper.make_node(ops[act.name], [x], [out]), []
