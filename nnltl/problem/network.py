@@ -39,6 +39,7 @@ TORCH_ACTIVATIONS: dict[str, tuple[str, dict[str, str]]] = {
 # ONNX activation operator -> registered activation (Clip: hardtanh with its limits), as written by save_onnx
 ONNX_ACTIVATIONS = {"Relu": "relu", "LeakyRelu": "leaky_relu", "Tanh": "tanh", "Sigmoid": "sigmoid", "Clip": "hardtanh"}
 
+
 @dataclass(frozen=True)
 class SourceFile:
     """The file a controller was read from and the SHA-256 of the very bytes that were parsed."""
