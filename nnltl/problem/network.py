@@ -1,5 +1,5 @@
 """Feed-forward controllers held as float64 numpy typed layers (affine map + registered activation); read from
-ONNX, Keras .h5 or torch files.
+model files by nnltl.problem.model_files.
 
 Evaluation and the ONNX / Keras readers use numpy only: torch is imported only to read or write
 .pt/.pth files, to convert from or to an nn.Sequential, and in training.
@@ -8,10 +8,7 @@ Evaluation and the ONNX / Keras readers use numpy only: torch is imported only t
 from __future__ import annotations
 
 import hashlib
-import io
 import json
-import re
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from nnltl.errors import ConfigError, import_torch
+from nnltl.errors import ConfigError
 from nnltl.problem.activations import Activation, activation
 from nnltl.problem.layers import Dense
 
@@ -39,15 +36,8 @@ TORCH_ACTIVATIONS: dict[str, tuple[str, dict[str, str]]] = {
     "Hardtanh": ("hardtanh", {"lo": "min_val", "hi": "max_val"}),
 }
 
-# ONNX activation operator -> registered activation (Clip: hardtanh with its limits)
+# ONNX activation operator -> registered activation (Clip: hardtanh with its limits), as written by save_onnx
 ONNX_ACTIVATIONS = {"Relu": "relu", "LeakyRelu": "leaky_relu", "Tanh": "tanh", "Sigmoid": "sigmoid", "Clip": "hardtanh"}
-SUFFIXES = (".onnx", ".h5", ".pt", ".pth")
-READERS = {
-    ".onnx": "nnltl.problem.onnx_graph",
-    ".h5": "h5py",
-    ".pt": "torch",
-    ".pth": "torch",
-}  # the module each file type is read with
 
 
 @dataclass(frozen=True)
@@ -160,27 +150,16 @@ class NNController:
     # ---- persistence -------------------------------------------------------------------------
     @classmethod
     def load(cls, name: str, path: str | Path) -> NNController:
-        """Load from .onnx, Keras .h5 (Sequential of Dense/ReLU) or torch weights (.pt/.pth: an nn.Sequential or
-        {'sizes', 'state_dict'})."""
-        path = Path(path)
-        if not path.is_file():
-            raise ConfigError(f"controller {name}: file not found: {path}")
-        if path.suffix not in SUFFIXES:
-            raise ConfigError(f"controller {name}: unknown file type {path.suffix!r} (use {', '.join(SUFFIXES)})")
-        try:
-            data = path.read_bytes()  # read once: the hash is of exactly the bytes parsed
-        except OSError as exc:
-            raise ConfigError(f"controller {name}: cannot read {path}: {exc.strerror or exc}") from None
-        if path.suffix == ".onnx":
-            controller = cls(name, _layers_from_onnx(data, path, name))
-        elif path.suffix == ".h5":
-            controller = cls(name, _layers_from_keras(data, path, name))
-        else:
-            controller = cls(name, _read_torch(data, path, name))
+        """Load from a controller model file: ONNX, Keras (.h5, .keras, or an architecture .json with its weights
+        beside it) or torch (.pt/.pth) (nnltl.problem.model_files, docs/controller_files.md)."""
+        from nnltl.problem.model_files import read_model_file
+
+        layers, sha256 = read_model_file(name, Path(path))
+        controller = cls(name, layers)
         bad = controller.nonfinite()
         if bad:
             raise ConfigError(f"controller {name}: {path} has non-finite weights or biases (NaN or Inf): {bad}")
-        controller.source = SourceFile(str(path), hashlib.sha256(data).hexdigest())
+        controller.source = SourceFile(str(path), sha256)
         return controller
 
     def save_torch(self, path: str | Path) -> None:
@@ -355,231 +334,3 @@ def _layers_from_torch(name: str, module: Any) -> list[Dense]:
                 f"controller {name}: only Linear and {', '.join(TORCH_ACTIVATIONS)} layers are supported, found {kind}"
             )
     return layers
-
-
-def _read_torch(data: bytes, path: Path, name: str) -> list[Dense]:
-    """The layers of a .pt/.pth file: a saved nn.Sequential of Linear and activation layers or {'sizes', 'state_dict'}.
-
-    Read with torch's weights-only unpickler (tensors, containers and, allowed here, the Sequential,
-    Linear and TORCH_ACTIVATIONS classes): a file that would call any other code while unpickled is refused."""
-    import pickle
-
-    torch = import_torch(f"controller {name} ({path.name}, a torch file)")
-    from torch import nn
-
-    advice = "refused, a controller file must not run code; save a state_dict or an nn.Sequential of Linear and activation layers"
-    try:
-        with (
-            torch.serialization.safe_globals([nn.Sequential, nn.Linear, *(getattr(nn, k) for k in TORCH_ACTIVATIONS)]),
-            warnings.catch_warnings(),
-        ):
-            warnings.simplefilter("ignore")  # torch warns about TorchScript archives before refusing them
-            obj = torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
-    except pickle.UnpicklingError as exc:
-        found = re.search(r"GLOBAL (\S+)", str(exc))
-        calls = f" (it calls {found.group(1)})" if found else ""
-        raise ConfigError(f"controller {name}: {path} is not a weights-only torch file{calls}: {advice}") from None
-    except Exception as exc:  # noqa: BLE001 - zip and format errors of every kind
-        if "TorchScript" in str(exc):
-            raise ConfigError(f"controller {name}: {path} is a TorchScript archive (it holds code): {advice}") from None
-        raise ConfigError(
-            f"controller {name}: cannot read torch file {path}: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
-        ) from None
-    if isinstance(obj, nn.Sequential):
-        return _layers_from_torch(name, obj)
-    if isinstance(obj, dict) and "sizes" in obj and "state_dict" in obj:
-        module = relu_mlp(obj["sizes"])
-        module.load_state_dict(obj["state_dict"])
-        return _layers_from_torch(name, module)
-    raise ConfigError(f"controller {name}: {path} holds neither an nn.Sequential nor {{'sizes', 'state_dict'}}")
-
-
-def _layers_from_onnx(data: bytes, path: Path, name: str) -> list[Dense]:
-    """Read a chain of Gemm | MatMul(+Add) | Relu | Identity | Flatten nodes, each fed by the one before."""
-    from nnltl.problem.onnx_graph import OnnxDecodeError, read_graph
-
-    try:
-        graph = read_graph(data)
-    except OnnxDecodeError as exc:
-        raise ConfigError(f"controller {name}: cannot read ONNX file {path}: {exc}") from None
-    inits = dict(graph.initializers)
-    for node in graph.nodes:
-        if node.op_type == "Constant":
-            value = node.attributes.get("value")
-            if not isinstance(value, np.ndarray):
-                raise ConfigError(f"controller {name}: Constant node {node.name!r} in {path} has no tensor value")
-            inits[node.outputs[0]] = value
-    data_inputs = [i for i in graph.inputs if i not in inits]
-    if len(data_inputs) != 1:
-        raise ConfigError(f"controller {name}: the ONNX graph in {path} has {len(data_inputs)} data inputs, not 1")
-    current = data_inputs[0]
-
-    def weight(node: Any, k: int) -> npt.NDArray[np.float64]:
-        if len(node.inputs) <= k or node.inputs[k] not in inits:
-            raise ConfigError(f"controller {name}: {node.op_type} node {node.name!r} has no constant weight input {k}")
-        return inits[node.inputs[k]]
-
-    def bias(node: Any, b: npt.NDArray[np.float64], W: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        """A layer's bias: one entry per output of W (or one for all), else a ConfigError."""
-        rows = W.shape[0] if W.ndim == 2 else -1
-        if np.size(b) not in (1, rows):
-            raise ConfigError(
-                f"controller {name}: {node.op_type} node {node.name!r} in {path} has a bias of shape "
-                f"{list(np.shape(b))} for a weight of shape {list(W.shape)} (one entry per output expected)"
-            )
-        return np.broadcast_to(np.reshape(b, -1), (rows,)).copy()
-
-    identity = activation("identity")
-    layers: list[Dense] = []
-    after_matmul = False
-    for node in graph.nodes:
-        op = node.op_type
-        if op == "Constant":
-            continue
-        attrs = node.attributes
-        fed = [i for i in node.inputs if i not in inits]
-        if fed != [current]:
-            raise ConfigError(
-                f"controller {name}: the ONNX graph in {path} is not a chain ({op} node {node.name!r} does not take {current!r})"
-            )
-        if op == "Gemm":
-            if attrs.get("transA", 0):
-                raise ConfigError(f"controller {name}: Gemm with transA is not supported")
-            W = weight(node, 1)
-            W = W if attrs.get("transB", 0) else W.T  # stored as x @ W + b -> the layer's W is its transpose
-            W = W * attrs.get("alpha", 1.0)
-            b = weight(node, 2) * attrs.get("beta", 1.0) if len(node.inputs) > 2 else np.zeros(W.shape[0])
-            layers.append(Dense(W, bias(node, b, W), identity))
-        elif op == "MatMul":
-            W = weight(node, 1).T
-            layers.append(Dense(W, np.zeros(W.shape[0]), identity))
-        elif op == "Add":
-            if not after_matmul:
-                raise ConfigError(f"controller {name}: an Add node that is not a bias after MatMul is not supported")
-            W = layers[-1].W
-            layers[-1] = Dense(W, bias(node, inits[next(i for i in node.inputs if i in inits)], W), identity)
-        elif op in ONNX_ACTIVATIONS:
-            add_activation(layers, _onnx_read_activation(node, inits, name, path), name, f"ONNX node {node.name!r}")
-        elif op not in ("Identity", "Flatten"):
-            raise ConfigError(
-                f"controller {name}: ONNX operator {op} is not supported (only Gemm, MatMul, Add, {', '.join(ONNX_ACTIVATIONS)})"
-            )
-        after_matmul = op == "MatMul"
-        current = node.outputs[0]
-    if not layers:
-        raise ConfigError(f"controller {name}: the ONNX graph in {path} has no layers")
-    outputs = graph.outputs
-    if outputs != [current]:
-        raise ConfigError(
-            f"controller {name}: the ONNX graph in {path} outputs {outputs}, not the chain's end {current!r}"
-        )
-    return layers
-
-
-def _onnx_read_activation(node: Any, inits: dict[str, Any], name: str, path: Path) -> Activation:
-    """The activation of an ONNX activation node (Clip: its limits from constant inputs or, before opset 11,
-    attributes; a missing limit is refused, clip with one side is no registered activation)."""
-    act = ONNX_ACTIVATIONS[node.op_type]
-    if node.op_type == "LeakyRelu":
-        return activation(act, alpha=float(node.attributes.get("alpha", 0.01)))
-    if node.op_type != "Clip":
-        return activation(act)
-    given = [i for i in node.inputs[1:] if i]
-    limits = [inits.get(i) for i in given] if given else [node.attributes.get(k) for k in ("min", "max")]
-    values = [np.reshape(np.asarray(v, dtype=float), -1) for v in limits if v is not None]
-    if len(values) != 2 or any(v.size != 1 for v in values):
-        raise ConfigError(f"controller {name}: Clip node {node.name!r} in {path} needs constant min and max limits")
-    return activation(act, lo=float(values[0][0]), hi=float(values[1][0]))
-
-
-def _h5_strings(group: Any, key: str) -> list[str]:
-    """A Keras string-list attribute, also when Keras split it into key0, key1, ... (large models)."""
-    if key in group.attrs:
-        chunks = [group.attrs[key]]
-    else:
-        chunks, k = [], 0
-        while f"{key}{k}" in group.attrs:
-            chunks.append(group.attrs[f"{key}{k}"])
-            k += 1
-    return [s.decode("utf8") if isinstance(s, bytes) else str(s) for chunk in chunks for s in np.atleast_1d(chunk)]
-
-
-def _layers_from_keras(data: bytes, path: Path, name: str) -> list[Dense]:
-    """Read a Keras model.save(...) .h5 file: a Sequential of Dense / Activation / ReLU layers, relu or linear.
-
-    The layer order and activations come from the `model_config` JSON attribute (Keras 2's
-    {"config": {"layers": [...]}} and older Keras 2's {"config": [...]}), the weights from
-    model_weights/<layer>/ named by the layer group's `weight_names` (kernel [in, out], bias [out]).
-    """
-    import h5py
-
-    try:
-        f = h5py.File(io.BytesIO(data), "r")
-    except OSError as exc:
-        raise ConfigError(f"controller {name}: cannot read HDF5 file {path}: {exc}") from None
-    with f:
-        raw = f.attrs.get("model_config")
-        if raw is None or "model_weights" not in f:
-            raise ConfigError(
-                f"controller {name}: {path} has no model_config and model_weights "
-                "(a weights-only file?): save the whole model with Keras model.save('....h5')"
-            )
-        config = json.loads(raw.decode("utf8") if isinstance(raw, bytes) else str(raw))
-        if config.get("class_name") != "Sequential":
-            raise ConfigError(
-                f"controller {name}: {path} holds a Keras {config.get('class_name')} model; only Sequential is supported"
-            )
-        inner = config.get("config")
-        specs = inner if isinstance(inner, list) else (inner or {}).get("layers", [])
-        weights = f["model_weights"]
-        layers: list[Dense] = []
-        for spec in specs:
-            kind, cfg = spec.get("class_name"), spec.get("config", {})
-            if kind == "InputLayer":
-                continue
-            if kind == "Dense":
-                layers.append(_keras_dense(weights, cfg, name, path))
-                relu = _keras_activation(cfg.get("activation", "linear"), cfg, name)
-            elif kind == "Activation":
-                relu = _keras_activation(cfg.get("activation"), cfg, name)
-            elif kind == "ReLU":
-                plain = cfg.get("max_value") is None and not cfg.get("negative_slope") and not cfg.get("threshold")
-                if not plain:
-                    raise ConfigError(
-                        f"controller {name}: Keras ReLU layer {cfg.get('name')!r} with max_value, "
-                        "negative_slope or threshold is not supported"
-                    )
-                relu = True
-            else:
-                raise ConfigError(
-                    f"controller {name}: Keras layer {kind} ({cfg.get('name')!r}) is not supported "
-                    "(only Dense, Activation and ReLU, with relu or linear activations)"
-                )
-            if relu:
-                add_activation(layers, activation("relu"), name, f"Keras layer {cfg.get('name')!r}")
-    return layers
-
-
-def _keras_activation(activation: Any, cfg: dict[str, Any], name: str) -> bool:
-    """True for relu, False for linear; anything else is refused."""
-    if activation not in ("relu", "linear"):
-        raise ConfigError(
-            f"controller {name}: Keras layer {cfg.get('name')!r} has activation {activation!r}; only relu and linear are supported"
-        )
-    return bool(activation == "relu")
-
-
-def _keras_dense(weights: Any, cfg: dict[str, Any], name: str, path: Path) -> Dense:
-    """The affine layer of a Keras Dense layer from its model_weights group (W is the kernel transposed)."""
-    layer = cfg.get("name")
-    if not isinstance(layer, str) or layer not in weights:
-        raise ConfigError(f"controller {name}: {path} has no weights for Dense layer {layer!r}")
-    group = weights[layer]
-    names = _h5_strings(group, "weight_names")
-    found = {n.split("/")[-1].split(":")[0]: np.asarray(group[n], dtype=np.float64) for n in names}
-    kernel, bias = found.get("kernel"), found.get("bias")
-    use_bias = bool(cfg.get("use_bias", True))
-    if kernel is None or kernel.ndim != 2 or set(found) != ({"kernel", "bias"} if use_bias else {"kernel"}):
-        expected = "a 2-D kernel and a bias" if use_bias else "a 2-D kernel"
-        raise ConfigError(f"controller {name}: Dense layer {layer!r} in {path} should hold {expected}, holds {names}")
-    return Dense(kernel.T, (bias if bias is not None else np.zeros(kernel.shape[1])), activation("identity"))
