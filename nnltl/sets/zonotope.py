@@ -193,47 +193,126 @@ def reproduction_tolerance(z: Zonotope) -> npt.NDArray[np.float64]:
 
 
 def _lp_contains(z: Zonotope, points: npt.NDArray[np.float64]) -> npt.NDArray[np.bool_]:
-    """Membership of each point, decided by a certificate checked in float64; the LP only proposes one.
+    """Membership of each point, decided by a certificate checked in float64; the LPs only propose one.
 
     A point is inside when some xi in [-1, 1]^q has |c + G xi - x| <= reproduction_tolerance(z) in every
     dimension, and outside when a direction y shows it: y.(x - c) > |G^T y|_1 + sum_i |y_i| tol_i (+ the
     round-off of that sum), which no point within the tolerance of Z can satisfy. The two certificates
-    exclude each other, so an answer never depends on which LP basis, warm start or batch found it.
-    Candidates: the LP min t s.t. G xi = x - c, |xi| <= t gives xi (clipped to [-1, 1], its free entries
-    corrected by least squares) and its equality rows' duals give y. One HiGHS model per call, re-solved
-    per point from the last basis; a point left without a certificate is solved again from scratch with
-    tight tolerances, then by bounded least squares (an inside certificate if one exists). A point that
-    still has none (closer to the tolerance band's edge than the solvers resolve) counts as outside, so
-    a validation reports it rather than hiding it.
+    exclude each other, so an answer never depends on which LP, basis, warm start or batch found it.
+    Candidates come first from the feasibility LP G xi = x - c, -1 <= xi <= 1 (_FeasibilityLP: n rows, a
+    feasible xi or a Farkas ray y), whose last solutions are also tried on all points not solved yet
+    (_FeasibilityLP.reuse). A point it leaves without a certificate goes to the LP min t s.t. G xi = x - c,
+    |xi| <= t (_MembershipLP: xi clipped to [-1, 1], its free entries corrected by least squares; its
+    equality rows' duals give y), re-solved per point from the last basis; a point still left is solved
+    again from scratch with tight tolerances, then by bounded least squares (an inside certificate if one
+    exists). A point that still has none (closer to the tolerance band's edge than the solvers resolve)
+    counts as outside, so a validation reports it rather than hiding it.
     """
-    lp = _MembershipLP(z)
-    return np.array([lp.contains(x) for x in np.asarray(points, dtype=float)], dtype=bool)
+    p = np.asarray(points, dtype=float)
+    feasibility = _FeasibilityLP(z)
+    inside = np.zeros(len(p), dtype=bool)
+    todo, left = np.arange(len(p)), []
+    while todo.size:
+        answer = feasibility.decide(p[todo[0]])
+        if answer is None:
+            left.append(todo[0])
+        inside[todo[0]] = bool(answer)
+        todo = todo[1:]
+        if todo.size:
+            proved_in, proved_out = feasibility.reuse(p[todo])
+            inside[todo[proved_in]] = True
+            todo = todo[~(proved_in | proved_out)]
+    if left:
+        lp = _MembershipLP(z)
+        inside[left] = [lp.contains(p[i]) for i in left]
+    return inside
 
 
-class _MembershipLP:
-    """The HiGHS model of one zonotope's membership LP, each equality row divided by that dimension's radius."""
+def _scaled_rows(z: Zonotope) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """(row_scale, G, tol): each dimension divided by its radius, so that HiGHS's absolute tolerances fit
+    whatever the set's size (a diverged set of radius 1e16 made every point "outside")."""
+    radius: npt.NDArray[np.float64] = np.abs(z.generators).sum(axis=1)
+    row_scale = np.where(radius > 0, radius, 1.0)
+    return row_scale, z.generators / row_scale[:, None], reproduction_tolerance(z) / row_scale
+
+
+class _FeasibilityLP:
+    """The HiGHS model G xi = d, -1 <= xi <= 1 (rows scaled as _scaled_rows), with no objective."""
 
     def __init__(self, z: Zonotope) -> None:
         import highspy
-        import scipy.sparse as sp
 
-        # the same constraints at a scale HiGHS's absolute tolerances fit whatever the set's size (a diverged
-        # set of radius 1e16 made every point "outside")
-        radius: npt.NDArray[np.float64] = np.abs(z.generators).sum(axis=1)
-        self.row_scale = np.where(radius > 0, radius, 1.0)
         self.center = z.center
-        self.G = z.generators / self.row_scale[:, None]
-        self.tol = reproduction_tolerance(z) / self.row_scale
+        self.row_scale, self.G, self.tol = _scaled_rows(z)
+        n, q = self.G.shape
+        keep = self.G.T != 0.0  # column-wise, zero entries left out
+        lp = highspy.HighsLp()
+        lp.num_col_, lp.num_row_ = q, n
+        lp.col_cost_, lp.col_lower_, lp.col_upper_ = np.zeros(q), -np.ones(q), np.ones(q)
+        lp.row_lower_, lp.row_upper_ = np.zeros(n), np.zeros(n)
+        lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
+        lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = q, n
+        lp.a_matrix_.start_ = np.r_[0, np.cumsum(keep.sum(axis=1))].astype(np.int32)
+        lp.a_matrix_.index_ = np.tile(np.arange(n, dtype=np.int32), (q, 1))[keep]
+        lp.a_matrix_.value_ = self.G.T[keep]
+        self.solver = _quiet_highs()
+        self.solver.setOptionValue("presolve", "off")  # an infeasibility found by presolve comes without a ray
+        self.solver.passModel(lp)
+        self.rows = np.arange(n, dtype=np.int32)
+        self.primal: npt.NDArray[np.float64] | None = None  # the last feasible xi
+        self.dual: npt.NDArray[np.float64] | None = None  # the last Farkas ray
+
+    def decide(self, point: npt.NDArray[np.float64]) -> bool | None:
+        """True or False as the solution's certificate shows it (None: neither), from the last basis."""
+        import highspy
+
+        d = (point - self.center) / self.row_scale
+        self.solver.changeRowsBounds(len(d), self.rows, d, d)  # type: ignore[attr-defined]  # in the binding, not in highspy's stubs
+        self.solver.run()
+        status = self.solver.getModelStatus()
+        if status == highspy.HighsModelStatus.kOptimal:
+            self.primal = np.asarray(self.solver.getSolution().col_value)
+            return True if _inside_witness(self.G, d, self.primal, self.tol) else None
+        if status == highspy.HighsModelStatus.kInfeasible:
+            _, has_ray, ray = self.solver.getDualRay()  # type: ignore[attr-defined]  # in the binding, not in highspy's stubs
+            if has_ray:
+                self.dual = np.asarray(ray)
+                return False if _separates(self.G, self.dual, d[None], self.tol)[0] else None
+        return None
+
+    def reuse(self, points: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.bool_], npt.NDArray[np.bool_]]:
+        """Masks of `points` proved inside, and proved outside, by the last solutions' certificates.
+
+        Inside: the last feasible xi's basis, its entries at a bound kept there and the others solved for
+        each point by least squares, clipped to [-1, 1] and checked as _inside_witness does. Outside: the last
+        ray y (either sign), checked by _separates."""
+        k = len(points)
+        d = (points - self.center) / self.row_scale
+        proved_in, proved_out = np.zeros(k, dtype=bool), np.zeros(k, dtype=bool)
+        if self.primal is not None:
+            at_bound = np.abs(self.primal) >= 1.0 - 1e-9
+            trial = np.empty((k, len(self.primal)))
+            trial[:, at_bound] = np.sign(self.primal[at_bound])
+            rest = d - trial[:, at_bound] @ self.G[:, at_bound].T
+            trial[:, ~at_bound] = rest @ np.linalg.pinv(self.G[:, ~at_bound]).T
+            trial = np.clip(trial, -1.0, 1.0)
+            proved_in = np.all(np.abs(trial @ self.G.T - d) <= self.tol, axis=1)
+        if self.dual is not None:
+            proved_out = _separates(self.G, self.dual, d, self.tol) & ~proved_in
+        return proved_in, proved_out
+
+
+class _MembershipLP:
+    """The HiGHS model of one zonotope's LP min t s.t. G xi = d, |xi| <= t (rows scaled as _scaled_rows)."""
+
+    def __init__(self, z: Zonotope) -> None:
+        import highspy
+
+        self.center = z.center
+        self.row_scale, self.G, self.tol = _scaled_rows(z)
         n, q = self.G.shape
         inf = highspy.kHighsInf
-        rows = sp.vstack(
-            [
-                sp.hstack([sp.csr_matrix(self.G), sp.csr_matrix((n, 1))]),  # G xi = x - c
-                sp.hstack([sp.eye(q), -np.ones((q, 1))]),  # xi_j - t <= 0
-                sp.hstack([-sp.eye(q), -np.ones((q, 1))]),
-            ],
-            format="csc",
-        )  # -xi_j - t <= 0
+        start, index, value = _membership_columns(self.G)
         lp = highspy.HighsLp()
         lp.num_col_, lp.num_row_ = q + 1, n + 2 * q
         lp.col_cost_ = np.r_[np.zeros(q), 1.0]
@@ -241,7 +320,7 @@ class _MembershipLP:
         lp.row_lower_, lp.row_upper_ = np.r_[np.zeros(n), np.full(2 * q, -inf)], np.zeros(n + 2 * q)
         lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
         lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = q + 1, n + 2 * q
-        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = rows.indptr, rows.indices, rows.data
+        lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = start, index, value
         self.solver = _quiet_highs()
         self.solver.passModel(lp)
         self.eq_rows = np.arange(n, dtype=np.int32)
@@ -287,7 +366,7 @@ class _MembershipLP:
             y = np.asarray(ray[: len(d)])
         else:
             return None
-        return False if _separates(self.G, d, y, self.tol) or _separates(self.G, d, -y, self.tol) else None
+        return False if _separates(self.G, y, d[None], self.tol)[0] else None
 
 
 def _inside_witness(
@@ -306,14 +385,33 @@ def _inside_witness(
 
 
 def _separates(
-    G: npt.NDArray[np.float64], d: npt.NDArray[np.float64], y: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]
-) -> bool:
-    """y.d > h(y) + |y|.tol for h(y) = |G^T y|_1 the support of {G xi}, with the float64 round-off of
-    both sides bounded: d is farther than tol from the set along y (an exact separating certificate)."""
+    G: npt.NDArray[np.float64], y: npt.NDArray[np.float64], d: npt.NDArray[np.float64], tol: npt.NDArray[np.float64]
+) -> npt.NDArray[np.bool_]:
+    """Per row of d (k, n): y or -y has y.d > h(y) + |y|.tol for h(y) = |G^T y|_1 the support of {G xi},
+    with the float64 round-off of both sides bounded: d is farther than tol from the set along y (an
+    exact separating certificate)."""
     n, q = G.shape
-    along, support = float(y @ d), float(np.abs(G.T @ y).sum())
-    round_off = 4 * (n + q) * float(np.finfo(float).eps) * float(np.abs(y) @ (np.abs(d) + np.abs(G).sum(axis=1)))
-    return bool(along > support + float(np.abs(y) @ tol) + round_off)
+    along: npt.NDArray[np.float64] = np.abs(d @ y)
+    support = float(np.abs(G.T @ y).sum())
+    round_off = 4 * (n + q) * float(np.finfo(float).eps) * ((np.abs(d) + np.abs(G).sum(axis=1)) @ np.abs(y))
+    separated: npt.NDArray[np.bool_] = along > support + float(np.abs(y) @ tol) + round_off
+    return separated
+
+
+def _membership_columns(
+    G: npt.NDArray[np.float64],
+) -> tuple[npt.NDArray[np.int32], npt.NDArray[np.int32], npt.NDArray[np.float64]]:
+    """The membership LP's constraint matrix in column-wise form (start, index, value), rows G xi = x - c
+    (n), xi_j - t <= 0 (q), -xi_j - t <= 0 (q); columns xi_1..xi_q, t. Zero entries of G are left out."""
+    n, q = G.shape
+    rows_xi = np.c_[np.tile(np.arange(n), (q, 1)), n + np.arange(q), n + q + np.arange(q)]  # (q, n + 2)
+    vals_xi = np.c_[G.T, np.ones(q), -np.ones(q)]
+    keep = vals_xi != 0.0
+    counts = np.r_[keep.sum(axis=1), 2 * q]
+    start = np.r_[0, np.cumsum(counts)].astype(np.int32)
+    index = np.r_[rows_xi[keep], n + np.arange(2 * q)].astype(np.int32)
+    value = np.r_[vals_xi[keep], -np.ones(2 * q)]
+    return start, index, value
 
 
 def _quiet_highs() -> highspy.Highs:

@@ -42,14 +42,18 @@ def facets(
 
 
 def _blocks(G: npt.NDArray[np.float64]) -> list[tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]]:
-    """Groups (coordinates, generators) of the coupling graph of G."""
-    from scipy.sparse.csgraph import connected_components
-
+    """Groups (coordinates, generators) of the coupling graph of G, in the order of their first coordinate."""
     nz = G != 0.0
-    _, label = connected_components(nz.astype(float) @ nz.T.astype(float) > 0, directed=False)
+    coupled = ((nz.astype(float) @ nz.T.astype(float)) > 0) | np.eye(len(G), dtype=bool)
+    while True:  # transitive closure by squaring (n is small)
+        closed = (coupled.astype(float) @ coupled.astype(float)) > 0
+        if np.array_equal(closed, coupled):
+            break
+        coupled = closed
+    label = np.argmax(coupled, axis=1)  # each coordinate's component, named by its first coordinate
     out: list[tuple[npt.NDArray[np.intp], npt.NDArray[np.intp]]] = []
-    for k in range(label.max() + 1):
-        dims = np.flatnonzero(label == k)
+    for first in np.unique(label):
+        dims = np.flatnonzero(label == first)
         out.append((dims, np.flatnonzero(nz[dims].any(axis=0))))
     return out
 

@@ -297,3 +297,28 @@ def test_membership_of_a_point_does_not_depend_on_its_batch_and_agrees_with_its_
     np.testing.assert_array_equal(zmod._lp_contains(z, points), truth)
     alone = np.array([z.contains_points(p[None])[0] for p in points])
     np.testing.assert_array_equal(alone, truth)
+
+
+def test_the_feasibility_lp_and_its_reused_certificates_agree_with_brute_force():
+    """_FeasibilityLP's answers, and the certificates its last feasible xi and last ray prove for other points
+    (inside: the basis solved per point; outside: the ray), are exact; both kinds prove many points of the
+    clusters around a few points inside and outside (as the states of one step are)."""
+    rng = np.random.default_rng(21)
+    z = random_zonotope(rng, 6, 40)
+    anchors = z.center + np.r_[0.8, 0.9, 1.05, 1.1][:, None] * (z.sample(4, rng)[4 * [0]] - z.center)
+    lo, hi = z.bounds()
+    noise = 1e-3 * (hi - lo) * rng.standard_normal((400, 6))
+    pts = np.vstack([anchors[k] + noise[k::4] for k in range(4)] + [rng.uniform(lo, hi, size=(40, 6))])
+    truth = np.array([lp_member(z, x) for x in pts])
+    feasibility = zmod._FeasibilityLP(z)
+    answers = [feasibility.decide(x) for x in pts[::10]]
+    assert all(a is not None for a in answers) and np.array_equal(answers, truth[::10])
+    proved_in = np.zeros(len(pts), dtype=bool)
+    proved_out = np.zeros(len(pts), dtype=bool)
+    for x in pts[::10]:  # the certificates of each solution in turn, tried on every point
+        feasibility.decide(x)
+        got_in, got_out = feasibility.reuse(pts)
+        assert truth[got_in].all() and not truth[got_out].any()
+        proved_in |= got_in
+        proved_out |= got_out
+    assert proved_in.sum() > 100 and proved_out.sum() > 100
