@@ -11,8 +11,9 @@ outside the bundle's X0), `outside_tube` (a state outside the verified reach tub
 and DFA state: the system does not behave as verified) and `invalid_state` (NaN or infinite
 coordinates, or not one state of the system's dimension). While the status is `running` the
 guarantee holds.
-`simulate` runs a batch through the very same two methods (`_read`, `_control`), so validation
-checks exactly what is deployed. `nnltl.deploy.export.load_supervisor` reads an export bundle or a run directory.
+`simulate` runs a batch through the very same two methods (`_read`, `_control`, vectorised over runs: one
+DFA step per distinct (state, label), one controller call per mode), so validation checks exactly what is
+deployed. `nnltl.deploy.export.load_supervisor` reads an export bundle or a run directory.
 """
 
 from __future__ import annotations
@@ -92,7 +93,19 @@ class Supervisor:
         pruned = PrunedDFA(dfa, labeller.feasible)
         self.good = good_prefix_states(pruned)
         self.sinks = frozenset(q for q in dfa.states if pruned.is_rejecting_sink(q))
-        self._next: dict[tuple[str, bytes], str] = {}
+        self._states = list(dfa.states)
+        self._index = {q: i for i, q in enumerate(self._states)}
+        self._next: dict[tuple[str, bytes], int] = {}
+        self._mode_of = np.array([self.mode.get(q) for q in self._states], dtype=object)
+        # per DFA state, the status of a run that has just entered it (before the cap and the tube)
+        self._fate = np.array(
+            [
+                _CODE[Status.REJECTED if q in self.sinks else Status.DONE if q in self.good else Status.NO_MODE]
+                if q in self.sinks or q in self.good or q not in self.mode
+                else _RUNNING
+                for q in self._states
+            ]
+        )
         self.state: str | None = None
         self.status = Status.RUNNING
         self.t = -1
@@ -114,9 +127,9 @@ class Supervisor:
         if row is None:
             self.status = Status.INVALID_STATE
             return None
-        states, status = self._read([self.state], [self.status], row, self.t)
-        self.state, self.status = states[0], status[0]
-        return self._control(states, row)[0] if self.status is Status.RUNNING else None
+        q, status = self._read(np.array([self._index[self.state]]), row, self.t)
+        self.state, self.status = self._states[q[0]], _STATUSES[status[0]]
+        return self._control(q, row)[0] if self.status is Status.RUNNING else None
 
     def _one_state(self, x: object) -> np.ndarray | None:
         """x as one row (1, n) of floats, or None when it is not one state of the system's dimension."""
@@ -139,73 +152,85 @@ class Supervisor:
         states_out = np.full((self.horizon_cap + 1, *x.shape), np.nan)
         dfa_out = np.full((self.horizon_cap + 1, k), None, dtype=object)
         end = np.zeros(k, dtype=int)
-        q, status = [self.dfa.initial] * k, [Status.RUNNING] * k
+        q = np.full(k, self._index[self.dfa.initial])
+        running = np.arange(k)
+        names = np.array(self._states, dtype=object)
+        status = np.full(k, _RUNNING)
         for t in range(self.horizon_cap + 1):
-            running = np.flatnonzero([s is Status.RUNNING for s in status])
             x_run = x[running]
-            new_q, new_status = self._read([q[i] for i in running], [status[i] for i in running], x_run, t)
-            states_out[t, running], dfa_out[t, running], end[running] = x_run, new_q, t
-            for j, i in enumerate(running):
-                q[i], status[i] = new_q[j], new_status[j]
-            keep = np.array([s is Status.RUNNING for s in new_status], dtype=bool)
-            if not keep.any():
+            new_q, new_status = self._read(q[running], x_run, t)
+            states_out[t, running], dfa_out[t, running], end[running] = x_run, names[new_q], t
+            q[running], status[running] = new_q, new_status
+            running = running[new_status == _RUNNING]
+            if not running.size:
                 break
-            idx, on = running[keep], [new_q[j] for j in np.flatnonzero(keep)]
-            x[idx] = self.system.step(x[idx], self._control(on, x[idx]), t)
-        return SupervisedRun(states_out[: end.max() + 1], dfa_out[: end.max() + 1], status, end)
+            x[running] = self.system.step(x[running], self._control(q[running], x[running]), t)
+        last = end.max() + 1
+        return SupervisedRun(states_out[:last], dfa_out[:last], [_STATUSES[s] for s in status], end)
 
     # ---- the logic shared by both --------------------------------------------------------------
-    def _read(self, states: list[str], status: list[Status], x: np.ndarray, t: int) -> tuple[list[str], list[Status]]:
-        """The DFA states and statuses after reading x (one row per run) at step t (t = 0: the starts)."""
-        finite = np.isfinite(x).all(axis=1)
-        in_x0 = (
-            self.initial_set.contains_points(x)
-            if t == 0 and self.initial_set is not None
-            else np.ones(len(x), dtype=bool)
-        )
-        inside = self.labeller.in_workspace(x)
-        labels = self.labeller.label_matrix(x)
-        names = self.labeller.names
-        out_q, out_s = list(states), list(status)
-        for i, (q, row) in enumerate(zip(states, labels, strict=True)):
-            if not finite[i]:
-                out_s[i] = Status.INVALID_STATE
-                continue
-            if not in_x0[i]:
-                out_s[i] = Status.OUTSIDE_X0
-                continue
-            if not inside[i]:
-                out_s[i] = Status.LEFT_WORKSPACE
-                continue
-            key = (q, row.tobytes())
-            nxt = self._next.get(key)
-            if nxt is None:
-                nxt = self._next[key] = self.dfa.step(q, frozenset(n for n, hit in zip(names, row, strict=True) if hit))
-            out_q[i] = nxt
-            if nxt in self.sinks:
-                out_s[i] = Status.REJECTED
-            elif nxt in self.good:
-                out_s[i] = Status.DONE
-            elif self.horizon_cap is not None and t >= self.horizon_cap:
-                out_s[i] = Status.HORIZON_CAP
-            elif nxt not in self.mode:
-                out_s[i] = Status.NO_MODE
-            elif not self._in_tube(t, nxt, x[i]):
-                out_s[i] = Status.OUTSIDE_TUBE
-        return out_q, out_s
+    def _read(self, q: np.ndarray, x: np.ndarray, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """The DFA states (indices into dfa.states) and statuses (indices into Status) of running runs in DFA
+        states q after reading x (one row per run) at step t (t = 0: the starts)."""
+        status = np.full(len(x), _RUNNING)
+        ok = np.isfinite(x).all(axis=1)
+        status[~ok] = _CODE[Status.INVALID_STATE]
+        if t == 0 and self.initial_set is not None:
+            out = ok & ~self.initial_set.contains_points(x)
+            status[out], ok = _CODE[Status.OUTSIDE_X0], ok & ~out
+        out = ok & ~self.labeller.in_workspace(x)
+        status[out], ok = _CODE[Status.LEFT_WORKSPACE], ok & ~out
+        q = q.copy()
+        q[ok] = self._transitions(q[ok], self.labeller.label_matrix(x[ok]))
+        fate = self._fate[q]
+        if self.horizon_cap is not None and t >= self.horizon_cap:  # the cap comes before a missing mode
+            fate = np.where(np.isin(fate, [_RUNNING, _CODE[Status.NO_MODE]]), _CODE[Status.HORIZON_CAP], fate)
+        status[ok] = fate[ok]
+        for s in np.unique(q[status == _RUNNING]):
+            rows = np.flatnonzero((status == _RUNNING) & (q == s))
+            status[rows[~self._in_tube(t, self._states[s], x[rows])]] = _CODE[Status.OUTSIDE_TUBE]
+        return q, status
 
-    def _in_tube(self, t: int, q: str, x: np.ndarray) -> bool:
-        """x lies in the tube's box of DFA state q at step t (True when no tube is given)."""
+    def _transitions(self, q: np.ndarray, labels: np.ndarray) -> np.ndarray:
+        """delta(q_i, L_i) per run (label rows `labels`), one DFA step per distinct (state, label row)."""
+        if not len(q):
+            return q
+        n = labels.shape[1]
+        if n + len(self._states).bit_length() < 63:  # (state, label row) as one integer
+            keys = (q.astype(np.int64) << n) | (labels.astype(np.int64) @ (np.int64(1) << np.arange(n, dtype=np.int64)))
+            _, first, back = np.unique(keys, return_index=True, return_inverse=True)
+        else:
+            _, first, back = np.unique(np.c_[q, labels], axis=0, return_index=True, return_inverse=True)
+        nxt = np.empty(len(first), dtype=int)
+        for j, i in enumerate(first):
+            key = (self._states[q[i]], labels[i].tobytes())
+            if key not in self._next:
+                symbol = frozenset(name for name, hit in zip(self.labeller.names, labels[i], strict=True) if hit)
+                self._next[key] = self._index[self.dfa.step(key[0], symbol)]
+            nxt[j] = self._next[key]
+        return nxt[back.ravel()]
+
+    def _in_tube(self, t: int, q: str, x: np.ndarray) -> np.ndarray:
+        """Per row of x: it lies in the tube's box of DFA state q at step t (all True when no tube is given)."""
         if self.tube is None:
-            return True
+            return np.ones(len(x), dtype=bool)
         box = self.tube[t].get(q) if t < len(self.tube) else None
-        return box is not None and bool(np.all((box[0] <= x) & (x <= box[1])))
+        if box is None:
+            return np.zeros(len(x), dtype=bool)
+        inside: np.ndarray = np.all((box[0] <= x) & (x <= box[1]), axis=1)
+        return inside
 
-    def _control(self, states: list[str], x: np.ndarray) -> np.ndarray:
-        """mode[q] applied to each row of x, clipped to the system's input box (when the system is known)."""
-        first = self.controllers[self.mode[states[0]]]
-        u = np.empty((len(x), first.out_dim))
-        for q in set(states):
-            rows = np.array([s == q for s in states])
-            u[rows] = self.controllers[self.mode[q]](x[rows])
+    def _control(self, q: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """mode[q_i] applied to row i of x (all rows of one controller at once), clipped to the system's input
+        box (when the system is known)."""
+        modes = self._mode_of[q]
+        u = np.empty((len(x), self.controllers[modes[0]].out_dim))
+        for name in dict.fromkeys(modes):
+            rows = modes == name
+            u[rows] = self.controllers[name](x[rows])
         return self.system.clip(u) if self.system is not None else u
+
+
+_STATUSES = list(Status)
+_CODE = {s: i for i, s in enumerate(_STATUSES)}
+_RUNNING = _CODE[Status.RUNNING]
