@@ -75,9 +75,13 @@ class ZonotopeUnion(ConvexSet):
         inside = np.zeros(len(p), dtype=bool)
         lo, hi = self.piece_bounds()
         slack = 1e-12 * (np.abs(lo) + np.abs(hi) + 1.0)
-        candidates = [
-            np.flatnonzero(np.all((p >= lo[k] - slack[k]) & (p <= hi[k] + slack[k]), axis=1)) for k in range(len(self))
-        ]
+        lo, hi = lo - slack, hi + slack
+        order = np.argsort(p[:, 0], kind="stable")  # each piece's box is searched in its slab of the first axis
+        first = p[order, 0]
+        candidates = []
+        for k in range(len(self)):
+            slab = order[np.searchsorted(first, lo[k, 0], "left") : np.searchsorted(first, hi[k, 0], "right")]
+            candidates.append(np.sort(slab[np.all((p[slab] >= lo[k]) & (p[slab] <= hi[k]), axis=1)]))
         for k, piece in enumerate(self.pieces):
             todo = candidates[k][~inside[candidates[k]]]
             if todo.size:
