@@ -47,10 +47,12 @@ def run(root: Path, name: str, composition: str, out: Path) -> dict[str, Any]:
 
 
 def brief(result: dict[str, Any]) -> str:
-    strategy = result.get("strategy") or {}
-    if "mode" in strategy:
+    strategy = result.get("strategy")
+    if isinstance(strategy, dict) and "mode" in strategy:
         return "mode " + ", ".join(f"{q}: {c}" for q, c in strategy["mode"].items())
-    return json.dumps(strategy)[:120]
+    if isinstance(strategy, list):
+        return ", ".join(f"{s['controller']} x{s['horizon']}" for s in strategy)
+    return "no strategy"
 
 
 def main() -> int:

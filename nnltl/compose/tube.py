@@ -75,7 +75,7 @@ def split(labeller: Labeller, pruned: PrunedDFA, state: str, R: ConvexSet) -> di
         return _split_box(labeller, pruned, state, R)
     out: dict[str, set[Symbol]] = {}
     for sym in labeller.possible_symbols(R):
-        out.setdefault(pruned.dfa.step(state, sym), set()).add(sym)
+        out.setdefault(pruned.step(state, sym), set()).add(sym)
     return {q: Branch(R, frozenset(syms)) for q, syms in out.items()}
 
 
@@ -94,7 +94,7 @@ def _split_zonotopes(
             cut = _cut_to_cell(labeller, relations, sym, c, G, lo_all[k], hi_all[k]) if straddles else (c, G)
             if cut is None:
                 continue  # no point of the piece carries this symbol
-            q = pruned.dfa.step(state, sym)
+            q = pruned.step(state, sym)
             symbols.setdefault(q, set()).add(sym)
             if cut[0] is c:
                 if whole.get(q) and whole[q][-1] == k:
@@ -201,7 +201,7 @@ def _split_box(labeller: Labeller, pruned: PrunedDFA, state: str, R: Box) -> dic
             hi[dims] = np.minimum(hi[dims], region.hi)
         if np.any(lo > hi):
             continue  # no point of R lies in every region of sym
-        q = pruned.dfa.step(state, sym)
+        q = pruned.step(state, sym)
         if q in boxes:
             lo, hi = np.minimum(boxes[q][0], lo), np.maximum(boxes[q][1], hi)
         boxes[q] = (lo, hi)

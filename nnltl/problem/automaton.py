@@ -65,13 +65,20 @@ class PrunedDFA:
         self.dfa = dfa
         self.feasible = frozenset(feasible)
         buckets: dict[tuple[str, str], set[Symbol]] = {}
+        self._steps: dict[tuple[str, Symbol], str] = {}
         for q in dfa.states:
             for sym in self.feasible:
-                buckets.setdefault((q, dfa.step(q, sym)), set()).add(sym)
+                dst = self._steps[q, sym] = dfa.step(q, sym)
+                buckets.setdefault((q, dst), set()).add(sym)
         self.edges = {key: Edge(*key, frozenset(syms)) for key, syms in buckets.items()}
         self.pruned_edges = sorted(
             {(q, dst) for q in dfa.states for _, dst in dfa.transitions.get(q, []) if (q, dst) not in self.edges}
         )
+
+    def step(self, state: str, symbol: Symbol) -> str:
+        """dfa.step(state, symbol), looked up for a feasible symbol (every one was stepped once, above)."""
+        dst = self._steps.get((state, symbol))
+        return dst if dst is not None else self.dfa.step(state, symbol)
 
     def guard(self, src: str, dst: str) -> frozenset[Symbol]:
         """Feasible symbols of X_{src->dst} (empty when there is no such edge)."""
