@@ -73,7 +73,9 @@ def main() -> int:
                         results.setdefault((label, composition), []).append(run(root, name, composition, out))
             medians = {}
             for (label, composition), runs in results.items():
-                medians[label, composition] = {s: statistics.median(r["timings"][s] for r in runs) for s in STAGES}
+                medians[label, composition] = {  # a run that is not verified has no validation: 0 s
+                    s: statistics.median(r["timings"].get(s, 0.0) for r in runs) for s in STAGES
+                }
                 last = runs[-1]
                 times = ", ".join(f"{s} {medians[label, composition][s]:.3f} s" for s in STAGES)
                 print(
