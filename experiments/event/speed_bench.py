@@ -50,7 +50,7 @@ def brief(result: dict[str, Any]) -> str:
     strategy = result.get("strategy")
     if isinstance(strategy, dict) and "mode" in strategy:
         return "mode " + ", ".join(f"{q}: {c}" for q, c in strategy["mode"].items())
-    if isinstance(strategy, list):
+    if isinstance(strategy, list) and strategy:
         return ", ".join(f"{s['controller']} x{s['horizon']}" for s in strategy)
     return "no strategy"
 
@@ -84,7 +84,9 @@ def main() -> int:
                 print(f"    validation: {json.dumps(last.get('validation'))}")
             for label in roots:
                 ratio = ", ".join(
-                    f"{s} {medians[label, 'event'][s] / max(medians[label, 'time'][s], 1e-9):.2f}" for s in STAGES
+                    f"{s} {medians[label, 'event'][s] / medians[label, 'time'][s]:.2f}"
+                    for s in STAGES
+                    if medians[label, "time"][s] > 0
                 )
                 print(f"{name} [{label}] event / time: {ratio}")
             if args.base:
