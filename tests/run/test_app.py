@@ -68,6 +68,7 @@ def blas():
 during, real = [], app.run
 def spy(*args):
     result = real(*args)
+    import scipy.linalg  # scipy's own BLAS, loaded during the run if the run did not load it
     during.append(blas())  # numpy's and scipy's BLAS, both loaded by now
     return result
 app.run = spy
