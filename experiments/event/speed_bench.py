@@ -5,7 +5,8 @@
 Each run is a fresh process `python -m nnltl +experiment=NAME composition=C tracking=none plots.enabled=false`; the
 runs alternate (time, event, time, event, ...; with --base, each checkout's pair in turn), so that both see the same
 load. Printed per experiment, checkout and composition: the verdict, the strategy in brief, the validation's summary
-and the medians of timings search, reach, validation and total; then event / time of each median. With --base
+and the medians of timings search, reach, validation and total (wall clock) and of the process's CPU time (`cpu`,
+user + system, less sensitive to other jobs on the machine); then event / time of each median. With --base
 (another copy of the project, e.g. `git archive <commit> | tar -x -C BASE`, run as experiments/parity.py does) it
 also says whether both checkouts give the same verdict, strategy and attempts. Exit 1 when they differ.
 """
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import statistics
 import subprocess
 import sys
@@ -25,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/ is 
 from parity import HERE, env_for, essence
 
 COMPOSITIONS = ("time", "event")
-STAGES = ("search", "reach", "validation", "total")
+STAGES = ("search", "reach", "validation", "total", "cpu")
 
 
 def run(root: Path, name: str, composition: str, out: Path) -> dict[str, Any]:
@@ -39,10 +41,14 @@ def run(root: Path, name: str, composition: str, out: Path) -> dict[str, Any]:
         "plots.enabled=false",
         f"hydra.run.dir={out}",
     ]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run(cmd, cwd=root, env=env_for(root), capture_output=True, text=True)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if not (out / "result.json").is_file():
         raise SystemExit(f"error: {' '.join(cmd[2:])} in {root} wrote no result.json: {proc.stderr.strip()[-300:]}")
     result: dict[str, Any] = json.loads((out / "result.json").read_text())
+    # the process's CPU time (user + system), less sensitive than the wall times to other jobs on the machine
+    result["timings"]["cpu"] = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
     return result
 
 
