@@ -8,7 +8,7 @@ defaults:
   - dfa: mona
   - reach: lp
   - search: dfs
-  - composition: time
+  - composition: auto
   - paths: default
   - tracking: mlflow
   - _self_

@@ -1,4 +1,4 @@
-"""Verification power of the time- and event-triggered compositions on a suite of UAV tasks.
+"""Verification power of the time-triggered, event-triggered and automatic compositions on a suite of UAV tasks.
 
     python experiments/event/suite.py [--quick] [--only NAME ...] [--fresh]
 
@@ -6,15 +6,16 @@ Tasks: FORMULAS x (start, X0 radius) on the quadrotor of UAV cases I-III (`+expe
 system, controllers xi1 and xi2, regions, workspace, horizon cap 60); X0 is an ellipsoid about the
 start with position radius r and velocity radius r / 10 (the cases' proportions). Per task, in this
 process: the engine (nnltl.run.app.execute, tracking and plots off, VALIDATION Monte-Carlo samples)
-with composition=time (the default search, counterexamples and refinement included) and with
-composition=event, then the simulation oracle (sim_oracle.py: every mode map, ORACLE_SAMPLES runs
-of the event-triggered supervisor from X0). A verified verdict is false when the oracle finds the
-task infeasible or its own validation is not clean; for the event composition that would be a
-soundness bug.
+with composition=time (the default search, counterexamples and refinement included), with
+composition=event and with composition=auto (time, then event; the default), then the simulation oracle
+(sim_oracle.py: every mode map, ORACLE_SAMPLES runs of the event-triggered supervisor from X0). A
+verified verdict is false when the oracle finds the task infeasible or its own validation is not clean;
+that would be a soundness bug.
 
 Progress is printed per task; experiments/event/suite.json is rewritten after each task (a rerun
-skips the tasks already in it; --fresh runs the selected ones again), then suite.md gets the table. --quick runs the
-QUICK tasks only and writes suite_quick.json / suite_quick.md.
+skips the tasks already in it; --fresh runs the selected ones again), then suite.md gets the tables and suite.png the
+figure (formulas x places, coloured by the compositions that verify). --quick runs the QUICK tasks only and writes
+suite_quick.json / .md / .png.
 """
 
 from __future__ import annotations
@@ -101,9 +102,11 @@ def engine(task: dict[str, Any], composition: str) -> dict[str, Any]:
         "total_s": t.get("total"),
         "reason": s.get("reason"),
     }
-    if composition == "event":
+    row["decided_by"] = s.get("composition")
+    row["compositions"] = s.get("compositions")
+    row["reach_calls"] = sum(int(c.get("reach_calls", 0)) for c in s.get("compositions") or [])
+    if s.get("composition") == "event":
         row["failure"] = (s.get("search") or {}).get("failure")
-        row["reach_calls"] = (s.get("search") or {}).get("reach_calls")
     else:
         row["attempts"] = [
             {
@@ -116,10 +119,10 @@ def engine(task: dict[str, Any], composition: str) -> dict[str, Any]:
 
 
 def oracle(task: dict[str, Any]) -> dict[str, Any]:
-    cfg = config(task)
+    cfg = config(task, "composition=event")
     problem = build_problem(cfg)
     builder: DFABuilder = instantiate_stage(cfg.dfa, "dfa")
-    automaton = task_automaton(builder, problem, "event")
+    automaton = task_automaton(builder, problem, instantiate_stage(cfg.composition, "composition"))
     x0 = problem.initial_set.sample(ORACLE_SAMPLES, np.random.default_rng(int(cfg.seed)))
     return simulation_oracle(problem, automaton.dfa, int(cfg.horizon_cap), x0).to_dict()
 
@@ -148,30 +151,42 @@ def run_task(task: dict[str, Any]) -> dict[str, Any]:
     tick = time.perf_counter()
     row["time"] = engine(task, "time")
     row["event"] = engine(task, "event")
+    row["auto"] = engine(task, "auto")
     row["oracle"] = oracle(task)
     row["seconds"] = round(time.perf_counter() - tick, 3)
     row["load_after"] = load()
     return row
 
 
+COMPOSITIONS = ("time", "event", "auto")
+
+
 def describe(run: dict[str, Any], composition: str) -> str:
+    kind = run.get("decided_by") or composition
+    by = f" by {kind}" if composition == "auto" else ""
     if run["verdict"] == "verified":
-        if composition == "event":
-            return "verified (" + ", ".join(f"{q}: {c}" for q, c in run["strategy"]["mode"].items()) + ")"
-        return "verified (" + ", ".join(f"{p['controller']} x{p['horizon']}" for p in run["strategy"]) + ")"
+        if kind == "event":
+            return f"verified{by} (" + ", ".join(f"{q}: {c}" for q, c in run["strategy"]["mode"].items()) + ")"
+        return f"verified{by} (" + ", ".join(f"{p['controller']} x{p['horizon']}" for p in run["strategy"]) + ")"
     if run["verdict"] != "not_verified":
         return f"{run['verdict']}: {run.get('reason')}"
-    if composition == "event" and run.get("failure"):
+    if kind == "event" and run.get("failure"):
         f = run["failure"]
-        return f"no: {f['outcome']} at {f['step']} in {f['state']}" + (" (undecided)" if f.get("undecided") else "")
+        return f"no{by}: {f['outcome']} at {f['step']} in {f['state']}" + (" (undecided)" if f.get("undecided") else "")
     last = (run.get("attempts") or [{}])[-1]
-    return f"no: {last.get('outcome', '-')}" + (f" ({last['explanation']})" if last.get("explanation") else "")
+    skipped = [c["kind"] for c in run.get("compositions") or [] if c.get("verdict") == "skipped"]
+    return (
+        f"no{by}: {last.get('outcome', '-')}"
+        + (f" ({last['explanation']})" if last.get("explanation") else "")
+        + (f"; {', '.join(skipped)} skipped" if skipped else "")
+    )
 
 
 def table(rows: list[dict[str, Any]]) -> str:
     lines = [
-        "| task | formula | X0 centre, r | sim-feasible (good maps) | time-triggered | event-triggered | time s | event s | oracle s | load |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| task | formula | X0 centre, r | sim-feasible (good maps) | time-triggered | event-triggered | auto | "
+        "time s | event s | auto s | oracle s | load |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         o = r["oracle"]
@@ -179,49 +194,126 @@ def table(rows: list[dict[str, Any]]) -> str:
         formula = r["formula"].replace("|", "\\|")  # a bar inside a table cell
         lines.append(
             f"| {r['name']} | `{formula}` | {STARTS[r['start']]}, {r['radius']} | "
-            f"{'yes (' + maps + ')' if o['feasible'] else 'no'} | {describe(r['time'], 'time')} | "
-            f"{describe(r['event'], 'event')} | {r['time']['total_s']:.1f} | {r['event']['total_s']:.1f} | "
-            f"{o['seconds']:.1f} | {r['load_before'][0]}-{r['load_after'][0]} |"
+            f"{'yes (' + maps + ')' if o['feasible'] else 'no'} | "
+            + " | ".join(describe(r[c], c) for c in COMPOSITIONS)
+            + " | "
+            + " | ".join(f"{r[c]['total_s']:.1f}" for c in COMPOSITIONS)
+            + f" | {o['seconds']:.1f} | {r['load_before'][0]}-{r['load_after'][0]} |"
         )
     feasible = [r for r in rows if r["oracle"]["feasible"]]
     lines.append("")
     lines.append(f"{len(rows)} tasks, {len(feasible)} simulation-feasible ({ORACLE_SAMPLES} runs per mode map).")
-    for comp in ("time", "event"):
+    for comp in COMPOSITIONS:
         hit = sum(r[comp]["verdict"] == "verified" for r in feasible)
         share = f"{100 * hit / len(feasible):.0f} %" if feasible else "-"
-        secs = [r[comp]["total_s"] for r in rows]
+        secs = sorted(r[comp]["total_s"] for r in rows)
+        by = ""
+        if comp == "auto":
+            kinds = [r["auto"].get("decided_by") for r in feasible if r["auto"]["verdict"] == "verified"]
+            by = " (" + ", ".join(f"{kinds.count(k)} by {k}" for k in ("time", "event")) + ")"
         lines.append(
-            f"- {comp}-triggered: verifies {hit} of {len(feasible)} simulation-feasible tasks ({share}); false "
-            f"verified {sum(false_verified(r, comp) for r in rows)}; run time per task {min(secs):.1f}-{max(secs):.1f} s, "
-            f"{sum(secs):.0f} s in all."
+            f"- {comp}: verifies {hit} of {len(feasible)} simulation-feasible tasks ({share}){by}; false "
+            f"verified {sum(false_verified(r, comp) for r in rows)}; run time per task median "
+            f"{secs[len(secs) // 2]:.1f} ({secs[0]:.1f}-{secs[-1]:.1f}) s, {sum(secs):.0f} s in all."
         )
     return "\n".join(lines) + "\n"
 
 
+# A cell's category (formulas x places): which compositions verify the task, or none, or infeasible in simulation.
+CATEGORIES = {
+    "time and event": "#1b9e77",
+    "time only": "#7570b3",
+    "event only": "#d95f02",
+    "auto only": "#e7298a",
+    "none": "#bdbdbd",
+    "infeasible": "#404040",
+}
+
+
+def category(row: dict[str, Any]) -> str:
+    verified = {c for c in COMPOSITIONS if row[c]["verdict"] == "verified"}
+    if not row["oracle"]["feasible"]:
+        return "infeasible"
+    if {"time", "event"} <= verified:
+        return "time and event"
+    if "time" in verified:
+        return "time only"
+    if "event" in verified:
+        return "event only"
+    return "auto only" if "auto" in verified else "none"
+
+
+def cell(row: dict[str, Any]) -> str:
+    """T time, E event, A auto (with the composition that decided it) verify; '-' none; 'infeasible' (! if any verifies)."""
+    marks = " ".join(m for m, c in (("T", "time"), ("E", "event")) if row[c]["verdict"] == "verified")
+    auto = f"A:{row['auto'].get('decided_by', '?')[0].upper()}" if row["auto"]["verdict"] == "verified" else ""
+    text = " ".join(x for x in (marks, auto) if x) or "-"
+    if not row["oracle"]["feasible"]:
+        return "infeasible" + ("" if text == "-" else " (!)")
+    return text
+
+
+def places_of(rows: list[dict[str, Any]]) -> list[tuple[str, float]]:
+    return [p for p in PLACES if any((r["start"], r["radius"]) == p for r in rows)]
+
+
+def row_at(rows: list[dict[str, Any]], key: str, place: tuple[str, float]) -> dict[str, Any] | None:
+    return next((r for r in rows if r["name"] == f"{key}-{place[0]}-{place[1]}"), None)
+
+
 def matrix(rows: list[dict[str, Any]]) -> str:
-    """Formulas x places: which composition verifies (T time, E event), '-' neither, 'infeasible' in simulation."""
-    places = [p for p in PLACES if any((r["start"], r["radius"]) == p for r in rows)]
+    """Formulas x places: which compositions verify (T time, E event, A:T / A:E auto by time / event)."""
+    places = places_of(rows)
     lines = [
         "| formula | " + " | ".join(f"{s} {STARTS[s]}, r {radius}" for s, radius in places) + " |",
         "|---|" + "---|" * len(places),
     ]
     for key, formula in FORMULAS.items():
-        cells = []
-        for start, radius in places:
-            r = next((r for r in rows if r["name"] == f"{key}-{start}-{radius}"), None)
-            if r is None:
-                cells.append("")
-            elif not r["oracle"]["feasible"]:
-                cells.append(
-                    "infeasible" + ("" if r["time"]["verdict"] == r["event"]["verdict"] == "not_verified" else " (!)")
-                )
-            else:
-                cells.append(
-                    " ".join(c for c, comp in (("T", "time"), ("E", "event")) if r[comp]["verdict"] == "verified")
-                    or "-"
-                )
+        cells = [cell(r) if (r := row_at(rows, key, p)) is not None else "" for p in places]
         lines.append(f"| {key}: `{formula.replace('|', chr(92) + '|')}` | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def figure(rows: list[dict[str, Any]], path: Path) -> None:
+    """suite.png: formulas (rows) x places (columns), each cell coloured by category() and labelled by cell()."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    places, keys = places_of(rows), list(FORMULAS)
+    fig, ax = plt.subplots(figsize=(1.6 * len(places) + 2.5, 0.55 * len(keys) + 2.0), dpi=110)
+    for i, key in enumerate(keys):
+        for j, place in enumerate(places):
+            r = row_at(rows, key, place)
+            colour = CATEGORIES[category(r)] if r is not None else "white"
+            ax.add_patch(plt.Rectangle((j, i), 1, 1, facecolor=colour, edgecolor="white", linewidth=2))
+            if r is not None:
+                ink = "black" if category(r) == "none" else "white"
+                ax.text(j + 0.5, i + 0.5, cell(r), ha="center", va="center", fontsize=8, color=ink)
+    ax.set_xlim(0, len(places))
+    ax.set_ylim(len(keys), 0)
+    ax.set_xticks([j + 0.5 for j in range(len(places))])
+    ax.set_xticklabels([f"{s} r {radius}" for s, radius in places], fontsize=8)
+    ax.set_yticks([i + 0.5 for i in range(len(keys))])
+    ax.set_yticklabels(keys, fontsize=8)
+    ax.set_xlabel("X0: centre (A case I's, B case II's) and position radius")
+    ax.set_ylabel("formula")
+    ax.tick_params(length=0)
+    for side in ax.spines.values():
+        side.set_visible(False)
+    ax.set_title("Which composition verifies (T time, E event, A:T / A:E auto, by time / event)", fontsize=9)
+    ax.legend(
+        handles=[Patch(facecolor=c, label=name) for name, c in CATEGORIES.items()],
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+        fontsize=8,
+        frameon=False,
+    )
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
 
 
 def main() -> None:
@@ -251,14 +343,14 @@ def main() -> None:
         row = run_task(task)
         done[task["name"]] = row
         print(
-            f"    sim-feasible: {row['oracle']['feasible']}; time: {describe(row['time'], 'time')} "
-            f"({row['time']['total_s']:.1f} s); event: {describe(row['event'], 'event')} ({row['event']['total_s']:.1f} s)",
+            f"    sim-feasible: {row['oracle']['feasible']}; "
+            + "; ".join(f"{c}: {describe(row[c], c)} ({row[c]['total_s']:.1f} s)" for c in COMPOSITIONS),
             flush=True,
         )
-        for comp in ("time", "event"):
+        for comp in COMPOSITIONS:
             if false_verified(row, comp):
                 print(
-                    f"    FALSE VERIFIED ({comp}-triggered): {row[comp]['validation']}, oracle feasible "
+                    f"    FALSE VERIFIED ({comp}): {row[comp]['validation']}, oracle feasible "
                     f"{row['oracle']['feasible']}",
                     flush=True,
                 )
@@ -270,7 +362,9 @@ def main() -> None:
     rows = [done[t["name"]] for t in tasks() if t["name"] in done]
     text = matrix(rows) + "\n" + table(rows)
     (HERE / f"{stem}.md").write_text(text)
+    figure(rows, HERE / f"{stem}.png")
     print(text)
+    print(f"figure: {HERE / f'{stem}.png'}")
 
 
 if __name__ == "__main__":

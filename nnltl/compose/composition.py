@@ -50,6 +50,7 @@ class RunContext:
     fixed_point: FixedPointSettings
     counterexample_samples: int  # initial states simulated per failed edge (0: off)
     counterexample_first: int  # initial states simulated per edge before its reach sets (0: off)
+    shared_cache: bool = False  # the run's reach cache serves other compositions too (composition=auto): keep it
 
     def random(self, consumer: str) -> np.random.Generator:
         """The seeded generator of one consumer of RANDOM_STREAMS."""
@@ -91,7 +92,9 @@ class Report(Protocol):
 class CompositionOutcome:
     """What a composition's run returns: the verified strategy (None if none), every attempt (each with
     to_dict()), its notes (result.json's `search`), the seconds its reach computations took and the edge rule
-    it applied (result.json's `edge_rule`; None for a composition without one)."""
+    it applied (result.json's `edge_rule`; None for a composition without one). A composition made of others
+    (composition=auto) also gives the DFA state its deciding search started in (`root`, when not the run's) and
+    what each one it tried found (`compositions`, result.json's)."""
 
     verified: bool
     strategy: Strategy | None
@@ -99,6 +102,8 @@ class CompositionOutcome:
     notes: dict[str, Any] = field(default_factory=dict)
     reach_seconds: float = 0.0
     edge_rule: str | None = None
+    root: str | None = None
+    compositions: list[dict[str, Any]] = field(default_factory=list)
 
 
 class Interrupted(KeyboardInterrupt):

@@ -23,9 +23,10 @@ from nnltl.compose.verdict import Attempt, TimeStrategy
 from nnltl.errors import ConfigError
 
 # The version of result.json this nnltl writes, and those it reads back. 2: typed counterexamples, one `caps_hit`
-# list for every search (no `depth_cap_hit`), `record_version` itself.
-RECORD_VERSION = 2
-READABLE_VERSIONS = (2,)
+# list for every search (no `depth_cap_hit`), `record_version` itself. 3: `compositions`, what each composition
+# tried found (composition=auto tries several; `composition` is the deciding one's kind).
+RECORD_VERSION = 3
+READABLE_VERSIONS = (2, 3)
 REPORT_TYPES: tuple[type[ValidationReport] | type[EventValidationReport], ...] = (
     ValidationReport,
     EventValidationReport,
@@ -90,7 +91,8 @@ class RunRecord:
     error: str | None = None
     traceback: str | None = None
     reason: str | None = None  # why a run ended without a verdict: "interrupted" (Ctrl-C, SIGTERM)
-    composition: str | None = None  # the kind of the composition searched, with or without a strategy
+    composition: str | None = None  # the kind of the deciding composition, with or without a strategy
+    compositions: list[dict[str, Any]] = field(default_factory=list)  # each composition tried: kind, verdict, ...
 
     @classmethod
     def failed(cls, name: str | None, error: str, traceback: str | None = None) -> RunRecord:
@@ -123,6 +125,7 @@ class RunRecord:
             "formula": self.formula,
             "edge_rule": self.edge_rule,
             "composition": self.composition,
+            "compositions": self.compositions,
             "strategy": self._named(strategy) if isinstance(strategy, list) else strategy,
             "total_horizon": self.strategy.total_horizon if self.strategy is not None else 0,
             "dfa_path": [self.root] + (self.strategy.path if self.strategy is not None else []),
@@ -193,6 +196,7 @@ class RunRecord:
             dict(data["controllers"]),
         )
         out.plots = list(data["plots"])
+        out.compositions = [dict(c) for c in data["compositions"]] if "compositions" in data else _one(out)
         return out
 
     def _named(self, entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -208,13 +212,20 @@ class RunRecord:
         out = {"verdict": 1.0 if self.verdict is Verdict.VERIFIED else 0.0}
         out.update({f"seconds_{k}": round(float(v), 6) for k, v in self.timings.items()})  # as in result.json
         if self.dfa is not None:  # decided
-            out["reach_calls"] = float(self.search.get("reach_calls", 0))
+            out["reach_calls"] = float(sum(int(c.get("reach_calls", 0)) for c in self.compositions))
             out.update(
                 dfa_states=float(len(self.dfa.states)),
                 dfa_edges=float(len(self.dfa.edges)),
                 dfa_pruned_edges=float(len(self.dfa.pruned_edges)),
             )
         return out
+
+
+def _one(record: RunRecord) -> list[dict[str, Any]]:
+    """The `compositions` of a version 2 record (one composition per run): its kind, verdict and reach calls."""
+    verdict = "verified" if record.strategy is not None else "not_verified"
+    calls = int(record.search.get("reach_calls", 0))
+    return [{"kind": record.composition, "verdict": verdict, "reach_calls": calls, "deciding": True}]
 
 
 def attempt_from_dict(data: dict[str, Any]) -> Attempt | ModeAttempt:

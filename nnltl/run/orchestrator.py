@@ -238,6 +238,20 @@ def _run(cfg: DictConfig, on_search_done: SearchDone) -> RunResult:
         raise RunInterrupted(list(getattr(exc, "attempts", [])), timings) from None
     timings["search"] = time.perf_counter() - tick
     timings["reach"] = outcome.reach_seconds
+    if outcome.root is not None:  # a composition of several: the deciding one's start
+        automaton = TaskAutomaton(automaton.dfa, automaton.pruned, outcome.root)
+    if not outcome.compositions:
+        outcome.compositions = [
+            {
+                "kind": composition.kind,
+                "verdict": "verified" if outcome.verified else "not_verified",
+                "root": automaton.root,
+                "reach_calls": int(outcome.notes.get("reach_calls", 0)),
+                "seconds": round(timings["search"], 6),
+                "attempts": len(outcome.attempts),
+                "deciding": True,
+            }
+        ]
     if isinstance(backend, CachedReach):
         outcome.notes["cache"] = backend.stats
     result = RunResult(problem, automaton, composition, outcome, None, timings)
@@ -349,7 +363,8 @@ def run_record(
         versions=dict(result.versions),
         controllers={n: controller_record(c) for n, c in result.problem.controllers.items()},
         plots=list(plots or []),
-        composition=result.composition.kind,
+        composition=next(c["kind"] for c in result.outcome.compositions if c.get("deciding")),
+        compositions=[dict(c) for c in result.outcome.compositions],
         error="Monte-Carlo validation contradicts the verified verdict (soundness bug)"
         if verdict is Verdict.ERROR
         else None,

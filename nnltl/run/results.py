@@ -142,13 +142,26 @@ def not_verified_reasons(record: RunRecord) -> list[str]:
     return lines
 
 
+def composition_line(entry: dict[str, Any]) -> str:
+    """One composition tried by composition=auto: `composition time: not verified (12 reach calls, 3.1s): why`."""
+    costs = [f"{entry['reach_calls']} reach calls"] if "reach_calls" in entry else []
+    costs += [f"{entry['seconds']:.1f}s"] if "seconds" in entry else []
+    head = f"composition {entry['kind']}: {str(entry['verdict']).replace('_', ' ')}"
+    head += f" ({', '.join(costs)})" if costs else ""
+    head += " [decides]" if entry.get("deciding") else ""
+    return f"  {head}" + (f": {entry['reason']}" if entry.get("reason") else "")
+
+
 def format_summary(record: RunRecord) -> str:
     """A few readable lines: verdict, strategy, failed attempts, validation, time; DFA states with their meanings."""
     names = state_names(record)
     rule = f", edge rule {record.edge_rule}" if record.edge_rule else ""
-    lines = [f"verdict: {record.verdict.value.upper()}  ({record.formula or ''}{rule})"]
+    by = f", {record.composition} composition" if len(record.compositions) > 1 else ""
+    lines = [f"verdict: {record.verdict.value.upper()}  ({record.formula or ''}{rule}{by})"]
     if record.error:
         lines.append(f"error: {record.error}")
+    if len(record.compositions) > 1:
+        lines += [composition_line(c) for c in record.compositions]
     if record.strategy is not None:
         lines.append(record.strategy.summary(names))
     for a, starts in _distinct_failures(record.attempts, names):

@@ -62,7 +62,7 @@ class EventTriggered(Composition):
     def run(
         self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
     ) -> CompositionOutcome:
-        outcome = self.search(problem, automaton.pruned, backend)
+        outcome = self.search(problem, automaton.pruned, backend, context.shared_cache)
         return CompositionOutcome(
             outcome.verified,
             outcome.strategy,
@@ -109,11 +109,14 @@ class EventTriggered(Composition):
         )
         return [*names, "plots/dfa.png"]
 
-    def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
+    def search(
+        self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend, shared_cache: bool = False
+    ) -> EventSearchOutcome:
         """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's
-        tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times."""
+        tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times.
+        An in-memory cache is bypassed unless it is shared with another composition (`shared_cache`)."""
         start = time.perf_counter()
-        if isinstance(backend, CachedReach) and backend.directory is None:
+        if isinstance(backend, CachedReach) and backend.directory is None and not shared_cache:
             backend = (
                 backend.inner
             )  # the tube's own memo covers a run; fingerprinting every piece costs more than it saves

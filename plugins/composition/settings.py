@@ -1,5 +1,5 @@
-"""The compositions' settings (conf/composition/time.yaml, event.yaml), declared once; light (imported before a config
-is composed)."""
+"""The compositions' settings (conf/composition/time.yaml, event.yaml, auto.yaml), declared once; light (imported before
+a config is composed)."""
 
 from __future__ import annotations
 
@@ -61,5 +61,54 @@ class EventSettings(CompositionSettings):
             raise ConfigError(f"composition.refinements must be a non-negative integer, got {self.refinements!r}")
 
 
+COMPOSITIONS = ("time", "event")  # what composition=auto may try (its `order`), each configured in its own node
+
+
+@dataclass(frozen=True)
+class AutoSettings(CompositionSettings):
+    """composition=auto: the compositions in `order`, each with its own settings (`composition.time.*`,
+    `composition.event.*`), until one verifies; the caps below bound them all together."""
+
+    recursive: ClassVar[bool] = False  # the sub-compositions are built by auto, each with its own one-line errors
+
+    order: list[str] = setting(
+        factory=lambda: list(COMPOSITIONS),
+        help="the compositions tried, in this order, until one verifies (time first: the cheaper, the paper's)",
+    )
+    max_reach_calls: int = setting(
+        4000,
+        help="backend reach calls of all the compositions together: a composition gets at most what the ones "
+        "before it left (`composition.event.max_reach_calls`, `search.max_reach_calls` of search=exhaustive are "
+        "lowered to it), none is started once it is spent",
+    )
+    horizon_cap: int = setting(
+        link="${horizon_cap}",
+        help="no composition looks further than this many steps (time: per DFA edge, event: in all); "
+        "a sub-composition's own larger cap is a config error",
+    )
+    share_reach: bool = setting(
+        True,
+        help="one reach cache for all the compositions: a reach set one of them computed (same controller, "
+        "same set, same start step) is not computed again by the next",
+    )
+    time: Any = setting(None, help="the time composition's settings (conf/composition/time.yaml)")
+    event: Any = setting(None, help="the event composition's settings (conf/composition/event.yaml)")
+
+    def check(self) -> None:
+        if not self.order:
+            raise ConfigError("composition.order must name at least one composition")
+        for name in self.order:
+            if name not in COMPOSITIONS:
+                raise ConfigError(f"composition.order: unknown composition {name!r} (choose from {', '.join(COMPOSITIONS)})")
+            if getattr(self, name) is None:
+                raise ConfigError(f"composition.order names {name}, but composition.{name} has no settings")
+        if len(set(self.order)) < len(self.order):
+            raise ConfigError(f"composition.order names a composition twice: {self.order}")
+        for key in ("max_reach_calls", "horizon_cap"):
+            if getattr(self, key) < 1:
+                raise ConfigError(f"composition.{key} must be a positive integer, got {getattr(self, key)!r}")
+
+
 register("time", TimeSettings, "nnltl_plugins.composition.time.TimeTriggered")
 register("event", EventSettings, "nnltl_plugins.composition.event.EventTriggered")
+register("auto", AutoSettings, "nnltl_plugins.composition.auto.Auto")
