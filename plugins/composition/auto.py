@@ -22,7 +22,7 @@ import numpy as np
 from nnltl.compose.composition import Composition, CompositionOutcome, Interrupted, Report, RunContext
 from nnltl.compose.verdict import Attempt
 from nnltl.config.stages import instantiate_stage
-from nnltl.errors import ConfigError, SpecError
+from nnltl.errors import SpecError
 from nnltl.problem.automaton import TaskAutomaton, edge_text, state_text
 from nnltl.problem.problem import Problem
 from nnltl.reach.backend import ReachBackend
@@ -45,12 +45,6 @@ class Auto(Composition):
         self.compositions: dict[str, Composition] = {
             name: instantiate_stage(getattr(self.config, name), "composition") for name in self.config.order
         }
-        for name, sub in self.compositions.items():
-            own = getattr(sub.config, "horizon_cap", None)
-            if own is not None and own > self.config.horizon_cap:
-                raise ConfigError(
-                    f"composition.{name}.horizon_cap is {own}, above composition.horizon_cap {self.config.horizon_cap}"
-                )
         self.deciding: Composition | None = None
 
     def settings(self) -> dict[str, Any]:
@@ -104,7 +98,7 @@ class Auto(Composition):
             log.info("composition %s: searching from DFA state %s", name, state_text(root, automaton.pruned.state_names))
             tick = time.perf_counter()
             try:
-                got = capped(sub, left).run(problem, own, use, replace(context, shared_cache=shared))
+                got = capped(sub, left, self.config.horizon_cap).run(problem, own, use, replace(context, shared_cache=shared))
             except Interrupted as exc:
                 raise Interrupted(attempts + exc.attempts, reach_seconds + exc.reach_seconds) from None
             calls = int(got.notes.get("reach_calls", 0))
@@ -167,16 +161,16 @@ def fresh_cache(backend: CachedReach) -> CachedReach:
     return CachedReach(backend.inner, backend.directory, None, backend.max_sets)
 
 
-def capped(sub: Composition, left: int) -> Composition:
-    """sub with its reach-call caps lowered to `left` (the overall budget's rest): its own `max_reach_calls`, and
-    that of its search stage (time with search=exhaustive)."""
-    config = getattr(sub, "config", None)
-    if config is not None and getattr(config, "max_reach_calls", 0) > left:
-        sub.config = replace(config, max_reach_calls=left)
-    search = getattr(sub, "search", None)
-    inner = getattr(search, "config", None)
-    if inner is not None and getattr(inner, "max_reach_calls", 0) > left:
-        search.config = replace(inner, max_reach_calls=left)  # type: ignore[union-attr]
+def capped(sub: Composition, calls: int, horizon: int) -> Composition:
+    """sub with its caps lowered to the overall ones: its `max_reach_calls` (and its search stage's, time with
+    search=exhaustive) to `calls`, what the budget has left, and its `horizon_cap` to `horizon`."""
+    for holder in (sub, getattr(sub, "search", None)):
+        config = getattr(holder, "config", None)
+        lower = {
+            key: cap for key, cap in (("max_reach_calls", calls), ("horizon_cap", horizon)) if getattr(config, key, 0) > cap
+        }
+        if config is not None and lower:
+            holder.config = replace(config, **lower)  # type: ignore[union-attr]
     return sub
 
 

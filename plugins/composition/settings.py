@@ -83,8 +83,8 @@ class AutoSettings(CompositionSettings):
     )
     horizon_cap: int = setting(
         link="${horizon_cap}",
-        help="no composition looks further than this many steps (time: per DFA edge, event: in all); "
-        "a sub-composition's own larger cap is a config error",
+        help="no composition looks further than this many steps (time: per DFA edge, event: in all): a "
+        "sub-composition's own larger cap (`composition.event.horizon_cap`) is lowered to it",
     )
     share_reach: bool = setting(
         True,

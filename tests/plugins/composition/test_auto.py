@@ -1,0 +1,164 @@
+"""composition=auto: the order it tries compositions in, the shared reach cache, the caps, the skip on a real
+failure that rules out every mode map, and its record."""
+
+import pytest
+
+from nnltl.compose.record import RunRecord
+from nnltl.errors import ConfigError
+from nnltl.reach.cache import CachedReach
+from nnltl.run.orchestrator import run, run_record
+from nnltl_plugins.composition import auto
+from nnltl_plugins.reach.lp import LPReach
+from tests.helpers import paper_example_cfg
+
+QUIET = ("tracking=none", "plots.enabled=false")
+# A vertical strip l2 between X0 (about the origin) and l1: both controllers fly to positive x and cross it before
+# they reach l1, so every trajectory under either reads l2 first and the DFA of `F l2 & (!l2 U l1)` moves from its
+# start state straight into the rejecting sink.
+STRIP = "spec.regions.l2={lo: [0.3, -1.0], hi: [1.5, 7.0]}"
+
+
+class CountingReach(LPReach):
+    """lp counting its reach() calls (the backend calls a cache saves), in `calls` of the class."""
+
+    calls: list[tuple[str, int]] = []
+
+    def reach(self, system, controller, initial_set, t0=0):
+        CountingReach.calls.append((controller.name, t0))
+        return super().reach(system, controller, initial_set, t0)
+
+
+def auto_run(*overrides: str):
+    result = run(paper_example_cfg(*QUIET, *overrides))
+    return result, run_record(result).to_dict()
+
+
+def test_auto_is_the_default_and_stops_at_the_first_verified_composition():
+    result, data = auto_run()
+    assert result.composition.kind == "auto" and result.verified
+    assert [c["kind"] for c in data["compositions"]] == ["time"]  # verified: event is never started
+    assert data["composition"] == "time" and data["compositions"][0]["deciding"]
+    assert isinstance(data["strategy"], list) and data["validation"]["rejected_words"] == 0  # time's validation
+
+
+def test_the_order_is_configurable_and_each_composition_keeps_its_settings():
+    result, data = auto_run("composition.order=[event,time]", "composition.event.refinements=0")
+    assert [c["kind"] for c in data["compositions"]] == ["event"] and data["composition"] == "event"
+    assert data["strategy"]["kind"] == "event" and data["validation"]["outside_tube"] == 0  # event's validation
+    assert data["search"]["refinements"] == 0
+
+
+def test_a_composition_that_cannot_start_is_recorded_and_the_next_one_runs():
+    # X0 straddles l1's border: the time composition has no first symbol, the event composition starts in the
+    # DFA's initial state
+    result, data = auto_run("spec.initial_set.center=[2.4,2.4]")
+    time_entry, event_entry = data["compositions"]
+    assert time_entry["verdict"] == "not_started" and "cannot start" in time_entry["reason"]
+    assert event_entry["kind"] == "event" and event_entry["deciding"] and data["composition"] == "event"
+    assert data["dfa"]["search_root"] == data["dfa"]["initial"]
+
+
+def test_the_shared_cache_saves_backend_calls():
+    # horizon 3 is too short for either: time tries each controller from X0 at step 0, and so does event
+    counts = {}
+    for share in ("true", "false"):
+        CountingReach.calls.clear()
+        _, data = auto_run(
+            "horizon_cap=3", f"composition.share_reach={share}", "reach._target_=tests.plugins.composition.test_auto.CountingReach"
+        )
+        assert [c["verdict"] for c in data["compositions"]] == ["not_verified", "not_verified"]
+        counts[share] = len(CountingReach.calls)
+        if share == "true":
+            assert data["compositions"][1]["cache"]["hits"] >= 1  # event served from what time computed
+    assert counts["true"] < counts["false"], counts
+
+
+def test_the_overall_budget_caps_the_next_composition_and_skips_it_once_spent():
+    _, first = auto_run("horizon_cap=3")
+    time_calls = first["compositions"][0]["reach_calls"]
+    _, data = auto_run("horizon_cap=3", f"composition.max_reach_calls={time_calls + 2}")
+    event_entry = data["compositions"][1]
+    assert event_entry["reach_calls"] <= 2 and data["search"]["caps_hit"] == ["max_reach_calls"]
+    assert data["search"]["reach_calls_all"] <= time_calls + 2
+    _, data = auto_run("horizon_cap=3", f"composition.max_reach_calls={time_calls}")
+    assert data["compositions"][1]["verdict"] == "skipped" and "budget" in data["compositions"][1]["reason"]
+
+
+def test_the_overall_horizon_cap_lowers_a_sub_composition_s_own():
+    _, data = auto_run("composition.order=[event]", "composition.horizon_cap=3", "composition.event.horizon_cap=20")
+    assert data["search"]["horizon_cap"] == 3 and not data["compositions"][0]["verdict"] == "verified"
+
+
+def test_event_is_skipped_when_time_s_real_failures_rule_out_every_mode_map():
+    result, data = auto_run(STRIP)
+    time_entry, event_entry = data["compositions"]
+    assert time_entry["verdict"] == "not_verified" and "real failure" in time_entry["reason"]
+    assert event_entry["verdict"] == "skipped" and "every mode map fails" in event_entry["reason"]
+    assert "xi1 from x0" in event_entry["reason"] and "xi2 from x0" in event_entry["reason"]
+    assert data["composition"] == "time" and time_entry["deciding"] and not result.verified
+    # and it is right to: the event composition alone fails too
+    _, alone = auto_run(STRIP, "composition.order=[event]")
+    assert alone["verdict"] == "not_verified"
+
+
+def test_a_failure_of_one_controller_only_does_not_skip_event():
+    result, data = auto_run(STRIP)
+    automaton = result.automaton
+    one = [a for a in result.attempts if a.controller == "xi1"]
+    assert auto.ruled_out_in_root(result.problem, automaton, one) is None
+    assert auto.ruled_out_in_root(result.problem, automaton, result.attempts) is not None
+
+
+def test_a_counterexample_is_simulated_again_before_it_rules_anything_out():
+    result, _ = auto_run(STRIP)
+    a = next(a for a in result.attempts if a.counterexample is not None and a.counterexample.found)
+    x0 = a.counterexample.x0
+    import numpy as np
+
+    assert auto.sink_step(result.problem, result.automaton, a.controller, np.asarray(x0), a.counterexample.step)
+    # from a point outside X0, or with fewer steps than it needs, it rules nothing out
+    assert auto.sink_step(result.problem, result.automaton, a.controller, np.asarray(x0) + 1.0, 50) is None
+    assert auto.sink_step(result.problem, result.automaton, a.controller, np.asarray(x0), 0) is None
+
+
+def test_the_record_of_an_auto_run_reads_back():
+    result, data = auto_run(STRIP)
+    back = RunRecord.from_dict(data)
+    assert back.compositions == data["compositions"] and back.composition == "time"
+    assert back.to_dict()["compositions"] == data["compositions"]
+    assert back.metrics()["reach_calls"] == sum(c.get("reach_calls", 0) for c in data["compositions"])
+    v2 = {k: v for k, v in data.items() if k != "compositions"} | {"record_version": 2}
+    old = RunRecord.from_dict(v2)
+    assert [c["kind"] for c in old.compositions] == ["time"] and old.compositions[0]["deciding"]
+
+
+def test_the_summary_says_which_composition_decided():
+    from nnltl.run.results import format_summary
+
+    _, data = auto_run(STRIP)
+    text = format_summary(RunRecord.from_dict(data))
+    assert "time composition)" in text.splitlines()[0]
+    assert "composition time: not verified" in text and "[decides]" in text
+    assert "composition event: skipped" in text
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ("composition.order=[]", "at least one"),
+        ("composition.order=[time,time]", "twice"),
+        ("composition.order=[space]", "unknown composition"),
+        ("composition.max_reach_calls=0", "positive"),
+    ],
+)
+def test_bad_settings_are_one_line_config_errors(bad, message):
+    from nnltl.config.stages import instantiate_stage
+
+    with pytest.raises(ConfigError, match=message):
+        instantiate_stage(paper_example_cfg(bad).composition, "composition")
+
+
+def test_share_reach_false_gives_each_composition_a_cache_of_its_own():
+    cache = CachedReach(LPReach())
+    own = auto.fresh_cache(cache)
+    assert own.memory is not cache.memory and own.inner is cache.inner
