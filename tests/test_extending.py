@@ -41,6 +41,7 @@ def recipe_cfg(tmp_path, *overrides: str):
                 "counterexample.samples=100",
                 "horizon_cap=10",
                 "reach=input_box",
+                "composition=time",  # the recipe's checks read time-composition attempts
                 f"hydra.searchpath=[file://{tmp_path}]",
                 *overrides,
             ],
@@ -86,6 +87,7 @@ def test_the_engine_runs_with_the_example_backend_without_a_schema(tmp_path):
                 "plots.enabled=false",
                 "counterexample.samples=100",
                 "horizon_cap=10",
+                "composition=time",  # its checks read time-composition attempts
             ],
         )
     with open_dict(cfg):
@@ -132,7 +134,13 @@ def first_edge_run(tmp_path, max_depth: int = 10) -> tuple[int, dict]:
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         cfg = compose(
             config_name="config",
-            overrides=["+experiment=paper_example", "tracking=none", "plots.enabled=false", "validation.samples=2000"],
+            overrides=[
+                "+experiment=paper_example",
+                "composition=time",  # a search is the time composition's stage
+                "tracking=none",
+                "plots.enabled=false",
+                "validation.samples=2000",
+            ],
         )
     with open_dict(cfg):
         cfg.search = {"_target_": "first_edge_search.FirstEdgeSearch", "max_depth": max_depth}

@@ -221,12 +221,12 @@ def table(rows: list[dict[str, Any]]) -> str:
 
 # A cell's category (formulas x places): which compositions verify the task, or none, or infeasible in simulation.
 CATEGORIES = {
-    "time and event": "#1b9e77",
-    "time only": "#7570b3",
-    "event only": "#d95f02",
-    "auto only": "#e7298a",
-    "none": "#bdbdbd",
-    "infeasible": "#404040",
+    "time and event": (0.106, 0.620, 0.467),
+    "time only": (0.459, 0.439, 0.702),
+    "event only": (0.851, 0.373, 0.008),
+    "auto only": (0.906, 0.161, 0.541),
+    "none": (0.741, 0.741, 0.741),
+    "infeasible": (0.251, 0.251, 0.251),
 }
 
 

@@ -212,7 +212,8 @@ class RunRecord:
         out = {"verdict": 1.0 if self.verdict is Verdict.VERIFIED else 0.0}
         out.update({f"seconds_{k}": round(float(v), 6) for k, v in self.timings.items()})  # as in result.json
         if self.dfa is not None:  # decided
-            out["reach_calls"] = float(sum(int(c.get("reach_calls", 0)) for c in self.compositions))
+            calls = [int(c.get("reach_calls", 0)) for c in self.compositions]  # every composition tried
+            out["reach_calls"] = float(sum(calls) if calls else self.search.get("reach_calls", 0))
             out.update(
                 dfa_states=float(len(self.dfa.states)),
                 dfa_edges=float(len(self.dfa.edges)),

@@ -49,7 +49,9 @@ class Auto(Composition):
 
     def settings(self) -> dict[str, Any]:
         """Its own fields, each sub-composition's as that composition's settings()."""
-        own = {k: v for k, v in self.config.as_dict().items() if k not in self.compositions and k not in ("time", "event")}
+        own = {
+            k: v for k, v in self.config.as_dict().items() if k not in self.compositions and k not in ("time", "event")
+        }
         return {**own, **{name: sub.settings() for name, sub in self.compositions.items()}}
 
     def first_symbol(self, problem: Problem) -> Any:
@@ -83,7 +85,9 @@ class Auto(Composition):
                 log.info("composition %s not started: %s", name, exc)
                 continue
             if left <= 0:
-                entry.update(verdict=SKIPPED, reason=f"the overall budget of {self.config.max_reach_calls} reach calls is spent")
+                entry.update(
+                    verdict=SKIPPED, reason=f"the overall budget of {self.config.max_reach_calls} reach calls is spent"
+                )
                 log.info("composition %s skipped: %s", name, entry["reason"])
                 continue
             if name == "event" and ruled_out is not None:
@@ -95,10 +99,14 @@ class Auto(Composition):
             shared = self.config.share_reach and isinstance(backend, CachedReach)
             use = backend if shared or not isinstance(backend, CachedReach) else fresh_cache(backend)
             before = dict(use.stats) if isinstance(use, CachedReach) else None
-            log.info("composition %s: searching from DFA state %s", name, state_text(root, automaton.pruned.state_names))
+            log.info(
+                "composition %s: searching from DFA state %s", name, state_text(root, automaton.pruned.state_names)
+            )
             tick = time.perf_counter()
             try:
-                got = capped(sub, left, self.config.horizon_cap).run(problem, own, use, replace(context, shared_cache=shared))
+                got = capped(sub, left, self.config.horizon_cap).run(
+                    problem, own, use, replace(context, shared_cache=shared)
+                )
             except Interrupted as exc:
                 raise Interrupted(attempts + exc.attempts, reach_seconds + exc.reach_seconds) from None
             calls = int(got.notes.get("reach_calls", 0))
@@ -121,7 +129,8 @@ class Auto(Composition):
             if got.verified:
                 break
             if name == "time":
-                ruled_out = ruled_out_in_root(problem, own, got.attempts)
+                samples = problem.initial_set.sample(context.counterexample_first, context.random("refutation"))
+                ruled_out = ruled_out_in_root(problem, own, got.attempts, samples, context.horizon_cap)
         if outcome is None or self.deciding is None:
             raise SpecError("no composition could start: " + "; ".join(e.get("reason", "") for e in tried))
         deciding["deciding"] = True
@@ -167,7 +176,9 @@ def capped(sub: Composition, calls: int, horizon: int) -> Composition:
     for holder in (sub, getattr(sub, "search", None)):
         config = getattr(holder, "config", None)
         lower = {
-            key: cap for key, cap in (("max_reach_calls", calls), ("horizon_cap", horizon)) if getattr(config, key, 0) > cap
+            key: cap
+            for key, cap in (("max_reach_calls", calls), ("horizon_cap", horizon))
+            if getattr(config, key, 0) > cap
         }
         if config is not None and lower:
             holder.config = replace(config, **lower)  # type: ignore[union-attr]
@@ -196,44 +207,62 @@ def failure_text(outcome: CompositionOutcome, automaton: TaskAutomaton) -> str:
     return "no edge was attempted"
 
 
-def ruled_out_in_root(problem: Problem, automaton: TaskAutomaton, attempts: list[Any]) -> str | None:
-    """Why no mode map can verify, when time's counterexamples show it (docs/semantics.md), else None.
+def ruled_out_in_root(
+    problem: Problem, automaton: TaskAutomaton, attempts: list[Any], samples: np.ndarray, cap: int
+) -> str | None:
+    """Why no mode map can verify, when simulation shows it (docs/semantics.md), else None.
 
-    Every configured controller c needs a failed attempt from the root at step 0 with c whose counterexample's
-    x0, simulated again here under c from X0's step 0, keeps the DFA in the root until it moves it straight
-    into a rejecting sink. Any mode map runs mode[root] from that x0 unchanged until the DFA leaves the root,
-    so the trajectory of x0 under the map with mode[root] = c is that very one and breaks the task."""
+    Every configured controller c needs a trajectory from X0 under c from step 0 that keeps the DFA in the root
+    until it moves it straight into a rejecting sink: the x0 of a time-composition counterexample (a failed
+    attempt from the root at step 0 with c), simulated again here, else one of `samples` (initial states
+    drawn from X0) within `cap` steps. Any mode map runs mode[root] from that x0 unchanged until the DFA
+    leaves the root, so the trajectory of x0 under a map with mode[root] = c is that very one: it breaks the task."""
     found: dict[str, str] = {}
-    for a in attempts:
-        cex = a.counterexample if isinstance(a, Attempt) else None
-        if a.controller in found or cex is None or not cex.found or cex.x0 is None or cex.step is None:
-            continue
-        if a.src != automaton.root or a.t0 != 0:
-            continue
-        step = sink_step(problem, automaton, a.controller, np.asarray(cex.x0, dtype=float), int(cex.step))
-        if step is not None:
-            found[a.controller] = f"{a.controller} from x0 = {[round(v, 3) for v in cex.x0]} at step {step}"
-    if set(found) != set(problem.controllers):
-        return None
+    for c in problem.controllers:
+        mine = [
+            a
+            for a in attempts
+            if isinstance(a, Attempt) and a.controller == c and a.src == automaton.root and a.t0 == 0
+            if a.counterexample is not None and a.counterexample.x0 is not None and a.counterexample.step is not None
+        ]
+        tries = [(np.asarray([a.counterexample.x0], dtype=float), int(a.counterexample.step)) for a in mine]  # type: ignore[union-attr]
+        for x0, steps in [*tries, (samples, cap)]:
+            hit = sink_trajectory(problem, automaton, c, x0, steps)
+            if hit is not None:
+                found[c] = f"{c} from x0 = {[round(float(v), 3) for v in hit[0]]} at step {hit[1]}"
+                break
+        if c not in found:
+            return None
     return (
-        "ruled out by the time composition's real failures: under every controller a simulated trajectory from X0 "
-        f"moves the DFA from its start state {state_text(automaton.root, automaton.pruned.state_names)} straight "
-        f"into a rejecting sink ({'; '.join(found[c] for c in problem.controllers)}), so every mode map fails"
+        "ruled out by simulation: under every controller a trajectory from X0 moves the DFA from its start state "
+        f"{state_text(automaton.root, automaton.pruned.state_names)} straight into a rejecting sink "
+        f"({'; '.join(found.values())}), so every mode map fails"
     )
 
 
-def sink_step(problem: Problem, automaton: TaskAutomaton, controller: str, x0: np.ndarray, steps: int) -> int | None:
-    """The step at which x0's trajectory under `controller` (from step 0) moves the DFA from the root into a
-    rejecting sink, having kept it in the root until then; None when it does not within `steps` steps."""
-    lab, dfa, pruned = problem.labeller, automaton.dfa, automaton.pruned
-    if not problem.initial_set.contains_points(x0.reshape(1, -1))[0] or dfa.step(dfa.initial, lab.labels(x0)[0]) != automaton.root:
+def sink_trajectory(
+    problem: Problem, automaton: TaskAutomaton, controller: str, x0: np.ndarray, steps: int
+) -> tuple[np.ndarray, int] | None:
+    """(x0, k) for the first of the initial states x0 (rows; those outside X0 or not read into the root are left
+    out) whose trajectory under `controller` from step 0 keeps the DFA in the root until step k and then moves
+    it into a rejecting sink, k <= steps; None when none does."""
+    lab, dfa, pruned, root = problem.labeller, automaton.dfa, automaton.pruned, automaton.root
+    x0 = np.atleast_2d(np.asarray(x0, dtype=float))
+    if not len(x0):
         return None
-    x, net = x0.reshape(1, -1), problem.controllers[controller]
+    starts = [dfa.step(dfa.initial, sym) for sym in lab.labels(x0)]
+    alive = problem.initial_set.contains_points(x0) & np.array([q == root for q in starts], dtype=bool)
+    x, net = x0.copy(), problem.controllers[controller]
     for k in range(1, steps + 1):
-        x = problem.system.step(x, net(x), k - 1)
-        if not np.all(np.isfinite(x)):
+        if not alive.any():
             return None
-        q = dfa.step(automaton.root, lab.labels(x)[0])
-        if q != automaton.root:
-            return k if pruned.is_rejecting_sink(q) else None
+        x = problem.system.step(x, net(x), k - 1)
+        alive &= np.isfinite(x).all(axis=1)
+        idx = np.flatnonzero(alive)
+        for i, sym in zip(idx, lab.labels(x[idx]), strict=True):
+            q = dfa.step(root, sym)
+            if q != root:
+                if pruned.is_rejecting_sink(q):
+                    return x0[i], k
+                alive[i] = False
     return None

@@ -71,6 +71,11 @@ class AutoSettings(CompositionSettings):
 
     recursive: ClassVar[bool] = False  # the sub-compositions are built by auto, each with its own one-line errors
 
+    horizon_cap: int = setting(
+        link="${horizon_cap}",
+        help="no composition looks further than this many steps (time: per DFA edge, event: in all): a "
+        "sub-composition's own larger cap (`composition.event.horizon_cap`) is lowered to it",
+    )
     order: list[str] = setting(
         factory=lambda: list(COMPOSITIONS),
         help="the compositions tried, in this order, until one verifies (time first: the cheaper, the paper's)",
@@ -81,15 +86,11 @@ class AutoSettings(CompositionSettings):
         "before it left (`composition.event.max_reach_calls`, `search.max_reach_calls` of search=exhaustive are "
         "lowered to it), none is started once it is spent",
     )
-    horizon_cap: int = setting(
-        link="${horizon_cap}",
-        help="no composition looks further than this many steps (time: per DFA edge, event: in all): a "
-        "sub-composition's own larger cap (`composition.event.horizon_cap`) is lowered to it",
-    )
     share_reach: bool = setting(
-        True,
-        help="one reach cache for all the compositions: a reach set one of them computed (same controller, "
-        "same set, same start step) is not computed again by the next",
+        False,
+        help="one in-memory reach cache for all the compositions (the event search then keeps it instead of its "
+        "memo alone): a reach set one computed (same controller, set and start step) is not computed again by the "
+        "next; off by default, it saved no backend call on the UAV cases (experiments/README.md)",
     )
     time: Any = setting(None, help="the time composition's settings (conf/composition/time.yaml)")
     event: Any = setting(None, help="the event composition's settings (conf/composition/event.yaml)")
@@ -99,7 +100,9 @@ class AutoSettings(CompositionSettings):
             raise ConfigError("composition.order must name at least one composition")
         for name in self.order:
             if name not in COMPOSITIONS:
-                raise ConfigError(f"composition.order: unknown composition {name!r} (choose from {', '.join(COMPOSITIONS)})")
+                raise ConfigError(
+                    f"composition.order: unknown composition {name!r} (choose from {', '.join(COMPOSITIONS)})"
+                )
             if getattr(self, name) is None:
                 raise ConfigError(f"composition.order names {name}, but composition.{name} has no settings")
         if len(set(self.order)) < len(self.order):

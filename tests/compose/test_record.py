@@ -6,7 +6,7 @@ import re
 import pytest
 
 from nnltl.compose.composition import ModeAttempt
-from nnltl.compose.record import RECORD_VERSION, DFAInfo, RecordError, RunRecord, Verdict
+from nnltl.compose.record import READABLE_VERSIONS, RECORD_VERSION, DFAInfo, RecordError, RunRecord, Verdict
 from nnltl.compose.verdict import Attempt, Outcome, Refinement, TimeStrategy
 from nnltl.sets import Box
 from tests.helpers import event_run
@@ -86,7 +86,7 @@ def test_metrics_are_numbers_with_the_verdict_as_one_or_zero():
 
 def test_a_failed_run_records_only_its_error():
     r = RunRecord.failed("demo", "spec.formula is missing")
-    assert r.to_dict() == {"verdict": "error", "error": "spec.formula is missing", "name": "demo", "record_version": 2}
+    assert r.to_dict() == {"verdict": "error", "error": "spec.formula is missing", "name": "demo", "record_version": RECORD_VERSION}
     assert r.metrics() == {"verdict": 0.0}
 
 
@@ -123,7 +123,7 @@ def test_time_records_verified_or_not_read_back_as_they_were_written(tmp_path):
         [
             ("+experiment=paper_example",),
             ("+experiment=case3",),
-            ("+experiment=paper_example", "spec.initial_set.center=[2.4,2.4]"),
+            ("+experiment=paper_example", "composition=time", "spec.initial_set.center=[2.4,2.4]"),  # time cannot start
         ]
     ):
         run = tmp_path / str(k)
@@ -147,7 +147,7 @@ def test_a_typed_record_and_an_interrupted_one_read_back_as_they_were_written():
     assert round_trip(interrupted.to_dict()) == interrupted.to_dict()
 
 
-@pytest.mark.parametrize("version", [None, 1, 3, "2"])
+@pytest.mark.parametrize("version", [None, 1, RECORD_VERSION + 1, str(RECORD_VERSION)])
 def test_a_record_of_another_version_is_refused_in_one_line(tmp_path, version):
     data = record().to_dict()
     if version is None:
@@ -159,7 +159,7 @@ def test_a_record_of_another_version_is_refused_in_one_line(tmp_path, version):
         RunRecord.read(tmp_path / "result.json")
     message = str(exc.value)
     assert "\n" not in message and str(tmp_path / "result.json") in message and "record version" in message
-    assert f"reads version(s) {RECORD_VERSION}" in message
+    assert f"reads version(s) {', '.join(map(str, READABLE_VERSIONS))}" in message
 
 
 def test_a_malformed_record_is_refused_in_one_line(tmp_path):

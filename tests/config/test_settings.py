@@ -25,7 +25,11 @@ def test_a_stage_yaml_names_its_schema_and_sets_no_value(path):
     assert list(content) == ["defaults"], (
         f"{group}/{name}.yaml sets {sorted(set(content) - {'defaults'})}: declare them in the dataclass"
     )
-    assert content["defaults"] == [f"/schema/{group}/{name}@_here_", "_self_"]
+    first, *nested, last = content["defaults"]
+    assert (first, last) == (f"/schema/{group}/{name}@_here_", "_self_")
+    for entry in nested:  # a stage made of others (composition=auto) takes their YAMLs as nodes of its own
+        other = entry.rpartition("@")[2]
+        assert entry == f"/{group}/{other}@{other}" and (group, other) in REGISTERED, entry
     settings, target = REGISTERED[(group, name)]
     assert get_object(target).Settings is settings and settings.group == group
 

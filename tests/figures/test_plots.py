@@ -134,6 +134,7 @@ def case3_run():
             config_name="config",
             overrides=[
                 "+experiment=case3",
+                "composition=time",  # the time composition's edge figures
                 "tracking=none",
                 "validation.samples=0",
                 "counterexample.samples=20",

@@ -154,7 +154,6 @@ def test_unreachable_goal_is_not_verified_with_a_reason(tmp_path):
         ("spec.formula='F l2 & (!l2 U '", "formula syntax error at column"),
         ("spec.formula='F l9'", "name no region"),
         ("spec.regions.l1.hi=[0,0]", "is empty"),
-        ("spec.initial_set.center=[2.4,2.4]", "not inside one label cell"),
         ("spec.initial_set.shape=[[1,2],[2,1]]", "not positive semidefinite"),
         ("dfa.mona_binary=no-such-mona", "apt-get install"),
         ("system.n=3", "maps 2 -> 2, but the system has 3 states"),
@@ -194,6 +193,14 @@ def test_bad_input_is_a_one_line_error(tmp_path, override, message):
     assert code == 2 and summary["verdict"] == "error" and message in summary["error"]
     assert "\n" not in summary["error"]
     assert json.loads((tmp_path / "result.json").read_text())["verdict"] == "error"
+
+
+def test_x0_straddling_label_cells_is_bad_input_for_the_time_composition(tmp_path):
+    # (composition=auto goes on to the event composition: tests/plugins/composition/test_auto.py)
+    overrides = ("+experiment=paper_example", "tracking=none", "composition=time", "spec.initial_set.center=[2.4,2.4]")
+    code, summary = execute(cfg_for(*overrides), tmp_path)
+    assert code == 2 and summary["verdict"] == "error" and "not inside one label cell" in summary["error"]
+    assert "\n" not in summary["error"]
 
 
 def test_command_line_exit_code_and_message(tmp_path):

@@ -79,5 +79,5 @@ def test_the_record_fingerprints_every_controller_as_the_run_read_it():
 
 def test_the_log_says_which_region_x0_reads_and_names_the_state_the_search_starts_in(caplog):
     with caplog.at_level("INFO", logger="nnltl.run.orchestrator"):
-        run(config("reach=interval", "validation.samples=0"))
+        run(config("composition=time", "reach=interval", "validation.samples=0"))
     assert "X0 reads no region (symbol {}), the time composition starts in state 1 (start)" in caplog.text

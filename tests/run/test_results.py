@@ -100,7 +100,13 @@ def test_a_not_verified_verdict_without_attempts_prints_why(tmp_path, caplog):
 
     with caplog.at_level(logging.INFO, logger="nnltl"):
         code, summary = execute(
-            cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false", 'spec.formula="X(!l1 & !l2)"'),
+            cfg_for(
+                "+experiment=paper_example",
+                "composition=time",  # the time search's account of attempting no edge
+                "tracking=none",
+                "plots.enabled=false",
+                'spec.formula="X(!l1 & !l2)"',
+            ),
             tmp_path,
         )
     assert code == 0 and summary["verdict"] == "not_verified" and summary["attempts"] == []

@@ -30,7 +30,9 @@ def hydra_run():
 def test_single_runs_of_different_compositions_differ_in_their_first_words(hydra_run):
     time_name = run_name(hydra_run("+experiment=paper_example"))
     event_name = run_name(hydra_run("+experiment=paper_example", "composition=event", "plots.enabled=false"))
-    assert time_name == f"{FORMULA} · time · lp · paper_example"
+    assert time_name == f"{FORMULA} · auto · lp · paper_example"  # the default composition
+    time_name = run_name(hydra_run("+experiment=paper_example", "composition=time"))
+    assert time_name == f"time · {FORMULA} · lp · paper_example"
     assert event_name == f"event · {FORMULA} · lp · paper_example"  # how a run runs (plots) is left out
 
 
@@ -44,9 +46,9 @@ def test_a_jobs_overrides_come_first_by_their_last_key_part(hydra_run):
             "tracking=none",
         )
     )
-    assert name == f"center=[0.4,0.2] · horizon_cap=2 · interval · {FORMULA} · time · paper_example"
+    assert name == f"center=[0.4,0.2] · horizon_cap=2 · interval · {FORMULA} · auto · paper_example"
     swept = run_name(hydra_run("+experiment=paper_example", "spec.formula='F l1'"))
-    assert swept == "formula=F l1 · time · lp · paper_example"  # the formula once, where the override puts it
+    assert swept == "formula=F l1 · auto · lp · paper_example"  # the formula once, where the override puts it
 
 
 def test_a_sweeps_parent_is_named_by_its_sweep_and_at_its_end_by_its_verified_jobs(hydra_run):

@@ -1,6 +1,9 @@
 """composition=auto: the order it tries compositions in, the shared reach cache, the caps, the skip on a real
 failure that rules out every mode map, and its record."""
 
+from typing import ClassVar
+
+import numpy as np
 import pytest
 
 from nnltl.compose.record import RunRecord
@@ -18,10 +21,13 @@ QUIET = ("tracking=none", "plots.enabled=false")
 STRIP = "spec.regions.l2={lo: [0.3, -1.0], hi: [1.5, 7.0]}"
 
 
+SPEND = ("horizon_cap=2", "counterexample.first=0")  # too short for either; time computes reach sets (no refutation)
+
+
 class CountingReach(LPReach):
     """lp counting its reach() calls (the backend calls a cache saves), in `calls` of the class."""
 
-    calls: list[tuple[str, int]] = []
+    calls: ClassVar[list[tuple[str, int]]] = []
 
     def reach(self, system, controller, initial_set, t0=0):
         CountingReach.calls.append((controller.name, t0))
@@ -42,7 +48,7 @@ def test_auto_is_the_default_and_stops_at_the_first_verified_composition():
 
 
 def test_the_order_is_configurable_and_each_composition_keeps_its_settings():
-    result, data = auto_run("composition.order=[event,time]", "composition.event.refinements=0")
+    _, data = auto_run("composition.order=[event,time]", "composition.event.refinements=0")
     assert [c["kind"] for c in data["compositions"]] == ["event"] and data["composition"] == "event"
     assert data["strategy"]["kind"] == "event" and data["validation"]["outside_tube"] == 0  # event's validation
     assert data["search"]["refinements"] == 0
@@ -51,7 +57,7 @@ def test_the_order_is_configurable_and_each_composition_keeps_its_settings():
 def test_a_composition_that_cannot_start_is_recorded_and_the_next_one_runs():
     # X0 straddles l1's border: the time composition has no first symbol, the event composition starts in the
     # DFA's initial state
-    result, data = auto_run("spec.initial_set.center=[2.4,2.4]")
+    _, data = auto_run("spec.initial_set.center=[2.4,2.4]")
     time_entry, event_entry = data["compositions"]
     assert time_entry["verdict"] == "not_started" and "cannot start" in time_entry["reason"]
     assert event_entry["kind"] == "event" and event_entry["deciding"] and data["composition"] == "event"
@@ -59,12 +65,15 @@ def test_a_composition_that_cannot_start_is_recorded_and_the_next_one_runs():
 
 
 def test_the_shared_cache_saves_backend_calls():
-    # horizon 3 is too short for either: time tries each controller from X0 at step 0, and so does event
+    # horizon 2 is too short for either: time tries each controller from X0 at step 0, and so does event
     counts = {}
     for share in ("true", "false"):
         CountingReach.calls.clear()
         _, data = auto_run(
-            "horizon_cap=3", f"composition.share_reach={share}", "reach._target_=tests.plugins.composition.test_auto.CountingReach"
+            "horizon_cap=2",
+            "counterexample.first=0",  # time computes its reach sets, refuting nothing by simulation first
+            f"composition.share_reach={share}",
+            "reach._target_=tests.plugins.composition.test_auto.CountingReach",
         )
         assert [c["verdict"] for c in data["compositions"]] == ["not_verified", "not_verified"]
         counts[share] = len(CountingReach.calls)
@@ -74,19 +83,22 @@ def test_the_shared_cache_saves_backend_calls():
 
 
 def test_the_overall_budget_caps_the_next_composition_and_skips_it_once_spent():
-    _, first = auto_run("horizon_cap=3")
+    _, first = auto_run(*SPEND)
     time_calls = first["compositions"][0]["reach_calls"]
-    _, data = auto_run("horizon_cap=3", f"composition.max_reach_calls={time_calls + 2}")
+    assert time_calls > 0
+    _, data = auto_run(*SPEND, f"composition.max_reach_calls={time_calls + 2}")
     event_entry = data["compositions"][1]
     assert event_entry["reach_calls"] <= 2 and data["search"]["caps_hit"] == ["max_reach_calls"]
     assert data["search"]["reach_calls_all"] <= time_calls + 2
-    _, data = auto_run("horizon_cap=3", f"composition.max_reach_calls={time_calls}")
+    _, data = auto_run(*SPEND, f"composition.max_reach_calls={time_calls}")
     assert data["compositions"][1]["verdict"] == "skipped" and "budget" in data["compositions"][1]["reason"]
 
 
 def test_the_overall_horizon_cap_lowers_a_sub_composition_s_own():
     _, data = auto_run("composition.order=[event]", "composition.horizon_cap=3", "composition.event.horizon_cap=20")
-    assert data["search"]["horizon_cap"] == 3 and not data["compositions"][0]["verdict"] == "verified"
+    assert data["search"]["horizon_cap"] == 3 and data["compositions"][0]["verdict"] == "not_verified"
+    _, data = auto_run("composition.order=[event]", "composition.event.horizon_cap=20")
+    assert data["search"]["horizon_cap"] == 20 and data["compositions"][0]["verdict"] == "verified"
 
 
 def test_event_is_skipped_when_time_s_real_failures_rule_out_every_mode_map():
@@ -101,28 +113,35 @@ def test_event_is_skipped_when_time_s_real_failures_rule_out_every_mode_map():
     assert alone["verdict"] == "not_verified"
 
 
-def test_a_failure_of_one_controller_only_does_not_skip_event():
-    result, data = auto_run(STRIP)
-    automaton = result.automaton
-    one = [a for a in result.attempts if a.controller == "xi1"]
-    assert auto.ruled_out_in_root(result.problem, automaton, one) is None
-    assert auto.ruled_out_in_root(result.problem, automaton, result.attempts) is not None
+def test_every_controller_needs_a_trajectory_into_the_sink():
+    result, _ = auto_run(STRIP, "composition.order=[time]")
+    problem, automaton = result.problem, result.automaton
+    none = np.zeros((0, 2))
+    # time tried xi1 only from the start state (l1's controller): its counterexample covers xi1, not xi2
+    assert auto.ruled_out_in_root(problem, automaton, result.attempts, none, 20) is None
+    samples = problem.initial_set.sample(50, np.random.default_rng(0))
+    assert auto.ruled_out_in_root(problem, automaton, result.attempts, samples, 20) is not None
+    assert auto.ruled_out_in_root(problem, automaton, [], samples, 20) is not None  # samples alone do
+    assert auto.ruled_out_in_root(problem, automaton, [], samples, 0) is None  # not within 0 steps
 
 
-def test_a_counterexample_is_simulated_again_before_it_rules_anything_out():
-    result, _ = auto_run(STRIP)
+def test_a_trajectory_counts_only_from_x0_and_straight_from_the_start_state_into_the_sink():
+    result, _ = auto_run(STRIP, "composition.order=[time]")
+    problem, automaton = result.problem, result.automaton
     a = next(a for a in result.attempts if a.counterexample is not None and a.counterexample.found)
-    x0 = a.counterexample.x0
-    import numpy as np
-
-    assert auto.sink_step(result.problem, result.automaton, a.controller, np.asarray(x0), a.counterexample.step)
-    # from a point outside X0, or with fewer steps than it needs, it rules nothing out
-    assert auto.sink_step(result.problem, result.automaton, a.controller, np.asarray(x0) + 1.0, 50) is None
-    assert auto.sink_step(result.problem, result.automaton, a.controller, np.asarray(x0), 0) is None
+    x0 = np.asarray([a.counterexample.x0])
+    hit = auto.sink_trajectory(problem, automaton, a.controller, x0, a.counterexample.step)
+    assert hit is not None and hit[1] == a.counterexample.step
+    assert auto.sink_trajectory(problem, automaton, a.controller, x0 + 1.0, 50) is None  # outside X0
+    assert auto.sink_trajectory(problem, automaton, a.controller, x0, a.counterexample.step - 1) is None
+    # without the strip, xi1 reaches l1 first: the DFA leaves the start state for a state that is not a sink
+    result, _ = auto_run("composition.order=[time]")
+    samples = result.problem.initial_set.sample(50, np.random.default_rng(0))
+    assert auto.sink_trajectory(result.problem, result.automaton, "xi1", samples, 20) is None
 
 
 def test_the_record_of_an_auto_run_reads_back():
-    result, data = auto_run(STRIP)
+    _, data = auto_run(STRIP)
     back = RunRecord.from_dict(data)
     assert back.compositions == data["compositions"] and back.composition == "time"
     assert back.to_dict()["compositions"] == data["compositions"]

@@ -19,7 +19,7 @@ BROKEN_SEARCH = "search._target_=no.such.Search"
 
 def test_the_time_composition_builds_the_configured_search_and_rule():
     composition = instantiate_stage(
-        cfg_for("search=bfs", "search.max_depth=7", "verify.rule=strict").composition, "composition"
+        cfg_for("composition=time", "search=bfs", "search.max_depth=7", "verify.rule=strict").composition, "composition"
     )
     assert isinstance(composition, TimeTriggered) and isinstance(composition.search, BreadthFirst)
     assert composition.search.config.max_depth == 7 and composition.rule is EdgeRule.STRICT

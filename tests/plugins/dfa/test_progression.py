@@ -217,6 +217,7 @@ def comparable(summary: dict) -> dict:
         {k: v for k, v in a.items() if k not in ("seconds", "reach_seconds")} for a in summary["attempts"]
     ]
     keep["dfa"] = {k: v for k, v in summary["dfa"].items() if k != "pruned_edges"}
+    keep["compositions"] = [{k: v for k, v in c.items() if k != "seconds"} for c in summary["compositions"]]
     return keep
 
 
@@ -239,7 +240,8 @@ def assert_same_run(tmp_path, experiment: str, *overrides: str) -> dict:
     ],
 )
 def test_planar_experiments_same_with_either_builder(tmp_path, experiment, search, verdict):
-    prog = assert_same_run(tmp_path, experiment, f"search={search}", "counterexample.samples=200")
+    # the verdicts of the time composition's searches (composition=auto would go on to event)
+    prog = assert_same_run(tmp_path, experiment, "composition=time", f"search={search}", "counterexample.samples=200")
     assert prog["verdict"] == verdict
 
 

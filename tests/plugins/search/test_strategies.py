@@ -16,6 +16,7 @@ def run(experiment: str, search: str, tmp_path, *extra: str) -> dict:
             overrides=[
                 f"+experiment={experiment}",
                 f"search={search}",
+                "composition=time",  # the search is the time composition's stage
                 "tracking=none",
                 "plots.enabled=false",
                 "counterexample.samples=0",

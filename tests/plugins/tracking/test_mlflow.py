@@ -168,7 +168,7 @@ def test_a_single_run_tracks_in_a_worker_and_never_imports_mlflow_or_matplotlib_
         and run.data.metrics["seconds_total"] == summary["timings"]["total"]
     )
     # what the runs table shows without a choice of columns: the name, with the verdict and the formula first
-    assert run.info.run_name == "\u2713 · F l2 & (!l2 U l1) · time · lp · paper_example"
+    assert run.info.run_name == "\u2713 · F l2 & (!l2 U l1) · auto · lp · paper_example"
     assert run.data.params["verdict"] == "verified" and run.data.params["why"] == "verified"
     assert run.data.tags["mlflow.note.content"].startswith("**\u2713** (verified)\n\n```\nverdict: VERIFIED")
     tags = client.get_experiment_by_name("paper_example").tags
