@@ -33,6 +33,7 @@ from hydra import compose, initialize_config_dir
 from sim_oracle import simulation_oracle
 
 from nnltl.config.paths import CONF_DIR
+from nnltl.config.settings import register_schemas
 from nnltl.config.stages import instantiate_stage
 from nnltl.problem.automaton import DFABuilder
 from nnltl.run.app import execute
@@ -82,6 +83,7 @@ def overrides(task: dict[str, Any]) -> list[str]:
 
 
 def config(task: dict[str, Any], *extra: str):
+    register_schemas()  # the stages' settings schemas, as `python -m nnltl` registers them
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
         return compose(config_name="config", overrides=[*overrides(task), *extra])
 
@@ -282,7 +284,8 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch
 
-    places, keys = places_of(rows), list(FORMULAS)
+    places = places_of(rows)
+    keys = [k for k in FORMULAS if any(row_at(rows, k, p) is not None for p in places)]
     fig, ax = plt.subplots(figsize=(1.6 * len(places) + 2.5, 0.55 * len(keys) + 2.0), dpi=110)
     for i, key in enumerate(keys):
         for j, place in enumerate(places):
@@ -303,9 +306,11 @@ def figure(rows: list[dict[str, Any]], path: Path) -> None:
     ax.tick_params(length=0)
     for side in ax.spines.values():
         side.set_visible(False)
-    ax.set_title("Which composition verifies (T time, E event, A:T / A:E auto, by time / event)", fontsize=9)
+    ax.set_title("Which composition verifies each task", fontsize=10)
     ax.legend(
         handles=[Patch(facecolor=c, label=name) for name, c in CATEGORIES.items()],
+        title="T time, E event verify;\nA:T / A:E auto does,\nby time / by event",
+        title_fontsize=8,
         loc="upper left",
         bbox_to_anchor=(1.01, 1.0),
         fontsize=8,

@@ -156,11 +156,12 @@ def format_summary(record: RunRecord) -> str:
     """A few readable lines: verdict, strategy, failed attempts, validation, time; DFA states with their meanings."""
     names = state_names(record)
     rule = f", edge rule {record.edge_rule}" if record.edge_rule else ""
-    by = f", {record.composition} composition" if len(record.compositions) > 1 else ""
+    several = len(record.compositions) > 1 or "reach_calls_all" in record.search  # composition=auto's own key
+    by = f", {record.composition} composition" if several else ""
     lines = [f"verdict: {record.verdict.value.upper()}  ({record.formula or ''}{rule}{by})"]
     if record.error:
         lines.append(f"error: {record.error}")
-    if len(record.compositions) > 1:
+    if several:
         lines += [composition_line(c) for c in record.compositions]
     if record.strategy is not None:
         lines.append(record.strategy.summary(names))

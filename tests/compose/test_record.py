@@ -86,7 +86,12 @@ def test_metrics_are_numbers_with_the_verdict_as_one_or_zero():
 
 def test_a_failed_run_records_only_its_error():
     r = RunRecord.failed("demo", "spec.formula is missing")
-    assert r.to_dict() == {"verdict": "error", "error": "spec.formula is missing", "name": "demo", "record_version": RECORD_VERSION}
+    assert r.to_dict() == {
+        "verdict": "error",
+        "error": "spec.formula is missing",
+        "name": "demo",
+        "record_version": RECORD_VERSION,
+    }
     assert r.metrics() == {"verdict": 0.0}
 
 
