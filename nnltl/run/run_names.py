@@ -86,8 +86,10 @@ def verdict_label(record: RunRecord) -> str:
 
 
 def closing_params(record: RunRecord) -> dict[str, str]:
-    """Params logged at a run's end: `verdict` and `why` (outcome), columns to show, sort and filter by."""
-    return {"verdict": record.verdict.value, "why": outcome(record)}
+    """Params logged at a run's end: `verdict`, `why` (outcome) and, once decided, `decided_by` (the kind of the
+    composition that decided: under composition=auto, time or event), columns to show, sort and filter by."""
+    decided = {"decided_by": record.composition} if record.composition else {}
+    return {"verdict": record.verdict.value, "why": outcome(record), **decided}
 
 
 def outcome(record: RunRecord) -> str:

@@ -92,6 +92,8 @@ def test_the_verdict_and_why_lead_the_name_and_are_params():
         assert tags["mlflow.runName"] == f"{lead} · {name}" and tags["verdict"] == record.verdict.value
         assert tags["mlflow.note.content"].startswith(f"**{lead}** ({record.verdict.value})\n\n```\nverdict: ")
         assert closing_params(record) == {"verdict": record.verdict.value, "why": why}
+    verified.composition = "event"  # an auto run the event composition decided
+    assert closing_params(verified) == {"verdict": "verified", "why": "verified", "decided_by": "event"}
 
 
 def test_an_event_triggered_failure_has_a_why_too():
