@@ -166,8 +166,9 @@ class Auto(Composition):
 
 
 def fresh_cache(backend: CachedReach) -> CachedReach:
-    """A cache of its own over the same backend and directory (share_reach=false: as if the composition ran alone)."""
-    return CachedReach(backend.inner, backend.directory, None, backend.max_sets)
+    """A cache memory of its own over the same backend and directory (share_reach=false: as if the composition ran
+    alone), counting into the run's cache statistics."""
+    return CachedReach(backend.inner, backend.directory, ({}, backend.stats), backend.max_sets)
 
 
 def capped(sub: Composition, calls: int, horizon: int) -> Composition:

@@ -180,4 +180,4 @@ def test_bad_settings_are_one_line_config_errors(bad, message):
 def test_share_reach_false_gives_each_composition_a_cache_of_its_own():
     cache = CachedReach(LPReach())
     own = auto.fresh_cache(cache)
-    assert own.memory is not cache.memory and own.inner is cache.inner
+    assert own.memory is not cache.memory and own.inner is cache.inner and own.stats is cache.stats
