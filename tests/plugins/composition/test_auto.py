@@ -1,6 +1,7 @@
 """composition=auto: the order it tries compositions in, the shared reach cache, the caps, the skip on a real
 failure that rules out every mode map, and its record."""
 
+from dataclasses import replace
 from typing import ClassVar
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 from nnltl.compose.record import RunRecord
 from nnltl.errors import ConfigError
 from nnltl.reach.cache import CachedReach
+from nnltl.sets import Box
 from nnltl.run.orchestrator import run, run_record
 from nnltl_plugins.composition import auto
 from nnltl_plugins.reach.lp import LPReach
@@ -132,7 +134,10 @@ def test_a_trajectory_counts_only_from_x0_and_straight_from_the_start_state_into
     x0 = np.asarray([a.counterexample.x0])
     hit = auto.sink_trajectory(problem, automaton, a.controller, x0, a.counterexample.step)
     assert hit is not None and hit[1] == a.counterexample.step
-    assert auto.sink_trajectory(problem, automaton, a.controller, x0 + 1.0, 50) is None  # outside X0
+    outside = x0 - [0.5, 0.0]  # left of X0, in no region: its trajectory too crosses the strip, but it is no x0
+    wider = replace(problem, initial_set=Box([-1.0, -1.0], [0.2, 0.2]))  # an X0 that holds it
+    assert auto.sink_trajectory(wider, automaton, a.controller, outside, 50) is not None
+    assert auto.sink_trajectory(problem, automaton, a.controller, outside, 50) is None
     assert auto.sink_trajectory(problem, automaton, a.controller, x0, a.counterexample.step - 1) is None
     # without the strip, xi1 reaches l1 first: the DFA leaves the start state for a state that is not a sink
     result, _ = auto_run("composition.order=[time]")
