@@ -10,8 +10,8 @@ import pytest
 from nnltl.compose.record import RunRecord
 from nnltl.errors import ConfigError
 from nnltl.reach.cache import CachedReach
-from nnltl.sets import Box
 from nnltl.run.orchestrator import run, run_record
+from nnltl.sets import Box
 from nnltl_plugins.composition import auto
 from nnltl_plugins.reach.lp import LPReach
 from tests.helpers import paper_example_cfg
