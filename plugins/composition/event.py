@@ -68,7 +68,7 @@ class EventTriggered(Composition):
     def run(
         self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
     ) -> CompositionOutcome:
-        outcome = self.search(problem, automaton.pruned, backend, context.fixed_point)
+        outcome = self.search(problem, automaton.pruned, backend, context.fixed_point, context.shared_cache)
         return CompositionOutcome(
             outcome.verified,
             outcome.strategy,
@@ -121,12 +121,14 @@ class EventTriggered(Composition):
         pruned: PrunedDFA,
         backend: ReachBackend,
         fixed_point: FixedPointSettings = FixedPointSettings(),
+        shared_cache: bool = False,
     ) -> EventSearchOutcome:
         """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's
         tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times.
-        `fixed_point` (the run's `verify.fixed_point`; default: never) looks for invariant boxes that stop a tube."""
+        `fixed_point` (the run's `verify.fixed_point`; default: never) looks for invariant boxes that stop a tube.
+        An in-memory cache is bypassed unless it is shared with another composition (`shared_cache`)."""
         start = time.perf_counter()
-        if isinstance(backend, CachedReach) and backend.directory is None:
+        if isinstance(backend, CachedReach) and backend.directory is None and not shared_cache:
             backend = (
                 backend.inner
             )  # the tube's own memo covers a run; fingerprinting every piece costs more than it saves

@@ -96,7 +96,13 @@ def test_a_safety_goal_without_a_region_is_attempted_with_every_controller(tmp_p
 
     with caplog.at_level(logging.INFO, logger="nnltl"):
         code, summary = execute(
-            cfg_for("+experiment=paper_example", "tracking=none", "plots.enabled=false", 'spec.formula="X(!l1 & !l2)"'),
+            cfg_for(
+                "+experiment=paper_example",
+                "composition=time",  # the time search's account of attempting no edge
+                "tracking=none",
+                "plots.enabled=false",
+                'spec.formula="X(!l1 & !l2)"',
+            ),
             tmp_path,
         )
     assert code == 0 and summary["verdict"] == "verified" and summary["search"]["skipped_edges"] == []
