@@ -4,12 +4,17 @@ model.h5 beside it in Keras 2's layout (layer groups with weight_names, as Keras
 controllers; Keras 3 writes that layout with its legacy HDF5 writer) or Keras 3's model.weights.h5."""
 
 import os
+import sys
 
 import numpy as np
 import pytest
 
 os.environ.setdefault("KERAS_BACKEND", "torch")
 keras = pytest.importorskip("keras")
+# Keras imports absl, whose logging handler keeps the sys.stderr of its import (here pytest's capture stream) and
+# closes it when a later logging.config.dictConfig (Hydra's, in other tests of this process) shuts every handler down:
+# every later test of the process then fails on a closed file. Point it at the real stderr, which it never closes.
+pytest.importorskip("absl.logging").get_absl_handler().python_handler.stream = sys.__stderr__
 
 from nnltl.errors import ConfigError  # noqa: E402
 from nnltl.problem.layers import forward  # noqa: E402
