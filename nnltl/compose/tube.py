@@ -396,6 +396,16 @@ class NeedsMode:
     snapshot: Snapshot
 
 
+@dataclass(frozen=True)
+class FailedRun:
+    """A run of the tube that failed: its mode map, its layers up to the failure (layers[t]: step t's pieces after
+    splitting) and the failure (nnltl.compose.tube_repartition continues such a run from a re-cut layer)."""
+
+    mode: dict[str, str]
+    layers: tuple[tuple[Piece, ...], ...]
+    failure: TubeFailure
+
+
 class _ReachCapHit(Exception):
     pass
 
@@ -431,9 +441,34 @@ class TubeVerifier:
         self.memo_hits = 0
         self.reach_seconds = 0.0
         self.cap_hit = False
+        self.failed: list[FailedRun] = []  # every decided failure of run(), in the order of the runs
+        self._layers: list[tuple[Piece, ...]] = []
 
     def run(self, mode: Mapping[str, str], snapshot: Snapshot | None = None) -> EventStrategy | TubeFailure | NeedsMode:
-        """The tube under `mode` from X0 (or from `snapshot`), until verified, failed or an unmapped state."""
+        """The tube under `mode` from X0 (or from `snapshot`), until verified, failed or an unmapped state; a failure
+        that is not undecided is also kept in `failed`."""
+        self._layers = []
+        result = self._run(mode, snapshot)
+        if isinstance(result, TubeFailure) and not result.undecided:
+            self.failed.append(FailedRun(dict(mode), tuple(self._layers), result))
+        return result
+
+    def resume_at(self, layers: Sequence[Sequence[Piece]], step: int) -> Snapshot:
+        """The snapshot at `step` of a tube with these layers (a FailedRun's): its live pieces merged as run() merges
+        them, the layers up to `step`, and the steps each state's mode ran before it."""
+        steps: dict[str, tuple[int, int]] = {}
+        for t in range(step):
+            for q in dict.fromkeys(p.state for p in layers[t] if p.state not in self.good):
+                steps[q] = (steps[q][0] if q in steps else t, t)
+        live = self._merge([p for p in layers[step] if p.state not in self.good])
+        return Snapshot(
+            step,
+            tuple(live),
+            tuple(tuple(layer) for layer in layers[: step + 1]),
+            tuple((q, *s) for q, s in steps.items()),
+        )
+
+    def _run(self, mode: Mapping[str, str], snapshot: Snapshot | None) -> EventStrategy | TubeFailure | NeedsMode:
         if snapshot is None:
             first = self._receive(0, [(self.pruned.dfa.initial, None, self.problem.initial_set)])
             if isinstance(first, TubeFailure):
@@ -442,6 +477,7 @@ class TubeVerifier:
                 0, tuple(self._merge([p for p in first if p.state not in self.good])), (tuple(first),), ()
             )
         t, live, layers = snapshot.step, list(snapshot.live), list(snapshot.layers)
+        self._layers = layers  # grows with the run: FailedRun's layers
         steps = {q: (a, b) for q, a, b in snapshot.steps}
         while live:
             if t >= self.horizon_cap:

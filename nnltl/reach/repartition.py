@@ -22,7 +22,11 @@ def looseness(R: ConvexSet, spread: np.ndarray) -> float:
     """How much wider R's bounding box is than the sampled states' box spread (2, n): the geometric mean over the
     dims of the width ratios (a sampled width is floored at 1e-6 of R's, so a dim the samples collapse in counts
     as no more than 1e6)."""
-    lo, hi = R.bounds()
+    return box_looseness(*R.bounds(), spread)
+
+
+def box_looseness(lo: np.ndarray, hi: np.ndarray, spread: np.ndarray) -> float:
+    """looseness of the box [lo, hi] (a set's bounds, or the joint bounds of several sets)."""
     width = np.maximum(hi - lo, 1e-12)
     sampled = np.maximum(spread[1] - spread[0], 1e-6 * width)
     return float(np.exp(np.mean(np.log(width / sampled))))

@@ -24,6 +24,7 @@ import numpy as np
 from nnltl.compose.composition import Composition, CompositionOutcome, ModeAttempt, RunContext
 from nnltl.compose.event_validation import EventValidationReport, validate_strategy
 from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier
+from nnltl.compose.tube_repartition import Restart, find_restart
 from nnltl.compose.verdict import Outcome
 from nnltl.compose.verify import default_controller_name
 from nnltl.errors import SpecError
@@ -62,7 +63,9 @@ class EventTriggered(Composition):
     def run(
         self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
     ) -> CompositionOutcome:
-        outcome = self.search(problem, automaton.pruned, backend)
+        outcome = self.search(
+            problem, automaton.pruned, backend, context.counterexample_samples, context.random("counterexample")
+        )
         return CompositionOutcome(
             outcome.verified,
             outcome.strategy,
@@ -109,9 +112,19 @@ class EventTriggered(Composition):
         )
         return [*names, "plots/dfa.png"]
 
-    def search(self, problem: Problem, pruned: PrunedDFA, backend: ReachBackend) -> EventSearchOutcome:
+    def search(
+        self,
+        problem: Problem,
+        pruned: PrunedDFA,
+        backend: ReachBackend,
+        samples: int = 0,
+        rng: np.random.Generator | None = None,
+    ) -> EventSearchOutcome:
         """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's
-        tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times."""
+        tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times.
+        With `samples` initial states (drawn by `rng`), each refinement first continues the first failed run that
+        simulation shows is only loose from its re-cut layer (nnltl.compose.tube_repartition); the search starts
+        over from X0 with that backend only if the continuation fails too."""
         start = time.perf_counter()
         if isinstance(backend, CachedReach) and backend.directory is None:
             backend = (
@@ -120,6 +133,9 @@ class EventTriggered(Composition):
         attempts: list[ModeAttempt] = []
         rounds: list[dict[str, Any]] = []
         calls = hits = seconds = 0.0
+        x0 = problem.initial_set.sample(samples, rng) if samples > 0 and rng is not None else np.empty((0, 0))
+        restart: Restart | None = None
+        level = 0
         while True:
             verifier = TubeVerifier(
                 problem,
@@ -130,7 +146,11 @@ class EventTriggered(Composition):
                 self.config.max_union_pieces,
                 self.config.max_reach_calls,
             )
-            result = self._explore(problem, pruned, verifier, {}, None, attempts)
+            if restart is None:
+                result = self._explore(problem, pruned, verifier, {}, None, attempts)
+            else:
+                snapshot = verifier.resume_at(restart.run.layers, restart.step)
+                result = self._explore(problem, pruned, verifier, dict(restart.run.mode), snapshot, attempts)
             calls, hits, seconds = (
                 calls + verifier.reach_calls,
                 hits + verifier.memo_hits,
@@ -142,16 +162,25 @@ class EventTriggered(Composition):
                     "verified": isinstance(result, EventStrategy),
                     "reach_calls": verifier.reach_calls,
                     "attempts": len(attempts),
+                    **({} if restart is None else {"continued": restart.to_dict()}),
                 }
             )
-            tighter = (
-                None
-                if isinstance(result, EventStrategy) or verifier.cap_hit or len(rounds) > self.config.refinements
-                else backend.refined()
-            )
+            if isinstance(result, EventStrategy) or verifier.cap_hit:
+                break
+            if restart is not None:  # the continuation failed: the search starts over from X0 with this backend
+                restart = None
+                continue
+            tighter = None if level >= self.config.refinements else backend.refined()
             if tighter is None:
                 break
-            backend = tighter
+            backend, level = tighter, level + 1
+            restart = (
+                find_restart(
+                    problem, pruned, verifier.failed, self.config.horizon_cap, x0, backend.repartition_looseness()
+                )
+                if len(x0)
+                else None
+            )
         notes = {
             "reach_calls": int(calls),
             "memo_hits": int(hits),
