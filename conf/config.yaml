@@ -32,7 +32,7 @@ cache:
   enabled: true      # identical reach computations (controller, initial set, backend settings) are done once per run
   dir: null          # a directory (e.g. ${paths.reach_cache_dir}): also keep reach sets on disk across runs and sweep jobs
 counterexample:
-  samples: 2000      # initial states simulated per failed edge: a real violation, no common switching time, or loose sets (then the backend is refined and the edge retried); 0: off
+  samples: 2000      # initial states simulated per failed edge: a real violation, no common switching time, or loose sets (then the backend is refined and the edge retried; event-triggered: per failed run of the tube, whether to continue it re-partitioned); 0: off
   first: 100         # initial states simulated per edge BEFORE its reach sets: one that breaks the edge rule proves no horizon can verify the edge, which then fails without reachability; 0: off
 plots:
   enabled: true      # reach sets per attempted edge and the DFA, under <run dir>/plots

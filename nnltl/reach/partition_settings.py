@@ -62,7 +62,8 @@ class PartitionSettings(StageSettings):
         help="such a retry continues the failed attempt from its own reach set R_k, cut again within the tighter "
         "budget, instead of starting over from X0: k is the first step at which R_k is this many times wider than "
         "the simulated states (geometric mean over the dims); the attempt starts over from X0 when no step before "
-        "the failure is that loose (0: always start over)",
+        "the failure is that loose (0: always start over); an event-triggered refinement likewise continues a loose "
+        "run of the tube from its first layer this loose (docs/event.md)",
     )
 
     def check(self) -> None:

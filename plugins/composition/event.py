@@ -9,7 +9,8 @@ step) shares every computation the alternatives have in common (so an in-memory 
 bypassed: within a run it only repeats the memo, at the price of fingerprinting every set; a cache
 with a directory is kept, for later runs). `max_reach_calls` caps the backend calls; an attempt
 cut short by it is recorded as undecided. A search that fails is run again with the backend's
-tighter copy (`refined()`), up to `refinements` times; `notes["rounds"]` says what each round used.
+tighter copy (`refined()`), up to `refinements` times, each first continuing the first failed run that simulation
+shows is only loose from a re-cut layer (nnltl.compose.tube_repartition); `notes["rounds"]` says what each round used.
 """
 
 from __future__ import annotations
