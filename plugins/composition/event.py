@@ -13,7 +13,8 @@ reading no symbol that moves the DFA on fails at once (`verify.fixed_point`, nnl
 choice's alternatives that all fail, the most informative failure (TubeFailure.informativeness: a
 concrete violation before a proof of never finishing, before a backend failure, before pieces left at
 the horizon cap; then the furthest step) stands for the choice. A search that fails is run again with
-the backend's tighter copy (`refined()`), up to `refinements` times; `notes["rounds"]` says what each
+the backend's tighter copy (`refined()`), up to `refinements` times, each first continuing the first failed run
+that simulation shows is only loose from a re-cut layer (nnltl.compose.tube_repartition); `notes["rounds"]` says what each
 round used and how it failed, `notes["failure"]` the last round's failure.
 """
 
@@ -30,6 +31,7 @@ from nnltl.compose.candidates import candidate_controllers
 from nnltl.compose.composition import Composition, CompositionOutcome, ModeAttempt, RunContext
 from nnltl.compose.event_validation import EventValidationReport, validate_strategy
 from nnltl.compose.tube import EventStrategy, NeedsMode, TubeFailure, TubeVerifier, most_informative
+from nnltl.compose.tube_repartition import Restart, find_restart
 from nnltl.compose.verdict import Outcome
 from nnltl.errors import SpecError
 from nnltl.problem.automaton import PrunedDFA, Symbol, TaskAutomaton, state_text
@@ -68,7 +70,15 @@ class EventTriggered(Composition):
     def run(
         self, problem: Problem, automaton: TaskAutomaton, backend: ReachBackend, context: RunContext
     ) -> CompositionOutcome:
-        outcome = self.search(problem, automaton.pruned, backend, context.fixed_point, context.shared_cache)
+        outcome = self.search(
+            problem,
+            automaton.pruned,
+            backend,
+            context.fixed_point,
+            context.shared_cache,
+            context.counterexample_samples,
+            context.random("counterexample"),
+        )
         return CompositionOutcome(
             outcome.verified,
             outcome.strategy,
@@ -122,11 +132,16 @@ class EventTriggered(Composition):
         backend: ReachBackend,
         fixed_point: FixedPointSettings = FixedPointSettings(),
         shared_cache: bool = False,
+        samples: int = 0,
+        rng: np.random.Generator | None = None,
     ) -> EventSearchOutcome:
         """The search with the backend, then, while not verified (and not cut short by the cap), with the backend's
         tighter copy (`refined()`, e.g. lp with refine_factor times the pieces), at most `refinements` more times.
         `fixed_point` (the run's `verify.fixed_point`; default: never) looks for invariant boxes that stop a tube.
-        An in-memory cache is bypassed unless it is shared with another composition (`shared_cache`)."""
+        An in-memory cache is bypassed unless it is shared with another composition (`shared_cache`).
+        With `samples` initial states (drawn by `rng`), each refinement first continues the first failed run that
+        simulation shows is only loose from its re-cut layer (nnltl.compose.tube_repartition); the search starts
+        over from X0 with that backend only if the continuation fails too."""
         start = time.perf_counter()
         if isinstance(backend, CachedReach) and backend.directory is None and not shared_cache:
             backend = (
@@ -135,6 +150,9 @@ class EventTriggered(Composition):
         attempts: list[ModeAttempt] = []
         rounds: list[dict[str, Any]] = []
         calls = hits = seconds = checks = 0.0
+        x0 = problem.initial_set.sample(samples, rng) if samples > 0 and rng is not None else np.empty((0, 0))
+        restart: Restart | None = None
+        level = 0
         while True:
             verifier = TubeVerifier(
                 problem,
@@ -146,7 +164,11 @@ class EventTriggered(Composition):
                 self.config.max_reach_calls,
                 fixed_point,
             )
-            result = self._explore(problem, pruned, verifier, {}, None, attempts)
+            if restart is None:
+                result = self._explore(problem, pruned, verifier, {}, None, attempts)
+            else:
+                snapshot = verifier.resume_at(restart.run.layers, restart.step)
+                result = self._explore(problem, pruned, verifier, dict(restart.run.mode), snapshot, attempts)
             calls, hits, seconds, checks = (
                 calls + verifier.reach_calls,
                 hits + verifier.memo_hits,
@@ -160,16 +182,25 @@ class EventTriggered(Composition):
                     "reach_calls": verifier.reach_calls,
                     "attempts": len(attempts),
                     **({"failure": result.to_dict()} if isinstance(result, TubeFailure) else {}),
+                    **({} if restart is None else {"continued": restart.to_dict()}),
                 }
             )
-            tighter = (
-                None
-                if isinstance(result, EventStrategy) or verifier.cap_hit or len(rounds) > self.config.refinements
-                else backend.refined()
-            )
+            if isinstance(result, EventStrategy) or verifier.cap_hit:
+                break
+            if restart is not None:  # the continuation failed: the search starts over from X0 with this backend
+                restart = None
+                continue
+            tighter = None if level >= self.config.refinements else backend.refined()
             if tighter is None:
                 break
-            backend = tighter
+            backend, level = tighter, level + 1
+            restart = (
+                find_restart(
+                    problem, pruned, verifier.failed, self.config.horizon_cap, x0, backend.repartition_looseness()
+                )
+                if len(x0)
+                else None
+            )
         notes = {
             "reach_calls": int(calls),
             "memo_hits": int(hits),
