@@ -85,8 +85,9 @@ class Activation(ABC):
     @abstractmethod
     def relaxation(self, lo: Array, hi: Array, lower_slope: str) -> Relaxation:
         """Linear bounds of f on [lo, hi]; lower_slope (LOWER_SLOPES): parallel (the upper bound's slope), adaptive
-        (CROWN's choice per neuron), zero or one (that slope where the bounds are not exact); activations whose
-        lower bound is not a line through a kink (tanh, sigmoid, hardtanh) have one lower bound for every choice."""
+        (CROWN's choice per neuron), zero or one (that slope where the bounds are not exact); tanh and sigmoid take
+        parallel (two lines of the chord's slope) or CROWN's lines for every other choice; hardtanh has one
+        relaxation for every choice."""
 
     def inexact(self, lo: Array, hi: Array) -> npt.NDArray[np.bool_]:
         """Where the relaxation on [lo, hi] is not exact (the neurons worth bounding tighter)."""
@@ -250,9 +251,19 @@ class SShaped(Activation):
     def interval(self, lo: Array, hi: Array) -> tuple[Array, Array]:
         return _outward(self(lo), self(hi))
 
+    @abstractmethod
+    def slope_point(self, k: Array) -> Array:
+        """The p >= 0 at which f'(p) = k (0 where k >= f'(0), inf where k = 0), to round-off: where it lands matters
+        for tightness only (see max_offset)."""
+
     def relaxation(self, lo: Array, hi: Array, lower_slope: str) -> Relaxation:
-        """CROWN's bounds for general activations (Zhang et al. 2018), per neuron by where [lo, hi] lies; the lower
-        bound is the upper bound of the point-symmetric image [-hi, -lo] reflected (see upper)."""
+        """lower_slope "parallel": two lines of the chord's slope (parallel); any other choice: CROWN's bounds for
+        general activations (Zhang et al. 2018), per neuron by where [lo, hi] lies. In both, the lower bound is the
+        upper bound of the point-symmetric image [-hi, -lo] reflected (see upper, max_offset)."""
+        if lower_slope == "parallel":
+            k = self._chord(np.asarray(lo, dtype=float), np.asarray(hi, dtype=float))
+            low_b = 2 * self.centre - self.max_offset(-hi, -lo, k)
+            return Relaxation(k, self.max_offset(lo, hi, k), k, low_b - 2 * _EPS * np.abs(low_b))
         up_k, up_b = self.upper(lo, hi)
         low_k, low_b = self.upper(-hi, -lo)
         low_b = 2 * self.centre - low_b
@@ -266,8 +277,7 @@ class SShaped(Activation):
         (for k = f'(d), d >= 0, or any k on a convex piece, the max over [lo, hi]: sound for any d in [0, hi], the
         bisection only makes it tight), padded by _pad."""
         lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
-        w = hi - lo
-        chord = np.where(w > 0, (self(hi) - self(lo)) / np.where(w > 0, w, 1.0), self.slope(lo))
+        chord = self._chord(lo, hi)
         d = np.where(lo >= 0, (lo + hi) / 2, hi)
         tangent = (lo >= 0) | ((lo < 0) & (hi > 0) & (self._above(hi, lo) >= 0))
         straddle = tangent & (lo < 0)
@@ -283,6 +293,25 @@ class SShaped(Activation):
         touch = np.where(tangent, d, lo)
         b = np.maximum.reduce([self(lo) - k * lo, self(hi) - k * hi, self(touch) - k * touch])
         return k, b + _pad(lo, hi, k)
+
+    def max_offset(self, lo: Array, hi: Array, k: Array) -> Array:
+        """An upper bound of g(p) = f(p) - k p over [lo, hi] (k >= 0), exact up to round-off (padded by _pad): on the
+        convex part [lo, min(hi, 0)] (where lo <= 0) the larger end value; on the concave part [max(lo, 0), hi]
+        (where hi > 0) the tangent of g at q, the point where f'(q) = k clipped into that part, at its higher end: g
+        is concave there, so that tangent lies above g on all of it (sound for any q in the part, exact at f'(q) =
+        k)."""
+        lo, hi = np.asarray(lo, dtype=float), np.asarray(hi, dtype=float)
+        left, a = np.minimum(hi, 0.0), np.maximum(lo, 0.0)
+        convex = np.where(lo <= 0, np.maximum(self(lo) - k * lo, self(left) - k * left), -np.inf)
+        q = np.clip(self.slope_point(k), a, np.maximum(hi, a))
+        s = self.slope(q) - k
+        concave = np.where(hi > 0, self(q) - k * q + np.maximum(s * (a - q), s * (hi - q)), -np.inf)
+        return np.maximum(convex, concave) + _pad(lo, hi, k + self.slope(q))
+
+    def _chord(self, lo: Array, hi: Array) -> Array:
+        """The chord's slope on [lo, hi] (f'(lo) on a point interval)."""
+        w = hi - lo
+        return np.where(w > 0, (self(hi) - self(lo)) / np.where(w > 0, w, 1.0), self.slope(lo))
 
     def _above(self, d: Array, lo: Array) -> Array:
         """How far the tangent at d passes above (lo, f(lo)): f(d) + f'(d) (lo - d) - f(lo)."""
@@ -306,6 +335,10 @@ class Tanh(SShaped):
         with np.errstate(over="ignore"):
             return np.asarray(1.0 / np.cosh(p) ** 2, dtype=float)
 
+    def slope_point(self, k: Array) -> Array:
+        with np.errstate(divide="ignore"):  # k = 0: inf
+            return np.asarray(np.arctanh(np.sqrt(np.clip(1.0 - k, 0.0, 1.0))), dtype=float)
+
 
 class Sigmoid(SShaped):
     name = "sigmoid"
@@ -316,6 +349,10 @@ class Sigmoid(SShaped):
 
     def slope(self, p: Array) -> Array:
         return np.asarray(expit(p) * expit(-p), dtype=float)
+
+    def slope_point(self, k: Array) -> Array:
+        with np.errstate(divide="ignore"):  # f' = s (1 - s) = k at s = (1 + r) / 2, r = sqrt(1 - 4k): p = 2 atanh(r)
+            return np.asarray(2.0 * np.arctanh(np.sqrt(np.clip(1.0 - 4.0 * k, 0.0, 1.0))), dtype=float)
 
 
 def _check_leaky(alpha: float) -> str:

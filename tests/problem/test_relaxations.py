@@ -80,7 +80,7 @@ def violations(act, name: str, params: dict, lo, hi, relax: Relaxation, points: 
 
 @pytest.mark.parametrize(
     ("name", "params", "lower_slope"),
-    [(n, p, s) for n, p in ACTIVATIONS for s in (LOWER_SLOPES if n in ("relu", "leaky_relu") else ("adaptive",))],
+    [(n, p, s) for n, p in ACTIVATIONS for s in (LOWER_SLOPES if n != "hardtanh" else ("adaptive",))],
 )
 def test_relaxations_and_intervals_hold_exactly_on_dense_grids(name, params, lower_slope):
     rng = np.random.default_rng(7)
