@@ -145,3 +145,54 @@ def test_broken_s_shaped_relaxations_are_caught(broken):
     lo, hi = intervals(rng)
     act = broken()
     assert violations(act, "tanh", {}, lo, hi, act.relaxation(lo, hi, "adaptive"))
+
+
+class _EndsOnly(Tanh):
+    """Broken: the parallel lines' offsets from the interval's ends only (the stationary point of f - k p inside a
+    concave part, where the line must touch f, ignored)."""
+
+    def max_offset(self, lo, hi, k):
+        return np.maximum(self(lo) - k * lo, self(hi) - k * hi)
+
+
+class _TangentPointOnly(Tanh):
+    """Broken: the offset is g(q) at a slightly misplaced stationary point q, without the tangent's slope term that
+    makes any q sound."""
+
+    def slope_point(self, k):
+        return super().slope_point(k) * 1.01
+
+    def max_offset(self, lo, hi, k):
+        a = np.maximum(lo, 0.0)
+        q = np.clip(self.slope_point(k), a, np.maximum(hi, a))
+        ends = np.maximum(self(lo) - k * lo, self(hi) - k * hi)
+        return np.where(hi > 0, np.maximum(ends, self(q) - k * q), ends) + _pad(lo, hi, k)
+
+
+class _UnpaddedParallel(Tanh):
+    """Broken in the last bits: the parallel lines' offsets without the round-off pad."""
+
+    def max_offset(self, lo, hi, k):
+        return super().max_offset(lo, hi, k) - _pad(lo, hi, k + self.slope(np.clip(self.slope_point(k), lo, hi)))
+
+
+@pytest.mark.parametrize("broken", [_EndsOnly, _TangentPointOnly, _UnpaddedParallel])
+def test_broken_parallel_s_shaped_relaxations_are_caught(broken):
+    rng = np.random.default_rng(7)
+    lo, hi = intervals(rng)
+    act = broken()
+    assert violations(act, "tanh", {}, lo, hi, act.relaxation(lo, hi, "parallel"))
+
+
+@pytest.mark.parametrize("name", ["tanh", "sigmoid"])
+def test_parallel_s_shaped_lines_touch_f(name):
+    """The parallel lines have the chord's slope and each touches f somewhere in [lo, hi] (within round-off): on a
+    concave interval the upper one at the point where f' equals the chord slope, the lower one at both ends."""
+    act = activation(name)
+    lo, hi = np.array([0.5, -3.0, -1.0]), np.array([2.0, -0.5, 2.5])
+    r = act.relaxation(lo, hi, "parallel")
+    assert np.array_equal(r.upper_slope, r.lower_slope)
+    p = np.linspace(lo, hi, 20001)
+    y = act(p)
+    assert np.all(np.abs((r.upper_slope * p + r.upper_intercept - y).min(axis=0)) < 1e-8)
+    assert np.all(np.abs((y - r.lower_slope * p - r.lower_intercept).min(axis=0)) < 1e-8)
