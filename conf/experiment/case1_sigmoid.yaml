@@ -8,3 +8,7 @@ defaults:
 
 name: case1_sigmoid
 horizon_cap: 60
+# 128 pieces of X0, as case1_tanh: on the benchmark quadrotor_30_xi2_sigmoid lp stays within 1.5x of the sampled
+# widths over 30 steps from 64 pieces on (experiments/README.md); at the default 16 the sets diverge.
+reach:
+  budget: 128

@@ -8,3 +8,7 @@ defaults:
 
 name: case1_tanh
 horizon_cap: 60
+# 128 pieces of X0: what lp needs to stay within 1.5x of the sampled widths over 30 steps on the benchmark
+# quadrotor_30_xi2_tanh (experiments/README.md); at the default 16 the sets of an S-shaped controller diverge.
+reach:
+  budget: 128

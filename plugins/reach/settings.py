@@ -58,7 +58,7 @@ class LPSettings(PartitionSettings):
     )
     lower_slope: str = setting(
         "parallel",
-        help="lower ReLU relaxation: `parallel` (same slope as the upper chord) or `adaptive` (CROWN's 0/1 slope)",
+        help="lower relaxation: `parallel` (same slope as the upper line: ReLU's chord; tanh/sigmoid: two lines of the chord's slope) or `adaptive` (ReLU: CROWN's 0/1 slope; tanh/sigmoid: CROWN's tangent and chord lines)",
     )
     max_generators: int = setting(
         50,
