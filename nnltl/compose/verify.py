@@ -105,6 +105,9 @@ class EdgeVerifier:
             return refuted
         backend, level, resume = self.backend, 0, None
         base: dict[str, Any] = {}  # the settings before the first refinement
+        # the last loose continuation (its attempt, sampled boxes and cut step): the next level cuts it again, after
+        # its own cut, while the retry from the initial set in between only guards against verifying less
+        continued: tuple[Attempt, list[np.ndarray], int] | None = None
         while True:
             attempt = self._check(backend, src, dst, controller, initial_set, t0, resume)
             if level:
@@ -126,15 +129,28 @@ class EdgeVerifier:
             )
             if attempt.counterexample.explanation != LOOSE_SETS:
                 return attempt
+            if resume is not None:
+                # the continuation from R_k failed on loose sets too: the same backend from the initial set, as a
+                # refinement did before re-partitioning (so a refinement never verifies less than that)
+                continued, resume = (attempt, spread, resume.step), None
+                log.info(
+                    "edge %s -> %s with %s: the continuation is loose too: retrying with %s from the initial set",
+                    src,
+                    dst,
+                    controller,
+                    _changed(base, backend.settings()),
+                )
+                continue
             tighter = backend.refined()
             if tighter is None:
                 attempt.counterexample.refinement = f"backend {backend.name} has nothing tighter"
                 return attempt
             base = base or backend.settings()
             factor = tighter.repartition_looseness()
-            after = 0 if resume is None else resume.step
-            k = cut_step(attempt.sets, spread, factor, attempt.step, after) if factor > 0 else None
-            resume = None if k is None else Resume(k, attempt.sets.prefix(k))
+            loose, loose_spread, after = continued or (attempt, spread, 0)
+            k = cut_step(loose.sets, loose_spread, factor, loose.step, after) if factor > 0 else None
+            resume = None if k is None else Resume(k, loose.sets.prefix(k))
+            continued = None
             backend, level = tighter, level + 1
             log.info(
                 "edge %s -> %s with %s: every simulated trajectory satisfies it, so the sets are loose: retrying with "

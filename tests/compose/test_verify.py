@@ -242,3 +242,32 @@ def test_without_a_self_loop_leaving_the_workspace_enters_forbidden():
         q, pruned.target_states(q)[0], "xi1", box(0, 0)
     )
     assert a.outcome is Outcome.ENTERS_FORBIDDEN and a.step == 1 and "R_1 leaves the workspace" in a.detail
+
+
+@pytest.mark.slow
+def test_a_loose_continuation_is_followed_by_the_same_backend_from_the_initial_set(monkeypatch, tmp_path):
+    """`F l1` from case I's X0: every refinement level whose continuation from a re-cut R_k fails on loose sets is
+    followed by the same backend from X0 (a refinement never verifies less than without re-partitioning). The
+    continuations are made to fail here, so the sequence of retries is the whole refinement ladder."""
+    from nnltl.compose.verdict import Outcome
+    from nnltl.run.app import execute
+    from tests.helpers import cfg_for
+
+    calls: list[tuple[int, int | None]] = []
+    original = EdgeVerifier._check
+
+    def spy(self, backend, src, dst, controller, initial_set, t0, resume=None):
+        attempt = original(self, backend, src, dst, controller, initial_set, t0, resume)
+        calls.append((backend.settings()["budget"], None if resume is None else resume.step))
+        if resume is not None:  # a continuation that fails at its last set: loose, by the simulation
+            attempt.outcome, attempt.step = Outcome.GOAL_NOT_REACHED, self.cap(src)
+        return attempt
+
+    monkeypatch.setattr(EdgeVerifier, "_check", spy)
+    cfg = cfg_for(
+        "+experiment=case1", 'spec.formula="F l1"', "composition=time", "tracking=none", "plots.enabled=false"
+    )
+    execute(cfg, tmp_path)
+    budgets = [b for b, _ in calls]
+    assert budgets == [16, 64, 64, 256, 256], calls
+    assert [k is None for _, k in calls] == [True, False, True, False, True], calls
