@@ -15,6 +15,7 @@ def case(name: str, *overrides: str):
             config_name="config",
             overrides=[
                 f"+experiment={name}",
+                "composition=time",  # the paper's case studies, time-triggered (auto verifies them by time too)
                 "plots.enabled=false",
                 "tracking=none",
                 "counterexample.samples=500",
@@ -78,7 +79,11 @@ def test_case_ii_retries_xi2_with_more_pieces_after_simulation_shows_the_sets_ar
     xi2 = [a for a in s["attempts"] if a["controller"] == "xi2"]
     assert xi2[0]["outcome"] != "verified" and xi2[0]["counterexample"]["explanation"] == "loose_sets"
     assert xi2[-1]["outcome"] == "verified" and xi2[-1]["refinement"]["settings"]["budget"] > 4
-    assert all(a["refinement"]["level"] == k for k, a in enumerate(xi2[1:], start=1))
+    levels = [a["refinement"]["level"] for a in xi2[1:]]
+    assert levels[0] == 1 and levels == sorted(levels) and all(levels.count(k) <= 2 for k in levels)
+    for a, b in zip(xi2[1:], xi2[2:]):  # a level tried twice: its continuation from a re-cut R_k, then from X0
+        if a["refinement"]["level"] == b["refinement"]["level"]:
+            assert "restart_step" in a["refinement"] and "restart_step" not in b["refinement"]
 
 
 def test_case_iii_enters_l2_before_l1_with_a_real_counterexample(results):

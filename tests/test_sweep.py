@@ -76,11 +76,13 @@ def test_a_joblib_sweep_has_one_parent_run_with_nested_children_and_a_summary(tm
     parent = parents[0]
     assert {c.data.tags["mlflow.parentRunId"] for c in children} == {parent.info.run_id}
     # named by their verdict, then what the job sets: the names differ in their first words, not all "paper_example ..."
-    leads = {"verified": "\u2713", "not_verified": "\u2717 real failure"}
+    # horizon_cap=2: time finds a real failure of its edges, which does not rule out every mode map, and the event
+    # search is cut by the cap, so auto's verdict is undecided
+    leads = {"verified": "\u2713", "not_verified": "\u2717 undecided"}
     names = {c.info.run_name for c in children}
     assert names == {
         f"{leads[c.data.params['verdict']]} · center={c.data.params['spec.initial_set.center'].replace(' ', '')} · "
-        f"horizon_cap={c.data.params['horizon_cap']} · F l2 & (!l2 U l1) · time · lp · paper_example"
+        f"horizon_cap={c.data.params['horizon_cap']} · F l2 & (!l2 U l1) · auto · lp · paper_example"
         for c in children
     }
     assert {n.split(" · ", 1)[1].split(" · F")[0] for n in names} == {

@@ -4,7 +4,8 @@
 
 1. Makes a fresh SQLite store in a temp dir (or --work) and runs into it the paper example's
    4-job sweep (two X0 centres x two horizon caps, plots off) and two single runs with plots on, one
-   time-triggered and one event-triggered (`composition=event`).
+   with the default composition (auto, decided by the time-triggered one) and one event-triggered
+   (`composition=event`).
 2. Adds to the experiment a copy of the shared view nnltl gives every experiment it creates (`nnltl`: the
    verdict, why and formula columns), filtered by `params.verdict = 'not_verified'` (key `not_verified`).
 3. Starts `mlflow ui` on a free port, waits until it answers, and drives Chromium (headless, over
@@ -81,7 +82,7 @@ def make_runs(work: Path, uri: str) -> None:
         ],
         work / "sweep.log",
     )
-    for composition in ("event", "time"):  # the time-triggered one (the default) last: the newest, at the table's top
+    for composition in ("event", "auto"):  # the default (auto, decided by time here) last: the newest, at the table's top
         run_nnltl(
             [
                 f"+experiment={EXPERIMENT}",
@@ -94,7 +95,7 @@ def make_runs(work: Path, uri: str) -> None:
 
 
 def find_runs(uri: str) -> dict[str, str]:
-    """Experiment id, the sweep's parent run, a child run (a failing one if any), the time-triggered single run
+    """Experiment id, the sweep's parent run, a child run (a failing one if any), the single run decided by time
     and its first edge plot; adds the filtered view (FAILING_KEY)."""
     from mlflow import MlflowClient
 
@@ -111,7 +112,7 @@ def find_runs(uri: str) -> dict[str, str]:
         for r in runs
         if r.data.tags.get("sweep") != "parent"
         and "mlflow.parentRunId" not in r.data.tags
-        and r.data.params.get("composition._target_", "").endswith("TimeTriggered")
+        and r.data.params.get("decided_by") == "time"
     )
     plots = [f.path for f in client.list_artifacts(single.info.run_id, "plots") if f.path.endswith(".png")]
     edge_plots = [p for p in plots if "/edge" in p]
@@ -272,7 +273,7 @@ def shots(base: str, ids: dict[str, str]) -> list[dict]:
             "url": f"{exp}/runs?{ML}&viewStateShareKey={VIEW_KEY}",
             "ready": text_has(ids["parent_name"], "spec.formula", "F l2 & (!l2 U l1)"),
             "action": EXPAND_PARENT,
-            "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7", "real failure"),
+            "after": text_has("horizon_cap=2 \u00b7", "horizon_cap=20 \u00b7", "undecided"),
         },
         {
             "file": "runs_filtered.png",
@@ -287,7 +288,7 @@ def shots(base: str, ids: dict[str, str]) -> list[dict]:
         {
             "file": "child_run.png",
             "url": f"{exp}/runs/{ids['child']}?{ML}",
-            "ready": text_has(ids["child_name"], "Parameters", "Metrics", "not_verified", "real failure"),
+            "ready": text_has(ids["child_name"], "Parameters", "Metrics", "not_verified", "undecided"),
         },
         {
             "file": "parent_summary.png",

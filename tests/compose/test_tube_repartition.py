@@ -145,7 +145,7 @@ def test_the_search_continues_the_loose_run_instead_of_starting_over():
     problem, _, pruned = gate_problem()
     backend = Inflated(1.3, LPReach(partition="uniform", budget=16))
     search = EventTriggered(horizon_cap=CAP)
-    out = search.search(problem, pruned, backend, 500, np.random.default_rng(0))
+    out = search.search(problem, pruned, backend, samples=500, rng=np.random.default_rng(0))
     rounds = out.notes["rounds"]
     assert [r["verified"] for r in rounds] == [False, True] and out.strategy.mode == GOOD
     assert rounds[1]["continued"]["mode"] == {"1": "xi2"} and rounds[1]["continued"]["restart_step"] >= 1

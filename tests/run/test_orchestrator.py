@@ -29,7 +29,7 @@ def test_a_controller_mapping_to_an_unknown_controller_is_an_error():
 
 
 def test_a_goal_region_without_a_controller_is_a_warning_in_the_result():
-    summary = run_record(run(config("~controllers.xi2"))).to_dict()
+    summary = run_record(run(config("~controllers.xi2", "composition=time"))).to_dict()
     assert summary["verdict"] == "not_verified"
     warning = "goal region l2 has no dedicated controller (xi2 is not configured; map it with spec.controller_of): "
     assert any(
