@@ -1,5 +1,7 @@
 """UAV case studies I-III in-process with the shipped controllers and the default backend and edge rule."""
 
+import itertools
+
 import pytest
 from hydra import compose, initialize_config_dir
 
@@ -81,7 +83,7 @@ def test_case_ii_retries_xi2_with_more_pieces_after_simulation_shows_the_sets_ar
     assert xi2[-1]["outcome"] == "verified" and xi2[-1]["refinement"]["settings"]["budget"] > 4
     levels = [a["refinement"]["level"] for a in xi2[1:]]
     assert levels[0] == 1 and levels == sorted(levels) and all(levels.count(k) <= 2 for k in levels)
-    for a, b in zip(xi2[1:], xi2[2:]):  # a level tried twice: its continuation from a re-cut R_k, then from X0
+    for a, b in itertools.pairwise(xi2[1:]):  # a level tried twice: its continuation from a re-cut R_k, then from X0
         if a["refinement"]["level"] == b["refinement"]["level"]:
             assert "restart_step" in a["refinement"] and "restart_step" not in b["refinement"]
 
