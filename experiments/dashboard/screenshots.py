@@ -82,7 +82,8 @@ def make_runs(work: Path, uri: str) -> None:
         ],
         work / "sweep.log",
     )
-    for composition in ("event", "auto"):  # the default (auto, decided by time here) last: the newest, at the table's top
+    # the default (auto, decided by time here) last: the newest, at the table's top
+    for composition in ("event", "auto"):
         run_nnltl(
             [
                 f"+experiment={EXPERIMENT}",
