@@ -6,15 +6,18 @@ event-triggered gate example, and a reach backend with a bug (a `_target_` for s
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections.abc import Mapping
 from itertools import pairwise
+from pathlib import Path
 
 import numpy as np
 import torch
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
-from nnltl.config.paths import CONF_DIR
+from nnltl.config.paths import CONF_DIR, PROJECT_ROOT
 from nnltl.config.settings import register_schemas
 from nnltl.problem.activations import activation
 from nnltl.problem.automaton import DFA, PrunedDFA, build_dfa
@@ -229,3 +232,24 @@ def event_run(run_dir, verdict: str) -> tuple[int, dict]:
     code, summary = execute(cfg, run_dir)
     assert summary["verdict"] == verdict and "write_error" not in summary, summary
     return code, summary
+
+
+def run_with_controller(path: Path, run_dir: Path) -> subprocess.CompletedProcess[str]:
+    """`python -m nnltl +experiment=paper_example` with the controller file `path` as xi1, in a subprocess (its exit
+    code and stderr as a user sees them)."""
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nnltl",
+            "+experiment=paper_example",
+            "tracking=none",
+            "plots.enabled=false",
+            f"controllers.xi1={path}",
+            f"hydra.run.dir={run_dir}",
+        ],
+        cwd=PROJECT_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )

@@ -4,8 +4,6 @@ tf2onnx-shaped graphs built by hand (tf2onnx needs TensorFlow, too heavy to inst
 transposed initializer, Add, Identity, Cast, Reshape, nodes out of order, as tf2onnx writes a Keras Dense model."""
 
 import copy
-import subprocess
-import sys
 import warnings
 
 import numpy as np
@@ -13,10 +11,10 @@ import onnx
 import pytest
 from onnx import TensorProto, helper, numpy_helper
 
-from nnltl.config.paths import PROJECT_ROOT
 from nnltl.errors import ConfigError
 from nnltl.problem.layers import forward
 from nnltl.problem.model_files import read_model_file
+from tests.helpers import run_with_controller
 
 torch = pytest.importorskip("torch")
 from torch import nn  # noqa: E402
@@ -229,22 +227,7 @@ def test_an_unsupported_operator_is_one_line_naming_it_and_its_node_and_exit_2(t
         [helper.make_node("Gemm", ["x", "W"], ["g"], transB=1), helper.make_node("Softmax", ["g"], ["u"], name="head")],
         {"W": np.eye(2)},
     )
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nnltl",
-            "+experiment=paper_example",
-            "tracking=none",
-            "plots.enabled=false",
-            f"controllers.xi1={path}",
-            f"hydra.run.dir={tmp_path / 'run'}",
-        ],
-        cwd=PROJECT_ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    proc = run_with_controller(path, tmp_path / "run")
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr

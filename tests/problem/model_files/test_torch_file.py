@@ -2,17 +2,14 @@
 (scripted and traced nn.Sequential, read without running their code), state dicts naming their activation, and
 the one-line refusal of a bare state dict, which does not say what comes between its Linear layers."""
 
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
-from nnltl.config.paths import PROJECT_ROOT
 from nnltl.errors import ConfigError
 from nnltl.problem.layers import forward
 from nnltl.problem.model_files import read_model_file
 from nnltl.problem.model_files.torch_file import STATE_DICT_HINT
+from tests.helpers import run_with_controller
 
 torch = pytest.importorskip("torch")
 from torch import nn  # noqa: E402
@@ -97,22 +94,7 @@ def test_a_bare_state_dict_is_refused_with_one_line_and_exit_2(tmp_path):
     torch.save(sequential("relu").state_dict(), path)
     with pytest.raises(ConfigError, match="is a bare state dict, which does not name its activation"):
         read_model_file("xi1", path)
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "nnltl",
-            "+experiment=paper_example",
-            "tracking=none",
-            "plots.enabled=false",
-            f"controllers.xi1={path}",
-            f"hydra.run.dir={tmp_path / 'run'}",
-        ],
-        cwd=PROJECT_ROOT,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    proc = run_with_controller(path, tmp_path / "run")
     assert proc.returncode == 2, proc.stderr[-2000:]
     lines = proc.stderr.strip().splitlines()
     assert lines == [
